@@ -64,7 +64,7 @@ nav:
           - Configuration loading: reference/api/config.md
           - Backends: reference/api/backends.md
           - Running episodes: reference/api/run.md
-          - Benchmarks: reference/api/bench.md
+          - Benchmarks: reference/api/sweep.md
           - Testing plugins: reference/api/testing.md
   - About these docs: about-docs.md
 

@@ -23,7 +23,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from localmotion.bench import (
+from localmotion.config.loading import load_run
+from localmotion.plugins import make_backend, make_controller
+from localmotion.run.episode import run_episode
+from localmotion.sweep import (
     BenchmarkPlan,
     Executor,
     InlineExecutor,
@@ -34,10 +37,7 @@ from localmotion.bench import (
     run_benchmark,
     run_spec,
 )
-from localmotion.bench.spec import DEFAULT_SUITE
-from localmotion.config.loading import load_run
-from localmotion.plugins import make_backend, make_controller
-from localmotion.run.episode import run_episode
+from localmotion.sweep.spec import DEFAULT_SUITE
 
 
 @dataclass(frozen=True)

@@ -5,9 +5,9 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 
-from localmotion.backends.base import Backend, Observation, ScenarioConfig
 from localmotion.control import Command, Controller, VehicleSpec, VehicleState
 from localmotion.geometry import Path
+from localmotion.interfaces import Backend, Observation, ScenarioConfig
 
 
 class TimedBackend:

@@ -11,7 +11,7 @@ A page asks for a generated section with an HTML comment marker on a line of its
 - `<!-- localmotion:extras -->`: the optional extras and what they install, from
   `pyproject.toml`.
 - `<!-- localmotion:default-suite -->`: the benchmark `localmotion bench` runs without a file,
-  from `localmotion.bench.spec.DEFAULT_SUITE`.
+  from `localmotion.sweep.spec.DEFAULT_SUITE`.
 
 The same functions are imported by `tests/docs/test_docs.py`, which checks what they render.
 """
@@ -562,7 +562,7 @@ def render_default_suite() -> str:
     """The default benchmark as the YAML file it is equivalent to, and its size."""
     import yaml
 
-    from localmotion.bench.spec import DEFAULT_SUITE, default_plan
+    from localmotion.sweep.spec import DEFAULT_SUITE, default_plan
 
     plan = default_plan()
     used = sorted({spec.backend for spec in plan.episodes})

@@ -14,12 +14,12 @@ from collections.abc import Callable
 
 from pydantic import ValidationError
 
-from localmotion.backends.base import Status
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.backend import OffsetConfig
 from localmotion.backends.kinematic.shapes import CirclePath, StraightPath
 from localmotion.control import Command, Controller, ControllerConfig, VehicleState
 from localmotion.geometry import Path, Pose2D
+from localmotion.interfaces import Status
 from localmotion.plugins.registry import controllers
 from localmotion.run.episode import run_episode
 

@@ -1,5 +1,4 @@
-"""Backends layer: the backend interface and the built-in simulators' adapters."""
+"""Backends layer: the built-in simulators' adapters (kinematic, SUMO, highway-env).
 
-from localmotion.backends.base import Backend, Observation, ScenarioConfig, Status
-
-__all__ = ["Backend", "Observation", "ScenarioConfig", "Status"]
+The interface they implement lives in `localmotion.interfaces`.
+"""

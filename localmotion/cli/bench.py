@@ -12,7 +12,8 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from localmotion.bench import (
+from localmotion.cli.app import app, console, errors
+from localmotion.sweep import (
     Comparison,
     ProcessExecutor,
     Record,
@@ -23,9 +24,8 @@ from localmotion.bench import (
     run_benchmark,
     write_report,
 )
-from localmotion.bench.executors import EXECUTOR_NAMES
-from localmotion.bench.summary import COLUMNS, Cell, Stat
-from localmotion.cli.app import app, console, errors
+from localmotion.sweep.executors import EXECUTOR_NAMES
+from localmotion.sweep.summary import COLUMNS, Cell, Stat
 
 
 def _cell_text(stat: Stat, best: bool) -> str:

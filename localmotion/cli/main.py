@@ -8,6 +8,7 @@ from rich.markup import escape
 
 from localmotion.cli import app as core_commands
 from localmotion.cli import bench as bench_commands
+from localmotion.errors import LocalmotionError
 
 COMMAND_MODULES = (
     core_commands,
@@ -19,7 +20,7 @@ def main() -> None:
     """Run the CLI: bad input is one line on stderr and exit code 2, never a traceback."""
     try:
         core_commands.app()
-    except (ValueError, OSError, ImportError) as exc:  # bad input, files, a missing extra
+    except (LocalmotionError, ValueError, OSError, ImportError) as exc:  # user errors
         core_commands.errors.print(
             f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True
         )

@@ -16,9 +16,9 @@ from typing import Any, get_args
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from localmotion.backends.base import ScenarioConfig
 from localmotion.control.controller import ControllerConfig
 from localmotion.hints import did_you_mean
+from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins.registry import (
     Registry,
     UnknownNameError,

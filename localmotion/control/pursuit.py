@@ -97,7 +97,7 @@ class PathFollower:
         self.vehicle: VehicleSpec | None = None
 
     @property
-    def sections(self) -> SectionTracker:
+    def tracker(self) -> SectionTracker:
         """The path's sections and the progress along the current one."""
         if self._tracker is None:
             raise RuntimeError(f"{type(self).__name__}.reset(path, vehicle) was not called")
@@ -106,12 +106,12 @@ class PathFollower:
     @property
     def path(self) -> Path:
         """The path section being tracked (the whole path when it has no cusps)."""
-        return self.sections.section.path
+        return self.tracker.section.path
 
     @property
     def reversing(self) -> bool:
         """Whether the current section is driven in reverse."""
-        return self.sections.section.reverse
+        return self.tracker.section.reverse
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""
@@ -143,7 +143,7 @@ class PathFollower:
 
     def compute(self, state: VehicleState) -> Command:
         """Steer along the current section; stop at cusps and at the end of the path."""
-        tracker = self.sections
+        tracker = self.tracker
         pose = state.pose
         whole, projection = self._progress(pose)
         speed, arrived = self._goal_speed(pose, projection)
@@ -182,8 +182,8 @@ class PathFollower:
 
     def _progress(self, pose: Pose2D) -> tuple[Projection, Projection]:
         """The vehicle's projection on the whole path and on the current section."""
-        whole = self.sections.update(pose.x_m, pose.y_m)
-        local = self.sections.local
+        whole = self.tracker.update(pose.x_m, pose.y_m)
+        local = self.tracker.local
         assert local is not None  # set by update
         return whole, local
 

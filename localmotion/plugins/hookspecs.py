@@ -8,8 +8,8 @@ from typing import TYPE_CHECKING
 import pluggy
 
 if TYPE_CHECKING:
-    from localmotion.backends.base import Backend
     from localmotion.control.controller import Controller
+    from localmotion.interfaces import Backend
 
 PROJECT = "localmotion"
 hookspec = pluggy.HookspecMarker(PROJECT)

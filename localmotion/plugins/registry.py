@@ -9,9 +9,9 @@ from typing import Literal, get_args, get_origin
 
 from pydantic import BaseModel
 
-from localmotion.backends.base import Backend, ScenarioConfig
 from localmotion.control.controller import Controller, ControllerConfig
 from localmotion.hints import did_you_mean
+from localmotion.interfaces import Backend, ScenarioConfig
 from localmotion.plugins.manager import plugin_manager
 
 

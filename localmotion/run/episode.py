@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from localmotion.backends.base import Backend, Observation, ScenarioConfig, Status
 from localmotion.control import Command, Controller
 from localmotion.geometry import Path, SectionTracker, wrap_angle
+from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
 from localmotion.run.metrics import episode_metrics
 
 # Per-tick log columns, in order. The row of tick k holds the state the controller saw at

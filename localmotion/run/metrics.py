@@ -7,8 +7,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from localmotion.backends.base import Status
 from localmotion.geometry import Path
+from localmotion.interfaces import Status
 
 if TYPE_CHECKING:
     from localmotion.run.episode import EpisodeLog

@@ -12,7 +12,6 @@ import pytest
 
 pytest.importorskip("highway_env", reason="needs the highway extra: pip install -e '.[highway]'")
 
-from localmotion.backends import Status
 from localmotion.backends.highway import HighwayBackend, HighwayScenario
 from localmotion.backends.highway.actuation import (
     acceleration_for_speed,
@@ -24,6 +23,7 @@ from localmotion.backends.highway.backend import ROUNDABOUT_EXIT_NODES, HighwayE
 from localmotion.backends.highway.lanes import LAP_GAP_M
 from localmotion.config import ConfigError, load_run
 from localmotion.control import Command
+from localmotion.interfaces import Status
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
 

@@ -222,8 +222,8 @@ def test_log_columns_are_all_explained(docs_hooks: ModuleType) -> None:
 
 
 def test_every_metric_is_explained() -> None:
-    from localmotion.backends.base import Status
     from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
+    from localmotion.interfaces import Status
     from localmotion.plugins import make_controller
     from localmotion.run import run_episode
 
@@ -315,8 +315,8 @@ def test_config_examples_in_the_pages_validate(
 
     import yaml
 
-    from localmotion.bench.spec import resolve_benchmark
     from localmotion.config.loading import load_run
+    from localmotion.sweep.spec import resolve_benchmark
 
     data = tomllib.loads(text) if language == "toml" else yaml.safe_load(text)
     if "controllers" in data:
@@ -363,7 +363,7 @@ def test_sumo_own_network_recipe_works(tmp_path: Path) -> None:
 def test_benchmark_example_expands_as_described() -> None:
     import yaml
 
-    from localmotion.bench.spec import resolve_benchmark
+    from localmotion.sweep.spec import resolve_benchmark
 
     page = (DOCS / "benchmarks.md").read_text()
     block = re.search(r"```yaml\n(name: lookahead-study.*?)```", page, flags=re.S)

@@ -24,7 +24,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from localmotion.backends.base import Observation, ScenarioConfig, Status
 from localmotion.backends.highway.actuation import (
     acceleration_for_speed,
     max_curvature_1pm,
@@ -44,6 +43,7 @@ from localmotion.backends.highway.lanes import reference_path, route_to
 from localmotion.backends.highway.recording import FrameWriter
 from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D, ProgressTracker, wrap_angle
+from localmotion.interfaces import Observation, ScenarioConfig, Status
 
 ROUNDABOUT_EXIT_NODES = {"east": "exr", "north": "nxr", "west": "wxr", "south": "sxr"}
 _TIME_EPS_S = 1e-9

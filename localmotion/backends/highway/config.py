@@ -15,9 +15,9 @@ from typing import Annotated, Any, ClassVar, Literal, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from localmotion.backends.base import ScenarioConfig
 from localmotion.backends.highway.actuation import ReferencePoint
 from localmotion.hints import did_you_mean
+from localmotion.interfaces import ScenarioConfig
 
 HIGHWAY_ENV_MAX_SPEED_MPS = 40.0  # highway-env's Vehicle.MAX_SPEED [m/s]
 HIGHWAY_ENV_LENGTH_M = 5.0  # highway-env's Vehicle.LENGTH: lf = lr = LENGTH / 2 [m]

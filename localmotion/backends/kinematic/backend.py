@@ -8,10 +8,10 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from localmotion.backends.base import Observation, ScenarioConfig
 from localmotion.backends.kinematic.shapes import PathShape, SinusoidPath
 from localmotion.control import BicycleConfig, Command, VehicleConfig, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D
+from localmotion.interfaces import Observation, ScenarioConfig
 
 
 class PoseConfig(BaseModel):

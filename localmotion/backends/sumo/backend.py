@@ -29,7 +29,6 @@ from pathlib import Path as FilePath
 from types import MappingProxyType, ModuleType
 from typing import Any, ClassVar
 
-from localmotion.backends.base import Observation, ScenarioConfig, Status
 from localmotion.backends.sumo.driver import Obstacle, idm_accel, must_stop_for_light
 from localmotion.backends.sumo.errors import SumoInputError, import_sumo
 from localmotion.backends.sumo.inputs import Inputs, check_ego_in_routes, resolve_inputs
@@ -37,6 +36,7 @@ from localmotion.backends.sumo.network import Reference, build_reference, load_n
 from localmotion.backends.sumo.scenario import EgoConfig, SumoOptions, SumoScenario
 from localmotion.control import BicycleConfig, Command, VehicleSpec, VehicleState
 from localmotion.geometry import Pose2D, ProgressTracker, wrap_angle
+from localmotion.interfaces import Observation, ScenarioConfig, Status
 
 END_MARGIN_M = 0.5  # the reference path ends this far before the front bumper leaves the route
 TRACI_RETRIES = 10  # seconds traci waits for SUMO to accept its connection

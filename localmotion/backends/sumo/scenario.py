@@ -14,8 +14,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
-from localmotion.backends.base import ScenarioConfig
 from localmotion.control import BicycleConfig
+from localmotion.interfaces import ScenarioConfig
 
 # Options the backend sets itself; passing them in `extra_args` would silently break it.
 RESERVED_OPTIONS = frozenset(

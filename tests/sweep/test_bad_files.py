@@ -12,11 +12,11 @@ import pytest
 from pydantic import Field
 
 from localmotion import ControllerConfig, hookimpl
-from localmotion.bench import load_benchmark
-from localmotion.bench.spec import speed_field
 from localmotion.config.loading import ConfigError
 from localmotion.plugins import register_plugin
 from localmotion.plugins.manager import unregister_plugin
+from localmotion.sweep import load_benchmark
+from localmotion.sweep.spec import speed_field
 
 from .conftest import write_benchmark
 

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from localmotion.bench import InlineExecutor, load_benchmark, run_benchmark
 from localmotion.plugins import backends
+from localmotion.sweep import InlineExecutor, load_benchmark, run_benchmark
 
 from .conftest import write_benchmark
 

@@ -12,8 +12,8 @@ import os
 from pathlib import Path as FilePath
 from typing import IO
 
-from localmotion.bench.episodes import Record
 from localmotion.config.loading import ConfigError
+from localmotion.sweep.episodes import Record
 
 RESULTS_FILE = "results.jsonl"
 LOCK_FILE = ".results.lock"  # held while a run appends, so two runs never write one folder

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from localmotion.bench.episodes import Record
+from localmotion.sweep.episodes import Record
 
 
 @dataclass(frozen=True)

@@ -10,9 +10,9 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from localmotion.bench.compare import Comparison, compare_folders
-    from localmotion.bench.episodes import EpisodeSpec, Record, compared_part, run_spec
-    from localmotion.bench.executors import (
+    from localmotion.sweep.compare import Comparison, compare_folders
+    from localmotion.sweep.episodes import EpisodeSpec, Record, compared_part, run_spec
+    from localmotion.sweep.executors import (
         DaskExecutor,
         Executor,
         ExecutorError,
@@ -20,15 +20,15 @@ if TYPE_CHECKING:
         ProcessExecutor,
         make_executor,
     )
-    from localmotion.bench.report import Report, write_report
-    from localmotion.bench.runner import BenchmarkRun, run_benchmark
-    from localmotion.bench.spec import (
+    from localmotion.sweep.report import Report, write_report
+    from localmotion.sweep.runner import BenchmarkRun, run_benchmark
+    from localmotion.sweep.spec import (
         BenchmarkPlan,
         default_plan,
         load_benchmark,
         resolve_benchmark,
     )
-    from localmotion.bench.store import RESULTS_FILE, ResultStore, read_records
+    from localmotion.sweep.store import RESULTS_FILE, ResultStore, read_records
 
 _MODULES = {
     "compare": ("Comparison", "compare_folders"),
@@ -79,5 +79,5 @@ def __getattr__(name: str) -> Any:
     """Import the submodule that defines `name` on first access."""
     module = _WHERE.get(name)
     if module is None:
-        raise AttributeError(f"module 'localmotion.bench' has no attribute '{name}'")
-    return getattr(importlib.import_module(f"localmotion.bench.{module}"), name)
+        raise AttributeError(f"module 'localmotion.sweep' has no attribute '{name}'")
+    return getattr(importlib.import_module(f"localmotion.sweep.{module}"), name)

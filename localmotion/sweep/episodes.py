@@ -150,10 +150,10 @@ def run_here(spec: EpisodeSpec) -> Record:
 
 
 def run_in_fresh_process(spec: EpisodeSpec) -> Record:
-    """Run the episode in a new Python interpreter (`python -m localmotion.bench.isolated`)."""
+    """Run the episode in a new Python interpreter (`python -m localmotion.sweep.isolated`)."""
     start_s = time.perf_counter()
     done = subprocess.run(
-        [sys.executable, "-m", "localmotion.bench.isolated"],
+        [sys.executable, "-m", "localmotion.sweep.isolated"],
         input=json.dumps(spec.to_json()),
         capture_output=True,
         text=True,

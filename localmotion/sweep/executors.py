@@ -12,7 +12,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
-from localmotion.bench.episodes import EpisodeSpec, Record, run_in_fresh_process, run_spec
+from localmotion.sweep.episodes import EpisodeSpec, Record, run_in_fresh_process, run_spec
 
 EXECUTOR_NAMES = ("process", "inline", "dask")
 

@@ -7,10 +7,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
-from localmotion.bench.episodes import Record
-from localmotion.bench.executors import Executor
-from localmotion.bench.spec import BenchmarkPlan
-from localmotion.bench.store import ResultStore
+from localmotion.sweep.episodes import Record
+from localmotion.sweep.executors import Executor
+from localmotion.sweep.spec import BenchmarkPlan
+from localmotion.sweep.store import ResultStore
 
 PLAN_FILE = "benchmark.json"
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from localmotion.bench import InlineExecutor, compare_folders, load_benchmark, run_benchmark
 from localmotion.cli.main import core_commands
 from localmotion.config.loading import ConfigError
+from localmotion.sweep import InlineExecutor, compare_folders, load_benchmark, run_benchmark
 
 from .conftest import SMALL_SCENARIOS, write_benchmark
 

@@ -5,10 +5,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
-from localmotion.bench.episodes import Record
-from localmotion.bench.plots import file_slug, plot_metrics, plot_scenario
-from localmotion.bench.spec import BenchmarkPlan
-from localmotion.bench.summary import Cell, format_stat, markdown_table, summarize, write_csv
+from localmotion.sweep.episodes import Record
+from localmotion.sweep.plots import file_slug, plot_metrics, plot_scenario
+from localmotion.sweep.spec import BenchmarkPlan
+from localmotion.sweep.summary import Cell, format_stat, markdown_table, summarize, write_csv
 
 
 @dataclass(frozen=True)

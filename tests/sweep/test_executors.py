@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from localmotion.bench import compared_part, load_benchmark, run_spec
-from localmotion.bench.episodes import run_here, run_in_fresh_process
 from localmotion.cli.main import core_commands
+from localmotion.sweep import compared_part, load_benchmark, run_spec
+from localmotion.sweep.episodes import run_here, run_in_fresh_process
 
 from .conftest import records_by_key
 

@@ -14,8 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from localmotion.bench.episodes import Record
-from localmotion.bench.summary import COLUMNS, Cell
+from localmotion.sweep.episodes import Record
+from localmotion.sweep.summary import COLUMNS, Cell
 
 CHART_COLUMNS = ("rms_cross_track_m", "max_cross_track_m", "goal_rate", "compute_us_per_tick")
 

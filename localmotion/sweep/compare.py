@@ -7,10 +7,10 @@ import math
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
-from localmotion.bench.episodes import Record, compared_part
-from localmotion.bench.store import RESULTS_FILE, read_records
-from localmotion.bench.summary import COLUMN_NAMES, Stat, summarize
 from localmotion.config.loading import ConfigError
+from localmotion.sweep.episodes import Record, compared_part
+from localmotion.sweep.store import RESULTS_FILE, read_records
+from localmotion.sweep.summary import COLUMN_NAMES, Stat, summarize
 
 
 @dataclass(frozen=True)

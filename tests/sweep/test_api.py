@@ -1,11 +1,11 @@
-"""The public names of `localmotion.bench` resolve (they are imported on first use)."""
+"""The public names of `localmotion.sweep` resolve (they are imported on first use)."""
 
 from __future__ import annotations
 
 import subprocess
 import sys
 
-import localmotion.bench as bench
+import localmotion.sweep as bench
 
 
 def test_every_public_name_resolves() -> None:
@@ -16,7 +16,7 @@ def test_every_public_name_resolves() -> None:
 def test_running_episodes_does_not_import_plotting() -> None:
     code = (
         "import sys\n"
-        "from localmotion.bench import default_plan, run_spec\n"
+        "from localmotion.sweep import default_plan, run_spec\n"
         "record = run_spec(default_plan().episodes[0])\n"
         "assert record['status'] == 'goal', record\n"
         "print('matplotlib' in sys.modules)\n"

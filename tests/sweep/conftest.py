@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from localmotion.bench import Record, read_records
+from localmotion.sweep import Record, read_records
 
 # Short kinematic scenarios so a matrix of them runs in a few seconds.
 SMALL_SCENARIOS = [

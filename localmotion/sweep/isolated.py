@@ -8,7 +8,7 @@ from __future__ import annotations
 import json
 import sys
 
-from localmotion.bench.episodes import EpisodeSpec, run_here
+from localmotion.sweep.episodes import EpisodeSpec, run_here
 
 
 def main() -> None:

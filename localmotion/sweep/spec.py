@@ -34,7 +34,6 @@ from typing import Any, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from localmotion.bench.episodes import EpisodeSpec, config_json, episode_key
 from localmotion.config.loading import (
     ConfigError,
     format_validation_error,
@@ -44,6 +43,7 @@ from localmotion.config.loading import (
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError
 from localmotion.run.scenarios import scenario_ref
+from localmotion.sweep.episodes import EpisodeSpec, config_json, episode_key
 
 MAX_EPISODES = 100_000
 PREFERRED_SPEED_FIELD = "target_speed_mps"

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from localmotion.bench import ResultStore, load_benchmark, read_records
 from localmotion.config.loading import ConfigError
+from localmotion.sweep import ResultStore, load_benchmark, read_records
 
 from .conftest import write_benchmark
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from localmotion.bench import InlineExecutor, load_benchmark, run_benchmark, spec
 from localmotion.cli.main import core_commands
 from localmotion.config.loading import ConfigError
+from localmotion.sweep import InlineExecutor, load_benchmark, run_benchmark, spec
 
 from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
 

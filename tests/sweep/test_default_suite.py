@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from localmotion.bench import default_plan
-from localmotion.bench.summary import COLUMNS, episode_value
 from localmotion.cli.main import core_commands
+from localmotion.sweep import default_plan
+from localmotion.sweep.summary import COLUMNS, episode_value
 
 from .conftest import records_by_key
 

@@ -1,0 +1,55 @@
+"""The user-error hierarchy (standard library only, so every layer may raise these).
+
+A `LocalmotionError` is the user's to fix: bad config, a bad input file, a missing extra, a
+simulator that refuses the scenario. The CLI prints it as one line and exits with code 2.
+Anything else that escapes is a bug in localmotion and keeps its traceback.
+"""
+
+from __future__ import annotations
+
+
+class LocalmotionError(Exception):
+    """Base of every error the user can fix; the message is one line saying what and where."""
+
+
+class ConfigError(LocalmotionError, ValueError):
+    """A configuration value, option or file content that does not validate."""
+
+
+class InputFileError(ConfigError):
+    """A file that cannot be read or parsed; the message names the file."""
+
+    def __init__(self, file: object, problem: str) -> None:
+        self.file = file
+        super().__init__(f"{file}: {problem}")
+
+
+class UnknownNameError(ConfigError):
+    """A name (controller, backend, scenario, shape…) that nothing registered."""
+
+
+class PluginError(LocalmotionError, ValueError):
+    """A plugin registered something invalid."""
+
+
+def install_line(extra: str) -> str:
+    """The command that installs one of localmotion's extras."""
+    return f"python3 -m pip install 'localmotion[{extra}]'"
+
+
+class MissingExtraError(LocalmotionError, ImportError):
+    """An optional dependency is not installed; the message carries its install line."""
+
+    def __init__(self, feature: str, extra: str, missing: str | None = None) -> None:
+        self.feature = feature
+        self.extra = extra
+        detail = f" ({missing} is missing)" if missing else ""
+        super().__init__(f"{feature} needs the '{extra}' extra{detail}: {install_line(extra)}")
+
+
+class SimulatorError(LocalmotionError, RuntimeError):
+    """A simulator failed to start or rejected the scenario."""
+
+
+class UsageError(LocalmotionError, ValueError):
+    """A command-line option or API argument that cannot be used as given."""
