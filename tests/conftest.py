@@ -1,10 +1,25 @@
-"""Shared test fixtures."""
+"""Shared test fixtures and the hypothesis profiles.
+
+Hypothesis runs the derandomised `ci` profile unless `HYPOTHESIS_PROFILE` names another:
+`HYPOTHESIS_PROFILE=nightly` draws fresh random examples, ten times as many (see
+docs/about-docs.md, "Tests").
+"""
 
 from __future__ import annotations
 
+import os
+
 import pytest
+from hypothesis import settings
 
 from localmotion.plugins import controllers
+
+# Every run draws the same examples (derandomize) and nothing is read from or saved to a
+# `.hypothesis/` database, so a failure found once on some machine cannot replay in CI only.
+settings.register_profile("ci", derandomize=True, database=None, deadline=None, max_examples=100)
+# Random examples, ten times as many; a failure is saved to the local database and replayed.
+settings.register_profile("nightly", deadline=None, max_examples=1000)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 def controller_names() -> list[str]:

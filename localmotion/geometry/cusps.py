@@ -68,13 +68,16 @@ def split_at_cusps(
     """The path's sections between cusps, alternately forwards and in reverse.
 
     A path without cusps is one forward section holding the path itself (the same object).
+    Each section's arclengths are the whole path's measured from the section's start, so a
+    section's `length_m` is exactly the difference of the whole path's arclengths at its ends:
+    the lengths `cusp_vertices` compared with `min_section_m` are the sections' lengths.
     """
     cusps = cusp_vertices(path, min_turn_rad, min_section_m)
     if not cusps:
         return [PathSection(path, 0.0, False)]
     bounds = [0, *cusps, len(path) - 1]
     return [
-        PathSection(Path(path.points[a : b + 1]), float(path.s_m[a]), k % 2 == 1)
+        PathSection(path.sub_path(a, b), float(path.s_m[a]), k % 2 == 1)
         for k, (a, b) in enumerate(itertools.pairwise(bounds))
     ]
 

@@ -54,11 +54,16 @@ class Path:
 
     def __init__(self, waypoints_m: ArrayLike) -> None:
         points = _validated_points(waypoints_m)
-        self.points: np.ndarray = points
-        self.points.setflags(write=False)
         deltas = np.diff(points, axis=0)
         seg_len = np.hypot(deltas[:, 0], deltas[:, 1])
-        self.s_m: np.ndarray = np.concatenate([[0.0], np.cumsum(seg_len)])
+        self._build(points, deltas, seg_len, np.concatenate([[0.0], np.cumsum(seg_len)]))
+
+    def _build(
+        self, points: np.ndarray, deltas: np.ndarray, seg_len: np.ndarray, s_m: np.ndarray
+    ) -> None:
+        self.points: np.ndarray = points
+        self.points.setflags(write=False)
+        self.s_m: np.ndarray = s_m
         self.s_m.setflags(write=False)
         self.length_m: float = float(self.s_m[-1])
         self.end_xy: tuple[float, float] = (float(points[-1, 0]), float(points[-1, 1]))
@@ -206,6 +211,30 @@ class Path:
         return None if i is None else self._circle_hit(i, cx_m, cy_m, r_sq)
 
     # --- derived paths ----------------------------------------------------------------------
+
+    def sub_path(self, first_vertex: int, last_vertex: int) -> Path:
+        """The polyline from vertex `first_vertex` to vertex `last_vertex` (inclusive).
+
+        Its arclengths are this path's, measured from its first vertex: `s_m` is exactly
+        `self.s_m[first:last + 1] - self.s_m[first]`, so its `length_m` agrees to the last ulp
+        with differences of this path's arclengths.
+        """
+        if not 0 <= first_vertex < last_vertex < len(self):
+            raise PathError(
+                f"sub_path: vertices ({first_vertex}, {last_vertex}) are not two increasing "
+                f"indices in [0, {len(self) - 1}]"
+            )
+        vertices = slice(first_vertex, last_vertex + 1)
+        points = self.points[vertices]
+        deltas = np.diff(points, axis=0)
+        sub = object.__new__(Path)
+        sub._build(
+            points,
+            deltas,
+            np.hypot(deltas[:, 0], deltas[:, 1]),
+            self.s_m[vertices] - self.s_m[first_vertex],
+        )
+        return sub
 
     def resampled(self, num_points: int) -> Path:
         """The same polyline sampled at `num_points` points evenly spaced in arclength."""

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from localmotion.backends.kinematic.shapes import (
@@ -107,7 +107,6 @@ zigzags = st.lists(
 )
 
 
-@settings(max_examples=100, deadline=None)
 @given(path=zigzags, min_section_m=st.sampled_from([0.0, 0.1, 1.0]))
 def test_sections_partition_the_path_and_alternate_direction(path, min_section_m) -> None:
     sections = split_at_cusps(path, min_section_m=min_section_m)
@@ -118,6 +117,11 @@ def test_sections_partition_the_path_and_alternate_direction(path, min_section_m
     assert starts == pytest.approx(
         [0.0, *np.cumsum([s.path.length_m for s in sections[:-1]])], abs=1e-9
     )
+    # Each section's length is the whole path's arclength between its ends, to the last ulp.
+    bounds = [0, *cusp_vertices(path, min_section_m=min_section_m), len(path) - 1]
+    for section, (a, b) in zip(sections, itertools.pairwise(bounds), strict=True):
+        assert section.s_start_m == path.s_m[a]
+        assert section.path.length_m == path.s_m[b] - path.s_m[a]
     for section in sections:
         if min_section_m == 0.0:  # every sharp turn splits: none is left inside a section
             assert cusp_vertices(section.path, min_section_m=0.0) == []

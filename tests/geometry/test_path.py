@@ -127,3 +127,15 @@ def test_resampled_keeps_shape_and_length() -> None:
     assert dense.length_m == pytest.approx(path.length_m, rel=1e-5)  # chords of chords
     with pytest.raises(PathError, match="num_points"):
         path.resampled(1)
+
+
+def test_sub_path_measures_arclength_as_the_whole_path_does() -> None:
+    path = Path([(0.0, 0.0), (0.1, 0.0), (0.1, 0.2), (0.3, 0.2), (1.0, 1.0)])
+    sub = path.sub_path(1, 3)
+    assert sub.points.tolist() == path.points[1:4].tolist()
+    assert sub.s_m.tolist() == (path.s_m[1:4] - path.s_m[1]).tolist()
+    assert sub.length_m == path.s_m[3] - path.s_m[1]
+    assert sub.point_at(0.1) == pytest.approx((0.1, 0.1))
+    for first, last in [(2, 2), (3, 1), (-1, 2), (0, 5)]:
+        with pytest.raises(PathError, match="sub_path"):
+            path.sub_path(first, last)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 
 from localmotion.backends.kinematic import KinematicBackend
@@ -27,7 +27,6 @@ smooth_paths = st.builds(
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
 
 
-@settings(max_examples=60, deadline=None)
 @given(
     path=smooth_paths,
     offsets=st.lists(st.floats(-1.5, 1.5), min_size=5, max_size=60),
@@ -59,7 +58,6 @@ def _segment_feet(path: Path, x: float, y: float) -> list[tuple[float, float]]:
     return [tuple(p) for p in feet]
 
 
-@settings(max_examples=60, deadline=None)
 @given(path=smooth_paths, s=st.floats(0.0, 25.0), lookahead=st.floats(0.05, 10.0))
 def test_lookahead_point_is_lookahead_of_arclength_ahead(path, s, lookahead):
     s = min(s, path.length_m)
@@ -97,7 +95,6 @@ def test_curvature_sign_follows_the_lateral_coordinate(x, y, yaw, px, py):
         assert kappa == 0.0
 
 
-@settings(max_examples=40, deadline=None)
 @given(
     name=st.sampled_from(controllers().names()),
     waypoints=st.lists(st.tuples(finite, finite), min_size=2, max_size=30),
