@@ -89,6 +89,15 @@ LOG_COLUMN_NOTES: dict[str, str] = {
     "lookahead_y_m": "Point the controller aimed at, world y.",
     "lookahead_m": "Lookahead distance the controller used (NaN if none).",
     "compute_us": "Wall-clock time of the controller's `compute` call.",
+    "leader_gap_m": "Free gap from the ego's front to the leader on the path (NaN: none known).",
+    "leader_speed_mps": "The leader's speed along the path (NaN: none known).",
+    "stop_distance_m": "Ego front to the nearest stop point the backend reported (NaN: none).",
+    "stop_reason": "Why it stops there: 0 red light, 1 amber light, 2 yield, 3 crossing "
+    "traffic, 4 obstacle, 5 end of path (NaN: none).",
+    "speed_limit_mps": "Speed the limits ahead allow here, braked for comfortably (NaN: none).",
+    "speed_bound_mps": "The traffic law's bound on the commanded speed; the speed applied is "
+    "the smaller of this and `cmd_speed_mps` (NaN: nothing known, or the controller handles "
+    "traffic itself).",
 }
 
 

@@ -1,5 +1,26 @@
 """Interfaces layer: what plugins and configs need to know of backends (below the plugin layer)."""
 
 from localmotion.interfaces.backend import Backend, Observation, ScenarioConfig, Status
+from localmotion.interfaces.traffic import (
+    NO_SURROUNDINGS,
+    Leader,
+    SpeedLimit,
+    StopPoint,
+    StopReason,
+    Surroundings,
+    TrafficController,
+)
 
-__all__ = ["Backend", "Observation", "ScenarioConfig", "Status"]
+__all__ = [
+    "NO_SURROUNDINGS",
+    "Backend",
+    "Leader",
+    "Observation",
+    "ScenarioConfig",
+    "SpeedLimit",
+    "Status",
+    "StopPoint",
+    "StopReason",
+    "Surroundings",
+    "TrafficController",
+]

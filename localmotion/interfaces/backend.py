@@ -10,8 +10,10 @@ from typing import ClassVar, Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from localmotion.control.traffic import DriverConfig
 from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.geometry import Path
+from localmotion.interfaces.traffic import NO_SURROUNDINGS, Surroundings
 
 
 class Status(StrEnum):
@@ -34,6 +36,11 @@ class ScenarioConfig(BaseModel):
     time_limit_s: float = Field(
         120.0, gt=0, description="Simulated time after which the episode ends [s]."
     )
+    driver: DriverConfig = Field(
+        default_factory=DriverConfig,
+        description="The longitudinal law in traffic (IDM+) that bounds every controller's "
+        "speed by the surroundings the backend reports.",
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -45,6 +52,7 @@ class Observation:
     events: frozenset[str] = frozenset()  # things that happened this step, e.g. "collision"
     status: Status | None = None  # set when the episode must end
     extras: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    surroundings: Surroundings = NO_SURROUNDINGS  # leader, stop points, limits (traffic.py)
 
 
 @runtime_checkable

@@ -12,6 +12,7 @@ from localmotion.control import Command, Controller
 from localmotion.geometry import Path, SectionTracker, wrap_angle
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
 from localmotion.run.metrics import episode_metrics
+from localmotion.run.traffic import TRAFFIC_COLUMNS, TrafficGuard
 
 # Per-tick log columns, in order. The row of tick k holds the state the controller saw at
 # t_k and the command it returned; the runner's own progress gives cross-track and heading
@@ -35,6 +36,7 @@ LOG_COLUMNS: tuple[str, ...] = (
     "lookahead_y_m",
     "lookahead_m",
     "compute_us",
+    *TRAFFIC_COLUMNS,
 )
 
 
@@ -104,12 +106,14 @@ def _loop(
 ) -> Status:
     clock = time.perf_counter_ns
     time_limit_s = scenario.time_limit_s
+    guard = TrafficGuard(controller, scenario, backend.vehicle, backend.dt_s)
     while True:
         _record_events(obs, log)
         start_ns = clock()
-        command = controller.compute(obs.state)
+        command = guard.compute(obs)
         compute_us = (clock() - start_ns) * 1e-3
-        _record(obs, command, tracker, compute_us, log)
+        applied, traffic_row = guard.bound(obs, command)
+        _record(obs, command, tracker, compute_us, log, traffic_row)
         if obs.status is not None:
             return obs.status
         if command.goal_reached:
@@ -118,7 +122,7 @@ def _loop(
             raise FloatingPointError(f"controller returned a non-finite command {command}")
         if obs.state.time_s >= time_limit_s - 1e-9:
             return Status.TIME_LIMIT
-        obs = backend.step(command)
+        obs = backend.step(applied)
 
 
 def _record_events(obs: Observation, log: EpisodeLog) -> None:
@@ -132,6 +136,7 @@ def _record(
     tracker: SectionTracker,
     compute_us: float,
     log: EpisodeLog,
+    traffic_row: tuple[float, ...],
 ) -> None:
     state = obs.state
     pose = state.pose
@@ -158,6 +163,7 @@ def _record(
             diag.lookahead_y_m,
             diag.lookahead_m,
             compute_us,
+            *traffic_row,
         )
     )
     tick = len(log.rows) - 1

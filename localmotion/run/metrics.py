@@ -9,6 +9,7 @@ import numpy as np
 
 from localmotion.geometry import Path
 from localmotion.interfaces import Status
+from localmotion.run.traffic import traffic_metrics
 
 if TYPE_CHECKING:
     from localmotion.run.episode import EpisodeLog
@@ -74,6 +75,7 @@ def episode_metrics(log: EpisodeLog, path: Path, status: Status) -> Metrics:
         "mean_compute_us": float(np.mean(compute)) if len(compute) else math.nan,
         "p95_compute_us": float(np.percentile(compute, 95)) if len(compute) else math.nan,
     }
+    metrics.update(traffic_metrics(cols))
     for name in log.extras:
         if name.endswith("_m"):
             metrics[f"rms_{name}"] = _rms(cols[name])

@@ -21,10 +21,9 @@ import pytest
 from pydantic import ValidationError
 
 from localmotion.backends.sumo import SumoScenario
-from localmotion.backends.sumo.driver import Obstacle, idm_accel, must_stop_for_light
 from localmotion.backends.sumo.errors import SumoInputError
 from localmotion.backends.sumo.network import build_reference, load_net
-from localmotion.backends.sumo.scenario import DriverConfig
+from localmotion.control.traffic import allowed_speed
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "sumo_scenarios"
@@ -121,18 +120,23 @@ def test_ring_and_rural_follow_a_slower_leader(bundled: dict) -> None:
         assert np.any(np.isfinite(gap) & (gap < 40.0))  # it did catch up with someone
 
 
+RED_LIGHT = 0  # the log's stop_reason code of a red light
+
+
 def test_grid_stops_for_a_red_light(bundled: dict) -> None:
-    _, log = bundled["grid/grid", "pure_pursuit"]
-    tls, gap = log["tls_distance_m"], log["leader_gap_m"]
+    info, log = bundled["grid/grid", "pure_pursuit"]
+    tls, gap = log["stop_distance_m"], log["leader_gap_m"]
     light_first = np.isnan(gap) | (gap > tls)
-    at_red = (log["speed_mps"] < 0.05) & (log["tls_stop"] == 1) & (tls < 3.0) & light_first
+    red = log["stop_reason"] == RED_LIGHT
+    at_red = (log["speed_mps"] < 0.05) & red & (tls < 3.0) & light_first
     assert at_red.sum() * 0.1 > 3.0  # waited more than 3 s at the stop line
     assert np.all(tls[at_red] > 0.0)  # before the line, not in the junction
+    assert info["metrics"]["red_light_stops"] >= 1
 
 
 def test_grid_stops_behind_a_stopped_leader(bundled: dict) -> None:
     _, log = bundled["grid/grid", "pure_pursuit"]
-    tls, gap = log["tls_distance_m"], log["leader_gap_m"]
+    tls, gap = log["stop_distance_m"], log["leader_gap_m"]
     leader_first = np.isfinite(gap) & (np.isnan(tls) | (gap < tls))
     queued = (log["speed_mps"] < 0.05) & (log["leader_speed_mps"] < 0.05) & leader_first
     assert queued.sum() * 0.1 > 3.0
@@ -434,9 +438,10 @@ def test_teleport_is_reported_and_ends_the_episode(tmp_path: Path) -> None:
 
 
 def test_collision_is_reported_and_ends_the_episode(tmp_path: Path) -> None:
-    # A car parked on the ego's lane and a backend whose driver ignores leaders.
+    # A car parked on the ego's lane and a controller that claims to handle traffic but
+    # ignores it, so the traffic law does not bound its speed.
     script = EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring")) + """
-class Reckless(SumoBackend):
+class Parked(SumoBackend):
     def reset(self, scenario, seed):
         obs = super().reset(scenario, seed)
         sim = self.simulation
@@ -444,14 +449,23 @@ class Reckless(SumoBackend):
         sim.simulationStep()
         sim.vehicle.setSpeed("parked", 0.0)
         return obs
-    def _safe_speed(self, state, command, s_m, extras):
-        return command.speed_mps
-result = run_episode(Reckless(), scenario, controller)
-print(result.status.value, result.metrics["collisions"])
+class Reckless(type(controller)):
+    handles_traffic = True
+    def compute(self, state, surroundings):
+        return super().compute(state)
+reckless = Reckless(controller.config)
+result = run_episode(Parked(), scenario, reckless)
+careful = run_episode(Parked(), scenario, controller)
+print(result.status.value, result.metrics["collisions"], careful.status.value,
+      careful.metrics["collisions"], round(careful.metrics["min_gap_m"], 2))
 """
     done = python(script, tmp_path)
     assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["collision", "1"]
+    status, collisions, careful_status, careful_collisions, gap_m = done.stdout.split()
+    assert (status, collisions) == ("collision", "1")
+    # The same controller bounded by the traffic law waits behind the parked car.
+    assert (careful_status, careful_collisions) == ("time_limit", "0")
+    assert float(gap_m) > 2.0
 
 
 # --- in-process parts (no simulation) ---------------------------------------------------------
@@ -481,23 +495,14 @@ def test_speed_limits_ahead_brake_comfortably_for_the_hairpin() -> None:
     net = load_net(SCENARIOS / "rural" / "rural.net.xml")
     ref = build_reference(net, ["approach", "sbend1", "straight", "hairpin"], "best", 4.0)
     hairpin_s = ref.limit_s_m[ref.lanes.index("hairpin_0")]
-    assert ref.speed_limit_ahead(hairpin_s + 1.0, 200.0, 2.5) == pytest.approx(6.94)
-    at_40m = ref.speed_limit_ahead(hairpin_s - 40.0, 200.0, 2.5)
-    assert at_40m < 16.67
-    assert ref.speed_limit_ahead(0.0, 200.0, 2.5) == pytest.approx(16.67)
 
+    def allowed(s_m: float) -> float:
+        limits = ref.limits_ahead(s_m, 200.0)
+        return allowed_speed(((x.distance_m, x.speed_mps) for x in limits), 2.5)
 
-def test_idm_follows_stops_and_respects_lights() -> None:
-    driver = DriverConfig()
-    assert idm_accel(driver, 2.6, 0.0, 14.0, None) == pytest.approx(2.6)
-    assert idm_accel(driver, 2.6, 14.0, 14.0, None) == pytest.approx(0.0)
-    assert idm_accel(driver, 2.6, 10.0, 14.0, Obstacle(10.0, 0.0)) < -2.6  # must brake hard
-    assert idm_accel(driver, 2.6, 0.0, 14.0, Obstacle(driver.min_gap_m, 0.0)) == pytest.approx(0)
-    assert must_stop_for_light("r", 50.0, 13.0, driver, 7.5)
-    assert not must_stop_for_light("r", 2.0, 13.0, driver, 7.5)  # too late: clear the junction
-    assert must_stop_for_light("y", 60.0, 13.0, driver, 7.5)
-    assert not must_stop_for_light("y", 20.0, 13.0, driver, 7.5)
-    assert not must_stop_for_light("G", 5.0, 13.0, driver, 7.5)
+    assert allowed(hairpin_s + 1.0) == pytest.approx(6.94)
+    assert allowed(hairpin_s - 40.0) < 16.67
+    assert allowed(0.0) == pytest.approx(16.67)
 
 
 def test_scenario_paths_resolve_against_the_scenario_folder(tmp_path: Path) -> None:

@@ -6,13 +6,18 @@ Importing this package does not import SUMO; starting an episode does.
 from localmotion.backends.sumo.backend import SumoBackend, SumoStartError
 from localmotion.backends.sumo.errors import SumoInputError, SumoNotInstalledError
 from localmotion.backends.sumo.network import Reference, build_reference, load_net
-from localmotion.backends.sumo.scenario import DriverConfig, EgoConfig, SumoOptions, SumoScenario
+from localmotion.backends.sumo.scenario import (
+    EgoConfig,
+    SumoDriverConfig,
+    SumoOptions,
+    SumoScenario,
+)
 
 __all__ = [
-    "DriverConfig",
     "EgoConfig",
     "Reference",
     "SumoBackend",
+    "SumoDriverConfig",
     "SumoInputError",
     "SumoNotInstalledError",
     "SumoOptions",

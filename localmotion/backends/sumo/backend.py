@@ -29,14 +29,22 @@ from pathlib import Path as FilePath
 from types import MappingProxyType, ModuleType
 from typing import Any, ClassVar
 
-from localmotion.backends.sumo.driver import Obstacle, idm_accel, must_stop_for_light
 from localmotion.backends.sumo.errors import SumoInputError, import_sumo
 from localmotion.backends.sumo.inputs import Inputs, check_ego_in_routes, resolve_inputs
 from localmotion.backends.sumo.network import Reference, build_reference, load_net
 from localmotion.backends.sumo.scenario import EgoConfig, SumoOptions, SumoScenario
 from localmotion.control import BicycleConfig, Command, VehicleSpec, VehicleState
 from localmotion.geometry import Pose2D, ProgressTracker, wrap_angle
-from localmotion.interfaces import Observation, ScenarioConfig, Status
+from localmotion.interfaces import (
+    NO_SURROUNDINGS,
+    Leader,
+    Observation,
+    ScenarioConfig,
+    Status,
+    StopPoint,
+    StopReason,
+    Surroundings,
+)
 
 END_MARGIN_M = 0.5  # the reference path ends this far before the front bumper leaves the route
 TRACI_RETRIES = 10  # seconds traci waits for SUMO to accept its connection
@@ -153,14 +161,14 @@ class SumoBackend:
         extras: dict[str, float] = {}
         old_speed_mps = state.speed_mps
         if sc.ego_driver == "controller":
+            moved = self._model.step(state, command, self.dt_s)
+            fx, fy = moved.pose.to_world(sc.ego.bumper_ahead_m, 0.0)
+            angle_deg = (90.0 - math.degrees(moved.pose.yaw_rad)) % 360.0
             try:
-                target = self._safe_speed(state, command, progress.s_m, extras)
+                sim.vehicle.moveToXY(ego, "", -1, fx, fy, angle_deg, keepRoute=2)
             except self._error:  # removed by someone else since the last step
                 return self._without_ego({"removed"}, state)
-            state = self._model.step(state, Command(target, command.curvature_1pm), self.dt_s)
-            fx, fy = state.pose.to_world(sc.ego.bumper_ahead_m, 0.0)
-            angle_deg = (90.0 - math.degrees(state.pose.yaw_rad)) % 360.0
-            sim.vehicle.moveToXY(ego, "", -1, fx, fy, angle_deg, keepRoute=2)
+            state = moved
         sim.simulationStep()
         events: set[str] = set()
         status: Status | None = None
@@ -401,54 +409,39 @@ class SumoBackend:
     def _observation(
         self, events: set[str], status: Status | None, extras: dict[str, float]
     ) -> Observation:
-        assert self._state is not None
+        assert self._state is not None and self._tracker is not None
+        around = NO_SURROUNDINGS
+        if status is None:
+            around = self._surroundings(self._tracker.last.s_m, self._state.speed_mps)
         return Observation(
             self._state,
             self.reference.path,
             frozenset(events),
             status,
             MappingProxyType(extras),
+            around,
         )
 
-    def _safe_speed(
-        self, state: VehicleState, command: Command, s_m: float, extras: dict[str, float]
-    ) -> float:
-        """The controller's speed, lowered for the leader, red lights and the lanes' limits."""
+    def _surroundings(self, s_m: float, speed_mps: float) -> Surroundings:
+        """SUMO's leader, the next light when it is red or amber, the lanes' limits ahead."""
         sim, sc = self.simulation, self._sc
         ego, driver = sc.ego_vehicle_id, sc.driver
-        v = state.speed_mps
-        dt = self.dt_s
-        horizon_m = max(driver.leader_horizon_m, v * v / (2.0 * driver.comfort_decel_mps2))
-        limit = driver.speed_limit_factor * self.reference.speed_limit_ahead(
-            s_m + sc.ego.bumper_ahead_m, horizon_m, driver.comfort_decel_mps2
-        )
-        desired = min(command.speed_mps, limit)
-        a_max = sc.ego.max_accel_mps2
-        accel = idm_accel(driver, a_max, v, desired, None)
-        leader = sim.vehicle.getLeader(ego, driver.leader_horizon_m)
-        gap_m = speed_lead = math.nan
-        if leader and leader[0]:
-            gap_m = leader[1] + self._min_gap_m
-            speed_lead = sim.vehicle.getSpeed(leader[0])
-            accel = min(accel, idm_accel(driver, a_max, v, desired, Obstacle(gap_m, speed_lead)))
-        tls_m, stop = math.nan, 0.0
-        lights = sim.vehicle.getNextTLS(ego)
+        horizon_m = max(driver.leader_horizon_m, speed_mps**2 / (2.0 * driver.comfort_decel_mps2))
+        front_m = s_m + sc.ego.bumper_ahead_m
+        limits = self.reference.limits_ahead(front_m, horizon_m, driver.speed_limit_factor)
+        leader = None
+        found = sim.vehicle.getLeader(ego, driver.leader_horizon_m)
+        if found and found[0]:
+            leader = Leader(found[1] + self._min_gap_m, sim.vehicle.getSpeed(found[0]))
+        stops: tuple[StopPoint, ...] = ()
+        lights = sim.vehicle.getNextTLS(ego) if driver.obey_traffic_lights else ()
         if lights:
-            _, _, tls_m, light = lights[0]
-            if must_stop_for_light(light, tls_m, v, driver, sc.ego.max_decel_mps2):
-                stop = 1.0
-                # IDM keeps s0 to an obstacle; the stop line should be `margin` ahead.
-                room_m = tls_m - driver.stop_line_margin_m + driver.min_gap_m
-                line = Obstacle(max(room_m, 0.0), 0.0)
-                accel = min(accel, idm_accel(driver, a_max, v, desired, line))
-        extras.update(
-            leader_gap_m=gap_m,
-            leader_speed_mps=speed_lead,
-            tls_distance_m=tls_m,
-            tls_stop=stop,
-            allowed_speed_mps=limit,
-        )
-        return max(0.0, min(command.speed_mps, v + accel * dt))
+            _, _, distance_m, letter = lights[0]
+            if letter in "ru":
+                stops = (StopPoint(distance_m, StopReason.RED_LIGHT),)
+            elif letter in "yY":
+                stops = (StopPoint(distance_m, StopReason.AMBER_LIGHT),)
+        return Surroundings(leader, stops, limits)
 
 
 @contextlib.contextmanager

@@ -24,6 +24,7 @@ import numpy as np
 
 from localmotion.backends.sumo.errors import SumoInputError, did_you_mean, import_sumo, some
 from localmotion.geometry import Path
+from localmotion.interfaces import SpeedLimit
 
 MIN_POINT_SPACING_M = 0.1  # points closer than this where shapes join are dropped [m]
 LANE_CHANGE_SAMPLE_M = 2.0  # spacing of the blended centreline of a lane change [m]
@@ -41,18 +42,19 @@ class Reference:
     lanes: tuple[str, ...]  # lane IDs in driving order, junction lanes included
     first_lane_index: int  # lane index the ego departs on
 
-    def speed_limit_ahead(self, s_m: float, horizon_m: float, decel_mps2: float) -> float:
-        """Highest speed at `s_m` from which every limit within `horizon_m` ahead can be met
-        braking at `decel_mps2` [m/s]."""
+    def limits_ahead(
+        self, s_m: float, horizon_m: float, factor: float = 1.0
+    ) -> tuple[SpeedLimit, ...]:
+        """The speed limits (× `factor`) from `s_m` to `horizon_m` ahead, the one in force first."""
         starts = self.limit_s_m
         k = max(0, bisect_right(starts, s_m) - 1)
-        allowed = self.limit_mps[k]
+        limits = [SpeedLimit(0.0, factor * self.limit_mps[k])]
         for j in range(k + 1, len(starts)):
             ahead_m = starts[j] - s_m
             if ahead_m > horizon_m:
                 break
-            allowed = min(allowed, math.sqrt(self.limit_mps[j] ** 2 + 2.0 * decel_mps2 * ahead_m))
-        return allowed
+            limits.append(SpeedLimit(ahead_m, factor * self.limit_mps[j]))
+        return tuple(limits)
 
 
 def load_net(net_file: FilePath, field: str = "net_file") -> Any:

@@ -15,6 +15,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from localmotion.control import BicycleConfig
+from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import ScenarioConfig
 
 # Options the backend sets itself; passing them in `extra_args` would silently break it.
@@ -95,20 +96,11 @@ class EgoConfig(_Model):
         return self.wheelbase_m + self.front_overhang_m
 
 
-class DriverConfig(_Model):
-    """The ego's longitudinal law in traffic (IDM on SUMO's leader gap, red lights, limits)."""
+class SumoDriverConfig(DriverConfig):
+    """The longitudinal law (IDM+) and what the SUMO backend reports to it."""
 
-    time_headway_s: float = Field(1.5, gt=0, description="IDM desired time gap T [s].")
-    min_gap_m: float = Field(2.5, ge=0, description="IDM standstill gap s0 [m].")
-    comfort_decel_mps2: float = Field(
-        2.5, gt=0, description="IDM comfortable braking b, also used ahead of lower limits [m/s²]."
-    )
-    accel_exponent: float = Field(4.0, gt=0, description="IDM free-road exponent δ.")
     leader_horizon_m: float = Field(
         150.0, gt=0, description="How far ahead SUMO is asked for a leader [m]."
-    )
-    stop_line_margin_m: float = Field(
-        1.0, ge=0, description="Distance kept before a red light's stop line [m]."
     )
     speed_limit_factor: float = Field(
         1.0, gt=0, description="Multiplier on the lanes' speed limits (1 obeys them exactly)."
@@ -206,8 +198,9 @@ class SumoScenario(ScenarioConfig):
         "baseline for comparison: commands are ignored, the ego keeps to its lanes).",
     )
     ego: EgoConfig = Field(default_factory=EgoConfig, description="The ego vehicle.")
-    driver: DriverConfig = Field(
-        default_factory=DriverConfig, description="Longitudinal behaviour in traffic."
+    driver: SumoDriverConfig = Field(
+        default_factory=SumoDriverConfig,
+        description="The longitudinal law in traffic (IDM+) and what SUMO reports to it.",
     )
     sumo: SumoOptions = Field(default_factory=SumoOptions, description="SUMO's options.")
     gui: bool = Field(

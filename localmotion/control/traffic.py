@@ -1,0 +1,115 @@
+"""The longitudinal law in traffic: IDM+ as pure functions, the same for every backend.
+
+IDM+ (Schakel et al. 2010) takes the tighter of the free-road and the interaction terms,
+a = a_max·min(1 − (v/v0)^δ, 1 − (s*/s)²) with s* = s0 + max(0, v·T + v·Δv / (2√(a_max·b))),
+so it reaches v0 instead of creeping towards it and follows at the gap s* in steady state.
+Here v0 is the allowed speed (the limits ahead, braked for at b), never the controller's own
+speed: the law gives a speed that *bounds* the controller's command, so a controller that
+ramps its speed up (regulated pure pursuit) is not slowed further by the law.
+
+Everything here works on plain numbers; `localmotion.interfaces.traffic` maps a backend's
+surroundings onto them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+from pydantic import BaseModel, ConfigDict, Field
+
+MIN_GAP_CLAMP_M = 1e-3  # gaps below this count as this (the law then brakes fully) [m]
+
+
+class DriverConfig(BaseModel):
+    """Parameters of the longitudinal law (IDM+) that bounds every controller's speed."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    time_headway_s: float = Field(1.5, gt=0, description="IDM desired time gap T [s].")
+    min_gap_m: float = Field(2.5, ge=0, description="IDM standstill gap s0 [m].")
+    comfort_decel_mps2: float = Field(
+        2.5, gt=0, description="IDM comfortable braking b, also used ahead of lower limits [m/s²]."
+    )
+    accel_exponent: float = Field(4.0, gt=0, description="IDM free-road exponent δ.")
+    stop_line_margin_m: float = Field(
+        1.0, ge=0, description="Distance kept before a stop line (light, yield line) [m]."
+    )
+
+
+def free_accel(
+    driver: DriverConfig, max_accel_mps2: float, speed_mps: float, v0_mps: float
+) -> float:
+    """IDM's free-road acceleration towards `v0_mps` [m/s²] (a_max when v0 is infinite)."""
+    if not math.isfinite(v0_mps):
+        return max_accel_mps2
+    v = max(speed_mps, 0.0)
+    return max_accel_mps2 * (1.0 - (v / max(v0_mps, 1e-3)) ** driver.accel_exponent)
+
+
+def follow_accel(
+    driver: DriverConfig,
+    max_accel_mps2: float,
+    speed_mps: float,
+    gap_m: float,
+    lead_speed_mps: float,
+) -> float:
+    """IDM's interaction term behind something `gap_m` ahead moving at `lead_speed_mps` [m/s²]."""
+    v = max(speed_mps, 0.0)
+    brake = 2.0 * math.sqrt(max_accel_mps2 * driver.comfort_decel_mps2)
+    desired_gap = driver.min_gap_m + max(
+        0.0, v * driver.time_headway_s + v * (v - lead_speed_mps) / brake
+    )
+    gap = max(gap_m, MIN_GAP_CLAMP_M)
+    return max_accel_mps2 * (1.0 - (desired_gap / gap) ** 2)
+
+
+def idm_accel(
+    driver: DriverConfig,
+    max_accel_mps2: float,
+    speed_mps: float,
+    v0_mps: float,
+    obstacles: Iterable[tuple[float, float]] = (),
+) -> float:
+    """IDM+ acceleration [m/s²] towards `v0_mps` behind every (gap [m], speed [m/s]) obstacle."""
+    accel = free_accel(driver, max_accel_mps2, speed_mps, v0_mps)
+    for gap_m, lead_mps in obstacles:
+        accel = min(accel, follow_accel(driver, max_accel_mps2, speed_mps, gap_m, lead_mps))
+    return accel
+
+
+def allowed_speed(limits: Iterable[tuple[float, float]], decel_mps2: float) -> float:
+    """Highest speed from which every (distance ahead [m], limit [m/s]) can be met braking at
+    `decel_mps2` [m/s]; inf without limits. A distance ≤ 0 is the limit here."""
+    allowed = math.inf
+    for distance_m, limit_mps in limits:
+        if distance_m <= 0.0:
+            allowed = min(allowed, limit_mps)
+        else:
+            allowed = min(allowed, math.sqrt(limit_mps * limit_mps + 2.0 * decel_mps2 * distance_m))
+    return allowed
+
+
+def braking_needed(distance_m: float, speed_mps: float) -> float:
+    """Constant deceleration that stops from `speed_mps` within `distance_m` [m/s²]."""
+    v = max(speed_mps, 0.0)
+    return v * v / (2.0 * max(distance_m, MIN_GAP_CLAMP_M))
+
+
+def line_gap(driver: DriverConfig, distance_m: float) -> float:
+    """The IDM gap that makes the vehicle stop `stop_line_margin_m` before a line `distance_m`
+    ahead (IDM itself keeps s0 to whatever it stops behind) [m]."""
+    return max(distance_m - driver.stop_line_margin_m + driver.min_gap_m, 0.0)
+
+
+def bounded_speed(
+    driver: DriverConfig,
+    max_accel_mps2: float,
+    speed_mps: float,
+    v0_mps: float,
+    obstacles: Iterable[tuple[float, float]],
+    dt_s: float,
+) -> float:
+    """The speed [m/s] the law allows after one period `dt_s`: v + a·dt, never below 0."""
+    accel = idm_accel(driver, max_accel_mps2, speed_mps, v0_mps, obstacles)
+    return max(0.0, max(speed_mps, 0.0) + accel * dt_s)

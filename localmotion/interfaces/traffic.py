@@ -1,0 +1,178 @@
+"""What a backend knows of the ego's surroundings, in one backend-neutral form.
+
+Every backend reports, with each `Observation`, a `Surroundings`: the nearest leader on the
+reference path, the points the ego must stop before (with why) and the speed limits ahead.
+Distances are free distances along the reference path from the ego's **front** (the backend
+knows the body), in metres; speeds are along the path, in m/s. An empty `Surroundings`
+(`NO_SURROUNDINGS`, the default) means nothing is known to be in the way.
+
+The episode loop turns the surroundings into a speed bound with one law (IDM+,
+`localmotion.control.traffic`), via `speed_bound` here, and caps every controller's commanded
+speed with it, so a controller is traffic-safe without writing any of it. A controller class
+can declare, as class attributes (read from the class, never from a list of names):
+
+- `reads_surroundings = True`: `compute(state, surroundings)` gets them as a second argument
+  (its speed is still bounded);
+- `handles_traffic = True`: it gets them too and its speed is **not** bounded — it answers
+  for traffic itself.
+
+A backend writer fills `Surroundings` from the simulator each step; stop points are only
+reported while they hold (a red light, a foe with right of way), and the law decides whether
+there is still room to stop for them (`must_stop`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import ClassVar, Protocol, runtime_checkable
+
+from localmotion.control.traffic import (
+    DriverConfig,
+    allowed_speed,
+    bounded_speed,
+    braking_needed,
+    line_gap,
+)
+from localmotion.control.types import Command, VehicleSpec, VehicleState
+
+
+class StopReason(StrEnum):
+    """Why the ego must stop before a point of its path."""
+
+    RED_LIGHT = "red_light"  # stop unless that is beyond the braking limit (then clear it)
+    AMBER_LIGHT = "amber_light"  # stop if that is possible at comfortable braking
+    YIELD = "yield"  # a foe with right of way: stop at the line unless it is too late
+    CROSSING = "crossing"  # traffic crossing the path ahead: always stop short of it
+    OBSTACLE = "obstacle"  # something standing on the path: always stop short of it
+    END_OF_PATH = "end_of_path"  # the path ends (a dead end): always stop at it
+
+    @property
+    def code(self) -> int:
+        """The reason's number in the episode log's `stop_reason` column (0 = red light…)."""
+        return _REASON_CODES[self]
+
+
+_REASON_CODES = {reason: k for k, reason in enumerate(StopReason)}
+# Stop points that are lines: the law stops `stop_line_margin_m` before them (else s0 before).
+LINES = frozenset(
+    {StopReason.RED_LIGHT, StopReason.AMBER_LIGHT, StopReason.YIELD, StopReason.END_OF_PATH}
+)
+
+
+@dataclass(frozen=True, slots=True)
+class Leader:
+    """The nearest vehicle ahead on the reference path."""
+
+    gap_m: float  # ego front to the leader's back, along the path [m]
+    speed_mps: float  # the leader's speed along the path [m/s]
+
+
+@dataclass(frozen=True, slots=True)
+class StopPoint:
+    """A point of the path the ego must not pass now."""
+
+    distance_m: float  # ego front to the point, along the path [m]
+    reason: StopReason
+
+
+@dataclass(frozen=True, slots=True)
+class SpeedLimit:
+    """A speed limit that starts `distance_m` ahead (≤ 0: in force here)."""
+
+    distance_m: float  # [m]
+    speed_mps: float  # [m/s]
+
+
+@dataclass(frozen=True, slots=True)
+class Surroundings:
+    """What is around the ego this tick, as far as the backend knows."""
+
+    leader: Leader | None = None
+    stops: tuple[StopPoint, ...] = ()  # any order
+    speed_limits: tuple[SpeedLimit, ...] = ()
+
+    @property
+    def empty(self) -> bool:
+        """Nothing in the way and no limits."""
+        return self.leader is None and not self.stops and not self.speed_limits
+
+    def nearest_stop(self) -> StopPoint | None:
+        """The stop point closest ahead, or None."""
+        return min(self.stops, key=_distance, default=None)
+
+
+NO_SURROUNDINGS = Surroundings()
+
+
+def _distance(stop: StopPoint) -> float:
+    return stop.distance_m
+
+
+def must_stop(
+    stop: StopPoint, speed_mps: float, driver: DriverConfig, vehicle: VehicleSpec
+) -> bool:
+    """Whether the ego stops for `stop` now: red lights and yield lines only while there is
+    room at the braking limit (else it clears them), amber only at comfortable braking."""
+    if stop.reason not in LINES or stop.reason is StopReason.END_OF_PATH:
+        return True
+    room_m = stop.distance_m - driver.stop_line_margin_m
+    needed = braking_needed(room_m, speed_mps)
+    if stop.reason is StopReason.AMBER_LIGHT:
+        return needed <= driver.comfort_decel_mps2
+    return needed <= vehicle.max_decel_mps2
+
+
+def allowed_speed_here(surroundings: Surroundings, driver: DriverConfig) -> float:
+    """The speed the limits ahead allow here, braking comfortably for lower ones [m/s]."""
+    return allowed_speed(
+        ((limit.distance_m, limit.speed_mps) for limit in surroundings.speed_limits),
+        driver.comfort_decel_mps2,
+    )
+
+
+def speed_bound(
+    surroundings: Surroundings,
+    state: VehicleState,
+    driver: DriverConfig,
+    vehicle: VehicleSpec,
+    dt_s: float,
+) -> float:
+    """The highest speed the law allows for the next period [m/s]; inf when nothing is known."""
+    if surroundings.empty:
+        return math.inf
+    v = state.speed_mps
+    obstacles: list[tuple[float, float]] = []
+    if surroundings.leader is not None:
+        obstacles.append((surroundings.leader.gap_m, surroundings.leader.speed_mps))
+    for stop in surroundings.stops:
+        if must_stop(stop, v, driver, vehicle):
+            gap = line_gap(driver, stop.distance_m) if stop.reason in LINES else stop.distance_m
+            obstacles.append((gap, 0.0))
+    v0 = allowed_speed_here(surroundings, driver)
+    return bounded_speed(driver, vehicle.max_accel_mps2, v, v0, obstacles, dt_s)
+
+
+@runtime_checkable
+class TrafficController(Protocol):
+    """A controller that reads the surroundings (see the module docstring)."""
+
+    reads_surroundings: ClassVar[bool]  # True: `compute` takes the surroundings
+    handles_traffic: ClassVar[bool]  # True: its speed is not bounded by the law
+
+    def compute(self, state: VehicleState, surroundings: Surroundings = NO_SURROUNDINGS) -> Command:
+        """The command for this tick, knowing the surroundings."""
+        ...
+
+
+def handles_traffic(controller_cls: type) -> bool:
+    """Whether a controller class answers for traffic itself (its speed is not bounded)."""
+    return bool(getattr(controller_cls, "handles_traffic", False))
+
+
+def reads_surroundings(controller_cls: type) -> bool:
+    """Whether a controller class's `compute` takes the surroundings as second argument."""
+    return handles_traffic(controller_cls) or bool(
+        getattr(controller_cls, "reads_surroundings", False)
+    )

@@ -1,0 +1,112 @@
+"""The traffic layer of the episode loop, and the traffic metrics of a logged episode.
+
+Each tick the loop asks a `TrafficGuard` for the controller's command (passing the
+surroundings to controllers that read them), caps its speed by the law's bound
+(`localmotion.interfaces.traffic.speed_bound`) unless the controller handles traffic itself,
+and logs the surroundings as the `TRAFFIC_COLUMNS`, from which `traffic_metrics` are computed.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from localmotion.control import Command, Controller, VehicleSpec
+from localmotion.interfaces import Observation, ScenarioConfig, StopReason
+from localmotion.interfaces.traffic import (
+    allowed_speed_here,
+    handles_traffic,
+    reads_surroundings,
+    speed_bound,
+)
+
+NAN = math.nan
+# Per-tick log columns of the surroundings (NaN where nothing is known), after LOG_COLUMNS'
+# state and command columns. The speed actually commanded is min(cmd_speed_mps, speed_bound_mps).
+TRAFFIC_COLUMNS: tuple[str, ...] = (
+    "leader_gap_m",
+    "leader_speed_mps",
+    "stop_distance_m",
+    "stop_reason",
+    "speed_limit_mps",
+    "speed_bound_mps",
+)
+NO_TRAFFIC_ROW = (NAN,) * len(TRAFFIC_COLUMNS)
+HARD_BRAKE_MPS2 = 4.0  # deceleration counted as hard braking (≈ 0.4 g) [m/s²]
+STANDSTILL_MPS = 0.1  # below this the ego is stopped [m/s]
+CLOSING_MPS = 0.1  # time-to-collision only while closing in faster than this [m/s]
+
+
+class TrafficGuard:
+    """Computes a controller's command in traffic and bounds its speed by the law."""
+
+    def __init__(
+        self, controller: Controller, scenario: ScenarioConfig, vehicle: VehicleSpec, dt_s: float
+    ) -> None:
+        cls = type(controller)
+        self._controller = controller
+        self._reads = reads_surroundings(cls)
+        self._bounds = not handles_traffic(cls)
+        self._driver = scenario.driver
+        self._vehicle = vehicle
+        self._dt_s = dt_s
+
+    def compute(self, obs: Observation) -> Command:
+        """The controller's own command for this tick."""
+        if self._reads:
+            return self._controller.compute(obs.state, obs.surroundings)  # type: ignore[call-arg]
+        return self._controller.compute(obs.state)
+
+    def bound(self, obs: Observation, command: Command) -> tuple[Command, tuple[float, ...]]:
+        """(the command to apply, the tick's `TRAFFIC_COLUMNS` values)."""
+        around = obs.surroundings
+        if around.empty:
+            return command, NO_TRAFFIC_ROW
+        limit = NAN
+        if self._bounds:
+            limit = speed_bound(around, obs.state, self._driver, self._vehicle, self._dt_s)
+            if command.speed_mps > limit:
+                command = Command(
+                    limit, command.curvature_1pm, command.goal_reached, command.diagnostics
+                )
+        leader, stop = around.leader, around.nearest_stop()
+        row = (
+            NAN if leader is None else leader.gap_m,
+            NAN if leader is None else leader.speed_mps,
+            NAN if stop is None else stop.distance_m,
+            NAN if stop is None else float(stop.reason.code),
+            allowed_speed_here(around, self._driver) if around.speed_limits else NAN,
+            limit,
+        )
+        return command, row
+
+
+def _onsets(flags: np.ndarray) -> int:
+    """How many times `flags` turns true."""
+    if not len(flags):
+        return 0
+    return int(flags[0]) + int(np.count_nonzero(flags[1:] & ~flags[:-1]))
+
+
+def _nanmin(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.min(finite)) if finite.size else NAN
+
+
+def traffic_metrics(cols: dict[str, np.ndarray]) -> dict[str, float | int]:
+    """Minimum gap and time-to-collision to the leader, hard brakes, stops at red lights."""
+    speed, t = cols["speed_mps"], cols["time_s"]
+    gap, lead = cols["leader_gap_m"], cols["leader_speed_mps"]
+    closing = speed - lead
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ttc = np.where(closing > CLOSING_MPS, gap / closing, NAN)
+    decel = -np.diff(speed) / np.maximum(np.diff(t), 1e-12) if len(t) > 1 else np.empty(0)
+    stopped = speed < STANDSTILL_MPS
+    at_red = stopped & (cols["stop_reason"] == StopReason.RED_LIGHT.code)
+    return {
+        "min_gap_m": _nanmin(gap),
+        "min_ttc_s": _nanmin(ttc),
+        "hard_brakes": _onsets(decel > HARD_BRAKE_MPS2),
+        "red_light_stops": _onsets(at_red),
+    }
