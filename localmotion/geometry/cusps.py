@@ -140,6 +140,8 @@ class SectionTracker:
         """Projection of (x, y) on the whole path, continuing from the previous one.
 
         With `speed_mps` (signed, negative reversing), switches sections on its own.
+        `lateral_m` and `beyond_m` are measured on the current section: past a cusp, against
+        the line of the section's end segment.
         """
         local = self._tracker.update(x_m, y_m)
         if speed_mps is not None and not self.is_last:
@@ -158,6 +160,7 @@ class SectionTracker:
             self._first_vertex[self.index] + local.segment,
             local.distance_m,
             local.lateral_m,
+            local.beyond_m,
         )
 
     def travel_heading(self) -> float:

@@ -25,14 +25,21 @@ class PathError(ValueError):
 
 
 class Projection(NamedTuple):
-    """The closest point of a path to a query point (a named tuple: cheap to make per tick)."""
+    """The closest point of a path to a query point (a named tuple: cheap to make per tick).
+
+    Before the path's start or past its end, the closest point is that end (`s_m` stays in
+    [0, length]); `lateral_m` is then the signed offset from the line through the end segment,
+    so it varies smoothly as a point crosses that line, and `beyond_m` is how far the point
+    lies along that line before the start (negative) or past the end (positive).
+    """
 
     x_m: float
     y_m: float
-    s_m: float  # arclength of the closest point [m]
+    s_m: float  # arclength of the closest point, in [0, length] [m]
     segment: int  # index of the segment holding it
     distance_m: float  # unsigned distance from the query point [m]
     lateral_m: float  # signed cross-track offset of the query point, + left of the path [m]
+    beyond_m: float = 0.0  # along the end segment's line: < 0 before the start, > 0 past the end
 
 
 @dataclass(frozen=True, slots=True)
@@ -363,11 +370,20 @@ class Path:
         return i, along_m
 
     def _projection(self, i: int, along_m: float, x_m: float, y_m: float) -> Projection:
-        ax, ay, ux, uy, _, s0 = self._seg[i]
+        ax, ay, ux, uy, length, s0 = self._seg[i]
         qx = ax + along_m * ux
         qy = ay + along_m * uy
         dx, dy = x_m - qx, y_m - qy
         distance = math.hypot(dx, dy)
+        if i == 0 or i == self.num_segments - 1:
+            # Before the start or past the end: measure against the end segment's line.
+            t = (x_m - ax) * ux + (y_m - ay) * uy
+            beyond = t if i == 0 and t < 0.0 else 0.0
+            if i == self.num_segments - 1 and t > length:
+                beyond = t - length
+            if beyond != 0.0:
+                lateral = ux * (y_m - ay) - uy * (x_m - ax)
+                return Projection(qx, qy, s0 + along_m, i, distance, lateral, beyond)
         return Projection(
             qx, qy, s0 + along_m, i, distance, math.copysign(distance, ux * dy - uy * dx)
         )

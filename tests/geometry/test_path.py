@@ -139,3 +139,34 @@ def test_sub_path_measures_arclength_as_the_whole_path_does() -> None:
     for first, last in [(2, 2), (3, 1), (-1, 2), (0, 5)]:
         with pytest.raises(PathError, match="sub_path"):
             path.sub_path(first, last)
+
+
+@pytest.mark.parametrize("tracked", [False, True], ids=["project", "tracker"])
+def test_lateral_offset_past_the_ends_is_against_the_extended_end_segment(tracked) -> None:
+    path = Path([(0.0, 0.0), (20.0, 0.0)])
+
+    def project(x: float, y: float):
+        if not tracked:
+            return path.project(x, y)
+        tracker = ProgressTracker(path)
+        tracker.update(10.0, 0.5)  # then a local search from the middle
+        return tracker.update(x, y)
+
+    for x, s, beyond in [(-3.0, 0.0, -3.0), (23.0, 20.0, 3.0)]:
+        lateral = [project(x, y).lateral_m for y in (0.0, 1e-12, -1e-12)]
+        assert lateral == [0.0, 1e-12, -1e-12]
+        far_left = project(x, 2.0)
+        assert (far_left.s_m, far_left.lateral_m, far_left.beyond_m) == (s, 2.0, beyond)
+        assert far_left.distance_m == pytest.approx(math.hypot(3.0, 2.0))
+    inside = project(7.0, -1.5)
+    assert (inside.lateral_m, inside.beyond_m) == (-1.5, 0.0)
+
+
+def test_lateral_offset_past_a_bent_end_follows_that_segment() -> None:
+    path = Path([(0.0, 0.0), (10.0, 0.0), (10.0, 10.0)])  # ends heading +y along x = 10
+    past = path.project(10.5, 13.0)
+    assert (past.segment, past.s_m) == (1, 20.0)
+    assert past.lateral_m == pytest.approx(-0.5)  # right of the +y direction
+    assert past.beyond_m == pytest.approx(3.0)
+    before = path.project(-4.0, 0.25)
+    assert (before.lateral_m, before.beyond_m) == (0.25, -4.0)
