@@ -81,10 +81,7 @@ LOG_COLUMN_NOTES: dict[str, str] = {
     "cmd_speed_mps": "Speed the controller commanded this tick.",
     "cmd_curvature_1pm": "Curvature the controller commanded this tick (+ turns left).",
     "progress_m": "Arclength of the closest path point, measured by the runner.",
-    "cross_track_m": (
-        "Signed distance to the path, + when the vehicle is left of it; before the start or "
-        "past the end, from the line through the end segment."
-    ),
+    "cross_track_m": "Signed distance to the path, + when the vehicle is left of it.",
     "heading_error_rad": "Vehicle yaw minus path heading at the closest point.",
     "closest_x_m": "Closest path point, world x.",
     "closest_y_m": "Closest path point, world y.",

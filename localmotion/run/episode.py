@@ -155,7 +155,7 @@ def _record(
             command.speed_mps,
             command.curvature_1pm,
             projection.s_m,
-            projection.lateral_m,
+            math.copysign(projection.distance_m, projection.lateral_m),  # distance, signed by side
             heading_error,
             projection.x_m,
             projection.y_m,
