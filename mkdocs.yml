@@ -51,6 +51,7 @@ nav:
       - SUMO: backends/sumo.md
       - highway-env: backends/highway.md
   - Benchmarks: benchmarks.md
+  - Tuning: tuning.md
   - "Tutorial: a controller plugin": tutorial.md
   - Reference:
       - Command line: reference/cli.md

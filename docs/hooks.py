@@ -50,6 +50,7 @@ EXTRA_PURPOSES: dict[str, str] = {
     "sumo": "the [SUMO backend](backends/sumo.md)",
     "highway": "the [highway-env backend](backends/highway.md)",
     "dask": "running [benchmarks](benchmarks.md#executors) on a Dask cluster",
+    "tune": "tuning a controller's parameters with [`localmotion tune`](tuning.md) (Optuna)",
     "docs": "building this site ([About these docs](about-docs.md))",
     "test": "the test suite and the linter",
 }

@@ -8,11 +8,13 @@ from rich.markup import escape
 
 from localmotion.cli import app as core_commands
 from localmotion.cli import bench as bench_commands
+from localmotion.cli import tune as tune_commands
 from localmotion.errors import LocalmotionError
 
 COMMAND_MODULES = (
     core_commands,
     bench_commands,
+    tune_commands,
 )
 
 
