@@ -13,6 +13,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from localmotion.cli.app import app, console, errors
+from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers
 from localmotion.sweep import (
     Comparison,
     ProcessExecutor,
@@ -24,7 +25,6 @@ from localmotion.sweep import (
     run_benchmark,
     write_report,
 )
-from localmotion.sweep.executors import EXECUTOR_NAMES
 from localmotion.sweep.summary import COLUMNS, Cell, Stat
 
 
@@ -70,19 +70,10 @@ def bench(
         FilePath | None,
         typer.Option("--out", "-o", help="Output folder (default: localmotion-out/bench-NAME)."),
     ] = None,
-    workers: Annotated[
-        int,
-        typer.Option(
-            "--workers", "-w", show_default=False, help="Local worker processes (default: CPUs)."
-        ),
-    ] = 0,
-    executor: Annotated[
-        str, typer.Option(help=f"Where episodes run: {', '.join(EXECUTOR_NAMES)}.")
-    ] = "process",
-    scheduler: Annotated[
-        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
-    ] = None,
-    plots: Annotated[bool, typer.Option(help="Draw the PNG figures.")] = True,
+    workers: Workers = 0,
+    executor: ExecutorName = "process",
+    scheduler: Scheduler = None,
+    plots: Plots = True,
 ) -> None:
     """Run every controller on every scenario and seed; resume what an earlier run left.
 

@@ -14,7 +14,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from localmotion.cli.app import app, console, errors
-from localmotion.sweep.executors import EXECUTOR_NAMES, make_executor
+from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers
+from localmotion.sweep.executors import make_executor
 from localmotion.sweep.tune import TuneProgress, TuneRun, default_values, import_optuna, run_tune
 from localmotion.sweep.tunereport import describe_space, improvement, write_tune_report
 from localmotion.sweep.tunespec import load_tune
@@ -57,19 +58,10 @@ def tune(
         int,
         typer.Option(show_default=False, help="Trials run at once (default: 2 per worker)."),
     ] = 0,
-    workers: Annotated[
-        int,
-        typer.Option(
-            "--workers", "-w", show_default=False, help="Local worker processes (default: CPUs)."
-        ),
-    ] = 0,
-    executor: Annotated[
-        str, typer.Option(help=f"Where episodes run: {', '.join(EXECUTOR_NAMES)}.")
-    ] = "process",
-    scheduler: Annotated[
-        str | None, typer.Option(help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
-    ] = None,
-    plots: Annotated[bool, typer.Option(help="Draw the PNG figures.")] = True,
+    workers: Workers = 0,
+    executor: ExecutorName = "process",
+    scheduler: Scheduler = None,
+    plots: Plots = True,
 ) -> None:
     """Tune a controller's parameters with Optuna; resume what an earlier run left.
 
