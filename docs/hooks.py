@@ -537,7 +537,7 @@ def render_cli_reference() -> str:
 
 def render_log_columns() -> str:
     """The columns of `log.csv` with their units, as Markdown."""
-    from localmotion.run.episode import LOG_COLUMNS
+    from localmotion.run.log import LOG_COLUMNS
 
     rows = ["| column | unit | meaning |", "| --- | --- | --- |"]
     for name in LOG_COLUMNS:

@@ -20,6 +20,7 @@ class Status(StrEnum):
     """How an episode ended."""
 
     GOAL = "goal"  # the end of the reference path (or of the route) was reached
+    MISSED_GOAL = "missed_goal"  # passed the end outside the goal tolerance, not heading back
     TIME_LIMIT = "time_limit"
     COLLISION = "collision"
     OFF_ROAD = "off_road"
@@ -40,6 +41,12 @@ class ScenarioConfig(BaseModel):
         default_factory=DriverConfig,
         description="The longitudinal law in traffic (IDM+) that bounds every controller's "
         "speed by the surroundings the backend reports.",
+    )
+    goal_tolerance_m: float = Field(
+        0.2,
+        gt=0,
+        description="The goal is reached within this distance of the reference path's end, "
+        "along the last segment and across it [m].",
     )
 
 

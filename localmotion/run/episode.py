@@ -4,56 +4,17 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import numpy as np
-
-from localmotion.control import Command, Controller
+from localmotion.control import Command, Controller, VehicleState
 from localmotion.geometry import Path, SectionTracker, wrap_angle
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
+from localmotion.run.log import EpisodeLog
 from localmotion.run.metrics import episode_metrics
-from localmotion.run.traffic import TRAFFIC_COLUMNS, TrafficGuard
+from localmotion.run.traffic import TrafficGuard
 
-# Per-tick log columns, in order. The row of tick k holds the state the controller saw at
-# t_k and the command it returned; the runner's own progress gives cross-track and heading
-# error, so every backend and controller is measured the same way.
-LOG_COLUMNS: tuple[str, ...] = (
-    "time_s",
-    "x_m",
-    "y_m",
-    "yaw_rad",
-    "speed_mps",
-    "steer_rad",
-    "yaw_rate_radps",
-    "cmd_speed_mps",
-    "cmd_curvature_1pm",
-    "progress_m",
-    "cross_track_m",
-    "heading_error_rad",
-    "closest_x_m",
-    "closest_y_m",
-    "lookahead_x_m",
-    "lookahead_y_m",
-    "lookahead_m",
-    "compute_us",
-    *TRAFFIC_COLUMNS,
-)
-
-
-@dataclass
-class EpisodeLog:
-    """Column-wise per-tick log; backend extras (e.g. SUMO's lane offset) get their own columns."""
-
-    rows: list[tuple[float, ...]] = field(default_factory=list)
-    extras: dict[str, list[float]] = field(default_factory=dict)
-    events: list[tuple[float, str]] = field(default_factory=list)  # (time [s], event name)
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """Every column as a float array (name -> values)."""
-        table = np.asarray(self.rows, dtype=float).reshape(-1, len(LOG_COLUMNS))
-        cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS)}
-        cols.update({name: np.asarray(values, dtype=float) for name, values in self.extras.items()})
-        return cols
+STOPPED_MPS = 0.05  # at or below this speed the vehicle counts as stopped [m/s]
+CLOSING_MPS = 1e-3  # moving towards the goal faster than this counts as heading for it [m/s]
 
 
 @dataclass
@@ -73,7 +34,7 @@ def run_episode(
     controller: Controller,
     seed: int = 0,
 ) -> EpisodeResult:
-    """Run `controller` on `scenario` until the goal, an event that ends it, or the time limit.
+    """Run `controller` on `scenario` until `EpisodeEnd` says it is over, or the time limit.
 
     The backend is always closed. Errors while setting up (a bad scenario, a simulator that
     will not start) propagate; exceptions during the episode end it with status `error` and the
@@ -84,7 +45,9 @@ def run_episode(
     try:
         obs = backend.reset(scenario, seed)
         path = obs.path
-        controller.reset(path, backend.vehicle)
+        vehicle = backend.vehicle
+        log.vehicle_kind = vehicle.kind
+        controller.reset(path, vehicle)
         tracker = SectionTracker(path)
         try:
             status = _loop(backend, scenario, controller, obs, tracker, log)
@@ -107,6 +70,7 @@ def _loop(
     clock = time.perf_counter_ns
     time_limit_s = scenario.time_limit_s
     guard = TrafficGuard(controller, scenario, backend.vehicle, backend.dt_s)
+    ending = EpisodeEnd(tracker, scenario.goal_tolerance_m)
     while True:
         _record_events(obs, log)
         start_ns = clock()
@@ -114,15 +78,104 @@ def _loop(
         compute_us = (clock() - start_ns) * 1e-3
         applied, traffic_row = guard.bound(obs, command)
         _record(obs, command, tracker, compute_us, log, traffic_row)
-        if obs.status is not None:
-            return obs.status
-        if command.goal_reached:
-            return Status.GOAL
+        status = ending.status(obs.state, command, obs.status)
+        if status is not None:
+            return status
         if not (math.isfinite(command.speed_mps) and math.isfinite(command.curvature_1pm)):
             raise FloatingPointError(f"controller returned a non-finite command {command}")
         if obs.state.time_s >= time_limit_s - 1e-9:
             return Status.TIME_LIMIT
         obs = backend.step(applied)
+
+
+class EpisodeEnd:
+    """How an episode ends: the one place that decides it, for every backend and controller.
+
+    It reads the loop's own progress (`tracker`, updated for the tick before each `status`
+    call). The goal is a box around the end of the path: on its last section, within
+    `tolerance_m` of the end point along the last segment and across it. A backend's
+    collision, off-road, removal or time limit ends the episode as reported. Otherwise the
+    vehicle reaches the goal (`goal`) when
+
+    - it is inside the box and has stopped, or its controller says it has arrived;
+    - it crosses the end line (through the end point, normal to the last segment) within
+      `tolerance_m` across, even without slowing down;
+    - the backend reports the end of its route (lanes and road edges are the backend's to
+      judge) while the progress is within `tolerance_m` of the path's end.
+
+    It misses the goal (`missed_goal`) when it is beyond the end line outside the box and
+    neither moves nor is commanded towards the end point, or when its controller (or the
+    backend) declares arrival elsewhere.
+    """
+
+    def __init__(self, tracker: SectionTracker, tolerance_m: float) -> None:
+        self.tracker = tracker
+        self.tolerance_m = tolerance_m
+        self._last: _EndOffset | None = None  # the previous tick's, on the last section
+
+    def status(
+        self, state: VehicleState, command: Command, reported: Status | None = None
+    ) -> Status | None:
+        """The episode's status after this tick, or None while it goes on."""
+        if reported is not None and reported is not Status.GOAL:
+            return reported
+        tol = self.tolerance_m
+        tracker = self.tracker
+        offset = _end_offset(tracker, state) if tracker.is_last else None
+        last, self._last = self._last, offset
+        near = offset is not None and self._near_end()
+        if reported is Status.GOAL:  # the end of the route: the backend knows its lanes
+            return Status.GOAL if near else Status.MISSED_GOAL
+        inside = near and offset is not None and offset.inside(tol)
+        if command.goal_reached:
+            return Status.GOAL if inside else Status.MISSED_GOAL
+        if not near or offset is None:
+            return None
+        if inside and abs(state.speed_mps) <= STOPPED_MPS:
+            return Status.GOAL
+        if last is not None and last.along_m < 0.0 <= offset.along_m:
+            # Crossed the end line since the last tick: where, across it?
+            w = -last.along_m / (offset.along_m - last.along_m)
+            if abs(last.across_m + w * (offset.across_m - last.across_m)) <= tol:
+                return Status.GOAL
+        closing = max(offset.closing * state.speed_mps, offset.closing * command.speed_mps)
+        if offset.along_m >= 0.0 and not inside and closing <= CLOSING_MPS:
+            return Status.MISSED_GOAL
+        return None
+
+    def _near_end(self) -> bool:
+        """Progress on the last section within the tolerance of its end (so the start of a
+        closed path, which is also its end point, is not near it)."""
+        local = self.tracker.local
+        return (
+            local is not None and local.s_m >= self.tracker.section.path.length_m - self.tolerance_m
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class _EndOffset:
+    """The vehicle relative to the end of the path, in the frame of the last segment."""
+
+    along_m: float  # + beyond the end line [m]
+    across_m: float  # + left of the last segment's line [m]
+    closing: float  # rate of approach to the end point per unit of signed speed [1]
+
+    def inside(self, tolerance_m: float) -> bool:
+        """Within the goal box."""
+        return abs(self.along_m) <= tolerance_m and abs(self.across_m) <= tolerance_m
+
+
+def _end_offset(tracker: SectionTracker, state: VehicleState) -> _EndOffset:
+    section = tracker.section.path
+    end_x, end_y = section.end_xy
+    heading = section.heading_at(section.length_m)
+    ux, uy = math.cos(heading), math.sin(heading)
+    pose = state.pose
+    dx, dy = pose.x_m - end_x, pose.y_m - end_y
+    distance_m = math.hypot(dx, dy)
+    cos_yaw, sin_yaw = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)
+    closing = 0.0 if distance_m == 0.0 else -(cos_yaw * dx + sin_yaw * dy) / distance_m
+    return _EndOffset(dx * ux + dy * uy, dy * ux - dx * uy, closing)
 
 
 def _record_events(obs: Observation, log: EpisodeLog) -> None:

@@ -3,29 +3,20 @@
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from localmotion.geometry import Path
 from localmotion.interfaces import Status
+from localmotion.run.log import EpisodeLog
 from localmotion.run.traffic import traffic_metrics
-
-if TYPE_CHECKING:
-    from localmotion.run.episode import EpisodeLog
 
 Metrics = dict[str, float | int | bool | str]
 
-
-def json_safe(value: Any) -> Any:
-    """Standard JSON values: NaN/inf become None, in mappings and sequences too."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
-    return value
+# Steering rates smaller than this have no direction for `steer_rate_reversals_per_s`, so the
+# numeric noise of a steady turn (~1e-3 rad/s on a polyline) is not counted as chatter
+# [rad/s; 1/(m·s) for the curvature command of a unicycle].
+REVERSAL_DEADBAND = 0.01
 
 
 def _rms(values: np.ndarray) -> float:
@@ -44,11 +35,23 @@ def _rate(values: np.ndarray, time_s: np.ndarray) -> np.ndarray:
     return np.diff(values) / np.maximum(np.diff(time_s), 1e-12)
 
 
+def _reversals_per_s(values: np.ndarray, time_s: np.ndarray) -> float:
+    """Sign reversals of the rate of `values` per second, ignoring rates inside the dead-band."""
+    duration_s = float(time_s[-1] - time_s[0]) if len(time_s) > 1 else 0.0
+    if duration_s <= 0.0:
+        return math.nan
+    rate = _rate(values, time_s)
+    signs = np.sign(rate[np.isfinite(rate) & (np.abs(rate) > REVERSAL_DEADBAND)])
+    return float(np.count_nonzero(signs[1:] != signs[:-1])) / duration_s
+
+
 def episode_metrics(log: EpisodeLog, path: Path, status: Status) -> Metrics:
     """RMS/max cross-track, RMS heading error, goal and time to goal, smoothness, compute cost.
 
-    Rates are finite differences of the logged commands/states. Backend extras whose names end
-    in `_m` (e.g. `lane_offset_m`) also get `rms_…` and `max_abs_…` entries.
+    Rates are finite differences of the logged commands/states. Steering chatter counts the
+    reversals of the steering angle's rate (of the commanded curvature's on a unicycle, which
+    has no steering angle). Backend extras whose names end in `_m` (e.g. `lane_offset_m`) also
+    get `rms_…` and `max_abs_…` entries.
     """
     cols = log.columns()
     t = cols["time_s"]
@@ -56,6 +59,7 @@ def episode_metrics(log: EpisodeLog, path: Path, status: Status) -> Metrics:
     reached = status is Status.GOAL
     compute = cols["compute_us"]
     collisions = sum(1 for _, event in log.events if event == "collision")
+    steering = cols["cmd_curvature_1pm" if log.vehicle_kind == "unicycle" else "steer_rad"]
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
     distance = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
     metrics: Metrics = {
@@ -71,6 +75,7 @@ def episode_metrics(log: EpisodeLog, path: Path, status: Status) -> Metrics:
         "rms_heading_error_rad": _rms(cols["heading_error_rad"]),
         "rms_curvature_rate_1pms": _rms(_rate(cols["cmd_curvature_1pm"], t)),
         "rms_steer_rate_radps": _rms(_rate(cols["steer_rad"], t)),
+        "steer_rate_reversals_per_s": _reversals_per_s(steering, t),
         "collisions": collisions,
         "mean_compute_us": float(np.mean(compute)) if len(compute) else math.nan,
         "p95_compute_us": float(np.percentile(compute, 95)) if len(compute) else math.nan,

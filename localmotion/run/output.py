@@ -8,7 +8,7 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from localmotion.run.episode import EpisodeResult
-from localmotion.run.metrics import json_safe
+from localmotion.run.log import json_safe
 from localmotion.run.plot import plot_episode
 
 

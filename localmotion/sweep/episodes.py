@@ -24,7 +24,7 @@ from pydantic import BaseModel
 from localmotion.config.loading import load_run
 from localmotion.plugins import make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
-from localmotion.run.metrics import json_safe
+from localmotion.run.log import json_safe
 
 Record = dict[str, Any]
 

@@ -215,7 +215,7 @@ def test_config_reference_shows_defaults_and_constraints(config_reference: str) 
 
 
 def test_log_columns_are_all_explained(docs_hooks: ModuleType) -> None:
-    from localmotion.run.episode import LOG_COLUMNS
+    from localmotion.run.log import LOG_COLUMNS
 
     missing = [c for c in LOG_COLUMNS if c not in docs_hooks.LOG_COLUMN_NOTES]
     assert not missing, f"log columns without an explanation in docs/hooks.py: {missing}"

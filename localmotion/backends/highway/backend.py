@@ -42,11 +42,10 @@ from localmotion.backends.highway.config import (
 from localmotion.backends.highway.lanes import reference_path, route_to
 from localmotion.backends.highway.recording import FrameWriter
 from localmotion.control.types import Command, VehicleSpec, VehicleState
-from localmotion.geometry import Path, Pose2D, ProgressTracker, wrap_angle
+from localmotion.geometry import Path, Pose2D, wrap_angle
 from localmotion.interfaces import Observation, ScenarioConfig, Status
 
 ROUNDABOUT_EXIT_NODES = {"east": "exr", "north": "nxr", "west": "wxr", "south": "sxr"}
-_TIME_EPS_S = 1e-9
 
 
 class HighwayEnvMissingError(ImportError):
@@ -99,7 +98,6 @@ class HighwayBackend:
         self._ego: Any = None  # highway-env's controlled Vehicle
         self._scenario: HighwayScenario | None = None
         self._path: Path | None = None
-        self._tracker: ProgressTracker | None = None
         self._writer: FrameWriter | None = None
         self._spec: VehicleSpec | None = None
         self._dt_s = 0.0
@@ -171,7 +169,6 @@ class HighwayBackend:
             limits.max_decel_mps2,
         )
         self._path = self._reference_path(unwrapped.road.network)
-        self._tracker = ProgressTracker(self._path)
         if scenario.record_path is not None:
             fps = scenario.record_fps or frequency_hz
             self._writer = FrameWriter(scenario.record_path, fps)
@@ -268,8 +265,8 @@ class HighwayBackend:
         )
 
     def _observe(self, accel_mps2: float) -> Observation:
-        scenario, path, tracker, ego = self._scenario, self._path, self._tracker, self._ego
-        assert scenario is not None and path is not None and tracker is not None
+        path, ego = self._path, self._ego
+        assert path is not None
         steer = float(ego.action["steering"])
         beta = slip_angle_rad(steer)
         speed = float(ego.speed)
@@ -282,16 +279,11 @@ class HighwayBackend:
             steer,
             speed * math.sin(beta) / (0.5 * HIGHWAY_ENV_LENGTH_M),
         )
-        progress = tracker.update(x_m, y_m)
         events: set[str] = set()
         if ego.crashed:
             events.add("collision")
         if not ego.on_road:
             events.add("off_road")
-        if progress.s_m >= path.length_m - scenario.goal_tolerance_m:
-            events.add("goal")
-        if time_s >= scenario.time_limit_s - _TIME_EPS_S:
-            events.add("time_limit")
         status = next((status for event, status in _STATUS_BY_EVENT if event in events), None)
         _, lane_lateral_m = ego.lane.local_coordinates(ego.position)
         extras = {
@@ -306,6 +298,4 @@ class HighwayBackend:
 _STATUS_BY_EVENT = (
     ("collision", Status.COLLISION),
     ("off_road", Status.OFF_ROAD),
-    ("goal", Status.GOAL),
-    ("time_limit", Status.TIME_LIMIT),
 )

@@ -1,0 +1,67 @@
+"""The per-tick episode log and JSON-safe values: what the loop writes and the metrics read."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from localmotion.run.traffic import TRAFFIC_COLUMNS
+
+# Per-tick log columns, in order. The row of tick k holds the state the controller saw at
+# t_k and the command it returned; the runner's own progress gives cross-track and heading
+# error, so every backend and controller is measured the same way.
+LOG_COLUMNS: tuple[str, ...] = (
+    "time_s",
+    "x_m",
+    "y_m",
+    "yaw_rad",
+    "speed_mps",
+    "steer_rad",
+    "yaw_rate_radps",
+    "cmd_speed_mps",
+    "cmd_curvature_1pm",
+    "progress_m",
+    "cross_track_m",
+    "heading_error_rad",
+    "closest_x_m",
+    "closest_y_m",
+    "lookahead_x_m",
+    "lookahead_y_m",
+    "lookahead_m",
+    "compute_us",
+    *TRAFFIC_COLUMNS,
+)
+
+
+@dataclass
+class EpisodeLog:
+    """Column-wise per-tick log; backend extras (e.g. SUMO's lane offset) get their own columns.
+
+    `vehicle_kind` is the driven vehicle's `VehicleSpec.kind` ("unicycle" or "bicycle").
+    """
+
+    rows: list[tuple[float, ...]] = field(default_factory=list)
+    extras: dict[str, list[float]] = field(default_factory=dict)
+    events: list[tuple[float, str]] = field(default_factory=list)  # (time [s], event name)
+    vehicle_kind: str = "bicycle"
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every column as a float array (name -> values)."""
+        table = np.asarray(self.rows, dtype=float).reshape(-1, len(LOG_COLUMNS))
+        cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS)}
+        cols.update({name: np.asarray(values, dtype=float) for name, values in self.extras.items()})
+        return cols
+
+
+def json_safe(value: Any) -> Any:
+    """Standard JSON values: NaN/inf become None, in mappings and sequences too."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [json_safe(v) for v in value]
+    return value

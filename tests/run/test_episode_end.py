@@ -1,0 +1,152 @@
+"""How an episode ends: one rule in the episode loop, the same for every backend and controller."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path as FilePath
+from typing import ClassVar, Literal
+
+import numpy as np
+import pytest
+
+from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
+from localmotion.backends.kinematic.backend import OffsetConfig, PoseConfig
+from localmotion.backends.kinematic.shapes import StraightPath
+from localmotion.control import Command, ControllerConfig, UnicycleConfig, VehicleSpec, VehicleState
+from localmotion.geometry import Path, ProgressTracker
+from localmotion.interfaces import Status
+from localmotion.run import EpisodeLog, episode_metrics, run_episode
+
+README = FilePath(__file__).resolve().parents[2] / "README.md"
+
+
+class _Straight:
+    """Drives straight ahead at a constant speed; may claim arrival after a given time."""
+
+    class Config(ControllerConfig):
+        type: Literal["straight_ahead"] = "straight_ahead"
+
+    speed_mps: ClassVar[float] = 1.0
+
+    def __init__(self, claim_after_s: float = math.inf) -> None:
+        self.claim_after_s = claim_after_s
+
+    def reset(self, path: Path, vehicle: VehicleSpec) -> None:
+        """Nothing to remember."""
+
+    def compute(self, state: VehicleState) -> Command:
+        """Straight on; goal_reached once `claim_after_s` has passed."""
+        return Command(self.speed_mps, 0.0, goal_reached=state.time_s >= self.claim_after_s)
+
+
+def _straight(lateral_m: float = 0.0, **fields: object) -> KinematicScenario:
+    settings: dict[str, object] = {"initial_speed_mps": 1.0, "time_limit_s": 30.0, **fields}
+    return KinematicScenario(
+        path=StraightPath(length_m=5.0),
+        vehicle=UnicycleConfig(),
+        initial_offset=OffsetConfig(lateral_m=lateral_m),
+        **settings,
+    )
+
+
+def test_a_controller_that_never_stops_ends_at_the_goal_when_it_crosses_the_end() -> None:
+    result = run_episode(KinematicBackend(), _straight(lateral_m=0.1), _Straight())
+    assert result.status is Status.GOAL
+    x = result.log.columns()["x_m"]
+    assert 5.0 <= x[-1] < 5.0 + 1.0 * 0.02 + 1e-9  # the first tick past the end line
+
+
+def test_crossing_the_end_line_between_ticks_counts_even_when_no_tick_is_inside() -> None:
+    # 1 m per tick and a 0.2 m box: the ticks land at x = 4.5 and 5.5, on either side of it.
+    scenario = _straight(
+        dt_s=1.0, initial_pose=PoseConfig(x_m=0.5, y_m=0.1, yaw_rad=0.0), goal_tolerance_m=0.2
+    )
+    result = run_episode(KinematicBackend(), scenario, _Straight())
+    assert result.status is Status.GOAL
+    assert result.log.columns()["x_m"][-1] == pytest.approx(5.5)
+
+
+def test_passing_the_end_outside_the_box_is_a_missed_goal_not_a_drive_off() -> None:
+    result = run_episode(KinematicBackend(), _straight(lateral_m=0.5), _Straight())
+    assert result.status is Status.MISSED_GOAL
+    assert result.metrics["duration_s"] < 6.0  # ended at the end line, not at the time limit
+    assert result.log.columns()["x_m"][-1] < 5.05
+
+
+def test_arrival_claimed_away_from_the_goal_is_a_missed_goal() -> None:
+    result = run_episode(KinematicBackend(), _straight(), _Straight(claim_after_s=1.0))
+    assert result.status is Status.MISSED_GOAL
+    assert result.metrics["duration_s"] == pytest.approx(1.0)
+
+
+def test_arrival_claimed_inside_the_box_is_the_goal() -> None:
+    result = run_episode(KinematicBackend(), _straight(), _Straight(claim_after_s=4.85))
+    assert result.status is Status.GOAL
+    assert result.metrics["duration_s"] == pytest.approx(4.86)
+
+
+def test_the_readme_plugin_example_stops_at_the_goal() -> None:
+    """Issue 11 item 9: the README's example never says it arrived; the loop ends it anyway."""
+    block = re.search(
+        r"```python\n# localmotion_heading/__init__.py\n(.*?)```", README.read_text(), re.S
+    )
+    assert block is not None, "README.md no longer shows the plugin example"
+    namespace: dict[str, object] = {}
+    code = compile(block.group(1), "README.md", "exec", dont_inherit=True)
+    exec(code, namespace)  # the README is ours
+    cls = namespace["HeadingPursuit"]
+    controller = cls(cls.Config())  # type: ignore[operator, attr-defined]
+    result = run_episode(KinematicBackend(), KinematicScenario(path=StraightPath()), controller)
+    assert result.status is Status.GOAL, result.error
+    assert result.metrics["completion"] == pytest.approx(1.0)
+    assert result.metrics["duration_s"] < 25.0  # 20 m at 1 m/s, not the 120 s time limit
+
+
+class _Tracking:
+    """Brakes to stop 0.1 m short of the path's end, never saying it arrived."""
+
+    def reset(self, path: Path, vehicle: VehicleSpec) -> None:
+        """Track `path`."""
+        self.tracker = ProgressTracker(path)
+
+    def compute(self, state: VehicleState) -> Command:
+        """v = sqrt(2·a·d) towards the stop, a = 1 m/s²."""
+        progress = self.tracker.update(state.pose.x_m, state.pose.y_m)
+        left_m = max(self.tracker.path.length_m - 0.1 - progress.s_m, 0.0)
+        return Command(min(1.0, math.sqrt(2.0 * left_m)), 0.0)
+
+
+def test_stopping_inside_the_box_is_the_goal_without_crossing_the_end() -> None:
+    scenario = _straight(lateral_m=0.15, initial_speed_mps=0.0)
+    result = run_episode(KinematicBackend(), scenario, _Tracking())
+    assert result.status is Status.GOAL
+    cols = result.log.columns()
+    assert abs(cols["speed_mps"][-1]) <= 0.05
+    assert 4.85 < cols["x_m"][-1] < 4.91  # stopped 0.1 m short, inside the 0.2 m box
+
+
+def test_steering_reversals_count_direction_changes_above_the_dead_band() -> None:
+    t = np.arange(101) * 0.02  # 2 s
+    path = Path([(0.0, 0.0), (1.0, 0.0)])
+
+    def reversals(steer: np.ndarray, kind: str = "bicycle") -> float:
+        log = EpisodeLog(vehicle_kind=kind)
+        for k, time_s in enumerate(t):
+            row = [0.0] * 18
+            row[0], row[5], row[8] = time_s, steer[k], 2.0 * steer[k]
+            log.rows.append(tuple(row))
+        return float(episode_metrics(log, path, Status.GOAL)["steer_rate_reversals_per_s"])
+
+    # A 3-tick zigzag: rate +, -, +, ... 0.35 rad/s; it reverses every tick.
+    zigzag = 0.007 * (np.arange(101) % 2)
+    assert reversals(zigzag) == pytest.approx(99 / 2.0)
+    # Noise below the dead-band (1e-4 rad per tick = 0.005 rad/s) is not chatter.
+    assert reversals(1e-4 * (np.arange(101) % 2)) == 0.0
+    # A slow sine (0.5 Hz): two reversals in 2 s.
+    assert reversals(0.2 * np.sin(math.pi * t + 0.1)) == pytest.approx(1.0)
+    # A unicycle has no steering angle: its commanded curvature is counted instead.
+    flat = np.zeros(101)
+    assert reversals(flat, "unicycle") == 0.0
+    log_kind = {"bicycle": reversals(zigzag, "bicycle"), "unicycle": reversals(zigzag, "unicycle")}
+    assert log_kind["unicycle"] == log_kind["bicycle"]
