@@ -16,7 +16,7 @@ from localmotion.backends.kinematic.shapes import StraightPath
 from localmotion.control import Command, ControllerConfig, UnicycleConfig, VehicleSpec, VehicleState
 from localmotion.geometry import Path, ProgressTracker
 from localmotion.interfaces import Status
-from localmotion.run import EpisodeLog, episode_metrics, run_episode
+from localmotion.run import LOG_COLUMNS, EpisodeLog, episode_metrics, run_episode
 
 README = FilePath(__file__).resolve().parents[2] / "README.md"
 
@@ -133,9 +133,13 @@ def test_steering_reversals_count_direction_changes_above_the_dead_band() -> Non
     def reversals(steer: np.ndarray, kind: str = "bicycle") -> float:
         log = EpisodeLog(vehicle_kind=kind)
         for k, time_s in enumerate(t):
-            row = [0.0] * 18
-            row[0], row[5], row[8] = time_s, steer[k], 2.0 * steer[k]
-            log.rows.append(tuple(row))
+            row = dict.fromkeys(LOG_COLUMNS, 0.0)
+            row["time_s"], row["steer_rad"], row["cmd_curvature_1pm"] = (
+                time_s,
+                steer[k],
+                2 * steer[k],
+            )
+            log.rows.append(tuple(row.values()))
         return float(episode_metrics(log, path, Status.GOAL)["steer_rate_reversals_per_s"])
 
     # A 3-tick zigzag: rate +, -, +, ... 0.35 rad/s; it reverses every tick.
