@@ -37,7 +37,7 @@ from localmotion.sweep import (
     run_benchmark,
     run_spec,
 )
-from localmotion.sweep.spec import DEFAULT_SUITE
+from localmotion.sweep.spec import default_suite
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,7 @@ def main() -> None:
     args = parser.parse_args()
     plan = default_plan()
     if args.seeds:
-        plan = resolve_benchmark({**DEFAULT_SUITE, "seeds": list(range(args.seeds))}, Path(), "x")
+        plan = resolve_benchmark({**default_suite(), "seeds": list(range(args.seeds))}, Path(), "x")
     n = len(plan.episodes)
     variants: dict[str, Callable[[], Measurement]] = {
         "plain loop (run_episode)": lambda: plain_loop(plan),

@@ -11,7 +11,7 @@ A page asks for a generated section with an HTML comment marker on a line of its
 - `<!-- localmotion:extras -->`: the optional extras and what they install, from
   `pyproject.toml`.
 - `<!-- localmotion:default-suite -->`: the benchmark `localmotion bench` runs without a file,
-  from `localmotion.sweep.spec.DEFAULT_SUITE`.
+  from `localmotion.sweep.spec.default_suite()`.
 
 The same functions are imported by `tests/docs/test_docs.py`, which checks what they render.
 """
@@ -572,12 +572,12 @@ def render_default_suite() -> str:
     """The default benchmark as the YAML file it is equivalent to, and its size."""
     import yaml
 
-    from localmotion.sweep.spec import DEFAULT_SUITE, default_plan
+    from localmotion.sweep.spec import default_plan, default_suite
 
     plan = default_plan()
     used = sorted({spec.backend for spec in plan.episodes})
     where = f"the {used[0]} backend" if len(used) == 1 else f"the {', '.join(used)} backends"
-    text = yaml.safe_dump(DEFAULT_SUITE, sort_keys=False, default_flow_style=None, width=90)
+    text = yaml.safe_dump(default_suite(), sort_keys=False, default_flow_style=None, width=90)
     return "\n".join(
         [
             "```yaml",

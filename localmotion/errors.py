@@ -7,6 +7,9 @@ Anything else that escapes is a bug in localmotion and keeps its traceback.
 
 from __future__ import annotations
 
+import importlib
+from types import ModuleType
+
 
 class LocalmotionError(Exception):
     """Base of every error the user can fix; the message is one line saying what and where."""
@@ -38,13 +41,29 @@ def install_line(extra: str) -> str:
 
 
 class MissingExtraError(LocalmotionError, ImportError):
-    """An optional dependency is not installed; the message carries its install line."""
+    """An optional dependency is not installed; the message carries its install line.
 
-    def __init__(self, feature: str, extra: str, missing: str | None = None) -> None:
+    `extra` is the localmotion extra that installs it (None for a third-party plugin's own
+    dependency: the message then names the missing modules only).
+    """
+
+    def __init__(self, feature: str, extra: str | None, missing: str | None = None) -> None:
         self.feature = feature
         self.extra = extra
+        self.missing = missing
+        if extra is None:
+            super().__init__(f"{feature} needs {missing or 'a module'}, which is not installed")
+            return
         detail = f" ({missing} is missing)" if missing else ""
         super().__init__(f"{feature} needs the '{extra}' extra{detail}: {install_line(extra)}")
+
+
+def import_extra(module: str, feature: str, extra: str | None) -> ModuleType:
+    """Import `module` for `feature`, or raise the `MissingExtraError` naming `extra`."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise MissingExtraError(feature, extra, module) from None
 
 
 class SimulatorError(LocalmotionError, RuntimeError):

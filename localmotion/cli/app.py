@@ -12,7 +12,6 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIO_NAMES
 from localmotion.config.loading import (
     ConfigError,
     apply_overrides,
@@ -20,7 +19,7 @@ from localmotion.config.loading import (
     switch_controller,
 )
 from localmotion.plugins import backends, controllers, make_backend, make_controller
-from localmotion.plugins.registry import Entry
+from localmotion.plugins.registry import Entry, named_scenarios
 from localmotion.run.episode import run_episode
 from localmotion.run.output import write_episode
 from localmotion.run.scenarios import scenario_ref
@@ -90,8 +89,8 @@ def list_backends() -> None:
 
 @app.command("scenarios")
 def list_scenarios() -> None:
-    """List the built-in kinematic scenarios that `localmotion run NAME` accepts."""
-    for name in BUILTIN_SCENARIO_NAMES:
+    """List the built-in scenarios (named by the backends) that `localmotion run NAME` accepts."""
+    for name in named_scenarios():
         console.print(name)
 
 
@@ -112,8 +111,7 @@ def run(
     scenario: Annotated[
         str,
         typer.Argument(
-            help="Scenario or run file (.yaml/.toml), or a built-in name "
-            f"({', '.join(BUILTIN_SCENARIO_NAMES)}).",
+            help="Scenario or run file (.yaml/.toml), or a built-in name (see `scenarios`).",
         ),
     ] = "lesson",
     controller: Annotated[

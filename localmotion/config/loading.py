@@ -17,6 +17,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from localmotion.control.controller import ControllerConfig
+from localmotion.errors import ConfigError
 from localmotion.hints import did_you_mean
 from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins.registry import (
@@ -25,12 +26,9 @@ from localmotion.plugins.registry import (
     backends,
     controllers,
 )
+from localmotion.plugins.registry import default_controller as registered_default
 
 RUN_KEYS = ("scenario", "controller", "seed")
-
-
-class ConfigError(ValueError):
-    """A configuration that does not validate; the message is one line."""
 
 
 @dataclass(frozen=True)
@@ -210,9 +208,13 @@ def _models_in(annotation: Any) -> list[type[BaseModel]]:
 def load_run(
     data: Mapping[str, Any],
     base_dir: FilePath | None = None,
-    default_controller: str = "pure_pursuit",
+    default_controller: str | None = None,
 ) -> RunConfig:
-    """Validate a run mapping (or a bare scenario mapping) into a `RunConfig`."""
+    """Validate a run mapping (or a bare scenario mapping) into a `RunConfig`.
+
+    Without a `controller.type`, the controller is `default_controller`, or else the
+    registered controller that declares `is_default`.
+    """
     data = run_mapping(data)
     unknown = [k for k in data if k not in RUN_KEYS]
     if unknown:
@@ -220,7 +222,8 @@ def load_run(
         raise ConfigError(f"{unknown[0]}: unknown key.{hint} Allowed: {', '.join(RUN_KEYS)}")
     context = {"base_dir": base_dir} if base_dir is not None else {}
     controller_data = dict(data.get("controller") or {})
-    controller_data.setdefault("type", default_controller)
+    if "type" not in controller_data:
+        controller_data["type"] = default_controller or registered_default().name
     scenario = validate_plugin_config(data["scenario"], backends(), "scenario", context)
     controller = validate_plugin_config(controller_data, controllers(), "controller", context)
     seed = data.get("seed", 0)

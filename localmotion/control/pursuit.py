@@ -90,6 +90,7 @@ class PathFollower:
     """
 
     Config: ClassVar[type[FollowerConfig]] = FollowerConfig
+    speed_field: ClassVar[str] = "target_speed_mps"  # the cruise speed a benchmark may set
 
     def __init__(self, config: FollowerConfig) -> None:
         self.config = config

@@ -69,6 +69,18 @@ class Backend(Protocol):
     A backend class has a nested pydantic `Scenario` (a `ScenarioConfig` whose `type` literal is
     the backend's registered name) and is built with no arguments. It imports its simulator
     only when used.
+
+    What the rest of localmotion needs to know of a backend it declares as optional class
+    attributes, read through the registry's `BackendEntry` (absent ones take the default):
+
+    - `runs_in_own_process: ClassVar[bool] = False` — one simulation per process (libsumo):
+      every episode then runs in a fresh interpreter, whichever executor runs the sweep;
+    - `extra: ClassVar[str | None] = None` — the localmotion extra that installs the
+      simulator (`pip install 'localmotion[<extra>]'`), named when a module is missing;
+    - `requires: ClassVar[tuple[str, ...]] = ()` — the modules it imports when used; a
+      benchmark skips the backend's scenarios, with the install line, if one is absent;
+    - `length_extras: ClassVar[tuple[str, ...]] = ()` — the `Observation.extras` that are
+      lengths [m] (e.g. a lane offset); the metrics add `rms_<name>` and `max_abs_<name>`.
     """
 
     Scenario: ClassVar[type[ScenarioConfig]]

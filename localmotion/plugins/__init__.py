@@ -1,10 +1,11 @@
 """Plugin layer: hookspecs, the plugin manager and the controller/backend registries."""
 
+from localmotion.errors import PluginError, UnknownNameError
 from localmotion.plugins.hookspecs import hookimpl
 from localmotion.plugins.manager import plugin_manager, register_plugin, reload_plugins
 from localmotion.plugins.registry import (
-    PluginError,
-    UnknownNameError,
+    BackendEntry,
+    ControllerEntry,
     backends,
     controllers,
     make_backend,
@@ -12,6 +13,8 @@ from localmotion.plugins.registry import (
 )
 
 __all__ = [
+    "BackendEntry",
+    "ControllerEntry",
     "PluginError",
     "UnknownNameError",
     "backends",

@@ -12,10 +12,21 @@ from localmotion.plugins import hookspecs
 ENTRY_POINT_GROUP = "localmotion"
 BLOCK_ENV_VAR = "LOCALMOTION_BLOCK_PLUGINS"  # comma-separated entry-point names not to load
 
+_changes = [0]  # bumped whenever the set of plugins changes; registries rebuild on a new value
+
 
 def blocked_plugins() -> list[str]:
     """Entry-point names listed in $LOCALMOTION_BLOCK_PLUGINS."""
     return [name.strip() for name in os.environ.get(BLOCK_ENV_VAR, "").split(",") if name.strip()]
+
+
+def plugins_version() -> int:
+    """A number that changes whenever plugins are registered, unregistered or reloaded."""
+    return _changes[0]
+
+
+def _changed() -> None:
+    _changes[0] += 1
 
 
 @functools.cache
@@ -32,24 +43,18 @@ def plugin_manager() -> pluggy.PluginManager:
 
 def register_plugin(plugin: object, name: str | None = None) -> None:
     """Register an in-process plugin (a module or object with hook implementations)."""
-    from localmotion.plugins import registry
-
     plugin_manager().register(plugin, name)
+    _changed()
     plugin_manager().check_pending()
-    registry.forget()
 
 
 def unregister_plugin(name: str) -> None:
     """Remove an in-process plugin registered under `name`."""
-    from localmotion.plugins import registry
-
     plugin_manager().unregister(name=name)
-    registry.forget()
+    _changed()
 
 
 def reload_plugins() -> None:
     """Forget all plugins; the next use loads the entry points again (honours the block list)."""
-    from localmotion.plugins import registry
-
     plugin_manager.cache_clear()
-    registry.forget()
+    _changed()

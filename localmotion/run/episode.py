@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from localmotion.control import Command, Controller, VehicleState
 from localmotion.geometry import Path, SectionTracker, wrap_angle
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
+from localmotion.plugins import backends
 from localmotion.run.log import EpisodeLog
 from localmotion.run.metrics import episode_metrics
 from localmotion.run.traffic import TrafficGuard
@@ -56,7 +57,14 @@ def run_episode(
             status = Status.ERROR
     finally:
         backend.close()
-    return EpisodeResult(status, episode_metrics(log, path, status), log, path, error)
+    metrics = episode_metrics(log, path, status, _length_extras(scenario))
+    return EpisodeResult(status, metrics, log, path, error)
+
+
+def _length_extras(scenario: ScenarioConfig) -> tuple[str, ...]:
+    """The observation extras that the scenario's registered backend declares lengths [m]."""
+    registered = backends()
+    return registered.get(scenario.type).length_extras if scenario.type in registered else ()
 
 
 def _loop(

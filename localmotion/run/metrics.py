@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Collection
 
 import numpy as np
 
@@ -45,13 +46,15 @@ def _reversals_per_s(values: np.ndarray, time_s: np.ndarray) -> float:
     return float(np.count_nonzero(signs[1:] != signs[:-1])) / duration_s
 
 
-def episode_metrics(log: EpisodeLog, path: Path, status: Status) -> Metrics:
+def episode_metrics(
+    log: EpisodeLog, path: Path, status: Status, length_extras: Collection[str] = ()
+) -> Metrics:
     """RMS/max cross-track, RMS heading error, goal and time to goal, smoothness, compute cost.
 
     Rates are finite differences of the logged commands/states. Steering chatter counts the
     reversals of the steering angle's rate (of the commanded curvature's on a unicycle, which
-    has no steering angle). Backend extras whose names end in `_m` (e.g. `lane_offset_m`) also
-    get `rms_…` and `max_abs_…` entries.
+    has no steering angle). The backend extras named in `length_extras` (what the backend
+    declares lengths, e.g. `lane_offset_m`) also get `rms_…` and `max_abs_…` entries.
     """
     cols = log.columns()
     t = cols["time_s"]
@@ -82,7 +85,7 @@ def episode_metrics(log: EpisodeLog, path: Path, status: Status) -> Metrics:
     }
     metrics.update(traffic_metrics(cols))
     for name in log.extras:
-        if name.endswith("_m"):
+        if name in length_extras:
             metrics[f"rms_{name}"] = _rms(cols[name])
             metrics[f"max_abs_{name}"] = _max_abs(cols[name])
     return metrics

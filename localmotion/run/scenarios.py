@@ -1,13 +1,15 @@
-"""Scenarios named by a string: a scenario or run file, or a built-in kinematic scenario."""
+"""Scenarios named by a string: a scenario or run file, or a scenario a backend names."""
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path as FilePath
 from typing import Any
 
-from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIO_NAMES, builtin_scenario
-from localmotion.config.loading import ConfigError, read_config_file, run_mapping
+from localmotion.config.loading import read_config_file, run_mapping
+from localmotion.errors import ConfigError
 from localmotion.hints import did_you_mean
+from localmotion.plugins.registry import named_scenarios
 
 SCENARIO_SUFFIXES = (".yaml", ".yml", ".toml")
 
@@ -15,17 +17,17 @@ SCENARIO_SUFFIXES = (".yaml", ".yml", ".toml")
 def scenario_ref(ref: str, base_dir: FilePath) -> tuple[str, dict[str, Any], FilePath | None]:
     """(short name, run mapping, folder its relative paths start from) for `ref`.
 
-    A file is looked for relative to `base_dir`; otherwise `ref` must be a built-in name.
+    A file is looked for relative to `base_dir`; otherwise `ref` must be a scenario name that a
+    registered backend declares (its `named_scenarios`).
     """
     file = base_dir / ref
     if file.suffix.lower() in SCENARIO_SUFFIXES or file.exists():
         return file.stem, run_mapping(read_config_file(file)), file.parent.resolve()
-    data = builtin_scenario(ref)
-    if data is None:
+    named = named_scenarios()
+    if ref not in named:
         raise ConfigError(
             f"'{ref}' is neither a scenario file nor a built-in scenario."
-            f"{did_you_mean(ref, list(BUILTIN_SCENARIO_NAMES))} "
-            f"Built-in: {', '.join(BUILTIN_SCENARIO_NAMES)}; files end in "
-            f"{', '.join(SCENARIO_SUFFIXES)}"
+            f"{did_you_mean(ref, list(named))} "
+            f"Built-in: {', '.join(named)}; files end in {', '.join(SCENARIO_SUFFIXES)}"
         )
-    return ref, {"scenario": data}, None
+    return ref, {"scenario": copy.deepcopy(dict(named[ref]))}, None

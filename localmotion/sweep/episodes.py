@@ -22,15 +22,12 @@ import numpy as np
 from pydantic import BaseModel
 
 from localmotion.config.loading import load_run
-from localmotion.plugins import make_backend, make_controller
+from localmotion.plugins import backends, make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
 from localmotion.run.log import json_safe
 
 Record = dict[str, Any]
 
-# Backends that may run only one episode per process (libsumo keeps one simulation per
-# process); each of their episodes runs in a fresh interpreter, whichever executor runs it.
-ISOLATED_BACKENDS: frozenset[str] = frozenset({"sumo"})
 TIMING_FIELDS = ("mean_compute_us", "p95_compute_us")  # metrics that depend on the machine
 TRAJECTORY_POINTS = 300  # samples of the trajectory kept per record
 PATH_POINTS = 400  # samples of the reference path kept per record
@@ -173,7 +170,12 @@ def run_in_fresh_process(spec: EpisodeSpec) -> Record:
 
 
 def run_spec(spec: EpisodeSpec) -> Record:
-    """Run one episode and return its record; the function every executor calls."""
-    if spec.backend in ISOLATED_BACKENDS:
+    """Run one episode and return its record; the function every executor calls.
+
+    The episodes of a backend that declares `runs_in_own_process` (libsumo keeps one
+    simulation per process) each run in a fresh interpreter, whichever executor runs them.
+    """
+    registered = backends()
+    if spec.backend in registered and registered.get(spec.backend).runs_in_own_process:
         return run_in_fresh_process(spec)
     return run_here(spec)

@@ -26,7 +26,6 @@ before any episode runs; every error is a one-line `ConfigError`.
 
 from __future__ import annotations
 
-import importlib.util
 import itertools
 from dataclasses import dataclass
 from pathlib import Path as FilePath
@@ -46,12 +45,6 @@ from localmotion.run.scenarios import scenario_ref
 from localmotion.sweep.episodes import EpisodeSpec, config_json, episode_key
 
 MAX_EPISODES = 100_000
-PREFERRED_SPEED_FIELD = "target_speed_mps"
-# Backends that ship with localmotion behind an extra: (install hint, modules they import).
-OPTIONAL_BACKENDS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "sumo": ("pip install 'localmotion[sumo]'", ("sumolib", "libsumo")),
-    "highway": ("pip install 'localmotion[highway]'", ("highway_env", "gymnasium")),
-}
 
 Entry = str | dict[str, Any]
 
@@ -112,24 +105,24 @@ class _Resolved:
     config: BaseModel
 
 
-DEFAULT_SUITE: dict[str, Any] = {
-    "name": "default",
-    "controllers": [
-        "pure_pursuit",
-        "pure_pursuit_circle",
-        "adaptive_pure_pursuit",
-        "regulated_pure_pursuit",
-        "stanley",
-    ],
-    "scenarios": ["lesson", "figure_eight", "s_curve", "hairpin"],
-    "seeds": [0, 1, 2],
-    "perturbation": {"lateral_std_m": 0.15, "yaw_std_rad": 0.05},
-}
+DEFAULT_SCENARIOS = ("lesson", "figure_eight", "s_curve", "hairpin")  # built-in scenario names
+
+
+def default_suite() -> dict[str, Any]:
+    """The built-in suite as a benchmark mapping: every controller that ships with localmotion
+    x four built-in scenarios x 3 seeds, with a seeded initial perturbation."""
+    return {
+        "name": "default",
+        "controllers": [entry.name for entry in controllers().builtin()],
+        "scenarios": list(DEFAULT_SCENARIOS),
+        "seeds": [0, 1, 2],
+        "perturbation": {"lateral_std_m": 0.15, "yaw_std_rad": 0.05},
+    }
 
 
 def default_plan() -> BenchmarkPlan:
-    """The built-in suite: built-in controllers x shapes x 3 seeds on the kinematic backend."""
-    return resolve_benchmark(DEFAULT_SUITE, FilePath.cwd(), "default")
+    """The built-in suite (`default_suite`), resolved."""
+    return resolve_benchmark(default_suite(), FilePath.cwd(), "default")
 
 
 def load_benchmark(file: FilePath) -> BenchmarkPlan:
@@ -234,14 +227,6 @@ def _takes_sequence(annotation: Any) -> bool:
     return any(_takes_sequence(arg) for arg in get_args(annotation))
 
 
-def speed_field(model: type[BaseModel]) -> str | None:
-    """The controller's speed field: `target_speed_mps`, else its only `*speed_mps` field."""
-    names = [name for name in model.model_fields if name.endswith("speed_mps")]
-    if PREFERRED_SPEED_FIELD in names:
-        return PREFERRED_SPEED_FIELD
-    return names[0] if len(names) == 1 else None
-
-
 def _format_value(value: Any) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
@@ -264,11 +249,11 @@ def _controller_variants(entry: Entry, index: int, speeds: list[float] | None) -
     except UnknownNameError as exc:
         raise ConfigError(f"{loc}.type: {exc}") from None
     if speeds is not None:
-        field_name = speed_field(model)
+        field_name = controllers().get(kind).speed_field
         if field_name is None:
             raise ConfigError(
-                f"speeds_mps: controller '{kind}' ({loc}) has no speed field (target_speed_mps "
-                "or one field ending in _speed_mps); drop speeds_mps or list it elsewhere"
+                f"speeds_mps: controller '{kind}' ({loc}) has no speed field (it declares no "
+                "`speed_field`); drop speeds_mps or list it elsewhere"
             )
         if field_name in data:
             raise ConfigError(
@@ -328,16 +313,11 @@ def _scenario_entry(
 
 
 def _unavailable(kind: str) -> str | None:
-    """Why backend `kind` cannot run here (an optional backend without its extra), or None."""
-    if kind not in OPTIONAL_BACKENDS:
-        return None
-    hint, modules = OPTIONAL_BACKENDS[kind]
-    missing = [m for m in modules if importlib.util.find_spec(m) is None]
+    """Why backend `kind` cannot run here (a module it requires is missing), or None."""
     if kind not in backends():
-        return f"backend '{kind}' is not registered (install its extra: {hint})"
-    if missing:
-        return f"backend '{kind}' needs {', '.join(missing)} ({hint})"
-    return None
+        return None  # validating the scenario reports the unknown name
+    missing = backends().get(kind).missing()
+    return None if missing is None else str(missing)
 
 
 def _scenario(

@@ -54,10 +54,10 @@ from localmotion.config.loading import (
 from localmotion.control.pursuit import FollowerConfig
 from localmotion.errors import ConfigError, UsageError
 from localmotion.hints import did_you_mean
-from localmotion.plugins import controllers
+from localmotion.plugins import ControllerEntry, controllers
 from localmotion.plugins.registry import UnknownNameError
 from localmotion.sweep.episodes import EpisodeSpec
-from localmotion.sweep.spec import resolve_benchmark, speed_field
+from localmotion.sweep.spec import resolve_benchmark
 
 Aggregate = Literal["mean", "min", "max"]
 DECADE = 10.0  # an open side of a range lies this factor from the default
@@ -251,11 +251,11 @@ def resolve_tune(data: dict[str, Any], base_dir: FilePath, default_name: str) ->
     fixed = {"type": tune.controller} if isinstance(tune.controller, str) else tune.controller
     kind = fixed.get("type")
     try:
-        model = controllers().get(str(kind)).config
+        entry = controllers().get(str(kind))
     except UnknownNameError as exc:
         raise ConfigError(f"controller.type: {exc}") from None
     validate_plugin_config(fixed, controllers(), "controller")  # the defaults must be valid
-    space, notes = _space(model, fixed, tune.parameters)
+    space, notes = _space(entry, fixed, tune.parameters)
     bench = {
         "controllers": [{**fixed, "name": "defaults"}],
         "scenarios": tune.scenarios,
@@ -280,21 +280,22 @@ def resolve_tune(data: dict[str, Any], base_dir: FilePath, default_name: str) ->
     )
 
 
-def law_parameters(model: type[BaseModel]) -> list[str]:
+def law_parameters(entry: ControllerEntry) -> list[str]:
     """The fields tuned by default: all but the shared follower settings (speed, goal, cusps)
     and the controller's speed field."""
+    model = entry.config
     shared = set(FollowerConfig.model_fields) if issubclass(model, FollowerConfig) else set()
-    shared |= {"type", speed_field(model)}
+    shared |= {"type", entry.speed_field}
     return [name for name in model.model_fields if name not in shared]
 
 
 def _space(
-    model: type[BaseModel], fixed: dict[str, Any], parameters: dict[str, ParameterRange] | None
+    entry: ControllerEntry, fixed: dict[str, Any], parameters: dict[str, ParameterRange] | None
 ) -> tuple[tuple[Dimension, ...], tuple[str, ...]]:
-    fields = model.model_fields
+    fields = entry.config.model_fields
     if parameters is None:
         dims, notes = [], []
-        for name in law_parameters(model):
+        for name in law_parameters(entry):
             if name in fixed:
                 continue
             try:

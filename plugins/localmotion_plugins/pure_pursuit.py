@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal
+from typing import ClassVar, Literal
 
 from localmotion import hookimpl
 from localmotion.control import PursuitConfig, PursuitController
@@ -21,6 +21,8 @@ class PurePursuit(PursuitController):
         """Configuration of `pure_pursuit`."""
 
         type: Literal["pure_pursuit"] = "pure_pursuit"
+
+    is_default: ClassVar[bool] = True  # what a run without a `controller:` section uses
 
 
 @hookimpl

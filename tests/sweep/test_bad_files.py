@@ -13,10 +13,9 @@ from pydantic import Field
 
 from localmotion import ControllerConfig, hookimpl
 from localmotion.config.loading import ConfigError
-from localmotion.plugins import register_plugin
+from localmotion.plugins import ControllerEntry, PluginError, register_plugin
 from localmotion.plugins.manager import unregister_plugin
 from localmotion.sweep import load_benchmark
-from localmotion.sweep.spec import speed_field
 
 from .conftest import write_benchmark
 
@@ -111,19 +110,28 @@ def test_the_cli_prints_one_line_exits_2_and_runs_nothing(tmp_path: Path) -> Non
 
 
 def test_speeds_need_a_speed_field() -> None:
-    class NoSpeed(ControllerConfig):
-        gain: float = Field(1.0, description="A gain [1].")
+    class NoSpeed:
+        class Config(ControllerConfig):
+            type: Literal["no_speed"] = "no_speed"
+            gain: float = Field(1.0, description="A gain [1].")
 
-    class TwoSpeeds(ControllerConfig):
-        cruise_speed_mps: float = Field(1.0, description="[m/s].")
-        creep_speed_mps: float = Field(0.2, description="[m/s].")
+    class TwoSpeeds(NoSpeed):
+        class Config(ControllerConfig):
+            type: Literal["two_speeds"] = "two_speeds"
+            cruise_speed_mps: float = Field(1.0, description="[m/s].")
+            creep_speed_mps: float = Field(0.2, description="[m/s].")
 
-    class Cruise(ControllerConfig):
-        cruise_speed_mps: float = Field(1.0, description="[m/s].")
+    class Cruise(TwoSpeeds):
+        speed_field = "cruise_speed_mps"
 
-    assert speed_field(NoSpeed) is None
-    assert speed_field(TwoSpeeds) is None
-    assert speed_field(Cruise) == "cruise_speed_mps"
+    class Misnamed(TwoSpeeds):
+        speed_field = "cruise_speed"
+
+    assert ControllerEntry.of(NoSpeed).speed_field is None
+    assert ControllerEntry.of(TwoSpeeds).speed_field is None  # a field name alone says nothing
+    assert ControllerEntry.of(Cruise).speed_field == "cruise_speed_mps"
+    with pytest.raises(PluginError, match=r"'cruise_speed' is not a field.*'cruise_speed_mps'"):
+        ControllerEntry.of(Misnamed)
 
 
 class _NoSpeedController:

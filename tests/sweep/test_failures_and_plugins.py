@@ -3,14 +3,20 @@ optional backends behave as a user of the benchmark expects."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import ClassVar, Literal
 
 import pytest
 from typer.testing import CliRunner
 
+from localmotion import hookimpl
 from localmotion.cli.main import core_commands
 from localmotion.config.loading import ConfigError
-from localmotion.sweep import InlineExecutor, load_benchmark, run_benchmark, spec
+from localmotion.interfaces import ScenarioConfig
+from localmotion.plugins import register_plugin
+from localmotion.plugins.manager import unregister_plugin
+from localmotion.sweep import InlineExecutor, load_benchmark, run_benchmark
 
 from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
 
@@ -101,12 +107,32 @@ def test_a_scenario_file_relative_to_the_benchmark_file(tmp_path: Path) -> None:
     assert plan.episodes[0].scenario["path"]["lead_m"] == 2.0
 
 
-def test_a_backend_whose_extra_is_missing_is_skipped_with_a_message(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.setitem(
-        spec.OPTIONAL_BACKENDS, "fancy_sim", ("pip install 'localmotion[fancy]'", ("no_such_mod",))
-    )
+class _FancySim:
+    """A backend whose simulator module is not installed (test only)."""
+
+    class Scenario(ScenarioConfig):
+        type: Literal["fancy_sim"] = "fancy_sim"
+
+    extra: ClassVar[str] = "fancy"
+    requires: ClassVar[tuple[str, ...]] = ("no_such_mod",)
+
+
+class _FancyPlugin:
+    @hookimpl
+    def localmotion_register_backends(self, register: Callable[[type], None]) -> None:
+        register(_FancySim)
+
+
+@pytest.fixture
+def fancy_sim() -> Iterator[None]:
+    """Registers `fancy_sim`, a backend that declares a module this machine lacks."""
+    register_plugin(_FancyPlugin(), "test-fancy-sim")
+    yield
+    unregister_plugin("test-fancy-sim")
+
+
+@pytest.mark.usefixtures("fancy_sim")
+def test_a_backend_whose_extra_is_missing_is_skipped_with_a_message(tmp_path: Path) -> None:
     bench = write_benchmark(
         tmp_path,
         {
@@ -123,10 +149,8 @@ def test_a_backend_whose_extra_is_missing_is_skipped_with_a_message(
     assert len(run.records) == 1
 
 
-def test_only_unavailable_backends_is_an_error(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    monkeypatch.setitem(spec.OPTIONAL_BACKENDS, "fancy_sim", ("pip install x", ("no_such_mod",)))
+@pytest.mark.usefixtures("fancy_sim")
+def test_only_unavailable_backends_is_an_error(tmp_path: Path) -> None:
     bench = write_benchmark(
         tmp_path, {"controllers": ["pure_pursuit"], "scenarios": [{"type": "fancy_sim"}]}
     )

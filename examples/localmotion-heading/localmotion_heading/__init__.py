@@ -29,6 +29,8 @@ class HeadingPursuit:
         gain: float = Field(2.0, gt=0, description="k: curvature per bearing over L_d [1].")
         goal_tolerance_m: float = Field(0.2, gt=0, description="Arrival distance [m].")
 
+    speed_field = "speed_mps"  # the Config field a benchmark's `speeds_mps` sets
+
     def __init__(self, config: Config) -> None:
         self.config = config
         self._tracker: ProgressTracker | None = None

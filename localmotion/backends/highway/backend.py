@@ -92,6 +92,9 @@ class HighwayBackend:
     """highway-env: racetrack, lane-keeping, highway, roundabout and intersection environments."""
 
     Scenario: ClassVar[type[ScenarioConfig]] = HighwayScenario
+    extra: ClassVar[str] = "highway"
+    requires: ClassVar[tuple[str, ...]] = ("highway_env", "gymnasium")
+    length_extras: ClassVar[tuple[str, ...]] = ("lane_lateral_m",)
 
     def __init__(self) -> None:
         self._env: Any = None  # the gymnasium env (wrapped)

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Literal
+from collections.abc import Mapping
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIOS
 from localmotion.backends.kinematic.shapes import PathShape, SinusoidPath
 from localmotion.control import BicycleConfig, Command, VehicleConfig, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D
@@ -82,6 +84,7 @@ class KinematicBackend:
     """Simulates the vehicle model of the scenario exactly as commanded (no simulator needed)."""
 
     Scenario: ClassVar[type[KinematicScenario]] = KinematicScenario
+    named_scenarios: ClassVar[Mapping[str, Mapping[str, Any]]] = BUILTIN_SCENARIOS
 
     def __init__(self) -> None:
         self._scenario = KinematicScenario()

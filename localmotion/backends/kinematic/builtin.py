@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from types import MappingProxyType
 from typing import Any
 
 from localmotion.backends.kinematic.shapes import SHAPE_NAMES
@@ -37,3 +39,9 @@ def builtin_scenario(name: str) -> dict[str, Any] | None:
             scenario["vehicle"] = {"type": "bicycle", "max_reverse_speed_mps": 1.0}
         return scenario
     return None
+
+
+# What the backend declares as its named scenarios (`KinematicBackend.named_scenarios`).
+BUILTIN_SCENARIOS: Mapping[str, Mapping[str, Any]] = MappingProxyType(
+    {name: builtin_scenario(name) for name in BUILTIN_SCENARIO_NAMES}
+)

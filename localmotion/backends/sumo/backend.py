@@ -71,6 +71,10 @@ class SumoBackend:
     """SUMO co-simulation: the ego follows the controller, everyone else follows SUMO."""
 
     Scenario: ClassVar[type[SumoScenario]] = SumoScenario
+    runs_in_own_process: ClassVar[bool] = True  # libsumo: one simulation per process
+    extra: ClassVar[str] = "sumo"
+    requires: ClassVar[tuple[str, ...]] = ("sumolib", "libsumo")
+    length_extras: ClassVar[tuple[str, ...]] = ("lane_offset_m",)
 
     def __init__(self) -> None:
         self._scenario: SumoScenario | None = None
