@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Sequence
 from pathlib import Path as FilePath
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from pydantic import BaseModel
@@ -13,18 +15,56 @@ from rich.markup import escape
 from rich.table import Table
 
 from localmotion.config.loading import (
+    MAX_SEED,
     ConfigError,
     apply_overrides,
+    check_inputs,
     load_run,
     switch_controller,
 )
+from localmotion.errors import UsageError
 from localmotion.plugins import backends, controllers, make_backend, make_controller
 from localmotion.plugins.registry import Entry, named_scenarios
 from localmotion.run.episode import run_episode
 from localmotion.run.output import write_episode
 from localmotion.run.scenarios import scenario_ref
 
+
+class OneLineErrors(typer.core.TyperGroup):
+    """The command group; a bad option or argument becomes a one-line `UsageError`."""
+
+    def main(
+        self, args: Sequence[str] | None = None, *more: Any, standalone_mode: bool = True, **kw: Any
+    ) -> Any:
+        """Run the command; what click would print as a usage box is raised as `UsageError`."""
+        if not standalone_mode:
+            return super().main(args, *more, standalone_mode=False, **kw)
+        try:
+            code = super().main(args, *more, standalone_mode=False, **kw)
+        except _CLICK_ERROR as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":
+                return super().main(args, *more, **kw)  # shows the help
+            raise UsageError(usage_message(exc)) from None
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+# click's error base class (typer >= 0.26 bundles its own copy of click, so found via typer).
+_CLICK_ERROR: type[Exception] = next(
+    c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException"
+)
+
+
+def usage_message(exc: Exception) -> str:
+    """A click error as one line: the command, what is wrong, where help is."""
+    message = " ".join(exc.format_message().split())  # type: ignore[attr-defined]
+    ctx = getattr(exc, "ctx", None)
+    if ctx is None:
+        return message
+    return f"{ctx.command_path}: {message} (see '{ctx.command_path} --help')"
+
+
 app = typer.Typer(
+    cls=OneLineErrors,
     help="Geometric path-tracking controllers on simulated vehicles: run, compare, extend.",
     no_args_is_help=True,
     add_completion=False,
@@ -95,7 +135,10 @@ def list_scenarios() -> None:
 
 
 def _flag_override(flag: str, field: str, value: object, scenario_type: str) -> str:
-    """`scenario.<field>=<value>` if the scenario's backend has `field`, else a clear error."""
+    """`scenario.<field>=<value>` if the scenario's backend has `field`, else a clear error
+    (a missing or unknown backend is left for the run file's validation to report)."""
+    if scenario_type not in backends():
+        return f"scenario.{field}={value}"
     model = backends().get(scenario_type).config
     if field not in model.model_fields:
         able = [e.name for e in backends() if field in e.config.model_fields]
@@ -128,7 +171,8 @@ def run(
         ),
     ] = None,
     seed: Annotated[
-        int | None, typer.Option(help="Episode seed (default: the file's, or 0).")
+        int | None,
+        typer.Option(min=0, max=MAX_SEED, help="Episode seed (default: the file's, or 0)."),
     ] = None,
     out: Annotated[
         FilePath | None,
@@ -161,7 +205,8 @@ def run(
     if seed is not None:
         sets.append(f"seed={seed}")
     data = apply_overrides(data, sets)
-    scenario_type = str(data["scenario"].get("type", ""))
+    section = data.get("scenario")
+    scenario_type = str(section.get("type", "")) if isinstance(section, dict) else ""
     flags = [
         _flag_override("--record", "record_path", record.resolve(), scenario_type)
         if record
@@ -170,6 +215,7 @@ def run(
     ]
     data = apply_overrides(data, [f for f in flags if f])
     config = load_run(data, base_dir)
+    check_inputs(config.scenario, "scenario")
     out_dir = out or FilePath("localmotion-out") / f"{name}-{config.controller.type}"
     result = run_episode(
         make_backend(config.scenario.type),

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path as FilePath
 from typing import Annotated
 
@@ -13,7 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from localmotion.cli.app import app, console, errors
-from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers
+from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers, worker_count
 from localmotion.sweep import (
     Comparison,
     ProcessExecutor,
@@ -70,7 +69,7 @@ def bench(
         FilePath | None,
         typer.Option("--out", "-o", help="Output folder (default: localmotion-out/bench-NAME)."),
     ] = None,
-    workers: Workers = 0,
+    workers: Workers = None,
     executor: ExecutorName = "process",
     scheduler: Scheduler = None,
     plots: Plots = True,
@@ -81,7 +80,7 @@ def bench(
     and report.md. Exit code 1 if an episode failed (it is recorded; the others still run).
     """
     plan = default_plan() if file is None else load_benchmark(file)
-    runner = make_executor(executor, workers or os.cpu_count() or 1, scheduler)
+    runner = make_executor(executor, worker_count(workers), scheduler)
     out_dir = out or FilePath("localmotion-out") / f"bench-{plan.name}"
     for message in plan.skipped:
         errors.print(f"[yellow]skip:[/yellow] {escape(message)}", highlight=False)

@@ -2,22 +2,51 @@
 
 from __future__ import annotations
 
+import os
+import re
 from typing import Annotated
 
 import typer
 
 from localmotion.sweep.executors import EXECUTOR_NAMES
 
+SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
+_SCHEDULER = re.compile(
+    rf"^(?:(?:{'|'.join(SCHEDULER_PROTOCOLS)})://)?[^\s/:]+(?::\d{{1,5}})?(?:/\S*)?$"
+)
+
+
+def scheduler_address(value: str | None) -> str | None:
+    """A Dask scheduler address, `[PROTOCOL://]HOST[:PORT]`, or a one-line error."""
+    if value is not None and not _SCHEDULER.match(value):
+        raise typer.BadParameter(
+            f"{value!r} is not a scheduler address; expected [PROTOCOL://]HOST[:PORT] such as "
+            f"tcp://10.0.0.5:8786 (protocols: {', '.join(SCHEDULER_PROTOCOLS)})"
+        )
+    return value
+
+
+def worker_count(workers: int | None) -> int:
+    """The `--workers` in force: as given (the executor refuses one below 1), else one per CPU."""
+    return (os.cpu_count() or 1) if workers is None else workers
+
+
 Workers = Annotated[
-    int,
+    int | None,
     typer.Option(
-        "--workers", "-w", show_default=False, help="Local worker processes (default: CPUs)."
+        "--workers",
+        "-w",
+        show_default=False,
+        help="Local worker processes, 1 or more (default: one per CPU).",
     ),
 ]
 ExecutorName = Annotated[
     str, typer.Option(help=f"Where episodes run: {', '.join(EXECUTOR_NAMES)}.")
 ]
 Scheduler = Annotated[
-    str | None, typer.Option(help="Dask scheduler address, e.g. tcp://10.0.0.5:8786.")
+    str | None,
+    typer.Option(
+        callback=scheduler_address, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786."
+    ),
 ]
 Plots = Annotated[bool, typer.Option(help="Draw the PNG figures.")]

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import os
 import time
 from pathlib import Path as FilePath
 from typing import Annotated
@@ -14,7 +13,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from localmotion.cli.app import app, console, errors
-from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers
+from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers, worker_count
 from localmotion.sweep.executors import make_executor
 from localmotion.sweep.tune import TuneProgress, TuneRun, default_values, import_optuna, run_tune
 from localmotion.sweep.tunereport import describe_space, improvement, write_tune_report
@@ -58,7 +57,7 @@ def tune(
         int,
         typer.Option(show_default=False, help="Trials run at once (default: 2 per worker)."),
     ] = 0,
-    workers: Workers = 0,
+    workers: Workers = None,
     executor: ExecutorName = "process",
     scheduler: Scheduler = None,
     plots: Plots = True,
@@ -72,8 +71,8 @@ def tune(
     plan = load_tune(file)
     if trials is not None:
         plan = plan.with_trials(trials)
-    worker_count = workers or os.cpu_count() or 1
-    runner = make_executor(executor, worker_count, scheduler)
+    worker_total = worker_count(workers)
+    runner = make_executor(executor, worker_total, scheduler)
     out_dir = out or FilePath("localmotion-out") / f"tune-{plan.name}"
     for message in plan.notes:
         errors.print(f"[dim]note:[/dim] {escape(message)}", highlight=False)
@@ -102,7 +101,7 @@ def tune(
     start_s = time.perf_counter()
     try:
         with progress:
-            result = run_tune(plan, out_dir, runner, batch or 2 * worker_count, started, update)
+            result = run_tune(plan, out_dir, runner, batch or 2 * worker_total, started, update)
     except KeyboardInterrupt:
         errors.print(
             f"interrupted: completed trials are in {out_dir / 'study.db'}; "

@@ -2,33 +2,47 @@
 
 A run file holds `scenario:` (a backend scenario, selected by its `type`), `controller:`
 (selected by its `type`) and optionally `seed:`. A file without `scenario:` is a bare scenario.
-Every error is one line naming the field path, the bad value and what is allowed.
+Both sections are pydantic discriminated unions of the registered plugins' models, built once
+the plugins are loaded. Every error is one line naming the field path, the bad value and what
+is allowed.
 """
 
 from __future__ import annotations
 
-import tomllib
+import copy
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import Any, get_args
+from typing import Annotated, Any, Union
 
 import yaml
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, create_model
 
+from localmotion.config.files import read_config_file
+from localmotion.config.messages import RegistryUnion, format_validation_error
 from localmotion.control.controller import ControllerConfig
 from localmotion.errors import ConfigError
-from localmotion.hints import did_you_mean
+from localmotion.hints import closest_match
 from localmotion.interfaces import ScenarioConfig
-from localmotion.plugins.registry import (
-    Registry,
-    UnknownNameError,
-    backends,
-    controllers,
-)
+from localmotion.plugins.registry import Registry, backends, controllers
 from localmotion.plugins.registry import default_controller as registered_default
 
 RUN_KEYS = ("scenario", "controller", "seed")
+MAX_SEED = 2**31 - 1  # seeds are passed on to SUMO, whose seed is a 32-bit integer
+
+__all__ = [
+    "ConfigError",
+    "RunConfig",
+    "apply_overrides",
+    "check_inputs",
+    "load_run",
+    "read_config_file",
+    "registry_union",
+    "run_mapping",
+    "switch_controller",
+    "validate_plugin_config",
+]
 
 
 @dataclass(frozen=True)
@@ -40,37 +54,48 @@ class RunConfig:
     seed: int = 0
 
 
-def read_config_file(file: FilePath) -> dict[str, Any]:
-    """A YAML (.yaml/.yml) or TOML (.toml) file as a mapping."""
-    if not file.is_file():
-        raise ConfigError(f"{file}: no such file")
-    text = file.read_text()
-    try:
-        if file.suffix.lower() == ".toml":
-            data: Any = tomllib.loads(text)
-        elif file.suffix.lower() in {".yaml", ".yml"}:
-            data = yaml.safe_load(text)
-        else:
-            raise ConfigError(
-                f"{file}: unknown config format '{file.suffix}'; use .yaml, .yml or .toml"
-            )
-    except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
-        first_line = str(exc).strip().splitlines()[0]
-        raise ConfigError(
-            f"{file}: not valid {file.suffix.lstrip('.').upper()}: {first_line}"
-        ) from None
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ConfigError(
-            f"{file}: expected a mapping of keys at the top, got {type(data).__name__}"
-        )
-    return data
+def seed_field(description: str) -> Any:
+    """The type of an episode seed: an integer in [0, MAX_SEED]."""
+    return Annotated[int, Field(ge=0, le=MAX_SEED, strict=True, description=description)]
+
+
+@functools.lru_cache(maxsize=8)
+def registry_union(registry: Registry) -> Any:
+    """The discriminated union (on `type`) of every config model `registry` holds."""
+    models = tuple(entry.config for entry in registry)
+    if not models:
+        raise ConfigError(f"no {registry.kind} is installed")
+    return Annotated[Union[models], Field(discriminator="type"), RegistryUnion(registry)]  # noqa: UP007 (a runtime tuple)
+
+
+@functools.lru_cache(maxsize=8)
+def _adapter(registry: Registry) -> TypeAdapter[Any]:
+    return TypeAdapter(registry_union(registry))
+
+
+@functools.lru_cache(maxsize=8)
+def _run_model(scenarios: Registry, controls: Registry) -> type[BaseModel]:
+    return create_model(
+        "RunFile",
+        __config__=ConfigDict(extra="forbid", frozen=True),
+        scenario=(registry_union(scenarios), Field(description="The scenario, by backend.")),
+        controller=(registry_union(controls), Field(description="The controller.")),
+        seed=(seed_field("Episode seed."), 0),
+    )
+
+
+def is_run_mapping(data: Mapping[str, Any]) -> bool:
+    """Whether `data` is a run mapping (else a bare scenario): it has a run key, or it has no
+    `type` and a key that looks like a misspelt run key."""
+    if any(key in data for key in RUN_KEYS):
+        return True
+    return "type" not in data and any(closest_match(str(key), RUN_KEYS) for key in data)
 
 
 def run_mapping(data: Mapping[str, Any]) -> dict[str, Any]:
-    """A run mapping: `data` itself if it has `scenario:`, else `data` as the bare scenario."""
-    return _deep_copy(data) if "scenario" in data else {"scenario": _deep_copy(data)}
+    """A run mapping: a copy of `data` if it is one, else `data` as the bare scenario."""
+    copied = copy.deepcopy(dict(data))
+    return copied if is_run_mapping(copied) else {"scenario": copied}
 
 
 def switch_controller(data: Mapping[str, Any], name: str) -> tuple[dict[str, Any], list[str]]:
@@ -114,95 +139,27 @@ def apply_overrides(data: Mapping[str, Any], overrides: list[str]) -> dict[str, 
     return result
 
 
-def _deep_copy(data: Mapping[str, Any]) -> dict[str, Any]:
-    return {k: _deep_copy(v) if isinstance(v, Mapping) else v for k, v in data.items()}
-
-
 def validate_plugin_config(
     data: Any, registry: Registry, loc: str, context: Mapping[str, Any] | None = None
 ) -> BaseModel:
     """Validate `data` against the model of the registered entry its `type` names."""
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{loc}: expected a mapping with a 'type' key, got {data!r}")
-    name = data.get("type")
-    if name is None:
-        raise ConfigError(
-            f"{loc}.type: missing; installed {registry.kind}s: {', '.join(registry.names())}"
-        )
+    union = registry_union(registry)
     try:
-        model = registry.get(str(name)).config
-    except UnknownNameError as exc:
-        raise ConfigError(f"{loc}.type: {exc}") from None
-    try:
-        return model.model_validate(dict(data), context=dict(context or {}))
+        return _adapter(registry).validate_python(data, context=dict(context or {}))
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, model, loc)) from None
+        raise ConfigError(format_validation_error(exc, union, loc)) from None
 
 
-def format_validation_error(exc: ValidationError, model: type[BaseModel], loc: str) -> str:
-    """The first validation error as one line: `field.path: problem (got value)`."""
-    err = exc.errors()[0]
-    target, parts = _walk(model, err["loc"])
-    path = ".".join([loc, *parts])
-    if err["type"] == "extra_forbidden":
-        allowed = sorted(getattr(target, "model_fields", {}))
-        key = str(err["loc"][-1])
-        return f"{path}: unknown key.{did_you_mean(key, allowed)} Allowed: {', '.join(allowed)}"
-    if err["type"] == "union_tag_invalid":
-        tag, expected = str(err["ctx"]["tag"]), _quoted(str(err["ctx"]["expected_tags"]))
-        return (
-            f"{path}.type: unknown type '{tag}'.{did_you_mean(tag, expected)} "
-            f"Allowed: {', '.join(expected)}"
-        )
-    message = err["msg"].removeprefix("Value error, ")
-    if err["type"].startswith(("missing", "union_tag")):
-        return f"{path}: {message}"
-    return f"{path}: {message} (got {err['input']!r})"
-
-
-def _quoted(listing: str) -> list[str]:
-    """["a", "b"] from pydantic's "'a', 'b'"."""
-    return [part.strip().strip("'") for part in listing.split(",")]
-
-
-def _walk(model: type[BaseModel], loc: tuple[Any, ...]) -> tuple[Any, list[str]]:
-    """Follow an error location through nested models, dropping union tags from the path.
-
-    Returns the model holding the location's last part and the parts to show.
-    """
-    current: Any = model
-    parts: list[str] = []
-    pending: list[type[BaseModel]] = []  # members of a tagged union awaiting their tag
-    for k, part in enumerate(loc):
-        if pending:
-            current = next((m for m in pending if _tag(m) == part), current)
-            pending = []
-            continue
-        parts.append(str(part))
-        fields = getattr(current, "model_fields", None)
-        if k == len(loc) - 1 or fields is None or part not in fields:
-            continue  # the last part, a list index, or an unknown key
-        members = _models_in(fields[part].annotation)
-        if len(members) > 1:
-            pending = members
-        elif members:
-            current = members[0]
-    return current, parts
-
-
-def _tag(model: type[BaseModel]) -> Any:
-    field = model.model_fields.get("type")
-    return field.default if field is not None else None
-
-
-def _models_in(annotation: Any) -> list[type[BaseModel]]:
-    """The pydantic models an annotation can hold (through Optional, unions, lists)."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return [annotation]
-    found: list[type[BaseModel]] = []
-    for arg in get_args(annotation):
-        found.extend(m for m in _models_in(arg) if m not in found)
-    return found
+def check_inputs(scenario: ScenarioConfig, loc: str) -> None:
+    """Run the scenario's own input checks (files read, paths built, nets parsed); an error
+    is located at `loc` (`scenario`, `scenarios[2]`…)."""
+    try:
+        scenario.check_inputs()
+    except ConfigError as exc:
+        message = str(exc)
+        field = message.partition(": ")[0].split(".")[0]
+        joined = f"{loc}.{message}" if field in type(scenario).model_fields else f"{loc}: {message}"
+        raise ConfigError(joined) from None
 
 
 def load_run(
@@ -216,18 +173,15 @@ def load_run(
     registered controller that declares `is_default`.
     """
     data = run_mapping(data)
-    unknown = [k for k in data if k not in RUN_KEYS]
-    if unknown:
-        hint = did_you_mean(unknown[0], RUN_KEYS)
-        raise ConfigError(f"{unknown[0]}: unknown key.{hint} Allowed: {', '.join(RUN_KEYS)}")
+    controller = data.get("controller")
+    if controller is None:
+        data["controller"] = controller = {}
+    if isinstance(controller, dict) and "type" not in controller:
+        controller["type"] = default_controller or registered_default().name
+    model = _run_model(backends(), controllers())
     context = {"base_dir": base_dir} if base_dir is not None else {}
-    controller_data = dict(data.get("controller") or {})
-    if "type" not in controller_data:
-        controller_data["type"] = default_controller or registered_default().name
-    scenario = validate_plugin_config(data["scenario"], backends(), "scenario", context)
-    controller = validate_plugin_config(controller_data, controllers(), "controller", context)
-    seed = data.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool):
-        raise ConfigError(f"seed: must be an integer (got {seed!r})")
-    assert isinstance(scenario, ScenarioConfig) and isinstance(controller, ControllerConfig)
-    return RunConfig(scenario, controller, seed)
+    try:
+        run = model.model_validate(data, context=context)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, model, "")) from None
+    return RunConfig(run.scenario, run.controller, run.seed)

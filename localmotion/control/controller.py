@@ -11,9 +11,13 @@ from localmotion.geometry import Path
 
 
 class ControllerConfig(BaseModel):
-    """Base for controller configs: subclasses set `type: Literal["their_name"]`."""
+    """Base for controller configs: subclasses set `type: Literal["their_name"]`.
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    Floats must be finite; a field that takes inf (for "no limit") says so with
+    `Field(allow_inf_nan=True, gt=0)` (the bound keeps NaN out).
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     type: str
 

@@ -22,7 +22,7 @@ def _clip(value: float, limit: float) -> float:
 
 
 class _VehicleConfigBase(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     max_speed_mps: float = Field(5.0, gt=0, description="Top forward speed [m/s].")
     max_reverse_speed_mps: float = Field(
@@ -31,7 +31,7 @@ class _VehicleConfigBase(BaseModel):
     max_accel_mps2: float = Field(2.0, gt=0, description="Acceleration limit [m/s²].")
     max_decel_mps2: float = Field(4.0, gt=0, description="Braking limit (positive) [m/s²].")
     max_curvature_1pm: float = Field(
-        math.inf, gt=0, description="Curvature limit |κ| [1/m]; inf for none."
+        math.inf, gt=0, allow_inf_nan=True, description="Curvature limit |κ| [1/m]; inf for none."
     )
 
     def _next_speed(self, state: VehicleState, command: Command, dt_s: float) -> float:
@@ -51,7 +51,7 @@ class UnicycleConfig(_VehicleConfigBase):
 
     type: Literal["unicycle"] = "unicycle"
     max_yaw_rate_radps: float = Field(
-        math.inf, gt=0, description="Yaw-rate limit |ω| [rad/s]; inf for none."
+        math.inf, gt=0, allow_inf_nan=True, description="Yaw-rate limit |ω| [rad/s]; inf for none."
     )
 
     def spec(self) -> VehicleSpec:
@@ -82,7 +82,10 @@ class BicycleConfig(_VehicleConfigBase):
         math.radians(32.0), gt=0, lt=math.pi / 2, description="Steering limit |δ| [rad]."
     )
     max_steer_rate_radps: float = Field(
-        math.inf, gt=0, description="Steering-rate limit |dδ/dt| [rad/s]; inf for none."
+        math.inf,
+        gt=0,
+        allow_inf_nan=True,
+        description="Steering-rate limit |dδ/dt| [rad/s]; inf for none.",
     )
 
     def spec(self) -> VehicleSpec:

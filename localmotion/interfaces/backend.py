@@ -5,10 +5,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
+from pathlib import Path as FilePath
 from types import MappingProxyType
 from typing import ClassVar, Protocol, runtime_checkable
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from localmotion.control.traffic import DriverConfig
 from localmotion.control.types import Command, VehicleSpec, VehicleState
@@ -28,14 +29,28 @@ class Status(StrEnum):
     ERROR = "error"  # the controller or the backend raised
 
 
-class ScenarioConfig(BaseModel):
-    """Base for backend scenario configs: subclasses set `type: Literal["backend_name"]`."""
+MAX_TICKS = 1_000_000  # control ticks an episode may last: time_limit_s / control period
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+
+class ScenarioConfig(BaseModel):
+    """Base for backend scenario configs: subclasses set `type: Literal["backend_name"]`.
+
+    Floats must be finite unless a field says otherwise. A subclass says what its control
+    period is (so that an episode too long to run is refused up front), which files it reads
+    and how to check them before any episode starts.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    # The field(s) that set the control period, for messages.
+    control_period_field: ClassVar[str] = "the control period"
 
     type: str
     time_limit_s: float = Field(
-        120.0, gt=0, description="Simulated time after which the episode ends [s]."
+        120.0,
+        gt=0,
+        description=f"Simulated time after which the episode ends [s]; at most {MAX_TICKS:,} "
+        "control periods.",
     )
     driver: DriverConfig = Field(
         default_factory=DriverConfig,
@@ -48,6 +63,31 @@ class ScenarioConfig(BaseModel):
         description="The goal is reached within this distance of the reference path's end, "
         "along the last segment and across it [m].",
     )
+
+    @property
+    def control_period_s(self) -> float:
+        """The time between two control ticks of this scenario [s]."""
+        raise NotImplementedError(f"{type(self).__name__} must define control_period_s")
+
+    def input_files(self) -> tuple[FilePath, ...]:
+        """Every file the scenario reads (their contents are part of an episode's identity)."""
+        return ()
+
+    def check_inputs(self) -> None:
+        """Read the input files and check what the fields alone cannot show, without
+        starting a simulator; raise a `localmotion.errors.ConfigError` naming the problem."""
+
+    @model_validator(mode="after")
+    def _ticks_within_limit(self) -> ScenarioConfig:
+        period_s = self.control_period_s
+        ticks = self.time_limit_s / period_s
+        if ticks > MAX_TICKS:
+            raise ValueError(
+                f"time_limit_s: {self.time_limit_s:g} s at a control period of {period_s:g} s "
+                f"is {ticks:.3g} ticks; at most {MAX_TICKS:,} are allowed (lower time_limit_s "
+                f"or raise {self.control_period_field})"
+            )
+        return self
 
 
 @dataclass(frozen=True, slots=True)

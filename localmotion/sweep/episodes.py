@@ -22,6 +22,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from localmotion.config.loading import load_run
+from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins import backends, make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
 from localmotion.run.log import json_safe
@@ -48,13 +49,31 @@ def config_json(value: Any) -> Any:
     return value
 
 
-def episode_key(controller: dict[str, Any], scenario: dict[str, Any], seed: int) -> str:
-    """Stable id of an episode: a hash of the resolved controller, scenario and seed."""
-    text = json.dumps(
-        {"controller": controller, "scenario": scenario, "seed": seed},
-        sort_keys=True,
-        separators=(",", ":"),
-    )
+def file_digests(scenario: ScenarioConfig) -> dict[str, str]:
+    """SHA-256 of the contents of every file the scenario reads, by path."""
+    digests = {}
+    for file in scenario.input_files():
+        digest = hashlib.sha256()
+        with open(file, "rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+        digests[str(file)] = digest.hexdigest()
+    return digests
+
+
+def episode_key(
+    controller: dict[str, Any],
+    scenario: dict[str, Any],
+    seed: int,
+    files: dict[str, str] | None = None,
+) -> str:
+    """Stable id of an episode: a hash of the resolved controller, scenario and seed, and of
+    the contents of the files the scenario reads (`files`: digest by path), so that an edited
+    waypoint file or network gives new episodes."""
+    content: dict[str, Any] = {"controller": controller, "scenario": scenario, "seed": seed}
+    if files:
+        content["files"] = files
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 

@@ -12,12 +12,13 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
+from localmotion.errors import UsageError
 from localmotion.sweep.episodes import EpisodeSpec, Record, run_in_fresh_process, run_spec
 
 EXECUTOR_NAMES = ("process", "inline", "dask")
 
 
-class ExecutorError(ValueError):
+class ExecutorError(UsageError):
     """An executor cannot be used as asked (missing extra, unreachable scheduler…)."""
 
 

@@ -33,16 +33,19 @@ from typing import Any, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from localmotion.config.files import read_config_file
 from localmotion.config.loading import (
     ConfigError,
-    format_validation_error,
-    read_config_file,
+    check_inputs,
+    seed_field,
     validate_plugin_config,
 )
+from localmotion.config.messages import format_validation_error
+from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError
 from localmotion.run.scenarios import scenario_ref
-from localmotion.sweep.episodes import EpisodeSpec, config_json, episode_key
+from localmotion.sweep.episodes import EpisodeSpec, config_json, episode_key, file_digests
 
 MAX_EPISODES = 100_000
 
@@ -52,7 +55,7 @@ Entry = str | dict[str, Any]
 class BenchmarkFile(BaseModel):
     """The top level of a benchmark file."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str | None = Field(
         None,
@@ -65,7 +68,9 @@ class BenchmarkFile(BaseModel):
     scenarios: list[Any] = Field(
         min_length=1, description="Built-in names, scenario/run files, or inline scenarios."
     )
-    seeds: list[int] = Field([0], min_length=1, description="Episode seeds.")
+    seeds: list[seed_field("An episode seed.")] = Field(  # type: ignore[valid-type]
+        [0], min_length=1, description="Episode seeds."
+    )
     speeds_mps: list[float] | None = Field(
         None, min_length=1, description="Speeds set on each controller's speed field [m/s]."
     )
@@ -179,9 +184,10 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
 def _episodes(ctrl: list[_Resolved], scen: list[_Resolved], seeds: list[int]) -> list[EpisodeSpec]:
     episodes: list[EpisodeSpec] = []
     owners: dict[str, str] = {}
+    digests = {s.label: file_digests(s.config) for s in scen}
     for scenario, controller, seed in itertools.product(scen, ctrl, seeds):
         c_json, s_json = config_json(controller.config), config_json(scenario.config)
-        key = episode_key(c_json, s_json, seed)
+        key = episode_key(c_json, s_json, seed, digests[scenario.label])
         where = f"{controller.label} on {scenario.label}, seed {seed}"
         if key in owners:
             raise ConfigError(f"{where} is the same episode as {owners[key]}; list it once")
@@ -342,4 +348,6 @@ def _scenario(
             notes.append(f"perturbation does not apply to '{label}' (backend '{kind}')")
     config = validate_plugin_config(data, backends(), loc, {"base_dir": folder})
     _round_trips(config, loc)
+    assert isinstance(config, ScenarioConfig)
+    check_inputs(config, loc)
     return _Resolved(label, config)

@@ -80,11 +80,15 @@ class RegulatedPurePursuit(PursuitController):
             description="Floor of the approach regulation (min_approach_linear_velocity) [m/s].",
         )
         max_accel_mps2: float = Field(
-            2.5, gt=0, description="Limit on speeding up; inf for none (max_linear_accel) [m/s²]."
+            2.5,
+            gt=0,
+            allow_inf_nan=True,
+            description="Limit on speeding up; inf for none (max_linear_accel) [m/s²].",
         )
         max_decel_mps2: float = Field(
             2.5,
             gt=0,
+            allow_inf_nan=True,
             description="Limit on slowing down (positive); inf for none (max_linear_decel) [m/s²].",
         )
         curvature_lookahead_m: float | None = Field(

@@ -111,7 +111,7 @@ def test_run_file_with_overrides(tmp_path: Path) -> None:
         (
             ["run", "nan.yaml"],
             {"nan.yaml": "type: kinematic\npath: {type: waypoints, points: [[0, 0], [.nan, 1]]}\n"},
-            "waypoints[1]: [nan, 1.0] is not finite",
+            "scenario.path.points.1.0: Input should be a finite number (got nan)",
         ),
         (
             ["run", "one.yaml"],

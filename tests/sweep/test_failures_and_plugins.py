@@ -10,7 +10,14 @@ from typing import ClassVar, Literal
 import pytest
 from typer.testing import CliRunner
 
-from localmotion import hookimpl
+from localmotion import (
+    Command,
+    ControllerConfig,
+    VehicleSpec,
+    VehicleState,
+    hookimpl,
+)
+from localmotion import Path as RefPath
 from localmotion.cli.main import core_commands
 from localmotion.config.loading import ConfigError
 from localmotion.interfaces import ScenarioConfig
@@ -20,33 +27,62 @@ from localmotion.sweep import InlineExecutor, load_benchmark, run_benchmark
 
 from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
 
-# Valid to validate (a list of points), but the backend cannot build a path from one point.
-DEGENERATE = {
-    "type": "kinematic",
-    "name": "degenerate",
-    "path": {"type": "waypoints", "points": [[1.0, 1.0], [1.0, 1.0]]},
-}
+
+class _Crashing:
+    """Drives straight on, then raises 0.5 s into the episode (test only)."""
+
+    class Config(ControllerConfig):
+        """Configuration of `crashing`."""
+
+        type: Literal["crashing"] = "crashing"
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+
+    def reset(self, path: RefPath, vehicle: VehicleSpec) -> None:
+        """Nothing to remember."""
+
+    def compute(self, state: VehicleState) -> Command:
+        if state.time_s >= 0.5:
+            raise RuntimeError("the crashing controller gave up")
+        return Command(1.0, 0.0)
 
 
+class _CrashingPlugin:
+    @hookimpl
+    def localmotion_register_controllers(self, register: Callable[[type], None]) -> None:
+        register(_Crashing)
+
+
+@pytest.fixture
+def crashing_controller() -> Iterator[None]:
+    """The `crashing` controller, registered in this process."""
+    register_plugin(_CrashingPlugin(), "test-crashing")
+    yield
+    unregister_plugin("test-crashing")
+
+
+@pytest.mark.usefixtures("crashing_controller")
 def test_a_failing_episode_is_recorded_and_the_others_complete(tmp_path: Path) -> None:
     bench = write_benchmark(
         tmp_path,
         {
-            "controllers": ["pure_pursuit", "heading_pursuit"],
-            "scenarios": [SMALL_SCENARIOS[0], DEGENERATE],
+            "controllers": ["pure_pursuit", "crashing"],
+            "scenarios": SMALL_SCENARIOS,
             "seeds": [0, 1],
         },
     )
     out = tmp_path / "out"
-    result = CliRunner().invoke(core_commands.app, ["bench", str(bench), "--out", str(out)])
+    args = ["bench", str(bench), "--out", str(out), "--executor", "inline"]  # sees the plugin
+    result = CliRunner().invoke(core_commands.app, args)
     assert result.exit_code == 1, result.output  # failures are reported in the exit code
     records = list(records_by_key(out).values())
     assert len(records) == 8
-    failed = [r for r in records if r["scenario_label"] == "degenerate"]
+    failed = [r for r in records if r["controller_label"] == "crashing"]
     assert len(failed) == 4
     assert all(r["status"] == "error" for r in failed)
-    assert all(r["error"].startswith("PathError:") and "distinct" in r["error"] for r in failed)
-    assert all(r["status"] == "goal" for r in records if r["scenario_label"] != "degenerate")
+    assert all(r["error"] == "RuntimeError: the crashing controller gave up" for r in failed)
+    assert all(r["status"] == "goal" for r in records if r["controller_label"] != "crashing")
     report = (out / "report.md").read_text()
     assert "## Failed episodes" in report and failed[0]["error"] in report
     assert "4 failed" in result.output

@@ -16,22 +16,45 @@ from typing import Annotated, Any, ClassVar, Literal, get_args
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from localmotion.backends.highway.actuation import ReferencePoint
-from localmotion.hints import did_you_mean
 from localmotion.interfaces import ScenarioConfig
 
 HIGHWAY_ENV_MAX_SPEED_MPS = 40.0  # highway-env's Vehicle.MAX_SPEED [m/s]
 HIGHWAY_ENV_LENGTH_M = 5.0  # highway-env's Vehicle.LENGTH: lf = lr = LENGTH / 2 [m]
 RECORD_SUFFIXES = (".gif", ".mp4")
+# highway-env 1.12's own simulation_frequency per environment [Hz], in force when
+# env.frequency_hz is None (tests/backends/test_highway.py checks them against highway-env).
+DEFAULT_FREQUENCY_HZ: dict[str, int] = {
+    **dict.fromkeys(
+        (
+            "racetrack-v0",
+            "racetrack-v1",
+            "racetrack-large-v0",
+            "racetrack-large-v1",
+            "racetrack-oval-v0",
+            "racetrack-oval-v1",
+        ),
+        15,
+    ),
+    "lane-keeping-v0": 10,
+    "highway-v0": 15,
+    "highway-fast-v0": 5,
+    "roundabout-v0": 15,
+    "roundabout-v1": 15,
+    "intersection-v0": 15,
+    "intersection-v1": 15,
+    "intersection-v2": 15,
+}
 
 
 class _EnvBase(BaseModel):
     """Keys every environment shares."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     # How the backend may advance this environment, preferred first (see HighwayScenario).
     stepping_modes: ClassVar[tuple[Literal["env", "road"], ...]] = ("road", "env")
 
+    id: str = Field(description="gymnasium id of the environment (a Literal in each family).")
     frequency_hz: int | None = Field(
         None,
         gt=0,
@@ -44,6 +67,11 @@ class _EnvBase(BaseModel):
     scaling_px_per_m: float | None = Field(
         None, gt=0, description="Rendering zoom [px/m]; None keeps the environment's."
     )
+
+    @property
+    def control_frequency_hz(self) -> int:
+        """The simulation (= policy = control) frequency in force [Hz]."""
+        return self.frequency_hz or DEFAULT_FREQUENCY_HZ[self.id]
 
     def env_overrides(self) -> dict[str, Any]:
         """The highway-env config keys this model sets (frequencies are set by the backend)."""
@@ -216,22 +244,16 @@ ENV_CONFIGS: tuple[type[_EnvBase], ...] = (
 
 def supported_env_ids() -> list[str]:
     """Every gymnasium id the backend accepts."""
-    return list(_ENV_IDS)
-
-
-_ENV_MODEL_BY_ID: dict[str, type[_EnvBase]] = {
-    env_id: model
-    for model in ENV_CONFIGS
-    for env_id in get_args(model.model_fields["id"].annotation)
-}
-_ENV_IDS = list(_ENV_MODEL_BY_ID)
+    return [
+        env_id for model in ENV_CONFIGS for env_id in get_args(model.model_fields["id"].annotation)
+    ]
 
 
 class HighwayVehicleConfig(BaseModel):
     """Limits of the ego: highway-env's kinematic vehicle (centre-of-gravity bicycle,
     lf = lr = 2.5 m)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     max_speed_mps: float = Field(
         30.0,
@@ -309,29 +331,18 @@ class HighwayScenario(ScenarioConfig):
         None, gt=0, le=120, description="Frame rate of the recording; None for real time."
     )
 
+    control_period_field: ClassVar[str] = "env.frequency_hz"
+
+    @property
+    def control_period_s(self) -> float:
+        """One simulation step of the environment [s]."""
+        return 1.0 / self.env.control_frequency_hz
+
     @field_validator("env", mode="before")
     @classmethod
-    def _known_env(cls, value: object) -> object:
-        """A bare id becomes {"id": ...}; an unknown id or key gets a did-you-mean error."""
-        if isinstance(value, str):
-            value = {"id": value}
-        if not (isinstance(value, dict) and "id" in value):
-            return value
-        env_id = str(value["id"])
-        model = _ENV_MODEL_BY_ID.get(env_id)
-        if model is None:
-            raise ValueError(
-                f"unknown highway-env environment {env_id!r}.{did_you_mean(env_id, _ENV_IDS)} "
-                f"Supported: {', '.join(_ENV_IDS)}"
-            )
-        allowed = sorted(model.model_fields)
-        for key in value:
-            if key not in model.model_fields:
-                raise ValueError(
-                    f"unknown key {key!r} for {env_id}.{did_you_mean(str(key), allowed)} "
-                    f"Allowed: {', '.join(allowed)}"
-                )
-        return value
+    def _bare_id(cls, value: object) -> object:
+        """A bare id stands for {"id": ...}."""
+        return {"id": value} if isinstance(value, str) else value
 
     @field_validator("record_path")
     @classmethod

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from pathlib import Path as FilePath
 from typing import Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIOS
 from localmotion.backends.kinematic.shapes import PathShape, SinusoidPath
@@ -19,7 +20,7 @@ from localmotion.interfaces import Observation, ScenarioConfig
 class PoseConfig(BaseModel):
     """A pose in the world frame."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     x_m: float = Field(description="x [m].")
     y_m: float = Field(description="y [m].")
@@ -29,7 +30,7 @@ class PoseConfig(BaseModel):
 class OffsetConfig(BaseModel):
     """An offset from the path's start pose (used when no initial pose is given)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     lateral_m: float = Field(0.0, description="Sideways offset, + to the left [m].")
     yaw_rad: float = Field(0.0, description="Heading offset [rad].")
@@ -38,7 +39,7 @@ class OffsetConfig(BaseModel):
 class PerturbationConfig(BaseModel):
     """Random initial error drawn per seed (normal, zero mean)."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     lateral_std_m: float = Field(0.0, ge=0, description="Std of the sideways offset [m].")
     yaw_std_rad: float = Field(0.0, ge=0, description="Std of the heading offset [rad].")
@@ -59,8 +60,44 @@ class KinematicScenario(ScenarioConfig):
     perturbation: PerturbationConfig = Field(
         default_factory=PerturbationConfig, description="Seeded random initial error."
     )
-    initial_speed_mps: float = Field(0.0, description="Start speed [m/s].")
+    initial_speed_mps: float = Field(
+        0.0,
+        description="Start speed [m/s]: at most vehicle.max_speed_mps, and negative (reversing) "
+        "down to -vehicle.max_reverse_speed_mps.",
+    )
     dt_s: float = Field(0.02, gt=0, le=1.0, description="Control and integration period [s].")
+
+    control_period_field: ClassVar[str] = "dt_s"
+
+    @property
+    def control_period_s(self) -> float:
+        """The control and integration period [s]."""
+        return self.dt_s
+
+    def input_files(self) -> tuple[FilePath, ...]:
+        """The waypoint file, if the path is read from one."""
+        return self.path.input_files()
+
+    def check_inputs(self) -> None:
+        """Build the path (reading its file, if any)."""
+        self.path.build()
+
+    @model_validator(mode="after")
+    def _speed_within_vehicle(self) -> KinematicScenario:
+        speed, vehicle = self.initial_speed_mps, self.vehicle
+        if speed > vehicle.max_speed_mps:
+            raise ValueError(
+                f"initial_speed_mps: {speed:g} m/s is above vehicle.max_speed_mps "
+                f"({vehicle.max_speed_mps:g} m/s)"
+            )
+        if speed < -vehicle.max_reverse_speed_mps:
+            limit = vehicle.max_reverse_speed_mps
+            what = "the vehicle cannot reverse" if limit == 0 else f"it reverses at {limit:g} m/s"
+            raise ValueError(
+                f"initial_speed_mps: {speed:g} m/s is reversing faster than "
+                f"vehicle.max_reverse_speed_mps allows ({what})"
+            )
+        return self
 
 
 def initial_pose(scenario: KinematicScenario, path: Path, seed: int) -> Pose2D:

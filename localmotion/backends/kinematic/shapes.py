@@ -3,30 +3,56 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 from pathlib import Path as FilePath
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
+from localmotion.config.files import read_text
 from localmotion.control.unions import tagged_union
+from localmotion.errors import ConfigError, InputFileError
 from localmotion.geometry import Path, PathError
 
 SAMPLE_SPACING_M = 0.05  # spacing of generated arc/straight shapes [m]
+MAX_PATH_POINTS = 1_000_000  # points a generated or read path may have
+MAX_WAYPOINT_FILE_BYTES = 64 << 20  # largest waypoint file read [bytes] (64 MiB)
 
 
 class _Shape(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     def build(self) -> Path:
-        """The shape as a `Path`."""
-        return Path(self.waypoints())
+        """The shape as a `Path`; a `ConfigError` (field `path`) if it makes no valid path."""
+        try:
+            return Path(self.waypoints())
+        except PathError as exc:
+            files = self.input_files()
+            if files:
+                raise InputFileError(files[0], str(exc)) from None
+            raise ConfigError(f"path: {exc}") from None
 
     def waypoints(self) -> np.ndarray:
         """The shape's waypoints (N x 2) [m]."""
         raise NotImplementedError
+
+    def input_files(self) -> tuple[FilePath, ...]:
+        """The files the shape is read from."""
+        return ()
+
+
+def _sample_count(length_m: float, spacing_m: float = SAMPLE_SPACING_M) -> int:
+    """Samples of a piece of `length_m` at `spacing_m`, refused beyond MAX_PATH_POINTS."""
+    count = max(1, math.ceil(length_m / spacing_m))
+    if count > MAX_PATH_POINTS:
+        raise ConfigError(
+            f"path: {length_m:g} m sampled every {spacing_m:g} m is {count:,} points; at most "
+            f"{MAX_PATH_POINTS:,} are allowed"
+        )
+    return count
 
 
 class SinusoidPath(_Shape):
@@ -36,7 +62,7 @@ class SinusoidPath(_Shape):
     amplitude_m: float = Field(1.8, description="A [m].")
     wavenumber_radpm: float = Field(0.22, description="k [rad/m].")
     length_x_m: float = Field(25.0, gt=0, description="x runs over [0, length_x_m] [m].")
-    num_points: int = Field(500, ge=2, description="Number of samples.")
+    num_points: int = Field(500, ge=2, le=MAX_PATH_POINTS, description="Number of samples.")
 
     def waypoints(self) -> np.ndarray:
         xs = np.linspace(0.0, self.length_x_m, self.num_points)
@@ -45,6 +71,7 @@ class SinusoidPath(_Shape):
 
 def arcs(pieces: list[tuple[float, float]], spacing_m: float = SAMPLE_SPACING_M) -> np.ndarray:
     """Waypoints of a chain of (length [m], curvature [1/m]) pieces from the origin along +x."""
+    _sample_count(sum(length_m for length_m, _ in pieces), spacing_m)
     points = [(0.0, 0.0)]
     x, y, heading = 0.0, 0.0, 0.0
     for length_m, kappa in pieces:
@@ -86,7 +113,7 @@ class FigureEightPath(_Shape):
 
     type: Literal["figure_eight"] = "figure_eight"
     half_width_m: float = Field(8.0, gt=0, description="a: half of the figure's width [m].")
-    num_points: int = Field(800, ge=16, description="Number of samples.")
+    num_points: int = Field(800, ge=16, le=MAX_PATH_POINTS, description="Number of samples.")
 
     def waypoints(self) -> np.ndarray:
         phi = np.linspace(0.0, 2.0 * math.pi, self.num_points)
@@ -105,7 +132,7 @@ class LaneChangePath(_Shape):
 
     def waypoints(self) -> np.ndarray:
         total = self.lead_m + self.change_m + self.tail_m
-        xs = np.linspace(0.0, total, math.ceil(total / SAMPLE_SPACING_M) + 1)
+        xs = np.linspace(0.0, total, _sample_count(total) + 1)
         phase = np.clip((xs - self.lead_m) / self.change_m, 0.0, 1.0)
         return np.column_stack([xs, 0.5 * self.offset_m * (1.0 - np.cos(math.pi * phase))])
 
@@ -219,7 +246,7 @@ class RandomPath(_Shape):
 
     def waypoints(self) -> np.ndarray:
         rng = np.random.default_rng(self.seed)
-        count = math.ceil(self.length_m / SAMPLE_SPACING_M)
+        count = _sample_count(self.length_m)
         noise = rng.standard_normal(count + 1)
         width = max(1, round(self.correlation_m / SAMPLE_SPACING_M))
         kernel = np.hanning(2 * width + 1)
@@ -261,28 +288,73 @@ class WaypointsPath(_Shape):
             return load_waypoints(self.file)
         return np.asarray(self.points, dtype=float)
 
+    def input_files(self) -> tuple[FilePath, ...]:
+        """The waypoint file, if the points are read from one."""
+        return () if self.file is None else (self.file,)
+
 
 def load_waypoints(file: FilePath) -> np.ndarray:
-    """(x, y) rows from a CSV (header optional; columns x,y or the first two) or JSON file."""
-    if file.suffix.lower() == ".json":
-        data = json.loads(file.read_text())
-        rows = data["waypoints"] if isinstance(data, dict) else data
-        try:
-            return np.asarray(rows, dtype=float)
-        except (TypeError, ValueError):
-            raise PathError(f"{file}: expected a list of [x, y] pairs") from None
-    with file.open(newline="") as handle:
-        rows = [row for row in csv.reader(handle) if row and not row[0].startswith("#")]
-    if rows and not _is_number(rows[0][0]):
-        header = [name.strip().lower() for name in rows[0]]
-        cols = (header.index("x"), header.index("y")) if {"x", "y"} <= set(header) else (0, 1)
-        rows = rows[1:]
-    else:
-        cols = (0, 1)
+    """(x, y) rows from a CSV (header optional; columns x,y or the first two) or a JSON file
+    (a list of [x, y] pairs, or an object whose `waypoints` is one); errors name the file."""
+    text = read_text(file, MAX_WAYPOINT_FILE_BYTES)
+    rows = _json_rows(file, text) if file.suffix.lower() == ".json" else _csv_rows(file, text)
+    if len(rows) > MAX_PATH_POINTS:
+        raise InputFileError(file, f"{len(rows):,} waypoints; at most {MAX_PATH_POINTS:,}")
+    return np.asarray(rows, dtype=float).reshape(-1, 2)
+
+
+def _json_rows(file: FilePath, text: str) -> list[tuple[float, float]]:
     try:
-        return np.asarray([[float(row[cols[0]]), float(row[cols[1]])] for row in rows])
-    except (IndexError, ValueError) as exc:
-        raise PathError(f"{file}: every row needs numeric x and y ({exc})") from None
+        data: Any = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputFileError(file, f"not valid JSON: {exc}") from None
+    if isinstance(data, dict):
+        if "waypoints" not in data:
+            keys = ", ".join(map(str, data)) or "none"
+            raise InputFileError(file, f"no 'waypoints' key (keys: {keys}); expected {_JSON_FORM}")
+        data = data["waypoints"]
+    if not isinstance(data, list) or not data:
+        raise InputFileError(file, f"no waypoints; expected {_JSON_FORM}")
+    rows = []
+    for k, row in enumerate(data):
+        if not (isinstance(row, list) and len(row) == 2 and all(map(_is_real, row))):
+            raise InputFileError(file, f"waypoints[{k}]: {row!r} is not an [x, y] pair of numbers")
+        rows.append((float(row[0]), float(row[1])))
+    return rows
+
+
+_JSON_FORM = 'a list of [x, y] pairs or {"waypoints": [[x, y], ...]}'
+
+
+def _is_real(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
+def _csv_rows(file: FilePath, text: str) -> list[tuple[float, float]]:
+    lines = [
+        (number, row)
+        for number, row in enumerate(csv.reader(io.StringIO(text, newline="")), start=1)
+        if row and not row[0].lstrip().startswith("#")
+    ]
+    cols = (0, 1)
+    if lines and not _is_number(lines[0][1][0]):
+        header = [name.strip().lower() for name in lines[0][1]]
+        cols = (header.index("x"), header.index("y")) if {"x", "y"} <= set(header) else (0, 1)
+        lines = lines[1:]
+    if not lines:
+        raise InputFileError(file, "no waypoints; expected rows of x,y numbers (header optional)")
+    rows = []
+    for number, row in lines:
+        try:
+            x, y = float(row[cols[0]]), float(row[cols[1]])
+        except (IndexError, ValueError):
+            raise InputFileError(
+                file, f"line {number}: expected numeric x and y (got {','.join(row)!r})"
+            ) from None
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise InputFileError(file, f"line {number}: x and y must be finite (got {x}, {y})")
+        rows.append((x, y))
+    return rows
 
 
 def _is_number(text: str) -> bool:

@@ -30,7 +30,12 @@ from types import MappingProxyType, ModuleType
 from typing import Any, ClassVar
 
 from localmotion.backends.sumo.errors import SumoInputError, import_sumo
-from localmotion.backends.sumo.inputs import Inputs, check_ego_in_routes, resolve_inputs
+from localmotion.backends.sumo.inputs import (
+    END_MARGIN_M,
+    Inputs,
+    check_ego_in_routes,
+    resolve_inputs,
+)
 from localmotion.backends.sumo.network import Reference, build_reference, load_net
 from localmotion.backends.sumo.scenario import EgoConfig, SumoOptions, SumoScenario
 from localmotion.control import BicycleConfig, Command, VehicleSpec, VehicleState
@@ -46,7 +51,6 @@ from localmotion.interfaces import (
     Surroundings,
 )
 
-END_MARGIN_M = 0.5  # the reference path ends this far before the front bumper leaves the route
 TRACI_RETRIES = 10  # seconds traci waits for SUMO to accept its connection
 MAX_INSERT_WAIT_S = 60.0  # how long an added ego may wait for room to be inserted [s]
 _open_backend: SumoBackend | None = None  # the one simulation of this process

@@ -6,12 +6,13 @@ import importlib
 from collections.abc import Iterable
 from types import ModuleType
 
+from localmotion.errors import ConfigError
 from localmotion.hints import closest_match
 
 INSTALL_HINT = "pip install 'localmotion[sumo]'"
 
 
-class SumoInputError(ValueError):
+class SumoInputError(ConfigError):
     """A scenario input SUMO cannot use: names the field, the bad value and what is allowed."""
 
     def __init__(self, field: str, value: object, problem: str, allowed: str) -> None:

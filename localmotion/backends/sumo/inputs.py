@@ -6,9 +6,16 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path as FilePath
+from typing import TYPE_CHECKING
 
 from localmotion.backends.sumo.errors import SumoInputError, did_you_mean, some
-from localmotion.backends.sumo.scenario import SumoScenario
+from localmotion.backends.sumo.network import build_reference, load_net
+
+if TYPE_CHECKING:
+    from localmotion.backends.sumo.scenario import SumoScenario
+
+ROUTE_FILES_HINT = "give SUMO XML files, e.g. a .rou.xml with vehicles or flows"
+END_MARGIN_M = 0.5  # the reference path ends this far before the front bumper leaves the route
 
 
 @dataclass(frozen=True)
@@ -19,6 +26,12 @@ class Inputs:
     sumocfg: FilePath | None
     routes_files: tuple[FilePath, ...]
     additional_files: tuple[FilePath, ...]
+
+    @property
+    def files(self) -> tuple[FilePath, ...]:
+        """Every file, the sumocfg first."""
+        cfg = () if self.sumocfg is None else (self.sumocfg,)
+        return (*cfg, self.net_file, *self.routes_files, *self.additional_files)
 
 
 def _parse(path: FilePath, field: str, allowed: str) -> ET.Element:
@@ -38,30 +51,64 @@ def _cfg_files(root: ET.Element, cfg: FilePath, option: str) -> tuple[FilePath, 
     return tuple((cfg.parent / v.strip()).resolve() for v in value.split(",") if v.strip())
 
 
+def _listed_inputs(scenario: SumoScenario) -> Inputs:
+    """The files of `scenario` (the sumocfg parsed for its lists), not yet checked."""
+    routes, additional = scenario.routes_files, scenario.additional_files
+    if scenario.sumocfg is None:
+        assert scenario.net_file is not None
+        return Inputs(scenario.net_file, None, routes, additional)
+    cfg = scenario.sumocfg
+    root = _parse(cfg, "sumocfg", "give a SUMO configuration file (.sumocfg)")
+    nets = _cfg_files(root, cfg, "net-file")
+    if len(nets) != 1:
+        raise SumoInputError(
+            "sumocfg",
+            str(cfg),
+            "names no net-file",
+            "add <input><net-file value='…'/></input> to it",
+        )
+    routes = routes or _cfg_files(root, cfg, "route-files")
+    additional = additional or _cfg_files(root, cfg, "additional-files")
+    return Inputs(nets[0], cfg, tuple(routes), tuple(additional))
+
+
+def input_files(scenario: SumoScenario) -> tuple[FilePath, ...]:
+    """Every file SUMO would read for `scenario`: sumocfg, network, routes, additional."""
+    return _listed_inputs(scenario).files
+
+
 def resolve_inputs(scenario: SumoScenario) -> Inputs:
     """The network, routes and additional files of `scenario`, or a `SumoInputError`."""
-    routes, additional = scenario.routes_files, scenario.additional_files
-    if scenario.sumocfg is not None:
-        cfg = scenario.sumocfg
-        root = _parse(cfg, "sumocfg", "give a SUMO configuration file (.sumocfg)")
-        nets = _cfg_files(root, cfg, "net-file")
-        if len(nets) != 1:
-            raise SumoInputError(
-                "sumocfg",
-                str(cfg),
-                "names no net-file",
-                "add <input><net-file value='…'/></input> to it",
-            )
-        net_file = nets[0]
-        routes = routes or _cfg_files(root, cfg, "route-files")
-        additional = additional or _cfg_files(root, cfg, "additional-files")
-    else:
-        assert scenario.net_file is not None
-        net_file = scenario.net_file
-    for field, files in (("routes_files", routes), ("additional_files", additional)):
+    inputs = _listed_inputs(scenario)
+    for field, files in (
+        ("routes_files", inputs.routes_files),
+        ("additional_files", inputs.additional_files),
+    ):
         for path in files:
-            _parse(path, field, "give SUMO XML files, e.g. a .rou.xml with vehicles or flows")
-    return Inputs(net_file, scenario.sumocfg, tuple(routes), tuple(additional))
+            _parse(path, field, ROUTE_FILES_HINT)
+    return inputs
+
+
+def check_scenario(scenario: SumoScenario) -> None:
+    """Everything SUMO would refuse or silently change, checked without starting it: the
+    files parse, the route is drivable, the departure lies on the first edge."""
+    inputs = resolve_inputs(scenario)
+    net = load_net(inputs.net_file, "sumocfg" if scenario.sumocfg else "net_file")
+    if not scenario.adds_ego:
+        check_ego_in_routes(scenario.ego_vehicle_id, inputs)
+        return
+    assert scenario.route_edges is not None
+    trim_m = scenario.ego.bumper_ahead_m + END_MARGIN_M
+    ref = build_reference(net, scenario.route_edges, scenario.depart_lane, trim_m)
+    first = net.getEdge(scenario.route_edges[0]).getLane(ref.first_lane_index)
+    if scenario.depart_pos_m is not None and scenario.depart_pos_m > first.getLength():
+        raise SumoInputError(
+            "depart_pos_m",
+            scenario.depart_pos_m,
+            f"is beyond the end of the first edge {scenario.route_edges[0]!r} "
+            f"({first.getLength():.1f} m long on lane {first.getID()!r})",
+            f"allowed: 0 to {first.getLength():.1f}",
+        )
 
 
 def check_ego_in_routes(ego_id: str, inputs: Inputs) -> float:

@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import math
 from pathlib import Path as FilePath
-from typing import Annotated, Literal
+from typing import Annotated, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
+from localmotion.backends.sumo.inputs import check_scenario, input_files
 from localmotion.control import BicycleConfig
 from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import ScenarioConfig
@@ -43,7 +44,7 @@ RESERVED_OPTIONS = frozenset(
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class EgoConfig(_Model):
@@ -179,13 +180,15 @@ class SumoScenario(ScenarioConfig):
     depart_pos_m: float | None = Field(
         None,
         ge=0,
-        description="Front bumper's position on the first edge; default: the ego's length "
-        "plus 1 m, so the whole car is on the route [m].",
+        description="Front bumper's position on the first edge, at most its length; default: "
+        "the ego's length plus 1 m, so the whole car is on the route [m].",
     )
     depart_lane: Annotated[int, Field(ge=0)] | Literal["best"] = Field(
         "best", description="Lane index on the first edge, or 'best' (fewest lane changes)."
     )
-    depart_speed_mps: float = Field(0.0, ge=0, description="Speed at departure [m/s].")
+    depart_speed_mps: float = Field(
+        0.0, ge=0, description="Speed at departure, at most ego.max_speed_mps [m/s]."
+    )
     goal_tolerance_m: float = Field(
         1.0, gt=0, description="Rear axle this close to the reference path's end is the goal [m]."
     )
@@ -241,6 +244,35 @@ class SumoScenario(ScenarioConfig):
         if self.sumocfg is not None and self.route_edges is None and self.ego_id is None:
             raise ValueError("sumocfg needs ego_id (a vehicle of its routes) or route_edges")
         return self
+
+    @model_validator(mode="after")
+    def _departure_fits(self) -> SumoScenario:
+        if self.depart_speed_mps > self.ego.max_speed_mps:
+            raise ValueError(
+                f"depart_speed_mps: {self.depart_speed_mps:g} m/s is above ego.max_speed_mps "
+                f"({self.ego.max_speed_mps:g} m/s)"
+            )
+        if self.depart_pos_m is not None and not self.adds_ego:
+            raise ValueError(
+                "depart_pos_m: applies only to an ego the backend adds (with route_edges); "
+                f"{self.ego_vehicle_id!r} departs where its routes file says"
+            )
+        return self
+
+    control_period_field: ClassVar[str] = "sumo.step_length_s"
+
+    @property
+    def control_period_s(self) -> float:
+        """SUMO's step length, which is the control period [s]."""
+        return self.sumo.step_length_s
+
+    def input_files(self) -> tuple[FilePath, ...]:
+        """The sumocfg, network, routes and additional files SUMO would read."""
+        return input_files(self)
+
+    def check_inputs(self) -> None:
+        """Parse every file, build the ego's route and check the departure against it."""
+        check_scenario(self)
 
     @property
     def uses_traci(self) -> bool:
