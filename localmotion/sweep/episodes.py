@@ -14,7 +14,7 @@ import os
 import subprocess
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import PurePath
 from typing import Any
 
@@ -88,6 +88,7 @@ class EpisodeSpec:
     backend: str
     controller: dict[str, Any]  # resolved controller config, `config_json` form
     scenario: dict[str, Any]  # resolved scenario config, `config_json` form
+    files: dict[str, str] = field(default_factory=dict)  # SHA-256 of each input file, by path
 
     def to_json(self) -> dict[str, Any]:
         """The spec as a JSON object."""

@@ -187,7 +187,8 @@ def _episodes(ctrl: list[_Resolved], scen: list[_Resolved], seeds: list[int]) ->
     digests = {s.label: file_digests(s.config) for s in scen}
     for scenario, controller, seed in itertools.product(scen, ctrl, seeds):
         c_json, s_json = config_json(controller.config), config_json(scenario.config)
-        key = episode_key(c_json, s_json, seed, digests[scenario.label])
+        files = digests[scenario.label]
+        key = episode_key(c_json, s_json, seed, files)
         where = f"{controller.label} on {scenario.label}, seed {seed}"
         if key in owners:
             raise ConfigError(f"{where} is the same episode as {owners[key]}; list it once")
@@ -201,6 +202,7 @@ def _episodes(ctrl: list[_Resolved], scen: list[_Resolved], seeds: list[int]) ->
                 backend=str(s_json["type"]),
                 controller=c_json,
                 scenario=s_json,
+                files=files,
             )
         )
     return episodes

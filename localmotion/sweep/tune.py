@@ -125,7 +125,7 @@ def trial_specs(plan: TunePlan, controller: dict[str, Any], label: str) -> list[
     return [
         dataclasses.replace(
             spec,
-            key=episode_key(controller, spec.scenario, spec.seed),
+            key=episode_key(controller, spec.scenario, spec.seed, spec.files),
             controller_label=label,
             controller=controller,
         )
