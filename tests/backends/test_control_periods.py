@@ -7,20 +7,21 @@ from pathlib import Path
 
 import pytest
 
-from localmotion.backends.highway.config import DEFAULT_FREQUENCY_HZ
+from localmotion.backends.highway import HighwayScenario, supported_env_ids
 from localmotion.config import load_run, read_config_file
 from localmotion.plugins import make_backend
 
 REPO = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.parametrize("env_id", sorted(DEFAULT_FREQUENCY_HZ))
+@pytest.mark.parametrize("env_id", supported_env_ids())
 def test_highway_env_default_frequencies_are_highway_envs_own(env_id: str) -> None:
     gymnasium = pytest.importorskip("gymnasium")
     pytest.importorskip("highway_env")
     env = gymnasium.make(env_id, disable_env_checker=True)
+    expected = HighwayScenario(env=env_id).env.control_frequency_hz
     try:
-        assert env.unwrapped.config["simulation_frequency"] == DEFAULT_FREQUENCY_HZ[env_id]
+        assert env.unwrapped.config["simulation_frequency"] == expected
     finally:
         env.close()
 

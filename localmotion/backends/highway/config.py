@@ -21,29 +21,6 @@ from localmotion.interfaces import ScenarioConfig
 HIGHWAY_ENV_MAX_SPEED_MPS = 40.0  # highway-env's Vehicle.MAX_SPEED [m/s]
 HIGHWAY_ENV_LENGTH_M = 5.0  # highway-env's Vehicle.LENGTH: lf = lr = LENGTH / 2 [m]
 RECORD_SUFFIXES = (".gif", ".mp4")
-# highway-env 1.12's own simulation_frequency per environment [Hz], in force when
-# env.frequency_hz is None (tests/backends/test_highway.py checks them against highway-env).
-DEFAULT_FREQUENCY_HZ: dict[str, int] = {
-    **dict.fromkeys(
-        (
-            "racetrack-v0",
-            "racetrack-v1",
-            "racetrack-large-v0",
-            "racetrack-large-v1",
-            "racetrack-oval-v0",
-            "racetrack-oval-v1",
-        ),
-        15,
-    ),
-    "lane-keeping-v0": 10,
-    "highway-v0": 15,
-    "highway-fast-v0": 5,
-    "roundabout-v0": 15,
-    "roundabout-v1": 15,
-    "intersection-v0": 15,
-    "intersection-v1": 15,
-    "intersection-v2": 15,
-}
 
 
 class _EnvBase(BaseModel):
@@ -53,6 +30,9 @@ class _EnvBase(BaseModel):
 
     # How the backend may advance this environment, preferred first (see HighwayScenario).
     stepping_modes: ClassVar[tuple[Literal["env", "road"], ...]] = ("road", "env")
+    # highway-env 1.12's own simulation_frequency, in force when frequency_hz is None [Hz]
+    # (tests/backends/test_control_periods.py checks it against highway-env).
+    default_frequency_hz: ClassVar[int] = 15
 
     id: str = Field(description="gymnasium id of the environment (a Literal in each family).")
     frequency_hz: int | None = Field(
@@ -71,7 +51,7 @@ class _EnvBase(BaseModel):
     @property
     def control_frequency_hz(self) -> int:
         """The simulation (= policy = control) frequency in force [Hz]."""
-        return self.frequency_hz or DEFAULT_FREQUENCY_HZ[self.id]
+        return self.frequency_hz or self.default_frequency_hz
 
     def env_overrides(self) -> dict[str, Any]:
         """The highway-env config keys this model sets (frequencies are set by the backend)."""
@@ -116,6 +96,7 @@ class LaneKeepingEnvConfig(_EnvBase):
     """
 
     stepping_modes: ClassVar[tuple[Literal["env", "road"], ...]] = ("road",)
+    default_frequency_hz: ClassVar[int] = 10
 
     id: Literal["lane-keeping-v0"] = Field(description="gymnasium id of the environment.")
     screen_height_px: int = Field(250, gt=0, le=4096, description="Rendered frame height [px].")
@@ -147,6 +128,11 @@ class HighwayEnvConfig(_EnvBase):
     path_length_m: float = Field(
         2000.0, gt=10, description="Length of the reference path along the lane [m]."
     )
+
+    @property
+    def control_frequency_hz(self) -> int:
+        """As for every environment; highway-fast-v0's own frequency is 5 Hz."""
+        return self.frequency_hz or (5 if self.id == "highway-fast-v0" else 15)
 
     @model_validator(mode="after")
     def _lane_exists(self) -> HighwayEnvConfig:
