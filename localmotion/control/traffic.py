@@ -24,7 +24,7 @@ MIN_GAP_CLAMP_M = 1e-3  # gaps below this count as this (the law then brakes ful
 class DriverConfig(BaseModel):
     """Parameters of the longitudinal law (IDM+) that bounds every controller's speed."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     time_headway_s: float = Field(1.5, gt=0, description="IDM desired time gap T [s].")
     min_gap_m: float = Field(2.5, ge=0, description="IDM standstill gap s0 [m].")

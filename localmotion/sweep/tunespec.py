@@ -66,7 +66,7 @@ DECADE = 10.0  # an open side of a range lies this factor from the default
 class ParameterRange(BaseModel):
     """How one controller field is searched (anything left out comes from the field)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     low: float | None = Field(None, description="Smallest value tried.")
     high: float | None = Field(None, description="Largest value tried.")
@@ -89,7 +89,7 @@ class ParameterRange(BaseModel):
 class Objective(BaseModel):
     """The metric the study optimises, aggregated over every episode of a trial."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     metric: str = Field("rms_cross_track_m", description="An episode metric (see the outputs).")
     aggregate: Aggregate = Field("mean", description="How episodes are combined.")
@@ -101,7 +101,7 @@ class Objective(BaseModel):
 class Constraint(BaseModel):
     """A bound a trial must hold to count: `aggregate(metric) <= le` or `>= ge`."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     metric: str = Field(description="An episode metric; booleans count as 0/1.")
     aggregate: Aggregate = Field("mean", description="How episodes are combined.")
@@ -133,7 +133,7 @@ GOAL_EVERYWHERE = Constraint(metric="goal_reached", aggregate="min", ge=1.0)
 class TuneFile(BaseModel):
     """The top level of a tune file."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     name: str | None = Field(
         None,
