@@ -14,20 +14,15 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from localmotion.config.loading import (
-    MAX_SEED,
-    ConfigError,
-    apply_overrides,
-    check_inputs,
-    load_run,
-    switch_controller,
-)
+from localmotion.config.loading import MAX_SEED
 from localmotion.errors import UsageError
-from localmotion.plugins import backends, controllers, make_backend, make_controller
+from localmotion.interfaces.scene import HasScenery
+from localmotion.plugins import backends, controllers, make_backend
 from localmotion.plugins.registry import Entry, named_scenarios
-from localmotion.run.episode import run_episode
+from localmotion.run.episode import EpisodeResult
 from localmotion.run.output import write_episode
-from localmotion.run.scenarios import scenario_ref
+from localmotion.run.runs import prepare_run
+from localmotion.sweep.summary import COLUMNS, episode_value, format_value
 
 
 class OneLineErrors(typer.core.TyperGroup):
@@ -74,16 +69,22 @@ app = typer.Typer(
 console = Console()
 errors = Console(stderr=True)
 
-SUMMARY_METRICS = (
-    "status",
-    "time_to_goal_s",
-    "rms_cross_track_m",
-    "max_cross_track_m",
-    "rms_heading_error_rad",
-    "rms_curvature_rate_1pms",
-    "collisions",
-    "mean_compute_us",
-)
+
+def _episode_table(result: EpisodeResult, title: str) -> Table:
+    """The episode's status and the benchmark summary's columns, named and rounded alike."""
+    record = {
+        "status": result.status.value,
+        "metrics": result.metrics,
+        "timing": {"mean_compute_us": result.metrics.get("mean_compute_us")},
+    }
+    table = Table(title=title)
+    table.add_column("metric")
+    table.add_column("value", justify="right")
+    table.add_row("status", result.status.value)
+    for column in COLUMNS:
+        if column.name != "goal_rate":
+            table.add_row(escape(column.title), format_value(episode_value(record, column.name)))
+    return table
 
 
 def _fields_table(model: type[BaseModel]) -> Table:
@@ -134,21 +135,6 @@ def list_scenarios() -> None:
         console.print(name)
 
 
-def _flag_override(flag: str, field: str, value: object, scenario_type: str) -> str:
-    """`scenario.<field>=<value>` if the scenario's backend has `field`, else a clear error
-    (a missing or unknown backend is left for the run file's validation to report)."""
-    if scenario_type not in backends():
-        return f"scenario.{field}={value}"
-    model = backends().get(scenario_type).config
-    if field not in model.model_fields:
-        able = [e.name for e in backends() if field in e.config.model_fields]
-        raise ConfigError(
-            f"{flag}: backend '{scenario_type}' does not support it; backends that do: "
-            f"{', '.join(able) or 'none installed'}"
-        )
-    return f"scenario.{field}={value}"
-
-
 @app.command()
 def run(
     scenario: Annotated[
@@ -182,61 +168,46 @@ def run(
     ] = None,
     plot: Annotated[bool, typer.Option(help="Write plot.png.")] = True,
     record: Annotated[
-        FilePath | None, typer.Option(help="Render the episode to a GIF/MP4 (backends that can).")
+        FilePath | None,
+        typer.Option(
+            help="Also write an animation of the episode (.gif or .mp4), at the speed of "
+            "simulated time.",
+        ),
     ] = None,
     gui: Annotated[
         bool, typer.Option(help="Show the simulator's GUI (backends that have one).")
     ] = False,
 ) -> None:
     """Run one controller on one scenario; write log.csv, metrics.json and plot.png."""
-    try:
-        name, data, base_dir = scenario_ref(scenario, FilePath.cwd())
-    except ConfigError as exc:
-        raise ConfigError(f"SCENARIO: {exc}") from None
-    if controller is not None:
-        data, dropped = switch_controller(data, controller)
-        if dropped:
-            errors.print(
-                f"note: {controller} has no {', '.join(dropped)}; those keys of the file's "
-                "controller section are not used",
-                markup=False,
-            )
-    sets = list(overrides or [])
-    if seed is not None:
-        sets.append(f"seed={seed}")
-    data = apply_overrides(data, sets)
-    section = data.get("scenario")
-    scenario_type = str(section.get("type", "")) if isinstance(section, dict) else ""
-    flags = [
-        _flag_override("--record", "record_path", record.resolve(), scenario_type)
-        if record
-        else None,
-        _flag_override("--gui", "gui", "true", scenario_type) if gui else None,
-    ]
-    data = apply_overrides(data, [f for f in flags if f])
-    config = load_run(data, base_dir)
-    check_inputs(config.scenario, "scenario")
-    out_dir = out or FilePath("localmotion-out") / f"{name}-{config.controller.type}"
-    result = run_episode(
-        make_backend(config.scenario.type),
-        config.scenario,
-        make_controller(config.controller),
-        config.seed,
+    prepared = prepare_run(
+        scenario,
+        controller=controller,
+        overrides=overrides or (),
+        seed=seed,
+        record=record,
+        gui=gui,
     )
+    if prepared.dropped_keys:
+        errors.print(
+            f"note: {controller} has no {', '.join(prepared.dropped_keys)}; those keys of the "
+            "file's controller section are not used",
+            markup=False,
+        )
+    config, name = prepared.config, prepared.name
+    out_dir = out or FilePath("localmotion-out") / f"{name}-{config.controller.type}"
+    backend = make_backend(config.scenario.type)
+    result = prepared.execute(backend)
     info = {
         "scenario": name,
         "backend": config.scenario.type,
         "controller": config.controller.model_dump(mode="json"),
         "seed": config.seed,
     }
-    files = write_episode(result, out_dir, f"{config.controller.type} on {name}", info, plot)
-    table = Table(title=f"{config.controller.type} on {name} ({config.scenario.type})")
-    table.add_column("metric")
-    table.add_column("value", justify="right")
-    for key in SUMMARY_METRICS:
-        value = result.metrics.get(key)
-        table.add_row(key, f"{value:.4g}" if isinstance(value, float) else str(value))
-    console.print(table)
+    scenery = backend.scenery() if plot and isinstance(backend, HasScenery) else None
+    files = write_episode(result, out_dir, prepared.title, info, plot, scenery)
+    if record is not None:
+        files["record"] = record
+    console.print(_episode_table(result, f"{prepared.title} ({config.scenario.type})"))
     if result.error:
         errors.print(f"episode failed: {result.error}", markup=False)
     for kind, file in files.items():

@@ -7,15 +7,22 @@ import json
 from pathlib import Path as FilePath
 from typing import Any
 
+from localmotion.interfaces.scene import Scenery
 from localmotion.run.episode import EpisodeResult
 from localmotion.run.log import json_safe
 from localmotion.run.plot import plot_episode
 
 
 def write_episode(
-    result: EpisodeResult, out_dir: FilePath, title: str, info: dict[str, Any], plot: bool = True
+    result: EpisodeResult,
+    out_dir: FilePath,
+    title: str,
+    info: dict[str, Any],
+    plot: bool = True,
+    scenery: Scenery | None = None,
 ) -> dict[str, FilePath]:
-    """Write `log.csv`, `metrics.json` and (unless `plot` is False) `plot.png` into `out_dir`."""
+    """Write `log.csv`, `metrics.json` and (unless `plot` is False) `plot.png` into `out_dir`;
+    the plot draws `scenery` (the backend's road) under the path."""
     out_dir.mkdir(parents=True, exist_ok=True)
     files = {"log": out_dir / "log.csv", "metrics": out_dir / "metrics.json"}
     cols = result.log.columns()
@@ -31,5 +38,5 @@ def write_episode(
     }
     files["metrics"].write_text(json.dumps(json_safe(payload), indent=2) + "\n")
     if plot:
-        files["plot"] = plot_episode(result, out_dir / "plot.png", title)
+        files["plot"] = plot_episode(result, out_dir / "plot.png", title, scenery)
     return files

@@ -132,11 +132,19 @@ def summarize(records: list[Record], controllers: list[str], scenarios: list[str
     return cells
 
 
+MISSING = "–"  # a value that does not apply or was not reached (no time to goal)
+
+
+def format_value(value: float, digits: int = 4) -> str:
+    """One value with `digits` significant digits, or `MISSING`."""
+    return f"{value:.{digits}g}" if math.isfinite(value) else MISSING
+
+
 def format_stat(stat: Stat, digits: int = 4) -> str:
-    """`mean ± std` with `digits` significant digits (2 for the spread), or `–` without values."""
+    """`mean ± std` with `digits` significant digits (2 for the spread), or `MISSING`."""
     if not math.isfinite(stat.mean):
-        return "–"
-    return f"{stat.mean:.{digits}g} ± {stat.std:.2g}"
+        return MISSING
+    return f"{format_value(stat.mean, digits)} ± {stat.std:.2g}"
 
 
 def table_rows(cells: list[Cell]) -> list[dict[str, Any]]:

@@ -16,7 +16,10 @@ from localmotion.plugins import controllers
 from localmotion.run import run_episode
 
 BUILT_IN_PLUGINS = {
-    "pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit", "regulated_pure_pursuit",
+    "pure_pursuit",
+    "pure_pursuit_circle",
+    "adaptive_pure_pursuit",
+    "regulated_pure_pursuit",
     "stanley",
 }
 
@@ -54,3 +57,13 @@ def test_random_shape_depends_on_its_seed_only() -> None:
     paths = [load_run({"scenario": s}).scenario.path.build().points for s in shapes]
     assert np.array_equal(paths[0], paths[1]) and not np.array_equal(paths[0], paths[2])
     assert math.isfinite(float(paths[2].sum()))
+
+
+def test_random_shape_without_a_seed_follows_the_episode_seed() -> None:
+    scenario = load_run({"scenario": builtin_scenario("random")}).scenario
+    backend = KinematicBackend()
+    a, b, c = (backend.reset(scenario, seed).path.points for seed in (3, 3, 4))
+    assert np.array_equal(a, b) and not np.array_equal(a, c)
+    fixed = load_run({"scenario": {"type": "kinematic", "path": {"type": "random", "seed": 7}}})
+    d, e = (backend.reset(fixed.scenario, seed).path.points for seed in (3, 4))
+    assert np.array_equal(d, e)

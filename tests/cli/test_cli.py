@@ -38,7 +38,7 @@ def test_default_run_writes_log_metrics_and_plot(tmp_path: Path) -> None:
     assert {"time_s", "x_m", "cross_track_m", "lookahead_x_m", "compute_us"} <= set(header)
     png = (folder / "plot.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 20_000
-    assert "rms_cross_track_m" in out.stdout
+    assert "RMS cross-track [m]" in out.stdout
 
 
 def test_controllers_lists_fields_and_defaults() -> None:
@@ -127,7 +127,12 @@ def test_run_file_with_overrides(tmp_path: Path) -> None:
         ),
         (["run", "lesosn"], {}, "Did you mean 'lesson'?"),
         (["run", "missing.yaml"], {}, "missing.yaml: no such file"),
-        (["run", "--record", "x.gif"], {}, "--record: backend 'kinematic' does not support it"),
+        (
+            ["run", "--record", "x.avi"],
+            {},
+            "--record 'x.avi': unknown suffix '.avi'; allowed: .gif",
+        ),
+        (["run", "--gui"], {}, "--gui: backend 'kinematic' does not support it"),
     ],
 )
 def test_bad_input_is_one_clear_line_and_a_non_zero_exit(

@@ -327,27 +327,25 @@ def test_config_examples_in_the_pages_validate(
 
 
 def test_sumo_own_network_recipe_works(tmp_path: Path) -> None:
-    """The 'Bringing your own network' commands and run file of docs/backends/sumo.md."""
+    """The 'Bringing your own network' files of docs/backends/sumo.md, run in a copy."""
     if importlib.util.find_spec("sumo") is None or importlib.util.find_spec("libsumo") is None:
         pytest.skip("the sumo extra is not installed: pip install -e '.[sumo]'")
     page = (DOCS / "backends" / "sumo.md").read_text()
     recipe = page[page.index("## Bringing your own network") :]
-    shell = re.search(r"```bash\n(SUMO_HOME=.*?)```", recipe, flags=re.S)
-    run_file = re.search(r"```yaml\n# town.yaml[^\n]*\n(.*?)```", recipe, flags=re.S)
-    assert shell is not None and run_file is not None
+    town = ROOT / "examples" / "town"
+    assert (town / "make_town.sh").read_text() in recipe
+    assert (town / "town.yaml").read_text() in recipe
+    work = tmp_path / "town"
+    work.mkdir()
+    for name in ("make_town.sh", "town.yaml"):
+        shutil.copy(town / name, work / name)
     env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
     made = subprocess.run(
-        ["bash", "-e", "-c", shell.group(1)],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
+        ["bash", str(work / "make_town.sh")], env=env, capture_output=True, text=True, timeout=120
     )
     assert made.returncode == 0, made.stderr
-    (tmp_path / "town.yaml").write_text(run_file.group(1))
     ran = subprocess.run(
-        [*_localmotion_command(), "run", "town.yaml", "-o", "out", "--no-plot"],
+        [*_localmotion_command(), "run", "town/town.yaml", "-o", "out", "--no-plot"],
         cwd=tmp_path,
         env=env,
         capture_output=True,
@@ -561,18 +559,18 @@ def test_quickstart_numbers_match_a_fresh_run() -> None:
     from localmotion.config.loading import load_run
     from localmotion.plugins import make_backend, make_controller
     from localmotion.run import run_episode
+    from localmotion.sweep.summary import COLUMNS, episode_value, format_value
 
     config = load_run({"scenario": builtin_scenario("lesson")})
     result = run_episode(
         make_backend(config.scenario.type), config.scenario, make_controller(config.controller)
     )
     quickstart = (DOCS / "quickstart.md").read_text()
-    for metric in (
-        "time_to_goal_s",
-        "rms_cross_track_m",
-        "max_cross_track_m",
-        "rms_heading_error_rad",
-        "rms_curvature_rate_1pms",
-    ):
-        shown = f"{result.metrics[metric]:.4g}"
-        assert re.search(rf"│ {metric} +│ +{re.escape(shown)} │", quickstart), (metric, shown)
+    record = {"status": result.status.value, "metrics": result.metrics, "timing": {}}
+    assert re.search(rf"│ status +│ +{result.status.value} │", quickstart)
+    for column in COLUMNS:
+        if column.name in ("goal_rate", "compute_us_per_tick"):
+            continue  # not a row / machine-dependent
+        shown = format_value(episode_value(record, column.name))
+        row = rf"│ {re.escape(column.title)} +│ +{re.escape(shown)} │"
+        assert re.search(row, quickstart), (column.title, shown)

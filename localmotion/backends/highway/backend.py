@@ -40,10 +40,12 @@ from localmotion.backends.highway.config import (
     RoundaboutEnvConfig,
 )
 from localmotion.backends.highway.lanes import reference_path, route_to
-from localmotion.backends.highway.recording import FrameWriter
+from localmotion.backends.highway.scene import road_scenery
+from localmotion.backends.recording import FrameWriter
 from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D, wrap_angle
 from localmotion.interfaces import Observation, ScenarioConfig, Status
+from localmotion.interfaces.scene import Scenery
 
 ROUNDABOUT_EXIT_NODES = {"east": "exr", "north": "nxr", "west": "wxr", "south": "sxr"}
 
@@ -103,6 +105,7 @@ class HighwayBackend:
         self._path: Path | None = None
         self._writer: FrameWriter | None = None
         self._spec: VehicleSpec | None = None
+        self._network: Any = None  # the last episode's road network (kept after close)
         self._dt_s = 0.0
         self._ticks = 0
 
@@ -171,10 +174,11 @@ class HighwayBackend:
             limits.max_accel_mps2,
             limits.max_decel_mps2,
         )
-        self._path = self._reference_path(unwrapped.road.network)
+        self._network = unwrapped.road.network
+        self._path = self._reference_path(self._network)
         if scenario.record_path is not None:
-            fps = scenario.record_fps or frequency_hz
-            self._writer = FrameWriter(scenario.record_path, fps)
+            max_fps = scenario.record_fps or frequency_hz
+            self._writer = FrameWriter(scenario.record_path, self._dt_s, max_fps)
             self._writer.append(self._env.unwrapped.render())
         return self._observe(accel_mps2=0.0)
 
@@ -212,13 +216,19 @@ class HighwayBackend:
             road.act()
             road.step(self._dt_s)
         self._ticks += 1
-        if self._writer is not None:
+        if self._writer is not None and self._writer.due(self._ticks):
             self._writer.append(self._env.unwrapped.render())
         observation = self._observe(accel_mps2=accel)
         if observation.status is not None and self._writer is not None:
             self._writer.close()  # the file is complete as soon as the episode ends
             self._writer = None
         return observation
+
+    def scenery(self) -> Scenery:
+        """The road's lanes around the last episode's reference path."""
+        if self._network is None or self._path is None:
+            raise RuntimeError("HighwayBackend.reset() was not called")
+        return road_scenery(self._network, self._path)
 
     def close(self) -> None:
         """Finish any recording and close the environment (safe to call more than once)."""

@@ -16,11 +16,11 @@ from typing import Annotated, Any, ClassVar, Literal, get_args
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from localmotion.backends.highway.actuation import ReferencePoint
+from localmotion.backends.recording import RECORD_SUFFIXES
 from localmotion.interfaces import ScenarioConfig
 
 HIGHWAY_ENV_MAX_SPEED_MPS = 40.0  # highway-env's Vehicle.MAX_SPEED [m/s]
 HIGHWAY_ENV_LENGTH_M = 5.0  # highway-env's Vehicle.LENGTH: lf = lr = LENGTH / 2 [m]
-RECORD_SUFFIXES = (".gif", ".mp4")
 
 
 class _EnvBase(BaseModel):
@@ -311,10 +311,15 @@ class HighwayScenario(ScenarioConfig):
     record_path: FilePath | None = Field(
         None,
         description="Write an offscreen rendering of the episode here (.gif or .mp4; relative "
-        "to the working directory), one frame per control tick plus the initial one.",
+        "to the working directory): the initial frame, then one every `stride` ticks, played "
+        "at the speed of simulated time.",
     )
     record_fps: float | None = Field(
-        None, gt=0, le=120, description="Frame rate of the recording; None for real time."
+        None,
+        gt=0,
+        le=120,
+        description="Highest frame rate of the recording: every k-th tick is kept, the smallest "
+        "k with 1/(k·dt) at most this [1/s]; None keeps every tick.",
     )
 
     control_period_field: ClassVar[str] = "env.frequency_hz"

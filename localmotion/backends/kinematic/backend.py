@@ -142,7 +142,7 @@ class KinematicBackend:
         """Build the path and place the vehicle at its start pose."""
         assert isinstance(scenario, KinematicScenario)
         self._scenario = scenario
-        self._path = scenario.path.build()
+        self._path = scenario.path.for_episode(seed).build()
         pose = initial_pose(scenario, self._path, seed)
         self._state = VehicleState(pose, scenario.initial_speed_mps, 0.0)
         return Observation(self._state, self._path)

@@ -35,6 +35,10 @@ class _Shape(BaseModel):
                 raise InputFileError(files[0], str(exc)) from None
             raise ConfigError(f"path: {exc}") from None
 
+    def for_episode(self, seed: int) -> _Shape:
+        """The shape an episode with `seed` drives (only seeded shapes differ)."""
+        return self
+
     def waypoints(self) -> np.ndarray:
         """The shape's waypoints (N x 2) [m]."""
         raise NotImplementedError
@@ -239,13 +243,21 @@ class RandomPath(_Shape):
     """A seeded random smooth path: curvature is a smoothed random signal within ±max."""
 
     type: Literal["random"] = "random"
-    seed: int = Field(0, description="Random seed of the shape.")
+    seed: int | None = Field(
+        None,
+        description="Random seed of the shape; null (the default): the episode's seed, so "
+        "`--seed N` and a benchmark's seeds each draw another path.",
+    )
     length_m: float = Field(60.0, gt=0, description="Length [m].")
     max_curvature_1pm: float = Field(0.3, gt=0, description="Largest |curvature| [1/m].")
     correlation_m: float = Field(6.0, gt=0, description="Length over which curvature varies [m].")
 
+    def for_episode(self, seed: int) -> RandomPath:
+        """This shape with the episode's seed, unless it fixes its own."""
+        return self if self.seed is not None else self.model_copy(update={"seed": seed})
+
     def waypoints(self) -> np.ndarray:
-        rng = np.random.default_rng(self.seed)
+        rng = np.random.default_rng(0 if self.seed is None else self.seed)
         count = _sample_count(self.length_m)
         noise = rng.standard_normal(count + 1)
         width = max(1, round(self.correlation_m / SAMPLE_SPACING_M))

@@ -38,6 +38,7 @@ from localmotion.backends.sumo.inputs import (
 )
 from localmotion.backends.sumo.network import Reference, build_reference, load_net
 from localmotion.backends.sumo.scenario import EgoConfig, SumoOptions, SumoScenario
+from localmotion.backends.sumo.scene import net_scenery, vehicle_boxes
 from localmotion.control import BicycleConfig, Command, VehicleSpec, VehicleState
 from localmotion.geometry import Pose2D, ProgressTracker, wrap_angle
 from localmotion.interfaces import (
@@ -50,6 +51,7 @@ from localmotion.interfaces import (
     StopReason,
     Surroundings,
 )
+from localmotion.interfaces.scene import Scenery, VehicleBox
 
 TRACI_RETRIES = 10  # seconds traci waits for SUMO to accept its connection
 MAX_INSERT_WAIT_S = 60.0  # how long an added ego may wait for room to be inserted [s]
@@ -91,6 +93,7 @@ class SumoBackend:
         self._t0_s = 0.0
         self._off_lane_s = 0.0
         self._min_gap_m = 0.0
+        self._net: Any = None  # sumolib network of the last episode (for `scenery`)
 
     # --- Backend protocol -------------------------------------------------------------------
 
@@ -138,7 +141,7 @@ class SumoBackend:
         self._scenario = scenario
         self._model = scenario.ego.bicycle()
         inputs = resolve_inputs(scenario)
-        net = load_net(inputs.net_file, "sumocfg" if scenario.sumocfg else "net_file")
+        net = self._net = load_net(inputs.net_file, "sumocfg" if scenario.sumocfg else "net_file")
         trim_m = scenario.ego.bumper_ahead_m + END_MARGIN_M
         if scenario.adds_ego:
             assert scenario.route_edges is not None
@@ -237,6 +240,16 @@ class SumoBackend:
         if status is None:
             status = Status.GOAL if done else Status.REMOVED
         return self._observation(events, status, {"lane_offset_m": math.nan})
+
+    def scenery(self) -> Scenery:
+        """The network's lanes and junctions around the last episode's route (sumolib)."""
+        if self._net is None or self._ref is None:
+            raise RuntimeError("SumoBackend: call reset() first")
+        return net_scenery(self._net, self._ref.path)
+
+    def vehicles(self) -> tuple[VehicleBox, ...]:
+        """Every vehicle in the simulation now, the ego flagged."""
+        return vehicle_boxes(self.simulation, self._sc.ego_vehicle_id)
 
     def close(self) -> None:
         """Close SUMO (safe to call more than once, and after errors)."""
