@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
 
+from localmotion.backends.recording import check_record_file
 from localmotion.config.loading import (
     ConfigError,
     RunConfig,
@@ -28,7 +29,6 @@ from localmotion.errors import UsageError
 from localmotion.interfaces import Backend
 from localmotion.plugins import backends, make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
-from localmotion.run.recording import RecordingBackend, check_record_file
 from localmotion.run.scenarios import scenario_ref
 
 
@@ -53,6 +53,8 @@ class PreparedRun:
             backend = make_backend(config.scenario.type)
         controller = make_controller(config.controller)
         if self.record is not None:
+            from localmotion.run.recording import RecordingBackend  # matplotlib: only if asked
+
             backend = RecordingBackend(backend, self.record, self.title)
         return run_episode(backend, config.scenario, controller, config.seed)
 
