@@ -9,19 +9,32 @@ from types import MappingProxyType
 from typing import NamedTuple
 
 from localmotion.geometry import Pose2D
+from localmotion.geometry.pose import require_finite
 
 NAN = math.nan
 
 
 @dataclass(frozen=True, slots=True)
 class VehicleState:
-    """The vehicle as a controller sees it at one tick."""
+    """The vehicle as a controller sees it at one tick (`PoseError` if a value is not finite)."""
 
     pose: Pose2D  # rear-axle centre for bicycle models, body centre for unicycles
     speed_mps: float  # signed longitudinal speed [m/s], negative when reversing
     time_s: float  # simulation time [s]
     steer_rad: float = 0.0  # current front-wheel angle [rad] (bicycle models)
     yaw_rate_radps: float = 0.0  # current yaw rate [rad/s]
+
+    def __post_init__(self) -> None:
+        if not all(
+            map(math.isfinite, (self.speed_mps, self.time_s, self.steer_rad, self.yaw_rate_radps))
+        ):
+            require_finite(
+                "VehicleState",
+                speed_mps=self.speed_mps,
+                time_s=self.time_s,
+                steer_rad=self.steer_rad,
+                yaw_rate_radps=self.yaw_rate_radps,
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,9 +70,20 @@ NO_DIAGNOSTICS = Diagnostics()
 
 @dataclass(frozen=True, slots=True)
 class Command:
-    """A controller's output: drive at `speed_mps` along an arc of `curvature_1pm`."""
+    """A controller's output: drive at `speed_mps` along an arc of `curvature_1pm`.
+
+    Both must be finite: a controller that computes NaN or infinity has a bug, and the
+    `ValueError` raised here points at it.
+    """
 
     speed_mps: float  # [m/s], negative to reverse
     curvature_1pm: float  # [1/m], + turns left
     goal_reached: bool = False
     diagnostics: Diagnostics = NO_DIAGNOSTICS
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.speed_mps) and math.isfinite(self.curvature_1pm)):
+            raise ValueError(
+                f"Command(speed_mps={self.speed_mps}, curvature_1pm={self.curvature_1pm}): a "
+                "controller must command finite values"
+            )

@@ -21,6 +21,21 @@ def _clip(value: float, limit: float) -> float:
     return max(-limit, min(limit, value))
 
 
+def _towards(current: float, target: float, max_step: float) -> float:
+    """`target`, or the value `max_step` from `current` towards it when it is farther.
+
+    Exact in floating point: the result is never more than `max_step` from `current` as
+    `abs(result - current)` computes it, and never past `target`, so a value limited to a range
+    by `target` stays in it.
+    """
+    if abs(target - current) <= max_step:
+        return target
+    value = current + math.copysign(max_step, target - current)
+    while abs(value - current) > max_step:  # the sum rounded away from current: step back
+        value = math.nextafter(value, current)
+    return value
+
+
 class _VehicleConfigBase(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
@@ -41,7 +56,7 @@ class _VehicleConfigBase(BaseModel):
         limit = (
             self.max_accel_mps2 if delta * (state.speed_mps or delta) > 0 else self.max_decel_mps2
         ) * dt_s
-        speed = state.speed_mps + _clip(delta, limit)
+        speed = _towards(state.speed_mps, target, limit)
         # Changing between forwards and reverse takes a stop: a step through zero ends at rest.
         return 0.0 if speed * state.speed_mps < 0.0 else speed
 
@@ -90,27 +105,30 @@ class BicycleConfig(_VehicleConfigBase):
 
     def spec(self) -> VehicleSpec:
         """What controllers are told about this vehicle (κmax includes the steering limit)."""
-        kappa_steer = math.tan(self.max_steer_rad) / self.wheelbase_m
         return VehicleSpec(
             "bicycle",
             self.wheelbase_m,
             self.max_speed_mps,
-            min(self.max_curvature_1pm, kappa_steer),
+            self._max_kappa_1pm(),
             self.max_accel_mps2,
             self.max_decel_mps2,
         )
 
+    def _max_kappa_1pm(self) -> float:
+        return min(self.max_curvature_1pm, math.tan(self.max_steer_rad) / self.wheelbase_m)
+
     def step(self, state: VehicleState, command: Command, dt_s: float) -> VehicleState:
-        """Advance `dt_s` with forward Euler: κ clipped, δ = atan(Lκ) clipped and rate-limited."""
+        """Advance `dt_s` with forward Euler: κ clipped, δ = atan(Lκ) clipped and rate-limited.
+
+        The path's curvature tan(δ)/L is clipped to the spec's κmax too, so rounding in atan and
+        tan never lets the yaw rate exceed |v|·κmax.
+        """
         speed = self._next_speed(state, command, dt_s)
         kappa = _clip(command.curvature_1pm, self.max_curvature_1pm)
         steer = _clip(math.atan(self.wheelbase_m * kappa), self.max_steer_rad)
-        if self.max_steer_rate_radps < math.inf:
-            steer = state.steer_rad + _clip(
-                steer - state.steer_rad, self.max_steer_rate_radps * dt_s
-            )
-        yaw_rate = speed * math.tan(steer) / self.wheelbase_m
-        return _integrate(state, speed, yaw_rate, steer, dt_s)
+        steer = _towards(state.steer_rad, steer, self.max_steer_rate_radps * dt_s)
+        kappa_steer = _clip(math.tan(steer) / self.wheelbase_m, self._max_kappa_1pm())
+        return _integrate(state, speed, speed * kappa_steer, steer, dt_s)
 
 
 VehicleConfig = tagged_union(UnicycleConfig, BicycleConfig, default="bicycle")

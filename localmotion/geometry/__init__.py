@@ -1,4 +1,4 @@
-"""Geometry layer: poses, validated polyline paths and their cusps."""
+"""Geometry layer: poses, validated polyline paths, their cusps, and raw polyline helpers."""
 
 from localmotion.geometry.cusps import (
     PathSection,
@@ -8,7 +8,7 @@ from localmotion.geometry.cusps import (
     split_at_cusps,
 )
 from localmotion.geometry.path import CircleHit, Path, PathError, ProgressTracker, Projection
-from localmotion.geometry.pose import Pose2D, wrap_angle
+from localmotion.geometry.pose import Pose2D, PoseError, wrap_angle
 
 __all__ = [
     "CircleHit",
@@ -16,6 +16,7 @@ __all__ = [
     "PathError",
     "PathSection",
     "Pose2D",
+    "PoseError",
     "ProgressTracker",
     "Projection",
     "SectionTracker",

@@ -15,12 +15,19 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
+from localmotion.errors import ConfigError
+from localmotion.geometry.polyline import arclengths, points_at, segment_lengths
+from localmotion.geometry.pose import require_finite
+
+# Coordinates and lengths up to this size keep float64 resolving 1.2e-7 m, and squared distances
+# far from overflow; beyond it arclengths and projections lose the precision tracking needs [m].
+MAX_EXTENT_M = 1e9
 _DUPLICATE_TOLERANCE_M = 1e-12  # consecutive points closer than this are one point [m]
 _LINEAR_SCAN_VERTICES = 16  # vertices checked one by one before switching to numpy chunks
 _JUMPS = 3  # jumps along the tangent before a local search falls back to bisection
 
 
-class PathError(ValueError):
+class PathError(ConfigError):
     """A path could not be built from the given waypoints."""
 
 
@@ -55,19 +62,25 @@ class CircleHit:
 class Path:
     """Polyline through waypoints (N x 2, metres), with arclength s in [0, length_m].
 
-    Raises `PathError` unless every coordinate is finite and at least two distinct points remain
-    after dropping repeated consecutive points.
+    Raises `PathError` unless every coordinate is finite and within ±`MAX_EXTENT_M`, the total
+    length is at most `MAX_EXTENT_M`, and at least two distinct points remain after dropping
+    repeated consecutive points. Queries at a point raise `PoseError` for a NaN or infinite
+    coordinate.
     """
 
     def __init__(self, waypoints_m: ArrayLike) -> None:
         points = _validated_points(waypoints_m)
-        deltas = np.diff(points, axis=0)
-        seg_len = np.hypot(deltas[:, 0], deltas[:, 1])
-        self._build(points, deltas, seg_len, np.concatenate([[0.0], np.cumsum(seg_len)]))
+        s_m = arclengths(points)
+        if not s_m[-1] <= MAX_EXTENT_M:
+            raise PathError(
+                f"waypoints: the path is {s_m[-1]:.4g} m long; at most {MAX_EXTENT_M:.0e} m is "
+                "allowed (float64 arclengths lose the precision tracking needs beyond it)"
+            )
+        self._build(points, s_m)
 
-    def _build(
-        self, points: np.ndarray, deltas: np.ndarray, seg_len: np.ndarray, s_m: np.ndarray
-    ) -> None:
+    def _build(self, points: np.ndarray, s_m: np.ndarray) -> None:
+        deltas = np.diff(points, axis=0)
+        seg_len = segment_lengths(points)
         self.points: np.ndarray = points
         self.points.setflags(write=False)
         self.s_m: np.ndarray = s_m
@@ -157,6 +170,8 @@ class Path:
         within that margin of the minimum wins (a path that starts where it ends or crosses
         itself is acquired at its start), refined to that branch's local minimum.
         """
+        if not (math.isfinite(x_m) and math.isfinite(y_m)):
+            require_finite("Path.project", x_m=x_m, y_m=y_m)
         pts = self.points
         ax, ay = pts[:-1, 0], pts[:-1, 1]
         ux, uy = self._unit[:, 0], self._unit[:, 1]
@@ -180,6 +195,8 @@ class Path:
         logarithm of the number of segments moved, not with the path's size. The search stays
         within `window_m` of arclength around the hint.
         """
+        if not (math.isfinite(x_m) and math.isfinite(y_m)):
+            require_finite("Path.project_near", x_m=x_m, y_m=y_m)
         i = min(max(segment_hint, 0), self.num_segments - 1)
         ax, ay, ux, uy, length, s0 = self._seg[i]
         along = (x_m - ax) * ux + (y_m - ay) * uy
@@ -232,30 +249,28 @@ class Path:
                 f"indices in [0, {len(self) - 1}]"
             )
         vertices = slice(first_vertex, last_vertex + 1)
-        points = self.points[vertices]
-        deltas = np.diff(points, axis=0)
         sub = object.__new__(Path)
-        sub._build(
-            points,
-            deltas,
-            np.hypot(deltas[:, 0], deltas[:, 1]),
-            self.s_m[vertices] - self.s_m[first_vertex],
-        )
+        sub._build(self.points[vertices], self.s_m[vertices] - self.s_m[first_vertex])
         return sub
 
     def resampled(self, num_points: int) -> Path:
-        """The same polyline sampled at `num_points` points evenly spaced in arclength."""
+        """The same polyline sampled at `num_points` points evenly spaced in arclength.
+
+        Where two consecutive samples coincide, the path went away and came back between them
+        (a there-and-back path sampled at 2 points, a closed loop at 2): the vertex between
+        them farthest from them is kept too, so the result is always a valid path.
+        """
         if num_points < 2:
             raise PathError(f"num_points: {num_points} is too few; a path needs at least 2")
-        s = np.linspace(0.0, self.length_m, num_points)
-        return Path(
-            np.column_stack(
-                [
-                    np.interp(s, self.s_m, self.points[:, 0]),
-                    np.interp(s, self.s_m, self.points[:, 1]),
-                ]
-            )
-        )
+        stations = np.linspace(0.0, self.length_m, num_points)
+        samples = points_at(self.points, self.s_m, stations)
+        steps = segment_lengths(samples)
+        for k in np.flatnonzero(steps <= _DUPLICATE_TOLERANCE_M)[::-1].tolist():
+            between = np.flatnonzero((self.s_m > stations[k]) & (self.s_m < stations[k + 1]))
+            if between.size:
+                away = np.hypot(*(self.points[between] - samples[k]).T)
+                samples = np.insert(samples, k + 1, self.points[between[np.argmax(away)]], axis=0)
+        return Path(samples)
 
     # --- internals --------------------------------------------------------------------------
 
@@ -452,9 +467,15 @@ def _validated_points(waypoints_m: ArrayLike) -> np.ndarray:
             f"waypoints[{k}]: {points[k].tolist()} is not finite; every coordinate must be a "
             "finite number"
         )
+    far = (np.abs(points) > MAX_EXTENT_M).any(axis=1)
+    if far.any():
+        k = int(np.argmax(far))
+        raise PathError(
+            f"waypoints[{k}]: {points[k].tolist()} is out of range; every coordinate must be "
+            f"within ±{MAX_EXTENT_M:.0e} m"
+        )
     if len(points) > 1:
-        steps = np.hypot(*np.diff(points, axis=0).T)
-        points = points[np.concatenate([[True], steps > _DUPLICATE_TOLERANCE_M])]
+        points = points[np.concatenate([[True], segment_lengths(points) > _DUPLICATE_TOLERANCE_M])]
     if len(points) < 2:
         raise PathError(
             f"waypoints: {len(points)} distinct point(s); a path needs at least 2 distinct points"

@@ -5,7 +5,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from localmotion.errors import ConfigError
+
 TWO_PI = 2.0 * math.pi
+
+
+class PoseError(ConfigError):
+    """A pose or point with a coordinate that is NaN or infinite."""
+
+
+def require_finite(what: str, **values: float) -> None:
+    """Raise `PoseError` naming `what` and the first of `values` that is NaN or infinite."""
+    for name, value in values.items():
+        if not math.isfinite(value):
+            raise PoseError(f"{what}: {name}={value} is not finite; it must be a finite number")
 
 
 def wrap_angle(angle_rad: float) -> float:
@@ -15,11 +28,20 @@ def wrap_angle(angle_rad: float) -> float:
 
 @dataclass(frozen=True, slots=True)
 class Pose2D:
-    """Position [m] and yaw [rad] of a vehicle in the world frame."""
+    """Position [m] and yaw [rad] of a vehicle in the world frame.
+
+    Raises `PoseError` when a value is NaN or infinite.
+    """
 
     x_m: float
     y_m: float
     yaw_rad: float
+
+    def __post_init__(self) -> None:
+        if not (
+            math.isfinite(self.x_m) and math.isfinite(self.y_m) and math.isfinite(self.yaw_rad)
+        ):
+            require_finite("Pose2D", x_m=self.x_m, y_m=self.y_m, yaw_rad=self.yaw_rad)
 
     def to_body(self, x_m: float, y_m: float) -> tuple[float, float]:
         """World point -> body frame (x forward, y left) [m]."""

@@ -7,7 +7,7 @@ import math
 import pytest
 
 from localmotion.control import BicycleConfig, Command, UnicycleConfig, VehicleState
-from localmotion.geometry import Pose2D
+from localmotion.geometry import Pose2D, PoseError
 
 START = VehicleState(Pose2D(0.0, 0.0, 0.0), 1.0, 0.0)
 
@@ -59,3 +59,44 @@ def test_standstill_is_safe() -> None:
         state = model.step(stopped, Command(0.0, 1e6), 0.02)
         assert state.pose == Pose2D(0.0, 0.0, 0.0)
         assert math.isfinite(state.steer_rad)
+
+
+def test_steering_never_passes_its_limit_by_an_ulp() -> None:
+    # -0.4536631959167952 + (max - -0.4536631959167952) rounds to one ulp above max.
+    model = BicycleConfig(max_steer_rate_radps=100.0)
+    near = VehicleState(Pose2D(0.0, 0.0, 0.0), 1.0, 0.0, steer_rad=-0.4536631959167952)
+    assert model.step(near, Command(1.0, 1e3), 0.02).steer_rad == model.max_steer_rad
+    # 0.4560342718892494 + 0.009478274870593493 lies 0.009478274870593495 from where it started.
+    rate = 0.009478274870593493 / 0.02
+    model = BicycleConfig(max_steer_rate_radps=rate)
+    start = VehicleState(Pose2D(0.0, 0.0, 0.0), 1.0, 0.0, steer_rad=0.4560342718892494)
+    steered = model.step(start, Command(1.0, 1e3), 0.02)
+    assert 0.0 < steered.steer_rad - start.steer_rad <= rate * 0.02
+
+
+def test_speed_change_never_passes_its_limit_by_an_ulp() -> None:
+    # 4.177494390647248 + 0.04 lies more than 0.04 from where it started.
+    model = UnicycleConfig(max_accel_mps2=2.0, max_speed_mps=10.0)
+    start = VehicleState(Pose2D(0.0, 0.0, 0.0), 4.177494390647248, 0.0)
+    faster = model.step(start, Command(10.0, 0.0), 0.02)
+    assert 0.0 < faster.speed_mps - start.speed_mps <= 2.0 * 0.02
+
+
+def test_bicycle_yaw_rate_stays_within_speed_times_its_curvature_limit() -> None:
+    model = BicycleConfig()
+    kappa_max = model.spec().max_curvature_1pm
+    for speed in (0.3, 1.0, 4.999, 5.0):
+        state = VehicleState(Pose2D(0.0, 0.0, 0.0), speed, 0.0, steer_rad=model.max_steer_rad)
+        for kappa in (-1e9, -kappa_max, kappa_max, 1e9):
+            turned = model.step(state, Command(speed, kappa), 0.02)
+            assert abs(turned.yaw_rate_radps) <= speed * kappa_max
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_states_and_commands_are_rejected(bad) -> None:
+    with pytest.raises(PoseError, match=r"Pose2D: y_m=.* is not finite"):
+        Pose2D(0.0, bad, 0.0)
+    with pytest.raises(PoseError, match=r"VehicleState: speed_mps=.* is not finite"):
+        VehicleState(Pose2D(0.0, 0.0, 0.0), bad, 0.0)
+    with pytest.raises(ValueError, match="controller must command finite values"):
+        Command(1.0, bad)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from localmotion.backends.kinematic.shapes import CirclePath, FigureEightPath, HairpinPath
-from localmotion.geometry import Path, PathError, Pose2D, ProgressTracker
+from localmotion.errors import ConfigError
+from localmotion.geometry import Path, PathError, Pose2D, PoseError, ProgressTracker
 
 LESSON_EXERCISE = [(0.0, 0.0), (5.0, 0.0), (8.0, 2.0), (10.0, 5.0)]
 
@@ -170,3 +171,46 @@ def test_lateral_offset_past_a_bent_end_follows_that_segment() -> None:
     assert past.beyond_m == pytest.approx(3.0)
     before = path.project(-4.0, 0.25)
     assert (before.lateral_m, before.beyond_m) == (0.25, -4.0)
+
+
+@pytest.mark.parametrize(
+    ("waypoints", "message"),
+    [
+        ([(0.0, 0.0), (1e308, 1e308)], r"waypoints\[1\].*out of range.*1e\+09"),
+        ([(0.0, 0.0), (-2e9, 0.0)], r"waypoints\[1\].*out of range"),
+        ([(-9e8, 0.0), (9e8, 0.0)], "1.8e\\+09 m long; at most 1e\\+09 m"),
+    ],
+)
+def test_paths_too_large_to_represent_are_rejected(waypoints, message) -> None:
+    with pytest.raises(PathError, match=message) as error:
+        Path(waypoints)
+    assert isinstance(error.value, ConfigError)
+
+
+@pytest.mark.parametrize(
+    "waypoints",
+    [[(0, 0), (1, 0), (0, 0)], [(0, 0), (1, 0), (1, 1), (0, 1), (0, 0)]],
+    ids=["there_and_back", "closed_square"],
+)
+def test_resampling_a_path_that_comes_back_keeps_the_vertex_farthest_away(waypoints) -> None:
+    path = Path(waypoints)
+    for n in (2, 4, 6):
+        resampled = path.resampled(n)
+        assert resampled.length_m <= path.length_m + 1e-12
+        assert resampled.length_m >= 0.5 * path.length_m
+    assert Path(waypoints).resampled(2).points.tolist() == [
+        [0.0, 0.0],
+        [1.0, 0.0] if len(waypoints) == 3 else [1.0, 1.0],
+        [0.0, 0.0],
+    ]
+    assert Path(waypoints).resampled(5).points[2].tolist() in ([1.0, 0.0], [1.0, 1.0])
+
+
+def test_queries_at_a_non_finite_point_name_the_coordinate() -> None:
+    path = Path(LESSON_EXERCISE)
+    with pytest.raises(PoseError, match=r"Path.project: x_m=nan is not finite"):
+        path.project(math.nan, 0.0)
+    with pytest.raises(PoseError, match=r"Path.project_near: y_m=inf is not finite"):
+        path.project_near(1.0, math.inf, 0)
+    with pytest.raises(PoseError, match=r"yaw_rad=-inf"):
+        Pose2D(0.0, 0.0, -math.inf)
