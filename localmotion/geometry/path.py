@@ -69,8 +69,7 @@ class Path:
     """
 
     def __init__(self, waypoints_m: ArrayLike) -> None:
-        points = _validated_points(waypoints_m)
-        s_m = arclengths(points)
+        points, s_m = _resolved_arclengths(_validated_points(waypoints_m))
         if not s_m[-1] <= MAX_EXTENT_M:
             raise PathError(
                 f"waypoints: the path is {s_m[-1]:.4g} m long; at most {MAX_EXTENT_M:.0e} m is "
@@ -258,11 +257,14 @@ class Path:
 
         Where two consecutive samples coincide, the path went away and came back between them
         (a there-and-back path sampled at 2 points, a closed loop at 2): the vertex between
-        them farthest from them is kept too, so the result is always a valid path.
+        them farthest from them is kept too, so the result is always a valid path. Samples stay
+        at least twice the distance apart at which consecutive points count as one (1e-12 m):
+        a path shorter than that per requested point gets fewer points.
         """
         if num_points < 2:
             raise PathError(f"num_points: {num_points} is too few; a path needs at least 2")
-        stations = np.linspace(0.0, self.length_m, num_points)
+        most = int(self.length_m / (2.0 * _DUPLICATE_TOLERANCE_M)) + 1
+        stations = np.linspace(0.0, self.length_m, max(2, min(num_points, most)))
         samples = points_at(self.points, self.s_m, stations)
         steps = segment_lengths(samples)
         for k in np.flatnonzero(steps <= _DUPLICATE_TOLERANCE_M)[::-1].tolist():
@@ -481,6 +483,25 @@ def _validated_points(waypoints_m: ArrayLike) -> np.ndarray:
             f"waypoints: {len(points)} distinct point(s); a path needs at least 2 distinct points"
         )
     return points
+
+
+def _resolved_arclengths(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The points and their arclengths, strictly increasing.
+
+    Far along a long path a step shorter than the arclength's float resolution there (6e-8 m
+    at 4e8 m) adds nothing to it: such a point is one with the previous, as a repeat is.
+    """
+    s_m = arclengths(points)
+    steps = np.diff(s_m)
+    while not (steps > 0.0).all():
+        points = points[np.concatenate([[True], steps > 0.0])]
+        if len(points) < 2:
+            raise PathError(
+                "waypoints: 1 distinct point(s); a path needs at least 2 distinct points"
+            )
+        s_m = arclengths(points)
+        steps = np.diff(s_m)
+    return points, s_m
 
 
 def _vertex_curvature(deltas: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
