@@ -1,8 +1,8 @@
 """Shared test fixtures and the hypothesis profiles.
 
 Hypothesis runs the derandomised `ci` profile unless `HYPOTHESIS_PROFILE` names another:
-`HYPOTHESIS_PROFILE=nightly` draws fresh random examples, ten times as many (see
-docs/about-docs.md, "Tests").
+`fresh` draws new random examples each run, as many as `ci`; `nightly` ten times as many (see
+docs/about-docs.md, "Property-based tests").
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ from localmotion.plugins import controllers
 # Every run draws the same examples (derandomize) and nothing is read from or saved to a
 # `.hypothesis/` database, so a failure found once on some machine cannot replay in CI only.
 settings.register_profile("ci", derandomize=True, database=None, deadline=None, max_examples=100)
+# New random examples every run and no database: what `ci` would meet with other seeds.
+settings.register_profile("fresh", database=None, deadline=None, max_examples=100)
 # Random examples, ten times as many; a failure is saved to the local database and replayed.
 settings.register_profile("nightly", deadline=None, max_examples=1000)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))

@@ -5,8 +5,9 @@ the 1e9 m geometry bound, NaN and infinities, paths that turn back, commands up 
 Allowed outcomes are a result or a documented validation error (`PathError`, `PoseError`);
 results must be finite and within every limit exactly, not merely within rounding.
 
-The `ci` hypothesis profile fixes the seed; the `nightly` one draws a fresh seed, which every
-failure message shows (`FUZZ_SEED=<seed>` reruns that seed).
+The `ci` hypothesis profile fixes the seed; `fresh` and `nightly` draw a new one, which every
+failure message shows (`FUZZ_SEED=<seed>` reruns that seed), and `nightly` runs ten times as
+many cases (case counts scale with the profile's `max_examples`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,6 @@ from __future__ import annotations
 import math
 import os
 import random
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -34,9 +34,10 @@ from localmotion.geometry.path import MAX_EXTENT_M
 from localmotion.plugins import controllers
 
 CI_SEED = 16
-PATH_CASES = 3000
-VEHICLE_CASES = 5000
-CONTROLLER_CASES = 2000  # each: reset on a random path, then a few closed-loop ticks
+_SCALE = settings.default.max_examples / 100  # 1 under the ci profile
+PATH_CASES = round(3000 * _SCALE)
+VEHICLE_CASES = round(5000 * _SCALE)
+CONTROLLER_CASES = round(2000 * _SCALE)  # each: reset on a random path, a few closed-loop ticks
 TICKS = 4
 
 
@@ -47,13 +48,10 @@ def _seed() -> int:
 
 
 @pytest.fixture
-def rng() -> Iterator[random.Random]:
+def rng() -> random.Random:
     seed = _seed()
-    try:
-        yield random.Random(seed)
-    except BaseException as exc:  # say which seed failed
-        exc.add_note(f"fuzz seed: FUZZ_SEED={seed}")
-        raise
+    print(f"fuzz seed: FUZZ_SEED={seed}")  # pytest shows it with a failure
+    return random.Random(seed)
 
 
 def _magnitude(rng: random.Random, low_exp: float, high_exp: float) -> float:
