@@ -253,3 +253,14 @@ def test_every_controller_commands_finite_values_anywhere(rng: random.Random) ->
             after = vehicle.step(state, command, dt_s)
             _check_step(vehicle, state, after, dt_s)
             state = after
+
+
+def test_controller_configs_refuse_non_finite_numbers_unless_inf_means_no_limit() -> None:
+    pursuit = controllers().get("pure_pursuit").config
+    for value in (math.inf, math.nan):
+        with pytest.raises(ValidationError, match="finite number"):
+            pursuit(lookahead_m=value)
+    regulated = controllers().get("regulated_pure_pursuit").config
+    assert regulated(max_accel_mps2=math.inf).max_accel_mps2 == math.inf  # "inf for none"
+    with pytest.raises(ValidationError):
+        regulated(max_accel_mps2=math.nan)

@@ -20,6 +20,7 @@ from typing import Protocol
 import numpy as np
 
 from localmotion.geometry import Path
+from localmotion.geometry.polyline import arclengths, cut_at
 
 LaneIndex = tuple[str, str, int]
 
@@ -136,17 +137,6 @@ def sample_spans(network: RoadNetwork, spans: Sequence[LaneSpan], spacing_m: flo
     return np.vstack(points)
 
 
-def truncated(points_m: np.ndarray, length_m: float) -> np.ndarray:
-    """The polyline cut at arclength `length_m` (interpolating the last point)."""
-    steps = np.hypot(*np.diff(points_m, axis=0).T)
-    s = np.concatenate([[0.0], np.cumsum(steps)])
-    if length_m >= s[-1]:
-        return points_m
-    keep = int(np.searchsorted(s, length_m, side="right"))
-    end = np.array([np.interp(length_m, s, points_m[:, k]) for k in range(2)])
-    return np.vstack([points_m[:keep], end])
-
-
 def reference_path(
     network: RoadNetwork,
     start: LaneIndex,
@@ -165,6 +155,6 @@ def reference_path(
     spans = lane_chain(network, start, start_s_m, route=route, loop=loop, max_length_m=max_length_m)
     points = sample_spans(network, spans, spacing_m)
     if loop:
-        length = float(np.hypot(*np.diff(points, axis=0).T).sum())
-        points = truncated(points, length - LAP_GAP_M)
+        s_m = arclengths(points)
+        points = cut_at(points, float(s_m[-1]) - LAP_GAP_M, s_m)
     return Path(points)

@@ -24,6 +24,7 @@ import numpy as np
 
 from localmotion.backends.sumo.errors import SumoInputError, did_you_mean, import_sumo, some
 from localmotion.geometry import Path
+from localmotion.geometry.polyline import arclengths, cut_at, points_at
 from localmotion.interfaces import SpeedLimit
 
 MIN_POINT_SPACING_M = 0.1  # points closer than this where shapes join are dropped [m]
@@ -146,8 +147,7 @@ def build_reference(
                 extend(via.getShape(), via.getSpeed(), via.getID())
 
     full = np.asarray(points)
-    seg = np.hypot(*np.diff(full, axis=0).T)
-    s = np.concatenate([[0.0], np.cumsum(seg)])
+    s = arclengths(full)
     end_m = s[-1] - trim_end_m
     if end_m <= 1.0:
         raise SumoInputError(
@@ -156,9 +156,7 @@ def build_reference(
             f"is only {s[-1]:.1f} m long",
             f"a route must be longer than {trim_end_m + 1.0:.1f} m",
         )
-    keep = s < end_m
-    end_xy = [np.interp(end_m, s, full[:, 0]), np.interp(end_m, s, full[:, 1])]
-    cut = np.vstack([full[keep], [end_xy]])
+    cut = cut_at(full, end_m, s)
     return Reference(Path(cut), tuple(limit_s), tuple(limits), tuple(lanes), plan[0][0])
 
 
@@ -252,12 +250,10 @@ def _blend(
 ) -> list[tuple[float, float]]:
     """Centreline changing smoothly from lane a to lane b over the middle of the edge."""
     a, b = np.asarray(shape_a, dtype=float), np.asarray(shape_b, dtype=float)
-    sa = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(a, axis=0).T))])
-    sb = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(b, axis=0).T))])
+    sa, sb = arclengths(a), arclengths(b)
     num = max(3, math.ceil(max(sa[-1], sb[-1]) / LANE_CHANGE_SAMPLE_M) + 1)
     f = np.linspace(0.0, 1.0, num)
-    pa = np.column_stack([np.interp(f * sa[-1], sa, a[:, 0]), np.interp(f * sa[-1], sa, a[:, 1])])
-    pb = np.column_stack([np.interp(f * sb[-1], sb, b[:, 0]), np.interp(f * sb[-1], sb, b[:, 1])])
+    pa, pb = points_at(a, sa, f * sa[-1]), points_at(b, sb, f * sb[-1])
     lo, hi = LANE_CHANGE_SPAN
     u = np.clip((f - lo) / (hi - lo), 0.0, 1.0)
     w = (u * u * (3.0 - 2.0 * u))[:, None]  # smoothstep
