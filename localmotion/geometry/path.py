@@ -489,16 +489,13 @@ def _resolved_arclengths(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The points and their arclengths, strictly increasing.
 
     Far along a long path a step shorter than the arclength's float resolution there (6e-8 m
-    at 4e8 m) adds nothing to it: such a point is one with the previous, as a repeat is.
+    at 4e8 m) adds nothing to it: such a point is one with the previous, as a repeat is. The
+    first step is never dropped (it starts from 0), so two points always remain.
     """
     s_m = arclengths(points)
     steps = np.diff(s_m)
     while not (steps > 0.0).all():
         points = points[np.concatenate([[True], steps > 0.0])]
-        if len(points) < 2:
-            raise PathError(
-                "waypoints: 1 distinct point(s); a path needs at least 2 distinct points"
-            )
         s_m = arclengths(points)
         steps = np.diff(s_m)
     return points, s_m
