@@ -7,6 +7,7 @@ strict: true
 
 theme:
   name: material
+  font: false   # the system's fonts: a page loads nothing from the network
   features:
     - navigation.sections
     - navigation.top
@@ -103,6 +104,6 @@ markdown_extensions:
   - pymdownx.arithmatex:
       generic: true
 
-extra_javascript:
-  - javascripts/mathjax.js
-  - https://cdn.jsdelivr.net/npm/mathjax@3/es5/tex-mml-chtml.js
+# Formulas are rendered to MathML by docs/hooks.py when the site is built: no script, no CDN.
+extra_css:
+  - stylesheets/extra.css

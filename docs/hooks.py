@@ -2,8 +2,9 @@
 
 A page asks for a generated section with an HTML comment marker on a line of its own:
 
-- `<!-- localmotion:config-reference -->`: every registered controller's `Config`, every
-  backend's `Scenario`, the vehicle models, the path shapes and every nested section they use
+- `<!-- localmotion:config-reference -->`: the `Config` of every controller and the `Scenario`
+  of every backend localmotion itself registers (not those of other installed packages), the
+  vehicle models, the path shapes and every nested section they use
   (field, type, default, constraints, description), read from the pydantic models.
 - `<!-- localmotion:cli-reference -->`: every command of the `localmotion` CLI with its arguments
   and options, read from the typer/click application.
@@ -12,6 +13,10 @@ A page asks for a generated section with an HTML comment marker on a line of its
   `pyproject.toml`.
 - `<!-- localmotion:default-suite -->`: the benchmark `localmotion bench` runs without a file,
   from `localmotion.sweep.spec.default_suite()`.
+
+Formulas are rendered when the site is built: the `\\( … \\)` and `\\[ … \\]` spans that
+pymdownx.arithmatex marks become MathML (latex2mathml), which browsers display natively, so a
+page needs no script and no network to show them.
 
 The same functions are imported by `tests/docs/test_docs.py`, which checks what they render.
 """
@@ -118,6 +123,33 @@ def on_page_markdown(markdown: str, page: Page, config: MkDocsConfig, files: Fil
         if marker in markdown:
             markdown = markdown.replace(marker, render())
     return markdown
+
+
+def on_page_content(html_text: str, page: Page, config: MkDocsConfig, files: Files) -> str:
+    """Render the page's formulas to MathML."""
+    return render_math(html_text)
+
+
+# --------------------------------------------------------------------------- formulas
+
+_INLINE_MATH = re.compile(r'<span class="arithmatex">\\\((.*?)\\\)</span>', re.S)
+_DISPLAY_MATH = re.compile(r'<div class="arithmatex">\\\[(.*?)\\\]</div>', re.S)
+
+
+def tex_to_mathml(tex: str, display: bool) -> str:
+    """One formula as a MathML element (block-level when `display`)."""
+    from latex2mathml.converter import convert
+
+    return convert(tex.strip(), display="block" if display else "inline")
+
+
+def render_math(html_text: str) -> str:
+    """Every arithmatex formula of a rendered page replaced by its MathML."""
+    html_text = _DISPLAY_MATH.sub(
+        lambda m: f'<div class="math">{tex_to_mathml(html.unescape(m.group(1)), True)}</div>',
+        html_text,
+    )
+    return _INLINE_MATH.sub(lambda m: tex_to_mathml(html.unescape(m.group(1)), False), html_text)
 
 
 # --------------------------------------------------------------------------- cell formatting
@@ -379,25 +411,18 @@ def config_sections() -> dict[str, list[tuple[str, type[BaseModel], str]]]:
 
     dists = entry_point_distributions()
 
-    def origin(plugin: str) -> str:
-        dist = dists.get(plugin, "?")
-        where = "built in" if dist == CORE_DISTRIBUTION else f"from package {code(dist)}"
-        return f"plugin {code(plugin)}, {where}"
+    def own(plugin: str) -> bool:
+        return dists.get(plugin) == CORE_DISTRIBUTION
 
-    builtin_controllers, other_controllers = [], []
-    for entry in controllers():
-        intro = f"{cell(entry.summary)} ({origin(entry.plugin)}.)"
-        item = (code(entry.name), entry.config, intro)
-        is_core = dists.get(entry.plugin) == CORE_DISTRIBUTION
-        (builtin_controllers if is_core else other_controllers).append(item)
-    scenarios = [
-        (code(e.name), e.config, f"{cell(e.summary)} ({origin(e.plugin)}.)") for e in backends()
-    ]
+    def intro(entry: Any) -> str:
+        return f"{cell(entry.summary)} (plugin {code(entry.plugin)}.)"
+
+    own_controllers = [(code(e.name), e.config, intro(e)) for e in controllers() if own(e.plugin)]
+    scenarios = [(code(e.name), e.config, intro(e)) for e in backends() if own(e.plugin)]
     vehicles = [(code(literal_type(m) or m.__name__), m, "") for m in model_types(VehicleConfig)]
     shapes = [(code(literal_type(m) or m.__name__), m, "") for m in model_types(PathShape)]
     sections = {
-        "Controllers": builtin_controllers,
-        "Controllers from other installed packages": other_controllers,
+        "Controllers": own_controllers,
         "Backend scenarios": scenarios,
         "Vehicle models": vehicles,
         "Path shapes": shapes,
@@ -407,7 +432,6 @@ def config_sections() -> dict[str, list[tuple[str, type[BaseModel], str]]]:
 
 ANCHOR_PREFIXES = {
     "Controllers": "controller",
-    "Controllers from other installed packages": "controller",
     "Backend scenarios": "scenario",
     "Vehicle models": "vehicle",
     "Path shapes": "path",

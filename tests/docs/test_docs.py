@@ -107,13 +107,45 @@ def test_every_cli_option_is_in_the_reference(docs_hooks: ModuleType) -> None:
                 assert f"`{param.opts[0]}`" in generated, f"{full} {param.opts[0]} missing"
 
 
-@pytest.mark.parametrize("name", controllers().names())
+def _own(names_of: object) -> list[str]:
+    """The registered names whose plugin ships with localmotion itself."""
+    dists = {
+        ep.name: ep.dist.name if ep.dist else None
+        for ep in importlib.metadata.entry_points(group="localmotion")
+    }
+    return [e.name for e in names_of if dists.get(e.plugin) == "localmotion"]  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("name", _own(controllers()))
 def test_every_controller_is_documented(
     name: str, written_docs: str, config_reference: str
 ) -> None:
     anchor = "controller-" + re.sub(r"[^a-z0-9]+", "-", name)
     assert f"{{ #{anchor} }}" in config_reference, f"{name} missing from the config reference"
     assert f"`{name}`" in written_docs, f"no page describes the controller {name}"
+
+
+def test_config_reference_holds_only_the_projects_own_plugins(config_reference: str) -> None:
+    others = [n for n in controllers().names() if n not in _own(controllers())]
+    others += [n for n in backends().names() if n not in _own(backends())]
+    if not others:
+        pytest.skip(
+            f"no other package's plugin is installed: pip install -e examples/{TUTORIAL_PACKAGE}"
+        )
+    for name in others:
+        assert f"#controller-{name}" not in config_reference and f"`{name}`" not in config_reference
+    assert {"pure_pursuit", "stanley"} <= set(_own(controllers()))
+
+
+def test_table_names_never_break_inside_a_word() -> None:
+    """Code spans in tables (field names) wrap at spaces only; the first column never wraps."""
+    css = (DOCS / "stylesheets" / "extra.css").read_text()
+    assert "stylesheets/extra.css" in (ROOT / "mkdocs.yml").read_text()
+    rules = dict(re.findall(r"([^{}]+)\{([^}]*)\}", re.sub(r"/\*.*?\*/", "", css, flags=re.S)))
+    rules = {" ".join(k.split()): v for k, v in rules.items()}
+    assert "word-break: normal" in rules[".md-typeset table:not([class]) code"]
+    assert "overflow-wrap: normal" in rules[".md-typeset table:not([class]) code"]
+    assert "white-space: nowrap" in rules[".md-typeset table:not([class]) td:first-child code"]
 
 
 @pytest.mark.parametrize("name", backends().names())
@@ -182,7 +214,8 @@ def _union_members(annotation: object) -> list[type[BaseModel]]:
 
 def test_config_reference_covers_every_builtin_model(docs_hooks: ModuleType) -> None:
     documented = set(docs_hooks.documented_models())
-    expected = {entry.config for entry in controllers()} | {entry.config for entry in backends()}
+    own = set(_own(controllers())) | set(_own(backends()))
+    expected = {e.config for e in [*controllers(), *backends()] if e.name in own}
     expected |= set(_union_members(VehicleConfig)) | set(_union_members(PathShape))
     missing = sorted(m.__qualname__ for m in expected - documented)
     assert not missing, f"models missing from the configuration reference: {missing}"
@@ -411,6 +444,13 @@ def test_mkdocs_build_strict(tmp_path: Path) -> None:
     assert 'id="cli-run"' in cli
     api = (site / "reference" / "api" / "geometry" / "index.html").read_text()
     assert 'id="localmotion.geometry.Path"' in api  # mkdocstrings rendered the docstrings
+    theory = (site / "theory" / "index.html").read_text()
+    assert theory.count("<math") > 50, "the theory page's formulas were not rendered to MathML"
+    assert 'class="arithmatex"' not in theory and "\\(" not in theory  # no raw TeX left
+    for page in site.rglob("*.html"):  # nothing is fetched from the network to show a page
+        text = page.read_text()
+        remote = re.findall(r'<(?:script|link|img)\b[^>]*(?:src|href)="(?:https?:)?//[^"]*"', text)
+        assert not remote, f"{page.relative_to(site)} loads {remote[0]}"
 
 
 # --------------------------------------------------------------------------- tutorial package
