@@ -30,13 +30,8 @@ from types import MappingProxyType, ModuleType
 from typing import Any, ClassVar
 
 from localmotion.backends.sumo.errors import SumoInputError, import_sumo
-from localmotion.backends.sumo.inputs import (
-    END_MARGIN_M,
-    Inputs,
-    check_ego_in_routes,
-    resolve_inputs,
-)
-from localmotion.backends.sumo.network import Reference, build_reference, load_net
+from localmotion.backends.sumo.inputs import Inputs, prepare, reference_trim_m
+from localmotion.backends.sumo.network import Reference, build_reference
 from localmotion.backends.sumo.scenario import EgoConfig, SumoOptions, SumoScenario
 from localmotion.backends.sumo.scene import net_scenery, vehicle_boxes
 from localmotion.control import BicycleConfig, Command, VehicleSpec, VehicleState
@@ -140,21 +135,16 @@ class SumoBackend:
             )
         self._scenario = scenario
         self._model = scenario.ego.bicycle()
-        inputs = resolve_inputs(scenario)
-        net = self._net = load_net(inputs.net_file, "sumocfg" if scenario.sumocfg else "net_file")
-        trim_m = scenario.ego.bumper_ahead_m + END_MARGIN_M
-        if scenario.adds_ego:
-            assert scenario.route_edges is not None
-            self._ref = build_reference(net, scenario.route_edges, scenario.depart_lane, trim_m)
-        else:
-            check_ego_in_routes(scenario.ego_vehicle_id, inputs)
-        self._start(inputs, seed)
+        prepared = prepare(scenario)
+        self._net = prepared.net
+        self._ref = prepared.reference
+        self._start(prepared.inputs, seed)
         _open_backend = self
         try:
             if scenario.adds_ego:
                 self._add_ego()
             else:
-                self._ref = self._take_over(net, trim_m)
+                self._ref = self._take_over(prepared.net, reference_trim_m(scenario))
             return self._first_observation()
         except BaseException:
             self.close()

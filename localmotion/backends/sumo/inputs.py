@@ -6,10 +6,10 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from localmotion.backends.sumo.errors import SumoInputError, did_you_mean, some
-from localmotion.backends.sumo.network import build_reference, load_net
+from localmotion.backends.sumo.network import Reference, build_reference, load_net
 
 if TYPE_CHECKING:
     from localmotion.backends.sumo.scenario import SumoScenario
@@ -89,17 +89,32 @@ def resolve_inputs(scenario: SumoScenario) -> Inputs:
     return inputs
 
 
-def check_scenario(scenario: SumoScenario) -> None:
+@dataclass(frozen=True)
+class Prepared:
+    """A scenario's files read and checked: what the backend starts SUMO with."""
+
+    inputs: Inputs
+    net: Any  # the sumolib network, junction lanes included
+    reference: Reference | None  # None for a taken-over ego (its route is known at departure)
+
+
+def reference_trim_m(scenario: SumoScenario) -> float:
+    """How far before the route's end the reference path stops [m]."""
+    return scenario.ego.bumper_ahead_m + END_MARGIN_M
+
+
+def prepare(scenario: SumoScenario) -> Prepared:
     """Everything SUMO would refuse or silently change, checked without starting it: the
     files parse, the route is drivable, the departure lies on the first edge."""
     inputs = resolve_inputs(scenario)
     net = load_net(inputs.net_file, "sumocfg" if scenario.sumocfg else "net_file")
     if not scenario.adds_ego:
         check_ego_in_routes(scenario.ego_vehicle_id, inputs)
-        return
+        return Prepared(inputs, net, None)
     assert scenario.route_edges is not None
-    trim_m = scenario.ego.bumper_ahead_m + END_MARGIN_M
-    ref = build_reference(net, scenario.route_edges, scenario.depart_lane, trim_m)
+    ref = build_reference(
+        net, scenario.route_edges, scenario.depart_lane, reference_trim_m(scenario)
+    )
     first = net.getEdge(scenario.route_edges[0]).getLane(ref.first_lane_index)
     if scenario.depart_pos_m is not None and scenario.depart_pos_m > first.getLength():
         raise SumoInputError(
@@ -109,6 +124,7 @@ def check_scenario(scenario: SumoScenario) -> None:
             f"({first.getLength():.1f} m long on lane {first.getID()!r})",
             f"allowed: 0 to {first.getLength():.1f}",
         )
+    return Prepared(inputs, net, ref)
 
 
 def check_ego_in_routes(ego_id: str, inputs: Inputs) -> float:

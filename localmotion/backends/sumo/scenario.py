@@ -14,7 +14,7 @@ from typing import Annotated, ClassVar, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
-from localmotion.backends.sumo.inputs import check_scenario, input_files
+from localmotion.backends.sumo.inputs import input_files, prepare
 from localmotion.control import BicycleConfig
 from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import ScenarioConfig
@@ -272,7 +272,7 @@ class SumoScenario(ScenarioConfig):
 
     def check_inputs(self) -> None:
         """Parse every file, build the ego's route and check the departure against it."""
-        check_scenario(self)
+        prepare(self)
 
     @property
     def uses_traci(self) -> bool:
