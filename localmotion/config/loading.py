@@ -36,6 +36,7 @@ __all__ = [
     "RunConfig",
     "apply_overrides",
     "check_inputs",
+    "check_speed",
     "load_run",
     "read_config_file",
     "registry_union",
@@ -162,6 +163,20 @@ def check_inputs(scenario: ScenarioConfig, loc: str) -> None:
         raise ConfigError(joined) from None
 
 
+def check_speed(controller: ControllerConfig, scenario: ScenarioConfig, where: str = "") -> None:
+    """The controller's cruise speed (its declared `speed_field`) within the vehicle's top
+    speed; `where` prefixes the message (e.g. which benchmark entries)."""
+    field = controllers().get(controller.type).speed_field
+    top = scenario.top_speed()
+    speed = getattr(controller, field, None) if field is not None else None
+    if top is None or not isinstance(speed, int | float) or speed <= top[1]:
+        return
+    raise ConfigError(
+        f"{where}controller.{field}: {speed:g} m/s is above the vehicle's top speed "
+        f"(scenario.{top[0]} = {top[1]:g} m/s)"
+    )
+
+
 def load_run(
     data: Mapping[str, Any],
     base_dir: FilePath | None = None,
@@ -184,4 +199,5 @@ def load_run(
         run = model.model_validate(data, context=context)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, model, "")) from None
+    check_speed(run.controller, run.scenario)
     return RunConfig(run.scenario, run.controller, run.seed)

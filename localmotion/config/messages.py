@@ -2,7 +2,9 @@
 
 The path is the one the user wrote (`scenario.path.radius_m`, `controllers[0].lookahead_m`):
 union tags pydantic puts into its locations are dropped, and an unknown key or type gets a
-did-you-mean and the allowed choices.
+did-you-mean and the allowed choices. A check of a whole model (a model validator) says which
+field it is about by starting its message with `field: ` (a dotted path for a nested field);
+the field then joins the path.
 """
 
 from __future__ import annotations
@@ -19,8 +21,6 @@ from localmotion.hints import did_you_mean
 from localmotion.plugins.registry import Registry, UnknownNameError
 
 NOT_A_MAPPING = frozenset({"model_type", "model_attributes_type", "dict_type"})
-# A check of a whole model says which field it is about by starting "field: ..." (a dotted
-# path for a nested field); the field then joins the location.
 
 
 @dataclass(frozen=True)

@@ -73,6 +73,10 @@ class ScenarioConfig(BaseModel):
         """Every file the scenario reads (their contents are part of an episode's identity)."""
         return ()
 
+    def top_speed(self) -> tuple[str, float] | None:
+        """The field that sets the vehicle's top speed and its value [m/s], if known."""
+        return None
+
     def check_inputs(self) -> None:
         """Read the input files and check what the fields alone cannot show, without
         starting a simulator; raise a `localmotion.errors.ConfigError` naming the problem."""

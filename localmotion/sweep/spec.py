@@ -37,11 +37,11 @@ from localmotion.config.files import read_config_file
 from localmotion.config.loading import (
     ConfigError,
     check_inputs,
+    check_speed,
     seed_field,
     validate_plugin_config,
 )
 from localmotion.config.messages import format_validation_error
-from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError
 from localmotion.run.scenarios import scenario_ref
@@ -185,6 +185,9 @@ def _episodes(ctrl: list[_Resolved], scen: list[_Resolved], seeds: list[int]) ->
     episodes: list[EpisodeSpec] = []
     owners: dict[str, str] = {}
     digests = {s.label: file_digests(s.config) for s in scen}
+    for scenario, controller in itertools.product(scen, ctrl):
+        where = f"{controller.label} on {scenario.label}: "
+        check_speed(controller.config, scenario.config, where)
     for scenario, controller, seed in itertools.product(scen, ctrl, seeds):
         c_json, s_json = config_json(controller.config), config_json(scenario.config)
         files = digests[scenario.label]
@@ -350,6 +353,5 @@ def _scenario(
             notes.append(f"perturbation does not apply to '{label}' (backend '{kind}')")
     config = validate_plugin_config(data, backends(), loc, {"base_dir": folder})
     _round_trips(config, loc)
-    assert isinstance(config, ScenarioConfig)
     check_inputs(config, loc)
     return _Resolved(label, config)

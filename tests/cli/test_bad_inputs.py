@@ -171,6 +171,11 @@ RUN_CASES: dict[str, tuple[dict[str, str | bytes], str]] = {
         {"run.yaml": _kinematic(initial_speed_mps="50")},
         "scenario.initial_speed_mps: 50 m/s is above vehicle.max_speed_mps (5 m/s)",
     ),
+    "controller_faster_than_the_vehicle": (
+        {"run.yaml": _kinematic() + "controller: {type: pure_pursuit, target_speed_mps: 50}\n"},
+        "controller.target_speed_mps: 50 m/s is above the vehicle's top speed "
+        "(scenario.vehicle.max_speed_mps = 5 m/s)",
+    ),
     "nan_initial_speed": (
         {"run.yaml": _kinematic(initial_speed_mps=".nan")},
         "scenario.initial_speed_mps: Input should be a finite number (got nan)",
@@ -266,6 +271,11 @@ SUMO_CASES = {
         "  depart_pos_m: 1e5\n",
         "scenario.depart_pos_m: 100000.0 is beyond the end of the first edge 'e0' (161.9 m long",
     ),
+    "controller_faster_than_the_ego": (
+        "controller: {type: stanley, target_speed_mps: 100}\n",
+        "controller.target_speed_mps: 100 m/s is above the vehicle's top speed "
+        "(scenario.ego.max_speed_mps = 36 m/s)",
+    ),
     "infinite_goal_tolerance": (
         "  goal_tolerance_m: .inf\n",
         "scenario.goal_tolerance_m: Input should be a finite number (got inf)",
@@ -318,6 +328,19 @@ def test_a_bad_option_is_one_line_naming_it(tmp_path: Path, args: list[str], mes
     line = fails_here(tmp_path, *args)
     assert message in line
     assert not (tmp_path / "out").exists() and not (tmp_path / "localmotion-out").exists()
+
+
+def test_benchmark_speeds_above_a_vehicle_top_speed_are_refused(tmp_path: Path) -> None:
+    (tmp_path / "bench.yaml").write_text(
+        "controllers: [pure_pursuit]\nscenarios: [lesson]\nspeeds_mps: [1, 7]\n"
+    )
+    line = fails_here(tmp_path, "bench", "bench.yaml", "-o", "out")
+    assert (
+        "bench.yaml: pure_pursuit(target_speed_mps=7) on lesson: controller.target_speed_mps: "
+        in line
+    )
+    assert "7 m/s is above the vehicle's top speed (scenario.vehicle.max_speed_mps = 5 m/s)" in line
+    assert not (tmp_path / "out").exists()
 
 
 def test_a_non_utf8_benchmark_file_is_named(tmp_path: Path) -> None:

@@ -329,6 +329,10 @@ class HighwayScenario(ScenarioConfig):
         """One simulation step of the environment [s]."""
         return 1.0 / self.env.control_frequency_hz
 
+    def top_speed(self) -> tuple[str, float]:
+        """The ego's top speed [m/s]."""
+        return "vehicle.max_speed_mps", self.vehicle.max_speed_mps
+
     @field_validator("env", mode="before")
     @classmethod
     def _bare_id(cls, value: object) -> object:

@@ -78,6 +78,10 @@ class KinematicScenario(ScenarioConfig):
         """The waypoint file, if the path is read from one."""
         return self.path.input_files()
 
+    def top_speed(self) -> tuple[str, float]:
+        """The vehicle's top speed [m/s]."""
+        return "vehicle.max_speed_mps", self.vehicle.max_speed_mps
+
     def check_inputs(self) -> None:
         """Build the path (reading its file, if any)."""
         self.path.build()

@@ -270,6 +270,10 @@ class SumoScenario(ScenarioConfig):
         """The sumocfg, network, routes and additional files SUMO would read."""
         return input_files(self)
 
+    def top_speed(self) -> tuple[str, float]:
+        """The ego's top speed [m/s]."""
+        return "ego.max_speed_mps", self.ego.max_speed_mps
+
     def check_inputs(self) -> None:
         """Parse every file, build the ego's route and check the departure against it."""
         prepare(self)
