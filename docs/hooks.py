@@ -26,7 +26,6 @@ from __future__ import annotations
 import enum
 import html
 import importlib.metadata
-import math
 import re
 import tomllib
 import types
@@ -36,6 +35,8 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Union, get_args, get_
 
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
+
+from localmotion.config.describe import format_value
 
 if TYPE_CHECKING:
     from mkdocs.config.defaults import MkDocsConfig
@@ -53,7 +54,8 @@ PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
 # is still listed, with its packages.
 EXTRA_PURPOSES: dict[str, str] = {
     "sumo": "the [SUMO backend](backends/sumo.md)",
-    "highway": "the [highway-env backend](backends/highway.md)",
+    "highway": "the [highway-env backend](backends/highway.md) (and MP4 recordings)",
+    "video": "MP4 recordings (`--record FILE.mp4`); GIFs need no extra",
     "dask": "running [benchmarks](benchmarks.md#executors) on a Dask cluster",
     "tune": "tuning a controller's parameters with [`localmotion tune`](tuning.md) (Optuna)",
     "docs": "building this site ([About these docs](about-docs.md))",
@@ -185,31 +187,6 @@ def first_paragraph(doc: str | None) -> str:
         return ""
     return " ".join(doc.strip().split("\n\n")[0].split())
 
-
-def format_value(value: Any, name: str = "") -> str:
-    """A default value as a reader would type it in a config file."""
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, enum.Enum):
-        return format_value(value.value)
-    if isinstance(value, float):
-        if math.isinf(value):
-            return "inf" if value > 0 else "-inf"
-        text = repr(value) if len(repr(value)) <= 8 else f"{value:.6g}"
-        if name.endswith(("_rad", "_radps")) and value != 0:
-            text += f" (= {math.degrees(value):.4g}°)"
-        return text
-    if isinstance(value, str):
-        return repr(value)
-    if isinstance(value, PurePath):
-        return str(value)
-    if isinstance(value, (list, tuple, set, frozenset)):
-        return "[" + ", ".join(format_value(v) for v in value) + "]"
-    if isinstance(value, dict):
-        return "{" + ", ".join(f"{k}: {format_value(v)}" for k, v in value.items()) + "}"
-    return repr(value)
 
 
 CONSTRAINTS: tuple[tuple[str, str], ...] = (

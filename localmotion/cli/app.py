@@ -8,17 +8,16 @@ from pathlib import Path as FilePath
 from typing import Annotated, Any
 
 import typer
-from pydantic import BaseModel
-from pydantic_core import PydanticUndefined
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
+from localmotion.cli.listing import show_entries, show_scenarios
 from localmotion.config.loading import MAX_SEED
 from localmotion.errors import UsageError
 from localmotion.interfaces.scene import HasScenery
 from localmotion.plugins import backends, controllers, make_backend
-from localmotion.plugins.registry import Entry, named_scenarios
+from localmotion.run.catalogue import file_items, named_items
 from localmotion.run.episode import EpisodeResult
 from localmotion.run.output import write_episode
 from localmotion.run.runs import prepare_run
@@ -87,52 +86,23 @@ def _episode_table(result: EpisodeResult, title: str) -> Table:
     return table
 
 
-def _fields_table(model: type[BaseModel]) -> Table:
-    table = Table(show_edge=False, pad_edge=False, box=None)
-    for header in ("field", "default", "description"):
-        table.add_column(header, style="cyan" if header == "field" else None)
-    for name, field in model.model_fields.items():
-        if name == "type":
-            continue
-        if field.default is not PydanticUndefined:
-            default = repr(field.default)
-        elif field.default_factory is not None:
-            default = type(field.default_factory()).__name__  # type: ignore[call-arg]
-        else:
-            default = "(required)"
-        table.add_row(name, escape(default), escape(field.description or ""))
-    return table
-
-
-def _show_entries(entries: list[Entry], kind: str) -> None:
-    if not entries:
-        console.print(f"No {kind}s installed.")
-    for entry in entries:
-        console.print(
-            f"[bold]{entry.name}[/bold]  [dim](plugin {escape(entry.plugin)})[/dim]\n"
-            f"  {escape(entry.summary)}"
-        )
-        console.print(_fields_table(entry.config))
-        console.print()
-
-
 @app.command("controllers")
 def list_controllers() -> None:
     """List the registered controllers with their config fields and defaults."""
-    _show_entries(list(controllers()), "controller")
+    show_entries(console, list(controllers()), "controller")
 
 
 @app.command("backends")
 def list_backends() -> None:
     """List the registered backends with their scenario fields and defaults."""
-    _show_entries(list(backends()), "backend")
+    show_entries(console, list(backends()), "backend")
 
 
 @app.command("scenarios")
 def list_scenarios() -> None:
-    """List the built-in scenarios (named by the backends) that `localmotion run NAME` accepts."""
-    for name in named_scenarios():
-        console.print(name)
+    """List every scenario that ships with localmotion: the built-in names, the bundled SUMO
+    roads and the example files, one line each."""
+    show_scenarios(console, named_items(), file_items(FilePath.cwd()), list(backends()))
 
 
 @app.command()

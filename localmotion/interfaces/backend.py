@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -81,6 +82,11 @@ class ScenarioConfig(BaseModel):
         """Read the input files and check what the fields alone cannot show, without
         starting a simulator; raise a `localmotion.errors.ConfigError` naming the problem."""
 
+    def describe(self) -> str:
+        """One line on what this scenario is (`localmotion scenarios`); default: the first
+        sentence of the model's docstring."""
+        return doc_sentence(type(self))
+
     @model_validator(mode="after")
     def _ticks_within_limit(self) -> ScenarioConfig:
         period_s = self.control_period_s
@@ -92,6 +98,12 @@ class ScenarioConfig(BaseModel):
                 f"or raise {self.control_period_field})"
             )
         return self
+
+
+def doc_sentence(obj: object) -> str:
+    """The first sentence of `obj`'s docstring, on one line, without its full stop."""
+    paragraph = " ".join((getattr(obj, "__doc__", None) or "").strip().split("\n\n")[0].split())
+    return re.split(r"(?<=[.!?])\s", paragraph, maxsplit=1)[0].rstrip(".")
 
 
 @dataclass(frozen=True, slots=True)

@@ -190,3 +190,25 @@ def test_racetrack_example_completes_its_lap() -> None:
     assert result.status.value == "goal", result.metrics
     assert result.metrics["time_to_goal_s"] < run.config.scenario.time_limit_s
     assert result.metrics["completion"] > 0.98
+
+
+def test_every_extra_is_installed_with_the_line_errors_print() -> None:
+    """Outside the two clone commands at the top, installing an extra is always spelt as
+    `localmotion.errors.install_line` spells it in the 'needs the extra' messages."""
+    from localmotion.errors import install_line
+
+    readme = (ROOT / "README.md").read_text()
+    top = [line for line in _blocks(readme, "bash")[0].splitlines() if line]
+    pages = [ROOT / "README.md", ROOT / "sumo_scenarios" / "README.md", *DOCS.rglob("*.md")]
+    checked = 0
+    for page in pages:
+        for line in page.read_text().splitlines():
+            if line.strip() in top:
+                continue
+            for command in re.findall(r"(?:python3 -m )?pip install [^`\n]*?\]'?", line):
+                extra = re.search(r"\[([\w,-]+)\]", command)
+                assert extra is not None and "," not in extra.group(1), command
+                expected = install_line(extra.group(1))
+                assert command == expected, f"{page.name}: `{command}`; errors say `{expected}`"
+                checked += 1
+    assert checked >= 5

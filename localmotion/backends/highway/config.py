@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from localmotion.backends.highway.actuation import ReferencePoint
 from localmotion.backends.recording import RECORD_SUFFIXES
 from localmotion.interfaces import ScenarioConfig
+from localmotion.interfaces.backend import doc_sentence
 
 HIGHWAY_ENV_MAX_SPEED_MPS = 40.0  # highway-env's Vehicle.MAX_SPEED [m/s]
 HIGHWAY_ENV_LENGTH_M = 5.0  # highway-env's Vehicle.LENGTH: lf = lr = LENGTH / 2 [m]
@@ -332,6 +333,10 @@ class HighwayScenario(ScenarioConfig):
     def top_speed(self) -> tuple[str, float]:
         """The ego's top speed [m/s]."""
         return "vehicle.max_speed_mps", self.vehicle.max_speed_mps
+
+    def describe(self) -> str:
+        """highway-env's id and its family's first docstring line."""
+        return f"highway-env {self.env.id}: {doc_sentence(type(self.env))}"
 
     @field_validator("env", mode="before")
     @classmethod

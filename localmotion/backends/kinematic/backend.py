@@ -15,6 +15,7 @@ from localmotion.backends.kinematic.shapes import PathShape, SinusoidPath
 from localmotion.control import BicycleConfig, Command, VehicleConfig, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D
 from localmotion.interfaces import Observation, ScenarioConfig
+from localmotion.interfaces.backend import doc_sentence
 
 
 class PoseConfig(BaseModel):
@@ -85,6 +86,20 @@ class KinematicScenario(ScenarioConfig):
     def check_inputs(self) -> None:
         """Build the path (reading its file, if any)."""
         self.path.build()
+
+    def describe(self) -> str:
+        """The path shape's first docstring sentence, and the start when it is not on the path
+        at rest, or the vehicle when it is not a bicycle."""
+        text = doc_sentence(type(self.path))
+        if self.vehicle.type != "bicycle":
+            text += f"; a {self.vehicle.type}"
+        if self.initial_pose is not None:
+            text += f"; starts at ({self.initial_pose.x_m:g}, {self.initial_pose.y_m:g})"
+        elif self.initial_offset.lateral_m:
+            text += f"; starts {self.initial_offset.lateral_m:+g} m off the path"
+        if self.initial_speed_mps:
+            text += f" at {self.initial_speed_mps:g} m/s"
+        return text
 
     @model_validator(mode="after")
     def _speed_within_vehicle(self) -> KinematicScenario:

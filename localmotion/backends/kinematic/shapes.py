@@ -240,7 +240,8 @@ class ThreePointTurnPath(_Shape):
 
 
 class RandomPath(_Shape):
-    """A seeded random smooth path: curvature is a smoothed random signal within ±max."""
+    """A random smooth path drawn from the episode's seed: its curvature is a smoothed random
+    signal within ±max (`seed` fixes one path for every episode)."""
 
     type: Literal["random"] = "random"
     seed: int | None = Field(

@@ -278,6 +278,14 @@ class SumoScenario(ScenarioConfig):
         """Parse every file, build the ego's route and check the departure against it."""
         prepare(self)
 
+    def describe(self) -> str:
+        """The network and the ego's route (or the vehicle it takes over)."""
+        network = (self.net_file or self.sumocfg or FilePath("?")).name
+        if self.route_edges:
+            edges = self.route_edges
+            return f"SUMO {network}: ego on {edges[0]} ... {edges[-1]} ({len(edges)} edges)"
+        return f"SUMO {network}: takes over vehicle {self.ego_vehicle_id!r}"
+
     @property
     def uses_traci(self) -> bool:
         """Whether a SUMO subprocess is driven over TraCI (for the GUI, or on request)."""
