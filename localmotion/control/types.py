@@ -25,8 +25,12 @@ class VehicleState:
     yaw_rate_radps: float = 0.0  # current yaw rate [rad/s]
 
     def __post_init__(self) -> None:
-        if not all(
-            map(math.isfinite, (self.speed_mps, self.time_s, self.steer_rad, self.yaw_rate_radps))
+        finite = math.isfinite
+        if not (
+            finite(self.speed_mps)
+            and finite(self.time_s)
+            and finite(self.steer_rad)
+            and finite(self.yaw_rate_radps)
         ):
             require_finite(
                 "VehicleState",
