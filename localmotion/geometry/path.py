@@ -476,13 +476,31 @@ def _validated_points(waypoints_m: ArrayLike) -> np.ndarray:
             f"waypoints[{k}]: {points[k].tolist()} is out of range; every coordinate must be "
             f"within ±{MAX_EXTENT_M:.0e} m"
         )
-    if len(points) > 1:
-        points = points[np.concatenate([[True], segment_lengths(points) > _DUPLICATE_TOLERANCE_M])]
+    points = _without_repeats(points)
     if len(points) < 2:
         raise PathError(
             f"waypoints: {len(points)} distinct point(s); a path needs at least 2 distinct points"
         )
     return points
+
+
+def _without_repeats(points: np.ndarray) -> np.ndarray:
+    """The points without those within `_DUPLICATE_TOLERANCE_M` of the last point kept.
+
+    Measured from the last point kept, not the previous one, so a run of tiny steps never
+    leaves a segment shorter than the tolerance behind.
+    """
+    if (segment_lengths(points) > _DUPLICATE_TOLERANCE_M).all():
+        return points  # the usual case, without a Python loop
+    coords = points.tolist()
+    keep = [0]
+    last_x, last_y = coords[0]
+    for k in range(1, len(coords)):
+        x, y = coords[k]
+        if math.hypot(x - last_x, y - last_y) > _DUPLICATE_TOLERANCE_M:
+            keep.append(k)
+            last_x, last_y = x, y
+    return points[keep]
 
 
 def _resolved_arclengths(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -31,6 +31,7 @@ from localmotion.geometry import (
     split_at_cusps,
 )
 from localmotion.geometry.path import MAX_EXTENT_M
+from localmotion.geometry.polyline import segment_lengths
 from localmotion.plugins import controllers
 
 CI_SEED = 16
@@ -104,6 +105,7 @@ def _check_projection(path: Path, x: float, y: float, projection) -> None:
 def _check_path(path: Path, rng: random.Random) -> None:
     assert math.isfinite(path.length_m) and 0.0 < path.length_m <= MAX_EXTENT_M
     assert np.all(np.diff(path.s_m) > 0.0)
+    assert segment_lengths(path.points).min() > 1e-12  # closer points are one point
     ox, oy = path.points[0]
     tracker = ProgressTracker(path)
     for _ in range(3):

@@ -214,3 +214,18 @@ def test_queries_at_a_non_finite_point_name_the_coordinate() -> None:
         path.project_near(1.0, math.inf, 0)
     with pytest.raises(PoseError, match=r"yaw_rad=-inf"):
         Pose2D(0.0, 0.0, -math.inf)
+
+
+def test_repeats_are_measured_from_the_last_point_kept() -> None:
+    # 7.9e-13 then 1.06e-12 m steps: the middle point is a repeat of the first, and the last
+    # lies only 2.7e-13 m from the first, so it is one too.
+    a, x, b = (
+        (-25.039242470521206, -21.868732306685768),
+        (-25.039242470520417, -21.868732306685832),
+        (-25.03924247052146, -21.868732306685672),
+    )
+    with pytest.raises(PathError, match="1 distinct point"):
+        Path([a, x, b])
+    path = Path([a, x, b, (0.0, 0.0)])
+    assert path.points.tolist() == [list(a), [0.0, 0.0]]
+    assert np.diff(path.s_m).min() > 1e-12
