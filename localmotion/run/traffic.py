@@ -83,10 +83,8 @@ class TrafficGuard:
 
 
 def _onsets(flags: np.ndarray) -> int:
-    """How many times `flags` turns true."""
-    if not len(flags):
-        return 0
-    return int(flags[0]) + int(np.count_nonzero(flags[1:] & ~flags[:-1]))
+    """How many times `flags` turns from false to true (true from the start does not count)."""
+    return int(np.count_nonzero(flags[1:] & ~flags[:-1]))
 
 
 def _nanmin(values: np.ndarray) -> float:
@@ -102,8 +100,9 @@ def traffic_metrics(cols: dict[str, np.ndarray]) -> dict[str, float | int]:
     with np.errstate(invalid="ignore", divide="ignore"):
         ttc = np.where(closing > CLOSING_MPS, gap / closing, NAN)
     decel = -np.diff(speed) / np.maximum(np.diff(t), 1e-12) if len(t) > 1 else np.empty(0)
-    stopped = speed < STANDSTILL_MPS
-    at_red = stopped & (cols["stop_reason"] == StopReason.RED_LIGHT.code)
+    stop_m = cols["stop_distance_m"]
+    light_first = (cols["stop_reason"] == StopReason.RED_LIGHT.code) & ~(gap < stop_m)
+    at_red = (speed < STANDSTILL_MPS) & light_first
     return {
         "min_gap_m": _nanmin(gap),
         "min_ttc_s": _nanmin(ttc),

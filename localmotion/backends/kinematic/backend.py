@@ -12,9 +12,10 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIOS
 from localmotion.backends.kinematic.shapes import PathShape, SinusoidPath
+from localmotion.backends.kinematic.traffic import KinematicTraffic, ScriptedTraffic
 from localmotion.control import BicycleConfig, Command, VehicleConfig, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D
-from localmotion.interfaces import Observation, ScenarioConfig
+from localmotion.interfaces import Observation, ScenarioConfig, Status
 from localmotion.interfaces.backend import doc_sentence
 
 
@@ -67,6 +68,10 @@ class KinematicScenario(ScenarioConfig):
         "down to -vehicle.max_reverse_speed_mps.",
     )
     dt_s: float = Field(0.02, gt=0, le=1.0, description="Control and integration period [s].")
+    traffic: KinematicTraffic = Field(
+        default_factory=KinematicTraffic,
+        description="Scripted traffic along the path: a lead vehicle, timed lights, obstacles.",
+    )
 
     control_period_field: ClassVar[str] = "dt_s"
 
@@ -146,6 +151,7 @@ class KinematicBackend:
         self._scenario = KinematicScenario()
         self._path: Path | None = None
         self._state: VehicleState | None = None
+        self._traffic: ScriptedTraffic | None = None
 
     @property
     def vehicle(self) -> VehicleSpec:
@@ -164,14 +170,25 @@ class KinematicBackend:
         self._path = scenario.path.for_episode(seed).build()
         pose = initial_pose(scenario, self._path, seed)
         self._state = VehicleState(pose, scenario.initial_speed_mps, 0.0)
-        return Observation(self._state, self._path)
+        traffic = scenario.traffic
+        self._traffic = None if traffic.empty else ScriptedTraffic(traffic, self._path)
+        return self._observation()
 
     def step(self, command: Command) -> Observation:
         """Integrate the vehicle model over one period."""
         if self._state is None or self._path is None:
             raise RuntimeError("KinematicBackend.step() before reset()")
         self._state = self._scenario.vehicle.step(self._state, command, self._scenario.dt_s)
-        return Observation(self._state, self._path)
+        return self._observation()
+
+    def _observation(self) -> Observation:
+        assert self._state is not None and self._path is not None
+        if self._traffic is None:
+            return Observation(self._state, self._path)
+        pose = self._state.pose
+        around, events = self._traffic.update(pose.x_m, pose.y_m, self._state.time_s)
+        status = Status.COLLISION if "collision" in events else None
+        return Observation(self._state, self._path, frozenset(events), status, surroundings=around)
 
     def close(self) -> None:
         """Nothing to release."""

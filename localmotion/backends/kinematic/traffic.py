@@ -1,0 +1,157 @@
+"""Scripted traffic on the kinematic backend: a lead vehicle, timed lights, obstacles.
+
+Everything moves along the reference path, so the traffic layer can be tested without a
+simulator: a lead vehicle whose speed follows a time profile, stop lines with a red → green →
+amber cycle, and obstacles standing on the path (for ever, or until a given time). The ego's
+front is `ego_front_m` ahead of its pose along the path. The ego's front passing the leader's
+back or a standing obstacle is a `collision` (the episode ends); crossing a stop line while
+its light is red is a `red_light_violation` event.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from bisect import bisect_right
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from localmotion.geometry import Path, ProgressTracker
+from localmotion.interfaces import Leader, StopPoint, StopReason, Surroundings
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class LeadVehicleConfig(_Model):
+    """A vehicle ahead on the path whose speed follows a time profile."""
+
+    start_s_m: float = Field(gt=0, description="Where its back is along the path at the start [m].")
+    speed_profile: tuple[tuple[float, float], ...] = Field(
+        ((0.0, 5.0),),
+        min_length=1,
+        description="(time [s], speed [m/s]) points, linear in between and held after the "
+        "last; times strictly increasing from 0, speeds ≥ 0.",
+    )
+
+    @field_validator("speed_profile")
+    @classmethod
+    def _check_profile(cls, profile: tuple[tuple[float, float], ...]) -> tuple:
+        if profile[0][0] != 0.0:
+            raise ValueError(f"the first time must be 0, got {profile[0][0]}")
+        for (t0, _), (t1, _) in itertools.pairwise(profile):
+            if t1 <= t0:
+                raise ValueError(f"times must increase strictly, got {t0} then {t1}")
+        for t, v in profile:
+            if v < 0 or not math.isfinite(v):
+                raise ValueError(f"speed at {t} s is {v}; speeds must be finite and ≥ 0")
+        return profile
+
+    def position_m(self, time_s: float) -> float:
+        """Its back's arclength at `time_s` [m] (the profile integrated exactly)."""
+        s = self.start_s_m
+        for (t0, v0), (t1, v1) in itertools.pairwise(self.speed_profile):
+            if time_s <= t0:
+                return s
+            end = min(time_s, t1)
+            v_end = v0 + (v1 - v0) * (end - t0) / (t1 - t0)
+            s += 0.5 * (v0 + v_end) * (end - t0)
+        last_t, last_v = self.speed_profile[-1]
+        return s + last_v * max(time_s - last_t, 0.0)
+
+    def speed_mps(self, time_s: float) -> float:
+        """Its speed at `time_s` [m/s]."""
+        k = bisect_right(self.speed_profile, (time_s, math.inf)) - 1
+        if k >= len(self.speed_profile) - 1:
+            return self.speed_profile[-1][1]
+        (t0, v0), (t1, v1) = self.speed_profile[k], self.speed_profile[k + 1]
+        return v0 + (v1 - v0) * (time_s - t0) / (t1 - t0)
+
+
+class TrafficLightConfig(_Model):
+    """A stop line on the path with a light cycling red → green → amber."""
+
+    s_m: float = Field(gt=0, description="Where the stop line is along the path [m].")
+    red_s: float = Field(10.0, gt=0, description="Red phase [s].")
+    green_s: float = Field(10.0, gt=0, description="Green phase [s].")
+    amber_s: float = Field(3.0, ge=0, description="Amber phase [s].")
+    offset_s: float = Field(
+        0.0, ge=0, description="Time into the cycle at the start (0: red begins) [s]."
+    )
+
+    def phase(self, time_s: float) -> StopReason | None:
+        """RED_LIGHT or AMBER_LIGHT while the light says stop, else None (green)."""
+        t = (time_s + self.offset_s) % (self.red_s + self.green_s + self.amber_s)
+        if t < self.red_s:
+            return StopReason.RED_LIGHT
+        if t < self.red_s + self.green_s:
+            return None
+        return StopReason.AMBER_LIGHT
+
+
+class ObstacleConfig(_Model):
+    """Something standing on the path."""
+
+    s_m: float = Field(gt=0, description="Where its near side is along the path [m].")
+    until_s: float | None = Field(
+        None, gt=0, description="When it leaves the path [s]; default: it stays."
+    )
+
+    def present(self, time_s: float) -> bool:
+        """Whether it stands on the path at `time_s`."""
+        return self.until_s is None or time_s < self.until_s
+
+
+class KinematicTraffic(_Model):
+    """Scripted traffic along the reference path (none by default)."""
+
+    ego_front_m: float = Field(
+        0.0, ge=0, description="From the ego's pose to its front, along the path [m]."
+    )
+    leader: LeadVehicleConfig | None = Field(None, description="A lead vehicle, optional.")
+    lights: tuple[TrafficLightConfig, ...] = Field((), description="Timed stop lines.")
+    obstacles: tuple[ObstacleConfig, ...] = Field((), description="Obstacles on the path.")
+
+    @property
+    def empty(self) -> bool:
+        """No traffic at all."""
+        return self.leader is None and not self.lights and not self.obstacles
+
+
+class ScriptedTraffic:
+    """The scripted traffic of one episode: surroundings and events from the ego's progress."""
+
+    def __init__(self, config: KinematicTraffic, path: Path) -> None:
+        self.config = config
+        self._length_m = path.length_m
+        self._tracker = ProgressTracker(path)
+        self._front_m = -math.inf  # the ego front's arclength at the last update [m]
+
+    def update(self, x_m: float, y_m: float, time_s: float) -> tuple[Surroundings, set[str]]:
+        """The surroundings at `time_s` with the ego at (x, y), and what happened since."""
+        c = self.config
+        previous_m = self._front_m
+        front_m = self._tracker.update(x_m, y_m).s_m + c.ego_front_m
+        self._front_m = front_m
+        events: set[str] = set()
+        leader = None
+        if c.leader is not None:
+            back_m = c.leader.position_m(time_s)
+            if back_m < self._length_m:  # still on the path
+                leader = Leader(back_m - front_m, c.leader.speed_mps(time_s))
+                if front_m >= back_m:
+                    events.add("collision")
+        stops: list[StopPoint] = []
+        for light in c.lights:
+            phase = light.phase(time_s)
+            if phase is StopReason.RED_LIGHT and previous_m < light.s_m <= front_m:
+                events.add("red_light_violation")
+            if phase is not None and front_m < light.s_m:
+                stops.append(StopPoint(light.s_m - front_m, phase))
+        for obstacle in c.obstacles:
+            if obstacle.present(time_s):
+                if front_m >= obstacle.s_m:
+                    events.add("collision")
+                stops.append(StopPoint(obstacle.s_m - front_m, StopReason.OBSTACLE))
+        return Surroundings(leader, tuple(stops)), events

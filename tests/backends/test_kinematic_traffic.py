@@ -1,0 +1,177 @@
+"""Scripted traffic on the kinematic backend, and the traffic layer every controller gets."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from localmotion.backends.kinematic import KinematicBackend
+from localmotion.backends.kinematic.traffic import LeadVehicleConfig
+from localmotion.config import ConfigError, load_run
+from localmotion.control.traffic import DriverConfig
+from localmotion.interfaces import StopReason
+from localmotion.plugins import controllers
+from localmotion.run import EpisodeResult, run_episode
+
+BUILTIN = (
+    "pure_pursuit",
+    "pure_pursuit_circle",
+    "adaptive_pure_pursuit",
+    "regulated_pure_pursuit",
+    "stanley",
+)
+DRIVER = DriverConfig()
+FRONT_M = 3.5  # the ego's front ahead of its rear axle [m]
+
+
+def scenario(traffic: dict[str, Any], length_m: float = 300.0, **extra: Any) -> dict[str, Any]:
+    return {
+        "type": "kinematic",
+        "path": {"type": "straight", "length_m": length_m},
+        "vehicle": {
+            "type": "bicycle",
+            "max_speed_mps": 15.0,
+            "max_accel_mps2": 2.5,
+            "max_decel_mps2": 6.0,
+        },
+        "time_limit_s": 120.0,
+        "dt_s": 0.05,
+        "traffic": {"ego_front_m": FRONT_M, **traffic},
+        **extra,
+    }
+
+
+def run(
+    name: str, scenario_data: dict[str, Any], controller_cls: type | None = None
+) -> EpisodeResult:
+    loaded = load_run(
+        {"scenario": scenario_data, "controller": {"type": name, "target_speed_mps": 12.0}}
+    )
+    cls = controller_cls or controllers().get(name).cls
+    return run_episode(KinematicBackend(), loaded.scenario, cls(loaded.controller))
+
+
+def columns(result: EpisodeResult) -> dict[str, np.ndarray]:
+    return result.log.columns()
+
+
+# A leader that brakes to a stop (3 m/s² at most), waits 7 s and drives off.
+LEADER = {"start_s_m": 40.0, "speed_profile": [[0, 8], [10, 8], [13, 0], [20, 0], [25, 10]]}
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_follows_a_braking_leader_never_closer_than_the_minimum_gap(name: str) -> None:
+    result = run(name, scenario({"leader": LEADER}))
+    cols = columns(result)
+    assert result.status.value == "goal", result.error
+    assert result.metrics["collisions"] == 0
+    # Measured: 2.50–2.53 m; IDM's standstill gap s0 is 2.5 m.
+    assert result.metrics["min_gap_m"] >= DRIVER.min_gap_m - 0.01
+    assert np.nanmin(cols["leader_gap_m"]) < 3.0  # it did queue up behind the stopped leader
+    assert result.metrics["min_ttc_s"] > 1.5
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_stops_before_the_line_on_red_and_goes_on_green(name: str) -> None:
+    light = {"s_m": 100.0, "red_s": 30.0, "green_s": 20.0, "amber_s": 3.0}
+    result = run(name, scenario({"lights": [light]}))
+    cols = columns(result)
+    events = [event for _, event in result.log.events]
+    assert result.status.value == "goal", result.error
+    assert "red_light_violation" not in events
+    away = cols["progress_m"] > 10.0  # not the start, where it stands before it drives off
+    stopped = (cols["speed_mps"] < 0.05) & (cols["stop_reason"] == StopReason.RED_LIGHT.code)
+    stopped &= away
+    assert stopped.sum() * 0.05 > 10.0  # waited at the light
+    front_m = cols["progress_m"][stopped] + FRONT_M
+    assert np.all(front_m < 100.0)  # before the line…
+    assert np.all(front_m > 100.0 - DRIVER.stop_line_margin_m - 0.3)  # …at the margin
+    assert result.metrics["red_light_stops"] == 1
+    assert result.metrics["time_to_goal_s"] > 30.0  # it did not leave before green
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_waits_before_an_obstacle_until_it_clears(name: str) -> None:
+    result = run(name, scenario({"obstacles": [{"s_m": 150.0, "until_s": 40.0}]}))
+    cols = columns(result)
+    assert result.status.value == "goal", result.error
+    assert result.metrics["collisions"] == 0
+    waiting = cols["time_s"] < 40.0
+    front_m = cols["progress_m"][waiting] + FRONT_M
+    assert np.max(front_m) < 150.0 - DRIVER.min_gap_m + 0.1
+
+
+def test_an_obstacle_that_stays_ends_the_episode_stopped_before_it() -> None:
+    result = run("pure_pursuit", scenario({"obstacles": [{"s_m": 150.0}]}))
+    cols = columns(result)
+    assert result.status.value == "time_limit"
+    assert result.metrics["collisions"] == 0
+    assert cols["speed_mps"][-1] < 0.01
+    assert 0.0 < cols["stop_distance_m"][-1] < DRIVER.min_gap_m + 0.1
+
+
+def test_a_controller_that_handles_traffic_itself_is_not_bounded() -> None:
+    # The same pure pursuit, declaring it answers for traffic, drives into the obstacle: the
+    # backend reports the collision, and the bound above is what kept the others safe.
+    base = controllers().get("pure_pursuit").cls
+
+    class Reckless(base):  # type: ignore[misc, valid-type]
+        handles_traffic = True
+
+        def compute(self, state: Any, surroundings: Any) -> Any:
+            return super().compute(state)
+
+    result = run("pure_pursuit", scenario({"obstacles": [{"s_m": 150.0}]}), Reckless)
+    assert result.status.value == "collision"
+    assert result.metrics["collisions"] == 1
+    assert np.all(np.isnan(columns(result)["speed_bound_mps"]))
+
+
+def test_a_controller_can_read_the_surroundings_and_is_still_bounded() -> None:
+    base = controllers().get("pure_pursuit").cls
+    seen: list[float] = []
+
+    class Reader(base):  # type: ignore[misc, valid-type]
+        reads_surroundings = True
+
+        def compute(self, state: Any, surroundings: Any) -> Any:
+            if surroundings.leader is not None:
+                seen.append(surroundings.leader.gap_m)
+            return super().compute(state)
+
+    result = run("pure_pursuit", scenario({"leader": LEADER}), Reader)
+    assert result.status.value == "goal"
+    assert len(seen) > 100 and min(seen) >= DRIVER.min_gap_m - 0.01
+    np.testing.assert_allclose(seen, columns(result)["leader_gap_m"][: len(seen)])
+
+
+def test_no_traffic_leaves_the_commands_alone() -> None:
+    result = run("pure_pursuit", scenario({}, length_m=60.0))
+    cols = columns(result)
+    assert result.status.value == "goal"
+    assert np.all(np.isnan(cols["speed_bound_mps"]))
+    assert np.isnan(result.metrics["min_gap_m"]) and result.metrics["hard_brakes"] == 0
+
+
+def test_lead_vehicle_profile_is_integrated_exactly() -> None:
+    lead = LeadVehicleConfig(start_s_m=10.0, speed_profile=((0, 2), (2, 4), (4, 0)))
+    assert lead.position_m(2.0) == pytest.approx(10.0 + 6.0)
+    assert lead.position_m(5.0) == pytest.approx(10.0 + 6.0 + 4.0)
+    assert lead.speed_mps(1.0) == pytest.approx(3.0) and lead.speed_mps(9.0) == 0.0
+
+
+@pytest.mark.parametrize(
+    ("traffic", "message"),
+    [
+        ({"leader": {"start_s_m": 5, "speed_profile": [[1, 2]]}}, "first time must be 0"),
+        ({"leader": {"start_s_m": 5, "speed_profile": [[0, 2], [0, 3]]}}, "increase strictly"),
+        ({"leader": {"start_s_m": 5, "speed_profile": [[0, -1]]}}, "speeds must be finite"),
+        ({"lights": [{"s_m": 10, "red_s": 0}]}, "greater than 0"),
+        ({"obstacles": [{"s_m": 10, "until": 3}]}, "unknown key"),
+    ],
+)
+def test_traffic_config_is_validated(traffic: dict[str, Any], message: str) -> None:
+    with pytest.raises(ConfigError, match=message):
+        load_run({"scenario": scenario(traffic), "controller": {"type": "pure_pursuit"}})
