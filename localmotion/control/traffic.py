@@ -113,3 +113,19 @@ def bounded_speed(
     """The speed [m/s] the law allows after one period `dt_s`: v + a·dt, never below 0."""
     accel = idm_accel(driver, max_accel_mps2, speed_mps, v0_mps, obstacles)
     return max(0.0, max(speed_mps, 0.0) + accel * dt_s)
+
+
+def time_to_cover(
+    distance_m: float, speed_mps: float, accel_mps2: float, max_speed_mps: float
+) -> float:
+    """Time to drive `distance_m` from `speed_mps`, accelerating at `accel_mps2` up to
+    `max_speed_mps` [s] (inf when standing with no way to accelerate)."""
+    if distance_m <= 0.0:
+        return 0.0
+    v, top = max(speed_mps, 0.0), max(max_speed_mps, speed_mps, 1e-3)
+    if accel_mps2 <= 0.0 or v >= top:
+        return distance_m / v if v > 0.0 else math.inf
+    ramp_m = (top * top - v * v) / (2.0 * accel_mps2)
+    if distance_m <= ramp_m:
+        return (math.sqrt(v * v + 2.0 * accel_mps2 * distance_m) - v) / accel_mps2
+    return (top - v) / accel_mps2 + (distance_m - ramp_m) / top

@@ -23,12 +23,14 @@ from pydantic import ValidationError
 from localmotion.backends.sumo import SumoScenario
 from localmotion.backends.sumo.errors import SumoInputError
 from localmotion.backends.sumo.network import build_reference, load_net
+from localmotion.backends.sumo.right_of_way import Approach, gives_way, must_yield
 from localmotion.control.traffic import allowed_speed
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIOS = ROOT / "sumo_scenarios"
 EXE = Path(sys.executable).with_name("localmotion")
-CONTROLLERS = ("pure_pursuit", "adaptive_pure_pursuit")
+CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit",
+               "regulated_pure_pursuit", "stanley")  # every built-in: 25 bundled episodes
 # Bundled scenario -> (road speed limit [m/s], share of it the ego must reach, bound on
 # |SUMO lateral lane offset| [m]). On the motorway the ego is held up behind trucks (~23 m/s).
 # The grid's bound is wider: in its 10 m-radius turns the front bumper (SUMO's reference
@@ -237,7 +239,20 @@ def _bad_case(tmp_path: Path, case: str) -> tuple[str, str]:
         "not_connected": (f"net_file: {grid}\nroute_edges: [bottom1B0, C1C2]", "route_edges"),
         "unknown_edge": (f"net_file: {grid}\nroute_edges: [bottom1B0, B0B9]", "route_edges"),
         "unknown_vehicle": ("sumocfg: my.sumocfg\nego_id: ghost", "ego_id"),
+        # The three faults SUMO itself raised at reset (issue 10), now one line each.
+        "ego_taken": (f"net_file: {grid}\nroutes_files: [{GRID_ROUTES}]\n"
+                      "route_edges: [bottom1B0, B0B1]\nego_id: van", "ego_id"),
+        "unroutable": ("sumocfg: trip.sumocfg\nego_id: me", "ego_id"),
+        "too_fast": (f"net_file: {grid}\nroute_edges: [bottom1B0, B0B1]\n"
+                     "depart_speed_mps: 20", "depart_speed_mps"),
     }[case]
+    # bottom1B0 only enters the grid: nothing leads to it, so SUMO cannot route `me` there.
+    (tmp_path / "trip.rou.xml").write_text(
+        '<routes><trip id="me" depart="1" from="B0B1" to="bottom1B0"/></routes>')
+    (tmp_path / "trip.sumocfg").write_text(
+        f'<configuration><input><net-file value="{grid}"/>'
+        '<route-files value="trip.rou.xml"/></input></configuration>'
+    )
     (tmp_path / "broken.net.xml").write_text("<net version='1.20'><edge id='a' from=")
     (tmp_path / "bg.rou.xml").write_text('<routes><vehicle id="car7" route="r" depart="0"/>'
                                          '<route id="r" edges="bottom1B0"/></routes>')
@@ -252,7 +267,9 @@ def _bad_case(tmp_path: Path, case: str) -> tuple[str, str]:
 BAD_VALUES = {
     "missing_net": "nowhere.net.xml", "corrupt_net": "broken.net.xml",
     "not_connected": "bottom1B0 -> C1C2", "unknown_edge": "B0B9", "unknown_vehicle": "ghost",
+    "ego_taken": "van", "unroutable": "me", "too_fast": "20.0",
 }
+GRID_ROUTES = SCENARIOS / "grid" / "grid.rou.xml"
 
 
 @pytest.mark.parametrize("case", list(BAD_VALUES))
@@ -412,6 +429,33 @@ print(result.status.value, result.error, len(result.log.rows),
     assert "'removed'" in done.stdout
 
 
+def test_ego_removed_by_a_step_listener_is_removed_never_goal(tmp_path: Path) -> None:
+    # SUMO removes the ego *during* its step (a step listener runs inside simulationStep):
+    # the ego then shows in SUMO's arrived list, which once made this a false `goal`.
+    script = EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring")) + """
+import libsumo
+class Remover(libsumo.StepListener):
+    def step(self, t):
+        if libsumo.simulation.getTime() >= 20.0 and "ego" in libsumo.vehicle.getIDList():
+            libsumo.vehicle.remove("ego")
+        return True
+class Listening(SumoBackend):
+    def reset(self, scenario, seed):
+        obs = super().reset(scenario, seed)
+        libsumo.addStepListener(Remover())
+        return obs
+result = run_episode(Listening(), scenario, controller)
+print(result.status.value, round(result.metrics["completion"], 2),
+      [e for _, e in result.log.events])
+"""
+    done = python(script, tmp_path)
+    assert done.returncode == 0, done.stderr
+    status, completion, events = done.stdout.split(maxsplit=2)
+    assert status == "removed"
+    assert 0.1 < float(completion) < 0.9  # mid-run, far from the end of the route
+    assert "'removed'" in events and "'goal'" not in events and "'arrived'" not in events
+
+
 def test_leaving_the_road_ends_the_episode_off_road(tmp_path: Path) -> None:
     script = EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring")) + """
 class Outward:
@@ -445,7 +489,7 @@ class Parked(SumoBackend):
     def reset(self, scenario, seed):
         obs = super().reset(scenario, seed)
         sim = self.simulation
-        sim.vehicle.add("parked", "ego_route", departPos="60", departLane="0")
+        sim.vehicle.add("parked", "ego@localmotion", departPos="60", departLane="0")
         sim.simulationStep()
         sim.vehicle.setSpeed("parked", 0.0)
         return obs
@@ -503,6 +547,18 @@ def test_speed_limits_ahead_brake_comfortably_for_the_hairpin() -> None:
     assert allowed(hairpin_s + 1.0) == pytest.approx(6.94)
     assert allowed(hairpin_s - 40.0) < 16.67
     assert allowed(0.0) == pytest.approx(16.67)
+
+
+def test_sumo_right_of_way_rules() -> None:
+    assert gives_way("g") and gives_way("m") and gives_way("=")
+    assert not gives_way("G") and not gives_way("M") and not gives_way("O")
+    coming = Approach(30.0, 10.0, "")  # at the junction in 3 s
+    assert must_yield([coming], ego_clears_s=2.0, yield_gap_s=2.0)
+    assert not must_yield([coming], ego_clears_s=0.5, yield_gap_s=2.0)
+    assert not must_yield([Approach(30.0, 10.0, "r")], 2.0, 2.0)  # stops at its red
+    assert must_yield([Approach(5.0, 10.0, "r")], 2.0, 2.0)  # too close to stop for it
+    assert not must_yield([Approach(5.0, 0.0, "")], 2.0, 2.0)  # waiting
+    assert must_yield([Approach(0.0, 3.0, "")], 2.0, 2.0)  # in the junction, moving
 
 
 def test_scenario_paths_resolve_against_the_scenario_folder(tmp_path: Path) -> None:

@@ -84,3 +84,14 @@ def test_traffic_declarations_are_read_from_the_class() -> None:
     assert (handles_traffic(Plain), reads_surroundings(Plain)) == (False, False)
     assert (handles_traffic(Reader), reads_surroundings(Reader)) == (False, True)
     assert (handles_traffic(Handler), reads_surroundings(Handler)) == (True, True)
+
+
+def test_time_to_cover_accelerates_then_cruises() -> None:
+    from localmotion.control.traffic import time_to_cover
+
+    assert time_to_cover(0.0, 0.0, 2.0, 10.0) == 0.0
+    assert time_to_cover(4.0, 0.0, 2.0, 10.0) == pytest.approx(2.0)  # d = a·t²/2
+    assert time_to_cover(25.0 + 50.0, 0.0, 2.0, 10.0) == pytest.approx(5.0 + 5.0)  # ramp, cruise
+    assert time_to_cover(30.0, 10.0, 2.0, 10.0) == pytest.approx(3.0)
+    assert time_to_cover(5.0, 0.0, 0.0, 10.0) == math.inf
+

@@ -3,8 +3,8 @@
 Importing this package does not import SUMO; starting an episode does.
 """
 
-from localmotion.backends.sumo.backend import SumoBackend, SumoStartError
-from localmotion.backends.sumo.errors import SumoInputError, SumoNotInstalledError
+from localmotion.backends.sumo.backend import SumoBackend
+from localmotion.backends.sumo.errors import SumoInputError, SumoNotInstalledError, SumoStartError
 from localmotion.backends.sumo.network import Reference, build_reference, load_net
 from localmotion.backends.sumo.scenario import (
     EgoConfig,

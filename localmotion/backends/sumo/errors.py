@@ -6,10 +6,8 @@ import importlib
 from collections.abc import Iterable
 from types import ModuleType
 
-from localmotion.errors import ConfigError
+from localmotion.errors import ConfigError, MissingExtraError, SimulatorError
 from localmotion.hints import closest_match
-
-INSTALL_HINT = "pip install 'localmotion[sumo]'"
 
 
 class SumoInputError(ConfigError):
@@ -21,8 +19,13 @@ class SumoInputError(ConfigError):
         super().__init__(f"{field}: {value!r} {problem}; {allowed}")
 
 
-class SumoNotInstalledError(ImportError):
+class SumoNotInstalledError(MissingExtraError):
     """SUMO's Python packages are missing."""
+
+
+class SumoStartError(SimulatorError):
+    """SUMO refused the scenario's files or options, or the ego (the message holds SUMO's own
+    error, on one line)."""
 
 
 def did_you_mean(name: str, choices: Iterable[str]) -> str:
@@ -43,7 +46,4 @@ def import_sumo(module: str) -> ModuleType:
     try:
         return importlib.import_module(module)
     except ImportError as exc:
-        raise SumoNotInstalledError(
-            f"The SUMO backend needs the Python module '{module}' ({exc}). "
-            f"Install the extra: {INSTALL_HINT}"
-        ) from None
+        raise SumoNotInstalledError("The SUMO backend", "sumo", f"{module}: {exc}") from None

@@ -105,16 +105,25 @@ def reference_trim_m(scenario: SumoScenario) -> float:
 
 def prepare(scenario: SumoScenario) -> Prepared:
     """Everything SUMO would refuse or silently change, checked without starting it: the
-    files parse, the route is drivable, the departure lies on the first edge."""
+    files parse, the ego's ID is free (or names a vehicle of the routes), the route is
+    drivable, the departure lies on the first edge at a speed its lane allows."""
     inputs = resolve_inputs(scenario)
     net = load_net(inputs.net_file, "sumocfg" if scenario.sumocfg else "net_file")
     if not scenario.adds_ego:
         check_ego_in_routes(scenario.ego_vehicle_id, inputs)
         return Prepared(inputs, net, None)
     assert scenario.route_edges is not None
+    check_ego_id_free(scenario.ego_vehicle_id, inputs)
     ref = build_reference(
         net, scenario.route_edges, scenario.depart_lane, reference_trim_m(scenario)
     )
+    check_departure(scenario, net, ref)
+    return Prepared(inputs, net, ref)
+
+
+def check_departure(scenario: SumoScenario, net: Any, ref: Reference) -> None:
+    """The added ego departs on its first edge, no faster than that lane allows."""
+    assert scenario.route_edges is not None
     first = net.getEdge(scenario.route_edges[0]).getLane(ref.first_lane_index)
     if scenario.depart_pos_m is not None and scenario.depart_pos_m > first.getLength():
         raise SumoInputError(
@@ -124,11 +133,18 @@ def prepare(scenario: SumoScenario) -> Prepared:
             f"({first.getLength():.1f} m long on lane {first.getID()!r})",
             f"allowed: 0 to {first.getLength():.1f}",
         )
-    return Prepared(inputs, net, ref)
+    lane_mps = first.getSpeed() * scenario.driver.speed_limit_factor
+    if scenario.depart_speed_mps > lane_mps + 1e-9:
+        raise SumoInputError(
+            "depart_speed_mps",
+            scenario.depart_speed_mps,
+            f"is above what lane {first.getID()!r} allows ({lane_mps:.2f} m/s)",
+            f"allowed: 0 to {lane_mps:.2f}",
+        )
 
 
-def check_ego_in_routes(ego_id: str, inputs: Inputs) -> float:
-    """Depart time [s] of vehicle `ego_id` in the routes files, or a `SumoInputError`."""
+def _route_vehicles(inputs: Inputs) -> tuple[dict[str, float], dict[str, float]]:
+    """(vehicle and trip IDs -> depart time, flow IDs -> begin time) of the routes files [s]."""
     vehicles: dict[str, float] = {}
     flows: dict[str, float] = {}
     for path in inputs.routes_files:
@@ -140,11 +156,23 @@ def check_ego_in_routes(ego_id: str, inputs: Inputs) -> float:
                 vehicles[ident] = _time(node.get("depart", "0"))
             elif node.tag == "flow":
                 flows[ident] = _time(node.get("begin", "0"))
+    return vehicles, flows
+
+
+def _in_flows(ego_id: str, flows: dict[str, float]) -> str | None:
+    """The flow whose vehicles' IDs ('flow.N') include `ego_id`, or None."""
+    match = re.fullmatch(r"(.+)\.\d+", ego_id)
+    return match.group(1) if match and match.group(1) in flows else None
+
+
+def check_ego_in_routes(ego_id: str, inputs: Inputs) -> float:
+    """Depart time [s] of vehicle `ego_id` in the routes files, or a `SumoInputError`."""
+    vehicles, flows = _route_vehicles(inputs)
     if ego_id in vehicles:
         return vehicles[ego_id]
-    match = re.fullmatch(r"(.+)\.\d+", ego_id)
-    if match and match.group(1) in flows:
-        return flows[match.group(1)]
+    flow = _in_flows(ego_id, flows)
+    if flow is not None:
+        return flows[flow]
     where = ", ".join(str(p.name) for p in inputs.routes_files) or "no routes files"
     names = list(vehicles) + [f"{f}.0" for f in flows]
     raise SumoInputError(
@@ -153,6 +181,19 @@ def check_ego_in_routes(ego_id: str, inputs: Inputs) -> float:
         f"is not a vehicle of the routes ({where}){did_you_mean(ego_id, names)}",
         f"vehicles there: {some(names)}",
     )
+
+
+def check_ego_id_free(ego_id: str, inputs: Inputs) -> None:
+    """The ego to be added does not share its ID with a vehicle of the routes files."""
+    vehicles, flows = _route_vehicles(inputs)
+    if ego_id in vehicles or _in_flows(ego_id, flows) is not None:
+        where = ", ".join(str(p.name) for p in inputs.routes_files)
+        raise SumoInputError(
+            "ego_id",
+            ego_id,
+            f"is already a vehicle of the routes files ({where})",
+            "choose an ego_id that no routes file uses",
+        )
 
 
 def _time(text: str) -> float:

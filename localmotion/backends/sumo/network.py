@@ -33,6 +33,21 @@ LANE_CHANGE_SPAN = (0.2, 0.8)  # fraction of the edge over which a lane change h
 VEHICLE_CLASS = "passenger"
 
 
+@dataclass(frozen=True, slots=True)
+class Crossing:
+    """One junction passage of the route: its internal lanes and how the connection is ruled."""
+
+    start_s_m: float  # arclength where the path enters the junction [m]
+    wait_s_m: float  # where a car giving way waits: the entry, or an internal junction [m]
+    end_s_m: float  # arclength where it leaves it [m]
+    from_lane: str  # the lane the connection leaves
+    to_lane: str  # the lane it leads to
+    lanes: tuple[str, ...]  # the connection's internal (via) lanes, in driving order
+    state: str  # the connection's link state in the network (SUMO's letter, e.g. 'M', 'm')
+    tls_id: str  # the traffic light controlling it, '' if none
+    tls_index: int  # the connection's index in that light's state string, -1 if none
+
+
 @dataclass(frozen=True)
 class Reference:
     """The reference path and what the driver needs to know along it."""
@@ -42,6 +57,7 @@ class Reference:
     limit_mps: tuple[float, ...]  # the lane speed limit of each piece [m/s]
     lanes: tuple[str, ...]  # lane IDs in driving order, junction lanes included
     first_lane_index: int  # lane index the ego departs on
+    crossings: tuple[Crossing, ...] = ()  # the junctions along the route, in driving order
 
     def limits_ahead(
         self, s_m: float, horizon_m: float, factor: float = 1.0
@@ -102,6 +118,55 @@ def check_route(net: Any, edges: Sequence[str], field: str = "route_edges") -> N
             )
 
 
+class _PathBuilder:
+    """Chains lane shapes into one polyline, keeping where each lane and limit starts."""
+
+    def __init__(self) -> None:
+        self.points: list[tuple[float, float]] = []
+        self.limit_s: list[float] = []
+        self.limits: list[float] = []
+        self.lanes: list[str] = []
+        self.crossings: list[Crossing] = []
+        self.s_m = 0.0
+
+    def extend(self, shape: Sequence[tuple[float, float]], speed_mps: float, lane_id: str) -> None:
+        """Append a lane's shape, dropping points closer than MIN_POINT_SPACING_M."""
+        points = self.points
+        self.limit_s.append(self.s_m)
+        self.limits.append(speed_mps)
+        self.lanes.append(lane_id)
+        for x, y in shape:
+            if points:
+                step = math.hypot(x - points[-1][0], y - points[-1][1])
+                if step < MIN_POINT_SPACING_M:
+                    continue
+                self.s_m += step
+            points.append((float(x), float(y)))
+
+    def cross(self, conn: Any, vias: Sequence[Any]) -> None:
+        """Append a junction passage through every internal lane of connection `conn`."""
+        start_m = self.s_m
+        wait_m = start_m
+        for k, via in enumerate(vias):
+            self.extend(via.getShape(), via.getSpeed(), via.getID())
+            if k == 0 and len(vias) > 1:  # split at an internal junction: wait at its end
+                wait_m = self.s_m
+        tls_id = conn.getTLSID() or ""
+        self.crossings.append(
+            Crossing(
+                start_m,
+                wait_m,
+                self.s_m,
+                conn.getFromLane().getID(),
+                conn.getToLane().getID(),
+                tuple(via.getID() for via in vias),
+                conn.getState() or "",
+                tls_id,
+                conn.getTLLinkIndex() if tls_id else -1,
+            )
+        )
+
+
 def build_reference(
     net: Any,
     edges: Sequence[str],
@@ -112,26 +177,7 @@ def build_reference(
     """The lane-level reference path along `edges`, cut `trim_end_m` before the route's end."""
     check_route(net, edges, field)
     plan = _plan_lanes(net, edges, depart_lane, field)
-    points: list[tuple[float, float]] = []
-    limit_s: list[float] = []
-    limits: list[float] = []
-    lanes: list[str] = []
-    s_m = 0.0
-
-    def extend(shape: Sequence[tuple[float, float]], speed_mps: float, lane_id: str) -> None:
-        nonlocal s_m
-        start_s = s_m
-        for x, y in shape:
-            if points:
-                step = math.hypot(x - points[-1][0], y - points[-1][1])
-                if step < MIN_POINT_SPACING_M:
-                    continue
-                s_m += step
-            points.append((float(x), float(y)))
-        limit_s.append(start_s)
-        limits.append(speed_mps)
-        lanes.append(lane_id)
-
+    build = _PathBuilder()
     for k, edge_id in enumerate(edges):
         edge = net.getEdge(edge_id)
         enter, leave = plan[k]
@@ -140,13 +186,25 @@ def build_reference(
             shape = lane_in.getShape()
         else:
             shape = _blend(lane_in.getShape(), lane_out.getShape())
-        extend(shape, min(lane_in.getSpeed(), lane_out.getSpeed()), lane_out.getID())
+        build.extend(shape, min(lane_in.getSpeed(), lane_out.getSpeed()), lane_out.getID())
         if k + 1 < len(edges):
             target = net.getEdge(edges[k + 1]).getLane(plan[k + 1][0])
-            for via in _via_lanes(net, lane_out, target):
-                extend(via.getShape(), via.getSpeed(), via.getID())
+            conn, vias = _connection(net, lane_out, target)
+            if vias:
+                build.cross(conn, vias)
+    path = _trimmed(np.asarray(build.points), trim_end_m, edges, field)
+    return Reference(
+        path,
+        tuple(build.limit_s),
+        tuple(build.limits),
+        tuple(build.lanes),
+        plan[0][0],
+        tuple(build.crossings),
+    )
 
-    full = np.asarray(points)
+
+def _trimmed(full: np.ndarray, trim_end_m: float, edges: Sequence[str], field: str) -> Path:
+    """The polyline `full` cut `trim_end_m` before its end."""
     s = arclengths(full)
     end_m = s[-1] - trim_end_m
     if end_m <= 1.0:
@@ -156,8 +214,7 @@ def build_reference(
             f"is only {s[-1]:.1f} m long",
             f"a route must be longer than {trim_end_m + 1.0:.1f} m",
         )
-    cut = cut_at(full, end_m, s)
-    return Reference(Path(cut), tuple(limit_s), tuple(limits), tuple(lanes), plan[0][0])
+    return Path(cut_at(full, end_m, s))
 
 
 def _usable(edge: Any) -> list[int]:
@@ -223,8 +280,10 @@ def _plan_lanes(
     return plan
 
 
-def _via_lanes(net: Any, lane_from: Any, lane_to: Any) -> list[Any]:
-    """The internal (junction) lanes from the end of `lane_from` to the start of `lane_to`."""
+def _connection(net: Any, lane_from: Any, lane_to: Any) -> tuple[Any, list[Any]]:
+    """The connection from the end of `lane_from` to `lane_to` and its internal lanes, all of
+    them: netconvert splits a connection at an internal junction (a left turn across oncoming
+    traffic) into several, each internal lane leading to the next through its own via."""
     for conn in lane_from.getOutgoing():
         if conn.getToLane() is not lane_to:
             continue
@@ -234,15 +293,10 @@ def _via_lanes(net: Any, lane_from: Any, lane_to: Any) -> list[Any]:
             via = net.getLane(via_id)
             chain.append(via)
             via_id = next(
-                (
-                    c.getToLane().getID()
-                    for c in via.getOutgoing()
-                    if c.getToLane().getID().startswith(":")
-                ),
-                "",
+                (c.getViaLaneID() for c in via.getOutgoing() if c.getToLane() is lane_to), ""
             )
-        return chain
-    return []
+        return conn, chain
+    return None, []
 
 
 def _blend(

@@ -107,6 +107,17 @@ class SumoDriverConfig(DriverConfig):
         1.0, gt=0, description="Multiplier on the lanes' speed limits (1 obeys them exactly)."
     )
     obey_traffic_lights: bool = Field(True, description="Stop for red and (when able) yellow.")
+    give_way: bool = Field(
+        True,
+        description="Give way at junctions as SUMO's right of way says (off: the ego drives "
+        "as if it always had priority, a baseline that collides).",
+    )
+    yield_gap_s: float = Field(
+        2.0,
+        ge=0,
+        description="Time a foe with right of way must still be away from a junction's "
+        "conflict area after the ego would have cleared it, for the ego to go first [s].",
+    )
 
 
 class SumoOptions(_Model):

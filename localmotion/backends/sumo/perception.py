@@ -1,0 +1,132 @@
+"""What the SUMO backend reports of the ego's surroundings each step: SUMO's leader, the next
+traffic light while it says stop, right of way at the junctions ahead and the lanes' limits."""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+from localmotion.backends.sumo.network import Crossing, Reference
+from localmotion.backends.sumo.right_of_way import MOVING_MPS, Approach, gives_way, must_yield
+from localmotion.backends.sumo.scenario import SumoScenario
+from localmotion.control.traffic import time_to_cover
+from localmotion.interfaces import Leader, StopPoint, StopReason, Surroundings
+
+JUNCTION_LOOKAHEAD_M = 60.0  # right of way is checked this far before a junction, at least [m]
+LIGHT_STOPS = {"r": StopReason.RED_LIGHT, "u": StopReason.RED_LIGHT}
+LIGHT_STOPS.update({"y": StopReason.AMBER_LIGHT, "Y": StopReason.AMBER_LIGHT})
+
+
+class Perception:
+    """Reads the ego's surroundings from a running SUMO simulation."""
+
+    def __init__(self, sim: ModuleType, scenario: SumoScenario, ref: Reference, min_gap_m: float):
+        self._sim = sim
+        self._sc = scenario
+        self._ref = ref
+        self._ego = scenario.ego_vehicle_id
+        self._min_gap_m = min_gap_m
+        self._next = 0  # the first crossing the ego's front has not left
+        self._foes: dict[Crossing, tuple[tuple[str, ...], tuple[str, ...]]] = {}
+
+    def read(self, s_m: float, speed_mps: float) -> Surroundings:
+        """The surroundings with the ego's rear axle at arclength `s_m`, at `speed_mps`."""
+        driver = self._sc.driver
+        front_m = s_m + self._sc.ego.bumper_ahead_m
+        brake_m = speed_mps * speed_mps / (2.0 * driver.comfort_decel_mps2)
+        horizon_m = max(driver.leader_horizon_m, brake_m)
+        limits = self._ref.limits_ahead(front_m, horizon_m, driver.speed_limit_factor)
+        stops = self._light_stops()
+        crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
+        if crossing is not None and driver.give_way:
+            cruise = min(limit.speed_mps for limit in limits)
+            stops += self._junction_stops(crossing, front_m, speed_mps, cruise)
+        return Surroundings(self._leader(), tuple(stops), limits)
+
+    def _leader(self) -> Leader | None:
+        found = self._sim.vehicle.getLeader(self._ego, self._sc.driver.leader_horizon_m)
+        if not found or not found[0]:
+            return None
+        return Leader(found[1] + self._min_gap_m, self._sim.vehicle.getSpeed(found[0]))
+
+    def _light_stops(self) -> list[StopPoint]:
+        if not self._sc.driver.obey_traffic_lights:
+            return []
+        lights = self._sim.vehicle.getNextTLS(self._ego)
+        if not lights:
+            return []
+        _, _, distance_m, letter = lights[0]
+        reason = LIGHT_STOPS.get(letter)
+        return [] if reason is None else [StopPoint(distance_m, reason)]
+
+    def _crossing_ahead(self, front_m: float, lookahead_m: float) -> Crossing | None:
+        """The junction of the route the ego's front is in, or reaches within `lookahead_m`."""
+        crossings = self._ref.crossings
+        while self._next < len(crossings) and crossings[self._next].end_s_m < front_m:
+            self._next += 1
+        if self._next < len(crossings) and crossings[self._next].start_s_m - front_m < lookahead_m:
+            return crossings[self._next]
+        return None
+
+    def _junction_stops(
+        self, crossing: Crossing, front_m: float, speed_mps: float, cruise_mps: float
+    ) -> list[StopPoint]:
+        """Where the ego must wait at `crossing` now, if anywhere (see `right_of_way`)."""
+        wait_m = crossing.wait_s_m - front_m
+        if wait_m <= 0.0:
+            return []  # past the waiting point: clear the junction
+        prio_lanes, conflict_lanes = self._foe_lanes(crossing)
+        if any(self._moving_on(lane) for lane in conflict_lanes):
+            return [StopPoint(wait_m, StopReason.CROSSING)]
+        if not gives_way(self._state(crossing)):
+            return []
+        ego = self._sc.ego
+        clears_s = time_to_cover(
+            crossing.end_s_m - front_m + ego.length_m, speed_mps, ego.max_accel_mps2, cruise_mps
+        )
+        foes = [foe for lane in prio_lanes for foe in self._approaches(lane)]
+        if must_yield(foes, clears_s, self._sc.driver.yield_gap_s):
+            return [StopPoint(wait_m, StopReason.YIELD)]
+        return []
+
+    def _foe_lanes(self, crossing: Crossing) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """(lanes with right of way over the crossing, internal lanes crossing it), from SUMO's
+        junction logic, asked once per crossing."""
+        if crossing not in self._foes:
+            lane = self._sim.lane
+            prio = dict.fromkeys(lane.getFoes(crossing.from_lane, crossing.to_lane))
+            conflicts = dict.fromkeys(
+                f for via in crossing.lanes for f in lane.getInternalFoes(via)
+            )
+            for own in crossing.lanes:
+                conflicts.pop(own, None)
+            self._foes[crossing] = (tuple(prio), tuple(conflicts))
+        return self._foes[crossing]
+
+    def _moving_on(self, lane: str) -> bool:
+        vehicle = self._sim.vehicle
+        return any(
+            vehicle.getSpeed(v) >= MOVING_MPS for v in self._sim.lane.getLastStepVehicleIDs(lane)
+        )
+
+    def _approaches(self, lane: str) -> list[Approach]:
+        """The vehicles on `lane` as they come to the junction at its end."""
+        sim = self._sim
+        ids = sim.lane.getLastStepVehicleIDs(lane)
+        if not ids:
+            return []
+        inside = lane.startswith(":")
+        length_m = sim.lane.getLength(lane)
+        found = []
+        for v in ids:
+            distance_m = 0.0 if inside else length_m - sim.vehicle.getLanePosition(v)
+            lights = () if inside else sim.vehicle.getNextTLS(v)
+            light = lights[0][3] if lights and lights[0][2] <= distance_m + 1.0 else ""
+            found.append(Approach(distance_m, sim.vehicle.getSpeed(v), light))
+        return found
+
+    def _state(self, crossing: Crossing) -> str:
+        """The link state of the ego's connection through `crossing` now (SUMO's letter)."""
+        if not crossing.tls_id:
+            return crossing.state
+        lights = self._sim.trafficlight.getRedYellowGreenState(crossing.tls_id)
+        return lights[crossing.tls_index] if 0 <= crossing.tls_index < len(lights) else "m"
