@@ -102,6 +102,50 @@ def keep_best(results: dict, key: tuple[str, str], run: dict) -> None:
         results[key] = run
 
 
+LAYER = """
+import timeit
+from localmotion.backends.kinematic import KinematicScenario
+from localmotion.backends.kinematic.traffic import KinematicTraffic, ScriptedTraffic
+from localmotion.control import BicycleConfig, Command, VehicleState
+from localmotion.geometry import Path, Pose2D
+from localmotion.interfaces import (NO_SURROUNDINGS, Leader, Observation, SpeedLimit, StopPoint,
+                                    StopReason, Surroundings)
+from localmotion.plugins import controllers
+from localmotion.run.traffic import TrafficGuard
+path = Path([(0.0, 0.0), (100.0, 0.0)])
+state = VehicleState(Pose2D(10.0, 0.0, 0.0), 8.0, 1.0)
+busy = Surroundings(Leader(30.0, 7.0), (StopPoint(60.0, StopReason.RED_LIGHT),),
+                    (SpeedLimit(0.0, 13.9), SpeedLimit(80.0, 8.3)))
+entry = controllers().get("pure_pursuit")
+guard = TrafficGuard(entry.cls(entry.config()), KinematicScenario(), BicycleConfig().spec(), 0.1)
+command = Command(9.0, 0.01)
+traffic = ScriptedTraffic(KinematicTraffic.model_validate(TRAFFIC), path)
+def per_call_us(call):
+    return min(timeit.repeat(call, number=20000, repeat=5)) / 20000 * 1e6
+for name, obs in (("empty", Observation(state, path)),
+                  ("leader, red light, 2 limits", Observation(state, path, surroundings=busy))):
+    print(f"| TrafficGuard.bound, surroundings {name} | "
+          f"{per_call_us(lambda: guard.bound(obs, command)):.2f} |")
+print(f"| ScriptedTraffic.update (leader + light) | "
+      f"{per_call_us(lambda: traffic.update(10.0, 0.0, 1.0)):.2f} |")
+"""
+
+
+def layer_costs() -> str:
+    """Per-call cost of the traffic layer's own parts in this tree, in a fresh process [µs]."""
+    code = f"TRAFFIC = {LESSON_TRAFFIC!r}\n" + LAYER
+    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{ROOT / 'plugins'}")
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
+        timeout=600,
+    )
+    return done.stdout
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print a Markdown table: baseline and current µs per tick and per step, and ratios."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -140,6 +184,8 @@ def main(argv: list[str] | None = None) -> int:
         for label, r in (("baseline", b), ("current", c)):
             if r["status"] != "goal":
                 out.write(f"<!-- {name} ({label}) ended with status {r['status']} -->\n")
+    out.write("\n| traffic layer part (current tree) | µs per call |\n|---|---:|\n")
+    out.write(layer_costs())
     return 0
 
 
