@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from localmotion.errors import ConfigError, MissingExtraError
+from localmotion.errors import ConfigError, InputFileError, import_extra
 
 RECORD_SUFFIXES = (".gif", ".mp4")
 DEFAULT_MAX_FPS = 10.0  # frame-rate cap of recordings drawn by localmotion [1/s]
@@ -52,7 +52,10 @@ class FrameWriter:
 
     def __init__(self, path: FilePath, step_s: float, max_fps: float = DEFAULT_MAX_FPS) -> None:
         check_record_file(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputFileError(path, f"cannot create its folder ({exc.strerror})") from None
         self.path = path
         self.stride = frame_stride(step_s, max_fps)
         self.interval_s = self.stride * step_s  # simulated time per frame [s]
@@ -97,10 +100,7 @@ class FrameWriter:
 
 
 def _mp4_writer(path: FilePath, fps: float) -> Any:
-    try:
-        import imageio.v2 as imageio
-        import imageio_ffmpeg  # noqa: F401  (the ffmpeg binary imageio writes MP4 with)
-    except ImportError as exc:
-        raise MissingExtraError("MP4 recording", "video", exc.name) from None
+    imageio = import_extra("imageio.v2", "MP4 recording", "video")
+    import_extra("imageio_ffmpeg", "MP4 recording", "video")  # the ffmpeg imageio writes with
     # macro_block_size=2: any even frame size is kept (yuv420p needs even sizes).
     return imageio.get_writer(path, mode="I", fps=fps, macro_block_size=2)

@@ -19,10 +19,11 @@ COMMAND_MODULES = (
 
 
 def main() -> None:
-    """Run the CLI: bad input is one line on stderr and exit code 2, never a traceback."""
+    """Run the CLI: a user error (`LocalmotionError`) is one line on stderr and exit code 2;
+    anything else is a bug in localmotion and keeps its traceback (exit code 1)."""
     try:
         core_commands.app()
-    except (LocalmotionError, ValueError, OSError, ImportError) as exc:  # user errors
+    except LocalmotionError as exc:
         core_commands.errors.print(
             f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True
         )

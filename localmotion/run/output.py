@@ -7,10 +7,19 @@ import json
 from pathlib import Path as FilePath
 from typing import Any
 
+from localmotion.errors import InputFileError
 from localmotion.interfaces.scene import Scenery
 from localmotion.run.episode import EpisodeResult
 from localmotion.run.log import json_safe
 from localmotion.run.plot import plot_episode
+
+
+def make_folder(folder: FilePath) -> None:
+    """Create an output folder, or raise an `InputFileError` naming it."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputFileError(folder, f"cannot create the output folder ({exc.strerror})") from None
 
 
 def write_episode(
@@ -23,7 +32,7 @@ def write_episode(
 ) -> dict[str, FilePath]:
     """Write `log.csv`, `metrics.json` and (unless `plot` is False) `plot.png` into `out_dir`;
     the plot draws `scenery` (the backend's road) under the path."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir)
     files = {"log": out_dir / "log.csv", "metrics": out_dir / "metrics.json"}
     cols = result.log.columns()
     with files["log"].open("w", newline="") as handle:

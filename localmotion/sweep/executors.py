@@ -12,7 +12,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
-from localmotion.errors import UsageError
+from localmotion.errors import UsageError, import_extra
 from localmotion.sweep.episodes import EpisodeSpec, Record, run_in_fresh_process, run_spec
 
 EXECUTOR_NAMES = ("process", "inline", "dask")
@@ -104,12 +104,8 @@ class DaskExecutor:
 
     def run(self, specs: Sequence[EpisodeSpec]) -> Iterator[Record]:
         """Records of `specs`, in completion order."""
-        try:
-            from distributed import Client, as_completed
-        except ImportError:
-            raise ExecutorError(
-                "the dask executor needs dask.distributed: pip install 'localmotion[dask]'"
-            ) from None
+        distributed = import_extra("distributed", "the dask executor", "dask")
+        Client, as_completed = distributed.Client, distributed.as_completed  # noqa: N806
         client = self.client
         own = client is None
         if own:

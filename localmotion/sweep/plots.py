@@ -8,11 +8,8 @@ import math
 import re
 from pathlib import Path as FilePath
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
 
 from localmotion.sweep.episodes import Record
 from localmotion.sweep.summary import COLUMNS, Cell
@@ -34,9 +31,8 @@ def plot_scenario(
 ) -> FilePath:
     """Trajectories of every controller and seed over the reference path (left) and the
     cross-track error along arclength (right), one colour per controller."""
-    fig, (ax_xy, ax_err) = plt.subplots(
-        1, 2, figsize=(13, 5), gridspec_kw={"width_ratios": [1.2, 1]}, layout="constrained"
-    )
+    fig = Figure(figsize=(13, 5), layout="constrained")
+    ax_xy, ax_err = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.2, 1]})
     mine = [r for r in records if r["scenario_label"] == scenario]
     # Seeds may change the reference (e.g. another start lane): draw each distinct path once.
     paths = {json.dumps(r["path"]): r["path"] for r in mine if r.get("path")}
@@ -98,7 +94,6 @@ def plot_scenario(
         if ax.get_legend_handles_labels()[1]:
             ax.legend(loc="best", fontsize=8)
     fig.savefig(file, dpi=100)
-    plt.close(fig)
     return file
 
 
@@ -108,13 +103,11 @@ def plot_metrics(
     """Grouped bars (mean, with the spread over seeds as error bars) of the main metrics:
     one panel per metric, one group per scenario, one bar per controller."""
     titles = {c.name: c.title for c in COLUMNS}
-    fig, axes = plt.subplots(
-        len(CHART_COLUMNS),
-        1,
+    fig = Figure(
         figsize=(max(7.0, 1.6 * len(scenarios) + 3), 3.0 * len(CHART_COLUMNS)),
         layout="constrained",
-        squeeze=False,
     )
+    axes = fig.subplots(len(CHART_COLUMNS), 1, squeeze=False)
     width = 0.8 / max(1, len(controllers))
     positions = np.arange(len(scenarios))
     by_key = {(c.controller, c.scenario): c for c in cells}
@@ -138,5 +131,4 @@ def plot_metrics(
     axes[0, 0].legend(loc="best", fontsize=8, ncols=min(3, len(controllers)))
     axes[0, 0].set_title("metrics by controller (mean ± std over seeds)")
     fig.savefig(file, dpi=100)
-    plt.close(fig)
     return file

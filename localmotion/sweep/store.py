@@ -13,6 +13,7 @@ from pathlib import Path as FilePath
 from typing import IO
 
 from localmotion.config.loading import ConfigError
+from localmotion.run.output import make_folder
 from localmotion.sweep.episodes import Record
 
 RESULTS_FILE = "results.jsonl"
@@ -55,7 +56,7 @@ class ResultStore:
 
     def __init__(self, folder: FilePath) -> None:
         self.file = folder / RESULTS_FILE
-        folder.mkdir(parents=True, exist_ok=True)
+        make_folder(folder)
         self._lock = (folder / LOCK_FILE).open("a")
         try:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)

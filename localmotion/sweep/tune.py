@@ -22,9 +22,10 @@ from typing import TYPE_CHECKING, Any
 
 from localmotion.config.loading import ConfigError as InvalidConfig
 from localmotion.config.loading import validate_plugin_config
-from localmotion.errors import ConfigError, MissingExtraError, UsageError
+from localmotion.errors import ConfigError, UsageError, import_extra
 from localmotion.hints import did_you_mean
 from localmotion.plugins import controllers
+from localmotion.run.output import make_folder
 from localmotion.sweep.episodes import EpisodeSpec, Record, config_json, episode_key
 from localmotion.sweep.executors import Executor
 from localmotion.sweep.tunespec import Dimension, TunePlan
@@ -41,11 +42,7 @@ BASELINE_ATTR = "localmotion_baseline"
 
 def import_optuna() -> Any:
     """The optuna module, or a `MissingExtraError` naming the `tune` extra."""
-    try:
-        import optuna
-    except ImportError:
-        raise MissingExtraError("localmotion tune", "tune", "optuna") from None
-    return optuna
+    return import_extra("optuna", "localmotion tune", "tune")
 
 
 @dataclass(frozen=True)
@@ -374,7 +371,7 @@ def run_tune(
     """Run (or resume) the plan's study in `out_dir` until `plan.trials` trials completed."""
     if batch_size < 1:
         raise UsageError(f"--batch must be at least 1 (got {batch_size})")
-    out_dir.mkdir(parents=True, exist_ok=True)
+    make_folder(out_dir)
     with _locked(out_dir):
         study, new = open_study(plan, out_dir)
         (out_dir / PLAN_FILE).write_text(json.dumps(plan.to_json(), indent=2) + "\n")

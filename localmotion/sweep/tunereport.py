@@ -10,11 +10,8 @@ from collections.abc import Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import yaml
+from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
 
 from localmotion.sweep.tune import TuneRun, import_optuna
 from localmotion.sweep.tunespec import Dimension, TunePlan
@@ -107,7 +104,8 @@ def plot_history(run: TuneRun, file: FilePath) -> FilePath:
     defaults' value."""
     objective = run.plan.objective
     sign = 1.0 if objective.direction == "minimize" else -1.0
-    fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
+    fig = Figure(figsize=(8, 4.5), layout="constrained")
+    ax = fig.subplots()
     shown = [t for t in run.trials if math.isfinite(t.value)]
     good = [t for t in shown if _feasible(t)]
     bad = [t for t in shown if not _feasible(t)]
@@ -137,7 +135,6 @@ def plot_history(run: TuneRun, file: FilePath) -> FilePath:
     ax.set_title(f"tune {run.plan.name}: {objective.direction} over {len(run.trials)} trials")
     ax.legend(loc="best", fontsize="small")
     fig.savefig(file, dpi=110)
-    plt.close(fig)
     return file
 
 
@@ -162,13 +159,13 @@ def importances(run: TuneRun) -> dict[str, float] | None:
 def plot_importance(run: TuneRun, shares: dict[str, float], file: FilePath) -> FilePath:
     """Horizontal bars of the parameter importances, largest on top."""
     names = list(shares)[::-1]
-    fig, ax = plt.subplots(figsize=(7, 0.5 * len(names) + 1.5), layout="constrained")
+    fig = Figure(figsize=(7, 0.5 * len(names) + 1.5), layout="constrained")
+    ax = fig.subplots()
     ax.barh(names, [shares[n] for n in names], color="C0")
     ax.set_xlabel("importance (share of the objective's variation, PED-ANOVA)")
     ax.set_title(f"tune {run.plan.name}: which parameters matter")
     ax.set_xlim(0, 1)
     fig.savefig(file, dpi=110)
-    plt.close(fig)
     return file
 
 

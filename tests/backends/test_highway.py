@@ -19,10 +19,11 @@ from localmotion.backends.highway.actuation import (
     steering_for,
     steering_for_curvature,
 )
-from localmotion.backends.highway.backend import ROUNDABOUT_EXIT_NODES, HighwayEnvMissingError
+from localmotion.backends.highway.config import ROUNDABOUT_EXIT_NODES
 from localmotion.backends.highway.lanes import LAP_GAP_M
 from localmotion.config import ConfigError, load_run
 from localmotion.control import Command
+from localmotion.errors import MissingExtraError
 from localmotion.interfaces import Status
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
@@ -331,7 +332,7 @@ def test_cli_reports_an_unknown_environment_without_a_traceback(tmp_path: Path) 
 
 def test_missing_highway_env_names_the_extra(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setitem(sys.modules, "highway_env", None)  # import highway_env -> ImportError
-    with pytest.raises(HighwayEnvMissingError, match=r"pip install 'localmotion\[highway\]'"):
+    with pytest.raises(MissingExtraError, match=r"pip install 'localmotion\[highway\]'"):
         HighwayBackend().reset(_scenario(env="racetrack-v1"), seed=0)
 
 

@@ -274,7 +274,7 @@ def test_unconnected_route_error_names_the_choices() -> None:
         build_reference(net, ["bottom1B0", "C1C2"], "best", 4.0)
     assert info.value.field == "route_edges"
     assert "B0A0" in str(info.value) and "B0B1" in str(info.value)  # where one can go instead
-    with pytest.raises(SumoInputError, match="did you mean 'B0B1'"):
+    with pytest.raises(SumoInputError, match="Did you mean 'B0B1'"):
         build_reference(net, ["bottom1B0", "B0B11"], "best", 4.0)
 
 

@@ -180,3 +180,33 @@ def test_a_missing_extra_is_named_in_one_line(tmp_path: Path, modules, scenario,
     assert "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert extra in out.stderr
+
+
+def test_an_internal_error_keeps_its_traceback_and_exits_1(tmp_path: Path) -> None:
+    # A bug (here a ValueError while writing the episode's files) is not the user's to fix:
+    # it must not be dressed up as a one-line error.
+    code = (
+        "import sys\n"
+        "import localmotion.cli.app as app\n"
+        "def broken(*args, **kwargs):\n"
+        "    raise ValueError('a bug, not bad input')\n"
+        "app.write_episode = broken\n"
+        "sys.argv = ['localmotion', 'run', 'lesson', '--no-plot', '--out', 'out']\n"
+        "from localmotion.cli.main import main\n"
+        "main()\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 1
+    assert "Traceback" in done.stderr
+    assert "ValueError: a bug, not bad input" in done.stderr.strip().splitlines()[-1]
+
+
+def test_an_output_folder_that_cannot_be_made_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "taken").write_text("a file, not a folder\n")
+    done = lm("run", "lesson", "--no-plot", "--out", "taken/out", cwd=tmp_path)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in done.stderr
+    assert lines[0].startswith("error: taken/out: cannot create the output folder")

@@ -1,6 +1,6 @@
 """The `highway` backend: registered controllers drive the ego vehicle of highway-env."""
 
-from localmotion.backends.highway.backend import HighwayBackend, HighwayEnvMissingError
+from localmotion.backends.highway.backend import HighwayBackend
 from localmotion.backends.highway.config import (
     HighwayEnvConfig,
     HighwayScenario,
@@ -15,7 +15,6 @@ from localmotion.backends.highway.config import (
 __all__ = [
     "HighwayBackend",
     "HighwayEnvConfig",
-    "HighwayEnvMissingError",
     "HighwayScenario",
     "HighwayVehicleConfig",
     "IntersectionEnvConfig",

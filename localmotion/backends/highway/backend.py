@@ -18,8 +18,10 @@ highway-env and gymnasium are imported when an episode starts, never at import t
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
+from collections.abc import Iterator
 from typing import Any, ClassVar
 
 import numpy as np
@@ -33,38 +35,65 @@ from localmotion.backends.highway.actuation import (
 )
 from localmotion.backends.highway.config import (
     HIGHWAY_ENV_LENGTH_M,
-    HighwayEnvConfig,
     HighwayScenario,
-    IntersectionEnvConfig,
-    RacetrackEnvConfig,
     RoundaboutEnvConfig,
 )
-from localmotion.backends.highway.lanes import reference_path, route_to
 from localmotion.backends.highway.scene import road_scenery
 from localmotion.backends.recording import FrameWriter
 from localmotion.control.types import Command, VehicleSpec, VehicleState
+from localmotion.errors import import_extra
 from localmotion.geometry import Path, Pose2D, wrap_angle
 from localmotion.interfaces import Observation, ScenarioConfig, Status
 from localmotion.interfaces.scene import Scenery
 
-ROUNDABOUT_EXIT_NODES = {"east": "exr", "north": "nxr", "west": "wxr", "south": "sxr"}
-
-
-class HighwayEnvMissingError(ImportError):
-    """highway-env (or gymnasium) is not installed."""
+SDL_DRIVER_VAR = "SDL_VIDEODRIVER"
 
 
 def import_gymnasium() -> Any:
-    """gymnasium with highway-env's environments registered, or a clear error."""
-    try:
-        import gymnasium
-        import highway_env  # noqa: F401  (registers the environments)
-    except ImportError as exc:
-        raise HighwayEnvMissingError(
-            f"the highway backend needs highway-env and gymnasium ({exc.name} is missing): "
-            "pip install 'localmotion[highway]'"
-        ) from None
+    """gymnasium with highway-env's environments registered, or a `MissingExtraError`."""
+    gymnasium = import_extra("gymnasium", "the highway backend", "highway")
+    import_extra("highway_env", "the highway backend", "highway")  # registers the environments
     return gymnasium
+
+
+def _make_env(scenario: HighwayScenario) -> Any:
+    """The gymnasium environment of `scenario`, configured for the backend to drive."""
+    gymnasium = import_gymnasium()
+    config = {
+        **scenario.env.env_overrides(),
+        "action": _action_config(scenario),
+        "offscreen_rendering": True,
+        "duration": scenario.time_limit_s + 1.0,  # the backend ends episodes, not the env
+    }
+    if scenario.env_observation == "none":
+        config["observation"] = {"type": "AttributesObservation", "attributes": []}
+    if scenario.env.frequency_hz is not None:
+        config["simulation_frequency"] = scenario.env.frequency_hz
+    # No render_mode argument: lane-keeping's constructor does not take one.
+    return gymnasium.make(scenario.env.id, config=config, disable_env_checker=True)
+
+
+@contextlib.contextmanager
+def _offscreen_video() -> Iterator[None]:
+    """SDL's "offscreen" video driver while highway-env's viewer starts pygame's display.
+
+    pygame takes its driver only from $SDL_VIDEODRIVER, read when the display starts, and
+    highway-env has no config key for it: so the variable is set for that moment and then
+    restored. Not "dummy": under it highway-env's viewer disables itself and every frame is
+    black. A driver the user chose (other than "dummy") is kept.
+    """
+    previous = os.environ.get(SDL_DRIVER_VAR)
+    if previous not in (None, "", "dummy"):
+        yield
+        return
+    os.environ[SDL_DRIVER_VAR] = "offscreen"
+    try:
+        yield
+    finally:
+        if previous is None:
+            del os.environ[SDL_DRIVER_VAR]
+        else:
+            os.environ[SDL_DRIVER_VAR] = previous
 
 
 def _action_config(scenario: HighwayScenario) -> dict[str, Any]:
@@ -133,26 +162,9 @@ class HighwayBackend:
         if not isinstance(scenario, HighwayScenario):
             raise TypeError(f"expected a HighwayScenario, got {type(scenario).__name__}")
         self.close()
-        gymnasium = import_gymnasium()
-        driver = os.environ.get("SDL_VIDEODRIVER", "")
-        if scenario.record_path is not None and driver in ("", "dummy"):
-            # Render without a display. SDL's "offscreen" driver, not "dummy": under "dummy"
-            # highway-env's viewer disables itself and every frame comes out black.
-            os.environ["SDL_VIDEODRIVER"] = "offscreen"
         self._scenario = scenario
         limits = scenario.vehicle
-        config = {
-            **scenario.env.env_overrides(),
-            "action": _action_config(scenario),
-            "offscreen_rendering": True,
-            "duration": scenario.time_limit_s + 1.0,  # the backend ends episodes, not the env
-        }
-        if scenario.env_observation == "none":
-            config["observation"] = {"type": "AttributesObservation", "attributes": []}
-        if scenario.env.frequency_hz is not None:
-            config["simulation_frequency"] = scenario.env.frequency_hz
-        # No render_mode argument: lane-keeping's constructor does not take one.
-        self._env = gymnasium.make(scenario.env.id, config=config, disable_env_checker=True)
+        self._env = _make_env(scenario)
         unwrapped = self._env.unwrapped
         frequency_hz = unwrapped.config["simulation_frequency"]
         unwrapped.configure({"policy_frequency": frequency_hz})
@@ -179,7 +191,8 @@ class HighwayBackend:
         if scenario.record_path is not None:
             max_fps = scenario.record_fps or frequency_hz
             self._writer = FrameWriter(scenario.record_path, self._dt_s, max_fps)
-            self._writer.append(self._env.unwrapped.render())
+            with _offscreen_video():  # the first frame starts pygame's display
+                self._writer.append(self._env.unwrapped.render())
         return self._observe(accel_mps2=0.0)
 
     def step(self, command: Command) -> Observation:
@@ -250,21 +263,7 @@ class HighwayBackend:
         x_m, y_m = self._reference_xy()
         start_lane = network.get_lane(start)
         start_s_m = max(0.0, float(start_lane.local_coordinates(np.array([x_m, y_m]))[0]))
-        spacing = scenario.path_spacing_m
-        env = scenario.env
-        if isinstance(env, RacetrackEnvConfig):
-            return reference_path(network, start, start_s_m, spacing, loop=True)
-        if isinstance(env, HighwayEnvConfig):
-            return reference_path(
-                network, start, start_s_m, spacing, max_length_m=env.path_length_m
-            )
-        if isinstance(env, RoundaboutEnvConfig):
-            route = route_to(network, start, ROUNDABOUT_EXIT_NODES[env.exit])
-            return reference_path(network, start, start_s_m, spacing, route=route)
-        if isinstance(env, IntersectionEnvConfig):
-            route = route_to(network, start, env.destination)
-            return reference_path(network, start, start_s_m, spacing, route=route)
-        return reference_path(network, start, start_s_m, spacing)  # lane-keeping
+        return scenario.env.reference_path(network, start, start_s_m, scenario.path_spacing_m)
 
     def _reference_xy(self) -> tuple[float, float]:
         assert self._scenario is not None

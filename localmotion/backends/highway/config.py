@@ -16,12 +16,16 @@ from typing import Annotated, Any, ClassVar, Literal, get_args
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from localmotion.backends.highway.actuation import ReferencePoint
+from localmotion.backends.highway.lanes import LaneIndex, RoadNetwork, route_to
+from localmotion.backends.highway.lanes import reference_path as lane_path
 from localmotion.backends.recording import RECORD_SUFFIXES
+from localmotion.geometry import Path
 from localmotion.interfaces import ScenarioConfig
 from localmotion.interfaces.backend import doc_sentence
 
 HIGHWAY_ENV_MAX_SPEED_MPS = 40.0  # highway-env's Vehicle.MAX_SPEED [m/s]
 HIGHWAY_ENV_LENGTH_M = 5.0  # highway-env's Vehicle.LENGTH: lf = lr = LENGTH / 2 [m]
+ROUNDABOUT_EXIT_NODES = {"east": "exr", "north": "nxr", "west": "wxr", "south": "sxr"}
 
 
 class _EnvBase(BaseModel):
@@ -64,6 +68,12 @@ class _EnvBase(BaseModel):
             overrides["scaling"] = self.scaling_px_per_m
         return overrides
 
+    def reference_path(
+        self, network: RoadNetwork, start: LaneIndex, start_s_m: float, spacing_m: float
+    ) -> Path:
+        """The ego's reference path from `start_s_m` [m] along lane `start`: its lane chain."""
+        return lane_path(network, start, start_s_m, spacing_m)
+
 
 class RacetrackEnvConfig(_EnvBase):
     """The racetrack family: a closed circuit; the reference path is one lap of the ego's lane."""
@@ -87,6 +97,12 @@ class RacetrackEnvConfig(_EnvBase):
     def env_overrides(self) -> dict[str, Any]:
         """Track keys plus the shared ones."""
         return {**super().env_overrides(), "other_vehicles": self.other_vehicles}
+
+    def reference_path(
+        self, network: RoadNetwork, start: LaneIndex, start_s_m: float, spacing_m: float
+    ) -> Path:
+        """One lap of the ego's lane."""
+        return lane_path(network, start, start_s_m, spacing_m, loop=True)
 
 
 class LaneKeepingEnvConfig(_EnvBase):
@@ -155,6 +171,12 @@ class HighwayEnvConfig(_EnvBase):
             "ego_spacing": self.ego_spacing,
         }
 
+    def reference_path(
+        self, network: RoadNetwork, start: LaneIndex, start_s_m: float, spacing_m: float
+    ) -> Path:
+        """The ego's lane, `path_length_m` long."""
+        return lane_path(network, start, start_s_m, spacing_m, max_length_m=self.path_length_m)
+
 
 class RoundaboutEnvConfig(_EnvBase):
     """roundabout: enter from the south and leave by the chosen exit."""
@@ -181,6 +203,13 @@ class RoundaboutEnvConfig(_EnvBase):
             **super().env_overrides(),
             "incoming_vehicle_destination": self.incoming_vehicle_destination,
         }
+
+    def reference_path(
+        self, network: RoadNetwork, start: LaneIndex, start_s_m: float, spacing_m: float
+    ) -> Path:
+        """Into the ring and out by `exit`."""
+        route = route_to(network, start, ROUNDABOUT_EXIT_NODES[self.exit])
+        return lane_path(network, start, start_s_m, spacing_m, route=route)
 
 
 class IntersectionEnvConfig(_EnvBase):
@@ -209,6 +238,13 @@ class IntersectionEnvConfig(_EnvBase):
             "initial_vehicle_count": self.initial_vehicle_count,
             "spawn_probability": self.spawn_probability,
         }
+
+    def reference_path(
+        self, network: RoadNetwork, start: LaneIndex, start_s_m: float, spacing_m: float
+    ) -> Path:
+        """Across the junction to `destination`."""
+        route = route_to(network, start, self.destination)
+        return lane_path(network, start, start_s_m, spacing_m, route=route)
 
 
 EnvConfig = Annotated[

@@ -19,6 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
+from localmotion.errors import SimulatorError
 from localmotion.geometry import Path
 from localmotion.geometry.polyline import arclengths, cut_at
 
@@ -53,8 +54,8 @@ class RoadNetwork(Protocol):
     def shortest_path(self, start: str, goal: str) -> list[str]: ...
 
 
-class LanePathError(ValueError):
-    """No reference path could be built from the road network."""
+class LanePathError(SimulatorError):
+    """No reference path could be built from the simulator's road network."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -159,7 +159,10 @@ class KinematicBackend:
 
     def reset(self, scenario: ScenarioConfig, seed: int) -> Observation:
         """Build the path and place the vehicle at its start pose."""
-        assert isinstance(scenario, KinematicScenario)
+        if not isinstance(scenario, KinematicScenario):
+            raise TypeError(
+                f"KinematicBackend needs a KinematicScenario, got {type(scenario).__name__}"
+            )
         self._scenario = scenario
         self._path = scenario.path.for_episode(seed).build()
         pose = initial_pose(scenario, self._path, seed)

@@ -4,7 +4,7 @@ Importing this package does not import SUMO; starting an episode does.
 """
 
 from localmotion.backends.sumo.backend import SumoBackend, SumoStartError
-from localmotion.backends.sumo.errors import SumoInputError, SumoNotInstalledError
+from localmotion.backends.sumo.errors import SumoInputError
 from localmotion.backends.sumo.network import Reference, build_reference, load_net
 from localmotion.backends.sumo.scenario import (
     EgoConfig,
@@ -19,7 +19,6 @@ __all__ = [
     "SumoBackend",
     "SumoDriverConfig",
     "SumoInputError",
-    "SumoNotInstalledError",
     "SumoOptions",
     "SumoScenario",
     "SumoStartError",

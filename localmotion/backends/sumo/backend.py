@@ -35,6 +35,7 @@ from localmotion.backends.sumo.network import Reference, build_reference
 from localmotion.backends.sumo.scenario import EgoConfig, SumoOptions, SumoScenario
 from localmotion.backends.sumo.scene import net_scenery, vehicle_boxes
 from localmotion.control import BicycleConfig, Command, VehicleSpec, VehicleState
+from localmotion.errors import SimulatorError
 from localmotion.geometry import Pose2D, ProgressTracker, wrap_angle
 from localmotion.interfaces import (
     NO_SURROUNDINGS,
@@ -53,7 +54,7 @@ MAX_INSERT_WAIT_S = 60.0  # how long an added ego may wait for room to be insert
 _open_backend: SumoBackend | None = None  # the one simulation of this process
 
 
-class SumoStartError(ValueError):
+class SumoStartError(SimulatorError):
     """SUMO refused the scenario's files or options (the message holds SUMO's own error)."""
 
 

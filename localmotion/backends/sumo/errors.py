@@ -2,33 +2,31 @@
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Iterable
 from types import ModuleType
 
-from localmotion.errors import ConfigError
-from localmotion.hints import closest_match
-
-INSTALL_HINT = "pip install 'localmotion[sumo]'"
+from localmotion.errors import ConfigError, import_extra
+from localmotion.hints import did_you_mean
 
 
 class SumoInputError(ConfigError):
-    """A scenario input SUMO cannot use: names the field, the bad value and what is allowed."""
+    """A scenario input SUMO cannot use: names the field, the bad value and what is allowed.
 
-    def __init__(self, field: str, value: object, problem: str, allowed: str) -> None:
+    With `choices`, the message ends in a did-you-mean for the closest one.
+    """
+
+    def __init__(
+        self,
+        field: str,
+        value: object,
+        problem: str,
+        allowed: str,
+        choices: Iterable[str] = (),
+    ) -> None:
         self.field = field
         self.value = value
-        super().__init__(f"{field}: {value!r} {problem}; {allowed}")
-
-
-class SumoNotInstalledError(ImportError):
-    """SUMO's Python packages are missing."""
-
-
-def did_you_mean(name: str, choices: Iterable[str]) -> str:
-    """' (did you mean 'x'?)' for the closest choice, or ''."""
-    close = closest_match(name, choices)
-    return f" (did you mean {close!r}?)" if close else ""
+        hint = did_you_mean(str(value), choices)
+        super().__init__(f"{field}: {value!r} {problem}; {allowed}{hint}")
 
 
 def some(names: Iterable[str], limit: int = 8) -> str:
@@ -39,11 +37,5 @@ def some(names: Iterable[str], limit: int = 8) -> str:
 
 
 def import_sumo(module: str) -> ModuleType:
-    """Import `libsumo`, `traci` or `sumolib`, or say which extra to install."""
-    try:
-        return importlib.import_module(module)
-    except ImportError as exc:
-        raise SumoNotInstalledError(
-            f"The SUMO backend needs the Python module '{module}' ({exc}). "
-            f"Install the extra: {INSTALL_HINT}"
-        ) from None
+    """Import `libsumo`, `traci` or `sumolib`, or raise the `MissingExtraError` for `sumo`."""
+    return import_extra(module, "the SUMO backend", "sumo")

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import TYPE_CHECKING, Any
 
-from localmotion.backends.sumo.errors import SumoInputError, did_you_mean, some
+from localmotion.backends.sumo.errors import SumoInputError, some
 from localmotion.backends.sumo.network import Reference, build_reference, load_net
 
 if TYPE_CHECKING:
@@ -150,8 +150,9 @@ def check_ego_in_routes(ego_id: str, inputs: Inputs) -> float:
     raise SumoInputError(
         "ego_id",
         ego_id,
-        f"is not a vehicle of the routes ({where}){did_you_mean(ego_id, names)}",
-        f"vehicles there: {some(names)}",
+        f"is not a vehicle of the routes ({where})",
+        f"vehicles there: {some(names)}.",
+        names,
     )
 
 

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from localmotion.backends.sumo.errors import SumoInputError, did_you_mean, import_sumo, some
+from localmotion.backends.sumo.errors import SumoInputError, import_sumo, some
 from localmotion.geometry import Path
 from localmotion.geometry.polyline import arclengths, cut_at, points_at
 from localmotion.interfaces import SpeedLimit
@@ -84,8 +84,9 @@ def check_route(net: Any, edges: Sequence[str], field: str = "route_edges") -> N
             raise SumoInputError(
                 field,
                 edge_id,
-                f"is not an edge of the network{did_you_mean(edge_id, names)}",
-                f"edges there include: {some(names)}",
+                "is not an edge of the network",
+                f"edges there include: {some(names)}.",
+                names,
             )
         if not net.getEdge(edge_id).allows(VEHICLE_CLASS):
             raise SumoInputError(
