@@ -105,48 +105,55 @@ def list_scenarios() -> None:
     show_scenarios(console, named_items(), file_items(FilePath.cwd()), list(backends()))
 
 
+ScenarioArg = Annotated[
+    str,
+    typer.Argument(
+        help="Scenario or run file (.yaml/.toml), or a built-in name (see `scenarios`)."
+    ),
+]
+ControllerOpt = Annotated[
+    str | None,
+    typer.Option("--controller", "-c", help="Registered controller name (see `controllers`)."),
+]
+SetOpt = Annotated[
+    list[str] | None,
+    typer.Option(
+        "--set",
+        "-s",
+        metavar="KEY=VALUE",
+        help="Override a field, e.g. lookahead_m=2 or scenario.dt_s=0.05 (repeatable).",
+    ),
+]
+SeedOpt = Annotated[
+    int | None, typer.Option(min=0, max=MAX_SEED, help="Episode seed (default: the file's, or 0).")
+]
+OutOpt = Annotated[
+    FilePath | None,
+    typer.Option(
+        "--out", "-o", help="Output folder (default: localmotion-out/SCENARIO-CONTROLLER)."
+    ),
+]
+PlotOpt = Annotated[bool, typer.Option(help="Write plot.png.")]
+RecordOpt = Annotated[
+    FilePath | None,
+    typer.Option(
+        help="Also write an animation of the episode (.gif or .mp4), at the speed of "
+        "simulated time.",
+    ),
+]
+GuiOpt = Annotated[bool, typer.Option(help="Show the simulator's GUI (backends that have one).")]
+
+
 @app.command()
 def run(
-    scenario: Annotated[
-        str,
-        typer.Argument(
-            help="Scenario or run file (.yaml/.toml), or a built-in name (see `scenarios`).",
-        ),
-    ] = "lesson",
-    controller: Annotated[
-        str | None,
-        typer.Option("--controller", "-c", help="Registered controller name (see `controllers`)."),
-    ] = None,
-    overrides: Annotated[
-        list[str] | None,
-        typer.Option(
-            "--set",
-            "-s",
-            metavar="KEY=VALUE",
-            help="Override a field, e.g. lookahead_m=2 or scenario.dt_s=0.05 (repeatable).",
-        ),
-    ] = None,
-    seed: Annotated[
-        int | None,
-        typer.Option(min=0, max=MAX_SEED, help="Episode seed (default: the file's, or 0)."),
-    ] = None,
-    out: Annotated[
-        FilePath | None,
-        typer.Option(
-            "--out", "-o", help="Output folder (default: localmotion-out/SCENARIO-CONTROLLER)."
-        ),
-    ] = None,
-    plot: Annotated[bool, typer.Option(help="Write plot.png.")] = True,
-    record: Annotated[
-        FilePath | None,
-        typer.Option(
-            help="Also write an animation of the episode (.gif or .mp4), at the speed of "
-            "simulated time.",
-        ),
-    ] = None,
-    gui: Annotated[
-        bool, typer.Option(help="Show the simulator's GUI (backends that have one).")
-    ] = False,
+    scenario: ScenarioArg = "lesson",
+    controller: ControllerOpt = None,
+    overrides: SetOpt = None,
+    seed: SeedOpt = None,
+    out: OutOpt = None,
+    plot: PlotOpt = True,
+    record: RecordOpt = None,
+    gui: GuiOpt = False,
 ) -> None:
     """Run one controller on one scenario; write log.csv, metrics.json and plot.png."""
     prepared = prepare_run(

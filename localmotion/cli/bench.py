@@ -14,7 +14,10 @@ from rich.table import Table
 from localmotion.cli.app import app, console, errors
 from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers, worker_count
 from localmotion.sweep import (
+    BenchmarkPlan,
+    BenchmarkRun,
     Comparison,
+    Executor,
     ProcessExecutor,
     Record,
     compare_folders,
@@ -86,6 +89,26 @@ def bench(
         errors.print(f"[yellow]skip:[/yellow] {escape(message)}", highlight=False)
     for message in plan.notes:
         errors.print(f"[dim]note:[/dim] {escape(message)}", highlight=False)
+    result = _run_with_progress(plan, out_dir, runner)
+    if isinstance(runner, ProcessExecutor) and runner.worker_deaths:
+        errors.print(
+            f"[yellow]warning:[/yellow] a worker process died {runner.worker_deaths} time(s); "
+            "the episodes it may have held were rerun one per fresh process"
+        )
+    report = write_report(plan, list(result.records), out_dir, plots)
+    console.print(_summary_table(report.cells, list(plan.scenarios)))
+    if result.stale:
+        console.print(f"[dim]{result.stale} stored records are not part of this benchmark[/dim]")
+    console.print(
+        f"{result.ran} episodes run, {result.reused} reused, {result.failed} failed; "
+        f"report: {report.files['report']}"
+    )
+    if result.failed:
+        raise typer.Exit(1)
+
+
+def _run_with_progress(plan: BenchmarkPlan, out_dir: FilePath, runner: Executor) -> BenchmarkRun:
+    """Run the plan with a progress bar; Ctrl-C says how to resume and exits with 130."""
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -109,28 +132,13 @@ def bench(
 
     try:
         with progress:
-            result = run_benchmark(plan, out_dir, runner, started, recorded)
+            return run_benchmark(plan, out_dir, runner, started, recorded)
     except KeyboardInterrupt:
         errors.print(
             f"interrupted: finished episodes are in {out_dir / 'results.jsonl'}; "
             "run the same command again to resume"
         )
         raise typer.Exit(130) from None
-    if isinstance(runner, ProcessExecutor) and runner.worker_deaths:
-        errors.print(
-            f"[yellow]warning:[/yellow] a worker process died {runner.worker_deaths} time(s); "
-            "the episodes it may have held were rerun one per fresh process"
-        )
-    report = write_report(plan, list(result.records), out_dir, plots)
-    console.print(_summary_table(report.cells, list(plan.scenarios)))
-    if result.stale:
-        console.print(f"[dim]{result.stale} stored records are not part of this benchmark[/dim]")
-    console.print(
-        f"{result.ran} episodes run, {result.reused} reused, {result.failed} failed; "
-        f"report: {report.files['report']}"
-    )
-    if result.failed:
-        raise typer.Exit(1)
 
 
 def _delta(value: float) -> str:

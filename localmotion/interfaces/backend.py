@@ -136,7 +136,9 @@ class Backend(Protocol):
     - `requires: ClassVar[tuple[str, ...]] = ()` — the modules it imports when used; a
       benchmark skips the backend's scenarios, with the install line, if one is absent;
     - `length_extras: ClassVar[tuple[str, ...]] = ()` — the `Observation.extras` that are
-      lengths [m] (e.g. a lane offset); the metrics add `rms_<name>` and `max_abs_<name>`.
+      lengths [m] (e.g. a lane offset); the metrics add `rms_<name>` and `max_abs_<name>`;
+    - `named_scenarios: ClassVar[Mapping[str, Mapping]] = {}` — scenarios a user can give by
+      name (`localmotion run lesson`): name -> scenario mapping.
     """
 
     Scenario: ClassVar[type[ScenarioConfig]]

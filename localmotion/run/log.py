@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import PurePath
+from typing import Any, Literal
 
 import numpy as np
+from pydantic import BaseModel
 
 from localmotion.run.traffic import TRAFFIC_COLUMNS
 
@@ -56,12 +58,18 @@ class EpisodeLog:
         return cols
 
 
-def json_safe(value: Any) -> Any:
-    """Standard JSON values: NaN/inf become None, in mappings and sequences too."""
+def json_safe(value: Any, non_finite: Literal["null", "text"] = "null") -> Any:
+    """`value` as standard JSON values, through mappings and sequences: models dumped, keys and
+    paths as strings; a NaN or infinite float becomes null (`"null"`: a metric that was not
+    measured) or its text (`"text"`: "inf", which a pydantic float reads back — for configs)."""
+    if isinstance(value, BaseModel):
+        value = value.model_dump(mode="python")
     if isinstance(value, float) and not math.isfinite(value):
-        return None
+        return None if non_finite == "null" else str(value)
     if isinstance(value, dict):
-        return {k: json_safe(v) for k, v in value.items()}
+        return {str(k): json_safe(v, non_finite) for k, v in value.items()}
     if isinstance(value, list | tuple):
-        return [json_safe(v) for v in value]
+        return [json_safe(v, non_finite) for v in value]
+    if isinstance(value, PurePath):
+        return str(value)
     return value

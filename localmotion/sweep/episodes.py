@@ -15,11 +15,9 @@ import subprocess
 import sys
 import time
 from dataclasses import asdict, dataclass, field
-from pathlib import PurePath
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel
 
 from localmotion.config.loading import load_run
 from localmotion.interfaces import ScenarioConfig
@@ -32,21 +30,6 @@ Record = dict[str, Any]
 TIMING_FIELDS = ("mean_compute_us", "p95_compute_us")  # metrics that depend on the machine
 TRAJECTORY_POINTS = 300  # samples of the trajectory kept per record
 PATH_POINTS = 400  # samples of the reference path kept per record
-
-
-def config_json(value: Any) -> Any:
-    """A config dump as JSON that validates back: ±inf/nan as strings, paths as strings."""
-    if isinstance(value, BaseModel):
-        value = value.model_dump(mode="python")
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    if isinstance(value, dict):
-        return {str(k): config_json(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [config_json(v) for v in value]
-    if isinstance(value, PurePath):
-        return str(value)
-    return value
 
 
 def file_digests(scenario: ScenarioConfig) -> dict[str, str]:
@@ -86,8 +69,8 @@ class EpisodeSpec:
     scenario_label: str
     seed: int
     backend: str
-    controller: dict[str, Any]  # resolved controller config, `config_json` form
-    scenario: dict[str, Any]  # resolved scenario config, `config_json` form
+    controller: dict[str, Any]  # resolved controller config, `json_safe(…, "text")` form
+    scenario: dict[str, Any]  # resolved scenario config, `json_safe(…, "text")` form
     files: dict[str, str] = field(default_factory=dict)  # SHA-256 of each input file, by path
 
     def to_json(self) -> dict[str, Any]:

@@ -9,6 +9,7 @@ import re
 from pathlib import Path as FilePath
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
 
 from localmotion.sweep.episodes import Record
@@ -34,25 +35,7 @@ def plot_scenario(
     fig = Figure(figsize=(13, 5), layout="constrained")
     ax_xy, ax_err = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.2, 1]})
     mine = [r for r in records if r["scenario_label"] == scenario]
-    # Seeds may change the reference (e.g. another start lane): draw each distinct path once.
-    paths = {json.dumps(r["path"]): r["path"] for r in mine if r.get("path")}
-    for k, path in enumerate(paths.values()):
-        ax_xy.plot(
-            path["x_m"],
-            path["y_m"],
-            color="0.75",
-            lw=4,
-            zorder=1,
-            label="reference path" if k == 0 else None,
-        )
-        ax_xy.plot(
-            path["x_m"][-1:],
-            path["y_m"][-1:],
-            "*",
-            color="k",
-            ms=10,
-            label="goal" if k == 0 else None,
-        )
+    _draw_reference_paths(ax_xy, mine)
     for index, controller in enumerate(controllers):
         color = f"C{index % 10}"
         runs = [r for r in mine if r["controller_label"] == controller and r.get("trajectory")]
@@ -95,6 +78,30 @@ def plot_scenario(
             ax.legend(loc="best", fontsize=8)
     fig.savefig(file, dpi=100)
     return file
+
+
+def _draw_reference_paths(ax: Axes, records: list[Record]) -> None:
+    """Each distinct reference path of `records` and its goal (seeds may change the path, e.g.
+    another start lane), drawn once."""
+    paths = {json.dumps(r["path"]): r["path"] for r in records if r.get("path")}
+    for k, path in enumerate(paths.values()):
+        first = k == 0
+        ax.plot(
+            path["x_m"],
+            path["y_m"],
+            color="0.75",
+            lw=4,
+            zorder=1,
+            label="reference path" if first else None,
+        )
+        ax.plot(
+            path["x_m"][-1:],
+            path["y_m"][-1:],
+            "*",
+            color="k",
+            ms=10,
+            label="goal" if first else None,
+        )
 
 
 def plot_metrics(

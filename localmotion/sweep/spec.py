@@ -44,8 +44,9 @@ from localmotion.config.loading import (
 from localmotion.config.messages import format_validation_error
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError
+from localmotion.run.log import json_safe
 from localmotion.run.scenarios import scenario_ref
-from localmotion.sweep.episodes import EpisodeSpec, config_json, episode_key, file_digests
+from localmotion.sweep.episodes import EpisodeSpec, episode_key, file_digests
 
 MAX_EPISODES = 100_000
 
@@ -189,7 +190,7 @@ def _episodes(ctrl: list[_Resolved], scen: list[_Resolved], seeds: list[int]) ->
         where = f"{controller.label} on {scenario.label}: "
         check_speed(controller.config, scenario.config, where)
     for scenario, controller, seed in itertools.product(scen, ctrl, seeds):
-        c_json, s_json = config_json(controller.config), config_json(scenario.config)
+        c_json, s_json = json_safe(controller.config, "text"), json_safe(scenario.config, "text")
         files = digests[scenario.label]
         key = episode_key(c_json, s_json, seed, files)
         where = f"{controller.label} on {scenario.label}, seed {seed}"
@@ -293,7 +294,7 @@ def _controller_variants(entry: Entry, index: int, speeds: list[float] | None) -
 def _round_trips(config: BaseModel, loc: str) -> None:
     """Workers rebuild configs from JSON; refuse one that would come back different."""
     try:
-        same = type(config).model_validate(config_json(config)) == config
+        same = type(config).model_validate(json_safe(config, "text")) == config
     except ValidationError:
         same = False
     if not same:

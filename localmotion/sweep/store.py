@@ -6,18 +6,29 @@ so everything written before is kept and the interrupted episode simply runs aga
 
 from __future__ import annotations
 
-import fcntl
 import json
 import os
 from pathlib import Path as FilePath
 from typing import IO
 
-from localmotion.config.loading import ConfigError
+import filelock
+
+from localmotion.errors import ConfigError, LocalmotionError
 from localmotion.run.output import make_folder
 from localmotion.sweep.episodes import Record
 
 RESULTS_FILE = "results.jsonl"
 LOCK_FILE = ".results.lock"  # held while a run appends, so two runs never write one folder
+
+
+def lock_folder(lock_file: FilePath, busy: LocalmotionError) -> filelock.BaseFileLock:
+    """Hold `lock_file` exclusively (on any OS), or raise `busy` at once if another holds it."""
+    lock = filelock.FileLock(lock_file, timeout=0)
+    try:
+        lock.acquire()
+    except filelock.Timeout:
+        raise busy from None
+    return lock
 
 
 def read_records(file: FilePath) -> list[Record]:
@@ -57,15 +68,11 @@ class ResultStore:
     def __init__(self, folder: FilePath) -> None:
         self.file = folder / RESULTS_FILE
         make_folder(folder)
-        self._lock = (folder / LOCK_FILE).open("a")
-        try:
-            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            self._lock.close()
-            raise ConfigError(
-                f"{folder}: another benchmark run is writing to this folder; wait for it or "
-                "use another --out"
-            ) from None
+        busy = ConfigError(
+            f"{folder}: another benchmark run is writing to this folder; wait for it or "
+            "use another --out"
+        )
+        self._lock = lock_folder(folder / LOCK_FILE, busy)
         self._handle: IO[str] | None = None
         try:
             self._drop_partial_line()
@@ -110,6 +117,5 @@ class ResultStore:
         if self._handle is not None:
             self._handle.close()
             self._handle = None
-        if not self._lock.closed:
-            fcntl.flock(self._lock, fcntl.LOCK_UN)
-            self._lock.close()
+        if self._lock.is_locked:
+            self._lock.release()

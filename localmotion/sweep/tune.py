@@ -10,7 +10,6 @@ those are asked again, with the same parameters, when the same command runs agai
 from __future__ import annotations
 
 import dataclasses
-import fcntl
 import json
 import math
 import warnings
@@ -25,9 +24,11 @@ from localmotion.config.loading import validate_plugin_config
 from localmotion.errors import ConfigError, UsageError, import_extra
 from localmotion.hints import did_you_mean
 from localmotion.plugins import controllers
+from localmotion.run.log import json_safe
 from localmotion.run.output import make_folder
-from localmotion.sweep.episodes import EpisodeSpec, Record, config_json, episode_key
+from localmotion.sweep.episodes import EpisodeSpec, Record, episode_key
 from localmotion.sweep.executors import Executor
+from localmotion.sweep.store import lock_folder
 from localmotion.sweep.tunespec import Dimension, TunePlan
 
 if TYPE_CHECKING:
@@ -111,10 +112,10 @@ def score(plan: TunePlan, records: Sequence[Record]) -> TrialScore:
 
 
 def trial_config(plan: TunePlan, params: dict[str, Any]) -> dict[str, Any]:
-    """The controller config (`config_json` form) of a parameter set; `InvalidConfig` if its
-    values do not validate together."""
+    """The controller config (JSON that validates back) of a parameter set; `InvalidConfig` if
+    its values do not validate together."""
     config = validate_plugin_config({**plan.controller, **params}, controllers(), "controller")
-    return config_json(config)
+    return json_safe(config, "text")
 
 
 def trial_specs(plan: TunePlan, controller: dict[str, Any], label: str) -> list[EpisodeSpec]:
@@ -210,14 +211,12 @@ def _sampler(plan: TunePlan) -> Any:
 
 @contextmanager
 def _locked(out_dir: FilePath) -> Iterator[None]:
-    with (out_dir / LOCK_FILE).open("a") as handle:
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise UsageError(
-                f"--out {out_dir}: another `localmotion tune` is working on this folder"
-            ) from None
+    busy = UsageError(f"--out {out_dir}: another `localmotion tune` is working on this folder")
+    lock = lock_folder(out_dir / LOCK_FILE, busy)
+    try:
         yield
+    finally:
+        lock.release()
 
 
 def open_study(plan: TunePlan, out_dir: FilePath) -> tuple[Any, bool]:
