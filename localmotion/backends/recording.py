@@ -5,7 +5,7 @@ A recording keeps every `stride`-th control tick, the smallest stride that stays
 
 - **MP4** plays at exactly 1 / (stride · dt) frames per second (imageio-ffmpeg).
 - **GIF** stores each frame's delay in whole centiseconds. The delays are the differences of the
-  frames' rounded start times, so a 66.7 ms step plays as 70, 70, 60 ms: the animation never
+  frames' rounded start times, so a 66.7 ms step plays as 70, 60, 70 ms: the animation never
   drifts from simulated time by more than 5 ms, and it is exact whenever stride · dt is a
   multiple of 10 ms (0.02 s steps with stride 3 play as 60 ms frames). Pillow writes the file.
 """

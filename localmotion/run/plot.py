@@ -31,6 +31,7 @@ from localmotion.run.timeline import (
     reference_point_label,
     reversing,
     stops,
+    why_stopped,
 )
 
 PANELS = ("map", "tracking error", "steering", "speed", "lookahead")
@@ -38,6 +39,11 @@ AIM_MARKERS = 40  # aim points drawn per episode
 DPI = 100
 STOP_COLOUR = "C3"
 REVERSE_COLOUR = "C1"
+# Logged speed bounds drawn on the speed panel, where a backend logs them: (column, label, style).
+SPEED_BOUNDS = (
+    ("speed_limit_mps", "speed limit", ":"),
+    ("speed_bound_mps", "traffic bound (leader, stops)", "-."),
+)
 WIDE_MAP_ASPECT = 0.45  # a map flatter than this (height / width) goes above the panels
 
 
@@ -139,7 +145,7 @@ def _draw_map(
             label=label,
             zorder=4,
         )
-    _mark_stops(ax, x, y, marks.stops)
+    _mark_stops(ax, cols, marks.stops)
     _mark_events(ax, cols, result.log.events)
     ax.plot(x[:1], y[:1], "o", color="C0", ms=7, label="start", zorder=5)
     ax.set_xlabel("x [m]")
@@ -167,8 +173,10 @@ def _draw_trajectory(ax: Axes, x: np.ndarray, y: np.ndarray, back: list[Interval
         )
 
 
-def _mark_stops(ax: Axes, x: np.ndarray, y: np.ndarray, found: list[Interval]) -> None:
+def _mark_stops(ax: Axes, cols: dict[str, np.ndarray], found: list[Interval]) -> None:
+    x, y = cols["x_m"], cols["y_m"]
     for k, stop in enumerate(found):
+        reason = why_stopped(cols, stop)
         ax.plot(
             x[stop.first],
             y[stop.first],
@@ -179,7 +187,7 @@ def _mark_stops(ax: Axes, x: np.ndarray, y: np.ndarray, found: list[Interval]) -
             label="stop (standing ≥ 1 s)" if k == 0 else None,
         )
         ax.annotate(
-            f"{stop.duration_s:.0f} s",
+            f"{stop.duration_s:.0f} s" + (f", {reason}" if reason else ""),
             (x[stop.first], y[stop.first]),
             xytext=(6, 6),
             textcoords="offset points",
@@ -248,9 +256,10 @@ def _draw_speed(ax: Axes, cols: dict[str, np.ndarray]) -> None:
     t = cols["time_s"]
     ax.plot(t, cols["speed_mps"], color="C0", label="actual")
     ax.plot(t, cols["cmd_speed_mps"], color="C1", ls="--", lw=1.0, label="commanded")
-    limit = cols.get("allowed_speed_mps")
-    if limit is not None and finite_fraction(limit) > 0.0:
-        ax.plot(t, limit, color="0.5", ls=":", lw=1.0, label="lane speed limit")
+    for name, label, style in SPEED_BOUNDS:
+        values = cols.get(name)
+        if values is not None and finite_fraction(values) > 0.0:
+            ax.plot(t, values, color="0.45", ls=style, lw=1.0, label=label)
     ax.axhline(0.0, color="0.5", lw=0.8)
     ax.set_ylabel("speed [m/s]")
     ax.legend(loc="upper right", fontsize=8)

@@ -10,9 +10,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from localmotion.interfaces import StopReason
+
 STOP_SPEED_MPS = 0.1  # below this the vehicle counts as standing [m/s]
 MIN_STOP_S = 1.0  # standing shorter than this is not a stop [s]
 MOVING_SPEED_MPS = 0.05  # |speed| above this has a direction of travel [m/s]
+NEAR_M = 15.0  # a stop point or a leader this close holds a standing vehicle [m]
 
 
 class Interval(NamedTuple):
@@ -50,6 +53,22 @@ def stops(time_s: np.ndarray, speed_mps: np.ndarray) -> list[Interval]:
         if interval.duration_s >= MIN_STOP_S - 1e-9:
             found.append(interval)
     return found
+
+
+def why_stopped(cols: dict[str, np.ndarray], stop: Interval) -> str:
+    """What held the vehicle during `stop`, from the logged surroundings: the reason of the
+    stop point just ahead ('red light', 'yield'…), a vehicle just ahead, or '' if neither."""
+    ticks = slice(stop.first, stop.last + 1)
+    reasons, distance = cols.get("stop_reason"), cols.get("stop_distance_m")
+    if reasons is not None and distance is not None:
+        near = np.isfinite(reasons[ticks]) & (distance[ticks] < NEAR_M)
+        if near.any():
+            code = int(np.bincount(reasons[ticks][near].astype(int)).argmax())
+            return list(StopReason)[code].value.replace("_", " ")
+    gap = cols.get("leader_gap_m")
+    if gap is not None and np.any(gap[ticks] < NEAR_M):
+        return "behind a vehicle"
+    return ""
 
 
 def reversing(time_s: np.ndarray, speed_mps: np.ndarray) -> list[Interval]:
