@@ -84,7 +84,8 @@ def main() -> None:
             per_frame_ms = 1000.0 * (drawn["episode_s"] - plain["episode_s"]) / frames
             print(
                 f"| {label} | {plain['ticks']} | {plain['episode_s']:.2f} | "
-                f"{drawn['episode_s']:.2f} | {frames} | {per_frame_ms:.0f} | {plain['plot_s']:.2f} |"
+                f"{drawn['episode_s']:.2f} | {frames} | {per_frame_ms:.0f} | "
+                f"{plain['plot_s']:.2f} |"
             )
 
 
