@@ -5,6 +5,14 @@
         check_controller("my_controller")
 
 Each check drives the real kinematic backend; failures are collected and raised together.
+Besides the config, the turn towards the path and reset, the battery `EDGE_CASES` drives the
+controller at the edges of its domain, on a unicycle and on a bicycle: facing away from the
+path, behind its start, past its end facing it, far off it (10× the lookahead the controller
+reports, or 10 m), round a closed loop started just behind its start (the whole lap), along a
+path with cusps (left out for a class that declares `reverses = False`), from standstill, and
+on a path shorter than half the lookahead. Each episode must reach the goal, without steering
+chatter (`steer_rate_reversals_per_s` below `MAX_REVERSALS_PER_S`) and without a command beyond
+the vehicle's limits (`limit_violations`).
 """
 
 from __future__ import annotations
@@ -12,16 +20,34 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+import numpy as np
 from pydantic import ValidationError
 
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
-from localmotion.backends.kinematic.backend import OffsetConfig
-from localmotion.backends.kinematic.shapes import CirclePath, StraightPath
-from localmotion.control import Command, Controller, ControllerConfig, VehicleState
+from localmotion.backends.kinematic.backend import OffsetConfig, PoseConfig
+from localmotion.backends.kinematic.shapes import (
+    CirclePath,
+    SCurvePath,
+    StraightPath,
+    ThreePointTurnPath,
+)
+from localmotion.control import (
+    BicycleConfig,
+    Command,
+    Controller,
+    ControllerConfig,
+    UnicycleConfig,
+    VehicleSpec,
+    VehicleState,
+)
 from localmotion.geometry import Path, Pose2D
 from localmotion.interfaces import Status
-from localmotion.plugins.registry import controllers
-from localmotion.run.episode import run_episode
+from localmotion.plugins.registry import ControllerEntry, controllers
+from localmotion.run.episode import EpisodeResult, run_episode
+
+MAX_REVERSALS_PER_S = 2.0  # steering chatter: more steering-rate reversals per second than this
+EDGE_VEHICLES = (UnicycleConfig(), BicycleConfig())
+DEFAULT_LOOKAHEAD_M = 1.0  # for controllers that report no lookahead distance [m]
 
 
 class ConformanceError(AssertionError):
@@ -39,6 +65,37 @@ def _make(name: str) -> Controller:
 
 def _finite(command: Command) -> bool:
     return math.isfinite(command.speed_mps) and math.isfinite(command.curvature_1pm)
+
+
+def limit_violations(result: EpisodeResult, vehicle: VehicleSpec) -> list[str]:
+    """What the episode's commands asked beyond the vehicle's limits: a speed above its top
+    speed, a curvature beyond its limit, or a speed below what it can brake to in one tick."""
+    cols = result.log.columns()
+    speed, cmd_speed, cmd_kappa = (
+        cols["speed_mps"],
+        cols["cmd_speed_mps"],
+        cols["cmd_curvature_1pm"],
+    )
+    found = []
+    if len(speed) and np.max(np.abs(cmd_speed)) > vehicle.max_speed_mps * (1 + 1e-9):
+        found.append(f"speed {np.max(np.abs(cmd_speed)):.3g} m/s > {vehicle.max_speed_mps} m/s")
+    if len(speed) and np.max(np.abs(cmd_kappa)) > vehicle.max_curvature_1pm * (1 + 1e-9):
+        found.append(
+            f"curvature {np.max(np.abs(cmd_kappa)):.3g} 1/m > {vehicle.max_curvature_1pm:.3g} 1/m"
+        )
+    if len(speed) > 1:
+        dt_s = float(np.median(np.diff(cols["time_s"])))
+        # The speed the command leaves in the direction of travel (0 when it turns back).
+        kept = np.maximum(cmd_speed * np.sign(speed), 0.0)
+        braking = (np.abs(speed) - kept) / dt_s
+        worst = int(np.argmax(braking))
+        if braking[worst] > vehicle.max_decel_mps2 * (1 + 1e-6) + 1e-9:
+            found.append(
+                f"at t = {cols['time_s'][worst]:.2f} s a stop from {abs(speed[worst]):.3g} to "
+                f"{kept[worst]:.3g} m/s in one tick: {braking[worst]:.3g} m/s² > "
+                f"{vehicle.max_decel_mps2} m/s²"
+            )
+    return found
 
 
 def _check_config(name: str) -> None:
@@ -104,11 +161,89 @@ def _check_closed_loop(name: str) -> None:
             raise ConformanceError(f"on the {shape} shape the cross-track error is not finite")
 
 
+def edge_cases(
+    lookahead_m: float, vehicle: UnicycleConfig | BicycleConfig
+) -> dict[str, KinematicScenario]:
+    """The battery's situations on `vehicle`, for a controller whose lookahead is `lookahead_m`."""
+    straight = StraightPath()
+    start = PoseConfig(x_m=-0.6, y_m=0.0)
+    return {
+        "facing away": KinematicScenario(
+            path=straight, vehicle=vehicle, initial_offset=OffsetConfig(yaw_rad=math.pi)
+        ),
+        "behind the start": KinematicScenario(
+            path=straight, vehicle=vehicle, initial_pose=PoseConfig(x_m=-3.0, y_m=0.0)
+        ),
+        "past the end": KinematicScenario(
+            path=straight,
+            vehicle=vehicle,
+            initial_pose=PoseConfig(x_m=straight.length_m + 5.0, y_m=0.0, yaw_rad=math.pi),
+        ),
+        "far off the path": KinematicScenario(
+            path=StraightPath(length_m=40.0),
+            vehicle=vehicle,
+            initial_offset=OffsetConfig(lateral_m=10.0 * lookahead_m),
+        ),
+        "closed loop": KinematicScenario(path=CirclePath(), vehicle=vehicle, initial_pose=start),
+        "cusps": KinematicScenario(
+            path=ThreePointTurnPath(),
+            vehicle=vehicle.model_copy(update={"max_reverse_speed_mps": 1.0}),
+        ),
+        "standstill": KinematicScenario(path=SCurvePath(), vehicle=vehicle),
+        "short path": KinematicScenario(
+            path=StraightPath(length_m=0.5 * lookahead_m), vehicle=vehicle
+        ),
+    }
+
+
+def edge_failures(make: Callable[[], Controller]) -> list[str]:
+    """What goes wrong in the battery of `edge_cases` for the controllers `make` builds.
+
+    The lookahead is the one the controller reports at rest on a straight (else
+    `DEFAULT_LOOKAHEAD_M`); paths with cusps are left out for a class that declares
+    `reverses = False`. Empty when every episode reaches the goal without chatter and
+    without a command beyond the vehicle's limits.
+    """
+    controller = make()
+    controller.reset(StraightPath().build(), BicycleConfig().spec())
+    reported = controller.compute(VehicleState(Pose2D(0.0, 0.0, 0.0), 0.0, 0.0))
+    lookahead_m = reported.diagnostics.lookahead_m
+    if not (math.isfinite(lookahead_m) and lookahead_m > 0.0):
+        lookahead_m = DEFAULT_LOOKAHEAD_M
+    failures = []
+    for vehicle in EDGE_VEHICLES:
+        for case, scenario in edge_cases(lookahead_m, vehicle).items():
+            if case != "cusps" or ControllerEntry.of(type(controller)).reverses:
+                failures += _edge_failures(make(), case, scenario)
+    return failures
+
+
+def _edge_failures(controller: Controller, case: str, scenario: KinematicScenario) -> list[str]:
+    result = run_episode(KinematicBackend(), scenario, controller)
+    where = f"{case} ({scenario.vehicle.type})"
+    if result.status is not Status.GOAL:
+        return [f"{where}: ended with {result.status.value!r} ({result.error or 'no error'})"]
+    found = [f"{where}: {issue}" for issue in limit_violations(result, scenario.vehicle.spec())]
+    reversals = float(result.metrics["steer_rate_reversals_per_s"])
+    if reversals >= MAX_REVERSALS_PER_S:
+        found.append(f"{where}: steering chatter, {reversals:.1f} reversals/s")
+    if case == "closed loop" and float(result.metrics["distance_m"]) < result.path.length_m:
+        found.append(f"{where}: goal after {result.metrics['distance_m']:.2f} m of the lap")
+    return found
+
+
+def _check_edges(name: str) -> None:
+    failures = edge_failures(lambda: _make(name))
+    if failures:
+        raise ConformanceError("; ".join(failures))
+
+
 CHECKS: tuple[Callable[[str], None], ...] = (
     _check_config,
     _check_turns_towards_path,
     _check_standstill_and_determinism,
     _check_closed_loop,
+    _check_edges,
 )
 
 

@@ -29,9 +29,11 @@ class Controller(Protocol):
     A controller class has a nested pydantic `Config` (a `ControllerConfig` whose `type`
     literal is the controller's registered name) and is built as `cls(config)`.
 
-    Optional class attribute, read through the registry's `ControllerEntry`:
+    Optional class attributes, read through the registry's `ControllerEntry`:
     `speed_field: ClassVar[str | None] = None` — the `Config` field that is the controller's
-    cruise speed [m/s], which a benchmark's `speeds_mps` sets.
+    cruise speed [m/s], which a benchmark's `speeds_mps` sets; `reverses: ClassVar[bool] =
+    True` — False for a controller that cannot drive the reversing sections of paths with
+    cusps (the conformance check then leaves such paths out).
     """
 
     Config: ClassVar[type[ControllerConfig]]

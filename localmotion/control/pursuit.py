@@ -9,16 +9,32 @@ from typing import ClassVar, NamedTuple
 from pydantic import Field, model_validator
 
 from localmotion.control.controller import ControllerConfig
+from localmotion.control.regulation import stopping_speed
 from localmotion.control.types import NAN, Command, Diagnostics, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D, Projection, SectionTracker
 
 
-def pursuit_curvature(pose: Pose2D, x_m: float, y_m: float) -> float:
-    """Curvature [1/m] of the arc tangent to the heading through a world point:
-    κ = 2·y_r / (x_r² + y_r²), 0 when the point is at the vehicle."""
+def pursuit_curvature(
+    pose: Pose2D, x_m: float, y_m: float, max_curvature_1pm: float = math.inf
+) -> float:
+    """Curvature [1/m] that takes the vehicle towards a world point.
+
+    Ahead of the vehicle (x_r > 0) the lesson's arc tangent to the heading through the point:
+    κ = 2·y_r / (x_r² + y_r²). Abeam or behind, that arc is the long way round (and κ → 0 as
+    the point moves straight behind), so the law turns as tightly as it may towards the
+    point's side instead: ±κ_max, or ±2/ℓ (ℓ the distance to the point, the arc's own value
+    abeam) when the curvature is unlimited. A point straight behind (|y_r| ≤ 1e-9·ℓ) turns
+    left; a point at the vehicle gives 0.
+    """
     x_r, y_r = pose.to_body(x_m, y_m)
     dist_sq = x_r * x_r + y_r * y_r
-    return 0.0 if dist_sq <= 1e-18 else 2.0 * y_r / dist_sq
+    if dist_sq <= 1e-18:
+        return 0.0
+    if x_r > 0.0:
+        return 2.0 * y_r / dist_sq
+    distance_m = math.sqrt(dist_sq)
+    turn = max_curvature_1pm if math.isfinite(max_curvature_1pm) else 2.0 / distance_m
+    return -turn if y_r < -1e-9 * distance_m else turn
 
 
 class FollowerConfig(ControllerConfig):
@@ -26,10 +42,16 @@ class FollowerConfig(ControllerConfig):
 
     target_speed_mps: float = Field(1.5, gt=0, description="Cruise speed command [m/s].")
     goal_tolerance_m: float = Field(
-        0.2, gt=0, description="Distance to the path's end (or a cusp) that counts as arrived [m]."
+        0.2,
+        gt=0,
+        description="Stopped within this distance of the path's end (or a cusp) counts as "
+        "arrived [m].",
     )
     goal_decel_mps2: float = Field(
-        1.0, gt=0, description="Deceleration planned for stopping at the goal or a cusp [m/s²]."
+        1.0,
+        gt=0,
+        description="Deceleration planned for stopping at the goal or a cusp, at most the "
+        "vehicle's braking limit [m/s²].",
     )
     reverse_at_cusps: bool = Field(
         True,
@@ -43,7 +65,9 @@ class FollowerConfig(ControllerConfig):
         description="A vertex where the path turns by more than this is a cusp [rad].",
     )
     cusp_stop_speed_mps: float = Field(
-        0.05, gt=0, description="Speed below which the vehicle counts as stopped at a cusp [m/s]."
+        0.05,
+        gt=0,
+        description="Speed below which the vehicle counts as stopped at a cusp or the goal [m/s].",
     )
 
 
@@ -75,6 +99,15 @@ class Steering(NamedTuple):
     target_x_m: float = NAN  # the point the law aimed at (lookahead / reference point) [m]
     target_y_m: float = NAN
     lookahead_m: float = NAN  # lookahead distance used [m]
+    rotating: bool = False  # turning on the spot: the speed is a crawl
+
+
+class Approach(NamedTuple):
+    """How far the vehicle still has to drive on the current section, and how."""
+
+    stop_m: float  # distance left to the stopping point at the section's end [m]
+    at_end: bool  # within the goal tolerance of the end point, in distance and progress
+    from_beyond: bool  # past the end line, facing back towards the end point
 
 
 class PathFollower:
@@ -84,9 +117,16 @@ class PathFollower:
     forwards and reverse, starting forwards. On each section the subclass's `steer` sees the
     vehicle in the *travel frame* (yaw flipped by π when reversing), so a law written for
     forward driving also backs up: the follower negates its curvature and speed in reverse
-    (ω = v·κ keeps its sense). Speed: cruise, capped by v = sqrt(2·a·d) to stop at the end of
-    the section; at a cusp it commands zero until the vehicle has stopped, then takes the next
-    section. Subclasses implement `steer` and may refine the speed with `regulate_speed`.
+    (ω = v·κ keeps its sense), and clips the curvature to the vehicle's limit.
+
+    Speed: cruise capped by v = √(2·a·d), a the smaller of `goal_decel_mps2` and the
+    vehicle's braking limit, so the vehicle stops *on* the section's end; then refined by
+    `regulate_speed`; and never below what the vehicle can brake to by the next tick. d is
+    the path left (extended back before the start); past the end line, the distance ahead to
+    the end point: a vehicle beyond the end facing back drives to it (every follower then
+    steers for it with the pursuit law), one that has passed it stops rather than drive away.
+    Stopped within `goal_tolerance_m` of a cusp, or on or past its end line, it takes the next
+    section; stopped within it of the path's end, it reports `goal_reached`.
     """
 
     Config: ClassVar[type[FollowerConfig]] = FollowerConfig
@@ -114,21 +154,28 @@ class PathFollower:
         """Whether the current section is driven in reverse."""
         return self.tracker.section.reverse
 
+    @property
+    def max_curvature_1pm(self) -> float:
+        """The vehicle's curvature limit [1/m] (inf before `reset`)."""
+        return math.inf if self.vehicle is None else self.vehicle.max_curvature_1pm
+
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""
         c = self.config
         self._tracker = SectionTracker(path, c.cusp_angle_rad if c.reverse_at_cusps else None)
         self.vehicle = vehicle
+        self._last_time_s: float | None = None
 
     def travel_pose(self, pose: Pose2D) -> Pose2D:
         """The pose as a vehicle driving forwards along the section sees it (yaw + π reversing)."""
         return Pose2D(pose.x_m, pose.y_m, pose.yaw_rad + math.pi) if self.reversing else pose
 
     def steer(
-        self, state: VehicleState, projection: Projection, extra: dict[str, float]
+        self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
     ) -> Steering:
         """The steering law on the current section (`projection` is on it), in the travel
-        frame; notes go into `extra`."""
+        frame; `dt_s` is the time since the previous tick (0 on the first after `reset`); notes
+        go into `extra`."""
         raise NotImplementedError
 
     def regulate_speed(
@@ -137,38 +184,46 @@ class PathFollower:
         projection: Projection,
         steering: Steering,
         speed_mps: float,
+        dt_s: float,
         extra: dict[str, float],
     ) -> float:
-        """Refine the speed magnitude [m/s] (given: cruise capped to stop at the section's end)."""
+        """Refine the speed magnitude [m/s] (given: cruise capped to stop at the section's end;
+        `dt_s` the time since the previous tick, 0 on the first after `reset`)."""
         return speed_mps
 
     def compute(self, state: VehicleState) -> Command:
         """Steer along the current section; stop at cusps and at the end of the path."""
         tracker = self.tracker
-        pose = state.pose
-        whole, projection = self._progress(pose)
-        speed, arrived = self._goal_speed(pose, projection)
-        at_cusp = arrived and not tracker.is_last
-        if at_cusp and abs(state.speed_mps) <= self.config.cusp_stop_speed_mps:
+        whole, projection = self._progress(state.pose)
+        approach = self._approach(state.pose, projection)
+        if not tracker.is_last and self._stopped_at_end(state, approach):
             tracker.advance()
-            whole, projection = self._progress(pose)
-            speed, arrived = self._goal_speed(pose, projection)
-            at_cusp = False
+            whole, projection = self._progress(state.pose)
+            approach = self._approach(state.pose, projection)
+        dt_s = 0.0 if self._last_time_s is None else max(state.time_s - self._last_time_s, 0.0)
+        self._last_time_s = state.time_s
         extra: dict[str, float] = {}
-        steering = self.steer(state, projection, extra)
-        direction = -1.0 if self.reversing else 1.0
-        if arrived:
-            speed, kappa = 0.0, 0.0
+        if approach.from_beyond:
+            steering = self._steer_to_end(state)
         else:
-            speed = self.regulate_speed(state, projection, steering, speed, extra)
-            kappa = direction * steering.curvature_1pm
+            steering = self.steer(state, projection, dt_s, extra)
+        direction = -1.0 if self.reversing else 1.0
+        speed = min(self.config.target_speed_mps, self._stopping_speed(approach.stop_m))
+        speed = self.regulate_speed(state, projection, steering, speed, dt_s, extra)
+        if dt_s > 0.0 and self.vehicle is not None and direction * state.speed_mps > 0.0:
+            # Never ask for more braking than the vehicle has (an end line passed at speed).
+            speed = max(speed, abs(state.speed_mps) - self.vehicle.max_decel_mps2 * dt_s)
+        kappa_max = self.max_curvature_1pm
+        kappa = max(-kappa_max, min(kappa_max, direction * steering.curvature_1pm))
         if len(tracker.sections) > 1:
             extra["section"] = float(tracker.index)
             extra["direction"] = direction
+        stopped = abs(state.speed_mps) <= self.config.cusp_stop_speed_mps
+        arrived = tracker.is_last and approach.at_end and stopped
         return Command(
             direction * speed,
             kappa,
-            arrived and not at_cusp,
+            arrived,
             Diagnostics(
                 whole.x_m,
                 whole.y_m,
@@ -188,26 +243,52 @@ class PathFollower:
         assert local is not None  # set by update
         return whole, local
 
-    def _goal_speed(self, pose: Pose2D, projection: Projection) -> tuple[float, bool]:
-        """Cruise speed capped by v = sqrt(2·a·d) to stop at the section's end; arrived or not."""
-        c = self.config
-        path = self.path
-        goal_x, goal_y = path.end_xy
-        to_goal_m = math.hypot(goal_x - pose.x_m, goal_y - pose.y_m)
-        along_m = path.length_m - projection.s_m
-        # Both conditions: on a closed path the start is also within reach of the end point.
-        if to_goal_m <= c.goal_tolerance_m and along_m <= c.goal_tolerance_m:
-            return 0.0, True
-        remaining_m = max(along_m, to_goal_m)
-        return min(c.target_speed_mps, math.sqrt(2.0 * c.goal_decel_mps2 * remaining_m)), False
+    def _approach(self, pose: Pose2D, projection: Projection) -> Approach:
+        path, tol = self.path, self.config.goal_tolerance_m
+        end_x, end_y = path.end_xy
+        # Progress too: the start of a closed path is also within reach of its end point.
+        at_end = (
+            math.hypot(end_x - pose.x_m, end_y - pose.y_m) <= tol
+            and path.length_m - projection.s_m <= tol
+        )
+        if projection.beyond_m <= 0.0:  # before the end line (before the start counts too)
+            return Approach(path.length_m - projection.s_m - projection.beyond_m, at_end, False)
+        travel = self.travel_pose(pose)
+        ahead_m, _ = travel.to_body(end_x, end_y)
+        # Beyond the end facing back towards it (against the path's direction there): drive
+        # to the end point. Otherwise the vehicle has passed it: stop.
+        facing_back = math.cos(travel.yaw_rad - path.heading_at(path.length_m)) < 0.0
+        if self.tracker.is_last and facing_back and ahead_m > tol:
+            return Approach(ahead_m, at_end, True)
+        return Approach(0.0, at_end, False)
+
+    def _stopped_at_end(self, state: VehicleState, approach: Approach) -> bool:
+        """Stopped at the section's end: within the tolerance, or on or past its end line."""
+        stopped = abs(state.speed_mps) <= self.config.cusp_stop_speed_mps
+        return stopped and (approach.at_end or approach.stop_m <= 0.0)
+
+    def _stopping_speed(self, distance_m: float) -> float:
+        """Speed that stops within `distance_m` at the planned deceleration [m/s]."""
+        decel = self.config.goal_decel_mps2
+        if self.vehicle is not None:
+            decel = min(decel, self.vehicle.max_decel_mps2)
+        return stopping_speed(distance_m, decel)
+
+    def _steer_to_end(self, state: VehicleState) -> Steering:
+        """Past the end line facing back: the pursuit law towards the section's end point."""
+        end_x, end_y = self.path.end_xy
+        pose = self.travel_pose(state.pose)
+        return Steering(pursuit_curvature(pose, end_x, end_y, self.max_curvature_1pm), end_x, end_y)
 
 
 class PursuitController(PathFollower):
     """Template for pure-pursuit variants: subclasses may change the lookahead distance and point.
 
     Each tick: progress along the section (local search), lookahead distance, lookahead point
-    (capped at the section's end, so never beyond a cusp), κ = 2·y_r/(x_r² + y_r²) in the
-    travel frame, and a speed that stops the vehicle at the end of the section.
+    (capped at a cusp; past the path's end, on the continuation of its end, so the aim stays
+    L_d away and the arc well defined as the vehicle stops on the end),
+    κ = 2·y_r/(x_r² + y_r²) in the travel frame, and a speed that stops the vehicle at the end
+    of the section.
     """
 
     Config: ClassVar[type[PursuitConfig]] = PursuitConfig
@@ -233,15 +314,38 @@ class PursuitController(PathFollower):
     ) -> tuple[float, float]:
         """The point to pursue, in world coordinates [m]; notes go into `extra`.
 
-        By default the path point at s_c + L_d (clamped to the section's end).
+        By default the path point at s_c + L_d (see `point_ahead`).
         """
-        return self.path.point_at(projection.s_m + lookahead_m, projection.segment)
+        return self.point_ahead(projection, lookahead_m)
+
+    def point_ahead(self, projection: Projection, distance_m: float) -> tuple[float, float]:
+        """The section's point `distance_m` of arclength past the projection [m].
+
+        Past a cusp, the cusp itself; past the path's end, on the continuation of its end: the
+        arc of the end's heading and curvature (a line where the path ends straight).
+        """
+        path = self.path
+        s_m = projection.s_m + distance_m
+        if s_m <= path.length_m or not self.tracker.is_last:
+            return path.point_at(s_m, projection.segment)
+        end_x, end_y = path.end_xy
+        heading = path.heading_at(path.length_m)
+        kappa = path.curvature_at(path.length_m)
+        over_m = s_m - path.length_m
+        turn = kappa * over_m
+        if abs(turn) < 1e-9:
+            return end_x + over_m * math.cos(heading), end_y + over_m * math.sin(heading)
+        return (
+            end_x + (math.sin(heading + turn) - math.sin(heading)) / kappa,
+            end_y - (math.cos(heading + turn) - math.cos(heading)) / kappa,
+        )
 
     def steer(
-        self, state: VehicleState, projection: Projection, extra: dict[str, float]
+        self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
     ) -> Steering:
         """Pursue the lookahead point: κ = 2·y_r/(x_r² + y_r²) in the travel frame."""
         lookahead_m = self.lookahead_distance(state, projection, extra)
         look_x, look_y = self.lookahead_point(state, projection, lookahead_m, extra)
-        kappa = pursuit_curvature(self.travel_pose(state.pose), look_x, look_y)
+        pose = self.travel_pose(state.pose)
+        kappa = pursuit_curvature(pose, look_x, look_y, self.max_curvature_1pm)
         return Steering(kappa, look_x, look_y, lookahead_m)

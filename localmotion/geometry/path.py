@@ -516,7 +516,9 @@ class ProgressTracker:
 
     The first update (or one after `reset`) searches the whole path, preferring the earliest
     branch within `acquire_margin_m` of the nearest; later updates search locally around the
-    previous progress, within `window_m` of arclength.
+    previous progress, within `window_m` of arclength. A closed path (one ending within
+    `acquire_margin_m` of its start) is a lap: a vehicle acquired near its end but behind the
+    start line is taken to be starting the lap, not ending it.
     """
 
     def __init__(self, path: Path, window_m: float = 10.0, acquire_margin_m: float = 0.5) -> None:
@@ -524,6 +526,8 @@ class ProgressTracker:
         self.window_m = window_m
         self.acquire_margin_m = acquire_margin_m
         self.last: Projection | None = None
+        gap_m = math.dist(path.end_xy, path.point_at(0.0))
+        self.closed = path.length_m > 2.0 * acquire_margin_m and gap_m <= acquire_margin_m
 
     def reset(self) -> None:
         """Forget the progress: the next update acquires the path again."""
@@ -532,7 +536,19 @@ class ProgressTracker:
     def update(self, x_m: float, y_m: float) -> Projection:
         """Projection of (x, y) continuing from the previous one."""
         if self.last is None:
-            self.last = self.path.project(x_m, y_m, self.acquire_margin_m)
+            self.last = self._acquire(x_m, y_m)
         else:
             self.last = self.path.project_near(x_m, y_m, self.last.segment, self.window_m)
         return self.last
+
+    def _acquire(self, x_m: float, y_m: float) -> Projection:
+        found = self.path.project(x_m, y_m, self.acquire_margin_m)
+        if self.closed:
+            start = self.path.project_near(x_m, y_m, 0, 0.0)  # on the first segment's line
+            behind_m = -start.beyond_m
+            if (
+                behind_m > 0.0
+                and self.path.length_m - found.s_m <= behind_m + self.acquire_margin_m
+            ):
+                return start
+        return found

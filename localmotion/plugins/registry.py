@@ -107,7 +107,9 @@ class ControllerEntry(Entry):
     `speed_field`: the name of the `Config` field that is the controller's cruise speed
     [m/s] (class attribute `speed_field`; None when it has none). Benchmarks set it from
     `speeds_mps`. `is_default`: the controller a run without a `controller:` section uses
-    (class attribute `is_default`; one controller declares it).
+    (class attribute `is_default`; one controller declares it). `reverses`: it drives the
+    reversing sections of paths with cusps (class attribute `reverses`; True unless declared
+    False).
     """
 
     config_attr: ClassVar[str] = "Config"
@@ -115,6 +117,7 @@ class ControllerEntry(Entry):
 
     speed_field: str | None = None
     is_default: bool = False
+    reverses: bool = True
 
     @classmethod
     def of(cls, controller: type, plugin: str = "", **kwargs: Any) -> ControllerEntry:
@@ -127,7 +130,10 @@ class ControllerEntry(Entry):
                 f"Config.{did_you_mean(speed, config.model_fields)}"
             )
         default = _declared(controller, "is_default", bool, False)
-        return cls(registered_name(config), controller, config, plugin, speed, default, **kwargs)
+        reverse = _declared(controller, "reverses", bool, True)
+        return cls(
+            registered_name(config), controller, config, plugin, speed, default, reverse, **kwargs
+        )
 
 
 @dataclass(frozen=True)

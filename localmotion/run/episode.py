@@ -106,20 +106,21 @@ class EpisodeEnd:
     vehicle reaches the goal (`goal`) when
 
     - it is inside the box and has stopped, or its controller says it has arrived;
-    - it crosses the end line (through the end point, normal to the last segment) within
-      `tolerance_m` across, even without slowing down;
+    - it crosses the end line (through the end point, normal to the last segment), either
+      way, within `tolerance_m` across, even without slowing down;
     - the backend reports the end of its route (lanes and road edges are the backend's to
       judge) while the progress is within `tolerance_m` of the path's end.
 
-    It misses the goal (`missed_goal`) when it is beyond the end line outside the box and
-    neither moves nor is commanded towards the end point, or when its controller (or the
-    backend) declares arrival elsewhere.
+    It misses the goal (`missed_goal`) when, for two ticks in a row, it is beyond the end line
+    outside the box and neither moves nor is commanded towards the end point, or when its
+    controller (or the backend) declares arrival elsewhere.
     """
 
     def __init__(self, tracker: SectionTracker, tolerance_m: float) -> None:
         self.tracker = tracker
         self.tolerance_m = tolerance_m
         self._last: _EndOffset | None = None  # the previous tick's, on the last section
+        self._receding = False  # at the previous tick: past the end, outside, not heading back
 
     def status(
         self, state: VehicleState, command: Command, reported: Status | None = None
@@ -141,15 +142,19 @@ class EpisodeEnd:
             return None
         if inside and abs(state.speed_mps) <= STOPPED_MPS:
             return Status.GOAL
-        if last is not None and last.along_m < 0.0 <= offset.along_m:
-            # Crossed the end line since the last tick: where, across it?
+        if last is not None and (last.along_m < 0.0) != (offset.along_m < 0.0):
+            # Crossed the end line (either way) since the last tick: where, across it?
             w = -last.along_m / (offset.along_m - last.along_m)
             if abs(last.across_m + w * (offset.across_m - last.across_m)) <= tol:
                 return Status.GOAL
         closing = max(offset.closing * state.speed_mps, offset.closing * command.speed_mps)
-        if offset.along_m >= 0.0 and not inside and closing <= CLOSING_MPS:
-            return Status.MISSED_GOAL
-        return None
+        receding, was_receding = (
+            offset.along_m >= 0.0 and not inside and closing <= CLOSING_MPS,
+            self._receding,
+        )
+        self._receding = receding
+        # Two ticks in a row: a controller may hold its speed on its first tick.
+        return Status.MISSED_GOAL if receding and was_receding else None
 
     def _near_end(self) -> bool:
         """Progress on the last section within the tolerance of its end (so the start of a

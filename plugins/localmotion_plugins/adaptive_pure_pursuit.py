@@ -1,4 +1,4 @@
-"""Plugin `adaptive_pure_pursuit`: lookahead adapted to speed, path curvature and tracking error."""
+"""Plugin `adaptive_pure_pursuit`: lookahead adapted to speed and to the path's curvature ahead."""
 
 from __future__ import annotations
 
@@ -13,15 +13,16 @@ from localmotion.geometry import Projection
 
 
 class AdaptivePurePursuit(PursuitController):
-    """Arclength pure pursuit whose lookahead shrinks on tight curves and large errors.
+    """Arclength pure pursuit whose lookahead shrinks on tight curves.
 
     Law: L_v = clip(L_min + k_v·|v|, L_min, L_max) (speed term), then
-    L_d = max(L_floor, L_v / ((1 + k_κ·|κ|_ahead)·(1 + k_e·|e|))) where |κ|_ahead is the largest
-    path curvature sampled over [s_c, s_c + L_v] and e the cross-track error; κ = 2·y_r/L_d²
-    at s_L = s_c + L_d. Use it where straights and tight bends alternate: long lookahead for
-    smoothness on the straights, short for accuracy in the bends. Each term is reported in the
-    diagnostics (`lookahead_speed_m`, `curvature_ahead_1pm`, `curvature_factor`,
-    `cross_track_factor`).
+    L_d = max(L_floor, L_v / (1 + k_κ·|κ|_ahead)) where |κ|_ahead is the largest path
+    curvature sampled over [s_c, s_c + L_v]; κ = 2·y_r/(x_r² + y_r²) at s_L = s_c + L_d. Use it
+    where straights and tight bends alternate: long lookahead for smoothness on the straights,
+    short for accuracy in the bends. The lookahead does not depend on the cross-track error:
+    shortening it far from the path would aim the vehicle square at the path and overshoot it.
+    Each term is reported in the diagnostics (`lookahead_speed_m`, `curvature_ahead_1pm`,
+    `curvature_factor`).
     """
 
     class Config(PursuitConfig):
@@ -29,10 +30,7 @@ class AdaptivePurePursuit(PursuitController):
 
         type: Literal["adaptive_pure_pursuit"] = "adaptive_pure_pursuit"
         curvature_gain_m: float = Field(
-            2.0, ge=0, description="k_κ: lookahead divided by (1 + k_κ·|κ|_ahead) [m]."
-        )
-        cross_track_gain_1pm: float = Field(
-            0.5, ge=0, description="k_e: lookahead divided by (1 + k_e·|e|) [1/m]."
+            2.5, ge=0, description="k_κ: lookahead divided by (1 + k_κ·|κ|_ahead) [m]."
         )
         lookahead_floor_m: float = Field(
             0.4, gt=0, description="Shortest lookahead the adaptation may choose [m]."
@@ -52,19 +50,17 @@ class AdaptivePurePursuit(PursuitController):
     def lookahead_distance(
         self, state: VehicleState, projection: Projection, extra: dict[str, float]
     ) -> float:
-        """Speed-scheduled lookahead shortened by the curvature and cross-track terms [m]."""
+        """Speed-scheduled lookahead shortened by the curvature term [m]."""
         c = self.config
         speed_term = self.scheduled_lookahead(state.speed_mps)
         kappa_ahead = self.path.max_abs_curvature(
             projection.s_m, projection.s_m + speed_term, hint=projection.segment
         )
         curvature_factor = 1.0 + c.curvature_gain_m * kappa_ahead
-        cross_track_factor = 1.0 + c.cross_track_gain_1pm * abs(projection.lateral_m)
         extra["lookahead_speed_m"] = speed_term
         extra["curvature_ahead_1pm"] = kappa_ahead
         extra["curvature_factor"] = curvature_factor
-        extra["cross_track_factor"] = cross_track_factor
-        return max(c.lookahead_floor_m, speed_term / (curvature_factor * cross_track_factor))
+        return max(c.lookahead_floor_m, speed_term / curvature_factor)
 
 
 @hookimpl

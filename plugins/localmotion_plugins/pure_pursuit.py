@@ -13,8 +13,10 @@ class PurePursuit(PursuitController):
     """Pure pursuit with the lookahead point L_d of arclength past the closest point.
 
     Law: s_L = s_c + L_d, κ = 2·y_r / (x_r² + y_r²) with (x_r, y_r) the lookahead point in the
-    body frame; L_d = clip(L_min + k_v·|v|, L_min, L_max). Past the end of the path the point is
-    the path's end. Robust on dense and sparse paths alike; the default choice.
+    body frame; L_d = clip(L_min + k_v·|v|, L_min, L_max). Past the end of the path the point
+    continues along the arc of the end's heading and curvature (capped at a cusp); a point
+    abeam or behind turns the vehicle at its curvature limit towards it. Robust on dense and
+    sparse paths alike; the default choice.
     """
 
     class Config(PursuitConfig):

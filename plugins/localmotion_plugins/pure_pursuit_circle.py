@@ -38,7 +38,7 @@ class PurePursuitCircle(PursuitController):
         hit = self.path.circle_exit(pose.x_m, pose.y_m, lookahead_m, projection)
         extra["circle_fallback"] = float(hit is None)
         if hit is None:
-            return self.path.point_at(projection.s_m + lookahead_m, projection.segment)
+            return self.point_ahead(projection, lookahead_m)
         return hit.x_m, hit.y_m
 
 

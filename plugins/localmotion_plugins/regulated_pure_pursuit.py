@@ -9,24 +9,32 @@ from typing import Literal
 from pydantic import Field, model_validator
 
 from localmotion import hookimpl
-from localmotion.control import PursuitConfig, PursuitController, VehicleSpec, VehicleState
+from localmotion.control import PursuitConfig, PursuitController, VehicleState
 from localmotion.control.pursuit import Steering, pursuit_curvature
-from localmotion.geometry import Path, Projection
+from localmotion.control.regulation import (
+    approach_constraint,
+    curvature_constraint,
+    rate_limited,
+    rotation_curvature,
+)
+from localmotion.geometry import Projection
 
 
 class RegulatedPurePursuit(PursuitController):
     """Pure pursuit that slows down in tight bends and near the goal, in the manner of Nav2's RPP.
 
     Law: the lookahead is speed-scaled, L_d = clip(L_min + k_v·|v|, L_min, L_max), and the
-    curvature is κ = 2·y_r/(x_r² + y_r²) at s_c + L_d, as in `pure_pursuit`. The speed v₀ (cruise
-    capped to stop at the path's end or a cusp) is regulated:
+    curvature is κ = 2·y_r/(x_r² + y_r²) at s_c + L_d, as in `pure_pursuit`. The speed is
+    regulated by the pure functions of `localmotion.control.regulation`, from the cruise
+    speed v_c:
 
-    - curvature: with R = 1/|κ_r| < R_min, v_κ = max(v₀·R/R_min, v_κ,min); κ_r is the pursuit
+    - curvature: with R = 1/|κ_r| < R_min, v_κ = max(v_c·R/R_min, v_κ,min); κ_r is the pursuit
       curvature, or with `curvature_lookahead_m` set, that towards the point at a fixed distance
       s_c + L_κ (independent of the speed-scaled carrot);
-    - approach: with d the arclength left to the goal (or cusp) below d_a,
-      v_a = max(v₀·d/d_a, v_a,min);
-    - v = min(v₀, v_κ, v_a), then rate-limited against the measured speed:
+    - approach: once less than d_a of path is left to the goal (or cusp), with d the
+      straight-line distance to it (as Nav2), v_a = max(v_κ·d/d_a, v_a,min);
+    - v = min(v₀, v_a) with v₀ the cruise speed capped to stop on the goal or cusp (the terms
+      are taken as a minimum, never multiplied), then rate-limited against the measured speed:
       |v| − a_dec·Δt ≤ v ≤ |v| + a_acc·Δt (Δt: time since the previous tick; 0 on the first
       tick after reset, which therefore holds the current speed).
 
@@ -133,36 +141,30 @@ class RegulatedPurePursuit(PursuitController):
 
     config: Config
 
-    def reset(self, path: Path, vehicle: VehicleSpec) -> None:
-        """Track `path` from scratch."""
-        super().reset(path, vehicle)
-        self._last_time_s: float | None = None
-        self._rotating = False
-
     def steer(
-        self, state: VehicleState, projection: Projection, extra: dict[str, float]
+        self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
     ) -> Steering:
         """Pursue the carrot, or turn on the spot towards it (unicycle, large bearing)."""
-        steering = super().steer(state, projection, extra)
+        steering = super().steer(state, projection, dt_s, extra)
         c = self.config
-        self._rotating = False
+        rotating = False
         if c.rotate_to_heading and self.vehicle is not None and self.vehicle.kind == "unicycle":
             x_r, y_r = self.travel_pose(state.pose).to_body(
                 steering.target_x_m, steering.target_y_m
             )
             bearing = math.atan2(y_r, x_r)
-            self._rotating = abs(bearing) > c.rotate_to_heading_min_angle_rad
-            if self._rotating:
-                # κ = ω_rot/v at the crawl, or at the speed still being braked away.
-                crawl_mps = max(abs(state.speed_mps), c.rotate_speed_mps)
-                kappa = min(c.rotate_yaw_rate_radps / crawl_mps, self.vehicle.max_curvature_1pm)
-                steering = Steering(
-                    math.copysign(kappa, bearing),
-                    steering.target_x_m,
-                    steering.target_y_m,
-                    steering.lookahead_m,
+            rotating = abs(bearing) > c.rotate_to_heading_min_angle_rad
+            if rotating:
+                kappa = rotation_curvature(
+                    c.rotate_yaw_rate_radps,
+                    state.speed_mps,
+                    c.rotate_speed_mps,
+                    self.vehicle.max_curvature_1pm,
                 )
-        extra["rotating"] = float(self._rotating)
+                steering = steering._replace(
+                    curvature_1pm=math.copysign(kappa, bearing), rotating=True
+                )
+        extra["rotating"] = float(rotating)
         return steering
 
     def regulate_speed(
@@ -171,47 +173,44 @@ class RegulatedPurePursuit(PursuitController):
         projection: Projection,
         steering: Steering,
         speed_mps: float,
+        dt_s: float,
         extra: dict[str, float],
     ) -> float:
         """v = min(v₀, curvature term, approach term), rate-limited; the crawl when rotating."""
         c = self.config
-        curvature_speed = approach_speed = speed_mps
+        curvature_speed = c.target_speed_mps
         if c.curvature_regulation:
-            radius_m = 1.0 / max(abs(self._regulation_curvature(state, projection, steering)), 1e-9)
-            if radius_m < c.min_radius_m:
-                curvature_speed = max(
-                    speed_mps * radius_m / c.min_radius_m, c.min_regulated_speed_mps
-                )
-        remaining_m = self.path.length_m - projection.s_m
-        if remaining_m < c.approach_distance_m:
-            approach_speed = max(
-                speed_mps * remaining_m / c.approach_distance_m, c.min_approach_speed_mps
+            curvature_speed = curvature_constraint(
+                curvature_speed,
+                self._regulation_curvature(state, projection, steering),
+                c.min_radius_m,
+                c.min_regulated_speed_mps,
             )
+        end_x, end_y = self.path.end_xy
+        approach_speed = approach_constraint(
+            curvature_speed,
+            math.hypot(end_x - state.pose.x_m, end_y - state.pose.y_m),
+            self.path.length_m - projection.s_m,
+            c.approach_distance_m,
+            c.min_approach_speed_mps,
+        )
         extra["curvature_speed_mps"] = curvature_speed
         extra["approach_speed_mps"] = approach_speed
-        speed = (
-            c.rotate_speed_mps
-            if self._rotating
-            else min(speed_mps, curvature_speed, approach_speed)
-        )
+        speed = min(speed_mps, approach_speed)
+        if steering.rotating:
+            speed = min(speed_mps, c.rotate_speed_mps)
         # The first tick after reset has no period to scale the limits by: it holds the speed.
-        dt_s = 0.0 if self._last_time_s is None else max(state.time_s - self._last_time_s, 0.0)
-        current = abs(state.speed_mps)
-        speed = min(
-            max(speed, current - c.max_decel_mps2 * dt_s), current + c.max_accel_mps2 * dt_s
-        )
-        self._last_time_s = state.time_s
-        return max(speed, 0.0)
+        return rate_limited(speed, state.speed_mps, c.max_accel_mps2, c.max_decel_mps2, dt_s)
 
     def _regulation_curvature(
         self, state: VehicleState, projection: Projection, steering: Steering
     ) -> float:
         """κ_r: the carrot's curvature, or that towards the point L_κ ahead [1/m]."""
         lookahead_m = self.config.curvature_lookahead_m
-        if lookahead_m is None or self._rotating:
+        if lookahead_m is None or steering.rotating:
             return steering.curvature_1pm
-        x_m, y_m = self.path.point_at(projection.s_m + lookahead_m, projection.segment)
-        return pursuit_curvature(self.travel_pose(state.pose), x_m, y_m)
+        x_m, y_m = self.point_ahead(projection, lookahead_m)
+        return pursuit_curvature(self.travel_pose(state.pose), x_m, y_m, self.max_curvature_1pm)
 
 
 @hookimpl

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from pydantic import Field
 
@@ -15,31 +15,40 @@ from localmotion.geometry import Path, ProgressTracker, Projection, wrap_angle
 
 
 class Stanley(PathFollower):
-    """Stanley steering: heading error plus a cross-track term at the front axle.
+    """Stanley steering: heading error plus a cross-track term at the front axle, damped.
 
     Law: with the reference point p_f at the front axle (L = `VehicleSpec.wheelbase_m` ahead of
     the rear axle; the body point itself for a unicycle, and the leading rear axle when
-    reversing), e the signed cross-track error of p_f (+ left of the path), ψ = θ_path(s_f) − θ
-    the heading error and v the speed,
+    reversing), e the signed cross-track error of p_f (+ left of the path; past the path's
+    ends, from the line of its end segment), ψ = θ_path(s_f) − θ the heading error and v the
+    speed,
 
-        δ = ψ − atan(k·e / (k_soft + |v|)) + k_r·(|v|·κ_path(s_f) − r),
+        δ_law = ψ_f − atan(k·e / (k_soft + |v|)) + k_r·(|v|·κ_path(s_f) − r),
+        ψ_f ← ψ_f + w(τ_ψ)·(ψ − ψ_f),    δ = δ_prev + w(τ_δ)·(δ_law − δ_prev),
 
-    the last term damping the measured yaw rate r towards the path's. When the reference point
-    is the pose (a unicycle, reversing, or `reference = "pose"`) the bend's steering
-    atan(L·κ_path) is added as feedforward (at the front axle ψ already holds it). On bends the
-    classic front-axle law leaves the rear axle about L²/(2R) inside the path, which is what
-    the runner's cross-track error (measured at the pose) shows. δ is clipped to
+    with w(τ) = Δt/(τ + Δt) over the tick Δt: ψ_f is the heading error low-passed with time
+    constant τ_ψ, and δ follows δ_law with time constant τ_δ, which damps the steering rate
+    (δ_prev is the measured steering angle, or the previous command on a unicycle; the first
+    tick, with no period known, takes δ_law); the k_r term damps the measured yaw rate r
+    towards the path's. θ_path is the polyline's tangent interpolated between its vertices,
+    θ_seg + κ_path·(s − s_mid), continuous across vertices, so the steering does not step at
+    each one (the chatter of a piecewise-constant heading). When the reference point is the
+    pose (a unicycle, reversing, or `reference = "pose"`) the bend's steering atan(L·κ_path) is
+    added as feedforward (at the front axle ψ already holds it). On bends the classic
+    front-axle law leaves the rear axle about L²/(2R) inside the path, which is what the
+    runner's cross-track error (measured at the pose) shows. δ is clipped to
     ±min(δ_max, atan(L·κ_max)), and the command is the bicycle relation κ = tan(δ)/L, so every
     backend drives it unchanged (a unicycle uses the virtual wheelbase `unicycle_wheelbase_m`).
 
-    Parameters: `gain` k [1/s], `softening_mps` k_soft [m/s], `yaw_rate_gain_s` k_r [s]
-    (0 disables the damping), `reference`, `max_steer_rad` δ_max [rad],
-    `unicycle_wheelbase_m` [m]; speed, goal and cusp handling as for the pursuit controllers.
+    Parameters: `gain` k [1/s], `softening_mps` k_soft [m/s], `yaw_rate_gain_s` k_r [s],
+    `steer_damping_s` τ_δ [s], `heading_filter_s` τ_ψ [s] (0 disables each damping),
+    `reference`, `max_steer_rad` δ_max [rad], `unicycle_wheelbase_m` [m]; speed, goal and cusp
+    handling as for the pursuit controllers.
 
     Use it for car-like vehicles on dense, smooth paths: it converges exponentially to the path
     with no lookahead to tune and cuts no corners with its front axle; but it sees the path only
     where the reference point is, so it does not anticipate bends and dislikes sparse or kinked
-    paths. Diagnostics: `heading_error_rad`, `front_cross_track_m`, `steer_rad`.
+    paths. Diagnostics: `heading_error_rad` (ψ_f), `front_cross_track_m`, `steer_rad`.
     """
 
     class Config(FollowerConfig):
@@ -56,6 +65,18 @@ class Stanley(PathFollower):
             0.0,
             ge=0,
             description="k_r: yaw-rate damping, + k_r·(|v|·κ_path − r) on δ; 0 disables [s].",
+        )
+        steer_damping_s: float = Field(
+            0.06,
+            ge=0,
+            description="τ_δ: steering-rate damping, the steering follows the law's angle with "
+            "this time constant; 0 disables [s].",
+        )
+        heading_filter_s: float = Field(
+            0.02,
+            ge=0,
+            description="τ_ψ: time constant of the heading error's first-order low-pass; "
+            "0 disables [s].",
         )
         reference: Literal["front_axle", "pose"] = Field(
             "front_axle",
@@ -80,11 +101,12 @@ class Stanley(PathFollower):
         """Track `path` from scratch."""
         super().reset(path, vehicle)
         self._front: ProgressTracker | None = None
+        self._memory = _Memory(-1, math.nan, math.nan)
 
     def steer(
-        self, state: VehicleState, projection: Projection, extra: dict[str, float]
+        self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
     ) -> Steering:
-        """δ = ψ − atan(k·e/(k_soft + |v|)) + yaw-rate damping, as κ = tan(δ)/L."""
+        """δ following ψ_f − atan(k·e/(k_soft + |v|)) + yaw-rate term, as κ = tan(δ)/L."""
         c = self.config
         assert self.vehicle is not None
         pose = self.travel_pose(state.pose)
@@ -95,19 +117,33 @@ class Stanley(PathFollower):
             front = self._front_projection(*pose.to_world(self.vehicle.wheelbase_m, 0.0))
         else:
             front = projection
+        memory = self._memory
+        if memory.section != self.tracker.index:  # a new section: the damping starts afresh
+            memory = _Memory(self.tracker.index, math.nan, math.nan)
         speed_mps = abs(state.speed_mps)
-        heading_error = wrap_angle(self.path.heading_at(front.s_m, front.segment) - pose.yaw_rad)
+        kappa_path = self.path.curvature_at(front.s_m, front.segment)
+        heading_error = follow(
+            memory.heading_error_rad,
+            wrap_angle(tangent_heading(self.path, front, kappa_path) - pose.yaw_rad),
+            c.heading_filter_s,
+            dt_s,
+        )
         steer = heading_error - math.atan2(c.gain * front.lateral_m, c.softening_mps + speed_mps)
         if not at_front_axle:
             # The front-axle geometry puts the bend's steering into ψ; a point on the rear axle
             # (or a unicycle's body point) needs it fed forward: atan(L·κ_path).
-            steer += math.atan(wheelbase_m * self.path.curvature_at(front.s_m, front.segment))
+            steer += math.atan(wheelbase_m * kappa_path)
         if c.yaw_rate_gain_s > 0.0:
-            path_yaw_rate = speed_mps * self.path.curvature_at(front.s_m, front.segment)
             # The yaw rate is the same in the travel frame: its yaw differs by a constant π.
-            steer += c.yaw_rate_gain_s * (path_yaw_rate - state.yaw_rate_radps)
+            steer += c.yaw_rate_gain_s * (speed_mps * kappa_path - state.yaw_rate_radps)
+        # The vehicle's steering angle, in the travel frame (negated when reversing).
+        previous = (-state.steer_rad if self.reversing else state.steer_rad) if bicycle else None
+        steer = follow(
+            memory.steer_rad if previous is None else previous, steer, c.steer_damping_s, dt_s
+        )
         limit = min(c.max_steer_rad, math.atan(wheelbase_m * self.vehicle.max_curvature_1pm))
         steer = max(-limit, min(limit, steer))
+        self._memory = _Memory(memory.section, heading_error, steer)
         extra["heading_error_rad"] = heading_error
         extra["front_cross_track_m"] = front.lateral_m
         extra["steer_rad"] = steer
@@ -118,6 +154,33 @@ class Stanley(PathFollower):
         if self._front is None or self._front.path is not self.path:
             self._front = ProgressTracker(self.path)
         return self._front.update(x_m, y_m)
+
+
+class _Memory(NamedTuple):
+    """What Stanley's damping carries from one tick to the next."""
+
+    section: int  # the section it belongs to
+    heading_error_rad: float  # ψ_f (NaN: none yet)
+    steer_rad: float  # the steering commanded, in the travel frame (NaN: none yet)
+
+
+def follow(previous: float, target: float, time_constant_s: float, dt_s: float) -> float:
+    """A first-order lag: previous + Δt/(τ + Δt)·(target − previous), angles wrapped.
+
+    The target itself when τ is 0, or with no previous value or no period (the first tick)."""
+    if time_constant_s <= 0.0 or dt_s <= 0.0 or math.isnan(previous):
+        return target
+    return wrap_angle(previous + dt_s / (time_constant_s + dt_s) * wrap_angle(target - previous))
+
+
+def tangent_heading(path: Path, projection: Projection, curvature_1pm: float) -> float:
+    """The polyline's tangent at a projection, interpolated between vertices [rad]:
+    θ_seg + κ_path·(s − s_mid) with s_mid the middle of the projection's segment. At a vertex
+    both segments give the same angle, the vertex curvature being their turn over their mean
+    length, so the heading is continuous along the path."""
+    segment = projection.segment
+    s_mid_m = 0.5 * (float(path.s_m[segment]) + float(path.s_m[segment + 1]))
+    return path.heading_at(projection.s_m, segment) + curvature_1pm * (projection.s_m - s_mid_m)
 
 
 @hookimpl

@@ -15,20 +15,12 @@ from localmotion.config import load_run
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
 
-BUILT_IN_PLUGINS = {
-    "pure_pursuit",
-    "pure_pursuit_circle",
-    "adaptive_pure_pursuit",
-    "regulated_pure_pursuit",
-    "stanley",
-}
-
 
 @pytest.mark.parametrize("shape", SHAPE_NAMES)
 @pytest.mark.parametrize("name", controller_names())
 def test_every_controller_completes_every_built_in_shape(name: str, shape: str) -> None:
-    if shape in REVERSING_SHAPES and controllers().get(name).plugin not in BUILT_IN_PLUGINS:
-        pytest.skip(f"{name} is a third-party example that drives forwards only")
+    if shape in REVERSING_SHAPES and not controllers().get(name).reverses:
+        pytest.skip(f"{name} declares that it drives forwards only (reverses = False)")
     run = load_run({"scenario": builtin_scenario(shape), "controller": {"type": name}})
     result = run_episode(
         KinematicBackend(), run.scenario, controllers().get(name).cls(run.controller)

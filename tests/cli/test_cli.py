@@ -71,7 +71,7 @@ def test_third_party_controller_is_listed_and_run(tmp_path: Path) -> None:
         "speed_mps": 1.0,
         "lookahead_m": 1.5,
         "gain": 2.5,
-        "goal_tolerance_m": 0.2,
+        "decel_mps2": 1.0,
     }
     assert metrics["metrics"]["goal_reached"] is True
 

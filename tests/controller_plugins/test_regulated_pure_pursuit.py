@@ -62,9 +62,11 @@ def test_slows_approaching_the_goal_along_the_ramp(runs) -> None:
     _, regulated, _ = runs
     cols = regulated.log.columns()
     remaining = regulated.path.length_m - cols["progress_m"]
+    end_x, end_y = regulated.path.end_xy
+    to_goal = np.hypot(end_x - cols["x_m"], end_y - cols["y_m"])  # Nav2 scales on this
     speed = cols["cmd_speed_mps"]
     driving = (remaining < REGULATION["approach_distance_m"]) & (speed > 0)
-    ramp = np.maximum(TOP_SPEED_MPS * remaining / REGULATION["approach_distance_m"], 0.05)
+    ramp = np.maximum(TOP_SPEED_MPS * to_goal / REGULATION["approach_distance_m"], 0.05)
     assert driving.sum() > 50
     assert np.all(speed[driving] <= ramp[driving] + 1e-9)
     assert np.all(speed[driving] >= 0.05 - 1e-9)  # never below min_approach_speed_mps

@@ -81,7 +81,9 @@ def test_backing_up_from_an_offset_converges_without_turning_round(name: str, ve
     cols = result.log.columns()
     backing = cols["x_m"] < -3.0
     assert np.all(cols["speed_mps"][backing] < 0.0)
-    assert np.max(np.abs(cols["yaw_rad"])) < 0.5  # it backs up facing +x all along
+    # It backs up facing +x all along: the largest yaw is where it stops on the cusp, having
+    # pursued it from 0.3 m aside and 1 m before, along an arc arriving at 2·atan(0.3/1).
+    assert np.max(np.abs(cols["yaw_rad"])) < 2.0 * math.atan(0.3 / 1.0) + 0.05
     converged = cols["x_m"] < -8.0
     assert np.max(np.abs(cols["cross_track_m"][converged])) < 0.02
 

@@ -6,10 +6,13 @@ import math
 
 import numpy as np
 import pytest
+from localmotion_plugins.stanley import Stanley
 
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
-from localmotion.backends.kinematic.backend import OffsetConfig
+from localmotion.backends.kinematic.backend import OffsetConfig, PoseConfig
+from localmotion.backends.kinematic.builtin import builtin_scenario
 from localmotion.backends.kinematic.shapes import CirclePath, StraightPath
+from localmotion.config import load_run
 from localmotion.control import BicycleConfig, UnicycleConfig, VehicleState
 from localmotion.geometry import Path, Pose2D
 from localmotion.plugins import controllers
@@ -72,3 +75,88 @@ def test_steers_towards_the_path_through_the_front_axle() -> None:
     assert command.curvature_1pm == pytest.approx(math.tan(steer) / vehicle.wheelbase_m)
     # The reference point is the front axle, a wheelbase ahead of the rear axle.
     assert command.diagnostics.lookahead_x_m == pytest.approx(vehicle.wheelbase_m)
+
+
+# --- issue 11, cases 2 and 3: no chatter past the ends, nor on smooth paths -------------------
+
+# RMS steering rate [rad/s] of `localmotion run SHAPE -c stanley` (default bicycle, 1.5 m/s) on
+# main at 355213e (before issue 11: past the path's end the sign of the lateral offset flipped
+# and the steering alternated at full lock) and at 0121609 (signed offsets past the ends,
+# before the damping).
+RMS_STEER_RATE_BEFORE = {
+    "sinusoid": (1.4040, 0.081),
+    "circle": (1.4088, 0.306),
+    "figure_eight": (1.1503, 0.315),
+    "lane_change": (1.2208, 0.043),
+    "s_curve": (1.4296, 0.224),
+    "hairpin": (1.2655, 0.261),
+    "random": (0.9561, 0.151),
+}
+# RMS cross-track [m] at 0121609 on the same runs: the damping must not cost tracking.
+RMS_CROSS_TRACK_BEFORE = {
+    "sinusoid": 0.00224,
+    "circle": 0.00733,
+    "figure_eight": 0.00981,
+    "lane_change": 0.00119,
+    "s_curve": 0.00623,
+    "hairpin": 0.00735,
+    "random": 0.00427,
+}
+
+
+@pytest.mark.parametrize("shape", sorted(RMS_STEER_RATE_BEFORE))
+def test_no_chatter_on_the_smooth_shapes(shape: str) -> None:
+    run = load_run({"scenario": builtin_scenario(shape), "controller": {"type": "stanley"}})
+    result = run_episode(KinematicBackend(), run.scenario, Stanley(run.controller))
+    assert result.status.value == "goal", result.error
+    m = result.metrics
+    # Before: 9-39 steering reversals per second (s_curve: 343 in 943 ticks).
+    assert m["steer_rate_reversals_per_s"] < 0.5
+    at_start, after_end_fix = RMS_STEER_RATE_BEFORE[shape]
+    assert m["rms_steer_rate_radps"] < at_start / 5.0
+    # Measured 3.6x (s_curve) to 10.8x (sinusoid) below the 0121609 figure; on the circle the
+    # one-tick step onto the circle at t = 0 is most of what is left.
+    assert m["rms_steer_rate_radps"] < after_end_fix / 1.8
+    assert m["rms_cross_track_m"] <= 1.05 * RMS_CROSS_TRACK_BEFORE[shape]
+
+
+def test_no_steering_jumps_on_the_three_point_turn() -> None:
+    # Before: 11 one-tick steering jumps above 0.2 rad, up to full lock.
+    run = load_run(
+        {"scenario": builtin_scenario("three_point_turn"), "controller": {"type": "stanley"}}
+    )
+    result = run_episode(KinematicBackend(), run.scenario, Stanley(run.controller))
+    assert result.status.value == "goal", result.error
+    assert np.max(np.abs(np.diff(result.log.columns()["steer_rad"]))) < 0.2
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES, ids=lambda v: v.type)
+def test_steady_past_the_end_and_before_the_start(vehicle) -> None:
+    # Before: once the front axle passed the end of `straight` the steering alternated at full
+    # lock (RMS steering rate 1.7 rad/s, 0 before the end); started behind the path's start it
+    # alternated ±0.56 rad (55.9 rad/s).
+    for pose in (PoseConfig(x_m=-3.0, y_m=0.0), PoseConfig(x_m=-3.0, y_m=1e-12)):
+        scenario = KinematicScenario(path=StraightPath(), vehicle=vehicle, initial_pose=pose)
+        result = run_episode(KinematicBackend(), scenario, _stanley())
+        assert result.status.value == "goal", result.error
+        cols = result.log.columns()
+        assert np.max(np.abs(cols["steer_rad"])) < 1e-6
+        assert np.max(np.abs(cols["cmd_curvature_1pm"])) < 1e-6
+        assert result.metrics["rms_steer_rate_radps"] < 1e-6
+
+
+def test_the_steering_follows_the_law_with_the_damping_time_constant() -> None:
+    # A step in cross-track error: δ approaches the law's angle as 1 - (τ/(τ + Δt))^n.
+    vehicle = BicycleConfig()
+    tau, dt = 0.1, 0.02
+    controller = _stanley(steer_damping_s=tau, heading_filter_s=0.0, gain=2.0, softening_mps=1.0)
+    controller.reset(Path([(-5.0, 0.0), (20.0, 0.0)]), vehicle.spec())
+    law = math.atan(2.0 * 0.5 / (1.0 + 1.0))
+    steer = 0.0
+    for tick in range(1, 6):
+        # The first tick, with no period known, takes the law; hold the vehicle's steering at 0
+        # and the pose still, so each later tick moves a fraction dt/(tau + dt) from 0.
+        state = VehicleState(Pose2D(0.0, -0.5, 0.0), 1.0, tick * dt, steer_rad=steer)
+        command = controller.compute(state)
+        expected = law if tick == 1 else dt / (tau + dt) * law
+        assert math.atan(command.curvature_1pm * vehicle.wheelbase_m) == pytest.approx(expected)

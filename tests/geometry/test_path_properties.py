@@ -86,13 +86,16 @@ def test_lookahead_point_is_lookahead_of_arclength_ahead(path, s, lookahead):
 @given(x=finite, y=finite, yaw=st.floats(-10, 10), px=finite, py=finite)
 def test_curvature_sign_follows_the_lateral_coordinate(x, y, yaw, px, py):
     pose = Pose2D(x, y, yaw)
-    _, y_r = pose.to_body(px, py)
+    x_r, y_r = pose.to_body(px, py)
+    distance = math.hypot(px - x, py - y)
     kappa = pursuit_curvature(pose, px, py)
     assert math.isfinite(kappa)
-    if abs(y_r) > 1e-9 and math.hypot(px - x, py - y) > 1e-6:
+    if abs(y_r) > max(1e-9, 1e-9 * distance) and distance > 1e-6:
         assert math.copysign(1.0, kappa) == math.copysign(1.0, y_r)
-    elif y_r == 0.0:
-        assert kappa == 0.0
+    elif y_r == 0.0 and x_r > 0.0:
+        assert kappa == 0.0  # straight ahead
+    elif y_r == 0.0 and x_r < 0.0 and distance > 1e-6:
+        assert kappa > 0.0  # straight behind: the tightest turn, to the left (issue 11)
 
 
 @given(

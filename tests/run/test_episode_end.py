@@ -17,6 +17,7 @@ from localmotion.control import Command, ControllerConfig, UnicycleConfig, Vehic
 from localmotion.geometry import Path, ProgressTracker
 from localmotion.interfaces import Status
 from localmotion.run import LOG_COLUMNS, EpisodeLog, episode_metrics, run_episode
+from localmotion.testing import edge_failures
 
 README = FilePath(__file__).resolve().parents[2] / "README.md"
 
@@ -86,8 +87,7 @@ def test_arrival_claimed_inside_the_box_is_the_goal() -> None:
     assert result.metrics["duration_s"] == pytest.approx(4.86)
 
 
-def test_the_readme_plugin_example_stops_at_the_goal() -> None:
-    """Issue 11 item 9: the README's example never says it arrived; the loop ends it anyway."""
+def _readme_controller() -> type:
     block = re.search(
         r"```python\n# localmotion_heading/__init__.py\n(.*?)```", README.read_text(), re.S
     )
@@ -95,12 +95,22 @@ def test_the_readme_plugin_example_stops_at_the_goal() -> None:
     namespace: dict[str, object] = {}
     code = compile(block.group(1), "README.md", "exec", dont_inherit=True)
     exec(code, namespace)  # the README is ours
-    cls = namespace["HeadingPursuit"]
-    controller = cls(cls.Config())  # type: ignore[operator, attr-defined]
+    return namespace["HeadingPursuit"]  # type: ignore[return-value]
+
+
+def test_the_readme_plugin_example_stops_at_the_goal() -> None:
+    """Issue 11 item 9: the README's example never says it arrived; the loop ends it anyway."""
+    cls = _readme_controller()
+    controller = cls(cls.Config())  # type: ignore[attr-defined]
     result = run_episode(KinematicBackend(), KinematicScenario(path=StraightPath()), controller)
     assert result.status is Status.GOAL, result.error
     assert result.metrics["completion"] == pytest.approx(1.0)
     assert result.metrics["duration_s"] < 25.0  # 20 m at 1 m/s, not the 120 s time limit
+
+
+def test_the_readme_plugin_example_passes_the_edge_battery() -> None:
+    cls = _readme_controller()
+    assert edge_failures(lambda: cls(cls.Config())) == []  # type: ignore[attr-defined]
 
 
 class _Tracking:

@@ -18,6 +18,7 @@ class HeadingPursuit:
 
     For small α this is pure pursuit with gain k/2; larger k turns harder. Written against the
     `Controller` protocol only (no localmotion base class), as any third-party plugin can be.
+    It drives forwards only, so it declares `reverses = False`.
     """
 
     class Config(ControllerConfig):
@@ -27,33 +28,36 @@ class HeadingPursuit:
         speed_mps: float = Field(1.0, gt=0, description="Cruise speed [m/s].")
         lookahead_m: float = Field(1.5, gt=0, description="Distance of the aim point ahead [m].")
         gain: float = Field(2.0, gt=0, description="k: curvature per bearing over L_d [1].")
-        goal_tolerance_m: float = Field(0.2, gt=0, description="Arrival distance [m].")
+        decel_mps2: float = Field(1.0, gt=0, description="Braking to stop at the end [m/s²].")
 
     speed_field = "speed_mps"  # the Config field a benchmark's `speeds_mps` sets
+    reverses = False  # forwards only: the conformance check leaves out paths with cusps
 
     def __init__(self, config: Config) -> None:
         self.config = config
         self._tracker: ProgressTracker | None = None
+        self._max_curvature_1pm = math.inf
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Start tracking `path`."""
         self._tracker = ProgressTracker(path)
+        self._max_curvature_1pm = vehicle.max_curvature_1pm
 
     def compute(self, state: VehicleState) -> Command:
-        """Steer towards the aim point; stop at the end of the path."""
+        """Steer towards the aim point; brake to stop on the end of the path."""
         if self._tracker is None:
             raise RuntimeError("reset() must be called before compute()")
-        path, c = self._tracker.path, self.config
-        progress = self._tracker.update(state.pose.x_m, state.pose.y_m)
-        end_x, end_y = path.point_at(path.length_m)
-        to_goal = math.hypot(end_x - state.pose.x_m, end_y - state.pose.y_m)
-        if to_goal <= c.goal_tolerance_m and path.length_m - progress.s_m <= c.goal_tolerance_m:
-            return Command(0.0, 0.0, goal_reached=True)
+        path, c, pose = self._tracker.path, self.config, state.pose
+        progress = self._tracker.update(pose.x_m, pose.y_m)
         aim_x, aim_y = path.point_at(progress.s_m + c.lookahead_m)
-        x_r, y_r = state.pose.to_body(aim_x, aim_y)
-        bearing = math.atan2(y_r, x_r)
-        speed = min(c.speed_mps, math.sqrt(2.0 * max(path.length_m - progress.s_m, to_goal)))
-        return Command(speed, c.gain * bearing / c.lookahead_m)
+        x_r, y_r = pose.to_body(aim_x, aim_y)
+        kappa = c.gain * math.atan2(y_r, x_r) / c.lookahead_m
+        # The path left; past the end, how far ahead the end point is (none once passed).
+        end_ahead_m, _ = pose.to_body(*path.end_xy)
+        left_m = max(path.length_m - progress.s_m, end_ahead_m, 0.0)
+        speed = min(c.speed_mps, math.sqrt(2.0 * c.decel_mps2 * left_m))
+        limit = self._max_curvature_1pm
+        return Command(speed, max(-limit, min(limit, kappa)))
 
 
 @localmotion.hookimpl
