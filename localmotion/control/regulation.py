@@ -19,9 +19,7 @@ def curvature_constraint(
     """Slow down in tight turns: with R = 1/|κ| < R_min, v·R/R_min, but not below
     `min_speed_mps` (nor above `speed_mps`) [m/s]."""
     radius_m = 1.0 / max(abs(curvature_1pm), 1e-9)
-    if radius_m >= min_radius_m:
-        return speed_mps
-    return min(speed_mps, max(speed_mps * radius_m / min_radius_m, min_speed_mps))
+    return _scaled(speed_mps, min(radius_m / min_radius_m, 1.0), min_speed_mps)
 
 
 def approach_constraint(
@@ -37,7 +35,12 @@ def approach_constraint(
     however dense the path, and lets a vehicle past the end drive back at speed."""
     if remaining_m >= approach_distance_m:
         return speed_mps
-    return min(speed_mps, max(speed_mps * goal_distance_m / approach_distance_m, min_speed_mps))
+    return _scaled(speed_mps, goal_distance_m / approach_distance_m, min_speed_mps)
+
+
+def _scaled(speed_mps: float, factor: float, min_speed_mps: float) -> float:
+    """speed·factor, not below `min_speed_mps` nor above `speed_mps` [m/s]."""
+    return min(speed_mps, max(speed_mps * factor, min_speed_mps))
 
 
 def rate_limited(

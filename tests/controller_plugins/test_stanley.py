@@ -160,3 +160,20 @@ def test_the_steering_follows_the_law_with_the_damping_time_constant() -> None:
         command = controller.compute(state)
         expected = law if tick == 1 else dt / (tau + dt) * law
         assert math.atan(command.curvature_1pm * vehicle.wheelbase_m) == pytest.approx(expected)
+
+
+def test_steady_at_the_end_of_the_highway_env_racetrack() -> None:
+    # Before: ±0.785 rad (full lock) alternating for the last ~17 ticks of the lap.
+    pytest.importorskip("highway_env")
+    from localmotion.backends.highway import HighwayBackend, HighwayScenario
+
+    entry = controllers().get("stanley")
+    config = entry.config(target_speed_mps=10.0, goal_decel_mps2=3.0)
+    scenario = HighwayScenario.model_validate(
+        {"env": "racetrack-v1", "time_limit_s": 60, "reference_point": "rear_axle"}
+    )
+    result = run_episode(HighwayBackend(), scenario, entry.cls(config), seed=0)
+    assert result.status.value == "goal", result.error
+    steer = result.log.columns()["steer_rad"]
+    assert np.max(np.abs(np.diff(steer[-30:]))) < 0.05
+    assert result.metrics["steer_rate_reversals_per_s"] < 2.0
