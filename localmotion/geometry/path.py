@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike
 
 from localmotion.errors import ConfigError
 from localmotion.geometry.polyline import arclengths, points_at, segment_lengths
-from localmotion.geometry.pose import require_finite
+from localmotion.geometry.pose import require_finite, wrap_angle
 
 # Coordinates and lengths up to this size keep float64 resolving 1.2e-7 m, and squared distances
 # far from overflow; beyond it arclengths and projections lose the precision tracking needs [m].
@@ -97,6 +97,7 @@ class Path:
         self._s: list[float] = self.s_m.tolist()  # vertex arclengths, for binary search
         self._seg_heading: list[float] = np.arctan2(deltas[:, 1], deltas[:, 0]).tolist()
         self._vertex_curvature: list[float] = _vertex_curvature(deltas, seg_len).tolist()
+        self._vertex_blend: list[tuple[float, float]] = _vertex_blend(deltas, seg_len)
 
     def __len__(self) -> int:
         return len(self.points)
@@ -139,6 +140,29 @@ class Path:
     def heading_at(self, s_m: float, hint: int | None = None) -> float:
         """Tangent direction at arclength `s_m` [rad] (that of the segment holding it)."""
         return self._seg_heading[self.segment_at(s_m, hint)]
+
+    def blended_heading_at(self, s_m: float, hint: int | None = None) -> float:
+        """Tangent direction at arclength `s_m`, continuous along the path [rad].
+
+        A segment's own heading, except within a window around each inner vertex: there it
+        turns linearly from one segment's heading to the next, over half the shorter adjacent
+        segment on each side of the vertex. On evenly spaced points that is the heading
+        interpolated between segment midpoints; a long straight next to short segments keeps
+        its exact heading up to the window. Clamped to the end segments' headings.
+        """
+        if s_m <= 0.0 or s_m >= self.length_m:
+            return self._seg_heading[0 if s_m <= 0.0 else -1]
+        i = self.segment_at(s_m, hint)
+        length_m, s0_m = self._seg[i][4], self._seg[i][5]
+        heading = self._seg_heading[i]
+        from_start_m, to_end_m = s_m - s0_m, s0_m + length_m - s_m
+        half_m, turn_rad = self._vertex_blend[i]  # the window around the segment's start
+        if from_start_m < half_m:
+            return wrap_angle(heading - 0.5 * turn_rad * (1.0 - from_start_m / half_m))
+        half_m, turn_rad = self._vertex_blend[i + 1]  # around its end
+        if to_end_m < half_m:
+            return wrap_angle(heading + 0.5 * turn_rad * (1.0 - to_end_m / half_m))
+        return heading
 
     def curvature_at(self, s_m: float, hint: int | None = None) -> float:
         """Signed curvature at arclength `s_m` [1/m], + turning left.
@@ -519,14 +543,28 @@ def _resolved_arclengths(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return points, s_m
 
 
+def _inner_turns(deltas: np.ndarray) -> np.ndarray:
+    """Signed turn of the heading at each inner vertex, in [-π, π) [rad]."""
+    heading = np.arctan2(deltas[:, 1], deltas[:, 0])
+    return (np.diff(heading) + math.pi) % (2.0 * math.pi) - math.pi
+
+
 def _vertex_curvature(deltas: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
     """Signed turning angle at each vertex over the mean adjacent segment length [1/m]."""
-    heading = np.arctan2(deltas[:, 1], deltas[:, 0])
-    turn = (np.diff(heading) + math.pi) % (2.0 * math.pi) - math.pi
-    inner = turn / (0.5 * (seg_len[:-1] + seg_len[1:]))
+    inner = _inner_turns(deltas) / (0.5 * (seg_len[:-1] + seg_len[1:]))
     return np.concatenate(
         [[inner[0] if len(inner) else 0.0], inner, [inner[-1] if len(inner) else 0.0]]
     )
+
+
+def _vertex_blend(deltas: np.ndarray, seg_len: np.ndarray) -> list[tuple[float, float]]:
+    """(Half-width of the heading's blending window [m], signed turn [rad]) at each vertex.
+
+    At an inner vertex the window reaches half the shorter adjacent segment on each side, so
+    neighbouring windows never overlap; the end vertices have none."""
+    half = 0.5 * np.minimum(seg_len[:-1], seg_len[1:])
+    inner = list(zip(half.tolist(), _inner_turns(deltas).tolist(), strict=True))
+    return [(0.0, 0.0), *inner, (0.0, 0.0)]
 
 
 class ProgressTracker:

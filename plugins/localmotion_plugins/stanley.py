@@ -30,13 +30,15 @@ class Stanley(PathFollower):
     constant τ_ψ, and δ follows δ_law with time constant τ_δ, which damps the steering rate
     (δ_prev is the measured steering angle, or the previous command on a unicycle; the first
     tick, with no period known, takes δ_law); the k_r term damps the measured yaw rate r
-    towards the path's. θ_path is the polyline's tangent interpolated between its vertices,
-    θ_seg + κ_path·(s − s_mid), continuous across vertices, so the steering does not step at
-    each one (the chatter of a piecewise-constant heading). When the reference point is the
-    pose (a unicycle, reversing, or `reference = "pose"`) the bend's steering atan(L·κ_path) is
-    added as feedforward (at the front axle ψ already holds it). On bends the classic
-    front-axle law leaves the rear axle about L²/(2R) inside the path, which is what the
-    runner's cross-track error (measured at the pose) shows. δ is clipped to
+    towards the path's. θ_path is the polyline's tangent blended linearly across each vertex
+    over half the shorter adjacent segment (`Path.blended_heading_at`): continuous, so the
+    steering does not step at each vertex (the chatter of a piecewise-constant heading), and
+    exact between the blending windows, so a long straight before a short bend (a road's lane
+    shapes) keeps its heading instead of leaning into the bend. When the reference point is
+    the pose (a unicycle, reversing, or `reference = "pose"`) the bend's steering
+    atan(L·κ_path) is added as feedforward (at the front axle ψ already holds it). On bends the
+    classic front-axle law leaves the rear axle about L²/(2R) inside the path, which is what
+    the runner's cross-track error (measured at the pose) shows. δ is clipped to
     ±min(δ_max, atan(L·κ_max)), and the command is the bicycle relation κ = tan(δ)/L, so every
     backend drives it unchanged (a unicycle uses the virtual wheelbase `unicycle_wheelbase_m`).
 
@@ -124,7 +126,7 @@ class Stanley(PathFollower):
         kappa_path = self.path.curvature_at(front.s_m, front.segment)
         heading_error = follow(
             memory.heading_error_rad,
-            wrap_angle(tangent_heading(self.path, front, kappa_path) - pose.yaw_rad),
+            wrap_angle(self.path.blended_heading_at(front.s_m, front.segment) - pose.yaw_rad),
             c.heading_filter_s,
             dt_s,
         )
@@ -171,16 +173,6 @@ def follow(previous: float, target: float, time_constant_s: float, dt_s: float) 
     if time_constant_s <= 0.0 or dt_s <= 0.0 or math.isnan(previous):
         return target
     return wrap_angle(previous + dt_s / (time_constant_s + dt_s) * wrap_angle(target - previous))
-
-
-def tangent_heading(path: Path, projection: Projection, curvature_1pm: float) -> float:
-    """The polyline's tangent at a projection, interpolated between vertices [rad]:
-    θ_seg + κ_path·(s − s_mid) with s_mid the middle of the projection's segment. At a vertex
-    both segments give the same angle, the vertex curvature being their turn over their mean
-    length, so the heading is continuous along the path."""
-    segment = projection.segment
-    s_mid_m = 0.5 * (float(path.s_m[segment]) + float(path.s_m[segment + 1]))
-    return path.heading_at(projection.s_m, segment) + curvature_1pm * (projection.s_m - s_mid_m)
 
 
 @hookimpl

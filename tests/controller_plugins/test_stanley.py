@@ -11,7 +11,7 @@ from localmotion_plugins.stanley import Stanley
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.backend import OffsetConfig, PoseConfig
 from localmotion.backends.kinematic.builtin import builtin_scenario
-from localmotion.backends.kinematic.shapes import CirclePath, StraightPath
+from localmotion.backends.kinematic.shapes import CirclePath, StraightPath, WaypointsPath
 from localmotion.config import load_run
 from localmotion.control import BicycleConfig, UnicycleConfig, VehicleState
 from localmotion.geometry import Path, Pose2D
@@ -28,7 +28,7 @@ CIRCLE_BOUND_M = 0.02
 
 def _stanley(**fields: object):
     entry = controllers().get("stanley")
-    return entry.cls(entry.config(target_speed_mps=2.0, **fields))
+    return entry.cls(entry.config(**{"target_speed_mps": 2.0, **fields}))
 
 
 @pytest.mark.parametrize("yaw_rate_gain_s", [0.0, 0.1])
@@ -75,6 +75,31 @@ def test_steers_towards_the_path_through_the_front_axle() -> None:
     assert command.curvature_1pm == pytest.approx(math.tan(steer) / vehicle.wheelbase_m)
     # The reference point is the front axle, a wheelbase ahead of the rear axle.
     assert command.diagnostics.lookahead_x_m == pytest.approx(vehicle.wheelbase_m)
+
+
+@pytest.mark.parametrize("speed_mps", [2.0, 8.0])
+def test_keeps_a_long_straight_before_a_sparse_bend(speed_mps: float) -> None:
+    # A road's lanes: one 120 m segment, a 90° bend of radius 12 m in four 4.7 m chords, then a
+    # straight. The heading blends across the bend's vertices only: on the straight Stanley
+    # stays on the line (measured |e| = 0 m). An interpolation spread over the whole straight
+    # leaned it into the bend: 0.18 m (2 m/s) and 0.37 m (8 m/s) off before the bend.
+    radius_m = 12.0
+    bend = [
+        (120.0 + radius_m * math.sin(a), radius_m * (1.0 - math.cos(a)))
+        for a in np.linspace(0.0, 0.5 * math.pi, 5)
+    ]
+    scenario = KinematicScenario(
+        path=WaypointsPath(points=[(0.0, 0.0), *bend, (132.0, 132.0)]),
+        vehicle=BicycleConfig(),
+        time_limit_s=200.0,
+    )
+    result = run_episode(KinematicBackend(), scenario, _stanley(target_speed_mps=speed_mps))
+    assert result.status.value == "goal", result.error
+    cols = result.log.columns()
+    on_straight = cols["progress_m"] < 115.0
+    assert np.max(np.abs(cols["cross_track_m"][on_straight])) < CONVERGED_BOUND_M
+    # Through the bend's chords: measured 0.12 m (2 m/s) and 0.14 m (8 m/s), before 0.19/0.40 m.
+    assert np.max(np.abs(cols["cross_track_m"])) < 0.2
 
 
 # --- issue 11, cases 2 and 3: no chatter past the ends, nor on smooth paths -------------------

@@ -51,6 +51,40 @@ def test_arclength_point_heading_and_curvature() -> None:
         assert circle.curvature_at(float(s)) == pytest.approx(0.25, rel=1e-3)
 
 
+def test_blended_heading_turns_only_within_a_window_around_each_vertex() -> None:
+    # A 100 m straight, then 2 m segments turning 0.2 rad each: the heading stays exact on the
+    # straight up to half the short segment (1 m) before the vertex, is halfway at the vertex
+    # and on evenly spaced points runs linearly between segment midpoints.
+    turn = 0.2
+    points = [(0.0, 0.0), (100.0, 0.0)]
+    for k in range(1, 4):
+        x, y = points[-1]
+        points.append((x + 2.0 * math.cos(k * turn), y + 2.0 * math.sin(k * turn)))
+    path = Path(points)
+    for s in (0.0, 50.0, 98.99):
+        assert path.blended_heading_at(s) == pytest.approx(0.0, abs=1e-12)
+    assert path.blended_heading_at(100.0) == pytest.approx(0.5 * turn)
+    assert path.blended_heading_at(99.5) == pytest.approx(0.25 * turn)
+    assert path.blended_heading_at(101.0) == pytest.approx(turn)  # the short segment's middle
+    assert path.blended_heading_at(102.5) == pytest.approx(1.75 * turn)
+    # Clamped to the end segments' own headings.
+    assert path.blended_heading_at(-1.0) == 0.0
+    assert path.blended_heading_at(1e9) == pytest.approx(path.heading_at(1e9))
+    assert path.blended_heading_at(path.length_m - 0.5) == pytest.approx(3.0 * turn)
+
+
+def test_blended_heading_is_continuous_across_vertices_and_wraps() -> None:
+    # Headings either side of ±π: the blend takes the short way across the wrap.
+    path = Path([(0.0, 0.0), (-1.0, 0.1), (-2.0, 0.0), (-3.0, -0.5), (-3.5, -2.0)])
+    for s_vertex in path.s_m[1:-1].tolist():
+        before = path.blended_heading_at(s_vertex - 1e-9)
+        after = path.blended_heading_at(s_vertex + 1e-9)
+        assert abs(math.remainder(after - before, 2.0 * math.pi)) < 1e-6
+    samples = [path.blended_heading_at(s) for s in np.linspace(0.0, path.length_m, 400)]
+    steps = np.abs(np.remainder(np.diff(samples) + math.pi, 2.0 * math.pi) - math.pi)
+    assert steps.max() < 0.05  # no step anywhere (the vertices turn by up to 0.8 rad)
+
+
 def test_projection_is_signed_left_positive() -> None:
     path = Path([(0, 0), (10, 0)])
     left, right = path.project(3.0, 2.0), path.project(4.0, -1.5)
