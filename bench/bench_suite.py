@@ -1,5 +1,6 @@
-"""Benchmark-suite throughput: episodes per second of the default suite with 1 and 2 local
-workers, and the per-episode overhead of the benchmark machinery against a plain loop.
+"""Benchmark-suite throughput: episodes per second of the default suite's kinematic part
+(its SUMO scenarios left out) with 1 and 2 local workers, and the per-episode overhead of the
+benchmark machinery against a plain loop.
 
     /work/venv/bin/python bench/bench_suite.py [--repeats 3] [--seeds N]
 
@@ -32,12 +33,11 @@ from localmotion.sweep import (
     InlineExecutor,
     ProcessExecutor,
     ResultStore,
-    default_plan,
     resolve_benchmark,
     run_benchmark,
     run_spec,
 )
-from localmotion.sweep.spec import default_suite
+from localmotion.sweep.spec import DEFAULT_SCENARIOS, default_suite
 
 
 @dataclass(frozen=True)
@@ -108,9 +108,17 @@ def main() -> None:
         "--seeds", type=int, default=0, help="run the default suite with this many seeds instead"
     )
     args = parser.parse_args()
-    plan = default_plan()
+    plan = resolve_benchmark({**default_suite(), "scenarios": list(DEFAULT_SCENARIOS)}, Path(), "x")
     if args.seeds:
-        plan = resolve_benchmark({**default_suite(), "seeds": list(range(args.seeds))}, Path(), "x")
+        plan = resolve_benchmark(
+            {
+                **default_suite(),
+                "scenarios": list(DEFAULT_SCENARIOS),
+                "seeds": list(range(args.seeds)),
+            },
+            Path(),
+            "x",
+        )
     n = len(plan.episodes)
     variants: dict[str, Callable[[], Measurement]] = {
         "plain loop (run_episode)": lambda: plain_loop(plan),

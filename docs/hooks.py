@@ -576,8 +576,14 @@ def render_default_suite() -> str:
     from localmotion.sweep.spec import default_plan, default_suite
 
     plan = default_plan()
-    used = sorted({spec.backend for spec in plan.episodes})
-    where = f"the {used[0]} backend" if len(used) == 1 else f"the {', '.join(used)} backends"
+    groups: dict[tuple[str, int], int] = {}
+    for scenario in plan.episodes.scenarios:
+        kind = (str(scenario.config.type), len(scenario.seeds))
+        groups[kind] = groups.get(kind, 0) + 1
+    parts = [
+        f"{count} {backend} scenarios × {seeds} seed{'s' * (seeds > 1)}"
+        for (backend, seeds), count in groups.items()
+    ]
     text = yaml.safe_dump(default_suite(), sort_keys=False, default_flow_style=None, width=90)
     return "\n".join(
         [
@@ -585,8 +591,9 @@ def render_default_suite() -> str:
             text.rstrip(),
             "```",
             "",
-            f"That is {len(plan.controllers)} controllers × {len(plan.scenarios)} scenarios × "
-            f"{len(plan.seeds)} seeds = {len(plan.episodes)} episodes on {where}, "
-            f"written to `localmotion-out/bench-{plan.name}`.",
+            f"That is {len(plan.controllers)} controllers × ({' + '.join(parts)}) = "
+            f"{len(plan.episodes)} episodes, written to `localmotion-out/bench-{plan.name}`. "
+            "The SUMO scenarios are the bundled ones (`sumo_scenarios/`, paths relative to the "
+            "source tree); without the `sumo` extra they are skipped with a message.",
         ]
     )

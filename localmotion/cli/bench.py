@@ -2,19 +2,26 @@
 
 from __future__ import annotations
 
-import math
+import contextlib
+import signal
+from collections.abc import Iterator
 from pathlib import Path as FilePath
+from types import FrameType
 from typing import Annotated
 
 import typer
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
 from localmotion.cli.app import app, console, errors
 from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers, worker_count
+from localmotion.cli.tables import comparison_table, summary_table
+from localmotion.errors import UsageError
 from localmotion.sweep import (
-    Comparison,
+    BenchmarkPlan,
+    BenchmarkRun,
+    DaskExecutor,
+    Executor,
     ProcessExecutor,
     Record,
     compare_folders,
@@ -24,39 +31,27 @@ from localmotion.sweep import (
     run_benchmark,
     write_report,
 )
-from localmotion.sweep.summary import COLUMNS, Cell, Stat
+from localmotion.sweep.compare import Comparison
+from localmotion.sweep.episodes import TRACE_TICKS
+from localmotion.sweep.store import RESULTS_FILE
+
+TRACE_MODES: dict[str, int | None] = {"decimated": TRACE_TICKS, "full": None, "none": 0}
 
 
-def _cell_text(stat: Stat, best: bool) -> str:
-    """Mean over a dim spread, on two lines to keep the columns narrow."""
-    if not math.isfinite(stat.mean):
-        return "–"
-    mean = f"[bold green]{stat.mean:.3g}[/]" if best else f"{stat.mean:.3g}"
-    return f"{mean}\n[dim]±{stat.std:.1g}[/]"
+class Terminated(BaseException):
+    """SIGTERM arrived: unwind like Ctrl-C, so workers are stopped and files closed."""
 
 
-def _label_columns(table: Table, headers: tuple[str, ...]) -> None:
-    for header in headers:
-        table.add_column(header, overflow="fold")
+@contextlib.contextmanager
+def _sigterm_unwinds() -> Iterator[None]:
+    def handler(signum: int, frame: FrameType | None) -> None:
+        raise Terminated
 
-
-def _summary_table(cells: list[Cell], scenarios: list[str]) -> Table:
-    table = Table(title="Benchmark summary: mean ± std over seeds, best per scenario in green")
-    _label_columns(table, ("scenario", "#", "controller"))
-    for column in COLUMNS:
-        table.add_column(column.short, justify="right")
-    ordered = sorted(cells, key=lambda c: (scenarios.index(c.scenario), c.rank))
-    for index, cell in enumerate(ordered):
-        first = index == 0 or ordered[index - 1].scenario != cell.scenario
-        last = index == len(ordered) - 1 or ordered[index + 1].scenario != cell.scenario
-        table.add_row(
-            escape(cell.scenario) if first else "",
-            str(cell.rank),
-            escape(cell.controller),
-            *(_cell_text(cell.stats[c.name], c.name in cell.best) for c in COLUMNS),
-            end_section=last,
-        )
-    return table
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 @app.command()
@@ -73,12 +68,22 @@ def bench(
     executor: ExecutorName = "process",
     scheduler: Scheduler = None,
     plots: Plots = True,
+    traces: Annotated[
+        str,
+        typer.Option(
+            help=f"Per-tick traces in traces/*.parquet: decimated ({TRACE_TICKS} ticks per "
+            "episode), full, or none."
+        ),
+    ] = "decimated",
 ) -> None:
     """Run every controller on every scenario and seed; resume what an earlier run left.
 
-    Writes results.jsonl (one record per episode, as each finishes), summary.csv/.md, plots/
-    and report.md. Exit code 1 if an episode failed (it is recorded; the others still run).
+    Writes results.jsonl (one record per episode, as each finishes), traces/, summary.csv/.md,
+    plots/ and report.md. Exit code 1 if an episode raised an error (it is recorded; the
+    others still run).
     """
+    if traces not in TRACE_MODES:
+        raise UsageError(f"--traces: unknown '{traces}'; choose one of {', '.join(TRACE_MODES)}")
     plan = default_plan() if file is None else load_benchmark(file)
     runner = make_executor(executor, worker_count(workers), scheduler)
     out_dir = out or FilePath("localmotion-out") / f"bench-{plan.name}"
@@ -90,14 +95,16 @@ def bench(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
         MofNCompleteColumn(),
-        TextColumn("{task.fields[failed]} failed"),
+        TextColumn("{task.fields[errors]} errors"),
         TimeElapsedColumn(),
         console=console,
     )
-    task = progress.add_task(escape(plan.name), total=len(plan.episodes), failed=0)
+    task = progress.add_task(escape(plan.name), total=len(plan.episodes), errors=0)
     failed = 0
 
     def started(to_run: int, done: int) -> None:
+        if isinstance(runner, DaskExecutor) and runner.dashboard_link:
+            console.print(f"Dask local cluster started; dashboard: {runner.dashboard_link}")
         progress.update(task, completed=done)
         if done:
             console.print(f"resuming: {done} of {len(plan.episodes)} episodes already recorded")
@@ -105,71 +112,113 @@ def bench(
     def recorded(record: Record) -> None:
         nonlocal failed
         failed += record["status"] == "error"
-        progress.update(task, advance=1, failed=failed)
+        progress.update(task, advance=1, errors=failed)
 
     try:
-        with progress:
-            result = run_benchmark(plan, out_dir, runner, started, recorded)
-    except KeyboardInterrupt:
+        with _sigterm_unwinds(), progress:
+            result = run_benchmark(plan, out_dir, runner, started, recorded, TRACE_MODES[traces])
+    except (KeyboardInterrupt, Terminated) as exc:
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
         errors.print(
-            f"interrupted: finished episodes are in {out_dir / 'results.jsonl'}; "
-            "run the same command again to resume"
+            f"{what}: finished episodes are in {out_dir / RESULTS_FILE}; "
+            "run the same command again to resume",
+            markup=False,
+            highlight=False,
+            soft_wrap=True,
         )
-        raise typer.Exit(130) from None
+        raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
+    finally:
+        runner.close()
+    _report(plan, result, runner, out_dir, plots)
+
+
+def _report(
+    plan: BenchmarkPlan, result: BenchmarkRun, runner: Executor, out_dir: FilePath, plots: bool
+) -> None:
+    """Write the report and print the warnings, the summary and the totals."""
+    for item in result.set_aside:
+        errors.print(f"[yellow]set aside:[/yellow] {escape(item)}", highlight=False, soft_wrap=True)
     if isinstance(runner, ProcessExecutor) and runner.worker_deaths:
         errors.print(
             f"[yellow]warning:[/yellow] a worker process died {runner.worker_deaths} time(s); "
-            "the episodes it may have held were rerun one per fresh process"
+            "the episode it was running was rerun in a fresh process",
+            soft_wrap=True,
         )
-    report = write_report(plan, list(result.records), out_dir, plots)
-    console.print(_summary_table(report.cells, list(plan.scenarios)))
+    report = write_report(plan, result.iter_records(), out_dir, plots)
+    for flag in report.flags:
+        console.print(
+            f"[bold yellow]warning:[/bold yellow] {escape(flag)}", highlight=False, soft_wrap=True
+        )
+    console.print(summary_table(report.cells, console))
     if result.stale:
         console.print(f"[dim]{result.stale} stored records are not part of this benchmark[/dim]")
     console.print(
-        f"{result.ran} episodes run, {result.reused} reused, {result.failed} failed; "
-        f"report: {report.files['report']}"
+        f"{result.ran} episodes run, {result.reused} reused, {result.failed} failed, "
+        f"{result.not_at_goal} did not reach the goal; report: {report.files['report']}",
+        highlight=False,
+        soft_wrap=True,
     )
     if result.failed:
         raise typer.Exit(1)
 
 
-def _delta(value: float) -> str:
-    return "–" if not math.isfinite(value) else f"{value:+.4g}"
+def _seeds(seeds: frozenset[int]) -> str:
+    """`0–4, 7` for {0, 1, 2, 3, 4, 7}."""
+    ordered, runs = sorted(seeds), []
+    for seed in ordered:
+        if runs and seed == runs[-1][1] + 1:
+            runs[-1][1] = seed
+        else:
+            runs.append([seed, seed])
+    return ", ".join(f"{a}–{b}" if b > a else str(a) for a, b in runs)
 
 
-def _comparison_table(comparison: Comparison) -> Table:
-    table = Table(title="Change of the mean, B − A ('changed': episodes in both that differ)")
-    _label_columns(table, ("scenario", "controller"))
-    for header in ("changed", *(c.short for c in COLUMNS)):
-        table.add_column(header, justify="right")
-    for delta in comparison.deltas:
-        table.add_row(
-            escape(delta.scenario),
-            escape(delta.controller),
-            str(delta.changed_episodes),
-            *(_delta(delta.change(c.name)) for c in COLUMNS),
+def _unmatched(comparison: Comparison) -> str:
+    """One line on the episodes only one folder holds."""
+    parts = [
+        f"{only.count} {'episodes ' * (not k)}only in {name} (seeds {_seeds(only.seeds)})"
+        for k, (name, only) in enumerate((("A", comparison.only_a), ("B", comparison.only_b)))
+        if only.count
+    ]
+    return f"Unmatched: {', '.join(parts) if parts else 'none'}."
+
+
+def _verdict(comparison: Comparison) -> str:
+    tests = comparison.tests
+    shown = len(comparison.significant)
+    if not tests:
+        return "Nothing to test: no controller x scenario has two episodes on both sides."
+    if comparison.pairs and not comparison.changed_episodes and not comparison.only_a.count:
+        return f"No change: the {comparison.pairs} episodes in both folders are identical."
+    if not shown:
+        return (
+            f"No significant change: none of the {tests} tested changes is significant "
+            "(Holm-corrected p < 0.05)."
         )
-    return table
+    return (
+        f"{shown} of {tests} tested changes are significant (Holm-corrected p < 0.05); "
+        "no significant change in the others."
+    )
 
 
 @app.command()
 def compare(
     folder_a: Annotated[FilePath, typer.Argument(help="Benchmark output folder A (before).")],
     folder_b: Annotated[FilePath, typer.Argument(help="Benchmark output folder B (after).")],
+    show_all: Annotated[
+        bool, typer.Option("--all", help="List every tested change, not only significant ones.")
+    ] = False,
 ) -> None:
-    """Show what changed between two benchmark result folders."""
+    """Show what changed between two benchmark result folders, with confidence intervals and
+    paired tests (episodes paired by scenario, controller and seed)."""
     comparison = compare_folders(folder_a, folder_b)
-    console.print(_comparison_table(comparison))
-    for name, only in (("A", comparison.only_a), ("B", comparison.only_b)):
-        if only:
-            console.print(f"{len(only)} episodes only in {name}:")
-            for r in only:
-                console.print(
-                    escape(
-                        f"  {r['controller_label']} on {r['scenario_label']}, seed {r['seed']}"
-                        f" ({r['status']})"
-                    ),
-                    highlight=False,
-                )
-    if not (comparison.only_a or comparison.only_b):
-        console.print("Both folders hold the same episodes.")
+    console.print(
+        f"Paired: {comparison.pairs} episodes in both folders "
+        f"({comparison.changed_episodes} with a different outcome).",
+        highlight=False,
+    )
+    console.print(_unmatched(comparison), highlight=False, soft_wrap=True)
+    rows = comparison.changes if show_all else comparison.significant
+    if rows:
+        console.print(comparison_table(rows, console))
+    console.print(_verdict(comparison), highlight=False, soft_wrap=True)

@@ -46,7 +46,9 @@ ExecutorName = Annotated[
 Scheduler = Annotated[
     str | None,
     typer.Option(
-        callback=scheduler_address, help="Dask scheduler address, e.g. tcp://10.0.0.5:8786."
+        callback=scheduler_address,
+        help="Dask scheduler address, e.g. tcp://10.0.0.5:8786; without it, --executor dask "
+        "starts a local cluster of --workers processes.",
     ),
 ]
 Plots = Annotated[bool, typer.Option(help="Draw the PNG figures.")]

@@ -108,6 +108,8 @@ def tune(
             "run the same command again to resume"
         )
         raise typer.Exit(130) from None
+    finally:
+        runner.close()  # a Dask local cluster, if one was started
     elapsed_s = time.perf_counter() - start_s
     if result.rerun:
         console.print(f"{result.rerun} trial(s) interrupted by an earlier run were run again")

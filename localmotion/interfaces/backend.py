@@ -99,6 +99,12 @@ class ScenarioConfig(BaseModel):
             )
         return self
 
+    def cruise_speed_mps(self) -> float | None:
+        """The speed the scenario is meant to be driven at [m/s] (a road's speed limit), or
+        None if it has none. A benchmark sets it on every controller whose speed is not
+        given; backends override this (the base has none)."""
+        return None
+
 
 def doc_sentence(obj: object) -> str:
     """The first sentence of `obj`'s docstring, on one line, without its full stop."""

@@ -12,6 +12,14 @@ from localmotion.hints import did_you_mean
 from localmotion.plugins.registry import named_scenarios
 
 SCENARIO_SUFFIXES = (".yaml", ".yml", ".toml")
+BUNDLED_ROOT = FilePath(__file__).resolve().parents[2]  # the source tree's root
+BUNDLED_SUMO = BUNDLED_ROOT / "sumo_scenarios"  # in a source checkout; a wheel has none
+
+
+def bundled_sumo_scenarios() -> list[FilePath]:
+    """The scenario files shipped in `sumo_scenarios/` (one folder per network), sorted; none
+    where localmotion is installed without its source tree."""
+    return sorted(BUNDLED_SUMO.glob("*/*.yaml"))
 
 
 def scenario_ref(ref: str, base_dir: FilePath) -> tuple[str, dict[str, Any], FilePath | None]:

@@ -10,7 +10,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from localmotion.sweep.compare import Comparison, compare_folders
+    from localmotion.sweep.compare import Change, Comparison, compare_folders
     from localmotion.sweep.episodes import EpisodeSpec, Record, compared_part, run_spec
     from localmotion.sweep.executors import (
         DaskExecutor,
@@ -28,10 +28,11 @@ if TYPE_CHECKING:
         load_benchmark,
         resolve_benchmark,
     )
-    from localmotion.sweep.store import RESULTS_FILE, ResultStore, read_records
+    from localmotion.sweep.store import RESULTS_FILE, ResultStore, iter_records, read_records
+    from localmotion.sweep.traces import TraceStore, read_traces
 
 _MODULES = {
-    "compare": ("Comparison", "compare_folders"),
+    "compare": ("Change", "Comparison", "compare_folders"),
     "episodes": ("EpisodeSpec", "Record", "compared_part", "run_spec"),
     "executors": (
         "DaskExecutor",
@@ -44,7 +45,8 @@ _MODULES = {
     "report": ("Report", "write_report"),
     "runner": ("BenchmarkRun", "run_benchmark"),
     "spec": ("BenchmarkPlan", "default_plan", "load_benchmark", "resolve_benchmark"),
-    "store": ("RESULTS_FILE", "ResultStore", "read_records"),
+    "store": ("RESULTS_FILE", "ResultStore", "iter_records", "read_records"),
+    "traces": ("TraceStore", "read_traces"),
 }
 _WHERE = {name: module for module, names in _MODULES.items() for name in names}
 
@@ -52,6 +54,7 @@ __all__ = [
     "RESULTS_FILE",
     "BenchmarkPlan",
     "BenchmarkRun",
+    "Change",
     "Comparison",
     "DaskExecutor",
     "EpisodeSpec",
@@ -62,12 +65,15 @@ __all__ = [
     "Record",
     "Report",
     "ResultStore",
+    "TraceStore",
     "compare_folders",
     "compared_part",
     "default_plan",
+    "iter_records",
     "load_benchmark",
     "make_executor",
     "read_records",
+    "read_traces",
     "resolve_benchmark",
     "run_benchmark",
     "run_spec",

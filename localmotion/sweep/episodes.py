@@ -25,13 +25,22 @@ from localmotion.config.loading import load_run
 from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins import backends, make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
-from localmotion.run.log import json_safe
+from localmotion.run.log import LOG_COLUMNS, json_safe
 
 Record = dict[str, Any]
 
 TIMING_FIELDS = ("mean_compute_us", "p95_compute_us")  # metrics that depend on the machine
-TRAJECTORY_POINTS = 300  # samples of the trajectory kept per record
-PATH_POINTS = 400  # samples of the reference path kept per record
+NOT_COMPARED = ("timing", "trace")  # parts of a record that differ between two runs of a spec
+PROFILE_BINS = 40  # the cross-track profile: mean error per 1/40 of the path
+PROFILE_DIGITS = 4  # significant digits kept in the profile
+# Per-tick log columns a trace leaves out: the machine-dependent compute time, and the closest
+# and lookahead points, which follow from the path, the progress and the lookahead distance.
+TRACE_LEFT_OUT = frozenset(
+    {"compute_us", "closest_x_m", "closest_y_m", "lookahead_x_m", "lookahead_y_m"}
+)
+TRACE_COLUMNS = tuple(name for name in LOG_COLUMNS if name not in TRACE_LEFT_OUT)
+TRACE_PATH_POINTS = 200  # reference-path points kept with a trace
+TRACE_TICKS = 150  # ticks a decimated trace keeps (evenly spaced, first and last included)
 
 
 def config_json(value: Any) -> Any:
@@ -94,43 +103,77 @@ class EpisodeSpec:
         """The spec as a JSON object."""
         return asdict(self)
 
+    def head(self) -> Record:
+        """What a record repeats of its spec: key, labels, seed and backend (the configs are
+        in the plan, `benchmark.json`)."""
+        return {
+            "key": self.key,
+            "controller_label": self.controller_label,
+            "scenario_label": self.scenario_label,
+            "seed": self.seed,
+            "backend": self.backend,
+        }
+
 
 def compared_part(record: Record) -> Record:
-    """The record without its machine-dependent `timing` field."""
-    return {k: v for k, v in record.items() if k != "timing"}
+    """The record without the parts that differ between two runs of its spec (`timing`, and
+    the per-tick `trace`, which the store keeps apart)."""
+    return {k: v for k, v in record.items() if k not in NOT_COMPARED}
 
 
 def _floats(values: np.ndarray) -> list[float | None]:
     return [float(v) if math.isfinite(v) else None for v in values.tolist()]
 
 
-def _decimate(count: int, keep: int) -> np.ndarray:
-    """Indices of at most `keep` evenly spaced samples of `count`, first and last included."""
-    if count <= keep:
+def _decimate(count: int, keep: int | None) -> np.ndarray:
+    """Indices of at most `keep` evenly spaced samples of `count` (all for None), first and
+    last included."""
+    if keep is None or count <= keep:
         return np.arange(count)
     return np.unique(np.linspace(0, count - 1, keep).round().astype(int))
 
 
-def _outcome(result: EpisodeResult) -> Record:
-    cols = result.log.columns()
-    ticks = _decimate(len(cols["time_s"]), TRAJECTORY_POINTS)
+def cross_track_profile(
+    progress_m: np.ndarray, cross_track_m: np.ndarray, length_m: float
+) -> list[float | None]:
+    """Mean cross-track error [m] in each of PROFILE_BINS equal stretches of the path (by
+    progress), None where the vehicle never was; rounded to PROFILE_DIGITS digits."""
+    fraction = np.clip(progress_m / max(length_m, 1e-12), 0.0, 1.0)
+    ok = np.isfinite(fraction) & np.isfinite(cross_track_m)
+    bins = np.minimum((fraction[ok] * PROFILE_BINS).astype(int), PROFILE_BINS - 1)
+    counts = np.bincount(bins, minlength=PROFILE_BINS)
+    sums = np.bincount(bins, weights=cross_track_m[ok], minlength=PROFILE_BINS)
+    means = np.divide(sums, counts, out=np.full(PROFILE_BINS, np.nan), where=counts > 0)
+    return [float(f"{v:.{PROFILE_DIGITS}g}") if math.isfinite(v) else None for v in means]
+
+
+def _trace(result: EpisodeResult, cols: dict[str, np.ndarray], keep: int | None) -> Record:
+    """The per-tick columns (decimated to `keep` ticks) and the reference path."""
+    ticks = _decimate(len(cols["time_s"]), keep)
     points = result.path.points
-    samples = _decimate(len(points), PATH_POINTS)
+    samples = _decimate(len(points), TRACE_PATH_POINTS)
+    trace: Record = {name: _floats(cols[name][ticks]) for name in TRACE_COLUMNS}
+    trace["path_x_m"] = _floats(points[samples, 0])
+    trace["path_y_m"] = _floats(points[samples, 1])
+    return trace
+
+
+def _outcome(result: EpisodeResult, trace_ticks: int | None) -> Record:
+    cols = result.log.columns()
     metrics = {k: v for k, v in result.metrics.items() if k not in TIMING_FIELDS}
-    return {
+    outcome: Record = {
         "status": result.status.value,
         "error": result.error,
         "metrics": json_safe(metrics),
         "events": [[t, name] for t, name in result.log.events],
-        "trajectory": {
-            "x_m": _floats(cols["x_m"][ticks]),
-            "y_m": _floats(cols["y_m"][ticks]),
-            "s_m": _floats(cols["progress_m"][ticks]),
-            "cross_track_m": _floats(cols["cross_track_m"][ticks]),
-        },
-        "path": {"x_m": _floats(points[samples, 0]), "y_m": _floats(points[samples, 1])},
+        "profile": cross_track_profile(
+            cols["progress_m"], cols["cross_track_m"], result.path.length_m
+        ),
         "timing": json_safe({k: result.metrics.get(k) for k in TIMING_FIELDS}),
     }
+    if trace_ticks != 0:
+        outcome["trace"] = _trace(result, cols, trace_ticks)
+    return outcome
 
 
 def _failed(message: str) -> Record:
@@ -139,14 +182,17 @@ def _failed(message: str) -> Record:
         "error": message,
         "metrics": None,
         "events": [],
-        "trajectory": None,
-        "path": None,
+        "profile": None,
         "timing": {},
     }
 
 
-def run_here(spec: EpisodeSpec) -> Record:
-    """Run the episode in this process; any failure becomes a record with status 'error'."""
+def run_here(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record:
+    """Run the episode in this process; any failure becomes a record with status 'error'.
+
+    `trace_ticks`: ticks kept in the record's `trace` (evenly spaced; None keeps every tick,
+    0 keeps no trace).
+    """
     start_s = time.perf_counter()
     try:
         config = load_run(
@@ -158,20 +204,20 @@ def run_here(spec: EpisodeSpec) -> Record:
             make_controller(config.controller),
             config.seed,
         )
-        outcome = _outcome(result)
+        outcome = _outcome(result, trace_ticks)
     except Exception as exc:  # setup failures are recorded like failures during the episode
         outcome = _failed(f"{type(exc).__name__}: {exc}")
     outcome["timing"]["wall_s"] = time.perf_counter() - start_s
     outcome["timing"]["pid"] = os.getpid()
-    return {**spec.to_json(), **outcome}
+    return {**spec.head(), **outcome}
 
 
-def run_in_fresh_process(spec: EpisodeSpec) -> Record:
+def run_in_fresh_process(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record:
     """Run the episode in a new Python interpreter (`python -m localmotion.sweep.isolated`)."""
     start_s = time.perf_counter()
     done = subprocess.run(
-        [sys.executable, "-m", "localmotion.sweep.isolated"],
-        input=json.dumps(spec.to_json()),
+        [sys.executable, "-m", "localmotion.sweep.isolated", str(os.getpid())],
+        input=json.dumps({"spec": spec.to_json(), "trace_ticks": trace_ticks}),
         capture_output=True,
         text=True,
         check=False,
@@ -184,12 +230,12 @@ def run_in_fresh_process(spec: EpisodeSpec) -> Record:
             pass
     stderr = done.stderr.strip().splitlines()
     detail = stderr[-1] if stderr else "no record on stdout"
-    record = {**spec.to_json(), **_failed(f"worker process exited {done.returncode}: {detail}")}
+    record = {**spec.head(), **_failed(f"worker process exited {done.returncode}: {detail}")}
     record["timing"]["wall_s"] = time.perf_counter() - start_s
     return record
 
 
-def run_spec(spec: EpisodeSpec) -> Record:
+def run_spec(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record:
     """Run one episode and return its record; the function every executor calls.
 
     The episodes of a backend that declares `runs_in_own_process` (libsumo keeps one
@@ -197,5 +243,10 @@ def run_spec(spec: EpisodeSpec) -> Record:
     """
     registered = backends()
     if spec.backend in registered and registered.get(spec.backend).runs_in_own_process:
-        return run_in_fresh_process(spec)
-    return run_here(spec)
+        return run_in_fresh_process(spec, trace_ticks)
+    return run_here(spec, trace_ticks)
+
+
+def run_chunk(specs: list[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS) -> list[Record]:
+    """Run several episodes one after another (one task for a remote executor)."""
+    return [run_spec(spec, trace_ticks) for spec in specs]

@@ -1,21 +1,43 @@
-"""Where episodes run: in this process, on a local `spawn` process pool, or on a Dask cluster.
+"""Where episodes run: in this process, on a local pool of `spawn` processes, or on Dask.
 
-Every executor calls the same `run_spec` and yields records as episodes finish (in any order).
-Closing the iterator early (Ctrl-C) cancels what has not started.
+Every executor calls the same `run_spec`, takes the specs as a stream (never all at once) and
+yields records as episodes finish, in any order. Episodes travel in chunks sized so that a
+chunk takes about CHUNK_TARGET_S, which keeps the per-episode cost of the transport small.
+Closing the iterator early (Ctrl-C, SIGTERM) stops the workers.
 """
 
 from __future__ import annotations
 
+import contextlib
+import itertools
+import math
 import multiprocessing
-from collections.abc import Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+import os
+import signal
+import socket
+import time
+from collections import deque
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection, wait
 from typing import Any, Protocol
 
-from localmotion.errors import UsageError
-from localmotion.sweep.episodes import EpisodeSpec, Record, run_in_fresh_process, run_spec
+from localmotion.errors import MissingExtraError, UsageError
+from localmotion.sweep.episodes import (
+    TRACE_TICKS,
+    EpisodeSpec,
+    Record,
+    run_chunk,
+    run_in_fresh_process,
+    run_spec,
+)
+from localmotion.sweep.lifeline import exit_with_parent
 
 EXECUTOR_NAMES = ("process", "inline", "dask")
+CHUNK_TARGET_S = 0.25  # wall time a chunk of episodes should take [s]
+MAX_CHUNK = 256  # episodes per chunk at most
+CONNECT_TIMEOUT_S = 2.0  # how long to try reaching a Dask scheduler [s]
+STOP_GRACE_S = 2.0  # how long workers get to exit before they are terminated [s]
 
 
 class ExecutorError(UsageError):
@@ -25,26 +47,88 @@ class ExecutorError(UsageError):
 class Executor(Protocol):
     """Runs episode specs and yields their records as they finish."""
 
-    def run(self, specs: Sequence[EpisodeSpec]) -> Iterator[Record]:
+    def connect(self) -> None:
+        """Get ready (reach a cluster…), or raise before anything is written."""
+        ...
+
+    def run(self, specs: Iterable[EpisodeSpec], trace_ticks: int | None) -> Iterator[Record]:
         """Records of `specs`, in completion order."""
         ...
+
+    def close(self) -> None:
+        """Release what `connect` acquired (safe to call more than once)."""
+        ...
+
+
+@dataclass
+class ChunkSizer:
+    """Chunk sizes that make a chunk last about CHUNK_TARGET_S, from the episode times seen."""
+
+    mean_s: float = math.nan  # running mean of an episode's wall time [s]
+    seen: int = 0
+
+    def observe(self, record: Record) -> None:
+        """Learn from one finished episode's wall time."""
+        wall_s = (record.get("timing") or {}).get("wall_s")
+        if isinstance(wall_s, int | float) and math.isfinite(wall_s):
+            self.seen += 1
+            previous = 0.0 if math.isnan(self.mean_s) else self.mean_s
+            self.mean_s = previous + (wall_s - previous) / min(self.seen, 50)
+
+    def size(self) -> int:
+        """Episodes for the next chunk (1 until an episode time is known)."""
+        if math.isnan(self.mean_s):
+            return 1
+        return max(1, min(MAX_CHUNK, int(CHUNK_TARGET_S / max(self.mean_s, 1e-6))))
+
+
+def _take(specs: Iterator[EpisodeSpec], count: int) -> list[EpisodeSpec]:
+    return list(itertools.islice(specs, count))
 
 
 class InlineExecutor:
     """Runs the episodes one after another in this process (debugging, profiling)."""
 
-    def run(self, specs: Sequence[EpisodeSpec]) -> Iterator[Record]:
+    def connect(self) -> None:
+        """Nothing to prepare."""
+
+    def run(
+        self, specs: Iterable[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
+    ) -> Iterator[Record]:
         """Records of `specs`, in order."""
         for spec in specs:
-            yield run_spec(spec)
+            yield run_spec(spec, trace_ticks)
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+
+def _worker_main(conn: Connection, parent_pid: int, trace_ticks: int | None) -> None:
+    """A pool worker: run each chunk received, send one record per episode; stop on None."""
+    exit_with_parent(parent_pid)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
+    while True:
+        chunk = conn.recv()
+        if chunk is None:
+            return
+        for spec in chunk:
+            conn.send(run_spec(spec, trace_ticks))
+
+
+@dataclass
+class _Worker:
+    process: Any  # multiprocessing.Process
+    conn: Connection
+    outstanding: deque[EpisodeSpec] = field(default_factory=deque)  # sent, no record yet
 
 
 class ProcessExecutor:
-    """A local pool of `workers` fresh (`spawn`) processes.
+    """A local pool of `workers` fresh (`spawn`) processes, each fed chunks of episodes.
 
-    If a worker dies (a crashing simulator, the OOM killer), the episodes that may have been on
-    it are rerun one per fresh process, so the culprit is recorded as failed and the others
-    complete; the pool then restarts for the rest.
+    Workers end with this process, however it ends (they watch their parent). If a worker
+    dies (a crashing simulator, the OOM killer), the episode it was running is rerun in a
+    fresh process, so a culprit is recorded as failed and the others complete; the rest of its
+    chunk goes to the other workers and a new worker takes its place.
     """
 
     def __init__(self, workers: int) -> None:
@@ -52,82 +136,268 @@ class ProcessExecutor:
             raise ExecutorError(f"--workers must be at least 1 (got {workers})")
         self.workers = workers
         self.worker_deaths = 0  # times a worker died during `run`
+        self._context = multiprocessing.get_context("spawn")
+        self._trace_ticks: int | None = TRACE_TICKS
 
-    def run(self, specs: Sequence[EpisodeSpec]) -> Iterator[Record]:
+    def connect(self) -> None:
+        """Nothing to prepare: workers start with `run`."""
+
+    def close(self) -> None:
+        """Nothing to release: `run` stops its workers."""
+
+    def _start(self) -> _Worker:
+        parent, child = self._context.Pipe()
+        process = self._context.Process(
+            target=_worker_main,
+            args=(child, os.getpid(), self._trace_ticks),
+            name="localmotion-worker",
+            daemon=True,
+        )
+        process.start()
+        child.close()
+        return _Worker(process, parent)
+
+    def run(
+        self, specs: Iterable[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
+    ) -> Iterator[Record]:
         """Records of `specs`, in completion order; at most `workers` run at once."""
-        remaining = list(specs)
-        while remaining:
-            finished: set[str] = set()
-            broken = yield from self._pool_run(remaining, finished)
-            remaining = [spec for spec in remaining if spec.key not in finished]
-            if broken:
-                self.worker_deaths += 1
-                # The pool hands out work in order: the dead worker held one of these.
-                suspects = remaining[: self.workers + 1]
-                for spec in suspects:
-                    yield run_in_fresh_process(spec)
-                remaining = remaining[len(suspects) :]
-
-    def _pool_run(self, specs: list[EpisodeSpec], finished: set[str]) -> Iterator[Record]:
-        """Run `specs` on one pool; return True if a worker died (the pool is then broken)."""
-        context = multiprocessing.get_context("spawn")
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(specs)), mp_context=context)
+        self._trace_ticks = trace_ticks
+        stream = iter(specs)
+        retry: deque[EpisodeSpec] = deque()  # specs of a dead worker's chunk, to hand out again
+        sizer = ChunkSizer()
+        pool: list[_Worker] = []
         try:
-            pending: set[Future[Record]] = {pool.submit(run_spec, spec) for spec in specs}
-            broken = False
-            while pending and not broken:
-                done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    try:
-                        record = future.result()
-                    except BrokenProcessPool:
-                        broken = True
-                        continue
-                    finished.add(str(record["key"]))
-                    yield record
-            return broken
+            while True:
+                self._feed(pool, stream, retry, sizer)
+                if not any(worker.outstanding for worker in pool):
+                    return
+                yield from self._collect(pool, retry, sizer)
         finally:
-            pool.shutdown(wait=True, cancel_futures=True)
+            _stop(pool)
+
+    def _feed(
+        self,
+        pool: list[_Worker],
+        stream: Iterator[EpisodeSpec],
+        retry: deque[EpisodeSpec],
+        sizer: ChunkSizer,
+    ) -> None:
+        """Top up every worker to two chunks' worth of episodes, starting workers as needed."""
+        for worker in [w for w in pool if not w.outstanding and not w.process.is_alive()]:
+            pool.remove(worker)  # died while idle: nothing to rerun
+            worker.conn.close()
+            self.worker_deaths += 1
+        size = sizer.size()
+        for index in range(self.workers):
+            while len(pool) <= index:
+                chunk = _take(itertools.chain(_drain(retry), stream), size)
+                if not chunk:
+                    return
+                pool.append(self._start())
+                _send(pool[-1], chunk)
+            worker = pool[index]
+            if len(worker.outstanding) < size:
+                chunk = _take(itertools.chain(_drain(retry), stream), size)
+                if chunk:
+                    _send(worker, chunk)
+
+    def _collect(
+        self, pool: list[_Worker], retry: deque[EpisodeSpec], sizer: ChunkSizer
+    ) -> Iterator[Record]:
+        """Wait for records or dead workers; yield the records, replace the dead."""
+        busy = [w for w in pool if w.outstanding]
+        wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
+        dead = []
+        for worker in busy:
+            while worker.outstanding and _poll(worker.conn):
+                record = _receive(worker.conn)
+                if record is None:  # the pipe closed: the worker is gone
+                    break
+                worker.outstanding.popleft()
+                sizer.observe(record)
+                yield record
+            else:
+                if worker.process.is_alive():
+                    continue
+            dead.append(worker)
+        for worker in dead:
+            pool.remove(worker)
+            yield from self._bury(worker, retry)
+
+    def _bury(self, worker: _Worker, retry: deque[EpisodeSpec]) -> Iterator[Record]:
+        """A worker died: rerun its current episode in a fresh process, requeue the rest."""
+        worker.process.join()
+        worker.conn.close()
+        self.worker_deaths += 1
+        if worker.outstanding:
+            culprit = worker.outstanding.popleft()
+            retry.extendleft(reversed(worker.outstanding))
+            worker.outstanding.clear()
+            yield run_in_fresh_process(culprit, self._trace_ticks)
+
+
+def _drain(queue: deque[EpisodeSpec]) -> Iterator[EpisodeSpec]:
+    while queue:
+        yield queue.popleft()
+
+
+def _send(worker: _Worker, chunk: list[EpisodeSpec]) -> None:
+    worker.conn.send(chunk)
+    worker.outstanding.extend(chunk)
+
+
+def _poll(conn: Connection) -> bool:
+    try:
+        return conn.poll()
+    except OSError:
+        return False
+
+
+def _receive(conn: Connection) -> Record | None:
+    try:
+        return conn.recv()
+    except (EOFError, OSError):
+        return None
+
+
+def _stop(pool: list[_Worker]) -> None:
+    """Ask idle workers to exit, terminate busy ones, and wait for all of them."""
+    for worker in pool:
+        with contextlib.suppress(OSError):
+            if worker.outstanding:
+                worker.process.terminate()
+            else:
+                worker.conn.send(None)
+    deadline = time.monotonic() + STOP_GRACE_S
+    for worker in pool:
+        worker.process.join(max(0.0, deadline - time.monotonic()))
+        if worker.process.is_alive():
+            worker.process.kill()
+            worker.process.join()
+        worker.conn.close()
 
 
 class DaskExecutor:
-    """Sends episodes to an existing Dask distributed cluster (`pip install 'localmotion[dask]'`).
+    """Sends chunks of episodes to a Dask cluster (`pip install 'localmotion[dask]'`).
 
-    Give the scheduler `address`, or an existing `distributed.Client`.
+    Give the scheduler `address`, an existing `distributed.Client`, or neither: then a
+    `LocalCluster` of `workers` single-threaded worker processes is started on this machine
+    (its dashboard is at `dashboard_link`).
     """
 
-    def __init__(self, address: str | None = None, client: Any = None) -> None:
-        if (address is None) == (client is None):
-            raise ExecutorError("the dask executor needs a scheduler address (--scheduler)")
+    def __init__(self, address: str | None = None, workers: int = 1, client: Any = None) -> None:
+        if address is not None and client is not None:
+            raise ExecutorError("give a Dask scheduler address or a client, not both")
+        if workers < 1:
+            raise ExecutorError(f"--workers must be at least 1 (got {workers})")
         self.address = address
+        self.workers = workers
         self.client = client
+        self.dashboard_link: str | None = None
+        self._cluster: Any = None
+        self._own_client = False
 
-    def run(self, specs: Sequence[EpisodeSpec]) -> Iterator[Record]:
-        """Records of `specs`, in completion order."""
+    def connect(self) -> None:
+        """Reach the scheduler (at most CONNECT_TIMEOUT_S) or start a local cluster."""
+        if self.client is not None:
+            return
+        if self.address is not None:
+            _reachable(self.address)  # before the slow import of distributed
+        distributed = _import_distributed()
+        if self.address is None:
+            self._cluster = distributed.LocalCluster(
+                n_workers=self.workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=":0",
+            )
+            self.dashboard_link = self._cluster.dashboard_link
         try:
-            from distributed import Client, as_completed
-        except ImportError:
-            raise ExecutorError(
-                "the dask executor needs dask.distributed: pip install 'localmotion[dask]'"
-            ) from None
-        client = self.client
-        own = client is None
-        if own:
-            try:
-                client = Client(self.address, timeout="10s")
-            except OSError as exc:
-                raise ExecutorError(f"--scheduler {self.address}: cannot connect ({exc})") from None
-        futures = [
-            client.submit(run_spec, spec, key=f"localmotion-episode-{spec.key}", pure=False)
-            for spec in specs
-        ]
+            self.client = distributed.Client(
+                self._cluster or self.address, timeout=CONNECT_TIMEOUT_S
+            )
+        except (OSError, TimeoutError, ValueError) as exc:
+            self.close()
+            raise _unreachable(self.address, exc) from None
+        self._own_client = True
+
+    def run(
+        self, specs: Iterable[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
+    ) -> Iterator[Record]:
+        """Records of `specs`, in completion order; a bounded number of chunks in flight."""
+        if self.client is None:
+            self.connect()
+        from distributed import as_completed
+
+        stream, sizer = iter(specs), ChunkSizer()
+        window = 2 * max(1, len(self.client.scheduler_info().get("workers", {})) or 1)
+        pending = as_completed()
+        futures: set[Any] = set()
+
+        def submit() -> bool:
+            chunk = _take(stream, sizer.size())
+            if chunk:
+                future = self.client.submit(run_chunk, chunk, trace_ticks, pure=False)
+                futures.add(future)
+                pending.add(future)
+            return bool(chunk)
+
         try:
-            for future in as_completed(futures):
-                yield future.result()
+            while len(futures) < window and submit():
+                pass
+            for future in pending:
+                futures.discard(future)
+                for record in future.result():
+                    sizer.observe(record)
+                    yield record
+                while len(futures) < window and submit():
+                    pass
         finally:
-            client.cancel(futures)
-            if own:
-                client.close()
+            if futures:
+                self.client.cancel(list(futures))
+
+    def close(self) -> None:
+        """Close the client and the local cluster this executor started."""
+        if self._own_client and self.client is not None:
+            self.client.close()
+            self.client = None
+            self._own_client = False
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+
+
+def _unreachable(address: str | None, exc: BaseException) -> ExecutorError:
+    reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+    return ExecutorError(
+        f"--scheduler {address}: cannot reach a Dask scheduler within {CONNECT_TIMEOUT_S:g} s "
+        f"({reason}); give tcp://HOST:PORT of a running `dask scheduler`, or leave "
+        "--scheduler out to start a local cluster"
+    )
+
+
+def _reachable(address: str) -> None:
+    """For a tcp:// address, open and close a TCP connection (an `ExecutorError` if that
+    fails within CONNECT_TIMEOUT_S); other protocols are left to Dask."""
+    scheme, _, rest = address.rpartition("://")
+    if scheme not in ("", "tcp"):
+        return
+    host, _, port = rest.partition("/")[0].rpartition(":")
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), CONNECT_TIMEOUT_S):
+            pass
+    except ValueError:
+        raise ExecutorError(f"--scheduler: '{address}' has no port; give tcp://HOST:PORT") from None
+    except OSError as exc:
+        raise _unreachable(address, exc) from None
+
+
+def _import_distributed() -> Any:
+    try:
+        import distributed
+    except ImportError:
+        raise MissingExtraError("the dask executor", "dask", "distributed") from None
+    return distributed
 
 
 def make_executor(name: str, workers: int, scheduler: str | None) -> Executor:
@@ -137,5 +407,5 @@ def make_executor(name: str, workers: int, scheduler: str | None) -> Executor:
     if name == "inline":
         return InlineExecutor()
     if name == "dask":
-        return DaskExecutor(scheduler)
+        return DaskExecutor(scheduler, workers)
     raise ExecutorError(f"--executor: unknown '{name}'; choose one of {', '.join(EXECUTOR_NAMES)}")

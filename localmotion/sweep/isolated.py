@@ -1,6 +1,7 @@
 """Run one episode spec read as JSON from stdin; write its record as one JSON line to stdout.
 
-Used by `run_in_fresh_process` for backends that allow one simulation per process.
+Used by `run_in_fresh_process` for backends that allow one simulation per process. The
+process ends as soon as the process that started it (argument 1, its pid) is gone.
 """
 
 from __future__ import annotations
@@ -9,12 +10,16 @@ import json
 import sys
 
 from localmotion.sweep.episodes import EpisodeSpec, run_here
+from localmotion.sweep.lifeline import exit_with_parent
 
 
 def main() -> None:
     """Read the spec, run it here, write the record."""
-    spec = EpisodeSpec(**json.loads(sys.stdin.read()))
-    sys.stdout.write(json.dumps(run_here(spec)) + "\n")
+    if len(sys.argv) > 1:
+        exit_with_parent(int(sys.argv[1]))
+    job = json.loads(sys.stdin.read())
+    record = run_here(EpisodeSpec(**job["spec"]), job["trace_ticks"])
+    sys.stdout.write(json.dumps(record) + "\n")
 
 
 if __name__ == "__main__":

@@ -1,11 +1,15 @@
-"""Benchmark figures (PNG): trajectories and error along arclength per scenario, and a
-metric-by-controller chart, drawn from the decimated trajectories stored in the records."""
+"""Benchmark figures (PNG), drawn from aggregates so their cost does not grow with the number
+of episodes: per scenario the trajectory of one episode per controller (from its trace) and
+the cross-track profile along the path (mean ± spread over the episodes); the main metrics as
+bars; and the error-vs-smoothness plane with its Pareto front. At most MAX_DRAWN controllers
+(the best ranked) are drawn per figure."""
 
 from __future__ import annotations
 
-import json
 import math
 import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 
 import matplotlib
@@ -14,10 +18,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from localmotion.sweep.episodes import Record
-from localmotion.sweep.summary import COLUMNS, Cell
+from localmotion.sweep.episodes import PROFILE_BINS, Record
+from localmotion.sweep.summary import (
+    COLUMNS,
+    ERROR_METRIC,
+    Cell,
+    pareto_fronts,
+    smoothness_metric,
+)
 
-CHART_COLUMNS = ("rms_cross_track_m", "max_cross_track_m", "goal_rate", "compute_us_per_tick")
+MAX_DRAWN = 8  # controllers drawn per figure, best ranked first
+CHART_COLUMNS = ("rms_cross_track_m", "rms_steer_rate_radps", "steer_rate_reversals_per_s")
 
 
 def file_slug(label: str) -> str:
@@ -25,74 +36,98 @@ def file_slug(label: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", label).strip("_") or "scenario"
 
 
-def _array(values: list[float | None]) -> np.ndarray:
-    return np.array([math.nan if v is None else v for v in values], dtype=float)
+@dataclass
+class _Profile:
+    total: np.ndarray = field(default_factory=lambda: np.zeros(PROFILE_BINS))
+    squares: np.ndarray = field(default_factory=lambda: np.zeros(PROFILE_BINS))
+    count: np.ndarray = field(default_factory=lambda: np.zeros(PROFILE_BINS))
+    first: tuple[int, str] | None = None  # (seed, key) of the episode with the lowest seed
+
+
+class FigureData:
+    """What the figures need, accumulated one record at a time: per controller x scenario the
+    cross-track profile's sums and the key of its lowest-seed episode."""
+
+    def __init__(self) -> None:
+        self._cells: dict[tuple[str, str], _Profile] = {}
+
+    def add(self, record: Record) -> None:
+        """Count one episode's record."""
+        key = (str(record["scenario_label"]), str(record["controller_label"]))
+        cell = self._cells.setdefault(key, _Profile())
+        seed = int(record["seed"])
+        if cell.first is None or seed < cell.first[0]:
+            cell.first = (seed, str(record["key"]))
+        profile = record.get("profile")
+        if profile:
+            values = np.array([math.nan if v is None else v for v in profile], dtype=float)
+            ok = np.isfinite(values)
+            cell.total[ok] += values[ok]
+            cell.squares[ok] += values[ok] ** 2
+            cell.count += ok
+
+    def first_key(self, scenario: str, controller: str) -> str | None:
+        """Key of the cell's lowest-seed episode."""
+        cell = self._cells.get((scenario, controller))
+        return None if cell is None or cell.first is None else cell.first[1]
+
+    def profile(self, scenario: str, controller: str) -> tuple[np.ndarray, np.ndarray]:
+        """Mean and standard deviation of the cross-track error per stretch of the path [m]."""
+        cell = self._cells.get((scenario, controller), _Profile())
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = cell.total / cell.count
+            var = (cell.squares - cell.count * mean**2) / np.maximum(cell.count - 1, 1)
+        return mean, np.sqrt(np.maximum(var, 0.0))
+
+
+def drawn(cells: Sequence[Cell]) -> list[Cell]:
+    """The cells a figure draws: the best ranked MAX_DRAWN (cells come ranked)."""
+    return list(cells[:MAX_DRAWN])
+
+
+def _of_more(shown: int, total: int) -> str:
+    return f" (best {shown} of {total} controllers)" if total > shown else ""
 
 
 def plot_scenario(
-    records: list[Record], scenario: str, controllers: list[str], file: FilePath
+    cells: Sequence[Cell],
+    data: FigureData,
+    traces: dict[str, dict[str, np.ndarray]],
+    colours: dict[str, str],
+    file: FilePath,
 ) -> FilePath:
-    """Trajectories of every controller and seed over the reference path (left) and the
-    cross-track error along arclength (right), one colour per controller."""
+    """One scenario: the lowest-seed trajectory of each drawn controller over the reference
+    path (left) and the cross-track profile along the path, mean ± std over seeds (right)."""
+    scenario = cells[0].scenario
+    shown = drawn(cells)
     fig, (ax_xy, ax_err) = plt.subplots(
         1, 2, figsize=(13, 5), gridspec_kw={"width_ratios": [1.2, 1]}, layout="constrained"
     )
-    mine = [r for r in records if r["scenario_label"] == scenario]
-    # Seeds may change the reference (e.g. another start lane): draw each distinct path once.
-    paths = {json.dumps(r["path"]): r["path"] for r in mine if r.get("path")}
-    for k, path in enumerate(paths.values()):
-        ax_xy.plot(
-            path["x_m"],
-            path["y_m"],
-            color="0.75",
-            lw=4,
-            zorder=1,
-            label="reference path" if k == 0 else None,
-        )
-        ax_xy.plot(
-            path["x_m"][-1:],
-            path["y_m"][-1:],
-            "*",
-            color="k",
-            ms=10,
-            label="goal" if k == 0 else None,
-        )
-    for index, controller in enumerate(controllers):
-        color = f"C{index % 10}"
-        runs = [r for r in mine if r["controller_label"] == controller and r.get("trajectory")]
-        for k, record in enumerate(runs):
-            traj = record["trajectory"]
-            label = controller if k == 0 else None
-            ax_xy.plot(
-                _array(traj["x_m"]),
-                _array(traj["y_m"]),
-                color=color,
-                lw=1.2,
-                alpha=0.8,
-                label=label,
-                zorder=2,
-            )
-            ax_err.plot(
-                _array(traj["s_m"]),
-                _array(traj["cross_track_m"]),
-                color=color,
-                lw=1.0,
-                alpha=0.8,
-                label=label,
-            )
-    if not any(r.get("trajectory") for r in mine):
-        for ax in (ax_xy, ax_err):
-            ax.text(
-                0.5, 0.5, "no episode produced a trajectory", ha="center", transform=ax.transAxes
-            )
+    paths_drawn: list[np.ndarray] = []
+    centres = (np.arange(PROFILE_BINS) + 0.5) * 100.0 / PROFILE_BINS
+    for cell in shown:
+        colour = colours[cell.controller]
+        trace = traces.get(data.first_key(scenario, cell.controller) or "")
+        if trace is not None:
+            path = np.column_stack([trace["path_x_m"], trace["path_y_m"]])
+            if not any(p.shape == path.shape and np.allclose(p, path) for p in paths_drawn):
+                first = not paths_drawn
+                paths_drawn.append(path)
+                ax_xy.plot(*path.T, color="0.75", lw=4, zorder=1, label="reference path" * first)
+                ax_xy.plot(*path[-1], "*", color="k", ms=10, label="goal" * first or None)
+            ax_xy.plot(trace["x_m"], trace["y_m"], color=colour, lw=1.2, label=cell.controller)
+        mean, std = data.profile(scenario, cell.controller)
+        ax_err.plot(centres, mean, color=colour, lw=1.2, label=cell.controller)
+        ax_err.fill_between(centres, mean - std, mean + std, color=colour, alpha=0.15, lw=0)
+    if not paths_drawn:
+        ax_xy.text(0.5, 0.5, "no trace recorded", ha="center", transform=ax_xy.transAxes)
     ax_xy.set_aspect("equal", adjustable="datalim")
-    ax_xy.set_xlabel("x [m]")
-    ax_xy.set_ylabel("y [m]")
-    ax_xy.set_title(f"{scenario}: trajectories (all seeds)")
+    ax_xy.set(xlabel="x [m]", ylabel="y [m]")
+    ax_xy.set_title(f"{scenario}: lowest-seed trajectory{_of_more(len(shown), len(cells))}")
     ax_err.axhline(0.0, color="0.5", lw=0.8)
-    ax_err.set_xlabel("arclength along path [m]")
-    ax_err.set_ylabel("cross-track error [m] (+ left)")
-    ax_err.set_title(f"{scenario}: cross-track error along the path")
+    ax_err.set(xlabel="position along the path [% of its length]")
+    ax_err.set(ylabel="cross-track error [m] (+ left)", xlim=(0, 100))
+    ax_err.set_title(f"{scenario}: cross-track error, mean ± std over seeds")
     ax_err.grid(True, alpha=0.3)
     for ax in (ax_xy, ax_err):
         if ax.get_legend_handles_labels()[1]:
@@ -102,41 +137,99 @@ def plot_scenario(
     return file
 
 
+def _chart_controllers(cells: Sequence[Cell]) -> list[str]:
+    """The MAX_DRAWN controllers with the best mean rank over the scenarios."""
+    ranks: dict[str, list[float]] = {}
+    for cell in cells:
+        ranks.setdefault(cell.controller, []).append(math.inf if cell.rank is None else cell.rank)
+    order = sorted(ranks, key=lambda c: (float(np.mean(ranks[c])), list(ranks).index(c)))
+    return order[:MAX_DRAWN]
+
+
 def plot_metrics(
-    cells: list[Cell], controllers: list[str], scenarios: list[str], file: FilePath
+    cells: Sequence[Cell], scenarios: list[str], colours: dict[str, str], file: FilePath
 ) -> FilePath:
-    """Grouped bars (mean, with the spread over seeds as error bars) of the main metrics:
-    one panel per metric, one group per scenario, one bar per controller."""
+    """Grouped bars (mean, spread over seeds as error bars): goal share and the main metrics,
+    one panel each, one group per scenario, one bar per drawn controller."""
     titles = {c.name: c.title for c in COLUMNS}
+    shown = _chart_controllers(cells)
+    panels = ("goal", *CHART_COLUMNS)
     fig, axes = plt.subplots(
-        len(CHART_COLUMNS),
+        len(panels),
         1,
-        figsize=(max(7.0, 1.6 * len(scenarios) + 3), 3.0 * len(CHART_COLUMNS)),
+        figsize=(max(7.0, 1.6 * len(scenarios) + 3), 2.6 * len(panels)),
         layout="constrained",
         squeeze=False,
     )
-    width = 0.8 / max(1, len(controllers))
+    width = 0.8 / max(1, len(shown))
     positions = np.arange(len(scenarios))
     by_key = {(c.controller, c.scenario): c for c in cells}
-    for ax, column in zip(axes[:, 0], CHART_COLUMNS, strict=True):
-        for index, controller in enumerate(controllers):
-            stats = [by_key.get((controller, s)) for s in scenarios]
-            means = [c.stats[column].mean if c else math.nan for c in stats]
-            stds = [c.stats[column].std if c else math.nan for c in stats]
+    for ax, panel in zip(axes[:, 0], panels, strict=True):
+        for index, controller in enumerate(shown):
+            found = [by_key.get((controller, s)) for s in scenarios]
+            if panel == "goal":
+                means = [c.goals / c.episodes if c else math.nan for c in found]
+                stds = [0.0] * len(found)
+            else:
+                means = [c.stats[panel].mean if c else math.nan for c in found]
+                stds = [c.stats[panel].std if c else math.nan for c in found]
+            offset = (index - (len(shown) - 1) / 2) * width
             ax.bar(
-                positions + (index - (len(controllers) - 1) / 2) * width,
+                positions + offset,
                 means,
                 width,
                 yerr=stds,
                 capsize=2,
-                color=f"C{index % 10}",
+                color=colours[controller],
                 label=controller,
             )
         ax.set_xticks(positions, scenarios)
-        ax.set_ylabel(titles[column])
+        ax.set_ylabel("goal share" if panel == "goal" else titles[panel])
         ax.grid(True, axis="y", alpha=0.3)
-    axes[0, 0].legend(loc="best", fontsize=8, ncols=min(3, len(controllers)))
-    axes[0, 0].set_title("metrics by controller (mean ± std over seeds)")
+    axes[0, 0].legend(loc="best", fontsize=8, ncols=min(3, len(shown)))
+    total = len({c.controller for c in cells})
+    axes[0, 0].set_title(
+        f"metrics by controller, mean ± std over seeds{_of_more(len(shown), total)}"
+    )
+    fig.savefig(file, dpi=100)
+    plt.close(fig)
+    return file
+
+
+def plot_pareto(cells: Sequence[Cell], scenarios: list[str], file: FilePath) -> FilePath:
+    """Per scenario, every ranked controller in the plane of RMS cross-track error and
+    smoothness; the first Pareto front is joined and labelled."""
+    columns = min(3, len(scenarios))
+    rows = math.ceil(len(scenarios) / columns)
+    fig, axes = plt.subplots(
+        rows, columns, figsize=(4.6 * columns, 3.8 * rows), layout="constrained", squeeze=False
+    )
+    titles = {c.name: c.title for c in COLUMNS}
+    for ax, scenario in zip(axes.flat, scenarios, strict=False):
+        mine = [c for c in cells if c.scenario == scenario and c.rank is not None]
+        smooth = smoothness_metric(c.stats for c in mine) if mine else ERROR_METRIC
+        points = {c.controller: (c.stats[ERROR_METRIC].mean, c.stats[smooth].mean) for c in mine}
+        fronts = pareto_fronts(points) if points else {}
+        front = sorted((p for c, p in points.items() if fronts[c] == 1), key=lambda p: p[0])
+        xs, ys = zip(*points.values(), strict=True) if points else ((), ())
+        ax.scatter(xs, ys, s=14, color="0.55", label="controller")
+        if front:
+            ax.plot(*zip(*front, strict=True), "o-", color="C3", ms=5, label="Pareto front")
+        for controller in [c for c in points if fronts[c] == 1][:MAX_DRAWN]:
+            ax.annotate(
+                controller,
+                points[controller],
+                fontsize=7,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
+        ax.set(xlabel=titles[ERROR_METRIC], ylabel=titles.get(smooth, smooth), title=scenario)
+        ax.grid(True, alpha=0.3)
+        if not mine:
+            ax.text(0.5, 0.5, "no controller reached the goal", ha="center", transform=ax.transAxes)
+    for ax in axes.flat[len(scenarios) :]:
+        ax.set_visible(False)
+    fig.suptitle("tracking error vs steering smoothness (lower left is better)")
     fig.savefig(file, dpi=100)
     plt.close(fig)
     return file

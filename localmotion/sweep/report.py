@@ -1,96 +1,239 @@
-"""The benchmark report: `summary.csv`, `summary.md`, the figures and one `report.md`."""
+"""The benchmark report: `summary.csv`, `summary.md`, the figures and one `report.md`.
+
+Records are read once, one at a time, into per-cell aggregates; everything is written from
+those, so the report's cost beyond that one pass does not grow with the number of episodes.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass, field
 from pathlib import Path as FilePath
+from typing import TYPE_CHECKING
 
 from localmotion.sweep.episodes import Record
-from localmotion.sweep.plots import file_slug, plot_metrics, plot_scenario
 from localmotion.sweep.spec import BenchmarkPlan
-from localmotion.sweep.summary import Cell, format_stat, markdown_table, summarize, write_csv
+from localmotion.sweep.summary import ERROR, GOAL, MISSING, Cell, Summary
+from localmotion.sweep.tables import format_stat, markdown_table, write_csv
+
+if TYPE_CHECKING:
+    from localmotion.sweep.plots import FigureData
+
+SLOW_FRACTION = 0.5  # a controller set below this share of a scenario's cruise speed is flagged
+MAX_LISTED = 20  # failed cells and distinct error messages listed in the report at most
+RANKING_RULE = (
+    "Within each scenario: first by goal rate (a controller that reached the goal less often "
+    "ranks below every one that reached it more often; one that never reached it gets no "
+    "rank, `–`), then by the Pareto fronts of mean RMS cross-track error and mean RMS "
+    "steering rate (curvature rate where there is no steering angle): rank 1 is every "
+    "controller no other beats on both, rank 2 the front after those, and so on. "
+    "Controllers on one front share a rank and are listed by the product of the two."
+)
+
+
+@dataclass
+class _Errors:
+    """Distinct error messages with their count and one example episode."""
+
+    counts: Counter[str] = field(default_factory=Counter)
+    examples: dict[str, str] = field(default_factory=dict)
+
+    def add(self, record: Record) -> None:
+        message = str(record.get("error") or "")
+        self.counts[message] += 1
+        if message not in self.examples and len(self.examples) < MAX_LISTED:
+            self.examples[message] = (
+                f"{record['controller_label']} on {record['scenario_label']}, "
+                f"seed {record['seed']} (`{record['key']}`)"
+            )
 
 
 @dataclass(frozen=True)
 class Report:
-    """The files of a report and the summary they were made from."""
+    """The files of a report, the summary they were made from and its warnings."""
 
     cells: list[Cell]
+    flags: list[str]
     files: dict[str, FilePath]
 
 
+def scenario_flags(plan: BenchmarkPlan, cells: list[Cell]) -> list[str]:
+    """Warnings about scenarios whose results mislead: no controller reached the goal, or
+    controllers set far below the scenario's cruise speed."""
+    flags: list[str] = []
+    speeds = plan.target_speeds()
+    for planned in plan.episodes.scenarios:
+        mine = [c for c in cells if c.scenario == planned.label]
+        if mine and not any(c.goals for c in mine):
+            outcomes = Counter()
+            for cell in mine:
+                outcomes.update(cell.statuses)
+            listed = ", ".join(f"{n} {status}" for status, n in outcomes.most_common())
+            flags.append(
+                f"{planned.label}: no controller reached the goal ({listed}); it is not ranked"
+            )
+        cruise = planned.cruise_speed_mps
+        slow = {
+            c.controller: speeds[planned.label, c.controller]
+            for c in mine
+            if cruise is not None
+            and (speed := speeds[planned.label, c.controller]) is not None
+            and speed < SLOW_FRACTION * cruise
+        }
+        if slow:
+            listed = ", ".join(f"{name} {speed:.3g}" for name, speed in slow.items())
+            flags.append(
+                f"{planned.label}: controllers set far below its cruise speed of {cruise:.3g} "
+                f"m/s ({listed} m/s)"
+            )
+    return flags
+
+
 def _ranking(cells: list[Cell]) -> list[str]:
-    lines = ["## Ranking per scenario", "", "By goal rate, then mean RMS cross-track error.", ""]
+    lines = ["## Ranking per scenario", "", RANKING_RULE, ""]
     for scenario in dict.fromkeys(c.scenario for c in cells):
-        ranked = sorted((c for c in cells if c.scenario == scenario), key=lambda c: c.rank)
+        ranked = [c for c in cells if c.scenario == scenario]
         order = ", ".join(
-            f"{c.rank}. {c.controller} ({format_stat(c.stats['rms_cross_track_m'])} m)"
+            f"{MISSING if c.rank is None else c.rank}. {c.controller} "
+            f"({c.goals}/{c.episodes} goal, {format_stat(c.stats['rms_cross_track_m'])} m)"
             for c in ranked
         )
         lines.append(f"- **{scenario}**: {order}")
     return [*lines, ""]
 
 
-def _failures(records: list[Record]) -> list[str]:
-    failed = [r for r in records if r["status"] == "error"]
+def _not_at_goal(cells: list[Cell]) -> list[str]:
+    failed = [c for c in cells if c.failed]
     if not failed:
         return []
-    lines = ["## Failed episodes", ""]
-    lines += [
-        f"- {r['controller_label']} on {r['scenario_label']}, seed {r['seed']} "
-        f"(`{r['key']}`): {r['error']}"
-        for r in failed
+    lines = [
+        "## Episodes that did not reach the goal",
+        "",
+        "| scenario | controller | episodes | " + " | ".join(_failure_kinds(failed)) + " |",
+        "|---|---|---:|" + "---:|" * len(_failure_kinds(failed)),
     ]
+    for cell in failed[:MAX_LISTED]:
+        counts = [str(cell.statuses.get(kind, 0)) for kind in _failure_kinds(failed)]
+        lines.append(
+            f"| {cell.scenario} | {cell.controller} | {cell.episodes} | "
+            + " | ".join(counts)
+            + " |"
+        )
+    if len(failed) > MAX_LISTED:
+        lines.append(
+            f"\nand {len(failed) - MAX_LISTED} more controller x scenario cells "
+            "(`summary.csv` has them all)"
+        )
+    return [*lines, ""]
+
+
+def _failure_kinds(cells: list[Cell]) -> list[str]:
+    return sorted({kind for c in cells for kind in c.statuses if kind != GOAL})
+
+
+def _error_lines(errors: _Errors) -> list[str]:
+    if not errors.counts:
+        return []
+    lines = ["## Errors", "", "Episodes that raised, by message (first example in brackets):", ""]
+    for message, count in errors.counts.most_common(MAX_LISTED):
+        example = errors.examples.get(message, "")
+        lines.append(f"- {count}× {message} ({example})")
+    if len(errors.counts) > MAX_LISTED:
+        lines.append(f"- and {len(errors.counts) - MAX_LISTED} other messages")
     return [*lines, ""]
 
 
 def write_report(
-    plan: BenchmarkPlan, records: list[Record], out_dir: FilePath, plots: bool = True
+    plan: BenchmarkPlan, records: Iterable[Record], out_dir: FilePath, plots: bool = True
 ) -> Report:
-    """Summarise `records` (the plan's episodes) and write the report files into `out_dir`."""
-    controllers, scenarios = list(plan.controllers), list(plan.scenarios)
-    cells = summarize(records, controllers, scenarios)
+    """Summarise `records` (the plan's episodes, read once) and write the report files."""
+    summary, errors = Summary(), _Errors()
+    figures = _figure_data() if plots else None
+    for record in records:
+        summary.add(record)
+        if record["status"] == ERROR:
+            errors.add(record)
+        if figures is not None:
+            figures.add(record)
+    cells = summary.cells(plan.controllers, plan.scenarios)
+    flags = scenario_flags(plan, cells)
     files = {"csv": write_csv(cells, out_dir / "summary.csv")}
     table = markdown_table(cells)
     files["summary"] = out_dir / "summary.md"
     files["summary"].write_text(table + "\n")
-    figures: list[str] = []
-    if plots and records:
-        figures_dir = out_dir / "plots"
-        figures_dir.mkdir(exist_ok=True)
-        files["metrics_plot"] = plot_metrics(
-            cells, controllers, scenarios, figures_dir / "metrics.png"
-        )
-        figures.append(f"![metrics by controller](plots/{files['metrics_plot'].name})")
-        for scenario in scenarios:
-            png = plot_scenario(
-                records, scenario, controllers, figures_dir / f"scenario-{file_slug(scenario)}.png"
-            )
-            files[f"plot:{scenario}"] = png
-            figures.append(f"### {scenario}\n\n![{scenario}](plots/{png.name})")
-    failed = sum(1 for r in records if r["status"] == "error")
+    figure_lines = _draw(plan, cells, figures, out_dir, files) if figures and cells else []
+    episodes = sum(c.episodes for c in cells)
+    goals = sum(c.goals for c in cells)
     lines = [
         f"# Benchmark `{plan.name}`",
         "",
+        *[f"> **Warning** — {flag}\n" for flag in flags],
         f"{len(plan.controllers)} controllers x {len(plan.scenarios)} scenarios x "
-        f"{len(plan.seeds)} seeds ({', '.join(map(str, plan.seeds))}): "
-        f"{len(records)} of {len(plan.episodes)} episodes recorded, {failed} failed. "
-        "Raw records: `results.jsonl`; this table as CSV: `summary.csv`.",
+        f"{len(plan.seeds)} seeds: {episodes} of {len(plan.episodes)} episodes recorded, "
+        f"{goals} reached the goal, {sum(c.errors for c in cells)} raised an error. "
+        "Raw records: `results.jsonl`; per-tick traces: `traces/`; this table as CSV: "
+        "`summary.csv`.",
         "",
         *[f"- {message}" for message in (*plan.skipped, *plan.notes)],
         *([""] if plan.skipped or plan.notes else []),
+        *_ranking(cells),
         "## Summary",
         "",
         "Mean ± sample standard deviation over seeds; the best per column and scenario is in "
-        "bold. Tracking metrics leave out failed episodes; the goal rate counts them. Compute "
-        "time per tick depends on the machine.",
+        "bold. `goal` counts every episode; the other columns leave out episodes that raised "
+        f"an error. {MISSING} where a value does not apply. Compute time per tick depends on "
+        "the machine.",
         "",
         table,
-        *_ranking(cells),
-        *_failures(records),
+        *_not_at_goal(cells),
+        *_error_lines(errors),
+        *figure_lines,
     ]
-    if figures:
-        lines += ["## Figures", "", *[f"{figure}\n" for figure in figures]]
     files["report"] = out_dir / "report.md"
     files["report"].write_text("\n".join(lines).rstrip() + "\n")
-    return Report(cells, files)
+    return Report(cells, flags, files)
+
+
+def _figure_data() -> FigureData:
+    """Imported here: the plotting modules load only when figures are drawn."""
+    from localmotion.sweep.plots import FigureData
+
+    return FigureData()
+
+
+def _draw(
+    plan: BenchmarkPlan,
+    cells: list[Cell],
+    figures: FigureData,
+    out_dir: FilePath,
+    files: dict[str, FilePath],
+) -> list[str]:
+    """Draw the figures; their lines for `report.md`."""
+    from localmotion.sweep.plots import drawn, file_slug, plot_metrics, plot_pareto, plot_scenario
+    from localmotion.sweep.traces import read_traces
+
+    folder = out_dir / "plots"
+    folder.mkdir(exist_ok=True)
+    colours = {c: f"C{i % 10}" for i, c in enumerate(plan.controllers)}
+    scenarios = [s for s in plan.scenarios if any(c.scenario == s for c in cells)]
+    files["metrics_plot"] = plot_metrics(cells, scenarios, colours, folder / "metrics.png")
+    files["pareto_plot"] = plot_pareto(cells, scenarios, folder / "pareto.png")
+    lines = [
+        "## Figures",
+        "",
+        "![metrics by controller](plots/metrics.png)",
+        "",
+        "![tracking error vs smoothness](plots/pareto.png)",
+        "",
+    ]
+    ranked = {s: [c for c in cells if c.scenario == s] for s in scenarios}
+    keys = [figures.first_key(s, c.controller) for s in scenarios for c in drawn(ranked[s])]
+    traces = read_traces(out_dir, [k for k in keys if k])
+    for scenario, mine in ranked.items():
+        png = plot_scenario(
+            mine, figures, traces, colours, folder / f"scenario-{file_slug(scenario)}.png"
+        )
+        files[f"plot:{scenario}"] = png
+        lines += [f"### {scenario}", "", f"![{scenario}](plots/{png.name})", ""]
+    return lines

@@ -1,51 +1,58 @@
-"""Run a benchmark plan into an output folder, resuming from what the folder already holds."""
+"""Run a benchmark plan into an output folder, resuming from what the folder already holds.
+
+Records stream from the executor to `results.jsonl` (and traces to `traces/`) one at a time;
+nothing grows with the number of episodes but one byte per planned episode.
+"""
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections import Counter
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
-from localmotion.sweep.episodes import Record
+from localmotion.sweep.episodes import TRACE_TICKS, Record
 from localmotion.sweep.executors import Executor
+from localmotion.sweep.ledger import Ledger
 from localmotion.sweep.spec import BenchmarkPlan
-from localmotion.sweep.store import ResultStore
+from localmotion.sweep.store import CORRUPT_SUFFIX, RESULTS_FILE, ResultStore
+from localmotion.sweep.traces import TraceStore
 
 PLAN_FILE = "benchmark.json"
+ERROR = "error"
 
 
 @dataclass(frozen=True)
 class BenchmarkRun:
-    """The records of a plan's episodes (in plan order) and how many were run this time."""
+    """What a call of `run_benchmark` did, and the outcomes of the plan's episodes."""
 
     plan: BenchmarkPlan
-    records: tuple[Record, ...]
+    out_dir: FilePath
     ran: int  # episodes run by this call
     reused: int  # episodes found in results.jsonl
     stale: int  # records in results.jsonl that are not part of the plan
+    statuses: dict[str, int]  # planned episodes per status
+    set_aside: tuple[str, ...] = ()  # what was moved to `.corrupt` files on opening
 
     @property
     def failed(self) -> int:
-        """Episodes whose status is 'error'."""
-        return sum(1 for record in self.records if record["status"] == "error")
+        """Episodes whose status is 'error' (they raised)."""
+        return self.statuses.get(ERROR, 0)
 
+    @property
+    def not_at_goal(self) -> int:
+        """Episodes that did not reach the goal, errors included."""
+        return sum(self.statuses.values()) - self.statuses.get("goal", 0)
 
-def plan_records(plan: BenchmarkPlan, records: list[Record]) -> list[Record]:
-    """The stored record of each planned episode (first one per key), in plan order,
-    relabelled with the plan's current labels."""
-    by_key: dict[str, Record] = {}
-    for record in records:
-        by_key.setdefault(str(record["key"]), record)
-    return [
-        {
-            **by_key[spec.key],
-            "controller_label": spec.controller_label,
-            "scenario_label": spec.scenario_label,
-        }
-        for spec in plan.episodes
-        if spec.key in by_key
-    ]
+    def iter_records(self) -> Iterator[Record]:
+        """The plan's records, in file order, read one at a time."""
+        return Ledger(self.plan, self.out_dir / RESULTS_FILE).records()
+
+    @property
+    def records(self) -> list[Record]:
+        """The plan's records as a list (reads them all: for small benchmarks and tests)."""
+        return list(self.iter_records())
 
 
 def run_benchmark(
@@ -54,29 +61,53 @@ def run_benchmark(
     executor: Executor,
     on_start: Callable[[int, int], None] | None = None,
     on_record: Callable[[Record], None] | None = None,
+    trace_ticks: int | None = TRACE_TICKS,
 ) -> BenchmarkRun:
     """Run every planned episode that `out_dir/results.jsonl` lacks; store each as it finishes.
 
-    `on_start(to_run, already_done)` is called once, `on_record(record)` after each store.
+    The executor connects first, so one that cannot (an unreachable scheduler) leaves no
+    folder behind. `on_start(to_run, already_done)` is called once, `on_record(record)` after
+    each store. `trace_ticks`: ticks kept per trace (None: all; 0: no traces).
     """
+    executor.connect()
     store = ResultStore(out_dir)
+    traces: TraceStore | None = None
     try:
+        traces = TraceStore(out_dir) if trace_ticks != 0 else None
         (out_dir / PLAN_FILE).write_text(json.dumps(plan.to_json(), indent=2) + "\n")
-        done = store.keys()
-        todo = [spec for spec in plan.episodes if spec.key not in done]
+        ledger = Ledger(plan, store.file)
+        reused = ledger.recorded
+        positions: dict[str, int] = {}
+
+        def todo() -> Iterator:
+            for position, spec in ledger.todo():
+                positions[spec.key] = position
+                yield spec
+
         if on_start is not None:
-            on_start(len(todo), len(plan.episodes) - len(todo))
-        for record in executor.run(todo):
+            on_start(len(plan.episodes) - reused, reused)
+        for record in executor.run(todo(), trace_ticks):
+            trace = record.pop("trace", None)
             store.append(record)
+            if traces is not None and trace is not None:
+                traces.add(str(record["key"]), trace)
+            ledger.mark(positions.pop(str(record["key"])), str(record["status"]))
             if on_record is not None:
                 on_record(record)
     finally:
         store.close()
-    planned = {spec.key for spec in plan.episodes}
+        if traces is not None:
+            traces.close()
+    set_aside = [f"{store.set_aside} bytes of a cut last line of {RESULTS_FILE}"] * bool(
+        store.set_aside
+    )
+    set_aside += [str(part.relative_to(out_dir)) for part in (traces.set_aside if traces else [])]
     return BenchmarkRun(
         plan=plan,
-        records=tuple(plan_records(plan, store.records)),
-        ran=len(todo),
-        reused=len(plan.episodes) - len(todo),
-        stale=len(store.keys() - planned),
+        out_dir=out_dir,
+        ran=ledger.recorded - reused,
+        reused=reused,
+        stale=ledger.stale,
+        statuses=dict(Counter(ledger.statuses)),
+        set_aside=tuple(f"{item} (moved to a {CORRUPT_SUFFIX} file)" for item in set_aside),
     )

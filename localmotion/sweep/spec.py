@@ -11,7 +11,7 @@ A benchmark file (YAML or TOML) looks like::
     scenarios:
       - lesson                       # a built-in kinematic scenario ...
       - my_scenario.yaml             # ... a scenario or run file (its scenario part),
-      - {file: road.yaml, name: road}  #     relative to this file ...
+      - {file: road.yaml, name: road, seeds: [0]}  # relative to this file (own seeds) ...
       - type: kinematic              # ... or an inline scenario (optional `name`)
         path: {type: circle, radius_m: 3}
     seeds: [0, 1, 2]
@@ -19,19 +19,25 @@ A benchmark file (YAML or TOML) looks like::
     perturbation: {lateral_std_m: 0.1, yaw_std_rad: 0.05}  # optional, for backends that have it
 
 A list value of a controller field is a grid (one controller per value; several grids give
-their product); a field whose type is itself a list takes the list as its value. Scenarios of
-an optional backend that is not installed are skipped with a message. Everything is validated
-before any episode runs; every error is a one-line `ConfigError`.
+their product); a field whose type is itself a list takes the list as its value. A controller
+whose entry sets no speed (and no `speeds_mps`) drives each scenario at the scenario's cruise
+speed where the scenario declares one (`ScenarioConfig.cruise_speed_mps`, e.g. a SUMO route's
+speed limit). Scenarios of an optional backend that is not installed are skipped with a
+message. Everything is validated before any episode runs; every error is a one-line
+`ConfigError`. The episodes are never all built at once: `BenchmarkPlan.episodes` makes each
+one when asked, so a plan of any size costs memory in proportion to its controllers and
+scenarios only.
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from localmotion.config.files import read_config_file
 from localmotion.config.loading import (
@@ -42,12 +48,12 @@ from localmotion.config.loading import (
     validate_plugin_config,
 )
 from localmotion.config.messages import format_validation_error
+from localmotion.errors import LocalmotionError
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError
-from localmotion.run.scenarios import scenario_ref
-from localmotion.sweep.episodes import EpisodeSpec, config_json, episode_key, file_digests
-
-MAX_EPISODES = 100_000
+from localmotion.run.scenarios import BUNDLED_ROOT, bundled_sumo_scenarios, scenario_ref
+from localmotion.sweep.episodes import config_json, file_digests
+from localmotion.sweep.matrix import EpisodeMatrix, PlannedController, PlannedScenario
 
 Entry = str | dict[str, Any]
 
@@ -81,45 +87,81 @@ class BenchmarkFile(BaseModel):
 
 @dataclass(frozen=True)
 class BenchmarkPlan:
-    """A validated benchmark: its episodes in matrix order, labels, and what was skipped."""
+    """A validated benchmark: its episodes (built on demand) in matrix order, labels, and what
+    was skipped."""
 
     name: str
-    episodes: tuple[EpisodeSpec, ...]
-    controllers: tuple[str, ...]  # controller labels, in file order
-    scenarios: tuple[str, ...]  # scenario labels, in file order
-    seeds: tuple[int, ...]
+    episodes: EpisodeMatrix
+    seeds: tuple[int, ...]  # the benchmark's seeds (a scenario entry may give its own)
     skipped: tuple[str, ...] = ()  # one message per scenario that cannot run here
     notes: tuple[str, ...] = ()  # how the benchmark-wide settings applied
+
+    @property
+    def controllers(self) -> tuple[str, ...]:
+        """Controller labels, in file order."""
+        return tuple(c.label for c in self.episodes.controllers)
+
+    @property
+    def scenarios(self) -> tuple[str, ...]:
+        """Scenario labels, in file order."""
+        return tuple(s.label for s in self.episodes.scenarios)
+
+    def target_speeds(self) -> dict[tuple[str, str], float | None]:
+        """(scenario, controller) -> the speed the controller is set to there [m/s], None
+        for a controller without a speed field."""
+        speeds: dict[tuple[str, str], float | None] = {}
+        for s, scenario in enumerate(self.episodes.scenarios):
+            for c, controller in enumerate(self.episodes.controllers):
+                field_name = controllers().get(controller.config.type).speed_field
+                config = self.episodes.cell(s, c)
+                value = getattr(config, field_name) if field_name else None
+                speeds[scenario.label, controller.label] = value
+        return speeds
 
     def to_json(self) -> dict[str, Any]:
         """What `benchmark.json` in the output folder holds."""
         return {
             "name": self.name,
-            "controllers": list(self.controllers),
-            "scenarios": list(self.scenarios),
+            "episodes": len(self.episodes),
+            "controllers": [
+                {
+                    "label": c.label,
+                    "config": config_json(c.config),
+                    "follows_cruise_speed": c.follows,
+                }
+                for c in self.episodes.controllers
+            ],
+            "scenarios": [
+                {
+                    "label": s.label,
+                    "config": config_json(s.config),
+                    "seeds": list(s.seeds),
+                    "cruise_speed_mps": s.cruise_speed_mps,
+                }
+                for s in self.episodes.scenarios
+            ],
             "seeds": list(self.seeds),
             "skipped": list(self.skipped),
             "notes": list(self.notes),
-            "episodes": [spec.key for spec in self.episodes],
         }
 
 
-@dataclass(frozen=True)
-class _Resolved:
-    label: str
-    config: BaseModel
-
-
-DEFAULT_SCENARIOS = ("lesson", "figure_eight", "s_curve", "hairpin")  # built-in scenario names
+DEFAULT_SCENARIOS = ("lesson", "figure_eight", "s_curve", "hairpin")  # built-in kinematic
+DEFAULT_SUMO_SEEDS = [0]  # one traffic seed per bundled SUMO scenario keeps the suite short
 
 
 def default_suite() -> dict[str, Any]:
-    """The built-in suite as a benchmark mapping: every controller that ships with localmotion
-    x four built-in scenarios x 3 seeds, with a seeded initial perturbation."""
+    """The built-in suite as a benchmark mapping (paths relative to `BUNDLED_ROOT`): the
+    built-in controllers on four kinematic shapes (3 seeds, seeded start perturbation) and on
+    the bundled SUMO scenarios (one traffic seed, each controller at the road's speed)."""
+    sumo = [
+        {"file": path.relative_to(BUNDLED_ROOT).as_posix(), "seeds": list(DEFAULT_SUMO_SEEDS)}
+        for path in bundled_sumo_scenarios()
+    ]
     return {
         "name": "default",
         "controllers": [entry.name for entry in controllers().builtin()],
-        "scenarios": list(DEFAULT_SCENARIOS),
+        "scenarios": [*DEFAULT_SCENARIOS, *sumo],
         "seeds": [0, 1, 2],
         "perturbation": {"lateral_std_m": 0.15, "yaw_std_rad": 0.05},
     }
@@ -127,7 +169,7 @@ def default_suite() -> dict[str, Any]:
 
 def default_plan() -> BenchmarkPlan:
     """The built-in suite (`default_suite`), resolved."""
-    return resolve_benchmark(default_suite(), FilePath.cwd(), "default")
+    return resolve_benchmark(default_suite(), BUNDLED_ROOT, "default")
 
 
 def load_benchmark(file: FilePath) -> BenchmarkPlan:
@@ -156,59 +198,94 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
         for variant in _controller_variants(entry, index, bench.speeds_mps)
     ]
     _unique_labels(ctrl, "controllers")
-    scen: list[_Resolved] = []
+    scen: list[PlannedScenario] = []
     skipped: list[str] = []
-    notes: list[str] = []
+    unperturbed: list[str] = []  # scenarios whose backend has no perturbation
     for index, entry in enumerate(bench.scenarios):
-        resolved = _scenario(entry, index, base_dir, bench.perturbation, skipped, notes)
+        resolved = _scenario(entry, index, base_dir, bench, skipped, unperturbed)
         if resolved is not None:
             scen.append(resolved)
+    notes = [
+        f"perturbation does not apply to {', '.join(unperturbed)} (their backends have none)"
+    ] * bool(unperturbed)
     if not scen:
         raise ConfigError(f"no scenario can run here: {'; '.join(skipped)}")
     _unique_labels(scen, "scenarios")
-    count = len(ctrl) * len(scen) * len(bench.seeds)
-    if count > MAX_EPISODES:
-        raise ConfigError(f"the matrix has {count} episodes; the limit is {MAX_EPISODES}")
-    episodes = _episodes(ctrl, scen, bench.seeds)
+    episodes = EpisodeMatrix(tuple(ctrl), tuple(scen))
+    _check_speeds(episodes)
+    _check_distinct(episodes)
+    notes += _cruise_notes(episodes)
     return BenchmarkPlan(
         name=bench.name or default_name,
-        episodes=tuple(episodes),
-        controllers=tuple(c.label for c in ctrl),
-        scenarios=tuple(s.label for s in scen),
+        episodes=episodes,
         seeds=tuple(bench.seeds),
         skipped=tuple(skipped),
         notes=tuple(notes),
     )
 
 
-def _episodes(ctrl: list[_Resolved], scen: list[_Resolved], seeds: list[int]) -> list[EpisodeSpec]:
-    episodes: list[EpisodeSpec] = []
-    owners: dict[str, str] = {}
-    digests = {s.label: file_digests(s.config) for s in scen}
-    for scenario, controller in itertools.product(scen, ctrl):
-        where = f"{controller.label} on {scenario.label}: "
-        check_speed(controller.config, scenario.config, where)
-    for scenario, controller, seed in itertools.product(scen, ctrl, seeds):
-        c_json, s_json = config_json(controller.config), config_json(scenario.config)
-        files = digests[scenario.label]
-        key = episode_key(c_json, s_json, seed, files)
-        where = f"{controller.label} on {scenario.label}, seed {seed}"
-        if key in owners:
-            raise ConfigError(f"{where} is the same episode as {owners[key]}; list it once")
-        owners[key] = where
-        episodes.append(
-            EpisodeSpec(
-                key=key,
-                controller_label=controller.label,
-                scenario_label=scenario.label,
-                seed=seed,
-                backend=str(s_json["type"]),
-                controller=c_json,
-                scenario=s_json,
-                files=files,
+def _dump(data: dict[str, Any]) -> str:
+    return json.dumps(data, sort_keys=True)
+
+
+def _check_distinct(episodes: EpisodeMatrix) -> None:
+    """No two entries may give the same episode (same configs and seed): one would never run."""
+    seen: dict[str, tuple[str, set[int]]] = {}
+    for scenario in episodes.scenarios:
+        text = _dump(scenario.json)
+        if text in seen and seen[text][1] & set(scenario.seeds):
+            seed = min(seen[text][1] & set(scenario.seeds))
+            raise ConfigError(
+                f"scenarios: '{scenario.label}' is the same scenario as '{seen[text][0]}' "
+                f"(seed {seed} in both); list it once"
             )
-        )
-    return episodes
+        seen.setdefault(text, (scenario.label, set()))[1].update(scenario.seeds)
+    fixed = {_dump(c.json): c.label for c in episodes.controllers}
+    if len(fixed) < len(episodes.controllers):
+        _same_controllers(episodes.controllers, [_dump(c.json) for c in episodes.controllers], "")
+    for s, scenario in enumerate(episodes.scenarios):
+        if scenario.cruise_speed_mps is None:
+            continue  # every controller keeps its own config, checked above
+        texts = [_dump(config_json(episodes.cell(s, c))) for c in range(len(episodes.controllers))]
+        _same_controllers(episodes.controllers, texts, f" on {scenario.label}")
+
+
+def _check_speeds(episodes: EpisodeMatrix) -> None:
+    """Every controller's speed on every scenario (its own, or the cruise speed it follows)
+    within the scenario's vehicle's top speed."""
+    for s, scenario in enumerate(episodes.scenarios):
+        for c, controller in enumerate(episodes.controllers):
+            where = f"{controller.label} on {scenario.label}: "
+            check_speed(episodes.cell(s, c), scenario.config, where)  # type: ignore[arg-type]
+
+
+def _same_controllers(
+    controllers: tuple[PlannedController, ...], texts: list[str], where: str
+) -> None:
+    owners: dict[str, str] = {}
+    for controller, text in zip(controllers, texts, strict=True):
+        if text in owners:
+            raise ConfigError(
+                f"{controller.label}{where} is the same episode as {owners[text]}{where}; "
+                "list it once"
+            )
+        owners[text] = controller.label
+
+
+def _cruise_notes(episodes: EpisodeMatrix) -> list[str]:
+    """One note naming the controllers that follow the scenarios' cruise speeds, if any."""
+    followers = [c.label for c in episodes.controllers if c.follows is not None]
+    speeds = [
+        f"{s.label} {s.cruise_speed_mps:.3g} m/s"
+        for s in episodes.scenarios
+        if s.cruise_speed_mps is not None
+    ]
+    if not followers or not speeds:
+        return []
+    return [
+        f"controllers without a set speed ({', '.join(followers)}) drive at each scenario's "
+        f"cruise speed: {', '.join(speeds)}"
+    ]
 
 
 def _no_repeats(values: list[Any], loc: str) -> None:
@@ -217,7 +294,7 @@ def _no_repeats(values: list[Any], loc: str) -> None:
         raise ConfigError(f"{loc}: repeated value(s) {', '.join(map(str, repeated))}")
 
 
-def _unique_labels(items: list[_Resolved], loc: str) -> None:
+def _unique_labels(items: list[PlannedController] | list[PlannedScenario], loc: str) -> None:
     labels = [item.label for item in items]
     repeated = sorted({label for label in labels if labels.count(label) > 1})
     if repeated:
@@ -242,7 +319,9 @@ def _format_value(value: Any) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
-def _controller_variants(entry: Entry, index: int, speeds: list[float] | None) -> list[_Resolved]:
+def _controller_variants(
+    entry: Entry, index: int, speeds: list[float] | None
+) -> list[PlannedController]:
     loc = f"controllers[{index}]"
     _check_entry(entry, loc, "a controller name")
     data: dict[str, Any] = {"type": entry} if isinstance(entry, str) else dict(entry)
@@ -259,8 +338,9 @@ def _controller_variants(entry: Entry, index: int, speeds: list[float] | None) -
         model = controllers().get(kind).config
     except UnknownNameError as exc:
         raise ConfigError(f"{loc}.type: {exc}") from None
+    field_name = controllers().get(kind).speed_field
+    follows = field_name if speeds is None and field_name not in data else None
     if speeds is not None:
-        field_name = controllers().get(kind).speed_field
         if field_name is None:
             raise ConfigError(
                 f"speeds_mps: controller '{kind}' ({loc}) has no speed field (it declares no "
@@ -286,7 +366,7 @@ def _controller_variants(entry: Entry, index: int, speeds: list[float] | None) -
         _round_trips(config, loc)
         shown = [f"{k}={_format_value(v)}" for k, v in values.items() if len(axes[k]) > 1]
         label = (name or kind) + (f"({', '.join(shown)})" if shown else "")
-        variants.append(_Resolved(label, config))
+        variants.append(PlannedController(label, config, follows))
     return variants
 
 
@@ -300,27 +380,55 @@ def _round_trips(config: BaseModel, loc: str) -> None:
         raise ConfigError(f"{loc}: the config does not survive a JSON round trip: {config!r}")
 
 
-def _scenario_entry(
-    entry: Entry, index: int, base_dir: FilePath
-) -> tuple[str, dict[str, Any], FilePath]:
-    """(label, scenario mapping, folder its relative paths start from)."""
+@dataclass(frozen=True)
+class _ScenarioEntry:
+    label: str
+    data: dict[str, Any]  # the scenario mapping
+    folder: FilePath  # where its relative paths start
+    seeds: Any = None  # its own seeds, if the entry gives them
+
+
+def _scenario_entry(entry: Entry, index: int, base_dir: FilePath) -> _ScenarioEntry:
+    """The label, scenario mapping, folder and own seeds of a `scenarios` entry."""
     loc = f"scenarios[{index}]"
     _check_entry(entry, loc, "a built-in scenario name, a file")
     if isinstance(entry, dict) and "type" not in entry and "file" in entry:
-        extra = sorted(set(entry) - {"file", "name"})
+        extra = sorted(set(entry) - {"file", "name", "seeds"})
         if extra:
-            raise ConfigError(f"{loc}.{extra[0]}: unknown key. Allowed with 'file': file, name")
-        label, data, folder = _scenario_entry(str(entry["file"]), index, base_dir)
-        return str(entry.get("name") or label), data, folder
+            raise ConfigError(
+                f"{loc}.{extra[0]}: unknown key. Allowed with 'file': file, name, seeds"
+            )
+        inner = _scenario_entry(str(entry["file"]), index, base_dir)
+        label = str(entry.get("name") or inner.label)
+        return _ScenarioEntry(label, inner.data, inner.folder, entry.get("seeds"))
     if isinstance(entry, dict):
         data = dict(entry)
-        name = data.pop("name", None)
-        return str(name or f"{data.get('type')}_{index}"), data, base_dir
+        name, seeds = data.pop("name", None), data.pop("seeds", None)
+        return _ScenarioEntry(str(name or f"{data.get('type')}_{index}"), data, base_dir, seeds)
     try:
         label, data, folder = scenario_ref(entry, base_dir)
     except ConfigError as exc:
         raise ConfigError(f"{loc}: {exc}") from None
-    return label, data["scenario"], folder or base_dir
+    return _ScenarioEntry(label, data["scenario"], folder or base_dir)
+
+
+_SEEDS = TypeAdapter(list[seed_field("An episode seed.")])  # type: ignore[misc]
+
+
+def _own_seeds(value: Any, loc: str, default: list[int]) -> tuple[int, ...]:
+    """A scenario entry's own `seeds`, validated like the benchmark's, or the benchmark's."""
+    if value is None:
+        return tuple(default)
+    try:
+        seeds = _SEEDS.validate_python(value)
+    except ValidationError as exc:
+        error = exc.errors()[0]
+        where = "".join(f"[{part}]" for part in error["loc"])
+        raise ConfigError(f"{loc}.seeds{where}: {error['msg']} (got {value!r})") from None
+    if not seeds:
+        raise ConfigError(f"{loc}.seeds: give one or more seeds")
+    _no_repeats(seeds, f"{loc}.seeds")
+    return tuple(seeds)
 
 
 def _unavailable(kind: str) -> str | None:
@@ -335,23 +443,29 @@ def _scenario(
     entry: Entry,
     index: int,
     base_dir: FilePath,
-    perturbation: dict[str, Any] | None,
+    bench: BenchmarkFile,
     skipped: list[str],
-    notes: list[str],
-) -> _Resolved | None:
+    unperturbed: list[str],
+) -> PlannedScenario | None:
     loc = f"scenarios[{index}]"
-    label, data, folder = _scenario_entry(entry, index, base_dir)
+    found = _scenario_entry(entry, index, base_dir)
+    label, data = found.label, found.data
+    seeds = _own_seeds(found.seeds, loc, bench.seeds)
     kind = str(data.get("type"))
     reason = _unavailable(kind)
     if reason is not None:
         skipped.append(f"scenario '{label}' skipped: {reason}")
         return None
-    if perturbation is not None and kind in backends():
+    if bench.perturbation is not None and kind in backends():
         if "perturbation" in backends().get(kind).config.model_fields:
-            data = {"perturbation": perturbation, **data}
+            data = {"perturbation": bench.perturbation, **data}
         else:
-            notes.append(f"perturbation does not apply to '{label}' (backend '{kind}')")
-    config = validate_plugin_config(data, backends(), loc, {"base_dir": folder})
+            unperturbed.append(label)
+    config = validate_plugin_config(data, backends(), loc, {"base_dir": found.folder})
     _round_trips(config, loc)
     check_inputs(config, loc)
-    return _Resolved(label, config)
+    try:
+        cruise = config.cruise_speed_mps()
+    except LocalmotionError as exc:
+        raise ConfigError(f"{loc}: {exc}") from None
+    return PlannedScenario(label, config, seeds, cruise, file_digests(config))

@@ -1,7 +1,11 @@
-"""`results.jsonl`: one record per line, appended and fsync'ed as each episode finishes.
+"""`results.jsonl`: one compact record per line, appended as each episode finishes.
 
-A run killed mid-write leaves at most one truncated last line; it is dropped on the next open,
-so everything written before is kept and the interrupted episode simply runs again.
+Each record is written with one `write` and flushed, so a killed run loses nothing it wrote;
+the file is fsync'ed at most every SYNC_INTERVAL_S and on close, so an operating-system crash
+loses at most that much. A run killed mid-write leaves a cut last line: the next run moves it
+(and any other incomplete lines at the end), whatever their bytes, to `results.jsonl.corrupt`
+and carries on, so the interrupted episode simply runs again. Records are read one at a
+time, never all at once.
 """
 
 from __future__ import annotations
@@ -9,49 +13,105 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import time
+from collections.abc import Iterator
 from pathlib import Path as FilePath
 from typing import IO
 
-from localmotion.config.loading import ConfigError
+from localmotion.errors import InputFileError, UsageError
 from localmotion.sweep.episodes import Record
 
 RESULTS_FILE = "results.jsonl"
+CORRUPT_SUFFIX = ".corrupt"  # where a cut last line is set aside
 LOCK_FILE = ".results.lock"  # held while a run appends, so two runs never write one folder
+SYNC_INTERVAL_S = 1.0  # longest time between two fsyncs of the results [s]
+SCAN_BLOCK = 1 << 16  # bytes read at a time looking for the last line
+
+
+def _parse(line: bytes) -> Record | None:
+    """The record on `line`, or None if it is not one (any encoding, any bytes)."""
+    try:
+        record = json.loads(line)
+    except ValueError:  # JSONDecodeError and UnicodeDecodeError alike
+        return None
+    return record if isinstance(record, dict) and "key" in record else None
+
+
+def iter_records(file: FilePath) -> Iterator[Record]:
+    """Every complete record in `file`, in file order (a missing file has none; incomplete
+    lines at the end, a cut write, are skipped; a bad line before a good one is an error
+    naming its line number)."""
+    if not file.exists():
+        return
+    with file.open("rb") as handle:
+        first_bad: int | None = None  # a bad line, an error if a record follows it
+        for number, line in enumerate(handle, start=1):
+            record = _parse(line) if line.strip() else None
+            if record is None:
+                first_bad = first_bad or (number if line.strip() else None)
+                continue
+            if first_bad is not None:
+                raise InputFileError(
+                    f"{file}:{first_bad}", "not a JSON record; fix or remove the line"
+                )
+            yield record
 
 
 def read_records(file: FilePath) -> list[Record]:
-    """Every complete record in `file` (a missing file has none; a truncated last line is
-    ignored; any other bad line is an error naming its line number)."""
-    if not file.exists():
-        return []
-    records: list[Record] = []
-    lines = file.read_bytes().split(b"\n")
-    complete, tail = lines[:-1], lines[-1]  # `tail` is empty unless the last write was cut off
-    for number, line in enumerate(complete, start=1):
-        if not line.strip():
-            continue
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            raise ConfigError(
-                f"{file}:{number}: not a JSON record; fix or remove the line"
-            ) from None
-        if not isinstance(record, dict) or "key" not in record:
-            raise ConfigError(f"{file}:{number}: a record needs a 'key'")
-        records.append(record)
-    if tail.strip():
-        try:
-            record = json.loads(tail)
-        except json.JSONDecodeError:
-            pass  # the write this line belongs to never finished
-        else:
-            if isinstance(record, dict) and "key" in record:
-                records.append(record)
-    return records
+    """`iter_records` as a list (for small files and tests)."""
+    return list(iter_records(file))
+
+
+def _line_start(handle: IO[bytes], end: int) -> int:
+    """Start of the line that ends at offset `end`: just after the last newline before
+    `end - 1` (the line's own newline), or 0."""
+    stop = end - 1
+    while stop > 0:
+        begin = max(0, stop - SCAN_BLOCK)
+        handle.seek(begin)
+        at = handle.read(stop - begin).rfind(b"\n")
+        if at >= 0:
+            return begin + at + 1
+        stop = begin
+    return 0
+
+
+def _set_aside_cut_lines(file: FilePath) -> int:
+    """Move the last lines that are not complete records (a cut write, whatever its bytes)
+    to `<file>.corrupt`; the bytes moved."""
+    size = file.stat().st_size if file.exists() else 0
+    if not size:
+        return 0
+    with file.open("r+b") as handle:
+        keep = size  # the file is kept up to here
+        while keep > 0:
+            begin = _line_start(handle, keep)
+            handle.seek(begin)
+            if _parse(handle.read(keep - begin)) is not None:
+                break
+            keep = begin
+        handle.seek(keep)
+        tail = handle.read()
+        if not tail.strip():
+            handle.seek(size - 1)
+            if handle.read(1) != b"\n":
+                handle.write(b"\n")  # a complete last record that only lacks its newline
+            return 0
+        with file.with_name(file.name + CORRUPT_SUFFIX).open("ab") as corrupt:
+            corrupt.write(tail if tail.endswith(b"\n") else tail + b"\n")
+            corrupt.flush()
+            os.fsync(corrupt.fileno())
+        handle.truncate(keep)
+        handle.flush()
+        os.fsync(handle.fileno())
+        return len(tail)
 
 
 class ResultStore:
-    """Appends records to `results.jsonl` in a folder, durably, one line each."""
+    """Appends records to `results.jsonl` in a folder, one line each.
+
+    `set_aside`: bytes of a cut last line moved to `results.jsonl.corrupt` on opening.
+    """
 
     def __init__(self, folder: FilePath) -> None:
         self.file = folder / RESULTS_FILE
@@ -61,52 +121,34 @@ class ResultStore:
             fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             self._lock.close()
-            raise ConfigError(
+            raise UsageError(
                 f"{folder}: another benchmark run is writing to this folder; wait for it or "
                 "use another --out"
             ) from None
-        self._handle: IO[str] | None = None
+        self._handle: IO[bytes] | None = None
+        self._synced_s = time.monotonic()
         try:
-            self._drop_partial_line()
-            self.records: list[Record] = read_records(self.file)
+            self.set_aside = _set_aside_cut_lines(self.file)
         except BaseException:
             self.close()
             raise
 
-    def keys(self) -> set[str]:
-        """Keys of the stored episodes."""
-        return {str(record["key"]) for record in self.records}
-
-    def _drop_partial_line(self) -> None:
-        if not self.file.exists():
-            return
-        data = self.file.read_bytes()
-        if data and not data.endswith(b"\n"):
-            tail = data[data.rfind(b"\n") + 1 :]
-            try:
-                json.loads(tail)
-            except json.JSONDecodeError:
-                keep = data.rfind(b"\n") + 1
-            else:
-                keep = len(data)  # a complete record that only lacks its newline
-            with self.file.open("r+b") as handle:
-                handle.truncate(keep)
-                if keep == len(data):
-                    handle.seek(0, os.SEEK_END)
-                    handle.write(b"\n")
-
     def append(self, record: Record) -> None:
-        """Write `record` as one line, flushed and fsync'ed before returning."""
+        """Write `record` as one line and flush it (fsync'ed every SYNC_INTERVAL_S)."""
         if self._handle is None:
-            self._handle = self.file.open("a", encoding="utf-8")
-        self._handle.write(json.dumps(record, allow_nan=False) + "\n")
+            self._handle = self.file.open("ab")
+        line = json.dumps(record, allow_nan=False, separators=(",", ":")) + "\n"
+        self._handle.write(line.encode())
         self._handle.flush()
-        os.fsync(self._handle.fileno())
-        self.records.append(record)
+        if time.monotonic() - self._synced_s >= SYNC_INTERVAL_S:
+            os.fsync(self._handle.fileno())
+            self._synced_s = time.monotonic()
 
     def close(self) -> None:
-        """Close the file and release the folder (safe to call more than once)."""
+        """Sync and close the file and release the folder (safe to call more than once)."""
         if self._handle is not None:
+            self._handle.flush()
+            os.fsync(self._handle.fileno())
             self._handle.close()
             self._handle = None
         if not self._lock.closed:

@@ -121,16 +121,28 @@ def trial_config(plan: TunePlan, params: dict[str, Any]) -> dict[str, Any]:
 
 
 def trial_specs(plan: TunePlan, controller: dict[str, Any], label: str) -> list[EpisodeSpec]:
-    """The plan's episodes with `controller` in place of the defaults."""
-    return [
-        dataclasses.replace(
-            spec,
-            key=episode_key(controller, spec.scenario, spec.seed, spec.files),
-            controller_label=label,
-            controller=controller,
+    """The plan's episodes with `controller` in place of the defaults (at the speed the
+    defaults drive each scenario at, when the benchmark set it from the scenario's cruise
+    speed)."""
+    entry = controllers().get(str(controller["type"]))
+    speed = entry.speed_field
+    follows = (  # the speed is neither fixed nor tuned: it is the cruise speed's to set
+        speed is not None
+        and speed not in plan.controller
+        and controller.get(speed) == entry.config.model_fields[speed].default
+    )
+    specs = []
+    for spec in plan.episodes:
+        mine = {**controller, speed: spec.controller[speed]} if follows else controller
+        specs.append(
+            dataclasses.replace(
+                spec,
+                key=episode_key(mine, spec.scenario, spec.seed, spec.files),
+                controller_label=label,
+                controller=mine,
+            )
         )
-        for spec in plan.episodes
-    ]
+    return specs
 
 
 def evaluate(
@@ -146,7 +158,8 @@ def evaluate(
         except InvalidConfig as exc:
             specs.append([])
             errors.append(str(exc))
-    records = {str(r["key"]): r for r in executor.run([s for group in specs for s in group])}
+    episodes = [s for group in specs for s in group]
+    records = {str(r["key"]): r for r in executor.run(episodes, 0)}  # no traces
     scores = []
     for group, error in zip(specs, errors, strict=True):
         if error is not None:
@@ -275,7 +288,7 @@ def baseline_score(study: Any, plan: TunePlan, executor: Executor) -> TrialScore
             stored["aggregates"],
             stored["failed_episodes"],
         )
-    records = list(executor.run(plan.episodes))
+    records = list(executor.run(plan.episodes, 0))  # no traces
     by_key = {str(r["key"]): r for r in records}
     ordered = [by_key[spec.key] for spec in plan.episodes]
     check_metrics(plan, ordered)

@@ -47,14 +47,20 @@ TIMEOUT_S = 120
 def lm(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     """Run the `localmotion` command."""
     env = {k: v for k, v in os.environ.items() if k != "LOCALMOTION_BLOCK_PLUGINS"}
-    return subprocess.run([str(EXE), *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=TIMEOUT_S, env=env)
+    return subprocess.run(
+        [str(EXE), *args], capture_output=True, text=True, cwd=cwd, timeout=TIMEOUT_S, env=env
+    )
 
 
 def python(script: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     """Run a Python script in a fresh interpreter (one libsumo simulation per process)."""
-    return subprocess.run([sys.executable, "-c", textwrap.dedent(script)], capture_output=True,
-                          text=True, cwd=cwd, timeout=TIMEOUT_S)
+    return subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(script)],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=TIMEOUT_S,
+    )
 
 
 def read_log(folder: Path) -> dict[str, np.ndarray]:
@@ -81,8 +87,9 @@ def bundled(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str], t
     jobs = [(name, ctrl) for name in BUNDLED for ctrl in CONTROLLERS]
     with ThreadPoolExecutor(max_workers=2) as pool:
         results = pool.map(
-            lambda job: run_cli(SCENARIOS / f"{job[0]}.yaml", job[1],
-                                base / f"{job[0].replace('/', '-')}-{job[1]}"),
+            lambda job: run_cli(
+                SCENARIOS / f"{job[0]}.yaml", job[1], base / f"{job[0].replace('/', '-')}-{job[1]}"
+            ),
             jobs,
         )
         return dict(zip(jobs, results, strict=True))
@@ -165,10 +172,26 @@ def user_net(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]
     folder = tmp_path_factory.mktemp("user")
     netgenerate = Path(sys.executable).with_name("netgenerate")
     done = subprocess.run(
-        [str(netgenerate), "--rand", "--seed", "11", "--rand.iterations", "40",
-         "--default.speed", "13.89", "--no-turnarounds", "true",
-         "--default.junctions.radius", "6", "-o", "rand.net.xml"],
-        capture_output=True, text=True, cwd=folder, timeout=TIMEOUT_S,
+        [
+            str(netgenerate),
+            "--rand",
+            "--seed",
+            "11",
+            "--rand.iterations",
+            "40",
+            "--default.speed",
+            "13.89",
+            "--no-turnarounds",
+            "true",
+            "--default.junctions.radius",
+            "6",
+            "-o",
+            "rand.net.xml",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=folder,
+        timeout=TIMEOUT_S,
     )
     assert done.returncode == 0, done.stderr
     return folder / "rand.net.xml", _connected_route(folder / "rand.net.xml")
@@ -239,8 +262,10 @@ def _bad_case(tmp_path: Path, case: str) -> tuple[str, str]:
         "unknown_vehicle": ("sumocfg: my.sumocfg\nego_id: ghost", "ego_id"),
     }[case]
     (tmp_path / "broken.net.xml").write_text("<net version='1.20'><edge id='a' from=")
-    (tmp_path / "bg.rou.xml").write_text('<routes><vehicle id="car7" route="r" depart="0"/>'
-                                         '<route id="r" edges="bottom1B0"/></routes>')
+    (tmp_path / "bg.rou.xml").write_text(
+        '<routes><vehicle id="car7" route="r" depart="0"/>'
+        '<route id="r" edges="bottom1B0"/></routes>'
+    )
     (tmp_path / "my.sumocfg").write_text(
         f'<configuration><input><net-file value="{grid}"/><route-files value="bg.rou.xml"/>'
         "</input></configuration>"
@@ -250,8 +275,11 @@ def _bad_case(tmp_path: Path, case: str) -> tuple[str, str]:
 
 
 BAD_VALUES = {
-    "missing_net": "nowhere.net.xml", "corrupt_net": "broken.net.xml",
-    "not_connected": "bottom1B0 -> C1C2", "unknown_edge": "B0B9", "unknown_vehicle": "ghost",
+    "missing_net": "nowhere.net.xml",
+    "corrupt_net": "broken.net.xml",
+    "not_connected": "bottom1B0 -> C1C2",
+    "unknown_edge": "B0B9",
+    "unknown_vehicle": "ghost",
 }
 
 
@@ -335,9 +363,13 @@ def test_traci_runs_the_same_episode_as_libsumo_and_leaves_nothing_running(
         (tmp_path / name).write_bytes((SCENARIOS / "ring" / name).read_bytes())
     logs = {}
     for interface in ("libsumo", "traci"):
-        _, logs[interface] = run_cli(tmp_path / "ring.yaml", "pure_pursuit", tmp_path / interface,
-                                     f"scenario.sumo.interface={interface}",
-                                     "scenario.time_limit_s=15")
+        _, logs[interface] = run_cli(
+            tmp_path / "ring.yaml",
+            "pure_pursuit",
+            tmp_path / interface,
+            f"scenario.sumo.interface={interface}",
+            "scenario.time_limit_s=15",
+        )
     assert len(logs["traci"]["x_m"]) == len(logs["libsumo"]["x_m"]) == 151
     for column in ("x_m", "y_m", "speed_mps", "lane_offset_m"):
         np.testing.assert_allclose(logs["traci"][column], logs["libsumo"][column], atol=1e-6)
@@ -345,8 +377,12 @@ def test_traci_runs_the_same_episode_as_libsumo_and_leaves_nothing_running(
 
 
 def test_sumo_can_drive_the_ego_itself_as_a_baseline(tmp_path: Path) -> None:
-    info, log = run_cli(SCENARIOS / "ring" / "ring.yaml", "pure_pursuit", tmp_path / "out",
-                        "scenario.ego_driver=sumo")
+    info, log = run_cli(
+        SCENARIOS / "ring" / "ring.yaml",
+        "pure_pursuit",
+        tmp_path / "out",
+        "scenario.ego_driver=sumo",
+    )
     assert info["metrics"]["status"] == "goal", info["error"]
     assert np.max(log["speed_mps"]) > 10.0
     assert np.max(np.abs(log["lane_offset_m"])) < 0.05  # SUMO keeps it on the lane centre
@@ -370,7 +406,9 @@ controller = pursuit.cls(pursuit.config(target_speed_mps=13.89, max_lookahead_m=
 
 
 def test_sumo_sees_the_front_bumper_and_the_heading_of_the_model(tmp_path: Path) -> None:
-    script = EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring")) + """
+    script = (
+        EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring"))
+        + """
 backend = SumoBackend()
 obs = backend.reset(scenario, 0)
 sim, worst_m, worst_deg = backend.simulation, 0.0, 0.0
@@ -386,6 +424,7 @@ speed = sim.vehicle.getSpeed("ego")
 backend.close()
 print(worst_m, worst_deg, abs(speed - obs.state.speed_mps))
 """
+    )
     done = python(script, tmp_path)
     assert done.returncode == 0, done.stderr
     position_m, angle_deg, speed_mps = map(float, done.stdout.split())
@@ -394,7 +433,9 @@ print(worst_m, worst_deg, abs(speed - obs.state.speed_mps))
 
 
 def test_ego_removed_mid_run_ends_the_episode(tmp_path: Path) -> None:
-    script = EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring")) + """
+    script = (
+        EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring"))
+        + """
 class Removing(SumoBackend):
     ticks = 0
     def step(self, command):
@@ -406,6 +447,7 @@ result = run_episode(Removing(), scenario, controller)
 print(result.status.value, result.error, len(result.log.rows),
       [e for _, e in result.log.events])
 """
+    )
     done = python(script, tmp_path)
     assert done.returncode == 0, done.stderr
     assert done.stdout.split()[:3] == ["removed", "None", "51"]
@@ -413,13 +455,16 @@ print(result.status.value, result.error, len(result.log.rows),
 
 
 def test_leaving_the_road_ends_the_episode_off_road(tmp_path: Path) -> None:
-    script = EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring")) + """
+    script = (
+        EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring"))
+        + """
 class Outward:
     def reset(self, path, vehicle): pass
     def compute(self, state): return Command(8.0, -0.05)  # turns right, off the ring
 result = run_episode(SumoBackend(), scenario, Outward())
 print(result.status.value, [e for _, e in result.log.events].count("off_lane"))
 """
+    )
     done = python(script, tmp_path)
     assert done.returncode == 0, done.stderr
     status, off_lane_ticks = done.stdout.split()
@@ -429,8 +474,16 @@ print(result.status.value, [e for _, e in result.log.events].count("off_lane"))
 
 def test_teleport_is_reported_and_ends_the_episode(tmp_path: Path) -> None:
     # SUMO teleports vehicles that wait longer than --time-to-teleport: the ego at a red light.
-    done = lm("run", str(SCENARIOS / "grid" / "grid.yaml"), "--out", "out", "--no-plot",
-              "--set", 'scenario.sumo.extra_args=["--time-to-teleport", "2"]', cwd=tmp_path)
+    done = lm(
+        "run",
+        str(SCENARIOS / "grid" / "grid.yaml"),
+        "--out",
+        "out",
+        "--no-plot",
+        "--set",
+        'scenario.sumo.extra_args=["--time-to-teleport", "2"]',
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     info = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert info["metrics"]["status"] == "removed"
@@ -440,7 +493,9 @@ def test_teleport_is_reported_and_ends_the_episode(tmp_path: Path) -> None:
 def test_collision_is_reported_and_ends_the_episode(tmp_path: Path) -> None:
     # A car parked on the ego's lane and a controller that claims to handle traffic but
     # ignores it, so the traffic law does not bound its speed.
-    script = EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring")) + """
+    script = (
+        EPISODE_SCRIPT.format(ring=str(SCENARIOS / "ring"))
+        + """
 class Parked(SumoBackend):
     def reset(self, scenario, seed):
         obs = super().reset(scenario, seed)
@@ -459,6 +514,7 @@ careful = run_episode(Parked(), scenario, controller)
 print(result.status.value, result.metrics["collisions"], careful.status.value,
       careful.metrics["collisions"], round(careful.metrics["min_gap_m"], 2))
 """
+    )
     done = python(script, tmp_path)
     assert done.returncode == 0, done.stderr
     status, collisions, careful_status, careful_collisions, gap_m = done.stdout.split()
@@ -521,10 +577,18 @@ def test_scenario_paths_resolve_against_the_scenario_folder(tmp_path: Path) -> N
         ({"route_edges": ["a"]}, "exactly one of net_file"),
         ({"net_file": "n.net.xml"}, "net_file needs route_edges"),
         ({"sumocfg": "x.sumocfg"}, "ego_id"),
-        ({"net_file": "n.net.xml", "route_edges": ["a"], "sumo": {"extra_args": ["--seed", "3"]}},
-         "set by the backend"),
-        ({"net_file": "n.net.xml", "route_edges": ["a"], "sumo": {"step_length_s": 0}},
-         "greater than 0"),
+        (
+            {
+                "net_file": "n.net.xml",
+                "route_edges": ["a"],
+                "sumo": {"extra_args": ["--seed", "3"]},
+            },
+            "set by the backend",
+        ),
+        (
+            {"net_file": "n.net.xml", "route_edges": ["a"], "sumo": {"step_length_s": 0}},
+            "greater than 0",
+        ),
         ({"net_file": "n.net.xml", "route_edges": ["a"], "sumo": {"step": 0.1}}, "Extra inputs"),
     ],
 )
@@ -535,10 +599,16 @@ def test_scenario_validation(data: dict, message: str) -> None:
 
 def test_sumo_is_not_imported_until_used() -> None:
     done = subprocess.run(
-        [sys.executable, "-c", "import sys, localmotion_plugins.sumo_backend, "
-         "localmotion.backends.sumo as s; s.SumoScenario(net_file='x', route_edges=['a']); "
-         "print(any(m in sys.modules for m in ('libsumo', 'traci', 'sumolib')))"],
-        capture_output=True, text=True, timeout=TIMEOUT_S,
+        [
+            sys.executable,
+            "-c",
+            "import sys, localmotion_plugins.sumo_backend, "
+            "localmotion.backends.sumo as s; s.SumoScenario(net_file='x', route_edges=['a']); "
+            "print(any(m in sys.modules for m in ('libsumo', 'traci', 'sumolib')))",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
     )
     assert done.stdout.strip() == "False", done.stderr
 
@@ -548,14 +618,16 @@ def test_gui_without_a_display_is_a_clear_error(monkeypatch: pytest.MonkeyPatch)
 
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    scenario = SumoScenario(net_file=SCENARIOS / "ring" / "ring.net.xml", route_edges=["e0"],
-                            gui=True)
+    scenario = SumoScenario(
+        net_file=SCENARIOS / "ring" / "ring.net.xml", route_edges=["e0"], gui=True
+    )
     with pytest.raises(SumoInputError, match="gui: True needs a display"):
         SumoBackend().reset(scenario, 0)  # fails before SUMO starts
 
 
 def test_ego_geometry_must_fit() -> None:
     with pytest.raises(ValidationError, match="shorter than length_m"):
-        SumoScenario.model_validate({"net_file": "n", "route_edges": ["a"],
-                                     "ego": {"length_m": 3.0, "wheelbase_m": 2.7}})
+        SumoScenario.model_validate(
+            {"net_file": "n", "route_edges": ["a"], "ego": {"length_m": 3.0, "wheelbase_m": 2.7}}
+        )
     assert math.isclose(SumoScenario(net_file="n", route_edges=["a"]).ego.bumper_ahead_m, 3.6)

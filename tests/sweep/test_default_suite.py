@@ -1,8 +1,10 @@
-"""The built-in default suite end to end: records, table, plots and report agree."""
+"""The built-in default suite end to end: the kinematic shapes and the bundled SUMO scenarios
+(each controller at the road's speed); records, tables, figures and report agree."""
 
 from __future__ import annotations
 
 import csv
+import importlib.util
 import math
 import re
 from pathlib import Path
@@ -12,10 +14,17 @@ import pytest
 from typer.testing import CliRunner
 
 from localmotion.cli.main import core_commands
-from localmotion.sweep import default_plan
-from localmotion.sweep.summary import COLUMNS, episode_value
+from localmotion.errors import MissingExtraError
+from localmotion.plugins import backends
+from localmotion.plugins.registry import BackendEntry
+from localmotion.run.scenarios import bundled_sumo_scenarios
+from localmotion.sweep import default_plan, spec
+from localmotion.sweep.summary import episode_value
+from localmotion.sweep.tables import REPORT_COLUMNS
 
 from .conftest import records_by_key
+
+HAS_SUMO = "sumo" in backends() and all(importlib.util.find_spec(m) for m in ("libsumo", "sumolib"))
 
 
 @pytest.fixture(scope="module")
@@ -26,28 +35,57 @@ def default_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     return out, result.output
 
 
-def test_default_suite_is_kinematic_and_small() -> None:
+def test_the_default_suite_has_the_shapes_and_the_bundled_roads() -> None:
     plan = default_plan()
-    assert {spec.backend for spec in plan.episodes} == {"kinematic"}
-    assert len(plan.controllers) >= 2 and len(plan.scenarios) >= 2 and len(plan.seeds) >= 2
-    assert len(plan.episodes) == len(plan.controllers) * len(plan.scenarios) * len(plan.seeds)
-    assert len({spec.key for spec in plan.episodes}) == len(plan.episodes)
-    # the seeded perturbation makes the seeds differ
-    assert all(spec.scenario["perturbation"]["lateral_std_m"] > 0 for spec in plan.episodes)
+    kinematic = [s for s in plan.episodes.scenarios if s.config.type == "kinematic"]
+    assert [s.label for s in kinematic] == list(spec.DEFAULT_SCENARIOS)
+    assert all(len(s.seeds) == 3 and s.cruise_speed_mps is None for s in kinematic)
+    roads = [s for s in plan.episodes.scenarios if s.config.type == "sumo"]
+    if HAS_SUMO:
+        assert [s.label for s in roads] == [p.stem for p in bundled_sumo_scenarios()]
+        assert len(roads) >= 4
+        speeds = plan.target_speeds()
+        for road in roads:
+            assert road.cruise_speed_mps is not None and road.cruise_speed_mps > 10  # m/s
+            for controller in plan.controllers:  # every controller drives at the road's speed
+                assert speeds[road.label, controller] == road.cruise_speed_mps
+    assert len({s.key for s in plan.episodes}) == len(plan.episodes)
+    # the seeded perturbation makes the kinematic seeds differ
+    kinematic_specs = [s for s in plan.episodes if s.backend == "kinematic"]
+    assert all(s.scenario["perturbation"]["lateral_std_m"] > 0 for s in kinematic_specs)
+
+
+def test_without_the_sumo_extra_the_roads_are_skipped_with_a_message(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def missing(entry: BackendEntry) -> MissingExtraError | None:  # as if libsumo were absent
+        return (
+            MissingExtraError("backend 'sumo'", "sumo", "libsumo") if entry.name == "sumo" else None
+        )
+
+    monkeypatch.setattr(BackendEntry, "missing", missing)
+    plan = default_plan()
+    assert {s.backend for s in plan.episodes} == {"kinematic"}
+    skipped = " ".join(plan.skipped)
+    for path in bundled_sumo_scenarios():
+        assert f"scenario '{path.stem}' skipped" in skipped
+    assert "pip install 'localmotion[sumo]'" in skipped
 
 
 def test_every_episode_is_recorded_and_the_files_exist(default_run: tuple[Path, str]) -> None:
     out, output = default_run
     records = records_by_key(out)
     plan = default_plan()
-    assert set(records) == {spec.key for spec in plan.episodes}
-    assert all(r["status"] == "goal" for r in records.values())
-    seeds_differ = {r["metrics"]["rms_cross_track_m"] for r in records.values()}
-    assert len(seeds_differ) == len(records)
+    assert set(records) == {s.key for s in plan.episodes}
+    assert all(r["status"] == "goal" for r in records.values()), [
+        (r["scenario_label"], r["controller_label"], r["status"]) for r in records.values()
+    ]
     for name in ("report.md", "summary.md", "summary.csv", "benchmark.json"):
         assert (out / name).stat().st_size > 0
+    assert list((out / "traces").glob("part-*.parquet"))
     pngs = sorted(p.name for p in (out / "plots").glob("*.png"))
-    assert pngs == sorted(["metrics.png", *(f"scenario-{s}.png" for s in plan.scenarios)])
+    expected = ["metrics.png", "pareto.png", *(f"scenario-{s}.png" for s in plan.scenarios)]
+    assert pngs == sorted(expected)
     assert all((out / "plots" / p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
     report = (out / "report.md").read_text()
     for png in pngs:
@@ -75,15 +113,14 @@ def test_csv_and_report_numbers_equal_the_records(default_run: tuple[Path, str])
     report = (out / "report.md").read_text()
     checked = 0
     for row in rows:
-        for column in COLUMNS:
-            expected = _expected(records, row["controller"], row["scenario"], column.name)
-            cell = row[f"{column.name}_mean"]
+        for column in REPORT_COLUMNS:
+            expected = _expected(records, row["controller"], row["scenario"], column)
+            cell = row[f"{column}_mean"]
             if math.isnan(expected):
                 assert cell == ""
                 continue
             assert float(cell) == pytest.approx(expected, rel=1e-12, abs=1e-12)
             checked += 1
-        # the report's table row for this controller on this scenario
         section = report.split(f"### {row['scenario']}\n", 1)[1].split("###", 1)[0]
         line = next(
             ln
@@ -91,17 +128,17 @@ def test_csv_and_report_numbers_equal_the_records(default_run: tuple[Path, str])
             if ln.startswith("|") and f"| {row['controller']} |" in ln
         )
         cells = [c.strip().strip("*") for c in line.strip("|").split("|")][3:]
-        for column, text in zip(COLUMNS, cells, strict=True):
-            expected = _expected(records, row["controller"], row["scenario"], column.name)
+        for column, text in zip(REPORT_COLUMNS, cells, strict=True):
+            expected = _expected(records, row["controller"], row["scenario"], column)
             if math.isnan(expected):
                 assert text == "–"
                 continue
             mean = float(re.match(r"^(\S+) ±", text).group(1))
-            assert mean == pytest.approx(expected, rel=1e-3, abs=1e-12)
-    assert checked >= len(rows) * (len(COLUMNS) - 1)
+            assert mean == pytest.approx(expected, rel=5e-3, abs=1e-12)  # 3 digits shown
+    assert checked >= len(rows) * 5
 
 
-def test_best_per_column_is_marked_on_the_best_value(default_run: tuple[Path, str]) -> None:
+def test_best_marks_and_ranks_follow_the_numbers(default_run: tuple[Path, str]) -> None:
     out, _ = default_run
     with (out / "summary.csv").open() as handle:
         rows = list(csv.DictReader(handle))
@@ -109,8 +146,19 @@ def test_best_per_column_is_marked_on_the_best_value(default_run: tuple[Path, st
         mine = [r for r in rows if r["scenario"] == scenario]
         values = [float(r["rms_cross_track_m_mean"]) for r in mine]
         best_rows = [r for r in mine if "rms_cross_track_m" in r["best"].split()]
-        assert len(best_rows) == 1
-        assert float(best_rows[0]["rms_cross_track_m_mean"]) == min(values)
-        # ranking: goal rates are all 1, so rank follows the RMS cross-track error
-        ranked = sorted(mine, key=lambda r: int(r["rank"]))
-        assert [float(r["rms_cross_track_m_mean"]) for r in ranked] == sorted(values)
+        assert best_rows and all(
+            float(r["rms_cross_track_m_mean"]) == min(values) for r in best_rows
+        )
+
+        # every controller reached the goal every time: the ranks are Pareto fronts, so no
+        # controller of rank k is beaten on both error and steering rate (at the 3 digits
+        # shown) by one of rank >= k
+        def point(row: dict) -> tuple[float, float]:
+            names = ("rms_cross_track_m_mean", "rms_steer_rate_radps_mean")
+            return tuple(float(f"{float(row[name]):.3g}") for name in names)  # type: ignore[return-value]
+
+        for a in mine:
+            for b in mine:
+                (ea, ra), (eb, rb) = point(a), point(b)
+                if eb <= ea and rb <= ra and (eb, rb) != (ea, ra):
+                    assert int(b["rank"]) < int(a["rank"]), (scenario, a["controller"])

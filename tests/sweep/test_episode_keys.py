@@ -6,7 +6,7 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from localmotion.sweep import InlineExecutor, load_benchmark, run_benchmark
+from localmotion.sweep import InlineExecutor, load_benchmark, read_traces, run_benchmark
 
 from .conftest import write_benchmark
 
@@ -43,7 +43,9 @@ def test_a_changed_waypoint_file_reruns_exactly_its_episodes(tmp_path: Path) -> 
     rerun = {r["key"] for r in second.records} - {r["key"] for r in first.records}
     assert rerun == {e.key for e in plan.episodes if e.scenario_label == "b"}
     b_records = [r for r in second.records if r["scenario_label"] == "b"]
-    assert all(r["path"]["x_m"][-1] == 7.0 for r in b_records)  # the new file was used
+    traces = read_traces(out, [r["key"] for r in b_records])  # the reference paths they drove
+    assert len(traces) == len(b_records) == 4
+    assert all(trace["path_x_m"][-1] == 7.0 for trace in traces.values())  # the new file was used
 
     _waypoints(tmp_path / "b.csv", 5.0)  # the original contents: the first records again
     assert {e.key for e in load_benchmark(bench).episodes} == {r["key"] for r in first.records}

@@ -1,7 +1,15 @@
-"""Every executor gives the same records (timing aside) for the same benchmark."""
+"""Every executor gives the same records (timing aside) for the same benchmark; Dask without
+an address runs a local cluster; a scheduler that cannot be reached fails fast and cleanly;
+killing the benchmark leaves no process behind."""
 
 from __future__ import annotations
 
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -10,44 +18,123 @@ from typer.testing import CliRunner
 from localmotion.cli.main import core_commands
 from localmotion.sweep import compared_part, load_benchmark, run_spec
 from localmotion.sweep.episodes import run_here, run_in_fresh_process
+from localmotion.sweep.executors import ChunkSizer
+from localmotion.sweep.traces import read_traces
 
-from .conftest import records_by_key
+from .conftest import records_by_key, write_benchmark
+
+LOCALMOTION = [sys.executable, "-m", "localmotion"]
 
 
-def _bench(args: list[str]) -> None:
+def _bench(args: list[str]) -> str:
     result = CliRunner().invoke(core_commands.app, ["bench", *args, "--no-plots"])
     assert result.exit_code == 0, result.output
+    return result.output
 
 
 def _compared(folder: Path) -> dict[str, dict]:
     return {key: compared_part(r) for key, r in records_by_key(folder).items()}
 
 
-def test_dask_local_cluster_gives_the_process_pool_records(
+def test_dask_without_an_address_runs_a_local_cluster_and_matches_the_pool(
     small_benchmark: Path, tmp_path: Path
 ) -> None:
-    distributed = pytest.importorskip("distributed")
+    pytest.importorskip("distributed")
     _bench([str(small_benchmark), "--out", str(tmp_path / "pool"), "--workers", "2"])
-    with distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
-    ) as cluster:
-        _bench(
-            [
-                str(small_benchmark),
-                "--out",
-                str(tmp_path / "dask"),
-                "--executor",
-                "dask",
-                "--scheduler",
-                cluster.scheduler_address,
-            ]
-        )
+    output = _bench(
+        [str(small_benchmark), "--out", str(tmp_path / "dask"), "--executor", "dask", "-w", "2"]
+    )
+    assert "Dask local cluster started; dashboard: http://" in output
     pool, dask = _compared(tmp_path / "pool"), _compared(tmp_path / "dask")
     assert len(pool) == len(load_benchmark(small_benchmark).episodes)
     assert all(r["status"] == "goal" for r in pool.values())
     assert dask == pool
-    # timing is kept, just outside the compared part
-    assert all("wall_s" in r["timing"] for r in records_by_key(tmp_path / "dask").values())
+    # episodes ran on the cluster's worker processes, not here
+    pids = {r["timing"]["pid"] for r in records_by_key(tmp_path / "dask").values()}
+    assert os.getpid() not in pids
+    # the traces are the same too
+    keys = list(pool)
+    traces_pool, traces_dask = (
+        read_traces(tmp_path / "pool", keys),
+        read_traces(tmp_path / "dask", keys),
+    )
+    assert set(traces_pool) == set(keys)
+    for key in keys:
+        for column, values in traces_pool[key].items():
+            assert values.tolist() == traces_dask[key][column].tolist(), column
+
+
+def test_dask_with_an_address_uses_that_cluster(small_benchmark: Path, tmp_path: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    _bench([str(small_benchmark), "--out", str(tmp_path / "inline"), "--executor", "inline"])
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        args = ["--executor", "dask", "--scheduler", cluster.scheduler_address]
+        _bench([str(small_benchmark), "--out", str(tmp_path / "dask"), *args])
+    assert _compared(tmp_path / "dask") == _compared(tmp_path / "inline")
+
+
+def _free_port() -> int:
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
+def test_an_unreachable_scheduler_is_one_line_and_leaves_nothing(
+    small_benchmark: Path, tmp_path: Path
+) -> None:
+    pytest.importorskip("distributed")
+    out = tmp_path / "out"
+    address = f"tcp://127.0.0.1:{_free_port()}"  # nothing listens there
+    done = subprocess.run(
+        [
+            *LOCALMOTION,
+            "bench",
+            str(small_benchmark),
+            "-o",
+            str(out),
+            "--executor",
+            "dask",
+            "--scheduler",
+            address,
+        ],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: --scheduler {address}: cannot reach")
+    assert "Traceback" not in done.stderr
+    assert not out.exists()
+
+
+def test_a_refused_scheduler_fails_before_dask_is_even_imported() -> None:
+    # what keeps the error fast (bench/README.md has the measured time): a refused TCP
+    # connection is seen at once, and any other wait is bounded by CONNECT_TIMEOUT_S
+    code = (
+        "import sys\n"
+        "from localmotion.sweep.executors import CONNECT_TIMEOUT_S, DaskExecutor, ExecutorError\n"
+        f"executor = DaskExecutor('tcp://127.0.0.1:{_free_port()}')\n"
+        "try:\n"
+        "    executor.connect()\n"
+        "except ExecutorError as exc:\n"
+        "    print('distributed' in sys.modules, CONNECT_TIMEOUT_S, exc)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    imported, timeout, message = done.stdout.split(" ", 2)
+    assert imported == "False" and float(timeout) <= 3.0
+    assert "cannot reach a Dask scheduler" in message
+
+
+def test_a_scheduler_that_is_not_an_address_is_a_one_line_error(small_benchmark: Path) -> None:
+    result = CliRunner().invoke(
+        core_commands.app,
+        ["bench", str(small_benchmark), "--executor", "dask", "--scheduler", "not a url"],
+    )
+    assert result.exit_code != 0
+    assert "'--scheduler': 'not a url' is not a scheduler address" in str(result.exception)
 
 
 def test_inline_executor_gives_the_process_pool_records(
@@ -63,14 +150,83 @@ def test_a_fresh_process_episode_equals_an_in_process_one(small_benchmark: Path)
     here = run_here(spec)
     assert compared_part(run_in_fresh_process(spec)) == compared_part(here)
     assert compared_part(run_spec(spec)) == compared_part(here)
+    assert run_in_fresh_process(spec)["trace"] == here["trace"]
 
 
-def test_unknown_executor_and_bad_worker_count_are_one_line_errors(small_benchmark: Path) -> None:
+def test_chunks_grow_to_the_target_duration() -> None:
+    sizer = ChunkSizer()
+    assert sizer.size() == 1  # nothing known yet
+    for _ in range(10):
+        sizer.observe({"timing": {"wall_s": 0.01}})
+    assert sizer.size() == 25  # 0.25 s of 10 ms episodes
+    for _ in range(100):
+        sizer.observe({"timing": {"wall_s": 2.0}})
+    assert sizer.size() == 1
+
+
+def test_bad_executor_options_are_one_line_errors(small_benchmark: Path) -> None:
     for args, message in (
         (["--executor", "cloud"], "--executor: unknown 'cloud'"),
-        (["--workers", "-1"], "--workers must be at least 1"),
-        (["--executor", "dask"], "needs a scheduler address"),
+        (["--workers", "-1"], "--workers must be at least 1 (got -1)"),
+        (["--workers", "0"], "--workers must be at least 1 (got 0)"),
+        (["--traces", "some"], "--traces: unknown 'some'"),
     ):
         result = CliRunner().invoke(core_commands.app, ["bench", str(small_benchmark), *args])
         assert result.exit_code != 0
         assert message in str(result.exception)
+
+
+def _slow_benchmark(folder: Path) -> Path:
+    """Episodes of a few seconds each, so a kill lands mid-episode."""
+    return write_benchmark(
+        folder,
+        {
+            "controllers": ["pure_pursuit", "stanley"],
+            "scenarios": [
+                {
+                    "type": "kinematic",
+                    "name": "long_circle",
+                    "time_limit_s": 600.0,
+                    "path": {"type": "circle", "radius_m": 60.0},
+                }
+            ],
+            "seeds": [0, 1, 2],
+        },
+    )
+
+
+def _descendants(pid: int) -> list:  # type: ignore[type-arg]
+    psutil = pytest.importorskip("psutil")
+    return psutil.Process(pid).children(recursive=True)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
+def test_killing_the_benchmark_leaves_no_process_behind(tmp_path: Path, sig: int) -> None:
+    psutil = pytest.importorskip("psutil")
+    bench = _slow_benchmark(tmp_path)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(
+        [*LOCALMOTION, "bench", str(bench), "-o", str(out), "--workers", "2", "--no-plots"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 60
+    children: list = []
+    while time.monotonic() < deadline:  # both workers started (and the resource tracker)
+        children = _descendants(proc.pid)
+        if sum("spawn_main" in " ".join(c.cmdline()) for c in children) >= 2:
+            break
+        time.sleep(0.05)
+    assert len(children) >= 2, children
+    time.sleep(0.5)  # the workers are in their first episodes
+    proc.send_signal(sig)
+    _, stderr = proc.communicate(timeout=30)  # end-of-file: nobody holds the pipes
+    time.sleep(5)
+    alive = [c for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
+    assert alive == [], [c.cmdline() for c in alive]
+    if sig == signal.SIGTERM:
+        assert proc.returncode == 143
+        lines = stderr.strip().splitlines()
+        assert lines[-1].startswith("terminated: finished episodes are in ")
+        assert "Traceback" not in stderr

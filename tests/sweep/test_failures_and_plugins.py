@@ -84,8 +84,10 @@ def test_a_failing_episode_is_recorded_and_the_others_complete(tmp_path: Path) -
     assert all(r["error"] == "RuntimeError: the crashing controller gave up" for r in failed)
     assert all(r["status"] == "goal" for r in records if r["controller_label"] != "crashing")
     report = (out / "report.md").read_text()
-    assert "## Failed episodes" in report and failed[0]["error"] in report
+    assert "## Errors" in report and f"4× {failed[0]['error']}" in report
     assert "4 failed" in result.output
+    # the crashing controller reached no goal: it is not ranked, and listed last
+    assert "| – | crashing | 0/2 |" in report
 
 
 def test_a_controller_of_another_distribution_is_benchmarked_by_name(tmp_path: Path) -> None:
@@ -105,11 +107,15 @@ def test_a_controller_of_another_distribution_is_benchmarked_by_name(tmp_path: P
         "pure_pursuit(target_speed_mps=1.2)",
     )
     run = run_benchmark(plan, tmp_path / "out", InlineExecutor())
-    heading = [r for r in run.records if r["controller"]["type"] == "heading_pursuit"]
-    assert sorted(r["controller"]["speed_mps"] for r in heading) == [0.8, 1.2]
+    by_label = {r["controller_label"]: r for r in run.records}
     assert all(r["status"] == "goal" for r in run.records)
-    slow, fast = sorted(heading, key=lambda r: r["controller"]["speed_mps"])
+    slow, fast = (
+        by_label["heading_pursuit(speed_mps=0.8)"],
+        by_label["heading_pursuit(speed_mps=1.2)"],
+    )
     assert slow["metrics"]["time_to_goal_s"] > fast["metrics"]["time_to_goal_s"]
+    speeds = {spec.controller_label: spec.controller.get("speed_mps") for spec in plan.episodes}
+    assert speeds["heading_pursuit(speed_mps=0.8)"] == 0.8
 
 
 def test_a_parameter_grid_expands_to_one_controller_per_value(tmp_path: Path) -> None:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from localmotion.config.loading import ConfigError
+from localmotion.errors import LocalmotionError
 from localmotion.sweep import ResultStore, load_benchmark, read_records
 
 from .conftest import write_benchmark
@@ -83,20 +83,67 @@ def test_killed_run_resumes_without_recomputing(tmp_path: Path) -> None:
     assert len(read_records(results)) == len(planned)
 
 
-def test_a_truncated_last_line_is_dropped_and_the_rest_kept(tmp_path: Path) -> None:
+CUT_LINES = {
+    "cut JSON": b'{"key": "c", "sta',
+    "UTF-16": '{"key": "c", "status"'.encode("utf-16-be"),
+    "Latin-1 bytes": b'{"key": "c", "note": "\xe9\xe8\xff',
+    "NUL bytes": b"\x00" * 37,
+    "binary noise": bytes(range(256)),
+}
+
+
+@pytest.mark.parametrize("tail", CUT_LINES.values(), ids=CUT_LINES.keys())
+def test_a_cut_last_line_is_set_aside_and_the_rest_kept(tmp_path: Path, tail: bytes) -> None:
     store = ResultStore(tmp_path)
     store.append({"key": "a", "status": "goal"})
     store.append({"key": "b", "status": "goal"})
     store.close()
-    with (tmp_path / "results.jsonl").open("ab") as handle:
-        handle.write(b'{"key": "c", "sta')  # a write cut off by a kill
-    assert [r["key"] for r in read_records(tmp_path / "results.jsonl")] == ["a", "b"]
+    results = tmp_path / "results.jsonl"
+    with results.open("ab") as handle:
+        handle.write(tail)  # a write cut off by a kill, in whatever bytes
+    assert [r["key"] for r in read_records(results)] == ["a", "b"]
     reopened = ResultStore(tmp_path)
-    assert reopened.keys() == {"a", "b"}
+    assert reopened.set_aside == len(tail)
     reopened.append({"key": "c", "status": "goal"})
     reopened.close()
-    lines = (tmp_path / "results.jsonl").read_text().splitlines()
+    lines = results.read_text().splitlines()
     assert [json.loads(line)["key"] for line in lines] == ["a", "b", "c"]
+    assert (tmp_path / "results.jsonl.corrupt").read_bytes() == tail + b"\n"  # kept, not lost
+
+
+def test_a_complete_last_record_without_its_newline_is_kept(tmp_path: Path) -> None:
+    (tmp_path / "results.jsonl").write_bytes(b'{"key": "a", "status": "goal"}')
+    store = ResultStore(tmp_path)
+    assert store.set_aside == 0
+    store.append({"key": "b", "status": "goal"})
+    store.close()
+    assert [r["key"] for r in read_records(tmp_path / "results.jsonl")] == ["a", "b"]
+    assert not (tmp_path / "results.jsonl.corrupt").exists()
+
+
+def test_a_bad_line_before_the_last_is_an_error_naming_it(tmp_path: Path) -> None:
+    (tmp_path / "results.jsonl").write_bytes(b'{"key": "a"}\nnot json\n{"key": "b"}\n')
+    with pytest.raises(LocalmotionError, match=r"results\.jsonl:2: not a JSON record"):
+        read_records(tmp_path / "results.jsonl")
+
+
+def test_a_benchmark_resumes_after_a_cut_line_of_any_encoding(tmp_path: Path) -> None:
+    bench = write_benchmark(
+        tmp_path, {"controllers": ["pure_pursuit"], "scenarios": ["lesson"], "seeds": [0, 1, 2]}
+    )
+    out = tmp_path / "out"
+    command = [*LOCALMOTION, "bench", str(bench), "--out", str(out), "--no-plots", "-w", "1"]
+    subprocess.run(command, capture_output=True, check=True)
+    results = out / "results.jsonl"
+    lines = results.read_bytes().splitlines(keepends=True)
+    cut = lines[2][:40].decode().encode("utf-16-le")  # the last record, cut and garbled
+    results.write_bytes(b"".join(lines[:2]) + cut)
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "1 episodes run, 2 reused" in done.stdout
+    assert "set aside:" in done.stderr and ".corrupt" in done.stderr
+    assert len(read_records(results)) == 3
+    assert (out / "results.jsonl.corrupt").read_bytes() == cut + b"\n"
 
 
 def test_a_killed_worker_loses_nothing_and_the_run_completes(tmp_path: Path) -> None:
@@ -131,7 +178,7 @@ def test_a_killed_worker_loses_nothing_and_the_run_completes(tmp_path: Path) -> 
 def test_two_runs_cannot_write_one_folder(tmp_path: Path) -> None:
     first = ResultStore(tmp_path)
     try:
-        with pytest.raises(ConfigError, match="another benchmark run is writing"):
+        with pytest.raises(LocalmotionError, match="another benchmark run is writing"):
             ResultStore(tmp_path)
     finally:
         first.close()

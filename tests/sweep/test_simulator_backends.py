@@ -42,6 +42,7 @@ def test_sumo_and_highway_scenarios_run_and_each_sumo_episode_gets_a_fresh_proce
     )
     run = run_benchmark(load_benchmark(bench), tmp_path / "out", InlineExecutor())
     assert len(run.records) == 4
+    assert run.statuses.get("error", 0) == 0
     assert all(r["status"] != "error" for r in run.records), [r["error"] for r in run.records]
     sumo = [r for r in run.records if r["backend"] == "sumo"]
     highway = [r for r in run.records if r["backend"] == "highway"]
@@ -49,3 +50,52 @@ def test_sumo_and_highway_scenarios_run_and_each_sumo_episode_gets_a_fresh_proce
     sumo_pids = {r["timing"]["pid"] for r in sumo}
     assert len(sumo_pids) == 2 and os.getpid() not in sumo_pids  # one fresh process each
     assert {r["timing"]["pid"] for r in highway} == {os.getpid()}  # highway runs in place
+
+
+@pytest.mark.skipif(not _available("sumo", "libsumo", "sumolib"), reason="needs the sumo extra")
+def test_the_readme_benchmark_drives_the_ring_at_the_roads_speed(tmp_path: Path) -> None:
+    # the README's example: controllers without a speed follow each scenario's cruise speed
+    bench = write_benchmark(
+        tmp_path,
+        {
+            "name": "lookahead-sweep",
+            "controllers": [
+                {"type": "pure_pursuit", "lookahead_m": [0.5, 1.0, 2.0]},
+                "adaptive_pure_pursuit",
+            ],
+            "scenarios": ["lesson", "hairpin", str(REPO / "sumo_scenarios" / "ring" / "ring.yaml")],
+            "seeds": [0],
+            "perturbation": {"lateral_std_m": 0.2, "yaw_std_rad": 0.05},
+        },
+    )
+    plan = load_benchmark(bench)
+    ring = next(s for s in plan.episodes.scenarios if s.label == "ring")
+    assert ring.cruise_speed_mps == pytest.approx(13.89)  # the ring's 50 km/h lanes
+    speeds = plan.target_speeds()
+    assert {speeds["ring", c] for c in plan.controllers} == {ring.cruise_speed_mps}
+    assert {speeds["lesson", c] for c in plan.controllers} == {1.5}  # kinematic: their own
+    assert any("drive at each scenario's cruise speed: ring 13.9 m/s" in n for n in plan.notes)
+    run = run_benchmark(plan, tmp_path / "out", InlineExecutor(), trace_ticks=0)
+    laps = [r for r in run.records if r["scenario_label"] == "ring"]
+    assert len(laps) == 4
+    for lap in laps:  # real laps: the goal, the whole route, at road speed
+        assert lap["status"] == "goal", lap["error"]
+        assert lap["metrics"]["completion"] > 0.98
+        assert lap["metrics"]["distance_m"] / lap["metrics"]["duration_s"] > 8.0  # m/s
+
+
+@pytest.mark.skipif(not _available("highway", "highway_env"), reason="needs the highway extra")
+def test_a_highway_env_scenario_declares_its_lanes_speed(tmp_path: Path) -> None:
+    bench = write_benchmark(
+        tmp_path,
+        {
+            "controllers": ["pure_pursuit", {"type": "stanley", "target_speed_mps": 4.0}],
+            "scenarios": [{"type": "highway", "name": "track", "env": "racetrack-v1"}],
+        },
+    )
+    plan = load_benchmark(bench)
+    (track,) = plan.episodes.scenarios
+    assert track.cruise_speed_mps == 10.0  # highway-env's racetrack lanes: speed_limit 10 m/s
+    speeds = plan.target_speeds()
+    assert speeds["track", "pure_pursuit"] == 10.0  # follows the track
+    assert speeds["track", "stanley"] == 4.0  # set in its entry: kept

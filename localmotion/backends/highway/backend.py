@@ -230,6 +230,16 @@ class HighwayBackend:
             raise RuntimeError("HighwayBackend.reset() was not called")
         return road_scenery(self._network, self._path)
 
+    def start_speed_limit_mps(self) -> float | None:
+        """The speed limit of the ego's lane in the current episode, at most the ego's top
+        speed [m/s]; None if highway-env gives the lane none."""
+        if self._ego is None or self._scenario is None:
+            raise RuntimeError("HighwayBackend.reset() was not called")
+        limit = getattr(self._ego.lane, "speed_limit", None)
+        if limit is None or not math.isfinite(limit) or limit <= 0:
+            return None
+        return min(float(limit), self._scenario.vehicle.max_speed_mps)
+
     def close(self) -> None:
         """Finish any recording and close the environment (safe to call more than once)."""
         if self._writer is not None:

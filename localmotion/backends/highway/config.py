@@ -353,6 +353,18 @@ class HighwayScenario(ScenarioConfig):
             )
         return value
 
+    def cruise_speed_mps(self) -> float | None:
+        """The speed limit highway-env gives the lane the ego starts in (the environment is
+        built once, seed 0), at most `vehicle.max_speed_mps` [m/s]; None if it gives none."""
+        from localmotion.backends.highway.backend import HighwayBackend
+
+        backend = HighwayBackend()
+        try:
+            backend.reset(self.model_copy(update={"record_path": None}), 0)
+            return backend.start_speed_limit_mps()
+        finally:
+            backend.close()
+
     @property
     def stepping_mode(self) -> Literal["env", "road"]:
         """The stepping mode in force (`stepping`, or the environment's first allowed one)."""

@@ -102,6 +102,17 @@ def check_route(net: Any, edges: Sequence[str], field: str = "route_edges") -> N
             )
 
 
+def route_speed_limit_mps(net: Any, edges: Sequence[str], field: str = "route_edges") -> float:
+    """The highest speed limit of the car lanes along `edges` [m/s]."""
+    check_route(net, edges, field)
+    return max(
+        lane.getSpeed()
+        for edge_id in edges
+        for lane in net.getEdge(edge_id).getLanes()
+        if lane.allows(VEHICLE_CLASS)
+    )
+
+
 def build_reference(
     net: Any,
     edges: Sequence[str],

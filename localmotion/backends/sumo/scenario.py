@@ -286,6 +286,19 @@ class SumoScenario(ScenarioConfig):
             return f"SUMO {network}: ego on {edges[0]} ... {edges[-1]} ({len(edges)} edges)"
         return f"SUMO {network}: takes over vehicle {self.ego_vehicle_id!r}"
 
+    def cruise_speed_mps(self) -> float | None:
+        """The highest lane speed limit along `route_edges` times `driver.speed_limit_factor`,
+        at most the ego's top speed [m/s]; None when the route is only known once SUMO runs
+        (`sumocfg` with `ego_id`). The driver still slows to each lane's own limit."""
+        if self.route_edges is None:
+            return None
+        from localmotion.backends.sumo.inputs import resolve_inputs
+        from localmotion.backends.sumo.network import load_net, route_speed_limit_mps
+
+        net = load_net(resolve_inputs(self).net_file, "sumocfg" if self.sumocfg else "net_file")
+        limit = route_speed_limit_mps(net, self.route_edges) * self.driver.speed_limit_factor
+        return min(limit, self.ego.max_speed_mps)
+
     @property
     def uses_traci(self) -> bool:
         """Whether a SUMO subprocess is driven over TraCI (for the GUI, or on request)."""

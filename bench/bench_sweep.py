@@ -1,0 +1,218 @@
+"""Benchmark runner at size: memory and time of large sweeps, per-episode overhead of each
+executor, and scaling from 1 to 2 workers with the report and plots included.
+
+    /work/venv/bin/python bench/bench_sweep.py memory --episodes 2000 20000
+    /work/venv/bin/python bench/bench_sweep.py overhead --episodes 2000
+    /work/venv/bin/python bench/bench_sweep.py scaling --episodes 1000 --repeats 3
+
+`memory` runs `localmotion bench` (2 workers, records streamed, decimated traces, report and
+plots) in a subprocess and samples the resident memory of it and of its workers every 50 ms.
+`overhead` times the same short episodes through a plain loop of `run_episode` (specs built
+beforehand) and through `run_benchmark` with the inline executor, a 1-worker process pool and a
+1-worker Dask local cluster; the difference per episode is the machinery's cost (store, trace,
+transport). `scaling` times `localmotion bench` end to end with 1 and 2 workers, interleaved.
+The episodes are tiny on purpose (a 3 m arc, time limit 2 s, about 100 ticks) so that what is
+measured is the machinery, not the controllers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import psutil
+import yaml
+from bench_suite import plain_loop
+
+from localmotion.sweep import (
+    DaskExecutor,
+    Executor,
+    InlineExecutor,
+    ProcessExecutor,
+    load_benchmark,
+    run_benchmark,
+)
+
+CONTROLLERS = ["pure_pursuit", "stanley", "adaptive_pure_pursuit", "regulated_pure_pursuit"]
+
+
+def tiny_benchmark(folder: Path, episodes: int) -> Path:
+    """`episodes` tiny episodes: 4 controllers x 5 arcs x episodes/20 seeds."""
+    scenarios = [
+        {
+            "type": "kinematic",
+            "name": f"arc_{k}",
+            "time_limit_s": 2.0,
+            "path": {"type": "circle", "radius_m": 3.0 + 0.5 * k},
+        }
+        for k in range(5)
+    ]
+    data = {
+        "name": f"tiny{episodes}",
+        "controllers": CONTROLLERS,
+        "scenarios": scenarios,
+        "seeds": list(range(episodes // 20)),
+        "perturbation": {"lateral_std_m": 0.05},
+    }
+    file = folder / f"tiny{episodes}.yaml"
+    file.write_text(yaml.safe_dump(data, sort_keys=False))
+    return file
+
+
+def _command(bench: Path, out: Path, workers: int) -> list[str]:
+    return [
+        sys.executable,
+        "-m",
+        "localmotion",
+        "bench",
+        str(bench),
+        "-o",
+        str(out),
+        "-w",
+        str(workers),
+    ]
+
+
+def run_sampled(command: list[str]) -> tuple[float, float, float]:
+    """(wall [s], peak RSS of the main process [MB], peak RSS of the largest worker [MB])."""
+    start = time.perf_counter()
+    proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    main = psutil.Process(proc.pid)
+    peak_main = peak_worker = 0
+    while proc.poll() is None:
+        try:
+            peak_main = max(peak_main, main.memory_info().rss)
+            for child in main.children(recursive=True):
+                peak_worker = max(peak_worker, child.memory_info().rss)
+        except psutil.Error:
+            pass
+        time.sleep(0.05)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} exited {proc.returncode}")
+    return wall, peak_main / 1e6, peak_worker / 1e6
+
+
+def memory(sizes: list[int]) -> None:
+    """Peak memory and wall time of `localmotion bench` at each size."""
+    print(
+        f"{'episodes':>9} {'wall [s]':>9} {'ms/episode':>11} {'main peak RSS [MB]':>19} "
+        f"{'worker peak RSS [MB]':>21} {'results.jsonl [MB]':>19} {'traces [MB]':>12}"
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        for size in sizes:
+            bench = tiny_benchmark(Path(folder), size)
+            out = Path(folder) / f"out{size}"
+            wall, main_mb, worker_mb = run_sampled(_command(bench, out, 2))
+            results = (out / "results.jsonl").stat().st_size / 1e6
+            traces = sum(p.stat().st_size for p in (out / "traces").glob("*.parquet")) / 1e6
+            print(
+                f"{size:>9} {wall:>9.1f} {wall / size * 1e3:>11.2f} {main_mb:>19.0f} "
+                f"{worker_mb:>21.0f} {results:>19.1f} {traces:>12.1f}"
+            )
+
+
+def plain(bench: Path) -> float:
+    """Seconds for the plan's episodes through `run_episode` (configs built beforehand)."""
+    return plain_loop(load_benchmark(bench)).wall_s
+
+
+def through(bench: Path, executor: Executor) -> float:
+    """Seconds for `run_benchmark` with `executor` (records and decimated traces stored),
+    from the first record to the last, so the workers' start is left out."""
+    plan = load_benchmark(bench)
+    stamps: list[float] = []
+    with tempfile.TemporaryDirectory() as folder:
+        try:
+            run = run_benchmark(
+                plan,
+                Path(folder) / "out",
+                executor,
+                on_record=lambda _: stamps.append(time.perf_counter()),
+            )
+        finally:
+            executor.close()
+    assert run.ran == len(plan.episodes) and run.failed == 0
+    return (stamps[-1] - stamps[0]) * len(plan.episodes) / (len(plan.episodes) - 1)
+
+
+def overhead(size: int, repeats: int) -> None:
+    """Per-episode cost of each executor over a plain loop, 1 worker each."""
+    with tempfile.TemporaryDirectory() as folder:
+        bench = tiny_benchmark(Path(folder), size)
+        variants = {
+            "plain loop": lambda: plain(bench),
+            "inline": lambda: through(bench, InlineExecutor()),
+            "process pool, 1 worker": lambda: through(bench, ProcessExecutor(1)),
+            "dask local cluster, 1 worker": lambda: through(bench, DaskExecutor(None, 1)),
+        }
+        plain(bench)  # warm caches
+        times: dict[str, list[float]] = {name: [] for name in variants}
+        for _ in range(repeats):
+            for name, measure in variants.items():
+                times[name].append(measure())
+    base = statistics.median(times["plain loop"])
+    print(f"{size} episodes, median of {repeats}; load average {os.getloadavg()[0]:.1f}")
+    print(f"{'variant':<30}{'s':>8}{'ms/episode':>12}{'overhead ms/episode':>21}")
+    for name, values in times.items():
+        t = statistics.median(values)
+        print(f"{name:<30}{t:>8.2f}{t / size * 1e3:>12.2f}{(t - base) / size * 1e3:>21.2f}")
+
+
+def scaling(size: int, repeats: int) -> None:
+    """`localmotion bench` end to end (report and plots included) with 1 and 2 workers."""
+    times: dict[int, list[float]] = {1: [], 2: []}
+    cpu: dict[int, list[float]] = {1: [], 2: []}
+    with tempfile.TemporaryDirectory() as folder:
+        bench = tiny_benchmark(Path(folder), size)
+        for k in range(repeats):
+            for workers in (1, 2):
+                before = os.times()
+                start = time.perf_counter()
+                subprocess.run(
+                    _command(bench, Path(folder) / f"out{workers}-{k}", workers),
+                    check=True,
+                    capture_output=True,
+                )
+                wall = time.perf_counter() - start
+                after = os.times()
+                used = after.children_user + after.children_system
+                used -= before.children_user + before.children_system
+                times[workers].append(wall)
+                cpu[workers].append(used / wall)
+    one, two = statistics.median(times[1]), statistics.median(times[2])
+    print(
+        f"{size} episodes, report and plots included, median of {repeats} interleaved runs; "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
+    for workers in (1, 2):
+        print(
+            f"  {workers} worker(s): {statistics.median(times[workers]):.2f} s "
+            f"(CPU/wall {statistics.median(cpu[workers]):.2f})"
+        )
+    print(f"  scaling 1 -> 2 workers: {one / two:.2f}x")
+
+
+def main() -> None:
+    """Parse the command line and run one measurement."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("what", choices=["memory", "overhead", "scaling"])
+    parser.add_argument("--episodes", type=int, nargs="+", default=[2000])
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    if args.what == "memory":
+        memory(args.episodes)
+    elif args.what == "overhead":
+        overhead(args.episodes[0], args.repeats)
+    else:
+        scaling(args.episodes[0], args.repeats)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,170 @@
+"""Terminal tables of the benchmark that fit the console: compact cells, units in headers,
+and as many columns as the width allows (the first ones always), so no cell is ever cut."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TypeVar
+
+from rich import box
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from localmotion.sweep.compare import Change
+from localmotion.sweep.summary import COLUMNS, MISSING, Cell
+from localmotion.sweep.tables import REPORT_COLUMNS, format_number, goal_text, rank_text
+
+PADDING = 3  # characters between two columns: a space on each side and a divider
+MAX_LABEL = 24  # a wrapping column gets its full width up to this; beyond, it wraps
+HEADER_WIDTH = 7  # a number column is at least this wide (or as its header), so headers wrap less
+# Summary columns in the order they are given room (after rank, controller and goal).
+SUMMARY_ORDER = (*REPORT_COLUMNS, "rms_curvature_rate_1pms", "collisions")
+METRIC_TITLES = {"goal": "goal share", **{c.name: c.title for c in COLUMNS}}
+
+
+@dataclass(frozen=True)
+class _Column:
+    header: str
+    cells: list[Text]  # one per row; section rows get an empty cell
+    justify: str = "right"
+    wraps: int = 0  # text that may wrap: the width below which it must not (0: never wraps)
+
+    @property
+    def width(self) -> int:
+        """Room it takes: a number column its widest cell or header word; a wrapping column
+        at least its `wraps` floor (or all it needs, if less)."""
+        words = max((len(w) for w in self.header.split()), default=1)
+        natural = max([words, *(c.cell_len for c in self.cells)])
+        if self.wraps:
+            return min(natural, self.wraps)  # folds even within a word
+        return max(natural, min(HEADER_WIDTH, len(self.header)))
+
+    @property
+    def wrapped_header(self) -> str:
+        """The header on as many lines as it needs to fit the column's width."""
+        return "\n".join(textwrap.wrap(self.header, self.width)) or self.header
+
+
+def _fit(required: list[_Column], optional: list[_Column], width: int) -> list[_Column]:
+    """As many `optional` columns (in order) as fit in `width` beside the `required` ones."""
+    used = sum(c.width for c in required) + PADDING * (len(required) - 1)
+    chosen: list[_Column] = []
+    for column in optional:
+        if used + column.width + PADDING > width:
+            break
+        chosen.append(column)
+        used += column.width + PADDING
+    return chosen
+
+
+def _widths(columns: list[_Column], width: int) -> list[int]:
+    """Final column widths: each its `width`, then what is left of `width` to the wrapping
+    columns, in order, up to all they need."""
+    widths = [c.width for c in columns]
+    spare = width - sum(widths) - PADDING * (len(columns) - 1)
+    for k, column in enumerate(columns):
+        if column.wraps and spare > 0:
+            natural = max([len(column.header), *(c.cell_len for c in column.cells)])
+            extra = min(spare, natural - widths[k])
+            widths[k] += extra
+            spare -= extra
+    return widths
+
+
+def _table(title: str, columns: list[_Column], sections: list[int], width: int) -> Table:
+    table = Table(
+        title=title, box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, title_justify="left"
+    )
+    for column, size in zip(columns, _widths(columns, width), strict=True):
+        if column.wraps:
+            table.add_column(Text(column.header), overflow="fold", width=size)
+        else:
+            table.add_column(
+                Text(column.wrapped_header), justify=column.justify, no_wrap=True, width=size
+            )
+    for row in range(len(columns[0].cells)):
+        table.add_row(*(c.cells[row] for c in columns), end_section=row in sections)
+    return table
+
+
+def _number(value: float, best: bool, colour: bool) -> Text:
+    return Text(format_number(value), style="bold green" if best and colour else "")
+
+
+Row = TypeVar("Row", Cell, Change)
+
+
+def _sectioned(items: Sequence[Row]) -> tuple[list[Row | str], list[int]]:
+    """Rows grouped by scenario, each group after a heading row (the scenario's name), and
+    the rows that end a group."""
+    rows: list[Row | str] = []
+    for scenario in dict.fromkeys(item.scenario for item in items):
+        rows += [scenario, *(item for item in items if item.scenario == scenario)]
+    return rows, [i - 1 for i, row in enumerate(rows) if isinstance(row, str) and i > 0]
+
+
+def _column(
+    rows: Sequence[Row | str],
+    header: str,
+    text: Callable[[Row], Text | str],
+    justify: str = "right",
+    wraps: int = 0,
+) -> _Column:
+    cells = [Text("") if isinstance(r, str) else text(r) for r in rows]
+    return _Column(header, [Text(c) if isinstance(c, str) else c for c in cells], justify, wraps)
+
+
+def _label(rows: Sequence[Row | str]) -> _Column:
+    """The controller column, with the scenario headings in bold."""
+    cells = [Text(r, style="bold") if isinstance(r, str) else Text(r.controller) for r in rows]
+    return _Column("controller", cells, "left", MAX_LABEL)
+
+
+def summary_table(cells: Sequence[Cell], console: Console) -> Table:
+    """The benchmark summary: per scenario a heading row, then its controllers best first."""
+    colour = console.color_system is not None
+    rows, sections = _sectioned(cells)
+    required = [
+        _label(rows),
+        _column(rows, "#", rank_text),
+        _column(rows, "goal", goal_text),
+    ]
+    titles = {c.name: c.title for c in COLUMNS}
+    optional = [
+        _column(rows, titles[n], lambda c, n=n: _number(c.stats[n].mean, n in c.best, colour))
+        for n in SUMMARY_ORDER
+        if any(math.isfinite(c.stats[n].mean) for c in cells)
+    ]
+    chosen = _fit(required, optional, console.width)
+    best = ", best per scenario in green" if colour else ""
+    title = f"Benchmark summary (mean over seeds{best}; ± std in report.md)"
+    return _table(title, [*required, *chosen], sections, console.width)
+
+
+def _interval(change: Change) -> str:
+    if not math.isfinite(change.low):
+        return MISSING
+    return f"{format_number(change.low, 2)} to {format_number(change.high, 2)}"
+
+
+def comparison_table(changes: Sequence[Change], console: Console) -> Table:
+    """Changes B − A: per scenario a heading row, then one row per controller and metric."""
+    rows, sections = _sectioned(changes)
+    required = [
+        _label(rows),
+        _column(rows, "metric", lambda c: METRIC_TITLES.get(c.metric, c.metric), "left", 12),
+        _column(rows, "change B−A", lambda c: format_number(c.change)),
+        _column(rows, "95% CI", _interval),
+        _column(rows, "p (Holm)", lambda c: format_number(c.p_holm, 2)),
+    ]
+    optional = [
+        _column(rows, "A", lambda c: format_number(c.mean_a)),
+        _column(rows, "B", lambda c: format_number(c.mean_b)),
+        _column(rows, "pairs", lambda c: str(c.pairs) if c.pairs else "unpaired"),
+    ]
+    chosen = _fit(required, optional, console.width)
+    return _table("Changes from A to B", [*required, *chosen], sections, console.width)

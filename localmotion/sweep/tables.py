@@ -1,0 +1,113 @@
+"""The summary as text: numbers, `summary.csv` and the Markdown tables of the report."""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path as FilePath
+from typing import Any
+
+from localmotion.interfaces import Status
+from localmotion.sweep.summary import COLUMNS, MAIN_METRICS, MISSING, Cell, Column, Stat
+
+# Columns of the Markdown tables (the CSV has them all).
+REPORT_COLUMNS: tuple[str, ...] = (*MAIN_METRICS, "mean_speed_mps", "compute_us_per_tick")
+
+
+def format_number(value: float | None, digits: int = 3) -> str:
+    """`value` with `digits` significant digits, in plain notation from 0.001 to 99999, or
+    MISSING for None, NaN and inf."""
+    if value is None or not math.isfinite(value):
+        return MISSING
+    if value == 0:
+        return "0"
+    magnitude = math.floor(math.log10(abs(value)))
+    if magnitude < -3 or magnitude > 4:
+        mantissa, exponent = f"{value:.{max(0, digits - 2)}e}".split("e")
+        return f"{mantissa}e{int(exponent)}"
+    return f"{value:.{max(0, digits - 1 - magnitude)}f}"
+
+
+def format_stat(stat: Stat) -> str:
+    """`mean ± std`, or MISSING without values."""
+    if not math.isfinite(stat.mean):
+        return MISSING
+    return f"{format_number(stat.mean)} ± {format_number(stat.std, 2)}"
+
+
+def goal_text(cell: Cell) -> str:
+    """Goals out of episodes, e.g. `2/3`."""
+    return f"{cell.goals}/{cell.episodes}"
+
+
+def rank_text(cell: Cell) -> str:
+    """The rank, or MISSING for a controller that never reached the goal."""
+    return MISSING if cell.rank is None else str(cell.rank)
+
+
+def columns(names: tuple[str, ...]) -> list[Column]:
+    """The columns called `names`, in that order."""
+    by_name = {column.name: column for column in COLUMNS}
+    return [by_name[name] for name in names]
+
+
+def table_rows(cells: list[Cell]) -> list[dict[str, Any]]:
+    """One flat row per cell: labels, rank, episodes per status and `<column>_mean` /
+    `<column>_std`."""
+    rows = []
+    for cell in cells:
+        row: dict[str, Any] = {
+            "scenario": cell.scenario,
+            "controller": cell.controller,
+            "rank": cell.rank,
+            "episodes": cell.episodes,
+        }
+        row.update({status.value: cell.statuses.get(status.value, 0) for status in Status})
+        for column in COLUMNS:
+            stat = cell.stats[column.name]
+            row[f"{column.name}_mean"] = stat.mean if math.isfinite(stat.mean) else None
+            row[f"{column.name}_std"] = stat.std if math.isfinite(stat.std) else None
+        row["best"] = " ".join(sorted(cell.best))
+        rows.append(row)
+    return rows
+
+
+def write_csv(cells: list[Cell], file: FilePath) -> FilePath:
+    """`summary.csv`: `table_rows`, empty where a value does not apply."""
+    rows = table_rows(cells)
+    with file.open("w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]) if rows else ["scenario"])
+        writer.writeheader()
+        for row in rows:
+            writer.writerow(
+                {
+                    k: "" if v is None else repr(v) if isinstance(v, float) else v
+                    for k, v in row.items()
+                }
+            )
+    return file
+
+
+def markdown_table(cells: list[Cell]) -> str:
+    """The summary as a Markdown table per scenario, best per column in bold."""
+    shown = columns(REPORT_COLUMNS)
+    lines: list[str] = []
+    for scenario in dict.fromkeys(cell.scenario for cell in cells):
+        lines += [f"### {scenario}", ""]
+        header = ["rank", "controller", "goal", *(c.title for c in shown)]
+        lines.append("| " + " | ".join(header) + " |")
+        lines.append("|" + "|".join(["---:", "---", "---:"] + ["---:"] * len(shown)) + "|")
+        for cell in (c for c in cells if c.scenario == scenario):
+            values = [
+                f"**{format_stat(cell.stats[c.name])}**"
+                if c.name in cell.best
+                else format_stat(cell.stats[c.name])
+                for c in shown
+            ]
+            lines.append(
+                "| "
+                + " | ".join([rank_text(cell), cell.controller, goal_text(cell), *values])
+                + " |"
+            )
+        lines.append("")
+    return "\n".join(lines)

@@ -1,0 +1,133 @@
+"""Per-tick traces of a benchmark's episodes, columnar: Parquet files in `traces/`.
+
+One row per episode: its `key` and one list column per logged quantity (float32), plus the
+reference path (`path_x_m`, `path_y_m`). Rows are written in part files
+(`traces/part-NNNNNN.parquet`), each closed after PART_ROWS episodes or PART_SECONDS, so a
+killed run loses at most the traces of the part it had open (its records are in
+`results.jsonl` regardless); such an unreadable part is moved aside to `….parquet.corrupt`
+when the folder is next opened. Read them with pyarrow or pandas
+(`pandas.read_parquet("traces")`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterable
+from pathlib import Path as FilePath
+from typing import Any
+
+import numpy as np
+
+from localmotion.sweep.episodes import TRACE_COLUMNS, Record
+
+TRACE_DIR = "traces"
+PART_ROWS = 2000  # episodes per part file
+PART_SECONDS = 30.0  # a part is closed at least this often [s]
+GROUP_ROWS = 256  # episodes per row group
+PATH_COLUMNS = ("path_x_m", "path_y_m")
+CORRUPT_SUFFIX = ".corrupt"
+
+
+def _pyarrow() -> tuple[Any, Any]:
+    """pyarrow and pyarrow.parquet, imported on first use (they take a while to load)."""
+    import pyarrow
+    import pyarrow.parquet
+
+    return pyarrow, pyarrow.parquet
+
+
+def _schema(pa: Any) -> Any:
+    columns = [(name, pa.list_(pa.float32())) for name in (*TRACE_COLUMNS, *PATH_COLUMNS)]
+    return pa.schema([("key", pa.string()), *columns])
+
+
+def _parts(folder: FilePath) -> list[FilePath]:
+    return sorted((folder / TRACE_DIR).glob("part-*.parquet"))
+
+
+class TraceStore:
+    """Writes episode traces into part files under `folder/traces`.
+
+    `set_aside`: the unreadable part files (cut off by a killed run) moved to `.corrupt`.
+    """
+
+    def __init__(self, folder: FilePath) -> None:
+        self._pa, self._pq = _pyarrow()
+        self.dir = folder / TRACE_DIR
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.set_aside: list[FilePath] = []
+        for part in _parts(folder):
+            try:
+                self._pq.ParquetFile(part).close()
+            except (OSError, self._pa.ArrowException):
+                target = part.with_name(part.name + CORRUPT_SUFFIX)
+                part.rename(target)
+                self.set_aside.append(target)
+        names = [p.stem for p in _parts(folder)] + [p.name.split(".")[0] for p in self.set_aside]
+        self._next = 1 + max((int(n.split("-")[1]) for n in names), default=0)
+        self._schema = _schema(self._pa)
+        self._rows: list[Record] = []
+        self._writer: Any = None
+        self._part_rows = 0
+        self._opened_s = 0.0
+
+    def add(self, key: str, trace: Record) -> None:
+        """Queue one episode's trace; written in row groups, parts closed as they fill."""
+        self._rows.append({"key": key, **trace})
+        if len(self._rows) >= GROUP_ROWS or self._part_due():
+            self._flush()
+
+    def _part_due(self) -> bool:
+        return self._writer is not None and time.monotonic() - self._opened_s >= PART_SECONDS
+
+    def _flush(self) -> None:
+        if self._rows:
+            if self._writer is None:
+                path = self.dir / f"part-{self._next:06d}.parquet"
+                self._next += 1
+                self._writer = self._pq.ParquetWriter(
+                    path, self._schema, compression="zstd", use_byte_stream_split=True
+                )
+                self._opened_s = time.monotonic()
+            table = self._pa.Table.from_pylist(self._rows, schema=self._schema)
+            self._writer.write_table(table)
+            self._part_rows += len(self._rows)
+            self._rows = []
+        if self._writer is not None and (self._part_rows >= PART_ROWS or self._part_due()):
+            self._close_part()
+
+    def _close_part(self) -> None:
+        self._writer.close()
+        self._writer = None
+        self._part_rows = 0
+
+    def close(self) -> None:
+        """Write what is queued and close the open part (safe to call more than once)."""
+        self._flush()
+        if self._writer is not None:
+            self._close_part()
+
+
+def read_traces(folder: FilePath, keys: Iterable[str]) -> dict[str, dict[str, np.ndarray]]:
+    """The traces of the episodes `keys` that `folder/traces` holds: key -> column -> array.
+
+    Reads only the key column of each part, then the matching rows.
+    """
+    wanted = set(keys)
+    if not wanted or not (folder / TRACE_DIR).is_dir():
+        return {}
+    pa, pq = _pyarrow()
+    found: dict[str, dict[str, np.ndarray]] = {}
+    for part in _parts(folder):
+        file = pq.ParquetFile(part)
+        part_keys = file.read(columns=["key"]).column("key").to_pylist()
+        rows = [i for i, key in enumerate(part_keys) if key in wanted and key not in found]
+        if not rows:
+            continue
+        table = file.read().take(pa.array(rows))
+        for row in table.to_pylist():
+            found[row["key"]] = {
+                name: np.array([np.nan if v is None else v for v in row[name] or []], dtype=float)
+                for name in (*TRACE_COLUMNS, *PATH_COLUMNS)
+            }
+    return found

@@ -1,0 +1,125 @@
+"""The benchmark's terminal tables fit the console: at 80 columns no cell is cut, wider
+consoles get more columns, and piped output claims no colour."""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+from rich.console import Console
+
+from localmotion.cli.tables import comparison_table, summary_table
+from localmotion.sweep.compare import Change
+from localmotion.sweep.summary import summarize
+from localmotion.sweep.tables import format_number
+
+LABELS = [
+    "pure_pursuit(lookahead_m=0.5, target_speed_mps=13.89)",
+    "adaptive_pure_pursuit",
+    "regulated_pure_pursuit",
+    "stanley",
+]
+
+
+def _records() -> list[dict]:
+    records = []
+    for k, label in enumerate(LABELS):
+        for seed in range(3):
+            records.append(
+                {
+                    "key": f"{k}-{seed}",
+                    "scenario_label": "motorway_merge",
+                    "controller_label": label,
+                    "seed": seed,
+                    "status": "goal" if k or seed else "collision",
+                    "metrics": {
+                        "rms_cross_track_m": 0.012345 * (k + 1),
+                        "max_cross_track_m": 0.98765 * (k + 1),
+                        "rms_heading_error_rad": 0.0012 * (seed + 1),
+                        "rms_steer_rate_radps": 5.2 / (k + 1),
+                        "steer_rate_reversals_per_s": 12.5 / (k + 1),
+                        "time_to_goal_s": 123.456 + seed,
+                        "completion": 0.999,
+                        "distance_m": 1234.5,
+                        "duration_s": 123.4,
+                        "collisions": 0,
+                    },
+                    "timing": {"mean_compute_us": 12345.6},
+                }
+            )
+    return records
+
+
+def _render(table_of, width: int, colour: bool) -> str:  # type: ignore[no-untyped-def]
+    file = io.StringIO()
+    console = Console(
+        width=width, file=file, color_system="truecolor" if colour else None, force_terminal=colour
+    )
+    console.print(table_of(console))
+    return file.getvalue()
+
+
+@pytest.mark.parametrize("width", [80, 100, 140])
+def test_the_summary_fits_without_cut_cells(width: int) -> None:
+    cells = summarize(_records(), LABELS, ["motorway_merge"])
+    text = _render(lambda console: summary_table(cells, console), width, colour=False)
+    assert "…" not in text
+    assert max(len(line) for line in text.splitlines()) <= width
+    for cell in cells:
+        assert format_number(cell.stats["rms_cross_track_m"].mean) in text
+    assert "1/3" not in text and "2/3" in text  # the collision is counted
+    for word in ("adaptive_pure_pursuit", "regulated_pure_pursuit", "[m]", "[rad/s]"):
+        assert word in text
+
+
+def test_a_wider_console_gets_more_columns() -> None:
+    cells = summarize(_records(), LABELS, ["motorway_merge"])
+    narrow = _render(lambda console: summary_table(cells, console), 80, colour=False)
+    wide = _render(lambda console: summary_table(cells, console), 160, colour=False)
+    assert "compute" not in narrow and "compute" in wide
+    assert "12346" in wide  # compute time per tick, µs
+
+
+def test_colour_is_claimed_only_with_colour() -> None:
+    cells = summarize(_records(), LABELS, ["motorway_merge"])
+    piped = _render(lambda console: summary_table(cells, console), 100, colour=False)
+    coloured = _render(lambda console: summary_table(cells, console), 100, colour=True)
+    assert "green" not in piped and "\x1b[" not in piped
+    assert "best per scenario in green" in coloured and "\x1b[" in coloured
+
+
+def test_the_comparison_fits_without_cut_cells() -> None:
+    changes = [
+        Change(
+            "motorway_merge",
+            label,
+            metric,
+            0.0123,
+            0.0456,
+            0.0333,
+            -0.00123,
+            0.0678,
+            1e-4,
+            3.2e-3,
+            10,
+        )
+        for label in LABELS
+        for metric in ("rms_cross_track_m", "rms_steer_rate_radps", "goal")
+    ]
+    for width in (80, 120):
+        text = _render(lambda console: comparison_table(changes, console), width, colour=False)
+        assert "…" not in text
+        assert max(len(line) for line in text.splitlines()) <= width
+        assert "-0.0012 to 0.068" in text and "0.0032" in text and "goal share" in text
+
+
+def test_numbers_are_compact_and_missing_values_are_one_mark() -> None:
+    assert [format_number(v) for v in (0.0612345, 1.3149, 57.44, 1234.5, 0.00012, 2.5e6)] == [
+        "0.0612",
+        "1.31",
+        "57.4",
+        "1234",
+        "1.2e-4",
+        "2.5e6",
+    ]
+    assert {format_number(v) for v in (None, float("nan"), float("inf"))} == {"–"}
