@@ -15,11 +15,11 @@ from rich.table import Table
 from rich.text import Text
 
 from localmotion.sweep.compare import Change
-from localmotion.sweep.summary import COLUMNS, MISSING, Cell
-from localmotion.sweep.tables import REPORT_COLUMNS, format_number, goal_text, rank_text
+from localmotion.sweep.summary import COLUMNS, MISSING, Cell, format_value
+from localmotion.sweep.tables import REPORT_COLUMNS, goal_text, rank_text
 
 PADDING = 3  # characters between two columns: a space on each side and a divider
-MAX_LABEL = 24  # a wrapping column gets its full width up to this; beyond, it wraps
+MAX_LABEL = 22  # a wrapping column gets its full width up to this; beyond, it wraps
 HEADER_WIDTH = 7  # a number column is at least this wide (or as its header), so headers wrap less
 # Summary columns in the order they are given room (after rank, controller and goal).
 SUMMARY_ORDER = (*REPORT_COLUMNS, "rms_curvature_rate_1pms", "collisions")
@@ -92,7 +92,7 @@ def _table(title: str, columns: list[_Column], sections: list[int], width: int) 
 
 
 def _number(value: float, best: bool, colour: bool) -> Text:
-    return Text(format_number(value), style="bold green" if best and colour else "")
+    return Text(format_value(value), style="bold green" if best and colour else "")
 
 
 Row = TypeVar("Row", Cell, Change)
@@ -148,7 +148,7 @@ def summary_table(cells: Sequence[Cell], console: Console) -> Table:
 def _interval(change: Change) -> str:
     if not math.isfinite(change.low):
         return MISSING
-    return f"{format_number(change.low, 2)} to {format_number(change.high, 2)}"
+    return f"{format_value(change.low, 2)} to {format_value(change.high, 2)}"
 
 
 def comparison_table(changes: Sequence[Change], console: Console) -> Table:
@@ -157,13 +157,13 @@ def comparison_table(changes: Sequence[Change], console: Console) -> Table:
     required = [
         _label(rows),
         _column(rows, "metric", lambda c: METRIC_TITLES.get(c.metric, c.metric), "left", 12),
-        _column(rows, "change B−A", lambda c: format_number(c.change)),
+        _column(rows, "change B−A", lambda c: format_value(c.change)),
         _column(rows, "95% CI", _interval),
-        _column(rows, "p (Holm)", lambda c: format_number(c.p_holm, 2)),
+        _column(rows, "p (Holm)", lambda c: format_value(c.p_holm, 2)),
     ]
     optional = [
-        _column(rows, "A", lambda c: format_number(c.mean_a)),
-        _column(rows, "B", lambda c: format_number(c.mean_b)),
+        _column(rows, "A", lambda c: format_value(c.mean_a)),
+        _column(rows, "B", lambda c: format_value(c.mean_b)),
         _column(rows, "pairs", lambda c: str(c.pairs) if c.pairs else "unpaired"),
     ]
     chosen = _fit(required, optional, console.width)

@@ -10,7 +10,7 @@ Ranking rule (per scenario):
    below every controller with a larger share, whatever its accuracy. A controller that never
    reached the goal gets no rank.
 2. Among equal goal rates, the Pareto fronts of (mean RMS cross-track error, mean RMS steering
-   rate), compared at the 3 significant digits the tables show: rank 1 is every controller
+   rate), compared at 3 significant digits: rank 1 is every controller
    that no other beats on both; take them away and the next
    front is rank 2, and so on. Controllers on one front share a rank; within it they are listed
    by the product error x rate (both count equally, whatever their units). Where a scenario has
@@ -31,9 +31,18 @@ ERROR = "error"
 MISSING = "–"  # how every table prints a value that does not apply (as `localmotion run`)
 
 
-def format_value(value: float, digits: int = 4) -> str:
-    """One value with `digits` significant digits, or `MISSING` (the `localmotion run` table)."""
-    return f"{value:.{digits}g}" if math.isfinite(value) else MISSING
+def format_value(value: float | None, digits: int = 4) -> str:
+    """`value` with `digits` significant digits, in plain notation from 0.001 to 99999 (an
+    exponent outside), or MISSING for None, NaN and inf: how every table prints a number."""
+    if value is None or not math.isfinite(value):
+        return MISSING
+    if value == 0:
+        return "0"
+    magnitude = math.floor(math.log10(abs(value)))
+    if magnitude < -3 or magnitude > 4:
+        mantissa, exponent = f"{value:.{max(0, digits - 2)}e}".split("e")
+        return f"{mantissa}e{int(exponent)}"
+    return f"{value:.{max(0, digits - 1 - magnitude)}f}"
 
 
 @dataclass(frozen=True)
@@ -46,11 +55,11 @@ class Column:
 
 
 COLUMNS: tuple[Column, ...] = (
-    Column("rms_cross_track_m", "RMS xte [m]", True),
+    Column("rms_cross_track_m", "RMS cross-track [m]", True),
     Column("rms_steer_rate_radps", "steer rate [rad/s]", True),
     Column("steer_rate_reversals_per_s", "reversals [1/s]", True),
     Column("time_to_goal_s", "time to goal [s]", True),
-    Column("max_cross_track_m", "max xte [m]", True),
+    Column("max_cross_track_m", "max cross-track [m]", True),
     Column("rms_heading_error_rad", "RMS heading [rad]", True),
     Column("mean_speed_mps", "mean speed [m/s]", None),
     Column("completion", "completion", False),
@@ -70,7 +79,7 @@ MAIN_METRICS: tuple[str, ...] = (
 )
 ERROR_METRIC = "rms_cross_track_m"
 SMOOTHNESS_METRICS = ("rms_steer_rate_radps", "rms_curvature_rate_1pms")  # first that applies
-RANK_DIGITS = 3  # significant digits the ranking compares (those the tables show)
+RANK_DIGITS = 3  # significant digits the ranking compares: finer differences are not ranks
 
 
 def episode_value(record: Record, column: str) -> float:
@@ -240,8 +249,7 @@ def pareto_fronts(points: dict[str, tuple[float, float]]) -> dict[str, int]:
 
 
 def _shown(value: float) -> float:
-    """`value` at the RANK_DIGITS significant digits the tables show: differences below that
-    are not differences in rank."""
+    """`value` at RANK_DIGITS significant digits: differences below that are not ranks."""
     return float(f"{value:.{RANK_DIGITS}g}") if math.isfinite(value) else value
 
 

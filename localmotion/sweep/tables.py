@@ -8,31 +8,25 @@ from pathlib import Path as FilePath
 from typing import Any
 
 from localmotion.interfaces import Status
-from localmotion.sweep.summary import COLUMNS, MAIN_METRICS, MISSING, Cell, Column, Stat
+from localmotion.sweep.summary import (
+    COLUMNS,
+    MAIN_METRICS,
+    MISSING,
+    Cell,
+    Column,
+    Stat,
+    format_value,
+)
 
 # Columns of the Markdown tables (the CSV has them all).
 REPORT_COLUMNS: tuple[str, ...] = (*MAIN_METRICS, "mean_speed_mps", "compute_us_per_tick")
-
-
-def format_number(value: float | None, digits: int = 3) -> str:
-    """`value` with `digits` significant digits, in plain notation from 0.001 to 99999, or
-    MISSING for None, NaN and inf."""
-    if value is None or not math.isfinite(value):
-        return MISSING
-    if value == 0:
-        return "0"
-    magnitude = math.floor(math.log10(abs(value)))
-    if magnitude < -3 or magnitude > 4:
-        mantissa, exponent = f"{value:.{max(0, digits - 2)}e}".split("e")
-        return f"{mantissa}e{int(exponent)}"
-    return f"{value:.{max(0, digits - 1 - magnitude)}f}"
 
 
 def format_stat(stat: Stat) -> str:
     """`mean ± std`, or MISSING without values."""
     if not math.isfinite(stat.mean):
         return MISSING
-    return f"{format_number(stat.mean)} ± {format_number(stat.std, 2)}"
+    return f"{format_value(stat.mean)} ± {format_value(stat.std, 2)}"
 
 
 def goal_text(cell: Cell) -> str:

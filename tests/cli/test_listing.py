@@ -97,6 +97,7 @@ def test_the_command_prints_the_catalogue(tmp_path: Path) -> None:
         text=True,
         timeout=60,
     )
-    assert str(ROOT / "sumo_scenarios" / "ring" / "ring.yaml") in elsewhere.stdout.replace(
-        "\n", ""
-    ) or "ring.yaml" in elsewhere.stdout
+    assert (
+        str(ROOT / "sumo_scenarios" / "ring" / "ring.yaml") in elsewhere.stdout.replace("\n", "")
+        or "ring.yaml" in elsewhere.stdout
+    )

@@ -125,7 +125,7 @@ def test_the_cli_shows_significant_changes_at_80_columns(folders: dict[str, Path
     assert max(len(line) for line in text.splitlines()) <= 80
     for change in comparison.significant:
         assert change.controller in text
-    assert "RMS xte [m]" in text.replace("\n", " ") or "RMS xte" in text
+    assert "cross-track" in text and "[m]" in text
 
 
 def test_holm_correction() -> None:

@@ -134,7 +134,7 @@ def test_csv_and_report_numbers_equal_the_records(default_run: tuple[Path, str])
                 assert text == "–"
                 continue
             mean = float(re.match(r"^(\S+) ±", text).group(1))
-            assert mean == pytest.approx(expected, rel=5e-3, abs=1e-12)  # 3 digits shown
+            assert mean == pytest.approx(expected, rel=5e-4, abs=1e-12)  # 4 digits shown
     assert checked >= len(rows) * 5
 
 

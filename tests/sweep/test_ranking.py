@@ -143,13 +143,13 @@ def test_controllers_far_below_the_cruise_speed_are_flagged(tmp_path: Path) -> N
         {
             "controllers": [
                 {"type": "pure_pursuit", "name": "slow", "target_speed_mps": 1.0},
-                {"type": "pure_pursuit", "name": "brisk", "target_speed_mps": 8.0},
+                {"type": "pure_pursuit", "name": "brisk", "target_speed_mps": 4.0},
             ],
             "scenarios": [SMALL_SCENARIOS[0]],
         },
     )
     plan = load_benchmark(bench)
-    road = dataclasses.replace(plan.episodes.scenarios[0], cruise_speed_mps=10.0)
+    road = dataclasses.replace(plan.episodes.scenarios[0], cruise_speed_mps=5.0)
     plan = dataclasses.replace(plan, episodes=EpisodeMatrix(plan.episodes.controllers, (road,)))
     records = [
         _record("slow", 0, "goal", 0.1, 0.1) | {"scenario_label": "short_curve"},
@@ -157,5 +157,5 @@ def test_controllers_far_below_the_cruise_speed_are_flagged(tmp_path: Path) -> N
     ]
     flags = scenario_flags(plan, summarize(records, ["slow", "brisk"], ["short_curve"]))
     assert flags == [
-        "short_curve: controllers set far below its cruise speed of 10 m/s (slow 1 m/s)"
+        "short_curve: controllers set far below its cruise speed of 5 m/s (slow 1 m/s)"
     ]

@@ -10,8 +10,7 @@ from rich.console import Console
 
 from localmotion.cli.tables import comparison_table, summary_table
 from localmotion.sweep.compare import Change
-from localmotion.sweep.summary import summarize
-from localmotion.sweep.tables import format_number
+from localmotion.sweep.summary import format_value, summarize
 
 LABELS = [
     "pure_pursuit(lookahead_m=0.5, target_speed_mps=13.89)",
@@ -66,7 +65,7 @@ def test_the_summary_fits_without_cut_cells(width: int) -> None:
     assert "…" not in text
     assert max(len(line) for line in text.splitlines()) <= width
     for cell in cells:
-        assert format_number(cell.stats["rms_cross_track_m"].mean) in text
+        assert format_value(cell.stats["rms_cross_track_m"].mean) in text
     assert "1/3" not in text and "2/3" in text  # the collision is counted
     for word in ("adaptive_pure_pursuit", "regulated_pure_pursuit", "[m]", "[rad/s]"):
         assert word in text
@@ -77,7 +76,7 @@ def test_a_wider_console_gets_more_columns() -> None:
     narrow = _render(lambda console: summary_table(cells, console), 80, colour=False)
     wide = _render(lambda console: summary_table(cells, console), 160, colour=False)
     assert "compute" not in narrow and "compute" in wide
-    assert "12346" in wide  # compute time per tick, µs
+    assert "12346" in wide  # compute time per tick, µs (4 digits, plain)
 
 
 def test_colour_is_claimed_only_with_colour() -> None:
@@ -114,12 +113,13 @@ def test_the_comparison_fits_without_cut_cells() -> None:
 
 
 def test_numbers_are_compact_and_missing_values_are_one_mark() -> None:
-    assert [format_number(v) for v in (0.0612345, 1.3149, 57.44, 1234.5, 0.00012, 2.5e6)] == [
-        "0.0612",
-        "1.31",
-        "57.4",
+    assert [format_value(v) for v in (0.0612345, 1.3149, 57.44, 1234.5, 0.00012, 2.5e6)] == [
+        "0.06123",
+        "1.315",
+        "57.44",
         "1234",
-        "1.2e-4",
-        "2.5e6",
+        "1.20e-4",
+        "2.50e6",
     ]
-    assert {format_number(v) for v in (None, float("nan"), float("inf"))} == {"–"}
+    assert format_value(0.0612345, 2) == "0.061"
+    assert {format_value(v) for v in (None, float("nan"), float("inf"))} == {"–"}
