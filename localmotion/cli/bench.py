@@ -91,6 +91,28 @@ def bench(
         errors.print(f"[yellow]skip:[/yellow] {escape(message)}", highlight=False)
     for message in plan.notes:
         errors.print(f"[dim]note:[/dim] {escape(message)}", highlight=False)
+    try:
+        with _sigterm_unwinds():
+            result = _run(plan, out_dir, runner, TRACE_MODES[traces])
+    except (KeyboardInterrupt, Terminated) as exc:
+        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+        errors.print(
+            f"{what}: finished episodes are in {out_dir / RESULTS_FILE}; "
+            "run the same command again to resume",
+            markup=False,
+            highlight=False,
+            soft_wrap=True,
+        )
+        raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
+    finally:
+        runner.close()
+    _report(plan, result, runner, out_dir, plots)
+
+
+def _run(
+    plan: BenchmarkPlan, out_dir: FilePath, runner: Executor, trace_ticks: int | None
+) -> BenchmarkRun:
+    """`run_benchmark` with a progress bar counting the episodes and the errors."""
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -114,22 +136,8 @@ def bench(
         failed += record["status"] == "error"
         progress.update(task, advance=1, errors=failed)
 
-    try:
-        with _sigterm_unwinds(), progress:
-            result = run_benchmark(plan, out_dir, runner, started, recorded, TRACE_MODES[traces])
-    except (KeyboardInterrupt, Terminated) as exc:
-        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
-        errors.print(
-            f"{what}: finished episodes are in {out_dir / RESULTS_FILE}; "
-            "run the same command again to resume",
-            markup=False,
-            highlight=False,
-            soft_wrap=True,
-        )
-        raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
-    finally:
-        runner.close()
-    _report(plan, result, runner, out_dir, plots)
+    with progress:
+        return run_benchmark(plan, out_dir, runner, started, recorded, trace_ticks)
 
 
 def _report(

@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
-from localmotion.sweep.episodes import TRACE_TICKS, Record
+from localmotion.sweep.episodes import TRACE_TICKS, EpisodeSpec, Record
 from localmotion.sweep.executors import Executor
 from localmotion.sweep.ledger import Ledger
 from localmotion.sweep.spec import BenchmarkPlan
@@ -55,6 +55,32 @@ class BenchmarkRun:
         return list(self.iter_records())
 
 
+def _todo(ledger: Ledger, positions: dict[str, int]) -> Iterator[EpisodeSpec]:
+    """The episodes to run, noting the plan position of each handed out (by key)."""
+    for position, spec in ledger.todo():
+        positions[spec.key] = position
+        yield spec
+
+
+def _store_all(
+    ledger: Ledger,
+    records: Iterator[Record],
+    store: ResultStore,
+    traces: TraceStore | None,
+    positions: dict[str, int],
+    on_record: Callable[[Record], None] | None,
+) -> None:
+    """Store each record as it comes (its trace apart) and mark its episode done."""
+    for record in records:
+        trace = record.pop("trace", None)
+        store.append(record)
+        if traces is not None and trace is not None:
+            traces.add(str(record["key"]), trace)
+        ledger.mark(positions.pop(str(record["key"])), str(record["status"]))
+        if on_record is not None:
+            on_record(record)
+
+
 def run_benchmark(
     plan: BenchmarkPlan,
     out_dir: FilePath,
@@ -77,31 +103,15 @@ def run_benchmark(
         (out_dir / PLAN_FILE).write_text(json.dumps(plan.to_json(), indent=2) + "\n")
         ledger = Ledger(plan, store.file)
         reused = ledger.recorded
-        positions: dict[str, int] = {}
-
-        def todo() -> Iterator:
-            for position, spec in ledger.todo():
-                positions[spec.key] = position
-                yield spec
-
         if on_start is not None:
             on_start(len(plan.episodes) - reused, reused)
-        for record in executor.run(todo(), trace_ticks):
-            trace = record.pop("trace", None)
-            store.append(record)
-            if traces is not None and trace is not None:
-                traces.add(str(record["key"]), trace)
-            ledger.mark(positions.pop(str(record["key"])), str(record["status"]))
-            if on_record is not None:
-                on_record(record)
+        positions: dict[str, int] = {}
+        records = executor.run(_todo(ledger, positions), trace_ticks)
+        _store_all(ledger, records, store, traces, positions, on_record)
     finally:
         store.close()
         if traces is not None:
             traces.close()
-    set_aside = [f"{store.set_aside} bytes of a cut last line of {RESULTS_FILE}"] * bool(
-        store.set_aside
-    )
-    set_aside += [str(part.relative_to(out_dir)) for part in (traces.set_aside if traces else [])]
     return BenchmarkRun(
         plan=plan,
         out_dir=out_dir,
@@ -109,5 +119,14 @@ def run_benchmark(
         reused=reused,
         stale=ledger.stale,
         statuses=dict(Counter(ledger.statuses)),
-        set_aside=tuple(f"{item} (moved to a {CORRUPT_SUFFIX} file)" for item in set_aside),
+        set_aside=_set_aside(store, traces, out_dir),
     )
+
+
+def _set_aside(store: ResultStore, traces: TraceStore | None, out_dir: FilePath) -> tuple[str, ...]:
+    """What opening the folder moved to `.corrupt` files, one line each."""
+    items = [f"{store.set_aside} bytes of a cut last line of {RESULTS_FILE}"] * bool(
+        store.set_aside
+    )
+    items += [str(part.relative_to(out_dir)) for part in (traces.set_aside if traces else [])]
+    return tuple(f"{item} (moved to a {CORRUPT_SUFFIX} file)" for item in items)

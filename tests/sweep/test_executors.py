@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -61,7 +62,7 @@ def test_dask_without_an_address_runs_a_local_cluster_and_matches_the_pool(
     assert set(traces_pool) == set(keys)
     for key in keys:
         for column, values in traces_pool[key].items():
-            assert values.tolist() == traces_dask[key][column].tolist(), column
+            np.testing.assert_array_equal(values, traces_dask[key][column], err_msg=column)
 
 
 def test_dask_with_an_address_uses_that_cluster(small_benchmark: Path, tmp_path: Path) -> None:
