@@ -33,44 +33,16 @@ from localmotion.backends.highway.actuation import (
     slip_angle_rad,
     steering_for,
 )
-from localmotion.backends.highway.config import (
-    HIGHWAY_ENV_LENGTH_M,
-    HighwayScenario,
-    RoundaboutEnvConfig,
-)
+from localmotion.backends.highway.config import HIGHWAY_ENV_LENGTH_M, HighwayScenario
+from localmotion.backends.highway.environment import make_env
 from localmotion.backends.highway.scene import road_scenery
 from localmotion.backends.recording import FrameWriter
 from localmotion.control.types import Command, VehicleSpec, VehicleState
-from localmotion.errors import import_extra
 from localmotion.geometry import Path, Pose2D, wrap_angle
 from localmotion.interfaces import Observation, ScenarioConfig, Status
 from localmotion.interfaces.scene import Scenery
 
 SDL_DRIVER_VAR = "SDL_VIDEODRIVER"
-
-
-def import_gymnasium() -> Any:
-    """gymnasium with highway-env's environments registered, or a `MissingExtraError`."""
-    gymnasium = import_extra("gymnasium", "the highway backend", "highway")
-    import_extra("highway_env", "the highway backend", "highway")  # registers the environments
-    return gymnasium
-
-
-def _make_env(scenario: HighwayScenario) -> Any:
-    """The gymnasium environment of `scenario`, configured for the backend to drive."""
-    gymnasium = import_gymnasium()
-    config = {
-        **scenario.env.env_overrides(),
-        "action": _action_config(scenario),
-        "offscreen_rendering": True,
-        "duration": scenario.time_limit_s + 1.0,  # the backend ends episodes, not the env
-    }
-    if scenario.env_observation == "none":
-        config["observation"] = {"type": "AttributesObservation", "attributes": []}
-    if scenario.env.frequency_hz is not None:
-        config["simulation_frequency"] = scenario.env.frequency_hz
-    # No render_mode argument: lane-keeping's constructor does not take one.
-    return gymnasium.make(scenario.env.id, config=config, disable_env_checker=True)
 
 
 @contextlib.contextmanager
@@ -94,24 +66,6 @@ def _offscreen_video() -> Iterator[None]:
             del os.environ[SDL_DRIVER_VAR]
         else:
             os.environ[SDL_DRIVER_VAR] = previous
-
-
-def _action_config(scenario: HighwayScenario) -> dict[str, Any]:
-    """highway-env `action` config: continuous steering and acceleration of its kinematic
-    vehicle (not the dynamic one), with the scenario's limits and no reversing."""
-    limits = scenario.vehicle
-    return {
-        "type": "ContinuousAction",
-        # roundabout's reward code fails on a 2-D action, so it gets a 1-D one; its steps go
-        # through the road (`stepping: road`), which takes acceleration and steering directly.
-        "longitudinal": not isinstance(scenario.env, RoundaboutEnvConfig),
-        "lateral": True,
-        "dynamical": False,
-        "clip": True,
-        "acceleration_range": [-limits.max_decel_mps2, limits.max_accel_mps2],
-        "steering_range": [-limits.max_steer_rad, limits.max_steer_rad],
-        "speed_range": [0.0, limits.max_speed_mps],
-    }
 
 
 def _to_unit(value: float, low: float, high: float) -> float:
@@ -164,7 +118,7 @@ class HighwayBackend:
         self.close()
         self._scenario = scenario
         limits = scenario.vehicle
-        self._env = _make_env(scenario)
+        self._env = make_env(scenario)
         unwrapped = self._env.unwrapped
         frequency_hz = unwrapped.config["simulation_frequency"]
         unwrapped.configure({"policy_frequency": frequency_hz})
