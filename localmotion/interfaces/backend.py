@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from localmotion.control.traffic import DriverConfig
 from localmotion.control.types import Command, VehicleSpec, VehicleState
+from localmotion.errors import PluginError
 from localmotion.geometry import Path
 from localmotion.interfaces.traffic import NO_SURROUNDINGS, Surroundings
 
@@ -68,7 +69,10 @@ class ScenarioConfig(BaseModel):
     @property
     def control_period_s(self) -> float:
         """The time between two control ticks of this scenario [s]."""
-        raise NotImplementedError(f"{type(self).__name__} must define control_period_s")
+        raise PluginError(
+            f"{type(self).__qualname__} does not define control_period_s (the time between two "
+            "control ticks [s]); the backend plugin that registers it must define it"
+        )
 
     def input_files(self) -> tuple[FilePath, ...]:
         """Every file the scenario reads (their contents are part of an episode's identity)."""

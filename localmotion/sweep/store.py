@@ -133,7 +133,8 @@ class ResultStore:
             "use another --out"
         )
         self._lock = lock_folder(folder / LOCK_FILE, busy)
-        self._handle: IO[str] | None = None
+        self._handle: IO[bytes] | None = None
+        self._synced_s = time.monotonic()
         try:
             self.set_aside = _set_aside_cut_lines(self.file)
         except BaseException:

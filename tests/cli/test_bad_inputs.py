@@ -16,12 +16,18 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
+from typing import Literal
 
 import pytest
 
+from localmotion import hookimpl
 from localmotion.cli.main import main
+from localmotion.interfaces import ScenarioConfig
+from localmotion.plugins import register_plugin
+from localmotion.plugins.manager import unregister_plugin
 
 REPO = Path(__file__).resolve().parents[2]
 RING = REPO / "sumo_scenarios" / "ring"
@@ -305,6 +311,10 @@ def test_a_corrupt_network_is_named(tmp_path: Path) -> None:
 
 OPTION_CASES = [
     (["bench", "-o", "out", "--workers", "0"], "--workers must be at least 1 (got 0)"),
+    (
+        ["bench", "-o", "out", "--executor", "inline", "--workers", "0"],
+        "--workers must be at least 1 (got 0)",
+    ),
     (["bench", "-o", "out", "--workers", "abc"], "Invalid value for '--workers' / '-w'"),
     (["bench", "-o", "out", "--wrokers", "2"], "No such option: --wrokers"),
     (["run", "-o", "out", "--seed", "-1"], "Invalid value for '--seed'"),
@@ -407,4 +417,28 @@ def test_a_bad_benchmark_fails_the_same_in_a_process_of_its_own(
     )
     line = fails(tmp_path, startup_s, "bench", "bench.yaml", "-o", "out", "--workers", "2")
     assert BAD_SCENARIO_FILES["path_nan"][2] in line
+    assert not (tmp_path / "out").exists()
+
+
+class _NoPeriodSim:
+    """A third-party backend whose Scenario forgets `control_period_s` (test only)."""
+
+    class Scenario(ScenarioConfig):
+        type: Literal["no_period_sim"] = "no_period_sim"
+
+
+class _NoPeriodPlugin:
+    @hookimpl
+    def localmotion_register_backends(self, register: Callable[[type], None]) -> None:
+        register(_NoPeriodSim)
+
+
+def test_a_backend_scenario_without_a_control_period_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "run.yaml").write_text("scenario:\n  type: no_period_sim\n")
+    register_plugin(_NoPeriodPlugin(), "test-no-period")
+    try:
+        line = fails_here(tmp_path, "run", "run.yaml", "-o", "out")
+    finally:
+        unregister_plugin("test-no-period")
+    assert "_NoPeriodSim.Scenario does not define control_period_s" in line
     assert not (tmp_path / "out").exists()
