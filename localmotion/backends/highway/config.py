@@ -35,6 +35,9 @@ class _EnvBase(BaseModel):
 
     # How the backend may advance this environment, preferred first (see HighwayScenario).
     stepping_modes: ClassVar[tuple[Literal["env", "road"], ...]] = ("road", "env")
+    # Whether highway-env's action includes acceleration (roundabout's reward code fails on a
+    # 2-D action: it gets steering only and is stepped through the road).
+    longitudinal_action: ClassVar[bool] = True
     # highway-env 1.12's own simulation_frequency, in force when frequency_hz is None [Hz]
     # (tests/backends/test_control_periods.py checks it against highway-env).
     default_frequency_hz: ClassVar[int] = 15
@@ -182,6 +185,7 @@ class RoundaboutEnvConfig(_EnvBase):
     """roundabout: enter from the south and leave by the chosen exit."""
 
     stepping_modes: ClassVar[tuple[Literal["env", "road"], ...]] = ("road",)
+    longitudinal_action: ClassVar[bool] = False
 
     id: Literal["roundabout-v0", "roundabout-v1"] = Field(
         description="gymnasium id of the environment."
@@ -388,6 +392,13 @@ class HighwayScenario(ScenarioConfig):
                 f"{str(value)!r} has suffix {value.suffix!r}; allowed: {', '.join(RECORD_SUFFIXES)}"
             )
         return value
+
+    def cruise_speed_mps(self) -> float | None:
+        """The speed limit highway-env gives the lane the ego starts in (the environment is
+        built once, seed 0), at most `vehicle.max_speed_mps` [m/s]; None if it gives none."""
+        from localmotion.backends.highway.environment import start_speed_limit_mps
+
+        return start_speed_limit_mps(self)
 
     @property
     def stepping_mode(self) -> Literal["env", "road"]:
