@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import copy
 import functools
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import Annotated, Any, Union
+from typing import Annotated, Any, TypeVar, Union
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, create_model
@@ -27,6 +27,9 @@ from localmotion.hints import closest_match
 from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins.registry import Registry, backends, controllers
 from localmotion.plugins.registry import default_controller as registered_default
+
+Model = TypeVar("Model", bound=BaseModel)
+Resolved = TypeVar("Resolved")
 
 RUN_KEYS = ("scenario", "controller", "seed")
 MAX_SEED = 2**31 - 1  # seeds are passed on to SUMO, whose seed is a 32-bit integer
@@ -201,3 +204,23 @@ def load_run(
         raise ConfigError(format_validation_error(exc, model, "")) from None
     check_speed(run.controller, run.scenario)
     return RunConfig(run.scenario, run.controller, run.seed)
+
+
+def validate_file_model(model: type[Model], data: Any) -> Model:
+    """`model` validated from a file's top-level mapping, or a `ConfigError` naming the
+    fields (top-level keys as they are written, without a leading dot)."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, model, "").lstrip(".")) from None
+
+
+def load_resolved(
+    file: FilePath, resolve: Callable[[dict[str, Any], FilePath, str], Resolved]
+) -> Resolved:
+    """Read `file` and `resolve(data, its folder, its stem)`; an error names the file."""
+    data = read_config_file(file)
+    try:
+        return resolve(data, file.parent.resolve(), file.stem)
+    except ConfigError as exc:
+        raise ConfigError(f"{file}: {exc}") from None

@@ -39,15 +39,15 @@ from typing import Any, get_args, get_origin
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
-from localmotion.config.files import read_config_file
 from localmotion.config.loading import (
     ConfigError,
     check_inputs,
     check_speed,
+    load_resolved,
     seed_field,
+    validate_file_model,
     validate_plugin_config,
 )
-from localmotion.config.messages import format_validation_error
 from localmotion.errors import LocalmotionError
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError
@@ -175,19 +175,12 @@ def default_plan() -> BenchmarkPlan:
 
 def load_benchmark(file: FilePath) -> BenchmarkPlan:
     """Read, validate and resolve a benchmark file."""
-    data = read_config_file(file)
-    try:
-        return resolve_benchmark(data, file.parent.resolve(), file.stem)
-    except ConfigError as exc:
-        raise ConfigError(f"{file}: {exc}") from None
+    return load_resolved(file, resolve_benchmark)
 
 
 def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: str) -> BenchmarkPlan:
     """Validate a benchmark mapping and expand it into episodes (no episode runs)."""
-    try:
-        bench = BenchmarkFile.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, BenchmarkFile, "").lstrip(".")) from None
+    bench = validate_file_model(BenchmarkFile, data)
     _no_repeats(bench.seeds, "seeds")
     if bench.speeds_mps is not None:
         _no_repeats(bench.speeds_mps, "speeds_mps")

@@ -47,8 +47,8 @@ from pydantic import (
 from pydantic.fields import FieldInfo
 
 from localmotion.config.loading import (
-    format_validation_error,
-    read_config_file,
+    load_resolved,
+    validate_file_model,
     validate_plugin_config,
 )
 from localmotion.control.pursuit import FollowerConfig
@@ -235,19 +235,12 @@ class TunePlan:
 
 def load_tune(file: FilePath) -> TunePlan:
     """Read, validate and resolve a tune file."""
-    data = read_config_file(file)
-    try:
-        return resolve_tune(data, file.parent.resolve(), file.stem)
-    except ConfigError as exc:
-        raise ConfigError(f"{file}: {exc}") from None
+    return load_resolved(file, resolve_tune)
 
 
 def resolve_tune(data: dict[str, Any], base_dir: FilePath, default_name: str) -> TunePlan:
     """Validate a tune mapping and resolve its controller, space and episodes."""
-    try:
-        tune = TuneFile.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, TuneFile, "").lstrip(".")) from None
+    tune = validate_file_model(TuneFile, data)
     fixed = {"type": tune.controller} if isinstance(tune.controller, str) else tune.controller
     kind = fixed.get("type")
     try:
