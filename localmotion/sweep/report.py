@@ -144,6 +144,14 @@ def _error_lines(errors: _Errors) -> list[str]:
     return [*lines, ""]
 
 
+
+def _seed_count(plan: BenchmarkPlan) -> str:
+    """'3 seeds', or how many by default where some scenarios give their own."""
+    seeds = len(plan.seeds)
+    uniform = len(plan.episodes) == len(plan.controllers) * len(plan.scenarios) * seeds
+    return f"{seeds} seeds" + ("" if uniform else " (or a scenario's own seeds)")
+
+
 def write_report(
     plan: BenchmarkPlan, records: Iterable[Record], out_dir: FilePath, plots: bool = True
 ) -> Report:
@@ -170,7 +178,7 @@ def write_report(
         "",
         *[f"> **Warning** — {flag}\n" for flag in flags],
         f"{len(plan.controllers)} controllers x {len(plan.scenarios)} scenarios x "
-        f"{len(plan.seeds)} seeds: {episodes} of {len(plan.episodes)} episodes recorded, "
+        f"{_seed_count(plan)}: {episodes} of {len(plan.episodes)} episodes recorded, "
         f"{goals} reached the goal, {sum(c.errors for c in cells)} raised an error. "
         "Raw records: `results.jsonl`; per-tick traces: `traces/`; this table as CSV: "
         "`summary.csv`.",
