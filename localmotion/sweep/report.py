@@ -144,7 +144,6 @@ def _error_lines(errors: _Errors) -> list[str]:
     return [*lines, ""]
 
 
-
 def _seed_count(plan: BenchmarkPlan) -> str:
     """'3 seeds', or how many by default where some scenarios give their own."""
     seeds = len(plan.seeds)
