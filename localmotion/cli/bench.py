@@ -12,7 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from localmotion.cli.app import app, console, errors
-from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers, worker_count
+from localmotion.cli.options import Engine, ExecutorName, Plots, Scheduler, Workers, worker_count
 from localmotion.sweep import (
     Comparison,
     ProcessExecutor,
@@ -24,6 +24,7 @@ from localmotion.sweep import (
     run_benchmark,
     write_report,
 )
+from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.summary import COLUMNS, Cell, Stat
 
 
@@ -73,6 +74,7 @@ def bench(
     executor: ExecutorName = "process",
     scheduler: Scheduler = None,
     plots: Plots = True,
+    engine: Engine = "auto",
 ) -> None:
     """Run every controller on every scenario and seed; resume what an earlier run left.
 
@@ -80,7 +82,7 @@ def bench(
     and report.md. Exit code 1 if an episode failed (it is recorded; the others still run).
     """
     plan = default_plan() if file is None else load_benchmark(file)
-    runner = make_executor(executor, worker_count(workers), scheduler)
+    runner = BatchedExecutor(make_executor(executor, worker_count(workers), scheduler), engine)
     out_dir = out or FilePath("localmotion-out") / f"bench-{plan.name}"
     for message in plan.skipped:
         errors.print(f"[yellow]skip:[/yellow] {escape(message)}", highlight=False)
@@ -116,15 +118,18 @@ def bench(
             "run the same command again to resume"
         )
         raise typer.Exit(130) from None
-    if isinstance(runner, ProcessExecutor) and runner.worker_deaths:
+    if isinstance(runner.inner, ProcessExecutor) and runner.inner.worker_deaths:
         errors.print(
-            f"[yellow]warning:[/yellow] a worker process died {runner.worker_deaths} time(s); "
+            f"[yellow]warning:[/yellow] a worker process died {runner.inner.worker_deaths} "
+            "time(s); "
             "the episodes it may have held were rerun one per fresh process"
         )
     report = write_report(plan, list(result.records), out_dir, plots)
     console.print(_summary_table(report.cells, list(plan.scenarios)))
     if result.stale:
         console.print(f"[dim]{result.stale} stored records are not part of this benchmark[/dim]")
+    if result.ran:
+        console.print(f"[dim]engines: {runner.describe()}[/dim]")
     console.print(
         f"{result.ran} episodes run, {result.reused} reused, {result.failed} failed; "
         f"report: {report.files['report']}"

@@ -50,3 +50,10 @@ Scheduler = Annotated[
     ),
 ]
 Plots = Annotated[bool, typer.Option(help="Draw the PNG figures.")]
+Engine = Annotated[
+    str,
+    typer.Option(
+        help="auto: the batched kinematic engine for the episodes it applies to, the executor "
+        "for the rest; scalar: every episode on the executor."
+    ),
+]

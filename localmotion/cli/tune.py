@@ -13,7 +13,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 
 from localmotion.cli.app import app, console, errors
-from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers, worker_count
+from localmotion.cli.options import Engine, ExecutorName, Plots, Scheduler, Workers, worker_count
+from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.executors import make_executor
 from localmotion.sweep.tune import TuneProgress, TuneRun, default_values, import_optuna, run_tune
 from localmotion.sweep.tunereport import describe_space, improvement, write_tune_report
@@ -61,6 +62,7 @@ def tune(
     executor: ExecutorName = "process",
     scheduler: Scheduler = None,
     plots: Plots = True,
+    engine: Engine = "auto",
 ) -> None:
     """Tune a controller's parameters with Optuna; resume what an earlier run left.
 
@@ -72,7 +74,7 @@ def tune(
     if trials is not None:
         plan = plan.with_trials(trials)
     worker_total = worker_count(workers)
-    runner = make_executor(executor, worker_total, scheduler)
+    runner = BatchedExecutor(make_executor(executor, worker_total, scheduler), engine)
     out_dir = out or FilePath("localmotion-out") / f"tune-{plan.name}"
     for message in plan.notes:
         errors.print(f"[dim]note:[/dim] {escape(message)}", highlight=False)
@@ -118,6 +120,7 @@ def tune(
     if gain is not None:
         summary += f"; best is {100 * gain:.1f} % better than the defaults"
     console.print(summary)
+    console.print(f"[dim]engines: {runner.describe()}[/dim]")
     for kind, path in files.items():
         console.print(f"{kind:>10}: {path}")
     if result.best is None:

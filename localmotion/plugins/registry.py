@@ -16,6 +16,7 @@ from typing import Any, ClassVar, Generic, Literal, TypeVar, get_args, get_origi
 
 from pydantic import BaseModel
 
+from localmotion.control.batch import FollowerBatch
 from localmotion.control.controller import Controller, ControllerConfig
 from localmotion.errors import ConfigError, MissingExtraError, PluginError, UnknownNameError
 from localmotion.hints import did_you_mean
@@ -107,7 +108,10 @@ class ControllerEntry(Entry):
     `speed_field`: the name of the `Config` field that is the controller's cruise speed
     [m/s] (class attribute `speed_field`; None when it has none). Benchmarks set it from
     `speeds_mps`. `is_default`: the controller a run without a `controller:` section uses
-    (class attribute `is_default`; one controller declares it).
+    (class attribute `is_default`; one controller declares it). `batched_law`: the
+    controller's law restated on arrays for the batched kinematic engine (class attribute
+    `batched_law`, a `localmotion.control.batch.FollowerBatch` subclass; None runs it on the
+    scalar loop only).
     """
 
     config_attr: ClassVar[str] = "Config"
@@ -115,6 +119,7 @@ class ControllerEntry(Entry):
 
     speed_field: str | None = None
     is_default: bool = False
+    batched_law: type[FollowerBatch] | None = None
 
     @classmethod
     def of(cls, controller: type, plugin: str = "", **kwargs: Any) -> ControllerEntry:
@@ -127,7 +132,15 @@ class ControllerEntry(Entry):
                 f"Config.{did_you_mean(speed, config.model_fields)}"
             )
         default = _declared(controller, "is_default", bool, False)
-        return cls(registered_name(config), controller, config, plugin, speed, default, **kwargs)
+        law = _declared(controller, "batched_law", (type, type(None)), None)
+        if law is not None and not issubclass(law, FollowerBatch):
+            raise PluginError(
+                f"{controller.__qualname__}.batched_law must subclass "
+                f"localmotion.control.batch.FollowerBatch (got {law!r})"
+            )
+        return cls(
+            registered_name(config), controller, config, plugin, speed, default, law, **kwargs
+        )
 
 
 @dataclass(frozen=True)

@@ -111,7 +111,8 @@ def _decimate(count: int, keep: int) -> np.ndarray:
     return np.unique(np.linspace(0, count - 1, keep).round().astype(int))
 
 
-def _outcome(result: EpisodeResult) -> Record:
+def outcome(result: EpisodeResult) -> Record:
+    """A finished episode's part of its record (the spec's fields go beside it)."""
     cols = result.log.columns()
     ticks = _decimate(len(cols["time_s"]), TRAJECTORY_POINTS)
     points = result.path.points
@@ -158,12 +159,12 @@ def run_here(spec: EpisodeSpec) -> Record:
             make_controller(config.controller),
             config.seed,
         )
-        outcome = _outcome(result)
+        fields = outcome(result)
     except Exception as exc:  # setup failures are recorded like failures during the episode
-        outcome = _failed(f"{type(exc).__name__}: {exc}")
-    outcome["timing"]["wall_s"] = time.perf_counter() - start_s
-    outcome["timing"]["pid"] = os.getpid()
-    return {**spec.to_json(), **outcome}
+        fields = _failed(f"{type(exc).__name__}: {exc}")
+    fields["timing"]["wall_s"] = time.perf_counter() - start_s
+    fields["timing"]["pid"] = os.getpid()
+    return {**spec.to_json(), **fields}
 
 
 def run_in_fresh_process(spec: EpisodeSpec) -> Record:

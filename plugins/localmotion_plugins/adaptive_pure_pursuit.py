@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal
+from typing import ClassVar, Literal
 
 from pydantic import Field, model_validator
 
 from localmotion import hookimpl
 from localmotion.control import PursuitConfig, PursuitController, VehicleState
 from localmotion.geometry import Projection
+from localmotion_plugins.batched import AdaptivePursuitBatch
 
 
 class AdaptivePurePursuit(PursuitController):
@@ -48,6 +49,7 @@ class AdaptivePurePursuit(PursuitController):
             return self
 
     config: Config
+    batched_law: ClassVar[type[AdaptivePursuitBatch]] = AdaptivePursuitBatch
 
     def lookahead_distance(
         self, state: VehicleState, projection: Projection, extra: dict[str, float]

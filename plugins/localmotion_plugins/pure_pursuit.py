@@ -7,6 +7,7 @@ from typing import ClassVar, Literal
 
 from localmotion import hookimpl
 from localmotion.control import PursuitConfig, PursuitController
+from localmotion.control.batch import PursuitBatch
 
 
 class PurePursuit(PursuitController):
@@ -23,6 +24,7 @@ class PurePursuit(PursuitController):
         type: Literal["pure_pursuit"] = "pure_pursuit"
 
     is_default: ClassVar[bool] = True  # what a run without a `controller:` section uses
+    batched_law: ClassVar[type[PursuitBatch]] = PursuitBatch
 
 
 @hookimpl

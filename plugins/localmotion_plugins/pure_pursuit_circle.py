@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Literal
+from typing import ClassVar, Literal
 
 from localmotion import hookimpl
 from localmotion.control import PursuitConfig, PursuitController, VehicleState
 from localmotion.geometry import Projection
+from localmotion_plugins.batched import CirclePursuitBatch
 
 
 class PurePursuitCircle(PursuitController):
@@ -25,6 +26,8 @@ class PurePursuitCircle(PursuitController):
         """Configuration of `pure_pursuit_circle`."""
 
         type: Literal["pure_pursuit_circle"] = "pure_pursuit_circle"
+
+    batched_law: ClassVar[type[CirclePursuitBatch]] = CirclePursuitBatch
 
     def lookahead_point(
         self,

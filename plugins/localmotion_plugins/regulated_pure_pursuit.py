@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Literal
+from typing import ClassVar, Literal
 
 from pydantic import Field, model_validator
 
@@ -12,6 +12,7 @@ from localmotion import hookimpl
 from localmotion.control import PursuitConfig, PursuitController, VehicleSpec, VehicleState
 from localmotion.control.pursuit import Steering, pursuit_curvature
 from localmotion.geometry import Path, Projection
+from localmotion_plugins.batched import RegulatedPursuitBatch
 
 
 class RegulatedPurePursuit(PursuitController):
@@ -132,6 +133,7 @@ class RegulatedPurePursuit(PursuitController):
             return self
 
     config: Config
+    batched_law: ClassVar[type[RegulatedPursuitBatch]] = RegulatedPursuitBatch
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Literal
+from typing import ClassVar, Literal
 
 from pydantic import Field
 
@@ -12,6 +12,7 @@ from localmotion import hookimpl
 from localmotion.control import VehicleSpec, VehicleState
 from localmotion.control.pursuit import FollowerConfig, PathFollower, Steering
 from localmotion.geometry import Path, ProgressTracker, Projection, wrap_angle
+from localmotion_plugins.batched import StanleyBatch
 
 
 class Stanley(PathFollower):
@@ -75,6 +76,7 @@ class Stanley(PathFollower):
         )
 
     config: Config
+    batched_law: ClassVar[type[StanleyBatch]] = StanleyBatch
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""

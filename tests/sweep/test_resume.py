@@ -105,6 +105,7 @@ def test_a_killed_worker_loses_nothing_and_the_run_completes(tmp_path: Path) -> 
     out = tmp_path / "out"
     results = out / "results.jsonl"
     command = [*LOCALMOTION, "bench", str(bench), "--out", str(out), "--workers", "2", "--no-plots"]
+    command += ["--engine", "scalar"]  # the pool's workers run the scalar loop
     proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 60
     while len(_lines(results)) < 2 and time.monotonic() < deadline and proc.poll() is None:

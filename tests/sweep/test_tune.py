@@ -178,7 +178,7 @@ def _completed(storage: str, name: str) -> dict[int, tuple[dict, float]]:
 
 def test_a_killed_study_resumes_without_losing_trials(tmp_path: Path) -> None:
     slow = {**SMALL_SCENARIOS[0], "time_limit_s": 60.0, "path": {"type": "figure_eight"}}
-    tune = _write(tmp_path, {**SMALL_TUNE, "scenarios": [slow], "trials": 8})
+    tune = _write(tmp_path, {**SMALL_TUNE, "scenarios": [slow], "trials": 12})
     out = tmp_path / "out"
     storage = f"sqlite:///{out / 'study.db'}"
     command = [*LOCALMOTION, "tune", str(tune), "-o", str(out), "--executor", "inline"]
@@ -198,16 +198,23 @@ def test_a_killed_study_resumes_without_losing_trials(tmp_path: Path) -> None:
     before = _completed(storage, "small")
     study = optuna.load_study(study_name="small", storage=storage)
     running = [t.params for t in study.get_trials(states=(optuna.trial.TrialState.RUNNING,))]
-    assert 3 <= len(before) < 8, "the kill must land part-way through"
+    assert 3 <= len(before) < 12, "the kill must land part-way through"
 
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
-    assert f"resuming: {len(before)} of 8 trials already completed" in done.stdout
+    assert f"resuming: {len(before)} of 12 trials already completed" in done.stdout
     after = _completed(storage, "small")
-    assert len(after) == 8
+    assert len(after) == 12
     assert {n: after[n] for n in before} == before  # every earlier trial kept as it was
     study = optuna.load_study(study_name="small", storage=storage)
     assert not study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
     # a trial cut off by the kill is run again with the same parameters
     for params in running:
         assert params in [p for n, (p, _) in after.items() if n not in before]
+
+
+def test_the_benchmark_tune_file_resolves() -> None:
+    bench = Path(__file__).resolve().parents[2] / "bench" / "tune_pure_pursuit.yaml"
+    plan = load_tune(bench)
+    assert [d.name for d in plan.space] == ["lookahead_m", "lookahead_gain_s", "max_lookahead_m"]
+    assert plan.constraints[1].describe() == "max(rms_steer_rate_radps) <= 0.05"

@@ -1,0 +1,126 @@
+"""The batched kinematic engine against the scalar episode loop, side by side in one process.
+
+    python bench/bench_batch.py [--episodes 1000] [--scalar-sample 40]
+
+A sweep of `episodes` kinematic episodes — pure_pursuit with a grid of lookahead settings on
+five built-in shapes, each seed with a random start offset — is run once by the batched
+engine (`localmotion.run.batch.run_episodes`: lockstep, metrics and logs included) and, for an
+evenly spaced sample of the same episodes, by the scalar loop (`run_episode`). Figures are
+CPU time of this process (steadier than wall time on a shared machine): ticks per second of
+each, their ratio, the largest metric difference on the sample, and the projected time of a
+1,000 parameter sets x 20 scenarios x 10 seeds sweep.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+import os
+import time
+
+from localmotion.config.loading import load_run
+from localmotion.plugins import make_backend, make_controller
+from localmotion.run import run_episode
+from localmotion.run.batch import BATCHED, EpisodeTask, run_episodes
+
+SHAPES = ("s_curve", "hairpin", "figure_eight", "lane_change", "sinusoid")
+LOOKAHEADS_M = (0.5, 0.8, 1.1, 1.4)
+GAINS_S = (0.4, 0.8, 1.2, 1.6, 2.0)
+TIMING = ("mean_compute_us", "p95_compute_us")
+BIG_SWEEP = 1_000 * 20 * 10
+
+
+def sweep(count: int) -> list[EpisodeTask]:
+    """`count` episodes: parameter grid x shapes x seeds, in that order, cycling."""
+    grid = list(itertools.product(LOOKAHEADS_M, GAINS_S, SHAPES))
+    tasks = []
+    for k in range(count):
+        lookahead, gain, shape = grid[k % len(grid)]
+        data = {
+            "scenario": {
+                "type": "kinematic",
+                "path": {"type": shape},
+                "perturbation": {"lateral_std_m": 0.15, "yaw_std_rad": 0.05},
+            },
+            "controller": {
+                "type": "pure_pursuit",
+                "lookahead_m": lookahead,
+                "lookahead_gain_s": gain,
+            },
+            "seed": k // len(grid),
+        }
+        config = load_run(data)
+        tasks.append(EpisodeTask(config.scenario, config.controller, config.seed))
+    return tasks
+
+
+def largest_difference(a: dict, b: dict) -> float:
+    """The largest absolute difference of two metric dicts (NaN equal to NaN)."""
+    worst = 0.0
+    for key, value in a.items():
+        other = b[key]
+        if key in TIMING or not isinstance(value, float):
+            if key not in TIMING and value != other:
+                return math.inf
+            continue
+        if math.isnan(value) and math.isnan(other):
+            continue
+        worst = max(worst, abs(value - other))
+    return worst
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=1000)
+    parser.add_argument("--scalar-sample", type=int, default=40)
+    args = parser.parse_args()
+    print(f"load average before: {os.getloadavg()[0]:.2f}")
+    tasks = sweep(args.episodes)
+    start = time.process_time()
+    batched = run_episodes(tasks)
+    batched_s = time.process_time() - start
+    ticks = sum(int(result.metrics["ticks"]) for result, _ in batched)
+    engines = {engine for _, engine in batched}
+    step = max(1, len(tasks) // args.scalar_sample)
+    sample = list(range(0, len(tasks), step))[: args.scalar_sample]
+    start = time.process_time()
+    scalar = [
+        run_episode(
+            make_backend("kinematic"),
+            tasks[k].scenario,
+            make_controller(tasks[k].controller),
+            tasks[k].seed,
+        )
+        for k in sample
+    ]
+    scalar_s = time.process_time() - start
+    scalar_ticks = sum(int(result.metrics["ticks"]) for result in scalar)
+    worst = max(
+        largest_difference(r.metrics, batched[k][0].metrics)
+        for k, r in zip(sample, scalar, strict=True)
+    )
+    batched_rate, scalar_rate = ticks / batched_s, scalar_ticks / scalar_s
+    per_episode_s = batched_s / len(tasks)
+    print(f"load average after: {os.getloadavg()[0]:.2f}")
+    print(
+        f"batched engine: {len(tasks)} episodes, {ticks} ticks in {batched_s:.2f} s CPU "
+        f"-> {batched_rate:,.0f} ticks/s (engines: {', '.join(sorted(engines))})"
+    )
+    print(
+        f"scalar loop:    {len(sample)} of them, {scalar_ticks} ticks in {scalar_s:.2f} s CPU "
+        f"-> {scalar_rate:,.0f} ticks/s"
+    )
+    print(
+        f"ratio: {batched_rate / scalar_rate:.1f}x; largest metric difference on the sample: "
+        f"{worst:.2e}; all batched: {engines == {BATCHED}}"
+    )
+    print(
+        f"1,000 x 20 x 10 = {BIG_SWEEP:,} episodes projected: "
+        f"{BIG_SWEEP * per_episode_s / 60:.1f} min batched (one core), "
+        f"{BIG_SWEEP * (scalar_s / len(sample)) / 3600:.1f} h with the scalar loop"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,309 @@
+"""Many paths queried at once: one path per episode, every query a numpy array operation.
+
+`PathTable` holds the segments of several `Path`s in flat arrays and answers the scalar
+`Path`'s queries (`segment_at`, `point_at`, `heading_at`, `curvature_at`,
+`max_abs_curvature`, `project_near`) for arrays of (path, value) pairs, with the same result
+as the scalar method, value for value: it reads the scalar path's own per-segment floats and
+follows the same decisions (the hint guess of `segment_at`, the tangent jump and polish of
+`project_near`). The branches that are rare on a densely sampled path (a search that has to
+bisect or gallop, a guess that misses) are answered by the scalar method itself, one
+episode at a time, so they cannot differ either.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from localmotion.geometry.path import Path, Projection
+
+IntArray = np.ndarray
+FloatArray = np.ndarray
+
+
+@dataclass
+class Projections:
+    """Projections of many points, one per entry (the fields of `Projection` as arrays)."""
+
+    x_m: FloatArray
+    y_m: FloatArray
+    s_m: FloatArray
+    segment: IntArray
+    distance_m: FloatArray
+    lateral_m: FloatArray
+
+    @classmethod
+    def empty(cls, count: int) -> Projections:
+        """`count` projections, all zero."""
+        return cls(
+            *(np.zeros(count) for _ in range(3)),
+            np.zeros(count, dtype=np.int64),
+            np.zeros(count),
+            np.zeros(count),
+        )
+
+    def put(self, where: IntArray, other: Projections) -> None:
+        """Overwrite the entries at `where` with `other`'s."""
+        for name in ("x_m", "y_m", "s_m", "segment", "distance_m", "lateral_m"):
+            getattr(self, name)[where] = getattr(other, name)
+
+    def put_one(self, k: int, projection: Projection) -> None:
+        """Overwrite entry `k` with a scalar projection."""
+        self.x_m[k], self.y_m[k], self.s_m[k] = projection.x_m, projection.y_m, projection.s_m
+        self.segment[k] = projection.segment
+        self.distance_m[k], self.lateral_m[k] = projection.distance_m, projection.lateral_m
+
+    def take(self, where: IntArray) -> Projections:
+        """The entries at `where`."""
+        return Projections(
+            self.x_m[where],
+            self.y_m[where],
+            self.s_m[where],
+            self.segment[where],
+            self.distance_m[where],
+            self.lateral_m[where],
+        )
+
+
+class PathTable:
+    """The segments of `paths` in flat arrays; path `p`'s segment `j` is row `first[p] + j`."""
+
+    def __init__(self, paths: Sequence[Path]) -> None:
+        self.paths = list(paths)
+        counts = np.array([p.num_segments for p in self.paths], dtype=np.int64)
+        self.first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        self.first_vertex = self.first + np.arange(len(self.paths))
+        self.num_segments = counts
+        seg = np.array([row for p in self.paths for row in p._seg], dtype=float)
+        self.ax, self.ay, self.ux, self.uy, self.len, self.s0 = seg.T.copy()
+        self.end = self.s0 + self.len  # seg[5] + seg[4], as the scalar bound test adds them
+        self.heading = np.array([h for p in self.paths for h in p._seg_heading])
+        self.vertex_curvature = np.array([k for p in self.paths for k in p._vertex_curvature])
+        self.length = np.array([p.length_m for p in self.paths])
+        self.s1 = np.array([p._s[1] for p in self.paths])
+        self.s_before_last = np.array([p._s[-2] for p in self.paths])
+        self.end_x = np.array([p.end_xy[0] for p in self.paths])
+        self.end_y = np.array([p.end_xy[1] for p in self.paths])
+
+    # --- queries at an arclength -------------------------------------------------------------
+
+    def segment_at(self, path: IntArray, s_m: FloatArray, hint: IntArray | None) -> IntArray:
+        """`Path.segment_at` for each (path, s, hint): the local index of the segment."""
+        last = self.num_segments[path] - 1
+        found = np.full(path.size, -1, dtype=np.int64)
+        if hint is not None:
+            h = self.first[path] + hint
+            with np.errstate(invalid="ignore"):
+                guess = hint + np.floor((s_m - self.s0[h]) / self.len[h]).astype(np.int64)
+            todo = np.arange(path.size)
+            for shift in (0, 1, -1):  # the guess, then one segment either side
+                j = guess[todo] + shift
+                safe = np.minimum(np.maximum(j, 0), last[todo])
+                g = self.first[path[todo]] + safe
+                s = s_m[todo]
+                ok = (j == safe) & (self.s0[g] <= s) & (s < self.end[g])
+                found[todo[ok]] = j[ok]
+                todo = todo[~ok]
+                if not todo.size:
+                    break
+        miss = np.flatnonzero(found < 0)
+        for p in np.unique(path[miss]).tolist():  # bisection, the scalar method's fallback
+            mine = miss[path[miss] == p]
+            found[mine] = np.searchsorted(self.paths[p].s_m, s_m[mine], side="right") - 1
+        inner = np.where(s_m >= self.s_before_last[path], last, found)
+        return np.where(s_m < self.s1[path], 0, inner)
+
+    def point_at(
+        self, path: IntArray, s_m: FloatArray, hint: IntArray | None
+    ) -> tuple[FloatArray, FloatArray]:
+        """`Path.point_at`: the point at arclength s, clamped to the ends [m]."""
+        g = self.first[path] + self.segment_at(path, s_m, hint)
+        u = s_m - self.s0[g]
+        x, y = self.ax[g] + u * self.ux[g], self.ay[g] + u * self.uy[g]
+        start = s_m <= 0.0
+        beyond = ~start & (s_m >= self.length[path])
+        g0 = self.first[path]
+        x = np.where(start, self.ax[g0], np.where(beyond, self.end_x[path], x))
+        y = np.where(start, self.ay[g0], np.where(beyond, self.end_y[path], y))
+        return x, y
+
+    def heading_at(self, path: IntArray, s_m: FloatArray, hint: IntArray | None) -> FloatArray:
+        """`Path.heading_at`: the direction of the segment holding s [rad]."""
+        return self.heading[self.first[path] + self.segment_at(path, s_m, hint)]
+
+    def curvature_at(self, path: IntArray, s_m: FloatArray, hint: IntArray | None) -> FloatArray:
+        """`Path.curvature_at`: vertex curvatures interpolated along the segment [1/m]."""
+        i = self.segment_at(path, s_m, hint)
+        g = self.first[path] + i
+        v = self.first_vertex[path] + i
+        w = (s_m - self.s0[g]) / self.len[g]
+        inner = (1.0 - w) * self.vertex_curvature[v] + w * self.vertex_curvature[v + 1]
+        first = self.vertex_curvature[self.first_vertex[path]]
+        last = self.vertex_curvature[self.first_vertex[path] + self.num_segments[path]]
+        return np.where(s_m <= 0.0, first, np.where(s_m >= self.length[path], last, inner))
+
+    def max_abs_curvature(
+        self,
+        path: IntArray,
+        s_from_m: FloatArray,
+        s_to_m: FloatArray,
+        hint: IntArray | None,
+        samples: int = 8,
+    ) -> FloatArray:
+        """`Path.max_abs_curvature`: the largest |κ| at `samples` stations on [from, to]."""
+        step = (s_to_m - s_from_m) / max(samples - 1, 1)
+        stations = s_from_m[:, None] + np.arange(samples)[None, :] * step[:, None]
+        rows = np.repeat(path, samples)
+        hints = None if hint is None else np.repeat(hint, samples)
+        kappa = self.curvature_at(rows, stations.ravel(), hints).reshape(-1, samples)
+        return np.abs(kappa).max(axis=1)
+
+    # --- projections ------------------------------------------------------------------------
+
+    def _foot(self, g: IntArray, x: FloatArray, y: FloatArray) -> FloatArray:
+        return (x - self.ax[g]) * self.ux[g] + (y - self.ay[g]) * self.uy[g]
+
+    def _dist_sq(self, g: IntArray, along: FloatArray, x: FloatArray, y: FloatArray) -> FloatArray:
+        dx = x - (self.ax[g] + along * self.ux[g])
+        dy = y - (self.ay[g] + along * self.uy[g])
+        return dx * dx + dy * dy
+
+    def project_near(
+        self,
+        path: IntArray,
+        x: FloatArray,
+        y: FloatArray,
+        hint: IntArray,
+        window_m: float,
+    ) -> Projections:
+        """`Path.project_near` for each (path, x, y, hint segment)."""
+        last = self.num_segments[path] - 1
+        i = np.minimum(np.maximum(hint, 0), last)
+        along = self._foot(self.first[path] + i, x, y)
+        length = self.len[self.first[path] + i]
+        scalar = np.zeros(i.size, dtype=bool)
+        for forward in (True, False):
+            off = np.flatnonzero(along > length if forward else along < 0.0)
+            if off.size:
+                j, a, hard = self._descend(
+                    path[off], i[off], along[off], x[off], y[off], window_m, forward
+                )
+                i[off], along[off], scalar[off] = j, a, hard
+        i, along = self._polish(path, i, along, x, y)
+        out = self._projection(path, i, along, x, y)
+        for k in np.flatnonzero(scalar):
+            out.put_one(
+                int(k), self.paths[path[k]].project_near(x[k], y[k], int(hint[k]), window_m)
+            )
+        return out
+
+    def _descend(
+        self,
+        path: IntArray,
+        i: IntArray,
+        along: FloatArray,
+        x: FloatArray,
+        y: FloatArray,
+        window_m: float,
+        forward: bool,
+    ) -> tuple[IntArray, FloatArray, np.ndarray]:
+        """The scalar descent from segment i, whose foot lies beyond its end (`forward`) or
+        before its start, in its common outcomes: the segment the tangent jump lands on holds
+        the foot; or it is the neighbour with the foot on the near side (the vertex between
+        them is closest); or the path ends. Anything else is marked for the scalar search."""
+        g = self.first[path] + i
+        last = self.num_segments[path] - 1
+        target = self.segment_at(path, self.s0[g] + along, i)
+        # The scalar search stays within `window_m` of the segment; a jump that far is rare,
+        # so the bound is only looked up for those (segment_at grows with s).
+        far = np.flatnonzero(along - self.len[g] > window_m if forward else along < -window_m)
+        if far.size:
+            edge = self.s0[g[far]] + (self.len[g[far]] + window_m if forward else -window_m)
+            bound = self.segment_at(path[far], edge, i[far])
+            clip = np.minimum if forward else np.maximum
+            target[far] = clip(target[far], bound)
+        jg = self.first[path] + target
+        along_j = self._foot(jg, x, y)
+        inside = (target != i) & (along_j >= 0.0) & (along_j <= self.len[jg])
+        step = 1 if forward else -1
+        vertex = (target == i + step) & (along_j < 0.0 if forward else along_j > self.len[jg])
+        at_end = target == i  # the jump cannot leave segment i: the path or window ends
+        end_along = np.where(forward, self.len[g], 0.0)
+        j = np.where(vertex, i + 1 if forward else i, np.where(inside, target, i))
+        a = np.where(inside, along_j, np.where(vertex, 0.0, end_along))
+        hard = ~(inside | vertex | (at_end & ((i == last) if forward else (i == 0))))
+        return j, a, hard
+
+    def _polish(
+        self, path: IntArray, i: IntArray, along: FloatArray, x: FloatArray, y: FloatArray
+    ) -> tuple[IntArray, FloatArray]:
+        """`Path._polish`: move to neighbours while they are strictly closer (back, then on)."""
+        best = self._dist_sq(self.first[path] + i, along, x, y)
+        last = self.num_segments[path] - 1
+        for step in (-1, 1):
+            moving = np.arange(i.size)
+            while moving.size:
+                j = i[moving] + step
+                ok = (j >= 0) & (j <= last[moving])
+                moving, j = moving[ok], j[ok]
+                g = self.first[path[moving]] + j
+                a = np.minimum(np.maximum(self._foot(g, x[moving], y[moving]), 0.0), self.len[g])
+                d = self._dist_sq(g, a, x[moving], y[moving])
+                closer = d < best[moving]
+                moving = moving[closer]
+                i[moving], along[moving], best[moving] = j[closer], a[closer], d[closer]
+        return i, along
+
+    def _projection(
+        self, path: IntArray, i: IntArray, along: FloatArray, x: FloatArray, y: FloatArray
+    ) -> Projections:
+        """`Path._projection`: the closest point, its arclength and the signed offsets."""
+        g = self.first[path] + i
+        ax, ay, ux, uy = self.ax[g], self.ay[g], self.ux[g], self.uy[g]
+        qx, qy = ax + along * ux, ay + along * uy
+        dx, dy = x - qx, y - qy
+        distance = np.hypot(dx, dy)
+        lateral = np.copysign(distance, ux * dy - uy * dx)
+        t = (x - ax) * ux + (y - ay) * uy
+        beyond = ((i == 0) & (t < 0.0)) | ((i == self.num_segments[path] - 1) & (t > self.len[g]))
+        lateral = np.where(beyond, ux * (y - ay) - uy * (x - ax), lateral)
+        return Projections(qx, qy, self.s0[g] + along, i, distance, lateral)
+
+
+class TrackerBatch:
+    """`ProgressTracker` for many episodes: the first update of an episode searches its whole
+    path (the scalar `Path.project`), later ones search locally from the previous segment."""
+
+    def __init__(
+        self, table: PathTable, path: IntArray, window_m: float = 10.0, margin_m: float = 0.5
+    ) -> None:
+        self.table = table
+        self.path = path  # the path id of each episode
+        self.window_m = window_m
+        self.margin_m = margin_m
+        self.acquired = np.zeros(path.size, dtype=bool)
+        self.last = Projections.empty(path.size)
+
+    def update(self, rows: IntArray, x: FloatArray, y: FloatArray) -> Projections:
+        """Projections of the points of episodes `rows`, continuing from their previous ones."""
+        path = self.path[rows]
+        out = self.table.project_near(path, x, y, self.last.segment[rows], self.window_m)
+        for k in np.flatnonzero(~self.acquired[rows]):
+            whole = self.table.paths[path[k]]
+            out.put_one(int(k), whole.project(float(x[k]), float(y[k]), self.margin_m))
+        self.acquired[rows] = True
+        self.last.put(rows, out)
+        return out
+
+    def restart(self, rows: IntArray, path: IntArray) -> None:
+        """Episodes `rows` track path `path` from scratch (acquired at their next update)."""
+        self.path[rows] = path
+        self.acquired[rows] = False
+
+
+def wrap_angle(angle_rad: FloatArray) -> FloatArray:
+    """`localmotion.geometry.wrap_angle` on an array: to [-π, π)."""
+    return np.mod(angle_rad + math.pi, 2.0 * math.pi) - math.pi

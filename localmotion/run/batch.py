@@ -1,0 +1,329 @@
+"""The batched kinematic engine: many episodes stepped in lockstep as numpy arrays.
+
+`run_episodes` takes (scenario, controller, seed) tasks and returns one `EpisodeResult` per
+task, equal to `run_episode`'s: the same vehicle models and limits, the same controller law
+(the controller class's `batched_law`, see `localmotion.control.batch`), the same episode end
+(`EpisodeEnd`'s rules), the same per-tick log and metrics. It batches the episodes it can —
+the kinematic backend, a controller class with a `batched_law`, a path without cusps — and
+runs every other one with the scalar loop, saying which engine ran each.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from localmotion.backends.kinematic import KinematicScenario
+from localmotion.backends.kinematic.backend import initial_pose
+from localmotion.control import ControllerConfig, FollowerConfig, VehicleSpec, VehicleState
+from localmotion.control.batch import CommandBatch, FollowerBatch, StateBatch, VehicleBatch
+from localmotion.geometry import Path, cusp_vertices
+from localmotion.geometry.batch import PathTable, Projections
+from localmotion.geometry.batch import wrap_angle as wrap
+from localmotion.geometry.cusps import CUSP_TURN_RAD
+from localmotion.interfaces import ScenarioConfig, Status
+from localmotion.plugins import controllers, make_backend, make_controller
+from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeResult, run_episode
+from localmotion.run.log import LOG_COLUMNS, EpisodeLog
+from localmotion.run.metrics import episode_metrics
+
+BATCHED = "batched"  # engine names, as `run_episodes` reports them
+SCALAR = "scalar"
+CHUNK = 4096  # episodes stepped together at most
+FLUSH_TICKS = 128  # ended episodes' results are handed out every this many ticks
+
+
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One episode to run: a validated scenario and controller config, and a seed."""
+
+    scenario: ScenarioConfig
+    controller: ControllerConfig
+    seed: int = 0
+
+
+def batched_law(config: ControllerConfig) -> type[FollowerBatch] | None:
+    """The batched statement of the configured controller's law, if its class declares one."""
+    return controllers().get(config.type).batched_law
+
+
+@dataclass
+class TableLog(EpisodeLog):
+    """An episode log the engine filled as one table (the rows of `EpisodeLog`, as an array)."""
+
+    table: np.ndarray = field(default_factory=lambda: np.empty((len(LOG_COLUMNS), 0)))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every column as a float array (name -> values); the table holds one per row."""
+        return dict(zip(LOG_COLUMNS, self.table, strict=True))
+
+
+@dataclass
+class _Prepared:
+    """An episode set up by the kinematic backend for the engine."""
+
+    index: int  # position in the caller's task list
+    task: EpisodeTask
+    path: Path
+    vehicle: VehicleSpec
+    state: Any  # VehicleState at t = 0
+
+
+def _no_cusps(path: Path, config: ControllerConfig) -> bool:
+    if cusp_vertices(path, CUSP_TURN_RAD):
+        return False
+    follower = isinstance(config, FollowerConfig) and config.reverse_at_cusps
+    return not (follower and cusp_vertices(path, config.cusp_angle_rad))
+
+
+def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> _Prepared | None:
+    """The episode's path and start, or None if the engine cannot run it."""
+    scenario, config = task.scenario, task.controller
+    if not isinstance(scenario, KinematicScenario):
+        return None
+    if batched_law(config) is None:
+        return None
+    shape = scenario.path.model_dump_json()
+    if shape not in cache:
+        cache[shape] = scenario.path.build()
+    path = cache[shape]
+    angle = config.cusp_angle_rad if isinstance(config, FollowerConfig) else None
+    if (shape, angle) not in cache:
+        cache[shape, angle] = _no_cusps(path, config)
+    if not cache[shape, angle]:
+        return None
+    # The start KinematicBackend.reset makes (it reports no surroundings).
+    pose = initial_pose(scenario, path, task.seed)
+    state = VehicleState(pose, scenario.initial_speed_mps, 0.0)
+    return _Prepared(index, task, path, scenario.vehicle.spec(), state)
+
+
+def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeResult, str]]:
+    """(task index, result, engine) for every task, in the order the episodes end: in lockstep
+    where the engine applies, else with `run_episode`."""
+    cache: dict[Any, Any] = {}  # shape -> Path, (shape, cusp angle) -> no cusps
+    groups: dict[Any, list[_Prepared]] = {}  # by batched law
+    for index, task in enumerate(tasks):
+        prepared = _prepare(index, task, cache)
+        if prepared is None:
+            yield index, _scalar(task), SCALAR
+        else:
+            groups.setdefault(batched_law(task.controller), []).append(prepared)
+    for law, members in groups.items():
+        for start in range(0, len(members), CHUNK):
+            chunk = members[start : start + CHUNK]
+            for k, result in _Lockstep(law, chunk).run():
+                item = chunk[k]
+                if result is None:  # left the batch (a non-finite command): run it alone
+                    yield item.index, _scalar(item.task), SCALAR
+                else:
+                    yield item.index, result, BATCHED
+
+
+def run_episodes(tasks: Sequence[EpisodeTask]) -> list[tuple[EpisodeResult, str]]:
+    """(result, engine) of every task, in task order (see `iter_episodes`)."""
+    results: dict[int, tuple[EpisodeResult, str]] = {}
+    for index, result, engine in iter_episodes(tasks):
+        results[index] = (result, engine)
+    return [results[index] for index in range(len(tasks))]
+
+
+def _scalar(task: EpisodeTask) -> EpisodeResult:
+    return run_episode(
+        make_backend(task.scenario.type),
+        task.scenario,
+        make_controller(task.controller),
+        task.seed,
+    )
+
+
+class _Ending:
+    """`EpisodeEnd` for episodes on paths without cusps (their last section is the path)."""
+
+    def __init__(self, table: PathTable, path: np.ndarray, tolerance_m: np.ndarray) -> None:
+        self.table = table
+        self.path = path
+        self.tolerance = tolerance_m
+        heading = [p.heading_at(p.length_m) for p in table.paths]
+        self.ux = np.array([math.cos(h) for h in heading])
+        self.uy = np.array([math.sin(h) for h in heading])
+        self.last_along = np.full(path.size, math.nan)
+        self.last_across = np.full(path.size, math.nan)
+
+    def status(
+        self,
+        rows: np.ndarray,
+        state: StateBatch,
+        command: CommandBatch,
+        local: Projections,
+    ) -> np.ndarray:
+        """Status codes (index into `Status`, -1 while going on) of episodes `rows`."""
+        p, tol = self.path[rows], self.tolerance[rows]
+        dx, dy = state.x_m - self.table.end_x[p], state.y_m - self.table.end_y[p]
+        distance = np.hypot(dx, dy)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            toward = -(np.cos(state.yaw_rad) * dx + np.sin(state.yaw_rad) * dy) / distance
+        closing_rate = np.where(distance == 0.0, 0.0, toward)
+        ux, uy = self.ux[p], self.uy[p]
+        along, across = dx * ux + dy * uy, dy * ux - dx * uy
+        last_along, last_across = self.last_along[rows], self.last_across[rows]
+        self.last_along[rows], self.last_across[rows] = along, across
+        near = local.s_m >= self.table.length[p] - tol
+        inside = near & (np.abs(along) <= tol) & (np.abs(across) <= tol)
+        crossed = (last_along < 0.0) & (along >= 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            w = -last_along / (along - last_along)
+            crossed &= np.abs(last_across + w * (across - last_across)) <= tol
+        closing = np.maximum(closing_rate * state.speed_mps, closing_rate * command.speed_mps)
+        missed = (along >= 0.0) & ~inside & (closing <= CLOSING_MPS)
+        stopped = inside & (np.abs(state.speed_mps) <= STOPPED_MPS)
+        goal, miss, going = _CODES[Status.GOAL], _CODES[Status.MISSED_GOAL], -1
+        declared = np.where(inside, goal, miss)
+        by_position = np.where(stopped | crossed, goal, np.where(missed, miss, going))
+        return np.where(command.goal_reached, declared, np.where(near, by_position, going))
+
+
+_STATUSES = list(Status)
+_CODES = {status: code for code, status in enumerate(_STATUSES)}
+
+
+class _Lockstep:
+    """One batch of episodes with the same controller class, stepped tick by tick."""
+
+    def __init__(self, law: type[FollowerBatch], members: list[_Prepared]) -> None:
+        self.members = members
+        paths = list({id(m.path): m.path for m in members}.values())
+        position = {id(p): k for k, p in enumerate(paths)}
+        self.table = PathTable(paths)
+        self.path = np.array([position[id(m.path)] for m in members], dtype=np.int64)
+        scenarios: list[KinematicScenario] = [m.task.scenario for m in members]  # type: ignore[misc]
+        self.dt = np.array([s.dt_s for s in scenarios])
+        self.time_limit = np.array([s.time_limit_s for s in scenarios])
+        self.vehicle = VehicleBatch([s.vehicle for s in scenarios], self.dt)
+        vehicles = [m.vehicle for m in members]
+        self.law = law([m.task.controller for m in members], self.table, self.path, vehicles)
+        tolerance = np.array([s.goal_tolerance_m for s in scenarios])
+        self.ending = _Ending(self.table, self.path, tolerance)
+        start = np.array(
+            [
+                (
+                    s.pose.x_m,
+                    s.pose.y_m,
+                    s.pose.yaw_rad,
+                    s.speed_mps,
+                    s.time_s,
+                    s.steer_rad,
+                    s.yaw_rate_radps,
+                )
+                for s in (m.state for m in members)
+            ],
+            dtype=float,
+        )
+        self.state = StateBatch(*start.T.copy())
+        self.blocks: list[tuple[np.ndarray, np.ndarray]] = []  # (episode ids, log rows)
+        self.parts: dict[int, list[np.ndarray]] = {}  # filed log rows of each episode
+        self.ended: list[int] = []  # episodes that ended since the last flush
+
+    def run(self) -> Iterator[tuple[int, EpisodeResult | None]]:
+        """Step until every episode has ended, yielding (member index, result) as they end,
+        a few ticks late (None: an episode whose controller returned a non-finite command,
+        left for the scalar loop)."""
+        count = len(self.members)
+        status = np.full(count, -1)
+        dropped = np.zeros(count, dtype=bool)
+        active = np.arange(count)
+        tick = 0
+        while active.size:
+            state = self.state.take(active)
+            start_ns = time.perf_counter_ns()
+            command, projection = self.law.compute(active, state)
+            compute_us = (time.perf_counter_ns() - start_ns) * 1e-3 / active.size
+            self._record(active, state, command, projection, compute_us)
+            code = self.ending.status(active, state, command, projection)
+            finite = np.isfinite(command.speed_mps) & np.isfinite(command.curvature_1pm)
+            timeout = state.time_s >= self.time_limit[active] - 1e-9
+            code = np.where((code < 0) & finite & timeout, _CODES[Status.TIME_LIMIT], code)
+            dropped[active[(code < 0) & ~finite]] = True
+            status[active] = code
+            going = (code < 0) & finite
+            ended = active[~going]
+            active, moving = active[going], np.flatnonzero(going)
+            if active.size:
+                stepped = self.vehicle.step(active, state.take(moving), _take(command, moving))
+                self.state.put(active, stepped)
+            self.ended.extend(ended.tolist())
+            tick += 1
+            if tick % FLUSH_TICKS == 0 or not active.size:
+                yield from self._flush(status, dropped)
+
+    def _record(
+        self,
+        rows: np.ndarray,
+        state: StateBatch,
+        command: CommandBatch,
+        projection: Projections,
+        compute_us: float,
+    ) -> None:
+        """The tick's log rows, as `run.episode._record` writes them."""
+        heading = self.table.heading_at(self.path[rows], projection.s_m, projection.segment)
+        columns = (
+            state.time_s,
+            state.x_m,
+            state.y_m,
+            state.yaw_rad,
+            state.speed_mps,
+            state.steer_rad,
+            state.yaw_rate_radps,
+            command.speed_mps,
+            command.curvature_1pm,
+            projection.s_m,
+            np.copysign(projection.distance_m, projection.lateral_m),
+            wrap(state.yaw_rad - heading),
+            projection.x_m,
+            projection.y_m,
+            command.lookahead_x_m,
+            command.lookahead_y_m,
+            command.lookahead_m,
+        )
+        block = np.empty((len(LOG_COLUMNS), rows.size))
+        for k, values in enumerate(columns):
+            block[k] = values
+        block[len(columns)] = compute_us
+        block[len(columns) + 1 :] = math.nan  # no traffic on the kinematic backend
+        self.blocks.append((rows, block))
+
+    def _flush(
+        self, status: np.ndarray, dropped: np.ndarray
+    ) -> Iterator[tuple[int, EpisodeResult | None]]:
+        """File the logged ticks under their episodes; the results of those that ended."""
+        ids = np.concatenate([rows for rows, _ in self.blocks])
+        table = np.concatenate([block for _, block in self.blocks], axis=1)
+        self.blocks.clear()
+        order = np.argsort(ids, kind="stable")
+        present, starts = np.unique(ids[order], return_index=True)
+        for k, part in zip(
+            present.tolist(), np.split(table[:, order], starts[1:], axis=1), strict=True
+        ):
+            self.parts.setdefault(k, []).append(part)
+        for k in self.ended:
+            parts = self.parts.pop(k)
+            if dropped[k]:
+                yield k, None
+                continue
+            member = self.members[k]
+            log = TableLog(vehicle_kind=member.vehicle.kind, table=np.concatenate(parts, axis=1))
+            final = _STATUSES[int(status[k])]
+            yield (
+                k,
+                EpisodeResult(final, episode_metrics(log, member.path, final), log, member.path),
+            )
+        self.ended.clear()
+
+
+def _take(command: CommandBatch, where: np.ndarray) -> CommandBatch:
+    return CommandBatch(*(getattr(command, f)[where] for f in command.__dataclass_fields__))

@@ -1,0 +1,121 @@
+"""The batched kinematic engine against the scalar episode loop: every built-in controller on
+every built-in shape, on three vehicles (one saturating its steering and speed limits), gives
+the same status, metrics and per-tick log (to 1e-9)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from localmotion.backends.kinematic.builtin import (
+    BUILTIN_SCENARIO_NAMES,
+    REVERSING_SHAPES,
+    builtin_scenario,
+)
+from localmotion.config.loading import load_run
+from localmotion.plugins import controllers, make_backend, make_controller
+from localmotion.run import run_episode
+from localmotion.run.batch import BATCHED, SCALAR, EpisodeTask, run_episodes
+
+TIMING = ("compute_us", "mean_compute_us", "p95_compute_us")
+VEHICLES = {
+    "bicycle": None,  # the scenario's own
+    "unicycle": {"type": "unicycle", "max_yaw_rate_radps": 1.2, "max_curvature_1pm": 2.5},
+    # steering and speed limits that bind: saturation, a slow start, missed goals
+    "saturated": {
+        "type": "bicycle",
+        "max_steer_rad": 0.3,
+        "max_steer_rate_radps": 0.8,
+        "max_accel_mps2": 0.6,
+        "max_reverse_speed_mps": 1.0,
+    },
+}
+BUILT_IN = (
+    "pure_pursuit",
+    "pure_pursuit_circle",
+    "adaptive_pure_pursuit",
+    "regulated_pure_pursuit",
+    "stanley",
+)
+
+
+def _task(shape: str, vehicle: str, controller: str, seed: int) -> EpisodeTask:
+    scenario = builtin_scenario(shape)
+    assert scenario is not None
+    scenario["perturbation"] = {"lateral_std_m": 0.2, "yaw_std_rad": 0.1}
+    if VEHICLES[vehicle] is not None:
+        scenario["vehicle"] = VEHICLES[vehicle]
+    config = load_run({"scenario": scenario, "controller": {"type": controller}, "seed": seed})
+    return EpisodeTask(config.scenario, config.controller, seed)
+
+
+def _close(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        if math.isnan(a) or math.isnan(b):
+            return math.isnan(a) and math.isnan(b)
+        return abs(a - b) <= 1e-9 * max(1.0, abs(a))
+    return a == b
+
+
+def test_every_built_in_controller_has_a_batched_law() -> None:
+    for name in BUILT_IN:
+        assert controllers().get(name).batched_law is not None, name
+    assert controllers().get("heading_pursuit").batched_law is None  # a third party's
+
+
+@pytest.mark.parametrize("controller", BUILT_IN)
+def test_batched_equals_scalar_on_every_shape_and_vehicle(controller: str) -> None:
+    cases = [
+        (shape, vehicle, seed)
+        for shape in BUILTIN_SCENARIO_NAMES
+        for vehicle in VEHICLES
+        for seed in (0,)
+        if not (vehicle == "unicycle" and shape in REVERSING_SHAPES)
+    ]
+    tasks = [_task(shape, vehicle, controller, seed) for shape, vehicle, seed in cases]
+    batched = run_episodes(tasks)
+    statuses = set()
+    for (shape, vehicle, seed), task, (result, engine) in zip(cases, tasks, batched, strict=True):
+        where = f"{controller} on {shape} ({vehicle}, seed {seed})"
+        # paths with cusps are the scalar loop's; everything else is stepped in lockstep
+        assert engine == (SCALAR if shape in REVERSING_SHAPES else BATCHED), where
+        scalar = run_episode(
+            make_backend("kinematic"), task.scenario, make_controller(task.controller), seed
+        )
+        assert result.status == scalar.status, where
+        statuses.add(result.status.value)
+        differ = {
+            k: (v, result.metrics[k])
+            for k, v in scalar.metrics.items()
+            if k not in TIMING and not _close(v, result.metrics[k])
+        }
+        assert not differ, f"{where}: {differ}"
+        ours, theirs = result.log.columns(), scalar.log.columns()
+        for name, values in theirs.items():
+            if name not in TIMING:
+                np.testing.assert_allclose(
+                    ours[name], values, rtol=1e-9, atol=1e-9, err_msg=f"{where}: {name}"
+                )
+    assert "goal" in statuses
+
+
+def test_an_unbatchable_episode_runs_on_the_scalar_loop() -> None:
+    third_party = _task("s_curve", "bicycle", "heading_pursuit", 0)
+    ours = _task("s_curve", "bicycle", "pure_pursuit", 0)
+    (first, first_engine), (second, second_engine) = run_episodes([third_party, ours])
+    assert (first_engine, second_engine) == (SCALAR, BATCHED)
+    assert first.status.value == "goal" and second.status.value == "goal"
+
+
+def test_a_batched_law_must_be_a_follower_batch() -> None:
+    from localmotion.errors import PluginError
+    from localmotion.plugins.registry import ControllerEntry
+
+    class Odd:
+        Config = controllers().get("pure_pursuit").config
+        batched_law = int
+
+    with pytest.raises(PluginError, match="batched_law must subclass"):
+        ControllerEntry.of(Odd)
