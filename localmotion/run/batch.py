@@ -88,9 +88,10 @@ def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> _Prepared 
         return None
     if batched_law(config) is None:
         return None
-    shape = scenario.path.model_dump_json()
+    episode_shape = scenario.path.for_episode(task.seed)  # as KinematicBackend.reset builds it
+    shape = episode_shape.model_dump_json()
     if shape not in cache:
-        cache[shape] = scenario.path.build()
+        cache[shape] = episode_shape.build()
     path = cache[shape]
     angle = config.cusp_angle_rad if isinstance(config, FollowerConfig) else None
     if (shape, angle) not in cache:

@@ -71,7 +71,7 @@ def test_batched_equals_scalar_on_every_shape_and_vehicle(controller: str) -> No
         (shape, vehicle, seed)
         for shape in BUILTIN_SCENARIO_NAMES
         for vehicle in VEHICLES
-        for seed in (0,)
+        for seed in (1,)  # seeded shapes (`random`) change with it
         if not (vehicle == "unicycle" and shape in REVERSING_SHAPES)
     ]
     tasks = [_task(shape, vehicle, controller, seed) for shape, vehicle, seed in cases]
