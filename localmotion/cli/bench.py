@@ -14,14 +14,13 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from localmotion.cli.app import app, console, errors
-from localmotion.cli.options import ExecutorName, Plots, Scheduler, Workers, worker_count
+from localmotion.cli.options import Engine, ExecutorName, Plots, Scheduler, Workers, worker_count
 from localmotion.cli.tables import comparison_table, summary_table
 from localmotion.errors import UsageError
 from localmotion.sweep import (
     BenchmarkPlan,
     BenchmarkRun,
     DaskExecutor,
-    Executor,
     ProcessExecutor,
     Record,
     compare_folders,
@@ -32,6 +31,7 @@ from localmotion.sweep import (
     write_report,
 )
 from localmotion.sweep.compare import Comparison
+from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.episodes import TRACE_TICKS
 from localmotion.sweep.store import RESULTS_FILE
 
@@ -75,6 +75,7 @@ def bench(
             "episode), full, or none."
         ),
     ] = "decimated",
+    engine: Engine = "auto",
 ) -> None:
     """Run every controller on every scenario and seed; resume what an earlier run left.
 
@@ -85,7 +86,7 @@ def bench(
     if traces not in TRACE_MODES:
         raise UsageError(f"--traces: unknown '{traces}'; choose one of {', '.join(TRACE_MODES)}")
     plan = default_plan() if file is None else load_benchmark(file)
-    runner = make_executor(executor, worker_count(workers), scheduler)
+    runner = BatchedExecutor(make_executor(executor, worker_count(workers), scheduler), engine)
     out_dir = out or FilePath("localmotion-out") / f"bench-{plan.name}"
     for message in plan.skipped:
         errors.print(f"[yellow]skip:[/yellow] {escape(message)}", highlight=False)
@@ -110,7 +111,7 @@ def bench(
 
 
 def _run(
-    plan: BenchmarkPlan, out_dir: FilePath, runner: Executor, trace_ticks: int | None
+    plan: BenchmarkPlan, out_dir: FilePath, runner: BatchedExecutor, trace_ticks: int | None
 ) -> BenchmarkRun:
     """`run_benchmark` with a progress bar counting the episodes and the errors."""
     progress = Progress(
@@ -125,8 +126,9 @@ def _run(
     failed = 0
 
     def started(to_run: int, done: int) -> None:
-        if isinstance(runner, DaskExecutor) and runner.dashboard_link:
-            console.print(f"Dask local cluster started; dashboard: {runner.dashboard_link}")
+        inner = runner.inner
+        if isinstance(inner, DaskExecutor) and inner.dashboard_link:
+            console.print(f"Dask local cluster started; dashboard: {inner.dashboard_link}")
         progress.update(task, completed=done)
         if done:
             console.print(f"resuming: {done} of {len(plan.episodes)} episodes already recorded")
@@ -141,14 +143,19 @@ def _run(
 
 
 def _report(
-    plan: BenchmarkPlan, result: BenchmarkRun, runner: Executor, out_dir: FilePath, plots: bool
+    plan: BenchmarkPlan,
+    result: BenchmarkRun,
+    runner: BatchedExecutor,
+    out_dir: FilePath,
+    plots: bool,
 ) -> None:
     """Write the report and print the warnings, the summary and the totals."""
     for item in result.set_aside:
         errors.print(f"[yellow]set aside:[/yellow] {escape(item)}", highlight=False, soft_wrap=True)
-    if isinstance(runner, ProcessExecutor) and runner.worker_deaths:
+    inner = runner.inner
+    if isinstance(inner, ProcessExecutor) and inner.worker_deaths:
         errors.print(
-            f"[yellow]warning:[/yellow] a worker process died {runner.worker_deaths} time(s); "
+            f"[yellow]warning:[/yellow] a worker process died {inner.worker_deaths} time(s); "
             "the episode it was running was rerun in a fresh process",
             soft_wrap=True,
         )
@@ -160,6 +167,8 @@ def _report(
     console.print(summary_table(report.cells, console))
     if result.stale:
         console.print(f"[dim]{result.stale} stored records are not part of this benchmark[/dim]")
+    if result.ran:
+        console.print(f"[dim]engines: {runner.describe()}[/dim]")
     console.print(
         f"{result.ran} episodes run, {result.reused} reused, {result.failed} failed, "
         f"{result.not_at_goal} did not reach the goal; report: {report.files['report']}",

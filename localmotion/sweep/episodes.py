@@ -141,10 +141,12 @@ def _trace(result: EpisodeResult, cols: dict[str, np.ndarray], keep: int | None)
     return trace
 
 
-def _outcome(result: EpisodeResult, trace_ticks: int | None) -> Record:
+def outcome(result: EpisodeResult, trace_ticks: int | None) -> Record:
+    """A finished episode's part of its record (its spec's `head` goes beside it);
+    `trace_ticks` as for `run_here`."""
     cols = result.log.columns()
     metrics = {k: v for k, v in result.metrics.items() if k not in TIMING_FIELDS}
-    outcome: Record = {
+    fields: Record = {
         "status": result.status.value,
         "error": result.error,
         "metrics": json_safe(metrics),
@@ -155,8 +157,8 @@ def _outcome(result: EpisodeResult, trace_ticks: int | None) -> Record:
         "timing": json_safe({k: result.metrics.get(k) for k in TIMING_FIELDS}),
     }
     if trace_ticks != 0:
-        outcome["trace"] = _trace(result, cols, trace_ticks)
-    return outcome
+        fields["trace"] = _trace(result, cols, trace_ticks)
+    return fields
 
 
 def _failed(message: str) -> Record:
@@ -187,12 +189,12 @@ def run_here(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record
             make_controller(config.controller),
             config.seed,
         )
-        outcome = _outcome(result, trace_ticks)
+        fields = outcome(result, trace_ticks)
     except Exception as exc:  # setup failures are recorded like failures during the episode
-        outcome = _failed(f"{type(exc).__name__}: {exc}")
-    outcome["timing"]["wall_s"] = time.perf_counter() - start_s
-    outcome["timing"]["pid"] = os.getpid()
-    return {**spec.head(), **outcome}
+        fields = _failed(f"{type(exc).__name__}: {exc}")
+    fields["timing"]["wall_s"] = time.perf_counter() - start_s
+    fields["timing"]["pid"] = os.getpid()
+    return {**spec.head(), **fields}
 
 
 def run_in_fresh_process(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Literal
+from typing import ClassVar, Literal
 
 from pydantic import Field, model_validator
 
@@ -18,6 +18,7 @@ from localmotion.control.regulation import (
     rotation_curvature,
 )
 from localmotion.geometry import Projection
+from localmotion_plugins.batched import RegulatedPursuitBatch
 
 
 class RegulatedPurePursuit(PursuitController):
@@ -140,6 +141,7 @@ class RegulatedPurePursuit(PursuitController):
             return self
 
     config: Config
+    batched_law: ClassVar[type[RegulatedPursuitBatch]] = RegulatedPursuitBatch
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
