@@ -1,6 +1,8 @@
 """The batched kinematic engine against the scalar episode loop: every built-in controller on
-every built-in shape, on three vehicles (one saturating its steering and speed limits), gives
-the same status, metrics and per-tick log (to 1e-9)."""
+every built-in shape, on three vehicles (one saturating its steering and speed limits), and in
+the conformance battery's situations at the edges (facing away, behind the start, past the end,
+far off, a closed loop, standstill, a short path) on both vehicle models, gives the same status,
+metrics and per-tick log (to 1e-9)."""
 
 from __future__ import annotations
 
@@ -18,6 +20,8 @@ from localmotion.config.loading import load_run
 from localmotion.plugins import controllers, make_backend, make_controller
 from localmotion.run import run_episode
 from localmotion.run.batch import BATCHED, SCALAR, EpisodeTask, run_episodes
+from localmotion.run.episode import EpisodeResult
+from localmotion.testing import EDGE_VEHICLES, edge_cases
 
 TIMING = ("compute_us", "mean_compute_us", "p95_compute_us")
 VEHICLES = {
@@ -65,6 +69,26 @@ def test_every_built_in_controller_has_a_batched_law() -> None:
     assert controllers().get("heading_pursuit").batched_law is None  # a third party's
 
 
+def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
+    """`result` equals the scalar loop's episode of `task`: status, metrics and log."""
+    scalar = run_episode(
+        make_backend("kinematic"), task.scenario, make_controller(task.controller), task.seed
+    )
+    assert result.status == scalar.status, where
+    differ = {
+        k: (v, result.metrics[k])
+        for k, v in scalar.metrics.items()
+        if k not in TIMING and not _close(v, result.metrics[k])
+    }
+    assert not differ, f"{where}: {differ}"
+    ours, theirs = result.log.columns(), scalar.log.columns()
+    for name, values in theirs.items():
+        if name not in TIMING:
+            np.testing.assert_allclose(
+                ours[name], values, rtol=1e-9, atol=1e-9, err_msg=f"{where}: {name}"
+            )
+
+
 @pytest.mark.parametrize("controller", BUILT_IN)
 def test_batched_equals_scalar_on_every_shape_and_vehicle(controller: str) -> None:
     cases = [
@@ -75,30 +99,33 @@ def test_batched_equals_scalar_on_every_shape_and_vehicle(controller: str) -> No
         if not (vehicle == "unicycle" and shape in REVERSING_SHAPES)
     ]
     tasks = [_task(shape, vehicle, controller, seed) for shape, vehicle, seed in cases]
-    batched = run_episodes(tasks)
     statuses = set()
-    for (shape, vehicle, seed), task, (result, engine) in zip(cases, tasks, batched, strict=True):
+    for (shape, vehicle, seed), task, (result, engine) in zip(
+        cases, tasks, run_episodes(tasks), strict=True
+    ):
         where = f"{controller} on {shape} ({vehicle}, seed {seed})"
         # paths with cusps are the scalar loop's; everything else is stepped in lockstep
         assert engine == (SCALAR if shape in REVERSING_SHAPES else BATCHED), where
-        scalar = run_episode(
-            make_backend("kinematic"), task.scenario, make_controller(task.controller), seed
-        )
-        assert result.status == scalar.status, where
+        _assert_same(where, result, task)
         statuses.add(result.status.value)
-        differ = {
-            k: (v, result.metrics[k])
-            for k, v in scalar.metrics.items()
-            if k not in TIMING and not _close(v, result.metrics[k])
-        }
-        assert not differ, f"{where}: {differ}"
-        ours, theirs = result.log.columns(), scalar.log.columns()
-        for name, values in theirs.items():
-            if name not in TIMING:
-                np.testing.assert_allclose(
-                    ours[name], values, rtol=1e-9, atol=1e-9, err_msg=f"{where}: {name}"
-                )
     assert "goal" in statuses
+
+
+@pytest.mark.parametrize("controller", BUILT_IN)
+def test_batched_equals_scalar_at_the_edges(controller: str) -> None:
+    config = controllers().get(controller).config()
+    cases = [
+        (case, vehicle, scenario)
+        for vehicle in EDGE_VEHICLES
+        for case, scenario in edge_cases(1.0, vehicle).items()
+    ]
+    tasks = [EpisodeTask(scenario, config) for _, _, scenario in cases]
+    for (case, vehicle, _), task, (result, engine) in zip(
+        cases, tasks, run_episodes(tasks), strict=True
+    ):
+        where = f"{controller}: {case} ({vehicle.type})"
+        assert engine == (SCALAR if case == "cusps" else BATCHED), where
+        _assert_same(where, result, task)
 
 
 def test_an_unbatchable_episode_runs_on_the_scalar_loop() -> None:
