@@ -97,6 +97,7 @@ class BatchedExecutor:
             others = self._others(stream, held)
             for record in self.inner.run(others, trace_ticks):
                 self.engines[SCALAR] += 1
+                record["timing"]["engine"] = SCALAR
                 yield record
             for record in run_batch(held, trace_ticks):
                 self.engines[record["timing"]["engine"]] += 1

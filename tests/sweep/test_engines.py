@@ -1,0 +1,84 @@
+"""`localmotion bench` runs the episodes the batched kinematic engine applies to in lockstep
+and the rest on the executor, says which engine ran how many, and gives the records of the
+scalar loop (`--engine scalar`), metrics within 1e-9."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from localmotion.cli.main import core_commands
+from localmotion.errors import UsageError
+from localmotion.sweep import InlineExecutor, load_benchmark
+from localmotion.sweep.engines import BatchedExecutor
+
+from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
+
+
+@pytest.fixture
+def mixed_benchmark(tmp_path: Path) -> Path:
+    """Two built-in controllers and a third party's (no batched law) on two scenarios."""
+    return write_benchmark(
+        tmp_path,
+        {
+            "name": "mixed",
+            "controllers": ["pure_pursuit", "stanley", "heading_pursuit"],
+            "scenarios": SMALL_SCENARIOS,
+            "seeds": [0, 1],
+            "perturbation": {"lateral_std_m": 0.1, "yaw_std_rad": 0.05},
+        },
+    )
+
+
+def _bench(benchmark: Path, out: Path, engine: str) -> str:
+    args = ["bench", str(benchmark), "--out", str(out), "--no-plots", "--engine", engine]
+    result = CliRunner().invoke(core_commands.app, [*args, "--executor", "inline"])
+    assert result.exit_code == 0, result.output
+    return result.output
+
+
+def _close(a: object, b: object) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
+    return a == b
+
+
+def test_bench_batches_what_it_can_and_matches_the_scalar_loop(
+    mixed_benchmark: Path, tmp_path: Path
+) -> None:
+    auto = _bench(mixed_benchmark, tmp_path / "auto", "auto")
+    scalar = _bench(mixed_benchmark, tmp_path / "scalar", "scalar")
+    assert "8 episodes on the batched kinematic engine, 4 on the scalar loop" in auto
+    assert "0 episodes on the batched kinematic engine, 12 on the scalar loop" in scalar
+    ours, theirs = records_by_key(tmp_path / "auto"), records_by_key(tmp_path / "scalar")
+    assert ours.keys() == theirs.keys()
+    for key, record in ours.items():
+        other = theirs[key]
+        batched = record["controller_label"] != "heading_pursuit"
+        assert record["timing"]["engine"] == ("batched" if batched else "scalar")
+        assert other["timing"]["engine"] == "scalar"
+        assert record["status"] == other["status"] == "goal"
+        differ = {
+            name: (value, other["metrics"][name])
+            for name, value in record["metrics"].items()
+            if not _close(value, other["metrics"][name])
+        }
+        assert not differ, f"{record['controller_label']} on {record['scenario_label']}: {differ}"
+
+
+def test_batchable_episodes_are_gathered_from_the_stream_in_chunks(
+    mixed_benchmark: Path,
+) -> None:
+    specs = load_benchmark(mixed_benchmark).episodes
+    runner = BatchedExecutor(InlineExecutor(), chunk=3)
+    records = list(runner.run(iter(specs), 0))
+    assert sorted(r["key"] for r in records) == sorted(spec.key for spec in specs)
+    assert runner.engines == {"batched": 8, "scalar": 4}
+
+
+def test_an_unknown_engine_is_a_usage_error() -> None:
+    with pytest.raises(UsageError, match="--engine: unknown 'fast'; choose auto or scalar"):
+        BatchedExecutor(InlineExecutor(), "fast")
