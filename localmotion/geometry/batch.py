@@ -94,28 +94,54 @@ class PathTable:
     def segment_at(self, path: IntArray, s_m: FloatArray, hint: IntArray | None) -> IntArray:
         """`Path.segment_at` for each (path, s, hint): the local index of the segment."""
         last = self.num_segments[path] - 1
-        found = np.full(path.size, -1, dtype=np.int64)
-        if hint is not None:
+        if hint is None:
+            found = self._bisect(path, s_m, np.ones(path.size, dtype=bool))
+        else:
             h = self.first[path] + hint
             with np.errstate(invalid="ignore"):
                 guess = hint + np.floor((s_m - self.s0[h]) / self.len[h]).astype(np.int64)
-            todo = np.arange(path.size)
-            for shift in (0, 1, -1):  # the guess, then one segment either side
-                j = guess[todo] + shift
-                safe = np.minimum(np.maximum(j, 0), last[todo])
-                g = self.first[path[todo]] + safe
-                s = s_m[todo]
-                ok = (j == safe) & (self.s0[g] <= s) & (s < self.end[g])
-                found[todo[ok]] = j[ok]
-                todo = todo[~ok]
-                if not todo.size:
-                    break
-        miss = np.flatnonzero(found < 0)
-        for p in np.unique(path[miss]).tolist():  # bisection, the scalar method's fallback
-            mine = miss[path[miss] == p]
-            found[mine] = np.searchsorted(self.paths[p].s_m, s_m[mine], side="right") - 1
+            found = np.minimum(np.maximum(guess, 0), last)
+            g = self.first[path] + found
+            ok = (guess == found) & (self.s0[g] <= s_m) & (s_m < self.end[g])
+            if not ok.all():
+                found = self._next_guesses(path, s_m, guess, last, found, ~ok)
         inner = np.where(s_m >= self.s_before_last[path], last, found)
         return np.where(s_m < self.s1[path], 0, inner)
+
+    def _next_guesses(
+        self,
+        path: IntArray,
+        s_m: FloatArray,
+        guess: IntArray,
+        last: IntArray,
+        found: IntArray,
+        miss: np.ndarray,
+    ) -> IntArray:
+        """`segment_at` where the guess missed: one segment either side of it, as the scalar
+        method tries next, then its bisection."""
+        todo = np.flatnonzero(miss)
+        for shift in (1, -1):
+            j = guess[todo] + shift
+            safe = np.minimum(np.maximum(j, 0), last[todo])
+            g = self.first[path[todo]] + safe
+            s = s_m[todo]
+            ok = (j == safe) & (self.s0[g] <= s) & (s < self.end[g])
+            found[todo[ok]] = j[ok]
+            todo = todo[~ok]
+            if not todo.size:
+                return found
+        rest = np.zeros(path.size, dtype=bool)
+        rest[todo] = True
+        return np.where(rest, self._bisect(path, s_m, rest), found)
+
+    def _bisect(self, path: IntArray, s_m: FloatArray, where: np.ndarray) -> IntArray:
+        """The scalar method's bisection of the vertex arclengths, at the entries `where`."""
+        found = np.zeros(path.size, dtype=np.int64)
+        rows = np.flatnonzero(where)
+        for p in np.unique(path[rows]).tolist():
+            mine = rows[path[rows] == p]
+            found[mine] = np.searchsorted(self.paths[p].s_m, s_m[mine], side="right") - 1
+        return found
 
     def point_at(
         self, path: IntArray, s_m: FloatArray, hint: IntArray | None
@@ -259,16 +285,25 @@ class PathTable:
     def _polish(
         self, path: IntArray, i: IntArray, along: FloatArray, x: FloatArray, y: FloatArray
     ) -> tuple[IntArray, FloatArray]:
-        """`Path._polish`: move to neighbours while they are strictly closer (back, then on)."""
-        best = self._dist_sq(self.first[path] + i, along, x, y)
+        """`Path._polish`: move to neighbours while they are strictly closer (back, then on).
+
+        The first move of every entry is one array step; the few that moved go on alone."""
+        first = self.first[path]
+        best = self._dist_sq(first + i, along, x, y)
         last = self.num_segments[path] - 1
         for step in (-1, 1):
-            moving = np.arange(i.size)
+            j = i + step
+            valid = (j >= 0) & (j <= last)
+            g = first + np.minimum(np.maximum(j, 0), last)
+            a = np.minimum(np.maximum(self._foot(g, x, y), 0.0), self.len[g])
+            d = self._dist_sq(g, a, x, y)
+            moving = np.flatnonzero(valid & (d < best))
+            i[moving], along[moving], best[moving] = j[moving], a[moving], d[moving]
             while moving.size:
                 j = i[moving] + step
                 ok = (j >= 0) & (j <= last[moving])
                 moving, j = moving[ok], j[ok]
-                g = self.first[path[moving]] + j
+                g = first[moving] + j
                 a = np.minimum(np.maximum(self._foot(g, x[moving], y[moving]), 0.0), self.len[g])
                 d = self._dist_sq(g, a, x[moving], y[moving])
                 closer = d < best[moving]

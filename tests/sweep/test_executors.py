@@ -41,10 +41,10 @@ def test_dask_without_an_address_runs_a_local_cluster_and_matches_the_pool(
     small_benchmark: Path, tmp_path: Path
 ) -> None:
     pytest.importorskip("distributed")
-    _bench([str(small_benchmark), "--out", str(tmp_path / "pool"), "--workers", "2"])
-    output = _bench(
-        [str(small_benchmark), "--out", str(tmp_path / "dask"), "--executor", "dask", "-w", "2"]
-    )
+    scalar = ["--engine", "scalar"]  # every episode on the executor, none batched here
+    _bench([str(small_benchmark), "--out", str(tmp_path / "pool"), "--workers", "2", *scalar])
+    on_dask = ["--executor", "dask", "-w", "2", *scalar]
+    output = _bench([str(small_benchmark), "--out", str(tmp_path / "dask"), *on_dask])
     assert "Dask local cluster started; dashboard: http://" in output
     pool, dask = _compared(tmp_path / "pool"), _compared(tmp_path / "dask")
     assert len(pool) == len(load_benchmark(small_benchmark).episodes)
@@ -67,11 +67,14 @@ def test_dask_without_an_address_runs_a_local_cluster_and_matches_the_pool(
 
 def test_dask_with_an_address_uses_that_cluster(small_benchmark: Path, tmp_path: Path) -> None:
     distributed = pytest.importorskip("distributed")
-    _bench([str(small_benchmark), "--out", str(tmp_path / "inline"), "--executor", "inline"])
+    scalar = ["--engine", "scalar"]  # every episode on the executor, none batched here
+    _bench(
+        [str(small_benchmark), "--out", str(tmp_path / "inline"), "--executor", "inline", *scalar]
+    )
     with distributed.LocalCluster(
         n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
     ) as cluster:
-        args = ["--executor", "dask", "--scheduler", cluster.scheduler_address]
+        args = ["--executor", "dask", "--scheduler", cluster.scheduler_address, *scalar]
         _bench([str(small_benchmark), "--out", str(tmp_path / "dask"), *args])
     assert _compared(tmp_path / "dask") == _compared(tmp_path / "inline")
 
