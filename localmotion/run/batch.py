@@ -4,8 +4,9 @@
 task, equal to `run_episode`'s: the same vehicle models and limits, the same controller law
 (the controller class's `batched_law`, see `localmotion.control.batch`), the same episode end
 (`EpisodeEnd`'s rules), the same per-tick log and metrics. It batches the episodes it can —
-the kinematic backend, a controller class with a `batched_law`, a path without cusps — and
-runs every other one with the scalar loop, saying which engine ran each.
+the kinematic backend without scripted traffic, a controller class with a `batched_law`, a
+path without cusps — and runs every other one with the scalar loop, saying which engine ran
+each.
 """
 
 from __future__ import annotations

@@ -209,8 +209,10 @@ def test_killing_the_benchmark_leaves_no_process_behind(tmp_path: Path, sig: int
     psutil = pytest.importorskip("psutil")
     bench = _slow_benchmark(tmp_path)
     out = tmp_path / "out"
+    command = [*LOCALMOTION, "bench", str(bench), "-o", str(out), "--workers", "2", "--no-plots"]
+    command += ["--engine", "scalar"]  # the episodes on the pool's workers
     proc = subprocess.Popen(
-        [*LOCALMOTION, "bench", str(bench), "-o", str(out), "--workers", "2", "--no-plots"],
+        command,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
