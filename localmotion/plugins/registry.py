@@ -16,6 +16,7 @@ from typing import Any, ClassVar, Generic, Literal, TypeVar, get_args, get_origi
 
 from pydantic import BaseModel
 
+from localmotion.control.batch import FollowerBatch
 from localmotion.control.controller import Controller, ControllerConfig
 from localmotion.errors import ConfigError, MissingExtraError, PluginError, UnknownNameError
 from localmotion.hints import did_you_mean
@@ -109,7 +110,9 @@ class ControllerEntry(Entry):
     `speeds_mps`. `is_default`: the controller a run without a `controller:` section uses
     (class attribute `is_default`; one controller declares it). `reverses`: it drives the
     reversing sections of paths with cusps (class attribute `reverses`; True unless declared
-    False).
+    False). `batched_law`: the controller's law restated on arrays for the batched kinematic
+    engine (class attribute `batched_law`, a `localmotion.control.batch.FollowerBatch`
+    subclass; None runs it on the scalar loop only).
     """
 
     config_attr: ClassVar[str] = "Config"
@@ -118,6 +121,7 @@ class ControllerEntry(Entry):
     speed_field: str | None = None
     is_default: bool = False
     reverses: bool = True
+    batched_law: type[FollowerBatch] | None = None
 
     @classmethod
     def of(cls, controller: type, plugin: str = "", **kwargs: Any) -> ControllerEntry:
@@ -131,9 +135,14 @@ class ControllerEntry(Entry):
             )
         default = _declared(controller, "is_default", bool, False)
         reverse = _declared(controller, "reverses", bool, True)
-        return cls(
-            registered_name(config), controller, config, plugin, speed, default, reverse, **kwargs
-        )
+        law = _declared(controller, "batched_law", (type, type(None)), None)
+        if law is not None and not issubclass(law, FollowerBatch):
+            raise PluginError(
+                f"{controller.__qualname__}.batched_law must subclass "
+                f"localmotion.control.batch.FollowerBatch (got {law!r})"
+            )
+        name = registered_name(config)
+        return cls(name, controller, config, plugin, speed, default, reverse, law, **kwargs)
 
 
 @dataclass(frozen=True)
