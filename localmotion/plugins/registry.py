@@ -154,7 +154,9 @@ class BackendEntry(Entry):
     its simulator; `requires`: the modules it imports when used (checked without importing).
     `length_extras`: the observation extras that are lengths [m]; the metrics add their RMS
     and max |·| (`rms_<name>`, `max_abs_<name>`). `named_scenarios`: scenarios a user can
-    give by name (`localmotion run lesson`), name -> scenario mapping.
+    give by name (`localmotion run lesson`), name -> scenario mapping. `batchable`: its
+    episodes are the kinematic vehicle models the batched engine (`localmotion.run.batch`)
+    steps in lockstep, so a benchmark may run them there.
     """
 
     config_attr: ClassVar[str] = "Scenario"
@@ -165,6 +167,7 @@ class BackendEntry(Entry):
     requires: tuple[str, ...] = ()
     length_extras: tuple[str, ...] = ()
     named_scenarios: Mapping[str, Mapping[str, Any]] = field(default_factory=dict)
+    batchable: bool = False
 
     @classmethod
     def of(cls, backend: type, plugin: str = "", **kwargs: Any) -> BackendEntry:
@@ -181,6 +184,7 @@ class BackendEntry(Entry):
             requires=_names(backend, "requires"),
             length_extras=_names(backend, "length_extras"),
             named_scenarios=_named_scenarios(backend, registered_name(config)),
+            batchable=_declared(backend, "batchable", bool, False),
         )
 
     def missing(self) -> MissingExtraError | None:

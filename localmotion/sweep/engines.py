@@ -18,19 +18,18 @@ from collections.abc import Iterable, Iterator, Sequence
 
 from localmotion.config.loading import load_run
 from localmotion.errors import UsageError
-from localmotion.plugins import controllers
+from localmotion.plugins import backends, controllers
 from localmotion.run.batch import BATCHED, CHUNK, SCALAR, EpisodeTask, iter_episodes
 from localmotion.sweep.episodes import TRACE_TICKS, EpisodeSpec, Record, outcome, run_here
 from localmotion.sweep.executors import Executor
 
-KINEMATIC = "kinematic"
 ENGINE_CHOICES = ("auto", "scalar")
 
 
 def may_batch(spec: EpisodeSpec) -> bool:
     """Whether the batched engine may take the episode (it still hands a path with cusps, or
     anything else it cannot step, to the scalar loop itself)."""
-    if spec.backend != KINEMATIC:
+    if spec.backend not in backends() or not backends().get(spec.backend).batchable:
         return False
     kind = str(spec.controller.get("type"))
     return kind in controllers() and controllers().get(kind).batched_law is not None

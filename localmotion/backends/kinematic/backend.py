@@ -146,6 +146,7 @@ class KinematicBackend:
 
     Scenario: ClassVar[type[KinematicScenario]] = KinematicScenario
     named_scenarios: ClassVar[Mapping[str, Mapping[str, Any]]] = BUILTIN_SCENARIOS
+    batchable: ClassVar[bool] = True  # the batched engine steps these vehicle models too
 
     def __init__(self) -> None:
         self._scenario = KinematicScenario()
