@@ -20,7 +20,6 @@ from dataclasses import dataclass
 from pathlib import Path as FilePath
 
 import numpy as np
-from scipy import stats
 
 from localmotion.errors import InputFileError
 from localmotion.sweep.episodes import Record
@@ -210,6 +209,8 @@ def _tested(
     a: np.ndarray, b: np.ndarray, paired: bool, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bootstrap interval bounds and t-test p-values of rows of samples (one test per row)."""
+    from scipy import stats  # here, not at the top: it is a third of every command's start-up
+
     common = {
         "axis": -1,
         "vectorized": True,
