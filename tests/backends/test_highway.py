@@ -206,11 +206,12 @@ def test_env_and_road_stepping_are_the_same_simulation() -> None:
     np.testing.assert_allclose(logs[0], logs[1], atol=1e-9)
 
 
-def test_driving_into_traffic_ends_in_a_collision() -> None:
+def test_driving_blind_into_traffic_ends_in_a_collision() -> None:
     scenario = _scenario(
         env={"id": "highway-fast-v0", "vehicles_density": 2.0, "initial_lane_id": 1},
         initial_speed_mps=30.0,
         time_limit_s=40,
+        driver={"report_surroundings": False},  # the ego sees no traffic
     )
     result = run_episode(
         HighwayBackend(), scenario, _controller("pure_pursuit", target_speed_mps=30.0), seed=0

@@ -38,13 +38,16 @@ from localmotion.backends.highway.config import (
     HighwayScenario,
     RoundaboutEnvConfig,
 )
+from localmotion.backends.highway.ego import share_road_in_copies
 from localmotion.backends.highway.scene import road_scenery
+from localmotion.backends.highway.traffic import RoadPerception
 from localmotion.backends.recording import FrameWriter
 from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.errors import import_extra
 from localmotion.geometry import Path, Pose2D, wrap_angle
-from localmotion.interfaces import Observation, ScenarioConfig, Status
+from localmotion.interfaces import NO_SURROUNDINGS, Observation, ScenarioConfig, Status
 from localmotion.interfaces.scene import Scenery
+from localmotion.interfaces.traffic import Surroundings
 
 SDL_DRIVER_VAR = "SDL_VIDEODRIVER"
 
@@ -135,6 +138,7 @@ class HighwayBackend:
         self._writer: FrameWriter | None = None
         self._spec: VehicleSpec | None = None
         self._network: Any = None  # the last episode's road network (kept after close)
+        self._perception: RoadPerception | None = None  # None: the ego sees no traffic
         self._dt_s = 0.0
         self._ticks = 0
 
@@ -176,6 +180,7 @@ class HighwayBackend:
 
         ego = self._ego = unwrapped.vehicle
         ego.MIN_SPEED, ego.MAX_SPEED = 0.0, limits.max_speed_mps
+        share_road_in_copies(ego)
         if scenario.initial_speed_mps is not None:
             ego.speed = scenario.initial_speed_mps
         self._spec = VehicleSpec(
@@ -188,6 +193,15 @@ class HighwayBackend:
         )
         self._network = unwrapped.road.network
         self._path = self._reference_path(self._network)
+        self._perception = None
+        if scenario.driver.report_surroundings:
+            self._perception = RoadPerception(
+                self._network,
+                self._path,
+                scenario.driver,
+                HIGHWAY_ENV_LENGTH_M,
+                limits.max_accel_mps2,
+            )
         if scenario.record_path is not None:
             max_fps = scenario.record_fps or frequency_hz
             self._writer = FrameWriter(scenario.record_path, self._dt_s, max_fps)
@@ -303,7 +317,14 @@ class HighwayBackend:
             "accel_mps2": accel_mps2,
             "other_vehicles": float(len(self._env.unwrapped.road.vehicles) - 1),
         }
-        return Observation(state, path, frozenset(events), status, extras)
+        return Observation(state, path, frozenset(events), status, extras, self._surroundings())
+
+    def _surroundings(self) -> Surroundings:
+        if self._perception is None:
+            return NO_SURROUNDINGS
+        assert self._scenario is not None
+        road = self._env.unwrapped.road
+        return self._perception.read(road, self._ego, self._scenario.vehicle.max_speed_mps)
 
 
 # Which event ends the episode first when several happen in one step.

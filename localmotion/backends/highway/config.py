@@ -18,6 +18,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator, model_valida
 from localmotion.backends.highway.actuation import ReferencePoint
 from localmotion.backends.highway.lanes import LaneIndex, RoadNetwork, route_to
 from localmotion.backends.highway.lanes import reference_path as lane_path
+from localmotion.backends.highway.traffic import HighwayDriverConfig
 from localmotion.backends.recording import RECORD_SUFFIXES
 from localmotion.geometry import Path
 from localmotion.interfaces import ScenarioConfig
@@ -313,6 +314,11 @@ class HighwayScenario(ScenarioConfig):
     )
     vehicle: HighwayVehicleConfig = Field(
         default_factory=HighwayVehicleConfig, description="Ego limits."
+    )
+    driver: HighwayDriverConfig = Field(
+        default_factory=HighwayDriverConfig,
+        description="The longitudinal law (IDM+) that bounds every controller's speed, and "
+        "what the backend reads of the road's vehicles for it.",
     )
     reference_point: ReferencePoint = Field(
         "centre",

@@ -1,0 +1,163 @@
+"""highway-env in traffic: collisions and route completion per environment and controller,
+against highway-env's own `IDMVehicle` put in as the ego on the same environments and seeds.
+
+    python bench/highway_traffic.py [--seeds 10] [--controllers pure_pursuit,stanley]
+                                    [--envs highway-v0,roundabout-v1,intersection-v2]
+                                    [--idm] [--blind] [--jobs 1]
+
+Each built-in controller (fixed 3 m lookahead; 25 m/s on highway-v0, 8 m/s elsewhere) drives
+the ego through the shared runner with the traffic layer on (`driver.report_surroundings`);
+`--blind` adds the same runs with it off (the behaviour before the layer). `--idm` adds
+highway-env's `IDMVehicle` as the ego (its own IDM and lane changes, the same target speed and
+destination, the same environment config and seeds), ended by the same rules: a collision, the
+reference path's end, or the time limit. Prints a Markdown table: collisions and goals out of
+the seeds, the median time to the goal, the smallest gap to a leader.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+from collections.abc import Iterable
+from concurrent.futures import ProcessPoolExecutor
+from typing import Any
+
+from localmotion.backends.highway import HighwayBackend, HighwayScenario
+from localmotion.geometry import ProgressTracker
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+ENVS = ("highway-v0", "roundabout-v1", "intersection-v2")
+SPEED_MPS = {"highway-v0": 25.0}  # 8 m/s elsewhere
+TIME_LIMIT_S = 60.0
+TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
+IDM = "IDMVehicle ego"
+
+
+def scenario(env_id: str, see: bool = True) -> HighwayScenario:
+    """The scenario of `env_id` as swept: highway-v0 500 m of the ego's lane, 60 s."""
+    env: dict[str, Any] = {"id": env_id}
+    if env_id.startswith("highway"):
+        env["path_length_m"] = 500.0
+    return HighwayScenario.model_validate(
+        {"env": env, "time_limit_s": TIME_LIMIT_S, "driver": {"report_surroundings": see}}
+    )
+
+
+def builtin_controllers() -> list[str]:
+    """The built-in controllers' names."""
+    return sorted(
+        e.name for e in controllers() if e.cls.__module__.startswith("localmotion_plugins.")
+    )
+
+
+def run_controller(env_id: str, name: str, seed: int, see: bool) -> dict[str, Any]:
+    """One episode of a registered controller: status and traffic metrics."""
+    entry = controllers().get(name)
+    values = {**TUNING, "target_speed_mps": SPEED_MPS.get(env_id, 8.0)}
+    fields = entry.config.model_fields
+    config = entry.config.model_validate(
+        {"type": name, **{k: v for k, v in values.items() if k in fields}}
+    )
+    result = run_episode(HighwayBackend(), scenario(env_id, see), entry.cls(config), seed)
+    m = result.metrics
+    return {
+        "status": result.status.value,
+        "time_s": m.get("time_to_goal_s", math.nan),
+        "min_gap_m": m.get("min_gap_m", math.nan),
+    }
+
+
+def run_idm(env_id: str, seed: int) -> dict[str, Any]:
+    """One episode with highway-env's `IDMVehicle` as the ego."""
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    sc = scenario(env_id, see=False)
+    backend = HighwayBackend()
+    path = backend.reset(sc, seed).path
+    env = backend.env.unwrapped
+    old = env.vehicle
+    ego = IDMVehicle(old.road, old.position, old.heading, old.speed)
+    ego.target_speed = SPEED_MPS.get(env_id, 8.0)
+    destination = getattr(sc.env, "destination", None) or {"roundabout": "nxr"}.get(
+        env_id.split("-")[0]
+    )
+    if destination is not None:
+        ego.plan_route_to(destination)
+    env.road.vehicles[env.road.vehicles.index(old)] = ego
+    env.controlled_vehicles = [ego]
+    tracker, dt_s = ProgressTracker(path), backend.dt_s
+    status, ticks = "time_limit", 0
+    while ticks * dt_s < sc.time_limit_s:
+        if sc.stepping_mode == "env":
+            env.step([0.0, 0.0])
+        else:
+            env.road.act()
+            env.road.step(dt_s)
+        ticks += 1
+        if ego.crashed:
+            status = "collision"
+            break
+        if tracker.update(*map(float, ego.position)).s_m >= path.length_m - sc.goal_tolerance_m:
+            status = "goal"
+            break
+    backend.close()
+    return {"status": status, "time_s": ticks * dt_s if status == "goal" else math.nan}
+
+
+def _one(job: tuple[str, str, int, bool]) -> tuple[tuple[str, str, bool], dict[str, Any]]:
+    env_id, name, seed, see = job
+    outcome = run_idm(env_id, seed) if name == IDM else run_controller(env_id, name, seed, see)
+    return (env_id, name, see), outcome
+
+
+def _row(key: tuple[str, str, bool], outcomes: Iterable[dict[str, Any]]) -> str:
+    runs = list(outcomes)
+    env_id, name, see = key
+    statuses = [r["status"] for r in runs]
+    times = [r["time_s"] for r in runs if r["status"] == "goal"]
+    gaps = [r["min_gap_m"] for r in runs if math.isfinite(r.get("min_gap_m", math.nan))]
+    layer = "—" if name == IDM else ("on" if see else "off")
+    return (
+        f"| {env_id} | {name} | {layer} | {statuses.count('collision')}/{len(runs)} | "
+        f"{statuses.count('goal')}/{len(runs)} | "
+        f"{statistics.median(times) if times else math.nan:.1f} | "
+        f"{min(gaps) if gaps else math.nan:.2f} |"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the sweep and print the table."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=10, help="seeds 0..N-1")
+    parser.add_argument("--controllers", default=",".join(builtin_controllers()))
+    parser.add_argument("--envs", default=",".join(ENVS))
+    parser.add_argument("--idm", action="store_true", help="add the IDMVehicle ego baseline")
+    parser.add_argument("--blind", action="store_true", help="add runs without the layer")
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes")
+    args = parser.parse_args(argv)
+    names = args.controllers.split(",") + ([IDM] if args.idm else [])
+    layers = (True, False) if args.blind else (True,)
+    jobs = [
+        (env_id, name, seed, see)
+        for env_id in args.envs.split(",")
+        for name in names
+        for see in (layers if name != IDM else (False,))
+        for seed in range(args.seeds)
+    ]
+    results: dict[tuple[str, str, bool], list[dict[str, Any]]] = {}
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for key, outcome in pool.map(_one, jobs):
+            results.setdefault(key, []).append(outcome)
+    print(
+        "| env | ego | traffic layer | collisions | goal | median time to goal [s] | min gap [m] |"
+    )
+    print("|---|---|---|---:|---:|---:|---:|")
+    for key, outcomes in results.items():
+        print(_row(key, outcomes), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,332 @@
+"""What the highway backend reports of the ego's surroundings: the road's vehicles, each seen
+along the ego's reference path and predicted along its own lanes.
+
+Every other vehicle is predicted at its present speed along the lanes it will drive (its
+target lane, then its route; `lane_chain`) for `prediction_horizon_s`. Where that predicted
+path comes within `corridor_half_width_m` of the ego's reference path, the two share a
+stretch of road:
+
+- a vehicle **in** the corridor now, heading along the path, is a leader candidate (the
+  nearest one ahead is the `Leader`, its gap measured bumper to bumper along the path);
+- one in the corridor now across the path stands in the ego's way: a `CROSSING` stop before
+  the shared stretch;
+- one whose predicted path enters the corridor ahead is a `Conflict`: the ego gives way (a
+  `YIELD` stop before the stretch) unless one of the two clears it `yield_gap_s` before the
+  other arrives (`must_give_way`). So the same law (IDM+) brakes, follows and yields at the
+  intersection, the roundabout's entry and a lane change into the ego's lane.
+
+Distances are from the ego's front, which is half a vehicle length ahead of highway-env's
+position (the centre). The lanes' speed limits along the path are reported too.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pydantic import Field
+
+from localmotion.backends.highway.lanes import LaneIndex, LaneSpan, RoadNetwork, lane_chain
+from localmotion.control.traffic import DriverConfig, time_to_cover
+from localmotion.geometry import Path, ProgressTracker
+from localmotion.geometry.polyline import arclengths, points_at
+from localmotion.interfaces import Leader, SpeedLimit, StopPoint, StopReason, Surroundings
+
+SAMPLE_M = 1.0  # spacing of the predicted paths and of the ego's path as compared [m]
+ALIGNED_COS = math.cos(math.radians(45.0))  # heading within 45° of the path: going along it
+MOVING_MPS = 0.5  # a vehicle slower than this is waiting: it reaches nothing [m/s]
+MIN_PREDICTION_M = 10.0  # a vehicle's predicted path is at least this long [m]
+CONFLICT_LOOKAHEAD_M = 60.0  # crossing traffic is looked for this far ahead, at least [m]
+STRETCH_CAP_M = 12.0  # a shared stretch counts this far at most (a merge shares the rest) [m]
+
+
+class HighwayDriverConfig(DriverConfig):
+    """The longitudinal law (IDM+) and what the highway backend reports to it."""
+
+    report_surroundings: bool = Field(
+        True,
+        description="Read the road's vehicles each step (off: the ego sees nothing, the "
+        "behaviour before the traffic layer, which drives into the car ahead).",
+    )
+    leader_horizon_m: float = Field(
+        150.0, gt=0, description="How far ahead along the path vehicles are looked for [m]."
+    )
+    speed_limit_factor: float = Field(
+        1.0, gt=0, description="Multiplier on the lanes' speed limits (1 obeys them exactly)."
+    )
+    give_way: bool = Field(
+        True,
+        description="Give way to vehicles whose predicted path crosses or joins the ego's "
+        "(off: only the leader is seen, and the ego drives into crossing traffic).",
+    )
+    yield_gap_s: float = Field(
+        1.5,
+        ge=0,
+        description="Time by which the ego, or the other vehicle, must have cleared a shared "
+        "stretch of road before the other arrives, for the ego not to give way [s].",
+    )
+    prediction_horizon_s: float = Field(
+        8.0, gt=0, description="How far ahead other vehicles are predicted [s]."
+    )
+    corridor_half_width_m: float = Field(
+        2.5,
+        gt=0,
+        description="Centre lines closer than this share the road (vehicles are 2 m wide, "
+        "lanes 4 m) [m].",
+    )
+
+
+@dataclass(frozen=True, slots=True)
+class Foe:
+    """Another vehicle and where it will drive."""
+
+    points_m: np.ndarray  # its predicted path from its centre (N x 2) [m]
+    s_m: np.ndarray  # distance along that path (N) [m]
+    heading_rad: float
+    speed_mps: float
+    length_m: float
+
+
+@dataclass(frozen=True, slots=True)
+class Conflict:
+    """A stretch of the ego's path that a foe's predicted path shares."""
+
+    from_m: float  # ego path arclength where the stretch begins [m]
+    to_m: float  # … and ends [m]
+    foe_in_s: float  # until the foe's front reaches it (inf while it waits) [s]
+    foe_out_s: float  # until its back has left it [s]
+    now: bool  # the foe is in the ego's corridor now
+
+
+def shared_run(distances_m: np.ndarray, half_width_m: float) -> tuple[int, int] | None:
+    """First run [i, j] of consecutive points closer than `half_width_m`, or None."""
+    inside = distances_m < half_width_m
+    if not inside.any():
+        return None
+    first = int(np.argmax(inside))
+    after = np.flatnonzero(~inside[first:])
+    last = first + (int(after[0]) - 1 if after.size else inside.size - first - 1)
+    return first, last
+
+
+def conflict_of(
+    foe: Foe, ego_points_m: np.ndarray, ego_s_m: np.ndarray, half_width_m: float
+) -> Conflict | None:
+    """Where `foe`'s predicted path shares the ego's path (sampled as points with arclengths)."""
+    gaps = foe.points_m[:, None, :] - ego_points_m[None, :, :]
+    squared = np.einsum("ijk,ijk->ij", gaps, gaps)
+    nearest = np.argmin(squared, axis=1)
+    run = shared_run(np.sqrt(squared[np.arange(len(nearest)), nearest]), half_width_m)
+    if run is None:
+        return None
+    first, last = run
+    if foe.s_m[last] - foe.s_m[first] > STRETCH_CAP_M:  # a merge: the start of it is shared
+        last = int(np.searchsorted(foe.s_m, foe.s_m[first] + STRETCH_CAP_M))
+    on_ego = ego_s_m[nearest[first : last + 1]]
+    half_body_m = 0.5 * foe.length_m
+    if foe.speed_mps < MOVING_MPS:
+        foe_in, foe_out = (0.0, math.inf) if first == 0 else (math.inf, math.inf)
+    else:
+        foe_in = max(foe.s_m[first] - half_body_m, 0.0) / foe.speed_mps
+        foe_out = (foe.s_m[last] + half_body_m) / foe.speed_mps
+    return Conflict(
+        float(on_ego.min()) - half_width_m,
+        float(on_ego.max()) + half_width_m,
+        foe_in,
+        foe_out,
+        first == 0,
+    )
+
+
+def must_give_way(ego_in_s: float, ego_out_s: float, conflict: Conflict, gap_s: float) -> bool:
+    """Whether the ego (reaching the stretch in `ego_in_s`, clear of it in `ego_out_s`) and the
+    foe would be on it within `gap_s` of each other."""
+    return conflict.foe_in_s < ego_out_s + gap_s and ego_in_s < conflict.foe_out_s + gap_s
+
+
+class LaneSamples:
+    """Lane centres of a road network sampled every `SAMPLE_M`, computed once per stretch of
+    `CHUNK_M` (highway-env's highway lanes are 10 km long; a vehicle needs a few dozen m)."""
+
+    CHUNK_M = 64.0
+
+    def __init__(self, network: RoadNetwork) -> None:
+        self._network = network
+        self._chunks: dict[tuple[LaneIndex, int], np.ndarray] = {}
+
+    def along(self, span: LaneSpan) -> np.ndarray:
+        """The samples (N x 2) of the lane within the span, from its first whole metre."""
+        first = math.ceil(span.s_from_m / SAMPLE_M)
+        last = math.floor(span.s_to_m / SAMPLE_M)
+        per_chunk = int(self.CHUNK_M / SAMPLE_M)
+        parts = [
+            self._chunk(span.index, k) for k in range(first // per_chunk, last // per_chunk + 1)
+        ]
+        if not parts:
+            return np.empty((0, 2))
+        start = first - (first // per_chunk) * per_chunk
+        return np.vstack(parts)[start : start + max(last - first + 1, 0)]
+
+    def _chunk(self, index: LaneIndex, k: int) -> np.ndarray:
+        key = (index, k)
+        if key not in self._chunks:
+            lane = self._network.get_lane(index)
+            per_chunk = int(self.CHUNK_M / SAMPLE_M)
+            s = SAMPLE_M * np.arange(k * per_chunk, (k + 1) * per_chunk)
+            self._chunks[key] = np.array([lane.position(float(v), 0.0) for v in s], dtype=float)
+        return self._chunks[key]
+
+
+def predicted_foe(vehicle: Any, network: RoadNetwork, lanes: LaneSamples, horizon_s: float) -> Foe:
+    """`vehicle` (highway-env's) at its present speed along its target lane and route."""
+    speed = max(float(vehicle.speed), 0.0)
+    index = tuple(getattr(vehicle, "target_lane_index", None) or vehicle.lane_index)
+    position = np.asarray(vehicle.position, dtype=float)
+    s_now = float(network.get_lane(index).local_coordinates(position)[0])
+    route = getattr(vehicle, "route", None)
+    spans = lane_chain(
+        network,
+        index,
+        max(s_now, 0.0),
+        route=list(route) if route else None,
+        max_length_m=max(speed * horizon_s, MIN_PREDICTION_M),
+    )
+    points = np.vstack([position[None, :], *(lanes.along(span) for span in spans)])
+    return Foe(points, arclengths(points), float(vehicle.heading), speed, float(vehicle.LENGTH))
+
+
+@dataclass(frozen=True, slots=True)
+class Window:
+    """A stretch of the ego's path sampled every `SAMPLE_M`, with its bounding box."""
+
+    points_m: np.ndarray  # (N x 2) [m]
+    s_m: np.ndarray  # their arclengths (N) [m]
+    low_m: np.ndarray  # lower corner of the box around the points (2) [m]
+    high_m: np.ndarray  # upper corner (2) [m]
+
+    def meets(self, points_m: np.ndarray, margin_m: float) -> bool:
+        """Whether `points_m`'s box comes within `margin_m` of this window's box."""
+        return bool(
+            np.all(points_m.min(axis=0) <= self.high_m + margin_m)
+            and np.all(points_m.max(axis=0) >= self.low_m - margin_m)
+        )
+
+
+class RoadPerception:
+    """Reads the ego's surroundings from highway-env's road each step (module docstring)."""
+
+    def __init__(
+        self,
+        network: RoadNetwork,
+        path: Path,
+        driver: HighwayDriverConfig,
+        ego_length_m: float,
+        ego_accel_mps2: float,
+    ) -> None:
+        self._network = network
+        self._lanes = LaneSamples(network)
+        self._path = path
+        self._tracker = ProgressTracker(path)
+        self._driver = driver
+        self._ego_length_m = ego_length_m
+        self._ego_accel_mps2 = ego_accel_mps2
+        self._s_m = np.arange(0.0, path.length_m, SAMPLE_M)
+        self._points_m = points_at(path.points, path.s_m, self._s_m)
+
+    def read(self, road: Any, ego: Any, max_speed_mps: float) -> Surroundings:
+        """The surroundings of highway-env's `ego` on `road` now."""
+        d = self._driver
+        centre_m = self._tracker.update(float(ego.position[0]), float(ego.position[1])).s_m
+        front_m = centre_m + 0.5 * self._ego_length_m
+        limit = getattr(ego.lane, "speed_limit", None)
+        limits = () if limit is None else (SpeedLimit(0.0, d.speed_limit_factor * limit),)
+        cruise_mps = min(max_speed_mps, limits[0].speed_mps if limits else math.inf)
+        behind_m = front_m - 2.0 * self._ego_length_m
+        ahead = self._window(behind_m, front_m + d.leader_horizon_m)
+        near = self._window(behind_m, front_m + max(CONFLICT_LOOKAHEAD_M, 2.0 * ego.speed))
+        if ahead is None or near is None:
+            return Surroundings(speed_limits=limits)
+        leader: Leader | None = None
+        stops: list[StopPoint] = []
+        for vehicle in road.vehicles:
+            if vehicle is ego:
+                continue
+            position = np.asarray(vehicle.position, dtype=float)
+            if ahead.meets(position[None, :], d.corridor_half_width_m) and self._leads(
+                vehicle, position, ahead
+            ):
+                leader = self._nearer(leader, vehicle, position, centre_m, front_m)
+            elif d.give_way:
+                conflict = self._conflict(vehicle, position, near)
+                stop = (
+                    None if conflict is None else self._stop_for(conflict, front_m, ego, cruise_mps)
+                )
+                if stop is not None:
+                    stops.append(stop)
+        return Surroundings(leader, tuple(stops), limits)
+
+    def _conflict(self, vehicle: Any, position: np.ndarray, near: Window) -> Conflict | None:
+        """Where `vehicle`'s predicted path shares the `near` stretch of the ego's path."""
+        d = self._driver
+        reach_m = max(float(vehicle.speed), 0.0) * d.prediction_horizon_s + MIN_PREDICTION_M
+        if not near.meets(position[None, :], reach_m):
+            return None
+        foe = predicted_foe(vehicle, self._network, self._lanes, d.prediction_horizon_s)
+        if not near.meets(foe.points_m, d.corridor_half_width_m):
+            return None
+        return conflict_of(foe, near.points_m, near.s_m, d.corridor_half_width_m)
+
+    def _window(self, from_m: float, to_m: float) -> Window | None:
+        lo, hi = np.searchsorted(self._s_m, (from_m, to_m))
+        if hi - lo < 2:
+            return None
+        points = self._points_m[lo:hi]
+        return Window(points, self._s_m[lo:hi], points.min(axis=0), points.max(axis=0))
+
+    def _leads(self, vehicle: Any, position: np.ndarray, ahead: Window) -> bool:
+        """Whether `vehicle` is in the ego's corridor now, heading along the path."""
+        gaps = ahead.points_m - position
+        j = int(np.argmin(np.einsum("ij,ij->i", gaps, gaps)))
+        if float(np.hypot(*gaps[j])) >= self._driver.corridor_half_width_m:
+            return False
+        heading = self._path.heading_at(float(ahead.s_m[j]))
+        return math.cos(float(vehicle.heading) - heading) > ALIGNED_COS
+
+    def _nearer(
+        self,
+        leader: Leader | None,
+        vehicle: Any,
+        position: np.ndarray,
+        centre_m: float,
+        front_m: float,
+    ) -> Leader | None:
+        """The nearer of `leader` and `vehicle` if that one is ahead of the ego (else `leader`)."""
+        hint = self._path.segment_at(centre_m)
+        seen = self._path.project_near(
+            float(position[0]), float(position[1]), hint, self._driver.leader_horizon_m
+        )
+        if seen.s_m <= centre_m:
+            return leader  # behind the ego: a follower
+        gap_m = seen.s_m - 0.5 * float(vehicle.LENGTH) - front_m
+        if leader is not None and leader.gap_m <= gap_m:
+            return leader
+        heading = self._path.heading_at(seen.s_m, seen.segment)
+        return Leader(gap_m, float(vehicle.speed) * math.cos(float(vehicle.heading) - heading))
+
+    def _stop_for(
+        self, conflict: Conflict, front_m: float, ego: Any, cruise_mps: float
+    ) -> StopPoint | None:
+        """Where the ego waits for `conflict`, if it must."""
+        speed_mps = float(ego.speed)
+        ahead_m = conflict.from_m - front_m
+        if ahead_m <= 0.0:
+            return None  # the ego's front is in the stretch: clear it
+        accel = 0.5 * self._ego_accel_mps2
+        ego_in = time_to_cover(ahead_m, speed_mps, accel, cruise_mps)
+        clear_m = conflict.to_m - front_m + self._ego_length_m
+        ego_out = time_to_cover(clear_m, speed_mps, accel, cruise_mps)
+        if not must_give_way(ego_in, ego_out, conflict, self._driver.yield_gap_s):
+            return None
+        return StopPoint(ahead_m, StopReason.CROSSING if conflict.now else StopReason.YIELD)
