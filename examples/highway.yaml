@@ -1,4 +1,4 @@
-# highway-env's highway: 500 m of the ego's lane at up to 25 m/s, in traffic (seed 2 collides).
+# highway-env's highway: 500 m of the ego's lane at up to 25 m/s, following the traffic ahead.
 scenario:
   type: highway
   env: {id: highway-v0, path_length_m: 500}
