@@ -6,7 +6,8 @@ against highway-env's own `IDMVehicle` put in as the ego on the same environment
                                     [--idm] [--blind] [--jobs 1]
 
 Each built-in controller (fixed 3 m lookahead; 25 m/s on highway-v0, 8 m/s elsewhere) drives
-the ego through the shared runner with the traffic layer on (`driver.report_surroundings`);
+the ego through the shared runner (Stanley with `reference_point: rear_axle`, the pose its
+front-axle law assumes) with the traffic layer on (`driver.report_surroundings`);
 `--blind` adds the same runs with it off (the behaviour before the layer). `--idm` adds
 highway-env's `IDMVehicle` as the ego (its own IDM and lane changes, the same target speed and
 destination, the same environment config and seeds), ended by the same rules: a collision, the
@@ -17,6 +18,7 @@ the seeds, the median time to the goal, the smallest gap to a leader.
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 import statistics
 from collections.abc import Iterable
@@ -33,15 +35,22 @@ SPEED_MPS = {"highway-v0": 25.0}  # 8 m/s elsewhere
 TIME_LIMIT_S = 60.0
 TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
 IDM = "IDMVehicle ego"
+# Stanley steers from a front axle a wheelbase ahead of the pose: the pose must be the rear axle.
+REFERENCE_POINT = {"stanley": "rear_axle"}
 
 
-def scenario(env_id: str, see: bool = True) -> HighwayScenario:
+def scenario(env_id: str, see: bool = True, reference: str = "centre") -> HighwayScenario:
     """The scenario of `env_id` as swept: highway-v0 500 m of the ego's lane, 60 s."""
     env: dict[str, Any] = {"id": env_id}
     if env_id.startswith("highway"):
         env["path_length_m"] = 500.0
     return HighwayScenario.model_validate(
-        {"env": env, "time_limit_s": TIME_LIMIT_S, "driver": {"report_surroundings": see}}
+        {
+            "env": env,
+            "time_limit_s": TIME_LIMIT_S,
+            "driver": {"report_surroundings": see},
+            "reference_point": reference,
+        }
     )
 
 
@@ -60,7 +69,8 @@ def run_controller(env_id: str, name: str, seed: int, see: bool) -> dict[str, An
     config = entry.config.model_validate(
         {"type": name, **{k: v for k, v in values.items() if k in fields}}
     )
-    result = run_episode(HighwayBackend(), scenario(env_id, see), entry.cls(config), seed)
+    sc = scenario(env_id, see, REFERENCE_POINT.get(name, "centre"))
+    result = run_episode(HighwayBackend(), sc, entry.cls(config), seed)
     m = result.metrics
     return {
         "status": result.status.value,
@@ -146,16 +156,14 @@ def main(argv: list[str] | None = None) -> int:
         for see in (layers if name != IDM else (False,))
         for seed in range(args.seeds)
     ]
-    results: dict[tuple[str, str, bool], list[dict[str, Any]]] = {}
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for key, outcome in pool.map(_one, jobs):
-            results.setdefault(key, []).append(outcome)
     print(
-        "| env | ego | traffic layer | collisions | goal | median time to goal [s] | min gap [m] |"
+        "| env | ego | traffic layer | collisions | goal | median time to goal [s] | "
+        "min gap [m] |\n|---|---|---|---:|---:|---:|---:|",
+        flush=True,
     )
-    print("|---|---|---|---:|---:|---:|---:|")
-    for key, outcomes in results.items():
-        print(_row(key, outcomes), flush=True)
+    with ProcessPoolExecutor(args.jobs) as pool:  # results come in order: a row per group
+        for key, group in itertools.groupby(pool.map(_one, jobs), key=lambda kv: kv[0]):
+            print(_row(key, (outcome for _, outcome in group)), flush=True)
     return 0
 
 

@@ -3,12 +3,18 @@ gaps at lane joins; surroundings read from the road so the law brakes, follows a
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 pytest.importorskip("highway_env", reason="needs the highway extra: pip install -e '.[highway]'")
 
 from localmotion.backends.highway import HighwayBackend, HighwayScenario
+from localmotion.backends.highway.traffic import Foe, conflict_of, must_give_way, shared_run
+from localmotion.interfaces import Status, StopReason
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
 
 MAX_TURN_RAD = 0.05  # no vertex of a 0.25 m-spaced path turns more (a 9 m bend turns 0.028)
 PATH_SPACING_M = 0.25
@@ -39,3 +45,109 @@ def test_the_reference_path_has_no_kink_and_no_gap_at_lane_joins(env: dict) -> N
         lane = network.get_lane(network.get_closest_lane_index(point))
         assert lane.on_lane(point), point
     backend.close()
+
+
+# --- crossing traffic, on plain numbers ------------------------------------------------------
+
+
+def _foe_crossing(start_x_m: float, speed_mps: float) -> Foe:
+    """A foe driving along +y through x = start_x_m, from 20 m below the ego's line y = 0."""
+    ys = np.arange(-20.0, 21.0)
+    points = np.column_stack([np.full(ys.size, start_x_m), ys])
+    return Foe(points, ys + 20.0, math.pi / 2, speed_mps, 5.0)
+
+
+def test_a_crossing_foe_shares_a_stretch_around_the_crossing() -> None:
+    ego_s = np.arange(0.0, 60.0)
+    ego_points = np.column_stack([ego_s, np.zeros_like(ego_s)])
+    conflict = conflict_of(_foe_crossing(30.0, 10.0), ego_points, ego_s, 2.5)
+    assert conflict is not None and not conflict.now
+    assert conflict.from_m == pytest.approx(27.5) and conflict.to_m == pytest.approx(32.5)
+    # its front reaches 2.5 m before the line at 17.5 - 2.5 m, its back leaves 2.5 m after
+    assert conflict.foe_in_s == pytest.approx((17.5 - 2.5) / 10.0, abs=0.11)
+    assert conflict.foe_out_s == pytest.approx((22.5 + 2.5) / 10.0, abs=0.11)
+    assert must_give_way(1.0, 2.0, conflict, gap_s=1.5)  # both there at once
+    assert not must_give_way(5.0, 6.0, conflict, gap_s=1.5)  # it has long passed
+    waiting = conflict_of(_foe_crossing(30.0, 0.0), ego_points, ego_s, 2.5)
+    assert waiting is not None and math.isinf(waiting.foe_in_s)  # a waiting foe comes never
+    assert conflict_of(_foe_crossing(80.0, 10.0), ego_points, ego_s, 2.5) is None
+
+
+def test_shared_run_is_the_first_run_of_close_points() -> None:
+    assert shared_run(np.array([5.0, 2.0, 1.0, 3.0, 1.0]), 2.5) == (1, 2)
+    assert shared_run(np.array([1.0, 1.0]), 2.5) == (0, 1)
+    assert shared_run(np.array([3.0, 4.0]), 2.5) is None
+
+
+# --- episodes in highway-env's traffic ------------------------------------------------------
+
+BUILT_IN = sorted(
+    e.name for e in controllers() if e.cls.__module__.startswith("localmotion_plugins.")
+)
+SPEED_MPS = {"highway-v0": 25.0, "roundabout-v1": 8.0, "intersection-v2": 8.0}
+TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
+# Stanley steers from a front axle a wheelbase ahead of the pose, so the pose must be the rear
+# axle (from the centre it leaves the roundabout's entry, with or without traffic).
+REFERENCE_POINT = {"stanley": "rear_axle"}
+
+
+def _episode(env_id: str, name: str, seed: int, **driver: object):
+    entry = controllers().get(name)
+    values = {**TUNING, "target_speed_mps": SPEED_MPS[env_id]}
+    config = entry.config.model_validate(
+        {"type": name, **{k: v for k, v in values.items() if k in entry.config.model_fields}}
+    )
+    env: dict[str, object] = {"id": env_id}
+    if env_id == "highway-v0":
+        env["path_length_m"] = 500.0
+    scenario = HighwayScenario.model_validate(
+        {
+            "env": env,
+            "time_limit_s": 60,
+            "driver": driver,
+            "reference_point": REFERENCE_POINT.get(name, "centre"),
+        }
+    )
+    return run_episode(HighwayBackend(), scenario, entry.cls(config), seed)
+
+
+# Collisions in ten seeds (0–9) with the traffic layer, measured with bench/highway_traffic.py
+# (figures in bench/README.md): 0/10 on highway-v0 and roundabout-v1 with every built-in
+# controller, against 0/10 and 1/10 for highway-env's own IDMVehicle put in as the ego on the
+# same environments and seeds. The bound is the aim of at most 1/10. (intersection-v2 is in
+# bench/highway_traffic.py only: its episodes cost 15–40 s of CPU each.)
+TARGET_COLLISIONS = 1
+COLLISION_BOUND = {"highway-v0": TARGET_COLLISIONS, "roundabout-v1": TARGET_COLLISIONS}
+SEEDS = range(10)
+# The other controllers run three seeds; bench/highway_traffic.py runs all of them on all ten.
+FEW_SEEDS = range(3)
+
+
+def _check(env_id: str, name: str, seeds: range, bound: int) -> None:
+    results = [_episode(env_id, name, seed) for seed in seeds]
+    collided = [r for r in results if r.status is Status.COLLISION]
+    assert len(collided) <= bound, [r.status.value for r in results]
+    for result in results:  # every other episode completes its route
+        assert result.status in (Status.GOAL, Status.COLLISION), (result.status, result.error)
+        assert {"min_gap_m", "min_ttc_s", "hard_brakes", "collisions"} <= set(result.metrics)
+    assert any(math.isfinite(r.metrics["min_gap_m"]) for r in results)  # leaders were seen
+
+
+@pytest.mark.parametrize("env_id", list(COLLISION_BOUND))
+def test_pure_pursuit_in_traffic_over_ten_seeds(env_id: str) -> None:
+    _check(env_id, "pure_pursuit", SEEDS, COLLISION_BOUND[env_id])
+
+
+@pytest.mark.parametrize("env_id", list(COLLISION_BOUND))
+@pytest.mark.parametrize("name", [n for n in BUILT_IN if n != "pure_pursuit"])
+def test_every_builtin_controller_in_traffic(name: str, env_id: str) -> None:
+    _check(env_id, name, FEW_SEEDS, COLLISION_BOUND[env_id])
+
+
+def test_the_blind_ego_collides_where_the_one_that_sees_does_not() -> None:
+    blind = _episode("roundabout-v1", "pure_pursuit", 0, report_surroundings=False)
+    seeing = _episode("roundabout-v1", "pure_pursuit", 0)
+    assert blind.status is Status.COLLISION
+    assert seeing.status is Status.GOAL
+    reasons = seeing.log.columns()["stop_reason"]
+    assert np.any(reasons == StopReason.YIELD.code)  # it gave way at the entry
