@@ -34,8 +34,8 @@ from localmotion.backends.highway.actuation import (
     steering_for,
 )
 from localmotion.backends.highway.config import HIGHWAY_ENV_LENGTH_M, HighwayScenario
-from localmotion.backends.highway.environment import make_env
 from localmotion.backends.highway.ego import share_road_in_copies
+from localmotion.backends.highway.environment import make_env
 from localmotion.backends.highway.scene import road_scenery
 from localmotion.backends.highway.traffic import RoadPerception
 from localmotion.backends.recording import FrameWriter
