@@ -3,7 +3,7 @@ executor, and scaling from 1 to 2 workers with the report and plots included.
 
     /work/venv/bin/python bench/bench_sweep.py memory --episodes 2000 20000
     /work/venv/bin/python bench/bench_sweep.py overhead --episodes 2000
-    /work/venv/bin/python bench/bench_sweep.py scaling --episodes 1000 --repeats 3
+    /work/venv/bin/python bench/bench_sweep.py scaling --episodes 1000 --repeats 3 --engine scalar
 
 `memory` runs `localmotion bench` (2 workers, records streamed, decimated traces, report and
 plots) in a subprocess and samples the resident memory of it and of its workers every 50 ms.
@@ -65,7 +65,7 @@ def tiny_benchmark(folder: Path, episodes: int) -> Path:
     return file
 
 
-def _command(bench: Path, out: Path, workers: int) -> list[str]:
+def _command(bench: Path, out: Path, workers: int, engine: str) -> list[str]:
     return [
         sys.executable,
         "-m",
@@ -76,6 +76,8 @@ def _command(bench: Path, out: Path, workers: int) -> list[str]:
         str(out),
         "-w",
         str(workers),
+        "--engine",
+        engine,
     ]
 
 
@@ -99,7 +101,7 @@ def run_sampled(command: list[str]) -> tuple[float, float, float]:
     return wall, peak_main / 1e6, peak_worker / 1e6
 
 
-def memory(sizes: list[int]) -> None:
+def memory(sizes: list[int], engine: str) -> None:
     """Peak memory and wall time of `localmotion bench` at each size."""
     print(
         f"{'episodes':>9} {'wall [s]':>9} {'ms/episode':>11} {'main peak RSS [MB]':>19} "
@@ -109,7 +111,7 @@ def memory(sizes: list[int]) -> None:
         for size in sizes:
             bench = tiny_benchmark(Path(folder), size)
             out = Path(folder) / f"out{size}"
-            wall, main_mb, worker_mb = run_sampled(_command(bench, out, 2))
+            wall, main_mb, worker_mb = run_sampled(_command(bench, out, 2, engine))
             results = (out / "results.jsonl").stat().st_size / 1e6
             traces = sum(p.stat().st_size for p in (out / "traces").glob("*.parquet")) / 1e6
             print(
@@ -165,7 +167,7 @@ def overhead(size: int, repeats: int) -> None:
         print(f"{name:<30}{t:>8.2f}{t / size * 1e3:>12.2f}{(t - base) / size * 1e3:>21.2f}")
 
 
-def scaling(size: int, repeats: int) -> None:
+def scaling(size: int, repeats: int, engine: str) -> None:
     """`localmotion bench` end to end (report and plots included) with 1 and 2 workers."""
     times: dict[int, list[float]] = {1: [], 2: []}
     cpu: dict[int, list[float]] = {1: [], 2: []}
@@ -176,7 +178,7 @@ def scaling(size: int, repeats: int) -> None:
                 before = os.times()
                 start = time.perf_counter()
                 subprocess.run(
-                    _command(bench, Path(folder) / f"out{workers}-{k}", workers),
+                    _command(bench, Path(folder) / f"out{workers}-{k}", workers, engine),
                     check=True,
                     capture_output=True,
                 )
@@ -188,7 +190,8 @@ def scaling(size: int, repeats: int) -> None:
                 cpu[workers].append(used / wall)
     one, two = statistics.median(times[1]), statistics.median(times[2])
     print(
-        f"{size} episodes, report and plots included, median of {repeats} interleaved runs; "
+        f"{size} episodes (--engine {engine}), report and plots included, median of {repeats} "
+        "interleaved runs; "
         f"load average {os.getloadavg()[0]:.1f}"
     )
     for workers in (1, 2):
@@ -205,13 +208,20 @@ def main() -> None:
     parser.add_argument("what", choices=["memory", "overhead", "scaling"])
     parser.add_argument("--episodes", type=int, nargs="+", default=[2000])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--engine",
+        choices=["auto", "scalar"],
+        default="auto",
+        help="`localmotion bench --engine` (memory, scaling): auto batches the kinematic "
+        "episodes in the main process, so only scalar spreads them over the workers",
+    )
     args = parser.parse_args()
     if args.what == "memory":
-        memory(args.episodes)
+        memory(args.episodes, args.engine)
     elif args.what == "overhead":
         overhead(args.episodes[0], args.repeats)
     else:
-        scaling(args.episodes[0], args.repeats)
+        scaling(args.episodes[0], args.repeats, args.engine)
 
 
 if __name__ == "__main__":
