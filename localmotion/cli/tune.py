@@ -18,7 +18,7 @@ from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.executors import make_executor
 from localmotion.sweep.tune import TuneProgress, TuneRun, default_values, import_optuna, run_tune
 from localmotion.sweep.tunereport import describe_space, improvement, write_tune_report
-from localmotion.sweep.tunespec import load_tune
+from localmotion.sweep.tunespec import TunePlan, load_tune
 
 
 def _number(value: object) -> str:
@@ -81,6 +81,24 @@ def tune(
     for line in describe_space(plan.space):
         console.print(f"[dim]search:[/dim] {escape(line)}", highlight=False)
     import_optuna().logging.set_verbosity(logging.WARNING)  # no log line per trial
+    start_s = time.perf_counter()
+    try:
+        result = _run_with_progress(plan, out_dir, runner, batch or 2 * worker_total)
+    except KeyboardInterrupt:
+        errors.print(
+            f"interrupted: completed trials are in {out_dir / 'study.db'}; "
+            "run the same command again to resume"
+        )
+        raise typer.Exit(130) from None
+    finally:
+        runner.close()  # a Dask local cluster, if one was started
+    _report(result, out_dir, plots, time.perf_counter() - start_s, runner)
+
+
+def _run_with_progress(
+    plan: TunePlan, out_dir: FilePath, runner: BatchedExecutor, batch: int
+) -> TuneRun:
+    """`run_tune` with a progress bar showing the trials done and the best objective."""
     progress = Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
@@ -100,19 +118,15 @@ def tune(
         if state.done:
             console.print(f"resuming: {state.done} of {state.total} trials already completed")
 
-    start_s = time.perf_counter()
-    try:
-        with progress:
-            result = run_tune(plan, out_dir, runner, batch or 2 * worker_total, started, update)
-    except KeyboardInterrupt:
-        errors.print(
-            f"interrupted: completed trials are in {out_dir / 'study.db'}; "
-            "run the same command again to resume"
-        )
-        raise typer.Exit(130) from None
-    finally:
-        runner.close()  # a Dask local cluster, if one was started
-    elapsed_s = time.perf_counter() - start_s
+    with progress:
+        return run_tune(plan, out_dir, runner, batch, started, update)
+
+
+def _report(
+    result: TuneRun, out_dir: FilePath, plots: bool, elapsed_s: float, runner: BatchedExecutor
+) -> None:
+    """Write the tune report, print the table, the totals and the files; exit 1 if no trial
+    met the constraints."""
     if result.rerun:
         console.print(f"{result.rerun} trial(s) interrupted by an earlier run were run again")
     files = write_tune_report(result, out_dir, plots)
