@@ -8,7 +8,7 @@ Whole-path queries (`project`) are vectorised with numpy and used only to (re)ac
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -23,7 +23,9 @@ from localmotion.geometry.pose import require_finite, wrap_angle
 # far from overflow; beyond it arclengths and projections lose the precision tracking needs [m].
 MAX_EXTENT_M = 1e9
 _DUPLICATE_TOLERANCE_M = 1e-12  # consecutive points closer than this are one point [m]
-_LINEAR_SCAN_VERTICES = 16  # vertices checked one by one before switching to numpy chunks
+# Share of the arclength a vertex lies inside (or outside) a circle that the exit search skips
+# without testing: below 1, so rounding never skips a vertex at the circle.
+_SKIP_SHARE = 0.9
 _JUMPS = 3  # jumps along the tangent before a local search falls back to bisection
 
 
@@ -429,40 +431,60 @@ class Path:
             qx, qy, s0 + along_m, i, distance, math.copysign(distance, ux * dy - uy * dx)
         )
 
+    def _vertex(self, k: int) -> tuple[float, float]:
+        """Vertex k as Python floats [m]."""
+        return self.end_xy if k == self.num_segments else self._seg[k][:2]
+
+    def _skip_from(self, k: int, gap_m: float) -> int:
+        """The first vertex after k whose arclength is at least a `_SKIP_SHARE` of `gap_m` past
+        vertex k's (every point of the path before it lies within that arclength of vertex k,
+        so its distance from a point differs from vertex k's by less than the gap)."""
+        return bisect_left(self._s, self._s[k] + _SKIP_SHARE * gap_m, k + 1)
+
     def _first_vertex_outside(self, cx: float, cy: float, r_sq: float, k0: int) -> int | None:
-        """Index of the first vertex at or after k0 with distance >= radius from (cx, cy)."""
-        pts = self.points
-        n = len(pts)
-        k_end = min(k0 + _LINEAR_SCAN_VERTICES, n)
-        for k in range(k0, k_end):
-            dx, dy = float(pts[k, 0]) - cx, float(pts[k, 1]) - cy
-            if dx * dx + dy * dy >= r_sq:
+        """Index of the first vertex at or after k0 with distance >= radius from (cx, cy).
+
+        From a vertex inside, the path stays inside for the arclength by which the vertex is
+        inside (triangle inequality): those vertices are skipped, not scanned, so the search
+        takes a few steps however many vertices lie inside the circle.
+        """
+        radius_m = math.sqrt(r_sq)
+        k = k0
+        while k <= self.num_segments:
+            x, y = self._vertex(k)
+            dist_sq = (x - cx) * (x - cx) + (y - cy) * (y - cy)
+            if dist_sq >= r_sq:
                 return k
-        chunk = 4 * _LINEAR_SCAN_VERTICES
-        while k_end < n:
-            k_start, k_end = k_end, min(k_end + chunk, n)
-            block = pts[k_start:k_end]
-            outside = (block[:, 0] - cx) ** 2 + (block[:, 1] - cy) ** 2 >= r_sq
-            if outside.any():
-                return k_start + int(np.argmax(outside))
-            chunk *= 4
+            k = self._skip_from(k, radius_m - math.sqrt(dist_sq))
         return None
 
     def _first_segment_meeting(
         self, cx: float, cy: float, r_sq: float, first: int, last: int
     ) -> int | None:
-        """First segment in [first, last] that the circle crosses, or None."""
-        a = self.points[first : last + 1]
-        b = self.points[first + 1 : last + 2]
-        u = self._unit[first : last + 1]
-        length = np.diff(self.s_m[first : last + 2])
-        along = np.clip((cx - a[:, 0]) * u[:, 0] + (cy - a[:, 1]) * u[:, 1], 0.0, length)
-        near_sq = (cx - a[:, 0] - along * u[:, 0]) ** 2 + (cy - a[:, 1] - along * u[:, 1]) ** 2
-        far_sq = np.maximum(
-            (a[:, 0] - cx) ** 2 + (a[:, 1] - cy) ** 2, (b[:, 0] - cx) ** 2 + (b[:, 1] - cy) ** 2
-        )
-        meets = (near_sq <= r_sq) & (far_sq >= r_sq)
-        return first + int(np.argmax(meets)) if meets.any() else None
+        """First segment in [first, last] that the circle crosses (its nearest point to the
+        centre within the radius, one end at or beyond it), or None.
+
+        Segments within the arclength by which a vertex is inside or outside the circle lie
+        wholly inside or outside it, so they are skipped rather than tested.
+        """
+        radius_m = math.sqrt(r_sq)
+        i = first
+        while i <= last:
+            ax, ay, ux, uy, _, s0 = self._seg[i]
+            a_sq = (ax - cx) * (ax - cx) + (ay - cy) * (ay - cy)
+            j = self._skip_from(i, abs(math.sqrt(a_sq) - radius_m)) - 1
+            if j > i:
+                i = j
+                continue
+            length = self._s[i + 1] - s0
+            along = min(max((cx - ax) * ux + (cy - ay) * uy, 0.0), length)
+            near_x, near_y = cx - ax - along * ux, cy - ay - along * uy
+            bx, by = self._vertex(i + 1)
+            far_sq = max(a_sq, (bx - cx) * (bx - cx) + (by - cy) * (by - cy))
+            if near_x * near_x + near_y * near_y <= r_sq and far_sq >= r_sq:
+                return i
+            i += 1
+        return None
 
     def _circle_hit(self, i: int, cx: float, cy: float, r_sq: float) -> CircleHit | None:
         """Intersection of segment i with the circle, the one further along the segment."""
