@@ -168,7 +168,9 @@ class PathFollower:
 
     def travel_pose(self, pose: Pose2D) -> Pose2D:
         """The pose as a vehicle driving forwards along the section sees it (yaw + π reversing)."""
-        return Pose2D(pose.x_m, pose.y_m, pose.yaw_rad + math.pi) if self.reversing else pose
+        if self.tracker.section.reverse:
+            return Pose2D(pose.x_m, pose.y_m, pose.yaw_rad + math.pi)
+        return pose
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
@@ -194,47 +196,49 @@ class PathFollower:
     def compute(self, state: VehicleState) -> Command:
         """Steer along the current section; stop at cusps and at the end of the path."""
         tracker = self.tracker
-        whole, projection = self._progress(state.pose)
-        approach = self._approach(state.pose, projection)
+        pose = state.pose
+        whole, projection = self._progress(pose)
+        approach = self._approach(pose, projection)
         if not tracker.is_last and self._stopped_at_end(state, approach):
             tracker.advance()
-            whole, projection = self._progress(state.pose)
-            approach = self._approach(state.pose, projection)
-        dt_s = 0.0 if self._last_time_s is None else max(state.time_s - self._last_time_s, 0.0)
+            whole, projection = self._progress(pose)
+            approach = self._approach(pose, projection)
+        last_time_s = self._last_time_s
+        dt_s = 0.0 if last_time_s is None else max(state.time_s - last_time_s, 0.0)
         self._last_time_s = state.time_s
         extra: dict[str, float] = {}
         if approach.from_beyond:
             steering = self._steer_to_end(state)
         else:
             steering = self.steer(state, projection, dt_s, extra)
-        direction = -1.0 if self.reversing else 1.0
+        direction = -1.0 if tracker.section.reverse else 1.0
         speed = min(self.config.target_speed_mps, self._stopping_speed(approach.stop_m))
         speed = self.regulate_speed(state, projection, steering, speed, dt_s, extra)
-        if dt_s > 0.0 and self.vehicle is not None and direction * state.speed_mps > 0.0:
+        vehicle = self.vehicle
+        if dt_s > 0.0 and vehicle is not None and direction * state.speed_mps > 0.0:
             # Never ask for more braking than the vehicle has (an end line passed at speed).
-            speed = max(speed, abs(state.speed_mps) - self.vehicle.max_decel_mps2 * dt_s)
-        kappa_max = self.max_curvature_1pm
+            speed = max(speed, abs(state.speed_mps) - vehicle.max_decel_mps2 * dt_s)
+        kappa_max = math.inf if vehicle is None else vehicle.max_curvature_1pm
         kappa = max(-kappa_max, min(kappa_max, direction * steering.curvature_1pm))
         if len(tracker.sections) > 1:
             extra["section"] = float(tracker.index)
             extra["direction"] = direction
-        stopped = abs(state.speed_mps) <= self.config.cusp_stop_speed_mps
-        arrived = tracker.is_last and approach.at_end and stopped
-        return Command(
-            direction * speed,
-            kappa,
-            arrived,
-            Diagnostics(
-                whole.x_m,
-                whole.y_m,
-                whole.s_m,
-                steering.target_x_m,
-                steering.target_y_m,
-                steering.lookahead_m,
-                whole.lateral_m,
-                extra,
-            ),
+        arrived = (
+            tracker.is_last
+            and approach.at_end
+            and abs(state.speed_mps) <= self.config.cusp_stop_speed_mps
         )
+        diagnostics = Diagnostics(
+            whole.x_m,
+            whole.y_m,
+            whole.s_m,
+            steering.target_x_m,
+            steering.target_y_m,
+            steering.lookahead_m,
+            whole.lateral_m,
+            extra,
+        )
+        return Command(direction * speed, kappa, arrived, diagnostics)
 
     def _progress(self, pose: Pose2D) -> tuple[Projection, Projection]:
         """The vehicle's projection on the whole path and on the current section."""
@@ -324,9 +328,10 @@ class PursuitController(PathFollower):
         Past a cusp, the cusp itself; past the path's end, on the continuation of its end: the
         arc of the end's heading and curvature (a line where the path ends straight).
         """
-        path = self.path
+        tracker = self.tracker
+        path = tracker.section.path
         s_m = projection.s_m + distance_m
-        if s_m <= path.length_m or not self.tracker.is_last:
+        if s_m <= path.length_m or not tracker.is_last:
             return path.point_at(s_m, projection.segment)
         end_x, end_y = path.end_xy
         heading = path.heading_at(path.length_m)

@@ -106,35 +106,29 @@ class SectionTracker:
         )
         self.window_m = window_m
         self.switch_m = switch_m
-        self.index = 0
         self.local: Projection | None = None  # the last projection on the current section
-        self._tracker = ProgressTracker(self.sections[0].path, window_m)
+        self._enter(0)
         self._first_vertex = [0]
         for section in self.sections[:-1]:
             self._first_vertex.append(self._first_vertex[-1] + len(section.path) - 1)
 
-    @property
-    def section(self) -> PathSection:
-        """The section being tracked."""
-        return self.sections[self.index]
-
-    @property
-    def is_last(self) -> bool:
-        """Whether the current section is the path's last."""
-        return self.index + 1 == len(self.sections)
+    def _enter(self, index: int) -> None:
+        """Start tracking section `index` (acquired at the next update)."""
+        self.index = index
+        self.section: PathSection = self.sections[index]  # the section being tracked
+        self.is_last: bool = index + 1 == len(self.sections)  # whether it is the path's last
+        self._tracker = ProgressTracker(self.section.path, self.window_m)
 
     def reset(self) -> None:
         """Back to the first section; the next update acquires it again."""
-        self.index = 0
-        self._tracker = ProgressTracker(self.sections[0].path, self.window_m)
+        self._enter(0)
         self.local = None
 
     def advance(self) -> None:
         """Move on to the next section (acquired at the next update)."""
         if self.is_last:
             raise IndexError("SectionTracker.advance(): already on the last section")
-        self.index += 1
-        self._tracker = ProgressTracker(self.section.path, self.window_m)
+        self._enter(self.index + 1)
 
     def update(self, x_m: float, y_m: float, speed_mps: float | None = None) -> Projection:
         """Projection of (x, y) on the whole path, continuing from the previous one.

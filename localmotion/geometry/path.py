@@ -184,7 +184,12 @@ class Path:
     ) -> float:
         """Largest |curvature| sampled at `samples` evenly spaced stations on [s_from, s_to]."""
         step = (s_to_m - s_from_m) / max(samples - 1, 1)
-        return max(abs(self.curvature_at(s_from_m + k * step, hint)) for k in range(samples))
+        largest = abs(self.curvature_at(s_from_m + 0 * step, hint))
+        for k in range(1, samples):  # a plain loop: a generator's frames cost more than the math
+            value = abs(self.curvature_at(s_from_m + k * step, hint))
+            if value > largest:
+                largest = value
+        return largest
 
     # --- projections ------------------------------------------------------------------------
 
