@@ -100,6 +100,9 @@ class Path:
         self._seg_heading: list[float] = np.arctan2(deltas[:, 1], deltas[:, 0]).tolist()
         self._vertex_curvature: list[float] = _vertex_curvature(deltas, seg_len).tolist()
         self._vertex_blend: list[tuple[float, float]] = _vertex_blend(deltas, seg_len)
+        # The last `project_near` query and its answer: the episode loop and its controller
+        # track the same path and ask the same question each tick.
+        self._last_near: tuple[tuple[float, float, int, float], Projection] | None = None
 
     def __len__(self) -> int:
         return len(self.points)
@@ -223,11 +226,25 @@ class Path:
         Descends from the hint segment by galloping and bisection over segments, so it never
         jumps to another branch where the path passes near itself, and its cost grows with the
         logarithm of the number of segments moved, not with the path's size. The search stays
-        within `window_m` of arclength around the hint.
+        within `window_m` of arclength around the hint. Asked the same as the last time, it
+        gives the same answer without searching again.
         """
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
             require_finite("Path.project_near", x_m=x_m, y_m=y_m)
-        i = min(max(segment_hint, 0), self.num_segments - 1)
+        query = (x_m, y_m, segment_hint, window_m)
+        last = self._last_near
+        if last is not None and last[0] == query:
+            return last[1]
+        found = self._search_near(x_m, y_m, segment_hint, window_m)
+        self._last_near = (query, found)
+        return found
+
+    def _search_near(
+        self, x_m: float, y_m: float, segment_hint: int, window_m: float
+    ) -> Projection:
+        """`project_near`'s search (the point is finite)."""
+        last_segment = self.num_segments - 1
+        i = 0 if segment_hint < 0 else last_segment if segment_hint > last_segment else segment_hint
         ax, ay, ux, uy, length, s0 = self._seg[i]
         along = (x_m - ax) * ux + (y_m - ay) * uy
         if along > length:
@@ -407,7 +424,7 @@ class Path:
             while 0 <= j < self.num_segments:
                 ax, ay, ux, uy, length, _ = segments[j]
                 along_j = (x_m - ax) * ux + (y_m - ay) * uy
-                along_j = 0.0 if along_j < 0.0 else min(along_j, length)
+                along_j = 0.0 if along_j < 0.0 else length if length < along_j else along_j
                 dx = x_m - (ax + along_j * ux)
                 dy = y_m - (ay + along_j * uy)
                 dist_j = dx * dx + dy * dy
