@@ -119,7 +119,7 @@ class EpisodeEnd:
     def __init__(self, tracker: SectionTracker, tolerance_m: float) -> None:
         self.tracker = tracker
         self.tolerance_m = tolerance_m
-        self._last: _EndOffset | None = None  # the previous tick's, on the last section
+        self._last: VehicleState | None = None  # the previous tick's, on the last section
         self._receding = False  # at the previous tick: past the end, outside, not heading back
 
     def status(
@@ -130,18 +130,20 @@ class EpisodeEnd:
             return reported
         tol = self.tolerance_m
         tracker = self.tracker
-        offset = _end_offset(tracker, state) if tracker.is_last else None
-        last, self._last = self._last, offset
-        near = offset is not None and self._near_end()
+        # The offsets from the end are worked out only near it (this tick's and the last's).
+        last_state, self._last = self._last, state if tracker.is_last else None
+        near = tracker.is_last and self._near_end()
         if reported is Status.GOAL:  # the end of the route: the backend knows its lanes
             return Status.GOAL if near else Status.MISSED_GOAL
-        inside = near and offset is not None and offset.inside(tol)
+        offset = _end_offset(tracker, state) if near else None
+        inside = offset is not None and offset.inside(tol)
         if command.goal_reached:
             return Status.GOAL if inside else Status.MISSED_GOAL
-        if not near or offset is None:
+        if offset is None:
             return None
         if inside and abs(state.speed_mps) <= STOPPED_MPS:
             return Status.GOAL
+        last = None if last_state is None else _end_offset(tracker, last_state)
         if last is not None and (last.along_m < 0.0) != (offset.along_m < 0.0):
             # Crossed the end line (either way) since the last tick: where, across it?
             w = -last.along_m / (offset.along_m - last.along_m)
@@ -192,6 +194,8 @@ def _end_offset(tracker: SectionTracker, state: VehicleState) -> _EndOffset:
 
 
 def _record_events(obs: Observation, log: EpisodeLog) -> None:
+    if not obs.events:  # the usual tick: nothing to sort
+        return
     for event in sorted(obs.events):
         log.events.append((obs.state.time_s, event))
 

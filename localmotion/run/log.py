@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from itertools import chain
 from pathlib import PurePath
 from typing import Any, Literal
 
@@ -52,7 +53,8 @@ class EpisodeLog:
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every column as a float array (name -> values)."""
-        table = np.asarray(self.rows, dtype=float).reshape(-1, len(LOG_COLUMNS))
+        flat = np.fromiter(chain.from_iterable(self.rows), float)  # faster than from tuples
+        table = flat.reshape(-1, len(LOG_COLUMNS))
         cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS)}
         cols.update({name: np.asarray(values, dtype=float) for name, values in self.extras.items()})
         return cols
