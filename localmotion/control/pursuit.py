@@ -248,7 +248,7 @@ class PathFollower:
         return whole, local
 
     def _approach(self, pose: Pose2D, projection: Projection) -> Approach:
-        path, tol = self.path, self.config.goal_tolerance_m
+        path, tol = self.tracker.section.path, self.config.goal_tolerance_m
         end_x, end_y = path.end_xy
         # Progress too: the start of a closed path is also within reach of its end point.
         at_end = (

@@ -123,12 +123,17 @@ class Path:
         if s_m >= self._s[-2]:
             return self.num_segments - 1
         if hint is not None:
-            seg = self._seg[hint]
-            guess = hint + math.floor((s_m - seg[5]) / seg[4])
-            for j in (guess, guess + 1, guess - 1):  # rounding may put it one segment off
+            segments = self._seg
+            _, _, _, _, length_m, start_m = segments[hint]
+            guess = hint + math.floor((s_m - start_m) / length_m)
+            if 0 <= guess < self.num_segments:  # the usual case, tested first on its own
+                _, _, _, _, length_m, start_m = segments[guess]
+                if start_m <= s_m < start_m + length_m:
+                    return guess
+            for j in (guess + 1, guess - 1):  # rounding may put it one segment off
                 if 0 <= j < self.num_segments:
-                    seg = self._seg[j]
-                    if seg[5] <= s_m < seg[5] + seg[4]:
+                    _, _, _, _, length_m, start_m = segments[j]
+                    if start_m <= s_m < start_m + length_m:
                         return j
         return bisect_right(self._s, s_m) - 1
 
