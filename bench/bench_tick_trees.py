@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -23,6 +24,8 @@ HERE = Path(__file__).resolve().parent
 CHECKOUT = HERE.parent
 CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit")
 SIZES = (500, 5_000, 50_000, 500_000)
+# Set by a development helper to pin the checkout Python imports; each probe picks its own.
+PINNED_CHECKOUT = "LOCALMOTION_CHECKOUT"
 
 
 def probe(tree: Path, repeats: int, point_walking: bool) -> dict:
@@ -31,8 +34,13 @@ def probe(tree: Path, repeats: int, point_walking: bool) -> dict:
     command += ["--sizes", *map(str, SIZES), "--controllers", *CONTROLLERS]
     if point_walking:
         command.append("--point-walking")
-    out = subprocess.run(command, cwd=tree, check=True, capture_output=True, text=True).stdout
-    return json.loads(out)
+    env = {k: v for k, v in os.environ.items() if k != PINNED_CHECKOUT}
+    env["PYTHONPATH"] = os.pathsep.join([str(tree), str(tree / "plugins")])
+    run = subprocess.run(command, cwd=tree, env=env, check=True, capture_output=True, text=True)
+    figures = json.loads(run.stdout)
+    if Path(figures["checkout"]).resolve() != tree.resolve():
+        raise RuntimeError(f"the probe imported {figures['checkout']}, not {tree}")
+    return figures
 
 
 def merge_best(best: dict[str, float], figures: dict, tree: str) -> None:

@@ -17,10 +17,12 @@ import json
 import time
 from collections.abc import Callable
 from functools import partial
+from pathlib import Path as FilePath
 
 from baselines import lesson_path
 from bench_tracking import controller_run, demo_states, point_walking_run
 
+import localmotion
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
 from localmotion.control import Command, VehicleState
@@ -118,7 +120,8 @@ def main() -> None:
         for name, us in per_tick_us(path, states, args, args.repeats).items():
             table.setdefault(name, {})[size] = us
     overhead = loop_overhead_us("pure_pursuit", args.repeats)
-    print(json.dumps({"per_tick_us": table, "loop_overhead_us": overhead}))
+    checkout = str(FilePath(localmotion.__file__).resolve().parents[1])
+    print(json.dumps({"checkout": checkout, "per_tick_us": table, "loop_overhead_us": overhead}))
 
 
 if __name__ == "__main__":
