@@ -8,7 +8,7 @@ Whole-path queries (`project`) are vectorised with numpy and used only to (re)ac
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -23,7 +23,9 @@ from localmotion.geometry.pose import require_finite, wrap_angle
 # far from overflow; beyond it arclengths and projections lose the precision tracking needs [m].
 MAX_EXTENT_M = 1e9
 _DUPLICATE_TOLERANCE_M = 1e-12  # consecutive points closer than this are one point [m]
-_LINEAR_SCAN_VERTICES = 16  # vertices checked one by one before switching to numpy chunks
+# Share of the arclength a vertex lies inside (or outside) a circle that the exit search skips
+# without testing: below 1, so rounding never skips a vertex at the circle.
+_SKIP_SHARE = 0.9
 _JUMPS = 3  # jumps along the tangent before a local search falls back to bisection
 
 
@@ -98,6 +100,9 @@ class Path:
         self._seg_heading: list[float] = np.arctan2(deltas[:, 1], deltas[:, 0]).tolist()
         self._vertex_curvature: list[float] = _vertex_curvature(deltas, seg_len).tolist()
         self._vertex_blend: list[tuple[float, float]] = _vertex_blend(deltas, seg_len)
+        # The last `project_near` query and its answer: the episode loop and its controller
+        # track the same path and ask the same question each tick.
+        self._last_near: tuple[tuple[float, float, int, float], Projection] | None = None
 
     def __len__(self) -> int:
         return len(self.points)
@@ -118,12 +123,17 @@ class Path:
         if s_m >= self._s[-2]:
             return self.num_segments - 1
         if hint is not None:
-            seg = self._seg[hint]
-            guess = hint + math.floor((s_m - seg[5]) / seg[4])
-            for j in (guess, guess + 1, guess - 1):  # rounding may put it one segment off
+            segments = self._seg
+            _, _, _, _, length_m, start_m = segments[hint]
+            guess = hint + math.floor((s_m - start_m) / length_m)
+            if 0 <= guess < self.num_segments:  # the usual case, tested first on its own
+                _, _, _, _, length_m, start_m = segments[guess]
+                if start_m <= s_m < start_m + length_m:
+                    return guess
+            for j in (guess + 1, guess - 1):  # rounding may put it one segment off
                 if 0 <= j < self.num_segments:
-                    seg = self._seg[j]
-                    if seg[5] <= s_m < seg[5] + seg[4]:
+                    _, _, _, _, length_m, start_m = segments[j]
+                    if start_m <= s_m < start_m + length_m:
                         return j
         return bisect_right(self._s, s_m) - 1
 
@@ -182,7 +192,12 @@ class Path:
     ) -> float:
         """Largest |curvature| sampled at `samples` evenly spaced stations on [s_from, s_to]."""
         step = (s_to_m - s_from_m) / max(samples - 1, 1)
-        return max(abs(self.curvature_at(s_from_m + k * step, hint)) for k in range(samples))
+        largest = abs(self.curvature_at(s_from_m + 0 * step, hint))
+        for k in range(1, samples):  # a plain loop: a generator's frames cost more than the math
+            value = abs(self.curvature_at(s_from_m + k * step, hint))
+            if value > largest:
+                largest = value
+        return largest
 
     # --- projections ------------------------------------------------------------------------
 
@@ -216,11 +231,25 @@ class Path:
         Descends from the hint segment by galloping and bisection over segments, so it never
         jumps to another branch where the path passes near itself, and its cost grows with the
         logarithm of the number of segments moved, not with the path's size. The search stays
-        within `window_m` of arclength around the hint.
+        within `window_m` of arclength around the hint. Asked the same as the last time, it
+        gives the same answer without searching again.
         """
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
             require_finite("Path.project_near", x_m=x_m, y_m=y_m)
-        i = min(max(segment_hint, 0), self.num_segments - 1)
+        query = (x_m, y_m, segment_hint, window_m)
+        last = self._last_near
+        if last is not None and last[0] == query:
+            return last[1]
+        found = self._search_near(x_m, y_m, segment_hint, window_m)
+        self._last_near = (query, found)
+        return found
+
+    def _search_near(
+        self, x_m: float, y_m: float, segment_hint: int, window_m: float
+    ) -> Projection:
+        """`project_near`'s search (the point is finite)."""
+        last_segment = self.num_segments - 1
+        i = 0 if segment_hint < 0 else last_segment if segment_hint > last_segment else segment_hint
         ax, ay, ux, uy, length, s0 = self._seg[i]
         along = (x_m - ax) * ux + (y_m - ay) * uy
         if along > length:
@@ -400,7 +429,7 @@ class Path:
             while 0 <= j < self.num_segments:
                 ax, ay, ux, uy, length, _ = segments[j]
                 along_j = (x_m - ax) * ux + (y_m - ay) * uy
-                along_j = 0.0 if along_j < 0.0 else min(along_j, length)
+                along_j = 0.0 if along_j < 0.0 else length if length < along_j else along_j
                 dx = x_m - (ax + along_j * ux)
                 dy = y_m - (ay + along_j * uy)
                 dist_j = dx * dx + dy * dy
@@ -429,40 +458,60 @@ class Path:
             qx, qy, s0 + along_m, i, distance, math.copysign(distance, ux * dy - uy * dx)
         )
 
+    def _vertex(self, k: int) -> tuple[float, float]:
+        """Vertex k as Python floats [m]."""
+        return self.end_xy if k == self.num_segments else self._seg[k][:2]
+
+    def _skip_from(self, k: int, gap_m: float) -> int:
+        """The first vertex after k whose arclength is at least a `_SKIP_SHARE` of `gap_m` past
+        vertex k's (every point of the path before it lies within that arclength of vertex k,
+        so its distance from a point differs from vertex k's by less than the gap)."""
+        return bisect_left(self._s, self._s[k] + _SKIP_SHARE * gap_m, k + 1)
+
     def _first_vertex_outside(self, cx: float, cy: float, r_sq: float, k0: int) -> int | None:
-        """Index of the first vertex at or after k0 with distance >= radius from (cx, cy)."""
-        pts = self.points
-        n = len(pts)
-        k_end = min(k0 + _LINEAR_SCAN_VERTICES, n)
-        for k in range(k0, k_end):
-            dx, dy = float(pts[k, 0]) - cx, float(pts[k, 1]) - cy
-            if dx * dx + dy * dy >= r_sq:
+        """Index of the first vertex at or after k0 with distance >= radius from (cx, cy).
+
+        From a vertex inside, the path stays inside for the arclength by which the vertex is
+        inside (triangle inequality): those vertices are skipped, not scanned, so the search
+        takes a few steps however many vertices lie inside the circle.
+        """
+        radius_m = math.sqrt(r_sq)
+        k = k0
+        while k <= self.num_segments:
+            x, y = self._vertex(k)
+            dist_sq = (x - cx) * (x - cx) + (y - cy) * (y - cy)
+            if dist_sq >= r_sq:
                 return k
-        chunk = 4 * _LINEAR_SCAN_VERTICES
-        while k_end < n:
-            k_start, k_end = k_end, min(k_end + chunk, n)
-            block = pts[k_start:k_end]
-            outside = (block[:, 0] - cx) ** 2 + (block[:, 1] - cy) ** 2 >= r_sq
-            if outside.any():
-                return k_start + int(np.argmax(outside))
-            chunk *= 4
+            k = self._skip_from(k, radius_m - math.sqrt(dist_sq))
         return None
 
     def _first_segment_meeting(
         self, cx: float, cy: float, r_sq: float, first: int, last: int
     ) -> int | None:
-        """First segment in [first, last] that the circle crosses, or None."""
-        a = self.points[first : last + 1]
-        b = self.points[first + 1 : last + 2]
-        u = self._unit[first : last + 1]
-        length = np.diff(self.s_m[first : last + 2])
-        along = np.clip((cx - a[:, 0]) * u[:, 0] + (cy - a[:, 1]) * u[:, 1], 0.0, length)
-        near_sq = (cx - a[:, 0] - along * u[:, 0]) ** 2 + (cy - a[:, 1] - along * u[:, 1]) ** 2
-        far_sq = np.maximum(
-            (a[:, 0] - cx) ** 2 + (a[:, 1] - cy) ** 2, (b[:, 0] - cx) ** 2 + (b[:, 1] - cy) ** 2
-        )
-        meets = (near_sq <= r_sq) & (far_sq >= r_sq)
-        return first + int(np.argmax(meets)) if meets.any() else None
+        """First segment in [first, last] that the circle crosses (its nearest point to the
+        centre within the radius, one end at or beyond it), or None.
+
+        Segments within the arclength by which a vertex is inside or outside the circle lie
+        wholly inside or outside it, so they are skipped rather than tested.
+        """
+        radius_m = math.sqrt(r_sq)
+        i = first
+        while i <= last:
+            ax, ay, ux, uy, _, s0 = self._seg[i]
+            a_sq = (ax - cx) * (ax - cx) + (ay - cy) * (ay - cy)
+            j = self._skip_from(i, abs(math.sqrt(a_sq) - radius_m)) - 1
+            if j > i:
+                i = j
+                continue
+            length = self._s[i + 1] - s0
+            along = min(max((cx - ax) * ux + (cy - ay) * uy, 0.0), length)
+            near_x, near_y = cx - ax - along * ux, cy - ay - along * uy
+            bx, by = self._vertex(i + 1)
+            far_sq = max(a_sq, (bx - cx) * (bx - cx) + (by - cy) * (by - cy))
+            if near_x * near_x + near_y * near_y <= r_sq and far_sq >= r_sq:
+                return i
+            i += 1
+        return None
 
     def _circle_hit(self, i: int, cx: float, cy: float, r_sq: float) -> CircleHit | None:
         """Intersection of segment i with the circle, the one further along the segment."""
