@@ -153,6 +153,7 @@ def test_every_builtin_controller_in_traffic(name: str, env_id: str) -> None:
 IDM_INTERSECTION_COLLISIONS = 7
 
 
+@pytest.mark.slow  # 3–10 min of CPU; `bench/highway_traffic.py` gives the same figures
 def test_pure_pursuit_at_the_intersection_collides_no_more_than_the_idm_ego() -> None:
     results = [_episode("intersection-v2", "pure_pursuit", seed) for seed in SEEDS]
     statuses = [r.status for r in results]

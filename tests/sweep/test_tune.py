@@ -178,11 +178,14 @@ def _completed(storage: str, name: str) -> dict[int, tuple[dict, float]]:
 
 def test_a_killed_study_resumes_without_losing_trials(tmp_path: Path) -> None:
     slow = {**SMALL_SCENARIOS[0], "time_limit_s": 60.0, "path": {"type": "figure_eight"}}
-    tune = _write(tmp_path, {**SMALL_TUNE, "scenarios": [slow], "trials": 12})
+    # Trials long enough (scalar loop, 6 seeds each) that the kill lands between the third
+    # and the last, whatever the machine's speed or load.
+    data = {**SMALL_TUNE, "scenarios": [slow], "seeds": list(range(6)), "trials": 12}
+    tune = _write(tmp_path, data)
     out = tmp_path / "out"
     storage = f"sqlite:///{out / 'study.db'}"
     command = [*LOCALMOTION, "tune", str(tune), "-o", str(out), "--executor", "inline"]
-    command += ["--batch", "1", "--no-plots"]
+    command += ["--batch", "1", "--no-plots", "--engine", "scalar"]
     proc = subprocess.Popen(
         command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
     )
