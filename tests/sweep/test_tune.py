@@ -211,9 +211,11 @@ def test_a_killed_study_resumes_without_losing_trials(tmp_path: Path) -> None:
     assert {n: after[n] for n in before} == before  # every earlier trial kept as it was
     study = optuna.load_study(study_name="small", storage=storage)
     assert not study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
-    # a trial cut off by the kill is run again with the same parameters
+    # a trial cut off by the kill is run again with the parameters it had drawn (the kill may
+    # land between two of its suggestions: then the rest are drawn anew)
+    rerun = [p for n, (p, _) in after.items() if n not in before]
     for params in running:
-        assert params in [p for n, (p, _) in after.items() if n not in before]
+        assert any(params.items() <= p.items() for p in rerun), (params, rerun)
 
 
 def test_the_benchmark_tune_file_resolves() -> None:
