@@ -10,17 +10,19 @@ from __future__ import annotations
 import os
 
 import pytest
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
 
 from localmotion.plugins import controllers
 
 # Every run draws the same examples (derandomize) and nothing is read from or saved to a
 # `.hypothesis/` database, so a failure found once on some machine cannot replay in CI only.
-settings.register_profile("ci", derandomize=True, database=None, deadline=None, max_examples=100)
+# No profile has a deadline or the too-slow health check: a loaded machine must not fail a test.
+LOAD_PROOF = {"deadline": None, "suppress_health_check": [HealthCheck.too_slow]}
+settings.register_profile("ci", derandomize=True, database=None, max_examples=100, **LOAD_PROOF)
 # New random examples every run and no database: what `ci` would meet with other seeds.
-settings.register_profile("fresh", database=None, deadline=None, max_examples=100)
+settings.register_profile("fresh", database=None, max_examples=100, **LOAD_PROOF)
 # Random examples, ten times as many; a failure is saved to the local database and replayed.
-settings.register_profile("nightly", deadline=None, max_examples=1000)
+settings.register_profile("nightly", max_examples=1000, **LOAD_PROOF)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
