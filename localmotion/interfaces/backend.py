@@ -4,11 +4,10 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path as FilePath
 from types import MappingProxyType
-from typing import ClassVar, Protocol, runtime_checkable
+from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -116,15 +115,18 @@ def doc_sentence(obj: object) -> str:
     return re.split(r"(?<=[.!?])\s", paragraph, maxsplit=1)[0].rstrip(".")
 
 
-@dataclass(frozen=True, slots=True)
-class Observation:
-    """What a backend reports after reset and after each step."""
+NO_EXTRAS: Mapping[str, float] = MappingProxyType({})
+
+
+class Observation(NamedTuple):
+    """What a backend reports after reset and after each step (a named tuple: immutable, and
+    cheap to build every tick)."""
 
     state: VehicleState
     path: Path  # the reference path the controller tracks
     events: frozenset[str] = frozenset()  # things that happened this step, e.g. "collision"
     status: Status | None = None  # set when the episode must end
-    extras: Mapping[str, float] = field(default_factory=lambda: MappingProxyType({}))
+    extras: Mapping[str, float] = NO_EXTRAS  # backend-specific per-tick values
     surroundings: Surroundings = NO_SURROUNDINGS  # leader, stop points, limits (traffic.py)
 
 

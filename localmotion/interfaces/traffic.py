@@ -24,9 +24,8 @@ there is still room to stop for them (`must_stop`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from enum import StrEnum
-from typing import ClassVar, Protocol, runtime_checkable
+from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
 from localmotion.control.traffic import (
     DriverConfig,
@@ -61,33 +60,30 @@ LINES = frozenset(
 )
 
 
-@dataclass(frozen=True, slots=True)
-class Leader:
+class Leader(NamedTuple):
     """The nearest vehicle ahead on the reference path."""
 
     gap_m: float  # ego front to the leader's back, along the path [m]
     speed_mps: float  # the leader's speed along the path [m/s]
 
 
-@dataclass(frozen=True, slots=True)
-class StopPoint:
+class StopPoint(NamedTuple):
     """A point of the path the ego must not pass now."""
 
     distance_m: float  # ego front to the point, along the path [m]
     reason: StopReason
 
 
-@dataclass(frozen=True, slots=True)
-class SpeedLimit:
+class SpeedLimit(NamedTuple):
     """A speed limit that starts `distance_m` ahead (≤ 0: in force here)."""
 
     distance_m: float  # [m]
     speed_mps: float  # [m/s]
 
 
-@dataclass(frozen=True, slots=True)
-class Surroundings:
-    """What is around the ego this tick, as far as the backend knows."""
+class Surroundings(NamedTuple):
+    """What is around the ego this tick, as far as the backend knows (immutable, and cheap
+    to build each tick: a named tuple, like its parts)."""
 
     leader: Leader | None = None
     stops: tuple[StopPoint, ...] = ()  # any order
@@ -100,7 +96,10 @@ class Surroundings:
 
     def nearest_stop(self) -> StopPoint | None:
         """The stop point closest ahead, or None."""
-        return min(self.stops, key=_distance, default=None)
+        stops = self.stops
+        if len(stops) == 1:  # the usual case: no key function to call
+            return stops[0]
+        return min(stops, key=_distance, default=None)
 
 
 NO_SURROUNDINGS = Surroundings()
@@ -126,10 +125,7 @@ def must_stop(
 
 def allowed_speed_here(surroundings: Surroundings, driver: DriverConfig) -> float:
     """The speed the limits ahead allow here, braking comfortably for lower ones [m/s]."""
-    return allowed_speed(
-        ((limit.distance_m, limit.speed_mps) for limit in surroundings.speed_limits),
-        driver.comfort_decel_mps2,
-    )
+    return allowed_speed(surroundings.speed_limits, driver.comfort_decel_mps2)
 
 
 def speed_bound(
@@ -138,20 +134,22 @@ def speed_bound(
     driver: DriverConfig,
     vehicle: VehicleSpec,
     dt_s: float,
+    allowed_mps: float | None = None,
 ) -> float:
-    """The highest speed the law allows for the next period [m/s]; inf when nothing is known."""
+    """The highest speed the law allows for the next period [m/s]; inf when nothing is known.
+    `allowed_mps` is `allowed_speed_here(surroundings, driver)` if the caller has it."""
     if surroundings.empty:
         return math.inf
     v = state.speed_mps
-    obstacles: list[tuple[float, float]] = []
-    if surroundings.leader is not None:
-        obstacles.append((surroundings.leader.gap_m, surroundings.leader.speed_mps))
+    leader = surroundings.leader
+    obstacles = [] if leader is None else [leader]  # a Leader is a (gap, speed) pair
     for stop in surroundings.stops:
         if must_stop(stop, v, driver, vehicle):
             gap = line_gap(driver, stop.distance_m) if stop.reason in LINES else stop.distance_m
             obstacles.append((gap, 0.0))
-    v0 = allowed_speed_here(surroundings, driver)
-    return bounded_speed(driver, vehicle.max_accel_mps2, v, v0, obstacles, dt_s)
+    if allowed_mps is None:
+        allowed_mps = allowed_speed_here(surroundings, driver)
+    return bounded_speed(driver, vehicle.max_accel_mps2, v, allowed_mps, obstacles, dt_s)
 
 
 @runtime_checkable

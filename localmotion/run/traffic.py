@@ -63,9 +63,12 @@ class TrafficGuard:
         around = obs.surroundings
         if around.empty:
             return command, NO_TRAFFIC_ROW
+        allowed_mps = allowed_speed_here(around, self._driver)
         limit = NAN
         if self._bounds:
-            limit = speed_bound(around, obs.state, self._driver, self._vehicle, self._dt_s)
+            limit = speed_bound(
+                around, obs.state, self._driver, self._vehicle, self._dt_s, allowed_mps
+            )
             if command.speed_mps > limit:
                 command = Command(
                     limit, command.curvature_1pm, command.goal_reached, command.diagnostics
@@ -76,7 +79,7 @@ class TrafficGuard:
             NAN if leader is None else leader.speed_mps,
             NAN if stop is None else stop.distance_m,
             NAN if stop is None else float(stop.reason.code),
-            allowed_speed_here(around, self._driver) if around.speed_limits else NAN,
+            allowed_mps if around.speed_limits else NAN,
             limit,
         )
         return command, row

@@ -160,6 +160,15 @@ def test_lead_vehicle_profile_is_integrated_exactly() -> None:
     assert lead.position_m(2.0) == pytest.approx(10.0 + 6.0)
     assert lead.position_m(5.0) == pytest.approx(10.0 + 6.0 + 4.0)
     assert lead.speed_mps(1.0) == pytest.approx(3.0) and lead.speed_mps(9.0) == 0.0
+    assert lead.position_m(0.0) == 10.0 and lead.position_m(1.0) == pytest.approx(12.5)
+    assert lead.position_m(3.0) == pytest.approx(16.0 + 3.0)  # inside a braking segment
+    times_s = np.linspace(0.0, 6.0, 601)  # the position is the integral of the speed
+    speeds = [lead.speed_mps(t) for t in times_s]
+    integral_m = 10.0 + np.concatenate(
+        ([0.0], np.cumsum(np.diff(times_s) * 0.5 * (np.array(speeds[1:]) + speeds[:-1])))
+    )
+    positions = [lead.position_m(t) for t in times_s]
+    assert np.allclose(positions, integral_m, atol=1e-9)
 
 
 @pytest.mark.parametrize(

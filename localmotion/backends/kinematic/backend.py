@@ -192,7 +192,7 @@ class KinematicBackend:
         pose = self._state.pose
         around, events = self._traffic.update(pose.x_m, pose.y_m, self._state.time_s)
         status = Status.COLLISION if "collision" in events else None
-        return Observation(self._state, self._path, frozenset(events), status, surroundings=around)
+        return Observation(self._state, self._path, events, status, surroundings=around)
 
     def close(self) -> None:
         """Nothing to release."""

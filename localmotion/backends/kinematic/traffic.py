@@ -13,6 +13,7 @@ from __future__ import annotations
 import itertools
 import math
 from bisect import bisect_right
+from functools import cached_property
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -48,25 +49,35 @@ class LeadVehicleConfig(_Model):
                 raise ValueError(f"speed at {t} s is {v}; speeds must be finite and ≥ 0")
         return profile
 
+    @cached_property
+    def _breaks(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+        """(times [s], speeds [m/s], back's arclength [m]) at the profile's points."""
+        times, speeds = zip(*self.speed_profile, strict=True)
+        s_m = [self.start_s_m]
+        for (t0, v0), (t1, v1) in itertools.pairwise(self.speed_profile):
+            s_m.append(s_m[-1] + 0.5 * (v0 + v1) * (t1 - t0))
+        return times, speeds, tuple(s_m)
+
     def position_m(self, time_s: float) -> float:
         """Its back's arclength at `time_s` [m] (the profile integrated exactly)."""
-        s = self.start_s_m
-        for (t0, v0), (t1, v1) in itertools.pairwise(self.speed_profile):
-            if time_s <= t0:
-                return s
-            end = min(time_s, t1)
-            v_end = v0 + (v1 - v0) * (end - t0) / (t1 - t0)
-            s += 0.5 * (v0 + v_end) * (end - t0)
-        last_t, last_v = self.speed_profile[-1]
-        return s + last_v * max(time_s - last_t, 0.0)
+        times, speeds, s_m = self._breaks
+        if time_s <= 0.0:
+            return s_m[0]
+        k = bisect_right(times, time_s) - 1
+        if k == len(times) - 1:
+            return s_m[k] + speeds[k] * max(time_s - times[k], 0.0)
+        t0, v0 = times[k], speeds[k]
+        v_end = v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
+        return s_m[k] + 0.5 * (v0 + v_end) * (time_s - t0)
 
     def speed_mps(self, time_s: float) -> float:
         """Its speed at `time_s` [m/s]."""
-        k = bisect_right(self.speed_profile, (time_s, math.inf)) - 1
-        if k >= len(self.speed_profile) - 1:
-            return self.speed_profile[-1][1]
-        (t0, v0), (t1, v1) = self.speed_profile[k], self.speed_profile[k + 1]
-        return v0 + (v1 - v0) * (time_s - t0) / (t1 - t0)
+        times, speeds, _ = self._breaks
+        k = bisect_right(times, time_s) - 1
+        if k >= len(times) - 1:
+            return speeds[-1]
+        t0, v0 = times[k], speeds[k]
+        return v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
 
 
 class TrafficLightConfig(_Model):
@@ -119,6 +130,9 @@ class KinematicTraffic(_Model):
         return self.leader is None and not self.lights and not self.obstacles
 
 
+NO_EVENTS: frozenset[str] = frozenset()
+
+
 class ScriptedTraffic:
     """The scripted traffic of one episode: surroundings and events from the ego's progress."""
 
@@ -128,7 +142,7 @@ class ScriptedTraffic:
         self._tracker = ProgressTracker(path)
         self._front_m = -math.inf  # the ego front's arclength at the last update [m]
 
-    def update(self, x_m: float, y_m: float, time_s: float) -> tuple[Surroundings, set[str]]:
+    def update(self, x_m: float, y_m: float, time_s: float) -> tuple[Surroundings, frozenset[str]]:
         """The surroundings at `time_s` with the ego at (x, y), and what happened since."""
         c = self.config
         previous_m = self._front_m
@@ -154,4 +168,4 @@ class ScriptedTraffic:
                 if front_m >= obstacle.s_m:
                     events.add("collision")
                 stops.append(StopPoint(obstacle.s_m - front_m, StopReason.OBSTACLE))
-        return Surroundings(leader, tuple(stops)), events
+        return Surroundings(leader, tuple(stops)), frozenset(events) if events else NO_EVENTS
