@@ -239,15 +239,29 @@ def _connected_lanes(edge: Any, lane_index: int, next_edge: Any) -> list[int]:
     return sorted(c.getToLane().getIndex() for c in lane.getOutgoing() if c.getTo() == next_edge)
 
 
+_Choices = list[dict[int, tuple[int, int | None]]]  # per edge: entry lane -> (exit, next entry)
+
+
 def _plan_lanes(
     net: Any, edges: Sequence[str], depart_lane: int | str, field: str
 ) -> list[tuple[int, int]]:
     """(entry lane, exit lane) per edge with the fewest lane changes."""
-    objs = [net.getEdge(e) for e in edges]
+    cost, choice = _lane_change_costs([net.getEdge(e) for e in edges])
+    lane = _start_lane(cost[0], edges, depart_lane, field)
+    plan = []
+    for options in choice:
+        leave, nxt = options[lane]
+        plan.append((lane, leave))
+        lane = nxt if nxt is not None else leave
+    return plan
+
+
+def _lane_change_costs(objs: Sequence[Any]) -> tuple[list[dict[int, float]], _Choices]:
+    """cost[k][a]: fewest lane changes from entering edge k on lane a to the route's end, and
+    the choice that achieves it, by dynamic programming from the last edge back."""
     n = len(objs)
-    # cost[k][a]: fewest lane changes from entering edge k on lane a to the route's end.
     cost: list[dict[int, float]] = [{} for _ in range(n)]
-    choice: list[dict[int, tuple[int, int | None]]] = [{} for _ in range(n)]
+    choice: _Choices = [{} for _ in range(n)]
     for k in range(n - 1, -1, -1):
         lanes = _usable(objs[k])
         for a in lanes:
@@ -265,7 +279,15 @@ def _plan_lanes(
                 total, _, d, b = min(candidates)
                 cost[k][a] = total
                 choice[k][a] = (d, None if b < 0 else b)
-    starts = sorted(cost[0], key=lambda a: (cost[0][a], a))
+    return cost, choice
+
+
+def _start_lane(
+    first_cost: dict[int, float], edges: Sequence[str], depart_lane: int | str, field: str
+) -> int:
+    """The lane to enter the first edge on: the cheapest for "best", else the one asked for
+    (a `SumoInputError` if the route cannot be driven from it)."""
+    starts = sorted(first_cost, key=lambda a: (first_cost[a], a))
     if not starts:
         raise SumoInputError(
             field,
@@ -274,22 +296,16 @@ def _plan_lanes(
             "give a route whose junctions connect the lanes of its edges",
         )
     if depart_lane == "best":
-        lane = starts[0]
-    else:
-        lane = int(depart_lane)
-        if lane not in cost[0]:
-            raise SumoInputError(
-                "depart_lane",
-                lane,
-                f"cannot reach the end of the route on edge {edges[0]!r}",
-                f"choose one of: 'best', {', '.join(str(a) for a in sorted(cost[0]))}",
-            )
-    plan = []
-    for k in range(n):
-        leave, nxt = choice[k][lane]
-        plan.append((lane, leave))
-        lane = nxt if nxt is not None else leave
-    return plan
+        return starts[0]
+    lane = int(depart_lane)
+    if lane not in first_cost:
+        raise SumoInputError(
+            "depart_lane",
+            lane,
+            f"cannot reach the end of the route on edge {edges[0]!r}",
+            f"choose one of: 'best', {', '.join(str(a) for a in sorted(first_cost))}",
+        )
+    return lane
 
 
 def _connection(net: Any, lane_from: Any, lane_to: Any) -> tuple[Any, list[Any]]:
