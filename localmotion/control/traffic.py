@@ -7,6 +7,12 @@ Here v0 is the allowed speed (the limits ahead, braked for at b), never the cont
 speed: the law gives a speed that *bounds* the controller's command, so a controller that
 ramps its speed up (regulated pure pursuit) is not slowed further by the law.
 
+Something ahead that comes towards the vehicle (a negative speed along the path: a leader
+backing up) is kept farther off by the distance it covers in one time gap, |v_lead|·T, added to
+s*; and the bound may then turn negative, down to that obstacle's speed, so a vehicle that can
+reverse backs away from it rather than waiting to be hit (one that cannot is held at
+standstill by its own speed limits).
+
 Everything here works on plain numbers; `localmotion.interfaces.traffic` maps a backend's
 surroundings onto them.
 """
@@ -54,11 +60,16 @@ def follow_accel(
     gap_m: float,
     lead_speed_mps: float,
 ) -> float:
-    """IDM's interaction term behind something `gap_m` ahead moving at `lead_speed_mps` [m/s²]."""
+    """IDM's interaction term behind something `gap_m` ahead moving at `lead_speed_mps` [m/s²]
+    (negative: coming towards the vehicle, which then keeps the distance that covers in one
+    time gap in addition)."""
     v = max(speed_mps, 0.0)
     brake = 2.0 * math.sqrt(max_accel_mps2 * driver.comfort_decel_mps2)
-    desired_gap = driver.min_gap_m + max(
-        0.0, v * driver.time_headway_s + v * (v - lead_speed_mps) / brake
+    approach_m = max(0.0, -lead_speed_mps) * driver.time_headway_s
+    desired_gap = (
+        driver.min_gap_m
+        + approach_m
+        + max(0.0, v * driver.time_headway_s + v * (v - lead_speed_mps) / brake)
     )
     gap = max(gap_m, MIN_GAP_CLAMP_M)
     return max_accel_mps2 * (1.0 - (desired_gap / gap) ** 2)
@@ -102,6 +113,26 @@ def line_gap(driver: DriverConfig, distance_m: float) -> float:
     return max(distance_m - driver.stop_line_margin_m + driver.min_gap_m, 0.0)
 
 
+def backing_speed(
+    driver: DriverConfig,
+    max_accel_mps2: float,
+    speed_mps: float,
+    obstacles: Iterable[tuple[float, float]],
+) -> float:
+    """The speed ≤ 0 [m/s] of the fastest (gap [m], speed [m/s]) obstacle that comes towards
+    the vehicle closer than the gap the vehicle wants to it; 0 when there is none. Only such an
+    obstacle is a reason to back away: a far one, or a stop point, is not."""
+    return min(
+        (
+            lead_mps
+            for gap_m, lead_mps in obstacles
+            if lead_mps < 0.0
+            and follow_accel(driver, max_accel_mps2, speed_mps, gap_m, lead_mps) < 0.0
+        ),
+        default=0.0,
+    )
+
+
 def bounded_speed(
     driver: DriverConfig,
     max_accel_mps2: float,
@@ -110,8 +141,13 @@ def bounded_speed(
     obstacles: Iterable[tuple[float, float]],
     dt_s: float,
 ) -> float:
-    """The speed [m/s] the law allows after one period `dt_s`: v + a·dt, never below 0."""
+    """The speed [m/s] the law allows after one period `dt_s`: v + a·dt, never below 0 nor
+    below `backing_speed` (negative: back away)."""
+    obstacles = list(obstacles)
     accel = idm_accel(driver, max_accel_mps2, speed_mps, v0_mps, obstacles)
+    backing_mps = backing_speed(driver, max_accel_mps2, speed_mps, obstacles)
+    if backing_mps < 0.0:  # from the speed it has, which may be backing already
+        return max(backing_mps, speed_mps + accel * dt_s)
     return max(0.0, max(speed_mps, 0.0) + accel * dt_s)
 
 

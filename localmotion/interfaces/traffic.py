@@ -139,7 +139,9 @@ def speed_bound(
     vehicle: VehicleSpec,
     dt_s: float,
 ) -> float:
-    """The highest speed the law allows for the next period [m/s]; inf when nothing is known."""
+    """The highest speed the law allows for the next period [m/s]; inf when nothing is known,
+    negative to back away from something coming towards the ego (the vehicle's own reverse
+    limit applies)."""
     if surroundings.empty:
         return math.inf
     v = state.speed_mps

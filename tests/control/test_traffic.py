@@ -70,6 +70,27 @@ def test_speed_bound() -> None:
     assert speed_bound(far, state(13.0), DRIVER, VEHICLE, 0.1) > 13.0
 
 
+def test_a_leader_backing_towards_the_ego_is_kept_off_and_backed_away_from() -> None:
+    # At standstill s0 behind a stopped car the ego waits; if the car backs towards it, the
+    # ego wants s0 + |v|·T and backs off, at most as fast as the car comes.
+    backing = Surroundings(leader=Leader(DRIVER.min_gap_m, -3.0))
+    bound = speed_bound(backing, state(0.0), DRIVER, VEHICLE, 0.1)
+    assert -3.0 <= bound < 0.0
+    assert speed_bound(backing, state(-3.5), DRIVER, VEHICLE, 0.1) == pytest.approx(-3.0)
+    # Far enough off (beyond s0 + |v|·T), it moves on: the bound is positive again.
+    far = Surroundings(leader=Leader(DRIVER.min_gap_m + 3.0 * DRIVER.time_headway_s + 8.0, -3.0))
+    assert speed_bound(far, state(0.0), DRIVER, VEHICLE, 0.1) > 0.0
+    # Approaching at 3 m/s, a gap of s0 + 3·T is where a standing ego neither backs nor moves.
+    held = [(DRIVER.min_gap_m + 3.0 * DRIVER.time_headway_s, -3.0)]
+    assert idm_accel(DRIVER, 2.6, 0.0, 14.0, held) == pytest.approx(0.0)
+    # A stop point too close, with a car backing far ahead: wait, do not back away.
+    both = Surroundings(leader=Leader(90.0, -3.0), stops=(StopPoint(1.0, StopReason.CROSSING),))
+    assert speed_bound(both, state(0.0), DRIVER, VEHICLE, 0.1) == 0.0
+    # A car that stops backing: the ego stops backing too (the bound is 0, not negative).
+    stopped = Surroundings(leader=Leader(1.0, 0.0))
+    assert speed_bound(stopped, state(-2.0), DRIVER, VEHICLE, 0.1) == 0.0
+
+
 def test_traffic_declarations_are_read_from_the_class() -> None:
     class Plain:
         def compute(self, state: VehicleState) -> Command:
@@ -94,4 +115,3 @@ def test_time_to_cover_accelerates_then_cruises() -> None:
     assert time_to_cover(25.0 + 50.0, 0.0, 2.0, 10.0) == pytest.approx(5.0 + 5.0)  # ramp, cruise
     assert time_to_cover(30.0, 10.0, 2.0, 10.0) == pytest.approx(3.0)
     assert time_to_cover(5.0, 0.0, 0.0, 10.0) == math.inf
-
