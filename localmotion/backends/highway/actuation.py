@@ -66,12 +66,14 @@ def acceleration_for_speed(
     max_speed_mps: float,
     max_accel_mps2: float,
     max_decel_mps2: float,
+    max_reverse_speed_mps: float = 0.0,
 ) -> float:
     """Acceleration [m/s²] that reaches `target_mps` in one tick of `dt_s` within the limits.
 
-    The target is clamped to [0, max_speed_mps], so braking ends at standstill and the vehicle
-    never reverses (highway-env's own MIN_SPEED is negative).
+    The target is clamped to [-max_reverse_speed_mps, max_speed_mps], so braking to a target
+    of 0 ends at standstill and the vehicle reverses only when told to (highway-env's own
+    MIN_SPEED is negative: braking past standstill would reverse).
     """
-    target = max(0.0, min(max_speed_mps, target_mps))
+    target = max(-max_reverse_speed_mps, min(max_speed_mps, target_mps))
     accel = (target - speed_mps) / dt_s
     return max(-max_decel_mps2, min(max_accel_mps2, accel))

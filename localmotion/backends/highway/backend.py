@@ -10,8 +10,9 @@ heading, so in a steady turn the logged heading error includes β (≈ κ·L/2);
 once. With `rear_axle` the pose is the rear axle, 2.5 m behind the centre, which moves along the
 heading without slip, and δ = atan(L·κ). `speed_mps` is highway-env's speed (of the centre).
 The speed command becomes an acceleration (`acceleration_for_speed`) that brakes to standstill
-but never reverses. Simulation and policy frequency are equal, so each `step` is exactly one
-simulation step of `dt_s` and simulated time is ticks × dt_s.
+and reverses only for a negative command, down to `vehicle.max_reverse_speed_mps`. Simulation
+and policy frequency are equal, so each `step` is exactly one simulation step of `dt_s` and
+simulated time is ticks × dt_s.
 
 highway-env and gymnasium are imported when an episode starts, never at import time.
 """
@@ -21,7 +22,7 @@ from __future__ import annotations
 import contextlib
 import math
 import os
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any, ClassVar
 
 import numpy as np
@@ -35,7 +36,7 @@ from localmotion.backends.highway.actuation import (
 )
 from localmotion.backends.highway.config import HIGHWAY_ENV_LENGTH_M, HighwayScenario
 from localmotion.backends.highway.ego import share_road_in_copies
-from localmotion.backends.highway.environment import make_env
+from localmotion.backends.highway.environment import keep_traffic_class, make_env
 from localmotion.backends.highway.scene import road_scenery
 from localmotion.backends.highway.traffic import RoadPerception
 from localmotion.backends.recording import FrameWriter
@@ -86,6 +87,7 @@ class HighwayBackend:
 
     def __init__(self) -> None:
         self._env: Any = None  # the gymnasium env (wrapped)
+        self._restore_traffic_class: Callable[[], None] | None = None  # after the env closes
         self._ego: Any = None  # highway-env's controlled Vehicle
         self._scenario: HighwayScenario | None = None
         self._path: Path | None = None
@@ -122,6 +124,7 @@ class HighwayBackend:
         self.close()
         self._scenario = scenario
         limits = scenario.vehicle
+        self._restore_traffic_class = keep_traffic_class(scenario)
         self._env = make_env(scenario)
         unwrapped = self._env.unwrapped
         frequency_hz = unwrapped.config["simulation_frequency"]
@@ -133,7 +136,7 @@ class HighwayBackend:
         self._ticks = 0
 
         ego = self._ego = unwrapped.vehicle
-        ego.MIN_SPEED, ego.MAX_SPEED = 0.0, limits.max_speed_mps
+        ego.MIN_SPEED, ego.MAX_SPEED = -limits.max_reverse_speed_mps, limits.max_speed_mps
         share_road_in_copies(ego)
         if scenario.initial_speed_mps is not None:
             ego.speed = scenario.initial_speed_mps
@@ -182,6 +185,7 @@ class HighwayBackend:
             max_speed_mps=limits.max_speed_mps,
             max_accel_mps2=limits.max_accel_mps2,
             max_decel_mps2=limits.max_decel_mps2,
+            max_reverse_speed_mps=limits.max_reverse_speed_mps,
         )
         if self._scenario.stepping_mode == "env":
             action = np.array(
@@ -220,6 +224,9 @@ class HighwayBackend:
             self._env.close()
             self._env = None
             self._ego = None
+        if self._restore_traffic_class is not None:
+            self._restore_traffic_class()
+            self._restore_traffic_class = None
 
     # --- internals --------------------------------------------------------------------------
 

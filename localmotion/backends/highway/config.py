@@ -290,6 +290,14 @@ class HighwayVehicleConfig(BaseModel):
     )
     max_accel_mps2: float = Field(5.0, gt=0, le=20, description="Acceleration limit [m/s²].")
     max_decel_mps2: float = Field(5.0, gt=0, le=20, description="Braking limit (positive) [m/s²].")
+    max_reverse_speed_mps: float = Field(
+        5.0,
+        ge=0,
+        le=HIGHWAY_ENV_MAX_SPEED_MPS,
+        description="Top reverse speed [m/s]; 0 never reverses. The ego only reverses when a "
+        "speed below 0 is commanded: the traffic law does so to back away from a leader "
+        "backing towards it (highway-env's own vehicles brake into reverse).",
+    )
     max_steer_rad: float = Field(
         math.pi / 4,
         gt=0,

@@ -4,6 +4,7 @@ gymnasium load when an environment is made, never at import time)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 from localmotion.errors import import_extra
@@ -36,9 +37,39 @@ def make_env(scenario: HighwayScenario) -> Any:
     return gymnasium.make(scenario.env.id, config=config, disable_env_checker=True)
 
 
+# Behaviour parameters of highway-env's traffic class that an environment may set on the class
+# itself: intersection's reset sets IDMVehicle's jam distance and comfortable accelerations.
+TRAFFIC_CLASS_PARAMETERS = ("DISTANCE_WANTED", "TIME_WANTED", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN")
+
+
+def keep_traffic_class(scenario: HighwayScenario) -> Callable[[], None]:
+    """A function that puts the parameters of the traffic class of `scenario`'s environment back
+    as they are now (call it before the environment is made, which resets it), so that an
+    environment does not change the traffic of those made after it in the same process
+    (highway-env's intersection writes them on IDMVehicle at every reset)."""
+    gymnasium = import_gymnasium()
+    from highway_env import utils
+
+    env_class = gymnasium.spec(scenario.env.id).entry_point
+    default_config = utils.class_from_path(env_class.replace(":", ".")).default_config()
+    cls = utils.class_from_path(default_config["other_vehicles_type"])
+    own = vars(cls)
+    saved = {name: own[name] for name in TRAFFIC_CLASS_PARAMETERS if name in own}
+
+    def restore() -> None:
+        for name in TRAFFIC_CLASS_PARAMETERS:
+            if name in saved:
+                setattr(cls, name, saved[name])
+            elif name in vars(cls):
+                delattr(cls, name)
+
+    return restore
+
+
 def action_config(scenario: HighwayScenario) -> dict[str, Any]:
     """highway-env `action` config: continuous steering and acceleration of its kinematic
-    vehicle (not the dynamic one), with the scenario's limits and no reversing."""
+    vehicle (not the dynamic one), with the scenario's limits (reversing down to
+    `vehicle.max_reverse_speed_mps`)."""
     limits = scenario.vehicle
     return {
         "type": "ContinuousAction",
@@ -50,19 +81,21 @@ def action_config(scenario: HighwayScenario) -> dict[str, Any]:
         "clip": True,
         "acceleration_range": [-limits.max_decel_mps2, limits.max_accel_mps2],
         "steering_range": [-limits.max_steer_rad, limits.max_steer_rad],
-        "speed_range": [0.0, limits.max_speed_mps],
+        "speed_range": [-limits.max_reverse_speed_mps, limits.max_speed_mps],
     }
 
 
 def start_speed_limit_mps(scenario: HighwayScenario, seed: int = 0) -> float | None:
     """The speed limit highway-env gives the lane the ego starts in (episode `seed`), at most
     the scenario's top speed [m/s]; None if the lane has none."""
+    restore = keep_traffic_class(scenario)
     env = make_env(scenario)
     try:
         env.reset(seed=seed)
         limit = getattr(env.unwrapped.vehicle.lane, "speed_limit", None)
     finally:
         env.close()
+        restore()
     if limit is None or not math.isfinite(limit) or limit <= 0:
         return None
     return min(float(limit), scenario.vehicle.max_speed_mps)
