@@ -11,7 +11,17 @@ import pytest
 pytest.importorskip("highway_env", reason="needs the highway extra: pip install -e '.[highway]'")
 
 from localmotion.backends.highway import HighwayBackend, HighwayScenario
-from localmotion.backends.highway.traffic import Foe, conflict_of, must_give_way, shared_run
+from localmotion.backends.highway.traffic import (
+    Conflict,
+    Foe,
+    body_conflict,
+    body_corners,
+    conflict_of,
+    conflict_zones,
+    junction_entries_m,
+    must_give_way,
+    shared_run,
+)
 from localmotion.interfaces import Status, StopReason
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
@@ -73,6 +83,42 @@ def test_a_crossing_foe_shares_a_stretch_around_the_crossing() -> None:
     assert conflict_of(_foe_crossing(80.0, 10.0), ego_points, ego_s, 2.5) is None
 
 
+def test_a_body_at_an_angle_stands_in_the_way_with_its_corner() -> None:
+    ego_s = np.arange(0.0, 60.0)
+    ego_points = np.column_stack([ego_s, np.zeros_like(ego_s)])
+    # A 5 m x 2 m car centred 3.6 m beside the line, turned 45° towards it: its centre line
+    # is outside the 2.5 m corridor, its front corner 1.1 m from the line, at x ≈ 30.
+    corners = body_corners(np.array([28.9, -3.6]), math.pi / 4, 5.0, 2.0)
+    conflict = body_conflict(corners, ego_points, ego_s, 2.0)
+    assert conflict is not None and conflict.now and math.isinf(conflict.foe_out_s)
+    assert conflict.from_m == pytest.approx(30.0, abs=1.0)
+    parallel = body_corners(np.array([30.0, -4.0]), 0.0, 5.0, 2.0)  # in the next lane
+    assert body_conflict(parallel, ego_points, ego_s, 2.0) is None
+
+
+def test_stretches_too_close_to_wait_between_form_one_zone() -> None:
+    def stretch(from_m: float, to_m: float) -> Conflict:
+        return Conflict(from_m, to_m, 1.0, 2.0, False)
+
+    a, b, c = stretch(20.0, 25.0), stretch(28.0, 33.0), stretch(45.0, 50.0)
+    # 3 m between a and b is less than the ego's 5 m and the line's margin: one zone
+    assert conflict_zones([c, b, a], room_m=6.0) == [[a, b], [c]]
+    assert conflict_zones([c, b, a], room_m=2.0) == [[a], [b], [c]]
+    assert conflict_zones([], room_m=6.0) == []
+
+
+def test_the_junction_entry_is_where_the_ego_road_branches() -> None:
+    backend = HighwayBackend()
+    scenario = HighwayScenario.model_validate({"env": {"id": "intersection-v2"}})
+    path = backend.reset(scenario, seed=0).path
+    network = backend.env.unwrapped.road.network
+    entry = network.get_lane(("ir0", "il1", 0)).position(0.0, 0.0)  # the junction's south side
+    (entry_m,) = junction_entries_m(network, path)
+    assert path.project(*entry).s_m == pytest.approx(entry_m)
+    assert math.dist(path.point_at(entry_m), entry) < 0.5
+    backend.close()
+
+
 def test_shared_run_is_the_first_run_of_close_points() -> None:
     assert shared_run(np.array([5.0, 2.0, 1.0, 3.0, 1.0]), 2.5) == (1, 2)
     assert shared_run(np.array([1.0, 1.0]), 2.5) == (0, 1)
@@ -91,7 +137,7 @@ TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
 REFERENCE_POINT = {"stanley": "rear_axle"}
 
 
-def _episode(env_id: str, name: str, seed: int, **driver: object):
+def _episode(env_id: str, name: str, seed: int, time_limit_s: float = 60.0, **driver: object):
     entry = controllers().get(name)
     values = {**TUNING, "target_speed_mps": SPEED_MPS[env_id]}
     config = entry.config.model_validate(
@@ -103,7 +149,7 @@ def _episode(env_id: str, name: str, seed: int, **driver: object):
     scenario = HighwayScenario.model_validate(
         {
             "env": env,
-            "time_limit_s": 60,
+            "time_limit_s": time_limit_s,
             "driver": driver,
             "reference_point": REFERENCE_POINT.get(name, "centre"),
         }
@@ -144,21 +190,48 @@ def test_every_builtin_controller_in_traffic(name: str, env_id: str) -> None:
     _check(env_id, name, FEW_SEEDS, COLLISION_BOUND[env_id])
 
 
-# intersection-v2 (measured the same way): pure_pursuit 5/10 collisions and 2/10 goals (three
-# episodes end at the time limit, stuck behind wrecks of the traffic or waiting); the
-# IDMVehicle ego 6/10 here (7/10 in issue #10) and no goal in 60 s. The aim of 1/10 is out of
-# reach: highway-env 1.12's exit-lane vehicles brake into reverse when traffic passes on the
-# lane beside them and back into whoever follows. The bound stays at the IDMVehicle's 7/10.
-# (Ten intersection episodes cost 3–6 minutes of CPU.)
-IDM_INTERSECTION_COLLISIONS = 7
+# intersection-v2 (measured the same way, bench/README.md): pure_pursuit 0/10 collisions and
+# 2/10 goals (the other episodes end at the time limit, waiting at the junction's entry or
+# behind wrecks of the traffic); the IDMVehicle ego 6/10 collisions and no goal in 60 s
+# (7/10 in issue #10). The bound is the aim of at most 1/10. (Ten intersection episodes cost
+# 5–10 minutes of CPU.)
+COLLISION_BOUND_INTERSECTION = TARGET_COLLISIONS
 
 
-@pytest.mark.slow  # 3–10 min of CPU; `bench/highway_traffic.py` gives the same figures
-def test_pure_pursuit_at_the_intersection_collides_no_more_than_the_idm_ego() -> None:
+@pytest.mark.slow  # 5–10 min of CPU; `bench/highway_traffic.py` gives the same figures
+def test_pure_pursuit_at_the_intersection_over_ten_seeds() -> None:
     results = [_episode("intersection-v2", "pure_pursuit", seed) for seed in SEEDS]
     statuses = [r.status for r in results]
-    assert statuses.count(Status.COLLISION) <= IDM_INTERSECTION_COLLISIONS, statuses
+    assert statuses.count(Status.COLLISION) <= COLLISION_BOUND_INTERSECTION, statuses
     assert Status.GOAL in statuses
+
+
+# Two intersection-v2 seeds where pure_pursuit collided before the ego waited outside the
+# junction and backed away from leaders backing into it (about 40 s of CPU together).
+
+
+def test_at_the_intersection_the_ego_waits_outside_the_junction() -> None:
+    # Seed 3: the ego used to stop inside the junction, giving way to one lane while in the
+    # way of another, and was hit there at 9.9 s. Now it waits before the junction's entry.
+    result = _episode("intersection-v2", "pure_pursuit", 3, time_limit_s=15.0)
+    assert result.status is Status.TIME_LIMIT, result.status
+    cols = result.log.columns()
+    standing = cols["speed_mps"] < 0.1
+    assert standing.any()
+    # The ego drives towards -y; its lane ends at the junction's entry, y = 11 m (highway-env's
+    # right-turn radius, 9 m, plus half a lane). Its front (2.5 m ahead) waits before that.
+    entry_y_m, half_length_m = 11.0, 2.5
+    assert np.all(cols["y_m"][standing] > entry_y_m + half_length_m)
+
+
+def test_at_the_intersection_the_ego_backs_away_from_a_leader_backing_into_it() -> None:
+    # Seed 2: a car in the exit lane brakes into reverse (highway-env's exit-lane vehicles
+    # see the oncoming lane as the road ahead) and used to back into the ego at 30 s.
+    result = _episode("intersection-v2", "pure_pursuit", 2)
+    assert result.status is Status.GOAL, result.status
+    cols = result.log.columns()
+    assert np.min(cols["speed_mps"]) < -0.5  # it backed off
+    assert np.nanmin(cols["leader_speed_mps"]) < -0.5  # from a leader coming towards it
 
 
 def test_the_blind_ego_collides_where_the_one_that_sees_does_not() -> None:

@@ -8,12 +8,23 @@ stretch of road:
 
 - a vehicle **in** the corridor now, heading along the path, is a leader candidate (the
   nearest one ahead is the `Leader`, its gap measured bumper to bumper along the path);
-- one in the corridor now across the path stands in the ego's way: a `CROSSING` stop before
-  the shared stretch;
+- one whose front is in the corridor now, across the path, or whose body's corner comes within
+  reach of the path (`body_conflict`: a vehicle at an angle, or turning past, reaches into the
+  ego's way before its centre line does) stands in the ego's way: a `CROSSING` stop before it;
 - one whose predicted path enters the corridor ahead is a `Conflict`: the ego gives way (a
   `YIELD` stop before the stretch) unless one of the two clears it `yield_gap_s` before the
   other arrives (`must_give_way`). So the same law (IDM+) brakes, follows and yields at the
   intersection, the roundabout's entry and a lane change into the ego's lane.
+
+The ego clears the stretches its front is in. Those ahead with too little road between them
+for the ego to stand there (its length and the stop-line margin) form one **zone**
+(`conflict_zones`): a junction the ego turns through is crossed by several lanes in a row. The
+ego waits for any of a zone's foes before the zone's first stretch, so it never stops in one
+lane's way while giving way to the next (once past a stretch, it waits before the next one:
+backing out is no option). A zone that
+begins within `JUNCTION_REACH_M` after a junction's entry — a node where the ego's road
+branches into several (`junction_entries_m`) — is waited for at that entry instead: inside the
+junction, vehicles turning past sweep wider than their lanes' centre lines.
 
 Distances are from the ego's front, which is half a vehicle length ahead of highway-env's
 position (the centre). The lanes' speed limits along the path are reported too.
@@ -40,6 +51,14 @@ MOVING_MPS = 0.5  # a vehicle slower than this is waiting: it reaches nothing [m
 MIN_PREDICTION_M = 10.0  # a vehicle's predicted path is at least this long [m]
 CONFLICT_LOOKAHEAD_M = 60.0  # crossing traffic is looked for this far ahead, at least [m]
 STRETCH_CAP_M = 12.0  # a shared stretch counts this far at most (a merge shares the rest) [m]
+# A body's corner within (corridor less its half width) of the path's centre line would come
+# within the corridor's margin of the ego's side on a straight path; where the two cross, the
+# ego's own corners sweep outside its centre's path in bends (0.2 m for a 5 m body on a 13 m
+# arc) and it tracks the line within a few tenths, so the corners of a body across the path
+# are kept this much farther off in addition [m].
+SWEEP_MARGIN_M = 0.5
+JUNCTION_REACH_M = 12.0  # a zone starting this soon after a junction's entry is the junction's [m]
+ON_PATH_M = 0.5  # a lane starting this close to the reference path starts on it [m]
 
 
 class HighwayDriverConfig(DriverConfig):
@@ -97,7 +116,7 @@ class Conflict:
     to_m: float  # … and ends [m]
     foe_in_s: float  # until the foe's front reaches it (inf while it waits) [s]
     foe_out_s: float  # until its back has left it [s]
-    now: bool  # the foe is in the ego's corridor now
+    now: bool  # the foe's front is in the ego's corridor now
 
 
 def shared_run(distances_m: np.ndarray, half_width_m: float) -> tuple[int, int] | None:
@@ -111,14 +130,44 @@ def shared_run(distances_m: np.ndarray, half_width_m: float) -> tuple[int, int] 
     return first, last
 
 
+def nearest_points(points_m: np.ndarray, ego_points_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each of `points_m` (N x 2), the index of the nearest of `ego_points_m` and the
+    distance to it [m]."""
+    gaps = points_m[:, None, :] - ego_points_m[None, :, :]
+    squared = np.einsum("ijk,ijk->ij", gaps, gaps)
+    nearest = np.argmin(squared, axis=1)
+    return nearest, np.sqrt(squared[np.arange(len(nearest)), nearest])
+
+
+def body_corners(
+    centre_m: np.ndarray, heading_rad: float, length_m: float, width_m: float
+) -> np.ndarray:
+    """The four corners (4 x 2) of a vehicle's body around its centre [m]."""
+    along = 0.5 * length_m * np.array([math.cos(heading_rad), math.sin(heading_rad)])
+    across = 0.5 * width_m * np.array([-math.sin(heading_rad), math.cos(heading_rad)])
+    return centre_m + np.array([along + across, along - across, -along - across, -along + across])
+
+
+def body_conflict(
+    corners_m: np.ndarray, ego_points_m: np.ndarray, ego_s_m: np.ndarray, reach_m: float
+) -> Conflict | None:
+    """The stretch of the ego's path that a body's corners come within `reach_m` of now: the
+    body stands in the way (a vehicle at an angle, or turning past, reaches into the ego's
+    path with a corner while its centre line stays clear of the corridor)."""
+    nearest, distances_m = nearest_points(corners_m, ego_points_m)
+    touching = distances_m < reach_m
+    if not touching.any():
+        return None
+    on_ego = ego_s_m[nearest[touching]]
+    return Conflict(float(on_ego.min()), float(on_ego.max()), 0.0, math.inf, True)
+
+
 def conflict_of(
     foe: Foe, ego_points_m: np.ndarray, ego_s_m: np.ndarray, half_width_m: float
 ) -> Conflict | None:
     """Where `foe`'s predicted path shares the ego's path (sampled as points with arclengths)."""
-    gaps = foe.points_m[:, None, :] - ego_points_m[None, :, :]
-    squared = np.einsum("ijk,ijk->ij", gaps, gaps)
-    nearest = np.argmin(squared, axis=1)
-    run = shared_run(np.sqrt(squared[np.arange(len(nearest)), nearest]), half_width_m)
+    nearest, distances_m = nearest_points(foe.points_m, ego_points_m)
+    run = shared_run(distances_m, half_width_m)
     if run is None:
         return None
     first, last = run
@@ -126,8 +175,9 @@ def conflict_of(
         last = int(np.searchsorted(foe.s_m, foe.s_m[first] + STRETCH_CAP_M))
     on_ego = ego_s_m[nearest[first : last + 1]]
     half_body_m = 0.5 * foe.length_m
+    occupied = bool(foe.s_m[first] <= half_body_m)  # its front is in the corridor already
     if foe.speed_mps < MOVING_MPS:
-        foe_in, foe_out = (0.0, math.inf) if first == 0 else (math.inf, math.inf)
+        foe_in, foe_out = (0.0, math.inf) if occupied else (math.inf, math.inf)
     else:
         foe_in = max(foe.s_m[first] - half_body_m, 0.0) / foe.speed_mps
         foe_out = (foe.s_m[last] + half_body_m) / foe.speed_mps
@@ -136,8 +186,38 @@ def conflict_of(
         float(on_ego.max()) + half_width_m,
         foe_in,
         foe_out,
-        first == 0,
+        occupied,
     )
+
+
+def conflict_zones(conflicts: list[Conflict], room_m: float) -> list[list[Conflict]]:
+    """`conflicts` in groups along the ego's path: each stretch joins the group before it when
+    less than `room_m` of road separates the two (the ego cannot wait between them)."""
+    zones: list[list[Conflict]] = []
+    end_m = -math.inf
+    for conflict in sorted(conflicts, key=lambda c: c.from_m):
+        if zones and conflict.from_m - end_m < room_m:
+            zones[-1].append(conflict)
+            end_m = max(end_m, conflict.to_m)
+        else:
+            zones.append([conflict])
+            end_m = conflict.to_m
+    return zones
+
+
+def junction_entries_m(network: Any, path: Path) -> np.ndarray:
+    """Arclengths (sorted) along `path` of the nodes of highway-env's road `network` from which
+    more than one road leaves (a junction's entry), where the path passes them [m]."""
+    entries = []
+    for roads in network.graph.values():
+        if len(roads) < 2:
+            continue
+        for lanes in roads.values():
+            x_m, y_m = (float(v) for v in lanes[0].position(0.0, 0.0))
+            seen = path.project(x_m, y_m)
+            if seen.distance_m < ON_PATH_M:
+                entries.append(seen.s_m)
+    return np.unique(np.array(entries, dtype=float))
 
 
 def must_give_way(ego_in_s: float, ego_out_s: float, conflict: Conflict, gap_s: float) -> bool:
@@ -234,6 +314,7 @@ class RoadPerception:
         self._ego_accel_mps2 = ego_accel_mps2
         self._s_m = np.arange(0.0, path.length_m, SAMPLE_M)
         self._points_m = points_at(path.points, path.s_m, self._s_m)
+        self._entries_m = junction_entries_m(network, path)
 
     def read(self, road: Any, ego: Any, max_speed_mps: float) -> Surroundings:
         """The surroundings of highway-env's `ego` on `road` now."""
@@ -249,7 +330,7 @@ class RoadPerception:
         if ahead is None or near is None:
             return Surroundings(speed_limits=limits)
         leader: Leader | None = None
-        stops: list[StopPoint] = []
+        conflicts: list[Conflict] = []
         for vehicle in road.vehicles:
             if vehicle is ego:
                 continue
@@ -259,24 +340,57 @@ class RoadPerception:
             ):
                 leader = self._nearer(leader, vehicle, position, centre_m, front_m)
             elif d.give_way:
-                conflict = self._conflict(vehicle, position, near)
-                stop = (
-                    None if conflict is None else self._stop_for(conflict, front_m, ego, cruise_mps)
-                )
+                conflicts.extend(self._conflicts(vehicle, position, near))
+        return Surroundings(leader, self._stops(conflicts, front_m, ego, cruise_mps), limits)
+
+    def _stops(
+        self, conflicts: list[Conflict], front_m: float, ego: Any, cruise_mps: float
+    ) -> tuple[StopPoint, ...]:
+        """Where the ego waits for the `conflicts` ahead that it must give way to: before the
+        zone each is in (module docstring); it clears those its front is in already."""
+        room_m = self._ego_length_m + self._driver.stop_line_margin_m
+        ahead = [conflict for conflict in conflicts if conflict.from_m > front_m]
+        stops = []
+        for zone in conflict_zones(ahead, room_m):
+            wait_m = self._zone_wait_m(zone[0].from_m, front_m)
+            for conflict in zone:
+                stop = self._stop_for(conflict, wait_m, front_m, ego, cruise_mps)
                 if stop is not None:
                     stops.append(stop)
-        return Surroundings(leader, tuple(stops), limits)
+        return tuple(stops)
 
-    def _conflict(self, vehicle: Any, position: np.ndarray, near: Window) -> Conflict | None:
-        """Where `vehicle`'s predicted path shares the `near` stretch of the ego's path."""
+    def _zone_wait_m(self, zone_from_m: float, front_m: float) -> float:
+        """Where the ego waits for a zone beginning at `zone_from_m` ahead of its front [m]:
+        the entry of the junction the zone begins in, if still ahead, else the zone's start."""
+        entries = self._entries_m
+        inside = entries[(entries <= zone_from_m) & (entries >= zone_from_m - JUNCTION_REACH_M)]
+        return float(inside[-1]) if inside.size and inside[-1] > front_m else zone_from_m
+
+    def _conflicts(self, vehicle: Any, position: np.ndarray, near: Window) -> list[Conflict]:
+        """Where `vehicle`'s body now and its predicted path share the `near` stretch of the
+        ego's path."""
         d = self._driver
         reach_m = max(float(vehicle.speed), 0.0) * d.prediction_horizon_s + MIN_PREDICTION_M
         if not near.meets(position[None, :], reach_m):
-            return None
+            return []
+        width_m = float(vehicle.WIDTH)
+        corners = body_corners(position, float(vehicle.heading), float(vehicle.LENGTH), width_m)
+        found = []
+        reach_m = d.corridor_half_width_m - 0.5 * width_m  # the corridor's margin to the ego
+        if near.meets(corners, reach_m + SWEEP_MARGIN_M):
+            body = body_conflict(corners, near.points_m, near.s_m, reach_m + SWEEP_MARGIN_M)
+            if body is not None and self._along(float(vehicle.heading), body.from_m):
+                # going the ego's way (beside it, leaving, a wreck on an exit): no turn sweeps
+                body = body_conflict(corners, near.points_m, near.s_m, reach_m)
+            found.append(body)
         foe = predicted_foe(vehicle, self._network, self._lanes, d.prediction_horizon_s)
-        if not near.meets(foe.points_m, d.corridor_half_width_m):
-            return None
-        return conflict_of(foe, near.points_m, near.s_m, d.corridor_half_width_m)
+        if near.meets(foe.points_m, d.corridor_half_width_m):
+            found.append(conflict_of(foe, near.points_m, near.s_m, d.corridor_half_width_m))
+        return [conflict for conflict in found if conflict is not None]
+
+    def _along(self, heading_rad: float, s_m: float) -> bool:
+        """Whether `heading_rad` goes the path's way at arclength `s_m` (within 45°)."""
+        return math.cos(heading_rad - self._path.heading_at(s_m)) > ALIGNED_COS
 
     def _window(self, from_m: float, to_m: float) -> Window | None:
         lo, hi = np.searchsorted(self._s_m, (from_m, to_m))
@@ -291,8 +405,7 @@ class RoadPerception:
         j = int(np.argmin(np.einsum("ij,ij->i", gaps, gaps)))
         if float(np.hypot(*gaps[j])) >= self._driver.corridor_half_width_m:
             return False
-        heading = self._path.heading_at(float(ahead.s_m[j]))
-        return math.cos(float(vehicle.heading) - heading) > ALIGNED_COS
+        return self._along(float(vehicle.heading), float(ahead.s_m[j]))
 
     def _nearer(
         self,
@@ -316,17 +429,17 @@ class RoadPerception:
         return Leader(gap_m, float(vehicle.speed) * math.cos(float(vehicle.heading) - heading))
 
     def _stop_for(
-        self, conflict: Conflict, front_m: float, ego: Any, cruise_mps: float
+        self, conflict: Conflict, wait_m: float, front_m: float, ego: Any, cruise_mps: float
     ) -> StopPoint | None:
-        """Where the ego waits for `conflict`, if it must."""
+        """The stop at path arclength `wait_m` [m] that gives way to `conflict`, if the ego
+        must give way."""
         speed_mps = float(ego.speed)
         ahead_m = conflict.from_m - front_m
-        if ahead_m <= 0.0:
-            return None  # the ego's front is in the stretch: clear it
         accel = 0.5 * self._ego_accel_mps2
         ego_in = time_to_cover(ahead_m, speed_mps, accel, cruise_mps)
         clear_m = conflict.to_m - front_m + self._ego_length_m
         ego_out = time_to_cover(clear_m, speed_mps, accel, cruise_mps)
         if not must_give_way(ego_in, ego_out, conflict, self._driver.yield_gap_s):
             return None
-        return StopPoint(ahead_m, StopReason.CROSSING if conflict.now else StopReason.YIELD)
+        reason = StopReason.CROSSING if conflict.now else StopReason.YIELD
+        return StopPoint(wait_m - front_m, reason)
