@@ -136,8 +136,10 @@ def speed_bound(
     dt_s: float,
     allowed_mps: float | None = None,
 ) -> float:
-    """The highest speed the law allows for the next period [m/s]; inf when nothing is known.
-    `allowed_mps` is `allowed_speed_here(surroundings, driver)` if the caller has it."""
+    """The highest speed the law allows for the next period [m/s]; inf when nothing is known,
+    negative to back away from something coming towards the ego (the vehicle's own reverse
+    limit applies). `allowed_mps` is `allowed_speed_here(surroundings, driver)` if the caller
+    has it."""
     if surroundings.empty:
         return math.inf
     v = state.speed_mps
