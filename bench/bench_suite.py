@@ -76,12 +76,15 @@ def through_benchmark(plan: BenchmarkPlan, executor: Executor) -> Measurement:
     stored: list[float] = []
     with tempfile.TemporaryDirectory() as folder:
         cpu, start = _cpu_s(), time.perf_counter()
-        run = run_benchmark(
-            plan,
-            Path(folder) / "out",
-            executor,
-            on_record=lambda _: stored.append(time.perf_counter()),
-        )
+        try:
+            run = run_benchmark(
+                plan,
+                Path(folder) / "out",
+                executor,
+                on_record=lambda _: stored.append(time.perf_counter()),
+            )
+        finally:
+            executor.close()
         wall = time.perf_counter() - start
     assert run.ran == len(plan.episodes) and run.failed == 0
     return Measurement(wall, stored[-1] - stored[0], _cpu_s() - cpu)

@@ -1,79 +1,40 @@
 """Which engine runs a benchmark's episodes: the batched kinematic engine where it applies,
-the wrapped executor's scalar loop for the rest.
+the scalar loop for the rest, both on the wrapped executor's workers.
 
 `BatchedExecutor` wraps any executor. The episodes the batched engine can take (the
-kinematic backend and a controller class that declares a `batched_law`) are stepped in
-lockstep in this process (`localmotion.run.batch`), `chunk` at a time; every other one goes to
-the wrapped executor unchanged. The specs stay a stream: at most `chunk` of them wait for the
+kinematic backend and a controller class that declares a `batched_law`) are gathered
+`chunk` at a time and handed to the executor's `run_batched`, which splits them into one
+share per worker, each stepped in lockstep (`localmotion.run.batch`); every other one goes to
+the executor's `run` unchanged. The specs stay a stream: at most `chunk` of them wait for the
 batched engine at once. Both engines give the same records; each record's `timing.engine`
 says which ran it.
 """
 
 from __future__ import annotations
 
-import os
-import time
 from collections import Counter
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator
 
-from localmotion.config.loading import load_run
 from localmotion.errors import UsageError
-from localmotion.plugins import backends, controllers
-from localmotion.run.batch import BATCHED, CHUNK, SCALAR, EpisodeTask, iter_episodes
-from localmotion.sweep.episodes import TRACE_TICKS, EpisodeSpec, Record, outcome, run_here
+from localmotion.run.batch import BATCHED, SCALAR
+from localmotion.sweep.episodes import TRACE_TICKS, EpisodeSpec, Record, may_batch
 from localmotion.sweep.executors import Executor
 
 ENGINE_CHOICES = ("auto", "scalar")
-
-
-def may_batch(spec: EpisodeSpec) -> bool:
-    """Whether the batched engine may take the episode (it still hands a path with cusps, or
-    anything else it cannot step, to the scalar loop itself)."""
-    if spec.backend not in backends() or not backends().get(spec.backend).batchable:
-        return False
-    kind = str(spec.controller.get("type"))
-    return kind in controllers() and controllers().get(kind).batched_law is not None
-
-
-def run_batch(specs: Sequence[EpisodeSpec], trace_ticks: int | None) -> Iterator[Record]:
-    """The records of `specs`, run by the batched engine, as their episodes end."""
-    tasks = []
-    for spec in specs:
-        config = load_run(
-            {"scenario": spec.scenario, "controller": spec.controller, "seed": spec.seed}
-        )
-        tasks.append(EpisodeTask(config.scenario, config.controller, config.seed))
-    start_s = time.perf_counter()
-    done: set[int] = set()
-    try:
-        for index, result, engine in iter_episodes(tasks):
-            fields = outcome(result, trace_ticks)
-            # Wall time per episode: the batch's so far, shared by the episodes it finished.
-            fields["timing"].update(
-                wall_s=(time.perf_counter() - start_s) / (len(done) + 1),
-                pid=os.getpid(),
-                engine=engine,
-            )
-            done.add(index)
-            yield {**specs[index].head(), **fields}
-    except Exception:  # one episode that cannot start (or a bug) must not end a sweep
-        for index, spec in enumerate(specs):
-            if index not in done:
-                record = run_here(spec, trace_ticks)
-                record["timing"]["engine"] = SCALAR
-                yield record
+SHARE = 1024  # batchable episodes gathered per worker of the wrapped executor
 
 
 class BatchedExecutor:
-    """Runs what the batched engine applies to in lockstep here, the rest on `inner`
-    (everything on `inner` with `engine="scalar"`)."""
+    """Runs what the batched engine applies to in lockstep on `inner`'s workers, the rest one
+    by one on `inner` (everything one by one with `engine="scalar"`); `chunk` batchable
+    episodes are gathered at most (default SHARE per worker)."""
 
-    def __init__(self, inner: Executor, engine: str = "auto", chunk: int = CHUNK) -> None:
+    def __init__(self, inner: Executor, engine: str = "auto", chunk: int | None = None) -> None:
         if engine not in ENGINE_CHOICES:
             raise UsageError(f"--engine: unknown '{engine}'; choose {' or '.join(ENGINE_CHOICES)}")
         self.inner = inner
         self.batched = engine == "auto"
-        self.chunk = chunk
+        self.chunk = chunk  # None: SHARE per worker, counted when a run starts
         self.engines: Counter[str] = Counter()  # episodes run by each engine
 
     def connect(self) -> None:
@@ -88,31 +49,32 @@ class BatchedExecutor:
         self, specs: Iterable[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
     ) -> Iterator[Record]:
         """Records of `specs`, in completion order: the wrapped executor runs the others as
-        they stream past, until `chunk` batchable ones have gathered; those run in lockstep,
-        then the stream goes on."""
+        they stream past, until `chunk` batchable ones have gathered; those run in lockstep
+        (one share per worker), then the stream goes on."""
         stream = iter(specs)
+        chunk = self.chunk or SHARE * self.inner.workers
         while True:
             held: list[EpisodeSpec] = []
-            others = self._others(stream, held)
+            others = self._others(stream, held, chunk)
             for record in self.inner.run(others, trace_ticks):
                 self.engines[SCALAR] += 1
                 record["timing"]["engine"] = SCALAR
                 yield record
-            for record in run_batch(held, trace_ticks):
+            for record in self.inner.run_batched(held, trace_ticks):
                 self.engines[record["timing"]["engine"]] += 1
                 yield record
-            if len(held) < self.chunk:  # the stream ended
+            if len(held) < chunk:  # the stream ended
                 return
 
     def _others(
-        self, stream: Iterator[EpisodeSpec], held: list[EpisodeSpec]
+        self, stream: Iterator[EpisodeSpec], held: list[EpisodeSpec], chunk: int
     ) -> Iterator[EpisodeSpec]:
         """The specs of `stream` the batched engine does not take, while `held` gathers those it
-        does; ends when `held` is full (or the stream ends)."""
+        does; ends when `held` has `chunk` (or the stream ends)."""
         for spec in stream:
             if self.batched and may_batch(spec):
                 held.append(spec)
-                if len(held) >= self.chunk:
+                if len(held) >= chunk:
                     return
             else:
                 yield spec

@@ -14,6 +14,7 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Iterator, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -21,7 +22,8 @@ import numpy as np
 
 from localmotion.config.loading import load_run
 from localmotion.interfaces import ScenarioConfig
-from localmotion.plugins import backends, make_backend, make_controller
+from localmotion.plugins import backends, controllers, make_backend, make_controller
+from localmotion.run.batch import SCALAR, EpisodeTask, iter_episodes
 from localmotion.run.episode import EpisodeResult, run_episode
 from localmotion.run.log import LOG_COLUMNS, json_safe
 
@@ -232,6 +234,59 @@ def run_spec(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record
     return run_here(spec, trace_ticks)
 
 
-def run_chunk(specs: list[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS) -> list[Record]:
-    """Run several episodes one after another (one task for a remote executor)."""
-    return [run_spec(spec, trace_ticks) for spec in specs]
+def may_batch(spec: EpisodeSpec) -> bool:
+    """Whether the batched engine may take the episode (it still hands a path with cusps, or
+    anything else it cannot step, to the scalar loop itself)."""
+    if spec.backend not in backends() or not backends().get(spec.backend).batchable:
+        return False
+    kind = str(spec.controller.get("type"))
+    return kind in controllers() and controllers().get(kind).batched_law is not None
+
+
+def run_batch(specs: Sequence[EpisodeSpec], trace_ticks: int | None) -> Iterator[Record]:
+    """The records of `specs`, run by the batched engine (`localmotion.run.batch`) in this
+    process, as their episodes end; each record's `timing.engine` says which engine ran it."""
+    tasks = []
+    for spec in specs:
+        config = load_run(
+            {"scenario": spec.scenario, "controller": spec.controller, "seed": spec.seed}
+        )
+        tasks.append(EpisodeTask(config.scenario, config.controller, config.seed))
+    start_s = time.perf_counter()
+    done: set[int] = set()
+    try:
+        for index, result, engine in iter_episodes(tasks):
+            fields = outcome(result, trace_ticks)
+            # Wall time per episode: the batch's so far, shared by the episodes it finished.
+            fields["timing"].update(
+                wall_s=(time.perf_counter() - start_s) / (len(done) + 1),
+                pid=os.getpid(),
+                engine=engine,
+            )
+            done.add(index)
+            yield {**specs[index].head(), **fields}
+    except Exception:  # one episode that cannot start (or a bug) must not end a sweep
+        for index, spec in enumerate(specs):
+            if index not in done:
+                record = run_here(spec, trace_ticks)
+                record["timing"]["engine"] = SCALAR
+                yield record
+
+
+def chunk_records(
+    specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS, batched: bool = False
+) -> Iterator[Record]:
+    """The records of several episodes as they end: one after another with `run_spec`, or
+    together on the batched engine (`batched`, for specs that `may_batch`)."""
+    if batched:
+        yield from run_batch(specs, trace_ticks)
+    else:
+        for spec in specs:
+            yield run_spec(spec, trace_ticks)
+
+
+def run_chunk(
+    specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS, batched: bool = False
+) -> list[Record]:
+    """`chunk_records` as a list (one task for a remote executor)."""
+    return list(chunk_records(specs, trace_ticks, batched))

@@ -1,9 +1,11 @@
 """Where episodes run: in this process, on a local pool of `spawn` processes, or on Dask.
 
-Every executor calls the same `run_spec`, takes the specs as a stream (never all at once) and
-yields records as episodes finish, in any order. Episodes travel in chunks sized so that a
+Every executor calls the same `chunk_records`, takes the specs as a stream (never all at once)
+and yields records as episodes finish, in any order. Episodes travel in chunks sized so that a
 chunk takes about CHUNK_TARGET_S, which keeps the per-episode cost of the transport small.
-Closing the iterator early (Ctrl-C, SIGTERM) stops the workers.
+`run_batched` hands episodes the batched engine takes to the workers in one share each, so
+that engine too runs on every worker. Closing an iterator early (Ctrl-C, SIGTERM) stops the
+workers.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import signal
 import socket
 import time
 from collections import deque
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any, Protocol
@@ -27,6 +29,8 @@ from localmotion.sweep.episodes import (
     TRACE_TICKS,
     EpisodeSpec,
     Record,
+    chunk_records,
+    run_batch,
     run_chunk,
     run_in_fresh_process,
     run_spec,
@@ -47,12 +51,21 @@ class ExecutorError(UsageError):
 class Executor(Protocol):
     """Runs episode specs and yields their records as they finish."""
 
+    workers: int  # processes that run episodes at once
+
     def connect(self) -> None:
         """Get ready (reach a cluster…), or raise before anything is written."""
         ...
 
     def run(self, specs: Iterable[EpisodeSpec], trace_ticks: int | None) -> Iterator[Record]:
         """Records of `specs`, in completion order."""
+        ...
+
+    def run_batched(
+        self, specs: Sequence[EpisodeSpec], trace_ticks: int | None
+    ) -> Iterator[Record]:
+        """Records of `specs` (episodes that `may_batch`) from the batched engine, one share of
+        them per worker, in completion order."""
         ...
 
     def close(self) -> None:
@@ -89,6 +102,8 @@ def _take(specs: Iterator[EpisodeSpec], count: int) -> list[EpisodeSpec]:
 class InlineExecutor:
     """Runs the episodes one after another in this process (debugging, profiling)."""
 
+    workers = 1
+
     def connect(self) -> None:
         """Nothing to prepare."""
 
@@ -99,20 +114,29 @@ class InlineExecutor:
         for spec in specs:
             yield run_spec(spec, trace_ticks)
 
+    def run_batched(
+        self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
+    ) -> Iterator[Record]:
+        """Records of `specs` from the batched engine, in this process."""
+        yield from run_batch(specs, trace_ticks)
+
     def close(self) -> None:
         """Nothing to release."""
 
 
-def _worker_main(conn: Connection, parent_pid: int, trace_ticks: int | None) -> None:
-    """A pool worker: run each chunk received, send one record per episode; stop on None."""
+Task = tuple[list[EpisodeSpec], int | None, bool]  # `chunk_records` arguments for a worker
+
+
+def _worker_main(conn: Connection, parent_pid: int) -> None:
+    """A pool worker: run each task received, send one record per episode; stop on None."""
     exit_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
     while True:
-        chunk = conn.recv()
-        if chunk is None:
+        task: Task | None = conn.recv()
+        if task is None:
             return
-        for spec in chunk:
-            conn.send(run_spec(spec, trace_ticks))
+        for record in chunk_records(*task):
+            conn.send(record)
 
 
 @dataclass
@@ -121,13 +145,23 @@ class _Worker:
     conn: Connection
     outstanding: deque[EpisodeSpec] = field(default_factory=deque)  # sent, no record yet
 
+    def settle(self, key: str) -> None:
+        """Drop the first outstanding spec with `key` (the head, unless a batched share's
+        episodes end out of order)."""
+        for index, spec in enumerate(self.outstanding):
+            if spec.key == key:
+                del self.outstanding[index]
+                return
+
 
 class ProcessExecutor:
     """A local pool of `workers` fresh (`spawn`) processes, each fed chunks of episodes.
 
-    Workers end with this process, however it ends (they watch their parent). If a worker
-    dies (a crashing simulator, the OOM killer), the episode it was running is rerun in a
-    fresh process, so a culprit is recorded as failed and the others complete; the rest of its
+    The workers start with `connect` (or the first run) and serve every run until `close`,
+    so a caller that runs several batches pays for their start once. They end with this
+    process, however it ends (they watch their parent). If a worker dies (a crashing
+    simulator, the OOM killer), the first episode it had not finished is rerun in a fresh
+    process, so a culprit is recorded as failed and the others complete; the rest of its
     chunk goes to the other workers and a new worker takes its place.
     """
 
@@ -135,77 +169,96 @@ class ProcessExecutor:
         if workers < 1:
             raise ExecutorError(f"--workers must be at least 1 (got {workers})")
         self.workers = workers
-        self.worker_deaths = 0  # times a worker died during `run`
+        self.worker_deaths = 0  # times a worker died during a run
         self._context = multiprocessing.get_context("spawn")
-        self._trace_ticks: int | None = TRACE_TICKS
+        self._pool: list[_Worker] = []
 
     def connect(self) -> None:
-        """Nothing to prepare: workers start with `run`."""
+        """Start the workers (they load while the caller prepares the run)."""
+        self._staff()
 
     def close(self) -> None:
-        """Nothing to release: `run` stops its workers."""
+        """Stop the workers (safe to call more than once)."""
+        _stop(self._pool)
+        self._pool.clear()
 
-    def _start(self) -> _Worker:
-        parent, child = self._context.Pipe()
-        process = self._context.Process(
-            target=_worker_main,
-            args=(child, os.getpid(), self._trace_ticks),
-            name="localmotion-worker",
-            daemon=True,
-        )
-        process.start()
-        child.close()
-        return _Worker(process, parent)
+    def _staff(self) -> None:
+        """Drop workers that died idle and start new ones up to `workers`."""
+        for worker in [w for w in self._pool if not w.outstanding and not w.process.is_alive()]:
+            self._pool.remove(worker)
+            worker.conn.close()
+            self.worker_deaths += 1
+        while len(self._pool) < self.workers:
+            parent, child = self._context.Pipe()
+            process = self._context.Process(
+                target=_worker_main,
+                args=(child, os.getpid()),
+                name="localmotion-worker",
+                daemon=True,
+            )
+            process.start()
+            child.close()
+            self._pool.append(_Worker(process, parent))
 
     def run(
         self, specs: Iterable[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
     ) -> Iterator[Record]:
         """Records of `specs`, in completion order; at most `workers` run at once."""
-        self._trace_ticks = trace_ticks
-        stream = iter(specs)
+        return self._until_done(iter(specs), trace_ticks)
+
+    def run_batched(
+        self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
+    ) -> Iterator[Record]:
+        """Records of `specs` from the batched engine: every worker steps one share of them
+        (every `workers`-th episode, so that the shares are alike)."""
+        self._staff()
+        for index, worker in enumerate(self._pool):
+            share = list(specs[index :: self.workers])
+            if share:
+                _send(worker, (share, trace_ticks, True))
+        return self._until_done(iter(()), trace_ticks)
+
+    def _until_done(
+        self, stream: Iterator[EpisodeSpec], trace_ticks: int | None
+    ) -> Iterator[Record]:
+        """Feed `stream` to the workers and yield records until none is outstanding; the
+        workers are stopped if the caller stops early."""
         retry: deque[EpisodeSpec] = deque()  # specs of a dead worker's chunk, to hand out again
         sizer = ChunkSizer()
-        pool: list[_Worker] = []
+        finished = False
         try:
             while True:
-                self._feed(pool, stream, retry, sizer)
-                if not any(worker.outstanding for worker in pool):
+                self._feed(stream, retry, sizer, trace_ticks)
+                if not any(worker.outstanding for worker in self._pool):
+                    finished = True
                     return
-                yield from self._collect(pool, retry, sizer)
+                yield from self._collect(retry, sizer, trace_ticks)
         finally:
-            _stop(pool)
+            if not finished:
+                self.close()
 
     def _feed(
         self,
-        pool: list[_Worker],
         stream: Iterator[EpisodeSpec],
         retry: deque[EpisodeSpec],
         sizer: ChunkSizer,
+        trace_ticks: int | None,
     ) -> None:
         """Top up every worker to two chunks' worth of episodes, starting workers as needed."""
-        for worker in [w for w in pool if not w.outstanding and not w.process.is_alive()]:
-            pool.remove(worker)  # died while idle: nothing to rerun
-            worker.conn.close()
-            self.worker_deaths += 1
+        self._staff()
         size = sizer.size()
-        for index in range(self.workers):
-            while len(pool) <= index:
+        for worker in self._pool:
+            if len(worker.outstanding) < size:
                 chunk = _take(itertools.chain(_drain(retry), stream), size)
                 if not chunk:
                     return
-                pool.append(self._start())
-                _send(pool[-1], chunk)
-            worker = pool[index]
-            if len(worker.outstanding) < size:
-                chunk = _take(itertools.chain(_drain(retry), stream), size)
-                if chunk:
-                    _send(worker, chunk)
+                _send(worker, (chunk, trace_ticks, False))
 
     def _collect(
-        self, pool: list[_Worker], retry: deque[EpisodeSpec], sizer: ChunkSizer
+        self, retry: deque[EpisodeSpec], sizer: ChunkSizer, trace_ticks: int | None
     ) -> Iterator[Record]:
         """Wait for records or dead workers; yield the records, replace the dead."""
-        busy = [w for w in pool if w.outstanding]
+        busy = [w for w in self._pool if w.outstanding]
         wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
         dead = []
         for worker in busy:
@@ -213,7 +266,7 @@ class ProcessExecutor:
                 record = _receive(worker.conn)
                 if record is None:  # the pipe closed: the worker is gone
                     break
-                worker.outstanding.popleft()
+                worker.settle(str(record["key"]))
                 sizer.observe(record)
                 yield record
             else:
@@ -221,11 +274,14 @@ class ProcessExecutor:
                     continue
             dead.append(worker)
         for worker in dead:
-            pool.remove(worker)
-            yield from self._bury(worker, retry)
+            self._pool.remove(worker)
+            yield from self._bury(worker, retry, trace_ticks)
 
-    def _bury(self, worker: _Worker, retry: deque[EpisodeSpec]) -> Iterator[Record]:
-        """A worker died: rerun its current episode in a fresh process, requeue the rest."""
+    def _bury(
+        self, worker: _Worker, retry: deque[EpisodeSpec], trace_ticks: int | None
+    ) -> Iterator[Record]:
+        """A worker died: rerun its first unfinished episode in a fresh process, requeue the
+        rest (to run one by one)."""
         worker.process.join()
         worker.conn.close()
         self.worker_deaths += 1
@@ -233,7 +289,7 @@ class ProcessExecutor:
             culprit = worker.outstanding.popleft()
             retry.extendleft(reversed(worker.outstanding))
             worker.outstanding.clear()
-            yield run_in_fresh_process(culprit, self._trace_ticks)
+            yield run_in_fresh_process(culprit, trace_ticks)
 
 
 def _drain(queue: deque[EpisodeSpec]) -> Iterator[EpisodeSpec]:
@@ -241,9 +297,9 @@ def _drain(queue: deque[EpisodeSpec]) -> Iterator[EpisodeSpec]:
         yield queue.popleft()
 
 
-def _send(worker: _Worker, chunk: list[EpisodeSpec]) -> None:
-    worker.conn.send(chunk)
-    worker.outstanding.extend(chunk)
+def _send(worker: _Worker, task: Task) -> None:
+    worker.conn.send(task)
+    worker.outstanding.extend(task[0])
 
 
 def _poll(conn: Connection) -> bool:
@@ -298,9 +354,13 @@ class DaskExecutor:
         self._own_client = False
 
     def connect(self) -> None:
-        """Reach the scheduler (at most CONNECT_TIMEOUT_S) or start a local cluster."""
-        if self.client is not None:
-            return
+        """Reach the scheduler (at most CONNECT_TIMEOUT_S) or start a local cluster; then
+        `workers` is the cluster's number of workers."""
+        if self.client is None:
+            self._reach()
+        self.workers = len(self.client.scheduler_info().get("workers", {})) or self.workers
+
+    def _reach(self) -> None:
         if self.address is not None:
             _reachable(self.address)  # before the slow import of distributed
         distributed = import_extra("distributed", "the dask executor", "dask")
@@ -330,7 +390,7 @@ class DaskExecutor:
         from distributed import as_completed
 
         stream, sizer = iter(specs), ChunkSizer()
-        window = 2 * max(1, len(self.client.scheduler_info().get("workers", {})) or 1)
+        window = 2 * self.workers
         pending = as_completed()
         futures: set[Any] = set()
 
@@ -352,6 +412,28 @@ class DaskExecutor:
                     yield record
                 while len(futures) < window and submit():
                     pass
+        finally:
+            if futures:
+                self.client.cancel(list(futures))
+
+    def run_batched(
+        self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
+    ) -> Iterator[Record]:
+        """Records of `specs` from the batched engine, one share per worker of the cluster."""
+        if self.client is None:
+            self.connect()
+        from distributed import as_completed
+
+        shares = [list(specs[k :: self.workers]) for k in range(self.workers)]
+        futures = {
+            self.client.submit(run_chunk, share, trace_ticks, True, pure=False)
+            for share in shares
+            if share
+        }
+        try:
+            for future in as_completed(list(futures)):
+                futures.discard(future)
+                yield from future.result()
         finally:
             if futures:
                 self.client.cancel(list(futures))

@@ -1,19 +1,23 @@
 """`localmotion bench` runs the episodes the batched kinematic engine applies to in lockstep
 and the rest on the executor, says which engine ran how many, and gives the records of the
-scalar loop (`--engine scalar`), metrics within 1e-9."""
+scalar loop (`--engine scalar`), metrics within 1e-9; split in shares over the pool's workers
+the batched engine gives the records it gives inline."""
 
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from localmotion.cli.main import core_commands
 from localmotion.errors import UsageError
-from localmotion.sweep import InlineExecutor, load_benchmark
+from localmotion.sweep import InlineExecutor, compared_part, load_benchmark
 from localmotion.sweep.engines import BatchedExecutor
+from localmotion.sweep.traces import read_traces
 
 from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
 
@@ -82,3 +86,27 @@ def test_batchable_episodes_are_gathered_from_the_stream_in_chunks(
 def test_an_unknown_engine_is_a_usage_error() -> None:
     with pytest.raises(UsageError, match="--engine: unknown 'fast'; choose auto or scalar"):
         BatchedExecutor(InlineExecutor(), "fast")
+
+
+def test_batched_shares_on_the_pool_give_the_inline_records(
+    mixed_benchmark: Path, tmp_path: Path
+) -> None:
+    args = ["bench", str(mixed_benchmark), "--no-plots"]
+    for out, executor in (("inline", ["--executor", "inline"]), ("pool", ["--workers", "2"])):
+        result = CliRunner().invoke(
+            core_commands.app, [*args, "--out", str(tmp_path / out), *executor]
+        )
+        assert result.exit_code == 0, result.output
+    inline, pool = records_by_key(tmp_path / "inline"), records_by_key(tmp_path / "pool")
+    assert {k: compared_part(r) for k, r in pool.items()} == {
+        k: compared_part(r) for k, r in inline.items()
+    }
+    batched = [r["timing"] for r in pool.values() if r["timing"]["engine"] == "batched"]
+    assert len(batched) == 8
+    # each of the two workers stepped a share; none ran here
+    assert len({timing["pid"] for timing in batched}) == 2
+    assert os.getpid() not in {timing["pid"] for timing in batched}
+    traces = [read_traces(tmp_path / out, list(pool)) for out in ("inline", "pool")]
+    assert traces[0].keys() == traces[1].keys() == pool.keys()
+    for key, columns in traces[0].items():
+        assert all(np.array_equal(v, traces[1][key][n], equal_nan=True) for n, v in columns.items())
