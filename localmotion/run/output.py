@@ -11,7 +11,6 @@ from localmotion.errors import InputFileError
 from localmotion.interfaces.scene import Scenery
 from localmotion.run.episode import EpisodeResult
 from localmotion.run.log import json_safe
-from localmotion.run.plot import plot_episode
 
 
 def make_folder(folder: FilePath) -> None:
@@ -47,5 +46,7 @@ def write_episode(
     }
     files["metrics"].write_text(json.dumps(json_safe(payload), indent=2) + "\n")
     if plot:
+        from localmotion.run.plot import plot_episode  # matplotlib loads only to draw
+
         files["plot"] = plot_episode(result, out_dir / "plot.png", title, scenery)
     return files

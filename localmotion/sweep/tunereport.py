@@ -11,7 +11,6 @@ from pathlib import Path as FilePath
 from typing import Any
 
 import yaml
-from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
 
 from localmotion.sweep.tune import TuneRun, import_optuna
 from localmotion.sweep.tunespec import Dimension, TunePlan
@@ -102,6 +101,8 @@ def write_best(run: TuneRun, trial: Any, out_dir: FilePath) -> dict[str, FilePat
 def plot_history(run: TuneRun, file: FilePath) -> FilePath:
     """Objective per trial (feasible in colour, infeasible in grey), the best so far, and the
     defaults' value."""
+    from matplotlib.figure import Figure  # no pyplot; matplotlib loads only to draw
+
     objective = run.plan.objective
     sign = 1.0 if objective.direction == "minimize" else -1.0
     fig = Figure(figsize=(8, 4.5), layout="constrained")
@@ -158,6 +159,8 @@ def importances(run: TuneRun) -> dict[str, float] | None:
 
 def plot_importance(run: TuneRun, shares: dict[str, float], file: FilePath) -> FilePath:
     """Horizontal bars of the parameter importances, largest on top."""
+    from matplotlib.figure import Figure  # no pyplot; matplotlib loads only to draw
+
     names = list(shares)[::-1]
     fig = Figure(figsize=(7, 0.5 * len(names) + 1.5), layout="constrained")
     ax = fig.subplots()
