@@ -95,6 +95,7 @@ def bench(
     try:
         with _sigterm_unwinds():
             result = _run(plan, out_dir, runner, TRACE_MODES[traces])
+            _report(plan, result, runner, out_dir, plots)  # figures drawn on the workers
     except (KeyboardInterrupt, Terminated) as exc:
         what = "terminated" if isinstance(exc, Terminated) else "interrupted"
         errors.print(
@@ -107,7 +108,6 @@ def bench(
         raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
     finally:
         runner.close()
-    _report(plan, result, runner, out_dir, plots)
 
 
 def _run(
@@ -159,7 +159,7 @@ def _report(
             "the episode it was running was rerun in a fresh process",
             soft_wrap=True,
         )
-    report = write_report(plan, result.iter_records(), out_dir, plots)
+    report = write_report(plan, result.iter_records(), out_dir, plots, runner.call)
     for flag in report.flags:
         console.print(
             f"[bold yellow]warning:[/bold yellow] {escape(flag)}", highlight=False, soft_wrap=True

@@ -13,12 +13,13 @@ says which ran it.
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Sequence
+from typing import Any
 
 from localmotion.errors import UsageError
 from localmotion.run.batch import BATCHED, SCALAR
 from localmotion.sweep.episodes import TRACE_TICKS, EpisodeSpec, Record, may_batch
-from localmotion.sweep.executors import Executor
+from localmotion.sweep.executors import Executor, Job
 
 ENGINE_CHOICES = ("auto", "scalar")
 SHARE = 1024  # batchable episodes gathered per worker of the wrapped executor
@@ -44,6 +45,10 @@ class BatchedExecutor:
     def close(self) -> None:
         """Close the wrapped executor."""
         self.inner.close()
+
+    def call(self, jobs: Sequence[Job]) -> list[Any]:
+        """The wrapped executor's `call`."""
+        return self.inner.call(jobs)
 
     def run(
         self, specs: Iterable[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS

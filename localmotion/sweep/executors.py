@@ -4,8 +4,8 @@ Every executor calls the same `chunk_records`, takes the specs as a stream (neve
 and yields records as episodes finish, in any order. Episodes travel in chunks sized so that a
 chunk takes about CHUNK_TARGET_S, which keeps the per-episode cost of the transport small.
 `run_batched` hands episodes the batched engine takes to the workers in one share each, so
-that engine too runs on every worker. Closing an iterator early (Ctrl-C, SIGTERM) stops the
-workers.
+that engine too runs on every worker; `call` spreads other jobs (the report's figures) over
+them. Closing an iterator early (Ctrl-C, SIGTERM) stops the workers.
 """
 
 from __future__ import annotations
@@ -18,8 +18,9 @@ import os
 import signal
 import socket
 import time
+import traceback
 from collections import deque
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from multiprocessing.connection import Connection, wait
 from typing import Any, Protocol
@@ -48,6 +49,14 @@ class ExecutorError(UsageError):
     """An executor cannot be used as asked (missing extra, unreachable scheduler…)."""
 
 
+Job = tuple[Callable[..., Any], tuple[Any, ...]]  # a picklable function and its arguments
+
+
+def call_here(jobs: Sequence[Job]) -> list[Any]:
+    """`function(*args)` of every job, one after another in this process."""
+    return [function(*args) for function, args in jobs]
+
+
 class Executor(Protocol):
     """Runs episode specs and yields their records as they finish."""
 
@@ -66,6 +75,11 @@ class Executor(Protocol):
     ) -> Iterator[Record]:
         """Records of `specs` (episodes that `may_batch`) from the batched engine, one share of
         them per worker, in completion order."""
+        ...
+
+    def call(self, jobs: Sequence[Job]) -> list[Any]:
+        """`function(*args)` of every job (in job order), spread over the workers where their
+        files are this machine's."""
         ...
 
     def close(self) -> None:
@@ -120,6 +134,10 @@ class InlineExecutor:
         """Records of `specs` from the batched engine, in this process."""
         yield from run_batch(specs, trace_ticks)
 
+    def call(self, jobs: Sequence[Job]) -> list[Any]:
+        """`call_here`."""
+        return call_here(jobs)
+
     def close(self) -> None:
         """Nothing to release."""
 
@@ -127,16 +145,33 @@ class InlineExecutor:
 Task = tuple[list[EpisodeSpec], int | None, bool]  # `chunk_records` arguments for a worker
 
 
+@dataclass(frozen=True)
+class _Failed:
+    """A job that raised in a worker: its traceback."""
+
+    traceback: str
+
+
+def _called(function: Callable[..., Any], args: tuple[Any, ...]) -> Iterator[Any]:
+    """A job's result (or `_Failed`) as a one-item stream, as a worker sends it back."""
+    try:
+        yield function(*args)
+    except Exception:
+        yield _Failed(traceback.format_exc())
+
+
 def _worker_main(conn: Connection, parent_pid: int) -> None:
-    """A pool worker: run each task received, send one record per episode; stop on None."""
+    """A pool worker: for each (function, args) received send every item `function(*args)`
+    yields (one record per episode, one result per job); stop on None."""
     exit_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
     while True:
-        task: Task | None = conn.recv()
-        if task is None:
+        message: tuple[Callable[..., Iterator[Any]], tuple[Any, ...]] | None = conn.recv()
+        if message is None:
             return
-        for record in chunk_records(*task):
-            conn.send(record)
+        function, args = message
+        for item in function(*args):
+            conn.send(item)
 
 
 @dataclass
@@ -218,6 +253,46 @@ class ProcessExecutor:
                 _send(worker, (share, trace_ticks, True))
         return self._until_done(iter(()), trace_ticks)
 
+    def call(self, jobs: Sequence[Job]) -> list[Any]:
+        """`function(*args)` of every job, each on the next idle worker (a job whose worker
+        dies runs here); a job that raises is a `RuntimeError` with the worker's traceback."""
+        self._staff()
+        queue, results = deque(enumerate(jobs)), [None] * len(jobs)
+        running: dict[int, tuple[_Worker, int]] = {}  # id(worker) -> (worker, job index)
+        finished = False
+        try:
+            while queue or running:
+                for worker in self._pool:
+                    if queue and id(worker) not in running and not worker.outstanding:
+                        index, job = queue.popleft()
+                        worker.conn.send((_called, job))
+                        running[id(worker)] = (worker, index)
+                waiting = [w for w, _ in running.values()]
+                wait([w.conn for w in waiting] + [w.process.sentinel for w in waiting])
+                for key, (worker, index) in list(running.items()):
+                    if _poll(worker.conn) or not worker.process.is_alive():
+                        del running[key]
+                        results[index] = self._result(worker, jobs[index])
+            finished = True
+        finally:
+            if not finished:
+                self.close()
+        return results
+
+    def _result(self, worker: _Worker, job: Job) -> Any:
+        """What `worker` sent back for `job` (run here if the worker died)."""
+        result = _receive(worker.conn)
+        if result is None:
+            self._pool.remove(worker)
+            worker.process.join()
+            worker.conn.close()
+            self.worker_deaths += 1
+            self._staff()
+            return call_here([job])[0]
+        if isinstance(result, _Failed):
+            raise RuntimeError(f"{job[0].__name__} failed in a worker:\n{result.traceback}")
+        return result
+
     def _until_done(
         self, stream: Iterator[EpisodeSpec], trace_ticks: int | None
     ) -> Iterator[Record]:
@@ -298,7 +373,7 @@ def _drain(queue: deque[EpisodeSpec]) -> Iterator[EpisodeSpec]:
 
 
 def _send(worker: _Worker, task: Task) -> None:
-    worker.conn.send(task)
+    worker.conn.send((chunk_records, task))
     worker.outstanding.extend(task[0])
 
 
@@ -437,6 +512,10 @@ class DaskExecutor:
         finally:
             if futures:
                 self.client.cancel(list(futures))
+
+    def call(self, jobs: Sequence[Job]) -> list[Any]:
+        """`call_here`: a cluster's workers may not see this machine's files."""
+        return call_here(jobs)
 
     def close(self) -> None:
         """Close the client and the local cluster this executor started."""

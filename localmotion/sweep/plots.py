@@ -2,7 +2,8 @@
 of episodes: per scenario the trajectory of one episode per controller (from its trace) and
 the cross-track profile along the path (mean ± spread over the episodes); the main metrics as
 bars; and the error-vs-smoothness plane with its Pareto front. At most MAX_DRAWN controllers
-(the best ranked) are drawn per figure."""
+(the best ranked) are drawn per figure. Each figure is one picklable call (the report may
+draw them on the executor's workers); matplotlib is imported by the drawing functions only."""
 
 from __future__ import annotations
 
@@ -13,7 +14,6 @@ from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 
 import numpy as np
-from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
 
 from localmotion.sweep.episodes import PROFILE_BINS, Record
 from localmotion.sweep.summary import (
@@ -63,6 +63,16 @@ class FigureData:
             cell.squares[ok] += values[ok] ** 2
             cell.count += ok
 
+    def only(self, scenario: str, controllers: Sequence[str]) -> FigureData:
+        """The part of the data for `controllers` on `scenario` (what one figure needs)."""
+        part = FigureData()
+        part._cells = {
+            (scenario, c): self._cells[scenario, c]
+            for c in controllers
+            if (scenario, c) in self._cells
+        }
+        return part
+
     def first_key(self, scenario: str, controller: str) -> str | None:
         """Key of the cell's lowest-seed episode."""
         cell = self._cells.get((scenario, controller))
@@ -95,6 +105,8 @@ def plot_scenario(
 ) -> FilePath:
     """One scenario: the lowest-seed trajectory of each drawn controller over the reference
     path (left) and the cross-track profile along the path, mean ± std over seeds (right)."""
+    from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
+
     scenario = cells[0].scenario
     shown = drawn(cells)
     fig = Figure(figsize=(13, 5), layout="constrained")
@@ -146,6 +158,8 @@ def plot_metrics(
 ) -> FilePath:
     """Grouped bars (mean, spread over seeds as error bars): goal share and the main metrics,
     one panel each, one group per scenario, one bar per drawn controller."""
+    from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
+
     titles = {c.name: c.title for c in COLUMNS}
     shown = _chart_controllers(cells)
     panels = ("goal", *CHART_COLUMNS)
@@ -190,6 +204,8 @@ def plot_metrics(
 def plot_pareto(cells: Sequence[Cell], scenarios: list[str], file: FilePath) -> FilePath:
     """Per scenario, every ranked controller in the plane of RMS cross-track error and
     smoothness; the first Pareto front is joined and labelled."""
+    from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
+
     columns = min(3, len(scenarios))
     rows = math.ceil(len(scenarios) / columns)
     fig = Figure(figsize=(4.6 * columns, 3.8 * rows), layout="constrained")

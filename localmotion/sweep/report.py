@@ -7,18 +7,27 @@ those, so the report's cost beyond that one pass does not grow with the number o
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import TYPE_CHECKING
+from typing import Any
 
 from localmotion.sweep.episodes import Record
+from localmotion.sweep.executors import Job, call_here
+from localmotion.sweep.plots import (
+    FigureData,
+    drawn,
+    file_slug,
+    plot_metrics,
+    plot_pareto,
+    plot_scenario,
+)
 from localmotion.sweep.spec import BenchmarkPlan
 from localmotion.sweep.summary import ERROR, GOAL, MISSING, Cell, Summary
 from localmotion.sweep.tables import format_stat, markdown_table, write_csv
+from localmotion.sweep.traces import read_traces
 
-if TYPE_CHECKING:
-    from localmotion.sweep.plots import FigureData
+Draw = Callable[[Sequence[Job]], list[Any]]  # runs figure jobs (e.g. an executor's `call`)
 
 SLOW_FRACTION = 0.5  # a controller set below this share of a scenario's cruise speed is flagged
 MAX_LISTED = 20  # failed cells and distinct error messages listed in the report at most
@@ -152,11 +161,16 @@ def _seed_count(plan: BenchmarkPlan) -> str:
 
 
 def write_report(
-    plan: BenchmarkPlan, records: Iterable[Record], out_dir: FilePath, plots: bool = True
+    plan: BenchmarkPlan,
+    records: Iterable[Record],
+    out_dir: FilePath,
+    plots: bool = True,
+    draw: Draw = call_here,
 ) -> Report:
-    """Summarise `records` (the plan's episodes, read once) and write the report files."""
+    """Summarise `records` (the plan's episodes, read once) and write the report files; the
+    figures are drawn by `draw` (default: here, one after another)."""
     summary, errors = Summary(), _Errors()
-    figures = _figure_data() if plots else None
+    figures = FigureData() if plots else None
     for record in records:
         summary.add(record)
         if record["status"] == ERROR:
@@ -169,7 +183,7 @@ def write_report(
     table = markdown_table(cells)
     files["summary"] = out_dir / "summary.md"
     files["summary"].write_text(table + "\n")
-    figure_lines = _draw(plan, cells, figures, out_dir, files) if figures and cells else []
+    figure_lines = _figures(plan, cells, figures, out_dir, files, draw) if figures and cells else []
     episodes = sum(c.episodes for c in cells)
     goals = sum(c.goals for c in cells)
     lines = [
@@ -202,30 +216,34 @@ def write_report(
     return Report(cells, flags, files)
 
 
-def _figure_data() -> FigureData:
-    """Imported here: the plotting modules load only when figures are drawn."""
-    from localmotion.sweep.plots import FigureData
-
-    return FigureData()
-
-
-def _draw(
+def _figures(
     plan: BenchmarkPlan,
     cells: list[Cell],
     figures: FigureData,
     out_dir: FilePath,
     files: dict[str, FilePath],
+    draw: Draw,
 ) -> list[str]:
-    """Draw the figures; their lines for `report.md`."""
-    from localmotion.sweep.plots import drawn, file_slug, plot_metrics, plot_pareto, plot_scenario
-    from localmotion.sweep.traces import read_traces
-
+    """Draw the figures (one job each, through `draw`); their lines for `report.md`."""
     folder = out_dir / "plots"
     folder.mkdir(exist_ok=True)
     colours = {c: f"C{i % 10}" for i, c in enumerate(plan.controllers)}
     scenarios = [s for s in plan.scenarios if any(c.scenario == s for c in cells)]
-    files["metrics_plot"] = plot_metrics(cells, scenarios, colours, folder / "metrics.png")
-    files["pareto_plot"] = plot_pareto(cells, scenarios, folder / "pareto.png")
+    ranked = {s: [c for c in cells if c.scenario == s] for s in scenarios}
+    shown = {s: [c.controller for c in drawn(ranked[s])] for s in scenarios}
+    keys = {s: [figures.first_key(s, c) for c in shown[s]] for s in scenarios}
+    traces = read_traces(out_dir, [k for s in scenarios for k in keys[s] if k])
+    jobs: list[Job] = [
+        (plot_metrics, (cells, scenarios, colours, folder / "metrics.png")),
+        (plot_pareto, (cells, scenarios, folder / "pareto.png")),
+    ]
+    for scenario in scenarios:
+        mine = {k: traces[k] for k in keys[scenario] if k in traces}
+        png = folder / f"scenario-{file_slug(scenario)}.png"
+        part = figures.only(scenario, shown[scenario])
+        jobs.append((plot_scenario, (ranked[scenario], part, mine, colours, png)))
+    drawn_files = draw(jobs)
+    files["metrics_plot"], files["pareto_plot"] = drawn_files[:2]
     lines = [
         "## Figures",
         "",
@@ -234,13 +252,7 @@ def _draw(
         "![tracking error vs smoothness](plots/pareto.png)",
         "",
     ]
-    ranked = {s: [c for c in cells if c.scenario == s] for s in scenarios}
-    keys = [figures.first_key(s, c.controller) for s in scenarios for c in drawn(ranked[s])]
-    traces = read_traces(out_dir, [k for k in keys if k])
-    for scenario, mine in ranked.items():
-        png = plot_scenario(
-            mine, figures, traces, colours, folder / f"scenario-{file_slug(scenario)}.png"
-        )
+    for scenario, png in zip(scenarios, drawn_files[2:], strict=True):
         files[f"plot:{scenario}"] = png
         lines += [f"### {scenario}", "", f"![{scenario}](plots/{png.name})", ""]
     return lines

@@ -17,7 +17,7 @@ import pytest
 from typer.testing import CliRunner
 
 from localmotion.cli.main import core_commands
-from localmotion.sweep import compared_part, load_benchmark, run_spec
+from localmotion.sweep import ProcessExecutor, compared_part, load_benchmark, run_spec
 from localmotion.sweep.episodes import run_here, run_in_fresh_process
 from localmotion.sweep.executors import ChunkSizer
 from localmotion.sweep.traces import read_traces
@@ -236,3 +236,33 @@ def test_killing_the_benchmark_leaves_no_process_behind(tmp_path: Path, sig: int
         lines = stderr.strip().splitlines()
         assert lines[-1].startswith("terminated: finished episodes are in ")
         assert "Traceback" not in stderr
+
+
+def test_the_pool_calls_jobs_on_its_workers_in_job_order() -> None:
+    pool = ProcessExecutor(2)
+    try:
+        assert pool.call([(abs, (-k,)) for k in range(7)]) == list(range(7))
+        pids = set(pool.call([(os.getpid, ())] * 6))
+        assert os.getpid() not in pids and 1 <= len(pids) <= 2
+        with pytest.raises(RuntimeError, match=r"(?s)int failed in a worker:.*ValueError"):
+            pool.call([(int, ("not a number",))])
+        assert pool.call([(abs, (-3,))]) == [3]  # the pool still works
+    finally:
+        pool.close()
+
+
+def test_figures_drawn_on_the_pool_are_the_inline_ones(
+    small_benchmark: Path, tmp_path: Path
+) -> None:
+    for out, executor in (("inline", ["--executor", "inline"]), ("pool", ["--workers", "2"])):
+        args = ["bench", str(small_benchmark), "--out", str(tmp_path / out), *executor]
+        result = CliRunner().invoke(core_commands.app, args)
+        assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in (tmp_path / "inline" / "plots").glob("*.png"))
+    assert len(names) == 4  # metrics, pareto and one per scenario
+    assert names == sorted(p.name for p in (tmp_path / "pool" / "plots").glob("*.png"))
+    for name in names:
+        drawn = [(tmp_path / out / "plots" / name).read_bytes() for out in ("inline", "pool")]
+        assert drawn[0] == drawn[1], name
+    report = (tmp_path / "pool" / "report.md").read_text()
+    assert all(f"(plots/{name})" in report for name in names)
