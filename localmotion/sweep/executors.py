@@ -43,6 +43,13 @@ CHUNK_TARGET_S = 0.25  # wall time a chunk of episodes should take [s]
 MAX_CHUNK = 256  # episodes per chunk at most
 CONNECT_TIMEOUT_S = 2.0  # how long to try reaching a Dask scheduler [s]
 STOP_GRACE_S = 2.0  # how long workers get to exit before they are terminated [s]
+# Dask settings for the workers of a local cluster this module starts: no sampling of the
+# running task's stack every 10 ms for the dashboard's profile, and the event loop's health
+# tick every 0.5 s instead of 20 ms, so episodes do not share the GIL with either.
+LOCAL_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "500ms",
+}
 
 
 class ExecutorError(UsageError):
@@ -440,12 +447,15 @@ class DaskExecutor:
             _reachable(self.address)  # before the slow import of distributed
         distributed = import_extra("distributed", "the dask executor", "dask")
         if self.address is None:
-            self._cluster = distributed.LocalCluster(
-                n_workers=self.workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",
-            )
+            import dask
+
+            with dask.config.set(LOCAL_WORKER_CONFIG):  # the workers take it when they start
+                self._cluster = distributed.LocalCluster(
+                    n_workers=self.workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                )
             self.dashboard_link = self._cluster.dashboard_link
         try:
             self.client = distributed.Client(

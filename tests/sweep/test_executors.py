@@ -17,7 +17,13 @@ import pytest
 from typer.testing import CliRunner
 
 from localmotion.cli.main import core_commands
-from localmotion.sweep import ProcessExecutor, compared_part, load_benchmark, run_spec
+from localmotion.sweep import (
+    DaskExecutor,
+    ProcessExecutor,
+    compared_part,
+    load_benchmark,
+    run_spec,
+)
 from localmotion.sweep.episodes import run_here, run_in_fresh_process
 from localmotion.sweep.executors import ChunkSizer
 from localmotion.sweep.traces import read_traces
@@ -63,6 +69,28 @@ def test_dask_without_an_address_runs_a_local_cluster_and_matches_the_pool(
     for key in keys:
         for column, values in traces_pool[key].items():
             np.testing.assert_array_equal(values, traces_dask[key][column], err_msg=column)
+
+
+def _profiling() -> bool:
+    import dask
+
+    return bool(dask.config.get("distributed.worker.profile.enabled"))
+
+
+def test_dask_steps_batched_shares_on_quiet_workers(small_benchmark: Path, tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    _bench([str(small_benchmark), "--out", str(tmp_path / "inline"), "--executor", "inline"])
+    _bench([str(small_benchmark), "--out", str(tmp_path / "dask"), "--executor", "dask", "-w", "2"])
+    assert _compared(tmp_path / "dask") == _compared(tmp_path / "inline")
+    timings = [r["timing"] for r in records_by_key(tmp_path / "dask").values()]
+    assert {t["engine"] for t in timings} == {"batched"}
+    assert len({t["pid"] for t in timings}) == 2 and os.getpid() not in {t["pid"] for t in timings}
+    executor = DaskExecutor(None, 1)
+    try:
+        executor.connect()
+        assert list(executor.client.run(_profiling).values()) == [False]
+    finally:
+        executor.close()
 
 
 def test_dask_with_an_address_uses_that_cluster(small_benchmark: Path, tmp_path: Path) -> None:
