@@ -10,7 +10,8 @@ plots) in a subprocess and samples the resident memory of it and of its workers 
 `overhead` times the same short episodes through a plain loop of `run_episode` (specs built
 beforehand) and through `run_benchmark` with the inline executor, a 1-worker process pool and a
 1-worker Dask local cluster; the difference per episode is the machinery's cost (store, trace,
-transport). `scaling` times `localmotion bench` end to end with 1 and 2 workers, interleaved.
+transport). `scaling` times `localmotion bench` end to end with 1 and 2 workers, interleaved,
+and the CPU time of its main process and of its workers.
 The episodes are tiny on purpose (a 3 m arc, time limit 2 s, about 100 ticks) so that what is
 measured is the machinery, not the controllers.
 """
@@ -24,6 +25,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import psutil
@@ -81,24 +83,39 @@ def _command(bench: Path, out: Path, workers: int, engine: str) -> list[str]:
     ]
 
 
-def run_sampled(command: list[str]) -> tuple[float, float, float]:
-    """(wall [s], peak RSS of the main process [MB], peak RSS of the largest worker [MB])."""
+@dataclass(frozen=True)
+class Sampled:
+    """What `run_sampled` saw of a command and its workers (sampled every 50 ms)."""
+
+    wall_s: float
+    main_mb: float  # peak RSS of the main process
+    worker_mb: float  # peak RSS of the largest worker
+    main_cpu_s: float  # CPU time (user + system) of the main process
+    workers_cpu_s: float  # CPU time of all its descendants together
+
+
+def run_sampled(command: list[str]) -> Sampled:
+    """Run `command`, sampling the memory and CPU time of it and of its descendants."""
     start = time.perf_counter()
     proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     main = psutil.Process(proc.pid)
     peak_main = peak_worker = 0
+    cpu_s: dict[int, float] = {}  # last CPU time seen of each process
     while proc.poll() is None:
         try:
             peak_main = max(peak_main, main.memory_info().rss)
+            cpu_s[main.pid] = sum(main.cpu_times()[:2])
             for child in main.children(recursive=True):
                 peak_worker = max(peak_worker, child.memory_info().rss)
+                cpu_s[child.pid] = sum(child.cpu_times()[:2])
         except psutil.Error:
             pass
         time.sleep(0.05)
     wall = time.perf_counter() - start
     if proc.returncode != 0:
         raise SystemExit(f"{' '.join(command)} exited {proc.returncode}")
-    return wall, peak_main / 1e6, peak_worker / 1e6
+    main_cpu = cpu_s.pop(proc.pid, 0.0)
+    return Sampled(wall, peak_main / 1e6, peak_worker / 1e6, main_cpu, sum(cpu_s.values()))
 
 
 def memory(sizes: list[int], engine: str) -> None:
@@ -111,13 +128,14 @@ def memory(sizes: list[int], engine: str) -> None:
         for size in sizes:
             bench = tiny_benchmark(Path(folder), size)
             out = Path(folder) / f"out{size}"
-            wall, main_mb, worker_mb = run_sampled(_command(bench, out, 2, engine))
+            seen = run_sampled(_command(bench, out, 2, engine))
             results = (out / "results.jsonl").stat().st_size / 1e6
             traces = sum(p.stat().st_size for p in (out / "traces").glob("*.parquet")) / 1e6
             print(
-                f"{size:>9} {wall:>9.1f} {wall / size * 1e3:>11.2f} {main_mb:>19.0f} "
-                f"{worker_mb:>21.0f} {results:>19.1f} {traces:>12.1f}"
+                f"{size:>9} {seen.wall_s:>9.1f} {seen.wall_s / size * 1e3:>11.2f} "
+                f"{seen.main_mb:>19.0f} {seen.worker_mb:>21.0f} {results:>19.1f} {traces:>12.1f}"
             )
+    print(f"load average {os.getloadavg()[0]:.1f}")
 
 
 def plain(bench: Path) -> float:
@@ -168,38 +186,30 @@ def overhead(size: int, repeats: int) -> None:
 
 
 def scaling(size: int, repeats: int, engine: str) -> None:
-    """`localmotion bench` end to end (report and plots included) with 1 and 2 workers."""
-    times: dict[int, list[float]] = {1: [], 2: []}
-    cpu: dict[int, list[float]] = {1: [], 2: []}
+    """`localmotion bench` end to end (report and plots included) with 1 and 2 workers, and
+    the CPU time of its main process (serial: start, plan, storing, report) and workers."""
+    seen: dict[int, list[Sampled]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as folder:
         bench = tiny_benchmark(Path(folder), size)
         for k in range(repeats):
             for workers in (1, 2):
-                before = os.times()
-                start = time.perf_counter()
-                subprocess.run(
-                    _command(bench, Path(folder) / f"out{workers}-{k}", workers, engine),
-                    check=True,
-                    capture_output=True,
-                )
-                wall = time.perf_counter() - start
-                after = os.times()
-                used = after.children_user + after.children_system
-                used -= before.children_user + before.children_system
-                times[workers].append(wall)
-                cpu[workers].append(used / wall)
-    one, two = statistics.median(times[1]), statistics.median(times[2])
+                out = Path(folder) / f"out{workers}-{k}"
+                seen[workers].append(run_sampled(_command(bench, out, workers, engine)))
     print(
         f"{size} episodes (--engine {engine}), report and plots included, median of {repeats} "
-        "interleaved runs; "
-        f"load average {os.getloadavg()[0]:.1f}"
+        f"interleaved runs; load average {os.getloadavg()[0]:.1f}"
     )
-    for workers in (1, 2):
+    walls = {}
+    for workers, runs in seen.items():
+        walls[workers] = statistics.median(r.wall_s for r in runs)
+        main_cpu = statistics.median(r.main_cpu_s for r in runs)
+        workers_cpu = statistics.median(r.workers_cpu_s for r in runs)
+        cpu_per_wall = statistics.median((r.main_cpu_s + r.workers_cpu_s) / r.wall_s for r in runs)
         print(
-            f"  {workers} worker(s): {statistics.median(times[workers]):.2f} s "
-            f"(CPU/wall {statistics.median(cpu[workers]):.2f})"
+            f"  {workers} worker(s): {walls[workers]:.2f} s (CPU/wall {cpu_per_wall:.2f}; "
+            f"CPU main {main_cpu:.2f} s, workers {workers_cpu:.2f} s)"
         )
-    print(f"  scaling 1 -> 2 workers: {one / two:.2f}x")
+    print(f"  scaling 1 -> 2 workers: {walls[1] / walls[2]:.2f}x")
 
 
 def main() -> None:
@@ -212,8 +222,8 @@ def main() -> None:
         "--engine",
         choices=["auto", "scalar"],
         default="auto",
-        help="`localmotion bench --engine` (memory, scaling): auto batches the kinematic "
-        "episodes in the main process, so only scalar spreads them over the workers",
+        help="`localmotion bench --engine` (memory, scaling): auto steps the kinematic "
+        "episodes in lockstep, one share per worker; scalar runs them one by one",
     )
     args = parser.parse_args()
     if args.what == "memory":
