@@ -1,0 +1,31 @@
+"""Traces written to Parquet read back as written: float32 values, None as NaN, every row of
+every row group."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from localmotion.sweep.episodes import TRACE_COLUMNS
+from localmotion.sweep.traces import GROUP_ROWS, PATH_COLUMNS, TraceStore, read_traces
+
+
+def _trace(k: int) -> dict[str, list[float | None]]:
+    values: list[float | None] = [k + 0.1 * i for i in range(5)]
+    values[k % 5] = None  # a non-finite value, stored as null
+    return {name: values for name in (*TRACE_COLUMNS, *PATH_COLUMNS)}
+
+
+def test_traces_read_back_as_written(tmp_path: Path) -> None:
+    count = GROUP_ROWS + 7  # one full row group and a part of the next
+    store = TraceStore(tmp_path)
+    for k in range(count):
+        store.add(f"key-{k}", _trace(k))
+    store.close()
+    found = read_traces(tmp_path, [f"key-{k}" for k in range(count)])
+    assert len(found) == count
+    for k in (0, GROUP_ROWS - 1, GROUP_ROWS, count - 1):
+        wanted = np.array([np.nan if v is None else v for v in _trace(k)["x_m"]], np.float32)
+        for name in (*TRACE_COLUMNS, *PATH_COLUMNS):
+            np.testing.assert_array_equal(found[f"key-{k}"][name], wanted.astype(float))
