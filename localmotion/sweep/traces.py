@@ -116,7 +116,7 @@ class TraceStore:
 def read_traces(folder: FilePath, keys: Iterable[str]) -> dict[str, dict[str, np.ndarray]]:
     """The traces of the episodes `keys` that `folder/traces` holds: key -> column -> array.
 
-    Reads only the key column of each part, then the matching rows.
+    Reads only the key column of each part, then the row groups that hold matching rows.
     """
     wanted = set(keys)
     if not wanted or not (folder / TRACE_DIR).is_dir():
@@ -129,10 +129,23 @@ def read_traces(folder: FilePath, keys: Iterable[str]) -> dict[str, dict[str, np
         rows = [i for i, key in enumerate(part_keys) if key in wanted and key not in found]
         if not rows:
             continue
-        table = file.read().take(pa.array(rows))
+        groups, local = _row_groups(file, rows)
+        table = file.read_row_groups(groups).take(pa.array(local))
         for row in table.to_pylist():
             found[row["key"]] = {
                 name: np.array([np.nan if v is None else v for v in row[name] or []], dtype=float)
                 for name in (*TRACE_COLUMNS, *PATH_COLUMNS)
             }
     return found
+
+
+def _row_groups(file: Any, rows: list[int]) -> tuple[list[int], list[int]]:
+    """The row groups of a Parquet file that hold `rows` (ascending file row numbers), and
+    the rows' numbers within those groups read one after another."""
+    sizes = [file.metadata.row_group(g).num_rows for g in range(file.num_row_groups)]
+    starts = np.cumsum([0, *sizes])
+    group_of = np.searchsorted(starts, rows, side="right") - 1
+    groups = sorted(set(group_of.tolist()))
+    offset = {g: int(sum(sizes[h] for h in groups[:k])) for k, g in enumerate(groups)}
+    local = [offset[int(g)] + row - int(starts[g]) for row, g in zip(rows, group_of, strict=True)]
+    return groups, local

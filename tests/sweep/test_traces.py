@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from localmotion.sweep.episodes import TRACE_COLUMNS
-from localmotion.sweep.traces import GROUP_ROWS, PATH_COLUMNS, TraceStore, read_traces
+from localmotion.sweep.traces import GROUP_ROWS, PART_ROWS, PATH_COLUMNS, TraceStore, read_traces
 
 
 def _trace(k: int) -> dict[str, list[float | None]]:
@@ -29,3 +29,18 @@ def test_traces_read_back_as_written(tmp_path: Path) -> None:
         wanted = np.array([np.nan if v is None else v for v in _trace(k)["x_m"]], np.float32)
         for name in (*TRACE_COLUMNS, *PATH_COLUMNS):
             np.testing.assert_array_equal(found[f"key-{k}"][name], wanted.astype(float))
+
+
+def test_a_few_traces_are_found_in_their_row_groups_and_parts(tmp_path: Path) -> None:
+    count = PART_ROWS + GROUP_ROWS + 7  # two part files, several row groups each
+    store = TraceStore(tmp_path)
+    for k in range(count):
+        store.add(f"key-{k}", _trace(k))
+    store.close()
+    assert len(list((tmp_path / "traces").glob("part-*.parquet"))) == 2
+    picked = [3, GROUP_ROWS + 5, 2 * GROUP_ROWS + 1, PART_ROWS + 2, count - 1]
+    found = read_traces(tmp_path, [f"key-{k}" for k in picked] + ["no-such-key"])
+    assert sorted(found) == sorted(f"key-{k}" for k in picked)
+    for k in picked:
+        wanted = [np.nan if v is None else v for v in _trace(k)["y_m"]]
+        np.testing.assert_allclose(found[f"key-{k}"]["y_m"], wanted, rtol=1e-6)
