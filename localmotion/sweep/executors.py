@@ -50,6 +50,10 @@ LOCAL_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "500ms",
 }
+# Dask starts its workers with MALLOC_TRIM_THRESHOLD_=65536, so that glibc hands freed memory
+# back at once; episodes allocate and free small arrays all the time, and paid for it in page
+# faults (about 0.4 ms of a 5 ms episode). The local cluster's workers keep glibc's default.
+DROPPED_WORKER_ENVIRON = ("MALLOC_TRIM_THRESHOLD_",)
 
 
 class ExecutorError(UsageError):
@@ -449,7 +453,10 @@ class DaskExecutor:
         if self.address is None:
             import dask
 
-            with dask.config.set(LOCAL_WORKER_CONFIG):  # the workers take it when they start
+            environ = dask.config.get("distributed.nanny.pre-spawn-environ", {})
+            kept = {k: v for k, v in environ.items() if k not in DROPPED_WORKER_ENVIRON}
+            settings = {**LOCAL_WORKER_CONFIG, "distributed.nanny.pre-spawn-environ": kept}
+            with dask.config.set(settings):  # the workers take it when they start
                 self._cluster = distributed.LocalCluster(
                     n_workers=self.workers,
                     threads_per_worker=1,

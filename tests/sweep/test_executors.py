@@ -71,10 +71,12 @@ def test_dask_without_an_address_runs_a_local_cluster_and_matches_the_pool(
             np.testing.assert_array_equal(values, traces_dask[key][column], err_msg=column)
 
 
-def _profiling() -> bool:
+def _quiet() -> tuple[bool, str | None]:
+    """In a Dask worker: whether it samples stacks, and its malloc trim threshold."""
     import dask
 
-    return bool(dask.config.get("distributed.worker.profile.enabled"))
+    profiling = bool(dask.config.get("distributed.worker.profile.enabled"))
+    return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
 def test_dask_steps_batched_shares_on_quiet_workers(small_benchmark: Path, tmp_path: Path) -> None:
@@ -88,7 +90,7 @@ def test_dask_steps_batched_shares_on_quiet_workers(small_benchmark: Path, tmp_p
     executor = DaskExecutor(None, 1)
     try:
         executor.connect()
-        assert list(executor.client.run(_profiling).values()) == [False]
+        assert list(executor.client.run(_quiet).values()) == [(False, None)]
     finally:
         executor.close()
 
