@@ -160,6 +160,19 @@ def _seed_count(plan: BenchmarkPlan) -> str:
     return f"{seeds} seeds" + ("" if uniform else " (or a scenario's own seeds)")
 
 
+def _gather(records: Iterable[Record], plots: bool) -> tuple[Summary, _Errors, FigureData | None]:
+    """One pass over `records`: the summary, the errors and (with `plots`) the figures' data."""
+    summary, errors = Summary(), _Errors()
+    figures = FigureData() if plots else None
+    for record in records:
+        summary.add(record)
+        if record["status"] == ERROR:
+            errors.add(record)
+        if figures is not None:
+            figures.add(record)
+    return summary, errors, figures
+
+
 def write_report(
     plan: BenchmarkPlan,
     records: Iterable[Record],
@@ -169,14 +182,7 @@ def write_report(
 ) -> Report:
     """Summarise `records` (the plan's episodes, read once) and write the report files; the
     figures are drawn by `draw` (default: here, one after another)."""
-    summary, errors = Summary(), _Errors()
-    figures = FigureData() if plots else None
-    for record in records:
-        summary.add(record)
-        if record["status"] == ERROR:
-            errors.add(record)
-        if figures is not None:
-            figures.add(record)
+    summary, errors, figures = _gather(records, plots)
     cells = summary.cells(plan.controllers, plan.scenarios)
     flags = scenario_flags(plan, cells)
     files = {"csv": write_csv(cells, out_dir / "summary.csv")}
