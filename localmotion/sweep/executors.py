@@ -278,6 +278,10 @@ class ProcessExecutor:
                         index, job = queue.popleft()
                         worker.conn.send((_called, job))
                         running[id(worker)] = (worker, index)
+                if not running:  # every worker has episodes outstanding (a run not yet read)
+                    index, job = queue.popleft()
+                    results[index] = call_here([job])[0]
+                    continue
                 waiting = [w for w, _ in running.values()]
                 wait([w.conn for w in waiting] + [w.process.sentinel for w in waiting])
                 for key, (worker, index) in list(running.items()):

@@ -296,3 +296,16 @@ def test_figures_drawn_on_the_pool_are_the_inline_ones(
         assert drawn[0] == drawn[1], name
     report = (tmp_path / "pool" / "report.md").read_text()
     assert all(f"(plots/{name})" in report for name in names)
+
+
+def test_jobs_run_here_while_the_workers_have_episodes_outstanding(
+    small_benchmark: Path,
+) -> None:
+    specs = list(load_benchmark(small_benchmark).episodes)
+    pool = ProcessExecutor(1)
+    try:
+        records = pool.run_batched(specs, 0)  # the share is sent, its records not yet read
+        assert pool.call([(os.getpid, ())]) == [os.getpid()]
+        assert sorted(r["key"] for r in records) == sorted(s.key for s in specs)
+    finally:
+        pool.close()
