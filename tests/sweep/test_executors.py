@@ -17,7 +17,13 @@ import pytest
 from typer.testing import CliRunner
 
 from localmotion.cli.main import core_commands
-from localmotion.sweep import compared_part, load_benchmark, run_spec
+from localmotion.sweep import (
+    DaskExecutor,
+    ProcessExecutor,
+    compared_part,
+    load_benchmark,
+    run_spec,
+)
 from localmotion.sweep.episodes import run_here, run_in_fresh_process
 from localmotion.sweep.executors import ChunkSizer
 from localmotion.sweep.traces import read_traces
@@ -63,6 +69,30 @@ def test_dask_without_an_address_runs_a_local_cluster_and_matches_the_pool(
     for key in keys:
         for column, values in traces_pool[key].items():
             np.testing.assert_array_equal(values, traces_dask[key][column], err_msg=column)
+
+
+def _quiet() -> tuple[bool, str | None]:
+    """In a Dask worker: whether it samples stacks, and its malloc trim threshold."""
+    import dask
+
+    profiling = bool(dask.config.get("distributed.worker.profile.enabled"))
+    return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_")
+
+
+def test_dask_steps_batched_shares_on_quiet_workers(small_benchmark: Path, tmp_path: Path) -> None:
+    pytest.importorskip("distributed")
+    _bench([str(small_benchmark), "--out", str(tmp_path / "inline"), "--executor", "inline"])
+    _bench([str(small_benchmark), "--out", str(tmp_path / "dask"), "--executor", "dask", "-w", "2"])
+    assert _compared(tmp_path / "dask") == _compared(tmp_path / "inline")
+    timings = [r["timing"] for r in records_by_key(tmp_path / "dask").values()]
+    assert {t["engine"] for t in timings} == {"batched"}
+    assert len({t["pid"] for t in timings}) == 2 and os.getpid() not in {t["pid"] for t in timings}
+    executor = DaskExecutor(None, 1)
+    try:
+        executor.connect()
+        assert list(executor.client.run(_quiet).values()) == [(False, None)]
+    finally:
+        executor.close()
 
 
 def test_dask_with_an_address_uses_that_cluster(small_benchmark: Path, tmp_path: Path) -> None:
@@ -236,3 +266,46 @@ def test_killing_the_benchmark_leaves_no_process_behind(tmp_path: Path, sig: int
         lines = stderr.strip().splitlines()
         assert lines[-1].startswith("terminated: finished episodes are in ")
         assert "Traceback" not in stderr
+
+
+def test_the_pool_calls_jobs_on_its_workers_in_job_order() -> None:
+    pool = ProcessExecutor(2)
+    try:
+        assert pool.call([(abs, (-k,)) for k in range(7)]) == list(range(7))
+        pids = set(pool.call([(os.getpid, ())] * 6))
+        assert os.getpid() not in pids and 1 <= len(pids) <= 2
+        with pytest.raises(RuntimeError, match=r"(?s)int failed in a worker:.*ValueError"):
+            pool.call([(int, ("not a number",))])
+        assert pool.call([(abs, (-3,))]) == [3]  # the pool still works
+    finally:
+        pool.close()
+
+
+def test_figures_drawn_on_the_pool_are_the_inline_ones(
+    small_benchmark: Path, tmp_path: Path
+) -> None:
+    for out, executor in (("inline", ["--executor", "inline"]), ("pool", ["--workers", "2"])):
+        args = ["bench", str(small_benchmark), "--out", str(tmp_path / out), *executor]
+        result = CliRunner().invoke(core_commands.app, args)
+        assert result.exit_code == 0, result.output
+    names = sorted(p.name for p in (tmp_path / "inline" / "plots").glob("*.png"))
+    assert len(names) == 4  # metrics, pareto and one per scenario
+    assert names == sorted(p.name for p in (tmp_path / "pool" / "plots").glob("*.png"))
+    for name in names:
+        drawn = [(tmp_path / out / "plots" / name).read_bytes() for out in ("inline", "pool")]
+        assert drawn[0] == drawn[1], name
+    report = (tmp_path / "pool" / "report.md").read_text()
+    assert all(f"(plots/{name})" in report for name in names)
+
+
+def test_jobs_run_here_while_the_workers_have_episodes_outstanding(
+    small_benchmark: Path,
+) -> None:
+    specs = list(load_benchmark(small_benchmark).episodes)
+    pool = ProcessExecutor(1)
+    try:
+        records = pool.run_batched(specs, 0)  # the share is sent, its records not yet read
+        assert pool.call([(os.getpid, ())]) == [os.getpid()]
+        assert sorted(r["key"] for r in records) == sorted(s.key for s in specs)
+    finally:
+        pool.close()
