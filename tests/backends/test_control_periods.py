@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from localmotion.backends.highway import HighwayScenario, supported_env_ids
+from localmotion.backends.highway.environment import keep_traffic_class
 from localmotion.config import load_run, read_config_file
 from localmotion.plugins import make_backend
 
@@ -18,12 +19,14 @@ REPO = Path(__file__).resolve().parents[2]
 def test_highway_env_default_frequencies_are_highway_envs_own(env_id: str) -> None:
     gymnasium = pytest.importorskip("gymnasium")
     pytest.importorskip("highway_env")
+    scenario = HighwayScenario(env=env_id)
+    restore = keep_traffic_class(scenario)  # making intersection resets it, which writes them
     env = gymnasium.make(env_id, disable_env_checker=True)
-    expected = HighwayScenario(env=env_id).env.control_frequency_hz
     try:
-        assert env.unwrapped.config["simulation_frequency"] == expected
+        assert env.unwrapped.config["simulation_frequency"] == scenario.env.control_frequency_hz
     finally:
         env.close()
+        restore()
 
 
 @pytest.mark.parametrize(

@@ -161,22 +161,34 @@ def test_curvature_maps_to_the_steering_of_highway_envs_vehicle(reference: str) 
     assert steering_for(-10.0, 5.0, 0.5, reference) == -0.5  # type: ignore[arg-type]
 
 
-def test_speed_tracking_brakes_to_a_stop_and_never_reverses() -> None:
+def _reverse_commanded(**vehicle: float) -> tuple[list[float], float]:
+    """Speeds over 30 ticks of reverse commands (-5 m/s) from 2 m/s on the racetrack, and
+    how far it moved along x [m]."""
     backend = HighwayBackend()
-    scenario = _scenario(env="racetrack-v1", initial_speed_mps=2.0)
+    scenario = _scenario(env="racetrack-v1", initial_speed_mps=2.0, vehicle=vehicle)
     obs = backend.reset(scenario, seed=0)
     x0 = obs.state.pose.x_m
     speeds = []
-    for _ in range(30):  # reverse commands from 2 m/s: brake to zero, then stay
+    for _ in range(30):
         obs = backend.step(Command(-5.0, 0.0))
         speeds.append(obs.state.speed_mps)
+    backend.close()
+    return speeds, obs.state.pose.x_m - x0
+
+
+def test_speed_tracking_brakes_to_a_stop_and_never_reverses_without_a_reverse_speed() -> None:
+    speeds, moved_m = _reverse_commanded(max_reverse_speed_mps=0.0)
     assert min(speeds) == 0.0 and speeds[-1] == 0.0
-    assert obs.state.pose.x_m > x0  # it rolled forwards while braking, never backwards
+    assert moved_m > 0  # it rolled forwards while braking, never backwards
     assert (
         acceleration_for_speed(-3.0, 0.0, 0.1, max_speed_mps=30, max_accel_mps2=5, max_decel_mps2=5)
         == 0.0
     )
-    backend.close()
+
+
+def test_speed_tracking_reverses_when_told_to_at_most_at_the_reverse_speed() -> None:
+    speeds, _ = _reverse_commanded(max_reverse_speed_mps=3.0)
+    assert speeds[0] < 2.0 and min(speeds) == pytest.approx(-3.0) and speeds[-1] == speeds[-2]
 
 
 def test_simulated_time_is_ticks_times_the_simulation_step() -> None:
@@ -346,3 +358,24 @@ def test_the_ego_turns_left_through_the_intersection_to_its_exit() -> None:
     assert result.status is Status.GOAL, (result.status, result.error)
     assert result.metrics["rms_cross_track_m"] < 0.3  # measured 0.17 m
     assert abs(result.metrics["completion"] - 1.0) < 0.01
+
+
+def test_an_intersection_made_elsewhere_does_not_change_the_traffic_of_the_next_episode() -> None:
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    from localmotion.backends.highway.environment import import_gymnasium, keep_traffic_class
+
+    roundabout = _scenario(env="roundabout-v1")
+    keep_traffic_class(roundabout)  # localmotion meets the traffic class: its own values
+    own = IDMVehicle.DISTANCE_WANTED, IDMVehicle.COMFORT_ACC_MAX, IDMVehicle.COMFORT_ACC_MIN
+    env = import_gymnasium().make("intersection-v2", disable_env_checker=True)  # resets: writes
+    env.close()
+    assert (IDMVehicle.DISTANCE_WANTED, IDMVehicle.COMFORT_ACC_MAX) == (7, 6)  # left written
+    backend = HighwayBackend()
+    backend.reset(roundabout, seed=0)
+    assert own == (
+        IDMVehicle.DISTANCE_WANTED,
+        IDMVehicle.COMFORT_ACC_MAX,
+        IDMVehicle.COMFORT_ACC_MIN,
+    )
+    backend.close()

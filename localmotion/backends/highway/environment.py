@@ -40,13 +40,16 @@ def make_env(scenario: HighwayScenario) -> Any:
 # Behaviour parameters of highway-env's traffic class that an environment may set on the class
 # itself: intersection's reset sets IDMVehicle's jam distance and comfortable accelerations.
 TRAFFIC_CLASS_PARAMETERS = ("DISTANCE_WANTED", "TIME_WANTED", "COMFORT_ACC_MAX", "COMFORT_ACC_MIN")
+# Each traffic class's own values of those parameters when localmotion first met it.
+_PRISTINE_PARAMETERS: dict[type, dict[str, Any]] = {}
 
 
 def keep_traffic_class(scenario: HighwayScenario) -> Callable[[], None]:
-    """A function that puts the parameters of the traffic class of `scenario`'s environment back
-    as they are now (call it before the environment is made, which resets it), so that an
-    environment does not change the traffic of those made after it in the same process
-    (highway-env's intersection writes them on IDMVehicle at every reset)."""
+    """Give the traffic class of `scenario`'s environment its own parameters back, now and
+    when the returned function is called (after the environment closes): highway-env's
+    intersection writes them on IDMVehicle at every reset, which would change the traffic of
+    every environment made after it in the same process. "Its own" are the values the class
+    had when localmotion first met it; call this before the environment is made."""
     gymnasium = import_gymnasium()
     from highway_env import utils
 
@@ -54,15 +57,18 @@ def keep_traffic_class(scenario: HighwayScenario) -> Callable[[], None]:
     default_config = utils.class_from_path(env_class.replace(":", ".")).default_config()
     cls = utils.class_from_path(default_config["other_vehicles_type"])
     own = vars(cls)
-    saved = {name: own[name] for name in TRAFFIC_CLASS_PARAMETERS if name in own}
+    pristine = _PRISTINE_PARAMETERS.setdefault(
+        cls, {name: own[name] for name in TRAFFIC_CLASS_PARAMETERS if name in own}
+    )
 
     def restore() -> None:
         for name in TRAFFIC_CLASS_PARAMETERS:
-            if name in saved:
-                setattr(cls, name, saved[name])
+            if name in pristine:
+                setattr(cls, name, pristine[name])
             elif name in vars(cls):
                 delattr(cls, name)
 
+    restore()
     return restore
 
 
