@@ -21,10 +21,10 @@ for the ego to stand there (its length and the stop-line margin) form one **zone
 (`conflict_zones`): a junction the ego turns through is crossed by several lanes in a row. The
 ego waits for any of a zone's foes before the zone's first stretch, so it never stops in one
 lane's way while giving way to the next (once past a stretch, it waits before the next one:
-backing out is no option). A zone that
-begins within `JUNCTION_REACH_M` after a junction's entry — a node where the ego's road
-branches into several (`junction_entries_m`) — is waited for at that entry instead: inside the
-junction, vehicles turning past sweep wider than their lanes' centre lines.
+backing out is no option). A zone that begins within `JUNCTION_REACH_M` after a junction's
+entry — a node where the ego's road branches into several (`junction_entries_m`) — is waited
+for at that entry instead: inside the junction, vehicles turning past sweep wider than their
+lanes' centre lines.
 
 Distances are from the ego's front, which is half a vehicle length ahead of highway-env's
 position (the centre). The lanes' speed limits along the path are reported too.
@@ -376,12 +376,12 @@ class RoadPerception:
         width_m = float(vehicle.WIDTH)
         corners = body_corners(position, float(vehicle.heading), float(vehicle.LENGTH), width_m)
         found = []
-        reach_m = d.corridor_half_width_m - 0.5 * width_m  # the corridor's margin to the ego
-        if near.meets(corners, reach_m + SWEEP_MARGIN_M):
-            body = body_conflict(corners, near.points_m, near.s_m, reach_m + SWEEP_MARGIN_M)
+        corner_m = d.corridor_half_width_m - 0.5 * width_m  # the corridor's margin to the ego
+        if near.meets(corners, corner_m + SWEEP_MARGIN_M):
+            body = body_conflict(corners, near.points_m, near.s_m, corner_m + SWEEP_MARGIN_M)
             if body is not None and self._along(float(vehicle.heading), body.from_m):
                 # going the ego's way (beside it, leaving, a wreck on an exit): no turn sweeps
-                body = body_conflict(corners, near.points_m, near.s_m, reach_m)
+                body = body_conflict(corners, near.points_m, near.s_m, corner_m)
             found.append(body)
         foe = predicted_foe(vehicle, self._network, self._lanes, d.prediction_horizon_s)
         if near.meets(foe.points_m, d.corridor_half_width_m):
