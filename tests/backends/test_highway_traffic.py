@@ -192,8 +192,8 @@ def test_every_builtin_controller_in_traffic(name: str, env_id: str) -> None:
 
 # intersection-v2 (measured the same way, bench/README.md): pure_pursuit 0/10 collisions and
 # 2/10 goals (the other episodes end at the time limit, waiting at the junction's entry or
-# behind wrecks of the traffic); the IDMVehicle ego 6/10 collisions and no goal in 60 s
-# (7/10 in issue #10). The bound is the aim of at most 1/10. (Ten intersection episodes cost
+# behind wrecks of the traffic); the IDMVehicle ego 7/10 collisions and no goal in 60 s
+# (6/10 in an earlier run). Every other built-in controller: at most 1/10. The bound is the aim of at most 1/10. (Ten intersection episodes cost
 # 5–10 minutes of CPU.)
 COLLISION_BOUND_INTERSECTION = TARGET_COLLISIONS
 
