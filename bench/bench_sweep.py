@@ -30,7 +30,7 @@ from pathlib import Path
 
 import psutil
 import yaml
-from bench_suite import plain_loop
+from bench_suite import plain_loop, through_benchmark
 
 from localmotion.sweep import (
     DaskExecutor,
@@ -38,7 +38,6 @@ from localmotion.sweep import (
     InlineExecutor,
     ProcessExecutor,
     load_benchmark,
-    run_benchmark,
 )
 
 CONTROLLERS = ["pure_pursuit", "stanley", "adaptive_pure_pursuit", "regulated_pure_pursuit"]
@@ -147,19 +146,8 @@ def through(bench: Path, executor: Executor) -> float:
     """Seconds for `run_benchmark` with `executor` (records and decimated traces stored),
     from the first record to the last, so the workers' start is left out."""
     plan = load_benchmark(bench)
-    stamps: list[float] = []
-    with tempfile.TemporaryDirectory() as folder:
-        try:
-            run = run_benchmark(
-                plan,
-                Path(folder) / "out",
-                executor,
-                on_record=lambda _: stamps.append(time.perf_counter()),
-            )
-        finally:
-            executor.close()
-    assert run.ran == len(plan.episodes) and run.failed == 0
-    return (stamps[-1] - stamps[0]) * len(plan.episodes) / (len(plan.episodes) - 1)
+    steady_s = through_benchmark(plan, executor).steady_s
+    return steady_s * len(plan.episodes) / (len(plan.episodes) - 1)
 
 
 def overhead(size: int, repeats: int) -> None:

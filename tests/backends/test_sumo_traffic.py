@@ -25,29 +25,16 @@ import sumo  # the eclipse-sumo wheel, installed with libsumo
 BIN = Path(sumo.SUMO_HOME) / "bin"
 TOOLS = Path(sumo.SUMO_HOME) / "tools"
 TIMEOUT_S = 300
-CONTROLLERS = (
-    "pure_pursuit",
-    "pure_pursuit_circle",
-    "adaptive_pure_pursuit",
-    "regulated_pure_pursuit",
-    "stanley",
-)
-COMMON = ["--default.speed", "13.89", "--no-turnarounds", "true", "--default.junctions.radius", "6"]
+CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit",
+               "regulated_pure_pursuit", "stanley")
+COMMON = ["--default.speed", "13.89", "--no-turnarounds", "true",
+          "--default.junctions.radius", "6"]
 NETWORKS = {
     "rand11": ["--rand", "--seed", "11", "--rand.iterations", "40"],
     "rand12": ["--rand", "--seed", "12", "--rand.iterations", "40", "-j", "right_before_left"],
     "rand13": ["--rand", "--seed", "13", "--rand.iterations", "40"],
-    "grid": [
-        "--grid",
-        "--grid.number",
-        "4",
-        "--grid.length",
-        "120",
-        "--tls.guess",
-        "true",
-        "--tls.guess.threshold",
-        "40",
-    ],
+    "grid": ["--grid", "--grid.number", "4", "--grid.length", "120", "--tls.guess", "true",
+             "--tls.guess.threshold", "40"],
 }
 JUNCTION_OFFSET_BOUND_M = 0.8
 PERIOD_S = "1.0"  # one vehicle a second enters (30 flows); at 0.6 s the grid jams for minutes
@@ -143,59 +130,22 @@ def _routes_with_left_turns(net_file: Path) -> list[str]:
 
 def _make(name: str, folder: Path) -> tuple[Path, Path, list[str]]:
     net = folder / f"{name}.net.xml"
-    subprocess.run(
-        [str(BIN / "netgenerate"), *NETWORKS[name], *COMMON, "-o", str(net)],
-        check=True,
-        capture_output=True,
-        timeout=TIMEOUT_S,
-    )
+    subprocess.run([str(BIN / "netgenerate"), *NETWORKS[name], *COMMON, "-o", str(net)],
+                   check=True, capture_output=True, timeout=TIMEOUT_S)
     trips, routes = folder / f"{name}.trips.xml", folder / f"{name}.rou.xml"
-    subprocess.run(
-        [
-            sys.executable,
-            str(TOOLS / "randomTrips.py"),
-            "-n",
-            str(net),
-            "-o",
-            str(trips),
-            "-r",
-            str(routes),
-            "--seed",
-            "5",
-            "--period",
-            PERIOD_S,
-            "--end",
-            "300",
-            "--flows",
-            "30",
-            "--fringe-factor",
-            "5",
-            "--validate",
-            "--min-distance",
-            "150",
-        ],
-        check=True,
-        capture_output=True,
-        timeout=TIMEOUT_S,
-        cwd=folder,
-    )
+    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
+                    str(trips), "-r", str(routes), "--seed", "5", "--period", PERIOD_S,
+                    "--end", "300", "--flows", "30", "--fringe-factor", "5", "--validate",
+                    "--min-distance", "150"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=folder)
     return net, routes, _routes_with_left_turns(net)
 
 
 def _episodes(net: Path, routes: Path, route: list[str], names: list[str]) -> list[dict]:
     done = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            textwrap.dedent(EPISODES),
-            str(net),
-            str(routes),
-            ",".join(names),
-            json.dumps(route),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=TIMEOUT_S,
+        [sys.executable, "-c", textwrap.dedent(EPISODES), str(net), str(routes),
+         ",".join(names), json.dumps(route)],
+        capture_output=True, text=True, timeout=TIMEOUT_S,
     )
     assert done.returncode == 0, done.stderr
     return [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
