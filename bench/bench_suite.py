@@ -103,6 +103,14 @@ def append_cost_s(plan: BenchmarkPlan) -> float:
     return elapsed / len(records)
 
 
+def suite_plan(seeds: int) -> BenchmarkPlan:
+    """The default suite on its default scenarios, with `seeds` seeds if not 0."""
+    data = {**default_suite(), "scenarios": list(DEFAULT_SCENARIOS)}
+    if seeds:
+        data["seeds"] = list(range(seeds))
+    return resolve_benchmark(data, Path(), "x")
+
+
 def main() -> None:
     """Measure and print the figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -111,18 +119,7 @@ def main() -> None:
         "--seeds", type=int, default=0, help="run the default suite with this many seeds instead"
     )
     args = parser.parse_args()
-    plan = resolve_benchmark({**default_suite(), "scenarios": list(DEFAULT_SCENARIOS)}, Path(), "x")
-    if args.seeds:
-        plan = resolve_benchmark(
-            {
-                **default_suite(),
-                "scenarios": list(DEFAULT_SCENARIOS),
-                "seeds": list(range(args.seeds)),
-            },
-            Path(),
-            "x",
-        )
-    n = len(plan.episodes)
+    plan = suite_plan(args.seeds)
     variants: dict[str, Callable[[], Measurement]] = {
         "plain loop (run_episode)": lambda: plain_loop(plan),
         "inline executor": lambda: through_benchmark(plan, InlineExecutor()),
@@ -136,18 +133,23 @@ def main() -> None:
         for name, measure in variants.items():
             runs[name].append(measure())
     append_s = statistics.median(append_cost_s(plan) for _ in range(args.repeats))
+    print(
+        f"{'default suite' + (', more seeds' if args.seeds else '')}: "
+        f"{len(plan.episodes)} episodes ({len(plan.controllers)} controllers x "
+        f"{len(plan.scenarios)} scenarios x {len(plan.seeds)} seeds), "
+        f"median of {args.repeats} interleaved runs on {os.cpu_count()} CPUs"
+    )
+    print(f"load average (1 min) before/after: {load_before:.2f} / {os.getloadavg()[0]:.2f}")
+    print_figures(len(plan.episodes), runs, append_s)
+
+
+def print_figures(n: int, runs: dict[str, list[Measurement]], append_s: float) -> None:
+    """The table of the `n`-episode variants' medians, the scaling and the overheads."""
     wall = {name: statistics.median(m.wall_s for m in ms) for name, ms in runs.items()}
     steady = {name: statistics.median(m.steady_s for m in ms) for name, ms in runs.items()}
     cores = {name: statistics.median(m.cpu_s / m.wall_s for m in ms) for name, ms in runs.items()}
     plain, inline = wall["plain loop (run_episode)"], wall["inline executor"]
     pool1, pool2 = wall["process pool, 1 worker"], wall["process pool, 2 workers"]
-    print(
-        f"{'default suite' + (', more seeds' if args.seeds else '')}: "
-        f"{n} episodes ({len(plan.controllers)} controllers x "
-        f"{len(plan.scenarios)} scenarios x {len(plan.seeds)} seeds), "
-        f"median of {args.repeats} interleaved runs on {os.cpu_count()} CPUs"
-    )
-    print(f"load average (1 min) before/after: {load_before:.2f} / {os.getloadavg()[0]:.2f}")
     print(f"{'variant':<28}{'wall [s]':>10}{'episodes/s':>12}{'steady ep/s':>13}{'CPU/wall':>10}")
     for name, seconds in wall.items():
         rate = (n - 1) / steady[name] if math.isfinite(steady[name]) else n / seconds

@@ -146,6 +146,6 @@ def _row_groups(file: Any, rows: list[int]) -> tuple[list[int], list[int]]:
     starts = np.cumsum([0, *sizes])
     group_of = np.searchsorted(starts, rows, side="right") - 1
     groups = sorted(set(group_of.tolist()))
-    offset = {g: int(sum(sizes[h] for h in groups[:k])) for k, g in enumerate(groups)}
+    offset = dict(zip(groups, np.cumsum([0, *(sizes[g] for g in groups)]).tolist(), strict=False))
     local = [offset[int(g)] + row - int(starts[g]) for row, g in zip(rows, group_of, strict=True)]
     return groups, local
