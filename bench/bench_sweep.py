@@ -4,6 +4,7 @@ executor, and scaling from 1 to 2 workers with the report and plots included.
     /work/venv/bin/python bench/bench_sweep.py memory --episodes 2000 20000
     /work/venv/bin/python bench/bench_sweep.py overhead --episodes 2000
     /work/venv/bin/python bench/bench_sweep.py scaling --episodes 1000 --repeats 3 --engine scalar
+    python bench/bench_sweep.py scaling --episodes 1000 --sweep default --engine scalar
 
 `memory` runs `localmotion bench` (2 workers, records streamed, decimated traces, report and
 plots) in a subprocess and samples the resident memory of it and of its workers every 50 ms.
@@ -11,7 +12,9 @@ plots) in a subprocess and samples the resident memory of it and of its workers 
 beforehand) and through `run_benchmark` with the inline executor, a 1-worker process pool and a
 1-worker Dask local cluster; the difference per episode is the machinery's cost (store, trace,
 transport). `scaling` times `localmotion bench` end to end with 1 and 2 workers, interleaved,
-and the CPU time of its main process and of its workers.
+and the CPU time of its main process and of its workers; beside each run it times the same
+pure-Python work in 1 and in 2 processes, the most this machine gives (on a VM whose two
+cores slow each other down that is well below 2x).
 The episodes are tiny on purpose (a 3 m arc, time limit 2 s, about 100 ticks) so that what is
 measured is the machinery, not the controllers.
 """
@@ -39,6 +42,7 @@ from localmotion.sweep import (
     ProcessExecutor,
     load_benchmark,
 )
+from localmotion.sweep.spec import DEFAULT_SCENARIOS, default_suite
 
 CONTROLLERS = ["pure_pursuit", "stanley", "adaptive_pure_pursuit", "regulated_pure_pursuit"]
 
@@ -64,6 +68,24 @@ def tiny_benchmark(folder: Path, episodes: int) -> Path:
     file = folder / f"tiny{episodes}.yaml"
     file.write_text(yaml.safe_dump(data, sort_keys=False))
     return file
+
+
+def default_kinematic_benchmark(folder: Path, episodes: int) -> Path:
+    """`episodes` episodes of the default suite's kinematic part: the built-in controllers on
+    its four shapes, with its start perturbation, episodes / 20 seeds."""
+    suite = default_suite()
+    data = {
+        **suite,
+        "name": f"default{episodes}",
+        "scenarios": list(DEFAULT_SCENARIOS),
+        "seeds": list(range(episodes // (len(suite["controllers"]) * len(DEFAULT_SCENARIOS)))),
+    }
+    file = folder / f"default{episodes}.yaml"
+    file.write_text(yaml.safe_dump(data, sort_keys=False))
+    return file
+
+
+SWEEPS = {"tiny": tiny_benchmark, "default": default_kinematic_benchmark}
 
 
 def _command(bench: Path, out: Path, workers: int, engine: str) -> list[str]:
@@ -173,19 +195,44 @@ def overhead(size: int, repeats: int) -> None:
         print(f"{name:<30}{t:>8.2f}{t / size * 1e3:>12.2f}{(t - base) / size * 1e3:>21.2f}")
 
 
-def scaling(size: int, repeats: int, engine: str) -> None:
+SPIN_LOOPS = 120_000_000  # iterations of the ceiling's pure-Python work in all [5-10 s]
+
+
+def _spin(loops: int) -> int:
+    total = 0
+    for i in range(loops):
+        total += i * i
+    return total
+
+
+def ceiling(workers: int) -> float:
+    """Seconds for SPIN_LOOPS of pure-Python work split across `workers` spawned processes
+    (started beforehand): what this machine gives for work that needs no coordination."""
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(workers) as pool:
+        pool.map(_spin, [1] * workers)
+        start = time.perf_counter()
+        pool.map(_spin, [SPIN_LOOPS // workers] * workers)
+        return time.perf_counter() - start
+
+
+def scaling(size: int, repeats: int, engine: str, sweep: str) -> None:
     """`localmotion bench` end to end (report and plots included) with 1 and 2 workers, and
-    the CPU time of its main process (serial: start, plan, storing, report) and workers."""
+    the CPU time of its main process (serial: start, plan, storing, report) and workers;
+    beside each run, the machine's own ceiling (`ceiling`) for the same number of processes."""
     seen: dict[int, list[Sampled]] = {1: [], 2: []}
+    spun: dict[int, list[float]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as folder:
-        bench = tiny_benchmark(Path(folder), size)
+        bench = SWEEPS[sweep](Path(folder), size)
         for k in range(repeats):
             for workers in (1, 2):
                 out = Path(folder) / f"out{workers}-{k}"
                 seen[workers].append(run_sampled(_command(bench, out, workers, engine)))
+                spun[workers].append(ceiling(workers))
     print(
-        f"{size} episodes (--engine {engine}), report and plots included, median of {repeats} "
-        f"interleaved runs; load average {os.getloadavg()[0]:.1f}"
+        f"{size} episodes of the {sweep} sweep (--engine {engine}), report and plots included, "
+        f"median of {repeats} interleaved runs; load average {os.getloadavg()[0]:.1f}"
     )
     walls = {}
     for workers, runs in seen.items():
@@ -195,9 +242,13 @@ def scaling(size: int, repeats: int, engine: str) -> None:
         cpu_per_wall = statistics.median((r.main_cpu_s + r.workers_cpu_s) / r.wall_s for r in runs)
         print(
             f"  {workers} worker(s): {walls[workers]:.2f} s (CPU/wall {cpu_per_wall:.2f}; "
-            f"CPU main {main_cpu:.2f} s, workers {workers_cpu:.2f} s)"
+            f"CPU main {main_cpu:.2f} s, workers {workers_cpu:.2f} s); "
+            f"ceiling work {statistics.median(spun[workers]):.2f} s"
         )
+    machine = statistics.median(spun[1]) / statistics.median(spun[2])
     print(f"  scaling 1 -> 2 workers: {walls[1] / walls[2]:.2f}x")
+    print(f"  the machine's ceiling (pure-Python work, no coordination): {machine:.2f}x")
+    print(f"  scaling as a share of the ceiling: {walls[1] / walls[2] / machine:.0%}")
 
 
 def main() -> None:
@@ -213,13 +264,19 @@ def main() -> None:
         help="`localmotion bench --engine` (memory, scaling): auto steps the kinematic "
         "episodes in lockstep, one share per worker; scalar runs them one by one",
     )
+    parser.add_argument(
+        "--sweep",
+        choices=sorted(SWEEPS),
+        default="tiny",
+        help="scaling: tiny episodes (the machinery) or the default suite's kinematic part",
+    )
     args = parser.parse_args()
     if args.what == "memory":
         memory(args.episodes, args.engine)
     elif args.what == "overhead":
         overhead(args.episodes[0], args.repeats)
     else:
-        scaling(args.episodes[0], args.repeats, args.engine)
+        scaling(args.episodes[0], args.repeats, args.engine, args.sweep)
 
 
 if __name__ == "__main__":

@@ -106,8 +106,9 @@ def compared_part(record: Record) -> Record:
     return {k: v for k, v in record.items() if k not in NOT_COMPARED}
 
 
-def _floats(values: np.ndarray) -> list[float | None]:
-    return [float(v) if math.isfinite(v) else None for v in values.tolist()]
+def _float32(values: np.ndarray) -> np.ndarray:
+    """`values` as float32, every non-finite value NaN (stored as a null)."""
+    return np.where(np.isfinite(values), values, np.nan).astype(np.float32)
 
 
 def _decimate(count: int, keep: int | None) -> np.ndarray:
@@ -133,14 +134,37 @@ def cross_track_profile(
 
 
 def _trace(result: EpisodeResult, cols: dict[str, np.ndarray], keep: int | None) -> Record:
-    """The per-tick columns (decimated to `keep` ticks) and the reference path."""
+    """The per-tick columns (decimated to `keep` ticks) and the reference path, float32
+    arrays: a tenth of the pickling and half the bytes of Python floats."""
     ticks = _decimate(len(cols["time_s"]), keep)
     points = result.path.points
     samples = _decimate(len(points), TRACE_PATH_POINTS)
-    trace: Record = {name: _floats(cols[name][ticks]) for name in TRACE_COLUMNS}
-    trace["path_x_m"] = _floats(points[samples, 0])
-    trace["path_y_m"] = _floats(points[samples, 1])
+    trace: Record = {name: _float32(cols[name][ticks]) for name in TRACE_COLUMNS}
+    trace["path_x_m"] = _float32(points[samples, 0])
+    trace["path_y_m"] = _float32(points[samples, 1])
     return trace
+
+
+def json_record(record: Record) -> Record:
+    """`record` with its trace's arrays as JSON lists (NaN as null)."""
+    if record.get("trace") is None:
+        return record
+    trace = {
+        name: [None if math.isnan(v) else v for v in values.tolist()]
+        for name, values in record["trace"].items()
+    }
+    return {**record, "trace": trace}
+
+
+def _from_json(record: Record) -> Record:
+    """`json_record`'s inverse: the trace's lists as float32 arrays again."""
+    if record.get("trace") is None:
+        return record
+    trace = {
+        name: np.array(values, dtype=float).astype(np.float32)
+        for name, values in record["trace"].items()
+    }
+    return {**record, "trace": trace}
 
 
 def outcome(result: EpisodeResult, trace_ticks: int | None) -> Record:
@@ -212,7 +236,7 @@ def run_in_fresh_process(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICK
     lines = done.stdout.strip().splitlines()
     if done.returncode == 0 and lines:
         try:
-            return json.loads(lines[-1])
+            return _from_json(json.loads(lines[-1]))
         except json.JSONDecodeError:
             pass
     stderr = done.stderr.strip().splitlines()

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import sys
 
-from localmotion.sweep.episodes import EpisodeSpec, run_here
+from localmotion.sweep.episodes import EpisodeSpec, json_record, run_here
 from localmotion.sweep.lifeline import exit_with_parent
 
 
@@ -19,7 +19,7 @@ def main() -> None:
         exit_with_parent(int(sys.argv[1]))
     job = json.loads(sys.stdin.read())
     record = run_here(EpisodeSpec(**job["spec"]), job["trace_ticks"])
-    sys.stdout.write(json.dumps(record) + "\n")
+    sys.stdout.write(json.dumps(json_record(record)) + "\n")
 
 
 if __name__ == "__main__":

@@ -89,10 +89,9 @@ class TraceStore:
                     path, self._schema, compression="zstd", use_byte_stream_split=True
                 )
                 self._opened_s = time.monotonic()
-            # Column by column: some 17 times faster than `Table.from_pylist` on these rows.
-            columns = [
-                self._pa.array([row[field.name] for row in self._rows], type=field.type)
-                for field in self._schema
+            columns = [_key_column(self._pa, [str(row["key"]) for row in self._rows])] + [
+                _float32_lists(self._pa, [row[field.name] for row in self._rows])
+                for field in list(self._schema)[1:]
             ]
             table = self._pa.Table.from_arrays(columns, schema=self._schema)
             self._writer.write_table(table)
@@ -130,12 +129,12 @@ def read_traces(folder: FilePath, keys: Iterable[str]) -> dict[str, dict[str, np
         if not rows:
             continue
         groups, local = _row_groups(file, rows)
-        table = file.read_row_groups(groups).take(pa.array(local))
-        for row in table.to_pylist():
-            found[row["key"]] = {
-                name: np.array([np.nan if v is None else v for v in row[name] or []], dtype=float)
-                for name in (*TRACE_COLUMNS, *PATH_COLUMNS)
-            }
+        table = file.read_row_groups(groups).take(_numpy_array(pa, np.asarray(local, np.int64)))
+        keys_read = table.column("key").to_pylist()
+        names = (*TRACE_COLUMNS, *PATH_COLUMNS)
+        columns = {name: _lists_as_numpy(table.column(name).combine_chunks()) for name in names}
+        for row, key in enumerate(keys_read):
+            found[key] = {name: columns[name][row] for name in names}
     return found
 
 
@@ -149,3 +148,56 @@ def _row_groups(file: Any, rows: list[int]) -> tuple[list[int], list[int]]:
     offset = dict(zip(groups, np.cumsum([0, *(sizes[g] for g in groups)]).tolist(), strict=False))
     local = [offset[int(g)] + row - int(starts[g]) for row, g in zip(rows, group_of, strict=True)]
     return groups, local
+
+
+# Arrays are built from their buffers: `pyarrow.array` imports pandas on its first call when
+# pandas is installed (0.5 s), and converts Python floats one by one (0.75 µs each).
+def _numpy_array(pa: Any, values: np.ndarray) -> Any:
+    """A pyarrow array of a 1-D numpy array of fixed width; NaN is a null for floats."""
+    valid = ~np.isnan(values) if values.dtype.kind == "f" else None
+    if valid is None or valid.all():
+        bitmap = None
+    else:
+        bitmap = pa.py_buffer(np.packbits(valid, bitorder="little"))
+    kind = pa.from_numpy_dtype(values.dtype)
+    return pa.Array.from_buffers(kind, len(values), [bitmap, pa.py_buffer(values)])
+
+
+def _offsets(lengths: list[int]) -> np.ndarray:
+    return np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
+
+
+def _float32_lists(pa: Any, rows: list[np.ndarray | None]) -> Any:
+    """A list<float32> column from one float array per row (NaN is a null)."""
+    arrays = [np.empty(0, np.float32) if values is None else values for values in rows]
+    flat = np.concatenate(arrays).astype(np.float32, copy=False)
+    offsets = _numpy_array(pa, _offsets([len(values) for values in arrays]))
+    return pa.ListArray.from_arrays(offsets, _numpy_array(pa, flat))
+
+
+def _key_column(pa: Any, keys: list[str]) -> Any:
+    """A string column of `keys`."""
+    encoded = [key.encode() for key in keys]
+    offsets = pa.py_buffer(_offsets([len(key) for key in encoded]))
+    return pa.Array.from_buffers(
+        pa.string(), len(keys), [None, offsets, pa.py_buffer(b"".join(encoded))]
+    )
+
+
+def _as_numpy(array: Any, dtype: type) -> np.ndarray:
+    """A fixed-width pyarrow array's values as numpy (float nulls as NaN), read from its
+    buffers (`Array.to_numpy` imports pandas too)."""
+    validity, data = array.buffers()[:2]
+    window = slice(array.offset, array.offset + len(array))
+    values = np.frombuffer(data, dtype=dtype)[window]
+    if array.null_count:
+        valid = np.unpackbits(np.frombuffer(validity, np.uint8), bitorder="little")[window]
+        values = np.where(valid.astype(bool), values, np.nan)
+    return values
+
+
+def _lists_as_numpy(column: Any) -> list[np.ndarray]:
+    """The rows of a list<float32> column as float arrays (nulls as NaN)."""
+    offsets = _as_numpy(column.offsets, np.int32)
+    values = _as_numpy(column.values, np.float32).astype(float)
+    return [values[offsets[i] : offsets[i + 1]] for i in range(len(column))]

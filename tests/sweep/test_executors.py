@@ -184,7 +184,10 @@ def test_a_fresh_process_episode_equals_an_in_process_one(small_benchmark: Path)
     here = run_here(spec)
     assert compared_part(run_in_fresh_process(spec)) == compared_part(here)
     assert compared_part(run_spec(spec)) == compared_part(here)
-    assert run_in_fresh_process(spec)["trace"] == here["trace"]
+    there = run_in_fresh_process(spec)["trace"]
+    assert there.keys() == here["trace"].keys()
+    for name, values in here["trace"].items():
+        np.testing.assert_array_equal(there[name], values, err_msg=name)
 
 
 def test_chunks_grow_to_the_target_duration() -> None:
