@@ -189,10 +189,18 @@ def overhead(size: int, repeats: int) -> None:
                 times[name].append(measure())
     base = statistics.median(times["plain loop"])
     print(f"{size} episodes, median of {repeats}; load average {os.getloadavg()[0]:.1f}")
-    print(f"{'variant':<30}{'s':>8}{'ms/episode':>12}{'overhead ms/episode':>21}")
+    pool = times["process pool, 1 worker"]
+    print(
+        f"{'variant':<30}{'s':>8}{'ms/episode':>12}{'overhead ms/episode':>21}"
+        f"{'ms/episode - pool, paired':>27}"
+    )
     for name, values in times.items():
         t = statistics.median(values)
-        print(f"{name:<30}{t:>8.2f}{t / size * 1e3:>12.2f}{(t - base) / size * 1e3:>21.2f}")
+        paired = statistics.median(v - p for v, p in zip(values, pool, strict=True)) / size * 1e3
+        print(
+            f"{name:<30}{t:>8.2f}{t / size * 1e3:>12.2f}{(t - base) / size * 1e3:>21.2f}"
+            f"{paired:>27.2f}"
+        )
 
 
 SPIN_LOOPS = 120_000_000  # iterations of the ceiling's pure-Python work in all [5-10 s]

@@ -2,7 +2,8 @@
 
 Every executor calls the same `chunk_records`, takes the specs as a stream (never all at once)
 and yields records as episodes finish, in any order. Episodes travel in chunks sized so that a
-chunk takes about CHUNK_TARGET_S, which keeps the per-episode cost of the transport small.
+chunk takes about CHUNK_TARGET_S (DASK_CHUNK_TARGET_S on Dask), which keeps the per-episode
+cost of the transport small.
 `run_batched` hands episodes the batched engine takes to the workers in one share each, so
 that engine too runs on every worker; `call` spreads other jobs (the report's figures) over
 them. Closing an iterator early (Ctrl-C, SIGTERM) stops the workers.
@@ -40,15 +41,25 @@ from localmotion.sweep.lifeline import exit_with_parent
 
 EXECUTOR_NAMES = ("process", "inline", "dask")
 CHUNK_TARGET_S = 0.25  # wall time a chunk of episodes should take [s]
+# Dask pays more per task (scheduler round trip, the worker's event loop between tasks) than
+# the pool per chunk: its chunks last longer.
+DASK_CHUNK_TARGET_S = 1.0
 MAX_CHUNK = 256  # episodes per chunk at most
 CONNECT_TIMEOUT_S = 2.0  # how long to try reaching a Dask scheduler [s]
 STOP_GRACE_S = 2.0  # how long workers get to exit before they are terminated [s]
 # Dask settings for the workers of a local cluster this module starts: no sampling of the
 # running task's stack every 10 ms for the dashboard's profile, and the event loop's health
 # tick every 0.5 s instead of 20 ms, so episodes do not share the GIL with either.
+# A local cluster's servers watch themselves less often: their periodic callbacks (memory
+# every 100 ms, system monitor with disk counters every 500 ms, GIL sampling) take CPU and the
+# GIL from the episodes on a machine with few cores.
 LOCAL_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "500ms",
+    "distributed.worker.memory.monitor-interval": "2s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.admin.system-monitor.disk": False,
+    "distributed.admin.system-monitor.gil.enabled": False,
 }
 # Dask starts its workers with MALLOC_TRIM_THRESHOLD_=65536, so that glibc hands freed memory
 # back at once; episodes allocate and free small arrays all the time, and paid for it in page
@@ -100,8 +111,9 @@ class Executor(Protocol):
 
 @dataclass
 class ChunkSizer:
-    """Chunk sizes that make a chunk last about CHUNK_TARGET_S, from the episode times seen."""
+    """Chunk sizes that make a chunk last about `target_s`, from the episode times seen."""
 
+    target_s: float = CHUNK_TARGET_S  # wall time a chunk should take [s]
     mean_s: float = math.nan  # running mean of an episode's wall time [s]
     seen: int = 0
 
@@ -117,7 +129,7 @@ class ChunkSizer:
         """Episodes for the next chunk (1 until an episode time is known)."""
         if math.isnan(self.mean_s):
             return 1
-        return max(1, min(MAX_CHUNK, int(CHUNK_TARGET_S / max(self.mean_s, 1e-6))))
+        return max(1, min(MAX_CHUNK, int(self.target_s / max(self.mean_s, 1e-6))))
 
 
 def _take(specs: Iterator[EpisodeSpec], count: int) -> list[EpisodeSpec]:
@@ -485,7 +497,7 @@ class DaskExecutor:
             self.connect()
         from distributed import as_completed
 
-        stream, sizer = iter(specs), ChunkSizer()
+        stream, sizer = iter(specs), ChunkSizer(DASK_CHUNK_TARGET_S)
         window = 2 * self.workers
         pending = as_completed()
         futures: set[Any] = set()
