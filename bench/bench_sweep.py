@@ -1,9 +1,9 @@
 """Benchmark runner at size: memory and time of large sweeps, per-episode overhead of each
 executor, and scaling from 1 to 2 workers with the report and plots included.
 
-    /work/venv/bin/python bench/bench_sweep.py memory --episodes 2000 20000
-    /work/venv/bin/python bench/bench_sweep.py overhead --episodes 2000
-    /work/venv/bin/python bench/bench_sweep.py scaling --episodes 1000 --repeats 3 --engine scalar
+    python bench/bench_sweep.py memory --episodes 2000 20000
+    python bench/bench_sweep.py overhead --episodes 2000
+    python bench/bench_sweep.py scaling --episodes 1000 --repeats 3 --engine scalar
     python bench/bench_sweep.py scaling --episodes 1000 --sweep default --engine scalar
 
 `memory` runs `localmotion bench` (2 workers, records streamed, decimated traces, report and
@@ -72,7 +72,7 @@ def tiny_benchmark(folder: Path, episodes: int) -> Path:
 
 def default_kinematic_benchmark(folder: Path, episodes: int) -> Path:
     """`episodes` episodes of the default suite's kinematic part: the built-in controllers on
-    its four shapes, with its start perturbation, episodes / 20 seeds."""
+    its four shapes, with its start perturbation, as many seeds as that takes."""
     suite = default_suite()
     data = {
         **suite,

@@ -161,7 +161,7 @@ def _from_json(record: Record) -> Record:
     if record.get("trace") is None:
         return record
     trace = {
-        name: np.array(values, dtype=float).astype(np.float32)
+        name: np.array(values, dtype=np.float32)  # null -> NaN
         for name, values in record["trace"].items()
     }
     return {**record, "trace": trace}

@@ -47,12 +47,11 @@ DASK_CHUNK_TARGET_S = 1.0
 MAX_CHUNK = 256  # episodes per chunk at most
 CONNECT_TIMEOUT_S = 2.0  # how long to try reaching a Dask scheduler [s]
 STOP_GRACE_S = 2.0  # how long workers get to exit before they are terminated [s]
-# Dask settings for the workers of a local cluster this module starts: no sampling of the
-# running task's stack every 10 ms for the dashboard's profile, and the event loop's health
-# tick every 0.5 s instead of 20 ms, so episodes do not share the GIL with either.
-# A local cluster's servers watch themselves less often: their periodic callbacks (memory
-# every 100 ms, system monitor with disk counters every 500 ms, GIL sampling) take CPU and the
-# GIL from the episodes on a machine with few cores.
+# Dask settings for a local cluster this module starts, so that episodes share the CPU and the
+# GIL with as little of Dask's own bookkeeping as possible: no sampling of the running task's
+# stack every 10 ms for the dashboard's profile, the event loop's health tick every 0.5 s
+# instead of 20 ms, the memory monitor every 2 s instead of 100 ms, the system monitor every
+# 2 s instead of 500 ms and without disk counters, and no GIL sampling.
 LOCAL_WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "500ms",

@@ -167,11 +167,11 @@ def _offsets(lengths: list[int]) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
 
 
-def _float32_lists(pa: Any, rows: list[np.ndarray | None]) -> Any:
-    """A list<float32> column from one float array per row (NaN is a null)."""
-    arrays = [np.empty(0, np.float32) if values is None else values for values in rows]
-    flat = np.concatenate(arrays).astype(np.float32, copy=False)
-    offsets = _numpy_array(pa, _offsets([len(values) for values in arrays]))
+def _float32_lists(pa: Any, rows: list[Any]) -> Any:
+    """A list<float32> column from one sequence of floats per row (the workers send float32
+    arrays; NaN or None is a null)."""
+    flat = np.concatenate(rows).astype(np.float32, copy=False)
+    offsets = _numpy_array(pa, _offsets([len(values) for values in rows]))
     return pa.ListArray.from_arrays(offsets, _numpy_array(pa, flat))
 
 
