@@ -106,6 +106,8 @@ LOG_COLUMN_NOTES: dict[str, str] = {
     "speed_bound_mps": "The traffic law's bound on the commanded speed; the speed applied is "
     "the smaller of this and `cmd_speed_mps` (NaN: nothing known, or the controller handles "
     "traffic itself).",
+    "follower_gap_m": "Free gap from the vehicle behind on the path to the ego's back (NaN: "
+    "none known; only backends whose ego can back up report one).",
 }
 
 

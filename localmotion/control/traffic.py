@@ -11,7 +11,9 @@ Something ahead that comes towards the vehicle (a negative speed along the path:
 backing up) is kept farther off by the distance it covers in one time gap, |v_lead|·T, added to
 s*; and the bound may then turn negative, down to that obstacle's speed, so a vehicle that can
 reverse backs away from it rather than waiting to be hit (one that cannot is held at
-standstill by its own speed limits).
+standstill by its own speed limits). Backing, the vehicle behind is what it follows: the same
+law, with speeds and gaps taken rearwards (`reverse_limit`), so it backs only as far and as fast
+as the gap behind allows and not at all towards a vehicle closing in from behind.
 
 Everything here works on plain numbers; `localmotion.interfaces.traffic` maps a backend's
 surroundings onto them.
@@ -133,6 +135,24 @@ def backing_speed(
     )
 
 
+def reverse_limit(
+    driver: DriverConfig, max_accel_mps2: float, behind: tuple[float, float] | None
+) -> float:
+    """The fastest backing [m/s, ≥ 0] the vehicle behind allows: the speed at which the gap
+    behind is the one IDM wants, s0 + v_f⁺·T + u·T + u·(u + v_f) / (2√(a·b)) = gap, for
+    behind = (gap from the back to its front [m], its speed v_f along the path [m/s], positive
+    when it comes towards the back); inf when nothing is behind."""
+    if behind is None:
+        return math.inf
+    gap_m, follower_mps = behind
+    room_m = gap_m - driver.min_gap_m - max(0.0, follower_mps) * driver.time_headway_s
+    if room_m <= 0.0:
+        return 0.0
+    brake = 2.0 * math.sqrt(max_accel_mps2 * driver.comfort_decel_mps2)
+    linear = driver.time_headway_s + follower_mps / brake  # u²/B + linear·u − room = 0
+    return 0.5 * brake * (math.sqrt(linear * linear + 4.0 * room_m / brake) - linear)
+
+
 def bounded_speed(
     driver: DriverConfig,
     max_accel_mps2: float,
@@ -140,14 +160,17 @@ def bounded_speed(
     v0_mps: float,
     obstacles: Iterable[tuple[float, float]],
     dt_s: float,
+    behind: tuple[float, float] | None = None,
 ) -> float:
     """The speed [m/s] the law allows after one period `dt_s`: v + a·dt, never below 0 nor
-    below `backing_speed` (negative: back away)."""
+    below `backing_speed` (negative: back away), backing no faster than `reverse_limit`
+    allows for the vehicle `behind` (see there; None: nothing known behind)."""
     obstacles = list(obstacles)
     accel = idm_accel(driver, max_accel_mps2, speed_mps, v0_mps, obstacles)
     backing_mps = backing_speed(driver, max_accel_mps2, speed_mps, obstacles)
     if backing_mps < 0.0:  # from the speed it has, which may be backing already
-        return max(backing_mps, speed_mps + accel * dt_s)
+        bound = max(backing_mps, speed_mps + accel * dt_s)
+        return max(bound, -reverse_limit(driver, max_accel_mps2, behind))
     return max(0.0, max(speed_mps, 0.0) + accel * dt_s)
 
 

@@ -3,6 +3,7 @@
 from localmotion.interfaces.backend import Backend, Observation, ScenarioConfig, Status
 from localmotion.interfaces.traffic import (
     NO_SURROUNDINGS,
+    Follower,
     Leader,
     SpeedLimit,
     StopPoint,
@@ -14,6 +15,7 @@ from localmotion.interfaces.traffic import (
 __all__ = [
     "NO_SURROUNDINGS",
     "Backend",
+    "Follower",
     "Leader",
     "Observation",
     "ScenarioConfig",

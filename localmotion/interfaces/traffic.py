@@ -1,7 +1,8 @@
 """What a backend knows of the ego's surroundings, in one backend-neutral form.
 
 Every backend reports, with each `Observation`, a `Surroundings`: the nearest leader on the
-reference path, the points the ego must stop before (with why) and the speed limits ahead.
+reference path, the points the ego must stop before (with why), the speed limits ahead and,
+where the ego can back up, the nearest vehicle behind it.
 Distances are free distances along the reference path from the ego's **front** (the backend
 knows the body), in metres; speeds are along the path, in m/s. An empty `Surroundings`
 (`NO_SURROUNDINGS`, the default) means nothing is known to be in the way.
@@ -67,6 +68,14 @@ class Leader(NamedTuple):
     speed_mps: float  # the leader's speed along the path [m/s]
 
 
+class Follower(NamedTuple):
+    """The nearest vehicle behind on the reference path (reported by backends whose ego can
+    back up: it is what the ego backs towards)."""
+
+    gap_m: float  # its front to the ego's back, along the path [m]
+    speed_mps: float  # its speed along the path [m/s]; positive: towards the ego's back
+
+
 class StopPoint(NamedTuple):
     """A point of the path the ego must not pass now."""
 
@@ -88,10 +97,12 @@ class Surroundings(NamedTuple):
     leader: Leader | None = None
     stops: tuple[StopPoint, ...] = ()  # any order
     speed_limits: tuple[SpeedLimit, ...] = ()
+    follower: Follower | None = None
 
     @property
     def empty(self) -> bool:
-        """Nothing in the way and no limits."""
+        """Nothing in the way and no limits (a follower alone bounds nothing: the ego only
+        minds it while backing away from something ahead)."""
         return self.leader is None and not self.stops and not self.speed_limits
 
     def nearest_stop(self) -> StopPoint | None:
@@ -151,7 +162,9 @@ def speed_bound(
             obstacles.append((gap, 0.0))
     if allowed_mps is None:
         allowed_mps = allowed_speed_here(surroundings, driver)
-    return bounded_speed(driver, vehicle.max_accel_mps2, v, allowed_mps, obstacles, dt_s)
+    return bounded_speed(
+        driver, vehicle.max_accel_mps2, v, allowed_mps, obstacles, dt_s, surroundings.follower
+    )
 
 
 @runtime_checkable

@@ -31,6 +31,7 @@ TRAFFIC_COLUMNS: tuple[str, ...] = (
     "stop_reason",
     "speed_limit_mps",
     "speed_bound_mps",
+    "follower_gap_m",
 )
 NO_TRAFFIC_ROW = (NAN,) * len(TRAFFIC_COLUMNS)
 HARD_BRAKE_MPS2 = 4.0  # deceleration counted as hard braking (≈ 0.4 g) [m/s²]
@@ -61,7 +62,7 @@ class TrafficGuard:
     def bound(self, obs: Observation, command: Command) -> tuple[Command, tuple[float, ...]]:
         """(the command to apply, the tick's `TRAFFIC_COLUMNS` values)."""
         around = obs.surroundings
-        if around.empty:
+        if around.empty and around.follower is None:
             return command, NO_TRAFFIC_ROW
         allowed_mps = allowed_speed_here(around, self._driver)
         limit = NAN
@@ -73,7 +74,7 @@ class TrafficGuard:
                 command = Command(
                     limit, command.curvature_1pm, command.goal_reached, command.diagnostics
                 )
-        leader, stop = around.leader, around.nearest_stop()
+        leader, stop, follower = around.leader, around.nearest_stop(), around.follower
         row = (
             NAN if leader is None else leader.gap_m,
             NAN if leader is None else leader.speed_mps,
@@ -81,6 +82,7 @@ class TrafficGuard:
             NAN if stop is None else float(stop.reason.code),
             allowed_mps if around.speed_limits else NAN,
             limit,
+            NAN if follower is None else follower.gap_m,
         )
         return command, row
 
@@ -96,7 +98,8 @@ def _nanmin(values: np.ndarray) -> float:
 
 
 def traffic_metrics(cols: dict[str, np.ndarray]) -> dict[str, float | int]:
-    """Minimum gap and time-to-collision to the leader, hard brakes, stops at red lights."""
+    """Minimum gap and time-to-collision to the leader, minimum gap to the vehicle behind,
+    hard brakes, stops at red lights."""
     speed, t = cols["speed_mps"], cols["time_s"]
     gap, lead = cols["leader_gap_m"], cols["leader_speed_mps"]
     closing = speed - lead
@@ -109,6 +112,7 @@ def traffic_metrics(cols: dict[str, np.ndarray]) -> dict[str, float | int]:
     return {
         "min_gap_m": _nanmin(gap),
         "min_ttc_s": _nanmin(ttc),
+        "min_gap_behind_m": _nanmin(cols["follower_gap_m"]),
         "hard_brakes": _onsets(decel > HARD_BRAKE_MPS2),
         "red_light_stops": _onsets(at_red),
     }

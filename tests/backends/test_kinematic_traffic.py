@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -103,6 +104,42 @@ def test_waits_before_an_obstacle_until_it_clears(name: str) -> None:
     assert np.max(front_m) < 150.0 - DRIVER.min_gap_m + 0.1
 
 
+# A leader s0 ahead of the standing ego that backs 2 m towards it, then drives off.
+BACKING = {
+    "start_s_m": 36.0,
+    "speed_profile": [[0, 0], [2, 0], [3, -1], [4, -1], [5, 0], [12, 0], [16, 8]],
+}
+BACK_M = 1.0  # the ego's back behind its rear axle [m]
+
+
+def backing_run(name: str, follower_front_m: float | None) -> EpisodeResult:
+    """The ego s0 behind the `BACKING` leader, a car standing behind it (or none)."""
+    traffic: dict[str, Any] = {"leader": BACKING, "ego_back_m": BACK_M}
+    if follower_front_m is not None:
+        traffic["follower"] = {"start_s_m": follower_front_m}
+    data = scenario(traffic, initial_pose={"x_m": 30.0, "y_m": 0.0})
+    data["vehicle"]["max_reverse_speed_mps"] = 3.0
+    return run(name, data)
+
+
+@pytest.mark.parametrize("name", BUILTIN)
+def test_backs_away_from_a_backing_leader_only_into_the_room_behind(name: str) -> None:
+    blind = backing_run(name, None)
+    blind_back_m = float(np.min(columns(blind)["progress_m"])) - BACK_M
+    # Measured: it backs 1.96 m, its back to 27.04 m.
+    assert blind.status.value == "goal" and blind_back_m < 27.5
+    # With a car 4 m behind it backs too, slower, keeping s0 to it (measured: 2.82 m).
+    roomy = backing_run(name, 25.0)
+    assert roomy.status.value == "goal" and roomy.metrics["collisions"] == 0, roomy.error
+    assert np.min(columns(roomy)["speed_mps"]) < -0.5
+    assert roomy.metrics["min_gap_behind_m"] >= DRIVER.min_gap_m
+    # A car 1.5 m behind it (less than s0): it does not back at all, where blind it hit it.
+    boxed = backing_run(name, 27.5)
+    assert boxed.status.value == "goal" and boxed.metrics["collisions"] == 0, boxed.error
+    assert boxed.metrics["min_gap_behind_m"] == pytest.approx(1.5)
+    assert np.min(columns(boxed)["speed_mps"]) >= 0.0
+
+
 def test_an_obstacle_that_stays_ends_the_episode_stopped_before_it() -> None:
     result = run("pure_pursuit", scenario({"obstacles": [{"s_m": 150.0}]}))
     cols = columns(result)
@@ -176,7 +213,8 @@ def test_lead_vehicle_profile_is_integrated_exactly() -> None:
     [
         ({"leader": {"start_s_m": 5, "speed_profile": [[1, 2]]}}, "first time must be 0"),
         ({"leader": {"start_s_m": 5, "speed_profile": [[0, 2], [0, 3]]}}, "increase strictly"),
-        ({"leader": {"start_s_m": 5, "speed_profile": [[0, -1]]}}, "speeds must be finite"),
+        ({"leader": {"start_s_m": 5, "speed_profile": [[0, math.inf]]}}, "speeds must be finite"),
+        ({"follower": {"start_s_m": -1}}, "greater than or equal to 0"),
         ({"lights": [{"s_m": 10, "red_s": 0}]}, "greater than 0"),
         ({"obstacles": [{"s_m": 10, "until": 3}]}, "unknown key"),
     ],

@@ -9,7 +9,14 @@ import pytest
 from localmotion.control import BicycleConfig, Command, VehicleState
 from localmotion.control.traffic import DriverConfig, allowed_speed, idm_accel, line_gap
 from localmotion.geometry import Pose2D
-from localmotion.interfaces import Leader, SpeedLimit, StopPoint, StopReason, Surroundings
+from localmotion.interfaces import (
+    Follower,
+    Leader,
+    SpeedLimit,
+    StopPoint,
+    StopReason,
+    Surroundings,
+)
 from localmotion.interfaces.traffic import (
     NO_SURROUNDINGS,
     handles_traffic,
@@ -89,6 +96,36 @@ def test_a_leader_backing_towards_the_ego_is_kept_off_and_backed_away_from() -> 
     # A car that stops backing: the ego stops backing too (the bound is 0, not negative).
     stopped = Surroundings(leader=Leader(1.0, 0.0))
     assert speed_bound(stopped, state(-2.0), DRIVER, VEHICLE, 0.1) == 0.0
+
+
+def test_backing_away_minds_the_vehicle_behind() -> None:
+    coming = Leader(DRIVER.min_gap_m, -3.0)  # a car backing towards the ego
+    blind = speed_bound(Surroundings(leader=coming), state(-1.0), DRIVER, VEHICLE, 0.1)
+    assert blind < -1.0  # it backs away, faster
+    # Far behind, the vehicle behind changes nothing.
+    far = Surroundings(leader=coming, follower=Follower(60.0, 0.0))
+    assert speed_bound(far, state(-1.0), DRIVER, VEHICLE, 0.1) == pytest.approx(blind)
+    # Standing s0 behind, it holds the ego where it is: no backing at all.
+    at_s0 = Surroundings(leader=coming, follower=Follower(DRIVER.min_gap_m, 0.0))
+    assert speed_bound(at_s0, state(0.0), DRIVER, VEHICLE, 0.1) == pytest.approx(0.0)
+    # Closer to it while backing: the ego backs slower, at the speed IDM would follow at with
+    # that gap (rearwards), s0 + u·T + u²/(2√(a·b)) = 5 m here.
+    near = Surroundings(leader=coming, follower=Follower(5.0, 0.0))
+    bound = speed_bound(near, state(-2.0), DRIVER, VEHICLE, 0.1)
+    brake = 2.0 * math.sqrt(VEHICLE.max_accel_mps2 * DRIVER.comfort_decel_mps2)
+    gap_m = DRIVER.min_gap_m - bound * DRIVER.time_headway_s + bound * bound / brake
+    assert gap_m == pytest.approx(5.0) and blind < bound < 0.0
+    # One closing in from behind leaves less room, and none within s0 + v·T.
+    closing = Surroundings(leader=coming, follower=Follower(5.0, 0.3))
+    assert bound < speed_bound(closing, state(-2.0), DRIVER, VEHICLE, 0.1) < 0.0
+    close = Surroundings(leader=coming, follower=Follower(5.0, 2.0))
+    assert speed_bound(close, state(0.0), DRIVER, VEHICLE, 0.1) == 0.0
+    # Not backing, a vehicle behind bounds nothing (nor alone: the surroundings are empty).
+    queued = Surroundings(leader=Leader(10.0, 0.0), follower=Follower(0.5, 3.0))
+    assert speed_bound(queued, state(0.0), DRIVER, VEHICLE, 0.1) == pytest.approx(
+        speed_bound(Surroundings(leader=Leader(10.0, 0.0)), state(0.0), DRIVER, VEHICLE, 0.1)
+    )
+    assert Surroundings(follower=Follower(0.5, 3.0)).empty
 
 
 def test_traffic_declarations_are_read_from_the_class() -> None:

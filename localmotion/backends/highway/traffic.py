@@ -6,8 +6,9 @@ target lane, then its route; `lane_chain`) for `prediction_horizon_s`. Where tha
 path comes within `corridor_half_width_m` of the ego's reference path, the two share a
 stretch of road:
 
-- a vehicle **in** the corridor now, heading along the path, is a leader candidate (the
-  nearest one ahead is the `Leader`, its gap measured bumper to bumper along the path);
+- a vehicle **in** the corridor now, heading along the path, is in the ego's queue: the
+  nearest one ahead is the `Leader`, the nearest one behind (within `follower_horizon_m`) the
+  `Follower` the ego minds when it backs up, gaps measured bumper to bumper along the path;
 - one whose front is in the corridor now, across the path, or whose body's corner comes within
   reach of the path (`body_conflict`: a vehicle at an angle, or turning past, reaches into the
   ego's way before its centre line does) stands in the ego's way: a `CROSSING` stop before it;
@@ -43,7 +44,14 @@ from localmotion.backends.highway.lanes import LaneIndex, LaneSpan, RoadNetwork,
 from localmotion.control.traffic import DriverConfig, time_to_cover
 from localmotion.geometry import Path, ProgressTracker
 from localmotion.geometry.polyline import arclengths, points_at
-from localmotion.interfaces import Leader, SpeedLimit, StopPoint, StopReason, Surroundings
+from localmotion.interfaces import (
+    Follower,
+    Leader,
+    SpeedLimit,
+    StopPoint,
+    StopReason,
+    Surroundings,
+)
 
 SAMPLE_M = 1.0  # spacing of the predicted paths and of the ego's path as compared [m]
 ALIGNED_COS = math.cos(math.radians(45.0))  # heading within 45° of the path: going along it
@@ -71,6 +79,11 @@ class HighwayDriverConfig(DriverConfig):
     )
     leader_horizon_m: float = Field(
         150.0, gt=0, description="How far ahead along the path vehicles are looked for [m]."
+    )
+    follower_horizon_m: float = Field(
+        30.0,
+        gt=0,
+        description="How far behind the ego along the path a vehicle behind is looked for [m].",
     )
     speed_limit_factor: float = Field(
         1.0, gt=0, description="Multiplier on the lanes' speed limits (1 obeys them exactly)."
@@ -324,24 +337,25 @@ class RoadPerception:
         limit = getattr(ego.lane, "speed_limit", None)
         limits = () if limit is None else (SpeedLimit(0.0, d.speed_limit_factor * limit),)
         cruise_mps = min(max_speed_mps, limits[0].speed_mps if limits else math.inf)
-        behind_m = front_m - 2.0 * self._ego_length_m
-        ahead = self._window(behind_m, front_m + d.leader_horizon_m)
-        near = self._window(behind_m, front_m + max(CONFLICT_LOOKAHEAD_M, 2.0 * ego.speed))
-        if ahead is None or near is None:
+        lane = self._window(centre_m - d.follower_horizon_m, front_m + d.leader_horizon_m)
+        near_from_m = front_m - 2.0 * self._ego_length_m
+        near = self._window(near_from_m, front_m + max(CONFLICT_LOOKAHEAD_M, 2.0 * ego.speed))
+        if lane is None or near is None:
             return Surroundings(speed_limits=limits)
-        leader: Leader | None = None
+        queue = _Queue(self._path, centre_m, 0.5 * self._ego_length_m, d.leader_horizon_m)
         conflicts: list[Conflict] = []
         for vehicle in road.vehicles:
             if vehicle is ego:
                 continue
             position = np.asarray(vehicle.position, dtype=float)
-            if ahead.meets(position[None, :], d.corridor_half_width_m) and self._leads(
-                vehicle, position, ahead
+            if lane.meets(position[None, :], d.corridor_half_width_m) and self._leads(
+                vehicle, position, lane
             ):
-                leader = self._nearer(leader, vehicle, position, centre_m, front_m)
+                queue.add(vehicle, position)
             elif d.give_way:
                 conflicts.extend(self._conflicts(vehicle, position, near))
-        return Surroundings(leader, self._stops(conflicts, front_m, ego, cruise_mps), limits)
+        stops = self._stops(conflicts, front_m, ego, cruise_mps)
+        return Surroundings(queue.leader, stops, limits, queue.follower)
 
     def _stops(
         self, conflicts: list[Conflict], front_m: float, ego: Any, cruise_mps: float
@@ -407,27 +421,6 @@ class RoadPerception:
             return False
         return self._along(float(vehicle.heading), float(ahead.s_m[j]))
 
-    def _nearer(
-        self,
-        leader: Leader | None,
-        vehicle: Any,
-        position: np.ndarray,
-        centre_m: float,
-        front_m: float,
-    ) -> Leader | None:
-        """The nearer of `leader` and `vehicle` if that one is ahead of the ego (else `leader`)."""
-        hint = self._path.segment_at(centre_m)
-        seen = self._path.project_near(
-            float(position[0]), float(position[1]), hint, self._driver.leader_horizon_m
-        )
-        if seen.s_m <= centre_m:
-            return leader  # behind the ego: a follower
-        gap_m = seen.s_m - 0.5 * float(vehicle.LENGTH) - front_m
-        if leader is not None and leader.gap_m <= gap_m:
-            return leader
-        heading = self._path.heading_at(seen.s_m, seen.segment)
-        return Leader(gap_m, float(vehicle.speed) * math.cos(float(vehicle.heading) - heading))
-
     def _stop_for(
         self, conflict: Conflict, wait_m: float, front_m: float, ego: Any, cruise_mps: float
     ) -> StopPoint | None:
@@ -443,3 +436,34 @@ class RoadPerception:
             return None
         reason = StopReason.CROSSING if conflict.now else StopReason.YIELD
         return StopPoint(wait_m - front_m, reason)
+
+
+class _Queue:
+    """The nearest vehicles ahead of and behind the ego in its lane, from those in its corridor
+    going its way."""
+
+    def __init__(self, path: Path, centre_m: float, half_length_m: float, reach_m: float) -> None:
+        self._path = path
+        self._centre_m = centre_m
+        self._half_length_m = half_length_m
+        self._reach_m = reach_m
+        self._hint = path.segment_at(centre_m)
+        self.leader: Leader | None = None
+        self.follower: Follower | None = None
+
+    def add(self, vehicle: Any, position: np.ndarray) -> None:
+        """Count `vehicle` (at `position`, in the corridor) as leader or follower if nearer."""
+        seen = self._path.project_near(
+            float(position[0]), float(position[1]), self._hint, self._reach_m
+        )
+        heading = self._path.heading_at(seen.s_m, seen.segment)
+        speed_mps = float(vehicle.speed) * math.cos(float(vehicle.heading) - heading)
+        half_m = 0.5 * float(vehicle.LENGTH)
+        if seen.s_m > self._centre_m:
+            gap_m = seen.s_m - half_m - self._centre_m - self._half_length_m
+            if self.leader is None or gap_m < self.leader.gap_m:
+                self.leader = Leader(gap_m, speed_mps)
+        else:
+            gap_m = self._centre_m - self._half_length_m - seen.s_m - half_m
+            if self.follower is None or gap_m < self.follower.gap_m:
+                self.follower = Follower(gap_m, speed_mps)

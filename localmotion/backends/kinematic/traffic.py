@@ -1,11 +1,12 @@
 """Scripted traffic on the kinematic backend: a lead vehicle, timed lights, obstacles.
 
 Everything moves along the reference path, so the traffic layer can be tested without a
-simulator: a lead vehicle whose speed follows a time profile, stop lines with a red → green →
-amber cycle, and obstacles standing on the path (for ever, or until a given time). The ego's
-front is `ego_front_m` ahead of its pose along the path. The ego's front passing the leader's
-back or a standing obstacle is a `collision` (the episode ends); crossing a stop line while
-its light is red is a `red_light_violation` event.
+simulator: a lead vehicle and a vehicle behind whose speeds follow time profiles (a negative
+speed backs up), stop lines with a red → green → amber cycle, and obstacles standing on the
+path (for ever, or until a given time). The ego's front is `ego_front_m` ahead of its pose
+along the path, its back `ego_back_m` behind. The ego's front passing the leader's back or a
+standing obstacle, or its back reaching the follower's front, is a `collision` (the episode
+ends); crossing a stop line while its light is red is a `red_light_violation` event.
 """
 
 from __future__ import annotations
@@ -18,22 +19,22 @@ from functools import cached_property
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from localmotion.geometry import Path, ProgressTracker
-from localmotion.interfaces import Leader, StopPoint, StopReason, Surroundings
+from localmotion.interfaces import Follower, Leader, StopPoint, StopReason, Surroundings
 
 
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-class LeadVehicleConfig(_Model):
-    """A vehicle ahead on the path whose speed follows a time profile."""
+class ScriptedVehicleConfig(_Model):
+    """A vehicle on the path whose speed follows a time profile."""
 
-    start_s_m: float = Field(gt=0, description="Where its back is along the path at the start [m].")
+    start_s_m: float = Field(description="Where it is along the path at the start [m].")
     speed_profile: tuple[tuple[float, float], ...] = Field(
         ((0.0, 5.0),),
         min_length=1,
         description="(time [s], speed [m/s]) points, linear in between and held after the "
-        "last; times strictly increasing from 0, speeds ≥ 0.",
+        "last; times strictly increasing from 0, speeds finite (negative: backing up).",
     )
 
     @field_validator("speed_profile")
@@ -45,13 +46,13 @@ class LeadVehicleConfig(_Model):
             if t1 <= t0:
                 raise ValueError(f"times must increase strictly, got {t0} then {t1}")
         for t, v in profile:
-            if v < 0 or not math.isfinite(v):
-                raise ValueError(f"speed at {t} s is {v}; speeds must be finite and ≥ 0")
+            if not math.isfinite(v):
+                raise ValueError(f"speed at {t} s is {v}; speeds must be finite")
         return profile
 
     @cached_property
     def _breaks(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
-        """(times [s], speeds [m/s], back's arclength [m]) at the profile's points."""
+        """(times [s], speeds [m/s], arclength [m]) at the profile's points."""
         times, speeds = zip(*self.speed_profile, strict=True)
         s_m = [self.start_s_m]
         for (t0, v0), (t1, v1) in itertools.pairwise(self.speed_profile):
@@ -59,7 +60,7 @@ class LeadVehicleConfig(_Model):
         return times, speeds, tuple(s_m)
 
     def position_m(self, time_s: float) -> float:
-        """Its back's arclength at `time_s` [m] (the profile integrated exactly)."""
+        """Its arclength at `time_s` [m] (the profile integrated exactly)."""
         times, speeds, s_m = self._breaks
         if time_s <= 0.0:
             return s_m[0]
@@ -78,6 +79,25 @@ class LeadVehicleConfig(_Model):
             return speeds[-1]
         t0, v0 = times[k], speeds[k]
         return v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
+
+
+class LeadVehicleConfig(ScriptedVehicleConfig):
+    """A vehicle ahead on the path; its position is that of its back."""
+
+    start_s_m: float = Field(gt=0, description="Where its back is along the path at the start [m].")
+
+
+class FollowingVehicleConfig(ScriptedVehicleConfig):
+    """A vehicle behind the ego on the path; its position is that of its front."""
+
+    start_s_m: float = Field(
+        ge=0, description="Where its front is along the path at the start [m]."
+    )
+    speed_profile: tuple[tuple[float, float], ...] = Field(
+        ((0.0, 0.0),),
+        min_length=1,
+        description="(time [s], speed [m/s]) points as the leader's; default: standing.",
+    )
 
 
 class TrafficLightConfig(_Model):
@@ -120,14 +140,22 @@ class KinematicTraffic(_Model):
     ego_front_m: float = Field(
         0.0, ge=0, description="From the ego's pose to its front, along the path [m]."
     )
+    ego_back_m: float = Field(
+        0.0, ge=0, description="From the ego's pose back to its rear, along the path [m]."
+    )
     leader: LeadVehicleConfig | None = Field(None, description="A lead vehicle, optional.")
+    follower: FollowingVehicleConfig | None = Field(
+        None, description="A vehicle behind the ego, optional (what the ego backs towards)."
+    )
     lights: tuple[TrafficLightConfig, ...] = Field((), description="Timed stop lines.")
     obstacles: tuple[ObstacleConfig, ...] = Field((), description="Obstacles on the path.")
 
     @property
     def empty(self) -> bool:
         """No traffic at all."""
-        return self.leader is None and not self.lights and not self.obstacles
+        return (
+            self.leader is None and self.follower is None and not self.lights and not self.obstacles
+        )
 
 
 NO_EVENTS: frozenset[str] = frozenset()
@@ -146,16 +174,22 @@ class ScriptedTraffic:
         """The surroundings at `time_s` with the ego at (x, y), and what happened since."""
         c = self.config
         previous_m = self._front_m
-        front_m = self._tracker.update(x_m, y_m).s_m + c.ego_front_m
+        pose_m = self._tracker.update(x_m, y_m).s_m
+        front_m = pose_m + c.ego_front_m
         self._front_m = front_m
         events: set[str] = set()
-        leader = None
+        leader = follower = None
         if c.leader is not None:
             back_m = c.leader.position_m(time_s)
             if back_m < self._length_m:  # still on the path
                 leader = Leader(back_m - front_m, c.leader.speed_mps(time_s))
                 if front_m >= back_m:
                     events.add("collision")
+        if c.follower is not None:
+            gap_m = pose_m - c.ego_back_m - c.follower.position_m(time_s)
+            follower = Follower(gap_m, c.follower.speed_mps(time_s))
+            if gap_m <= 0.0:
+                events.add("collision")
         stops: list[StopPoint] = []
         for light in c.lights:
             phase = light.phase(time_s)
@@ -168,4 +202,5 @@ class ScriptedTraffic:
                 if front_m >= obstacle.s_m:
                     events.add("collision")
                 stops.append(StopPoint(obstacle.s_m - front_m, StopReason.OBSTACLE))
-        return Surroundings(leader, tuple(stops)), frozenset(events) if events else NO_EVENTS
+        surroundings = Surroundings(leader, tuple(stops), follower=follower)
+        return surroundings, frozenset(events) if events else NO_EVENTS
