@@ -22,6 +22,7 @@ from localmotion.backends.highway.traffic import (
     must_give_way,
     shared_run,
 )
+from localmotion.control import Command
 from localmotion.interfaces import Status, StopReason
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
@@ -54,6 +55,33 @@ def test_the_reference_path_has_no_kink_and_no_gap_at_lane_joins(env: dict) -> N
     for point in points[::4]:  # on the road all along, blends included
         lane = network.get_lane(network.get_closest_lane_index(point))
         assert lane.on_lane(point), point
+    backend.close()
+
+
+def test_the_queue_in_the_ego_lane_is_leader_ahead_and_follower_behind() -> None:
+    from highway_env.vehicle.kinematics import Vehicle
+
+    backend = HighwayBackend()
+    scenario = HighwayScenario.model_validate({"env": {"id": "highway-v0"}})
+    backend.reset(scenario, seed=0)
+    road = backend.env.unwrapped.road
+    ego = backend.env.unwrapped.vehicle
+    lane = road.network.get_lane(ego.lane_index)
+    along_m = lane.local_coordinates(ego.position)[0]
+
+    def car(offset_m: float, speed_mps: float) -> Vehicle:
+        position = lane.position(along_m + offset_m, 0.0)
+        return Vehicle(road, position, lane.heading_at(along_m + offset_m), speed_mps)
+
+    # Nothing but two cars in the ego's lane: 20 m ahead (centre to centre), 12 m behind.
+    road.vehicles = [ego, car(20.0, 4.0), car(-12.0, 3.0), car(-25.0, 3.0)]
+    around = backend.step(Command(ego.speed, 0.0)).surroundings
+    length_m = Vehicle.LENGTH  # highway-env's vehicles are all 5 m long
+    travelled_m = lane.local_coordinates(ego.position)[0] - along_m
+    assert around.leader is not None and around.follower is not None
+    assert around.leader.gap_m == pytest.approx(20.0 - travelled_m - length_m, abs=0.6)
+    assert around.follower.gap_m == pytest.approx(12.0 + travelled_m - length_m, abs=0.6)
+    assert around.follower.speed_mps == pytest.approx(3.0, abs=0.5)
     backend.close()
 
 

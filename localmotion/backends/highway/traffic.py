@@ -325,8 +325,11 @@ class RoadPerception:
         self._driver = driver
         self._ego_length_m = ego_length_m
         self._ego_accel_mps2 = ego_accel_mps2
-        self._s_m = np.arange(0.0, path.length_m, SAMPLE_M)
+        # Sampled from `follower_horizon_m` before the start, along the start's tangent there.
+        self._s_m = np.arange(-driver.follower_horizon_m, path.length_m, SAMPLE_M)
         self._points_m = points_at(path.points, path.s_m, self._s_m)
+        before = self._s_m < 0.0
+        self._points_m[before] += np.outer(self._s_m[before], _start_tangent(path))
         self._entries_m = junction_entries_m(network, path)
 
     def read(self, road: Any, ego: Any, max_speed_mps: float) -> Surroundings:
@@ -438,6 +441,12 @@ class RoadPerception:
         return StopPoint(wait_m - front_m, reason)
 
 
+def _start_tangent(path: Path) -> np.ndarray:
+    """The unit tangent at the path's start."""
+    heading = path.heading_at(0.0)
+    return np.array([math.cos(heading), math.sin(heading)])
+
+
 class _Queue:
     """The nearest vehicles ahead of and behind the ego in its lane, from those in its corridor
     going its way."""
@@ -448,6 +457,8 @@ class _Queue:
         self._half_length_m = half_length_m
         self._reach_m = reach_m
         self._hint = path.segment_at(centre_m)
+        self._start_m = path.points[0]
+        self._start_tangent = _start_tangent(path)
         self.leader: Leader | None = None
         self.follower: Follower | None = None
 
@@ -459,11 +470,14 @@ class _Queue:
         heading = self._path.heading_at(seen.s_m, seen.segment)
         speed_mps = float(vehicle.speed) * math.cos(float(vehicle.heading) - heading)
         half_m = 0.5 * float(vehicle.LENGTH)
-        if seen.s_m > self._centre_m:
-            gap_m = seen.s_m - half_m - self._centre_m - self._half_length_m
+        s_m = seen.s_m
+        if s_m <= 0.0:  # behind the path's start: along its first tangent
+            s_m = min(0.0, float(np.dot(position - self._start_m, self._start_tangent)))
+        if s_m > self._centre_m:
+            gap_m = s_m - half_m - self._centre_m - self._half_length_m
             if self.leader is None or gap_m < self.leader.gap_m:
                 self.leader = Leader(gap_m, speed_mps)
         else:
-            gap_m = self._centre_m - self._half_length_m - seen.s_m - half_m
+            gap_m = self._centre_m - self._half_length_m - s_m - half_m
             if self.follower is None or gap_m < self.follower.gap_m:
                 self.follower = Follower(gap_m, speed_mps)
