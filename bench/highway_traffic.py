@@ -3,7 +3,7 @@ against highway-env's own `IDMVehicle` put in as the ego on the same environment
 
     python bench/highway_traffic.py [--seeds 10] [--controllers pure_pursuit,stanley]
                                     [--envs highway-v0,roundabout-v1,intersection-v2]
-                                    [--idm] [--blind] [--jobs 1]
+                                    [--idm] [--blind] [--jobs 1] [--per-seed]
 
 Each built-in controller (fixed 3 m lookahead; 25 m/s on highway-v0, 8 m/s elsewhere) drives
 the ego through the shared runner (Stanley with `reference_point: rear_axle`, the pose its
@@ -12,7 +12,9 @@ front-axle law assumes) with the traffic layer on (`driver.report_surroundings`)
 highway-env's `IDMVehicle` as the ego (its own IDM and lane changes, the same target speed and
 destination, the same environment config and seeds), ended by the same rules: a collision, the
 reference path's end, or the time limit. Prints a Markdown table: collisions and goals out of
-the seeds, the median time to the goal, the smallest gap to a leader.
+the seeds, the median time to the goal, the smallest gap to a leader. `--per-seed` adds a
+table of how each controller's episode ended: the time it stood, how far it got, and the share
+of its last 10 s in which standing traffic blocked its path (`blocked_share`).
 """
 
 from __future__ import annotations
@@ -25,8 +27,11 @@ from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
+import numpy as np
+
 from localmotion.backends.highway import HighwayBackend, HighwayScenario
 from localmotion.geometry import ProgressTracker
+from localmotion.interfaces import StopReason
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
 
@@ -37,6 +42,9 @@ TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
 IDM = "IDMVehicle ego"
 # Stanley steers from a front axle a wheelbase ahead of the pose: the pose must be the rear axle.
 REFERENCE_POINT = {"stanley": "rear_axle"}
+STANDING_MPS = 0.1  # slower than this is standing [m/s]
+QUEUE_M = 20.0  # a standing leader nearer than this blocks the path [m]
+END_WINDOW_S = 10.0  # the last seconds of an episode that `blocked_share` looks at [s]
 
 
 def scenario(env_id: str, see: bool = True, reference: str = "centre") -> HighwayScenario:
@@ -76,6 +84,24 @@ def run_controller(env_id: str, name: str, seed: int, see: bool) -> dict[str, An
         "status": result.status.value,
         "time_s": m.get("time_to_goal_s", math.nan),
         "min_gap_m": m.get("min_gap_m", math.nan),
+        "seed": seed,
+        **episode_end(result.log.columns()),
+    }
+
+
+def episode_end(cols: dict[str, np.ndarray]) -> dict[str, float]:
+    """How the episode ended: seconds standing, progress [m], and the share of the last
+    `END_WINDOW_S` in which standing traffic blocked the path — a standing leader within
+    `QUEUE_M`, or a vehicle standing across the path (a `crossing` stop)."""
+    t = cols["time_s"]
+    dt_s = float(np.median(np.diff(t))) if t.size > 1 else 0.0
+    last = t >= t[-1] - END_WINDOW_S
+    queued = (cols["leader_gap_m"] < QUEUE_M) & (np.abs(cols["leader_speed_mps"]) < STANDING_MPS)
+    across = cols["stop_reason"] == StopReason.CROSSING.code
+    return {
+        "standing_s": float(np.count_nonzero(cols["speed_mps"] < STANDING_MPS) * dt_s),
+        "progress_m": float(cols["progress_m"][-1]),
+        "blocked_share": float(np.mean((queued | across)[last])),
     }
 
 
@@ -146,6 +172,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--idm", action="store_true", help="add the IDMVehicle ego baseline")
     parser.add_argument("--blind", action="store_true", help="add runs without the layer")
     parser.add_argument("--jobs", type=int, default=1, help="worker processes")
+    parser.add_argument("--per-seed", action="store_true", help="how each episode ended")
     args = parser.parse_args(argv)
     names = args.controllers.split(",") + ([IDM] if args.idm else [])
     layers = (True, False) if args.blind else (True,)
@@ -161,10 +188,28 @@ def main(argv: list[str] | None = None) -> int:
         "min gap [m] |\n|---|---|---|---:|---:|---:|---:|",
         flush=True,
     )
+    ends = []
     with ProcessPoolExecutor(args.jobs) as pool:  # results come in order: a row per group
         for key, group in itertools.groupby(pool.map(_one, jobs), key=lambda kv: kv[0]):
-            print(_row(key, (outcome for _, outcome in group)), flush=True)
+            outcomes = [outcome for _, outcome in group]
+            print(_row(key, outcomes), flush=True)
+            ends.extend((key, outcome) for outcome in outcomes if "seed" in outcome)
+    if args.per_seed:
+        print_ends(ends)
     return 0
+
+
+def print_ends(ends: list[tuple[tuple[str, str, bool], dict[str, Any]]]) -> None:
+    """The `--per-seed` table."""
+    print(
+        "\n| env | ego | seed | end | standing [s] | progress [m] | blocked share, last 10 s |"
+        "\n|---|---|---:|---|---:|---:|---:|"
+    )
+    for (env_id, name, _), r in ends:
+        print(
+            f"| {env_id} | {name} | {r['seed']} | {r['status']} | {r['standing_s']:.1f} | "
+            f"{r['progress_m']:.1f} | {r['blocked_share']:.2f} |"
+        )
 
 
 if __name__ == "__main__":
