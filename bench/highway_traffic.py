@@ -4,6 +4,7 @@ against highway-env's own `IDMVehicle` put in as the ego on the same environment
     python bench/highway_traffic.py [--seeds 10] [--controllers pure_pursuit,stanley]
                                     [--envs highway-v0,roundabout-v1,intersection-v2]
                                     [--idm] [--blind] [--jobs 1] [--per-seed]
+                                    [--time-limit-s 60]
 
 Each built-in controller (fixed 3 m lookahead; 25 m/s on highway-v0, 8 m/s elsewhere) drives
 the ego through the shared runner (Stanley with `reference_point: rear_axle`, the pose its
@@ -47,7 +48,9 @@ QUEUE_M = 20.0  # a standing leader nearer than this blocks the path [m]
 END_WINDOW_S = 10.0  # the last seconds of an episode that `blocked_share` looks at [s]
 
 
-def scenario(env_id: str, see: bool = True, reference: str = "centre") -> HighwayScenario:
+def scenario(
+    env_id: str, see: bool = True, reference: str = "centre", time_limit_s: float = TIME_LIMIT_S
+) -> HighwayScenario:
     """The scenario of `env_id` as swept: highway-v0 500 m of the ego's lane, 60 s."""
     env: dict[str, Any] = {"id": env_id}
     if env_id.startswith("highway"):
@@ -55,7 +58,7 @@ def scenario(env_id: str, see: bool = True, reference: str = "centre") -> Highwa
     return HighwayScenario.model_validate(
         {
             "env": env,
-            "time_limit_s": TIME_LIMIT_S,
+            "time_limit_s": time_limit_s,
             "driver": {"report_surroundings": see},
             "reference_point": reference,
         }
@@ -69,7 +72,9 @@ def builtin_controllers() -> list[str]:
     )
 
 
-def run_controller(env_id: str, name: str, seed: int, see: bool) -> dict[str, Any]:
+def run_controller(
+    env_id: str, name: str, seed: int, see: bool, time_limit_s: float = TIME_LIMIT_S
+) -> dict[str, Any]:
     """One episode of a registered controller: status and traffic metrics."""
     entry = controllers().get(name)
     values = {**TUNING, "target_speed_mps": SPEED_MPS.get(env_id, 8.0)}
@@ -77,7 +82,7 @@ def run_controller(env_id: str, name: str, seed: int, see: bool) -> dict[str, An
     config = entry.config.model_validate(
         {"type": name, **{k: v for k, v in values.items() if k in fields}}
     )
-    sc = scenario(env_id, see, REFERENCE_POINT.get(name, "centre"))
+    sc = scenario(env_id, see, REFERENCE_POINT.get(name, "centre"), time_limit_s)
     result = run_episode(HighwayBackend(), sc, entry.cls(config), seed)
     m = result.metrics
     return {
@@ -105,11 +110,11 @@ def episode_end(cols: dict[str, np.ndarray]) -> dict[str, float]:
     }
 
 
-def run_idm(env_id: str, seed: int) -> dict[str, Any]:
+def run_idm(env_id: str, seed: int, time_limit_s: float = TIME_LIMIT_S) -> dict[str, Any]:
     """One episode with highway-env's `IDMVehicle` as the ego."""
     from highway_env.vehicle.behavior import IDMVehicle
 
-    sc = scenario(env_id, see=False)
+    sc = scenario(env_id, see=False, time_limit_s=time_limit_s)
     backend = HighwayBackend()
     path = backend.reset(sc, seed).path
     env = backend.env.unwrapped
@@ -142,9 +147,13 @@ def run_idm(env_id: str, seed: int) -> dict[str, Any]:
     return {"status": status, "time_s": ticks * dt_s if status == "goal" else math.nan}
 
 
-def _one(job: tuple[str, str, int, bool]) -> tuple[tuple[str, str, bool], dict[str, Any]]:
-    env_id, name, seed, see = job
-    outcome = run_idm(env_id, seed) if name == IDM else run_controller(env_id, name, seed, see)
+def _one(
+    job: tuple[str, str, int, bool, float],
+) -> tuple[tuple[str, str, bool], dict[str, Any]]:
+    env_id, name, seed, see, limit_s = job
+    if name == IDM:
+        return (env_id, name, see), run_idm(env_id, seed, limit_s)
+    outcome = run_controller(env_id, name, seed, see, limit_s)
     return (env_id, name, see), outcome
 
 
@@ -173,11 +182,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--blind", action="store_true", help="add runs without the layer")
     parser.add_argument("--jobs", type=int, default=1, help="worker processes")
     parser.add_argument("--per-seed", action="store_true", help="how each episode ended")
+    parser.add_argument("--time-limit-s", type=float, default=TIME_LIMIT_S, help="per episode")
     args = parser.parse_args(argv)
     names = args.controllers.split(",") + ([IDM] if args.idm else [])
     layers = (True, False) if args.blind else (True,)
     jobs = [
-        (env_id, name, seed, see)
+        (env_id, name, seed, see, args.time_limit_s)
         for env_id in args.envs.split(",")
         for name in names
         for see in (layers if name != IDM else (False,))
