@@ -66,7 +66,7 @@ class TrafficGuard:
             return command, NO_TRAFFIC_ROW
         allowed_mps = allowed_speed_here(around, self._driver)
         limit = NAN
-        if self._bounds:
+        if self._bounds and not around.empty:  # a follower alone bounds nothing
             limit = speed_bound(
                 around, obs.state, self._driver, self._vehicle, self._dt_s, allowed_mps
             )

@@ -192,6 +192,19 @@ def test_no_traffic_leaves_the_commands_alone() -> None:
     assert np.isnan(result.metrics["min_gap_m"]) and result.metrics["hard_brakes"] == 0
 
 
+def test_a_follower_alone_is_logged_and_bounds_nothing() -> None:
+    start = {"initial_pose": {"x_m": 3.0, "y_m": 0.0}}
+    alone = run("pure_pursuit", scenario({}, length_m=60.0, **start))
+    behind = {"follower": {"start_s_m": 0.0}}  # standing 3 m behind the ego's back
+    followed = run("pure_pursuit", scenario(behind, length_m=60.0, **start))
+    cols = columns(followed)
+    assert followed.status.value == "goal"
+    assert np.all(np.isnan(cols["speed_bound_mps"]))
+    assert np.array_equal(cols["speed_mps"], columns(alone)["speed_mps"])
+    # It stands at the start; the gap behind grows as the ego drives off.
+    assert followed.metrics["min_gap_behind_m"] == 3.0 and cols["follower_gap_m"][-1] > 50.0
+
+
 def test_lead_vehicle_profile_is_integrated_exactly() -> None:
     lead = LeadVehicleConfig(start_s_m=10.0, speed_profile=((0, 2), (2, 4), (4, 0)))
     assert lead.position_m(2.0) == pytest.approx(10.0 + 6.0)
