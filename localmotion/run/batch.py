@@ -25,16 +25,18 @@ from localmotion.control import ControllerConfig, FollowerConfig, VehicleSpec, V
 from localmotion.control.batch import (
     CommandBatch,
     FollowerBatch,
+    PursuitBatch,
     StateBatch,
     VehicleBatch,
     py_max,
 )
-from localmotion.geometry import Path, cusp_vertices
+from localmotion.geometry import Path, ProgressTracker, cusp_vertices
 from localmotion.geometry.batch import PathTable, Projections
 from localmotion.geometry.batch import wrap_angle as wrap
 from localmotion.geometry.cusps import CUSP_TURN_RAD
 from localmotion.interfaces import ScenarioConfig, Status
 from localmotion.plugins import controllers, make_backend, make_controller
+from localmotion.run import kernel
 from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeResult, run_episode
 from localmotion.run.log import LOG_COLUMNS, EpisodeLog
 from localmotion.run.metrics import episode_metrics
@@ -43,6 +45,7 @@ BATCHED = "batched"  # engine names, as `run_episodes` reports them
 SCALAR = "scalar"
 CHUNK = 4096  # episodes stepped together at most
 FLUSH_TICKS = 128  # ended episodes' results are handed out every this many ticks
+TABLE_ROWS = LOG_COLUMNS.index("compute_us") + 1  # the log columns an engine's table holds
 
 
 @dataclass(frozen=True)
@@ -61,13 +64,18 @@ def batched_law(config: ControllerConfig) -> type[FollowerBatch] | None:
 
 @dataclass
 class TableLog(EpisodeLog):
-    """An episode log the engine filled as one table (the rows of `EpisodeLog`, as an array)."""
+    """An episode log the engine filled as one table: a row per column of `LOG_COLUMNS` up to
+    `compute_us`; the traffic columns after it, which the kinematic engine never has, are NaN."""
 
-    table: np.ndarray = field(default_factory=lambda: np.empty((len(LOG_COLUMNS), 0)))
+    table: np.ndarray = field(default_factory=lambda: np.empty((TABLE_ROWS, 0)))
 
     def columns(self) -> dict[str, np.ndarray]:
-        """Every column as a float array (name -> values); the table holds one per row."""
-        return dict(zip(LOG_COLUMNS, self.table, strict=True))
+        """Every column as a float array (name -> values)."""
+        cols = dict(zip(LOG_COLUMNS, self.table, strict=False))
+        no_traffic = np.full(self.table.shape[1], math.nan)
+        no_traffic.setflags(write=False)
+        cols.update((name, no_traffic) for name in LOG_COLUMNS[TABLE_ROWS:])
+        return cols
 
 
 @dataclass
@@ -123,6 +131,9 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
         else:
             groups.setdefault(batched_law(task.controller), []).append(prepared)
     for law, members in groups.items():
+        if law is PursuitBatch:  # the compiled loop restates this law
+            yield from _compiled(members)
+            continue
         for start in range(0, len(members), CHUNK):
             chunk = members[start : start + CHUNK]
             for k, result in _Lockstep(law, chunk).run():
@@ -131,6 +142,80 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
                     yield item.index, _scalar(item.task), SCALAR
                 else:
                     yield item.index, result, BATCHED
+
+
+def _compiled(members: list[_Prepared]) -> Iterator[tuple[int, EpisodeResult, str]]:
+    """Each episode by the compiled loop (`localmotion.run.kernel`); one it cannot finish
+    (a non-finite command) by the scalar loop. A tick's `compute_us` is the episode's time
+    in the compiled loop (controller, vehicle model, episode end) per tick."""
+    paths: dict[int, tuple[np.ndarray, ...]] = {}
+    log = np.empty((TABLE_ROWS, 0))  # one buffer for every episode, grown as needed
+    for m in members:
+        if id(m.path) not in paths:
+            paths[id(m.path)] = _kernel_path(m.path)
+        seg, s_vertex, geo = paths[id(m.path)]
+        scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
+        params, start = _kernel_inputs(m, scenario)
+        capacity = int(scenario.time_limit_s / scenario.dt_s) + 3
+        if log.shape[1] < capacity:
+            log = np.empty((TABLE_ROWS, capacity))
+        start_ns = time.perf_counter_ns()
+        ticks, code = kernel.run_pursuit_episode(
+            seg, s_vertex, geo, params, start, _KERNEL_CODES, log[:, :capacity]
+        )
+        log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
+        if code < 0:  # DROPPED or FULL: as the scalar loop runs it
+            yield m.index, _scalar(m.task), SCALAR
+            continue
+        table = log[:, :ticks].copy()
+        final = _STATUSES[code]
+        result = TableLog(vehicle_kind=m.vehicle.kind, table=table)
+        metrics = episode_metrics(result, m.path, final)
+        yield m.index, EpisodeResult(final, metrics, result, m.path), BATCHED
+
+
+def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
+    """A path's arrays as `kernel.run_pursuit_episode` reads them: seg, s_vertex, geo."""
+    seg = np.column_stack([np.array(path._seg, dtype=float), path._seg_heading])
+    heading = path.heading_at(path.length_m)
+    end_x, end_y = path.end_xy
+    geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))
+    closed = ProgressTracker(path, TRACKER_WINDOW_M, ACQUIRE_MARGIN_M).closed
+    geo += (math.cos(heading), math.sin(heading), float(closed))
+    return seg, np.array(path.s_m, dtype=float), np.array(geo)
+
+
+def _kernel_inputs(m: _Prepared, scenario: KinematicScenario) -> tuple[np.ndarray, ...]:
+    """An episode's `params` and `start` vectors (`kernel.PARAMS`, `kernel.START`)."""
+    vehicle, spec, config = scenario.vehicle, m.vehicle, m.task.controller
+    values = {
+        "dt_s": scenario.dt_s,
+        "time_limit_s": scenario.time_limit_s,
+        "goal_tolerance_m": scenario.goal_tolerance_m,
+        "bicycle": float(spec.kind == "bicycle"),
+        "max_speed_mps": vehicle.max_speed_mps,
+        "max_reverse_speed_mps": vehicle.max_reverse_speed_mps,
+        "max_accel_mps2": vehicle.max_accel_mps2,
+        "max_decel_mps2": vehicle.max_decel_mps2,
+        "max_curvature_1pm": vehicle.max_curvature_1pm,
+        "spec_curvature_1pm": spec.max_curvature_1pm,
+        "max_yaw_rate_radps": getattr(vehicle, "max_yaw_rate_radps", math.inf),
+        "wheelbase_m": getattr(vehicle, "wheelbase_m", 1.0),
+        "max_steer_rad": getattr(vehicle, "max_steer_rad", math.inf),
+        "max_steer_rate_radps": getattr(vehicle, "max_steer_rate_radps", math.inf),
+        "target_speed_mps": config.target_speed_mps,
+        "follower_tolerance_m": config.goal_tolerance_m,
+        "stop_speed_mps": config.cusp_stop_speed_mps,
+        "goal_decel_mps2": min(config.goal_decel_mps2, spec.max_decel_mps2),
+        "lookahead_m": config.lookahead_m,
+        "lookahead_gain_s": config.lookahead_gain_s,
+        "max_lookahead_m": config.max_lookahead_m,
+        "window_m": TRACKER_WINDOW_M,
+        "acquire_margin_m": ACQUIRE_MARGIN_M,
+    }
+    s = m.state
+    start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)
+    return np.array([values[name] for name in kernel.PARAMS]), np.array((*start, s.yaw_rate_radps))
 
 
 def run_episodes(tasks: Sequence[EpisodeTask]) -> list[tuple[EpisodeResult, str]]:
@@ -202,6 +287,9 @@ class _Ending:
 
 _STATUSES = list(Status)
 _CODES = {status: code for code, status in enumerate(_STATUSES)}
+_KERNEL_CODES = np.array([_CODES[s] for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT)])
+TRACKER_WINDOW_M = 10.0  # the progress tracker's search window (SectionTracker's) [m]
+ACQUIRE_MARGIN_M = 0.5  # and its acquisition margin (ProgressTracker's) [m]
 
 
 class _Lockstep:
@@ -302,11 +390,10 @@ class _Lockstep:
             command.lookahead_y_m,
             command.lookahead_m,
         )
-        block = np.empty((len(LOG_COLUMNS), rows.size))
+        block = np.empty((TABLE_ROWS, rows.size))
         for k, values in enumerate(columns):
             block[k] = values
         block[len(columns)] = compute_us
-        block[len(columns) + 1 :] = math.nan  # no traffic on the kinematic backend
         self.blocks.append((rows, block))
 
     def _flush(

@@ -146,3 +146,21 @@ def test_a_batched_law_must_be_a_follower_batch() -> None:
 
     with pytest.raises(PluginError, match="batched_law must subclass"):
         ControllerEntry.of(Odd)
+
+
+def test_pure_pursuit_runs_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    from localmotion.run import kernel
+
+    calls = []
+    compiled = kernel.run_pursuit_episode
+
+    def counted(*args: object) -> tuple[int, int]:
+        calls.append(args)
+        return compiled(*args)
+
+    monkeypatch.setattr(kernel, "run_pursuit_episode", counted)
+    tasks = [_task(shape, "bicycle", "pure_pursuit", 0) for shape in ("s_curve", "hairpin")]
+    tasks.append(_task("s_curve", "bicycle", "adaptive_pure_pursuit", 0))
+    results = run_episodes(tasks)
+    assert len(calls) == 2  # the adaptive law runs on the array engine
+    assert [engine for _, engine in results] == [BATCHED] * 3

@@ -1,0 +1,461 @@
+"""A compiled episode loop for `pure_pursuit` on the kinematic backend (numba).
+
+`run_pursuit_episode` restates, operation for operation in the same order, the scalar code one
+kinematic episode of `pure_pursuit` runs on a path without cusps: the progress search
+(`Path.project_near` within the tracker's window: tangent jumps, galloping, bisection, polish),
+`PathFollower.compute` with `PursuitController`'s law, the unicycle and bicycle models of
+`localmotion.control.vehicle`, `EpisodeEnd`'s rules and the per-tick log of `run.episode`.
+It steps one episode to its end in compiled code and writes its log into a buffer. The batched
+engine (`localmotion.run.batch`) uses it for every episode whose batched law is `PursuitBatch`;
+`tests/run/test_batch.py` holds its results to the scalar loop's (every metric within 1e-9).
+
+Arrays it reads: `seg`, one row per segment (ax, ay, ux, uy, length, s_start, heading), and
+`s_vertex`, the vertex arclengths; `params` and `start` are laid out by `PARAMS` and `START`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# The episode's parameters, in the order of the `params` vector.
+PARAMS = (
+    "dt_s",
+    "time_limit_s",
+    "goal_tolerance_m",  # the scenario's (EpisodeEnd)
+    "bicycle",  # 1.0 for the bicycle model, 0.0 for the unicycle
+    "max_speed_mps",
+    "max_reverse_speed_mps",
+    "max_accel_mps2",
+    "max_decel_mps2",
+    "max_curvature_1pm",  # the vehicle config's
+    "spec_curvature_1pm",  # the vehicle spec's (with the steering limit)
+    "max_yaw_rate_radps",
+    "wheelbase_m",
+    "max_steer_rad",
+    "max_steer_rate_radps",
+    "target_speed_mps",
+    "follower_tolerance_m",  # the controller's goal tolerance
+    "stop_speed_mps",
+    "goal_decel_mps2",  # min(the controller's, the vehicle's braking limit)
+    "lookahead_m",
+    "lookahead_gain_s",
+    "max_lookahead_m",
+    "window_m",  # the progress tracker's search window
+    "acquire_margin_m",  # and its margin for the earliest branch when it acquires the path
+)
+START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate")  # the state at t = 0
+PROJECTION = ("x", "y", "s", "segment", "distance", "lateral", "beyond")
+# The path's `geo` vector.
+GEO = ("length", "end_x", "end_y", "end_heading", "end_curvature", "end_cos", "end_sin", "closed")
+LOGGED = 17  # log columns the kernel writes (LOG_COLUMNS up to lookahead_m)
+DROPPED = -2  # status: the command was not finite (the scalar loop raises)
+FULL = -3  # status: the log buffer filled before the episode ended
+_JUMPS = 3  # as `localmotion.geometry.path`
+_STOPPED_MPS = 0.05  # as `localmotion.run.episode`
+_CLOSING_MPS = 1e-3
+_TWO_PI = 2.0 * math.pi
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")  # small helpers
+
+
+@_inline
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % _TWO_PI - math.pi
+
+
+@_jit
+def _segment_at(seg: np.ndarray, s_vertex: np.ndarray, s: float, hint: int) -> int:
+    """`Path.segment_at` (hint < 0: none)."""
+    n = seg.shape[0]
+    if s < s_vertex[1]:
+        return 0
+    if s >= s_vertex[n - 1]:
+        return n - 1
+    if hint >= 0:
+        guess = hint + math.floor((s - seg[hint, 5]) / seg[hint, 4])
+        if 0 <= guess < n and seg[guess, 5] <= s < seg[guess, 5] + seg[guess, 4]:
+            return guess
+        for j in (guess + 1, guess - 1):
+            if 0 <= j < n and seg[j, 5] <= s < seg[j, 5] + seg[j, 4]:
+                return j
+    return int(np.searchsorted(s_vertex, s, side="right")) - 1
+
+
+@_inline
+def _along(seg: np.ndarray, i: int, x: float, y: float) -> float:
+    return (x - seg[i, 0]) * seg[i, 2] + (y - seg[i, 1]) * seg[i, 3]
+
+
+@_jit
+def _bisect(seg: np.ndarray, lo: int, hi: int, x: float, y: float) -> tuple[int, float]:
+    """`Path._bisect`."""
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        along = _along(seg, mid, x, y)
+        if along > seg[mid, 4]:
+            lo = mid
+        elif along < 0.0:
+            hi = mid
+        else:
+            return mid, along
+    along = _along(seg, lo, x, y)
+    if along <= seg[lo, 4]:
+        return lo, max(along, 0.0)
+    along = _along(seg, hi, x, y)
+    return hi, min(max(along, 0.0), seg[hi, 4])
+
+
+@_jit
+def _gallop(seg: np.ndarray, known: int, bound: int, x: float, y: float, forward: bool):
+    """`Path._gallop_forward` / `_gallop_backward`."""
+    step = 1
+    while True:
+        j = min(known + step, bound) if forward else max(known - step, bound)
+        along = _along(seg, j, x, y)
+        if j == known:
+            return j, (seg[j, 4] if forward else 0.0)
+        if forward and along <= seg[j, 4]:
+            return _bisect(seg, known, j, x, y)
+        if not forward and along >= 0.0:
+            return _bisect(seg, j, known, x, y)
+        known, step = j, step * 2
+
+
+@_jit
+def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, y: float):
+    """`Path._descend`: jumps along the tangent, then bisection or galloping."""
+    ahead = -1
+    behind = -1
+    j, along = i, along_i
+    for _ in range(_JUMPS):
+        length, s0 = seg[j, 4], seg[j, 5]
+        if along > length:
+            if behind < 0 or j < behind:
+                ahead = max(ahead, j)
+        elif along < 0.0:
+            if j > ahead:
+                behind = j if behind < 0 else min(behind, j)
+        else:
+            return j, along
+        nxt = min(max(_segment_at(seg, s_vertex, s0 + along, j), lo), hi)
+        if nxt == j:
+            break
+        j = nxt
+        along = _along(seg, j, x, y)
+    if 0 <= ahead < behind:
+        return _bisect(seg, ahead, behind, x, y)
+    if along_i > 0.0:
+        return _gallop(seg, max(ahead, i), hi, x, y, True)
+    return _gallop(seg, behind if behind >= 0 else i, lo, x, y, False)
+
+
+@_jit
+def _polish(seg: np.ndarray, i: int, along: float, x: float, y: float) -> tuple[int, float]:
+    """`Path._polish`: neighbours while strictly closer, back then on."""
+    n = seg.shape[0]
+    dx = x - (seg[i, 0] + along * seg[i, 2])
+    dy = y - (seg[i, 1] + along * seg[i, 3])
+    best = dx * dx + dy * dy
+    for step in (-1, 1):
+        j = i + step
+        while 0 <= j < n:
+            length = seg[j, 4]
+            a = _along(seg, j, x, y)
+            a = 0.0 if a < 0.0 else length if length < a else a
+            dx = x - (seg[j, 0] + a * seg[j, 2])
+            dy = y - (seg[j, 1] + a * seg[j, 3])
+            dist = dx * dx + dy * dy
+            if dist >= best:
+                break
+            i, along, best = j, a, dist
+            j += step
+    return i, along
+
+
+@_jit
+def _project_near(seg, s_vertex, x: float, y: float, hint: int, window_m: float, out):
+    """`Path.project_near` into `out` (the fields of `PROJECTION`)."""
+    n = seg.shape[0]
+    i = 0 if hint < 0 else n - 1 if hint > n - 1 else hint
+    length, s0 = seg[i, 4], seg[i, 5]
+    along = _along(seg, i, x, y)
+    if along > length:
+        hi = n - 1
+        if window_m < math.inf:
+            hi = _segment_at(seg, s_vertex, s0 + length + window_m, i)
+        i, along = _descend(seg, s_vertex, i, along, i, hi, x, y)
+    elif along < 0.0:
+        lo = _segment_at(seg, s_vertex, s0 - window_m, i) if window_m < math.inf else 0
+        i, along = _descend(seg, s_vertex, i, along, lo, i, x, y)
+    i, along = _polish(seg, i, along, x, y)
+    _projection(seg, i, along, x, y, out)
+
+
+@_jit
+def _projection(seg, i: int, along: float, x: float, y: float, out) -> None:
+    """`Path._projection` into `out`: the closest point, its arclength, the offsets."""
+    n = seg.shape[0]
+    ax, ay, ux, uy, length, s0 = seg[i, 0], seg[i, 1], seg[i, 2], seg[i, 3], seg[i, 4], seg[i, 5]
+    qx, qy = ax + along * ux, ay + along * uy
+    dx, dy = x - qx, y - qy
+    distance = math.hypot(dx, dy)
+    lateral = math.copysign(distance, ux * dy - uy * dx)
+    beyond = 0.0
+    if i == 0 or i == n - 1:
+        t = (x - ax) * ux + (y - ay) * uy
+        beyond = t if i == 0 and t < 0.0 else 0.0
+        if i == n - 1 and t > length:
+            beyond = t - length
+        if beyond != 0.0:
+            lateral = ux * (y - ay) - uy * (x - ax)
+    out[0], out[1], out[2], out[3] = qx, qy, s0 + along, i
+    out[4], out[5], out[6] = distance, lateral, beyond
+
+
+@_jit
+def _whole_path_dist_sq(seg, s_vertex, k: int, x: float, y: float) -> tuple[float, float]:
+    """`Path.project`'s (squared distance, foot) on segment k."""
+    along = min(max(_along(seg, k, x, y), 0.0), s_vertex[k + 1] - s_vertex[k])
+    dx = x - (seg[k, 0] + along * seg[k, 2])
+    dy = y - (seg[k, 1] + along * seg[k, 3])
+    return dx * dx + dy * dy, along
+
+
+@_jit
+def _acquire(seg, s_vertex, geo, x: float, y: float, margin_m: float, out) -> None:
+    """`ProgressTracker`'s first update: `Path.project` preferring the earliest branch within
+    `margin_m` of the nearest; on a closed path, a start behind the start line is the lap's."""
+    n = seg.shape[0]
+    best, i, best_along = math.inf, 0, 0.0
+    for k in range(n):
+        dist_sq, along = _whole_path_dist_sq(seg, s_vertex, k, x, y)
+        if dist_sq < best:
+            best, i, best_along = dist_sq, k, along
+    margin_sq = (math.sqrt(best) + margin_m) ** 2
+    first = 0
+    while _whole_path_dist_sq(seg, s_vertex, first, x, y)[0] > margin_sq:
+        first += 1
+    if first < i:
+        _project_near(seg, s_vertex, x, y, first, math.inf, out)
+    else:
+        _projection(seg, i, best_along, x, y, out)
+    if geo[7] > 0.0:  # closed
+        start = np.empty(7)
+        _project_near(seg, s_vertex, x, y, 0, 0.0, start)
+        behind_m = -start[6]
+        if behind_m > 0.0 and geo[0] - out[2] <= behind_m + margin_m:
+            out[:] = start
+
+
+@_inline
+def _min(a: float, b: float) -> float:
+    """Python's `min(a, b)`."""
+    return b if b < a else a
+
+
+@_inline
+def _max(a: float, b: float) -> float:
+    """Python's `max(a, b)`."""
+    return b if b > a else a
+
+
+@_inline
+def _clip(value: float, limit: float) -> float:
+    return _max(-limit, _min(limit, value))
+
+
+@_jit
+def _towards(current: float, target: float, max_step: float) -> float:
+    """`localmotion.control.vehicle._towards`."""
+    if abs(target - current) <= max_step:
+        return target
+    value = current + math.copysign(max_step, target - current)
+    while abs(value - current) > max_step:
+        value = np.nextafter(value, current)
+    return value
+
+
+@_jit
+def _pursuit_curvature(x, y, c, s, tx, ty, max_curvature):
+    """`localmotion.control.pursuit_curvature` (c, s: the cosine and sine of the yaw)."""
+    dx, dy = tx - x, ty - y
+    x_r, y_r = c * dx + s * dy, -s * dx + c * dy
+    dist_sq = x_r * x_r + y_r * y_r
+    if dist_sq <= 1e-18:
+        return 0.0
+    if x_r > 0.0:
+        return 2.0 * y_r / dist_sq
+    distance = math.sqrt(dist_sq)
+    turn = max_curvature if math.isfinite(max_curvature) else 2.0 / distance
+    return -turn if y_r < -1e-9 * distance else turn
+
+
+@_jit
+def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]:
+    """`PursuitController.point_ahead` on a path without cusps."""
+    length, end_x, end_y = geo[0], geo[1], geo[2]
+    if s <= length:
+        if s <= 0.0:
+            return seg[0, 0], seg[0, 1]
+        if s >= length:
+            return end_x, end_y
+        i = _segment_at(seg, s_vertex, s, hint)
+        u = s - seg[i, 5]
+        return seg[i, 0] + u * seg[i, 2], seg[i, 1] + u * seg[i, 3]
+    heading, kappa = geo[3], geo[4]
+    over = s - length
+    turn = kappa * over
+    if abs(turn) < 1e-9:
+        return end_x + over * math.cos(heading), end_y + over * math.sin(heading)
+    return (
+        end_x + (math.sin(heading + turn) - math.sin(heading)) / kappa,
+        end_y - (math.cos(heading + turn) - math.cos(heading)) / kappa,
+    )
+
+
+@_jit
+def _command(seg, s_vertex, geo, p, state, c, s, proj, dt_s, log, tick) -> bool:
+    """`PathFollower.compute` with `PursuitController.steer` for one tick: the command and
+    the aim into the log's column `tick` (rows 7, 8, 14–16); whether the vehicle arrived."""
+    x, y, yaw, v = state[0], state[1], state[2], state[3]
+    length, end_x, end_y, end_heading = geo[0], geo[1], geo[2], geo[3]
+    tol = p[15]
+    dx, dy = end_x - x, end_y - y
+    at_end = math.hypot(dx, dy) <= tol and length - proj[2] <= tol
+    from_beyond = False
+    if proj[6] <= 0.0:
+        stop_m = length - proj[2] - proj[6]
+    else:
+        ahead_m = c * dx + s * dy
+        if math.cos(yaw - end_heading) < 0.0 and ahead_m > tol:
+            stop_m, from_beyond = ahead_m, True
+        else:
+            stop_m = 0.0
+    if from_beyond:
+        tx, ty, lookahead = end_x, end_y, math.nan
+    else:
+        lookahead = _min(p[20], p[18] + p[19] * abs(v))
+        tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
+    kappa = _pursuit_curvature(x, y, c, s, tx, ty, p[9])
+    speed = _min(p[14], math.sqrt(2.0 * p[17] * _max(stop_m, 0.0)))
+    if dt_s > 0.0 and v > 0.0:
+        speed = _max(speed, abs(v) - p[7] * dt_s)
+    log[7, tick], log[8, tick] = speed, _max(-p[9], _min(p[9], kappa))
+    log[14, tick], log[15, tick], log[16, tick] = tx, ty, lookahead
+    return at_end and abs(v) <= p[16]
+
+
+@_jit
+def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
+    """The unicycle or bicycle model's `step`, in place (c, s: of the yaw)."""
+    dt, v = p[0], state[3]
+    target = _max(-p[5], _min(p[4], speed_cmd))
+    delta = target - v
+    limit = (p[6] if delta * (v if v != 0.0 else delta) > 0 else p[7]) * dt
+    speed = _towards(v, target, limit)
+    if speed * v < 0.0:
+        speed = 0.0
+    kappa = _clip(kappa_cmd, p[8])
+    if p[3] > 0.0:
+        steer = _clip(math.atan(p[11] * kappa), p[12])
+        steer = _towards(state[5], steer, p[13] * dt)
+        yaw_rate = speed * _clip(math.tan(steer) / p[11], p[9])
+    else:
+        steer = 0.0
+        yaw_rate = _clip(speed * kappa, p[10])
+    yaw = state[2]
+    state[0] = state[0] + speed * c * dt
+    state[1] = state[1] + speed * s * dt
+    state[2] = _wrap(yaw + yaw_rate * dt)
+    state[3] = speed
+    state[4] = state[4] + dt
+    state[5] = steer
+    state[6] = yaw_rate
+
+
+@_jit
+def _end_offset(geo, x: float, y: float, c: float, s: float) -> tuple[float, float, float]:
+    """`run.episode._end_offset`: (along, across, closing); c, s of the yaw."""
+    dx, dy = x - geo[1], y - geo[2]
+    ux, uy = geo[5], geo[6]
+    distance = math.hypot(dx, dy)
+    closing = 0.0 if distance == 0.0 else -(c * dx + s * dy) / distance
+    return dx * ux + dy * uy, dy * ux - dx * uy, closing
+
+
+@_jit
+def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, codes):
+    """`EpisodeEnd.status` on a path without cusps: (status code, -1 going on; receding).
+
+    `last` is the previous tick's (x, y, cos yaw, sin yaw), NaN on the first tick; `codes`
+    the codes of goal and missed goal."""
+    goal, missed = codes[0], codes[1]
+    inside = False
+    along = across = closing = 0.0
+    if near:
+        along, across, closing = _end_offset(geo, state[0], state[1], c, s)
+        inside = abs(along) <= tol and abs(across) <= tol
+    if arrived:
+        return (goal if inside else missed), receding
+    if not near:
+        return -1, receding
+    if inside and abs(state[3]) <= _STOPPED_MPS:
+        return goal, receding
+    if not math.isnan(last[0]):
+        last_along, last_across, _ = _end_offset(geo, last[0], last[1], last[2], last[3])
+        if (last_along < 0.0) != (along < 0.0):
+            w = -last_along / (along - last_along)
+            if abs(last_across + w * (across - last_across)) <= tol:
+                return goal, receding
+    closing = _max(closing * state[3], closing * speed_cmd)
+    now = along >= 0.0 and not inside and closing <= _CLOSING_MPS
+    return (missed if now and receding else -1), now
+
+
+@_jit
+def run_pursuit_episode(seg, s_vertex, geo, p, start, codes, log) -> tuple[int, int]:
+    """Step one episode to its end: (ticks logged into `log`, status code).
+
+    `geo`: laid out by `GEO` ("closed" 1.0 for a closed path); `codes`: the status
+    codes of goal, missed goal and time limit; `log`: the log's columns × capacity, a
+    column per tick (its first LOGGED rows written).
+    The status is DROPPED or FULL when the scalar loop must run the episode."""
+    state = start.copy()
+    proj = np.empty(7)
+    last = np.full(4, math.nan)
+    last_time = math.nan
+    receding = False
+    length, tol = geo[0], p[2]
+    for tick in range(log.shape[1]):
+        if tick == 0:
+            _acquire(seg, s_vertex, geo, state[0], state[1], p[22], proj)
+        else:
+            _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), p[21], proj)
+        dt_s = 0.0 if math.isnan(last_time) else _max(state[4] - last_time, 0.0)
+        last_time = state[4]
+        c, s = math.cos(state[2]), math.sin(state[2])
+        arrived = _command(seg, s_vertex, geo, p, state, c, s, proj, dt_s, log, tick)
+        log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
+        log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
+        log[6, tick], log[9, tick] = state[6], proj[2]
+        log[10, tick] = math.copysign(proj[4], proj[5])
+        heading = seg[_segment_at(seg, s_vertex, proj[2], int(proj[3])), 6]
+        log[11, tick] = _wrap(state[2] - heading)
+        log[12, tick], log[13, tick] = proj[0], proj[1]
+        near = proj[2] >= length - tol
+        code, receding = _ending(
+            geo, tol, state, c, s, last, log[7, tick], arrived, near, receding, codes
+        )
+        if code >= 0:
+            return tick + 1, code
+        if not (math.isfinite(log[7, tick]) and math.isfinite(log[8, tick])):
+            return tick + 1, DROPPED
+        if state[4] >= p[1] - 1e-9:
+            return tick + 1, codes[2]
+        last[0], last[1], last[2], last[3] = state[0], state[1], c, s
+        _step(p, state, c, s, log[7, tick], log[8, tick])
+    return log.shape[1], FULL
