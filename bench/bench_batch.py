@@ -4,7 +4,8 @@
 
 A sweep of `episodes` kinematic episodes — pure_pursuit with a grid of lookahead settings on
 five built-in shapes, each seed with a random start offset — is run once by the batched
-engine (`localmotion.run.batch.run_episodes`: lockstep, metrics and logs included) and, for an
+engine (`localmotion.run.batch.run_episodes`: pure_pursuit's compiled loop, metrics and logs
+included; the one-off load of the compiled code, timed first on one episode, apart) and, for an
 evenly spaced sample of the same episodes, by the scalar loop (`run_episode`). Figures are
 CPU time of this process (steadier than wall time on a shared machine): ticks per second of
 each, their ratio, the largest metric difference on the sample, and the projected time of a
@@ -78,6 +79,9 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     tasks = sweep(args.episodes)
     start = time.process_time()
+    run_episodes(tasks[:1])  # loads the compiled code (numba's cache), once per process
+    load_s = time.process_time() - start
+    start = time.process_time()
     batched = run_episodes(tasks)
     batched_s = time.process_time() - start
     ticks = sum(int(result.metrics["ticks"]) for result, _ in batched)
@@ -115,6 +119,8 @@ def main() -> None:
         f"ratio: {batched_rate / scalar_rate:.1f}x; largest metric difference on the sample: "
         f"{worst:.2e}; all batched: {engines == {BATCHED}}"
     )
+    with_load = ticks / (batched_s + load_s) / scalar_rate
+    print(f"one-off load of the compiled code: {load_s:.2f} s CPU; ratio with it: {with_load:.1f}x")
     print(
         f"1,000 x 20 x 10 = {BIG_SWEEP:,} episodes projected: "
         f"{BIG_SWEEP * per_episode_s / 60:.1f} min batched (one core), "
