@@ -1,8 +1,9 @@
 """The batched kinematic engine against the scalar episode loop, side by side in one process.
 
-    python bench/bench_batch.py [--episodes 1000] [--scalar-sample 40]
+    python bench/bench_batch.py [--episodes 1000] [--scalar-sample 40] [--controller NAME]
 
-A sweep of `episodes` kinematic episodes — pure_pursuit with a grid of lookahead settings on
+A sweep of `episodes` kinematic episodes — pure_pursuit (or another controller of the pure
+pursuit family) with a grid of lookahead settings on
 five built-in shapes, each seed with a random start offset — is run once by the batched
 engine (`localmotion.run.batch.run_episodes`: pure_pursuit's compiled loop, metrics and logs
 included; the one-off load of the compiled code, timed first on one episode, apart) and, for an
@@ -32,7 +33,7 @@ TIMING = ("mean_compute_us", "p95_compute_us")
 BIG_SWEEP = 1_000 * 20 * 10
 
 
-def sweep(count: int) -> list[EpisodeTask]:
+def sweep(count: int, controller: str = "pure_pursuit") -> list[EpisodeTask]:
     """`count` episodes: parameter grid x shapes x seeds, in that order, cycling."""
     grid = list(itertools.product(LOOKAHEADS_M, GAINS_S, SHAPES))
     tasks = []
@@ -45,7 +46,7 @@ def sweep(count: int) -> list[EpisodeTask]:
                 "perturbation": {"lateral_std_m": 0.15, "yaw_std_rad": 0.05},
             },
             "controller": {
-                "type": "pure_pursuit",
+                "type": controller,
                 "lookahead_m": lookahead,
                 "lookahead_gain_s": gain,
             },
@@ -75,9 +76,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--scalar-sample", type=int, default=40)
+    parser.add_argument("--controller", default="pure_pursuit", help="of the pursuit family")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f}")
-    tasks = sweep(args.episodes)
+    tasks = sweep(args.episodes, args.controller)
     start = time.process_time()
     run_episodes(tasks[:1])  # loads the compiled code (numba's cache), once per process
     load_s = time.process_time() - start

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -298,13 +298,24 @@ def pursuit_curvature(
 
 class PursuitBatch(FollowerBatch):
     """`PursuitController`: the lookahead schedule, the point ahead (continued past the end)
-    and the pursuit law."""
+    and the pursuit law.
+
+    `compiled`: the batched engine runs this very law on its compiled loop
+    (`localmotion.run.kernel`) instead of these arrays; a class says so itself — a subclass
+    that restates part of the law does not inherit it."""
+
+    compiled: ClassVar[bool] = True
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.lookahead = self.param("lookahead_m")
         self.lookahead_gain = self.param("lookahead_gain_s")
         self.max_lookahead = self.param("max_lookahead_m")
+
+    @classmethod
+    def kernel_params(cls, config: Any) -> dict[str, float]:
+        """The compiled loop's parameters of this law beyond the pursuit's (`kernel.PARAMS`)."""
+        return {"adaptive": 0.0, "curvature_gain_m": 0.0, "lookahead_floor_m": 0.0}
 
     def scheduled_lookahead(self, rows: IntArray, speed_mps: FloatArray) -> FloatArray:
         """L_d = clip(L_min + k_v·|v|, L_min, L_max) [m]."""

@@ -131,8 +131,8 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
         else:
             groups.setdefault(batched_law(task.controller), []).append(prepared)
     for law, members in groups.items():
-        if law is PursuitBatch:  # the compiled loop restates this law
-            yield from _compiled(members)
+        if issubclass(law, PursuitBatch) and vars(law).get("compiled", False):
+            yield from _compiled(law, members)  # the compiled loop restates this law
             continue
         for start in range(0, len(members), CHUNK):
             chunk = members[start : start + CHUNK]
@@ -144,7 +144,9 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
                     yield item.index, result, BATCHED
 
 
-def _compiled(members: list[_Prepared]) -> Iterator[tuple[int, EpisodeResult, str]]:
+def _compiled(
+    law: type[PursuitBatch], members: list[_Prepared]
+) -> Iterator[tuple[int, EpisodeResult, str]]:
     """Each episode by the compiled loop (`localmotion.run.kernel`); one it cannot finish
     (a non-finite command) by the scalar loop. A tick's `compute_us` is the episode's time
     in the compiled loop (controller, vehicle model, episode end) per tick."""
@@ -153,15 +155,15 @@ def _compiled(members: list[_Prepared]) -> Iterator[tuple[int, EpisodeResult, st
     for m in members:
         if id(m.path) not in paths:
             paths[id(m.path)] = _kernel_path(m.path)
-        seg, s_vertex, geo = paths[id(m.path)]
+        seg, s_vertex, kappa, geo = paths[id(m.path)]
         scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
-        params, start = _kernel_inputs(m, scenario)
+        params, start = _kernel_inputs(m, scenario, law)
         capacity = int(scenario.time_limit_s / scenario.dt_s) + 3
         if log.shape[1] < capacity:
             log = np.empty((TABLE_ROWS, capacity))
         start_ns = time.perf_counter_ns()
         ticks, code = kernel.run_pursuit_episode(
-            seg, s_vertex, geo, params, start, _KERNEL_CODES, log[:, :capacity]
+            seg, s_vertex, kappa, geo, params, start, _KERNEL_CODES, log[:, :capacity]
         )
         log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
         if code < 0:  # DROPPED or FULL: as the scalar loop runs it
@@ -175,17 +177,20 @@ def _compiled(members: list[_Prepared]) -> Iterator[tuple[int, EpisodeResult, st
 
 
 def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
-    """A path's arrays as `kernel.run_pursuit_episode` reads them: seg, s_vertex, geo."""
+    """A path's arrays as `kernel.run_pursuit_episode` reads them: seg, s_vertex, kappa, geo."""
     seg = np.column_stack([np.array(path._seg, dtype=float), path._seg_heading])
     heading = path.heading_at(path.length_m)
     end_x, end_y = path.end_xy
     geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))
     closed = ProgressTracker(path, TRACKER_WINDOW_M, ACQUIRE_MARGIN_M).closed
     geo += (math.cos(heading), math.sin(heading), float(closed))
-    return seg, np.array(path.s_m, dtype=float), np.array(geo)
+    kappa = np.array(path._vertex_curvature, dtype=float)
+    return seg, np.array(path.s_m, dtype=float), kappa, np.array(geo)
 
 
-def _kernel_inputs(m: _Prepared, scenario: KinematicScenario) -> tuple[np.ndarray, ...]:
+def _kernel_inputs(
+    m: _Prepared, scenario: KinematicScenario, law: type[PursuitBatch]
+) -> tuple[np.ndarray, ...]:
     """An episode's `params` and `start` vectors (`kernel.PARAMS`, `kernel.START`)."""
     vehicle, spec, config = scenario.vehicle, m.vehicle, m.task.controller
     values = {
@@ -212,6 +217,7 @@ def _kernel_inputs(m: _Prepared, scenario: KinematicScenario) -> tuple[np.ndarra
         "max_lookahead_m": config.max_lookahead_m,
         "window_m": TRACKER_WINDOW_M,
         "acquire_margin_m": ACQUIRE_MARGIN_M,
+        **law.kernel_params(config),
     }
     s = m.state
     start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)

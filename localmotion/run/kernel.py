@@ -1,16 +1,18 @@
-"""A compiled episode loop for `pure_pursuit` on the kinematic backend (numba).
+"""A compiled episode loop for the arclength pure pursuits on the kinematic backend (numba).
 
 `run_pursuit_episode` restates, operation for operation in the same order, the scalar code one
-kinematic episode of `pure_pursuit` runs on a path without cusps: the progress search
-(`Path.project_near` within the tracker's window: tangent jumps, galloping, bisection, polish),
-`PathFollower.compute` with `PursuitController`'s law, the unicycle and bicycle models of
-`localmotion.control.vehicle`, `EpisodeEnd`'s rules and the per-tick log of `run.episode`.
-It steps one episode to its end in compiled code and writes its log into a buffer. The batched
-engine (`localmotion.run.batch`) uses it for every episode whose batched law is `PursuitBatch`;
+kinematic episode of `pure_pursuit` (or `adaptive_pure_pursuit`, whose lookahead the curvature
+ahead shortens) runs on a path without cusps: the progress search (`Path.project_near` within
+the tracker's window: tangent jumps, galloping, bisection, polish), `PathFollower.compute` with
+`PursuitController`'s law, the unicycle and bicycle models of `localmotion.control.vehicle`,
+`EpisodeEnd`'s rules and the per-tick log of `run.episode`. It steps one episode to its end in
+compiled code and writes its log into a buffer. The batched engine (`localmotion.run.batch`)
+uses it for every episode whose batched law declares `compiled = True`;
 `tests/run/test_batch.py` holds its results to the scalar loop's (every metric within 1e-9).
 
-Arrays it reads: `seg`, one row per segment (ax, ay, ux, uy, length, s_start, heading), and
-`s_vertex`, the vertex arclengths; `params` and `start` are laid out by `PARAMS` and `START`.
+Arrays it reads: `seg`, one row per segment (ax, ay, ux, uy, length, s_start, heading);
+`s_vertex` and `kappa`, the vertex arclengths and curvatures; `params`, `start` and `geo`,
+laid out by `PARAMS`, `START` and `GEO`.
 """
 
 from __future__ import annotations
@@ -45,6 +47,9 @@ PARAMS = (
     "max_lookahead_m",
     "window_m",  # the progress tracker's search window
     "acquire_margin_m",  # and its margin for the earliest branch when it acquires the path
+    "adaptive",  # 1.0: adaptive_pure_pursuit's lookahead, shortened by the curvature ahead
+    "curvature_gain_m",  # its k_κ
+    "lookahead_floor_m",  # and its shortest lookahead
 )
 START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate")  # the state at t = 0
 PROJECTION = ("x", "y", "s", "segment", "distance", "lateral", "beyond")
@@ -318,7 +323,31 @@ def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]
 
 
 @_jit
-def _command(seg, s_vertex, geo, p, state, c, s, proj, dt_s, log, tick) -> bool:
+def _curvature_at(seg, s_vertex, kappa, s: float, hint: int) -> float:
+    """`Path.curvature_at`: the vertex curvatures interpolated along the segment."""
+    n = seg.shape[0]
+    if s <= 0.0 or s >= s_vertex[n]:
+        return kappa[0] if s <= 0.0 else kappa[n]
+    i = _segment_at(seg, s_vertex, s, hint)
+    w = (s - seg[i, 5]) / seg[i, 4]
+    return (1.0 - w) * kappa[i] + w * kappa[i + 1]
+
+
+@_jit
+def _max_abs_curvature(seg, s_vertex, kappa, s_from: float, s_to: float, proj) -> float:
+    """`Path.max_abs_curvature` at 8 stations, with the projection's segment as the hint."""
+    hint = int(proj[3])
+    step = (s_to - s_from) / 7
+    largest = abs(_curvature_at(seg, s_vertex, kappa, s_from + 0 * step, hint))
+    for k in range(1, 8):
+        value = abs(_curvature_at(seg, s_vertex, kappa, s_from + k * step, hint))
+        if value > largest:
+            largest = value
+    return largest
+
+
+@_jit
+def _command(seg, s_vertex, kappa, geo, p, state, c, s, proj, dt_s, log, tick) -> bool:
     """`PathFollower.compute` with `PursuitController.steer` for one tick: the command and
     the aim into the log's column `tick` (rows 7, 8, 14–16); whether the vehicle arrived."""
     x, y, yaw, v = state[0], state[1], state[2], state[3]
@@ -339,12 +368,15 @@ def _command(seg, s_vertex, geo, p, state, c, s, proj, dt_s, log, tick) -> bool:
         tx, ty, lookahead = end_x, end_y, math.nan
     else:
         lookahead = _min(p[20], p[18] + p[19] * abs(v))
+        if p[23] > 0.0:  # adaptive_pure_pursuit
+            ahead = _max_abs_curvature(seg, s_vertex, kappa, proj[2], proj[2] + lookahead, proj)
+            lookahead = _max(p[25], lookahead / (1.0 + p[24] * ahead))
         tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
-    kappa = _pursuit_curvature(x, y, c, s, tx, ty, p[9])
+    turn = _pursuit_curvature(x, y, c, s, tx, ty, p[9])
     speed = _min(p[14], math.sqrt(2.0 * p[17] * _max(stop_m, 0.0)))
     if dt_s > 0.0 and v > 0.0:
         speed = _max(speed, abs(v) - p[7] * dt_s)
-    log[7, tick], log[8, tick] = speed, _max(-p[9], _min(p[9], kappa))
+    log[7, tick], log[8, tick] = speed, _max(-p[9], _min(p[9], turn))
     log[14, tick], log[15, tick], log[16, tick] = tx, ty, lookahead
     return at_end and abs(v) <= p[16]
 
@@ -417,10 +449,11 @@ def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, cod
 
 
 @_jit
-def run_pursuit_episode(seg, s_vertex, geo, p, start, codes, log) -> tuple[int, int]:
+def run_pursuit_episode(seg, s_vertex, kappa, geo, p, start, codes, log) -> tuple[int, int]:
     """Step one episode to its end: (ticks logged into `log`, status code).
 
-    `geo`: laid out by `GEO` ("closed" 1.0 for a closed path); `codes`: the status
+    `kappa`: the vertex curvatures; `geo`: laid out by `GEO` ("closed" 1.0 for a closed
+    path); `codes`: the status
     codes of goal, missed goal and time limit; `log`: the log's columns × capacity, a
     column per tick (its first LOGGED rows written).
     The status is DROPPED or FULL when the scalar loop must run the episode."""
@@ -438,7 +471,7 @@ def run_pursuit_episode(seg, s_vertex, geo, p, start, codes, log) -> tuple[int, 
         dt_s = 0.0 if math.isnan(last_time) else _max(state[4] - last_time, 0.0)
         last_time = state[4]
         c, s = math.cos(state[2]), math.sin(state[2])
-        arrived = _command(seg, s_vertex, geo, p, state, c, s, proj, dt_s, log, tick)
+        arrived = _command(seg, s_vertex, kappa, geo, p, state, c, s, proj, dt_s, log, tick)
         log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
         log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
         log[6, tick], log[9, tick] = state[6], proj[2]

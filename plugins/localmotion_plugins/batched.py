@@ -8,7 +8,7 @@ metric within 1e-9 on every built-in shape, at the edges too).
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -27,7 +27,19 @@ from localmotion.geometry.batch import wrap_angle as wrap
 
 
 class AdaptivePursuitBatch(PursuitBatch):
-    """`AdaptivePurePursuit`: the speed-scheduled lookahead shortened by the curvature ahead."""
+    """`AdaptivePurePursuit`: the speed-scheduled lookahead shortened by the curvature ahead
+    (on the compiled loop too)."""
+
+    compiled: ClassVar[bool] = True
+
+    @classmethod
+    def kernel_params(cls, config: Any) -> dict[str, float]:
+        """The compiled loop's adaptive lookahead: k_κ and the floor."""
+        return {
+            "adaptive": 1.0,
+            "curvature_gain_m": config.curvature_gain_m,
+            "lookahead_floor_m": config.lookahead_floor_m,
+        }
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)

@@ -148,7 +148,7 @@ def test_a_batched_law_must_be_a_follower_batch() -> None:
         ControllerEntry.of(Odd)
 
 
-def test_pure_pursuit_runs_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_arclength_pursuits_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
     from localmotion.run import kernel
 
     calls = []
@@ -161,6 +161,7 @@ def test_pure_pursuit_runs_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch)
     monkeypatch.setattr(kernel, "run_pursuit_episode", counted)
     tasks = [_task(shape, "bicycle", "pure_pursuit", 0) for shape in ("s_curve", "hairpin")]
     tasks.append(_task("s_curve", "bicycle", "adaptive_pure_pursuit", 0))
+    tasks.append(_task("s_curve", "bicycle", "regulated_pure_pursuit", 0))
     results = run_episodes(tasks)
-    assert len(calls) == 2  # the adaptive law runs on the array engine
-    assert [engine for _, engine in results] == [BATCHED] * 3
+    assert len(calls) == 3  # regulated_pure_pursuit's law runs on the arrays
+    assert [engine for _, engine in results] == [BATCHED] * 4
