@@ -69,7 +69,19 @@ _inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always
 
 @_inline
 def _wrap(angle: float) -> float:
-    return (angle + math.pi) % _TWO_PI - math.pi
+    """`localmotion.geometry.wrap_angle`: (angle + π) % 2π − π as Python computes it.
+
+    Within one turn either side of [0, 2π) the remainder is found without `fmod`, exactly as
+    Python's float `%` finds it there: x − 2π is exact on [2π, 4π) (Sterbenz), and a negative
+    remainder gets 2π added, rounded."""
+    x = angle + math.pi
+    if 0.0 <= x < _TWO_PI:
+        return x - math.pi
+    if _TWO_PI <= x < 2.0 * _TWO_PI:
+        return (x - _TWO_PI) - math.pi
+    if -_TWO_PI < x < 0.0:
+        return (x + _TWO_PI) - math.pi
+    return x % _TWO_PI - math.pi
 
 
 @_jit
