@@ -165,7 +165,18 @@ class FollowerBatch:
     it: the pursuit law back to the end point, or a stop), the goal speed, the command.
 
     Subclasses restate `steer` and may restate `regulate_speed`, as the scalar classes do.
+    A law the compiled loop (`localmotion.run.kernel`) also restates declares `compiled =
+    True` itself (a subclass that restates part of a law does not inherit it) and gives the
+    loop its parameters (`kernel_params`: names of `kernel.LAW_PARAMS`); the batched engine
+    then runs it there instead of on these arrays.
     """
+
+    compiled: ClassVar[bool] = False
+
+    @classmethod
+    def kernel_params(cls, config: Any, vehicle: VehicleSpec) -> dict[str, float]:
+        """The compiled loop's parameters of this law (for a class with `compiled`)."""
+        raise NotImplementedError
 
     def __init__(
         self, configs: Sequence[Any], table: PathTable, path: IntArray, vehicles: list[VehicleSpec]
@@ -300,9 +311,7 @@ class PursuitBatch(FollowerBatch):
     """`PursuitController`: the lookahead schedule, the point ahead (continued past the end)
     and the pursuit law.
 
-    `compiled`: the batched engine runs this very law on its compiled loop
-    (`localmotion.run.kernel`) instead of these arrays; a class says so itself — a subclass
-    that restates part of the law does not inherit it."""
+    The batched engine runs this very law on its compiled loop (`compiled`)."""
 
     compiled: ClassVar[bool] = True
 
@@ -313,9 +322,14 @@ class PursuitBatch(FollowerBatch):
         self.max_lookahead = self.param("max_lookahead_m")
 
     @classmethod
-    def kernel_params(cls, config: Any) -> dict[str, float]:
-        """The compiled loop's parameters of this law beyond the pursuit's (`kernel.PARAMS`)."""
-        return {"adaptive": 0.0, "curvature_gain_m": 0.0, "lookahead_floor_m": 0.0}
+    def kernel_params(cls, config: Any, vehicle: VehicleSpec) -> dict[str, float]:
+        """The compiled loop's law: the pursuit and its lookahead schedule."""
+        return {
+            "law": 0.0,  # kernel.PURSUIT
+            "lookahead_m": config.lookahead_m,
+            "lookahead_gain_s": config.lookahead_gain_s,
+            "max_lookahead_m": config.max_lookahead_m,
+        }
 
     def scheduled_lookahead(self, rows: IntArray, speed_mps: FloatArray) -> FloatArray:
         """L_d = clip(L_min + k_v·|v|, L_min, L_max) [m]."""

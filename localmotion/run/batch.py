@@ -25,7 +25,6 @@ from localmotion.control import ControllerConfig, FollowerConfig, VehicleSpec, V
 from localmotion.control.batch import (
     CommandBatch,
     FollowerBatch,
-    PursuitBatch,
     StateBatch,
     VehicleBatch,
     py_max,
@@ -131,7 +130,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
         else:
             groups.setdefault(batched_law(task.controller), []).append(prepared)
     for law, members in groups.items():
-        if issubclass(law, PursuitBatch) and vars(law).get("compiled", False):
+        if vars(law).get("compiled", False):
             yield from _compiled(law, members)  # the compiled loop restates this law
             continue
         for start in range(0, len(members), CHUNK):
@@ -145,7 +144,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
 
 
 def _compiled(
-    law: type[PursuitBatch], members: list[_Prepared]
+    law: type[FollowerBatch], members: list[_Prepared]
 ) -> Iterator[tuple[int, EpisodeResult, str]]:
     """Each episode by the compiled loop (`localmotion.run.kernel`); one it cannot finish
     (a non-finite command) by the scalar loop. A tick's `compute_us` is the episode's time
@@ -155,15 +154,15 @@ def _compiled(
     for m in members:
         if id(m.path) not in paths:
             paths[id(m.path)] = _kernel_path(m.path)
-        seg, s_vertex, kappa, geo = paths[id(m.path)]
+        seg, s_vertex, vertex, geo = paths[id(m.path)]
         scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
         params, start = _kernel_inputs(m, scenario, law)
         capacity = int(scenario.time_limit_s / scenario.dt_s) + 3
         if log.shape[1] < capacity:
             log = np.empty((TABLE_ROWS, capacity))
         start_ns = time.perf_counter_ns()
-        ticks, code = kernel.run_pursuit_episode(
-            seg, s_vertex, kappa, geo, params, start, _KERNEL_CODES, log[:, :capacity]
+        ticks, code = kernel.run_episode(
+            seg, s_vertex, vertex, geo, params, start, _KERNEL_CODES, log[:, :capacity]
         )
         log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
         if code < 0:  # DROPPED or FULL: as the scalar loop runs it
@@ -177,21 +176,21 @@ def _compiled(
 
 
 def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
-    """A path's arrays as `kernel.run_pursuit_episode` reads them: seg, s_vertex, kappa, geo."""
+    """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo."""
     seg = np.column_stack([np.array(path._seg, dtype=float), path._seg_heading])
     heading = path.heading_at(path.length_m)
     end_x, end_y = path.end_xy
     geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))
     closed = ProgressTracker(path, TRACKER_WINDOW_M, ACQUIRE_MARGIN_M).closed
     geo += (math.cos(heading), math.sin(heading), float(closed))
-    kappa = np.array(path._vertex_curvature, dtype=float)
-    return seg, np.array(path.s_m, dtype=float), kappa, np.array(geo)
+    vertex = np.column_stack([path._vertex_curvature, np.array(path._vertex_blend, dtype=float)])
+    return seg, np.array(path.s_m, dtype=float), vertex, np.array(geo)
 
 
 def _kernel_inputs(
-    m: _Prepared, scenario: KinematicScenario, law: type[PursuitBatch]
+    m: _Prepared, scenario: KinematicScenario, law: type[FollowerBatch]
 ) -> tuple[np.ndarray, ...]:
-    """An episode's `params` and `start` vectors (`kernel.PARAMS`, `kernel.START`)."""
+    """An episode's `params` and `start` vectors (`kernel.PARAMS` + `LAW_PARAMS`, `START`)."""
     vehicle, spec, config = scenario.vehicle, m.vehicle, m.task.controller
     values = {
         "dt_s": scenario.dt_s,
@@ -212,16 +211,15 @@ def _kernel_inputs(
         "follower_tolerance_m": config.goal_tolerance_m,
         "stop_speed_mps": config.cusp_stop_speed_mps,
         "goal_decel_mps2": min(config.goal_decel_mps2, spec.max_decel_mps2),
-        "lookahead_m": config.lookahead_m,
-        "lookahead_gain_s": config.lookahead_gain_s,
-        "max_lookahead_m": config.max_lookahead_m,
         "window_m": TRACKER_WINDOW_M,
         "acquire_margin_m": ACQUIRE_MARGIN_M,
-        **law.kernel_params(config),
+        **dict.fromkeys(kernel.LAW_PARAMS, 0.0),
+        **law.kernel_params(config, spec),
     }
     s = m.state
     start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)
-    return np.array([values[name] for name in kernel.PARAMS]), np.array((*start, s.yaw_rate_radps))
+    params = np.array([values[name] for name in kernel.PARAMS + kernel.LAW_PARAMS])
+    return params, np.array((*start, s.yaw_rate_radps))
 
 
 def run_episodes(tasks: Sequence[EpisodeTask]) -> list[tuple[EpisodeResult, str]]:

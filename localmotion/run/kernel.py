@@ -1,18 +1,21 @@
-"""A compiled episode loop for the arclength pure pursuits on the kinematic backend (numba).
+"""A compiled episode loop for the kinematic backend (numba): `pure_pursuit`,
+`adaptive_pure_pursuit` and `stanley`.
 
-`run_pursuit_episode` restates, operation for operation in the same order, the scalar code one
-kinematic episode of `pure_pursuit` (or `adaptive_pure_pursuit`, whose lookahead the curvature
-ahead shortens) runs on a path without cusps: the progress search (`Path.project_near` within
-the tracker's window: tangent jumps, galloping, bisection, polish), `PathFollower.compute` with
-`PursuitController`'s law, the unicycle and bicycle models of `localmotion.control.vehicle`,
-`EpisodeEnd`'s rules and the per-tick log of `run.episode`. It steps one episode to its end in
-compiled code and writes its log into a buffer. The batched engine (`localmotion.run.batch`)
-uses it for every episode whose batched law declares `compiled = True`;
-`tests/run/test_batch.py` holds its results to the scalar loop's (every metric within 1e-9).
+`run_episode` restates, operation for operation in the same order, the scalar code one
+kinematic episode of these controllers runs on a path without cusps: the progress search
+(`Path.project_near` within the tracker's window: tangent jumps, galloping, bisection, polish),
+`PathFollower.compute` with the law's `steer` (the pursuit's lookahead point, the adaptive
+lookahead shortened by the curvature ahead, Stanley's front-axle terms and damping), the
+unicycle and bicycle models of `localmotion.control.vehicle`, `EpisodeEnd`'s rules and the
+per-tick log of `run.episode`. It steps one episode to its end in compiled code and writes
+its log into a buffer. The batched engine (`localmotion.run.batch`) uses it for every episode
+whose batched law declares `compiled = True`; `tests/run/test_batch.py` holds its results to
+the scalar loop's (every metric within 1e-9).
 
 Arrays it reads: `seg`, one row per segment (ax, ay, ux, uy, length, s_start, heading);
-`s_vertex` and `kappa`, the vertex arclengths and curvatures; `params`, `start` and `geo`,
-laid out by `PARAMS`, `START` and `GEO`.
+`s_vertex`, the vertex arclengths; `vertex`, one row per vertex (curvature, blending
+half-window, turn); `params`, `start` and `geo`, laid out by `PARAMS` + `LAW_PARAMS`, `START`
+and `GEO`.
 """
 
 from __future__ import annotations
@@ -22,7 +25,8 @@ import math
 import numba
 import numpy as np
 
-# The episode's parameters, in the order of the `params` vector.
+# The episode's parameters, in the order of the `params` vector: the scenario's, the vehicle's,
+# the follower's, the tracker's, then the law's (`LAW_PARAMS`, 0.0 where a law has none).
 PARAMS = (
     "dt_s",
     "time_limit_s",
@@ -42,14 +46,49 @@ PARAMS = (
     "follower_tolerance_m",  # the controller's goal tolerance
     "stop_speed_mps",
     "goal_decel_mps2",  # min(the controller's, the vehicle's braking limit)
-    "lookahead_m",
-    "lookahead_gain_s",
-    "max_lookahead_m",
     "window_m",  # the progress tracker's search window
     "acquire_margin_m",  # and its margin for the earliest branch when it acquires the path
-    "adaptive",  # 1.0: adaptive_pure_pursuit's lookahead, shortened by the curvature ahead
-    "curvature_gain_m",  # its k_κ
+)
+LAW_PARAMS = (
+    "law",  # PURSUIT, ADAPTIVE or STANLEY
+    "lookahead_m",  # the pursuits' schedule
+    "lookahead_gain_s",
+    "max_lookahead_m",
+    "curvature_gain_m",  # adaptive_pure_pursuit's k_κ
     "lookahead_floor_m",  # and its shortest lookahead
+    "gain",  # stanley's k
+    "softening_mps",
+    "yaw_rate_gain_s",
+    "steer_damping_s",
+    "heading_filter_s",
+    "at_front_axle",  # 1.0: the reference point is the front axle
+    "law_wheelbase_m",  # the vehicle's, or the unicycle's virtual one
+    "steer_limit_rad",  # min(max_steer_rad, atan(L·κ_max))
+)
+PURSUIT, ADAPTIVE, STANLEY = 0.0, 1.0, 2.0
+_P = {name: k for k, name in enumerate(PARAMS + LAW_PARAMS)}
+_DT, _TIME_LIMIT, _END_TOL = _P["dt_s"], _P["time_limit_s"], _P["goal_tolerance_m"]
+_BICYCLE = _P["bicycle"]
+_MAX_SPEED, _MAX_REVERSE = _P["max_speed_mps"], _P["max_reverse_speed_mps"]
+_MAX_ACCEL, _MAX_DECEL = _P["max_accel_mps2"], _P["max_decel_mps2"]
+_MAX_KAPPA, _SPEC_KAPPA = _P["max_curvature_1pm"], _P["spec_curvature_1pm"]
+_MAX_YAW_RATE, _WHEELBASE = _P["max_yaw_rate_radps"], _P["wheelbase_m"]
+_MAX_STEER, _MAX_STEER_RATE = _P["max_steer_rad"], _P["max_steer_rate_radps"]
+_TARGET_SPEED, _TOL = _P["target_speed_mps"], _P["follower_tolerance_m"]
+_STOP_SPEED, _GOAL_DECEL = _P["stop_speed_mps"], _P["goal_decel_mps2"]
+_WINDOW, _MARGIN, _LAW = _P["window_m"], _P["acquire_margin_m"], _P["law"]
+_LOOKAHEAD, _GAIN_S, _MAX_LOOKAHEAD = (
+    _P["lookahead_m"],
+    _P["lookahead_gain_s"],
+    _P["max_lookahead_m"],
+)
+_KAPPA_GAIN, _FLOOR = _P["curvature_gain_m"], _P["lookahead_floor_m"]
+_K, _SOFT, _YAW_GAIN = _P["gain"], _P["softening_mps"], _P["yaw_rate_gain_s"]
+_STEER_TAU, _HEADING_TAU = _P["steer_damping_s"], _P["heading_filter_s"]
+_AT_FRONT, _LAW_WHEELBASE, _STEER_LIMIT = (
+    _P["at_front_axle"],
+    _P["law_wheelbase_m"],
+    _P["steer_limit_rad"],
 )
 START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate")  # the state at t = 0
 PROJECTION = ("x", "y", "s", "segment", "distance", "lateral", "beyond")
@@ -335,36 +374,103 @@ def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]
 
 
 @_jit
-def _curvature_at(seg, s_vertex, kappa, s: float, hint: int) -> float:
+def _curvature_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
     """`Path.curvature_at`: the vertex curvatures interpolated along the segment."""
     n = seg.shape[0]
     if s <= 0.0 or s >= s_vertex[n]:
-        return kappa[0] if s <= 0.0 else kappa[n]
+        return vertex[0, 0] if s <= 0.0 else vertex[n, 0]
     i = _segment_at(seg, s_vertex, s, hint)
     w = (s - seg[i, 5]) / seg[i, 4]
-    return (1.0 - w) * kappa[i] + w * kappa[i + 1]
+    return (1.0 - w) * vertex[i, 0] + w * vertex[i + 1, 0]
 
 
 @_jit
-def _max_abs_curvature(seg, s_vertex, kappa, s_from: float, s_to: float, proj) -> float:
-    """`Path.max_abs_curvature` at 8 stations, with the projection's segment as the hint."""
-    hint = int(proj[3])
+def _blended_heading_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
+    """`Path.blended_heading_at`: the heading turned linearly across each vertex."""
+    n = seg.shape[0]
+    if s <= 0.0 or s >= s_vertex[n]:
+        return seg[0, 6] if s <= 0.0 else seg[n - 1, 6]
+    i = _segment_at(seg, s_vertex, s, hint)
+    heading, s0 = seg[i, 6], seg[i, 5]
+    from_start, to_end = s - s0, s0 + seg[i, 4] - s
+    if from_start < vertex[i, 1]:
+        return _wrap(heading - 0.5 * vertex[i, 2] * (1.0 - from_start / vertex[i, 1]))
+    if to_end < vertex[i + 1, 1]:
+        return _wrap(heading + 0.5 * vertex[i + 1, 2] * (1.0 - to_end / vertex[i + 1, 1]))
+    return heading
+
+
+@_jit
+def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: int) -> float:
+    """`Path.max_abs_curvature` at 8 stations."""
     step = (s_to - s_from) / 7
-    largest = abs(_curvature_at(seg, s_vertex, kappa, s_from + 0 * step, hint))
+    largest = abs(_curvature_at(seg, s_vertex, vertex, s_from + 0 * step, hint))
     for k in range(1, 8):
-        value = abs(_curvature_at(seg, s_vertex, kappa, s_from + k * step, hint))
+        value = abs(_curvature_at(seg, s_vertex, vertex, s_from + k * step, hint))
         if value > largest:
             largest = value
     return largest
 
 
 @_jit
-def _command(seg, s_vertex, kappa, geo, p, state, c, s, proj, dt_s, log, tick) -> bool:
-    """`PathFollower.compute` with `PursuitController.steer` for one tick: the command and
-    the aim into the log's column `tick` (rows 7, 8, 14–16); whether the vehicle arrived."""
+def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj):
+    """`PursuitController.steer` (`AdaptivePurePursuit`'s lookahead for ADAPTIVE):
+    (curvature, aim x, aim y, lookahead)."""
+    lookahead = _min(p[_MAX_LOOKAHEAD], p[_LOOKAHEAD] + p[_GAIN_S] * abs(state[3]))
+    if p[_LAW] == ADAPTIVE:
+        hint = int(proj[3])
+        ahead = _max_abs_curvature(seg, s_vertex, vertex, proj[2], proj[2] + lookahead, hint)
+        lookahead = _max(p[_FLOOR], lookahead / (1.0 + p[_KAPPA_GAIN] * ahead))
+    tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
+    kappa = _pursuit_curvature(state[0], state[1], c, s, tx, ty, p[_SPEC_KAPPA])
+    return kappa, tx, ty, lookahead
+
+
+@_jit
+def _follow(previous: float, target: float, time_constant_s: float, dt_s: float) -> float:
+    """`localmotion_plugins.stanley.follow`: the first-order lag, angles wrapped."""
+    if time_constant_s <= 0.0 or dt_s <= 0.0 or math.isnan(previous):
+        return target
+    return _wrap(previous + dt_s / (time_constant_s + dt_s) * _wrap(target - previous))
+
+
+@_jit
+def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
+    """`Stanley.steer`: (curvature, reference point x, y, NaN). `memory`: the heading error
+    and steering carried over, whether the front axle's tracker has acquired, its projection."""
+    wheelbase, at_front = p[_LAW_WHEELBASE], p[_AT_FRONT] > 0.0
+    front = memory[3:]
+    if at_front:
+        fx, fy = state[0] + c * wheelbase - s * 0.0, state[1] + s * wheelbase + c * 0.0
+        if memory[2] == 0.0:
+            _acquire(seg, s_vertex, geo, fx, fy, p[_MARGIN], front)
+            memory[2] = 1.0
+        else:
+            _project_near(seg, s_vertex, fx, fy, int(front[3]), p[_WINDOW], front)
+    else:
+        front = proj
+    speed, hint = abs(state[3]), int(front[3])
+    kappa_path = _curvature_at(seg, s_vertex, vertex, front[2], hint)
+    heading = _blended_heading_at(seg, s_vertex, vertex, front[2], hint)
+    heading_error = _follow(memory[0], _wrap(heading - state[2]), p[_HEADING_TAU], dt_s)
+    steer = heading_error - math.atan2(p[_K] * front[5], p[_SOFT] + speed)
+    if not at_front:
+        steer += math.atan(wheelbase * kappa_path)
+    if p[_YAW_GAIN] > 0.0:
+        steer += p[_YAW_GAIN] * (speed * kappa_path - state[6])
+    previous = state[5] if p[_BICYCLE] > 0.0 else memory[1]
+    steer = _clip(_follow(previous, steer, p[_STEER_TAU], dt_s), p[_STEER_LIMIT])
+    memory[0], memory[1] = heading_error, steer
+    return math.tan(steer) / wheelbase, front[0], front[1], math.nan
+
+
+@_jit
+def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log, tick):
+    """`PathFollower.compute` for one tick with the law's `steer`: the command and the aim
+    into the log's column `tick` (rows 7, 8, 14–16); whether the vehicle arrived."""
     x, y, yaw, v = state[0], state[1], state[2], state[3]
     length, end_x, end_y, end_heading = geo[0], geo[1], geo[2], geo[3]
-    tol = p[15]
+    tol = p[_TOL]
     dx, dy = end_x - x, end_y - y
     at_end = math.hypot(dx, dy) <= tol and length - proj[2] <= tol
     from_beyond = False
@@ -376,41 +482,41 @@ def _command(seg, s_vertex, kappa, geo, p, state, c, s, proj, dt_s, log, tick) -
             stop_m, from_beyond = ahead_m, True
         else:
             stop_m = 0.0
-    if from_beyond:
+    if from_beyond:  # the pursuit law to the end point; the law is not asked
+        turn = _pursuit_curvature(x, y, c, s, end_x, end_y, p[_SPEC_KAPPA])
         tx, ty, lookahead = end_x, end_y, math.nan
+    elif p[_LAW] == STANLEY:
+        turn, tx, ty, lookahead = _stanley(
+            seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory
+        )
     else:
-        lookahead = _min(p[20], p[18] + p[19] * abs(v))
-        if p[23] > 0.0:  # adaptive_pure_pursuit
-            ahead = _max_abs_curvature(seg, s_vertex, kappa, proj[2], proj[2] + lookahead, proj)
-            lookahead = _max(p[25], lookahead / (1.0 + p[24] * ahead))
-        tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
-    turn = _pursuit_curvature(x, y, c, s, tx, ty, p[9])
-    speed = _min(p[14], math.sqrt(2.0 * p[17] * _max(stop_m, 0.0)))
+        turn, tx, ty, lookahead = _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj)
+    speed = _min(p[_TARGET_SPEED], math.sqrt(2.0 * p[_GOAL_DECEL] * _max(stop_m, 0.0)))
     if dt_s > 0.0 and v > 0.0:
-        speed = _max(speed, abs(v) - p[7] * dt_s)
-    log[7, tick], log[8, tick] = speed, _max(-p[9], _min(p[9], turn))
+        speed = _max(speed, abs(v) - p[_MAX_DECEL] * dt_s)
+    log[7, tick], log[8, tick] = speed, _clip(turn, p[_SPEC_KAPPA])
     log[14, tick], log[15, tick], log[16, tick] = tx, ty, lookahead
-    return at_end and abs(v) <= p[16]
+    return at_end and abs(v) <= p[_STOP_SPEED]
 
 
 @_jit
 def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     """The unicycle or bicycle model's `step`, in place (c, s: of the yaw)."""
-    dt, v = p[0], state[3]
-    target = _max(-p[5], _min(p[4], speed_cmd))
+    dt, v = p[_DT], state[3]
+    target = _max(-p[_MAX_REVERSE], _min(p[_MAX_SPEED], speed_cmd))
     delta = target - v
-    limit = (p[6] if delta * (v if v != 0.0 else delta) > 0 else p[7]) * dt
+    limit = (p[_MAX_ACCEL] if delta * (v if v != 0.0 else delta) > 0 else p[_MAX_DECEL]) * dt
     speed = _towards(v, target, limit)
     if speed * v < 0.0:
         speed = 0.0
-    kappa = _clip(kappa_cmd, p[8])
-    if p[3] > 0.0:
-        steer = _clip(math.atan(p[11] * kappa), p[12])
-        steer = _towards(state[5], steer, p[13] * dt)
-        yaw_rate = speed * _clip(math.tan(steer) / p[11], p[9])
+    kappa = _clip(kappa_cmd, p[_MAX_KAPPA])
+    if p[_BICYCLE] > 0.0:
+        steer = _clip(math.atan(p[_WHEELBASE] * kappa), p[_MAX_STEER])
+        steer = _towards(state[5], steer, p[_MAX_STEER_RATE] * dt)
+        yaw_rate = speed * _clip(math.tan(steer) / p[_WHEELBASE], p[_SPEC_KAPPA])
     else:
         steer = 0.0
-        yaw_rate = _clip(speed * kappa, p[10])
+        yaw_rate = _clip(speed * kappa, p[_MAX_YAW_RATE])
     yaw = state[2]
     state[0] = state[0] + speed * c * dt
     state[1] = state[1] + speed * s * dt
@@ -461,10 +567,10 @@ def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, cod
 
 
 @_jit
-def run_pursuit_episode(seg, s_vertex, kappa, geo, p, start, codes, log) -> tuple[int, int]:
+def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log) -> tuple[int, int]:
     """Step one episode to its end: (ticks logged into `log`, status code).
 
-    `kappa`: the vertex curvatures; `geo`: laid out by `GEO` ("closed" 1.0 for a closed
+    The arrays are those of the module's docstring ("closed" in `geo`: 1.0 for a closed
     path); `codes`: the status
     codes of goal, missed goal and time limit; `log`: the log's columns × capacity, a
     column per tick (its first LOGGED rows written).
@@ -474,16 +580,20 @@ def run_pursuit_episode(seg, s_vertex, kappa, geo, p, start, codes, log) -> tupl
     last = np.full(4, math.nan)
     last_time = math.nan
     receding = False
-    length, tol = geo[0], p[2]
+    length, tol = geo[0], p[_END_TOL]
+    memory = np.full(10, math.nan)  # the law's: see `_stanley`
+    memory[2] = 0.0
     for tick in range(log.shape[1]):
         if tick == 0:
-            _acquire(seg, s_vertex, geo, state[0], state[1], p[22], proj)
+            _acquire(seg, s_vertex, geo, state[0], state[1], p[_MARGIN], proj)
         else:
-            _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), p[21], proj)
+            _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), p[_WINDOW], proj)
         dt_s = 0.0 if math.isnan(last_time) else _max(state[4] - last_time, 0.0)
         last_time = state[4]
         c, s = math.cos(state[2]), math.sin(state[2])
-        arrived = _command(seg, s_vertex, kappa, geo, p, state, c, s, proj, dt_s, log, tick)
+        arrived = _command(
+            seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log, tick
+        )
         log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
         log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
         log[6, tick], log[9, tick] = state[6], proj[2]
@@ -499,7 +609,7 @@ def run_pursuit_episode(seg, s_vertex, kappa, geo, p, start, codes, log) -> tupl
             return tick + 1, code
         if not (math.isfinite(log[7, tick]) and math.isfinite(log[8, tick])):
             return tick + 1, DROPPED
-        if state[4] >= p[1] - 1e-9:
+        if state[4] >= p[_TIME_LIMIT] - 1e-9:
             return tick + 1, codes[2]
         last[0], last[1], last[2], last[3] = state[0], state[1], c, s
         _step(p, state, c, s, log[7, tick], log[8, tick])

@@ -12,6 +12,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from localmotion.control import VehicleSpec
 from localmotion.control.batch import (
     FollowerBatch,
     PursuitBatch,
@@ -33,10 +34,11 @@ class AdaptivePursuitBatch(PursuitBatch):
     compiled: ClassVar[bool] = True
 
     @classmethod
-    def kernel_params(cls, config: Any) -> dict[str, float]:
-        """The compiled loop's adaptive lookahead: k_κ and the floor."""
+    def kernel_params(cls, config: Any, vehicle: VehicleSpec) -> dict[str, float]:
+        """The compiled loop's adaptive lookahead: the schedule, k_κ and the floor."""
         return {
-            "adaptive": 1.0,
+            **super().kernel_params(config, vehicle),
+            "law": 1.0,  # kernel.ADAPTIVE
             "curvature_gain_m": config.curvature_gain_m,
             "lookahead_floor_m": config.lookahead_floor_m,
         }
@@ -183,7 +185,28 @@ def _scaled(speed_mps: FloatArray, factor: FloatArray, min_speed_mps: FloatArray
 
 class StanleyBatch(FollowerBatch):
     """`Stanley`: heading error on the blended tangent and the cross-track term at the front
-    axle, yaw-rate damping, the heading error's low-pass and the steering's lag."""
+    axle, yaw-rate damping, the heading error's low-pass and the steering's lag (on the
+    compiled loop too)."""
+
+    compiled: ClassVar[bool] = True
+
+    @classmethod
+    def kernel_params(cls, config: Any, vehicle: VehicleSpec) -> dict[str, float]:
+        """The compiled loop's Stanley: gains, damping, reference point, steering limit."""
+        bicycle = vehicle.wheelbase_m > 0.0
+        wheelbase = vehicle.wheelbase_m if bicycle else config.unicycle_wheelbase_m
+        limit = min(config.max_steer_rad, math.atan(wheelbase * vehicle.max_curvature_1pm))
+        return {
+            "law": 2.0,  # kernel.STANLEY
+            "gain": config.gain,
+            "softening_mps": config.softening_mps,
+            "yaw_rate_gain_s": config.yaw_rate_gain_s,
+            "steer_damping_s": config.steer_damping_s,
+            "heading_filter_s": config.heading_filter_s,
+            "at_front_axle": float(bicycle and config.reference == "front_axle"),
+            "law_wheelbase_m": wheelbase,
+            "steer_limit_rad": limit,
+        }
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)

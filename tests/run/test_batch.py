@@ -148,20 +148,18 @@ def test_a_batched_law_must_be_a_follower_batch() -> None:
         ControllerEntry.of(Odd)
 
 
-def test_the_arclength_pursuits_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_three_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
     from localmotion.run import kernel
 
-    calls = []
-    compiled = kernel.run_pursuit_episode
+    laws = []
+    compiled = kernel.run_episode
 
-    def counted(*args: object) -> tuple[int, int]:
-        calls.append(args)
+    def counted(*args: np.ndarray) -> tuple[int, int]:
+        laws.append(args[4][len(kernel.PARAMS)])  # the `law` parameter
         return compiled(*args)
 
-    monkeypatch.setattr(kernel, "run_pursuit_episode", counted)
-    tasks = [_task(shape, "bicycle", "pure_pursuit", 0) for shape in ("s_curve", "hairpin")]
-    tasks.append(_task("s_curve", "bicycle", "adaptive_pure_pursuit", 0))
-    tasks.append(_task("s_curve", "bicycle", "regulated_pure_pursuit", 0))
+    monkeypatch.setattr(kernel, "run_episode", counted)
+    tasks = [_task("s_curve", "bicycle", name, 0) for name in BUILT_IN]
     results = run_episodes(tasks)
-    assert len(calls) == 3  # regulated_pure_pursuit's law runs on the arrays
-    assert [engine for _, engine in results] == [BATCHED] * 4
+    assert sorted(laws) == [kernel.PURSUIT, kernel.ADAPTIVE, kernel.STANLEY]
+    assert [engine for _, engine in results] == [BATCHED] * len(BUILT_IN)  # the rest on arrays
