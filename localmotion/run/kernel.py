@@ -138,7 +138,14 @@ def _segment_at(seg: np.ndarray, s_vertex: np.ndarray, s: float, hint: int) -> i
         for j in (guess + 1, guess - 1):
             if 0 <= j < n and seg[j, 5] <= s < seg[j, 5] + seg[j, 4]:
                 return j
-    return int(np.searchsorted(s_vertex, s, side="right")) - 1
+    lo, hi = 0, n + 1  # bisect_right(s_vertex, s) - 1
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if s < s_vertex[mid]:
+            hi = mid
+        else:
+            lo = mid + 1
+    return lo - 1
 
 
 @_inline

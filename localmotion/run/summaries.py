@@ -129,7 +129,15 @@ def min_time_to_collision(
 
 @_jit
 def mean_and_p95(values: np.ndarray) -> tuple[float, float]:
-    """The mean and the 95th percentile (linear interpolation) of `values` (NaN if empty)."""
+    """The mean and the 95th percentile (numpy's default, linear interpolation between the
+    closest ranks) of `values` (NaN if empty)."""
     if len(values) == 0:
         return math.nan, math.nan
-    return np.mean(values), np.percentile(values, 95.0)
+    ordered = np.sort(values)
+    rank = (len(values) - 1) * 0.95
+    below = math.floor(rank)
+    above = min(below + 1, len(values) - 1)
+    weight = rank - below
+    a, b = ordered[below], ordered[above]
+    p95 = a + (b - a) * weight if weight < 0.5 else b - (b - a) * (1.0 - weight)
+    return values.sum() / len(values), p95

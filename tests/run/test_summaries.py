@@ -78,3 +78,14 @@ def test_travelled_distance_and_time_to_collision(n: int, seed: int) -> None:
     finite = ttc[np.isfinite(ttc)]
     expected = float(finite.min()) if finite.size else math.nan
     assert _same(summaries.min_time_to_collision(gap, speed, lead, 0.1), expected)
+
+
+@given(arrays(np.float64, st.integers(0, 50), elements=st.floats(-1e6, 1e6)))
+def test_mean_and_95th_percentile_as_numpy(values: np.ndarray) -> None:
+    mean, p95 = summaries.mean_and_p95(values)
+    if not values.size:
+        assert math.isnan(mean) and math.isnan(p95)
+        return
+    scale = max(1.0, float(np.max(np.abs(values))))
+    assert abs(mean - float(np.mean(values))) <= 1e-12 * scale
+    assert abs(p95 - float(np.percentile(values, 95))) <= 1e-12 * scale
