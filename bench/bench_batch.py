@@ -23,7 +23,7 @@ import time
 
 from localmotion.config.loading import load_run
 from localmotion.plugins import make_backend, make_controller
-from localmotion.run import run_episode
+from localmotion.run import batch, run_episode
 from localmotion.run.batch import BATCHED, EpisodeTask, run_episodes
 
 SHAPES = ("s_curve", "hairpin", "figure_eight", "lane_change", "sinusoid")
@@ -81,7 +81,9 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     tasks = sweep(args.episodes, args.controller)
     start = time.process_time()
-    run_episodes(tasks[:1])  # loads the compiled code (numba's cache), once per process
+    threshold, batch.COMPILED_FROM = batch.COMPILED_FROM, 1
+    run_episodes(tasks[:1])  # loads the compiled loop (numba, its cached code), once a process
+    batch.COMPILED_FROM = threshold
     load_s = time.process_time() - start
     start = time.process_time()
     batched = run_episodes(tasks)

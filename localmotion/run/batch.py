@@ -29,13 +29,12 @@ from localmotion.control.batch import (
     VehicleBatch,
     py_max,
 )
-from localmotion.geometry import Path, ProgressTracker, cusp_vertices
+from localmotion.geometry import Path, cusp_vertices
 from localmotion.geometry.batch import PathTable, Projections
 from localmotion.geometry.batch import wrap_angle as wrap
 from localmotion.geometry.cusps import CUSP_TURN_RAD
 from localmotion.interfaces import ScenarioConfig, Status
 from localmotion.plugins import controllers, make_backend, make_controller
-from localmotion.run import kernel
 from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeResult, run_episode
 from localmotion.run.log import LOG_COLUMNS, EpisodeLog
 from localmotion.run.metrics import episode_metrics
@@ -43,6 +42,10 @@ from localmotion.run.metrics import episode_metrics
 BATCHED = "batched"  # engine names, as `run_episodes` reports them
 SCALAR = "scalar"
 CHUNK = 4096  # episodes stepped together at most
+# Episodes of one compiled law from which the compiled loop runs them instead of the arrays:
+# it is about 3x faster an episode, but loading it (numba and the cached code) costs a process
+# about 1 s, which 600 or so episodes of a thousand ticks repay.
+COMPILED_FROM = 512
 FLUSH_TICKS = 128  # ended episodes' results are handed out every this many ticks
 TABLE_ROWS = LOG_COLUMNS.index("compute_us") + 1  # the log columns an engine's table holds
 
@@ -78,7 +81,7 @@ class TableLog(EpisodeLog):
 
 
 @dataclass
-class _Prepared:
+class Prepared:
     """An episode set up by the kinematic backend for the engine."""
 
     index: int  # position in the caller's task list
@@ -95,7 +98,7 @@ def _no_cusps(path: Path, config: ControllerConfig) -> bool:
     return not (follower and cusp_vertices(path, config.cusp_angle_rad))
 
 
-def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> _Prepared | None:
+def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> Prepared | None:
     """The episode's path and start, or None if the engine cannot run it."""
     scenario, config = task.scenario, task.controller
     if not isinstance(scenario, KinematicScenario) or not scenario.traffic.empty:
@@ -115,111 +118,37 @@ def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> _Prepared 
     # The start KinematicBackend.reset makes (it reports no surroundings).
     pose = initial_pose(scenario, path, task.seed)
     state = VehicleState(pose, scenario.initial_speed_mps, 0.0)
-    return _Prepared(index, task, path, scenario.vehicle.spec(), state)
+    return Prepared(index, task, path, scenario.vehicle.spec(), state)
 
 
 def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeResult, str]]:
-    """(task index, result, engine) for every task, in the order the episodes end: in lockstep
-    where the engine applies, else with `run_episode`."""
+    """(task index, result, engine) for every task, in the order the episodes end: on the
+    compiled loop for `COMPILED_FROM` or more episodes of a law it restates, else in lockstep
+    on the arrays where the engine applies, else with `run_episode`."""
     cache: dict[Any, Any] = {}  # shape -> Path, (shape, cusp angle) -> no cusps
-    groups: dict[Any, list[_Prepared]] = {}  # by batched law
+    groups: dict[Any, list[Prepared]] = {}  # by batched law
     for index, task in enumerate(tasks):
         prepared = _prepare(index, task, cache)
         if prepared is None:
-            yield index, _scalar(task), SCALAR
+            yield index, run_scalar(task), SCALAR
         else:
             groups.setdefault(batched_law(task.controller), []).append(prepared)
     for law, members in groups.items():
-        if vars(law).get("compiled", False):
-            yield from _compiled(law, members)  # the compiled loop restates this law
+        if vars(law).get("compiled", False) and len(members) >= COMPILED_FROM:
+            # Imported here: numba takes 0.6 s to import, and SUMO's episodes, each in a
+            # fresh interpreter, never need it.
+            from localmotion.run.compiled import run_compiled
+
+            yield from run_compiled(law, members)
             continue
         for start in range(0, len(members), CHUNK):
             chunk = members[start : start + CHUNK]
             for k, result in _Lockstep(law, chunk).run():
                 item = chunk[k]
                 if result is None:  # left the batch (a non-finite command): run it alone
-                    yield item.index, _scalar(item.task), SCALAR
+                    yield item.index, run_scalar(item.task), SCALAR
                 else:
                     yield item.index, result, BATCHED
-
-
-def _compiled(
-    law: type[FollowerBatch], members: list[_Prepared]
-) -> Iterator[tuple[int, EpisodeResult, str]]:
-    """Each episode by the compiled loop (`localmotion.run.kernel`); one it cannot finish
-    (a non-finite command) by the scalar loop. A tick's `compute_us` is the episode's time
-    in the compiled loop (controller, vehicle model, episode end) per tick."""
-    paths: dict[int, tuple[np.ndarray, ...]] = {}
-    log = np.empty((TABLE_ROWS, 0))  # one buffer for every episode, grown as needed
-    for m in members:
-        if id(m.path) not in paths:
-            paths[id(m.path)] = _kernel_path(m.path)
-        seg, s_vertex, vertex, geo = paths[id(m.path)]
-        scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
-        params, start = _kernel_inputs(m, scenario, law)
-        capacity = int(scenario.time_limit_s / scenario.dt_s) + 3
-        if log.shape[1] < capacity:
-            log = np.empty((TABLE_ROWS, capacity))
-        start_ns = time.perf_counter_ns()
-        ticks, code = kernel.run_episode(
-            seg, s_vertex, vertex, geo, params, start, _KERNEL_CODES, log[:, :capacity]
-        )
-        log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
-        if code < 0:  # DROPPED or FULL: as the scalar loop runs it
-            yield m.index, _scalar(m.task), SCALAR
-            continue
-        table = log[:, :ticks].copy()
-        final = _STATUSES[code]
-        result = TableLog(vehicle_kind=m.vehicle.kind, table=table)
-        metrics = episode_metrics(result, m.path, final)
-        yield m.index, EpisodeResult(final, metrics, result, m.path), BATCHED
-
-
-def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
-    """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo."""
-    seg = np.column_stack([np.array(path._seg, dtype=float), path._seg_heading])
-    heading = path.heading_at(path.length_m)
-    end_x, end_y = path.end_xy
-    geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))
-    closed = ProgressTracker(path, TRACKER_WINDOW_M, ACQUIRE_MARGIN_M).closed
-    geo += (math.cos(heading), math.sin(heading), float(closed))
-    vertex = np.column_stack([path._vertex_curvature, np.array(path._vertex_blend, dtype=float)])
-    return seg, np.array(path.s_m, dtype=float), vertex, np.array(geo)
-
-
-def _kernel_inputs(
-    m: _Prepared, scenario: KinematicScenario, law: type[FollowerBatch]
-) -> tuple[np.ndarray, ...]:
-    """An episode's `params` and `start` vectors (`kernel.PARAMS` + `LAW_PARAMS`, `START`)."""
-    vehicle, spec, config = scenario.vehicle, m.vehicle, m.task.controller
-    values = {
-        "dt_s": scenario.dt_s,
-        "time_limit_s": scenario.time_limit_s,
-        "goal_tolerance_m": scenario.goal_tolerance_m,
-        "bicycle": float(spec.kind == "bicycle"),
-        "max_speed_mps": vehicle.max_speed_mps,
-        "max_reverse_speed_mps": vehicle.max_reverse_speed_mps,
-        "max_accel_mps2": vehicle.max_accel_mps2,
-        "max_decel_mps2": vehicle.max_decel_mps2,
-        "max_curvature_1pm": vehicle.max_curvature_1pm,
-        "spec_curvature_1pm": spec.max_curvature_1pm,
-        "max_yaw_rate_radps": getattr(vehicle, "max_yaw_rate_radps", math.inf),
-        "wheelbase_m": getattr(vehicle, "wheelbase_m", 1.0),
-        "max_steer_rad": getattr(vehicle, "max_steer_rad", math.inf),
-        "max_steer_rate_radps": getattr(vehicle, "max_steer_rate_radps", math.inf),
-        "target_speed_mps": config.target_speed_mps,
-        "follower_tolerance_m": config.goal_tolerance_m,
-        "stop_speed_mps": config.cusp_stop_speed_mps,
-        "goal_decel_mps2": min(config.goal_decel_mps2, spec.max_decel_mps2),
-        "window_m": TRACKER_WINDOW_M,
-        "acquire_margin_m": ACQUIRE_MARGIN_M,
-        **dict.fromkeys(kernel.LAW_PARAMS, 0.0),
-        **law.kernel_params(config, spec),
-    }
-    s = m.state
-    start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)
-    params = np.array([values[name] for name in kernel.PARAMS + kernel.LAW_PARAMS])
-    return params, np.array((*start, s.yaw_rate_radps))
 
 
 def run_episodes(tasks: Sequence[EpisodeTask]) -> list[tuple[EpisodeResult, str]]:
@@ -230,7 +159,7 @@ def run_episodes(tasks: Sequence[EpisodeTask]) -> list[tuple[EpisodeResult, str]
     return [results[index] for index in range(len(tasks))]
 
 
-def _scalar(task: EpisodeTask) -> EpisodeResult:
+def run_scalar(task: EpisodeTask) -> EpisodeResult:
     return run_episode(
         make_backend(task.scenario.type),
         task.scenario,
@@ -289,17 +218,14 @@ class _Ending:
         return np.where(command.goal_reached, declared, np.where(near, by_position, going))
 
 
-_STATUSES = list(Status)
-_CODES = {status: code for code, status in enumerate(_STATUSES)}
-_KERNEL_CODES = np.array([_CODES[s] for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT)])
-TRACKER_WINDOW_M = 10.0  # the progress tracker's search window (SectionTracker's) [m]
-ACQUIRE_MARGIN_M = 0.5  # and its acquisition margin (ProgressTracker's) [m]
+STATUSES = list(Status)
+_CODES = {status: code for code, status in enumerate(STATUSES)}
 
 
 class _Lockstep:
     """One batch of episodes with the same controller class, stepped tick by tick."""
 
-    def __init__(self, law: type[FollowerBatch], members: list[_Prepared]) -> None:
+    def __init__(self, law: type[FollowerBatch], members: list[Prepared]) -> None:
         self.members = members
         paths = list({id(m.path): m.path for m in members}.values())
         position = {id(p): k for k, p in enumerate(paths)}
@@ -420,7 +346,7 @@ class _Lockstep:
                 continue
             member = self.members[k]
             log = TableLog(vehicle_kind=member.vehicle.kind, table=np.concatenate(parts, axis=1))
-            final = _STATUSES[int(status[k])]
+            final = STATUSES[int(status[k])]
             yield (
                 k,
                 EpisodeResult(final, episode_metrics(log, member.path, final), log, member.path),

@@ -54,10 +54,8 @@ class EpisodeLog:
     def columns(self) -> dict[str, np.ndarray]:
         """Every column as a float array (name -> values)."""
         flat = np.fromiter(chain.from_iterable(self.rows), float)  # faster than from tuples
-        # A contiguous array per column, as the batched engine's tables have them (the
-        # metrics' compiled reductions are then compiled once for both).
-        table = flat.reshape(-1, len(LOG_COLUMNS)).T.copy()
-        cols = dict(zip(LOG_COLUMNS, table, strict=True))
+        table = flat.reshape(-1, len(LOG_COLUMNS))
+        cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS)}
         cols.update({name: np.asarray(values, dtype=float) for name, values in self.extras.items()})
         return cols
 

@@ -5,9 +5,10 @@ from __future__ import annotations
 import math
 from collections.abc import Collection
 
+import numpy as np
+
 from localmotion.geometry import Path
 from localmotion.interfaces import Status
-from localmotion.run import summaries
 from localmotion.run.log import EpisodeLog
 from localmotion.run.traffic import traffic_metrics
 
@@ -17,6 +18,32 @@ Metrics = dict[str, float | int | bool | str]
 # numeric noise of a steady turn (~1e-3 rad/s on a polyline) is not counted as chatter
 # [rad/s; 1/(m·s) for the curvature command of a unicycle].
 REVERSAL_DEADBAND = 0.01
+
+
+def _rms(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.sqrt(np.mean(finite**2))) if finite.size else math.nan
+
+
+def _max_abs(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.max(np.abs(finite))) if finite.size else math.nan
+
+
+def _rate(values: np.ndarray, time_s: np.ndarray) -> np.ndarray:
+    if len(values) < 2:
+        return np.empty(0)
+    return np.diff(values) / np.maximum(np.diff(time_s), 1e-12)
+
+
+def _reversals_per_s(values: np.ndarray, time_s: np.ndarray) -> float:
+    """Sign reversals of the rate of `values` per second, ignoring rates inside the dead-band."""
+    duration_s = float(time_s[-1] - time_s[0]) if len(time_s) > 1 else 0.0
+    if duration_s <= 0.0:
+        return math.nan
+    rate = _rate(values, time_s)
+    signs = np.sign(rate[np.isfinite(rate) & (np.abs(rate) > REVERSAL_DEADBAND)])
+    return float(np.count_nonzero(signs[1:] != signs[:-1])) / duration_s
 
 
 def episode_metrics(
@@ -33,30 +60,32 @@ def episode_metrics(
     t = cols["time_s"]
     final_time = float(t[-1]) if len(t) else 0.0
     reached = status is Status.GOAL
-    mean_compute_us, p95_compute_us = summaries.mean_and_p95(cols["compute_us"])
+    compute = cols["compute_us"]
     collisions = sum(1 for _, event in log.events if event == "collision")
     steering = cols["cmd_curvature_1pm" if log.vehicle_kind == "unicycle" else "steer_rad"]
+    xy = np.column_stack([cols["x_m"], cols["y_m"]])
+    distance = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
     metrics: Metrics = {
         "status": status.value,
         "goal_reached": reached,
         "time_to_goal_s": final_time if reached else math.nan,
         "duration_s": final_time,
         "ticks": len(t),
-        "completion": summaries.nan_max(cols["progress_m"]) / path.length_m if len(t) else 0.0,
-        "distance_m": summaries.travelled_m(cols["x_m"], cols["y_m"]),
-        "rms_cross_track_m": summaries.rms(cols["cross_track_m"]),
-        "max_cross_track_m": summaries.max_abs(cols["cross_track_m"]),
-        "rms_heading_error_rad": summaries.rms(cols["heading_error_rad"]),
-        "rms_curvature_rate_1pms": summaries.rms_rate(cols["cmd_curvature_1pm"], t),
-        "rms_steer_rate_radps": summaries.rms_rate(cols["steer_rad"], t),
-        "steer_rate_reversals_per_s": summaries.reversals_per_s(steering, t, REVERSAL_DEADBAND),
+        "completion": float(np.nanmax(cols["progress_m"]) / path.length_m) if len(t) else 0.0,
+        "distance_m": distance,
+        "rms_cross_track_m": _rms(cols["cross_track_m"]),
+        "max_cross_track_m": _max_abs(cols["cross_track_m"]),
+        "rms_heading_error_rad": _rms(cols["heading_error_rad"]),
+        "rms_curvature_rate_1pms": _rms(_rate(cols["cmd_curvature_1pm"], t)),
+        "rms_steer_rate_radps": _rms(_rate(cols["steer_rad"], t)),
+        "steer_rate_reversals_per_s": _reversals_per_s(steering, t),
         "collisions": collisions,
-        "mean_compute_us": mean_compute_us,
-        "p95_compute_us": p95_compute_us,
+        "mean_compute_us": float(np.mean(compute)) if len(compute) else math.nan,
+        "p95_compute_us": float(np.percentile(compute, 95)) if len(compute) else math.nan,
     }
     metrics.update(traffic_metrics(cols))
     for name in log.extras:
         if name in length_extras:
-            metrics[f"rms_{name}"] = summaries.rms(cols[name])
-            metrics[f"max_abs_{name}"] = summaries.max_abs(cols[name])
+            metrics[f"rms_{name}"] = _rms(cols[name])
+            metrics[f"max_abs_{name}"] = _max_abs(cols[name])
     return metrics

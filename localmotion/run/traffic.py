@@ -20,7 +20,6 @@ from localmotion.interfaces.traffic import (
     reads_surroundings,
     speed_bound,
 )
-from localmotion.run import summaries
 
 NAN = math.nan
 # Per-tick log columns of the surroundings (NaN where nothing is known), after LOG_COLUMNS'
@@ -93,18 +92,27 @@ def _onsets(flags: np.ndarray) -> int:
     return int(np.count_nonzero(flags[1:] & ~flags[:-1]))
 
 
+def _nanmin(values: np.ndarray) -> float:
+    finite = values[np.isfinite(values)]
+    return float(np.min(finite)) if finite.size else NAN
+
+
 def traffic_metrics(cols: dict[str, np.ndarray]) -> dict[str, float | int]:
     """Minimum gap and time-to-collision to the leader, minimum gap to the vehicle behind,
     hard brakes, stops at red lights."""
     speed, t = cols["speed_mps"], cols["time_s"]
     gap, lead = cols["leader_gap_m"], cols["leader_speed_mps"]
+    closing = speed - lead
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ttc = np.where(closing > CLOSING_MPS, gap / closing, NAN)
+    decel = -np.diff(speed) / np.maximum(np.diff(t), 1e-12) if len(t) > 1 else np.empty(0)
     stop_m = cols["stop_distance_m"]
     light_first = (cols["stop_reason"] == StopReason.RED_LIGHT.code) & ~(gap < stop_m)
     at_red = (speed < STANDSTILL_MPS) & light_first
     return {
-        "min_gap_m": summaries.finite_min(gap),
-        "min_ttc_s": summaries.min_time_to_collision(gap, speed, lead, CLOSING_MPS),
-        "min_gap_behind_m": summaries.finite_min(cols["follower_gap_m"]),
-        "hard_brakes": summaries.brake_onsets(speed, t, HARD_BRAKE_MPS2),
+        "min_gap_m": _nanmin(gap),
+        "min_ttc_s": _nanmin(ttc),
+        "min_gap_behind_m": _nanmin(cols["follower_gap_m"]),
+        "hard_brakes": _onsets(decel > HARD_BRAKE_MPS2),
         "red_light_stops": _onsets(at_red),
     }

@@ -45,6 +45,16 @@ BUILT_IN = (
 )
 
 
+@pytest.fixture(autouse=True, params=["arrays", "compiled"])
+def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """Every test on both batched engines: the arrays, and the compiled loop where the law
+    has one (it runs a group of any size)."""
+    from localmotion.run import batch
+
+    monkeypatch.setattr(batch, "COMPILED_FROM", 0 if request.param == "compiled" else 10**9)
+    return str(request.param)
+
+
 def _task(shape: str, vehicle: str, controller: str, seed: int) -> EpisodeTask:
     scenario = builtin_scenario(shape)
     assert scenario is not None
@@ -148,7 +158,7 @@ def test_a_batched_law_must_be_a_follower_batch() -> None:
         ControllerEntry.of(Odd)
 
 
-def test_three_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_three_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch, engine: str) -> None:
     from localmotion.run import kernel
 
     laws = []
@@ -161,5 +171,6 @@ def test_three_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) ->
     monkeypatch.setattr(kernel, "run_episode", counted)
     tasks = [_task("s_curve", "bicycle", name, 0) for name in BUILT_IN]
     results = run_episodes(tasks)
-    assert sorted(laws) == [kernel.PURSUIT, kernel.ADAPTIVE, kernel.STANLEY]
+    expected = [kernel.PURSUIT, kernel.ADAPTIVE, kernel.STANLEY] if engine == "compiled" else []
+    assert sorted(laws) == expected
     assert [engine for _, engine in results] == [BATCHED] * len(BUILT_IN)  # the rest on arrays

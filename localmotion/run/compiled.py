@@ -1,0 +1,111 @@
+"""The batched engine's episodes on the compiled loop (`localmotion.run.kernel`): each
+episode's path, parameters and start laid out as the loop reads them, its log and metrics
+made into the `EpisodeResult` the scalar loop would give."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+
+import numpy as np
+
+from localmotion.backends.kinematic import KinematicScenario
+from localmotion.control.batch import FollowerBatch
+from localmotion.geometry import Path, ProgressTracker
+from localmotion.interfaces import Status
+from localmotion.run import kernel
+from localmotion.run.batch import (
+    BATCHED,
+    SCALAR,
+    STATUSES,
+    TABLE_ROWS,
+    Prepared,
+    TableLog,
+    run_scalar,
+)
+from localmotion.run.episode import EpisodeResult
+from localmotion.run.metrics import episode_metrics
+
+TRACKER_WINDOW_M = 10.0  # the progress tracker's search window (SectionTracker's) [m]
+ACQUIRE_MARGIN_M = 0.5  # and its acquisition margin (ProgressTracker's) [m]
+_CODES = np.array([STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT)])
+
+
+def run_compiled(
+    law: type[FollowerBatch], members: list[Prepared]
+) -> Iterator[tuple[int, EpisodeResult, str]]:
+    """Each episode by the compiled loop (`localmotion.run.kernel`); one it cannot finish
+    (a non-finite command) by the scalar loop. A tick's `compute_us` is the episode's time
+    in the compiled loop (controller, vehicle model, episode end) per tick."""
+    paths: dict[int, tuple[np.ndarray, ...]] = {}
+    log = np.empty((TABLE_ROWS, 0))  # one buffer for every episode, grown as needed
+    for m in members:
+        if id(m.path) not in paths:
+            paths[id(m.path)] = _kernel_path(m.path)
+        seg, s_vertex, vertex, geo = paths[id(m.path)]
+        scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
+        params, start = _kernel_inputs(m, scenario, law)
+        capacity = int(scenario.time_limit_s / scenario.dt_s) + 3
+        if log.shape[1] < capacity:
+            log = np.empty((TABLE_ROWS, capacity))
+        start_ns = time.perf_counter_ns()
+        ticks, code = kernel.run_episode(
+            seg, s_vertex, vertex, geo, params, start, _CODES, log[:, :capacity]
+        )
+        log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
+        if code < 0:  # DROPPED or FULL: as the scalar loop runs it
+            yield m.index, run_scalar(m.task), SCALAR
+            continue
+        table = log[:, :ticks].copy()
+        final = STATUSES[code]
+        result = TableLog(vehicle_kind=m.vehicle.kind, table=table)
+        metrics = episode_metrics(result, m.path, final)
+        yield m.index, EpisodeResult(final, metrics, result, m.path), BATCHED
+
+
+def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
+    """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo."""
+    seg = np.column_stack([np.array(path._seg, dtype=float), path._seg_heading])
+    heading = path.heading_at(path.length_m)
+    end_x, end_y = path.end_xy
+    geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))
+    closed = ProgressTracker(path, TRACKER_WINDOW_M, ACQUIRE_MARGIN_M).closed
+    geo += (math.cos(heading), math.sin(heading), float(closed))
+    vertex = np.column_stack([path._vertex_curvature, np.array(path._vertex_blend, dtype=float)])
+    return seg, np.array(path.s_m, dtype=float), vertex, np.array(geo)
+
+
+def _kernel_inputs(
+    m: Prepared, scenario: KinematicScenario, law: type[FollowerBatch]
+) -> tuple[np.ndarray, ...]:
+    """An episode's `params` and `start` vectors (`kernel.PARAMS` + `LAW_PARAMS`, `START`)."""
+    vehicle, spec, config = scenario.vehicle, m.vehicle, m.task.controller
+    values = {
+        "dt_s": scenario.dt_s,
+        "time_limit_s": scenario.time_limit_s,
+        "goal_tolerance_m": scenario.goal_tolerance_m,
+        "bicycle": float(spec.kind == "bicycle"),
+        "max_speed_mps": vehicle.max_speed_mps,
+        "max_reverse_speed_mps": vehicle.max_reverse_speed_mps,
+        "max_accel_mps2": vehicle.max_accel_mps2,
+        "max_decel_mps2": vehicle.max_decel_mps2,
+        "max_curvature_1pm": vehicle.max_curvature_1pm,
+        "spec_curvature_1pm": spec.max_curvature_1pm,
+        "max_yaw_rate_radps": getattr(vehicle, "max_yaw_rate_radps", math.inf),
+        "wheelbase_m": getattr(vehicle, "wheelbase_m", 1.0),
+        "max_steer_rad": getattr(vehicle, "max_steer_rad", math.inf),
+        "max_steer_rate_radps": getattr(vehicle, "max_steer_rate_radps", math.inf),
+        "target_speed_mps": config.target_speed_mps,
+        "follower_tolerance_m": config.goal_tolerance_m,
+        "stop_speed_mps": config.cusp_stop_speed_mps,
+        "goal_decel_mps2": min(config.goal_decel_mps2, spec.max_decel_mps2),
+        "window_m": TRACKER_WINDOW_M,
+        "acquire_margin_m": ACQUIRE_MARGIN_M,
+        **dict.fromkeys(kernel.LAW_PARAMS, 0.0),
+        **law.kernel_params(config, spec),
+    }
+    s = m.state
+    start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)
+    params = np.array([values[name] for name in kernel.PARAMS + kernel.LAW_PARAMS])
+    return params, np.array((*start, s.yaw_rate_radps))
