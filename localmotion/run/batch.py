@@ -6,7 +6,8 @@ task, equal to `run_episode`'s: the same vehicle models and limits, the same con
 (`EpisodeEnd`'s rules), the same per-tick log and metrics. It batches the episodes it can —
 the kinematic backend without scripted traffic, a controller class with a `batched_law`, a
 path without cusps — and runs every other one with the scalar loop, saying which engine ran
-each.
+each. Large groups of the laws the compiled loop restates (`localmotion.run.compiled`) run
+there, one episode at a time, instead of in lockstep.
 """
 
 from __future__ import annotations
@@ -14,14 +15,13 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from localmotion.backends.kinematic import KinematicScenario
 from localmotion.backends.kinematic.backend import initial_pose
-from localmotion.control import ControllerConfig, FollowerConfig, VehicleSpec, VehicleState
+from localmotion.control import ControllerConfig, FollowerConfig, VehicleState
 from localmotion.control.batch import (
     CommandBatch,
     FollowerBatch,
@@ -33,11 +33,12 @@ from localmotion.geometry import Path, cusp_vertices
 from localmotion.geometry.batch import PathTable, Projections
 from localmotion.geometry.batch import wrap_angle as wrap
 from localmotion.geometry.cusps import CUSP_TURN_RAD
-from localmotion.interfaces import ScenarioConfig, Status
+from localmotion.interfaces import Status
 from localmotion.plugins import controllers, make_backend, make_controller
 from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeResult, run_episode
-from localmotion.run.log import LOG_COLUMNS, EpisodeLog
+from localmotion.run.log import TABLE_ROWS, TableLog
 from localmotion.run.metrics import episode_metrics
+from localmotion.run.tasks import EpisodeTask, Prepared
 
 BATCHED = "batched"  # engine names, as `run_episodes` reports them
 SCALAR = "scalar"
@@ -47,48 +48,11 @@ CHUNK = 4096  # episodes stepped together at most
 # about 1 s, which 600 or so episodes of a thousand ticks repay.
 COMPILED_FROM = 512
 FLUSH_TICKS = 128  # ended episodes' results are handed out every this many ticks
-TABLE_ROWS = LOG_COLUMNS.index("compute_us") + 1  # the log columns an engine's table holds
-
-
-@dataclass(frozen=True)
-class EpisodeTask:
-    """One episode to run: a validated scenario and controller config, and a seed."""
-
-    scenario: ScenarioConfig
-    controller: ControllerConfig
-    seed: int = 0
 
 
 def batched_law(config: ControllerConfig) -> type[FollowerBatch] | None:
     """The batched statement of the configured controller's law, if its class declares one."""
     return controllers().get(config.type).batched_law
-
-
-@dataclass
-class TableLog(EpisodeLog):
-    """An episode log the engine filled as one table: a row per column of `LOG_COLUMNS` up to
-    `compute_us`; the traffic columns after it, which the kinematic engine never has, are NaN."""
-
-    table: np.ndarray = field(default_factory=lambda: np.empty((TABLE_ROWS, 0)))
-
-    def columns(self) -> dict[str, np.ndarray]:
-        """Every column as a float array (name -> values)."""
-        cols = dict(zip(LOG_COLUMNS, self.table, strict=False))
-        no_traffic = np.full(self.table.shape[1], math.nan)
-        no_traffic.setflags(write=False)
-        cols.update((name, no_traffic) for name in LOG_COLUMNS[TABLE_ROWS:])
-        return cols
-
-
-@dataclass
-class Prepared:
-    """An episode set up by the kinematic backend for the engine."""
-
-    index: int  # position in the caller's task list
-    task: EpisodeTask
-    path: Path
-    vehicle: VehicleSpec
-    state: Any  # VehicleState at t = 0
 
 
 def _no_cusps(path: Path, config: ControllerConfig) -> bool:
@@ -139,7 +103,11 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
             # fresh interpreter, never need it.
             from localmotion.run.compiled import run_compiled
 
-            yield from run_compiled(law, members)
+            for index, result in run_compiled(law, members):
+                if result is None:  # a non-finite command: as the scalar loop runs it
+                    yield index, run_scalar(tasks[index]), SCALAR
+                else:
+                    yield index, result, BATCHED
             continue
         for start in range(0, len(members), CHUNK):
             chunk = members[start : start + CHUNK]

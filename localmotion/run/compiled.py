@@ -15,29 +15,26 @@ from localmotion.control.batch import FollowerBatch
 from localmotion.geometry import Path, ProgressTracker
 from localmotion.interfaces import Status
 from localmotion.run import kernel
-from localmotion.run.batch import (
-    BATCHED,
-    SCALAR,
-    STATUSES,
-    TABLE_ROWS,
-    Prepared,
-    TableLog,
-    run_scalar,
-)
 from localmotion.run.episode import EpisodeResult
+from localmotion.run.log import TABLE_ROWS, TableLog
 from localmotion.run.metrics import episode_metrics
+from localmotion.run.tasks import Prepared
 
 TRACKER_WINDOW_M = 10.0  # the progress tracker's search window (SectionTracker's) [m]
 ACQUIRE_MARGIN_M = 0.5  # and its acquisition margin (ProgressTracker's) [m]
-_CODES = np.array([STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT)])
+_STATUSES = list(Status)  # a status code is its index here, as the loop reports it
+_CODES = np.array(
+    [_STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT)]
+)
 
 
 def run_compiled(
     law: type[FollowerBatch], members: list[Prepared]
-) -> Iterator[tuple[int, EpisodeResult, str]]:
-    """Each episode by the compiled loop (`localmotion.run.kernel`); one it cannot finish
-    (a non-finite command) by the scalar loop. A tick's `compute_us` is the episode's time
-    in the compiled loop (controller, vehicle model, episode end) per tick."""
+) -> Iterator[tuple[int, EpisodeResult | None]]:
+    """(task index, result) of each episode by the compiled loop (`localmotion.run.kernel`);
+    None for one it cannot finish (a non-finite command), which the scalar loop must run.
+    A tick's `compute_us` is the episode's time in the compiled loop (controller, vehicle
+    model, episode end) per tick."""
     paths: dict[int, tuple[np.ndarray, ...]] = {}
     log = np.empty((TABLE_ROWS, 0))  # one buffer for every episode, grown as needed
     for m in members:
@@ -54,14 +51,14 @@ def run_compiled(
             seg, s_vertex, vertex, geo, params, start, _CODES, log[:, :capacity]
         )
         log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
-        if code < 0:  # DROPPED or FULL: as the scalar loop runs it
-            yield m.index, run_scalar(m.task), SCALAR
+        if code < 0:  # DROPPED or FULL
+            yield m.index, None
             continue
         table = log[:, :ticks].copy()
-        final = STATUSES[code]
+        final = _STATUSES[code]
         result = TableLog(vehicle_kind=m.vehicle.kind, table=table)
         metrics = episode_metrics(result, m.path, final)
-        yield m.index, EpisodeResult(final, metrics, result, m.path), BATCHED
+        yield m.index, EpisodeResult(final, metrics, result, m.path)
 
 
 def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:

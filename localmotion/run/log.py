@@ -75,3 +75,23 @@ def json_safe(value: Any, non_finite: Literal["null", "text"] = "null") -> Any:
     if isinstance(value, PurePath):
         return str(value)
     return value
+
+
+# The log columns an engine's table holds (those after it, the traffic's, are NaN there).
+TABLE_ROWS = LOG_COLUMNS.index("compute_us") + 1
+
+
+@dataclass
+class TableLog(EpisodeLog):
+    """An episode log the engine filled as one table: a row per column of `LOG_COLUMNS` up to
+    `compute_us`; the traffic columns after it, which the kinematic engine never has, are NaN."""
+
+    table: np.ndarray = field(default_factory=lambda: np.empty((TABLE_ROWS, 0)))
+
+    def columns(self) -> dict[str, np.ndarray]:
+        """Every column as a float array (name -> values)."""
+        cols = dict(zip(LOG_COLUMNS, self.table, strict=False))
+        no_traffic = np.full(self.table.shape[1], math.nan)
+        no_traffic.setflags(write=False)
+        cols.update((name, no_traffic) for name in LOG_COLUMNS[TABLE_ROWS:])
+        return cols
