@@ -26,7 +26,7 @@ _DUPLICATE_TOLERANCE_M = 1e-12  # consecutive points closer than this are one po
 # Share of the arclength a vertex lies inside (or outside) a circle that the exit search skips
 # without testing: below 1, so rounding never skips a vertex at the circle.
 _SKIP_SHARE = 0.9
-_JUMPS = 3  # jumps along the tangent before a local search falls back to bisection
+TANGENT_JUMPS = 3  # jumps along the tangent before a local search falls back to bisection
 
 
 class PathError(ConfigError):
@@ -341,14 +341,14 @@ class Path:
         """From segment i, whose foot lies `along_i` off its ends, find the local minimum on the
         side the foot points to, within segments [lo_seg, hi_seg].
 
-        First up to `_JUMPS` jumps, each to the segment where the foot on the current segment's
-        line falls (on a smooth path that is the minimum or next to it however dense the
+        First up to `TANGENT_JUMPS` jumps, each to the segment where the foot on the current
+        segment's line falls (on a smooth path that is the minimum or next to it however dense the
         points); then bisection of the bracket they found, or galloping from the last segment
         known to be on the near side.
         """
         ahead = behind = -1  # the nearest segments known with the foot past the end / before
         j, along = i, along_i
-        for _ in range(_JUMPS):
+        for _ in range(TANGENT_JUMPS):
             length, s0 = self._seg[j][4], self._seg[j][5]
             if along > length:  # the minimum lies after j
                 if behind < 0 or j < behind:

@@ -94,7 +94,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
     for index, task in enumerate(tasks):
         prepared = _prepare(index, task, cache)
         if prepared is None:
-            yield index, run_scalar(task), SCALAR
+            yield index, _scalar(task), SCALAR
         else:
             groups.setdefault(batched_law(task.controller), []).append(prepared)
     for law, members in groups.items():
@@ -105,7 +105,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
 
             for index, result in run_compiled(law, members):
                 if result is None:  # a non-finite command: as the scalar loop runs it
-                    yield index, run_scalar(tasks[index]), SCALAR
+                    yield index, _scalar(tasks[index]), SCALAR
                 else:
                     yield index, result, BATCHED
             continue
@@ -114,7 +114,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
             for k, result in _Lockstep(law, chunk).run():
                 item = chunk[k]
                 if result is None:  # left the batch (a non-finite command): run it alone
-                    yield item.index, run_scalar(item.task), SCALAR
+                    yield item.index, _scalar(item.task), SCALAR
                 else:
                     yield item.index, result, BATCHED
 
@@ -127,7 +127,7 @@ def run_episodes(tasks: Sequence[EpisodeTask]) -> list[tuple[EpisodeResult, str]
     return [results[index] for index in range(len(tasks))]
 
 
-def run_scalar(task: EpisodeTask) -> EpisodeResult:
+def _scalar(task: EpisodeTask) -> EpisodeResult:
     return run_episode(
         make_backend(task.scenario.type),
         task.scenario,
@@ -186,8 +186,8 @@ class _Ending:
         return np.where(command.goal_reached, declared, np.where(near, by_position, going))
 
 
-STATUSES = list(Status)
-_CODES = {status: code for code, status in enumerate(STATUSES)}
+_STATUSES = list(Status)
+_CODES = {status: code for code, status in enumerate(_STATUSES)}
 
 
 class _Lockstep:
@@ -314,7 +314,7 @@ class _Lockstep:
                 continue
             member = self.members[k]
             log = TableLog(vehicle_kind=member.vehicle.kind, table=np.concatenate(parts, axis=1))
-            final = STATUSES[int(status[k])]
+            final = _STATUSES[int(status[k])]
             yield (
                 k,
                 EpisodeResult(final, episode_metrics(log, member.path, final), log, member.path),

@@ -20,8 +20,6 @@ from localmotion.run.log import TABLE_ROWS, TableLog
 from localmotion.run.metrics import episode_metrics
 from localmotion.run.tasks import Prepared
 
-TRACKER_WINDOW_M = 10.0  # the progress tracker's search window (SectionTracker's) [m]
-ACQUIRE_MARGIN_M = 0.5  # and its acquisition margin (ProgressTracker's) [m]
 _STATUSES = list(Status)  # a status code is its index here, as the loop reports it
 _CODES = np.array(
     [_STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT)]
@@ -67,8 +65,9 @@ def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
     heading = path.heading_at(path.length_m)
     end_x, end_y = path.end_xy
     geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))
-    closed = ProgressTracker(path, TRACKER_WINDOW_M, ACQUIRE_MARGIN_M).closed
-    geo += (math.cos(heading), math.sin(heading), float(closed))
+    tracker = ProgressTracker(path)  # its defaults: the follower's 10 m window, 0.5 m margin
+    geo += (math.cos(heading), math.sin(heading), float(tracker.closed))
+    geo += (tracker.window_m, tracker.acquire_margin_m)
     vertex = np.column_stack([path._vertex_curvature, np.array(path._vertex_blend, dtype=float)])
     return seg, np.array(path.s_m, dtype=float), vertex, np.array(geo)
 
@@ -97,8 +96,6 @@ def _kernel_inputs(
         "follower_tolerance_m": config.goal_tolerance_m,
         "stop_speed_mps": config.cusp_stop_speed_mps,
         "goal_decel_mps2": min(config.goal_decel_mps2, spec.max_decel_mps2),
-        "window_m": TRACKER_WINDOW_M,
-        "acquire_margin_m": ACQUIRE_MARGIN_M,
         **dict.fromkeys(kernel.LAW_PARAMS, 0.0),
         **law.kernel_params(config, spec),
     }

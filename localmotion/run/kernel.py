@@ -25,6 +25,10 @@ import math
 import numba
 import numpy as np
 
+from localmotion.geometry.path import TANGENT_JUMPS
+from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS
+from localmotion.run.log import LOG_COLUMNS
+
 # The episode's parameters, in the order of the `params` vector: the scenario's, the vehicle's,
 # the follower's, the tracker's, then the law's (`LAW_PARAMS`, 0.0 where a law has none).
 PARAMS = (
@@ -46,8 +50,6 @@ PARAMS = (
     "follower_tolerance_m",  # the controller's goal tolerance
     "stop_speed_mps",
     "goal_decel_mps2",  # min(the controller's, the vehicle's braking limit)
-    "window_m",  # the progress tracker's search window
-    "acquire_margin_m",  # and its margin for the earliest branch when it acquires the path
 )
 LAW_PARAMS = (
     "law",  # PURSUIT, ADAPTIVE or STANLEY
@@ -76,7 +78,7 @@ _MAX_YAW_RATE, _WHEELBASE = _P["max_yaw_rate_radps"], _P["wheelbase_m"]
 _MAX_STEER, _MAX_STEER_RATE = _P["max_steer_rad"], _P["max_steer_rate_radps"]
 _TARGET_SPEED, _TOL = _P["target_speed_mps"], _P["follower_tolerance_m"]
 _STOP_SPEED, _GOAL_DECEL = _P["stop_speed_mps"], _P["goal_decel_mps2"]
-_WINDOW, _MARGIN, _LAW = _P["window_m"], _P["acquire_margin_m"], _P["law"]
+_LAW = _P["law"]
 _LOOKAHEAD, _GAIN_S, _MAX_LOOKAHEAD = (
     _P["lookahead_m"],
     _P["lookahead_gain_s"],
@@ -93,13 +95,28 @@ _AT_FRONT, _LAW_WHEELBASE, _STEER_LIMIT = (
 START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate")  # the state at t = 0
 PROJECTION = ("x", "y", "s", "segment", "distance", "lateral", "beyond")
 # The path's `geo` vector.
-GEO = ("length", "end_x", "end_y", "end_heading", "end_curvature", "end_cos", "end_sin", "closed")
-LOGGED = 17  # log columns the kernel writes (LOG_COLUMNS up to lookahead_m)
+GEO = (
+    "length",
+    "end_x",
+    "end_y",
+    "end_heading",
+    "end_curvature",
+    "end_cos",
+    "end_sin",
+    # the progress tracker on the path: a lap (1.0) or not, its search window and the margin
+    # for the earliest branch when it acquires the path
+    "closed",
+    "window_m",
+    "acquire_margin_m",
+)
+_CLOSED, _WINDOW, _MARGIN = (
+    GEO.index("closed"),
+    GEO.index("window_m"),
+    GEO.index("acquire_margin_m"),
+)
+LOGGED = LOG_COLUMNS.index("compute_us")  # log columns the loop writes: those before it
 DROPPED = -2  # status: the command was not finite (the scalar loop raises)
 FULL = -3  # status: the log buffer filled before the episode ended
-_JUMPS = 3  # as `localmotion.geometry.path`
-_STOPPED_MPS = 0.05  # as `localmotion.run.episode`
-_CLOSING_MPS = 1e-3
 _TWO_PI = 2.0 * math.pi
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -194,7 +211,7 @@ def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, 
     ahead = -1
     behind = -1
     j, along = i, along_i
-    for _ in range(_JUMPS):
+    for _ in range(TANGENT_JUMPS):
         length, s0 = seg[j, 4], seg[j, 5]
         if along > length:
             if behind < 0 or j < behind:
@@ -289,10 +306,11 @@ def _whole_path_dist_sq(seg, s_vertex, k: int, x: float, y: float) -> tuple[floa
 
 
 @_jit
-def _acquire(seg, s_vertex, geo, x: float, y: float, margin_m: float, out) -> None:
+def _acquire(seg, s_vertex, geo, x: float, y: float, out) -> None:
     """`ProgressTracker`'s first update: `Path.project` preferring the earliest branch within
-    `margin_m` of the nearest; on a closed path, a start behind the start line is the lap's."""
-    n = seg.shape[0]
+    the tracker's margin of the nearest; on a closed path, a start behind the start line is
+    the lap's."""
+    n, margin_m = seg.shape[0], geo[_MARGIN]
     best, i, best_along = math.inf, 0, 0.0
     for k in range(n):
         dist_sq, along = _whole_path_dist_sq(seg, s_vertex, k, x, y)
@@ -306,7 +324,7 @@ def _acquire(seg, s_vertex, geo, x: float, y: float, margin_m: float, out) -> No
         _project_near(seg, s_vertex, x, y, first, math.inf, out)
     else:
         _projection(seg, i, best_along, x, y, out)
-    if geo[7] > 0.0:  # closed
+    if geo[_CLOSED] > 0.0:
         start = np.empty(7)
         _project_near(seg, s_vertex, x, y, 0, 0.0, start)
         behind_m = -start[6]
@@ -450,10 +468,10 @@ def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
     if at_front:
         fx, fy = state[0] + c * wheelbase - s * 0.0, state[1] + s * wheelbase + c * 0.0
         if memory[2] == 0.0:
-            _acquire(seg, s_vertex, geo, fx, fy, p[_MARGIN], front)
+            _acquire(seg, s_vertex, geo, fx, fy, front)
             memory[2] = 1.0
         else:
-            _project_near(seg, s_vertex, fx, fy, int(front[3]), p[_WINDOW], front)
+            _project_near(seg, s_vertex, fx, fy, int(front[3]), geo[_WINDOW], front)
     else:
         front = proj
     speed, hint = abs(state[3]), int(front[3])
@@ -560,7 +578,7 @@ def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, cod
         return (goal if inside else missed), receding
     if not near:
         return -1, receding
-    if inside and abs(state[3]) <= _STOPPED_MPS:
+    if inside and abs(state[3]) <= STOPPED_MPS:
         return goal, receding
     if not math.isnan(last[0]):
         last_along, last_across, _ = _end_offset(geo, last[0], last[1], last[2], last[3])
@@ -569,7 +587,7 @@ def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, cod
             if abs(last_across + w * (across - last_across)) <= tol:
                 return goal, receding
     closing = _max(closing * state[3], closing * speed_cmd)
-    now = along >= 0.0 and not inside and closing <= _CLOSING_MPS
+    now = along >= 0.0 and not inside and closing <= CLOSING_MPS
     return (missed if now and receding else -1), now
 
 
@@ -577,11 +595,10 @@ def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, cod
 def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log) -> tuple[int, int]:
     """Step one episode to its end: (ticks logged into `log`, status code).
 
-    The arrays are those of the module's docstring ("closed" in `geo`: 1.0 for a closed
-    path); `codes`: the status
-    codes of goal, missed goal and time limit; `log`: the log's columns × capacity, a
-    column per tick (its first LOGGED rows written).
-    The status is DROPPED or FULL when the scalar loop must run the episode."""
+    The arrays are those of the module's docstring; `codes`: the status codes of goal,
+    missed goal and time limit; `log`: the log's columns × capacity, a column per tick (its
+    first LOGGED rows written). The status is DROPPED or FULL when the scalar loop must run
+    the episode."""
     state = start.copy()
     proj = np.empty(7)
     last = np.full(4, math.nan)
@@ -592,9 +609,9 @@ def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log) -> tuple[int, 
     memory[2] = 0.0
     for tick in range(log.shape[1]):
         if tick == 0:
-            _acquire(seg, s_vertex, geo, state[0], state[1], p[_MARGIN], proj)
+            _acquire(seg, s_vertex, geo, state[0], state[1], proj)
         else:
-            _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), p[_WINDOW], proj)
+            _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), geo[_WINDOW], proj)
         dt_s = 0.0 if math.isnan(last_time) else _max(state[4] - last_time, 0.0)
         last_time = state[4]
         c, s = math.cos(state[2]), math.sin(state[2])
