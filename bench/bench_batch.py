@@ -5,12 +5,14 @@
 A sweep of `episodes` kinematic episodes — pure_pursuit (or another controller of the pure
 pursuit family) with a grid of lookahead settings on
 five built-in shapes, each seed with a random start offset — is run once by the batched
-engine (`localmotion.run.batch.run_episodes`: pure_pursuit's compiled loop, metrics and logs
+engine (`localmotion.run.batch.iter_episodes`: pure_pursuit's compiled loop, metrics and logs
 included; the one-off load of the compiled code, timed first on one episode, apart) and, for an
-evenly spaced sample of the same episodes, by the scalar loop (`run_episode`). Figures are
-CPU time of this process (steadier than wall time on a shared machine): ticks per second of
-each, their ratio, the largest metric difference on the sample, and the projected time of a
-1,000 parameter sets x 20 scenarios x 10 seeds sweep.
+evenly spaced sample of the same episodes, by the scalar loop (`run_episode`). Each keeps an
+episode's metrics and lets its log go, as `localmotion bench` does (it keeps a decimated
+trace); the batched sweep is then run once more holding every episode's log
+(`run_episodes`). Figures are CPU time of this process (steadier than wall time on a shared
+machine): ticks per second of each, their ratio, the largest metric difference on the sample,
+and the projected time of a 1,000 parameter sets x 20 scenarios x 10 seeds sweep.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ import time
 from localmotion.config.loading import load_run
 from localmotion.plugins import make_backend, make_controller
 from localmotion.run import batch, run_episode
-from localmotion.run.batch import BATCHED, EpisodeTask, run_episodes
+from localmotion.run.batch import BATCHED, EpisodeTask, iter_episodes, run_episodes
 
 SHAPES = ("s_curve", "hairpin", "figure_eight", "lane_change", "sinusoid")
 LOOKAHEADS_M = (0.5, 0.8, 1.1, 1.4)
@@ -86,10 +88,13 @@ def main() -> None:
     batch.COMPILED_FROM = threshold
     load_s = time.process_time() - start
     start = time.process_time()
-    batched = run_episodes(tasks)
+    batched = {k: (result.metrics, engine) for k, result, engine in iter_episodes(tasks)}
     batched_s = time.process_time() - start
-    ticks = sum(int(result.metrics["ticks"]) for result, _ in batched)
-    engines = {engine for _, engine in batched}
+    ticks = sum(int(metrics["ticks"]) for metrics, _ in batched.values())
+    engines = {engine for _, engine in batched.values()}
+    start = time.process_time()
+    held = run_episodes(tasks)
+    held_s = time.process_time() - start
     step = max(1, len(tasks) // args.scalar_sample)
     sample = list(range(0, len(tasks), step))[: args.scalar_sample]
     start = time.process_time()
@@ -99,15 +104,14 @@ def main() -> None:
             tasks[k].scenario,
             make_controller(tasks[k].controller),
             tasks[k].seed,
-        )
+        ).metrics
         for k in sample
     ]
     scalar_s = time.process_time() - start
-    scalar_ticks = sum(int(result.metrics["ticks"]) for result in scalar)
-    worst = max(
-        largest_difference(r.metrics, batched[k][0].metrics)
-        for k, r in zip(sample, scalar, strict=True)
-    )
+    scalar_ticks = sum(int(metrics["ticks"]) for metrics in scalar)
+    pairs = zip(sample, scalar, strict=True)
+    worst = max(largest_difference(metrics, batched[k][0]) for k, metrics in pairs)
+    worst = max(worst, *(largest_difference(held[k][0].metrics, batched[k][0]) for k in sample))
     batched_rate, scalar_rate = ticks / batched_s, scalar_ticks / scalar_s
     per_episode_s = batched_s / len(tasks)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
@@ -122,6 +126,10 @@ def main() -> None:
     print(
         f"ratio: {batched_rate / scalar_rate:.1f}x; largest metric difference on the sample: "
         f"{worst:.2e}; all batched: {engines == {BATCHED}}"
+    )
+    print(
+        f"holding every log: {held_s:.2f} s CPU -> {ticks / held_s:,.0f} ticks/s, "
+        f"ratio {ticks / held_s / scalar_rate:.1f}x"
     )
     with_load = ticks / (batched_s + load_s) / scalar_rate
     print(f"one-off load of the compiled code: {load_s:.2f} s CPU; ratio with it: {with_load:.1f}x")

@@ -14,11 +14,12 @@ from localmotion.backends.kinematic import KinematicScenario
 from localmotion.control.batch import FollowerBatch
 from localmotion.geometry import Path, ProgressTracker
 from localmotion.interfaces import Status
-from localmotion.run import kernel
+from localmotion.run import compiled_metrics, kernel
 from localmotion.run.episode import EpisodeResult
 from localmotion.run.log import TABLE_ROWS, TableLog
-from localmotion.run.metrics import episode_metrics
+from localmotion.run.metrics import FIGURES, Metrics, assemble_metrics
 from localmotion.run.tasks import Prepared
+from localmotion.run.traffic import quiet_traffic_metrics
 
 _STATUSES = list(Status)  # a status code is its index here, as the loop reports it
 _CODES = np.array(
@@ -55,8 +56,18 @@ def run_compiled(
         table = log[:, :ticks].copy()
         final = _STATUSES[code]
         result = TableLog(vehicle_kind=m.vehicle.kind, table=table)
-        metrics = episode_metrics(result, m.path, final)
-        yield m.index, EpisodeResult(final, metrics, result, m.path)
+        yield m.index, EpisodeResult(final, _metrics(result, m.path, final), result, m.path)
+
+
+def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
+    """`episode_metrics` of the episode, its log reduced in compiled code."""
+    out = np.empty(compiled_metrics.FIGURE_COUNT)
+    compiled_metrics.figures(log.table, log.vehicle_kind == "unicycle", out)
+    values = out.tolist()
+    figures = dict(zip(FIGURES, values, strict=False))
+    metrics = assemble_metrics(figures, path, status, log.events)
+    metrics.update(quiet_traffic_metrics(int(values[-1])))
+    return metrics
 
 
 def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
@@ -77,6 +88,7 @@ def _kernel_inputs(
 ) -> tuple[np.ndarray, ...]:
     """An episode's `params` and `start` vectors (`kernel.PARAMS` + `LAW_PARAMS`, `START`)."""
     vehicle, spec, config = scenario.vehicle, m.vehicle, m.task.controller
+    fields = vars(vehicle)
     values = {
         "dt_s": scenario.dt_s,
         "time_limit_s": scenario.time_limit_s,
@@ -88,10 +100,11 @@ def _kernel_inputs(
         "max_decel_mps2": vehicle.max_decel_mps2,
         "max_curvature_1pm": vehicle.max_curvature_1pm,
         "spec_curvature_1pm": spec.max_curvature_1pm,
-        "max_yaw_rate_radps": getattr(vehicle, "max_yaw_rate_radps", math.inf),
-        "wheelbase_m": getattr(vehicle, "wheelbase_m", 1.0),
-        "max_steer_rad": getattr(vehicle, "max_steer_rad", math.inf),
-        "max_steer_rate_radps": getattr(vehicle, "max_steer_rate_radps", math.inf),
+        # the fields of one model only (a missing field costs pydantic ~60 µs to report)
+        "max_yaw_rate_radps": fields.get("max_yaw_rate_radps", math.inf),
+        "wheelbase_m": fields.get("wheelbase_m", 1.0),
+        "max_steer_rad": fields.get("max_steer_rad", math.inf),
+        "max_steer_rate_radps": fields.get("max_steer_rate_radps", math.inf),
         "target_speed_mps": config.target_speed_mps,
         "follower_tolerance_m": config.goal_tolerance_m,
         "stop_speed_mps": config.cusp_stop_speed_mps,

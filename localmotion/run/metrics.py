@@ -58,34 +58,62 @@ def episode_metrics(
     """
     cols = log.columns()
     t = cols["time_s"]
-    final_time = float(t[-1]) if len(t) else 0.0
-    reached = status is Status.GOAL
     compute = cols["compute_us"]
-    collisions = sum(1 for _, event in log.events if event == "collision")
     steering = cols["cmd_curvature_1pm" if log.vehicle_kind == "unicycle" else "steer_rad"]
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
-    distance = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0
-    metrics: Metrics = {
-        "status": status.value,
-        "goal_reached": reached,
-        "time_to_goal_s": final_time if reached else math.nan,
-        "duration_s": final_time,
+    figures = {
+        "duration_s": float(t[-1]) if len(t) else 0.0,
         "ticks": len(t),
-        "completion": float(np.nanmax(cols["progress_m"]) / path.length_m) if len(t) else 0.0,
-        "distance_m": distance,
+        "max_progress_m": float(np.nanmax(cols["progress_m"])) if len(t) else 0.0,
+        "distance_m": float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) if len(xy) > 1 else 0.0,
         "rms_cross_track_m": _rms(cols["cross_track_m"]),
         "max_cross_track_m": _max_abs(cols["cross_track_m"]),
         "rms_heading_error_rad": _rms(cols["heading_error_rad"]),
         "rms_curvature_rate_1pms": _rms(_rate(cols["cmd_curvature_1pm"], t)),
         "rms_steer_rate_radps": _rms(_rate(cols["steer_rad"], t)),
         "steer_rate_reversals_per_s": _reversals_per_s(steering, t),
-        "collisions": collisions,
         "mean_compute_us": float(np.mean(compute)) if len(compute) else math.nan,
         "p95_compute_us": float(np.percentile(compute, 95)) if len(compute) else math.nan,
     }
+    metrics = assemble_metrics(figures, path, status, log.events)
     metrics.update(traffic_metrics(cols))
     for name in log.extras:
         if name in length_extras:
             metrics[f"rms_{name}"] = _rms(cols[name])
             metrics[f"max_abs_{name}"] = _max_abs(cols[name])
     return metrics
+
+
+def assemble_metrics(
+    figures: dict[str, float], path: Path, status: Status, events: list[tuple[float, str]]
+) -> Metrics:
+    """An episode's metrics, in their order, from the reductions of its log (`FIGURES`)."""
+    reached = status is Status.GOAL
+    final_time = figures["duration_s"]
+    ticks = int(figures["ticks"])
+    return {
+        "status": status.value,
+        "goal_reached": reached,
+        "time_to_goal_s": final_time if reached else math.nan,
+        "duration_s": final_time,
+        "ticks": ticks,
+        "completion": figures["max_progress_m"] / path.length_m if ticks else 0.0,
+        **{name: figures[name] for name in _TRACKING},
+        "collisions": sum(1 for _, event in events if event == "collision"),
+        **{name: figures[name] for name in _COMPUTE},
+    }
+
+
+_TRACKING = (
+    "distance_m",
+    "rms_cross_track_m",
+    "max_cross_track_m",
+    "rms_heading_error_rad",
+    "rms_curvature_rate_1pms",
+    "rms_steer_rate_radps",
+    "steer_rate_reversals_per_s",
+)
+_COMPUTE = ("mean_compute_us", "p95_compute_us")
+# The reductions of a log the metrics are made of (`assemble_metrics` reads them by name;
+# `localmotion.run.compiled_metrics` computes them in this order).
+FIGURES = ("duration_s", "ticks", "max_progress_m", *_TRACKING, *_COMPUTE)

@@ -116,3 +116,15 @@ def traffic_metrics(cols: dict[str, np.ndarray]) -> dict[str, float | int]:
         "hard_brakes": _onsets(decel > HARD_BRAKE_MPS2),
         "red_light_stops": _onsets(at_red),
     }
+
+
+def quiet_traffic_metrics(hard_brakes: int) -> dict[str, float | int]:
+    """`traffic_metrics` of an episode that logged no traffic (every traffic column NaN):
+    only the hard brakes, which the ego's own speed gives, are counted."""
+    return {
+        "min_gap_m": NAN,
+        "min_ttc_s": NAN,
+        "min_gap_behind_m": NAN,
+        "hard_brakes": hard_brakes,
+        "red_light_stops": 0,
+    }
