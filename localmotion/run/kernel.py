@@ -66,8 +66,21 @@ LAW_PARAMS = (
     "at_front_axle",  # 1.0: the reference point is the front axle
     "law_wheelbase_m",  # the vehicle's, or the unicycle's virtual one
     "steer_limit_rad",  # min(max_steer_rad, atan(L·κ_max))
+    # regulated_pure_pursuit's: 1.0 where it regulates on the curvature; its constraints
+    "regulation",
+    "min_radius_m",
+    "min_regulated_speed_mps",
+    "approach_distance_m",
+    "min_approach_speed_mps",
+    "regulated_accel_mps2",
+    "regulated_decel_mps2",
+    "curvature_lookahead_m",  # NaN: on the carrot's curvature
+    "rotates",  # 1.0: it turns on the spot (a unicycle with rotate_to_heading)
+    "rotate_min_angle_rad",
+    "rotate_yaw_rate_radps",
+    "rotate_speed_mps",
 )
-PURSUIT, ADAPTIVE, STANLEY = 0.0, 1.0, 2.0
+PURSUIT, ADAPTIVE, STANLEY, REGULATED = 0.0, 1.0, 2.0, 3.0
 _P = {name: k for k, name in enumerate(PARAMS + LAW_PARAMS)}
 _DT, _TIME_LIMIT, _END_TOL = _P["dt_s"], _P["time_limit_s"], _P["goal_tolerance_m"]
 _BICYCLE = _P["bicycle"]
@@ -91,6 +104,19 @@ _AT_FRONT, _LAW_WHEELBASE, _STEER_LIMIT = (
     _P["at_front_axle"],
     _P["law_wheelbase_m"],
     _P["steer_limit_rad"],
+)
+_REGULATION, _MIN_RADIUS, _MIN_REGULATED = (
+    _P["regulation"],
+    _P["min_radius_m"],
+    _P["min_regulated_speed_mps"],
+)
+_APPROACH, _MIN_APPROACH = _P["approach_distance_m"], _P["min_approach_speed_mps"]
+_REG_ACCEL, _REG_DECEL = _P["regulated_accel_mps2"], _P["regulated_decel_mps2"]
+_KAPPA_LOOKAHEAD, _ROTATES = _P["curvature_lookahead_m"], _P["rotates"]
+_ROTATE_ANGLE, _ROTATE_YAW_RATE, _ROTATE_SPEED = (
+    _P["rotate_min_angle_rad"],
+    _P["rotate_yaw_rate_radps"],
+    _P["rotate_speed_mps"],
 )
 START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate")  # the state at t = 0
 PROJECTION = ("x", "y", "s", "segment", "distance", "lateral", "beyond")
@@ -120,7 +146,17 @@ FULL = -3  # status: the log buffer filled before the episode ended
 _TWO_PI = 2.0 * math.pi
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")  # small helpers
+# Inlined into their callers in numba's own IR: the small helpers, and what every tick runs
+# once, and the adaptive lookahead's curvature samples (a third less time a tick than as calls;
+# the search's rarer branches and Stanley's terms stay calls, which keeps the first compile
+# near 20 s).
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+
+
+@_inline
+def _hypot(dx: float, dy: float) -> float:
+    """`math.hypot` within an ulp on a path's scale (libm's costs a tick 5 % more)."""
+    return math.sqrt(dx * dx + dy * dy)
 
 
 @_inline
@@ -233,7 +269,7 @@ def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, 
     return _gallop(seg, behind if behind >= 0 else i, lo, x, y, False)
 
 
-@_jit
+@_inline
 def _polish(seg: np.ndarray, i: int, along: float, x: float, y: float) -> tuple[int, float]:
     """`Path._polish`: neighbours while strictly closer, back then on."""
     n = seg.shape[0]
@@ -256,7 +292,7 @@ def _polish(seg: np.ndarray, i: int, along: float, x: float, y: float) -> tuple[
     return i, along
 
 
-@_jit
+@_inline
 def _project_near(seg, s_vertex, x: float, y: float, hint: int, window_m: float, out):
     """`Path.project_near` into `out` (the fields of `PROJECTION`)."""
     n = seg.shape[0]
@@ -275,14 +311,14 @@ def _project_near(seg, s_vertex, x: float, y: float, hint: int, window_m: float,
     _projection(seg, i, along, x, y, out)
 
 
-@_jit
+@_inline
 def _projection(seg, i: int, along: float, x: float, y: float, out) -> None:
     """`Path._projection` into `out`: the closest point, its arclength, the offsets."""
     n = seg.shape[0]
     ax, ay, ux, uy, length, s0 = seg[i, 0], seg[i, 1], seg[i, 2], seg[i, 3], seg[i, 4], seg[i, 5]
     qx, qy = ax + along * ux, ay + along * uy
     dx, dy = x - qx, y - qy
-    distance = math.hypot(dx, dy)
+    distance = _hypot(dx, dy)
     lateral = math.copysign(distance, ux * dy - uy * dx)
     beyond = 0.0
     if i == 0 or i == n - 1:
@@ -349,7 +385,7 @@ def _clip(value: float, limit: float) -> float:
     return _max(-limit, _min(limit, value))
 
 
-@_jit
+@_inline
 def _towards(current: float, target: float, max_step: float) -> float:
     """`localmotion.control.vehicle._towards`."""
     if abs(target - current) <= max_step:
@@ -360,7 +396,7 @@ def _towards(current: float, target: float, max_step: float) -> float:
     return value
 
 
-@_jit
+@_inline
 def _pursuit_curvature(x, y, c, s, tx, ty, max_curvature):
     """`localmotion.control.pursuit_curvature` (c, s: the cosine and sine of the yaw)."""
     dx, dy = tx - x, ty - y
@@ -375,7 +411,7 @@ def _pursuit_curvature(x, y, c, s, tx, ty, max_curvature):
     return -turn if y_r < -1e-9 * distance else turn
 
 
-@_jit
+@_inline
 def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]:
     """`PursuitController.point_ahead` on a path without cusps."""
     length, end_x, end_y = geo[0], geo[1], geo[2]
@@ -398,7 +434,7 @@ def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]
     )
 
 
-@_jit
+@_inline
 def _curvature_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
     """`Path.curvature_at`: the vertex curvatures interpolated along the segment."""
     n = seg.shape[0]
@@ -425,7 +461,7 @@ def _blended_heading_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
     return heading
 
 
-@_jit
+@_inline
 def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: int) -> float:
     """`Path.max_abs_curvature` at 8 stations."""
     step = (s_to - s_from) / 7
@@ -437,7 +473,7 @@ def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: 
     return largest
 
 
-@_jit
+@_inline
 def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj):
     """`PursuitController.steer` (`AdaptivePurePursuit`'s lookahead for ADAPTIVE):
     (curvature, aim x, aim y, lookahead)."""
@@ -489,7 +525,46 @@ def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
     return math.tan(steer) / wheelbase, front[0], front[1], math.nan
 
 
+@_inline
+def _rotate(p, state, c, s, tx: float, ty: float, kappa: float) -> tuple[float, bool]:
+    """`RegulatedPurePursuit.steer`'s turn on the spot: (curvature, rotating)."""
+    dx, dy = tx - state[0], ty - state[1]
+    bearing = math.atan2(-s * dx + c * dy, c * dx + s * dy)
+    if abs(bearing) <= p[_ROTATE_ANGLE]:
+        return kappa, False
+    crawl = _min(p[_ROTATE_YAW_RATE] / _max(abs(state[3]), p[_ROTATE_SPEED]), p[_SPEC_KAPPA])
+    return math.copysign(crawl, bearing), True
+
+
+@_inline
+def _scaled(speed: float, factor: float, min_speed: float) -> float:
+    """`localmotion.control.regulation._scaled`."""
+    return _min(speed, _max(speed * factor, min_speed))
+
+
 @_jit
+def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, dt_s):
+    """`RegulatedPurePursuit.regulate_speed`: the curvature and approach constraints, the
+    crawl while rotating, the rate limits (`kappa`: the law's curvature)."""
+    curvature_speed = p[_TARGET_SPEED]
+    if p[_REGULATION] > 0.0:
+        if not (math.isnan(p[_KAPPA_LOOKAHEAD]) or rotating):
+            tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + p[_KAPPA_LOOKAHEAD], int(proj[3]))
+            kappa = _pursuit_curvature(state[0], state[1], c, s, tx, ty, p[_SPEC_KAPPA])
+        radius = 1.0 / _max(abs(kappa), 1e-9)
+        factor = _min(radius / p[_MIN_RADIUS], 1.0)
+        curvature_speed = _scaled(curvature_speed, factor, p[_MIN_REGULATED])
+    approach_speed = curvature_speed
+    if geo[0] - proj[2] < p[_APPROACH]:
+        goal_m = _hypot(geo[1] - state[0], geo[2] - state[1])
+        approach_speed = _scaled(curvature_speed, goal_m / p[_APPROACH], p[_MIN_APPROACH])
+    limited = _min(speed, p[_ROTATE_SPEED]) if rotating else _min(speed, approach_speed)
+    current = abs(state[3])
+    limited = _max(limited, current - p[_REG_DECEL] * dt_s)
+    return _max(_min(limited, current + p[_REG_ACCEL] * dt_s), 0.0)
+
+
+@_inline
 def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log, tick):
     """`PathFollower.compute` for one tick with the law's `steer`: the command and the aim
     into the log's column `tick` (rows 7, 8, 14–16); whether the vehicle arrived."""
@@ -497,7 +572,7 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
     length, end_x, end_y, end_heading = geo[0], geo[1], geo[2], geo[3]
     tol = p[_TOL]
     dx, dy = end_x - x, end_y - y
-    at_end = math.hypot(dx, dy) <= tol and length - proj[2] <= tol
+    at_end = _hypot(dx, dy) <= tol and length - proj[2] <= tol
     from_beyond = False
     if proj[6] <= 0.0:
         stop_m = length - proj[2] - proj[6]
@@ -516,7 +591,12 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
         )
     else:
         turn, tx, ty, lookahead = _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj)
+    rotating = False
+    if p[_LAW] == REGULATED and p[_ROTATES] > 0.0 and not from_beyond:
+        turn, rotating = _rotate(p, state, c, s, tx, ty, turn)
     speed = _min(p[_TARGET_SPEED], math.sqrt(2.0 * p[_GOAL_DECEL] * _max(stop_m, 0.0)))
+    if p[_LAW] == REGULATED:
+        speed = _regulate(seg, s_vertex, geo, p, state, c, s, proj, turn, rotating, speed, dt_s)
     if dt_s > 0.0 and v > 0.0:
         speed = _max(speed, abs(v) - p[_MAX_DECEL] * dt_s)
     log[7, tick], log[8, tick] = speed, _clip(turn, p[_SPEC_KAPPA])
@@ -524,7 +604,7 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
     return at_end and abs(v) <= p[_STOP_SPEED]
 
 
-@_jit
+@_inline
 def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     """The unicycle or bicycle model's `step`, in place (c, s: of the yaw)."""
     dt, v = p[_DT], state[3]
@@ -552,17 +632,17 @@ def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     state[6] = yaw_rate
 
 
-@_jit
+@_inline
 def _end_offset(geo, x: float, y: float, c: float, s: float) -> tuple[float, float, float]:
     """`run.episode._end_offset`: (along, across, closing); c, s of the yaw."""
     dx, dy = x - geo[1], y - geo[2]
     ux, uy = geo[5], geo[6]
-    distance = math.hypot(dx, dy)
+    distance = _hypot(dx, dy)
     closing = 0.0 if distance == 0.0 else -(c * dx + s * dy) / distance
     return dx * ux + dy * uy, dy * ux - dx * uy, closing
 
 
-@_jit
+@_inline
 def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, codes):
     """`EpisodeEnd.status` on a path without cusps: (status code, -1 going on; receding).
 

@@ -89,7 +89,32 @@ class CirclePursuitBatch(PursuitBatch):
 
 class RegulatedPursuitBatch(PursuitBatch):
     """`RegulatedPurePursuit`: curvature and approach constraints, rate limits, and turning on
-    the spot on a unicycle (the functions of `localmotion.control.regulation` on arrays)."""
+    the spot on a unicycle (the functions of `localmotion.control.regulation` on arrays; on the
+    compiled loop too)."""
+
+    compiled: ClassVar[bool] = True
+
+    @classmethod
+    def kernel_params(cls, config: Any, vehicle: VehicleSpec) -> dict[str, float]:
+        """The compiled loop's regulated pursuit: the schedule, the constraints, the turn on
+        the spot."""
+        fixed = config.curvature_lookahead_m
+        return {
+            **super().kernel_params(config, vehicle),
+            "law": 3.0,  # kernel.REGULATED
+            "regulation": float(config.curvature_regulation),
+            "min_radius_m": config.min_radius_m,
+            "min_regulated_speed_mps": config.min_regulated_speed_mps,
+            "approach_distance_m": config.approach_distance_m,
+            "min_approach_speed_mps": config.min_approach_speed_mps,
+            "regulated_accel_mps2": config.max_accel_mps2,
+            "regulated_decel_mps2": config.max_decel_mps2,
+            "curvature_lookahead_m": math.nan if fixed is None else fixed,
+            "rotates": float(vehicle.kind == "unicycle" and config.rotate_to_heading),
+            "rotate_min_angle_rad": config.rotate_to_heading_min_angle_rad,
+            "rotate_yaw_rate_radps": config.rotate_yaw_rate_radps,
+            "rotate_speed_mps": config.rotate_speed_mps,
+        }
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)

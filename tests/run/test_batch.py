@@ -85,6 +85,7 @@ def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
         make_backend("kinematic"), task.scenario, make_controller(task.controller), task.seed
     )
     assert result.status == scalar.status, where
+    assert list(result.metrics) == list(scalar.metrics), where  # the same metrics, in order
     differ = {
         k: (v, result.metrics[k])
         for k, v in scalar.metrics.items()
@@ -158,7 +159,7 @@ def test_a_batched_law_must_be_a_follower_batch() -> None:
         ControllerEntry.of(Odd)
 
 
-def test_three_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch, engine: str) -> None:
+def test_four_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch, engine: str) -> None:
     from localmotion.run import kernel
 
     laws = []
@@ -171,6 +172,37 @@ def test_three_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch, en
     monkeypatch.setattr(kernel, "run_episode", counted)
     tasks = [_task("s_curve", "bicycle", name, 0) for name in BUILT_IN]
     results = run_episodes(tasks)
-    expected = [kernel.PURSUIT, kernel.ADAPTIVE, kernel.STANLEY] if engine == "compiled" else []
+    laws_compiled = [kernel.PURSUIT, kernel.ADAPTIVE, kernel.STANLEY, kernel.REGULATED]
+    expected = laws_compiled if engine == "compiled" else []
     assert sorted(laws) == expected
     assert [engine for _, engine in results] == [BATCHED] * len(BUILT_IN)  # the rest on arrays
+
+
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {"curvature_lookahead_m": 0.8},
+        {"curvature_regulation": False, "approach_distance_m": 3.0},
+        {"approach_distance_m": 0.0, "max_accel_mps2": math.inf, "max_decel_mps2": math.inf},
+        {"max_accel_mps2": 0.4, "max_decel_mps2": 0.5},
+        {"rotate_to_heading": False, "min_radius_m": 3.0},
+    ],
+    ids=[
+        "fixed-curvature-lookahead",
+        "no-curvature-regulation",
+        "no-limits",
+        "tight-limits",
+        "no-rotation",
+    ],
+)
+def test_regulated_pursuit_settings_batched_equal_scalar(settings: dict[str, object]) -> None:
+    tasks, cases = [], []
+    for shape in ("hairpin", "s_curve", "figure_eight"):
+        for vehicle in ("bicycle", "unicycle"):
+            task = _task(shape, vehicle, "regulated_pure_pursuit", 2)
+            config = task.controller.model_copy(update=settings)
+            tasks.append(EpisodeTask(task.scenario, config, task.seed))
+            cases.append(f"regulated_pure_pursuit {settings} on {shape} ({vehicle})")
+    for where, task, (result, engine) in zip(cases, tasks, run_episodes(tasks), strict=True):
+        assert engine == BATCHED, where
+        _assert_same(where, result, task)
