@@ -25,7 +25,7 @@ MAX_EXTENT_M = 1e9
 _DUPLICATE_TOLERANCE_M = 1e-12  # consecutive points closer than this are one point [m]
 # Share of the arclength a vertex lies inside (or outside) a circle that the exit search skips
 # without testing: below 1, so rounding never skips a vertex at the circle.
-_SKIP_SHARE = 0.9
+SKIP_SHARE = 0.9
 TANGENT_JUMPS = 3  # jumps along the tangent before a local search falls back to bisection
 
 
@@ -463,10 +463,10 @@ class Path:
         return self.end_xy if k == self.num_segments else self._seg[k][:2]
 
     def _skip_from(self, k: int, gap_m: float) -> int:
-        """The first vertex after k whose arclength is at least a `_SKIP_SHARE` of `gap_m` past
+        """The first vertex after k whose arclength is at least a `SKIP_SHARE` of `gap_m` past
         vertex k's (every point of the path before it lies within that arclength of vertex k,
         so its distance from a point differs from vertex k's by less than the gap)."""
-        return bisect_left(self._s, self._s[k] + _SKIP_SHARE * gap_m, k + 1)
+        return bisect_left(self._s, self._s[k] + SKIP_SHARE * gap_m, k + 1)
 
     def _first_vertex_outside(self, cx: float, cy: float, r_sq: float, k0: int) -> int | None:
         """Index of the first vertex at or after k0 with distance >= radius from (cx, cy).

@@ -1,11 +1,13 @@
-"""A compiled episode loop for the kinematic backend (numba): `pure_pursuit`,
-`adaptive_pure_pursuit` and `stanley`.
+"""A compiled episode loop for the kinematic backend (numba): every built-in law,
+`pure_pursuit`, `pure_pursuit_circle`, `adaptive_pure_pursuit`, `regulated_pure_pursuit` and
+`stanley`.
 
 `run_episode` restates, operation for operation in the same order, the scalar code one
 kinematic episode of these controllers runs on a path without cusps: the progress search
 (`Path.project_near` within the tracker's window: tangent jumps, galloping, bisection, polish),
-`PathFollower.compute` with the law's `steer` (the pursuit's lookahead point, the adaptive
-lookahead shortened by the curvature ahead, Stanley's front-axle terms and damping), the
+`PathFollower.compute` with the law's `steer` and `regulate_speed` (the pursuit's lookahead
+point or the circle's exit, the adaptive lookahead shortened by the curvature ahead, the
+regulated speed and turn on the spot, Stanley's front-axle terms and damping), the
 unicycle and bicycle models of `localmotion.control.vehicle`, `EpisodeEnd`'s rules and the
 per-tick log of `run.episode`. It steps one episode to its end in compiled code and writes
 its log into a buffer. The batched engine (`localmotion.run.batch`) uses it for every episode
@@ -25,7 +27,7 @@ import math
 import numba
 import numpy as np
 
-from localmotion.geometry.path import TANGENT_JUMPS
+from localmotion.geometry.path import SKIP_SHARE, TANGENT_JUMPS
 from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS
 from localmotion.run.log import LOG_COLUMNS
 
@@ -52,7 +54,7 @@ PARAMS = (
     "goal_decel_mps2",  # min(the controller's, the vehicle's braking limit)
 )
 LAW_PARAMS = (
-    "law",  # PURSUIT, ADAPTIVE or STANLEY
+    "law",  # PURSUIT, ADAPTIVE, STANLEY, REGULATED or CIRCLE
     "lookahead_m",  # the pursuits' schedule
     "lookahead_gain_s",
     "max_lookahead_m",
@@ -80,7 +82,7 @@ LAW_PARAMS = (
     "rotate_yaw_rate_radps",
     "rotate_speed_mps",
 )
-PURSUIT, ADAPTIVE, STANLEY, REGULATED = 0.0, 1.0, 2.0, 3.0
+PURSUIT, ADAPTIVE, STANLEY, REGULATED, CIRCLE = 0.0, 1.0, 2.0, 3.0, 4.0
 _P = {name: k for k, name in enumerate(PARAMS + LAW_PARAMS)}
 _DT, _TIME_LIMIT, _END_TOL = _P["dt_s"], _P["time_limit_s"], _P["goal_tolerance_m"]
 _BICYCLE = _P["bicycle"]
@@ -434,6 +436,94 @@ def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]
     )
 
 
+@_jit
+def _skip_from(s_vertex: np.ndarray, k: int, gap_m: float) -> int:
+    """`Path._skip_from`: the first vertex after k at least `SKIP_SHARE`·gap past vertex k."""
+    target = s_vertex[k] + SKIP_SHARE * gap_m
+    lo, hi = k + 1, s_vertex.size  # bisect_left(s_vertex, target, k + 1)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if s_vertex[mid] < target:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@_inline
+def _vertex_xy(seg: np.ndarray, geo: np.ndarray, k: int) -> tuple[float, float]:
+    """`Path._vertex`: vertex k (the end point for k = the segments' count)."""
+    if k == seg.shape[0]:
+        return geo[1], geo[2]
+    return seg[k, 0], seg[k, 1]
+
+
+@_jit
+def _first_vertex_outside(seg, s_vertex, geo, cx: float, cy: float, r_sq: float, k0: int):
+    """`Path._first_vertex_outside` (-1: none)."""
+    radius_m = math.sqrt(r_sq)
+    k = k0
+    while k <= seg.shape[0]:
+        x, y = _vertex_xy(seg, geo, k)
+        dist_sq = (x - cx) * (x - cx) + (y - cy) * (y - cy)
+        if dist_sq >= r_sq:
+            return k
+        k = _skip_from(s_vertex, k, radius_m - math.sqrt(dist_sq))
+    return -1
+
+
+@_jit
+def _first_segment_meeting(seg, s_vertex, geo, cx, cy, r_sq, first: int, last: int) -> int:
+    """`Path._first_segment_meeting` (-1: none)."""
+    radius_m = math.sqrt(r_sq)
+    i = first
+    while i <= last:
+        ax, ay, ux, uy, s0 = seg[i, 0], seg[i, 1], seg[i, 2], seg[i, 3], seg[i, 5]
+        a_sq = (ax - cx) * (ax - cx) + (ay - cy) * (ay - cy)
+        j = _skip_from(s_vertex, i, abs(math.sqrt(a_sq) - radius_m)) - 1
+        if j > i:
+            i = j
+            continue
+        length = s_vertex[i + 1] - s0
+        along = _min(_max((cx - ax) * ux + (cy - ay) * uy, 0.0), length)
+        near_x, near_y = cx - ax - along * ux, cy - ay - along * uy
+        bx, by = _vertex_xy(seg, geo, i + 1)
+        far_sq = _max(a_sq, (bx - cx) * (bx - cx) + (by - cy) * (by - cy))
+        if near_x * near_x + near_y * near_y <= r_sq and far_sq >= r_sq:
+            return i
+        i += 1
+    return -1
+
+
+@_jit
+def _circle_hit(seg, i: int, cx: float, cy: float, r_sq: float) -> tuple[bool, float, float]:
+    """`Path._circle_hit`: (found, x, y) of the crossing further along segment i."""
+    ax, ay, ux, uy, length = seg[i, 0], seg[i, 1], seg[i, 2], seg[i, 3], seg[i, 4]
+    fx, fy = ax - cx, ay - cy
+    b = fx * ux + fy * uy
+    disc = b * b - (fx * fx + fy * fy - r_sq)
+    if disc >= 0.0:
+        root = math.sqrt(disc)
+        for along in (-b + root, -b - root):
+            if 0.0 <= along <= length:
+                return True, ax + along * ux, ay + along * uy
+    return False, math.nan, math.nan
+
+
+@_jit
+def _circle_exit(seg, s_vertex, geo, cx: float, cy: float, radius_m: float, proj):
+    """`Path.circle_exit` from the projection `proj`: (found, x, y)."""
+    r_sq = radius_m * radius_m
+    s_c, segment, distance = proj[2], int(proj[3]), proj[4]
+    if distance < radius_m:
+        first = max(_segment_at(seg, s_vertex, s_c + radius_m - distance, -1), segment)
+        k = _first_vertex_outside(seg, s_vertex, geo, cx, cy, r_sq, first + 1)
+        return (False, math.nan, math.nan) if k < 0 else _circle_hit(seg, k - 1, cx, cy, r_sq)
+    last = _segment_at(seg, s_vertex, s_c + radius_m + distance, -1)
+    i = _first_segment_meeting(seg, s_vertex, geo, cx, cy, r_sq, segment, last)
+    return (False, math.nan, math.nan) if i < 0 else _circle_hit(seg, i, cx, cy, r_sq)
+
+
 @_inline
 def _curvature_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
     """`Path.curvature_at`: the vertex curvatures interpolated along the segment."""
@@ -475,14 +565,18 @@ def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: 
 
 @_inline
 def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj):
-    """`PursuitController.steer` (`AdaptivePurePursuit`'s lookahead for ADAPTIVE):
-    (curvature, aim x, aim y, lookahead)."""
+    """`PursuitController.steer` (`AdaptivePurePursuit`'s lookahead for ADAPTIVE, the circle's
+    exit for CIRCLE): (curvature, aim x, aim y, lookahead)."""
     lookahead = _min(p[_MAX_LOOKAHEAD], p[_LOOKAHEAD] + p[_GAIN_S] * abs(state[3]))
     if p[_LAW] == ADAPTIVE:
         hint = int(proj[3])
         ahead = _max_abs_curvature(seg, s_vertex, vertex, proj[2], proj[2] + lookahead, hint)
         lookahead = _max(p[_FLOOR], lookahead / (1.0 + p[_KAPPA_GAIN] * ahead))
     tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
+    if p[_LAW] == CIRCLE:  # `PurePursuitCircle.lookahead_point`: the exit, else the point ahead
+        found, hx, hy = _circle_exit(seg, s_vertex, geo, state[0], state[1], lookahead, proj)
+        if found:
+            tx, ty = hx, hy
     kappa = _pursuit_curvature(state[0], state[1], c, s, tx, ty, p[_SPEC_KAPPA])
     return kappa, tx, ty, lookahead
 

@@ -62,7 +62,14 @@ class AdaptivePursuitBatch(PursuitBatch):
 
 class CirclePursuitBatch(PursuitBatch):
     """`PurePursuitCircle`: the circle's exit from the path ahead (searched by the scalar
-    `Path.circle_exit` per episode), else the point ahead."""
+    `Path.circle_exit` per episode), else the point ahead (on the compiled loop too)."""
+
+    compiled: ClassVar[bool] = True
+
+    @classmethod
+    def kernel_params(cls, config: Any, vehicle: VehicleSpec) -> dict[str, float]:
+        """The compiled loop's circle pursuit: the schedule, the circle's exit."""
+        return {**super().kernel_params(config, vehicle), "law": 4.0}  # kernel.CIRCLE
 
     def lookahead_point(
         self, rows: IntArray, state: StateBatch, projection: Projections, lookahead_m: FloatArray

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from localmotion.backends.kinematic.builtin import (
     BUILTIN_SCENARIO_NAMES,
@@ -159,7 +161,9 @@ def test_a_batched_law_must_be_a_follower_batch() -> None:
         ControllerEntry.of(Odd)
 
 
-def test_four_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch, engine: str) -> None:
+def test_every_built_in_law_runs_on_the_compiled_loop(
+    monkeypatch: pytest.MonkeyPatch, engine: str
+) -> None:
     from localmotion.run import kernel
 
     laws = []
@@ -172,10 +176,16 @@ def test_four_laws_run_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch, eng
     monkeypatch.setattr(kernel, "run_episode", counted)
     tasks = [_task("s_curve", "bicycle", name, 0) for name in BUILT_IN]
     results = run_episodes(tasks)
-    laws_compiled = [kernel.PURSUIT, kernel.ADAPTIVE, kernel.STANLEY, kernel.REGULATED]
+    laws_compiled = [
+        kernel.PURSUIT,
+        kernel.ADAPTIVE,
+        kernel.STANLEY,
+        kernel.REGULATED,
+        kernel.CIRCLE,
+    ]
     expected = laws_compiled if engine == "compiled" else []
     assert sorted(laws) == expected
-    assert [engine for _, engine in results] == [BATCHED] * len(BUILT_IN)  # the rest on arrays
+    assert [engine for _, engine in results] == [BATCHED] * len(BUILT_IN)
 
 
 @pytest.mark.parametrize(
@@ -205,4 +215,47 @@ def test_regulated_pursuit_settings_batched_equal_scalar(settings: dict[str, obj
             cases.append(f"regulated_pure_pursuit {settings} on {shape} ({vehicle})")
     for where, task, (result, engine) in zip(cases, tasks, run_episodes(tasks), strict=True):
         assert engine == BATCHED, where
+        _assert_same(where, result, task)
+
+
+@st.composite
+def _random_episode(draw: st.DrawFn) -> tuple[dict[str, object], str]:
+    """A sparse random polyline (no cusps), a start pose anywhere near its start, a vehicle."""
+    points, heading = [(0.0, 0.0)], draw(st.floats(-math.pi, math.pi))
+    for _ in range(draw(st.integers(1, 10))):
+        heading += draw(st.floats(-1.2, 1.2))
+        length = draw(st.floats(0.4, 5.0))
+        x, y = points[-1]
+        points.append((x + length * math.cos(heading), y + length * math.sin(heading)))
+    pose = {
+        "x_m": draw(st.floats(-3.0, 3.0)),
+        "y_m": draw(st.floats(-3.0, 3.0)),
+        "yaw_rad": draw(st.floats(-math.pi, math.pi)),
+    }
+    vehicle = draw(st.sampled_from(["bicycle", "unicycle", "saturated"]))
+    scenario = {
+        "type": "kinematic",
+        "path": {"type": "waypoints", "points": points},
+        "initial_pose": pose,
+        "time_limit_s": 20.0,
+    }
+    if VEHICLES[vehicle] is not None:
+        scenario["vehicle"] = VEHICLES[vehicle]
+    return scenario, vehicle
+
+
+@settings(max_examples=12)  # the arrays take ~1 s an example
+@given(_random_episode())
+def test_batched_equals_scalar_on_random_paths_and_poses(episode: tuple[dict, str]) -> None:
+    """Paths, starts and vehicles nobody chose, every built-in controller."""
+    scenario, vehicle = episode
+    tasks = [
+        EpisodeTask(config.scenario, config.controller, 0)
+        for config in (
+            load_run({"scenario": scenario, "controller": {"type": name}}) for name in BUILT_IN
+        )
+    ]
+    for name, task, (result, engine) in zip(BUILT_IN, tasks, run_episodes(tasks), strict=True):
+        where = f"{name} on {scenario['path']} from {scenario['initial_pose']} ({vehicle})"
+        assert engine == BATCHED, where  # turns of at most 1.2 rad make no cusp
         _assert_same(where, result, task)

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from hypothesis import example, given
 from hypothesis import strategies as st
 
-from localmotion.geometry import wrap_angle
-from localmotion.run.kernel import _wrap
+from localmotion.geometry import Path, wrap_angle
+from localmotion.run.compiled import _kernel_path
+from localmotion.run.kernel import _circle_exit, _wrap
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6))
@@ -25,3 +27,49 @@ def test_wrap_is_python_s_float_remainder_bit_for_bit(angle: float) -> None:
     wrapped, expected = _wrap(angle), wrap_angle(angle)
     assert wrapped == expected
     assert math.copysign(1.0, wrapped) == math.copysign(1.0, expected)
+
+
+@st.composite
+def _circle_queries(draw: st.DrawFn) -> tuple[Path, float, float, float]:
+    """A random polyline (sparse or dense, with sharp turns), a centre near it, a radius."""
+    count = draw(st.integers(2, 60))
+    steps = draw(
+        st.lists(
+            st.tuples(st.floats(0.05, 3.0), st.floats(-2.5, 2.5)),
+            min_size=count - 1,
+            max_size=count - 1,
+        )
+    )
+    points, heading = [(0.0, 0.0)], 0.0
+    for length, turn in steps:
+        heading += turn
+        x, y = points[-1]
+        points.append((x + length * math.cos(heading), y + length * math.sin(heading)))
+    path = Path(points)
+    s = draw(st.floats(0.0, 1.0)) * path.length_m
+    x, y = path.point_at(s)
+    cx = x + draw(st.floats(-3.0, 3.0))
+    cy = y + draw(st.floats(-3.0, 3.0))
+    hint = draw(st.integers(0, count - 2))
+    return path, cx, cy, draw(st.floats(0.1, 6.0)), hint
+
+
+LONG_SEGMENT = Path([(0.0, 0.0), (10.0, 0.0)])
+HAIRPIN = Path([(0.0, 0.0), (4.0, 0.0), (4.0, 0.6), (0.0, 0.6)])
+
+
+@given(_circle_queries())
+@example((LONG_SEGMENT, 5.0, 0.5, 1.0, 0))  # the segment cut twice: the crossing further on
+@example((LONG_SEGMENT, 5.0, 3.0, 1.0, 0))  # off by more than the radius: no exit
+@example((HAIRPIN, 1.0, 0.1, 1.5, 0))  # the path comes back into the circle
+def test_circle_exit_is_path_circle_exit(query: tuple[Path, float, float, float, int]) -> None:
+    """From the local projection the follower would have (around a random segment)."""
+    path, cx, cy, radius, hint = query
+    seg, s_vertex, _, geo = _kernel_path(path)
+    start = path.project_near(cx, cy, hint)
+    proj = np.array([*start[:7]], dtype=float)
+    found, x, y = _circle_exit(seg, s_vertex, geo, cx, cy, radius, proj)
+    hit = path.circle_exit(cx, cy, radius, start)
+    assert found == (hit is not None)
+    if hit is not None:
+        assert (x, y) == (hit.x_m, hit.y_m)
