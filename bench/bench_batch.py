@@ -2,10 +2,10 @@
 
     python bench/bench_batch.py [--episodes 1000] [--scalar-sample 40] [--controller NAME]
 
-A sweep of `episodes` kinematic episodes — pure_pursuit (or another controller of the pure
-pursuit family) with a grid of lookahead settings on
-five built-in shapes, each seed with a random start offset — is run once by the batched
-engine (`localmotion.run.batch.iter_episodes`: pure_pursuit's compiled loop, metrics and logs
+A sweep of `episodes` kinematic episodes — pure_pursuit (or another built-in controller) with a
+grid of 20 settings (the lookahead schedule; Stanley's gain and softening) on five built-in
+shapes, each seed with a random start offset — is run once by the batched engine
+(`localmotion.run.batch.iter_episodes`: the compiled loop, metrics and logs
 included; the one-off load of the compiled code, timed first on one episode, apart) and, for an
 evenly spaced sample of the same episodes, by the scalar loop (`run_episode`). Each keeps an
 episode's metrics and lets its log go, as `localmotion bench` does (it keeps a decimated
@@ -29,29 +29,30 @@ from localmotion.run import batch, run_episode
 from localmotion.run.batch import BATCHED, EpisodeTask, iter_episodes, run_episodes
 
 SHAPES = ("s_curve", "hairpin", "figure_eight", "lane_change", "sinusoid")
-LOOKAHEADS_M = (0.5, 0.8, 1.1, 1.4)
-GAINS_S = (0.4, 0.8, 1.2, 1.6, 2.0)
+# The parameter grid of each controller: 4 x 5 settings (the pursuit family's lookahead
+# schedule; Stanley's gain and softening).
+GRIDS = {
+    "pursuit": {"lookahead_m": (0.5, 0.8, 1.1, 1.4), "lookahead_gain_s": (0.4, 0.8, 1.2, 1.6, 2.0)},
+    "stanley": {"gain": (0.5, 1.0, 2.0, 4.0), "softening_mps": (0.2, 0.5, 1.0, 1.5, 2.0)},
+}
 TIMING = ("mean_compute_us", "p95_compute_us")
 BIG_SWEEP = 1_000 * 20 * 10
 
 
 def sweep(count: int, controller: str = "pure_pursuit") -> list[EpisodeTask]:
     """`count` episodes: parameter grid x shapes x seeds, in that order, cycling."""
-    grid = list(itertools.product(LOOKAHEADS_M, GAINS_S, SHAPES))
+    axes = GRIDS["stanley" if controller == "stanley" else "pursuit"]
+    grid = list(itertools.product(*axes.values(), SHAPES))
     tasks = []
     for k in range(count):
-        lookahead, gain, shape = grid[k % len(grid)]
+        *settings, shape = grid[k % len(grid)]
         data = {
             "scenario": {
                 "type": "kinematic",
                 "path": {"type": shape},
                 "perturbation": {"lateral_std_m": 0.15, "yaw_std_rad": 0.05},
             },
-            "controller": {
-                "type": controller,
-                "lookahead_m": lookahead,
-                "lookahead_gain_s": gain,
-            },
+            "controller": {"type": controller, **dict(zip(axes, settings, strict=True))},
             "seed": k // len(grid),
         }
         config = load_run(data)
@@ -78,7 +79,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--scalar-sample", type=int, default=40)
-    parser.add_argument("--controller", default="pure_pursuit", help="of the pursuit family")
+    parser.add_argument("--controller", default="pure_pursuit", help="a built-in controller")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     tasks = sweep(args.episodes, args.controller)

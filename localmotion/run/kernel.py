@@ -203,6 +203,11 @@ def _segment_at(seg: np.ndarray, s_vertex: np.ndarray, s: float, hint: int) -> i
     return lo - 1
 
 
+# The same function inlined where the adaptive lookahead samples the curvature 8 times a tick
+# (7 % of its tick; inlined everywhere, it slows the others' ticks).
+_segment_at_inlined = _inline(_segment_at.py_func)
+
+
 @_inline
 def _along(seg: np.ndarray, i: int, x: float, y: float) -> float:
     return (x - seg[i, 0]) * seg[i, 2] + (y - seg[i, 1]) * seg[i, 3]
@@ -530,7 +535,7 @@ def _curvature_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
     n = seg.shape[0]
     if s <= 0.0 or s >= s_vertex[n]:
         return vertex[0, 0] if s <= 0.0 else vertex[n, 0]
-    i = _segment_at(seg, s_vertex, s, hint)
+    i = _segment_at_inlined(seg, s_vertex, s, hint)
     w = (s - seg[i, 5]) / seg[i, 4]
     return (1.0 - w) * vertex[i, 0] + w * vertex[i + 1, 0]
 
