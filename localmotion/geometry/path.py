@@ -190,12 +190,36 @@ class Path:
     def max_abs_curvature(
         self, s_from_m: float, s_to_m: float, samples: int = 8, hint: int | None = None
     ) -> float:
-        """Largest |curvature| sampled at `samples` evenly spaced stations on [s_from, s_to]."""
+        """Largest |curvature| sampled at `samples` evenly spaced stations on [s_from, s_to]
+        (each `curvature_at` the station).
+
+        The stations are looked up in one loop: each station's segment is guessed from the
+        previous one's length, as `segment_at` guesses, and `segment_at` finds those the guess
+        misses (a call per station cost the adaptive pursuit a third of its tick).
+        """
         step = (s_to_m - s_from_m) / max(samples - 1, 1)
-        largest = abs(self.curvature_at(s_from_m + 0 * step, hint))
-        for k in range(1, samples):  # a plain loop: a generator's frames cost more than the math
-            value = abs(self.curvature_at(s_from_m + k * step, hint))
-            if value > largest:
+        kappa, segments, length_m = self._vertex_curvature, self._seg, self.length_m
+        count = len(segments)
+        i = 0 if hint is None else hint
+        largest = -1.0
+        for k in range(samples):  # a plain loop: a generator's frames cost more than the math
+            s_m = s_from_m + k * step
+            if s_m <= 0.0 or s_m >= length_m:
+                value = kappa[0 if s_m <= 0.0 else -1]
+            else:
+                _, _, _, _, seg_length_m, start_m = segments[i]
+                guess = i + math.floor((s_m - start_m) / seg_length_m)
+                if 0 <= guess < count:
+                    _, _, _, _, seg_length_m, start_m = segments[guess]
+                if 0 <= guess < count and start_m <= s_m < start_m + seg_length_m:
+                    i = guess
+                else:
+                    i = self.segment_at(s_m, i)
+                    _, _, _, _, seg_length_m, start_m = segments[i]
+                w = (s_m - start_m) / seg_length_m
+                value = (1.0 - w) * kappa[i] + w * kappa[i + 1]
+            value = abs(value)
+            if k == 0 or value > largest:
                 largest = value
         return largest
 

@@ -118,3 +118,42 @@ def test_no_nan_for_any_finite_input(name, waypoints, x, y, yaw, speed):
         command = controller.compute(VehicleState(Pose2D(x, y, yaw), speed, 0.0))
         assert math.isfinite(command.speed_mps)
         assert math.isfinite(command.curvature_1pm)
+
+
+uneven_paths = st.lists(
+    st.tuples(st.floats(0.001, 4.0), st.floats(-1.5, 1.5)), min_size=1, max_size=80
+).map(
+    lambda steps: Path(
+        np.cumsum(
+            [(0.0, 0.0)]
+            + [
+                (length * math.cos(h), length * math.sin(h))
+                for length, h in zip(
+                    [s[0] for s in steps], np.cumsum([s[1] for s in steps]), strict=True
+                )
+            ],
+            axis=0,
+        )
+    )
+)
+
+
+@given(
+    path=st.one_of(smooth_paths, uneven_paths),
+    start=st.floats(-0.2, 1.2),
+    span=st.floats(0.0, 0.8),
+    samples=st.integers(1, 12),
+    hint=st.floats(0.0, 1.0),
+)
+def test_max_abs_curvature_is_the_largest_sampled_curvature(path, start, span, samples, hint):
+    """The one-loop lookup against `curvature_at` at every station, bit for bit, on evenly
+    and unevenly spaced paths, stations before the start and past the end, any hint."""
+    s_from = start * path.length_m
+    s_to = s_from + span * path.length_m
+    segment = min(int(hint * path.num_segments), path.num_segments - 1)
+    step = (s_to - s_from) / max(samples - 1, 1)
+    stations = [abs(path.curvature_at(s_from + k * step, segment)) for k in range(samples)]
+    expected = stations[0]
+    for value in stations[1:]:
+        expected = value if value > expected else expected
+    assert path.max_abs_curvature(s_from, s_to, samples, hint=segment) == expected
