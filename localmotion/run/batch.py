@@ -43,10 +43,12 @@ from localmotion.run.tasks import EpisodeTask, Prepared
 BATCHED = "batched"  # engine names, as `run_episodes` reports them
 SCALAR = "scalar"
 CHUNK = 4096  # episodes stepped together at most
-# Episodes of one compiled law from which the compiled loop runs them instead of the arrays:
-# it is about 3x faster an episode, but loading it (numba and the cached code) costs a process
-# about 1 s, which 600 or so episodes of a thousand ticks repay.
-COMPILED_FROM = 512
+# Episodes of one compiled law from which the compiled loop runs them instead of the arrays.
+# Loading it (numba and its cached code) costs a process 0.65 s, which the arrays' lockstep
+# spends on 4 episodes (its cost is per tick, ~0.3 ms, however few episodes step). But the
+# first run on a machine compiles it, ~25 s of CPU in each worker: from 64, the built-in
+# suite (a dozen episodes a law) never waits for that, and a real sweep pays it once.
+COMPILED_FROM = 64
 FLUSH_TICKS = 128  # ended episodes' results are handed out every this many ticks
 
 
