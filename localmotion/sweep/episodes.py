@@ -7,6 +7,7 @@ equal records once `timing` is dropped.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -107,16 +108,20 @@ def compared_part(record: Record) -> Record:
 
 
 def _float32(values: np.ndarray) -> np.ndarray:
-    """`values` as float32, every non-finite value NaN (stored as a null)."""
+    """`values` (of any shape) as float32, every non-finite value NaN (stored as a null)."""
     return np.where(np.isfinite(values), values, np.nan).astype(np.float32)
 
 
+@functools.lru_cache(maxsize=1024)  # a sweep's episodes share few tick and path counts
 def _decimate(count: int, keep: int | None) -> np.ndarray:
     """Indices of at most `keep` evenly spaced samples of `count` (all for None), first and
-    last included."""
+    last included (read-only)."""
     if keep is None or count <= keep:
-        return np.arange(count)
-    return np.unique(np.linspace(0, count - 1, keep).round().astype(int))
+        indices = np.arange(count)
+    else:
+        indices = np.unique(np.linspace(0, count - 1, keep).round().astype(int))
+    indices.setflags(write=False)
+    return indices
 
 
 def cross_track_profile(
@@ -139,9 +144,10 @@ def _trace(result: EpisodeResult, cols: dict[str, np.ndarray], keep: int | None)
     ticks = _decimate(len(cols["time_s"]), keep)
     points = result.path.points
     samples = _decimate(len(points), TRACE_PATH_POINTS)
-    trace: Record = {name: _float32(cols[name][ticks]) for name in TRACE_COLUMNS}
-    trace["path_x_m"] = _float32(points[samples, 0])
-    trace["path_y_m"] = _float32(points[samples, 1])
+    # one conversion for every column (a row each), not one per column
+    table = _float32(np.stack([cols[name][ticks] for name in TRACE_COLUMNS]))
+    trace: Record = dict(zip(TRACE_COLUMNS, table, strict=True))
+    trace["path_x_m"], trace["path_y_m"] = _float32(points[samples].T)
     return trace
 
 
