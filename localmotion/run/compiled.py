@@ -64,7 +64,7 @@ def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
     out = np.empty(compiled_metrics.FIGURE_COUNT)
     compiled_metrics.figures(log.table, log.vehicle_kind == "unicycle", out)
     values = out.tolist()
-    figures = dict(zip(FIGURES, values, strict=False))
+    figures = dict(zip(FIGURES, values, strict=False))  # all but the last, the hard brakes
     metrics = assemble_metrics(figures, path, status, log.events)
     metrics.update(quiet_traffic_metrics(int(values[-1])))
     return metrics
