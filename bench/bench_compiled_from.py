@@ -1,12 +1,14 @@
-"""From how many episodes the compiled loop pays for its load: arrays against compiled.
+"""From how many episodes of a controller each engine pays: the scalar loop, the arrays,
+the compiled loop.
 
-    python bench/bench_compiled_from.py [--episodes 1 4 16 64 256] [--controller NAME]
+    python bench/bench_compiled_from.py [--episodes 1 4 16 32 64 256] [--controller NAME]
 
-Each cell is one fresh interpreter running `run_episodes` on the first N episodes of
-`bench_batch.py`'s sweep with the batched engine forced onto the arrays or onto the compiled
-loop (`COMPILED_FROM`), timed from just before the call: CPU seconds, the compiled loop's
-one-off load (importing numba, reading its cached code) included. Run it once beforehand so
-numba's cache holds the compiled loop; a cold cache adds its first compile to the first cell.
+Each cell is one fresh interpreter running the first N episodes of `bench_batch.py`'s sweep
+one by one on the scalar loop, or with `run_episodes` on the batched engine forced onto the
+arrays or onto the compiled loop (`COMPILED_FROM`), timed from just before: CPU seconds, the
+compiled loop's one-off load (importing numba, reading its cached code) included. Run it once
+beforehand so numba's cache holds the compiled loop; a cold cache adds its first compile to
+the first compiled cell.
 """
 
 from __future__ import annotations
@@ -25,18 +27,28 @@ def cell(count: int, engine: str, controller: str) -> None:
     sys.path.insert(0, str(HERE))
     from bench_batch import sweep
 
-    from localmotion.run import batch
+    from localmotion.plugins import make_backend, make_controller
+    from localmotion.run import batch, run_episode
 
     tasks = sweep(count, controller)
     batch.COMPILED_FROM = 0 if engine == "compiled" else 10**9
     start = time.process_time()
-    batch.run_episodes(tasks)
+    if engine == "scalar":
+        for task in tasks:
+            run_episode(
+                make_backend(task.scenario.type),
+                task.scenario,
+                make_controller(task.controller),
+                task.seed,
+            )
+    else:
+        batch.run_episodes(tasks)
     print(f"{time.process_time() - start:.2f}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--episodes", type=int, nargs="+", default=[1, 4, 16, 64, 256])
+    parser.add_argument("--episodes", type=int, nargs="+", default=[1, 4, 16, 32, 64, 256])
     parser.add_argument("--controller", default="pure_pursuit")
     parser.add_argument("--cell", nargs=2, help=argparse.SUPPRESS)  # count engine: one cell
     args = parser.parse_args()
@@ -44,7 +56,7 @@ def main() -> None:
         cell(int(args.cell[0]), args.cell[1], args.controller)
         return
     print(f"{args.controller}: CPU s of a fresh process, the load included")
-    print("| episodes | arrays | compiled |\n|---:|---:|---:|")
+    print("| episodes | scalar | arrays | compiled |\n|---:|---:|---:|---:|")
     for count in args.episodes:
         command = [sys.executable, __file__, "--controller", args.controller, "--cell", str(count)]
         times = [
@@ -54,9 +66,9 @@ def main() -> None:
                 capture_output=True,
                 text=True,
             ).stdout.strip()
-            for engine in ("arrays", "compiled")
+            for engine in ("scalar", "arrays", "compiled")
         ]
-        print(f"| {count} | {times[0]} | {times[1]} |")
+        print(f"| {count} | {' | '.join(times)} |")
 
 
 if __name__ == "__main__":

@@ -5,9 +5,10 @@ the scalar loop for the rest, both on the wrapped executor's workers.
 kinematic backend and a controller class that declares a `batched_law`) are gathered
 `chunk` at a time and handed to the executor's `run_batched`, which splits them into one
 share per worker, each stepped in lockstep (`localmotion.run.batch`); every other one goes to
-the executor's `run` unchanged. The specs stay a stream: at most `chunk` of them wait for the
-batched engine at once. Both engines give the same records; each record's `timing.engine`
-says which ran it.
+the executor's `run` unchanged, and so do those of a controller with fewer than `BATCH_FROM`
+of them a worker in the chunk, which the scalar loop runs faster. The specs stay a stream: at
+most `chunk` of them wait for the batched engine at once. Both engines give the same
+records; each record's `timing.engine` says which ran it.
 """
 
 from __future__ import annotations
@@ -23,6 +24,10 @@ from localmotion.sweep.executors import Executor, Job
 
 ENGINE_CHOICES = ("auto", "scalar")
 SHARE = 1024  # batchable episodes gathered per worker of the wrapped executor
+# Episodes of one controller a worker from which the batched engine runs them: its lockstep
+# costs ~0.3 ms a tick however few episodes step, so under ~24 (as many 1,000-tick episodes
+# as the scalar loop runs in that time, `bench/README.md`) the scalar loop is faster.
+BATCH_FROM = 24
 
 
 class BatchedExecutor:
@@ -61,15 +66,31 @@ class BatchedExecutor:
         while True:
             held: list[EpisodeSpec] = []
             others = self._others(stream, held, chunk)
-            for record in self.inner.run(others, trace_ticks):
-                self.engines[SCALAR] += 1
-                record["timing"]["engine"] = SCALAR
-                yield record
-            for record in self.inner.run_batched(held, trace_ticks):
+            yield from self._scalar(others, trace_ticks)
+            few, many = self._by_group_size(held)
+            yield from self._scalar(few, trace_ticks)
+            for record in self.inner.run_batched(many, trace_ticks):
                 self.engines[record["timing"]["engine"]] += 1
                 yield record
             if len(held) < chunk:  # the stream ended
                 return
+
+    def _scalar(self, specs: Iterable[EpisodeSpec], trace_ticks: int | None) -> Iterator[Record]:
+        """Records of `specs` from the wrapped executor's scalar loop."""
+        for record in self.inner.run(specs, trace_ticks):
+            self.engines[SCALAR] += 1
+            record["timing"]["engine"] = SCALAR
+            yield record
+
+    def _by_group_size(
+        self, held: list[EpisodeSpec]
+    ) -> tuple[list[EpisodeSpec], list[EpisodeSpec]]:
+        """`held` split into the episodes of controllers with fewer than `BATCH_FROM` a worker
+        (for the scalar loop) and the rest (for the batched engine)."""
+        counts = Counter(str(spec.controller.get("type")) for spec in held)
+        least = BATCH_FROM * self.inner.workers
+        few = [spec for spec in held if counts[str(spec.controller.get("type"))] < least]
+        return few, [spec for spec in held if counts[str(spec.controller.get("type"))] >= least]
 
     def _others(
         self, stream: Iterator[EpisodeSpec], held: list[EpisodeSpec], chunk: int

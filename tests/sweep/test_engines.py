@@ -1,7 +1,9 @@
 """`localmotion bench` runs the episodes the batched kinematic engine applies to in lockstep
 and the rest on the executor, says which engine ran how many, and gives the records of the
 scalar loop (`--engine scalar`), metrics within 1e-9; split in shares over the pool's workers
-the batched engine gives the records it gives inline."""
+the batched engine gives the records it gives inline. A controller with too few episodes for
+the lockstep to pay goes to the scalar loop (`BATCH_FROM`, lowered here so small benchmarks
+test the batched engine)."""
 
 from __future__ import annotations
 
@@ -15,11 +17,18 @@ from typer.testing import CliRunner
 
 from localmotion.cli.main import core_commands
 from localmotion.errors import UsageError
-from localmotion.sweep import InlineExecutor, compared_part, load_benchmark
+from localmotion.sweep import InlineExecutor, compared_part, engines, load_benchmark
 from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.traces import read_traces
 
 from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
+
+
+@pytest.fixture(autouse=True)
+def every_group_batched(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The batched engine for a group of any size (decided in this process, for every
+    executor)."""
+    monkeypatch.setattr(engines, "BATCH_FROM", 1)
 
 
 @pytest.fixture
@@ -110,3 +119,23 @@ def test_batched_shares_on_the_pool_give_the_inline_records(
     assert traces[0].keys() == traces[1].keys() == pool.keys()
     for key, columns in traces[0].items():
         assert all(np.array_equal(v, traces[1][key][n], equal_nan=True) for n, v in columns.items())
+
+
+def test_a_controller_with_few_episodes_runs_on_the_scalar_loop(
+    mixed_benchmark: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Four episodes each of pure_pursuit and stanley: from 4 a worker they are batched,
+    under it they run on the scalar loop, each record saying so."""
+    specs = load_benchmark(mixed_benchmark).episodes
+    for least, expected in ((4, {"batched": 8, "scalar": 4}), (5, {"scalar": 12})):
+        monkeypatch.setattr(engines, "BATCH_FROM", least)
+        runner = BatchedExecutor(InlineExecutor())
+        records = list(runner.run(iter(specs), 0))
+        assert runner.engines == expected, least
+        engines_by_controller = {(r["controller_label"], r["timing"]["engine"]) for r in records}
+        batched = "batched" if least == 4 else "scalar"
+        assert engines_by_controller == {
+            ("pure_pursuit", batched),
+            ("stanley", batched),
+            ("heading_pursuit", "scalar"),
+        }
