@@ -24,9 +24,8 @@ import os
 import time
 
 from localmotion.config.loading import load_run
-from localmotion.plugins import make_backend, make_controller
-from localmotion.run import batch, run_episode
-from localmotion.run.batch import BATCHED, EpisodeTask, iter_episodes, run_episodes
+from localmotion.run import batch
+from localmotion.run.batch import BATCHED, EpisodeTask, iter_episodes, run_episodes, run_task
 
 SHAPES = ("s_curve", "hairpin", "figure_eight", "lane_change", "sinusoid")
 # The parameter grid of each controller: 4 x 5 settings (the pursuit family's lookahead
@@ -99,15 +98,7 @@ def main() -> None:
     step = max(1, len(tasks) // args.scalar_sample)
     sample = list(range(0, len(tasks), step))[: args.scalar_sample]
     start = time.process_time()
-    scalar = [
-        run_episode(
-            make_backend("kinematic"),
-            tasks[k].scenario,
-            make_controller(tasks[k].controller),
-            tasks[k].seed,
-        ).metrics
-        for k in sample
-    ]
+    scalar = [run_task(tasks[k]).metrics for k in sample]
     scalar_s = time.process_time() - start
     scalar_ticks = sum(int(metrics["ticks"]) for metrics in scalar)
     pairs = zip(sample, scalar, strict=True)

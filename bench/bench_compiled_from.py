@@ -27,20 +27,14 @@ def cell(count: int, engine: str, controller: str) -> None:
     sys.path.insert(0, str(HERE))
     from bench_batch import sweep
 
-    from localmotion.plugins import make_backend, make_controller
-    from localmotion.run import batch, run_episode
+    from localmotion.run import batch
 
     tasks = sweep(count, controller)
     batch.COMPILED_FROM = 0 if engine == "compiled" else 10**9
     start = time.process_time()
     if engine == "scalar":
         for task in tasks:
-            run_episode(
-                make_backend(task.scenario.type),
-                task.scenario,
-                make_controller(task.controller),
-                task.seed,
-            )
+            batch.run_task(task)
     else:
         batch.run_episodes(tasks)
     print(f"{time.process_time() - start:.2f}")

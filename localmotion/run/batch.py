@@ -96,7 +96,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
     for index, task in enumerate(tasks):
         prepared = _prepare(index, task, cache)
         if prepared is None:
-            yield index, _scalar(task), SCALAR
+            yield index, run_task(task), SCALAR
         else:
             groups.setdefault(batched_law(task.controller), []).append(prepared)
     for law, members in groups.items():
@@ -107,7 +107,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
 
             for index, result in run_compiled(law, members):
                 if result is None:  # a non-finite command: as the scalar loop runs it
-                    yield index, _scalar(tasks[index]), SCALAR
+                    yield index, run_task(tasks[index]), SCALAR
                 else:
                     yield index, result, BATCHED
             continue
@@ -116,7 +116,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
             for k, result in _Lockstep(law, chunk).run():
                 item = chunk[k]
                 if result is None:  # left the batch (a non-finite command): run it alone
-                    yield item.index, _scalar(item.task), SCALAR
+                    yield item.index, run_task(item.task), SCALAR
                 else:
                     yield item.index, result, BATCHED
 
@@ -129,7 +129,8 @@ def run_episodes(tasks: Sequence[EpisodeTask]) -> list[tuple[EpisodeResult, str]
     return [results[index] for index in range(len(tasks))]
 
 
-def _scalar(task: EpisodeTask) -> EpisodeResult:
+def run_task(task: EpisodeTask) -> EpisodeResult:
+    """One task on the scalar loop (`run_episode` with its backend and controller)."""
     return run_episode(
         make_backend(task.scenario.type),
         task.scenario,
