@@ -87,10 +87,13 @@ class BatchedExecutor:
     ) -> tuple[list[EpisodeSpec], list[EpisodeSpec]]:
         """`held` split into the episodes of controllers with fewer than `BATCH_FROM` a worker
         (for the scalar loop) and the rest (for the batched engine)."""
-        counts = Counter(str(spec.controller.get("type")) for spec in held)
-        least = BATCH_FROM * self.inner.workers
-        few = [spec for spec in held if counts[str(spec.controller.get("type"))] < least]
-        return few, [spec for spec in held if counts[str(spec.controller.get("type"))] >= least]
+        kinds = [str(spec.controller.get("type")) for spec in held]
+        counts, least = Counter(kinds), BATCH_FROM * self.inner.workers
+        few: list[EpisodeSpec] = []
+        many: list[EpisodeSpec] = []
+        for spec, kind in zip(held, kinds, strict=True):
+            (few if counts[kind] < least else many).append(spec)
+        return few, many
 
     def _others(
         self, stream: Iterator[EpisodeSpec], held: list[EpisodeSpec], chunk: int
