@@ -203,11 +203,6 @@ def _segment_at(seg: np.ndarray, s_vertex: np.ndarray, s: float, hint: int) -> i
     return lo - 1
 
 
-# The same function inlined where the adaptive lookahead samples the curvature 8 times a tick
-# (7 % of its tick; inlined everywhere, it slows the others' ticks).
-_segment_at_inlined = _inline(_segment_at.py_func)
-
-
 @_inline
 def _along(seg: np.ndarray, i: int, x: float, y: float) -> float:
     return (x - seg[i, 0]) * seg[i, 2] + (y - seg[i, 1]) * seg[i, 3]
@@ -535,7 +530,7 @@ def _curvature_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
     n = seg.shape[0]
     if s <= 0.0 or s >= s_vertex[n]:
         return vertex[0, 0] if s <= 0.0 else vertex[n, 0]
-    i = _segment_at_inlined(seg, s_vertex, s, hint)
+    i = _segment_at(seg, s_vertex, s, hint)
     w = (s - seg[i, 5]) / seg[i, 4]
     return (1.0 - w) * vertex[i, 0] + w * vertex[i + 1, 0]
 
@@ -558,12 +553,24 @@ def _blended_heading_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
 
 @_inline
 def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: int) -> float:
-    """`Path.max_abs_curvature` at 8 stations."""
+    """`Path.max_abs_curvature` at 8 stations, each guessed from the hint's segment."""
+    n = seg.shape[0]
+    length = s_vertex[n]
     step = (s_to - s_from) / 7
-    largest = abs(_curvature_at(seg, s_vertex, vertex, s_from + 0 * step, hint))
-    for k in range(1, 8):
-        value = abs(_curvature_at(seg, s_vertex, vertex, s_from + k * step, hint))
-        if value > largest:
+    s_hint, per_m = seg[hint, 5], 1.0 / seg[hint, 4]
+    largest = -1.0
+    for k in range(8):
+        s = s_from + k * step
+        if s <= 0.0 or s >= length:
+            value = vertex[0, 0] if s <= 0.0 else vertex[n, 0]
+        else:
+            i = hint + math.floor((s - s_hint) * per_m)
+            if not (0 <= i < n and seg[i, 5] <= s < seg[i, 5] + seg[i, 4]):
+                i = _segment_at(seg, s_vertex, s, hint)
+            w = (s - seg[i, 5]) / seg[i, 4]
+            value = (1.0 - w) * vertex[i, 0] + w * vertex[i + 1, 0]
+        value = abs(value)
+        if k == 0 or value > largest:
             largest = value
     return largest
 
