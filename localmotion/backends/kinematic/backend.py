@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from functools import lru_cache
 from pathlib import Path as FilePath
 from typing import Any, ClassVar, Literal
 
@@ -126,9 +127,9 @@ class KinematicScenario(ScenarioConfig):
 
 def initial_pose(scenario: KinematicScenario, path: Path, seed: int) -> Pose2D:
     """The start pose: explicit, or the path's start pose offset, plus the seeded perturbation."""
-    rng = np.random.default_rng(seed)
-    lateral = scenario.perturbation.lateral_std_m * rng.standard_normal()
-    yaw = scenario.perturbation.yaw_std_rad * rng.standard_normal()
+    lateral_draw, yaw_draw = _start_draws(seed)
+    lateral = scenario.perturbation.lateral_std_m * lateral_draw
+    yaw = scenario.perturbation.yaw_std_rad * yaw_draw
     if scenario.initial_pose is not None:
         p = scenario.initial_pose
         heading = p.yaw_rad
@@ -139,6 +140,14 @@ def initial_pose(scenario: KinematicScenario, path: Path, seed: int) -> Pose2D:
         lateral += scenario.initial_offset.lateral_m
         yaw += scenario.initial_offset.yaw_rad
     return Pose2D(x - lateral * math.sin(heading), y + lateral * math.cos(heading), heading + yaw)
+
+
+@lru_cache(maxsize=4096)
+def _start_draws(seed: int) -> tuple[float, float]:
+    """The seed's two standard normal draws for the start's perturbation (lateral, yaw):
+    kept, since seeding a generator costs more than a sweep's episode set-up otherwise."""
+    rng = np.random.default_rng(seed)
+    return float(rng.standard_normal()), float(rng.standard_normal())
 
 
 class KinematicBackend:
