@@ -300,13 +300,14 @@ class Path:
             # The disk is convex and contains the start, so the path stays inside it until the
             # first vertex outside: the exit is on the segment ending there. Vertices closer in
             # arclength than radius - distance are inside by the triangle inequality.
-            first = max(self.segment_at(start.s_m + radius_m - start.distance_m), start.segment)
+            first_m = start.s_m + radius_m - start.distance_m
+            first = max(self.segment_at(first_m, start.segment), start.segment)
             k = self._first_vertex_outside(cx_m, cy_m, r_sq, first + 1)
             return None if k is None else self._circle_hit(k - 1, cx_m, cy_m, r_sq)
         # The centre is off the path by more than the radius: any intersection lies within
         # radius + distance of arclength of the start; find the first segment that meets the
-        # circle (its nearest point is inside, one end outside) in one vectorised pass.
-        last = self.segment_at(start.s_m + radius_m + start.distance_m)
+        # circle (its nearest point is inside, one end outside).
+        last = self.segment_at(start.s_m + radius_m + start.distance_m, start.segment)
         i = self._first_segment_meeting(cx_m, cy_m, r_sq, start.segment, last)
         return None if i is None else self._circle_hit(i, cx_m, cy_m, r_sq)
 

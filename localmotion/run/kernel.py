@@ -149,9 +149,9 @@ _TWO_PI = 2.0 * math.pi
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # Inlined into their callers in numba's own IR: the small helpers, and what every tick runs
-# once, and the adaptive lookahead's curvature samples (a third less time a tick than as calls;
-# the search's rarer branches and Stanley's terms stay calls, which keeps the first compile
-# near 20 s).
+# once, the adaptive lookahead's curvature samples and the circle's exit (a third less time a
+# tick than as calls; the searches' rarer branches and Stanley's terms stay calls, which keeps
+# the first compile near 20 s).
 _inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 
 
@@ -438,9 +438,17 @@ def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]
 
 @_jit
 def _skip_from(s_vertex: np.ndarray, k: int, gap_m: float) -> int:
-    """`Path._skip_from`: the first vertex after k at least `SKIP_SHARE`·gap past vertex k."""
+    """`Path._skip_from`: the first vertex after k at least `SKIP_SHARE`·gap past vertex k
+    (bisect_left(s_vertex, target, k + 1)), guessed first from the spacing after vertex k
+    (exact on evenly spaced vertices)."""
     target = s_vertex[k] + SKIP_SHARE * gap_m
-    lo, hi = k + 1, s_vertex.size  # bisect_left(s_vertex, target, k + 1)
+    lo, n = k + 1, s_vertex.size
+    if lo >= n or s_vertex[lo] >= target:
+        return lo
+    guess = k + math.ceil((target - s_vertex[k]) / (s_vertex[lo] - s_vertex[k]))
+    if lo < guess < n and s_vertex[guess - 1] < target <= s_vertex[guess]:
+        return guess
+    hi = n
     while lo < hi:
         mid = (lo + hi) // 2
         if s_vertex[mid] < target:
@@ -495,7 +503,7 @@ def _first_segment_meeting(seg, s_vertex, geo, cx, cy, r_sq, first: int, last: i
     return -1
 
 
-@_jit
+@_inline
 def _circle_hit(seg, i: int, cx: float, cy: float, r_sq: float) -> tuple[bool, float, float]:
     """`Path._circle_hit`: (found, x, y) of the crossing further along segment i."""
     ax, ay, ux, uy, length = seg[i, 0], seg[i, 1], seg[i, 2], seg[i, 3], seg[i, 4]
@@ -510,16 +518,16 @@ def _circle_hit(seg, i: int, cx: float, cy: float, r_sq: float) -> tuple[bool, f
     return False, math.nan, math.nan
 
 
-@_jit
+@_inline
 def _circle_exit(seg, s_vertex, geo, cx: float, cy: float, radius_m: float, proj):
     """`Path.circle_exit` from the projection `proj`: (found, x, y)."""
     r_sq = radius_m * radius_m
     s_c, segment, distance = proj[2], int(proj[3]), proj[4]
     if distance < radius_m:
-        first = max(_segment_at(seg, s_vertex, s_c + radius_m - distance, -1), segment)
+        first = max(_segment_at(seg, s_vertex, s_c + radius_m - distance, segment), segment)
         k = _first_vertex_outside(seg, s_vertex, geo, cx, cy, r_sq, first + 1)
         return (False, math.nan, math.nan) if k < 0 else _circle_hit(seg, k - 1, cx, cy, r_sq)
-    last = _segment_at(seg, s_vertex, s_c + radius_m + distance, -1)
+    last = _segment_at(seg, s_vertex, s_c + radius_m + distance, segment)
     i = _first_segment_meeting(seg, s_vertex, geo, cx, cy, r_sq, segment, last)
     return (False, math.nan, math.nan) if i < 0 else _circle_hit(seg, i, cx, cy, r_sq)
 

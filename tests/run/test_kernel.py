@@ -4,14 +4,16 @@ whole is held to the scalar episodes in `test_batch.py`)."""
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 
 import numpy as np
 from hypothesis import example, given
 from hypothesis import strategies as st
 
 from localmotion.geometry import Path, wrap_angle
+from localmotion.geometry.path import SKIP_SHARE
 from localmotion.run.compiled import _kernel_path
-from localmotion.run.kernel import _circle_exit, _wrap
+from localmotion.run.kernel import _circle_exit, _skip_from, _wrap
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6))
@@ -73,3 +75,20 @@ def test_circle_exit_is_path_circle_exit(query: tuple[Path, float, float, float,
     assert found == (hit is not None)
     if hit is not None:
         assert (x, y) == (hit.x_m, hit.y_m)
+
+
+@given(
+    st.lists(st.floats(0.01, 5.0), min_size=1, max_size=40),
+    st.data(),
+)
+@example([0.5] * 10, None)  # evenly spaced: the guess is exact
+def test_skip_from_is_bisect_left(lengths: list[float], data: st.DataObject | None) -> None:
+    """Its guess from the spacing, and the bisection where the guess misses."""
+    s_vertex = np.concatenate([[0.0], np.cumsum(lengths)])
+    vertices = s_vertex.tolist()
+    draws = [(k, gap) for k in range(len(lengths)) for gap in (0.0, 0.26, 1.0, 3.7, 1e3)]
+    if data is not None:
+        draws.append((data.draw(st.integers(0, len(lengths) - 1)), data.draw(st.floats(0, 50))))
+    for k, gap_m in draws:
+        expected = bisect_left(vertices, vertices[k] + SKIP_SHARE * gap_m, k + 1)
+        assert _skip_from(s_vertex, k, gap_m) == expected
