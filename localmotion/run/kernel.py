@@ -592,11 +592,11 @@ def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj):
         hint = int(proj[3])
         ahead = _max_abs_curvature(seg, s_vertex, vertex, proj[2], proj[2] + lookahead, hint)
         lookahead = _max(p[_FLOOR], lookahead / (1.0 + p[_KAPPA_GAIN] * ahead))
-    tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
+    found = False
     if p[_LAW] == CIRCLE:  # `PurePursuitCircle.lookahead_point`: the exit, else the point ahead
-        found, hx, hy = _circle_exit(seg, s_vertex, geo, state[0], state[1], lookahead, proj)
-        if found:
-            tx, ty = hx, hy
+        found, tx, ty = _circle_exit(seg, s_vertex, geo, state[0], state[1], lookahead, proj)
+    if not found:
+        tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
     kappa = _pursuit_curvature(state[0], state[1], c, s, tx, ty, p[_SPEC_KAPPA])
     return kappa, tx, ty, lookahead
 
