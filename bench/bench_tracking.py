@@ -31,10 +31,13 @@ LESSON_TICK_BUDGET = 60  # ticks of the (slow) lesson baseline timed per size
 
 
 def demo_states(ticks: int) -> list[VehicleState]:
-    """The states of the lesson's demo run, tick by tick."""
+    """The states of the lesson's demo run, tick by tick, in Python floats as the episode loop
+    hands them to a controller (numpy scalars would make every tick's arithmetic ~1.5x
+    slower)."""
     scenario = KinematicScenario.model_validate(LESSON_SCENARIO)
     entry = controllers().get("pure_pursuit")
-    cols = run_episode(KinematicBackend(), scenario, entry.cls(entry.config())).log.columns()
+    log = run_episode(KinematicBackend(), scenario, entry.cls(entry.config())).log
+    cols = {name: values.tolist() for name, values in log.columns().items()}
     count = min(ticks, len(cols["time_s"]))
     return [
         VehicleState(
