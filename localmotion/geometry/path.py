@@ -490,8 +490,20 @@ class Path:
     def _skip_from(self, k: int, gap_m: float) -> int:
         """The first vertex after k whose arclength is at least a `SKIP_SHARE` of `gap_m` past
         vertex k's (every point of the path before it lies within that arclength of vertex k,
-        so its distance from a point differs from vertex k's by less than the gap)."""
-        return bisect_left(self._s, self._s[k] + SKIP_SHARE * gap_m, k + 1)
+        so its distance from a point differs from vertex k's by less than the gap).
+
+        Guessed first from the spacing after vertex k (exact on evenly spaced vertices): a
+        bisection over the rest of a long path costs a cache miss a step.
+        """
+        s = self._s
+        target = s[k] + SKIP_SHARE * gap_m
+        lo = k + 1
+        if lo >= len(s) or s[lo] >= target:
+            return lo
+        guess = k + math.ceil((target - s[k]) / (s[lo] - s[k]))
+        if lo < guess < len(s) and s[guess - 1] < target <= s[guess]:
+            return guess
+        return bisect_left(s, target, lo)
 
     def _first_vertex_outside(self, cx: float, cy: float, r_sq: float, k0: int) -> int | None:
         """Index of the first vertex at or after k0 with distance >= radius from (cx, cy).

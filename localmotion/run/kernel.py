@@ -439,8 +439,7 @@ def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]
 @_jit
 def _skip_from(s_vertex: np.ndarray, k: int, gap_m: float) -> int:
     """`Path._skip_from`: the first vertex after k at least `SKIP_SHARE`·gap past vertex k
-    (bisect_left(s_vertex, target, k + 1)), guessed first from the spacing after vertex k
-    (exact on evenly spaced vertices)."""
+    (bisect_left(s_vertex, target, k + 1)), guessed first from the spacing after vertex k."""
     target = s_vertex[k] + SKIP_SHARE * gap_m
     lo, n = k + 1, s_vertex.size
     if lo >= n or s_vertex[lo] >= target:

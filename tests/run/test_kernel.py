@@ -79,16 +79,20 @@ def test_circle_exit_is_path_circle_exit(query: tuple[Path, float, float, float,
 
 @given(
     st.lists(st.floats(0.01, 5.0), min_size=1, max_size=40),
-    st.data(),
+    st.tuples(st.integers(0, 39), st.floats(0.0, 50.0)),
 )
-@example([0.5] * 10, None)  # evenly spaced: the guess is exact
-def test_skip_from_is_bisect_left(lengths: list[float], data: st.DataObject | None) -> None:
-    """Its guess from the spacing, and the bisection where the guess misses."""
-    s_vertex = np.concatenate([[0.0], np.cumsum(lengths)])
+@example([0.5] * 10, (3, 1.0))  # evenly spaced: the guess is exact
+@example([0.2, 0.3, 0.2, 0.2, 0.3, 1.1], (0, 4 / 3))  # the guess one past a vertex at the target
+def test_skip_from_is_bisect_left(lengths: list[float], drawn: tuple[int, float]) -> None:
+    """The compiled and the scalar skip: the guess from the spacing, the bisection where the
+    guess misses."""
+    along = np.concatenate([[0.0], np.cumsum(lengths)])
+    path = Path(np.column_stack([along, np.zeros_like(along)]))
+    s_vertex = np.array(path.s_m)
     vertices = s_vertex.tolist()
     draws = [(k, gap) for k in range(len(lengths)) for gap in (0.0, 0.26, 1.0, 3.7, 1e3)]
-    if data is not None:
-        draws.append((data.draw(st.integers(0, len(lengths) - 1)), data.draw(st.floats(0, 50))))
+    draws.append((drawn[0] % len(lengths), drawn[1]))
     for k, gap_m in draws:
         expected = bisect_left(vertices, vertices[k] + SKIP_SHARE * gap_m, k + 1)
         assert _skip_from(s_vertex, k, gap_m) == expected
+        assert path._skip_from(k, gap_m) == expected
