@@ -560,7 +560,8 @@ def _blended_heading_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
 
 @_inline
 def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: int) -> float:
-    """`Path.max_abs_curvature` at 8 stations, each guessed from the hint's segment."""
+    """`Path.max_abs_curvature` at 8 stations. Each is guessed from the hint's segment (the
+    scalar code guesses from the previous station's); both land on the segment holding it."""
     n = seg.shape[0]
     length = s_vertex[n]
     step = (s_to - s_from) / 7
