@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from localmotion.geometry.path import Path, ProgressTracker, Projection
+from localmotion.geometry.path import Path, ProgressTracker, Projection, range_maxima
 
 IntArray = np.ndarray
 FloatArray = np.ndarray
@@ -79,6 +79,7 @@ class PathTable:
         self.end = self.s0 + self.len  # seg[5] + seg[4], as the scalar bound test adds them
         self.heading = np.array([h for p in self.paths for h in p._seg_heading])
         self.vertex_curvature = np.array([k for p in self.paths for k in p._vertex_curvature])
+        self.range_table = range_maxima(np.abs(self.vertex_curvature))  # runs inside one path
         blend = np.array([b for p in self.paths for b in p._vertex_blend], dtype=float)
         self.blend_half, self.blend_turn = blend.T.copy()
         self.length = np.array([p.length_m for p in self.paths])
@@ -181,7 +182,10 @@ class PathTable:
 
     def curvature_at(self, path: IntArray, s_m: FloatArray, hint: IntArray | None) -> FloatArray:
         """`Path.curvature_at`: vertex curvatures interpolated along the segment [1/m]."""
-        i = self.segment_at(path, s_m, hint)
+        return self._curvature_on(path, self.segment_at(path, s_m, hint), s_m)
+
+    def _curvature_on(self, path: IntArray, i: IntArray, s_m: FloatArray) -> FloatArray:
+        """`curvature_at` given i, the segments `segment_at` finds."""
         g = self.first[path] + i
         v = self.first_vertex[path] + i
         w = (s_m - self.s0[g]) / self.len[g]
@@ -191,20 +195,24 @@ class PathTable:
         return np.where(s_m <= 0.0, first, np.where(s_m >= self.length[path], last, inner))
 
     def max_abs_curvature(
-        self,
-        path: IntArray,
-        s_from_m: FloatArray,
-        s_to_m: FloatArray,
-        hint: IntArray | None,
-        samples: int = 8,
+        self, path: IntArray, s_from_m: FloatArray, s_to_m: FloatArray, hint: IntArray | None
     ) -> FloatArray:
-        """`Path.max_abs_curvature`: the largest |κ| at `samples` stations on [from, to]."""
-        step = (s_to_m - s_from_m) / max(samples - 1, 1)
-        stations = s_from_m[:, None] + np.arange(samples)[None, :] * step[:, None]
-        rows = np.repeat(path, samples)
-        hints = None if hint is None else np.repeat(hint, samples)
-        kappa = self.curvature_at(rows, stations.ravel(), hints).reshape(-1, samples)
-        return np.abs(kappa).max(axis=1)
+        """`Path.max_abs_curvature`: the largest |κ| on [from, to], at its ends or a vertex
+        inside (from the table of range maxima over every path's vertices)."""
+        first = self.segment_at(path, s_from_m, hint)
+        last = self.segment_at(path, s_to_m, first)
+        at_ends = np.maximum(
+            np.abs(self._curvature_on(path, first, s_from_m)),
+            np.abs(self._curvature_on(path, last, s_to_m)),
+        )
+        count = last - first  # vertices first + 1 .. last lie inside
+        level = np.frexp(np.maximum(count, 1))[1] - 1  # floor(log2(count))
+        vertex = self.first_vertex[path]
+        inside = np.maximum(
+            self.range_table[level, vertex + first + 1],
+            self.range_table[level, vertex + last + 1 - np.left_shift(1, level)],
+        )
+        return np.where(count > 0, np.maximum(at_ends, inside), at_ends)
 
     # --- projections ------------------------------------------------------------------------
 

@@ -103,6 +103,7 @@ class Path:
         # The last `project_near` query and its answer: the episode loop and its controller
         # track the same path and ask the same question each tick.
         self._last_near: tuple[tuple[float, float, int, float], Projection] | None = None
+        self._range_table: np.ndarray | None = None  # `max_abs_curvature`'s, when first asked
 
     def __len__(self) -> int:
         return len(self.points)
@@ -187,41 +188,42 @@ class Path:
         w = (s_m - seg[5]) / seg[4]
         return (1.0 - w) * self._vertex_curvature[i] + w * self._vertex_curvature[i + 1]
 
-    def max_abs_curvature(
-        self, s_from_m: float, s_to_m: float, samples: int = 8, hint: int | None = None
-    ) -> float:
-        """Largest |curvature| sampled at `samples` evenly spaced stations on [s_from, s_to]
-        (each `curvature_at` the station).
+    def max_abs_curvature(self, s_from_m: float, s_to_m: float, hint: int | None = None) -> float:
+        """Largest |curvature| [1/m] from `s_from_m` to `s_to_m`, exactly (beyond an end, the
+        end's).
 
-        The stations are looked up in one loop: each station's segment is guessed from the
-        previous one's length, as `segment_at` guesses, and `segment_at` finds those the guess
-        misses (a call per station cost the adaptive pursuit a third of its tick).
+        Curvature is linear between vertices, so its largest magnitude on the interval is at
+        one of its ends (`curvature_at`) or at a vertex inside it. The vertices' largest is
+        read from a table of range maxima, in two lookups however long the interval (a sparse
+        table: row j holds the maximum of each run of 2^j vertices; built on the first call,
+        log2(N) rows of N floats).
         """
-        step = (s_to_m - s_from_m) / max(samples - 1, 1)
-        kappa, segments, length_m = self._vertex_curvature, self._seg, self.length_m
-        count = len(segments)
-        i = 0 if hint is None else hint
-        largest = -1.0
-        for k in range(samples):  # a plain loop: a generator's frames cost more than the math
-            s_m = s_from_m + k * step
-            if s_m <= 0.0 or s_m >= length_m:
-                value = kappa[0 if s_m <= 0.0 else -1]
-            else:
-                _, _, _, _, seg_length_m, start_m = segments[i]
-                guess = i + math.floor((s_m - start_m) / seg_length_m)
-                if 0 <= guess < count:
-                    _, _, _, _, seg_length_m, start_m = segments[guess]
-                if 0 <= guess < count and start_m <= s_m < start_m + seg_length_m:
-                    i = guess
-                else:
-                    i = self.segment_at(s_m, i)
-                    _, _, _, _, seg_length_m, start_m = segments[i]
-                w = (s_m - start_m) / seg_length_m
-                value = (1.0 - w) * kappa[i] + w * kappa[i + 1]
-            value = abs(value)
-            if k == 0 or value > largest:
-                largest = value
+        first = self.segment_at(s_from_m, hint)
+        last = self.segment_at(s_to_m, first)
+        largest = self._abs_curvature_on(first, s_from_m)
+        at_end = self._abs_curvature_on(last, s_to_m)
+        largest = at_end if at_end > largest else largest
+        if first < last:  # vertices first + 1 .. last lie inside the interval
+            table = self._range_maxima()
+            level = (last - first).bit_length() - 1
+            inside = max(table.item(level, first + 1), table.item(level, last + 1 - (1 << level)))
+            largest = inside if inside > largest else largest
         return largest
+
+    def _abs_curvature_on(self, i: int, s_m: float) -> float:
+        """|`curvature_at(s_m)`| given i, the segment `segment_at(s_m)` finds [1/m]."""
+        kappa = self._vertex_curvature
+        if s_m <= 0.0 or s_m >= self.length_m:
+            return abs(kappa[0 if s_m <= 0.0 else -1])
+        _, _, _, _, length_m, start_m = self._seg[i]
+        w = (s_m - start_m) / length_m
+        return abs((1.0 - w) * kappa[i] + w * kappa[i + 1])
+
+    def _range_maxima(self) -> np.ndarray:
+        """Row j, column i: the largest |vertex curvature| of vertices i .. i + 2^j - 1."""
+        if self._range_table is None:
+            self._range_table = range_maxima(np.abs(np.array(self._vertex_curvature)))
+        return self._range_table
 
     # --- projections ------------------------------------------------------------------------
 
@@ -641,6 +643,28 @@ def _vertex_curvature(deltas: np.ndarray, seg_len: np.ndarray) -> np.ndarray:
     return np.concatenate(
         [[inner[0] if len(inner) else 0.0], inner, [inner[-1] if len(inner) else 0.0]]
     )
+
+
+def range_maxima(values: np.ndarray) -> np.ndarray:
+    """A sparse table of `values`' range maxima: row j, column i holds the largest of
+    values[i : i + 2^j] (0 where the run passes the end). The largest of values[a .. b] is
+    the larger of row j's columns a and b + 1 - 2^j, with 2^j the largest power of two that
+    is at most b - a + 1."""
+    count = len(values)
+    rows = [np.asarray(values, dtype=float)]
+    width = 1
+    while 2 * width <= count:
+        previous, row = rows[-1], np.zeros(count)
+        np.maximum(
+            previous[: count - 2 * width + 1],
+            previous[width : count - width + 1],
+            out=row[: count - 2 * width + 1],
+        )
+        rows.append(row)
+        width *= 2
+    table = np.vstack(rows)
+    table.setflags(write=False)
+    return table
 
 
 def _vertex_blend(deltas: np.ndarray, seg_len: np.ndarray) -> list[tuple[float, float]]:

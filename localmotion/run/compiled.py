@@ -79,7 +79,9 @@ def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
     tracker = ProgressTracker(path)  # its defaults: the follower's 10 m window, 0.5 m margin
     geo += (math.cos(heading), math.sin(heading), float(tracker.closed))
     geo += (tracker.window_m, tracker.acquire_margin_m)
-    vertex = np.column_stack([path._vertex_curvature, np.array(path._vertex_blend, dtype=float)])
+    vertex = np.column_stack(
+        [path._vertex_curvature, np.array(path._vertex_blend, dtype=float), path._range_maxima().T]
+    )
     return seg, np.array(path.s_m, dtype=float), vertex, np.array(geo)
 
 

@@ -16,8 +16,9 @@ the scalar loop's (every metric within 1e-9).
 
 Arrays it reads: `seg`, one row per segment (ax, ay, ux, uy, length, s_start, heading);
 `s_vertex`, the vertex arclengths; `vertex`, one row per vertex (curvature, blending
-half-window, turn); `params`, `start` and `geo`, laid out by `PARAMS` + `LAW_PARAMS`, `START`
-and `GEO`.
+half-window, turn, then the largest |curvature| of the run of 2^j vertices from it in column
+3 + j, as `Path.max_abs_curvature`'s table); `params`, `start` and `geo`, laid out by
+`PARAMS` + `LAW_PARAMS`, `START` and `GEO`.
 """
 
 from __future__ import annotations
@@ -559,27 +560,33 @@ def _blended_heading_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
 
 
 @_inline
-def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: int) -> float:
-    """`Path.max_abs_curvature` at 8 stations. Each is guessed from the hint's segment (the
-    scalar code guesses from the previous station's); both land on the segment holding it."""
+def _abs_curvature_on(seg, s_vertex, vertex, i: int, s: float) -> float:
+    """`Path._abs_curvature_on`: |`curvature_at`(s)| given i, the segment holding s."""
     n = seg.shape[0]
-    length = s_vertex[n]
-    step = (s_to - s_from) / 7
-    s_hint, per_m = seg[hint, 5], 1.0 / seg[hint, 4]
-    largest = -1.0
-    for k in range(8):
-        s = s_from + k * step
-        if s <= 0.0 or s >= length:
-            value = vertex[0, 0] if s <= 0.0 else vertex[n, 0]
-        else:
-            i = hint + math.floor((s - s_hint) * per_m)
-            if not (0 <= i < n and seg[i, 5] <= s < seg[i, 5] + seg[i, 4]):
-                i = _segment_at(seg, s_vertex, s, hint)
-            w = (s - seg[i, 5]) / seg[i, 4]
-            value = (1.0 - w) * vertex[i, 0] + w * vertex[i + 1, 0]
-        value = abs(value)
-        if k == 0 or value > largest:
-            largest = value
+    if s <= 0.0 or s >= s_vertex[n]:
+        return abs(vertex[0, 0] if s <= 0.0 else vertex[n, 0])
+    w = (s - seg[i, 5]) / seg[i, 4]
+    return abs((1.0 - w) * vertex[i, 0] + w * vertex[i + 1, 0])
+
+
+@_inline
+def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: int) -> float:
+    """`Path.max_abs_curvature`: the largest |κ| on [s_from, s_to], at an end or at a vertex
+    inside (from the range maxima in `vertex`'s columns 3 on)."""
+    first = _segment_at(seg, s_vertex, s_from, hint)
+    last = _segment_at(seg, s_vertex, s_to, first)
+    largest = _abs_curvature_on(seg, s_vertex, vertex, first, s_from)
+    at_end = _abs_curvature_on(seg, s_vertex, vertex, last, s_to)
+    if at_end > largest:
+        largest = at_end
+    count = last - first  # vertices first + 1 .. last lie inside
+    if count > 0:
+        level = 0
+        while (2 << level) <= count:
+            level += 1
+        inside = _max(vertex[first + 1, 3 + level], vertex[last + 1 - (1 << level), 3 + level])
+        if inside > largest:
+            largest = inside
     return largest
 
 

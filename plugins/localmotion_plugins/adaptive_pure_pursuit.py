@@ -18,7 +18,8 @@ class AdaptivePurePursuit(PursuitController):
 
     Law: L_v = clip(L_min + k_v·|v|, L_min, L_max) (speed term), then
     L_d = max(L_floor, L_v / (1 + k_κ·|κ|_ahead)) where |κ|_ahead is the largest path
-    curvature sampled over [s_c, s_c + L_v]; κ = 2·y_r/(x_r² + y_r²) at s_L = s_c + L_d. Use it
+    curvature over [s_c, s_c + L_v] (exactly, so a sharp corner anywhere in it counts);
+    κ = 2·y_r/(x_r² + y_r²) at s_L = s_c + L_d. Use it
     where straights and tight bends alternate: long lookahead for smoothness on the straights,
     short for accuracy in the bends. The lookahead does not depend on the cross-track error:
     shortening it far from the path would aim the vehicle square at the path and overshoot it.

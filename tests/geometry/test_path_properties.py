@@ -141,19 +141,28 @@ uneven_paths = st.lists(
 @given(
     path=st.one_of(smooth_paths, uneven_paths),
     start=st.floats(-0.2, 1.2),
-    span=st.floats(0.0, 0.8),
-    samples=st.integers(1, 12),
+    span=st.floats(0.0, 1.4),
     hint=st.floats(0.0, 1.0),
 )
-def test_max_abs_curvature_is_the_largest_sampled_curvature(path, start, span, samples, hint):
-    """The one-loop lookup against `curvature_at` at every station, bit for bit, on evenly
-    and unevenly spaced paths, stations before the start and past the end, any hint."""
+def test_max_abs_curvature_is_the_largest_on_the_interval(path, start, span, hint):
+    """Against every vertex inside the interval and its two ends, bit for bit: intervals
+    before the start and past the end, of one segment or the whole path, any hint."""
     s_from = start * path.length_m
     s_to = s_from + span * path.length_m
     segment = min(int(hint * path.num_segments), path.num_segments - 1)
-    step = (s_to - s_from) / max(samples - 1, 1)
-    stations = [abs(path.curvature_at(s_from + k * step, segment)) for k in range(samples)]
-    expected = stations[0]
-    for value in stations[1:]:
-        expected = value if value > expected else expected
-    assert path.max_abs_curvature(s_from, s_to, samples, hint=segment) == expected
+    candidates = [abs(path.curvature_at(s_from)), abs(path.curvature_at(s_to))]
+    vertices = zip(path._s, path._vertex_curvature, strict=True)
+    candidates += [abs(k) for s, k in vertices if s_from < s < s_to]
+    assert path.max_abs_curvature(s_from, s_to, hint=segment) == max(candidates)
+
+
+def test_max_abs_curvature_sees_a_corner_between_any_stations() -> None:
+    """A right-angle corner on a path sampled every 0.1 m: from every point of the 3.5 m
+    before it, the corner's curvature is the largest ahead."""
+    east = [(0.1 * k, 0.0) for k in range(101)]
+    north = [(10.0, 0.1 * k) for k in range(1, 101)]
+    path = Path(east + north)
+    corner = max(abs(k) for k in path._vertex_curvature)
+    for k in range(350):
+        s_c = 6.5 + 0.01 * k
+        assert path.max_abs_curvature(s_c, s_c + 3.5) == corner

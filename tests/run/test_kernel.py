@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from localmotion.geometry import Path, wrap_angle
 from localmotion.geometry.path import SKIP_SHARE
 from localmotion.run.compiled import _kernel_path
-from localmotion.run.kernel import _circle_exit, _skip_from, _wrap
+from localmotion.run.kernel import _circle_exit, _max_abs_curvature, _skip_from, _wrap
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6))
@@ -96,3 +96,17 @@ def test_skip_from_is_bisect_left(lengths: list[float], drawn: tuple[int, float]
         expected = bisect_left(vertices, vertices[k] + SKIP_SHARE * gap_m, k + 1)
         assert _skip_from(s_vertex, k, gap_m) == expected
         assert path._skip_from(k, gap_m) == expected
+
+
+@given(_circle_queries(), st.floats(-0.2, 1.2), st.floats(0.0, 1.4))
+def test_max_abs_curvature_is_path_max_abs_curvature(
+    query: tuple[Path, float, float, float, int], start: float, span: float
+) -> None:
+    """The compiled range-maximum lookup against the scalar one, bit for bit (random paths,
+    intervals before the start and past the end, any hint)."""
+    path, _, _, _, hint = query
+    seg, s_vertex, vertex, _ = _kernel_path(path)
+    s_from = start * path.length_m
+    s_to = s_from + span * path.length_m
+    expected = path.max_abs_curvature(s_from, s_to, hint=hint)
+    assert _max_abs_curvature(seg, s_vertex, vertex, s_from, s_to, hint) == expected
