@@ -172,6 +172,8 @@ class FollowerBatch:
     """
 
     compiled: ClassVar[bool] = False
+    # The compiled loop reads the path's range maxima of |κ| (`Path.max_abs_curvature`).
+    curvature_ranges: ClassVar[bool] = False
 
     @classmethod
     def kernel_params(cls, config: Any, vehicle: VehicleSpec) -> dict[str, float]:

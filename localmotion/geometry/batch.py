@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -79,7 +80,6 @@ class PathTable:
         self.end = self.s0 + self.len  # seg[5] + seg[4], as the scalar bound test adds them
         self.heading = np.array([h for p in self.paths for h in p._seg_heading])
         self.vertex_curvature = np.array([k for p in self.paths for k in p._vertex_curvature])
-        self.range_table = range_maxima(np.abs(self.vertex_curvature))  # runs inside one path
         blend = np.array([b for p in self.paths for b in p._vertex_blend], dtype=float)
         self.blend_half, self.blend_turn = blend.T.copy()
         self.length = np.array([p.length_m for p in self.paths])
@@ -89,6 +89,12 @@ class PathTable:
         self.end_y = np.array([p.end_xy[1] for p in self.paths])
         self.end_heading = np.array([p.heading_at(p.length_m) for p in self.paths])
         self.end_curvature = np.array([p.curvature_at(p.length_m) for p in self.paths])
+
+    @cached_property
+    def range_table(self) -> np.ndarray:
+        """`range_maxima` of every path's |vertex curvature| (a query's run stays in its path;
+        built when first asked for)."""
+        return range_maxima(np.abs(self.vertex_curvature))
 
     # --- queries at an arclength -------------------------------------------------------------
 

@@ -38,7 +38,7 @@ def run_compiled(
     log = np.empty((TABLE_ROWS, 0))  # one buffer for every episode, grown as needed
     for m in members:
         if id(m.path) not in paths:
-            paths[id(m.path)] = _kernel_path(m.path)
+            paths[id(m.path)] = _kernel_path(m.path, law.curvature_ranges)
         seg, s_vertex, vertex, geo = paths[id(m.path)]
         scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
         params, start = _kernel_inputs(m, scenario, law)
@@ -70,8 +70,9 @@ def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
     return metrics
 
 
-def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
-    """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo."""
+def _kernel_path(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
+    """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo (with
+    `ranges`, `vertex` holds the range maxima of |κ| too: only the adaptive law reads them)."""
     seg = np.column_stack([np.array(path._seg, dtype=float), path._seg_heading])
     heading = path.heading_at(path.length_m)
     end_x, end_y = path.end_xy
@@ -79,9 +80,8 @@ def _kernel_path(path: Path) -> tuple[np.ndarray, ...]:
     tracker = ProgressTracker(path)  # its defaults: the follower's 10 m window, 0.5 m margin
     geo += (math.cos(heading), math.sin(heading), float(tracker.closed))
     geo += (tracker.window_m, tracker.acquire_margin_m)
-    vertex = np.column_stack(
-        [path._vertex_curvature, np.array(path._vertex_blend, dtype=float), path._range_maxima().T]
-    )
+    columns = [path._vertex_curvature, np.array(path._vertex_blend, dtype=float)]
+    vertex = np.column_stack(columns + ([path._range_maxima().T] if ranges else []))
     return seg, np.array(path.s_m, dtype=float), vertex, np.array(geo)
 
 

@@ -16,9 +16,9 @@ the scalar loop's (every metric within 1e-9).
 
 Arrays it reads: `seg`, one row per segment (ax, ay, ux, uy, length, s_start, heading);
 `s_vertex`, the vertex arclengths; `vertex`, one row per vertex (curvature, blending
-half-window, turn, then the largest |curvature| of the run of 2^j vertices from it in column
-3 + j, as `Path.max_abs_curvature`'s table); `params`, `start` and `geo`, laid out by
-`PARAMS` + `LAW_PARAMS`, `START` and `GEO`.
+half-window, turn; for the adaptive law, then the largest |curvature| of the run of 2^j
+vertices from it in column 3 + j, as `Path.max_abs_curvature`'s table); `params`, `start`
+and `geo`, laid out by `PARAMS` + `LAW_PARAMS`, `START` and `GEO`.
 """
 
 from __future__ import annotations

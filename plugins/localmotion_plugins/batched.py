@@ -32,6 +32,7 @@ class AdaptivePursuitBatch(PursuitBatch):
     (on the compiled loop too)."""
 
     compiled: ClassVar[bool] = True
+    curvature_ranges: ClassVar[bool] = True
 
     @classmethod
     def kernel_params(cls, config: Any, vehicle: VehicleSpec) -> dict[str, float]:

@@ -105,7 +105,7 @@ def test_max_abs_curvature_is_path_max_abs_curvature(
     """The compiled range-maximum lookup against the scalar one, bit for bit (random paths,
     intervals before the start and past the end, any hint)."""
     path, _, _, _, hint = query
-    seg, s_vertex, vertex, _ = _kernel_path(path)
+    seg, s_vertex, vertex, _ = _kernel_path(path, ranges=True)
     s_from = start * path.length_m
     s_to = s_from + span * path.length_m
     expected = path.max_abs_curvature(s_from, s_to, hint=hint)
