@@ -181,12 +181,16 @@ class Path:
         Vertex curvature is the turning angle over the mean length of the two adjacent segments;
         between vertices it is interpolated linearly.
         """
+        return self._curvature_on(self.segment_at(s_m, hint), s_m)
+
+    def _curvature_on(self, i: int, s_m: float) -> float:
+        """`curvature_at(s_m)` given i, the segment `segment_at(s_m)` finds [1/m]."""
+        kappa = self._vertex_curvature
         if s_m <= 0.0 or s_m >= self.length_m:
-            return self._vertex_curvature[0 if s_m <= 0.0 else -1]
-        i = self.segment_at(s_m, hint)
-        seg = self._seg[i]
-        w = (s_m - seg[5]) / seg[4]
-        return (1.0 - w) * self._vertex_curvature[i] + w * self._vertex_curvature[i + 1]
+            return kappa[0 if s_m <= 0.0 else -1]
+        _, _, _, _, length_m, start_m = self._seg[i]
+        w = (s_m - start_m) / length_m
+        return (1.0 - w) * kappa[i] + w * kappa[i + 1]
 
     def max_abs_curvature(self, s_from_m: float, s_to_m: float, hint: int | None = None) -> float:
         """Largest |curvature| [1/m] from `s_from_m` to `s_to_m`, exactly (beyond an end, the
@@ -200,8 +204,8 @@ class Path:
         """
         first = self.segment_at(s_from_m, hint)
         last = self.segment_at(s_to_m, first)
-        largest = self._abs_curvature_on(first, s_from_m)
-        at_end = self._abs_curvature_on(last, s_to_m)
+        largest = abs(self._curvature_on(first, s_from_m))
+        at_end = abs(self._curvature_on(last, s_to_m))
         largest = at_end if at_end > largest else largest
         if first < last:  # vertices first + 1 .. last lie inside the interval
             table = self._range_maxima()
@@ -209,15 +213,6 @@ class Path:
             inside = max(table.item(level, first + 1), table.item(level, last + 1 - (1 << level)))
             largest = inside if inside > largest else largest
         return largest
-
-    def _abs_curvature_on(self, i: int, s_m: float) -> float:
-        """|`curvature_at(s_m)`| given i, the segment `segment_at(s_m)` finds [1/m]."""
-        kappa = self._vertex_curvature
-        if s_m <= 0.0 or s_m >= self.length_m:
-            return abs(kappa[0 if s_m <= 0.0 else -1])
-        _, _, _, _, length_m, start_m = self._seg[i]
-        w = (s_m - start_m) / length_m
-        return abs((1.0 - w) * kappa[i] + w * kappa[i + 1])
 
     def _range_maxima(self) -> np.ndarray:
         """Row j, column i: the largest |vertex curvature| of vertices i .. i + 2^j - 1."""

@@ -535,10 +535,15 @@ def _circle_exit(seg, s_vertex, geo, cx: float, cy: float, radius_m: float, proj
 @_inline
 def _curvature_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
     """`Path.curvature_at`: the vertex curvatures interpolated along the segment."""
+    return _curvature_on(seg, s_vertex, vertex, _segment_at(seg, s_vertex, s, hint), s)
+
+
+@_inline
+def _curvature_on(seg, s_vertex, vertex, i: int, s: float) -> float:
+    """`Path._curvature_on`: `curvature_at`(s) given i, the segment holding s."""
     n = seg.shape[0]
     if s <= 0.0 or s >= s_vertex[n]:
         return vertex[0, 0] if s <= 0.0 else vertex[n, 0]
-    i = _segment_at(seg, s_vertex, s, hint)
     w = (s - seg[i, 5]) / seg[i, 4]
     return (1.0 - w) * vertex[i, 0] + w * vertex[i + 1, 0]
 
@@ -560,23 +565,13 @@ def _blended_heading_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
 
 
 @_inline
-def _abs_curvature_on(seg, s_vertex, vertex, i: int, s: float) -> float:
-    """`Path._abs_curvature_on`: |`curvature_at`(s)| given i, the segment holding s."""
-    n = seg.shape[0]
-    if s <= 0.0 or s >= s_vertex[n]:
-        return abs(vertex[0, 0] if s <= 0.0 else vertex[n, 0])
-    w = (s - seg[i, 5]) / seg[i, 4]
-    return abs((1.0 - w) * vertex[i, 0] + w * vertex[i + 1, 0])
-
-
-@_inline
 def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: int) -> float:
     """`Path.max_abs_curvature`: the largest |κ| on [s_from, s_to], at an end or at a vertex
     inside (from the range maxima in `vertex`'s columns 3 on)."""
     first = _segment_at(seg, s_vertex, s_from, hint)
     last = _segment_at(seg, s_vertex, s_to, first)
-    largest = _abs_curvature_on(seg, s_vertex, vertex, first, s_from)
-    at_end = _abs_curvature_on(seg, s_vertex, vertex, last, s_to)
+    largest = abs(_curvature_on(seg, s_vertex, vertex, first, s_from))
+    at_end = abs(_curvature_on(seg, s_vertex, vertex, last, s_to))
     if at_end > largest:
         largest = at_end
     count = last - first  # vertices first + 1 .. last lie inside
