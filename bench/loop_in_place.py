@@ -20,10 +20,11 @@ import gc
 import json
 import time
 
+from bench_tracking import logged_states
+
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
 from localmotion.control import Command, VehicleState
-from localmotion.geometry import Pose2D
 from localmotion.interfaces import Observation
 from localmotion.plugins import controllers
 from localmotion.run import episode, run_episode
@@ -86,17 +87,7 @@ def in_place(scenario: KinematicScenario) -> tuple[dict[str, float], object]:
 
 def replayed_us(result: object) -> float:
     """µs per tick of a fresh controller replaying the episode's states alone."""
-    cols = {name: values.tolist() for name, values in result.log.columns().items()}  # type: ignore[attr-defined]
-    states = [
-        VehicleState(
-            Pose2D(cols["x_m"][k], cols["y_m"][k], cols["yaw_rad"][k]),
-            cols["speed_mps"][k],
-            cols["time_s"][k],
-            cols["steer_rad"][k],
-            cols["yaw_rate_radps"][k],
-        )
-        for k in range(len(cols["time_s"]))
-    ]
+    states = logged_states(result.log)  # type: ignore[attr-defined]
     controller = PURSUIT.cls(PURSUIT.config())
     controller.reset(result.path, KinematicBackend().vehicle)  # type: ignore[attr-defined]
     start = clock()

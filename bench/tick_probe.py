@@ -20,13 +20,13 @@ from functools import partial
 from pathlib import Path as FilePath
 
 from baselines import lesson_path
-from bench_tracking import controller_run, demo_states, point_walking_run
+from bench_tracking import controller_run, demo_states, logged_states, point_walking_run
 
 import localmotion
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
 from localmotion.control import Command, VehicleState
-from localmotion.geometry import Path, Pose2D
+from localmotion.geometry import Path
 from localmotion.interfaces import Observation
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
@@ -60,17 +60,7 @@ def loop_overhead_us(controller_name: str, repeats: int) -> float:
     entry = controllers().get(controller_name)
     recorder = _Recorder()
     result = run_episode(recorder, scenario, entry.cls(entry.config()))
-    cols = {name: values.tolist() for name, values in result.log.columns().items()}
-    states = [
-        VehicleState(
-            Pose2D(cols["x_m"][k], cols["y_m"][k], cols["yaw_rad"][k]),
-            cols["speed_mps"][k],
-            cols["time_s"][k],
-            cols["steer_rad"][k],
-            cols["yaw_rate_radps"][k],
-        )
-        for k in range(len(cols["time_s"]))
-    ]
+    states = logged_states(result.log)
 
     def episode() -> None:
         run_episode(KinematicBackend(), scenario, entry.cls(entry.config()))
