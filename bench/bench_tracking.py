@@ -24,7 +24,6 @@ from localmotion.control import VehicleState
 from localmotion.geometry import Path, Pose2D
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
-from localmotion.run.log import EpisodeLog
 
 SIZES = (500, 5_000, 50_000, 500_000)
 LOOKAHEAD_M = 2.0  # the lesson's L_d at 1.5 m/s
@@ -45,21 +44,6 @@ def demo_states(ticks: int) -> list[VehicleState]:
             Pose2D(cols["x_m"][k], cols["y_m"][k], cols["yaw_rad"][k]), 1.5, cols["time_s"][k]
         )
         for k in range(count)
-    ]
-
-
-def logged_states(log: EpisodeLog) -> list[VehicleState]:
-    """The states an episode's log records, tick by tick, in Python floats."""
-    cols = {name: values.tolist() for name, values in log.columns().items()}
-    return [
-        VehicleState(
-            Pose2D(cols["x_m"][k], cols["y_m"][k], cols["yaw_rad"][k]),
-            cols["speed_mps"][k],
-            cols["time_s"][k],
-            cols["steer_rad"][k],
-            cols["yaw_rate_radps"][k],
-        )
-        for k in range(len(cols["time_s"]))
     ]
 
 

@@ -57,7 +57,9 @@ def batched_law(config: ControllerConfig) -> type[FollowerBatch] | None:
     return controllers().get(config.type).batched_law
 
 
-def _no_cusps(path: Path, config: ControllerConfig) -> bool:
+def no_cusps(path: Path, config: ControllerConfig) -> bool:
+    """Whether `path` is one section for the controller: no cusp splits it (the tracker's,
+    or the follower's own when it reverses at cusps)."""
     if cusp_vertices(path, CUSP_TURN_RAD):
         return False
     follower = isinstance(config, FollowerConfig) and config.reverse_at_cusps
@@ -78,7 +80,7 @@ def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> Prepared |
     path = cache[shape]
     angle = config.cusp_angle_rad if isinstance(config, FollowerConfig) else None
     if (shape, angle) not in cache:
-        cache[shape, angle] = _no_cusps(path, config)
+        cache[shape, angle] = no_cusps(path, config)
     if not cache[shape, angle]:
         return None
     # The start KinematicBackend.reset makes (it reports no surroundings).

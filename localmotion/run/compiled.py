@@ -11,6 +11,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from localmotion.backends.kinematic import KinematicScenario
+from localmotion.control import FollowerConfig, VehicleSpec
 from localmotion.control.batch import FollowerBatch
 from localmotion.geometry import Path, ProgressTracker
 from localmotion.interfaces import Status
@@ -89,24 +90,38 @@ def _kernel_inputs(
     m: Prepared, scenario: KinematicScenario, law: type[FollowerBatch]
 ) -> tuple[np.ndarray, ...]:
     """An episode's `params` and `start` vectors (`kernel.PARAMS` + `LAW_PARAMS`, `START`)."""
-    vehicle, spec, config = scenario.vehicle, m.vehicle, m.task.controller
+    vehicle = scenario.vehicle
     fields = vars(vehicle)
     values = {
         "dt_s": scenario.dt_s,
         "time_limit_s": scenario.time_limit_s,
         "goal_tolerance_m": scenario.goal_tolerance_m,
-        "bicycle": float(spec.kind == "bicycle"),
         "max_speed_mps": vehicle.max_speed_mps,
         "max_reverse_speed_mps": vehicle.max_reverse_speed_mps,
         "max_accel_mps2": vehicle.max_accel_mps2,
         "max_decel_mps2": vehicle.max_decel_mps2,
         "max_curvature_1pm": vehicle.max_curvature_1pm,
-        "spec_curvature_1pm": spec.max_curvature_1pm,
         # the fields of one model only (a missing field costs pydantic ~60 µs to report)
         "max_yaw_rate_radps": fields.get("max_yaw_rate_radps", math.inf),
         "wheelbase_m": fields.get("wheelbase_m", 1.0),
         "max_steer_rad": fields.get("max_steer_rad", math.inf),
         "max_steer_rate_radps": fields.get("max_steer_rate_radps", math.inf),
+        **controller_values(m.task.controller, m.vehicle, law),
+    }
+    s = m.state
+    start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)
+    params = np.array([values[name] for name in kernel.PARAMS + kernel.LAW_PARAMS])
+    return params, np.array((*start, s.yaw_rate_radps))
+
+
+def controller_values(
+    config: FollowerConfig, spec: VehicleSpec, law: type[FollowerBatch]
+) -> dict[str, float]:
+    """The parameters a controller's tick reads (names of `kernel.PARAMS` + `LAW_PARAMS`):
+    the follower's, the vehicle spec's, the law's (0.0 where it has none)."""
+    return {
+        "bicycle": float(spec.kind == "bicycle"),
+        "spec_curvature_1pm": spec.max_curvature_1pm,
         "target_speed_mps": config.target_speed_mps,
         "follower_tolerance_m": config.goal_tolerance_m,
         "stop_speed_mps": config.cusp_stop_speed_mps,
@@ -114,7 +129,3 @@ def _kernel_inputs(
         **dict.fromkeys(kernel.LAW_PARAMS, 0.0),
         **law.kernel_params(config, spec),
     }
-    s = m.state
-    start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)
-    params = np.array([values[name] for name in kernel.PARAMS + kernel.LAW_PARAMS])
-    return params, np.array((*start, s.yaw_rate_radps))

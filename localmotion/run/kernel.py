@@ -147,6 +147,7 @@ LOGGED = LOG_COLUMNS.index("compute_us")  # log columns the loop writes: those b
 DROPPED = -2  # status: the command was not finite (the scalar loop raises)
 FULL = -3  # status: the log buffer filled before the episode ended
 _TWO_PI = 2.0 * math.pi
+_LAST_TIME = 10  # in a controller's `memory`: its last tick's time
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # Inlined into their callers in numba's own IR: the small helpers, and what every tick runs
@@ -616,7 +617,7 @@ def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
     """`Stanley.steer`: (curvature, reference point x, y, NaN). `memory`: the heading error
     and steering carried over, whether the front axle's tracker has acquired, its projection."""
     wheelbase, at_front = p[_LAW_WHEELBASE], p[_AT_FRONT] > 0.0
-    front = memory[3:]
+    front = memory[3:10]
     if at_front:
         fx, fy = state[0] + c * wheelbase - s * 0.0, state[1] + s * wheelbase + c * 0.0
         if memory[2] == 0.0:
@@ -720,6 +721,56 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
     return at_end and abs(v) <= p[_STOP_SPEED]
 
 
+@_jit
+def fresh_memory() -> np.ndarray:
+    """What a controller carries from tick to tick, as after `reset`: the law's (see
+    `_stanley`), then the time of its last tick (NaN: none yet, the next acquires the path)."""
+    memory = np.full(11, math.nan)
+    memory[2] = 0.0
+    return memory
+
+
+@_inline
+def _control(seg, s_vertex, vertex, geo, p, state, proj, memory, log, tick):
+    """`PathFollower.compute` at `state`: the progress into `proj` (the path acquired on the
+    first tick after a reset, else searched near the last), the command and the aim into the
+    log's column `tick`; (arrived, cos yaw, sin yaw)."""
+    last_time = memory[_LAST_TIME]
+    if math.isnan(last_time):
+        _acquire(seg, s_vertex, geo, state[0], state[1], proj)
+    else:
+        _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), geo[_WINDOW], proj)
+    dt_s = 0.0 if math.isnan(last_time) else _max(state[4] - last_time, 0.0)
+    memory[_LAST_TIME] = state[4]
+    c, s = math.cos(state[2]), math.sin(state[2])
+    arrived = _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log, tick)
+    return arrived, c, s
+
+
+@_jit
+def tick(seg, s_vertex, vertex, geo, p, proj, memory, state, out, x, y, yaw, v, t, steer, w):
+    """One controller tick at the state (x, y, yaw, v, t, steer, w), for
+    `localmotion.run.tick`: (arrived, speed, curvature, aim x, aim y, lookahead, then the
+    progress's x, y, s and lateral offset). `proj` and `memory` carry over between ticks
+    (`fresh_memory` after a reset); `state` (as `START`) and `out` (a column of at least 17
+    rows) are scratch."""
+    state[0], state[1], state[2], state[3], state[4] = x, y, yaw, v, t
+    state[5], state[6] = steer, w
+    arrived, _, _ = _control(seg, s_vertex, vertex, geo, p, state, proj, memory, out, 0)
+    return (
+        arrived,
+        out[7, 0],
+        out[8, 0],
+        out[14, 0],
+        out[15, 0],
+        out[16, 0],
+        proj[0],
+        proj[1],
+        proj[2],
+        proj[5],
+    )
+
+
 @_inline
 def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     """The unicycle or bicycle model's `step`, in place (c, s: of the yaw)."""
@@ -798,22 +849,11 @@ def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log) -> tuple[int, 
     state = start.copy()
     proj = np.empty(7)
     last = np.full(4, math.nan)
-    last_time = math.nan
     receding = False
     length, tol = geo[0], p[_END_TOL]
-    memory = np.full(10, math.nan)  # the law's: see `_stanley`
-    memory[2] = 0.0
+    memory = fresh_memory()
     for tick in range(log.shape[1]):
-        if tick == 0:
-            _acquire(seg, s_vertex, geo, state[0], state[1], proj)
-        else:
-            _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), geo[_WINDOW], proj)
-        dt_s = 0.0 if math.isnan(last_time) else _max(state[4] - last_time, 0.0)
-        last_time = state[4]
-        c, s = math.cos(state[2]), math.sin(state[2])
-        arrived = _command(
-            seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log, tick
-        )
+        arrived, c, s = _control(seg, s_vertex, vertex, geo, p, state, proj, memory, log, tick)
         log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
         log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
         log[6, tick], log[9, tick] = state[6], proj[2]

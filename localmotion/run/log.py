@@ -11,6 +11,8 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel
 
+from localmotion.control import VehicleState
+from localmotion.geometry import Pose2D
 from localmotion.run.traffic import TRAFFIC_COLUMNS
 
 # Per-tick log columns, in order. The row of tick k holds the state the controller saw at
@@ -58,6 +60,16 @@ class EpisodeLog:
         cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS)}
         cols.update({name: np.asarray(values, dtype=float) for name, values in self.extras.items()})
         return cols
+
+    def states(self) -> list[VehicleState]:
+        """The states the controller was given, tick by tick, in Python floats."""
+        cols = {name: values.tolist() for name, values in self.columns().items()}
+        return [
+            VehicleState(Pose2D(x, y, yaw), speed, time, steer, yaw_rate)
+            for time, x, y, yaw, speed, steer, yaw_rate in zip(
+                *(cols[name] for name in LOG_COLUMNS[:7]), strict=True
+            )
+        ]
 
 
 def json_safe(value: Any, non_finite: Literal["null", "text"] = "null") -> Any:

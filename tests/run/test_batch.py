@@ -10,13 +10,12 @@ import math
 
 import numpy as np
 import pytest
+from episode_cases import BUILT_IN, VEHICLES, builtin_task, random_episode
 from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from localmotion.backends.kinematic.builtin import (
     BUILTIN_SCENARIO_NAMES,
     REVERSING_SHAPES,
-    builtin_scenario,
 )
 from localmotion.config.loading import load_run
 from localmotion.plugins import controllers, make_backend, make_controller
@@ -26,25 +25,6 @@ from localmotion.run.episode import EpisodeResult
 from localmotion.testing import EDGE_VEHICLES, edge_cases
 
 TIMING = ("compute_us", "mean_compute_us", "p95_compute_us")
-VEHICLES = {
-    "bicycle": None,  # the scenario's own
-    "unicycle": {"type": "unicycle", "max_yaw_rate_radps": 1.2, "max_curvature_1pm": 2.5},
-    # steering and speed limits that bind: saturation, a slow start, missed goals
-    "saturated": {
-        "type": "bicycle",
-        "max_steer_rad": 0.3,
-        "max_steer_rate_radps": 0.8,
-        "max_accel_mps2": 0.6,
-        "max_reverse_speed_mps": 1.0,
-    },
-}
-BUILT_IN = (
-    "pure_pursuit",
-    "pure_pursuit_circle",
-    "adaptive_pure_pursuit",
-    "regulated_pure_pursuit",
-    "stanley",
-)
 
 
 @pytest.fixture(autouse=True, params=["arrays", "compiled"])
@@ -55,16 +35,6 @@ def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> s
 
     monkeypatch.setattr(batch, "COMPILED_FROM", 0 if request.param == "compiled" else 10**9)
     return str(request.param)
-
-
-def _task(shape: str, vehicle: str, controller: str, seed: int) -> EpisodeTask:
-    scenario = builtin_scenario(shape)
-    assert scenario is not None
-    scenario["perturbation"] = {"lateral_std_m": 0.2, "yaw_std_rad": 0.1}
-    if VEHICLES[vehicle] is not None:
-        scenario["vehicle"] = VEHICLES[vehicle]
-    config = load_run({"scenario": scenario, "controller": {"type": controller}, "seed": seed})
-    return EpisodeTask(config.scenario, config.controller, seed)
 
 
 def _close(a: object, b: object) -> bool:
@@ -111,7 +81,7 @@ def test_batched_equals_scalar_on_every_shape_and_vehicle(controller: str) -> No
         for seed in (1,)  # seeded shapes (`random`) change with it
         if not (vehicle == "unicycle" and shape in REVERSING_SHAPES)
     ]
-    tasks = [_task(shape, vehicle, controller, seed) for shape, vehicle, seed in cases]
+    tasks = [builtin_task(shape, vehicle, controller, seed) for shape, vehicle, seed in cases]
     statuses = set()
     for (shape, vehicle, seed), task, (result, engine) in zip(
         cases, tasks, run_episodes(tasks), strict=True
@@ -142,8 +112,8 @@ def test_batched_equals_scalar_at_the_edges(controller: str) -> None:
 
 
 def test_an_unbatchable_episode_runs_on_the_scalar_loop() -> None:
-    third_party = _task("s_curve", "bicycle", "heading_pursuit", 0)
-    ours = _task("s_curve", "bicycle", "pure_pursuit", 0)
+    third_party = builtin_task("s_curve", "bicycle", "heading_pursuit", 0)
+    ours = builtin_task("s_curve", "bicycle", "pure_pursuit", 0)
     (first, first_engine), (second, second_engine) = run_episodes([third_party, ours])
     assert (first_engine, second_engine) == (SCALAR, BATCHED)
     assert first.status.value == "goal" and second.status.value == "goal"
@@ -174,7 +144,7 @@ def test_every_built_in_law_runs_on_the_compiled_loop(
         return compiled(*args)
 
     monkeypatch.setattr(kernel, "run_episode", counted)
-    tasks = [_task("s_curve", "bicycle", name, 0) for name in BUILT_IN]
+    tasks = [builtin_task("s_curve", "bicycle", name, 0) for name in BUILT_IN]
     results = run_episodes(tasks)
     laws_compiled = [
         kernel.PURSUIT,
@@ -209,7 +179,7 @@ def test_regulated_pursuit_settings_batched_equal_scalar(settings: dict[str, obj
     tasks, cases = [], []
     for shape in ("hairpin", "s_curve", "figure_eight"):
         for vehicle in ("bicycle", "unicycle"):
-            task = _task(shape, vehicle, "regulated_pure_pursuit", 2)
+            task = builtin_task(shape, vehicle, "regulated_pure_pursuit", 2)
             config = task.controller.model_copy(update=settings)
             tasks.append(EpisodeTask(task.scenario, config, task.seed))
             cases.append(f"regulated_pure_pursuit {settings} on {shape} ({vehicle})")
@@ -218,34 +188,8 @@ def test_regulated_pursuit_settings_batched_equal_scalar(settings: dict[str, obj
         _assert_same(where, result, task)
 
 
-@st.composite
-def _random_episode(draw: st.DrawFn) -> tuple[dict[str, object], str]:
-    """A sparse random polyline (no cusps), a start pose anywhere near its start, a vehicle."""
-    points, heading = [(0.0, 0.0)], draw(st.floats(-math.pi, math.pi))
-    for _ in range(draw(st.integers(1, 10))):
-        heading += draw(st.floats(-1.2, 1.2))
-        length = draw(st.floats(0.4, 5.0))
-        x, y = points[-1]
-        points.append((x + length * math.cos(heading), y + length * math.sin(heading)))
-    pose = {
-        "x_m": draw(st.floats(-3.0, 3.0)),
-        "y_m": draw(st.floats(-3.0, 3.0)),
-        "yaw_rad": draw(st.floats(-math.pi, math.pi)),
-    }
-    vehicle = draw(st.sampled_from(["bicycle", "unicycle", "saturated"]))
-    scenario = {
-        "type": "kinematic",
-        "path": {"type": "waypoints", "points": points},
-        "initial_pose": pose,
-        "time_limit_s": 20.0,
-    }
-    if VEHICLES[vehicle] is not None:
-        scenario["vehicle"] = VEHICLES[vehicle]
-    return scenario, vehicle
-
-
 @settings(max_examples=12)  # the arrays take ~1 s an example
-@given(_random_episode())
+@given(random_episode())
 def test_batched_equals_scalar_on_random_paths_and_poses(episode: tuple[dict, str]) -> None:
     """Paths, starts and vehicles nobody chose, every built-in controller."""
     scenario, vehicle = episode
