@@ -4,7 +4,8 @@
 
 The states are those of one closed-loop run of the lesson's demo (pure_pursuit, kinematic
 bicycle); every method is replayed over the same states on the lesson path and on the same shape
-resampled to 5,000, 50,000 and 500,000 points. Figures are the best of `repeats` runs, in µs per
+resampled to 5,000, 50,000 and 500,000 points, and so are the built-in controllers wrapped in
+`CompiledTick` (their law in compiled code). Figures are the best of `repeats` runs, in µs per
 tick. Baselines: the lesson's approach (every segment searched every tick) and the point-walking
 search of simple tracking scripts (see `baselines.py`).
 """
@@ -24,10 +25,14 @@ from localmotion.control import VehicleState
 from localmotion.geometry import Path, Pose2D
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
+from localmotion.run.tick import CompiledTick
 
 SIZES = (500, 5_000, 50_000, 500_000)
 LOOKAHEAD_M = 2.0  # the lesson's L_d at 1.5 m/s
 LESSON_TICK_BUDGET = 60  # ticks of the (slow) lesson baseline timed per size
+COMPILED = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit")
+COMPILED += ("regulated_pure_pursuit", "stanley")  # timed in `CompiledTick` too
+TICK = " (compiled tick)"
 
 
 def demo_states(ticks: int) -> list[VehicleState]:
@@ -61,10 +66,15 @@ def best_us_per_tick(prepare: Callable[[], Callable[[], int]], repeats: int) -> 
     return best
 
 
-def controller_run(name: str, path: Path, states: list[VehicleState]) -> Callable[[], int]:
-    """A fresh controller that has acquired the path (whole-path search) on the first state."""
+def controller_run(
+    name: str, path: Path, states: list[VehicleState], compiled: bool = False
+) -> Callable[[], int]:
+    """A fresh controller that has acquired the path (whole-path search) on the first state;
+    with `compiled`, wrapped in `CompiledTick`."""
     entry = controllers().get(name)
     controller = entry.cls(entry.config())
+    if compiled:
+        controller = CompiledTick(controller)
     controller.reset(path, KinematicBackend().vehicle)
     controller.compute(states[0])
 
@@ -102,11 +112,16 @@ def lesson_run(points: np.ndarray, states: list[VehicleState]) -> Callable[[], i
 
 
 def measure(path: Path, states: list[VehicleState], repeats: int, lesson: bool) -> dict[str, float]:
-    """µs per tick of every registered controller and the baselines on `path`."""
+    """µs per tick of every registered controller, the built-in ones' `CompiledTick` and the
+    baselines on `path`."""
     row = {
         name: best_us_per_tick(lambda n=name: controller_run(n, path, states), repeats)
         for name in controllers().names()
     }
+    for name in COMPILED:
+        row[f"{name}{TICK}"] = best_us_per_tick(
+            lambda n=name: controller_run(n, path, states, compiled=True), repeats
+        )
     row["point_walking"] = best_us_per_tick(lambda: point_walking_run(path.points, states), repeats)
     if lesson:
         row["lesson_full_search"] = best_us_per_tick(lambda: lesson_run(path.points, states), 1)
@@ -137,18 +152,34 @@ def main() -> None:
     }
     methods = [*controllers().names(), "point_walking", "lesson_full_search"]
     print(f"per-tick cost [µs], {len(states) - 1} ticks of the lesson demo, best of {args.repeats}")
-    print(f"{'points':>8} " + " ".join(f"{m:>22}" for m in methods))
+    print_table(rows, methods)
+    print("\nin CompiledTick [µs]")
+    print_table(rows, [f"{name}{TICK}" for name in COMPILED])
+    for tick in ("", TICK):
+        print_ratios(rows, tick)
+
+
+def print_table(rows: dict[int, dict[str, float]], methods: list[str]) -> None:
+    """One row of `methods`' figures per path size."""
+    print(f"{'points':>8} " + " ".join(f"{m.replace(TICK, ''):>22}" for m in methods))
     for size, row in rows.items():
         print(f"{size:>8} " + " ".join(f"{row.get(m, float('nan')):>22.2f}" for m in methods))
-    pp = {size: row["pure_pursuit"] for size, row in rows.items()}
+
+
+def print_ratios(rows: dict[int, dict[str, float]], tick: str) -> None:
+    """pure_pursuit against the baselines and across sizes; circle and adaptive against it."""
+    pp = {size: row[f"pure_pursuit{tick}"] for size, row in rows.items()}
+    print(f"\nratios for pure_pursuit{tick}:")
     lesson_ratio = rows[500]["lesson_full_search"] / pp[500]
-    print("\nratios for pure_pursuit:")
     print(f"  lesson_full_search / pure_pursuit at 500 points: {lesson_ratio:.0f}x")
     for size in SIZES:
         walking = pp[size] / rows[size]["point_walking"]
         print(f"  pure_pursuit / point_walking at {size:>7} points: {walking:.3f}")
     for size in SIZES[1:]:
         print(f"  pure_pursuit at {size:>7} / at 500 points: {pp[size] / pp[500]:.3f}")
+    for name in ("pure_pursuit_circle", "adaptive_pure_pursuit"):
+        worst = max(rows[size][f"{name}{tick}"] / pp[size] for size in SIZES)
+        print(f"  {name} / pure_pursuit, worst size: {worst:.2f}x")
 
 
 if __name__ == "__main__":
