@@ -80,7 +80,8 @@ def _loop(
     guard = TrafficGuard(controller, scenario, backend.vehicle, backend.dt_s)
     ending = EpisodeEnd(tracker, scenario.goal_tolerance_m)
     while True:
-        _record_events(obs, log)
+        if obs.events:  # the usual tick has none
+            _record_events(obs, log)
         start_ns = clock()
         command = guard.compute(obs)
         compute_us = (clock() - start_ns) * 1e-3
@@ -194,8 +195,6 @@ def _end_offset(tracker: SectionTracker, state: VehicleState) -> _EndOffset:
 
 
 def _record_events(obs: Observation, log: EpisodeLog) -> None:
-    if not obs.events:  # the usual tick: nothing to sort
-        return
     for event in sorted(obs.events):
         log.events.append((obs.state.time_s, event))
 
@@ -236,6 +235,12 @@ def _record(
             *traffic_row,
         )
     )
+    if obs.extras or log.extras:  # the kinematic backend's ticks have none
+        _record_extras(obs, log)
+
+
+def _record_extras(obs: Observation, log: EpisodeLog) -> None:
+    """The tick's backend extras into their columns (NaN where a column has no value)."""
     tick = len(log.rows) - 1
     for name, value in obs.extras.items():
         column = log.extras.setdefault(name, [math.nan] * tick)
