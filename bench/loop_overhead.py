@@ -1,0 +1,135 @@
+"""The episode loop's own cost per tick, with a controller and a backend that cost nothing.
+
+    python bench/loop_overhead.py [--repeats 7]
+
+The lesson demo's episode is run once and every observation the backend returned and every
+command the controller returned are kept. Then `run_episode` runs it again with stand-ins
+that hand those back in order: the loop does all it does in a real episode (its own progress
+search, the log, the end rules, the traffic guard, the metrics) around a `compute` and a
+`step` that only read a list. The stand-ins' own cost, timed alone the same way, is taken
+off. Twice: with a controller stand-in that only reads its list (the loop searches the progress
+itself), and with one that also tracks its progress first, as the built-in followers do (the
+loop's query then finds the answer cached). Figures: µs per tick, best of `repeats`, wall
+clock; the metrics (`episode_metrics`, included) are also timed alone on the episode's log,
+per tick of it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections.abc import Callable
+
+from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
+from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
+from localmotion.control import Command, VehicleSpec, VehicleState
+from localmotion.geometry import Path, SectionTracker
+from localmotion.interfaces import Observation, Status
+from localmotion.plugins import controllers
+from localmotion.run import episode_metrics, run_episode
+
+PURSUIT = controllers().get("pure_pursuit")
+
+
+class Recording(KinematicBackend):
+    """The kinematic backend, keeping every observation it returns."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.observations: list[Observation] = []
+
+    def reset(self, scenario: KinematicScenario, seed: int) -> Observation:  # type: ignore[override]
+        self.observations = [super().reset(scenario, seed)]
+        return self.observations[0]
+
+    def step(self, command: Command) -> Observation:
+        self.observations.append(super().step(command))
+        return self.observations[-1]
+
+
+class ReplayedBackend:
+    """Hands back a recorded episode's observations, one per step."""
+
+    def __init__(self, observations: list[Observation], vehicle: VehicleSpec, dt_s: float):
+        self.observations, self.vehicle, self.dt_s = observations, vehicle, dt_s
+
+    def reset(self, scenario: object, seed: int) -> Observation:
+        self._next = iter(self.observations)
+        return next(self._next)
+
+    def step(self, command: Command) -> Observation:
+        return next(self._next)
+
+    def close(self) -> None:
+        """Nothing to close."""
+
+
+class ReplayedController:
+    """Hands back a recorded episode's commands, one per tick; with `tracks`, it follows its
+    progress along the path first, as the built-in followers do (so the loop's own progress
+    query finds the answer cached, as it does with them)."""
+
+    Config = PURSUIT.config
+
+    def __init__(self, commands: list[Command], tracks: bool) -> None:
+        self.commands, self.tracks = commands, tracks
+
+    def reset(self, path: Path, vehicle: VehicleSpec) -> None:
+        self._next = iter(self.commands)
+        self._tracker = SectionTracker(path) if self.tracks else None
+
+    def compute(self, state: VehicleState) -> Command:
+        if self._tracker is not None:
+            self._tracker.update(state.pose.x_m, state.pose.y_m)
+        return next(self._next)
+
+
+def best_us(run: Callable[[], None], ticks: int, repeats: int) -> float:
+    """Best wall time of `repeats` calls of `run`, µs per tick of `ticks`."""
+    best = float("inf")
+    for _ in range(repeats):
+        start = time.perf_counter()
+        run()
+        best = min(best, time.perf_counter() - start)
+    return best / ticks * 1e6
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    args = parser.parse_args()
+    scenario = KinematicScenario.model_validate(LESSON_SCENARIO)
+    recording = Recording()
+    result = run_episode(recording, scenario, PURSUIT.cls(PURSUIT.config()))
+    commands = [row[7:9] for row in result.log.rows]  # type: ignore[attr-defined]
+    recorded = [Command(speed, kappa) for speed, kappa in commands]
+    ticks = len(recorded)
+    backend = ReplayedBackend(recording.observations, recording.vehicle, recording.dt_s)
+    figures: dict[str, float] = {"ticks": ticks}
+    for tracks, case in ((False, "own progress search"), (True, "the controller's cached")):
+        controller = ReplayedController(recorded, tracks)
+
+        def replayed(controller: ReplayedController = controller) -> None:
+            again = run_episode(backend, scenario, controller)
+            assert again.status is result.status is Status.GOAL and len(again.log.rows) == ticks
+
+        def stand_ins(controller: ReplayedController = controller) -> None:
+            backend.reset(scenario, 0)
+            controller.reset(result.path, recording.vehicle)
+            for obs in recording.observations[:ticks]:
+                controller.compute(obs.state)
+            for _ in range(ticks - 1):  # the last tick ends the episode before a step
+                backend.step(recorded[0])
+
+        episode_us = best_us(replayed, ticks, args.repeats)
+        alone_us = best_us(stand_ins, ticks, args.repeats)
+        figures[f"loop, {case}"] = episode_us - alone_us
+    figures["of which metrics"] = best_us(
+        lambda: episode_metrics(result.log, result.path, Status.GOAL), ticks, args.repeats
+    )
+    print(json.dumps({k: round(v, 2) for k, v in figures.items()}))
+
+
+if __name__ == "__main__":
+    main()
