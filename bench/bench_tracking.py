@@ -1,12 +1,13 @@
 """Per-tick controller cost against path size, next to two baselines run in the same process.
 
-    python bench/bench_tracking.py [--ticks 900] [--repeats 5]
+    python bench/bench_tracking.py [--ticks 900] [--repeats 5] [--rounds 1]
 
 The states are those of one closed-loop run of the lesson's demo (pure_pursuit, kinematic
 bicycle); every method is replayed over the same states on the lesson path and on the same shape
 resampled to 5,000, 50,000 and 500,000 points, and so are the built-in controllers wrapped in
 `CompiledTick` (their law in compiled code). Figures are the best of `repeats` runs, in µs per
-tick. Baselines: the lesson's approach (every segment searched every tick) and the point-walking
+tick (with `rounds`, the best over that many whole tables, measured one after the other).
+Baselines: the lesson's approach (every segment searched every tick) and the point-walking
 search of simple tracking scripts (see `baselines.py`).
 """
 
@@ -138,18 +139,19 @@ def main() -> None:
         default=50_000,
         help="largest path the (slow) lesson baseline is timed on",
     )
+    parser.add_argument(
+        "--rounds", type=int, default=1, help="whole tables measured; each cell's best is kept"
+    )
     args = parser.parse_args()
     states = demo_states(args.ticks)
     base = Path(lesson_path())
-    rows = {
-        size: measure(
-            base if size == len(base) else base.resampled(size),
-            states,
-            args.repeats,
-            size <= args.lesson_max_points,
-        )
-        for size in SIZES
-    }
+    paths = {size: base if size == len(base) else base.resampled(size) for size in SIZES}
+    rows: dict[int, dict[str, float]] = {size: {} for size in SIZES}
+    for round_ in range(args.rounds):  # a burst of load then spoils one round's cells only
+        for size, path in paths.items():
+            lesson = round_ == 0 and size <= args.lesson_max_points
+            for method, us in measure(path, states, args.repeats, lesson).items():
+                rows[size][method] = min(rows[size].get(method, float("inf")), us)
     methods = [*controllers().names(), "point_walking", "lesson_full_search"]
     print(f"per-tick cost [µs], {len(states) - 1} ticks of the lesson demo, best of {args.repeats}")
     print_table(rows, methods)

@@ -148,6 +148,9 @@ DROPPED = -2  # status: the command was not finite (the scalar loop raises)
 FULL = -3  # status: the log buffer filled before the episode ended
 _TWO_PI = 2.0 * math.pi
 _LAST_TIME = 10  # in a controller's `memory`: its last tick's time
+# Then the last tick's notes (`Diagnostics.extra`): whether the law steered (1.0; 0.0 when the
+# follower drove back to the end point), and up to three of the law's values (`tick.NOTES`).
+_NOTES = 11
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # Inlined into their callers in numba's own IR: the small helpers, and what every tick runs
@@ -587,17 +590,20 @@ def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: 
 
 
 @_inline
-def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj):
+def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj, notes):
     """`PursuitController.steer` (`AdaptivePurePursuit`'s lookahead for ADAPTIVE, the circle's
-    exit for CIRCLE): (curvature, aim x, aim y, lookahead)."""
+    exit for CIRCLE): (curvature, aim x, aim y, lookahead); the law's notes into `notes`."""
     lookahead = _min(p[_MAX_LOOKAHEAD], p[_LOOKAHEAD] + p[_GAIN_S] * abs(state[3]))
     if p[_LAW] == ADAPTIVE:
         hint = int(proj[3])
         ahead = _max_abs_curvature(seg, s_vertex, vertex, proj[2], proj[2] + lookahead, hint)
-        lookahead = _max(p[_FLOOR], lookahead / (1.0 + p[_KAPPA_GAIN] * ahead))
+        factor = 1.0 + p[_KAPPA_GAIN] * ahead
+        notes[1], notes[2], notes[3] = lookahead, ahead, factor
+        lookahead = _max(p[_FLOOR], lookahead / factor)
     found = False
     if p[_LAW] == CIRCLE:  # `PurePursuitCircle.lookahead_point`: the exit, else the point ahead
         found, tx, ty = _circle_exit(seg, s_vertex, geo, state[0], state[1], lookahead, proj)
+        notes[1] = 0.0 if found else 1.0
     if not found:
         tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
     kappa = _pursuit_curvature(state[0], state[1], c, s, tx, ty, p[_SPEC_KAPPA])
@@ -614,7 +620,8 @@ def _follow(previous: float, target: float, time_constant_s: float, dt_s: float)
 
 @_jit
 def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
-    """`Stanley.steer`: (curvature, reference point x, y, NaN). `memory`: the heading error
+    """`Stanley.steer`: (curvature, reference point x, y, NaN); its notes into `memory`'s.
+    `memory`: the heading error
     and steering carried over, whether the front axle's tracker has acquired, its projection."""
     wheelbase, at_front = p[_LAW_WHEELBASE], p[_AT_FRONT] > 0.0
     front = memory[3:10]
@@ -639,6 +646,7 @@ def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
     previous = state[5] if p[_BICYCLE] > 0.0 else memory[1]
     steer = _clip(_follow(previous, steer, p[_STEER_TAU], dt_s), p[_STEER_LIMIT])
     memory[0], memory[1] = heading_error, steer
+    memory[_NOTES + 1], memory[_NOTES + 2], memory[_NOTES + 3] = heading_error, front[5], steer
     return math.tan(steer) / wheelbase, front[0], front[1], math.nan
 
 
@@ -660,9 +668,9 @@ def _scaled(speed: float, factor: float, min_speed: float) -> float:
 
 
 @_jit
-def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, dt_s):
+def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, dt_s, notes):
     """`RegulatedPurePursuit.regulate_speed`: the curvature and approach constraints, the
-    crawl while rotating, the rate limits (`kappa`: the law's curvature)."""
+    crawl while rotating, the rate limits (`kappa`: the law's curvature); its notes."""
     curvature_speed = p[_TARGET_SPEED]
     if p[_REGULATION] > 0.0:
         if not (math.isnan(p[_KAPPA_LOOKAHEAD]) or rotating):
@@ -675,6 +683,7 @@ def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, 
     if geo[0] - proj[2] < p[_APPROACH]:
         goal_m = _hypot(geo[1] - state[0], geo[2] - state[1])
         approach_speed = _scaled(curvature_speed, goal_m / p[_APPROACH], p[_MIN_APPROACH])
+    notes[2], notes[3] = curvature_speed, approach_speed
     limited = _min(speed, p[_ROTATE_SPEED]) if rotating else _min(speed, approach_speed)
     current = abs(state[3])
     limited = _max(limited, current - p[_REG_DECEL] * dt_s)
@@ -684,7 +693,9 @@ def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, 
 @_inline
 def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log, tick):
     """`PathFollower.compute` for one tick with the law's `steer`: the command and the aim
-    into the log's column `tick` (rows 7, 8, 14–16); whether the vehicle arrived."""
+    into the log's column `tick` (rows 7, 8, 14–16), the notes into `memory`'s; whether the
+    vehicle arrived."""
+    notes = memory[_NOTES:]
     x, y, yaw, v = state[0], state[1], state[2], state[3]
     length, end_x, end_y, end_heading = geo[0], geo[1], geo[2], geo[3]
     tol = p[_TOL]
@@ -707,13 +718,18 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
             seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory
         )
     else:
-        turn, tx, ty, lookahead = _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj)
+        turn, tx, ty, lookahead = _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj, notes)
+    notes[0] = 0.0 if from_beyond else 1.0
     rotating = False
-    if p[_LAW] == REGULATED and p[_ROTATES] > 0.0 and not from_beyond:
-        turn, rotating = _rotate(p, state, c, s, tx, ty, turn)
+    if p[_LAW] == REGULATED and not from_beyond:
+        if p[_ROTATES] > 0.0:
+            turn, rotating = _rotate(p, state, c, s, tx, ty, turn)
+        notes[1] = 1.0 if rotating else 0.0
     speed = _min(p[_TARGET_SPEED], math.sqrt(2.0 * p[_GOAL_DECEL] * _max(stop_m, 0.0)))
     if p[_LAW] == REGULATED:
-        speed = _regulate(seg, s_vertex, geo, p, state, c, s, proj, turn, rotating, speed, dt_s)
+        speed = _regulate(
+            seg, s_vertex, geo, p, state, c, s, proj, turn, rotating, speed, dt_s, notes
+        )
     if dt_s > 0.0 and v > 0.0:
         speed = _max(speed, abs(v) - p[_MAX_DECEL] * dt_s)
     log[7, tick], log[8, tick] = speed, _clip(turn, p[_SPEC_KAPPA])
@@ -725,7 +741,7 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
 def fresh_memory() -> np.ndarray:
     """What a controller carries from tick to tick, as after `reset`: the law's (see
     `_stanley`), then the time of its last tick (NaN: none yet, the next acquires the path)."""
-    memory = np.full(11, math.nan)
+    memory = np.full(_NOTES + 4, math.nan)
     memory[2] = 0.0
     return memory
 
@@ -751,9 +767,9 @@ def _control(seg, s_vertex, vertex, geo, p, state, proj, memory, log, tick):
 def tick(seg, s_vertex, vertex, geo, p, proj, memory, state, out, x, y, yaw, v, t, steer, w):
     """One controller tick at the state (x, y, yaw, v, t, steer, w), for
     `localmotion.run.tick`: (arrived, speed, curvature, aim x, aim y, lookahead, then the
-    progress's x, y, s and lateral offset). `proj` and `memory` carry over between ticks
-    (`fresh_memory` after a reset); `state` (as `START`) and `out` (a column of at least 17
-    rows) are scratch."""
+    progress's x, y, s and lateral offset, then whether the law steered and its three notes).
+    `proj` and `memory` carry over between ticks (`fresh_memory` after a reset); `state` (as
+    `START`) and `out` (a column of at least 17 rows) are scratch."""
     state[0], state[1], state[2], state[3], state[4] = x, y, yaw, v, t
     state[5], state[6] = steer, w
     arrived, _, _ = _control(seg, s_vertex, vertex, geo, p, state, proj, memory, out, 0)
@@ -768,6 +784,10 @@ def tick(seg, s_vertex, vertex, geo, p, proj, memory, state, out, x, y, yaw, v, 
         proj[1],
         proj[2],
         proj[5],
+        memory[_NOTES] > 0.0,
+        memory[_NOTES + 1],
+        memory[_NOTES + 2],
+        memory[_NOTES + 3],
     )
 
 

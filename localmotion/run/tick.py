@@ -1,12 +1,14 @@
 """A built-in controller's tick in compiled code, for a control loop of one's own.
 
 `CompiledTick` runs a controller's law as the compiled loop (`localmotion.run.kernel`) states
-it, one tick per `compute` call: ~3 µs a tick where the controller's own takes 14-25 µs.
+it, one tick per `compute` call: 3.3-4.3 µs a tick where the controller's own takes 13-30 µs.
 Importing this module imports numba (~0.6 s); the first tick in a process loads the compiled
 law (~0.5 s), and the first on a machine compiles it (~23 s of CPU, then cached on disk).
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
 
 import numpy as np
 
@@ -27,6 +29,48 @@ from localmotion.run.compiled import _kernel_path, controller_values
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
 
+# Each law's notes (`Diagnostics.extra`) from `kernel.tick`'s results 11-13, named as its
+# Python class names them; and those it reports on a tick the follower drove back to the end
+# point, where the law's `steer` is not asked.
+Notes = Callable[[tuple], dict[str, float]]
+
+
+def _no_notes(out: tuple) -> dict[str, float]:
+    return {}
+
+
+def _adaptive_notes(out: tuple) -> dict[str, float]:
+    return {
+        "lookahead_speed_m": out[11],
+        "curvature_ahead_1pm": out[12],
+        "curvature_factor": out[13],
+    }
+
+
+def _circle_notes(out: tuple) -> dict[str, float]:
+    return {"circle_fallback": out[11]}
+
+
+def _regulated_notes(out: tuple) -> dict[str, float]:
+    return {"rotating": out[11], "curvature_speed_mps": out[12], "approach_speed_mps": out[13]}
+
+
+def _regulated_speed_notes(out: tuple) -> dict[str, float]:
+    return {"curvature_speed_mps": out[12], "approach_speed_mps": out[13]}
+
+
+def _stanley_notes(out: tuple) -> dict[str, float]:
+    return {"heading_error_rad": out[11], "front_cross_track_m": out[12], "steer_rad": out[13]}
+
+
+NOTES: dict[float, tuple[Notes, Notes]] = {
+    kernel.PURSUIT: (_no_notes, _no_notes),
+    kernel.ADAPTIVE: (_adaptive_notes, _no_notes),
+    kernel.CIRCLE: (_circle_notes, _no_notes),
+    kernel.REGULATED: (_regulated_notes, _regulated_speed_notes),
+    kernel.STANLEY: (_stanley_notes, _no_notes),
+}
+
 
 class CompiledTick:
     """`controller`, its ticks run in compiled code where its law is compiled.
@@ -34,14 +78,15 @@ class CompiledTick:
     That is where the controller's class is the one registered for its config's `type` (so
     no override of a subclass is skipped), its `batched_law` is compiled, and the path has
     no cusps for it. There `compute` returns the controller's own command (speed, curvature,
-    arrival; diagnostics but for the law's `extra` notes, which are left empty) to 1e-9;
-    elsewhere, and for a non-finite command, it calls the controller's own `compute`.
+    arrival, diagnostics and the law's notes) to 1e-9; elsewhere it calls the controller's
+    own `compute`.
     """
 
     def __init__(self, controller: Controller) -> None:
         self.controller = controller
         self.Config = controller.Config
         self._arrays: tuple[np.ndarray, ...] | None = None
+        self._notes: tuple[Notes, Notes] = (_no_notes, _no_notes)
 
     @property
     def compiled(self) -> bool:
@@ -52,6 +97,8 @@ class CompiledTick:
         """Reset the controller on `path`; lay out the compiled law's arrays where it applies."""
         self.controller.reset(path, vehicle)
         self._arrays = _tick_arrays(self.controller, path, vehicle)
+        if self._arrays is not None:
+            self._notes = NOTES[float(self._arrays[4][len(kernel.PARAMS)])]  # the `law`
 
     def compute(self, state: VehicleState) -> Command:
         """The controller's command for this tick."""
@@ -59,7 +106,7 @@ class CompiledTick:
         if arrays is None:
             return self.controller.compute(state)
         pose = state.pose
-        arrived, speed, kappa, aim_x, aim_y, lookahead, x, y, s, lateral = kernel.tick(
+        out = kernel.tick(
             *arrays,
             pose.x_m,
             pose.y_m,
@@ -69,8 +116,11 @@ class CompiledTick:
             state.steer_rad,
             state.yaw_rate_radps,
         )
-        diagnostics = Diagnostics(x, y, s, aim_x, aim_y, lookahead, lateral)
-        return Command(speed, kappa, arrived, diagnostics)
+        # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
+        steered, drove_back = self._notes  # the law's notes; those when it did not steer
+        extra = steered(out) if out[10] else drove_back(out)
+        diagnostics = Diagnostics(out[6], out[7], out[8], out[3], out[4], out[5], out[9], extra)
+        return Command(out[1], out[2], out[0], diagnostics)
 
 
 def _tick_arrays(

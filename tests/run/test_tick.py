@@ -1,6 +1,7 @@
 """`CompiledTick` against the controller it wraps: replayed along real episodes (every built-in
 law on every built-in shape without cusps, three vehicles, the battery's edge situations,
-random paths and starts), every tick's command and diagnostics equal to 1e-9; an episode
+random paths and starts), every tick's command and diagnostics (the law's notes too) equal to
+1e-9; an episode
 driven by it equal to the controller's own; and the cases it leaves to the controller."""
 
 from __future__ import annotations
@@ -39,6 +40,10 @@ def _assert_same_command(where: str, ours: Command, theirs: Command) -> None:
     for name in FIELDS:
         mine, yours = getattr(ours.diagnostics, name), getattr(theirs.diagnostics, name)
         assert _close(mine, yours), (where, name, mine, yours)
+    notes, own_notes = ours.diagnostics.extra, theirs.diagnostics.extra
+    assert list(notes) == list(own_notes), (where, notes, own_notes)
+    for name, value in own_notes.items():
+        assert _close(notes[name], value), (where, name, notes[name], value)
 
 
 def _replay(where: str, scenario: KinematicScenario, config: object, seed: int = 0) -> None:
