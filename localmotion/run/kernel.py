@@ -590,20 +590,20 @@ def _max_abs_curvature(seg, s_vertex, vertex, s_from: float, s_to: float, hint: 
 
 
 @_inline
-def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj, notes):
+def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj, memory):
     """`PursuitController.steer` (`AdaptivePurePursuit`'s lookahead for ADAPTIVE, the circle's
-    exit for CIRCLE): (curvature, aim x, aim y, lookahead); the law's notes into `notes`."""
+    exit for CIRCLE): (curvature, aim x, aim y, lookahead); the law's notes into `memory`'s."""
     lookahead = _min(p[_MAX_LOOKAHEAD], p[_LOOKAHEAD] + p[_GAIN_S] * abs(state[3]))
     if p[_LAW] == ADAPTIVE:
         hint = int(proj[3])
         ahead = _max_abs_curvature(seg, s_vertex, vertex, proj[2], proj[2] + lookahead, hint)
         factor = 1.0 + p[_KAPPA_GAIN] * ahead
-        notes[1], notes[2], notes[3] = lookahead, ahead, factor
+        memory[_NOTES + 1], memory[_NOTES + 2], memory[_NOTES + 3] = lookahead, ahead, factor
         lookahead = _max(p[_FLOOR], lookahead / factor)
     found = False
     if p[_LAW] == CIRCLE:  # `PurePursuitCircle.lookahead_point`: the exit, else the point ahead
         found, tx, ty = _circle_exit(seg, s_vertex, geo, state[0], state[1], lookahead, proj)
-        notes[1] = 0.0 if found else 1.0
+        memory[_NOTES + 1] = 0.0 if found else 1.0
     if not found:
         tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
     kappa = _pursuit_curvature(state[0], state[1], c, s, tx, ty, p[_SPEC_KAPPA])
@@ -668,7 +668,7 @@ def _scaled(speed: float, factor: float, min_speed: float) -> float:
 
 
 @_jit
-def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, dt_s, notes):
+def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, dt_s, memory):
     """`RegulatedPurePursuit.regulate_speed`: the curvature and approach constraints, the
     crawl while rotating, the rate limits (`kappa`: the law's curvature); its notes."""
     curvature_speed = p[_TARGET_SPEED]
@@ -683,7 +683,7 @@ def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, 
     if geo[0] - proj[2] < p[_APPROACH]:
         goal_m = _hypot(geo[1] - state[0], geo[2] - state[1])
         approach_speed = _scaled(curvature_speed, goal_m / p[_APPROACH], p[_MIN_APPROACH])
-    notes[2], notes[3] = curvature_speed, approach_speed
+    memory[_NOTES + 2], memory[_NOTES + 3] = curvature_speed, approach_speed
     limited = _min(speed, p[_ROTATE_SPEED]) if rotating else _min(speed, approach_speed)
     current = abs(state[3])
     limited = _max(limited, current - p[_REG_DECEL] * dt_s)
@@ -695,7 +695,6 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
     """`PathFollower.compute` for one tick with the law's `steer`: the command and the aim
     into the log's column `tick` (rows 7, 8, 14–16), the notes into `memory`'s; whether the
     vehicle arrived."""
-    notes = memory[_NOTES:]
     x, y, yaw, v = state[0], state[1], state[2], state[3]
     length, end_x, end_y, end_heading = geo[0], geo[1], geo[2], geo[3]
     tol = p[_TOL]
@@ -718,17 +717,17 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
             seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory
         )
     else:
-        turn, tx, ty, lookahead = _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj, notes)
-    notes[0] = 0.0 if from_beyond else 1.0
+        turn, tx, ty, lookahead = _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj, memory)
+    memory[_NOTES] = 0.0 if from_beyond else 1.0
     rotating = False
     if p[_LAW] == REGULATED and not from_beyond:
         if p[_ROTATES] > 0.0:
             turn, rotating = _rotate(p, state, c, s, tx, ty, turn)
-        notes[1] = 1.0 if rotating else 0.0
+        memory[_NOTES + 1] = 1.0 if rotating else 0.0
     speed = _min(p[_TARGET_SPEED], math.sqrt(2.0 * p[_GOAL_DECEL] * _max(stop_m, 0.0)))
     if p[_LAW] == REGULATED:
         speed = _regulate(
-            seg, s_vertex, geo, p, state, c, s, proj, turn, rotating, speed, dt_s, notes
+            seg, s_vertex, geo, p, state, c, s, proj, turn, rotating, speed, dt_s, memory
         )
     if dt_s > 0.0 and v > 0.0:
         speed = _max(speed, abs(v) - p[_MAX_DECEL] * dt_s)
