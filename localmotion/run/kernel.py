@@ -620,9 +620,9 @@ def _follow(previous: float, target: float, time_constant_s: float, dt_s: float)
 
 @_jit
 def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
-    """`Stanley.steer`: (curvature, reference point x, y, NaN); its notes into `memory`'s.
-    `memory`: the heading error
-    and steering carried over, whether the front axle's tracker has acquired, its projection."""
+    """`Stanley.steer`: (curvature, reference point x, y, NaN). `memory` (`fresh_memory`): the
+    heading error and steering carried over, whether the front axle's tracker has acquired,
+    its projection; the law's notes."""
     wheelbase, at_front = p[_LAW_WHEELBASE], p[_AT_FRONT] > 0.0
     front = memory[3:10]
     if at_front:
@@ -738,8 +738,9 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
 
 @_jit
 def fresh_memory() -> np.ndarray:
-    """What a controller carries from tick to tick, as after `reset`: the law's (see
-    `_stanley`), then the time of its last tick (NaN: none yet, the next acquires the path)."""
+    """What a controller carries from tick to tick, as after `reset`: Stanley's terms (items
+    0-9, see `_stanley`), the time of its last tick (10; NaN: none yet, the next tick acquires
+    the path), the last tick's notes (11-14)."""
     memory = np.full(_NOTES + 4, math.nan)
     memory[2] = 0.0
     return memory

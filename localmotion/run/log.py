@@ -63,12 +63,11 @@ class EpisodeLog:
 
     def states(self) -> list[VehicleState]:
         """The states the controller was given, tick by tick, in Python floats."""
-        cols = {name: values.tolist() for name, values in self.columns().items()}
+        cols = self.columns()
+        state_columns = (cols[name].tolist() for name in LOG_COLUMNS[:7])  # time_s .. yaw rate
         return [
             VehicleState(Pose2D(x, y, yaw), speed, time, steer, yaw_rate)
-            for time, x, y, yaw, speed, steer, yaw_rate in zip(
-                *(cols[name] for name in LOG_COLUMNS[:7]), strict=True
-            )
+            for time, x, y, yaw, speed, steer, yaw_rate in zip(*state_columns, strict=True)
         ]
 
 
