@@ -26,7 +26,7 @@ from localmotion.control import VehicleState
 from localmotion.geometry import Path, Pose2D
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
-from localmotion.run.tick import CompiledTick
+from localmotion.run.log import EpisodeLog
 
 SIZES = (500, 5_000, 50_000, 500_000)
 LOOKAHEAD_M = 2.0  # the lesson's L_d at 1.5 m/s
@@ -53,6 +53,22 @@ def demo_states(ticks: int) -> list[VehicleState]:
     ]
 
 
+def logged_states(log: EpisodeLog) -> list[VehicleState]:
+    """The states an episode's log records, tick by tick, in Python floats (from its columns,
+    which every tree `tick_probe.py` is run in has)."""
+    cols = {name: values.tolist() for name, values in log.columns().items()}
+    return [
+        VehicleState(
+            Pose2D(cols["x_m"][k], cols["y_m"][k], cols["yaw_rad"][k]),
+            cols["speed_mps"][k],
+            cols["time_s"][k],
+            cols["steer_rad"][k],
+            cols["yaw_rate_radps"][k],
+        )
+        for k in range(len(cols["time_s"]))
+    ]
+
+
 def best_us_per_tick(prepare: Callable[[], Callable[[], int]], repeats: int) -> float:
     """Best wall time, µs per tick, of the runs that `prepare` sets up (untimed) `repeats` times.
 
@@ -74,7 +90,9 @@ def controller_run(
     with `compiled`, wrapped in `CompiledTick`."""
     entry = controllers().get(name)
     controller = entry.cls(entry.config())
-    if compiled:
+    if compiled:  # imported here: tick_probe.py runs this in trees that have no compiled tick
+        from localmotion.run.tick import CompiledTick
+
         controller = CompiledTick(controller)
     controller.reset(path, KinematicBackend().vehicle)
     controller.compute(states[0])

@@ -20,6 +20,8 @@ import gc
 import json
 import time
 
+from bench_tracking import logged_states
+
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
 from localmotion.control import Command, VehicleState
@@ -85,7 +87,7 @@ def in_place(scenario: KinematicScenario) -> tuple[dict[str, float], object]:
 
 def replayed_us(result: object) -> float:
     """µs per tick of a fresh controller replaying the episode's states alone."""
-    states = result.log.states()  # type: ignore[attr-defined]
+    states = logged_states(result.log)  # type: ignore[attr-defined]
     controller = PURSUIT.cls(PURSUIT.config())
     controller.reset(result.path, KinematicBackend().vehicle)  # type: ignore[attr-defined]
     start = clock()

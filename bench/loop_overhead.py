@@ -18,8 +18,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import time
-from collections.abc import Callable
+
+from bench_tracking import best_us_per_tick
 
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
@@ -85,16 +85,6 @@ class ReplayedController:
         return next(self._next)
 
 
-def best_us(run: Callable[[], None], ticks: int, repeats: int) -> float:
-    """Best wall time of `repeats` calls of `run`, µs per tick of `ticks`."""
-    best = float("inf")
-    for _ in range(repeats):
-        start = time.perf_counter()
-        run()
-        best = min(best, time.perf_counter() - start)
-    return best / ticks * 1e6
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
@@ -110,24 +100,29 @@ def main() -> None:
     for tracks, case in ((False, "own progress search"), (True, "the controller's cached")):
         controller = ReplayedController(recorded, tracks)
 
-        def replayed(controller: ReplayedController = controller) -> None:
+        def replayed(controller: ReplayedController = controller) -> int:
             again = run_episode(backend, scenario, controller)
             assert again.status is result.status is Status.GOAL and len(again.log.rows) == ticks
+            return ticks
 
-        def stand_ins(controller: ReplayedController = controller) -> None:
+        def stand_ins(controller: ReplayedController = controller) -> int:
             backend.reset(scenario, 0)
             controller.reset(result.path, recording.vehicle)
             for obs in recording.observations[:ticks]:
                 controller.compute(obs.state)
             for _ in range(ticks - 1):  # the last tick ends the episode before a step
                 backend.step(recorded[0])
+            return ticks
 
-        episode_us = best_us(replayed, ticks, args.repeats)
-        alone_us = best_us(stand_ins, ticks, args.repeats)
+        episode_us = best_us_per_tick(lambda run=replayed: run, args.repeats)
+        alone_us = best_us_per_tick(lambda run=stand_ins: run, args.repeats)
         figures[f"loop, {case}"] = episode_us - alone_us
-    figures["of which metrics"] = best_us(
-        lambda: episode_metrics(result.log, result.path, Status.GOAL), ticks, args.repeats
-    )
+
+    def metrics() -> int:
+        episode_metrics(result.log, result.path, Status.GOAL)
+        return ticks
+
+    figures["of which metrics"] = best_us_per_tick(lambda: metrics, args.repeats)
     print(json.dumps({k: round(v, 2) for k, v in figures.items()}))
 
 

@@ -20,7 +20,7 @@ from functools import partial
 from pathlib import Path as FilePath
 
 from baselines import lesson_path
-from bench_tracking import controller_run, demo_states, point_walking_run
+from bench_tracking import controller_run, demo_states, logged_states, point_walking_run
 
 import localmotion
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
@@ -60,7 +60,7 @@ def loop_overhead_us(controller_name: str, repeats: int) -> float:
     entry = controllers().get(controller_name)
     recorder = _Recorder()
     result = run_episode(recorder, scenario, entry.cls(entry.config()))
-    states = result.log.states()
+    states = logged_states(result.log)
 
     def episode() -> None:
         run_episode(KinematicBackend(), scenario, entry.cls(entry.config()))

@@ -33,6 +33,15 @@ BUILT_IN = (
 )
 
 
+def close(a: object, b: object) -> bool:
+    """Equal to 1e-9 (relative above 1), NaN equal to NaN; other values exactly equal."""
+    if isinstance(a, float) and isinstance(b, float):
+        if math.isnan(a) or math.isnan(b):
+            return math.isnan(a) and math.isnan(b)
+        return abs(a - b) <= 1e-9 * max(1.0, abs(a))
+    return a == b
+
+
 def builtin_task(shape: str, vehicle: str, controller: str, seed: int) -> EpisodeTask:
     """A built-in shape's scenario, its start perturbed, on `vehicle` (a key of VEHICLES)."""
     scenario = builtin_scenario(shape)

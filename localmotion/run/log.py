@@ -11,8 +11,6 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel
 
-from localmotion.control import VehicleState
-from localmotion.geometry import Pose2D
 from localmotion.run.traffic import TRAFFIC_COLUMNS
 
 # Per-tick log columns, in order. The row of tick k holds the state the controller saw at
@@ -60,15 +58,6 @@ class EpisodeLog:
         cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS)}
         cols.update({name: np.asarray(values, dtype=float) for name, values in self.extras.items()})
         return cols
-
-    def states(self) -> list[VehicleState]:
-        """The states the controller was given, tick by tick, in Python floats."""
-        cols = self.columns()
-        state_columns = (cols[name].tolist() for name in LOG_COLUMNS[:7])  # time_s .. yaw rate
-        return [
-            VehicleState(Pose2D(x, y, yaw), speed, time, steer, yaw_rate)
-            for time, x, y, yaw, speed, steer, yaw_rate in zip(*state_columns, strict=True)
-        ]
 
 
 def json_safe(value: Any, non_finite: Literal["null", "text"] = "null") -> Any:

@@ -24,7 +24,7 @@ from localmotion.control import (
 from localmotion.geometry import Path
 from localmotion.plugins import controllers
 from localmotion.run import kernel
-from localmotion.run.batch import batched_law, no_cusps
+from localmotion.run.batch import no_cusps
 from localmotion.run.compiled import _kernel_path, controller_values
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
@@ -130,9 +130,9 @@ def _tick_arrays(
     config = getattr(controller, "config", None)
     if not isinstance(config, ControllerConfig) or config.type not in controllers():
         return None
-    law = batched_law(config)
-    exact = controllers().get(config.type).cls is type(controller)
-    if not (exact and law is not None and vars(law).get("compiled", False)):
+    entry = controllers().get(config.type)
+    law = entry.batched_law
+    if not (entry.cls is type(controller) and law is not None and vars(law).get("compiled", False)):
         return None
     if not (isinstance(config, FollowerConfig) and no_cusps(path, config)):
         return None

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from episode_cases import BUILT_IN, VEHICLES, builtin_task, random_episode
+from episode_cases import BUILT_IN, VEHICLES, builtin_task, close, random_episode
 from hypothesis import given, settings
 
 from localmotion.backends.kinematic.builtin import (
@@ -37,14 +37,6 @@ def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> s
     return str(request.param)
 
 
-def _close(a: object, b: object) -> bool:
-    if isinstance(a, float) and isinstance(b, float):
-        if math.isnan(a) or math.isnan(b):
-            return math.isnan(a) and math.isnan(b)
-        return abs(a - b) <= 1e-9 * max(1.0, abs(a))
-    return a == b
-
-
 def test_every_built_in_controller_has_a_batched_law() -> None:
     for name in BUILT_IN:
         assert controllers().get(name).batched_law is not None, name
@@ -61,7 +53,7 @@ def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
     differ = {
         k: (v, result.metrics[k])
         for k, v in scalar.metrics.items()
-        if k not in TIMING and not _close(v, result.metrics[k])
+        if k not in TIMING and not close(v, result.metrics[k])
     }
     assert not differ, f"{where}: {differ}"
     ours, theirs = result.log.columns(), scalar.log.columns()

@@ -6,11 +6,10 @@ driven by it equal to the controller's own; and the cases it leaves to the contr
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
-from episode_cases import BUILT_IN, VEHICLES, builtin_task, random_episode
+from bench_tracking import logged_states
+from episode_cases import BUILT_IN, VEHICLES, builtin_task, close, random_episode
 from hypothesis import given, settings
 
 from localmotion.backends.kinematic import KinematicScenario
@@ -27,23 +26,17 @@ FIELDS = ("closest_x_m", "closest_y_m", "closest_s_m", "lookahead_x_m", "lookahe
 FIELDS += ("lookahead_m", "cross_track_m")
 
 
-def _close(a: float, b: float) -> bool:
-    if math.isnan(a) or math.isnan(b):
-        return math.isnan(a) and math.isnan(b)
-    return abs(a - b) <= 1e-9 * max(1.0, abs(a))
-
-
 def _assert_same_command(where: str, ours: Command, theirs: Command) -> None:
     assert ours.goal_reached == theirs.goal_reached, where
     for name in ("speed_mps", "curvature_1pm"):
-        assert _close(getattr(ours, name), getattr(theirs, name)), (where, name, ours, theirs)
+        assert close(getattr(ours, name), getattr(theirs, name)), (where, name, ours, theirs)
     for name in FIELDS:
         mine, yours = getattr(ours.diagnostics, name), getattr(theirs.diagnostics, name)
-        assert _close(mine, yours), (where, name, mine, yours)
+        assert close(mine, yours), (where, name, mine, yours)
     notes, own_notes = ours.diagnostics.extra, theirs.diagnostics.extra
     assert list(notes) == list(own_notes), (where, notes, own_notes)
     for name, value in own_notes.items():
-        assert _close(notes[name], value), (where, name, notes[name], value)
+        assert close(notes[name], value), (where, name, notes[name], value)
 
 
 def _replay(where: str, scenario: KinematicScenario, config: object, seed: int = 0) -> None:
@@ -54,7 +47,7 @@ def _replay(where: str, scenario: KinematicScenario, config: object, seed: int =
     own.reset(episode.path, vehicle)
     compiled.reset(episode.path, vehicle)
     assert compiled.compiled, where
-    for k, state in enumerate(episode.log.states()):
+    for k, state in enumerate(logged_states(episode.log)):
         _assert_same_command(f"{where}, tick {k}", compiled.compute(state), own.compute(state))
 
 
