@@ -1,7 +1,7 @@
 """Many paths queried at once: one path per episode, every query a numpy array operation.
 
 `PathTable` holds the segments of several `Path`s in flat arrays and answers the scalar
-`Path`'s queries (`segment_at`, `point_at`, `heading_at`, `blended_heading_at`,
+`Path`'s queries (`segment_at`, `point_at`, `blended_heading_at`,
 `curvature_at`, `max_abs_curvature`, `project_near`) for arrays of (path, value) pairs, with
 the same result as the scalar method, value for value: it reads the scalar path's own
 per-segment floats and follows the same decisions (the hint guess of `segment_at`, the
@@ -78,7 +78,7 @@ class PathTable:
         seg = np.array([row for p in self.paths for row in p._seg], dtype=float)
         self.ax, self.ay, self.ux, self.uy, self.len, self.s0 = seg.T.copy()
         self.end = self.s0 + self.len  # seg[5] + seg[4], as the scalar bound test adds them
-        self.heading = np.array([h for p in self.paths for h in p._seg_heading])
+        self.heading = np.array([h for p in self.paths for h in p.segment_heading_rad])
         self.vertex_curvature = np.array([k for p in self.paths for k in p._vertex_curvature])
         blend = np.array([b for p in self.paths for b in p._vertex_blend], dtype=float)
         self.blend_half, self.blend_turn = blend.T.copy()
@@ -163,10 +163,6 @@ class PathTable:
         x = np.where(start, self.ax[g0], np.where(beyond, self.end_x[path], x))
         y = np.where(start, self.ay[g0], np.where(beyond, self.end_y[path], y))
         return x, y
-
-    def heading_at(self, path: IntArray, s_m: FloatArray, hint: IntArray | None) -> FloatArray:
-        """`Path.heading_at`: the direction of the segment holding s [rad]."""
-        return self.heading[self.first[path] + self.segment_at(path, s_m, hint)]
 
     def blended_heading_at(
         self, path: IntArray, s_m: FloatArray, hint: IntArray | None

@@ -158,9 +158,9 @@ class SectionTracker:
         )
 
     def travel_heading(self) -> float:
-        """Direction the vehicle should face at the last update [rad]: the tangent, flipped by π
-        on a section driven in reverse."""
+        """Direction the vehicle should face at the last update [rad]: that of the segment
+        holding the closest point, flipped by π on a section driven in reverse."""
         if self.local is None:
             raise RuntimeError("SectionTracker.travel_heading() before update()")
-        heading = self.section.path.heading_at(self.local.s_m, self.local.segment)
+        heading = self.section.path.segment_heading_rad[self.local.segment]
         return heading + math.pi if self.section.reverse else heading

@@ -97,7 +97,10 @@ class Path:
             map(tuple, np.column_stack([points[:-1], self._unit, seg_len, self.s_m[:-1]]).tolist())
         )
         self._s: list[float] = self.s_m.tolist()  # vertex arclengths, for binary search
-        self._seg_heading: list[float] = np.arctan2(deltas[:, 1], deltas[:, 0]).tolist()
+        # The direction of each segment [rad].
+        self.segment_heading_rad: tuple[float, ...] = tuple(
+            np.arctan2(deltas[:, 1], deltas[:, 0]).tolist()
+        )
         self._vertex_curvature: list[float] = _vertex_curvature(deltas, seg_len).tolist()
         self._vertex_blend: list[tuple[float, float]] = _vertex_blend(deltas, seg_len)
         # The last `project_near` query and its answer: the episode loop and its controller
@@ -150,7 +153,7 @@ class Path:
 
     def heading_at(self, s_m: float, hint: int | None = None) -> float:
         """Tangent direction at arclength `s_m` [rad] (that of the segment holding it)."""
-        return self._seg_heading[self.segment_at(s_m, hint)]
+        return self.segment_heading_rad[self.segment_at(s_m, hint)]
 
     def blended_heading_at(self, s_m: float, hint: int | None = None) -> float:
         """Tangent direction at arclength `s_m`, continuous along the path [rad].
@@ -162,10 +165,10 @@ class Path:
         its exact heading up to the window. Clamped to the end segments' headings.
         """
         if s_m <= 0.0 or s_m >= self.length_m:
-            return self._seg_heading[0 if s_m <= 0.0 else -1]
+            return self.segment_heading_rad[0 if s_m <= 0.0 else -1]
         i = self.segment_at(s_m, hint)
         length_m, s0_m = self._seg[i][4], self._seg[i][5]
-        heading = self._seg_heading[i]
+        heading = self.segment_heading_rad[i]
         from_start_m, to_end_m = s_m - s0_m, s0_m + length_m - s_m
         half_m, turn_rad = self._vertex_blend[i]  # the window around the segment's start
         if from_start_m < half_m:

@@ -273,7 +273,7 @@ class _Lockstep:
         compute_us: float,
     ) -> None:
         """The tick's log rows, as `run.episode._record` writes them."""
-        heading = self.table.heading_at(self.path[rows], projection.s_m, projection.segment)
+        heading = self.table.heading[self.table.first[self.path[rows]] + projection.segment]
         columns = (
             state.time_s,
             state.x_m,

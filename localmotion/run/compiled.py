@@ -74,7 +74,7 @@ def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
 def _kernel_path(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
     """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo (with
     `ranges`, `vertex` holds the range maxima of |κ| too: only the adaptive law reads them)."""
-    seg = np.column_stack([np.array(path._seg, dtype=float), path._seg_heading])
+    seg = np.column_stack([np.array(path._seg, dtype=float), path.segment_heading_rad])
     heading = path.heading_at(path.length_m)
     end_x, end_y = path.end_xy
     geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))

@@ -7,12 +7,12 @@ import time
 from dataclasses import dataclass
 
 from localmotion.control import Command, Controller, VehicleState
-from localmotion.geometry import Path, SectionTracker, wrap_angle
+from localmotion.geometry import Path, SectionTracker
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
 from localmotion.plugins import backends
 from localmotion.run.log import EpisodeLog
 from localmotion.run.metrics import episode_metrics
-from localmotion.run.traffic import TrafficGuard
+from localmotion.run.traffic import NO_TRAFFIC_ROW, TrafficGuard
 
 STOPPED_MPS = 0.05  # at or below this speed the vehicle counts as stopped [m/s]
 CLOSING_MPS = 1e-3  # moving towards the goal faster than this counts as heading for it [m/s]
@@ -79,11 +79,12 @@ def _loop(
     time_limit_s = scenario.time_limit_s
     guard = TrafficGuard(controller, scenario, backend.vehicle, backend.dt_s)
     ending = EpisodeEnd(tracker, scenario.goal_tolerance_m)
+    compute, reads = controller.compute, guard.reads_surroundings
     while True:
         if obs.events:  # the usual tick has none
             _record_events(obs, log)
         start_ns = clock()
-        command = guard.compute(obs)
+        command = compute(obs.state, obs.surroundings) if reads else compute(obs.state)  # type: ignore[call-arg]
         compute_us = (clock() - start_ns) * 1e-3
         applied, traffic_row = guard.bound(obs, command)
         _record(obs, command, tracker, compute_us, log, traffic_row)
@@ -129,22 +130,34 @@ class EpisodeEnd:
         """The episode's status after this tick, or None while it goes on."""
         if reported is not None and reported is not Status.GOAL:
             return reported
-        tol = self.tolerance_m
         tracker = self.tracker
-        # The offsets from the end are worked out only near it (this tick's and the last's).
         last_state, self._last = self._last, state if tracker.is_last else None
-        near = tracker.is_last and self._near_end()
+        # Near the end: progress on the last section within the tolerance of its end (so the
+        # start of a closed path, which is also its end point, is not near it).
+        local = tracker.local
+        near = (
+            tracker.is_last
+            and local is not None
+            and local.s_m >= tracker.section.path.length_m - self.tolerance_m
+        )
         if reported is Status.GOAL:  # the end of the route: the backend knows its lanes
             return Status.GOAL if near else Status.MISSED_GOAL
-        offset = _end_offset(tracker, state) if near else None
-        inside = offset is not None and offset.inside(tol)
+        if not near:  # the usual tick
+            return Status.MISSED_GOAL if command.goal_reached else None
+        return self._near_status(state, last_state, command)
+
+    def _near_status(
+        self, state: VehicleState, last_state: VehicleState | None, command: Command
+    ) -> Status | None:
+        """`status` near the end, from the offsets from it (this tick's and the last's)."""
+        tol = self.tolerance_m
+        offset = _end_offset(self.tracker, state)
+        inside = offset.inside(tol)
         if command.goal_reached:
             return Status.GOAL if inside else Status.MISSED_GOAL
-        if offset is None:
-            return None
         if inside and abs(state.speed_mps) <= STOPPED_MPS:
             return Status.GOAL
-        last = None if last_state is None else _end_offset(tracker, last_state)
+        last = None if last_state is None else _end_offset(self.tracker, last_state)
         if last is not None and (last.along_m < 0.0) != (offset.along_m < 0.0):
             # Crossed the end line (either way) since the last tick: where, across it?
             w = -last.along_m / (offset.along_m - last.along_m)
@@ -158,14 +171,6 @@ class EpisodeEnd:
         self._receding = receding
         # Two ticks in a row: a controller may hold its speed on its first tick.
         return Status.MISSED_GOAL if receding and was_receding else None
-
-    def _near_end(self) -> bool:
-        """Progress on the last section within the tolerance of its end (so the start of a
-        closed path, which is also its end point, is not near it)."""
-        local = self.tracker.local
-        return (
-            local is not None and local.s_m >= self.tracker.section.path.length_m - self.tolerance_m
-        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -210,31 +215,31 @@ def _record(
     state = obs.state
     pose = state.pose
     projection = tracker.update(pose.x_m, pose.y_m, state.speed_mps)
-    heading_error = wrap_angle(pose.yaw_rad - tracker.travel_heading())
+    heading_error = pose.yaw_rad - tracker.travel_heading()  # wrapped by EpisodeLog.columns
     diag = command.diagnostics
-    log.rows.append(
-        (
-            state.time_s,
-            pose.x_m,
-            pose.y_m,
-            pose.yaw_rad,
-            state.speed_mps,
-            state.steer_rad,
-            state.yaw_rate_radps,
-            command.speed_mps,
-            command.curvature_1pm,
-            projection.s_m,
-            math.copysign(projection.distance_m, projection.lateral_m),  # distance, signed by side
-            heading_error,
-            projection.x_m,
-            projection.y_m,
-            diag.lookahead_x_m,
-            diag.lookahead_y_m,
-            diag.lookahead_m,
-            compute_us,
-            *traffic_row,
-        )
+    row = (
+        state.time_s,
+        pose.x_m,
+        pose.y_m,
+        pose.yaw_rad,
+        state.speed_mps,
+        state.steer_rad,
+        state.yaw_rate_radps,
+        command.speed_mps,
+        command.curvature_1pm,
+        projection.s_m,
+        math.copysign(projection.distance_m, projection.lateral_m),  # distance, signed by side
+        heading_error,
+        projection.x_m,
+        projection.y_m,
+        diag.lookahead_x_m,
+        diag.lookahead_y_m,
+        diag.lookahead_m,
+        compute_us,
     )
+    log.rows.append(row)
+    if traffic_row is not NO_TRAFFIC_ROW:
+        log.traffic[len(log.rows) - 1] = traffic_row
     if obs.extras or log.extras:  # the kinematic backend's ticks have none
         _record_extras(obs, log)
 

@@ -878,7 +878,7 @@ def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log) -> tuple[int, 
         log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
         log[6, tick], log[9, tick] = state[6], proj[2]
         log[10, tick] = math.copysign(proj[4], proj[5])
-        heading = seg[_segment_at(seg, s_vertex, proj[2], int(proj[3])), 6]
+        heading = seg[int(proj[3]), 6]  # the direction of the closest point's segment
         log[11, tick] = _wrap(state[2] - heading)
         log[12, tick], log[13, tick] = proj[0], proj[1]
         near = proj[2] >= length - tol

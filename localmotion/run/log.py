@@ -11,6 +11,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel
 
+from localmotion.geometry.batch import wrap_angle
 from localmotion.run.traffic import TRAFFIC_COLUMNS
 
 # Per-tick log columns, in order. The row of tick k holds the state the controller saw at
@@ -39,14 +40,23 @@ LOG_COLUMNS: tuple[str, ...] = (
 )
 
 
+# The columns every engine logs, those up to `compute_us`; the traffic columns after them are
+# logged only for the ticks that had surroundings, and NaN for the others.
+TABLE_ROWS = LOG_COLUMNS.index("compute_us") + 1
+
+
 @dataclass
 class EpisodeLog:
-    """Column-wise per-tick log; backend extras (e.g. SUMO's lane offset) get their own columns.
+    """Per-tick log: a row of the first `TABLE_ROWS` of `LOG_COLUMNS` a tick, the
+    `TRAFFIC_COLUMNS` of the ticks that had surroundings (`traffic`: tick -> values), and
+    backend extras (e.g. SUMO's lane offset) in columns of their own. A row's heading error is
+    not yet wrapped to [-π, π): `columns` wraps the whole column at once.
 
     `vehicle_kind` is the driven vehicle's `VehicleSpec.kind` ("unicycle" or "bicycle").
     """
 
     rows: list[tuple[float, ...]] = field(default_factory=list)
+    traffic: dict[int, tuple[float, ...]] = field(default_factory=dict)
     extras: dict[str, list[float]] = field(default_factory=dict)
     events: list[tuple[float, str]] = field(default_factory=list)  # (time [s], event name)
     vehicle_kind: str = "bicycle"
@@ -54,10 +64,23 @@ class EpisodeLog:
     def columns(self) -> dict[str, np.ndarray]:
         """Every column as a float array (name -> values)."""
         flat = np.fromiter(chain.from_iterable(self.rows), float)  # faster than from tuples
-        table = flat.reshape(-1, len(LOG_COLUMNS))
-        cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS)}
+        table = flat.reshape(-1, TABLE_ROWS)
+        cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS[:TABLE_ROWS])}
+        cols["heading_error_rad"] = wrap_angle(cols["heading_error_rad"])
+        cols.update(_traffic_columns(self.traffic, len(table)))
         cols.update({name: np.asarray(values, dtype=float) for name, values in self.extras.items()})
         return cols
+
+
+def _traffic_columns(traffic: dict[int, tuple[float, ...]], ticks: int) -> dict[str, np.ndarray]:
+    """The `TRAFFIC_COLUMNS` over `ticks` ticks: the logged ticks' values, NaN elsewhere."""
+    if not traffic:  # one read-only NaN column serves them all
+        quiet = np.full(ticks, math.nan)
+        quiet.setflags(write=False)
+        return dict.fromkeys(TRAFFIC_COLUMNS, quiet)
+    table = np.full((ticks, len(TRAFFIC_COLUMNS)), math.nan)
+    table[list(traffic)] = list(traffic.values())
+    return {name: table[:, k] for k, name in enumerate(TRAFFIC_COLUMNS)}
 
 
 def json_safe(value: Any, non_finite: Literal["null", "text"] = "null") -> Any:
@@ -77,10 +100,6 @@ def json_safe(value: Any, non_finite: Literal["null", "text"] = "null") -> Any:
     return value
 
 
-# The log columns an engine's table holds (those after it, the traffic's, are NaN there).
-TABLE_ROWS = LOG_COLUMNS.index("compute_us") + 1
-
-
 @dataclass
 class TableLog(EpisodeLog):
     """An episode log the engine filled as one table: a row per column of `LOG_COLUMNS` up to
@@ -91,7 +110,5 @@ class TableLog(EpisodeLog):
     def columns(self) -> dict[str, np.ndarray]:
         """Every column as a float array (name -> values)."""
         cols = dict(zip(LOG_COLUMNS, self.table, strict=False))
-        no_traffic = np.full(self.table.shape[1], math.nan)
-        no_traffic.setflags(write=False)
-        cols.update((name, no_traffic) for name in LOG_COLUMNS[TABLE_ROWS:])
+        cols.update(_traffic_columns({}, self.table.shape[1]))
         return cols

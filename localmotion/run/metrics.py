@@ -10,7 +10,7 @@ import numpy as np
 from localmotion.geometry import Path
 from localmotion.interfaces import Status
 from localmotion.run.log import EpisodeLog
-from localmotion.run.traffic import traffic_metrics
+from localmotion.run.traffic import hard_brakes, quiet_traffic_metrics, traffic_metrics
 
 Metrics = dict[str, float | int | bool | str]
 
@@ -76,7 +76,10 @@ def episode_metrics(
         "p95_compute_us": float(np.percentile(compute, 95)) if len(compute) else math.nan,
     }
     metrics = assemble_metrics(figures, path, status, log.events)
-    metrics.update(traffic_metrics(cols))
+    if log.traffic:
+        metrics.update(traffic_metrics(cols))
+    else:  # the traffic columns are NaN: only the ego's own braking counts
+        metrics.update(quiet_traffic_metrics(hard_brakes(cols["speed_mps"], t)))
     for name in log.extras:
         if name in length_extras:
             metrics[f"rms_{name}"] = _rms(cols[name])

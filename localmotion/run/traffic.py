@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from localmotion.control import Command, Controller, VehicleSpec
-from localmotion.interfaces import Observation, ScenarioConfig, StopReason
+from localmotion.interfaces import NO_SURROUNDINGS, Observation, ScenarioConfig, StopReason
 from localmotion.interfaces.traffic import (
     allowed_speed_here,
     handles_traffic,
@@ -40,29 +40,23 @@ CLOSING_MPS = 0.1  # time-to-collision only while closing in faster than this [m
 
 
 class TrafficGuard:
-    """Computes a controller's command in traffic and bounds its speed by the law."""
+    """Bounds a controller's speed in traffic by the law; says whether the controller reads
+    the surroundings."""
 
     def __init__(
         self, controller: Controller, scenario: ScenarioConfig, vehicle: VehicleSpec, dt_s: float
     ) -> None:
         cls = type(controller)
-        self._controller = controller
-        self._reads = reads_surroundings(cls)
+        self.reads_surroundings = reads_surroundings(cls)  # compute(state, surroundings)
         self._bounds = not handles_traffic(cls)
         self._driver = scenario.driver
         self._vehicle = vehicle
         self._dt_s = dt_s
 
-    def compute(self, obs: Observation) -> Command:
-        """The controller's own command for this tick."""
-        if self._reads:
-            return self._controller.compute(obs.state, obs.surroundings)  # type: ignore[call-arg]
-        return self._controller.compute(obs.state)
-
     def bound(self, obs: Observation, command: Command) -> tuple[Command, tuple[float, ...]]:
         """(the command to apply, the tick's `TRAFFIC_COLUMNS` values)."""
         around = obs.surroundings
-        if around.empty and around.follower is None:
+        if around is NO_SURROUNDINGS or (around.empty and around.follower is None):
             return command, NO_TRAFFIC_ROW
         allowed_mps = allowed_speed_here(around, self._driver)
         limit = NAN
@@ -105,7 +99,6 @@ def traffic_metrics(cols: dict[str, np.ndarray]) -> dict[str, float | int]:
     closing = speed - lead
     with np.errstate(invalid="ignore", divide="ignore"):
         ttc = np.where(closing > CLOSING_MPS, gap / closing, NAN)
-    decel = -np.diff(speed) / np.maximum(np.diff(t), 1e-12) if len(t) > 1 else np.empty(0)
     stop_m = cols["stop_distance_m"]
     light_first = (cols["stop_reason"] == StopReason.RED_LIGHT.code) & ~(gap < stop_m)
     at_red = (speed < STANDSTILL_MPS) & light_first
@@ -113,9 +106,17 @@ def traffic_metrics(cols: dict[str, np.ndarray]) -> dict[str, float | int]:
         "min_gap_m": _nanmin(gap),
         "min_ttc_s": _nanmin(ttc),
         "min_gap_behind_m": _nanmin(cols["follower_gap_m"]),
-        "hard_brakes": _onsets(decel > HARD_BRAKE_MPS2),
+        "hard_brakes": hard_brakes(speed, t),
         "red_light_stops": _onsets(at_red),
     }
+
+
+def hard_brakes(speed_mps: np.ndarray, time_s: np.ndarray) -> int:
+    """How many times the ego starts braking harder than `HARD_BRAKE_MPS2`."""
+    if len(time_s) < 2:
+        return 0
+    decel = -np.diff(speed_mps) / np.maximum(np.diff(time_s), 1e-12)
+    return _onsets(decel > HARD_BRAKE_MPS2)
 
 
 def quiet_traffic_metrics(hard_brakes: int) -> dict[str, float | int]:

@@ -17,6 +17,7 @@ from localmotion.control import Command, ControllerConfig, UnicycleConfig, Vehic
 from localmotion.geometry import Path, ProgressTracker
 from localmotion.interfaces import Status
 from localmotion.run import LOG_COLUMNS, EpisodeLog, episode_metrics, run_episode
+from localmotion.run.log import TABLE_ROWS
 from localmotion.testing import edge_failures
 
 README = FilePath(__file__).resolve().parents[2] / "README.md"
@@ -143,7 +144,7 @@ def test_steering_reversals_count_direction_changes_above_the_dead_band() -> Non
     def reversals(steer: np.ndarray, kind: str = "bicycle") -> float:
         log = EpisodeLog(vehicle_kind=kind)
         for k, time_s in enumerate(t):
-            row = dict.fromkeys(LOG_COLUMNS, 0.0)
+            row = dict.fromkeys(LOG_COLUMNS[:TABLE_ROWS], 0.0)
             row["time_s"], row["steer_rad"], row["cmd_curvature_1pm"] = (
                 time_s,
                 steer[k],
