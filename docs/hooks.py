@@ -90,7 +90,10 @@ LOG_COLUMN_NOTES: dict[str, str] = {
     "cmd_curvature_1pm": "Curvature the controller commanded this tick (+ turns left).",
     "progress_m": "Arclength of the closest path point, measured by the runner.",
     "cross_track_m": "Signed distance to the path, + when the vehicle is left of it.",
-    "heading_error_rad": "Vehicle yaw minus path heading at the closest point.",
+    "heading_error_rad": (
+        "Vehicle yaw minus the direction of the path segment holding the closest point, "
+        "wrapped to [-π, π)."
+    ),
     "closest_x_m": "Closest path point, world x.",
     "closest_y_m": "Closest path point, world y.",
     "lookahead_x_m": "Point the controller aimed at (NaN if it reports none), world x.",
@@ -188,7 +191,6 @@ def first_paragraph(doc: str | None) -> str:
     if not doc:
         return ""
     return " ".join(doc.strip().split("\n\n")[0].split())
-
 
 
 CONSTRAINTS: tuple[tuple[str, str], ...] = (
