@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from localmotion.control import Command, Controller, VehicleSpec
-from localmotion.interfaces import NO_SURROUNDINGS, Observation, ScenarioConfig, StopReason
+from localmotion.interfaces import Observation, ScenarioConfig, StopReason
 from localmotion.interfaces.traffic import (
     allowed_speed_here,
     handles_traffic,
@@ -56,7 +56,7 @@ class TrafficGuard:
     def bound(self, obs: Observation, command: Command) -> tuple[Command, tuple[float, ...]]:
         """(the command to apply, the tick's `TRAFFIC_COLUMNS` values)."""
         around = obs.surroundings
-        if around is NO_SURROUNDINGS or (around.empty and around.follower is None):
+        if around.empty and around.follower is None:
             return command, NO_TRAFFIC_ROW
         allowed_mps = allowed_speed_here(around, self._driver)
         limit = NAN
