@@ -127,3 +127,15 @@ def test_sections_partition_the_path_and_alternate_direction(path, min_section_m
             assert cusp_vertices(section.path, min_section_m=0.0) == []
         else:
             assert section.path.length_m >= min_section_m or len(sections) == 1
+
+
+def test_the_travel_heading_at_a_corner_is_that_of_the_closest_points_segment() -> None:
+    # Outside a right-angle corner the closest point is the corner itself, where both segments
+    # are equally close: the projection keeps the first, and so does the travel heading.
+    path = Path([(0.0, 0.0), (1.0, 0.0), (1.0, 1.0)])
+    tracker = SectionTracker(path)
+    corner = tracker.update(1.5, -0.5)
+    assert (corner.x_m, corner.y_m, corner.segment) == (1.0, 0.0, 0)
+    assert tracker.travel_heading() == 0.0
+    tracker.update(0.9, 0.5)  # inside the corner, nearer the second segment
+    assert tracker.travel_heading() == pytest.approx(math.pi / 2, abs=1e-15)
