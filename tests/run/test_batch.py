@@ -1,8 +1,8 @@
 """The batched kinematic engine against the scalar episode loop: every built-in controller on
 every built-in shape, on three vehicles (one saturating its steering and speed limits), and in
 the conformance battery's situations at the edges (facing away, behind the start, past the end,
-far off, a closed loop, standstill, a short path) on both vehicle models, gives the same status,
-metrics and per-tick log (to 1e-9)."""
+far off, a closed loop, standstill, a short path) on both vehicle models, and outside a corner,
+gives the same status, metrics and per-tick log (to 1e-9)."""
 
 from __future__ import annotations
 
@@ -195,3 +195,23 @@ def test_batched_equals_scalar_on_random_paths_and_poses(episode: tuple[dict, st
         where = f"{name} on {scenario['path']} from {scenario['initial_pose']} ({vehicle})"
         assert engine == BATCHED, where  # turns of at most 1.2 rad make no cusp
         _assert_same(where, result, task)
+
+
+def test_batched_equals_scalar_outside_a_corner() -> None:
+    """Started outside a right-angle corner, where the corner is the closest point (on both of
+    its segments at once) for the first ticks: the heading error is measured against the same
+    segment in every engine."""
+    scenario = {
+        "type": "kinematic",
+        "path": {"type": "waypoints", "points": [[0.0, 0.0], [6.0, 0.0], [6.0, 6.0]]},
+        "initial_pose": {"x_m": 7.0, "y_m": -1.5, "yaw_rad": math.pi / 2},
+    }
+    configs = [load_run({"scenario": scenario, "controller": {"type": n}}) for n in BUILT_IN]
+    tasks = [EpisodeTask(config.scenario, config.controller) for config in configs]
+    for name, task, (result, engine) in zip(BUILT_IN, tasks, run_episodes(tasks), strict=True):
+        assert engine == BATCHED, name
+        corner = (result.log.columns()["closest_x_m"] == 6.0) & (
+            result.log.columns()["closest_y_m"] == 0.0
+        )
+        assert corner[:5].all(), f"{name}: the corner is not the closest point at the start"
+        _assert_same(f"{name} outside a corner", result, task)
