@@ -6,18 +6,21 @@ The lesson demo's episode is run once and every observation the backend returned
 command the controller returned are kept. Then `run_episode` runs it again with stand-ins
 that hand those back in order: the loop does all it does in a real episode (its own progress
 search, the log, the end rules, the traffic guard, the metrics) around a `compute` and a
-`step` that only read a list. The stand-ins' own cost, timed alone the same way, is taken
-off. Twice: with a controller stand-in that only reads its list (the loop searches the progress
-itself), and with one that also tracks its progress first, as the built-in followers do (the
-loop's query then finds the answer cached). Figures: µs per tick, best of `repeats`, wall
-clock; the metrics (`episode_metrics`, included) are also timed alone on the episode's log,
-per tick of it.
+`step` that only read a list. The stand-ins' own cost, timed alone the same way (alternating
+with the episodes), is taken off. Twice: with a controller stand-in that only reads its list
+(the loop searches the progress itself), and with one that also tracks its progress first,
+as the built-in followers do (the loop's query then finds the answer cached). Figures: µs per
+tick, best of `repeats`, wall clock; the metrics (`episode_metrics`, included) are also timed
+alone on the episode's log, per tick of it. Last, the whole episode with the real controller
+and backend, per tick: `pure_pursuit`, and `pure_pursuit` in `CompiledTick`.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+from collections.abc import Callable
 
 from bench_tracking import best_us_per_tick
 
@@ -85,6 +88,22 @@ class ReplayedController:
         return next(self._next)
 
 
+def whole_episode(scenario: KinematicScenario, compiled: bool, ticks: int) -> Callable[[], int]:
+    """The real episode, on the kinematic backend, with `pure_pursuit` (in `CompiledTick`)."""
+    controller = PURSUIT.cls(PURSUIT.config())
+    if compiled:
+        from localmotion.run.tick import CompiledTick  # numba: imported only where timed
+
+        controller = CompiledTick(controller)  # type: ignore[assignment]
+        run_episode(KinematicBackend(), scenario, controller)  # the compiled law loaded
+
+    def run() -> int:
+        assert len(run_episode(KinematicBackend(), scenario, controller).log.rows) == ticks
+        return ticks
+
+    return run
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
@@ -114,8 +133,10 @@ def main() -> None:
                 backend.step(recorded[0])
             return ticks
 
-        episode_us = best_us_per_tick(lambda run=replayed: run, args.repeats)
-        alone_us = best_us_per_tick(lambda run=stand_ins: run, args.repeats)
+        episode_us = alone_us = math.inf
+        for _ in range(args.repeats):  # alternated, so that a slow minute slows both
+            episode_us = min(episode_us, best_us_per_tick(lambda run=replayed: run, 1))
+            alone_us = min(alone_us, best_us_per_tick(lambda run=stand_ins: run, 1))
         figures[f"loop, {case}"] = episode_us - alone_us
 
     def metrics() -> int:
@@ -123,6 +144,10 @@ def main() -> None:
         return ticks
 
     figures["of which metrics"] = best_us_per_tick(lambda: metrics, args.repeats)
+    for name, wrap in (("pure_pursuit", False), ("CompiledTick(pure_pursuit)", True)):
+        figures[f"episode, {name}"] = best_us_per_tick(
+            lambda wrap=wrap: whole_episode(scenario, wrap, ticks), args.repeats
+        )
     print(json.dumps({k: round(v, 2) for k, v in figures.items()}))
 
 
