@@ -51,6 +51,11 @@ class Projection(NamedTuple):
     beyond_m: float = 0.0  # along the end segment's line: < 0 before the start, > 0 past the end
 
 
+# A `project_near` query (x, y, segment hint, window) and its answer; none yet: (None, None).
+_NearAnswer = tuple[tuple[float, float, int, float] | None, Projection | None]
+_NO_ANSWER: _NearAnswer = (None, None)
+
+
 @dataclass(frozen=True, slots=True)
 class CircleHit:
     """Where a circle around the vehicle leaves the path ahead."""
@@ -103,9 +108,10 @@ class Path:
         )
         self._vertex_curvature: list[float] = _vertex_curvature(deltas, seg_len).tolist()
         self._vertex_blend: list[tuple[float, float]] = _vertex_blend(deltas, seg_len)
-        # The last `project_near` query and its answer: the episode loop and its controller
-        # track the same path and ask the same question each tick.
-        self._last_near: tuple[tuple[float, float, int, float], Projection] | None = None
+        # The last two `project_near` queries and their answers, newest first: the episode
+        # loop and its controller track the same path and ask the same question each tick
+        # (Stanley asks about its front axle in between).
+        self._recent_near: tuple[_NearAnswer, _NearAnswer] = (_NO_ANSWER, _NO_ANSWER)
         self._range_table: np.ndarray | None = None  # `max_abs_curvature`'s, when first asked
 
     def __len__(self) -> int:
@@ -255,17 +261,19 @@ class Path:
         Descends from the hint segment by galloping and bisection over segments, so it never
         jumps to another branch where the path passes near itself, and its cost grows with the
         logarithm of the number of segments moved, not with the path's size. The search stays
-        within `window_m` of arclength around the hint. Asked the same as the last time, it
-        gives the same answer without searching again.
+        within `window_m` of arclength around the hint. Asked the same as one of the last two
+        times, it gives the same answer without searching again.
         """
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
             require_finite("Path.project_near", x_m=x_m, y_m=y_m)
         query = (x_m, y_m, segment_hint, window_m)
-        last = self._last_near
-        if last is not None and last[0] == query:
-            return last[1]
+        newest, older = self._recent_near
+        if newest[0] == query:
+            return newest[1]
+        if older[0] == query:
+            return older[1]
         found = self._search_near(x_m, y_m, segment_hint, window_m)
-        self._last_near = (query, found)
+        self._recent_near = ((query, found), newest)
         return found
 
     def _search_near(

@@ -9,7 +9,14 @@ import pytest
 
 from localmotion.backends.kinematic.shapes import CirclePath, FigureEightPath, HairpinPath
 from localmotion.errors import ConfigError
-from localmotion.geometry import Path, PathError, Pose2D, PoseError, ProgressTracker
+from localmotion.geometry import (
+    Path,
+    PathError,
+    Pose2D,
+    PoseError,
+    ProgressTracker,
+    Projection,
+)
 
 LESSON_EXERCISE = [(0.0, 0.0), (5.0, 0.0), (8.0, 2.0), (10.0, 5.0)]
 
@@ -263,3 +270,30 @@ def test_repeats_are_measured_from_the_last_point_kept() -> None:
     path = Path([a, x, b, (0.0, 0.0)])
     assert path.points.tolist() == [list(a), [0.0, 0.0]]
     assert np.diff(path.s_m).min() > 1e-12
+
+
+def test_project_near_answers_the_last_two_queries_from_memory(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The episode loop asks what its controller asked: Stanley asks about its front axle in
+    # between, so the two most recent queries are remembered.
+    path = Path([(float(x), 0.1 * x * x) for x in range(20)])
+    searched: list[tuple[float, float]] = []
+    search = Path._search_near
+
+    def counted(self: Path, x_m: float, y_m: float, hint: int, window_m: float) -> Projection:
+        searched.append((x_m, y_m))
+        return search(self, x_m, y_m, hint, window_m)
+
+    monkeypatch.setattr(Path, "_search_near", counted)
+    rear, front = path.project_near(3.0, 1.5, 2, 10.0), path.project_near(3.3, 1.6, 2, 10.0)
+    assert path.project_near(3.0, 1.5, 2, 10.0) is rear
+    assert path.project_near(3.3, 1.6, 2, 10.0) is front
+    assert len(searched) == 2
+    path.project_near(3.0, 1.5, 3, 10.0)  # another hint is another query; it evicts `rear`'s
+    assert path.project_near(3.3, 1.6, 2, 10.0) is front
+    assert len(searched) == 3
+    path.project_near(3.0, 1.5, 2, 10.0)
+    assert len(searched) == 4
+    fresh = Path(path.points)
+    assert fresh.project_near(3.3, 1.6, 2, 10.0) == front  # remembered is what it found
