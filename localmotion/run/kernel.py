@@ -537,12 +537,6 @@ def _circle_exit(seg, s_vertex, geo, cx: float, cy: float, radius_m: float, proj
 
 
 @_inline
-def _curvature_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
-    """`Path.curvature_at`: the vertex curvatures interpolated along the segment."""
-    return _curvature_on(seg, s_vertex, vertex, _segment_at(seg, s_vertex, s, hint), s)
-
-
-@_inline
 def _curvature_on(seg, s_vertex, vertex, i: int, s: float) -> float:
     """`Path._curvature_on`: `curvature_at`(s) given i, the segment holding s."""
     n = seg.shape[0]
@@ -553,12 +547,12 @@ def _curvature_on(seg, s_vertex, vertex, i: int, s: float) -> float:
 
 
 @_jit
-def _blended_heading_at(seg, s_vertex, vertex, s: float, hint: int) -> float:
-    """`Path.blended_heading_at`: the heading turned linearly across each vertex."""
+def _blended_heading_on(seg, s_vertex, vertex, i: int, s: float) -> float:
+    """`Path.blended_heading_at`(s) given i, the segment holding s: the heading turned
+    linearly across each vertex."""
     n = seg.shape[0]
     if s <= 0.0 or s >= s_vertex[n]:
         return seg[0, 6] if s <= 0.0 else seg[n - 1, 6]
-    i = _segment_at(seg, s_vertex, s, hint)
     heading, s0 = seg[i, 6], seg[i, 5]
     from_start, to_end = s - s0, s0 + seg[i, 4] - s
     if from_start < vertex[i, 1]:
@@ -634,9 +628,10 @@ def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
             _project_near(seg, s_vertex, fx, fy, int(front[3]), geo[_WINDOW], front)
     else:
         front = proj
-    speed, hint = abs(state[3]), int(front[3])
-    kappa_path = _curvature_at(seg, s_vertex, vertex, front[2], hint)
-    heading = _blended_heading_at(seg, s_vertex, vertex, front[2], hint)
+    speed = abs(state[3])
+    i = _segment_at(seg, s_vertex, front[2], int(front[3]))  # one lookup for both
+    kappa_path = _curvature_on(seg, s_vertex, vertex, i, front[2])
+    heading = _blended_heading_on(seg, s_vertex, vertex, i, front[2])
     heading_error = _follow(memory[0], _wrap(heading - state[2]), p[_HEADING_TAU], dt_s)
     steer = heading_error - math.atan2(p[_K] * front[5], p[_SOFT] + speed)
     if not at_front:
