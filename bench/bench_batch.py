@@ -1,6 +1,7 @@
 """The batched kinematic engine against the scalar episode loop, side by side in one process.
 
     python bench/bench_batch.py [--episodes 1000] [--scalar-sample 40] [--controller NAME]
+                                [--rounds 1]
 
 A sweep of `episodes` kinematic episodes — pure_pursuit (or another built-in controller) with a
 grid of 20 settings (the lookahead schedule; Stanley's gain and softening) on five built-in
@@ -11,7 +12,8 @@ evenly spaced sample of the same episodes, by the scalar loop (`run_episode`). E
 episode's metrics and lets its log go, as `localmotion bench` does (it keeps a decimated
 trace); the batched sweep is then run once more holding every episode's log
 (`run_episodes`). Figures are CPU time of this process (steadier than wall time on a shared
-machine): ticks per second of each, their ratio, the largest metric difference on the sample,
+machine; with `rounds`, each side is run that many times, alternating, and timed at its
+fastest): ticks per second of each, their ratio, the largest metric difference on the sample,
 and the projected time of a 1,000 parameter sets x 20 scenarios x 10 seeds sweep.
 """
 
@@ -74,11 +76,28 @@ def largest_difference(a: dict, b: dict) -> float:
     return worst
 
 
+def time_both(
+    tasks: list[EpisodeTask], sample: list[int], rounds: int
+) -> tuple[dict[int, tuple[dict, str]], float, list[dict], float]:
+    """(batched metrics and engine by task, CPU s; the sample's scalar metrics, CPU s): each
+    side run `rounds` times, alternating, and timed at its fastest."""
+    batched_s = scalar_s = math.inf
+    for _ in range(rounds):
+        start = time.process_time()
+        batched = {k: (result.metrics, engine) for k, result, engine in iter_episodes(tasks)}
+        batched_s = min(batched_s, time.process_time() - start)
+        start = time.process_time()
+        scalar = [run_task(tasks[k]).metrics for k in sample]
+        scalar_s = min(scalar_s, time.process_time() - start)
+    return batched, batched_s, scalar, scalar_s
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--scalar-sample", type=int, default=40)
     parser.add_argument("--controller", default="pure_pursuit", help="a built-in controller")
+    parser.add_argument("--rounds", type=int, default=1, help="runs of each side, alternating")
     args = parser.parse_args()
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     tasks = sweep(args.episodes, args.controller)
@@ -87,19 +106,14 @@ def main() -> None:
     run_episodes(tasks[:1])  # loads the compiled loop (numba, its cached code), once a process
     batch.COMPILED_FROM = threshold
     load_s = time.process_time() - start
-    start = time.process_time()
-    batched = {k: (result.metrics, engine) for k, result, engine in iter_episodes(tasks)}
-    batched_s = time.process_time() - start
+    step = max(1, len(tasks) // args.scalar_sample)
+    sample = list(range(0, len(tasks), step))[: args.scalar_sample]
+    batched, batched_s, scalar, scalar_s = time_both(tasks, sample, args.rounds)
     ticks = sum(int(metrics["ticks"]) for metrics, _ in batched.values())
     engines = {engine for _, engine in batched.values()}
     start = time.process_time()
     held = run_episodes(tasks)
     held_s = time.process_time() - start
-    step = max(1, len(tasks) // args.scalar_sample)
-    sample = list(range(0, len(tasks), step))[: args.scalar_sample]
-    start = time.process_time()
-    scalar = [run_task(tasks[k]).metrics for k in sample]
-    scalar_s = time.process_time() - start
     scalar_ticks = sum(int(metrics["ticks"]) for metrics in scalar)
     pairs = zip(sample, scalar, strict=True)
     worst = max(largest_difference(metrics, batched[k][0]) for k, metrics in pairs)

@@ -152,6 +152,7 @@ _LAST_TIME = 10  # in a controller's `memory`: its last tick's time
 # follower drove back to the end point), and up to three of the law's values (`tick.NOTES`).
 _NOTES = 11
 
+_BOUND_MARGIN_M = 1.0  # far beyond rounding: see `_descend` [m]
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # Inlined into their callers in numba's own IR: the small helpers, and what every tick runs
 # once, the adaptive lookahead's curvature samples and the circle's exit (a third less time a
@@ -249,8 +250,15 @@ def _gallop(seg: np.ndarray, known: int, bound: int, x: float, y: float, forward
 
 
 @_jit
-def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, y: float):
-    """`Path._descend`: jumps along the tangent, then bisection or galloping."""
+def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, y: float, s_bound):
+    """`Path._descend`: jumps along the tangent, then bisection or galloping.
+
+    The bound on the far side (`hi` going forward, `lo` going back) may be -1, not looked up
+    yet: it is `segment_at`(`s_bound`, i), looked up only when a jump lands within
+    `_BOUND_MARGIN_M` of `s_bound` or a gallop needs it. A jump to arclength s at least that
+    far from `s_bound` lands on the near side of the bound (two lookups' segments are in the
+    order of their arclengths once these differ by more than rounding), so the clamp the
+    scalar method applies does not change it."""
     ahead = -1
     behind = -1
     j, along = i, along_i
@@ -264,7 +272,13 @@ def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, 
                 behind = j if behind < 0 else min(behind, j)
         else:
             return j, along
-        nxt = min(max(_segment_at(seg, s_vertex, s0 + along, j), lo), hi)
+        s_next = s0 + along
+        if hi < 0 and s_next > s_bound - _BOUND_MARGIN_M:
+            hi = _segment_at(seg, s_vertex, s_bound, i)
+        if lo < 0 and s_next < s_bound + _BOUND_MARGIN_M:
+            lo = _segment_at(seg, s_vertex, s_bound, i)
+        nxt = max(_segment_at(seg, s_vertex, s_next, j), lo)
+        nxt = nxt if hi < 0 else min(nxt, hi)
         if nxt == j:
             break
         j = nxt
@@ -272,7 +286,9 @@ def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, 
     if 0 <= ahead < behind:
         return _bisect(seg, ahead, behind, x, y)
     if along_i > 0.0:
+        hi = _segment_at(seg, s_vertex, s_bound, i) if hi < 0 else hi
         return _gallop(seg, max(ahead, i), hi, x, y, True)
+    lo = _segment_at(seg, s_vertex, s_bound, i) if lo < 0 else lo
     return _gallop(seg, behind if behind >= 0 else i, lo, x, y, False)
 
 
@@ -306,14 +322,12 @@ def _project_near(seg, s_vertex, x: float, y: float, hint: int, window_m: float,
     i = 0 if hint < 0 else n - 1 if hint > n - 1 else hint
     length, s0 = seg[i, 4], seg[i, 5]
     along = _along(seg, i, x, y)
-    if along > length:
-        hi = n - 1
-        if window_m < math.inf:
-            hi = _segment_at(seg, s_vertex, s0 + length + window_m, i)
-        i, along = _descend(seg, s_vertex, i, along, i, hi, x, y)
+    if along > length:  # the window's last segment looked up only if needed (`_descend`)
+        hi = -1 if window_m < math.inf else n - 1
+        i, along = _descend(seg, s_vertex, i, along, i, hi, x, y, s0 + length + window_m)
     elif along < 0.0:
-        lo = _segment_at(seg, s_vertex, s0 - window_m, i) if window_m < math.inf else 0
-        i, along = _descend(seg, s_vertex, i, along, lo, i, x, y)
+        lo = -1 if window_m < math.inf else 0
+        i, along = _descend(seg, s_vertex, i, along, lo, i, x, y, s0 - window_m)
     i, along = _polish(seg, i, along, x, y)
     _projection(seg, i, along, x, y, out)
 

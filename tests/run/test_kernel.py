@@ -7,13 +7,20 @@ import math
 from bisect import bisect_left
 
 import numpy as np
+import pytest
 from hypothesis import example, given
 from hypothesis import strategies as st
 
 from localmotion.geometry import Path, wrap_angle
 from localmotion.geometry.path import SKIP_SHARE
 from localmotion.run.compiled import _kernel_path
-from localmotion.run.kernel import _circle_exit, _max_abs_curvature, _skip_from, _wrap
+from localmotion.run.kernel import (
+    _circle_exit,
+    _max_abs_curvature,
+    _project_near,
+    _skip_from,
+    _wrap,
+)
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6))
@@ -110,3 +117,30 @@ def test_max_abs_curvature_is_path_max_abs_curvature(
     s_to = s_from + span * path.length_m
     expected = path.max_abs_curvature(s_from, s_to, hint=hint)
     assert _max_abs_curvature(seg, s_vertex, vertex, s_from, s_to, hint) == expected
+
+
+@given(
+    _circle_queries(),
+    st.sampled_from([0.3, 1.0, 2.5, 10.0, math.inf]),
+    st.floats(-12.0, 12.0),
+)
+@example((LONG_SEGMENT, 5.0, 0.5, 1.0, 0), 10.0, 0.0)
+@example((HAIRPIN, 1.0, 0.1, 1.5, 0), 0.3, 0.0)  # the window ends before the minimum
+def test_project_near_is_path_project_near(
+    query: tuple[Path, float, float, float, int], window_m: float, shift_m: float
+) -> None:
+    """From a random segment, within windows short and long (the compiled search looks up the
+    window's end only when it gets near it): the same segment and closest point."""
+    path, x, y, _, hint = query
+    x += shift_m  # sometimes far along the path from the hint
+    seg, s_vertex, _, _ = _kernel_path(path)
+    out = np.empty(7)
+    _project_near(seg, s_vertex, x, y, hint, window_m, out)
+    expected = path.project_near(x, y, hint, window_m)
+    assert (int(out[3]), out[0], out[1], out[2]) == (
+        expected.segment,
+        expected.x_m,
+        expected.y_m,
+        expected.s_m,
+    )
+    assert out[4] == pytest.approx(expected.distance_m, rel=1e-15, abs=1e-15)
