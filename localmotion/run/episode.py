@@ -84,7 +84,11 @@ def _loop(
         if obs.events:  # the usual tick has none
             _record_events(obs, log)
         start_ns = clock()
-        command = compute(obs.state, obs.surroundings) if reads else compute(obs.state)  # type: ignore[call-arg]
+        command = (
+            compute(obs.state, obs.surroundings)  # type: ignore[call-arg]
+            if reads
+            else compute(obs.state)
+        )
         compute_us = (clock() - start_ns) * 1e-3
         applied, traffic_row = (
             (command, NO_TRAFFIC_ROW)  # nothing around: nothing to bound

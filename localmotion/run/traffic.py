@@ -1,9 +1,9 @@
 """The traffic layer of the episode loop, and the traffic metrics of a logged episode.
 
-Each tick the loop asks a `TrafficGuard` for the controller's command (passing the
-surroundings to controllers that read them), caps its speed by the law's bound
+The loop passes the surroundings to controllers that read them (`TrafficGuard` says which).
+On a tick with surroundings, the guard caps the command's speed by the law's bound
 (`localmotion.interfaces.traffic.speed_bound`) unless the controller handles traffic itself,
-and logs the surroundings as the `TRAFFIC_COLUMNS`, from which `traffic_metrics` are computed.
+and gives the tick's `TRAFFIC_COLUMNS`, from which `traffic_metrics` are computed.
 """
 
 from __future__ import annotations
