@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Iterator, Sequence
-from typing import Any
+from typing import Any, TypeGuard
 
 import numpy as np
 
@@ -55,6 +55,11 @@ FLUSH_TICKS = 128  # ended episodes' results are handed out every this many tick
 def batched_law(config: ControllerConfig) -> type[FollowerBatch] | None:
     """The batched statement of the configured controller's law, if its class declares one."""
     return controllers().get(config.type).batched_law
+
+
+def is_compiled(law: type[FollowerBatch] | None) -> TypeGuard[type[FollowerBatch]]:
+    """Whether the compiled loop (`localmotion.run.kernel`) states `law`."""
+    return law is not None and bool(vars(law).get("compiled", False))
 
 
 def no_cusps(path: Path, config: ControllerConfig) -> bool:
@@ -102,7 +107,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
         else:
             groups.setdefault(batched_law(task.controller), []).append(prepared)
     for law, members in groups.items():
-        if vars(law).get("compiled", False) and len(members) >= COMPILED_FROM:
+        if is_compiled(law) and len(members) >= COMPILED_FROM:
             # Imported here: numba takes 0.6 s to import, and SUMO's episodes, each in a
             # fresh interpreter, never need it.
             from localmotion.run.compiled import run_compiled

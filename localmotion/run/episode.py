@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 from localmotion.control import Command, Controller, VehicleState
 from localmotion.geometry import Path, SectionTracker
-from localmotion.interfaces import NO_SURROUNDINGS, Backend, Observation, ScenarioConfig, Status
+from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
 from localmotion.plugins import backends
 from localmotion.run.log import EpisodeLog
 from localmotion.run.metrics import episode_metrics
@@ -90,11 +90,7 @@ def _loop(
             else compute(obs.state)
         )
         compute_us = (clock() - start_ns) * 1e-3
-        applied, traffic_row = (
-            (command, NO_TRAFFIC_ROW)  # nothing around: nothing to bound
-            if obs.surroundings is NO_SURROUNDINGS
-            else guard.bound(obs, command)
-        )
+        applied, traffic_row = guard.bound(obs, command)
         _record(obs, command, tracker, compute_us, log, traffic_row)
         status = ending.status(obs.state, command, obs.status)
         if status is not None:

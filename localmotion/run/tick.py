@@ -24,7 +24,7 @@ from localmotion.control import (
 from localmotion.geometry import Path
 from localmotion.plugins import controllers
 from localmotion.run import kernel
-from localmotion.run.batch import no_cusps
+from localmotion.run.batch import is_compiled, no_cusps
 from localmotion.run.compiled import _kernel_path, controller_values
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
@@ -132,7 +132,7 @@ def _tick_arrays(
         return None
     entry = controllers().get(config.type)
     law = entry.batched_law
-    if not (entry.cls is type(controller) and law is not None and vars(law).get("compiled", False)):
+    if not (entry.cls is type(controller) and is_compiled(law)):
         return None
     if not (isinstance(config, FollowerConfig) and no_cusps(path, config)):
         return None

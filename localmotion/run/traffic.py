@@ -119,13 +119,13 @@ def hard_brakes(speed_mps: np.ndarray, time_s: np.ndarray) -> int:
     return _onsets(decel > HARD_BRAKE_MPS2)
 
 
-def quiet_traffic_metrics(hard_brakes: int) -> dict[str, float | int]:
+def quiet_traffic_metrics(hard_brake_count: int) -> dict[str, float | int]:
     """`traffic_metrics` of an episode that logged no traffic (every traffic column NaN):
     only the hard brakes, which the ego's own speed gives, are counted."""
     return {
         "min_gap_m": NAN,
         "min_ttc_s": NAN,
         "min_gap_behind_m": NAN,
-        "hard_brakes": hard_brakes,
+        "hard_brakes": hard_brake_count,
         "red_light_stops": 0,
     }
