@@ -276,6 +276,16 @@ class Path:
         self._recent_near = ((query, found), newest)
         return found
 
+    def _remember_near(
+        self, x_m: float, y_m: float, segment_hint: int, window_m: float, found: Projection
+    ) -> None:
+        """Take `found` as `project_near`'s answer to this query, as if it had searched: for a
+        caller that ran the same search in compiled code (`localmotion.run.tick`), so that the
+        episode loop's own query that tick finds it (its distance within an ulp of this
+        search's)."""
+        query = (x_m, y_m, segment_hint, window_m)
+        self._recent_near = ((query, found), self._recent_near[0])
+
     def _search_near(
         self, x_m: float, y_m: float, segment_hint: int, window_m: float
     ) -> Projection:

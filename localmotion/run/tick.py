@@ -21,13 +21,14 @@ from localmotion.control import (
     VehicleSpec,
     VehicleState,
 )
-from localmotion.geometry import Path
+from localmotion.geometry import Path, Projection
 from localmotion.plugins import controllers
 from localmotion.run import kernel
 from localmotion.run.batch import is_compiled, no_cusps
 from localmotion.run.compiled import _kernel_path, controller_values
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
+_WINDOW = kernel.GEO.index("window_m")  # in the path's `geo`: the compiled law's search window
 
 # Each law's notes (`Diagnostics.extra`) from `kernel.tick`'s results 11-13, named as its
 # Python class names them; and those it reports on a tick the follower drove back to the end
@@ -78,8 +79,9 @@ class CompiledTick:
     That is where the controller's class is the one registered for its config's `type` (so
     no override of a subclass is skipped), its `batched_law` is compiled, and the path has
     no cusps for it. There `compute` returns the controller's own command (speed, curvature,
-    arrival, diagnostics and the law's notes) to 1e-9; elsewhere it calls the controller's
-    own `compute`.
+    arrival, diagnostics and the law's notes) to 1e-9, and leaves its progress with the path,
+    where the episode loop's tracker finds it instead of searching again; elsewhere it calls
+    the controller's own `compute`.
     """
 
     def __init__(self, controller: Controller) -> None:
@@ -87,6 +89,8 @@ class CompiledTick:
         self.Config = controller.Config
         self._arrays: tuple[np.ndarray, ...] | None = None
         self._notes: tuple[Notes, Notes] = (_no_notes, _no_notes)
+        self._path: Path | None = None
+        self._acquired = False  # whether the compiled law has acquired the path since `reset`
 
     @property
     def compiled(self) -> bool:
@@ -97,6 +101,7 @@ class CompiledTick:
         """Reset the controller on `path`; lay out the compiled law's arrays where it applies."""
         self.controller.reset(path, vehicle)
         self._arrays = _tick_arrays(self.controller, path, vehicle)
+        self._path, self._acquired = path, False
         if self._arrays is not None:
             self._notes = NOTES[float(self._arrays[4][len(kernel.PARAMS)])]  # the `law`
 
@@ -106,6 +111,8 @@ class CompiledTick:
         if arrays is None:
             return self.controller.compute(state)
         pose = state.pose
+        projection = arrays[5]  # the progress: acquired on the first tick, then searched near
+        hint = int(projection[3]) if self._acquired else None
         out = kernel.tick(
             *arrays,
             pose.x_m,
@@ -116,11 +123,24 @@ class CompiledTick:
             state.steer_rad,
             state.yaw_rate_radps,
         )
+        if hint is not None:  # the episode loop's own query this tick, answered: the same search
+            self._share(pose.x_m, pose.y_m, hint, projection, float(arrays[3][_WINDOW]))
+        self._acquired = True
         # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
         steered, drove_back = self._notes  # the law's notes; those when it did not steer
         extra = steered(out) if out[10] else drove_back(out)
         diagnostics = Diagnostics(out[6], out[7], out[8], out[3], out[4], out[5], out[9], extra)
         return Command(out[1], out[2], out[0], diagnostics)
+
+    def _share(
+        self, x_m: float, y_m: float, hint: int, projection: np.ndarray, window_m: float
+    ) -> None:
+        """The compiled law's progress this tick as the path's answer to the query a tracker
+        with its window makes (`Path.project_near` from `hint`): the episode loop's own query
+        finds it, as it finds the Python controller's."""
+        x, y, s, segment, distance, lateral, beyond = projection.tolist()
+        found = Projection(x, y, s, int(segment), distance, lateral, beyond)
+        self._path._remember_near(x_m, y_m, hint, window_m, found)  # type: ignore[union-attr]
 
 
 def _tick_arrays(

@@ -16,6 +16,7 @@ from localmotion.backends.kinematic import KinematicScenario
 from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIO_NAMES, REVERSING_SHAPES
 from localmotion.config.loading import load_run
 from localmotion.control import Command, Controller
+from localmotion.geometry import Path, Projection
 from localmotion.plugins import controllers, make_backend, make_controller
 from localmotion.run import run_episode
 from localmotion.run.tasks import EpisodeTask
@@ -99,6 +100,28 @@ def test_an_episode_it_drives_is_the_controllers_own(controller: str) -> None:
     for name, values in own.items():
         assert np.array_equal(first[name], again[name], equal_nan=True), name
         np.testing.assert_allclose(first[name], values, rtol=1e-9, atol=1e-9, err_msg=name)
+
+
+@pytest.mark.parametrize("controller", BUILT_IN)
+def test_the_loop_finds_the_progress_it_found(
+    controller: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # The episode loop tracks the progress as the compiled law does, from the same segment
+    # within the same window: it asks the path what the law's search found, and finds it.
+    searched: list[int] = []
+    search = Path._search_near
+
+    def counted(self: Path, x_m: float, y_m: float, hint: int, window_m: float) -> Projection:
+        searched.append(hint)
+        return search(self, x_m, y_m, hint, window_m)
+
+    monkeypatch.setattr(Path, "_search_near", counted)
+    task = builtin_task("figure_eight", "bicycle", controller, 2)
+    result = run_episode(
+        make_backend("kinematic"), task.scenario, CompiledTick(make_controller(task.controller))
+    )
+    assert len(result.log.rows) > 500
+    assert len(searched) <= 2  # the loop's own acquiring of the path, on its first tick
 
 
 def test_what_it_leaves_to_the_controller() -> None:
