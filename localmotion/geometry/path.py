@@ -27,6 +27,7 @@ _DUPLICATE_TOLERANCE_M = 1e-12  # consecutive points closer than this are one po
 # without testing: below 1, so rounding never skips a vertex at the circle.
 SKIP_SHARE = 0.9
 TANGENT_JUMPS = 3  # jumps along the tangent before a local search falls back to bisection
+BOUND_MARGIN_M = 1.0  # far beyond rounding: see `Path._descend` [m]
 
 
 class PathError(ConfigError):
@@ -54,6 +55,11 @@ class Projection(NamedTuple):
 # A `project_near` query (x, y, segment hint, window) and its answer; none yet: (None, None).
 _NearAnswer = tuple[tuple[float, float, int, float] | None, Projection | None]
 _NO_ANSWER: _NearAnswer = (None, None)
+
+
+# `_NEW(Projection, fields)` makes a projection from its seven fields in order: in less than
+# half the time of the named tuple's own constructor, which every tracker's search pays a tick.
+_NEW = tuple.__new__
 
 
 @dataclass(frozen=True, slots=True)
@@ -294,14 +300,12 @@ class Path:
         i = 0 if segment_hint < 0 else last_segment if segment_hint > last_segment else segment_hint
         ax, ay, ux, uy, length, s0 = self._seg[i]
         along = (x_m - ax) * ux + (y_m - ay) * uy
-        if along > length:
-            hi_seg = self.num_segments - 1
-            if window_m < math.inf:
-                hi_seg = self.segment_at(s0 + length + window_m, i)
-            i, along = self._descend(i, along, i, hi_seg, x_m, y_m)
+        if along > length:  # the window's last segment looked up only if needed (`_descend`)
+            hi_seg = -1 if window_m < math.inf else last_segment
+            i, along = self._descend(i, along, i, hi_seg, x_m, y_m, s0 + length + window_m)
         elif along < 0.0:
-            lo_seg = self.segment_at(s0 - window_m, i) if window_m < math.inf else 0
-            i, along = self._descend(i, along, lo_seg, i, x_m, y_m)
+            lo_seg = -1 if window_m < math.inf else 0
+            i, along = self._descend(i, along, lo_seg, i, x_m, y_m, s0 - window_m)
         return self._projection(*self._polish(i, along, x_m, y_m), x_m, y_m)
 
     def circle_exit(
@@ -379,7 +383,14 @@ class Path:
         return (x_m - ax) * ux + (y_m - ay) * uy, length
 
     def _descend(
-        self, i: int, along_i: float, lo_seg: int, hi_seg: int, x_m: float, y_m: float
+        self,
+        i: int,
+        along_i: float,
+        lo_seg: int,
+        hi_seg: int,
+        x_m: float,
+        y_m: float,
+        s_bound_m: float,
     ) -> tuple[int, float]:
         """From segment i, whose foot lies `along_i` off its ends, find the local minimum on the
         side the foot points to, within segments [lo_seg, hi_seg].
@@ -388,6 +399,13 @@ class Path:
         segment's line falls (on a smooth path that is the minimum or next to it however dense the
         points); then bisection of the bracket they found, or galloping from the last segment
         known to be on the near side.
+
+        The bound on the far side (`hi_seg` going forward, `lo_seg` going back) may be -1, not
+        looked up yet: it is `segment_at(s_bound_m, i)`, looked up only when a jump lands within
+        `BOUND_MARGIN_M` of `s_bound_m` or a gallop needs it. A jump to an arclength at least
+        that far from `s_bound_m` lands on the near side of the bound (two lookups' segments are
+        in the order of their arclengths once these differ by more than rounding), so clamping
+        it to the bound would not change it.
         """
         ahead = behind = -1  # the nearest segments known with the foot past the end / before
         j, along = i, along_i
@@ -401,7 +419,13 @@ class Path:
                     behind = j if behind < 0 else min(behind, j)
             else:
                 return j, along
-            nxt = min(max(self.segment_at(s0 + along, j), lo_seg), hi_seg)
+            s_next = s0 + along
+            if hi_seg < 0 and s_next > s_bound_m - BOUND_MARGIN_M:
+                hi_seg = self.segment_at(s_bound_m, i)
+            if lo_seg < 0 and s_next < s_bound_m + BOUND_MARGIN_M:
+                lo_seg = self.segment_at(s_bound_m, i)
+            nxt = max(self.segment_at(s_next, j), lo_seg)
+            nxt = nxt if hi_seg < 0 else min(nxt, hi_seg)
             if nxt == j:
                 break
             j = nxt
@@ -409,7 +433,9 @@ class Path:
         if 0 <= ahead < behind:
             return self._bisect(ahead, behind, x_m, y_m)
         if along_i > 0.0:
+            hi_seg = self.segment_at(s_bound_m, i) if hi_seg < 0 else hi_seg
             return self._gallop_forward(max(ahead, i), hi_seg, x_m, y_m)
+        lo_seg = self.segment_at(s_bound_m, i) if lo_seg < 0 else lo_seg
         return self._gallop_backward(behind if behind >= 0 else i, lo_seg, x_m, y_m)
 
     def _gallop_forward(self, ahead: int, hi_seg: int, x_m: float, y_m: float) -> tuple[int, float]:
@@ -496,10 +522,9 @@ class Path:
                 beyond = t - length
             if beyond != 0.0:
                 lateral = ux * (y_m - ay) - uy * (x_m - ax)
-                return Projection(qx, qy, s0 + along_m, i, distance, lateral, beyond)
-        return Projection(
-            qx, qy, s0 + along_m, i, distance, math.copysign(distance, ux * dy - uy * dx)
-        )
+                return _NEW(Projection, (qx, qy, s0 + along_m, i, distance, lateral, beyond))
+        lateral = math.copysign(distance, ux * dy - uy * dx)
+        return _NEW(Projection, (qx, qy, s0 + along_m, i, distance, lateral, 0.0))
 
     def _vertex(self, k: int) -> tuple[float, float]:
         """Vertex k as Python floats [m]."""

@@ -28,7 +28,7 @@ import math
 import numba
 import numpy as np
 
-from localmotion.geometry.path import SKIP_SHARE, TANGENT_JUMPS
+from localmotion.geometry.path import BOUND_MARGIN_M, SKIP_SHARE, TANGENT_JUMPS
 from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS
 from localmotion.run.log import LOG_COLUMNS
 
@@ -152,7 +152,6 @@ _LAST_TIME = 10  # in a controller's `memory`: its last tick's time
 # follower drove back to the end point), and up to three of the law's values (`tick.NOTES`).
 _NOTES = 11
 
-_BOUND_MARGIN_M = 1.0  # far beyond rounding: see `_descend` [m]
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 # Inlined into their callers in numba's own IR: the small helpers, and what every tick runs
 # once, the adaptive lookahead's curvature samples and the circle's exit (a third less time a
@@ -251,14 +250,8 @@ def _gallop(seg: np.ndarray, known: int, bound: int, x: float, y: float, forward
 
 @_jit
 def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, y: float, s_bound):
-    """`Path._descend`: jumps along the tangent, then bisection or galloping.
-
-    The bound on the far side (`hi` going forward, `lo` going back) may be -1, not looked up
-    yet: it is `segment_at`(`s_bound`, i), looked up only when a jump lands within
-    `_BOUND_MARGIN_M` of `s_bound` or a gallop needs it. A jump to arclength s at least that
-    far from `s_bound` lands on the near side of the bound (two lookups' segments are in the
-    order of their arclengths once these differ by more than rounding), so the clamp the
-    scalar method applies does not change it."""
+    """`Path._descend`: jumps along the tangent, then bisection or galloping; the bound on
+    the far side (`hi` going forward, `lo` going back) -1 until looked up, as there."""
     ahead = -1
     behind = -1
     j, along = i, along_i
@@ -273,9 +266,9 @@ def _descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, 
         else:
             return j, along
         s_next = s0 + along
-        if hi < 0 and s_next > s_bound - _BOUND_MARGIN_M:
+        if hi < 0 and s_next > s_bound - BOUND_MARGIN_M:
             hi = _segment_at(seg, s_vertex, s_bound, i)
-        if lo < 0 and s_next < s_bound + _BOUND_MARGIN_M:
+        if lo < 0 and s_next < s_bound + BOUND_MARGIN_M:
             lo = _segment_at(seg, s_vertex, s_bound, i)
         nxt = max(_segment_at(seg, s_vertex, s_next, j), lo)
         nxt = nxt if hi < 0 else min(nxt, hi)

@@ -1,5 +1,5 @@
 """The compiled loop's own arithmetic against the scalar code it restates (the loop as a
-whole is held to the scalar episodes in `test_batch.py`)."""
+whole is held to the scalar episodes in `test_batch.py`), and the search's window."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from bisect import bisect_left
 
 import numpy as np
 import pytest
-from hypothesis import example, given
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
 from localmotion.geometry import Path, wrap_angle
@@ -144,3 +144,31 @@ def test_project_near_is_path_project_near(
         expected.s_m,
     )
     assert out[4] == pytest.approx(expected.distance_m, rel=1e-15, abs=1e-15)
+
+
+@given(
+    _circle_queries(),
+    st.sampled_from([0.0, 0.3, 1.0, 2.5, 10.0]),
+    st.floats(-12.0, 12.0),
+)
+@example((HAIRPIN, 1.0, 0.7, 1.5, 0), 0.3, 6.0)  # the window ends before the minimum
+@example((HAIRPIN, 1.0, 0.7, 1.5, 2), 0.0, 4.0)  # backwards, a window of none
+def test_the_search_looks_up_its_window_end_only_where_that_changes_nothing(
+    query: tuple[Path, float, float, float, int], window_m: float, shift_m: float
+) -> None:
+    """`Path._descend` from a random segment, the window's far end looked up lazily (as
+    `project_near` and the compiled search run it) and looked up first: the same segment and
+    foot, within windows short and long."""
+    path, x, y, _, hint = query
+    x += shift_m  # sometimes far along the path from the hint
+    along, length = path._along(hint, x, y)
+    assume(not 0.0 <= along <= length)  # the foot off the hint segment: a descent
+    forward = along > length
+    s0 = path.s_m[hint]
+    s_bound = s0 + length + window_m if forward else s0 - window_m
+    bound = path.segment_at(s_bound, hint)
+    lazy = (hint, -1) if forward else (-1, hint)
+    eager = (hint, bound) if forward else (bound, hint)
+    assert path._descend(hint, along, *lazy, x, y, s_bound) == path._descend(
+        hint, along, *eager, x, y, s_bound
+    )
