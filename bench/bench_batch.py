@@ -14,7 +14,9 @@ trace); the batched sweep is then run once more holding every episode's log
 (`run_episodes`). Figures are CPU time of this process (steadier than wall time on a shared
 machine; with `rounds`, each side is run that many times, alternating, and timed at its
 fastest): ticks per second of each, their ratio, the largest metric difference on the sample,
-and the projected time of a 1,000 parameter sets x 20 scenarios x 10 seeds sweep.
+and the projected time of a 1,000 parameter sets x 20 scenarios x 10 seeds sweep. With
+`rounds`, also each round's own ratio (its two sides measured back to back): their median and
+range.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import argparse
 import itertools
 import math
 import os
+import statistics
 import time
 
 from localmotion.config.loading import load_run
@@ -78,18 +81,29 @@ def largest_difference(a: dict, b: dict) -> float:
 
 def time_both(
     tasks: list[EpisodeTask], sample: list[int], rounds: int
-) -> tuple[dict[int, tuple[dict, str]], float, list[dict], float]:
-    """(batched metrics and engine by task, CPU s; the sample's scalar metrics, CPU s): each
-    side run `rounds` times, alternating, and timed at its fastest."""
-    batched_s = scalar_s = math.inf
+) -> tuple[dict[int, tuple[dict, str]], list[float], list[dict], list[float]]:
+    """(batched metrics and engine by task, CPU s of each round; the sample's scalar metrics,
+    CPU s of each round): each side run `rounds` times, alternating."""
+    batched_s: list[float] = []
+    scalar_s: list[float] = []
     for _ in range(rounds):
         start = time.process_time()
         batched = {k: (result.metrics, engine) for k, result, engine in iter_episodes(tasks)}
-        batched_s = min(batched_s, time.process_time() - start)
+        batched_s.append(time.process_time() - start)
         start = time.process_time()
         scalar = [run_task(tasks[k]).metrics for k in sample]
-        scalar_s = min(scalar_s, time.process_time() - start)
+        scalar_s.append(time.process_time() - start)
     return batched, batched_s, scalar, scalar_s
+
+
+def paired_ratios(
+    batched_s: list[float], scalar_s: list[float], ticks: int, scalar_ticks: int
+) -> list[float]:
+    """Each round's batched ÷ scalar ticks per second: the two sides measured a second apart,
+    so a slow minute of the machine slows both."""
+    return sorted(
+        (ticks / b) / (scalar_ticks / s) for b, s in zip(batched_s, scalar_s, strict=True)
+    )
 
 
 def main() -> None:
@@ -108,7 +122,8 @@ def main() -> None:
     load_s = time.process_time() - start
     step = max(1, len(tasks) // args.scalar_sample)
     sample = list(range(0, len(tasks), step))[: args.scalar_sample]
-    batched, batched_s, scalar, scalar_s = time_both(tasks, sample, args.rounds)
+    batched, batched_rounds, scalar, scalar_rounds = time_both(tasks, sample, args.rounds)
+    batched_s, scalar_s = min(batched_rounds), min(scalar_rounds)
     ticks = sum(int(metrics["ticks"]) for metrics, _ in batched.values())
     engines = {engine for _, engine in batched.values()}
     start = time.process_time()
@@ -132,6 +147,11 @@ def main() -> None:
     print(
         f"ratio: {batched_rate / scalar_rate:.1f}x; largest metric difference on the sample: "
         f"{worst:.2e}; all batched: {engines == {BATCHED}}"
+    )
+    paired = paired_ratios(batched_rounds, scalar_rounds, ticks, scalar_ticks)
+    print(
+        f"ratio round by round: median {statistics.median(paired):.1f}x, "
+        f"{paired[0]:.1f}x to {paired[-1]:.1f}x over {len(paired)} rounds"
     )
     print(
         f"holding every log: {held_s:.2f} s CPU -> {ticks / held_s:,.0f} ticks/s, "
