@@ -392,20 +392,16 @@ class Path:
         y_m: float,
         s_bound_m: float,
     ) -> tuple[int, float]:
-        """From segment i, whose foot lies `along_i` off its ends, find the local minimum on the
-        side the foot points to, within segments [lo_seg, hi_seg].
+        """From segment i, whose foot lies `along_i` off its ends, the local minimum on the side
+        the foot points to, within segments lo_seg to hi_seg: up to `TANGENT_JUMPS` jumps, each
+        to the segment where the foot on the current segment's line falls (on a smooth path the
+        minimum or next to it however dense the points); then bisection of the bracket they
+        found, or galloping from the last segment known to be on the near side.
 
-        First up to `TANGENT_JUMPS` jumps, each to the segment where the foot on the current
-        segment's line falls (on a smooth path that is the minimum or next to it however dense the
-        points); then bisection of the bracket they found, or galloping from the last segment
-        known to be on the near side.
-
-        The bound on the far side (`hi_seg` going forward, `lo_seg` going back) may be -1, not
-        looked up yet: it is `segment_at(s_bound_m, i)`, looked up only when a jump lands within
-        `BOUND_MARGIN_M` of `s_bound_m` or a gallop needs it. A jump to an arclength at least
-        that far from `s_bound_m` lands on the near side of the bound (two lookups' segments are
-        in the order of their arclengths once these differ by more than rounding), so clamping
-        it to the bound would not change it.
+        The far side's bound may be -1: `segment_at(s_bound_m, i)`, looked up once a jump lands
+        within `BOUND_MARGIN_M` of `s_bound_m` or a gallop needs it. A jump further from it lands
+        on its near side (two lookups' segments are in the order of their arclengths once these
+        differ by more than rounding), where clamping to the bound changes nothing.
         """
         ahead = behind = -1  # the nearest segments known with the foot past the end / before
         j, along = i, along_i
