@@ -90,6 +90,7 @@ class CompiledTick:
         self._arrays: tuple[np.ndarray, ...] | None = None
         self._notes: tuple[Notes, Notes] = (_no_notes, _no_notes)
         self._path: Path | None = None
+        self._window_m = 0.0  # the compiled law's search window on the path [m]
         self._acquired = False  # whether the compiled law has acquired the path since `reset`
 
     @property
@@ -104,6 +105,7 @@ class CompiledTick:
         self._path, self._acquired = path, False
         if self._arrays is not None:
             self._notes = NOTES[float(self._arrays[4][len(kernel.PARAMS)])]  # the `law`
+            self._window_m = float(self._arrays[3][_WINDOW])
 
     def compute(self, state: VehicleState) -> Command:
         """The controller's command for this tick."""
@@ -124,7 +126,7 @@ class CompiledTick:
             state.yaw_rate_radps,
         )
         if hint is not None:  # the episode loop's own query this tick, answered: the same search
-            self._share(pose.x_m, pose.y_m, hint, projection, float(arrays[3][_WINDOW]))
+            self._share(pose.x_m, pose.y_m, hint, projection)
         self._acquired = True
         # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
         steered, drove_back = self._notes  # the law's notes; those when it did not steer
@@ -132,15 +134,13 @@ class CompiledTick:
         diagnostics = Diagnostics(out[6], out[7], out[8], out[3], out[4], out[5], out[9], extra)
         return Command(out[1], out[2], out[0], diagnostics)
 
-    def _share(
-        self, x_m: float, y_m: float, hint: int, projection: np.ndarray, window_m: float
-    ) -> None:
+    def _share(self, x_m: float, y_m: float, hint: int, projection: np.ndarray) -> None:
         """The compiled law's progress this tick as the path's answer to the query a tracker
         with its window makes (`Path.project_near` from `hint`): the episode loop's own query
         finds it, as it finds the Python controller's."""
         x, y, s, segment, distance, lateral, beyond = projection.tolist()
         found = Projection(x, y, s, int(segment), distance, lateral, beyond)
-        self._path._remember_near(x_m, y_m, hint, window_m, found)  # type: ignore[union-attr]
+        self._path._remember_near(x_m, y_m, hint, self._window_m, found)  # type: ignore[union-attr]
 
 
 def _tick_arrays(
