@@ -33,7 +33,7 @@ def kernel_inputs(name: str, episodes: int) -> list[tuple[np.ndarray, ...]]:
         params, start = compiled._kernel_inputs(prepared, task.scenario, law)  # type: ignore[arg-type]
         capacity = int(task.scenario.time_limit_s / task.scenario.dt_s) + 3
         log = np.empty((TABLE_ROWS, capacity))
-        inputs.append((*arrays, params, start, compiled._CODES, log))
+        inputs.append((*arrays, params, start, compiled._CODES, log, np.empty(kernel.WORK_SIZE)))
     return inputs
 
 

@@ -37,6 +37,7 @@ def run_compiled(
     model, episode end) per tick."""
     paths: dict[int, tuple[np.ndarray, ...]] = {}
     log = np.empty((TABLE_ROWS, 0))  # one buffer for every episode, grown as needed
+    work = np.empty(kernel.WORK_SIZE)
     for m in members:
         if id(m.path) not in paths:
             paths[id(m.path)] = _kernel_path(m.path, law.curvature_ranges)
@@ -48,7 +49,7 @@ def run_compiled(
             log = np.empty((TABLE_ROWS, capacity))
         start_ns = time.perf_counter_ns()
         ticks, code = kernel.run_episode(
-            seg, s_vertex, vertex, geo, params, start, _CODES, log[:, :capacity]
+            seg, s_vertex, vertex, geo, params, start, _CODES, log[:, :capacity], work
         )
         log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
         if code < 0:  # DROPPED or FULL

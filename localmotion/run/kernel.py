@@ -151,13 +151,22 @@ _LAST_TIME = 10  # in a controller's `memory`: its last tick's time
 # Then the last tick's notes (`Diagnostics.extra`): whether the law steered (1.0; 0.0 when the
 # follower drove back to the end point), and up to three of the law's values (`tick.NOTES`).
 _NOTES = 11
+MEMORY_SIZE = _NOTES + 4
+# `run_episode`'s scratch: the state, the progress, the last tick's pose, the memory.
+_PROJ_AT = len(START)
+_LAST_AT = _PROJ_AT + len(PROJECTION)
+_MEMORY_AT = _LAST_AT + 4
+WORK_SIZE = _MEMORY_AT + MEMORY_SIZE
 
-_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+# Without numba's reference counting (`_nrt=False`): the loop allocates nothing (its scratch
+# arrays come from the caller), and every array an inlined helper took as an argument cost
+# a tick an atomic increment and decrement, some twenty a tick.
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 # Inlined into their callers in numba's own IR: the small helpers, and what every tick runs
 # once, the adaptive lookahead's curvature samples and the circle's exit (a third less time a
 # tick than as calls; the searches' rarer branches and Stanley's terms stay calls, which keeps
 # the first compile near 20 s).
-_inline = numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+_inline = numba.njit(cache=True, nogil=True, error_model="numpy", _nrt=False, inline="always")
 
 
 @_inline
@@ -374,12 +383,13 @@ def _acquire(seg, s_vertex, geo, x: float, y: float, out) -> None:
         _project_near(seg, s_vertex, x, y, first, math.inf, out)
     else:
         _projection(seg, i, best_along, x, y, out)
-    if geo[_CLOSED] > 0.0:
-        start = np.empty(7)
-        _project_near(seg, s_vertex, x, y, 0, 0.0, start)
-        behind_m = -start[6]
-        if behind_m > 0.0 and geo[0] - out[2] <= behind_m + margin_m:
-            out[:] = start
+    if geo[_CLOSED] > 0.0:  # the start line's projection replaces it if the start is behind
+        nearest = (out[0], out[1], out[2], out[3], out[4], out[5], out[6])
+        _project_near(seg, s_vertex, x, y, 0, 0.0, out)
+        behind_m = -out[6]
+        if not (behind_m > 0.0 and geo[0] - nearest[2] <= behind_m + margin_m):
+            for k in range(7):
+                out[k] = nearest[k]
 
 
 @_inline
@@ -739,12 +749,19 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
 
 
 @_jit
-def fresh_memory() -> np.ndarray:
-    """What a controller carries from tick to tick, as after `reset`: Stanley's terms (items
-    0-9, see `_stanley`), the time of its last tick (10; NaN: none yet, the next tick acquires
-    the path), the last tick's notes (11-14)."""
-    memory = np.full(_NOTES + 4, math.nan)
+def reset_memory(memory: np.ndarray) -> None:
+    """Set `memory` to what a controller carries from tick to tick, as after `reset`: Stanley's
+    terms (items 0-9, see `_stanley`), the time of its last tick (10; NaN: none yet, the next
+    tick acquires the path), the last tick's notes (11-14)."""
+    for k in range(MEMORY_SIZE):
+        memory[k] = math.nan
     memory[2] = 0.0
+
+
+def fresh_memory() -> np.ndarray:
+    """A controller's memory as after `reset` (`reset_memory`)."""
+    memory = np.empty(MEMORY_SIZE)
+    reset_memory(memory)
     return memory
 
 
@@ -861,19 +878,22 @@ def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, cod
 
 
 @_jit
-def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log) -> tuple[int, int]:
+def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log, work) -> tuple[int, int]:
     """Step one episode to its end: (ticks logged into `log`, status code).
 
     The arrays are those of the module's docstring; `codes`: the status codes of goal,
     missed goal and time limit; `log`: the log's columns × capacity, a column per tick (its
-    first LOGGED rows written). The status is DROPPED or FULL when the scalar loop must run
-    the episode."""
-    state = start.copy()
-    proj = np.empty(7)
-    last = np.full(4, math.nan)
+    first LOGGED rows written); `work`: WORK_SIZE items of scratch. The status is DROPPED or
+    FULL when the scalar loop must run the episode."""
+    state, proj = work[:_PROJ_AT], work[_PROJ_AT:_LAST_AT]
+    last, memory = work[_LAST_AT:_MEMORY_AT], work[_MEMORY_AT:]
+    for k in range(_PROJ_AT):
+        state[k] = start[k]
+    for k in range(4):
+        last[k] = math.nan
+    reset_memory(memory)
     receding = False
     length, tol = geo[0], p[_END_TOL]
-    memory = fresh_memory()
     for tick in range(log.shape[1]):
         arrived, c, s = _control(seg, s_vertex, vertex, geo, p, state, proj, memory, log, tick)
         log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
