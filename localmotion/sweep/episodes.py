@@ -15,7 +15,7 @@ import os
 import subprocess
 import sys
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -34,12 +34,14 @@ TIMING_FIELDS = ("mean_compute_us", "p95_compute_us")  # metrics that depend on 
 NOT_COMPARED = ("timing", "trace")  # parts of a record that differ between two runs of a spec
 PROFILE_BINS = 40  # the cross-track profile: mean error per 1/40 of the path
 PROFILE_DIGITS = 4  # significant digits kept in the profile
+_PROFILE_FORMAT = f"%.{PROFILE_DIGITS}g"
 # Per-tick log columns a trace leaves out: the machine-dependent compute time, and the closest
 # and lookahead points, which follow from the path, the progress and the lookahead distance.
 TRACE_LEFT_OUT = frozenset(
     {"compute_us", "closest_x_m", "closest_y_m", "lookahead_x_m", "lookahead_y_m"}
 )
 TRACE_COLUMNS = tuple(name for name in LOG_COLUMNS if name not in TRACE_LEFT_OUT)
+PATH_COLUMNS = ("path_x_m", "path_y_m")  # a trace's reference path
 TRACE_PATH_POINTS = 200  # reference-path points kept with a trace
 TRACE_TICKS = 150  # ticks a decimated trace keeps (evenly spaced, first and last included)
 
@@ -65,10 +67,23 @@ def episode_key(
     """Stable id of an episode: a hash of the resolved controller, scenario and seed, and of
     the contents of the files the scenario reads (`files`: digest by path), so that an edited
     waypoint file or network gives new episodes."""
-    content: dict[str, Any] = {"controller": controller, "scenario": scenario, "seed": seed}
+    return seeded_key(cell_text(controller, scenario, files), seed)
+
+
+def cell_text(
+    controller: dict[str, Any], scenario: dict[str, Any], files: dict[str, str] | None = None
+) -> str:
+    """What `episode_key` hashes, up to the seed: the sorted, compact JSON of the content
+    without its closing brace (the seed sorts last), the same for every seed of a cell."""
+    content: dict[str, Any] = {"controller": controller, "scenario": scenario}
     if files:
         content["files"] = files
-    text = json.dumps(content, sort_keys=True, separators=(",", ":"))
+    return json.dumps(content, sort_keys=True, separators=(",", ":"))[:-1]
+
+
+def seeded_key(cell: str, seed: int) -> str:
+    """`episode_key` of the cell whose `cell_text` is `cell`, at `seed`."""
+    text = f'{cell},"seed":{json.dumps(seed)}}}'
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
@@ -135,10 +150,35 @@ def cross_track_profile(
     counts = np.bincount(bins, minlength=PROFILE_BINS)
     sums = np.bincount(bins, weights=cross_track_m[ok], minlength=PROFILE_BINS)
     means = np.divide(sums, counts, out=np.full(PROFILE_BINS, np.nan), where=counts > 0)
-    return [float(f"{v:.{PROFILE_DIGITS}g}") if math.isfinite(v) else None for v in means]
+    return [float(_PROFILE_FORMAT % v) if math.isfinite(v) else None for v in means.tolist()]
 
 
-def _trace(result: EpisodeResult, cols: dict[str, np.ndarray], keep: int | None) -> Record:
+_TRACE_ROWS = {name: k for k, name in enumerate(TRACE_COLUMNS)}
+_PATH_ROWS = {name: k for k, name in enumerate(PATH_COLUMNS)}
+
+
+@dataclass(frozen=True, eq=False)
+class Trace(Mapping[str, np.ndarray]):
+    """An episode's trace, read by column name (`TRACE_COLUMNS`, then `PATH_COLUMNS`): float32
+    rows of its kept ticks and of its path's kept points, two arrays that pickle in a fifth
+    of the time of one array per column."""
+
+    ticks: np.ndarray  # a row per name of TRACE_COLUMNS
+    path: np.ndarray  # x and y rows
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        if name in _TRACE_ROWS:
+            return self.ticks[_TRACE_ROWS[name]]
+        return self.path[_PATH_ROWS[name]]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter((*TRACE_COLUMNS, *PATH_COLUMNS))
+
+    def __len__(self) -> int:
+        return len(TRACE_COLUMNS) + len(PATH_COLUMNS)
+
+
+def _trace(result: EpisodeResult, cols: dict[str, np.ndarray], keep: int | None) -> Trace:
     """The per-tick columns (decimated to `keep` ticks) and the reference path, float32
     arrays: a tenth of the pickling and half the bytes of Python floats."""
     ticks = _decimate(len(cols["time_s"]), keep)
@@ -146,9 +186,7 @@ def _trace(result: EpisodeResult, cols: dict[str, np.ndarray], keep: int | None)
     samples = _decimate(len(points), TRACE_PATH_POINTS)
     # one conversion for every column (a row each), not one per column
     table = _float32(np.stack([cols[name][ticks] for name in TRACE_COLUMNS]))
-    trace: Record = dict(zip(TRACE_COLUMNS, table, strict=True))
-    trace["path_x_m"], trace["path_y_m"] = _float32(points[samples].T)
-    return trace
+    return Trace(table, _float32(points[samples].T))
 
 
 def json_record(record: Record) -> Record:

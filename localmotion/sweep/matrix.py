@@ -17,7 +17,7 @@ from pydantic import BaseModel, ValidationError
 
 from localmotion.errors import ConfigError
 from localmotion.run.log import json_safe
-from localmotion.sweep.episodes import EpisodeSpec, episode_key
+from localmotion.sweep.episodes import EpisodeSpec, cell_text, seeded_key
 
 
 @dataclass(frozen=True)
@@ -133,21 +133,24 @@ class EpisodeMatrix(Sequence[EpisodeSpec]):
         """The controller config of controller `c` on scenario `s`."""
         return self._cell_json(s, c)[0]
 
-    def _cell_json(self, s: int, c: int) -> tuple[BaseModel, dict[str, Any], dict[str, Any]]:
-        """(config, its JSON, the scenario's JSON) of a cell; the last cell asked is kept, as
-        iteration asks for each cell once per seed."""
-        controller, scenario = self.controllers[c], self.scenarios[s]
-        if not follows_cruise(controller, scenario):
-            return controller.config, controller.json, scenario.json
+    def _cell_json(self, s: int, c: int) -> tuple[BaseModel, dict[str, Any], dict[str, Any], str]:
+        """(config, its JSON, the scenario's JSON, their `cell_text`) of a cell; the last cell
+        asked is kept, as iteration asks for each cell once per seed."""
         if self._last_cell is None or self._last_cell[0] != (s, c):
-            config = cell_config(controller, scenario)
-            self._last_cell = ((s, c), (config, json_safe(config, "text"), scenario.json))
+            controller, scenario = self.controllers[c], self.scenarios[s]
+            if follows_cruise(controller, scenario):
+                config = cell_config(controller, scenario)
+                c_json = json_safe(config, "text")
+            else:
+                config, c_json = controller.config, controller.json
+            text = cell_text(c_json, scenario.json, scenario.files)
+            self._last_cell = ((s, c), (config, c_json, scenario.json, text))
         return self._last_cell[1]
 
     def _spec(self, s: int, c: int, seed: int) -> EpisodeSpec:
-        _, c_json, s_json = self._cell_json(s, c)
+        _, c_json, s_json, text = self._cell_json(s, c)
         return EpisodeSpec(
-            key=episode_key(c_json, s_json, seed, self.scenarios[s].files),
+            key=seeded_key(text, seed),
             controller_label=self.controllers[c].label,
             scenario_label=self.scenarios[s].label,
             seed=seed,

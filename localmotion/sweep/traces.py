@@ -12,19 +12,22 @@ when the folder is next opened. Read them with pyarrow or pandas
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path as FilePath
 from typing import Any
 
 import numpy as np
 
-from localmotion.sweep.episodes import TRACE_COLUMNS, Record
+from localmotion.sweep.episodes import PATH_COLUMNS, TRACE_COLUMNS, Record
 
 TRACE_DIR = "traces"
 PART_ROWS = 2000  # episodes per part file
 PART_SECONDS = 30.0  # a part is closed at least this often [s]
 GROUP_ROWS = 256  # episodes per row group
-PATH_COLUMNS = ("path_x_m", "path_y_m")
+# The float columns' values as Parquet names them (a list's compliant nesting), written split
+# by byte stream and without a dictionary: a third of the time and half the bytes of a
+# dictionary per column, which distinct floats fill to no use.
+FLOAT_LEAVES = [f"{name}.list.element" for name in (*TRACE_COLUMNS, *PATH_COLUMNS)]
 CORRUPT_SUFFIX = ".corrupt"
 
 
@@ -71,7 +74,7 @@ class TraceStore:
         self._part_rows = 0
         self._opened_s = 0.0
 
-    def add(self, key: str, trace: Record) -> None:
+    def add(self, key: str, trace: Mapping[str, Any]) -> None:
         """Queue one episode's trace; written in row groups, parts closed as they fill."""
         self._rows.append({"key": key, **trace})
         if len(self._rows) >= GROUP_ROWS or self._part_due():
@@ -86,7 +89,12 @@ class TraceStore:
                 path = self.dir / f"part-{self._next:06d}.parquet"
                 self._next += 1
                 self._writer = self._pq.ParquetWriter(
-                    path, self._schema, compression="zstd", use_byte_stream_split=True
+                    path,
+                    self._schema,
+                    compression="zstd",
+                    use_dictionary=False,
+                    use_byte_stream_split=FLOAT_LEAVES,
+                    use_compliant_nested_type=True,
                 )
                 self._opened_s = time.monotonic()
             columns = [_key_column(self._pa, [str(row["key"]) for row in self._rows])] + [

@@ -3,10 +3,16 @@ episodes that read it, and only those."""
 
 from __future__ import annotations
 
+import hashlib
+import json
 import shutil
 from pathlib import Path
 
+from hypothesis import given
+from hypothesis import strategies as st
+
 from localmotion.sweep import InlineExecutor, load_benchmark, read_traces, run_benchmark
+from localmotion.sweep.episodes import episode_key
 
 from .conftest import write_benchmark
 
@@ -61,3 +67,45 @@ def test_sumo_keys_follow_the_network_and_routes_contents(tmp_path: Path) -> Non
     assert [e.key for e in load_benchmark(bench).episodes] != keys
     shutil.copy(RING / "ring.rou.xml", routes)
     assert [e.key for e in load_benchmark(bench).episodes] == keys
+
+
+_JSON = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(), inner, max_size=3),
+    max_leaves=12,
+)
+
+
+@given(
+    controller=st.dictionaries(st.text(), _JSON, max_size=4),
+    scenario=st.dictionaries(st.text(), _JSON, max_size=4),
+    seed=st.integers(0, 2**32 - 1),
+    files=st.none() | st.dictionaries(st.text(), st.text(), max_size=2),
+)
+def test_an_episode_key_hashes_its_whole_content(
+    controller: dict, scenario: dict, seed: int, files: dict | None
+) -> None:
+    """The key made from a cell's text and the seed is the hash of the sorted JSON of the
+    whole content, as results already on disk were keyed (a run resumes them)."""
+    content = {"controller": controller, "scenario": scenario, "seed": seed}
+    if files:
+        content["files"] = files
+    text = json.dumps(content, sort_keys=True, separators=(",", ":"))
+    assert episode_key(controller, scenario, seed, files) == (
+        hashlib.sha256(text.encode()).hexdigest()[:20]
+    )
+
+
+def test_every_planned_key_is_its_episodes_key(tmp_path: Path) -> None:
+    bench = write_benchmark(
+        tmp_path,
+        {
+            "controllers": ["pure_pursuit", {"type": "stanley", "target_speed_mps": 1.5}],
+            "scenarios": ["s_curve", str(RING / "ring.yaml")],
+            "seeds": [0, 3],
+        },
+    )
+    specs = list(load_benchmark(bench).episodes)
+    assert len(specs) == 8
+    for spec in specs:
+        assert spec.key == episode_key(spec.controller, spec.scenario, spec.seed, spec.files)

@@ -44,3 +44,20 @@ def test_a_few_traces_are_found_in_their_row_groups_and_parts(tmp_path: Path) ->
     for k in picked:
         wanted = [np.nan if v is None else v for v in _trace(k)["y_m"]]
         np.testing.assert_allclose(found[f"key-{k}"]["y_m"], wanted, rtol=1e-6)
+
+
+def test_float_columns_are_split_by_byte_stream_without_a_dictionary(tmp_path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    store = TraceStore(tmp_path)
+    for k in range(3):
+        store.add(f"key-{k}", _trace(k))
+    store.close()
+    (part,) = (tmp_path / "traces").glob("part-*.parquet")
+    group = pq.ParquetFile(part).metadata.row_group(0)
+    for i in range(group.num_columns):
+        column = group.column(i)
+        if column.path_in_schema == "key":
+            continue
+        assert "BYTE_STREAM_SPLIT" in column.encodings, column.path_in_schema
+        assert not {"PLAIN_DICTIONARY", "RLE_DICTIONARY"} & set(column.encodings)
