@@ -155,7 +155,7 @@ MEMORY_SIZE = _NOTES + 4
 # `run_episode`'s scratch: the state, the progress, the last tick's pose, the memory.
 _PROJ_AT = len(START)
 _LAST_AT = _PROJ_AT + len(PROJECTION)
-_MEMORY_AT = _LAST_AT + 4
+_MEMORY_AT = _LAST_AT + 4  # the last tick's x, y and its yaw's cosine and sine
 WORK_SIZE = _MEMORY_AT + MEMORY_SIZE
 
 # Without numba's reference counting (`_nrt=False`): the loop allocates nothing (its scratch
@@ -889,7 +889,7 @@ def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log, work) -> tuple
     last, memory = work[_LAST_AT:_MEMORY_AT], work[_MEMORY_AT:]
     for k in range(_PROJ_AT):
         state[k] = start[k]
-    for k in range(4):
+    for k in range(_MEMORY_AT - _LAST_AT):
         last[k] = math.nan
     reset_memory(memory)
     receding = False
