@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from localmotion.config.loading import load_run
+from localmotion.config.loading import RunConfig, load_run
 from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins import backends, controllers, make_backend, make_controller
 from localmotion.run.batch import SCALAR, EpisodeTask, iter_episodes
@@ -166,6 +166,14 @@ class Trace(Mapping[str, np.ndarray]):
     ticks: np.ndarray  # a row per name of TRACE_COLUMNS
     path: np.ndarray  # x and y rows
 
+    @classmethod
+    def of(cls, columns: Mapping[str, Any]) -> Trace:
+        """The trace of a mapping of every column's name to its values (None or NaN: a gap)."""
+        if isinstance(columns, Trace):
+            return columns
+        ticks = np.array([columns[name] for name in TRACE_COLUMNS], dtype=np.float32)
+        return cls(ticks, np.array([columns[name] for name in PATH_COLUMNS], dtype=np.float32))
+
     def __getitem__(self, name: str) -> np.ndarray:
         if name in _TRACE_ROWS:
             return self.ticks[_TRACE_ROWS[name]]
@@ -204,11 +212,7 @@ def _from_json(record: Record) -> Record:
     """`json_record`'s inverse: the trace's lists as float32 arrays again."""
     if record.get("trace") is None:
         return record
-    trace = {
-        name: np.array(values, dtype=np.float32)  # null -> NaN
-        for name, values in record["trace"].items()
-    }
-    return {**record, "trace": trace}
+    return {**record, "trace": Trace.of(record["trace"])}  # null -> NaN
 
 
 def outcome(result: EpisodeResult, trace_ticks: int | None) -> Record:
@@ -315,11 +319,15 @@ def run_batch(specs: Sequence[EpisodeSpec], trace_ticks: int | None) -> Iterator
     """The records of `specs`, run by the batched engine (`localmotion.run.batch`) in this
     process, as their episodes end; each record's `timing.engine` says which engine ran it."""
     tasks = []
+    cells: dict[str, RunConfig] = {}  # validated once a cell: its seeds share the configs
     for spec in specs:
-        config = load_run(
-            {"scenario": spec.scenario, "controller": spec.controller, "seed": spec.seed}
-        )
-        tasks.append(EpisodeTask(config.scenario, config.controller, config.seed))
+        cell = cell_text(spec.controller, spec.scenario)
+        if cell not in cells:
+            cells[cell] = load_run(
+                {"scenario": spec.scenario, "controller": spec.controller, "seed": spec.seed}
+            )
+        config = cells[cell]
+        tasks.append(EpisodeTask(config.scenario, config.controller, spec.seed))
     start_s = time.perf_counter()
     done: set[int] = set()
     try:

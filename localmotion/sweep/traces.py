@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from localmotion.sweep.episodes import PATH_COLUMNS, TRACE_COLUMNS, Record
+from localmotion.sweep.episodes import PATH_COLUMNS, TRACE_COLUMNS, Trace
 
 TRACE_DIR = "traces"
 PART_ROWS = 2000  # episodes per part file
@@ -69,14 +69,15 @@ class TraceStore:
         names = [p.stem for p in _parts(folder)] + [p.name.split(".")[0] for p in self.set_aside]
         self._next = 1 + max((int(n.split("-")[1]) for n in names), default=0)
         self._schema = _schema(self._pa)
-        self._rows: list[Record] = []
+        self._rows: list[tuple[str, Trace]] = []
         self._writer: Any = None
         self._part_rows = 0
         self._opened_s = 0.0
 
     def add(self, key: str, trace: Mapping[str, Any]) -> None:
-        """Queue one episode's trace; written in row groups, parts closed as they fill."""
-        self._rows.append({"key": key, **trace})
+        """Queue one episode's trace (a `Trace`, or its columns by name); written in row
+        groups, parts closed as they fill."""
+        self._rows.append((key, Trace.of(trace)))
         if len(self._rows) >= GROUP_ROWS or self._part_due():
             self._flush()
 
@@ -97,10 +98,10 @@ class TraceStore:
                     use_compliant_nested_type=True,
                 )
                 self._opened_s = time.monotonic()
-            columns = [_key_column(self._pa, [str(row["key"]) for row in self._rows])] + [
-                _float32_lists(self._pa, [row[field.name] for row in self._rows])
-                for field in list(self._schema)[1:]
-            ]
+            keys, traces = zip(*self._rows, strict=True)
+            columns = [_key_column(self._pa, list(keys))]
+            columns += _list_columns(self._pa, [trace.ticks for trace in traces])
+            columns += _list_columns(self._pa, [trace.path for trace in traces])
             table = self._pa.Table.from_arrays(columns, schema=self._schema)
             self._writer.write_table(table)
             self._part_rows += len(self._rows)
@@ -175,12 +176,12 @@ def _offsets(lengths: list[int]) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(lengths)]).astype(np.int32)
 
 
-def _float32_lists(pa: Any, rows: list[Any]) -> Any:
-    """A list<float32> column from one sequence of floats per row (the workers send float32
-    arrays; NaN or None is a null)."""
-    flat = np.concatenate(rows).astype(np.float32, copy=False)
-    offsets = _numpy_array(pa, _offsets([len(values) for values in rows]))
-    return pa.ListArray.from_arrays(offsets, _numpy_array(pa, flat))
+def _list_columns(pa: Any, tables: list[np.ndarray]) -> list[Any]:
+    """One list<float32> column per row of the tables, an episode's table each (its columns'
+    values in rows of equal length; NaN is a null)."""
+    joined = np.ascontiguousarray(np.concatenate(tables, axis=1))  # each row one buffer
+    offsets = _numpy_array(pa, _offsets([table.shape[1] for table in tables]))
+    return [pa.ListArray.from_arrays(offsets, _numpy_array(pa, row)) for row in joined]
 
 
 def _key_column(pa: Any, keys: list[str]) -> Any:

@@ -61,3 +61,17 @@ def test_float_columns_are_split_by_byte_stream_without_a_dictionary(tmp_path: P
             continue
         assert "BYTE_STREAM_SPLIT" in column.encodings, column.path_in_schema
         assert not {"PLAIN_DICTIONARY", "RLE_DICTIONARY"} & set(column.encodings)
+
+
+def test_a_trace_of_any_memory_layout_reads_back(tmp_path: Path) -> None:
+    from localmotion.sweep.episodes import Trace
+
+    ticks = np.arange(len(TRACE_COLUMNS) * 4, dtype=np.float32).reshape(4, -1).T  # F order
+    path = np.asfortranarray(np.array([[0.0, 1.0, 2.0], [5.0, np.nan, 7.0]], np.float32))
+    store = TraceStore(tmp_path)
+    store.add("key", Trace(ticks, path))
+    store.close()
+    found = read_traces(tmp_path, ["key"])["key"]
+    for k, name in enumerate(TRACE_COLUMNS):
+        np.testing.assert_array_equal(found[name], ticks[k])
+    np.testing.assert_array_equal(found["path_y_m"], path[1])
