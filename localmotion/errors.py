@@ -72,3 +72,21 @@ class SimulatorError(LocalmotionError, RuntimeError):
 
 class UsageError(LocalmotionError, ValueError):
     """A command-line option or API argument that cannot be used as given."""
+
+
+class ControllerError(LocalmotionError, RuntimeError):
+    """A controller raised, or returned something other than a `Command`; the message names
+    the controller, the method and what happened."""
+
+    def __init__(self, controller: str, method: str, problem: str) -> None:
+        self.controller = controller
+        self.method = method
+        super().__init__(f"controller '{controller}' {method}: {problem}")
+
+    @classmethod
+    def raised(cls, controller: str, method: str, exc: BaseException) -> ControllerError:
+        """The error for an exception `exc` raised by `controller`'s `method`."""
+        detail = " ".join(str(exc).split())
+        return cls(
+            controller, method, f"raised {type(exc).__name__}" + f": {detail}" * bool(detail)
+        )

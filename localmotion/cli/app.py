@@ -13,12 +13,14 @@ from rich.markup import escape
 from rich.table import Table
 
 from localmotion.cli.listing import show_entries, show_scenarios
+from localmotion.cli.options import EpisodeLimit
 from localmotion.config.loading import MAX_SEED
 from localmotion.errors import UsageError
 from localmotion.interfaces.scene import HasScenery
 from localmotion.plugins import backends, controllers, make_backend
 from localmotion.run.catalogue import file_items, named_items
 from localmotion.run.episode import EpisodeResult
+from localmotion.run.limits import EPISODE_LIMIT_S
 from localmotion.run.output import write_episode
 from localmotion.run.runs import prepare_run
 from localmotion.sweep.summary import COLUMNS, episode_value, format_value
@@ -154,6 +156,7 @@ def run(
     plot: PlotOpt = True,
     record: RecordOpt = None,
     gui: GuiOpt = False,
+    limit_s: EpisodeLimit = EPISODE_LIMIT_S,
 ) -> None:
     """Run one controller on one scenario; write log.csv, metrics.json and plot.png."""
     prepared = prepare_run(
@@ -173,7 +176,7 @@ def run(
     config, name = prepared.config, prepared.name
     out_dir = out or FilePath("localmotion-out") / f"{name}-{config.controller.type}"
     backend = make_backend(config.scenario.type)
-    result = prepared.execute(backend)
+    result = prepared.execute(backend, limit_s)
     info = {
         "scenario": name,
         "backend": config.scenario.type,

@@ -14,9 +14,18 @@ from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
 from localmotion.cli.app import app, console, errors
-from localmotion.cli.options import Engine, ExecutorName, Plots, Scheduler, Workers, worker_count
+from localmotion.cli.options import (
+    Engine,
+    EpisodeLimit,
+    ExecutorName,
+    Plots,
+    Scheduler,
+    Workers,
+    worker_count,
+)
 from localmotion.cli.tables import comparison_table, summary_table
 from localmotion.errors import UsageError
+from localmotion.run.limits import EPISODE_LIMIT_S
 from localmotion.sweep import (
     BenchmarkPlan,
     BenchmarkRun,
@@ -76,6 +85,7 @@ def bench(
         ),
     ] = "decimated",
     engine: Engine = "auto",
+    limit_s: EpisodeLimit = EPISODE_LIMIT_S,
 ) -> None:
     """Run every controller on every scenario and seed; resume what an earlier run left.
 
@@ -86,7 +96,8 @@ def bench(
     if traces not in TRACE_MODES:
         raise UsageError(f"--traces: unknown '{traces}'; choose one of {', '.join(TRACE_MODES)}")
     plan = default_plan() if file is None else load_benchmark(file)
-    runner = BatchedExecutor(make_executor(executor, worker_count(workers), scheduler), engine)
+    count = min(worker_count(workers), max(1, len(plan.episodes)))  # no worker left idle
+    runner = BatchedExecutor(make_executor(executor, count, scheduler, limit_s), engine)
     out_dir = out or FilePath("localmotion-out") / f"bench-{plan.name}"
     for message in plan.skipped:
         errors.print(f"[yellow]skip:[/yellow] {escape(message)}", highlight=False)

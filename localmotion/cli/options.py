@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from typing import Annotated
@@ -35,6 +36,23 @@ def worker_count(workers: int | None) -> int:
     return (os.cpu_count() or 1) if workers is None else workers
 
 
+def episode_limit(value: float) -> float:
+    """A positive, finite `--episode-timeout` [s], or a one-line error."""
+    if not (math.isfinite(value) and value > 0):
+        raise typer.BadParameter(f"{value:g} is not a positive number of seconds")
+    return value
+
+
+EpisodeLimit = Annotated[
+    float,
+    typer.Option(
+        "--episode-timeout",
+        callback=episode_limit,
+        metavar="SECONDS",
+        help="Wall-clock limit of one episode [s]; an episode past it is recorded as an "
+        "error ('timed out after N s') and the others go on.",
+    ),
+]
 Workers = Annotated[
     int | None,
     typer.Option(

@@ -18,7 +18,13 @@ from pydantic import BaseModel
 
 from localmotion.control.batch import FollowerBatch
 from localmotion.control.controller import Controller, ControllerConfig
-from localmotion.errors import ConfigError, MissingExtraError, PluginError, UnknownNameError
+from localmotion.errors import (
+    ConfigError,
+    ControllerError,
+    MissingExtraError,
+    PluginError,
+    UnknownNameError,
+)
 from localmotion.hints import did_you_mean
 from localmotion.interfaces import Backend, ScenarioConfig
 from localmotion.plugins.manager import plugin_manager, plugins_version
@@ -323,8 +329,13 @@ def default_controller() -> ControllerEntry:
 
 
 def make_controller(config: ControllerConfig) -> Controller:
-    """Build the registered controller that `config.type` names."""
-    return controllers().get(config.type).cls(config)
+    """Build the registered controller that `config.type` names; an exception in its
+    `__init__` is a `ControllerError` naming it."""
+    cls = controllers().get(config.type).cls
+    try:
+        return cls(config)
+    except Exception as exc:
+        raise ControllerError.raised(config.type, "__init__", exc) from exc
 
 
 def make_backend(name: str) -> Backend:

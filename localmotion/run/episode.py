@@ -7,9 +7,11 @@ import time
 from dataclasses import dataclass
 
 from localmotion.control import Command, Controller, VehicleState
+from localmotion.errors import ControllerError
 from localmotion.geometry import Path, SectionTracker
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
 from localmotion.plugins import backends
+from localmotion.run.limits import EpisodeTimeout
 from localmotion.run.log import EpisodeLog
 from localmotion.run.metrics import episode_metrics
 from localmotion.run.traffic import NO_TRAFFIC_ROW, TrafficGuard
@@ -48,10 +50,15 @@ def run_episode(
         path = obs.path
         vehicle = backend.vehicle
         log.vehicle_kind = vehicle.kind
-        controller.reset(path, vehicle)
+        try:
+            controller.reset(path, vehicle)
+        except Exception as exc:
+            raise ControllerError.raised(controller_name(controller), "reset", exc) from exc
         tracker = SectionTracker(path)
         try:
             status = _loop(backend, scenario, controller, obs, tracker, log)
+        except (ControllerError, EpisodeTimeout) as exc:  # the message says it all
+            error, status = str(exc), Status.ERROR
         except Exception as exc:  # a failing episode is recorded, never fatal to a sweep
             error = f"{type(exc).__name__}: {exc}"
             status = Status.ERROR
@@ -59,6 +66,12 @@ def run_episode(
         backend.close()
     metrics = episode_metrics(log, path, status, _length_extras(scenario))
     return EpisodeResult(status, metrics, log, path, error)
+
+
+def controller_name(controller: Controller) -> str:
+    """The name a controller is registered by (its config's `type`), else its class name."""
+    kind = getattr(getattr(controller, "config", None), "type", None)
+    return kind if isinstance(kind, str) else type(controller).__name__
 
 
 def _length_extras(scenario: ScenarioConfig) -> tuple[str, ...]:
@@ -84,12 +97,21 @@ def _loop(
         if obs.events:  # the usual tick has none
             _record_events(obs, log)
         start_ns = clock()
-        command = (
-            compute(obs.state, obs.surroundings)  # type: ignore[call-arg]
-            if reads
-            else compute(obs.state)
-        )
+        try:
+            command = (
+                compute(obs.state, obs.surroundings)  # type: ignore[call-arg]
+                if reads
+                else compute(obs.state)
+            )
+        except (Exception, SystemExit) as exc:  # sys.exit() in a controller ends its episode
+            raise ControllerError.raised(controller_name(controller), "compute", exc) from exc
         compute_us = (clock() - start_ns) * 1e-3
+        if not isinstance(command, Command):
+            raise ControllerError(
+                controller_name(controller),
+                "compute",
+                f"returned {type(command).__name__} {_short(command)}; a Command was expected",
+            )
         applied, traffic_row = guard.bound(obs, command)
         _record(obs, command, tracker, compute_us, log, traffic_row)
         status = ending.status(obs.state, command, obs.status)
@@ -100,6 +122,12 @@ def _loop(
         if obs.state.time_s >= time_limit_s - 1e-9:
             return Status.TIME_LIMIT
         obs = backend.step(applied)
+
+
+def _short(value: object) -> str:
+    """`repr(value)`, cut to a few dozen characters."""
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
 
 
 class EpisodeEnd:

@@ -29,6 +29,7 @@ from localmotion.errors import UsageError
 from localmotion.interfaces import Backend
 from localmotion.plugins import backends, make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
+from localmotion.run.limits import EPISODE_LIMIT_S, EpisodeTimeout, wall_clock_limit
 from localmotion.run.scenarios import scenario_ref
 
 
@@ -46,8 +47,12 @@ class PreparedRun:
         """'CONTROLLER on SCENARIO', as figures and tables call the run."""
         return f"{self.config.controller.type} on {self.name}"
 
-    def execute(self, backend: Backend | None = None) -> EpisodeResult:
-        """Run the episode (on `backend`, else a new one of the scenario's type)."""
+    def execute(
+        self, backend: Backend | None = None, limit_s: float | None = EPISODE_LIMIT_S
+    ) -> EpisodeResult:
+        """Run the episode (on `backend`, else a new one of the scenario's type) within
+        `limit_s` [s] of wall time (None: no limit); past it, the result is an error, or,
+        before the first tick, a `UsageError`."""
         config = self.config
         if backend is None:
             backend = make_backend(config.scenario.type)
@@ -56,7 +61,11 @@ class PreparedRun:
             from localmotion.run.recording import RecordingBackend  # matplotlib: only if asked
 
             backend = RecordingBackend(backend, self.record, self.title)
-        return run_episode(backend, config.scenario, controller, config.seed)
+        try:
+            with wall_clock_limit(limit_s):
+                return run_episode(backend, config.scenario, controller, config.seed)
+        except EpisodeTimeout as exc:
+            raise UsageError(f"{self.title}: {exc} before its first tick") from None
 
 
 def prepare_run(

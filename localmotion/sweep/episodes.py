@@ -22,10 +22,12 @@ from typing import Any
 import numpy as np
 
 from localmotion.config.loading import RunConfig, load_run
+from localmotion.errors import ControllerError
 from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins import backends, controllers, make_backend, make_controller
 from localmotion.run.batch import SCALAR, EpisodeTask, iter_episodes
 from localmotion.run.episode import EpisodeResult, run_episode
+from localmotion.run.limits import EpisodeTimeout, timed_out, wall_clock_limit
 from localmotion.run.log import LOG_COLUMNS, json_safe
 
 Record = dict[str, Any]
@@ -44,6 +46,7 @@ TRACE_COLUMNS = tuple(name for name in LOG_COLUMNS if name not in TRACE_LEFT_OUT
 PATH_COLUMNS = ("path_x_m", "path_y_m")  # a trace's reference path
 TRACE_PATH_POINTS = 200  # reference-path points kept with a trace
 TRACE_TICKS = 150  # ticks a decimated trace keeps (evenly spaced, first and last included)
+FRESH_GRACE_S = 10.0  # how long past its limit a fresh interpreter may take to start and end [s]
 
 
 def file_digests(scenario: ScenarioConfig) -> dict[str, str]:
@@ -246,24 +249,21 @@ def _failed(message: str) -> Record:
     }
 
 
-def run_here(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record:
+def run_here(
+    spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS, limit_s: float | None = None
+) -> Record:
     """Run the episode in this process; any failure becomes a record with status 'error'.
 
     `trace_ticks`: ticks kept in the record's `trace` (evenly spaced; None keeps every tick,
-    0 keeps no trace).
+    0 keeps no trace). `limit_s`: wall-clock limit [s] (None: none), past which the record's
+    error is 'timed out after N s'.
     """
     start_s = time.perf_counter()
     try:
-        config = load_run(
-            {"scenario": spec.scenario, "controller": spec.controller, "seed": spec.seed}
-        )
-        result = run_episode(
-            make_backend(config.scenario.type),
-            config.scenario,
-            make_controller(config.controller),
-            config.seed,
-        )
-        fields = outcome(result, trace_ticks)
+        with wall_clock_limit(limit_s):
+            fields = outcome(_episode(spec), trace_ticks)
+    except (ControllerError, EpisodeTimeout) as exc:  # the message says it all
+        fields = _failed(str(exc))
     except Exception as exc:  # setup failures are recorded like failures during the episode
         fields = _failed(f"{type(exc).__name__}: {exc}")
     fields["timing"]["wall_s"] = time.perf_counter() - start_s
@@ -271,16 +271,34 @@ def run_here(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record
     return {**spec.head(), **fields}
 
 
-def run_in_fresh_process(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record:
-    """Run the episode in a new Python interpreter (`python -m localmotion.sweep.isolated`)."""
-    start_s = time.perf_counter()
-    done = subprocess.run(
-        [sys.executable, "-m", "localmotion.sweep.isolated", str(os.getpid())],
-        input=json.dumps({"spec": spec.to_json(), "trace_ticks": trace_ticks}),
-        capture_output=True,
-        text=True,
-        check=False,
+def _episode(spec: EpisodeSpec) -> EpisodeResult:
+    config = load_run({"scenario": spec.scenario, "controller": spec.controller, "seed": spec.seed})
+    return run_episode(
+        make_backend(config.scenario.type),
+        config.scenario,
+        make_controller(config.controller),
+        config.seed,
     )
+
+
+def run_in_fresh_process(
+    spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS, limit_s: float | None = None
+) -> Record:
+    """Run the episode in a new Python interpreter (`python -m localmotion.sweep.isolated`),
+    killed if it outlives `limit_s` [s] by FRESH_GRACE_S."""
+    start_s = time.perf_counter()
+    job = {"spec": spec.to_json(), "trace_ticks": trace_ticks, "limit_s": limit_s}
+    try:
+        done = subprocess.run(
+            [sys.executable, "-m", "localmotion.sweep.isolated", str(os.getpid())],
+            input=json.dumps(job),
+            capture_output=True,
+            text=True,
+            check=False,
+            timeout=None if limit_s is None else limit_s + FRESH_GRACE_S,
+        )
+    except subprocess.TimeoutExpired:
+        return _timed(spec, _failed(timed_out(limit_s or 0.0)), start_s)
     lines = done.stdout.strip().splitlines()
     if done.returncode == 0 and lines:
         try:
@@ -289,12 +307,25 @@ def run_in_fresh_process(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICK
             pass
     stderr = done.stderr.strip().splitlines()
     detail = stderr[-1] if stderr else "no record on stdout"
-    record = {**spec.head(), **_failed(f"worker process exited {done.returncode}: {detail}")}
-    record["timing"]["wall_s"] = time.perf_counter() - start_s
-    return record
+    return _timed(spec, _failed(f"worker process exited {done.returncode}: {detail}"), start_s)
 
 
-def run_spec(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record:
+def _timed(spec: EpisodeSpec, fields: Record, start_s: float) -> Record:
+    """The record of `spec` with `fields` and the wall time since `start_s`."""
+    fields["timing"]["wall_s"] = time.perf_counter() - start_s
+    return {**spec.head(), **fields}
+
+
+def failed_record(spec: EpisodeSpec, error: str, wall_s: float) -> Record:
+    """The record of an episode that failed with `error` after `wall_s` [s]."""
+    fields = _failed(error)
+    fields["timing"]["wall_s"] = wall_s
+    return {**spec.head(), **fields}
+
+
+def run_spec(
+    spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS, limit_s: float | None = None
+) -> Record:
     """Run one episode and return its record; the function every executor calls.
 
     The episodes of a backend that declares `runs_in_own_process` (libsumo keeps one
@@ -302,8 +333,8 @@ def run_spec(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record
     """
     registered = backends()
     if spec.backend in registered and registered.get(spec.backend).runs_in_own_process:
-        return run_in_fresh_process(spec, trace_ticks)
-    return run_here(spec, trace_ticks)
+        return run_in_fresh_process(spec, trace_ticks, limit_s)
+    return run_here(spec, trace_ticks, limit_s)
 
 
 def may_batch(spec: EpisodeSpec) -> bool:
@@ -350,19 +381,26 @@ def run_batch(specs: Sequence[EpisodeSpec], trace_ticks: int | None) -> Iterator
 
 
 def chunk_records(
-    specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS, batched: bool = False
+    specs: Sequence[EpisodeSpec],
+    trace_ticks: int | None = TRACE_TICKS,
+    batched: bool = False,
+    limit_s: float | None = None,
 ) -> Iterator[Record]:
-    """The records of several episodes as they end: one after another with `run_spec`, or
-    together on the batched engine (`batched`, for specs that `may_batch`)."""
+    """The records of several episodes as they end: one after another with `run_spec` (each
+    within `limit_s`), or together on the batched engine (`batched`, for specs that
+    `may_batch`: built-in laws that cannot hang)."""
     if batched:
         yield from run_batch(specs, trace_ticks)
     else:
         for spec in specs:
-            yield run_spec(spec, trace_ticks)
+            yield run_spec(spec, trace_ticks, limit_s)
 
 
 def run_chunk(
-    specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS, batched: bool = False
+    specs: Sequence[EpisodeSpec],
+    trace_ticks: int | None = TRACE_TICKS,
+    batched: bool = False,
+    limit_s: float | None = None,
 ) -> list[Record]:
     """`chunk_records` as a list (one task for a remote executor)."""
-    return list(chunk_records(specs, trace_ticks, batched))
+    return list(chunk_records(specs, trace_ticks, batched, limit_s))

@@ -18,6 +18,7 @@ import multiprocessing
 import os
 import signal
 import socket
+import threading
 import time
 import traceback
 from collections import deque
@@ -27,11 +28,13 @@ from multiprocessing.connection import Connection, wait
 from typing import Any, Protocol
 
 from localmotion.errors import UsageError, import_extra
+from localmotion.run.limits import EPISODE_LIMIT_S, timed_out
 from localmotion.sweep.episodes import (
     TRACE_TICKS,
     EpisodeSpec,
     Record,
     chunk_records,
+    failed_record,
     run_batch,
     run_chunk,
     run_in_fresh_process,
@@ -47,6 +50,18 @@ DASK_CHUNK_TARGET_S = 1.0
 MAX_CHUNK = 256  # episodes per chunk at most
 CONNECT_TIMEOUT_S = 2.0  # how long to try reaching a Dask scheduler [s]
 STOP_GRACE_S = 2.0  # how long workers get to exit before they are terminated [s]
+# The pool's watchdog. A worker's heartbeat thread stamps the time every HEARTBEAT_S; one
+# whose stamp is HEARTBEAT_TIMEOUT_S old (stopped, or stuck in code that holds the GIL) is
+# killed and its episode rerun once in a fresh process. One still inside an episode
+# KILL_GRACE_S after the episode's limit (its own timer could not interrupt it) is killed and
+# the episode recorded as timed out. The pool looks every WATCH_S.
+HEARTBEAT_S = 0.5  # [s]
+HEARTBEAT_TIMEOUT_S = 30.0  # [s]
+START_TIMEOUT_S = 120.0  # how long a new worker may take to send its first heartbeat [s]
+KILL_GRACE_S = 5.0  # [s]
+WATCH_S = 1.0  # [s]
+BEAT, EPISODE = 0, 1  # slots of a worker's shared clock: last heartbeat, episode start (0: none)
+STALLED, OVERDUE = "stalled", "overdue"  # why the watchdog ends a worker
 # Dask settings for a local cluster this module starts, so that episodes share the CPU and the
 # GIL with as little of Dask's own bookkeeping as possible: no sampling of the running task's
 # stack every 10 ms for the dashboard's profile, the event loop's health tick every 0.5 s
@@ -136,9 +151,13 @@ def _take(specs: Iterator[EpisodeSpec], count: int) -> list[EpisodeSpec]:
 
 
 class InlineExecutor:
-    """Runs the episodes one after another in this process (debugging, profiling)."""
+    """Runs the episodes one after another in this process (debugging, profiling), each
+    within `limit_s` [s] of wall time (None: no limit)."""
 
     workers = 1
+
+    def __init__(self, limit_s: float | None = EPISODE_LIMIT_S) -> None:
+        self.limit_s = limit_s
 
     def connect(self) -> None:
         """Nothing to prepare."""
@@ -148,7 +167,7 @@ class InlineExecutor:
     ) -> Iterator[Record]:
         """Records of `specs`, in order."""
         for spec in specs:
-            yield run_spec(spec, trace_ticks)
+            yield run_spec(spec, trace_ticks, self.limit_s)
 
     def run_batched(
         self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
@@ -164,7 +183,9 @@ class InlineExecutor:
         """Nothing to release."""
 
 
-Task = tuple[list[EpisodeSpec], int | None, bool]  # `chunk_records` arguments for a worker
+# `chunk_records` arguments for a worker
+Task = tuple[list[EpisodeSpec], int | None, bool, float | None]
+_END = object()  # the end of a job's items
 
 
 @dataclass(frozen=True)
@@ -182,25 +203,64 @@ def _called(function: Callable[..., Any], args: tuple[Any, ...]) -> Iterator[Any
         yield _Failed(traceback.format_exc())
 
 
-def _worker_main(conn: Connection, parent_pid: int) -> None:
-    """A pool worker: for each (function, args) received send every item `function(*args)`
-    yields (one record per episode, one result per job); stop on None."""
+def _worker_main(conn: Connection, parent_pid: int, clock: Any) -> None:
+    """A pool worker: for each (function, args, timed) received send every item
+    `function(*args)` yields (one record per episode, one result per job); stop on None.
+
+    `clock` is shared with the pool: a heartbeat thread stamps `clock[BEAT]`, and while a
+    `timed` job computes an item `clock[EPISODE]` holds when it began.
+    """
     exit_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
-    while True:
-        message: tuple[Callable[..., Iterator[Any]], tuple[Any, ...]] | None = conn.recv()
-        if message is None:
-            return
-        function, args = message
-        for item in function(*args):
-            conn.send(item)
+    _start_heartbeat(clock)
+    try:
+        while True:
+            message: tuple[Callable[..., Iterator[Any]], tuple[Any, ...], bool] | None
+            message = conn.recv()
+            if message is None:
+                return
+            function, args, timed = message
+            items = function(*args)
+            while True:
+                clock[EPISODE] = time.monotonic() if timed else 0.0
+                item = next(items, _END)
+                clock[EPISODE] = 0.0
+                if item is _END:
+                    break
+                conn.send(item)
+    except (KeyboardInterrupt, SystemExit):  # raised by an episode: the pool reruns it apart
+        os._exit(1)
+
+
+def _start_heartbeat(clock: Any) -> None:
+    """Stamp `clock[BEAT]` every HEARTBEAT_S from a daemon thread."""
+
+    def beat() -> None:
+        while True:
+            clock[BEAT] = time.monotonic()
+            time.sleep(HEARTBEAT_S)
+
+    threading.Thread(target=beat, name="localmotion-heartbeat", daemon=True).start()
 
 
 @dataclass
 class _Worker:
     process: Any  # multiprocessing.Process
     conn: Connection
+    clock: Any  # shared with the worker: its last heartbeat and episode start (monotonic) [s]
+    started_s: float = field(default_factory=time.monotonic)  # when it was started [s]
     outstanding: deque[EpisodeSpec] = field(default_factory=deque)  # sent, no record yet
+
+    def trouble(self, limit_s: float | None) -> str | None:
+        """STALLED (no heartbeat for too long), OVERDUE (in one episode too long) or None."""
+        now, beat, episode = time.monotonic(), self.clock[BEAT], self.clock[EPISODE]
+        if beat == 0.0:  # no heartbeat yet: still starting
+            return STALLED if now - self.started_s > START_TIMEOUT_S else None
+        if now - beat > HEARTBEAT_TIMEOUT_S:
+            return STALLED
+        if episode and limit_s is not None and now - episode > limit_s + KILL_GRACE_S:
+            return OVERDUE
+        return None
 
     def settle(self, key: str) -> None:
         """Drop the first outstanding spec with `key` (the head, unless a batched share's
@@ -212,20 +272,24 @@ class _Worker:
 
 
 class ProcessExecutor:
-    """A local pool of `workers` fresh (`spawn`) processes, each fed chunks of episodes.
+    """A local pool of `workers` fresh (`spawn`) processes, each fed chunks of episodes,
+    each episode within `limit_s` [s] of wall time (None: no limit).
 
     The workers start with `connect` (or the first run) and serve every run until `close`,
     so a caller that runs several batches pays for their start once. They end with this
     process, however it ends (they watch their parent). If a worker dies (a crashing
     simulator, the OOM killer), the first episode it had not finished is rerun in a fresh
     process, so a culprit is recorded as failed and the others complete; the rest of its
-    chunk goes to the other workers and a new worker takes its place.
+    chunk goes to the other workers and a new worker takes its place. A worker that stops
+    sending heartbeats (SIGSTOP) is killed and counts as dead; one stuck in an episode past
+    its limit is killed and the episode recorded as timed out.
     """
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, limit_s: float | None = EPISODE_LIMIT_S) -> None:
         if workers < 1:
             raise ExecutorError(f"--workers must be at least 1 (got {workers})")
         self.workers = workers
+        self.limit_s = limit_s
         self.worker_deaths = 0  # times a worker died during a run
         self._context = multiprocessing.get_context("spawn")
         self._pool: list[_Worker] = []
@@ -247,15 +311,16 @@ class ProcessExecutor:
             self.worker_deaths += 1
         while len(self._pool) < self.workers:
             parent, child = self._context.Pipe()
+            clock = self._context.RawArray("d", 2)
             process = self._context.Process(
                 target=_worker_main,
-                args=(child, os.getpid()),
+                args=(child, os.getpid(), clock),
                 name="localmotion-worker",
                 daemon=True,
             )
             process.start()
             child.close()
-            self._pool.append(_Worker(process, parent))
+            self._pool.append(_Worker(process, parent, clock))
 
     def run(
         self, specs: Iterable[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
@@ -272,7 +337,7 @@ class ProcessExecutor:
         for index, worker in enumerate(self._pool):
             share = list(specs[index :: self.workers])
             if share:
-                _send(worker, (share, trace_ticks, True))
+                _send(worker, (share, trace_ticks, True, None))
         return self._until_done(iter(()), trace_ticks)
 
     def call(self, jobs: Sequence[Job]) -> list[Any]:
@@ -287,7 +352,7 @@ class ProcessExecutor:
                 for worker in self._pool:
                     if queue and id(worker) not in running and not worker.outstanding:
                         index, job = queue.popleft()
-                        worker.conn.send((_called, job))
+                        worker.conn.send((_called, job, False))
                         running[id(worker)] = (worker, index)
                 if not running:  # every worker has episodes outstanding (a run not yet read)
                     index, job = queue.popleft()
@@ -353,44 +418,63 @@ class ProcessExecutor:
                 chunk = _take(itertools.chain(_drain(retry), stream), size)
                 if not chunk:
                     return
-                _send(worker, (chunk, trace_ticks, False))
+                _send(worker, (chunk, trace_ticks, False, self.limit_s))
 
     def _collect(
         self, retry: deque[EpisodeSpec], sizer: ChunkSizer, trace_ticks: int | None
     ) -> Iterator[Record]:
-        """Wait for records or dead workers; yield the records, replace the dead."""
+        """Wait (at most WATCH_S) for records or dead workers; yield the records, end the
+        workers in trouble and replace the dead."""
         busy = [w for w in self._pool if w.outstanding]
-        wait([w.conn for w in busy] + [w.process.sentinel for w in busy])
-        dead = []
+        wait([w.conn for w in busy] + [w.process.sentinel for w in busy], WATCH_S)
+        ended: list[tuple[_Worker, str | None]] = []
         for worker in busy:
-            while worker.outstanding and _poll(worker.conn):
-                record = _receive(worker.conn)
-                if record is None:  # the pipe closed: the worker is gone
-                    break
-                worker.settle(str(record["key"]))
-                sizer.observe(record)
-                yield record
-            else:
-                if worker.process.is_alive():
-                    continue
-            dead.append(worker)
-        for worker in dead:
+            closed = yield from _records(worker, sizer)
+            alive = not closed and worker.process.is_alive()
+            trouble = worker.trouble(self.limit_s) if alive and worker.outstanding else None
+            if alive and trouble is None:
+                continue
+            if alive:
+                worker.process.kill()
+            ended.append((worker, trouble))
+        for worker, trouble in ended:
             self._pool.remove(worker)
-            yield from self._bury(worker, retry, trace_ticks)
+            yield from self._bury(worker, retry, trace_ticks, trouble)
 
     def _bury(
-        self, worker: _Worker, retry: deque[EpisodeSpec], trace_ticks: int | None
+        self,
+        worker: _Worker,
+        retry: deque[EpisodeSpec],
+        trace_ticks: int | None,
+        trouble: str | None,
     ) -> Iterator[Record]:
-        """A worker died: rerun its first unfinished episode in a fresh process, requeue the
-        rest (to run one by one)."""
+        """A worker died or was killed: its first unfinished episode is recorded as timed out
+        (OVERDUE) or rerun in a fresh process; the rest are requeued (to run one by one)."""
+        began = worker.clock[EPISODE]
         worker.process.join()
         worker.conn.close()
-        self.worker_deaths += 1
+        self.worker_deaths += trouble != OVERDUE
         if worker.outstanding:
             culprit = worker.outstanding.popleft()
             retry.extendleft(reversed(worker.outstanding))
             worker.outstanding.clear()
-            yield run_in_fresh_process(culprit, trace_ticks)
+            if trouble == OVERDUE:
+                wall_s = time.monotonic() - began
+                yield failed_record(culprit, timed_out(self.limit_s or 0.0), wall_s)
+            else:
+                yield run_in_fresh_process(culprit, trace_ticks, self.limit_s)
+
+
+def _records(worker: _Worker, sizer: ChunkSizer) -> Iterator[Record]:
+    """The records `worker` has sent so far; returns whether its pipe closed (it is gone)."""
+    while worker.outstanding and _poll(worker.conn):
+        record = _receive(worker.conn)
+        if record is None:
+            return True
+        worker.settle(str(record["key"]))
+        sizer.observe(record)
+        yield record
+    return False
 
 
 def _drain(queue: deque[EpisodeSpec]) -> Iterator[EpisodeSpec]:
@@ -399,7 +483,7 @@ def _drain(queue: deque[EpisodeSpec]) -> Iterator[EpisodeSpec]:
 
 
 def _send(worker: _Worker, task: Task) -> None:
-    worker.conn.send((chunk_records, task))
+    worker.conn.send((chunk_records, task, not task[2]))  # batched shares are not timed
     worker.outstanding.extend(task[0])
 
 
@@ -585,12 +669,17 @@ def _reachable(address: str) -> None:
         raise _unreachable(address, exc) from None
 
 
-def make_executor(name: str, workers: int, scheduler: str | None) -> Executor:
-    """The executor called `name` ('process', 'inline' or 'dask')."""
+def make_executor(
+    name: str, workers: int, scheduler: str | None, limit_s: float | None = EPISODE_LIMIT_S
+) -> Executor:
+    """The executor called `name` ('process', 'inline' or 'dask'); episodes get `limit_s` [s]
+    of wall time each (on Dask, whose worker threads cannot take a timer, none)."""
+    if scheduler is not None and name != "dask":
+        raise ExecutorError(f"--scheduler is for --executor dask only (got --executor {name})")
     if name == "process":
-        return ProcessExecutor(workers)
+        return ProcessExecutor(workers, limit_s)
     if name == "inline":
-        return InlineExecutor()
+        return InlineExecutor(limit_s)
     if name == "dask":
         return DaskExecutor(scheduler, workers)
     raise ExecutorError(f"--executor: unknown '{name}'; choose one of {', '.join(EXECUTOR_NAMES)}")

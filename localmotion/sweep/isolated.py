@@ -18,7 +18,7 @@ def main() -> None:
     if len(sys.argv) > 1:
         exit_with_parent(int(sys.argv[1]))
     job = json.loads(sys.stdin.read())
-    record = run_here(EpisodeSpec(**job["spec"]), job["trace_ticks"])
+    record = run_here(EpisodeSpec(**job["spec"]), job["trace_ticks"], job.get("limit_s"))
     sys.stdout.write(json.dumps(json_record(record)) + "\n")
 
 

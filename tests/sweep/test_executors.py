@@ -10,6 +10,8 @@ import socket
 import subprocess
 import sys
 import time
+from collections import Counter
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -17,19 +19,23 @@ import pytest
 from typer.testing import CliRunner
 
 from localmotion.cli.main import core_commands
+from localmotion.errors import UsageError
+from localmotion.plugins.manager import reload_plugins
 from localmotion.sweep import (
     DaskExecutor,
     ProcessExecutor,
     compared_part,
     engines,
+    executors,
     load_benchmark,
+    run_benchmark,
     run_spec,
 )
 from localmotion.sweep.episodes import run_here, run_in_fresh_process
 from localmotion.sweep.executors import ChunkSizer
 from localmotion.sweep.traces import read_traces
 
-from .conftest import records_by_key, write_benchmark
+from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
 
 LOCALMOTION = [sys.executable, "-m", "localmotion"]
 
@@ -316,3 +322,165 @@ def test_jobs_run_here_while_the_workers_have_episodes_outstanding(
         assert sorted(r["key"] for r in records) == sorted(s.key for s in specs)
     finally:
         pool.close()
+
+
+# A third-party controller installed as a distribution on a temporary path, so that the
+# pool's spawned workers (which get this process's sys.path) load it from its entry point.
+MISBEHAVING = '''
+import os
+import signal
+import time
+from typing import Literal
+
+from localmotion import Command, ControllerConfig, hookimpl
+
+
+class Misbehaving:
+    """Drives straight on, then misbehaves as `Config.how` says (test only)."""
+
+    class Config(ControllerConfig):
+        type: Literal["misbehaving"] = "misbehaving"
+        how: str = "spin"  # spin | deaf_spin | sleep_in_reset | stop_self
+
+    def __init__(self, config):
+        self.config = config
+
+    def reset(self, path, vehicle):
+        if self.config.how == "sleep_in_reset":
+            time.sleep(1e6)
+
+    def compute(self, state):
+        how = self.config.how
+        if state.time_s >= 0.2 and how == "spin":
+            while True:
+                pass
+        if state.time_s >= 0.2 and how == "deaf_spin":  # its own timer cannot reach it
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
+            while True:
+                pass
+        return Command(1.0, 0.0)
+
+
+@hookimpl
+def localmotion_register_controllers(register):
+    register(Misbehaving)
+'''
+
+
+@pytest.fixture
+def misbehaving(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    """The `misbehaving` controller, installed (entry point and all) on sys.path."""
+    site = tmp_path / "site"
+    info = site / "misbehaving-1.0.dist-info"
+    info.mkdir(parents=True)
+    (site / "misbehaving_plugin.py").write_text(MISBEHAVING)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: misbehaving\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[localmotion]\nmisbehaving = misbehaving_plugin\n")
+    monkeypatch.syspath_prepend(str(site))
+    reload_plugins()
+    yield
+    monkeypatch.undo()
+    reload_plugins()
+
+
+def _misbehaving_benchmark(folder: Path, how: str, seeds: int = 2) -> Path:
+    return write_benchmark(
+        folder,
+        {
+            "controllers": [{"type": "misbehaving", "how": how}, "pure_pursuit"],
+            "scenarios": [SMALL_SCENARIOS[0]],
+            "seeds": list(range(seeds)),
+        },
+    )
+
+
+@pytest.mark.usefixtures("misbehaving")
+@pytest.mark.parametrize("executor", ["process", "inline"])
+def test_a_hanging_compute_is_recorded_as_timed_out_and_the_others_complete(
+    tmp_path: Path, executor: str
+) -> None:
+    bench = _misbehaving_benchmark(tmp_path, "spin")
+    out = tmp_path / "out"
+    args = ["bench", str(bench), "-o", str(out), "--no-plots", "--engine", "scalar"]
+    args += ["--executor", executor, "--workers", "2", "--episode-timeout", "1.5"]
+    result = CliRunner().invoke(core_commands.app, args)
+    assert result.exit_code == 1, result.output
+    records = list(records_by_key(out).values())
+    assert len(records) == 4
+    hung = [r for r in records if r["controller_label"] != "pure_pursuit"]
+    assert [r["error"] for r in hung] == ["timed out after 1.5 s"] * 2
+    assert all(1.5 <= r["timing"]["wall_s"] < 5 for r in hung)
+    assert {r["status"] for r in records if r not in hung} == {"goal"}
+
+
+@pytest.mark.usefixtures("misbehaving")
+def test_a_worker_its_own_timer_cannot_reach_is_killed_and_the_episode_timed_out(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    psutil = pytest.importorskip("psutil")
+    monkeypatch.setattr(executors, "KILL_GRACE_S", 0.5)
+    plan = load_benchmark(_misbehaving_benchmark(tmp_path, "deaf_spin"))
+    pool = ProcessExecutor(2, limit_s=1.0)
+    try:
+        run = run_benchmark(plan, tmp_path / "out", pool, trace_ticks=0)
+        assert len(pool._pool) <= 2
+    finally:
+        pool.close()
+    by_status = Counter((r["controller_label"], r["status"], r["error"]) for r in run.records)
+    assert by_status == {
+        ("misbehaving", "error", "timed out after 1 s"): 2,
+        ("pure_pursuit", "goal", None): 2,
+    }
+    assert pool.worker_deaths == 0  # killed for its episode, not dead
+    workers = [c for c in psutil.Process().children() if "spawn_main" in " ".join(c.cmdline())]
+    assert workers == []
+
+
+def test_a_stopped_worker_is_replaced_and_its_episode_rerun(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    psutil = pytest.importorskip("psutil")
+    monkeypatch.setattr(executors, "HEARTBEAT_TIMEOUT_S", 1.5)
+    plan = load_benchmark(_slow_benchmark(tmp_path))  # 6 episodes of a few seconds
+    pool = ProcessExecutor(2)
+    stopped: list[int] = []
+
+    def stop_one(record: dict) -> None:
+        if not stopped:  # the other worker, in its next episode
+            other = [w.process.pid for w in pool._pool if w.process.pid != record["timing"]["pid"]]
+            os.kill(other[0], signal.SIGSTOP)
+            stopped.append(other[0])
+
+    try:
+        run = run_benchmark(plan, tmp_path / "out", pool, on_record=stop_one, trace_ticks=0)
+    finally:
+        pool.close()
+    assert len(run.records) == 6 and {r["status"] for r in run.records} == {"goal"}
+    assert pool.worker_deaths == 1
+    assert not psutil.pid_exists(stopped[0]) or (
+        psutil.Process(stopped[0]).status() == psutil.STATUS_ZOMBIE
+    )
+
+
+@pytest.mark.usefixtures("misbehaving")
+def test_run_ends_a_hanging_episode_at_its_limit(tmp_path: Path) -> None:
+    (tmp_path / "run.yaml").write_text(
+        "scenario: {type: kinematic, time_limit_s: 20}\ncontroller: {type: misbehaving}\n"
+    )
+    args = ["run", str(tmp_path / "run.yaml"), "-o", str(tmp_path / "out"), "--no-plot"]
+    result = CliRunner().invoke(core_commands.app, [*args, "--episode-timeout", "1"])
+    assert result.exit_code == 1, result.output
+    assert "episode failed: timed out after 1 s" in result.output
+    (tmp_path / "run.yaml").write_text(
+        "scenario: {type: kinematic}\ncontroller: {type: misbehaving, how: sleep_in_reset}\n"
+    )
+    result = CliRunner().invoke(core_commands.app, [*args, "--episode-timeout", "1"])
+    assert isinstance(result.exception, UsageError)
+    assert str(result.exception) == "misbehaving on run: timed out after 1 s before its first tick"
+
+
+def test_the_episode_timeout_must_be_a_positive_number(small_benchmark: Path) -> None:
+    for value in ("0", "-1", "nan", "inf"):
+        args = ["bench", str(small_benchmark), "--episode-timeout", value]
+        result = CliRunner().invoke(core_commands.app, args)
+        assert "is not a positive number of seconds" in str(result.exception), value

@@ -20,6 +20,7 @@ from localmotion import (
 from localmotion import Path as RefPath
 from localmotion.cli.main import core_commands
 from localmotion.config.loading import ConfigError
+from localmotion.errors import LocalmotionError
 from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins import register_plugin
 from localmotion.plugins.manager import unregister_plugin
@@ -81,7 +82,8 @@ def test_a_failing_episode_is_recorded_and_the_others_complete(tmp_path: Path) -
     failed = [r for r in records if r["controller_label"] == "crashing"]
     assert len(failed) == 4
     assert all(r["status"] == "error" for r in failed)
-    assert all(r["error"] == "RuntimeError: the crashing controller gave up" for r in failed)
+    message = "controller 'crashing' compute: raised RuntimeError: the crashing controller gave up"
+    assert all(r["error"] == message for r in failed)
     assert all(r["status"] == "goal" for r in records if r["controller_label"] != "crashing")
     report = (out / "report.md").read_text()
     assert "## Errors" in report and f"4× {failed[0]['error']}" in report
@@ -217,3 +219,79 @@ def test_a_toml_benchmark_equals_its_yaml_twin(tmp_path: Path) -> None:
     keys = [spec.key for spec in load_benchmark(yaml_file).episodes]
     assert [spec.key for spec in load_benchmark(toml_file).episodes] == keys
     assert len(keys) == 8
+
+
+class _Wrong:
+    """Fails in the method and the way `Config.how` names (test only)."""
+
+    class Config(ControllerConfig):
+        """Configuration of `wrong`."""
+
+        type: Literal["wrong"] = "wrong"
+        how: str = "none"
+
+    def __init__(self, config: ControllerConfig) -> None:
+        self.config = config
+        if self.config.how == "init":  # type: ignore[attr-defined]
+            raise ValueError("no such gain")
+
+    def reset(self, path: RefPath, vehicle: VehicleSpec) -> None:
+        if self.config.how == "reset":  # type: ignore[attr-defined]
+            raise KeyError("path")
+
+    def compute(self, state: VehicleState) -> Command:
+        how = self.config.how  # type: ignore[attr-defined]
+        returned = {"none": None, "tuple": (1.0, 0.0), "string": "go"}
+        if how == "exit":
+            raise SystemExit(3)
+        return returned.get(how, Command(1.0, 0.0))  # type: ignore[return-value]
+
+
+class _WrongPlugin:
+    @hookimpl
+    def localmotion_register_controllers(self, register: Callable[[type], None]) -> None:
+        register(_Wrong)
+
+
+WRONG_CASES = {
+    "none": "controller 'wrong' compute: returned NoneType None; a Command was expected",
+    "tuple": "controller 'wrong' compute: returned tuple (1.0, 0.0); a Command was expected",
+    "string": "controller 'wrong' compute: returned str 'go'; a Command was expected",
+    "reset": "controller 'wrong' reset: raised KeyError: 'path'",
+    "init": "controller 'wrong' __init__: raised ValueError: no such gain",
+    "exit": "controller 'wrong' compute: raised SystemExit: 3",
+}
+
+
+@pytest.fixture
+def wrong_controller() -> Iterator[None]:
+    """The `wrong` controller, registered in this process."""
+    register_plugin(_WrongPlugin(), "test-wrong")
+    yield
+    unregister_plugin("test-wrong")
+
+
+@pytest.mark.usefixtures("wrong_controller")
+def test_a_misbehaving_controller_is_named_with_its_method(tmp_path: Path) -> None:
+    bench = write_benchmark(
+        tmp_path,
+        {
+            "controllers": [{"type": "wrong", "how": how, "name": how} for how in WRONG_CASES],
+            "scenarios": [SMALL_SCENARIOS[0]],
+        },
+    )
+    run = run_benchmark(load_benchmark(bench), tmp_path / "out", InlineExecutor())
+    errors = {r["controller_label"]: r["error"] for r in run.records}
+    assert errors == WRONG_CASES
+
+
+@pytest.mark.usefixtures("wrong_controller")
+@pytest.mark.parametrize("how", ["reset", "init"])
+def test_run_names_a_controller_that_raises_while_setting_up(tmp_path: Path, how: str) -> None:
+    (tmp_path / "run.yaml").write_text(
+        f"scenario: {{type: kinematic}}\ncontroller: {{type: wrong, how: {how}}}\n"
+    )
+    args = ["run", str(tmp_path / "run.yaml"), "-o", str(tmp_path / "out"), "--no-plot"]
+    result = CliRunner().invoke(core_commands.app, args)
+    assert isinstance(result.exception, LocalmotionError)
+    assert str(result.exception) == WRONG_CASES[how]
