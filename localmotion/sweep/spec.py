@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any, get_args, get_origin
@@ -57,6 +59,11 @@ from localmotion.sweep.episodes import file_digests
 from localmotion.sweep.matrix import EpisodeMatrix, PlannedController, PlannedScenario
 
 Entry = str | dict[str, Any]
+# A plan holds each controller variant (a validated config), so grids are counted before they
+# are expanded and refused beyond MAX_CONTROLLERS; episodes are built on demand, up to
+# MAX_EPISODES (the run's ledger keeps a byte for each).
+MAX_CONTROLLERS = 10_000
+MAX_EPISODES = 10_000_000
 
 
 class BenchmarkFile(BaseModel):
@@ -186,11 +193,10 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
         _no_repeats(bench.speeds_mps, "speeds_mps")
         if any(speed <= 0 for speed in bench.speeds_mps):
             raise ConfigError(f"speeds_mps: every speed must be > 0 (got {bench.speeds_mps})")
-    ctrl = [
-        variant
-        for index, entry in enumerate(bench.controllers)
-        for variant in _controller_variants(entry, index, bench.speeds_mps)
-    ]
+    speeds = bench.speeds_mps
+    grids = [_controller_grid(entry, k, speeds) for k, entry in enumerate(bench.controllers)]
+    _check_count(sum(grid.count for grid in grids), MAX_CONTROLLERS, "controllers", "controllers")
+    ctrl = [variant for grid in grids for variant in grid.variants()]
     _unique_labels(ctrl, "controllers")
     scen: list[PlannedScenario] = []
     skipped: list[str] = []
@@ -206,6 +212,7 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
         raise ConfigError(f"no scenario can run here: {'; '.join(skipped)}")
     _unique_labels(scen, "scenarios")
     episodes = EpisodeMatrix(tuple(ctrl), tuple(scen))
+    _check_count(len(episodes), MAX_EPISODES, "episodes", "controllers x scenarios x seeds")
     _check_speeds(episodes)
     _check_distinct(episodes)
     notes += _cruise_notes(episodes)
@@ -220,6 +227,11 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
 
 def _dump(data: dict[str, Any]) -> str:
     return json.dumps(data, sort_keys=True)
+
+
+def _dump_value(value: Any) -> str:
+    """A hashable stand-in for a YAML value (mappings and lists included)."""
+    return json.dumps(value, sort_keys=True, default=str)
 
 
 def _check_distinct(episodes: EpisodeMatrix) -> None:
@@ -285,7 +297,9 @@ def _cruise_notes(episodes: EpisodeMatrix) -> list[str]:
 
 
 def _no_repeats(values: list[Any], loc: str) -> None:
-    repeated = sorted({v for v in values if values.count(v) > 1})
+    """A `ConfigError` naming the values listed more than once (in linear time)."""
+    counts = Counter(_dump_value(v) for v in values)
+    repeated = sorted({v for v in values if counts[_dump_value(v)] > 1}, key=_dump_value)
     if repeated:
         raise ConfigError(f"{loc}: repeated value(s) {', '.join(map(str, repeated))}")
 
@@ -315,9 +329,45 @@ def _format_value(value: Any) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
-def _controller_variants(
-    entry: Entry, index: int, speeds: list[float] | None
-) -> list[PlannedController]:
+def _check_count(count: int, limit: int, what: str, where: str) -> None:
+    """A `ConfigError` if `count` is above `limit`."""
+    if count > limit:
+        raise ConfigError(
+            f"{where}: {count:,} {what} is more than the limit of {limit:,}; split the "
+            "benchmark or use fewer grid values"
+        )
+
+
+@dataclass(frozen=True)
+class _Grid:
+    """A controller entry before its grid is expanded: its fields, and each grid's values."""
+
+    loc: str
+    name: str | None
+    kind: str
+    follows: str | None
+    data: dict[str, Any]
+    axes: dict[str, list[Any]]
+
+    @property
+    def count(self) -> int:
+        """How many controllers the grid expands to."""
+        return math.prod(len(values) for values in self.axes.values())
+
+    def variants(self) -> list[PlannedController]:
+        """One validated controller per combination of the grid's values."""
+        variants = []
+        for combo in itertools.product(*self.axes.values()):
+            values = dict(zip(self.axes, combo, strict=True))
+            config = validate_plugin_config({**self.data, **values}, controllers(), self.loc)
+            _round_trips(config, self.loc)
+            shown = [f"{k}={_format_value(v)}" for k, v in values.items() if len(self.axes[k]) > 1]
+            label = (self.name or self.kind) + (f"({', '.join(shown)})" if shown else "")
+            variants.append(PlannedController(label, config, self.follows))
+        return variants
+
+
+def _controller_grid(entry: Entry, index: int, speeds: list[float] | None) -> _Grid:
     loc = f"controllers[{index}]"
     _check_entry(entry, loc, "a controller name")
     data: dict[str, Any] = {"type": entry} if isinstance(entry, str) else dict(entry)
@@ -355,15 +405,7 @@ def _controller_variants(
                 raise ConfigError(f"{loc}.{key}: empty grid; give one or more values")
             _no_repeats(value, f"{loc}.{key}")
             axes[key] = value
-    variants = []
-    for combo in itertools.product(*axes.values()):
-        values = dict(zip(axes, combo, strict=True))
-        config = validate_plugin_config({**data, **values}, controllers(), loc)
-        _round_trips(config, loc)
-        shown = [f"{k}={_format_value(v)}" for k, v in values.items() if len(axes[k]) > 1]
-        label = (name or kind) + (f"({', '.join(shown)})" if shown else "")
-        variants.append(PlannedController(label, config, follows))
-    return variants
+    return _Grid(loc, name, kind, follows, data, axes)
 
 
 def _round_trips(config: BaseModel, loc: str) -> None:

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import io
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -441,4 +442,21 @@ def test_a_backend_scenario_without_a_control_period_is_one_line(tmp_path: Path)
     finally:
         unregister_plugin("test-no-period")
     assert "_NoPeriodSim.Scenario does not define control_period_s" in line
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_40_to_the_5_grid_is_refused_at_once_in_little_memory(
+    tmp_path: Path, startup_s: float
+) -> None:
+    values = ", ".join(f"{0.5 + 0.01 * k:.2f}" for k in range(40))
+    fields = ("lookahead_m", "lookahead_gain_s", "goal_decel_mps2", "max_lookahead_m")
+    grid = "".join(f"    {name}: [{values}]\n" for name in (*fields, "cusp_stop_speed_mps"))
+    (tmp_path / "bench.yaml").write_text(
+        f"controllers:\n  - type: pure_pursuit\n{grid}scenarios: [lesson]\n"
+    )
+    assert (tmp_path / "bench.yaml").stat().st_size < 2500
+    line = fails(tmp_path, startup_s, "bench", "bench.yaml", "-o", "out")
+    assert "bench.yaml: controllers: 102,400,000 controllers is more than the limit of" in line
+    # the largest of the child processes so far, this command included [KiB]
+    assert resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss < 200 * 1024
     assert not (tmp_path / "out").exists()

@@ -1,4 +1,4 @@
-"""Any size: no cap on episodes; the plan is streamed (each episode built when asked), and
+"""Any size: a plan of up to MAX_EPISODES is streamed (each episode built when asked), and
 the runner streams records to disk without holding them."""
 
 from __future__ import annotations
@@ -11,9 +11,12 @@ from pathlib import Path
 
 import pytest
 
+from localmotion.errors import ConfigError
 from localmotion.sweep import load_benchmark, run_benchmark, run_spec
+from localmotion.sweep import spec as benchmark_spec
 from localmotion.sweep.episodes import EpisodeSpec, Record
 from localmotion.sweep.ledger import Ledger
+from localmotion.sweep.spec import MAX_CONTROLLERS
 from localmotion.sweep.store import RESULTS_FILE
 
 from .conftest import write_benchmark
@@ -121,3 +124,49 @@ def test_a_slice_of_the_200000_episode_plan_runs_and_resumes(huge: Path, tmp_pat
     assert [r["seed"] for r in run.iter_records()] == list(range(7))
     # the plan file describes the plan without listing its 200,000 episodes
     assert (out / "benchmark.json").stat().st_size < 1_000_000
+
+
+def _grid_bomb(folder: Path) -> Path:
+    """A 2 KB benchmark whose controller grid is 40^5 = 102,400,000 controllers."""
+    values = [round(0.5 + 0.01 * k, 2) for k in range(40)]
+    fields = ("lookahead_m", "lookahead_gain_s", "goal_decel_mps2", "max_lookahead_m")
+    grid = {name: values for name in fields} | {"cusp_stop_speed_mps": values}
+    return write_benchmark(
+        folder, {"controllers": [{"type": "pure_pursuit", **grid}], "scenarios": ["lesson"]}
+    )
+
+
+def test_a_grid_is_counted_before_it_is_expanded_and_refused_above_the_limit(
+    tmp_path: Path,
+) -> None:
+    bench = _grid_bomb(tmp_path)
+    assert bench.stat().st_size < 2500
+    tracemalloc.start()
+    try:
+        with pytest.raises(ConfigError) as error:
+            load_benchmark(bench)
+        _, peak_bytes = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert str(error.value) == (
+        f"{bench}: controllers: 102,400,000 controllers is more than the limit of "
+        f"{MAX_CONTROLLERS:,}; split the benchmark or use fewer grid values"
+    )
+    assert peak_bytes < 5_000_000  # nothing expanded
+
+
+def test_a_plan_above_the_episode_limit_is_refused(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(benchmark_spec, "MAX_EPISODES", 199_999)
+    with pytest.raises(ConfigError, match=r"controllers x scenarios x seeds: 200,000 episodes is"):
+        load_benchmark(_huge(tmp_path))
+
+
+def test_repeated_seeds_are_found_in_linear_time(tmp_path: Path) -> None:
+    seeds = [*range(120_000), 7]
+    bench = write_benchmark(tmp_path, {"controllers": ["pure_pursuit"], "scenarios": ["lesson"]})
+    flow = json.dumps(seeds, separators=(",", ":"))  # a YAML flow list
+    bench.write_text(bench.read_text() + f"seeds: {flow}\n")
+    with pytest.raises(ConfigError, match=r"seeds: repeated value\(s\) 7$"):
+        load_benchmark(bench)
