@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from pathlib import Path as FilePath
 from typing import Any
 
@@ -14,11 +15,20 @@ from localmotion.run.log import json_safe
 
 
 def make_folder(folder: FilePath) -> None:
-    """Create an output folder, or raise an `InputFileError` naming it."""
+    """Create an output folder, or raise an `InputFileError` naming it (or a symbolic link
+    inside it: a planted link would have a run overwrite its target)."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputFileError(folder, f"cannot create the output folder ({exc.strerror})") from None
+    for parent, dirs, files in os.walk(folder):  # links are listed, not followed
+        for name in (*dirs, *files):
+            if os.path.islink(os.path.join(parent, name)):
+                raise InputFileError(
+                    FilePath(parent) / name,
+                    "is a symbolic link in the output folder, and a run never writes through "
+                    "one; remove it or use another output folder",
+                )
 
 
 def write_episode(

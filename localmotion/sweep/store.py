@@ -128,6 +128,8 @@ class ResultStore:
     def __init__(self, folder: FilePath) -> None:
         self.file = folder / RESULTS_FILE
         make_folder(folder)
+        if self.file.exists() and not self.file.is_file():
+            raise InputFileError(self.file, "is not a regular file; remove it or use another --out")
         busy = UsageError(
             f"{folder}: another benchmark run is writing to this folder; wait for it or "
             "use another --out"

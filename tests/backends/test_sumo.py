@@ -359,12 +359,13 @@ def test_failed_start_closes_sumo_and_the_process_can_start_again(tmp_path: Path
     good = dict(net_file=ring / "ring.net.xml", route_edges=["e0", "e1"])
     for interface in ("libsumo", "traci"):
         bad = SumoScenario(**good, sumo=dict(interface=interface,
-                           extra_args=["--no-such-option", "{tmp_path}"]))
+                           extra_args=["--lateral-resolution", "0.8",
+                                       "--lateral-resolution", "0.9"]))
         backend = SumoBackend()
         try:
             backend.reset(bad, 0)
         except SumoStartError as exc:
-            assert "no-such-option" in str(exc), exc
+            assert "lateral-resolution' was already set" in str(exc), exc
         else:
             raise AssertionError("started with a bad option")
         assert module._open_backend is None

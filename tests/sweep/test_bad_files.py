@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import os
 import subprocess
 import sys
 from collections.abc import Callable
@@ -163,3 +165,140 @@ def test_speeds_for_a_controller_without_a_speed_field_fail_clearly(tmp_path: Pa
             load_benchmark(bench)
     finally:
         unregister_plugin("test-no-speed")
+
+
+RING = Path(__file__).resolve().parents[2] / "sumo_scenarios" / "ring"
+SHORT_RING = {
+    "type": "sumo",
+    "name": "ring",
+    "net_file": str(RING / "ring.net.xml"),
+    "routes_files": [str(RING / "ring.rou.xml")],
+    "route_edges": ["e0"],
+    "time_limit_s": 3.0,
+}
+
+
+def _bench_cli(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    """`localmotion bench ARGS` as `_python` runs it."""
+    return _python(tmp_path, "-m", "localmotion", "bench", *args)
+
+
+def _snapshot(root: Path, leave_out: Path) -> dict[str, tuple[int, int] | None]:
+    """Every file (its size and mtime in ns) and folder (None) under `root`, but those under
+    `leave_out`."""
+    seen: dict[str, tuple[int, int] | None] = {}
+    for path in root.rglob("*"):
+        if path != leave_out and leave_out not in path.parents:
+            stat = path.lstat()
+            kept = None if path.is_dir() else (stat.st_size, stat.st_mtime_ns)
+            seen[str(path.relative_to(root))] = kept
+    return seen
+
+
+def _python(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    """`python ARGS` in `tmp_path/cwd`, with HOME and TMPDIR under `tmp_path`."""
+    for name in ("cwd", "home", "tmp"):
+        (tmp_path / name).mkdir(exist_ok=True)
+    env = {**os.environ, "HOME": str(tmp_path / "home"), "TMPDIR": str(tmp_path / "tmp")}
+    return subprocess.run(
+        [sys.executable, *args],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path / "cwd",
+        env=env,
+        timeout=300,
+        check=False,
+    )
+
+
+def test_a_benchmark_writes_nothing_outside_its_output_folder(tmp_path: Path) -> None:
+    bench = write_benchmark(
+        tmp_path, {"controllers": ["pure_pursuit"], "scenarios": ["lesson", SHORT_RING]}
+    )
+    out = tmp_path / "cwd" / "out"
+    # matplotlib's font cache, in the user's cache folder, is there before any run
+    _python(tmp_path, "-c", "import matplotlib.font_manager")
+    before = _snapshot(tmp_path, out)
+    done = _bench_cli(tmp_path, str(bench), "-o", str(out), "--workers", "2")
+    assert done.returncode == 0, done.stderr
+    assert _snapshot(tmp_path, out) == before
+    assert (out / "report.md").is_file() and (out / "results.jsonl").is_file()
+
+
+SUMO_WRITES = {
+    "fcd_output": (
+        {"sumo": {"extra_args": ["--fcd-output", "{target}"]}},
+        "scenarios[1].sumo.extra_args: --fcd-output writes a file, and a run "
+        "writes only into its output folder",
+    ),
+    "log_in_one_argument": (
+        {"sumo": {"extra_args": ["--log={target}"]}},
+        "--log writes a file",
+    ),
+    "short_log": ({"sumo": {"extra_args": ["-l", "{target}"]}}, "--log writes a file"),
+    "detector_file": (
+        {"additional_files": ["{detectors}"]},
+        "has <inductionLoop file='{target}'>, a file SUMO would write; a run writes only "
+        "into its output folder: remove it",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(SUMO_WRITES))
+def test_sumo_is_never_asked_to_write_outside_the_output_folder(tmp_path: Path, case: str) -> None:
+    target = tmp_path / "elsewhere.xml"
+    target.write_text("precious\n")
+    detectors = tmp_path / "detectors.add.xml"
+    detectors.write_text(
+        f'<additional><inductionLoop id="d0" lane="e0_0" pos="10" period="1" file="{target}"/>'
+        "</additional>\n"
+    )
+    fields, message = SUMO_WRITES[case]
+    text = json.dumps(fields).replace("{target}", str(target))
+    scenario = {**SHORT_RING, **json.loads(text.replace("{detectors}", str(detectors)))}
+    bench = write_benchmark(
+        tmp_path, {"controllers": ["pure_pursuit"], "scenarios": ["lesson", scenario]}
+    )
+    with pytest.raises(ConfigError) as error:
+        load_benchmark(bench)
+    assert message.replace("{target}", str(target)) in str(error.value)
+    assert target.read_text() == "precious\n"
+
+
+@pytest.mark.parametrize(
+    "args", [["--lateral-resolution"], ["--lateral-resolution", "--no-warnings"]]
+)
+def test_an_extra_arg_without_its_value_is_named(args: list[str]) -> None:
+    from localmotion.backends.sumo import SumoScenario
+
+    with pytest.raises(ValueError, match=r"extra_args\n.*--lateral-resolution needs a value"):
+        SumoScenario(**{**SHORT_RING, "sumo": {"extra_args": args}})
+
+
+@pytest.mark.parametrize("name", ["results.jsonl", "report.md", "benchmark.json"])
+def test_a_symbolic_link_in_the_output_folder_is_refused_not_followed(
+    tmp_path: Path, name: str
+) -> None:
+    target = tmp_path / "precious.txt"
+    target.write_text("precious\n")
+    out = tmp_path / "cwd" / "out"
+    out.mkdir(parents=True)
+    (out / name).symlink_to(target)
+    bench = write_benchmark(tmp_path, GOOD)
+    done = _bench_cli(tmp_path, str(bench), "-o", str(out))
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip() == (
+        f"error: {out / name}: is a symbolic link in the output folder, and a run never "
+        "writes through one; remove it or use another output folder"
+    )
+    assert target.read_text() == "precious\n"
+
+
+def test_a_results_file_that_is_a_folder_is_one_line(tmp_path: Path) -> None:
+    out = tmp_path / "cwd" / "out"
+    (out / "results.jsonl").mkdir(parents=True)
+    done = _bench_cli(tmp_path, str(write_benchmark(tmp_path, GOOD)), "-o", str(out))
+    assert done.returncode == 2, done.stderr
+    assert done.stderr.strip() == (
+        f"error: {out / 'results.jsonl'}: is not a regular file; remove it or use another --out"
+    )

@@ -10,11 +10,17 @@ from typing import TYPE_CHECKING, Any
 
 from localmotion.backends.sumo.errors import SumoInputError, some
 from localmotion.backends.sumo.network import Reference, build_reference, load_net
+from localmotion.backends.sumo.options import sumo_options
 
 if TYPE_CHECKING:
     from localmotion.backends.sumo.scenario import SumoScenario
 
 ROUTE_FILES_HINT = "give SUMO XML files, e.g. a .rou.xml with vehicles or flows"
+# Attributes naming a file SUMO writes (detectors' `file`, calibrators' `output`), except on
+# the elements whose `file` is one SUMO reads.
+WRITING_ATTRIBUTES = ("file", "output")
+READ_FILE_ELEMENTS = frozenset({"rerouter", "variableSpeedSign", "include"})
+OUTSIDE_HINT = "a run writes only into its output folder: remove it"
 END_MARGIN_M = 0.5  # the reference path ends this far before the front bumper leaves the route
 
 
@@ -59,6 +65,7 @@ def _listed_inputs(scenario: SumoScenario) -> Inputs:
         return Inputs(scenario.net_file, None, routes, additional)
     cfg = scenario.sumocfg
     root = _parse(cfg, "sumocfg", "give a SUMO configuration file (.sumocfg)")
+    _check_cfg_writes_nothing(root, cfg)
     nets = _cfg_files(root, cfg, "net-file")
     if len(nets) != 1:
         raise SumoInputError(
@@ -85,8 +92,39 @@ def resolve_inputs(scenario: SumoScenario) -> Inputs:
         ("additional_files", inputs.additional_files),
     ):
         for path in files:
-            _parse(path, field, ROUTE_FILES_HINT)
+            _check_writes_nothing(_parse(path, field, ROUTE_FILES_HINT), path, field)
     return inputs
+
+
+def _check_writes_nothing(root: ET.Element, path: FilePath, field: str) -> None:
+    """A `SumoInputError` for an element of a routes or additional file that makes SUMO write
+    a file (a detector's `file=`, a calibrator's `output=`)."""
+    for node in root.iter():
+        if node.tag in READ_FILE_ELEMENTS:
+            continue
+        for attribute in WRITING_ATTRIBUTES:
+            target = node.get(attribute)
+            if target is not None:
+                raise SumoInputError(
+                    field,
+                    str(path),
+                    f"has <{node.tag} {attribute}={target!r}>, a file SUMO would write",
+                    OUTSIDE_HINT,
+                )
+
+
+def _check_cfg_writes_nothing(root: ET.Element, cfg: FilePath) -> None:
+    """A `SumoInputError` for an option of the sumocfg that makes SUMO write a file."""
+    options = sumo_options()
+    for node in root.iter():
+        option = options.get(f"--{node.tag}")
+        if option is not None and option.writes:
+            raise SumoInputError(
+                "sumocfg",
+                str(cfg),
+                f"sets <{node.tag} value={node.get('value', '')!r}>, a file SUMO would write",
+                OUTSIDE_HINT,
+            )
 
 
 @dataclass(frozen=True)

@@ -14,21 +14,10 @@ from types import ModuleType
 
 from localmotion.backends.sumo.errors import SumoInputError, SumoStartError, import_sumo
 from localmotion.backends.sumo.inputs import Inputs
+from localmotion.backends.sumo.options import sumo_binary
 from localmotion.backends.sumo.scenario import SumoScenario
 
 TRACI_RETRIES = 10  # seconds traci waits for SUMO to accept its connection
-
-
-def sumo_binary(gui: bool) -> str:
-    """The `sumo` (or `sumo-gui`) executable, from the eclipse-sumo wheel if installed."""
-    name = "sumo-gui" if gui else "sumo"
-    with contextlib.suppress(ImportError):
-        import sumo  # the eclipse-sumo wheel
-
-        candidate = FilePath(sumo.SUMO_HOME) / "bin" / name
-        if candidate.exists():
-            return str(candidate)
-    return str(import_sumo("sumolib").checkBinary(name))
 
 
 def sumo_command(scenario: SumoScenario, inputs: Inputs, seed: int, error_log: str) -> list[str]:

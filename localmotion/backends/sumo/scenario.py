@@ -15,6 +15,7 @@ from typing import Annotated, ClassVar, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from localmotion.backends.sumo.inputs import input_files, prepare
+from localmotion.backends.sumo.options import check_extra_args
 from localmotion.control import BicycleConfig
 from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import ScenarioConfig
@@ -150,6 +151,8 @@ class SumoOptions(_Model):
                     "(net_file, routes_files, additional_files, sumocfg, sumo.step_length_s, "
                     "sumo.seed)"
                 )
+        if args:
+            check_extra_args(args)
         return args
 
 
