@@ -90,3 +90,8 @@ class ControllerError(LocalmotionError, RuntimeError):
         return cls(
             controller, method, f"raised {type(exc).__name__}" + f": {detail}" * bool(detail)
         )
+
+
+class DiskFullError(LocalmotionError, OSError):
+    """An output could not be written for want of room (no space left, a file-size limit or
+    a quota); what was written is kept, so the run can resume."""

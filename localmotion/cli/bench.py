@@ -163,6 +163,12 @@ def _report(
     """Write the report and print the warnings, the summary and the totals."""
     for item in result.set_aside:
         errors.print(f"[yellow]set aside:[/yellow] {escape(item)}", highlight=False, soft_wrap=True)
+    if result.refilled:
+        errors.print(
+            f"[dim]note:[/dim] {result.refilled} recorded episodes had lost their traces; they "
+            "ran again for them",
+            highlight=False,
+        )
     inner = runner.inner
     if isinstance(inner, ProcessExecutor) and inner.worker_deaths:
         errors.print(

@@ -6,21 +6,29 @@ nothing grows with the number of episodes but one byte per planned episode.
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import itertools
 import json
+import os
+import re
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 
+from localmotion.errors import DiskFullError
 from localmotion.sweep.episodes import TRACE_TICKS, EpisodeSpec, Record
 from localmotion.sweep.executors import Executor
 from localmotion.sweep.ledger import Ledger
 from localmotion.sweep.spec import BenchmarkPlan
 from localmotion.sweep.store import CORRUPT_SUFFIX, RESULTS_FILE, ResultStore
-from localmotion.sweep.traces import TraceStore
+from localmotion.sweep.traces import TraceStore, trace_keys
 
 PLAN_FILE = "benchmark.json"
 ERROR = "error"
+# A write that fails for want of room: no space, the file-size limit, the disk quota.
+DISK_FULL_ERRNOS = frozenset({errno.ENOSPC, errno.EFBIG, errno.EDQUOT})
 
 
 @dataclass(frozen=True)
@@ -34,6 +42,7 @@ class BenchmarkRun:
     stale: int  # records in results.jsonl that are not part of the plan
     statuses: dict[str, int]  # planned episodes per status
     set_aside: tuple[str, ...] = ()  # what was moved to `.corrupt` files on opening
+    refilled: int = 0  # recorded episodes whose missing traces this call wrote again
 
     @property
     def failed(self) -> int:
@@ -62,6 +71,25 @@ def _todo(ledger: Ledger, positions: dict[str, int]) -> Iterator[EpisodeSpec]:
         yield spec
 
 
+def _traceless(ledger: Ledger, out_dir: FilePath) -> set[str]:
+    """Keys of the recorded episodes that ran (so had a trace) whose trace is missing: lost
+    with a part file that a kill cut off, or never written when the disk filled up."""
+    held = trace_keys(out_dir)
+    return {
+        str(record["key"])
+        for record in ledger.records()
+        if record.get("profile") is not None and record["key"] not in held
+    }
+
+
+def _refills(ledger: Ledger, keys: set[str]) -> Iterator[EpisodeSpec]:
+    """The planned episodes with `keys`, run again for their traces."""
+    if keys:
+        for spec in ledger.plan.episodes:
+            if spec.key in keys:
+                yield spec
+
+
 def _store_all(
     ledger: Ledger,
     records: Iterator[Record],
@@ -70,13 +98,17 @@ def _store_all(
     positions: dict[str, int],
     on_record: Callable[[Record], None] | None,
 ) -> None:
-    """Store each record as it comes (its trace apart) and mark its episode done."""
+    """Store each record as it comes (its trace apart) and mark its episode done; of an
+    episode run again for its trace (not in `positions`), store the trace only."""
     for record in records:
         trace = record.pop("trace", None)
-        store.append(record)
+        key = str(record["key"])
         if traces is not None and trace is not None:
-            traces.add(str(record["key"]), trace)
-        ledger.mark(positions.pop(str(record["key"])), str(record["status"]))
+            traces.add(key, trace)
+        if key not in positions:
+            continue
+        store.append(record)
+        ledger.mark(positions.pop(key), str(record["status"]))
         if on_record is not None:
             on_record(record)
 
@@ -89,29 +121,37 @@ def run_benchmark(
     on_record: Callable[[Record], None] | None = None,
     trace_ticks: int | None = TRACE_TICKS,
 ) -> BenchmarkRun:
-    """Run every planned episode that `out_dir/results.jsonl` lacks; store each as it finishes.
+    """Run every planned episode that `out_dir/results.jsonl` lacks; store each as it finishes;
+    run again the recorded episodes whose traces are missing, for their traces.
 
     The executor connects first, so one that cannot (an unreachable scheduler) leaves no
     folder behind. `on_start(to_run, already_done)` is called once, `on_record(record)` after
-    each store. `trace_ticks`: ticks kept per trace (None: all; 0: no traces).
+    each store. `trace_ticks`: ticks kept per trace (None: all; 0: no traces). A full disk
+    (or file-size limit) is a `DiskFullError`; what was stored is kept, ready to resume.
     """
     executor.connect()
     store = ResultStore(out_dir)
     traces: TraceStore | None = None
+    refill: set[str] = set()
     try:
         traces = TraceStore(out_dir) if trace_ticks != 0 else None
         (out_dir / PLAN_FILE).write_text(json.dumps(plan.to_json(), indent=2) + "\n")
         ledger = Ledger(plan, store.file)
         reused = ledger.recorded
+        refill = _traceless(ledger, out_dir) if traces is not None else set()
         if on_start is not None:
             on_start(len(plan.episodes) - reused, reused)
         positions: dict[str, int] = {}
-        records = executor.run(_todo(ledger, positions), trace_ticks)
-        _store_all(ledger, records, store, traces, positions, on_record)
-    finally:
-        store.close()
-        if traces is not None:
-            traces.close()
+        specs = itertools.chain(_todo(ledger, positions), _refills(ledger, refill))
+        _store_all(ledger, executor.run(specs, trace_ticks), store, traces, positions, on_record)
+        _close(store, traces)
+    except OSError as exc:
+        with contextlib.suppress(OSError):  # the disk may still be full
+            _close(store, traces)
+        raise (_disk_full(exc, out_dir) or exc) from None
+    except BaseException:
+        _close(store, traces)
+        raise
     return BenchmarkRun(
         plan=plan,
         out_dir=out_dir,
@@ -120,6 +160,29 @@ def run_benchmark(
         stale=ledger.stale,
         statuses=dict(Counter(ledger.statuses)),
         set_aside=_set_aside(store, traces, out_dir),
+        refilled=len(refill),
+    )
+
+
+def _close(store: ResultStore, traces: TraceStore | None) -> None:
+    try:
+        store.close()
+    finally:
+        if traces is not None:
+            traces.close()
+
+
+def _disk_full(exc: OSError, out_dir: FilePath) -> DiskFullError | None:
+    """The `DiskFullError` for a write that failed for want of space, else None."""
+    number = exc.errno
+    if number is None:  # pyarrow's errors carry the errno in their message only
+        found = re.search(r"\[Errno (\d+)\]", str(exc))
+        number = int(found.group(1)) if found else None
+    if number not in DISK_FULL_ERRNOS:
+        return None
+    return DiskFullError(
+        f"{out_dir}: {os.strerror(number)} ({errno.errorcode[number]}) while writing the "
+        "results; what was written is kept: make room and run the same command again to resume"
     )
 
 

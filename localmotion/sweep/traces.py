@@ -5,12 +5,14 @@ reference path (`path_x_m`, `path_y_m`). Rows are written in part files
 (`traces/part-NNNNNN.parquet`), each closed after PART_ROWS episodes or PART_SECONDS, so a
 killed run loses at most the traces of the part it had open (its records are in
 `results.jsonl` regardless); such an unreadable part is moved aside to `….parquet.corrupt`
-when the folder is next opened. Read them with pyarrow or pandas
-(`pandas.read_parquet("traces")`).
+when the folder is next opened, and the run writes the traces it lost again. Every page is
+written with its checksum and verified when read back, so damage is an error, never wrong
+rows. Read them with pyarrow or pandas (`pandas.read_parquet("traces")`).
 """
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path as FilePath
@@ -18,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from localmotion.errors import InputFileError
 from localmotion.sweep.episodes import PATH_COLUMNS, TRACE_COLUMNS, Trace
 
 TRACE_DIR = "traces"
@@ -96,6 +99,7 @@ class TraceStore:
                     use_dictionary=False,
                     use_byte_stream_split=FLOAT_LEAVES,
                     use_compliant_nested_type=True,
+                    write_page_checksum=True,  # verified on read: damage is an error
                 )
                 self._opened_s = time.monotonic()
             keys, traces = zip(*self._rows, strict=True)
@@ -121,10 +125,26 @@ class TraceStore:
             self._close_part()
 
 
+def trace_keys(folder: FilePath) -> set[str]:
+    """The keys of every trace that `folder/traces` holds (its readable parts' key columns)."""
+    pa, pq = _pyarrow()
+    keys: set[str] = set()
+    for part in _parts(folder):
+        with contextlib.suppress(OSError, pa.ArrowException):  # set aside when next opened
+            keys.update(_verified(pq, part).read(columns=["key"]).column("key").to_pylist())
+    return keys
+
+
+def _verified(pq: Any, part: FilePath) -> Any:
+    """`part` opened to verify each page's checksum as it is read."""
+    return pq.ParquetFile(part, page_checksum_verification=True)
+
+
 def read_traces(folder: FilePath, keys: Iterable[str]) -> dict[str, dict[str, np.ndarray]]:
     """The traces of the episodes `keys` that `folder/traces` holds: key -> column -> array.
 
-    Reads only the key column of each part, then the row groups that hold matching rows.
+    Reads only the key column of each part, then the row groups that hold matching rows; a
+    page whose checksum does not match is an `InputFileError` naming its part.
     """
     wanted = set(keys)
     if not wanted or not (folder / TRACE_DIR).is_dir():
@@ -132,11 +152,24 @@ def read_traces(folder: FilePath, keys: Iterable[str]) -> dict[str, dict[str, np
     pa, pq = _pyarrow()
     found: dict[str, dict[str, np.ndarray]] = {}
     for part in _parts(folder):
-        file = pq.ParquetFile(part)
-        part_keys = file.read(columns=["key"]).column("key").to_pylist()
-        rows = [i for i, key in enumerate(part_keys) if key in wanted and key not in found]
-        if not rows:
-            continue
+        try:
+            _read_part(pa, _verified(pq, part), wanted, found)
+        except (OSError, pa.ArrowException) as exc:
+            raise InputFileError(
+                part,
+                f"damaged ({' '.join(str(exc).split())}); delete it and run the benchmark "
+                "again to write its traces anew",
+            ) from None
+    return found
+
+
+def _read_part(
+    pa: Any, file: Any, wanted: set[str], found: dict[str, dict[str, np.ndarray]]
+) -> None:
+    """Add the traces of `wanted` keys that the part `file` holds to `found`."""
+    part_keys = file.read(columns=["key"]).column("key").to_pylist()
+    rows = [i for i, key in enumerate(part_keys) if key in wanted and key not in found]
+    if rows:
         groups, local = _row_groups(file, rows)
         table = file.read_row_groups(groups).take(_numpy_array(pa, np.asarray(local, np.int64)))
         keys_read = table.column("key").to_pylist()
@@ -144,7 +177,6 @@ def read_traces(folder: FilePath, keys: Iterable[str]) -> dict[str, dict[str, np
         columns = {name: _lists_as_numpy(table.column(name).combine_chunks()) for name in names}
         for row, key in enumerate(keys_read):
             found[key] = {name: columns[name][row] for name in names}
-    return found
 
 
 def _row_groups(file: Any, rows: list[int]) -> tuple[list[int], list[int]]:

@@ -2,18 +2,22 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import resource
 import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
 
 from localmotion.errors import LocalmotionError
-from localmotion.sweep import ResultStore, load_benchmark, read_records
+from localmotion.sweep import ResultStore, load_benchmark, read_records, read_traces
+from localmotion.sweep.traces import trace_keys
 
 from .conftest import write_benchmark
 
@@ -42,6 +46,10 @@ def _slow_benchmark(folder: Path) -> Path:
     )
 
 
+def _recorded(out: Path) -> set[str]:
+    return {r["key"] for r in read_records(out / "results.jsonl")}
+
+
 def _lines(file: Path) -> list[bytes]:
     return (
         [line for line in file.read_bytes().split(b"\n") if line.strip()] if file.exists() else []
@@ -66,6 +74,7 @@ def test_killed_run_resumes_without_recomputing(tmp_path: Path) -> None:
     before = read_records(results)
     planned = {spec.key for spec in load_benchmark(bench).episodes}
     assert 3 <= len(before) < len(planned), "the kill must land part-way through"
+    assert _recorded(out) - trace_keys(out), "the kill cut off the open trace part"
 
     done = subprocess.run(command, capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
@@ -77,6 +86,8 @@ def test_killed_run_resumes_without_recomputing(tmp_path: Path) -> None:
     first = {r["key"]: json.dumps(r, sort_keys=True) for r in before}
     assert {r["key"]: json.dumps(r, sort_keys=True) for r in after if r["key"] in first} == first
     assert f"{len(planned) - len(before)} episodes run, {len(before)} reused" in done.stdout
+    assert set(read_traces(out, planned)) == planned  # the traces the kill lost, written again
+    assert "recorded episodes had lost their traces; they ran again for them" in done.stderr
 
     again = subprocess.run(command, capture_output=True, text=True, check=False)
     assert again.returncode == 0 and f"0 episodes run, {len(planned)} reused" in again.stdout
@@ -184,3 +195,73 @@ def test_two_runs_cannot_write_one_folder(tmp_path: Path) -> None:
     finally:
         first.close()
     ResultStore(tmp_path).close()  # free again once the first run is done
+
+
+def _many_short(folder: Path) -> Path:
+    """40 short episodes, about 40 kB of records and as much of traces."""
+    return write_benchmark(
+        folder, {"controllers": ["pure_pursuit"], "scenarios": ["lesson"], "seeds": list(range(40))}
+    )
+
+
+def _limit_file_size(size_bytes: int) -> Callable[[], None]:
+    def limit() -> None:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (size_bytes, size_bytes))
+
+    return limit
+
+
+@contextlib.contextmanager
+def _small_tmpfs(folder: Path, size: str) -> Iterator[Callable[[str], None]]:
+    """A real tmpfs of `size` mounted on `folder` (skips where mounting is not allowed); yields
+    a function that resizes it."""
+    folder.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+        capture_output=True,
+        check=False,
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
+
+    def resize(new_size: str) -> None:
+        remount = ["mount", "-o", f"remount,size={new_size}", str(folder)]
+        subprocess.run(remount, check=True)
+
+    try:
+        yield resize
+    finally:
+        subprocess.run(["umount", str(folder)], check=True)
+
+
+def _fills_then_resumes(bench: Path, out: Path, limited: dict, freed: Callable[[], None]) -> None:
+    """Run until the room runs out (one line, exit 2), make room, resume to the end."""
+    command = [*LOCALMOTION, "bench", str(bench), "-o", str(out), "--no-plots"]
+    command += ["--executor", "inline", "--engine", "scalar"]
+    full = subprocess.run(command, capture_output=True, text=True, check=False, **limited)
+    assert full.returncode == 2, full.stderr
+    lines = full.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in full.stderr, full.stderr
+    assert lines[0].startswith(f"error: {out}: ") and lines[0].endswith(
+        "while writing the results; what was written is kept: make room and run the same "
+        "command again to resume"
+    )
+    stored = len(read_records(out / "results.jsonl"))
+    planned = {spec.key for spec in load_benchmark(bench).episodes}
+    assert stored < len(planned)
+    freed()
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    assert sorted(r["key"] for r in read_records(out / "results.jsonl")) == sorted(planned)
+    assert set(read_traces(out, planned)) == planned
+
+
+def test_a_file_size_limit_ends_with_one_line_and_the_run_resumes(tmp_path: Path) -> None:
+    limited = {"preexec_fn": _limit_file_size(20_000)}  # EFBIG past 20 kB in one file
+    _fills_then_resumes(_many_short(tmp_path), tmp_path / "out", limited, lambda: None)
+
+
+def test_a_full_tmpfs_ends_with_one_line_and_the_run_resumes_with_room(tmp_path: Path) -> None:
+    bench = _many_short(tmp_path)
+    with _small_tmpfs(tmp_path / "disk", "48k") as resize:
+        _fills_then_resumes(bench, tmp_path / "disk" / "out", {}, lambda: resize("16m"))

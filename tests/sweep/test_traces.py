@@ -6,7 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
+from localmotion.errors import InputFileError
 from localmotion.sweep.episodes import TRACE_COLUMNS
 from localmotion.sweep.traces import GROUP_ROWS, PART_ROWS, PATH_COLUMNS, TraceStore, read_traces
 
@@ -75,3 +77,22 @@ def test_a_trace_of_any_memory_layout_reads_back(tmp_path: Path) -> None:
     for k, name in enumerate(TRACE_COLUMNS):
         np.testing.assert_array_equal(found[name], ticks[k])
     np.testing.assert_array_equal(found["path_y_m"], path[1])
+
+
+def test_a_part_damaged_in_the_middle_is_an_error_not_wrong_rows(tmp_path: Path) -> None:
+    import pyarrow.parquet as pq
+
+    count = 2 * GROUP_ROWS
+    store = TraceStore(tmp_path)
+    for k in range(count):
+        store.add(f"key-{k}", _trace(k))
+    store.close()
+    (part,) = (tmp_path / "traces").glob("part-*.parquet")
+    written = pq.ParquetFile(part).read().to_pylist()
+    chunk = pq.ParquetFile(part).metadata.row_group(1).column(1)  # x_m's values
+    data = bytearray(part.read_bytes())
+    data[chunk.data_page_offset + chunk.total_compressed_size * 3 // 4] ^= 0x01  # in its page
+    part.write_bytes(bytes(data))
+    assert pq.ParquetFile(part).read().to_pylist() != written  # read unverified: wrong rows
+    with pytest.raises(InputFileError, match=r"part-000001\.parquet: damaged \(.*checksum"):
+        read_traces(tmp_path, [f"key-{k}" for k in range(count)])
