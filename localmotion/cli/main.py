@@ -10,6 +10,7 @@ from localmotion.cli import app as core_commands
 from localmotion.cli import bench as bench_commands
 from localmotion.cli import tune as tune_commands
 from localmotion.errors import LocalmotionError
+from localmotion.plugins.manager import plugin_problems
 
 COMMAND_MODULES = (
     core_commands,
@@ -20,7 +21,8 @@ COMMAND_MODULES = (
 
 def main() -> None:
     """Run the CLI: a user error (`LocalmotionError`) is one line on stderr and exit code 2;
-    anything else is a bug in localmotion and keeps its traceback (exit code 1)."""
+    anything else is a bug in localmotion and keeps its traceback (exit code 1). Plugins
+    left out (they failed to import, or their hook raised) are named once, at the end."""
     try:
         core_commands.app()
     except LocalmotionError as exc:
@@ -28,3 +30,8 @@ def main() -> None:
             f"[red]error:[/red] {escape(str(exc))}", highlight=False, soft_wrap=True
         )
         sys.exit(2)
+    finally:
+        for problem in plugin_problems():
+            core_commands.errors.print(
+                f"[yellow]warning:[/yellow] {escape(problem)}", highlight=False, soft_wrap=True
+            )

@@ -27,7 +27,7 @@ from localmotion.errors import (
 )
 from localmotion.hints import did_you_mean
 from localmotion.interfaces import Backend, ScenarioConfig
-from localmotion.plugins.manager import plugin_manager, plugins_version
+from localmotion.plugins.manager import note_problem, plugin_manager, plugins_version
 
 OWN_DISTRIBUTION = "localmotion"  # the installed package whose entry points are the built-ins
 
@@ -275,7 +275,17 @@ def _collect(hook_name: str, kind: str, make: Callable[..., E]) -> Registry[E]:
                 )
             entries[entry.name] = entry
 
-        impl.function(register=register)
+        before = set(entries)
+        try:
+            impl.function(register=register)
+        except Exception as exc:  # that plugin is left out; the others still register
+            for name in set(entries) - before:
+                del entries[name]
+            detail = str(exc).removeprefix(f"plugin '{impl.plugin_name}': ")
+            note_problem(
+                f"plugin '{impl.plugin_name}' registers no {kind}: {hook_name} raised "
+                f"{type(exc).__name__}: {detail}"
+            )
     return Registry(kind, entries)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from pathlib import Path
 from typing import Literal
 
 import pytest
@@ -14,13 +15,12 @@ import localmotion
 from localmotion.backends.kinematic import KinematicBackend
 from localmotion.control import PursuitConfig
 from localmotion.plugins import (
-    PluginError,
     UnknownNameError,
     backends,
     controllers,
     register_plugin,
 )
-from localmotion.plugins.manager import plugin_manager, unregister_plugin
+from localmotion.plugins.manager import plugin_manager, plugin_problems, unregister_plugin
 from localmotion.testing import check_controller
 
 BUILT_IN = {"pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit"}
@@ -79,14 +79,61 @@ class _BadPlugin:
         (_Twin, "already registered by plugin 'pure_pursuit'"),
     ],
 )
-def test_bad_registrations_name_the_plugin(cls: type, message: str) -> None:
+def test_bad_registrations_name_the_plugin_and_leave_it_out(cls: type, message: str) -> None:
     register_plugin(_BadPlugin(cls), name="bad-plugin")
     try:
-        with pytest.raises(PluginError, match=f"plugin 'bad-plugin'.*{message}"):
-            controllers()
+        assert controllers().get("pure_pursuit").cls is PurePursuit  # the others still work
+        (problem,) = plugin_problems()
     finally:
         unregister_plugin("bad-plugin")
-    assert "pure_pursuit" in controllers()
+    assert problem.startswith(
+        "plugin 'bad-plugin' registers no controller: localmotion_register_controllers raised "
+        "PluginError: "
+    )
+    assert message in problem
+
+
+class _Raising:
+    @localmotion.hookimpl
+    def localmotion_register_backends(self, register) -> None:
+        raise RuntimeError("no licence server")
+
+
+def test_a_hook_that_raises_leaves_its_plugin_out_and_is_reported_once() -> None:
+    register_plugin(_Raising(), name="raising")
+    try:
+        assert "kinematic" in backends() and "kinematic" in backends()
+        assert plugin_problems() == [
+            "plugin 'raising' registers no backend: localmotion_register_backends raised "
+            "RuntimeError: no licence server"
+        ]
+    finally:
+        unregister_plugin("raising")
+
+
+def test_a_plugin_that_fails_to_import_is_named_once_and_the_commands_work(
+    tmp_path: Path,
+) -> None:
+    info = tmp_path / "broken-1.0.dist-info"
+    info.mkdir()
+    (tmp_path / "broken_plugin.py").write_text("import no_such_module_at_all\n")
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken\nVersion: 1.0\n")
+    (info / "entry_points.txt").write_text("[localmotion]\nbroken = broken_plugin\n")
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ['PYTHONPATH']}"}
+    for command in (["controllers"], ["run", "-o", str(tmp_path / "out"), "--no-plot"]):
+        done = subprocess.run(
+            [sys.executable, "-m", "localmotion", *command],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        assert done.returncode == 0, done.stderr
+        assert done.stderr.strip().splitlines() == [
+            "warning: plugin 'broken' (broken_plugin) is not loaded: it raised "
+            "ModuleNotFoundError: No module named 'no_such_module_at_all'"
+        ]
+    assert "pure_pursuit" in done.stdout or (tmp_path / "out" / "metrics.json").is_file()
 
 
 def test_misspelt_hook_is_caught() -> None:
