@@ -65,7 +65,7 @@ def read_config_file(file: FilePath) -> dict[str, Any]:
     except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
         first_line = str(exc).strip().splitlines()[0]
         raise InputFileError(file, f"not valid {kind}: {first_line}") from None
-    except _TooLargeError as exc:
+    except _RefusedYamlError as exc:
         raise InputFileError(file, str(exc)) from None
     except RecursionError:
         raise InputFileError(
@@ -80,8 +80,8 @@ def read_config_file(file: FilePath) -> dict[str, Any]:
     return data
 
 
-class _TooLargeError(Exception):
-    """A YAML document that expands beyond the limits."""
+class _RefusedYamlError(Exception):
+    """A YAML document that expands beyond the limits, or repeats a key."""
 
 
 class _BoundedLoader(_Loader):  # type: ignore[misc, valid-type]
@@ -90,6 +90,24 @@ class _BoundedLoader(_Loader):  # type: ignore[misc, valid-type]
     def construct_document(self, node: yaml.Node) -> Any:
         _check_expansion(node)
         return super().construct_document(node)
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> Any:
+        _check_unique_keys(node)
+        return super().construct_mapping(node, deep=deep)
+
+
+def _check_unique_keys(node: yaml.MappingNode) -> None:
+    """Refuse a mapping that gives one key twice (YAML would keep the last silently)."""
+    seen: set[Any] = set()
+    for key, _ in node.value:
+        if not isinstance(key, yaml.ScalarNode) or key.tag == "tag:yaml.org,2002:merge":
+            continue
+        if key.value in seen:
+            raise _RefusedYamlError(
+                f"line {key.start_mark.line + 1}: key '{key.value}' is given twice in one "
+                "mapping (YAML would keep the last silently); keep one"
+            )
+        seen.add(key.value)
 
 
 def _load_yaml(text: str) -> Any:
@@ -110,7 +128,7 @@ def _check_expansion(root: yaml.Node) -> None:
             open_nodes.discard(key)
             sizes[key] = 1 + sum(sizes[id(child)] for child in children)
             if sizes[key] > MAX_CONFIG_VALUES:
-                raise _TooLargeError(
+                raise _RefusedYamlError(
                     f"expands to more than {MAX_CONFIG_VALUES:,} values (YAML aliases repeat "
                     "what they refer to); write the values out or use fewer aliases"
                 )
@@ -118,7 +136,7 @@ def _check_expansion(root: yaml.Node) -> None:
         if key in sizes:
             continue
         if key in open_nodes:
-            raise _TooLargeError("a YAML alias refers to a value that contains it")
+            raise _RefusedYamlError("a YAML alias refers to a value that contains it")
         if len(open_nodes) >= MAX_CONFIG_DEPTH:
             raise RecursionError
         open_nodes.add(key)

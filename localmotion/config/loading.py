@@ -14,7 +14,8 @@ import functools
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import Annotated, Any, TypeVar, Union
+from types import UnionType
+from typing import Annotated, Any, TypeVar, Union, get_args, get_origin
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, create_model
@@ -149,9 +150,40 @@ def validate_plugin_config(
     """Validate `data` against the model of the registered entry its `type` names."""
     union = registry_union(registry)
     try:
-        return _adapter(registry).validate_python(data, context=dict(context or {}))
+        config = _adapter(registry).validate_python(data, context=dict(context or {}))
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, union, loc)) from None
+    refuse_booleans_as_numbers(config, data, loc)
+    return config
+
+
+def refuse_booleans_as_numbers(model: BaseModel, data: Any, loc: str) -> None:
+    """A `ConfigError` for a `true`/`false` given to a number field of `model` (validated
+    from `data`), which pydantic would take as 1 or 0; nested models are checked too."""
+    if not isinstance(data, Mapping):
+        return
+    for name, value in data.items():
+        field = type(model).model_fields.get(name)
+        if field is None:
+            continue
+        where = f"{loc}.{name}" if loc else str(name)
+        if isinstance(value, bool) and _is_number(field.annotation):
+            raise ConfigError(f"{where}: expected a number, got the boolean {str(value).lower()}")
+        nested = getattr(model, name, None)
+        if isinstance(nested, BaseModel):
+            refuse_booleans_as_numbers(nested, value, where)
+
+
+def _is_number(annotation: Any) -> bool:
+    """Whether a field's type takes numbers and not booleans (through Optional, Annotated)."""
+    if annotation in (int, float):
+        return True
+    args = get_args(annotation)
+    if get_origin(annotation) is Annotated:
+        return _is_number(args[0])
+    if get_origin(annotation) in (Union, UnionType):
+        return bool not in args and any(_is_number(arg) for arg in args)
+    return False
 
 
 def check_inputs(scenario: ScenarioConfig, loc: str) -> None:
@@ -202,6 +234,7 @@ def load_run(
         run = model.model_validate(data, context=context)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, model, "")) from None
+    refuse_booleans_as_numbers(run, data, "")
     check_speed(run.controller, run.scenario)
     return RunConfig(run.scenario, run.controller, run.seed)
 
@@ -210,9 +243,11 @@ def validate_file_model(model: type[Model], data: Any) -> Model:
     """`model` validated from a file's top-level mapping, or a `ConfigError` naming the
     fields (top-level keys as they are written, without a leading dot)."""
     try:
-        return model.model_validate(data)
+        validated = model.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, model, "").lstrip(".")) from None
+    refuse_booleans_as_numbers(validated, data, "")
+    return validated
 
 
 def load_resolved(

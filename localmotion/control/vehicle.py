@@ -92,7 +92,9 @@ class BicycleConfig(_VehicleConfigBase):
     """Kinematic bicycle about the rear axle: δ = atan(L·κ), dθ/dt = v·tan(δ)/L."""
 
     type: Literal["bicycle"] = "bicycle"
-    wheelbase_m: float = Field(0.33, gt=0, description="Axle-to-axle distance L [m].")
+    wheelbase_m: float = Field(
+        0.33, gt=0, le=100.0, description="Axle-to-axle distance L [m], up to 100 m."
+    )
     max_steer_rad: float = Field(
         math.radians(32.0), gt=0, lt=math.pi / 2, description="Steering limit |δ| [rad]."
     )

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import io
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -211,6 +210,27 @@ RUN_CASES: dict[str, tuple[dict[str, str | bytes], str]] = {
         {"run.yaml": _kinematic() + "seed: -1\n"},
         "seed: Input should be greater than or equal to 0 (got -1)",
     ),
+    "a_key_given_twice": (
+        {"run.yaml": _kinematic(dt_s="0.05", time_limit_s="20", **{"dt_s ": "0.1"})},
+        "run.yaml: line 5: key 'dt_s' is given twice in one mapping (YAML would keep the last "
+        "silently); keep one",
+    ),
+    "a_boolean_for_a_number": (
+        {"run.yaml": _kinematic() + "controller: {type: pure_pursuit, lookahead_m: true}\n"},
+        "controller.lookahead_m: expected a number, got the boolean true",
+    ),
+    "a_boolean_for_a_scenario_number": (
+        {"run.yaml": _kinematic(time_limit_s="true")},
+        "scenario.time_limit_s: expected a number, got the boolean true",
+    ),
+    "an_absurd_wheelbase": (
+        {"run.yaml": _kinematic(vehicle="{type: bicycle, wheelbase_m: 1.0e+308}")},
+        "scenario.vehicle.wheelbase_m: Input should be less than or equal to 100 (got 1e+308)",
+    ),
+    "a_path_within_the_goal_tolerance": (
+        {"run.yaml": _kinematic(path="{type: waypoints, points: [[0, 0], [0.1, 0]]}")},
+        "scenario.path: 0.1 m long, within goal_tolerance_m (0.2 m) of its end from the start",
+    ),
 }
 
 
@@ -329,6 +349,11 @@ OPTION_CASES = [
     ),
     (["run", "-o", "out", "--bogus"], "No such option: --bogus"),
     (["frobnicate"], "No such command 'frobnicate'"),
+    (
+        ["bench", "-o", "out", "--scheduler", "tcp://10.0.0.5:8786"],
+        "--scheduler is for --executor dask only (got --executor process)",
+    ),
+    (["run", "-o", "out", "--episode-timeout", "0"], "0 is not a positive number of seconds"),
 ]
 
 
@@ -457,6 +482,15 @@ def test_a_40_to_the_5_grid_is_refused_at_once_in_little_memory(
     assert (tmp_path / "bench.yaml").stat().st_size < 2500
     line = fails(tmp_path, startup_s, "bench", "bench.yaml", "-o", "out")
     assert "bench.yaml: controllers: 102,400,000 controllers is more than the limit of" in line
-    # the largest of the child processes so far, this command included [KiB]
-    assert resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss < 200 * 1024
     assert not (tmp_path / "out").exists()
+    # the same command under a parent of its own, which reads its peak memory [KiB]
+    measure = (
+        "import resource, subprocess, sys\n"
+        "subprocess.run([sys.executable, '-m', 'localmotion', 'bench', 'bench.yaml'],"
+        " capture_output=True)\n"
+        "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", measure], capture_output=True, text=True, cwd=tmp_path, check=True
+    )
+    assert int(done.stdout) < 200 * 1024

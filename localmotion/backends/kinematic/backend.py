@@ -15,6 +15,7 @@ from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIOS
 from localmotion.backends.kinematic.shapes import PathShape, SinusoidPath
 from localmotion.backends.kinematic.traffic import KinematicTraffic, ScriptedTraffic
 from localmotion.control import BicycleConfig, Command, VehicleConfig, VehicleSpec, VehicleState
+from localmotion.errors import ConfigError
 from localmotion.geometry import Path, Pose2D
 from localmotion.interfaces import Observation, ScenarioConfig, Status
 from localmotion.interfaces.backend import doc_sentence
@@ -90,8 +91,14 @@ class KinematicScenario(ScenarioConfig):
         return "vehicle.max_speed_mps", self.vehicle.max_speed_mps
 
     def check_inputs(self) -> None:
-        """Build the path (reading its file, if any)."""
-        self.path.build()
+        """Build the path (reading its file, if any); one no longer than the goal tolerance
+        is refused, as its episode would end at the first tick."""
+        length_m = self.path.build().length_m
+        if length_m <= self.goal_tolerance_m:
+            raise ConfigError(
+                f"path: {length_m:g} m long, within goal_tolerance_m ({self.goal_tolerance_m:g}"
+                " m) of its end from the start; give a longer path or a smaller tolerance"
+            )
 
     def describe(self) -> str:
         """The path shape's first docstring sentence, and the start when it is not on the path
