@@ -494,3 +494,46 @@ def test_a_40_to_the_5_grid_is_refused_at_once_in_little_memory(
         [sys.executable, "-c", measure], capture_output=True, text=True, cwd=tmp_path, check=True
     )
     assert int(done.stdout) < 200 * 1024
+
+
+# (what to change in a copy of the ring's routes file, what the error line must hold)
+ROUTES_CASES: dict[str, tuple[Callable[[str], str], str]] = {
+    "a_vehicle_id_twice": (
+        lambda text: text.replace('id="ring1"', 'id="ring0"'),
+        "defines vehicle 'ring0' twice (SUMO would stop at the second); give each vehicle "
+        "an id of its own",
+    ),
+    "the_ego_route_name": (
+        lambda text: text.replace('"from_e3"', '"ego@localmotion"'),
+        "defines a route 'ego@localmotion', the name the ego's own takes; rename it, or "
+        "choose another ego_id",
+    ),
+    "the_ego_type_name": (
+        lambda text: text.replace('vType id="car"', 'vType id="ego@localmotion"').replace(
+            'type="car"', 'type="ego@localmotion"'
+        ),
+        "defines a vType 'ego@localmotion', the name the ego's own takes",
+    ),
+    "an_unknown_edge": (
+        lambda text: text.replace('edges="e1 e2 e3 e0"', 'edges="e1 e2 e9 e0"'),
+        "names edge 'e9' (in <route id='from_e1'>), which the network ring.net.xml does not "
+        "have; use the network's edge ids",
+    ),
+    "a_network_as_routes": (
+        lambda text: (RING / "ring.net.xml").read_text(),
+        "is a <net> file, not routes_files",
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(ROUTES_CASES))
+def test_a_routes_file_sumo_would_refuse_is_one_line(tmp_path: Path, case: str) -> None:
+    change, message = ROUTES_CASES[case]
+    (tmp_path / "r.rou.xml").write_text(change((RING / "ring.rou.xml").read_text()))
+    (tmp_path / "run.yaml").write_text(
+        f"scenario:\n  type: sumo\n  net_file: {RING / 'ring.net.xml'}\n"
+        "  routes_files: [r.rou.xml]\n  route_edges: [e0, e1]\n"
+    )
+    line = fails_here(tmp_path, "run", "run.yaml", "-o", "out")
+    assert f"scenario.routes_files: '{tmp_path / 'r.rou.xml'}' {message}" in line
+    assert not (tmp_path / "out").exists()

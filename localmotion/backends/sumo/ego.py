@@ -8,6 +8,7 @@ from types import ModuleType
 from typing import Any
 
 from localmotion.backends.sumo.errors import SumoInputError, SumoStartError
+from localmotion.backends.sumo.inputs import ego_names
 from localmotion.backends.sumo.network import Reference, build_reference
 from localmotion.backends.sumo.scenario import SumoScenario
 from localmotion.control import VehicleState
@@ -32,7 +33,7 @@ class Ego:
         assert sc.route_edges is not None
         if sc.depart_time_s > 0:
             sim.simulationStep(sc.depart_time_s)
-        type_id, route_id = f"{self.id}@localmotion", f"{self.id}@localmotion"
+        type_id = route_id = ego_names(self.id)
         self._add_type(type_id)
         depart_pos = sc.depart_pos_m if sc.depart_pos_m is not None else sc.ego.length_m + 1.0
         try:

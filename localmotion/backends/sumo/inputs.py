@@ -21,6 +21,9 @@ ROUTE_FILES_HINT = "give SUMO XML files, e.g. a .rou.xml with vehicles or flows"
 WRITING_ATTRIBUTES = ("file", "output")
 READ_FILE_ELEMENTS = frozenset({"rerouter", "variableSpeedSign", "include"})
 OUTSIDE_HINT = "a run writes only into its output folder: remove it"
+# The root elements SUMO takes in routes and additional files (a network is neither).
+XML_ROOTS = {"routes_files": ("routes", "additional"), "additional_files": ("additional", "routes")}
+DEFINED = ("vType", "route", "vehicle", "trip", "flow", "person", "personFlow", "container")
 END_MARGIN_M = 0.5  # the reference path ends this far before the front bumper leaves the route
 
 
@@ -92,7 +95,12 @@ def resolve_inputs(scenario: SumoScenario) -> Inputs:
         ("additional_files", inputs.additional_files),
     ):
         for path in files:
-            _check_writes_nothing(_parse(path, field, ROUTE_FILES_HINT), path, field)
+            root = _parse(path, field, ROUTE_FILES_HINT)
+            if root.tag not in XML_ROOTS[field]:
+                raise SumoInputError(
+                    field, str(path), f"is a <{root.tag}> file, not {field}", ROUTE_FILES_HINT
+                )
+            _check_writes_nothing(root, path, field)
     return inputs
 
 
@@ -149,9 +157,11 @@ def prepare(scenario: SumoScenario) -> Prepared:
     net = load_net(inputs.net_file, "sumocfg" if scenario.sumocfg else "net_file")
     if not scenario.adds_ego:
         check_ego_in_routes(scenario.ego_vehicle_id, inputs)
+        check_route_edges(inputs, net)
         return Prepared(inputs, net, None)
     assert scenario.route_edges is not None
     check_ego_id_free(scenario.ego_vehicle_id, inputs)
+    check_route_edges(inputs, net)
     ref = build_reference(
         net, scenario.route_edges, scenario.depart_lane, reference_trim_m(scenario)
     )
@@ -185,11 +195,21 @@ def _route_vehicles(inputs: Inputs) -> tuple[dict[str, float], dict[str, float]]
     """(vehicle and trip IDs -> depart time, flow IDs -> begin time) of the routes files [s]."""
     vehicles: dict[str, float] = {}
     flows: dict[str, float] = {}
+    defined: set[tuple[str, str]] = set()  # (kind, id) of what the routes define
     for path in inputs.routes_files:
         for node in ET.parse(path).getroot().iter():
             ident = node.get("id")
-            if ident is None:
+            if ident is None or node.tag not in DEFINED:
                 continue
+            kind = "vType" if node.tag == "vType" else "route" if node.tag == "route" else "vehicle"
+            if (kind, ident) in defined:
+                raise SumoInputError(
+                    "routes_files",
+                    str(path),
+                    f"defines {kind} {ident!r} twice (SUMO would stop at the second)",
+                    f"give each {kind} an id of its own",
+                )
+            defined.add((kind, ident))
             if node.tag in ("vehicle", "trip"):
                 vehicles[ident] = _time(node.get("depart", "0"))
             elif node.tag == "flow":
@@ -223,16 +243,50 @@ def check_ego_in_routes(ego_id: str, inputs: Inputs) -> float:
 
 
 def check_ego_id_free(ego_id: str, inputs: Inputs) -> None:
-    """The ego to be added does not share its ID with a vehicle of the routes files."""
+    """The ego to be added does not share its ID with a vehicle of the routes files, nor the
+    names of its own vType and route (`ego_names`) with theirs."""
     vehicles, flows = _route_vehicles(inputs)
+    where = ", ".join(str(p.name) for p in inputs.routes_files)
     if ego_id in vehicles or _in_flows(ego_id, flows) is not None:
-        where = ", ".join(str(p.name) for p in inputs.routes_files)
         raise SumoInputError(
             "ego_id",
             ego_id,
             f"is already a vehicle of the routes files ({where})",
             "choose an ego_id that no routes file uses",
         )
+    reserved = ego_names(ego_id)
+    for path in inputs.routes_files:
+        for node in ET.parse(path).getroot().iter():
+            if node.get("id") == reserved and node.tag in DEFINED:
+                raise SumoInputError(
+                    "routes_files",
+                    str(path),
+                    f"defines a {node.tag} {reserved!r}, the name the ego's own takes",
+                    "rename it, or choose another ego_id",
+                )
+
+
+def ego_names(ego_id: str) -> str:
+    """The id of the vType and route the backend adds for an ego `ego_id`."""
+    return f"{ego_id}@localmotion"
+
+
+def check_route_edges(inputs: Inputs, net: Any) -> None:
+    """Every edge the routes files name (routes' `edges`, trips' and flows' `from`, `to` and
+    `via`) is an edge of the network."""
+    for path in inputs.routes_files:
+        for node in ET.parse(path).getroot().iter():
+            names = [*node.get("edges", "").split(), *node.get("via", "").split()]
+            names += [node.get("from", ""), node.get("to", "")]
+            for edge in filter(None, names):
+                if not net.hasEdge(edge):
+                    raise SumoInputError(
+                        "routes_files",
+                        str(path),
+                        f"names edge {edge!r} (in <{node.tag} id={node.get('id')!r}>), which "
+                        f"the network {inputs.net_file.name} does not have",
+                        "use the network's edge ids",
+                    )
 
 
 def _time(text: str) -> float:
