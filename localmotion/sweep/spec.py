@@ -447,6 +447,12 @@ def _scenario_entry(entry: Entry, index: int, base_dir: FilePath) -> _ScenarioEn
         label, data, folder = scenario_ref(entry, base_dir)
     except ConfigError as exc:
         raise ConfigError(f"{loc}: {exc}") from None
+    if not isinstance(data.get("scenario"), dict):
+        keys = ", ".join(map(str, data)) or "none"
+        raise ConfigError(
+            f"{loc}: '{entry}' is not a scenario or run file (no 'scenario' section; its keys: "
+            f"{keys})"
+        )
     return _ScenarioEntry(label, data["scenario"], folder or base_dir)
 
 

@@ -28,15 +28,17 @@ CORRUPT_SUFFIX = ".corrupt"  # where a cut last line is set aside
 LOCK_FILE = ".results.lock"  # held while a run appends, so two runs never write one folder
 SYNC_INTERVAL_S = 1.0  # longest time between two fsyncs of the results [s]
 SCAN_BLOCK = 1 << 16  # bytes read at a time looking for the last line
+RECORD_FIELDS = frozenset({"key", "status"})  # what a line needs to count as a record
 
 
 def _parse(line: bytes) -> Record | None:
-    """The record on `line`, or None if it is not one (any encoding, any bytes)."""
+    """The record on `line`, or None if it is not one (any encoding, any bytes, a JSON object
+    without the fields every record has)."""
     try:
         record = json.loads(line)
-    except ValueError:  # JSONDecodeError and UnicodeDecodeError alike
+    except (ValueError, RecursionError):  # JSONDecodeError, UnicodeDecodeError, deep nesting
         return None
-    return record if isinstance(record, dict) and "key" in record else None
+    return record if isinstance(record, dict) and RECORD_FIELDS <= record.keys() else None
 
 
 def iter_records(file: FilePath) -> Iterator[Record]:

@@ -11,6 +11,7 @@ per case) and check the same things.
 from __future__ import annotations
 
 import io
+import json
 import os
 import shutil
 import subprocess
@@ -209,6 +210,28 @@ RUN_CASES: dict[str, tuple[dict[str, str | bytes], str]] = {
     "seed_in_the_file_below_zero": (
         {"run.yaml": _kinematic() + "seed: -1\n"},
         "seed: Input should be greater than or equal to 0 (got -1)",
+    ),
+    "a_csv_field_over_the_csv_limit": (
+        {
+            "run.yaml": _kinematic(path="{type: waypoints, file: wp.csv}"),
+            "wp.csv": "x,y\n0,0\n1," + "2" * 140_000 + "\n",
+        },
+        "wp.csv: line 3: not CSV (field larger than field limit (131072))",
+    ),
+    "json_nested_200k_deep": (
+        {
+            "run.yaml": _kinematic(path="{type: waypoints, file: wp.json}"),
+            "wp.json": '{"waypoints": ' + "[" * 200_000 + "]" * 200_000 + "}",
+        },
+        "wp.json: not usable JSON: nested too deeply",
+    ),
+    "json_with_a_5001_digit_integer": (
+        {
+            "run.yaml": _kinematic(path="{type: waypoints, file: wp.json}"),
+            "wp.json": '{"waypoints": [[0, 0], [' + "9" * 5001 + ", 0]]}",
+        },
+        "wp.json: not usable JSON: Exceeds the limit (4300 digits) for integer string "
+        "conversion: value has 5001 digits",
     ),
     "a_key_given_twice": (
         {"run.yaml": _kinematic(dt_s="0.05", time_limit_s="20", **{"dt_s ": "0.1"})},
@@ -537,3 +560,28 @@ def test_a_routes_file_sumo_would_refuse_is_one_line(tmp_path: Path, case: str) 
     line = fails_here(tmp_path, "run", "run.yaml", "-o", "out")
     assert f"scenario.routes_files: '{tmp_path / 'r.rou.xml'}' {message}" in line
     assert not (tmp_path / "out").exists()
+
+
+def test_a_benchmark_that_lists_itself_as_a_scenario_is_one_line(tmp_path: Path) -> None:
+    (tmp_path / "bench.yaml").write_text("controllers: [pure_pursuit]\nscenarios: [bench.yaml]\n")
+    line = fails_here(tmp_path, "bench", "bench.yaml", "-o", "out")
+    assert line.endswith(
+        "bench.yaml: scenarios[0]: 'bench.yaml' is not a scenario or run file (no 'scenario' "
+        "section; its keys: controllers, scenarios)"
+    )
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("field", ["status", "key"])
+def test_a_stored_record_without_a_field_every_record_has_is_one_line(
+    tmp_path: Path, field: str
+) -> None:
+    (tmp_path / "bench.yaml").write_text("controllers: [pure_pursuit]\nscenarios: [lesson]\n")
+    record = {"key": "k", "status": "goal", "scenario_label": "lesson", "seed": 0}
+    del record[field]
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "results.jsonl").write_text(
+        json.dumps(record) + "\n" + json.dumps({"key": "j", "status": "goal"}) + "\n"
+    )
+    line = fails_here(tmp_path, "bench", "bench.yaml", "-o", "out")
+    assert line == "error: out/results.jsonl:1: not a JSON record; fix or remove the line"

@@ -133,7 +133,9 @@ def test_a_complete_last_record_without_its_newline_is_kept(tmp_path: Path) -> N
 
 
 def test_a_bad_line_before_the_last_is_an_error_naming_it(tmp_path: Path) -> None:
-    (tmp_path / "results.jsonl").write_bytes(b'{"key": "a"}\nnot json\n{"key": "b"}\n')
+    (tmp_path / "results.jsonl").write_bytes(
+        b'{"key": "a", "status": "goal"}\nnot json\n{"key": "b", "status": "goal"}\n'
+    )
     with pytest.raises(LocalmotionError, match=r"results\.jsonl:2: not a JSON record"):
         read_records(tmp_path / "results.jsonl")
 

@@ -321,6 +321,10 @@ def _json_rows(file: FilePath, text: str) -> list[tuple[float, float]]:
         data: Any = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputFileError(file, f"not valid JSON: {exc}") from None
+    except ValueError as exc:  # an integer of more digits than Python converts
+        raise InputFileError(file, f"not usable JSON: {str(exc).split(';')[0]}") from None
+    except RecursionError:
+        raise InputFileError(file, "not usable JSON: nested too deeply") from None
     if isinstance(data, dict):
         if "waypoints" not in data:
             keys = ", ".join(map(str, data)) or "none"
@@ -344,11 +348,15 @@ def _is_real(value: object) -> bool:
 
 
 def _csv_rows(file: FilePath, text: str) -> list[tuple[float, float]]:
-    lines = [
-        (number, row)
-        for number, row in enumerate(csv.reader(io.StringIO(text, newline="")), start=1)
-        if row and not row[0].lstrip().startswith("#")
-    ]
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        lines = [
+            (number, row)
+            for number, row in enumerate(reader, start=1)
+            if row and not row[0].lstrip().startswith("#")
+        ]
+    except csv.Error as exc:
+        raise InputFileError(file, f"line {reader.line_num}: not CSV ({exc})") from None
     cols = (0, 1)
     if lines and not _is_number(lines[0][1][0]):
         header = [name.strip().lower() for name in lines[0][1]]
