@@ -7,6 +7,7 @@ draw them on the executor's workers); matplotlib is imported by the drawing func
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 from collections.abc import Sequence
@@ -25,12 +26,17 @@ from localmotion.sweep.summary import (
 )
 
 MAX_DRAWN = 8  # controllers drawn per figure, best ranked first
+SLUG_CHARS = 80  # of a label kept in a file name
 CHART_COLUMNS = ("rms_cross_track_m", "rms_steer_rate_radps", "steer_rate_reversals_per_s")
 
 
 def file_slug(label: str) -> str:
-    """A label made safe for a file name."""
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", label).strip("_") or "scenario"
+    """A label made safe for a file name; one that had to change ends in a hash of the label,
+    so that two labels never share a file ('a b' and 'a/b' both become 'a_b')."""
+    slug = re.sub(r"[^A-Za-z0-9_.-]+", "_", label).strip("_")[:SLUG_CHARS] or "scenario"
+    if slug == label:
+        return slug
+    return f"{slug}-{hashlib.sha256(label.encode()).hexdigest()[:8]}"
 
 
 @dataclass

@@ -64,6 +64,10 @@ Entry = str | dict[str, Any]
 # MAX_EPISODES (the run's ledger keeps a byte for each).
 MAX_CONTROLLERS = 10_000
 MAX_EPISODES = 10_000_000
+# Labels are written verbatim into summary.csv, report.md and figure file names.
+MAX_LABEL_CHARS = 120
+UNSAFE_LABEL_CHARS = "<>|`\\"  # raw HTML, a Markdown table's cell separator, code, escapes
+FORMULA_STARTS = ("=", "+", "-", "@")  # a CSV cell starting so is a formula to a spreadsheet
 
 
 class BenchmarkFile(BaseModel):
@@ -305,12 +309,31 @@ def _no_repeats(values: list[Any], loc: str) -> None:
 
 
 def _unique_labels(items: list[PlannedController] | list[PlannedScenario], loc: str) -> None:
+    """Labels that are unique and safe to write: see `_check_label`."""
     labels = [item.label for item in items]
+    for label in labels:
+        _check_label(label, loc)
     repeated = sorted({label for label in labels if labels.count(label) > 1})
     if repeated:
         raise ConfigError(
             f"{loc}: two entries are both called '{repeated[0]}'; give one a different `name`"
         )
+
+
+def _check_label(label: str, loc: str) -> None:
+    """A label goes verbatim into CSV cells, Markdown tables and file names: at most
+    MAX_LABEL_CHARS printable characters, none of `UNSAFE_LABEL_CHARS`, not starting like a
+    spreadsheet formula."""
+    problem = None
+    if len(label) > MAX_LABEL_CHARS:
+        problem = f"is {len(label)} characters long; at most {MAX_LABEL_CHARS} are allowed"
+    elif not label.isprintable() or set(label) & set(UNSAFE_LABEL_CHARS):
+        problem = f"holds a control character or one of {UNSAFE_LABEL_CHARS}"
+    elif label.startswith(FORMULA_STARTS):
+        problem = f"starts with {label[0]!r}, which a spreadsheet reads as a formula"
+    if problem is not None:
+        shown = label if len(label) <= 40 else label[:37] + "..."
+        raise ConfigError(f"{loc}: the label {shown!r} {problem}; give it another `name`")
 
 
 def _check_entry(entry: Any, loc: str, names: str) -> None:

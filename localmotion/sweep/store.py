@@ -38,7 +38,7 @@ def _parse(line: bytes) -> Record | None:
         record = json.loads(line)
     except (ValueError, RecursionError):  # JSONDecodeError, UnicodeDecodeError, deep nesting
         return None
-    return record if isinstance(record, dict) and RECORD_FIELDS <= record.keys() else None
+    return record if isinstance(record, dict) and record.keys() >= RECORD_FIELDS else None
 
 
 def iter_records(file: FilePath) -> Iterator[Record]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from collections.abc import Callable
@@ -18,6 +19,7 @@ from localmotion.config.loading import ConfigError
 from localmotion.plugins import ControllerEntry, PluginError, register_plugin
 from localmotion.plugins.manager import unregister_plugin
 from localmotion.sweep import load_benchmark
+from localmotion.sweep.plots import file_slug
 
 from .conftest import write_benchmark
 
@@ -78,6 +80,31 @@ CASES = [
     (
         {**GOOD, "perturbation": {"lateral_std_m": -1}},
         "scenarios[0].perturbation.lateral_std_m: Input should be greater than or equal to 0",
+    ),
+    (
+        {**GOOD, "controllers": [{"type": "pure_pursuit", "name": "=HYPERLINK(1)"}]},
+        "controllers: the label '=HYPERLINK(1)' starts with '=', which a spreadsheet reads as "
+        "a formula; give it another `name`",
+    ),
+    (
+        {**GOOD, "controllers": [{"type": "pure_pursuit", "name": "@SUM(A1)"}]},
+        "starts with '@', which a spreadsheet reads as a formula",
+    ),
+    (
+        {**GOOD, "scenarios": [{"type": "kinematic", "name": "<img src=x>"}]},
+        "scenarios: the label '<img src=x>' holds a control character or one of <>|`\\",
+    ),
+    (
+        {**GOOD, "controllers": [{"type": "pure_pursuit", "name": "two\nlines"}]},
+        "the label 'two\\nlines' holds a control character",
+    ),
+    (
+        {**GOOD, "controllers": [{"type": "pure_pursuit", "name": "a|b"}]},
+        "the label 'a|b' holds a control character or one of",
+    ),
+    (
+        {**GOOD, "scenarios": [{"type": "kinematic", "name": "x" * 300}]},
+        "is 300 characters long; at most 120 are allowed; give it another `name`",
     ),
 ]
 
@@ -302,3 +329,12 @@ def test_a_results_file_that_is_a_folder_is_one_line(tmp_path: Path) -> None:
     assert done.stderr.strip() == (
         f"error: {out / 'results.jsonl'}: is not a regular file; remove it or use another --out"
     )
+
+
+def test_labels_that_share_a_slug_get_figure_files_of_their_own() -> None:
+    labels = ["a b", "a_b", "a/b", "a  b", "a_b_"]
+    slugs = [file_slug(label) for label in labels]
+    assert len(set(slugs)) == len(labels)
+    assert slugs[1] == "a_b"  # a label safe as it is keeps its name
+    assert all(re.fullmatch(r"[A-Za-z0-9_.-]+", slug) for slug in slugs)
+    assert len(file_slug("x" * 120 + "/")) < 100
