@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import faulthandler
 import sys
 
 from rich.markup import escape
@@ -22,7 +23,9 @@ COMMAND_MODULES = (
 def main() -> None:
     """Run the CLI: a user error (`LocalmotionError`) is one line on stderr and exit code 2;
     anything else is a bug in localmotion and keeps its traceback (exit code 1). Plugins
-    left out (they failed to import, or their hook raised) are named once, at the end."""
+    left out (they failed to import, or their hook raised) are named once, at the end. A
+    crash in native code (a simulator, a compiled controller) names where it happened."""
+    faulthandler.enable()
     try:
         core_commands.app()
     except LocalmotionError as exc:

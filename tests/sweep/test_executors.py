@@ -5,6 +5,7 @@ killing the benchmark leaves no process behind."""
 from __future__ import annotations
 
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -327,7 +328,7 @@ def test_jobs_run_here_while_the_workers_have_episodes_outstanding(
 # A third-party controller installed as a distribution on a temporary path, so that the
 # pool's spawned workers (which get this process's sys.path) load it from its entry point.
 MISBEHAVING = '''
-import os
+import ctypes
 import signal
 import time
 from typing import Literal
@@ -340,7 +341,7 @@ class Misbehaving:
 
     class Config(ControllerConfig):
         type: Literal["misbehaving"] = "misbehaving"
-        how: str = "spin"  # spin | deaf_spin | sleep_in_reset | stop_self
+        how: str = "spin"  # spin | deaf_spin | sleep_in_reset | interrupt | segfault
 
     def __init__(self, config):
         self.config = config
@@ -354,6 +355,10 @@ class Misbehaving:
         if state.time_s >= 0.2 and how == "spin":
             while True:
                 pass
+        if state.time_s >= 0.2 and how == "segfault":
+            ctypes.string_at(0)
+        if state.time_s >= 0.2 and how == "interrupt":
+            raise KeyboardInterrupt
         if state.time_s >= 0.2 and how == "deaf_spin":  # its own timer cannot reach it
             signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGALRM})
             while True:
@@ -484,3 +489,55 @@ def test_the_episode_timeout_must_be_a_positive_number(small_benchmark: Path) ->
         args = ["bench", str(small_benchmark), "--episode-timeout", value]
         result = CliRunner().invoke(core_commands.app, args)
         assert "is not a positive number of seconds" in str(result.exception), value
+
+
+def test_workers_are_capped_by_the_episodes(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    psutil = pytest.importorskip("psutil")
+    started: list[int] = []
+    real_staff = ProcessExecutor._staff
+
+    def staff(pool: ProcessExecutor) -> None:  # the real method, counting what it started
+        real_staff(pool)
+        started.extend(w.process.pid for w in pool._pool if w.process.pid not in started)
+
+    monkeypatch.setattr(ProcessExecutor, "_staff", staff)
+    bench = write_benchmark(tmp_path, {"controllers": ["pure_pursuit"], "scenarios": ["lesson"]})
+    args = ["bench", str(bench), "-o", str(tmp_path / "out"), "--workers", "16", "--no-plots"]
+    result = CliRunner().invoke(core_commands.app, args)
+    assert result.exit_code == 0, result.output
+    assert len(started) == 1
+    assert not any(psutil.pid_exists(pid) for pid in started)
+
+
+@pytest.mark.usefixtures("misbehaving")
+def test_an_interrupt_raised_in_a_worker_is_recorded_without_a_traceback(tmp_path: Path) -> None:
+    bench = _misbehaving_benchmark(tmp_path, "interrupt", seeds=1)
+    out = tmp_path / "out"
+    command = [*LOCALMOTION, "bench", str(bench), "-o", str(out), "--no-plots", "-w", "1"]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}  # the plugin's site too
+    done = subprocess.run(
+        [*command, "--engine", "scalar"], capture_output=True, text=True, env=env, check=False
+    )
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr + done.stdout
+    errors = {r["controller_label"]: r["error"] for r in records_by_key(out).values()}
+    assert errors["pure_pursuit"] is None
+    # the worker it ended was replaced; its episode, rerun apart, ended the same way
+    assert re.fullmatch(r"worker process exited -?\d+: KeyboardInterrupt", errors["misbehaving"])
+
+
+@pytest.mark.usefixtures("misbehaving")
+def test_a_crash_in_native_code_during_run_says_where(tmp_path: Path) -> None:
+    (tmp_path / "run.yaml").write_text(
+        "scenario: {type: kinematic}\ncontroller: {type: misbehaving, how: segfault}\n"
+    )
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}  # the plugin's site too
+    command = [*LOCALMOTION, "run", "run.yaml", "-o", "out", "--no-plot"]
+    done = subprocess.run(
+        command, capture_output=True, text=True, env=env, cwd=tmp_path, check=False
+    )
+    assert done.returncode == -signal.SIGSEGV
+    assert "Fatal Python error: Segmentation fault" in done.stderr
+    assert 'misbehaving_plugin.py", line' in done.stderr and "in compute" in done.stderr
