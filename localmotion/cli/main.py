@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import faulthandler
 import sys
 
@@ -25,7 +26,8 @@ def main() -> None:
     anything else is a bug in localmotion and keeps its traceback (exit code 1). Plugins
     left out (they failed to import, or their hook raised) are named once, at the end. A
     crash in native code (a simulator, a compiled controller) names where it happened."""
-    faulthandler.enable()
+    with contextlib.suppress(AttributeError, OSError):  # no stderr with a file descriptor
+        faulthandler.enable(sys.__stderr__)
     try:
         core_commands.app()
     except LocalmotionError as exc:
