@@ -342,7 +342,8 @@ class ProcessExecutor:
 
     def call(self, jobs: Sequence[Job]) -> list[Any]:
         """`function(*args)` of every job, each on the next idle worker (a job whose worker
-        dies runs here); a job that raises is a `RuntimeError` with the worker's traceback."""
+        dies or stalls runs here); a job that raises is a `RuntimeError` with the worker's
+        traceback."""
         self._staff()
         queue, results = deque(enumerate(jobs)), [None] * len(jobs)
         running: dict[int, tuple[_Worker, int]] = {}  # id(worker) -> (worker, job index)
@@ -359,9 +360,12 @@ class ProcessExecutor:
                     results[index] = call_here([job])[0]
                     continue
                 waiting = [w for w, _ in running.values()]
-                wait([w.conn for w in waiting] + [w.process.sentinel for w in waiting])
+                wait([w.conn for w in waiting] + [w.process.sentinel for w in waiting], WATCH_S)
                 for key, (worker, index) in list(running.items()):
-                    if _poll(worker.conn) or not worker.process.is_alive():
+                    stalled = worker.trouble(None) == STALLED
+                    if stalled:  # its job runs here instead
+                        worker.process.kill()
+                    if stalled or _poll(worker.conn) or not worker.process.is_alive():
                         del running[key]
                         results[index] = self._result(worker, jobs[index])
             finished = True

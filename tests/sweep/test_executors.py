@@ -541,3 +541,16 @@ def test_a_crash_in_native_code_during_run_says_where(tmp_path: Path) -> None:
     assert done.returncode == -signal.SIGSEGV
     assert "Fatal Python error: Segmentation fault" in done.stderr
     assert 'misbehaving_plugin.py", line' in done.stderr and "in compute" in done.stderr
+
+
+def test_a_job_of_a_stopped_worker_runs_here(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(executors, "HEARTBEAT_TIMEOUT_S", 1.5)
+    pool = ProcessExecutor(2)
+    try:
+        pids = pool.call([(os.getpid, ())] * 2)  # both workers started and beating
+        os.kill(pool._pool[0].process.pid, signal.SIGSTOP)
+        ran_on = pool.call([(os.getpid, ()) for _ in range(4)])
+        assert os.getpid() in ran_on and set(ran_on) <= {*pids, os.getpid()}
+        assert pool.worker_deaths == 1
+    finally:
+        pool.close()
