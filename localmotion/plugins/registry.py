@@ -344,7 +344,7 @@ def make_controller(config: ControllerConfig) -> Controller:
     cls = controllers().get(config.type).cls
     try:
         return cls(config)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # sys.exit() in a plugin is its failure too
         raise ControllerError.raised(config.type, "__init__", exc) from exc
 
 

@@ -52,7 +52,7 @@ def run_episode(
         log.vehicle_kind = vehicle.kind
         try:
             controller.reset(path, vehicle)
-        except Exception as exc:
+        except (Exception, SystemExit) as exc:
             raise ControllerError.raised(controller_name(controller), "reset", exc) from exc
         tracker = SectionTracker(path)
         try:

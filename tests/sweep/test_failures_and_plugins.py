@@ -238,6 +238,8 @@ class _Wrong:
     def reset(self, path: RefPath, vehicle: VehicleSpec) -> None:
         if self.config.how == "reset":  # type: ignore[attr-defined]
             raise KeyError("path")
+        if self.config.how == "exit_in_reset":  # type: ignore[attr-defined]
+            raise SystemExit("bye")
 
     def compute(self, state: VehicleState) -> Command:
         how = self.config.how  # type: ignore[attr-defined]
@@ -260,6 +262,7 @@ WRONG_CASES = {
     "reset": "controller 'wrong' reset: raised KeyError: 'path'",
     "init": "controller 'wrong' __init__: raised ValueError: no such gain",
     "exit": "controller 'wrong' compute: raised SystemExit: 3",
+    "exit_in_reset": "controller 'wrong' reset: raised SystemExit: bye",
 }
 
 
