@@ -400,11 +400,13 @@ def _misbehaving_benchmark(folder: Path, how: str, seeds: int = 2) -> Path:
 
 
 @pytest.mark.usefixtures("misbehaving")
-@pytest.mark.parametrize("executor", ["process", "inline"])
-def test_a_hanging_compute_is_recorded_as_timed_out_and_the_others_complete(
-    tmp_path: Path, executor: str
+@pytest.mark.parametrize(
+    ("executor", "how"), [("process", "spin"), ("inline", "spin"), ("process", "sleep_in_reset")]
+)
+def test_a_hanging_controller_is_recorded_as_timed_out_and_the_others_complete(
+    tmp_path: Path, executor: str, how: str
 ) -> None:
-    bench = _misbehaving_benchmark(tmp_path, "spin")
+    bench = _misbehaving_benchmark(tmp_path, how)
     out = tmp_path / "out"
     args = ["bench", str(bench), "-o", str(out), "--no-plots", "--engine", "scalar"]
     args += ["--executor", executor, "--workers", "2", "--episode-timeout", "1.5"]
