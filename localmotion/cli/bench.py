@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import contextlib
+import math
 import signal
+import sys
 from collections.abc import Iterator
 from pathlib import Path as FilePath
 from types import FrameType
@@ -15,7 +17,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 
 from localmotion.cli.app import app, console, errors
 from localmotion.cli.options import Engine, ExecutorName, Plots, Scheduler, Workers, worker_count
-from localmotion.cli.tables import comparison_table, summary_table
+from localmotion.cli.tables import comparison_table, percent_text, summary_table
 from localmotion.errors import UsageError
 from localmotion.sweep import (
     BenchmarkPlan,
@@ -30,12 +32,26 @@ from localmotion.sweep import (
     run_benchmark,
     write_report,
 )
-from localmotion.sweep.compare import Comparison
+from localmotion.sweep.compare import (
+    COMPARED,
+    CONFIDENCE,
+    NO_SPREAD,
+    ONE_SEED,
+    Change,
+    Comparison,
+    comparison_csv,
+    comparison_json,
+)
 from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.episodes import TRACE_TICKS
 from localmotion.sweep.store import RESULTS_FILE
+from localmotion.sweep.summary import format_value
 
 TRACE_MODES: dict[str, int | None] = {"decimated": TRACE_TICKS, "full": None, "none": 0}
+FORMATS = ("table", "json", "csv")  # `compare --format`
+DEFAULT_THRESHOLD_PCT = 5.0  # `compare --threshold` [%]
+MAX_REGRESSIONS_LISTED = 20  # regression lines `compare` prints at most
+MAX_DIFFERENCES_LISTED = 8  # setup differences the warning names at most
 
 
 class Terminated(BaseException):
@@ -201,21 +217,94 @@ def _unmatched(comparison: Comparison) -> str:
 
 
 def _verdict(comparison: Comparison) -> str:
-    tests = comparison.tests
-    shown = len(comparison.significant)
-    if not tests:
-        return "Nothing to test: no controller x scenario has two episodes on both sides."
-    if comparison.pairs and not comparison.changed_episodes and not comparison.only_a.count:
+    tests, shown = comparison.tests, len(comparison.significant)
+    method = f"simultaneous {CONFIDENCE:.0%} t intervals over {tests} tests"
+    if comparison.identical:
         return f"No change: the {comparison.pairs} episodes in both folders are identical."
+    untested = sum(c.untested in (ONE_SEED, NO_SPREAD) for c in comparison.changes)
+    counted = f"; {untested} changes cannot be tested (one seed, or no spread)" * bool(untested)
+    if not tests:
+        return f"Nothing to test: no cell has two episodes with a spread on both sides{counted}."
     if not shown:
-        return (
-            f"No significant change: none of the {tests} tested changes is significant "
-            "(Holm-corrected p < 0.05)."
+        return f"No significant change: none of the {tests} tested changes ({method}){counted}."
+    return f"{shown} of {tests} tested changes are significant ({method}){counted}."
+
+
+def _threshold(text: str) -> float:
+    """`--threshold` in percent: `5%` or `5`."""
+    try:
+        value = float(text.strip().removesuffix("%"))
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value) or value < 0:
+        raise UsageError(f"--threshold: '{text}' is not a percentage >= 0 (e.g. 5%)")
+    return value
+
+
+def _fail_on(text: str | None) -> list[str]:
+    """`--fail-on` as metric names, each one that `compare` compares."""
+    names = [name.strip() for name in (text or "").split(",") if name.strip()]
+    for name in names:
+        if name not in COMPARED:
+            raise UsageError(
+                f"--fail-on: unknown metric '{name}'; choose from {', '.join(COMPARED)}"
+            )
+    return names
+
+
+def _shown_rows(comparison: Comparison, show_all: bool, threshold_pct: float) -> list[Change]:
+    """What the table lists: every change with --all; else the significant ones and the
+    untestable ones beyond the threshold."""
+    if show_all:
+        return comparison.changes
+    return [
+        c
+        for c in comparison.changes
+        if c.significant
+        or (c.untested in (ONE_SEED, NO_SPREAD) and not abs(c.percent) <= threshold_pct)
+    ]
+
+
+def _gate(regressions: list[Change], threshold_pct: float) -> None:
+    """One line per regression on stderr, then exit 1 (nothing when there are none)."""
+    if not regressions:
+        return
+    for c in regressions[:MAX_REGRESSIONS_LISTED]:
+        errors.print(
+            f"regression: {c.metric} of {c.controller} on {c.scenario}: "
+            f"{format_value(c.mean_a)} → {format_value(c.mean_b)} ({percent_text(c)}, "
+            f"{c.verdict}; threshold {threshold_pct:g}%)",
+            markup=False,
+            highlight=False,
+            soft_wrap=True,
         )
-    return (
-        f"{shown} of {tests} tested changes are significant (Holm-corrected p < 0.05); "
-        "no significant change in the others."
-    )
+    more = len(regressions) - MAX_REGRESSIONS_LISTED
+    if more > 0:
+        errors.print(f"… and {more} more regressions", markup=False, highlight=False)
+    raise typer.Exit(1)
+
+
+def _warnings(comparison: Comparison) -> None:
+    """The setup differences and the stale records, on stderr."""
+    differences = comparison.setup_differences
+    if differences:
+        listed = "; ".join(differences[:MAX_DIFFERENCES_LISTED])
+        more = len(differences) - MAX_DIFFERENCES_LISTED
+        errors.print(
+            f"warning: the two setups differ in {len(differences)} "
+            f"field{'s' * (len(differences) > 1)}: {listed}" + f"; and {more} more" * (more > 0),
+            markup=False,
+            highlight=False,
+            soft_wrap=True,
+        )
+    for name, stale in zip("AB", comparison.stale, strict=True):
+        if stale:
+            errors.print(
+                f"note: {stale} records in {name} are not of its benchmark (an earlier "
+                "version of the file) and are left out",
+                markup=False,
+                highlight=False,
+            )
 
 
 @app.command()
@@ -223,19 +312,50 @@ def compare(
     folder_a: Annotated[FilePath, typer.Argument(help="Benchmark output folder A (before).")],
     folder_b: Annotated[FilePath, typer.Argument(help="Benchmark output folder B (after).")],
     show_all: Annotated[
-        bool, typer.Option("--all", help="List every tested change, not only significant ones.")
+        bool, typer.Option("--all", help="List every change, not only the notable ones.")
     ] = False,
+    fail_on: Annotated[
+        str | None,
+        typer.Option(
+            metavar="METRIC[,METRIC]",
+            help="Exit 1 if one of these metrics regresses: gets worse by more than "
+            "--threshold, and significantly so (or untestably: one seed, no spread).",
+        ),
+    ] = None,
+    threshold: Annotated[
+        str, typer.Option(help="Smallest change that counts as a regression, in % of A.")
+    ] = f"{DEFAULT_THRESHOLD_PCT:g}%",
+    output_format: Annotated[
+        str, typer.Option("--format", help="Output: table, json or csv (one row per change).")
+    ] = "table",
 ) -> None:
-    """Show what changed between two benchmark result folders, with confidence intervals and
-    paired tests (episodes paired by scenario, controller and seed)."""
+    """Show what changed between two benchmark result folders, with simultaneous t
+    intervals and tests (episodes paired by scenario, controller and seed); optionally a
+    gate that exits 1 on a regression."""
+    if output_format not in FORMATS:
+        raise UsageError(f"--format: unknown '{output_format}'; choose one of {', '.join(FORMATS)}")
+    metrics, threshold_pct = _fail_on(fail_on), _threshold(threshold)
     comparison = compare_folders(folder_a, folder_b)
+    _warnings(comparison)
+    regressions = [
+        c for c in comparison.changes if c.metric in metrics and c.regresses(threshold_pct)
+    ]
+    if output_format == "json":
+        sys.stdout.write(comparison_json(comparison, regressions))
+    elif output_format == "csv":
+        sys.stdout.write(comparison_csv(comparison.changes))
+    else:
+        _print_comparison(comparison, _shown_rows(comparison, show_all, threshold_pct))
+    _gate(regressions, threshold_pct)
+
+
+def _print_comparison(comparison: Comparison, rows: list[Change]) -> None:
     console.print(
         f"Paired: {comparison.pairs} episodes in both folders "
         f"({comparison.changed_episodes} with a different outcome).",
         highlight=False,
     )
     console.print(_unmatched(comparison), highlight=False, soft_wrap=True)
-    rows = comparison.changes if show_all else comparison.significant
     if rows:
         console.print(comparison_table(rows, console))
     console.print(_verdict(comparison), highlight=False, soft_wrap=True)

@@ -14,7 +14,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from localmotion.sweep.compare import Change
+from localmotion.sweep.compare import CONFIDENCE, ONE_SEED, Change
 from localmotion.sweep.summary import COLUMNS, MISSING, Cell, format_value
 from localmotion.sweep.tables import REPORT_COLUMNS, goal_text, rank_text
 
@@ -151,20 +151,38 @@ def _interval(change: Change) -> str:
     return f"{format_value(change.low, 2)} to {format_value(change.high, 2)}"
 
 
+def percent_text(change: Change) -> str:
+    """The change in % of A, signed (`+12%`, `-0.5%`), or MISSING from a mean of 0."""
+    percent = change.percent
+    if not math.isfinite(percent):
+        return MISSING if math.isnan(percent) or not change.change else f"{change.change:+.3g}"
+    return f"{percent:+.1f}%" if abs(percent) < 100 else f"{percent:+.0f}%"
+
+
+def _verdict(change: Change, colour: bool) -> Text:
+    style = {"worse": "bold red", "better": "green"}.get(change.verdict, "") if colour else ""
+    return Text(change.verdict, style=style)
+
+
 def comparison_table(changes: Sequence[Change], console: Console) -> Table:
-    """Changes B − A: per scenario a heading row, then one row per controller and metric."""
+    """Changes B − A: per scenario a heading row, then one row per controller and metric,
+    with A's and B's means, the change in %, the verdict, then (where they fit) the
+    interval and the adjusted p."""
+    colour = console.color_system is not None
     rows, sections = _sectioned(changes)
     required = [
         _label(rows),
         _column(rows, "metric", lambda c: METRIC_TITLES.get(c.metric, c.metric), "left", 12),
-        _column(rows, "change B−A", lambda c: format_value(c.change)),
-        _column(rows, "95% CI", _interval),
-        _column(rows, "p (Holm)", lambda c: format_value(c.p_holm, 2)),
-    ]
-    optional = [
         _column(rows, "A", lambda c: format_value(c.mean_a)),
         _column(rows, "B", lambda c: format_value(c.mean_b)),
+        _column(rows, "B−A", percent_text),
+        _column(rows, "verdict", lambda c: _verdict(c, colour), "left", len(ONE_SEED)),
+    ]
+    optional = [
+        _column(rows, "interval", _interval),
+        _column(rows, "p (adj.)", lambda c: format_value(c.p_adjusted, 2)),
         _column(rows, "pairs", lambda c: str(c.pairs) if c.pairs else "unpaired"),
     ]
     chosen = _fit(required, optional, console.width)
-    return _table("Changes from A to B", [*required, *chosen], sections, console.width)
+    title = f"Changes from A to B ({CONFIDENCE:.0%} simultaneous t intervals of B−A)"
+    return _table(title, [*required, *chosen], sections, console.width)

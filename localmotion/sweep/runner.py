@@ -20,6 +20,7 @@ from localmotion.sweep.store import CORRUPT_SUFFIX, RESULTS_FILE, ResultStore
 from localmotion.sweep.traces import TraceStore
 
 PLAN_FILE = "benchmark.json"
+KEYS_FILE = "benchmark.keys"  # the planned episodes' keys, one a line, in plan order
 ERROR = "error"
 
 
@@ -101,6 +102,7 @@ def run_benchmark(
     try:
         traces = TraceStore(out_dir) if trace_ticks != 0 else None
         (out_dir / PLAN_FILE).write_text(json.dumps(plan.to_json(), indent=2) + "\n")
+        (out_dir / KEYS_FILE).write_text("".join(f"{spec.key}\n" for spec in plan.episodes))
         ledger = Ledger(plan, store.file)
         reused = ledger.recorded
         if on_start is not None:

@@ -138,6 +138,7 @@ class BenchmarkPlan:
                     "config": json_safe(s.config, "text"),
                     "seeds": list(s.seeds),
                     "cruise_speed_mps": s.cruise_speed_mps,
+                    "files": s.files,
                 }
                 for s in self.episodes.scenarios
             ],

@@ -96,7 +96,7 @@ def test_the_comparison_fits_without_cut_cells() -> None:
             0.0123,
             0.0456,
             0.0333,
-            -0.00123,
+            0.00123,
             0.0678,
             1e-4,
             3.2e-3,
@@ -109,7 +109,10 @@ def test_the_comparison_fits_without_cut_cells() -> None:
         text = _render(lambda console: comparison_table(changes, console), width, colour=False)
         assert "…" not in text
         assert max(len(line) for line in text.splitlines()) <= width
-        assert "-0.0012 to 0.068" in text and "0.0032" in text and "goal share" in text
+        row = next(line for line in text.splitlines() if "goal share" in line).split()
+        at = row.index("0.01230")
+        assert row[at : at + 4] == ["0.01230", "0.04560", "+271%", "better"]  # A, B kept at 80
+        assert ("0.0012 to 0.068" in text and "0.0032" in text) == (width == 120)
 
 
 def test_numbers_are_compact_and_missing_values_are_one_mark() -> None:
