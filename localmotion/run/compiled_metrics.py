@@ -19,7 +19,7 @@ from localmotion.run.metrics import FIGURES, REVERSAL_DEADBAND
 from localmotion.run.traffic import HARD_BRAKE_MPS2
 
 FIGURE_COUNT = len(FIGURES) + 1  # and the hard brakes, last
-_T, _X, _Y, _SPEED, _STEER, _KAPPA, _PROGRESS, _CROSS, _HEADING, _COMPUTE = (
+_T, _X, _Y, _SPEED, _STEER, _YAW_RATE, _KAPPA, _PROGRESS, _CROSS, _HEADING, _COMPUTE = (
     LOG_COLUMNS.index(name)
     for name in (
         "time_s",
@@ -27,6 +27,7 @@ _T, _X, _Y, _SPEED, _STEER, _KAPPA, _PROGRESS, _CROSS, _HEADING, _COMPUTE = (
         "y_m",
         "speed_mps",
         "steer_rad",
+        "yaw_rate_radps",
         "cmd_curvature_1pm",
         "progress_m",
         "cross_track_m",
@@ -134,6 +135,9 @@ def figures(log: np.ndarray, unicycle: bool, out: np.ndarray) -> None:
     out[7] = _rms_rate(log[_KAPPA], t)
     out[8] = _rms_rate(log[_STEER], t)
     out[9] = _reversals_per_s(log[_KAPPA] if unicycle else log[_STEER], t)
-    out[10] = np.mean(log[_COMPUTE])
-    out[11] = _p95(log[_COMPUTE])
-    out[12] = _hard_brakes(log[_SPEED], t)
+    lateral = log[_SPEED] * log[_YAW_RATE]  # `metrics`' lateral acceleration [m/s²]
+    out[10] = _rms(lateral)
+    out[11] = _rms_rate(lateral, t)
+    out[12] = np.mean(log[_COMPUTE])
+    out[13] = _p95(log[_COMPUTE])
+    out[14] = _hard_brakes(log[_SPEED], t)

@@ -53,14 +53,17 @@ def episode_metrics(
 
     Rates are finite differences of the logged commands/states. Steering chatter counts the
     reversals of the steering angle's rate (of the commanded curvature's on a unicycle, which
-    has no steering angle). The backend extras named in `length_extras` (what the backend
-    declares lengths, e.g. `lane_offset_m`) also get `rms_…` and `max_abs_…` entries.
+    has no steering angle). Comfort: the lateral acceleration v·ω and its rate, the lateral
+    jerk (as Nav2's controller benchmarks report them). The backend extras named in
+    `length_extras` (what the backend declares lengths, e.g. `lane_offset_m`) also get
+    `rms_…` and `max_abs_…` entries.
     """
     cols = log.columns()
     t = cols["time_s"]
     compute = cols["compute_us"]
     steering = cols["cmd_curvature_1pm" if log.vehicle_kind == "unicycle" else "steer_rad"]
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
+    lateral = cols["speed_mps"] * cols["yaw_rate_radps"]  # lateral acceleration v·ω [m/s²]
     figures = {
         "duration_s": float(t[-1]) if len(t) else 0.0,
         "ticks": len(t),
@@ -72,6 +75,8 @@ def episode_metrics(
         "rms_curvature_rate_1pms": _rms(_rate(cols["cmd_curvature_1pm"], t)),
         "rms_steer_rate_radps": _rms(_rate(cols["steer_rad"], t)),
         "steer_rate_reversals_per_s": _reversals_per_s(steering, t),
+        "rms_lateral_accel_mps2": _rms(lateral),
+        "rms_lateral_jerk_mps3": _rms(_rate(lateral, t)),
         "mean_compute_us": float(np.mean(compute)) if len(compute) else math.nan,
         "p95_compute_us": float(np.percentile(compute, 95)) if len(compute) else math.nan,
     }
@@ -115,6 +120,8 @@ _TRACKING = (
     "rms_curvature_rate_1pms",
     "rms_steer_rate_radps",
     "steer_rate_reversals_per_s",
+    "rms_lateral_accel_mps2",
+    "rms_lateral_jerk_mps3",
 )
 _COMPUTE = ("mean_compute_us", "p95_compute_us")
 # The reductions of a log the metrics are made of (`assemble_metrics` reads them by name;

@@ -59,3 +59,18 @@ def test_a_log_without_time_passing_has_no_reversal_rate() -> None:
     log.table[LOG_COLUMNS.index("time_s")] = 3.0
     assert math.isnan(_metrics(log, PATH, Status.TIME_LIMIT)["steer_rate_reversals_per_s"])
     assert math.isnan(episode_metrics(log, PATH, Status.TIME_LIMIT)["steer_rate_reversals_per_s"])
+
+
+def test_comfort_is_the_lateral_acceleration_and_its_rate() -> None:
+    """On a circle of radius 5 m at 2 m/s the lateral acceleration is v²/R = 0.8 m/s² and
+    steady (no jerk); a yaw rate that flips sign each 0.1 s tick is 16 m/s³ of jerk."""
+    log = _log(101, 0, "bicycle")
+    column = {name: k for k, name in enumerate(LOG_COLUMNS)}
+    log.table[column["time_s"]] = np.arange(101) * 0.1
+    log.table[column["speed_mps"]] = 2.0
+    log.table[column["yaw_rate_radps"]] = 2.0 / 5.0
+    for metrics in (episode_metrics(log, PATH, Status.GOAL), _metrics(log, PATH, Status.GOAL)):
+        assert metrics["rms_lateral_accel_mps2"] == pytest.approx(0.8)
+        assert metrics["rms_lateral_jerk_mps3"] == pytest.approx(0.0, abs=1e-12)
+    log.table[column["yaw_rate_radps"]] = 0.4 * (-1.0) ** np.arange(101)
+    assert _metrics(log, PATH, Status.GOAL)["rms_lateral_jerk_mps3"] == pytest.approx(16.0)
