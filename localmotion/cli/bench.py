@@ -6,6 +6,7 @@ import contextlib
 import math
 import signal
 import sys
+from collections import Counter
 from collections.abc import Iterator
 from pathlib import Path as FilePath
 from types import FrameType
@@ -13,7 +14,14 @@ from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 
 from localmotion.cli.app import app, console, errors
 from localmotion.cli.options import Engine, ExecutorName, Plots, Scheduler, Workers, worker_count
@@ -45,11 +53,17 @@ from localmotion.sweep.compare import (
 from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.episodes import TRACE_TICKS
 from localmotion.sweep.store import RESULTS_FILE
-from localmotion.sweep.summary import format_value
+from localmotion.sweep.summary import Cell, format_value
 
 TRACE_MODES: dict[str, int | None] = {"decimated": TRACE_TICKS, "full": None, "none": 0}
 FORMATS = ("table", "json", "csv")  # `compare --format`
+STARTING = (
+    "starting the workers; on first use the engines compile (numba, up to a minute, cached "
+    "afterwards)"
+)
 DEFAULT_THRESHOLD_PCT = 5.0  # `compare --threshold` [%]
+MAX_ROWS_SHOWN = 12  # controllers per scenario in the terminal summary (all in report.md)
+MAX_SCENARIOS_SHOWN = 12  # scenarios in the terminal summary
 MAX_REGRESSIONS_LISTED = 20  # regression lines `compare` prints at most
 MAX_DIFFERENCES_LISTED = 8  # setup differences the warning names at most
 
@@ -136,6 +150,8 @@ def _run(
         MofNCompleteColumn(),
         TextColumn("{task.fields[errors]} errors"),
         TimeElapsedColumn(),
+        TextColumn("left"),
+        TimeRemainingColumn(),
         console=console,
     )
     task = progress.add_task(escape(plan.name), total=len(plan.episodes), errors=0)
@@ -148,6 +164,8 @@ def _run(
         progress.update(task, completed=done)
         if done:
             console.print(f"resuming: {done} of {len(plan.episodes)} episodes already recorded")
+        if to_run:
+            console.print(f"[dim]{STARTING}[/dim]", highlight=False)
 
     def recorded(record: Record) -> None:
         nonlocal failed
@@ -180,7 +198,15 @@ def _report(
         console.print(
             f"[bold yellow]warning:[/bold yellow] {escape(flag)}", highlight=False, soft_wrap=True
         )
-    console.print(summary_table(report.cells, console))
+    shown, hidden = _bounded(report.cells)
+    console.print(summary_table(shown, console))
+    if hidden:
+        console.print(
+            f"[dim]… and {hidden} more controller x scenario rows in {report.files['report']} "
+            "and summary.csv[/dim]",
+            highlight=False,
+            soft_wrap=True,
+        )
     if result.stale:
         console.print(f"[dim]{result.stale} stored records are not part of this benchmark[/dim]")
     if result.ran:
@@ -193,6 +219,19 @@ def _report(
     )
     if result.failed:
         raise typer.Exit(1)
+
+
+def _bounded(cells: list[Cell]) -> tuple[list[Cell], int]:
+    """The cells the terminal summary shows (the best MAX_ROWS_SHOWN of each of the first
+    MAX_SCENARIOS_SHOWN scenarios) and how many it leaves to the report."""
+    scenarios = set(list(dict.fromkeys(c.scenario for c in cells))[:MAX_SCENARIOS_SHOWN])
+    rows: Counter[str] = Counter()
+    shown: list[Cell] = []
+    for cell in cells:
+        if cell.scenario in scenarios and rows[cell.scenario] < MAX_ROWS_SHOWN:
+            rows[cell.scenario] += 1
+            shown.append(cell)
+    return shown, len(cells) - len(shown)
 
 
 def _seeds(seeds: frozenset[int]) -> str:

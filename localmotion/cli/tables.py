@@ -4,6 +4,7 @@ and as many columns as the width allows (the first ones always), so no cell is e
 from __future__ import annotations
 
 import math
+import re
 import textwrap
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -20,6 +21,7 @@ from localmotion.sweep.tables import REPORT_COLUMNS, goal_text, rank_text
 
 PADDING = 3  # characters between two columns: a space on each side and a divider
 MAX_LABEL = 22  # a wrapping column gets its full width up to this; beyond, it wraps
+MAX_WORD = 40  # a wrapping column is as wide as its longest word up to this; beyond, it folds
 HEADER_WIDTH = 7  # a number column is at least this wide (or as its header), so headers wrap less
 # Summary columns in the order they are given room (after rank, controller and goal).
 SUMMARY_ORDER = (*REPORT_COLUMNS, "rms_curvature_rate_1pms", "collisions")
@@ -39,14 +41,34 @@ class _Column:
         at least its `wraps` floor (or all it needs, if less)."""
         words = max((len(w) for w in self.header.split()), default=1)
         natural = max([words, *(c.cell_len for c in self.cells)])
-        if self.wraps:
-            return min(natural, self.wraps)  # folds even within a word
+        if self.wraps:  # wraps between words, never within one (up to MAX_WORD)
+            longest = max((len(w) for c in self.cells for w in _words(c.plain)), default=0)
+            return max(min(natural, self.wraps), min(longest, MAX_WORD))
         return max(natural, min(HEADER_WIDTH, len(self.header)))
 
     @property
     def wrapped_header(self) -> str:
         """The header on as many lines as it needs to fit the column's width."""
         return "\n".join(textwrap.wrap(self.header, self.width)) or self.header
+
+
+def _words(text: str) -> list[str]:
+    """`text` cut where a line may break: at spaces and after `(` and `,` (a grid label's
+    `name(field=value, …)` breaks between its fields)."""
+    return [w for w in re.split(r"\s+|(?<=[(,])", text) if w]
+
+
+def wrap_words(text: str, width: int) -> str:
+    """`text` on lines of at most `width` characters, broken between `_words` (a word
+    longer than `width` alone on its line, folded by the table)."""
+    lines: list[str] = []
+    for word in _words(text):
+        glue = "" if lines and lines[-1].endswith("(") else " "
+        if lines and len(lines[-1]) + len(glue) + len(word) <= width:
+            lines[-1] += glue + word
+        else:
+            lines.append(word)
+    return "\n".join(lines)
 
 
 def _fit(required: list[_Column], optional: list[_Column], width: int) -> list[_Column]:
@@ -79,7 +101,14 @@ def _table(title: str, columns: list[_Column], sections: list[int], width: int) 
     table = Table(
         title=title, box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, title_justify="left"
     )
-    for column, size in zip(columns, _widths(columns, width), strict=True):
+    sizes = _widths(columns, width)
+    cells = [
+        [Text(wrap_words(c.plain, size), style=c.style) for c in column.cells]
+        if column.wraps
+        else column.cells
+        for column, size in zip(columns, sizes, strict=True)
+    ]
+    for column, size in zip(columns, sizes, strict=True):
         if column.wraps:
             table.add_column(Text(column.header), overflow="fold", width=size)
         else:
@@ -87,7 +116,7 @@ def _table(title: str, columns: list[_Column], sections: list[int], width: int) 
                 Text(column.wrapped_header), justify=column.justify, no_wrap=True, width=size
             )
     for row in range(len(columns[0].cells)):
-        table.add_row(*(c.cells[row] for c in columns), end_section=row in sections)
+        table.add_row(*(c[row] for c in cells), end_section=row in sections)
     return table
 
 
@@ -141,7 +170,16 @@ def summary_table(cells: Sequence[Cell], console: Console) -> Table:
     ]
     chosen = _fit(required, optional, console.width)
     best = ", best per scenario in green" if colour else ""
-    title = f"Benchmark summary (mean over seeds{best}; ± std in report.md)"
+    marks = [
+        text
+        for text, shown in (
+            ("= a tie", any(c.tied for c in cells)),
+            ("* one seed", any(c.single_seed and c.rank is not None for c in cells)),
+        )
+        if shown
+    ]
+    legend = f"; rank {', '.join(marks)}" if marks else ""
+    title = f"Benchmark summary (mean over seeds{best}; ± std in report.md{legend})"
     return _table(title, [*required, *chosen], sections, console.width)
 
 

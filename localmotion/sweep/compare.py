@@ -40,7 +40,13 @@ from localmotion.sweep.runner import KEYS_FILE, PLAN_FILE
 from localmotion.sweep.store import RESULTS_FILE, iter_records
 from localmotion.sweep.summary import COLUMNS, GOAL, MAIN_METRICS, Running, episode_value
 
-COMPARED: tuple[str, ...] = ("goal", *MAIN_METRICS, "completion")
+COMPARED: tuple[str, ...] = (
+    "goal",
+    *MAIN_METRICS,
+    "rms_lateral_accel_mps2",
+    "rms_lateral_jerk_mps3",
+    "completion",
+)
 ALPHA = 0.05  # family-wise error rate of the whole comparison (Bonferroni)
 CONFIDENCE = 1 - ALPHA  # simultaneous coverage of all the intervals
 OUTCOME_FIELDS = ("status", "error", "metrics", "events", "profile")  # what "changed" compares

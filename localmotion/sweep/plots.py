@@ -1,9 +1,11 @@
 """Benchmark figures (PNG), drawn from aggregates so their cost does not grow with the number
 of episodes: per scenario the trajectory of one episode per controller (from its trace) and
 the cross-track profile along the path (mean ± spread over the episodes); the main metrics as
-bars; and the error-vs-smoothness plane with its Pareto front. At most MAX_DRAWN controllers
-(the best ranked) are drawn per figure. Each figure is one picklable call (the report may
-draw them on the executor's workers); matplotlib is imported by the drawing functions only."""
+bars; and the error-vs-smoothness plane with its Pareto front, every point labelled. A figure
+draws every controller that failed an episode, and the best ranked up to MAX_DRAWN in all;
+"± std" appears only where there are several seeds. Each figure is one picklable call (the
+report may draw them on the executor's workers); matplotlib is imported by the drawing
+functions only."""
 
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
+from typing import Any
 
 import numpy as np
 
@@ -23,6 +26,7 @@ from localmotion.sweep.summary import (
     pareto_fronts,
     smoothness_metric,
 )
+from localmotion.sweep.tables import rank_text
 
 MAX_DRAWN = 8  # controllers drawn per figure, best ranked first
 CHART_COLUMNS = ("rms_cross_track_m", "rms_steer_rate_radps", "steer_rate_reversals_per_s")
@@ -87,13 +91,30 @@ class FigureData:
         return mean, np.sqrt(np.maximum(var, 0.0))
 
 
+def _pick(ranked: Sequence[str], failing: set[str]) -> list[str]:
+    """Every failing one of `ranked` (best first) and the best others up to MAX_DRAWN in all,
+    in `ranked` order."""
+    room = max(0, MAX_DRAWN - len(failing))
+    others = [c for c in ranked if c not in failing][:room]
+    return [c for c in ranked if c in failing or c in others]
+
+
 def drawn(cells: Sequence[Cell]) -> list[Cell]:
-    """The cells a figure draws: the best ranked MAX_DRAWN (cells come ranked)."""
-    return list(cells[:MAX_DRAWN])
+    """The cells a figure draws (cells come ranked): every one that failed an episode, and the
+    best ranked others up to MAX_DRAWN in all."""
+    chosen = set(_pick([c.controller for c in cells], {c.controller for c in cells if c.failed}))
+    return [c for c in cells if c.controller in chosen]
 
 
 def _of_more(shown: int, total: int) -> str:
-    return f" (best {shown} of {total} controllers)" if total > shown else ""
+    return f"({shown} of {total} controllers: the failing and the best)" if total > shown else ""
+
+
+def _spread(cells: Sequence[Cell]) -> str:
+    """What a figure's spread shows: "mean ± std over seeds", or "one seed" without any."""
+    if any(c.stats[ERROR_METRIC].count > 1 for c in cells):
+        return "mean ± std over seeds"
+    return "one seed, no spread"
 
 
 def plot_scenario(
@@ -126,16 +147,17 @@ def plot_scenario(
             ax_xy.plot(trace["x_m"], trace["y_m"], color=colour, lw=1.2, label=cell.controller)
         mean, std = data.profile(scenario, cell.controller)
         ax_err.plot(centres, mean, color=colour, lw=1.2, label=cell.controller)
-        ax_err.fill_between(centres, mean - std, mean + std, color=colour, alpha=0.15, lw=0)
+        if cell.stats[ERROR_METRIC].count > 1:
+            ax_err.fill_between(centres, mean - std, mean + std, color=colour, alpha=0.15, lw=0)
     if not paths_drawn:
         ax_xy.text(0.5, 0.5, "no trace recorded", ha="center", transform=ax_xy.transAxes)
     ax_xy.set_aspect("equal", adjustable="datalim")
     ax_xy.set(xlabel="x [m]", ylabel="y [m]")
-    ax_xy.set_title(f"{scenario}: lowest-seed trajectory{_of_more(len(shown), len(cells))}")
+    ax_xy.set_title(f"{scenario}: lowest-seed trajectory {_of_more(len(shown), len(cells))}")
     ax_err.axhline(0.0, color="0.5", lw=0.8)
     ax_err.set(xlabel="position along the path [% of its length]")
     ax_err.set(ylabel="cross-track error [m] (+ left)", xlim=(0, 100))
-    ax_err.set_title(f"{scenario}: cross-track error, mean ± std over seeds")
+    ax_err.set_title(f"{scenario}: cross-track error, {_spread(shown)}")
     ax_err.grid(True, alpha=0.3)
     for ax in (ax_xy, ax_err):
         if ax.get_legend_handles_labels()[1]:
@@ -144,13 +166,14 @@ def plot_scenario(
     return file
 
 
-def _chart_controllers(cells: Sequence[Cell]) -> list[str]:
-    """The MAX_DRAWN controllers with the best mean rank over the scenarios."""
+def chart_controllers(cells: Sequence[Cell]) -> list[str]:
+    """The controllers the bar chart draws, by mean rank over the scenarios: every one that
+    failed an episode somewhere, and the best others up to MAX_DRAWN in all."""
     ranks: dict[str, list[float]] = {}
     for cell in cells:
         ranks.setdefault(cell.controller, []).append(math.inf if cell.rank is None else cell.rank)
     order = sorted(ranks, key=lambda c: (float(np.mean(ranks[c])), list(ranks).index(c)))
-    return order[:MAX_DRAWN]
+    return _pick(order, {c.controller for c in cells if c.failed})
 
 
 def plot_metrics(
@@ -161,7 +184,7 @@ def plot_metrics(
     from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
 
     titles = {c.name: c.title for c in COLUMNS}
-    shown = _chart_controllers(cells)
+    shown = chart_controllers(cells)
     panels = ("goal", *CHART_COLUMNS)
     fig = Figure(
         figsize=(max(7.0, 1.6 * len(scenarios) + 3), 2.6 * len(panels)), layout="constrained"
@@ -178,7 +201,9 @@ def plot_metrics(
                 stds = [0.0] * len(found)
             else:
                 means = [c.stats[panel].mean if c else math.nan for c in found]
-                stds = [c.stats[panel].std if c else math.nan for c in found]
+                stds = [
+                    c.stats[panel].std if c and c.stats[panel].count > 1 else 0.0 for c in found
+                ]
             offset = (index - (len(shown) - 1) / 2) * width
             ax.bar(
                 positions + offset,
@@ -192,18 +217,45 @@ def plot_metrics(
         ax.set_xticks(positions, scenarios)
         ax.set_ylabel("goal share" if panel == "goal" else titles[panel])
         ax.grid(True, axis="y", alpha=0.3)
-    axes[0, 0].legend(loc="best", fontsize=8, ncols=min(3, len(shown)))
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncols=2, frameon=False)
     total = len({c.controller for c in cells})
-    axes[0, 0].set_title(
-        f"metrics by controller, mean ± std over seeds{_of_more(len(shown), total)}"
-    )
+    fig.suptitle(f"metrics by controller, {_spread(cells)}\n{_of_more(len(shown), total)}")
     fig.savefig(file, dpi=100)
     return file
 
 
+def _coincident(points: dict[str, tuple[float, float]]) -> dict[tuple[float, float], list[str]]:
+    """The controllers on each spot (equal at the ranking's 3 significant digits), one label
+    for each spot."""
+    grouped: dict[tuple[float, float], list[str]] = {}
+    for controller, (x, y) in points.items():
+        grouped.setdefault((float(f"{x:.3g}"), float(f"{y:.3g}")), []).append(controller)
+    return grouped
+
+
+def _label_points(ax: Any, cells: Sequence[Cell], points: dict[str, tuple[float, float]]) -> None:
+    """Every point named with its controllers and ranks; right of the point in the left half
+    of the plot, left of it in the right half, so labels stay inside."""
+    ranks = {c.controller: rank_text(c) for c in cells}
+    xs = [x for x, _ in points.values()]
+    middle = (min(xs) + max(xs)) / 2
+    for (x, y), names in _coincident(points).items():
+        marks = ", ".join(dict.fromkeys(f"#{ranks[n]}" for n in names))
+        right = x > middle
+        ax.annotate(
+            f"{', '.join(names)} ({marks})",
+            (x, y),
+            fontsize=7,
+            xytext=(-3 if right else 3, 3),
+            textcoords="offset points",
+            ha="right" if right else "left",
+        )
+
+
 def plot_pareto(cells: Sequence[Cell], scenarios: list[str], file: FilePath) -> FilePath:
     """Per scenario, every ranked controller in the plane of RMS cross-track error and
-    smoothness; the first Pareto front is joined and labelled."""
+    smoothness, each labelled with its name and rank; the first Pareto front is joined."""
     from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
 
     columns = min(3, len(scenarios))
@@ -221,14 +273,8 @@ def plot_pareto(cells: Sequence[Cell], scenarios: list[str], file: FilePath) -> 
         ax.scatter(xs, ys, s=14, color="0.55", label="controller")
         if front:
             ax.plot(*zip(*front, strict=True), "o-", color="C3", ms=5, label="Pareto front")
-        for controller in [c for c in points if fronts[c] == 1][:MAX_DRAWN]:
-            ax.annotate(
-                controller,
-                points[controller],
-                fontsize=7,
-                xytext=(3, 3),
-                textcoords="offset points",
-            )
+        if points:
+            _label_points(ax, mine, points)
         ax.set(xlabel=titles[ERROR_METRIC], ylabel=titles.get(smooth, smooth), title=scenario)
         ax.grid(True, alpha=0.3)
         if not mine:

@@ -23,8 +23,16 @@ from localmotion.sweep.plots import (
     plot_scenario,
 )
 from localmotion.sweep.spec import BenchmarkPlan
-from localmotion.sweep.summary import ERROR, GOAL, MISSING, Cell, Summary
-from localmotion.sweep.tables import format_stat, markdown_table, write_csv
+from localmotion.sweep.summary import (
+    CHATTER_METRIC,
+    CHATTER_PER_S,
+    ERROR,
+    GOAL,
+    MISSING,
+    Cell,
+    Summary,
+)
+from localmotion.sweep.tables import format_stat, markdown_table, rank_text, write_csv
 from localmotion.sweep.traces import read_traces
 
 Draw = Callable[[Sequence[Job]], list[Any]]  # runs figure jobs (e.g. an executor's `call`)
@@ -34,10 +42,13 @@ MAX_LISTED = 20  # failed cells and distinct error messages listed in the report
 RANKING_RULE = (
     "Within each scenario: first by goal rate (a controller that reached the goal less often "
     "ranks below every one that reached it more often; one that never reached it gets no "
-    "rank, `–`), then by the Pareto fronts of mean RMS cross-track error and mean RMS "
-    "steering rate (curvature rate where there is no steering angle): rank 1 is every "
-    "controller no other beats on both, rank 2 the front after those, and so on. "
-    "Controllers on one front share a rank and are listed by the product of the two."
+    f"rank, `–`); then by chatter (mean steering-rate reversals of {CHATTER_PER_S:g}/s or more "
+    "rank below steady steering); then by a score that counts accuracy, smoothness, speed and "
+    "comfort equally: the product of the mean RMS cross-track error, the RMS steering rate "
+    "(curvature rate where there is no steering angle) per unit of mean speed, the mean time "
+    "to goal, and the RMS lateral jerk per cubed mean speed, each at three significant digits. "
+    "Controllers with the same score share a rank, marked `=` (the next rank skips as many); "
+    "`*` marks a rank made from one seed, which shows no spread."
 )
 
 
@@ -67,9 +78,21 @@ class Report:
     files: dict[str, FilePath]
 
 
+def _chatter(scenario: str, cells: list[Cell]) -> list[str]:
+    """A warning naming the controllers whose steering chatters on `scenario`, if any."""
+    chatter = [c for c in cells if c.chatters]
+    if not chatter:
+        return []
+    listed = ", ".join(f"{c.controller} {c.stats[CHATTER_METRIC].mean:.3g}/s" for c in chatter)
+    return [
+        f"{scenario}: steering chatter (at least {CHATTER_PER_S:g} reversals/s) from {listed}; "
+        "ranked below the steady controllers"
+    ]
+
+
 def scenario_flags(plan: BenchmarkPlan, cells: list[Cell]) -> list[str]:
-    """Warnings about scenarios whose results mislead: no controller reached the goal, or
-    controllers set far below the scenario's cruise speed."""
+    """Warnings about scenarios whose results mislead: no controller reached the goal,
+    steering that chatters, or controllers set far below the scenario's cruise speed."""
     flags: list[str] = []
     speeds = plan.target_speeds()
     for planned in plan.episodes.scenarios:
@@ -82,6 +105,7 @@ def scenario_flags(plan: BenchmarkPlan, cells: list[Cell]) -> list[str]:
             flags.append(
                 f"{planned.label}: no controller reached the goal ({listed}); it is not ranked"
             )
+        flags += _chatter(planned.label, mine)
         cruise = planned.cruise_speed_mps
         slow = {
             c.controller: speeds[planned.label, c.controller]
@@ -104,7 +128,7 @@ def _ranking(cells: list[Cell]) -> list[str]:
     for scenario in dict.fromkeys(c.scenario for c in cells):
         ranked = [c for c in cells if c.scenario == scenario]
         order = ", ".join(
-            f"{MISSING if c.rank is None else c.rank}. {c.controller} "
+            f"{rank_text(c)}. {c.controller} "
             f"({c.goals}/{c.episodes} goal, {format_stat(c.stats['rms_cross_track_m'])} m)"
             for c in ranked
         )

@@ -9,12 +9,20 @@ Ranking rule (per scenario):
 1. Goal rate first: a controller that reached the goal in a smaller share of its episodes ranks
    below every controller with a larger share, whatever its accuracy. A controller that never
    reached the goal gets no rank.
-2. Among equal goal rates, the Pareto fronts of (mean RMS cross-track error, mean RMS steering
-   rate), compared at 3 significant digits: rank 1 is every controller
-   that no other beats on both; take them away and the next
-   front is rank 2, and so on. Controllers on one front share a rank; within it they are listed
-   by the product error x rate (both count equally, whatever their units). Where a scenario has
-   no steering angle (unicycle models), the RMS curvature rate stands in for the steering rate.
+2. Chatter next: among equal goal rates, a controller whose steering chatters (mean steering-
+   rate reversals at or above CHATTER_PER_S, the conformance check's limit) ranks below every
+   one that does not.
+3. Then a score that counts accuracy, smoothness, speed and comfort equally: the product of
+   the mean RMS cross-track error, the RMS steering rate per unit of mean speed (at equal
+   speed: a slower controller steers more slowly, not better), the mean time to goal, and the
+   RMS lateral jerk per cubed mean speed (comfort, at equal speed). Each factor and the score
+   are compared at RANK_DIGITS significant digits; a factor some controller lacks is left out
+   for all. Where a scenario has no steering angle (unicycle models), the RMS curvature rate
+   stands in for the steering rate.
+
+Controllers with the same score share a rank (a tie, which the tables mark `=`); the next
+rank skips as many (1, 1, 3). A rank made from one episode per controller is marked as such:
+a single seed shows no spread, so its differences may be noise.
 """
 
 from __future__ import annotations
@@ -25,6 +33,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from localmotion.sweep.episodes import Record
+from localmotion.testing import MAX_REVERSALS_PER_S
 
 GOAL = "goal"
 ERROR = "error"
@@ -64,6 +73,8 @@ COLUMNS: tuple[Column, ...] = (
     Column("mean_speed_mps", "mean speed [m/s]", None),
     Column("completion", "completion", False),
     Column("rms_curvature_rate_1pms", "curv. rate [1/(m·s)]", True),
+    Column("rms_lateral_accel_mps2", "lat. accel [m/s²]", True),
+    Column("rms_lateral_jerk_mps3", "lat. jerk [m/s³]", True),
     Column("collisions", "collisions", True),
     Column("compute_us_per_tick", "compute [µs/tick]", True),
 )
@@ -80,6 +91,12 @@ MAIN_METRICS: tuple[str, ...] = (
 ERROR_METRIC = "rms_cross_track_m"
 SMOOTHNESS_METRICS = ("rms_steer_rate_radps", "rms_curvature_rate_1pms")  # first that applies
 RANK_DIGITS = 3  # significant digits the ranking compares: finer differences are not ranks
+CHATTER_METRIC = "steer_rate_reversals_per_s"
+CHATTER_PER_S = MAX_REVERSALS_PER_S  # chatter: at least this many reversals per second [1/s]
+SPEED_METRIC = "mean_speed_mps"
+COMFORT_METRIC = "rms_lateral_jerk_mps3"
+TIME_METRIC = "time_to_goal_s"
+SCORE_FLOOR = 1e-12  # a factor of 0 (no steering at all) counts as this, so no score is 0
 
 
 def episode_value(record: Record, column: str) -> float:
@@ -151,6 +168,17 @@ class Cell:
     stats: dict[str, Stat]
     best: frozenset[str]  # columns in which this controller is the best on this scenario
     rank: int | None  # 1 = best on this scenario; None: never reached the goal
+    tied: bool = False  # another controller of the scenario has the same rank
+
+    @property
+    def single_seed(self) -> bool:
+        """Whether its figures come from one episode (no spread to rank by)."""
+        return self.stats[ERROR_METRIC].count <= 1
+
+    @property
+    def chatters(self) -> bool:
+        """Whether its steering chatters (mean reversals at or above CHATTER_PER_S)."""
+        return self.stats[CHATTER_METRIC].mean >= CHATTER_PER_S
 
     @property
     def episodes(self) -> int:
@@ -253,26 +281,53 @@ def _shown(value: float) -> float:
     return float(f"{value:.{RANK_DIGITS}g}") if math.isfinite(value) else value
 
 
+def _factors(stats: dict[str, Stat], smooth: str, speed: float) -> dict[str, float]:
+    """The score's factors of one cell (NaN where it lacks one): error, smoothness and comfort
+    at equal speed (divided by `speed` and its cube), time to goal."""
+    return {
+        ERROR_METRIC: stats[ERROR_METRIC].mean,
+        smooth: stats[smooth].mean / speed,
+        TIME_METRIC: stats[TIME_METRIC].mean,
+        COMFORT_METRIC: stats[COMFORT_METRIC].mean / speed**3,
+    }
+
+
+def scores(stats: dict[str, dict[str, Stat]]) -> dict[str, float]:
+    """The ranking score of each controller (lower is better; see the module's rule). Rates
+    are taken at equal speed where every controller has a mean speed."""
+    smooth = smoothness_metric(stats.values())
+    speeds = {c: s[SPEED_METRIC].mean for c, s in stats.items()}
+    if not all(speed > 0 for speed in speeds.values()):  # NaN too: records without distance
+        speeds = dict.fromkeys(speeds, 1.0)
+    factors = {c: _factors(s, smooth, speeds[c]) for c, s in stats.items()}
+    names = [
+        n
+        for n in next(iter(factors.values()), {})
+        if all(math.isfinite(f[n]) for f in factors.values())
+    ]
+    return {
+        c: _shown(math.prod(max(_shown(f[n]), SCORE_FLOOR) for n in names))
+        for c, f in factors.items()
+    }
+
+
 def _rank(
     present: list[str], stats: dict[str, dict[str, Stat]], statuses: dict[str, dict[str, int]]
-) -> dict[str, int | None]:
-    """Ranks per the module's rule."""
-    smooth = smoothness_metric(stats[c] for c in present)
+) -> dict[str, tuple[float, ...] | None]:
+    """Per controller, what it ranks by (goal rate, chatter, score: lower is better), or None
+    for one that never reached the goal."""
 
     def rate(c: str) -> float:
         return statuses[c].get(GOAL, 0) / sum(statuses[c].values())
 
-    ranks: dict[str, int | None] = {c: None for c in present if rate(c) == 0}
-    next_rank = 1
-    for goal_rate in sorted({rate(c) for c in present if rate(c) > 0}, reverse=True):
-        tier = [c for c in present if rate(c) == goal_rate]
-        fronts = pareto_fronts(
-            {c: (_shown(stats[c][ERROR_METRIC].mean), _shown(stats[c][smooth].mean)) for c in tier}
-        )
-        for c in tier:
-            ranks[c] = next_rank + fronts[c] - 1
-        next_rank += max(fronts.values())
-    return ranks
+    reached = [c for c in present if rate(c) > 0]
+    score = scores({c: stats[c] for c in reached})
+    return {
+        c: (-rate(c), float(stats[c][CHATTER_METRIC].mean >= CHATTER_PER_S), score[c])
+        if c in score
+        else None
+        for c in present
+    }
 
 
 def _best(present: list[str], stats: dict[str, dict[str, Stat]]) -> dict[str, set[str]]:
@@ -291,30 +346,35 @@ def _best(present: list[str], stats: dict[str, dict[str, Stat]]) -> dict[str, se
     return best
 
 
-def _balance(stats: dict[str, Stat], smooth: str) -> float:
-    """Error x smoothness: orders a Pareto front (scale-free: a change of units scales all)."""
-    product = stats[ERROR_METRIC].mean * stats[smooth].mean
-    return product if math.isfinite(product) else math.inf
-
-
 def _ranked(
     scenario: str,
     present: list[str],
     stats: dict[str, dict[str, Stat]],
     statuses: dict[str, dict[str, int]],
 ) -> list[Cell]:
-    ranks = _rank(present, stats, statuses)
+    keys = _rank(present, stats, statuses)
     best = _best(present, stats)
-    smooth = smoothness_metric(stats[c] for c in present)
+    ranked = sorted(
+        ((key, c) for c, key in keys.items() if key is not None),
+        key=lambda item: (item[0], present.index(item[1])),
+    )
+    ranks = {c: 1 + sum(other < key for other, _ in ranked) for key, c in ranked}
+    shared = {r for r in ranks.values() if list(ranks.values()).count(r) > 1}
 
-    def order(c: str) -> tuple[float, float]:
-        rank = ranks[c]
-        if rank is None:
-            completion = stats[c]["completion"].mean
-            return math.inf, -completion if math.isfinite(completion) else 0.0
-        return rank, _balance(stats[c], smooth)
+    def unranked(c: str) -> float:
+        completion = stats[c]["completion"].mean
+        return -completion if math.isfinite(completion) else 0.0
 
+    order = [c for _, c in ranked] + sorted((c for c in present if keys[c] is None), key=unranked)
     return [
-        Cell(c, scenario, statuses[c], stats[c], frozenset(best[c]), ranks[c])
-        for c in sorted(present, key=order)
+        Cell(
+            c,
+            scenario,
+            statuses[c],
+            stats[c],
+            frozenset(best[c]),
+            ranks.get(c),
+            ranks.get(c) in shared,
+        )
+        for c in order
     ]

@@ -19,7 +19,13 @@ from localmotion.sweep.summary import (
 )
 
 # Columns of the Markdown tables (the CSV has them all).
-REPORT_COLUMNS: tuple[str, ...] = (*MAIN_METRICS, "mean_speed_mps", "compute_us_per_tick")
+REPORT_COLUMNS: tuple[str, ...] = (
+    *MAIN_METRICS,
+    "rms_lateral_accel_mps2",
+    "rms_lateral_jerk_mps3",
+    "mean_speed_mps",
+    "compute_us_per_tick",
+)
 
 
 def format_stat(stat: Stat) -> str:
@@ -35,8 +41,11 @@ def goal_text(cell: Cell) -> str:
 
 
 def rank_text(cell: Cell) -> str:
-    """The rank, or MISSING for a controller that never reached the goal."""
-    return MISSING if cell.rank is None else str(cell.rank)
+    """The rank, `=` after it when shared (a tie) and `*` when made from one seed; MISSING
+    for a controller that never reached the goal."""
+    if cell.rank is None:
+        return MISSING
+    return f"{cell.rank}{'=' * cell.tied}{'*' * cell.single_seed}"
 
 
 def columns(names: tuple[str, ...]) -> list[Column]:

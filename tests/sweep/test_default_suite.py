@@ -150,15 +150,25 @@ def test_best_marks_and_ranks_follow_the_numbers(default_run: tuple[Path, str]) 
             float(r["rms_cross_track_m_mean"]) == min(values) for r in best_rows
         )
 
-        # every controller reached the goal every time: the ranks are Pareto fronts, so no
-        # controller of rank k is beaten on both error and steering rate (at the 3 digits
-        # shown) by one of rank >= k
-        def point(row: dict) -> tuple[float, float]:
-            names = ("rms_cross_track_m_mean", "rms_steer_rate_radps_mean")
-            return tuple(float(f"{float(row[name]):.3g}") for name in names)  # type: ignore[return-value]
+        # every controller reached the goal every time: the ranks follow chatter, then the
+        # product of error, steering per speed, time to goal and lateral jerk per speed³ (each
+        # at the 3 digits compared); equal keys share a rank
+        def key(row: dict) -> tuple[bool, float]:
+            speed = float(row["mean_speed_mps_mean"])
+            factors = (
+                float(row["rms_cross_track_m_mean"]),
+                float(row["rms_steer_rate_radps_mean"]) / speed,
+                float(row["time_to_goal_s_mean"]),
+                float(row["rms_lateral_jerk_mps3_mean"]) / speed**3,
+            )
+            score = math.prod(float(f"{f:.3g}") for f in factors)
+            chatter = float(row["steer_rate_reversals_per_s_mean"]) >= 2.0
+            return chatter, float(f"{score:.3g}")
 
         for a in mine:
             for b in mine:
-                (ea, ra), (eb, rb) = point(a), point(b)
-                if eb <= ea and rb <= ra and (eb, rb) != (ea, ra):
-                    assert int(b["rank"]) < int(a["rank"]), (scenario, a["controller"])
+                assert (key(a) < key(b)) == (int(a["rank"]) < int(b["rank"])), (
+                    scenario,
+                    a["controller"],
+                    b["controller"],
+                )

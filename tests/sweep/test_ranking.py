@@ -1,5 +1,6 @@
 """Honest ranking: failed episodes rank below every success and are counted; a scenario
-that nobody finishes is flagged at the top; error and smoothness both count (Pareto)."""
+that nobody finishes is flagged at the top; chatter ranks below steady steering; error,
+smoothness, speed and comfort all count; ties are ties; a one-seed rank is marked."""
 
 from __future__ import annotations
 
@@ -13,9 +14,10 @@ from typer.testing import CliRunner
 from localmotion.cli.main import core_commands
 from localmotion.sweep import load_benchmark
 from localmotion.sweep.matrix import EpisodeMatrix
+from localmotion.sweep.plots import chart_controllers, drawn
 from localmotion.sweep.report import scenario_flags
 from localmotion.sweep.summary import Summary, pareto_fronts, summarize
-from localmotion.sweep.tables import markdown_table
+from localmotion.sweep.tables import markdown_table, rank_text
 
 from .conftest import SMALL_SCENARIOS, write_benchmark
 
@@ -63,7 +65,7 @@ def test_failed_episodes_rank_below_every_success() -> None:
     assert table.rstrip().splitlines()[-1].startswith("| – | crawler | 0/3 |")
 
 
-def test_smoothness_counts_on_the_pareto_front() -> None:
+def test_error_and_smoothness_count_equally() -> None:
     records = [
         _record("accurate_but_twitchy", 0, "goal", 0.01, 5.0),
         _record("smooth_but_loose", 0, "goal", 0.10, 0.05),
@@ -71,19 +73,101 @@ def test_smoothness_counts_on_the_pareto_front() -> None:
         _record("worse_than_balanced", 0, "goal", 0.03, 0.09),
     ]
     cells = summarize(records, [r["controller_label"] for r in records], ["road"])
-    ranks = {c.controller: c.rank for c in cells}
-    assert ranks == {
-        "accurate_but_twitchy": 1,
-        "smooth_but_loose": 1,
-        "balanced": 1,
-        "worse_than_balanced": 2,
-    }
-    # within the front, by error x rate: the twitchy one is listed last of the three
-    assert [c.controller for c in cells][:3] == [
-        "balanced",
-        "smooth_but_loose",
-        "accurate_but_twitchy",
+    # by error x rate: 0.0016, 0.0027, 0.005, 0.05
+    assert [(c.controller, c.rank) for c in cells] == [
+        ("balanced", 1),
+        ("worse_than_balanced", 2),
+        ("smooth_but_loose", 3),
+        ("accurate_but_twitchy", 4),
     ]
+
+
+def _timed(controller: str, seed: int, speed: float, rate: float, reversals: float) -> dict:
+    """A goal on a 15 m road at `speed`, 0.05 m RMS error, with steering figures."""
+    record = _record(controller, seed, "goal", 0.05, rate)
+    record["metrics"] |= {
+        "distance_m": 15.0,
+        "duration_s": 15.0 / speed,
+        "time_to_goal_s": 15.0 / speed,
+        "steer_rate_reversals_per_s": reversals,
+    }
+    return record
+
+
+def test_a_chattering_controller_ranks_below_steady_ones() -> None:
+    records = [
+        *(_timed("chatter", s, 1.5, 0.02, 9.5) for s in range(3)),  # best error x rate
+        *(_timed("steady", s, 1.5, 0.20, 0.2) for s in range(3)),
+    ]
+    cells = summarize(records, ["chatter", "steady"], ["road"])
+    assert [(c.controller, c.rank, c.chatters) for c in cells] == [
+        ("steady", 1, False),
+        ("chatter", 2, True),
+    ]
+
+
+def test_slower_driving_is_not_smoother_steering() -> None:
+    """At 1.0 m/s the same steering per metre is a third less per second than at 1.5 m/s;
+    at equal speed the two steer alike, and the slow one takes longer."""
+    records = [
+        *(_timed("slow", s, 1.0, 0.10, 0.2) for s in range(3)),
+        *(_timed("brisk", s, 1.5, 0.15, 0.2) for s in range(3)),
+    ]
+    cells = summarize(records, ["slow", "brisk"], ["road"])
+    assert [(c.controller, c.rank) for c in cells] == [("brisk", 1), ("slow", 2)]
+
+
+def test_ties_are_ties_and_one_seed_is_marked() -> None:
+    records = [
+        _timed("a", 0, 1.5, 0.15, 0.2),
+        _timed("b", 0, 1.5, 0.1501, 0.2),  # the same at three significant digits
+        _timed("c", 0, 1.5, 0.2, 0.2),
+    ]
+    cells = summarize(records, ["a", "b", "c"], ["road"])
+    assert [(c.controller, c.rank, c.tied) for c in cells] == [
+        ("a", 1, True),
+        ("b", 1, True),
+        ("c", 3, False),
+    ]
+    assert [rank_text(c) for c in cells] == ["1=*", "1=*", "3*"]
+    table = markdown_table(cells)
+    assert "| 1=* | a |" in table and "| 1=* | b |" in table and "| 3* | c |" in table
+    seeded = summarize([_timed("a", s, 1.5, 0.1, 0.2) for s in range(2)], ["a"], ["road"])
+    assert rank_text(seeded[0]) == "1"
+
+
+def test_chatter_is_flagged_and_ranked_last_in_a_real_benchmark(tmp_path: Path) -> None:
+    """pure pursuit with a 0.15 m lookahead chatters (9–17 reversals/s) with the smallest
+    error of all: it ranks below the steady controllers and the benchmark says so."""
+    bench = write_benchmark(
+        tmp_path,
+        {
+            "controllers": [
+                "pure_pursuit",
+                "stanley",
+                {
+                    "type": "pure_pursuit",
+                    "name": "short",
+                    "lookahead_m": 0.15,
+                    "lookahead_gain_s": 0,
+                },
+            ],
+            "scenarios": ["s_curve", "hairpin"],
+            "seeds": [0, 1],
+            "perturbation": {"lateral_std_m": 0.15, "yaw_std_rad": 0.05},
+        },
+    )
+    out = tmp_path / "out"
+    result = CliRunner().invoke(
+        core_commands.app, ["bench", str(bench), "--out", str(out), "--no-plots"]
+    )
+    assert result.exit_code == 0, result.output
+    for scenario in ("s_curve", "hairpin"):
+        assert f"warning: {scenario}: steering chatter (at least 2 reversals/s) from short " in (
+            " ".join(result.output.split())
+        )
+    report = (out / "report.md").read_text()
+    assert "3. short" in report and "1. short" not in report
 
 
 def test_pareto_fronts() -> None:
@@ -159,3 +243,18 @@ def test_controllers_far_below_the_cruise_speed_are_flagged(tmp_path: Path) -> N
     assert flags == [
         "short_curve: controllers set far below its cruise speed of 5 m/s (slow 1 m/s)"
     ]
+
+
+def test_figures_never_drop_a_failing_controller() -> None:
+    """Ten controllers; the one that fails ranks last, yet every figure draws it (eight in
+    all: the failing one and the best seven)."""
+    labels = [f"c{k}" for k in range(10)]
+    records = [
+        _record(label, s, "time_limit" if label == "c9" and s == 0 else "goal", 0.01 * (k + 1), 0.1)
+        for k, label in enumerate(labels)
+        for s in range(2)
+    ]
+    cells = summarize(records, labels, ["road"])
+    assert cells[-1].controller == "c9" and cells[-1].failed == 1
+    assert [c.controller for c in drawn(cells)] == [*labels[:7], "c9"]
+    assert chart_controllers(cells) == [*labels[:7], "c9"]

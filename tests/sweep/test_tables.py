@@ -4,13 +4,18 @@ consoles get more columns, and piped output claims no colour."""
 from __future__ import annotations
 
 import io
+from pathlib import Path
 
 import pytest
 from rich.console import Console
+from typer.testing import CliRunner
 
+from localmotion.cli.main import core_commands
 from localmotion.cli.tables import comparison_table, summary_table
 from localmotion.sweep.compare import Change
 from localmotion.sweep.summary import format_value, summarize
+
+from .conftest import SMALL_SCENARIOS, write_benchmark
 
 LABELS = [
     "pure_pursuit(lookahead_m=0.5, target_speed_mps=13.89)",
@@ -69,6 +74,9 @@ def test_the_summary_fits_without_cut_cells(width: int) -> None:
     assert "1/3" not in text and "2/3" in text  # the collision is counted
     for word in ("adaptive_pure_pursuit", "regulated_pure_pursuit", "[m]", "[rad/s]"):
         assert word in text
+    # a grid label wraps between its words, never within one
+    for word in ("pure_pursuit(", "lookahead_m=0.5,", "target_speed_mps=13.89)"):
+        assert word in text
 
 
 def test_a_wider_console_gets_more_columns() -> None:
@@ -126,3 +134,26 @@ def test_numbers_are_compact_and_missing_values_are_one_mark() -> None:
     ]
     assert format_value(0.0612345, 2) == "0.061"
     assert {format_value(v) for v in (None, float("nan"), float("inf"))} == {"–"}
+
+
+def test_a_large_sweep_prints_a_bounded_summary(tmp_path: Path) -> None:
+    """30 lookahead values on one scenario: the terminal shows the best 12, and says where
+    the other 18 are."""
+    bench = write_benchmark(
+        tmp_path,
+        {
+            "controllers": [
+                {"type": "pure_pursuit", "lookahead_m": [0.3 + 0.05 * k for k in range(30)]}
+            ],
+            "scenarios": [SMALL_SCENARIOS[0]],
+            "seeds": [0, 1],
+        },
+    )
+    result = CliRunner().invoke(
+        core_commands.app, ["bench", str(bench), "--out", str(tmp_path / "out"), "--no-plots"]
+    )
+    assert result.exit_code == 0, result.output
+    rows = [line for line in result.output.splitlines() if line.startswith("pure_pursuit(")]
+    assert len(rows) == 12
+    assert "… and 18 more controller x scenario rows in " in " ".join(result.output.split())
+    assert len((tmp_path / "out" / "summary.csv").read_text().splitlines()) == 1 + 30
