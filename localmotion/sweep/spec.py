@@ -149,13 +149,13 @@ class BenchmarkPlan:
 
 
 DEFAULT_SCENARIOS = ("lesson", "figure_eight", "s_curve", "hairpin")  # built-in kinematic
-DEFAULT_SUMO_SEEDS = [0]  # one traffic seed per bundled SUMO scenario keeps the suite short
+DEFAULT_SUMO_SEEDS = [0, 1]  # two traffic seeds per bundled SUMO road: the fewest for a test
 
 
 def default_suite() -> dict[str, Any]:
     """The built-in suite as a benchmark mapping (paths relative to `BUNDLED_ROOT`): the
     built-in controllers on four kinematic shapes (3 seeds, seeded start perturbation) and on
-    the bundled SUMO scenarios (one traffic seed, each controller at the road's speed)."""
+    the bundled SUMO scenarios (two traffic seeds, each controller at the road's speed)."""
     sumo = [
         {"file": path.relative_to(BUNDLED_ROOT).as_posix(), "seeds": list(DEFAULT_SUMO_SEEDS)}
         for path in bundled_sumo_scenarios()

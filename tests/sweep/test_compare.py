@@ -25,7 +25,7 @@ from localmotion.errors import InputFileError
 from localmotion.plugins import backends
 from localmotion.run.scenarios import bundled_sumo_scenarios
 from localmotion.sweep import ProcessExecutor, compare_folders, load_benchmark, run_benchmark
-from localmotion.sweep.compare import NO_CHANGE, NO_SPREAD
+from localmotion.sweep.compare import NO_CHANGE, NO_SPREAD, setup_differences
 from localmotion.sweep.summary import MAIN_METRICS
 
 from .conftest import SMALL_SCENARIOS, write_benchmark
@@ -372,3 +372,28 @@ def test_compare_of_200000_episodes_stays_under_1_gb(tmp_path: Path) -> None:
     assert pairs == 200_000 and tests == 200 * 6  # cells x metrics with a spread
     assert peak_kib < 1024**2, f"peak RSS {peak_kib / 1024:.0f} MiB"
     assert done.stderr == ""  # no warning from SciPy either
+
+
+def test_setup_differences_name_the_perturbation_and_the_input_files() -> None:
+    """The README's pitfall: two folders whose scenarios share a label but not the start
+    perturbation, or whose network file changed, are named field by field; the same files
+    in another checkout (another folder) are the same setup."""
+
+    def plan(std_m: float, folder: str, network: str) -> dict:
+        scenario = {"type": "sumo", "perturbation": {"lateral_std_m": std_m}}
+        return {
+            "scenarios": [
+                {
+                    "label": "ring",
+                    "config": scenario,
+                    "files": {f"{folder}/ring.net.xml": network, f"{folder}/ring.rou.xml": "r1"},
+                }
+            ],
+            "controllers": [{"label": "pp", "config": {"type": "pure_pursuit"}}],
+        }
+
+    assert setup_differences(plan(0.15, "/a", "n1"), plan(0.15, "/b", "n1")) == []
+    assert setup_differences(plan(0.15, "/a", "n1"), plan(0.2, "/b", "n2")) == [
+        "scenario 'ring': files.ring.net.xml n1 → n2",
+        "scenario 'ring': perturbation.lateral_std_m 0.15 → 0.2",
+    ]
