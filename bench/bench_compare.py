@@ -20,14 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-METRICS = (
-    "rms_cross_track_m",
-    "rms_steer_rate_radps",
-    "steer_rate_reversals_per_s",
-    "time_to_goal_s",
-    "max_cross_track_m",
-    "rms_heading_error_rad",
-)
+from localmotion.sweep.summary import MAIN_METRICS
+
 READ = """
 import resource, sys, time
 from pathlib import Path
@@ -61,7 +55,7 @@ def write_folder(folder: Path, episodes: int, seed: int) -> None:
                 "controller_label": f"controller{controller}",
                 "seed": episode_seed,
                 "status": "goal",
-                "metrics": {m: 1.0 + 0.1 * float(noise[index]) for m in METRICS},
+                "metrics": {m: 1.0 + 0.1 * float(noise[index]) for m in MAIN_METRICS},
             }
             handle.write(json.dumps(record) + "\n")
 

@@ -224,6 +224,16 @@ def _planned(folder: FilePath, plan: dict[str, Any]) -> dict[str, Triple] | None
     return dict(zip(keys, order, strict=False)) if len(keys) == len(order) else None
 
 
+def _check(record: Record, file: FilePath) -> None:
+    """A one-line error for a record without the fields `compare` reads."""
+    for name, kind in (("scenario_label", str), ("controller_label", str), ("status", str)):
+        if not isinstance(record.get(name), kind):
+            raise InputFileError(file, f"record {record['key']!r} has no {name} (a string)")
+    seed = record.get("seed")
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        raise InputFileError(file, f"record {record['key']!r} has no seed (an integer)")
+
+
 @dataclass
 class _Side:
     """One folder's current records, one at a time: the first record of each episode."""
@@ -243,6 +253,7 @@ class _Side:
         labels: dict[str, str] = {}  # one string object per label
         seen: set[Triple] = set()
         for record in iter_records(file):
+            _check(record, file)
             if planned is None:
                 scenario, controller = record["scenario_label"], record["controller_label"]
                 triple = (str(scenario), str(controller), int(record["seed"]))
