@@ -45,6 +45,7 @@ nav:
   - Getting started:
       - Quick start: quickstart.md
       - Concepts: concepts.md
+      - Vehicles: vehicles.md
   - Theory: theory.md
   - Controllers: controllers.md
   - Backends:

@@ -58,6 +58,7 @@ EXTRA_PURPOSES: dict[str, str] = {
     "video": "MP4 recordings (`--record FILE.mp4`); GIFs need no extra",
     "dask": "running [benchmarks](benchmarks.md#executors) on a Dask cluster",
     "tune": "tuning a controller's parameters with [`localmotion tune`](tuning.md) (Optuna)",
+    "dynamics": "the [dynamic vehicle models](vehicles.md) (CommonRoad's single-track models)",
     "docs": "building this site ([About these docs](about-docs.md))",
     "test": "the test suite and the linter",
 }
@@ -387,7 +388,7 @@ def entry_point_distributions() -> dict[str, str]:
 def config_sections() -> dict[str, list[tuple[str, type[BaseModel], str]]]:
     """Section title -> (heading, model, intro) for everything the reference renders."""
     from localmotion.backends.kinematic.shapes import PathShape
-    from localmotion.control.vehicle import VehicleConfig
+    from localmotion.control import VehicleConfig
     from localmotion.plugins import backends, controllers
 
     dists = entry_point_distributions()

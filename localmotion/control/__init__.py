@@ -1,6 +1,13 @@
 """Control layer: the controller interface, commands, pursuit machinery and vehicle models."""
 
+from localmotion.control.actuators import ActuatorConfig
 from localmotion.control.controller import Controller, ControllerConfig
+from localmotion.control.dynamics import (
+    CarParameters,
+    KinematicSingleTrackConfig,
+    SingleTrackConfig,
+)
+from localmotion.control.models import VehicleConfig
 from localmotion.control.pursuit import (
     FollowerConfig,
     PathFollower,
@@ -9,19 +16,25 @@ from localmotion.control.pursuit import (
     Steering,
     pursuit_curvature,
 )
+from localmotion.control.sensing import SensingConfig
 from localmotion.control.types import Command, Diagnostics, VehicleSpec, VehicleState
-from localmotion.control.vehicle import BicycleConfig, UnicycleConfig, VehicleConfig
+from localmotion.control.vehicle import BicycleConfig, UnicycleConfig
 
 __all__ = [
+    "ActuatorConfig",
     "BicycleConfig",
+    "CarParameters",
     "Command",
     "Controller",
     "ControllerConfig",
     "Diagnostics",
     "FollowerConfig",
+    "KinematicSingleTrackConfig",
     "PathFollower",
     "PursuitConfig",
     "PursuitController",
+    "SensingConfig",
+    "SingleTrackConfig",
     "Steering",
     "UnicycleConfig",
     "VehicleConfig",

@@ -23,6 +23,7 @@ class VehicleState:
     time_s: float  # simulation time [s]
     steer_rad: float = 0.0  # current front-wheel angle [rad] (bicycle models)
     yaw_rate_radps: float = 0.0  # current yaw rate [rad/s]
+    slip_rad: float = 0.0  # side-slip angle at the centre of mass [rad] (single-track models)
 
     def __post_init__(self) -> None:
         finite = math.isfinite
@@ -31,6 +32,7 @@ class VehicleState:
             and finite(self.time_s)
             and finite(self.steer_rad)
             and finite(self.yaw_rate_radps)
+            and finite(self.slip_rad)
         ):
             require_finite(
                 "VehicleState",
@@ -38,6 +40,7 @@ class VehicleState:
                 time_s=self.time_s,
                 steer_rad=self.steer_rad,
                 yaw_rate_radps=self.yaw_rate_radps,
+                slip_rad=self.slip_rad,
             )
 
 

@@ -2,18 +2,21 @@
 
 The same models drive the kinematic backend and the SUMO ego, so limits mean the same
 everywhere: |κ| ≤ κmax, |δ| ≤ δmax, |dδ/dt| ≤ rate, |ω| ≤ ωmax, acceleration/deceleration
-limits, and a reverse speed limit (0 forbids reversing).
+limits, and a reverse speed limit (0 forbids reversing). Every model also carries its
+actuators (`localmotion.control.actuators`) and sensing (`localmotion.control.sensing`),
+ideal by default; the dynamic single-track models are in `localmotion.control.dynamics`.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Literal, Protocol
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from localmotion.control.actuators import ActuatorConfig
+from localmotion.control.sensing import SensingConfig
 from localmotion.control.types import Command, VehicleSpec, VehicleState
-from localmotion.control.unions import tagged_union
 from localmotion.geometry import Pose2D, wrap_angle
 
 
@@ -36,7 +39,9 @@ def _towards(current: float, target: float, max_step: float) -> float:
     return value
 
 
-class _VehicleConfigBase(BaseModel):
+class VehicleConfigBase(BaseModel):
+    """The limits, actuators and sensing every vehicle model has."""
+
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     max_speed_mps: float = Field(5.0, gt=0, description="Top forward speed [m/s].")
@@ -48,8 +53,21 @@ class _VehicleConfigBase(BaseModel):
     max_curvature_1pm: float = Field(
         math.inf, gt=0, allow_inf_nan=True, description="Curvature limit |κ| [1/m]; inf for none."
     )
+    actuators: ActuatorConfig = Field(
+        default_factory=ActuatorConfig, description="Steering dead time and lag, speed-loop lag."
+    )
+    sensing: SensingConfig = Field(
+        default_factory=SensingConfig, description="Noise, bias and latency of the state seen."
+    )
 
-    def _next_speed(self, state: VehicleState, command: Command, dt_s: float) -> float:
+    @property
+    def batchable(self) -> bool:
+        """Whether the batched and compiled engines can step this vehicle: a kinematic model
+        with ideal actuators and sensing (they state nothing else)."""
+        return self.actuators.ideal and self.sensing.ideal
+
+    def next_speed(self, state: VehicleState, command: Command, dt_s: float) -> float:
+        """The speed [m/s] after `dt_s`: the command within the speed and acceleration limits."""
         target = max(-self.max_reverse_speed_mps, min(self.max_speed_mps, command.speed_mps))
         # Speeding up away from zero is acceleration; slowing towards zero is braking.
         delta = target - state.speed_mps
@@ -61,7 +79,7 @@ class _VehicleConfigBase(BaseModel):
         return 0.0 if speed * state.speed_mps < 0.0 else speed
 
 
-class UnicycleConfig(_VehicleConfigBase):
+class UnicycleConfig(VehicleConfigBase):
     """Differential drive / unicycle: ω = v·κ."""
 
     type: Literal["unicycle"] = "unicycle"
@@ -82,13 +100,13 @@ class UnicycleConfig(_VehicleConfigBase):
 
     def step(self, state: VehicleState, command: Command, dt_s: float) -> VehicleState:
         """Advance `dt_s` with forward Euler: speed limits first, then ω = v·κ clipped."""
-        speed = self._next_speed(state, command, dt_s)
+        speed = self.next_speed(state, command, dt_s)
         kappa = _clip(command.curvature_1pm, self.max_curvature_1pm)
         yaw_rate = _clip(speed * kappa, self.max_yaw_rate_radps)
         return _integrate(state, speed, yaw_rate, 0.0, dt_s)
 
 
-class BicycleConfig(_VehicleConfigBase):
+class BicycleConfig(VehicleConfigBase):
     """Kinematic bicycle about the rear axle: δ = atan(L·κ), dθ/dt = v·tan(δ)/L."""
 
     type: Literal["bicycle"] = "bicycle"
@@ -123,15 +141,28 @@ class BicycleConfig(_VehicleConfigBase):
         The path's curvature tan(δ)/L is clipped to the spec's κmax too, so rounding in atan and
         tan never lets the yaw rate exceed |v|·κmax.
         """
-        speed = self._next_speed(state, command, dt_s)
-        kappa = _clip(command.curvature_1pm, self.max_curvature_1pm)
-        steer = _clip(math.atan(self.wheelbase_m * kappa), self.max_steer_rad)
-        steer = _towards(state.steer_rad, steer, self.max_steer_rate_radps * dt_s)
+        speed = self.next_speed(state, command, dt_s)
+        steer = steer_towards(self, self.wheelbase_m, state, command, dt_s)
         kappa_steer = _clip(math.tan(steer) / self.wheelbase_m, self._max_kappa_1pm())
         return _integrate(state, speed, speed * kappa_steer, steer, dt_s)
 
 
-VehicleConfig = tagged_union(UnicycleConfig, BicycleConfig, default="bicycle")
+class SteeringLimits(Protocol):
+    """The limits a steered model applies (its config's fields)."""
+
+    max_curvature_1pm: float
+    max_steer_rad: float
+    max_steer_rate_radps: float
+
+
+def steer_towards(
+    limits: SteeringLimits, wheelbase_m: float, state: VehicleState, command: Command, dt_s: float
+) -> float:
+    """The front-wheel angle [rad] after `dt_s`: κ clipped, δ = atan(L·κ) clipped, then moved
+    from the current angle at most the rate limit."""
+    kappa = _clip(command.curvature_1pm, limits.max_curvature_1pm)
+    steer = _clip(math.atan(wheelbase_m * kappa), limits.max_steer_rad)
+    return _towards(state.steer_rad, steer, limits.max_steer_rate_radps * dt_s)
 
 
 def _integrate(

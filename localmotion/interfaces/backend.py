@@ -128,6 +128,7 @@ class Observation(NamedTuple):
     status: Status | None = None  # set when the episode must end
     extras: Mapping[str, float] = NO_EXTRAS  # backend-specific per-tick values
     surroundings: Surroundings = NO_SURROUNDINGS  # leader, stop points, limits (traffic.py)
+    measured: VehicleState | None = None  # what the controller sees, when not `state` (noise)
 
 
 @runtime_checkable

@@ -76,6 +76,8 @@ def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> Prepared |
     scenario, config = task.scenario, task.controller
     if not isinstance(scenario, KinematicScenario) or not scenario.traffic.empty:
         return None
+    if not scenario.vehicle.batchable:  # a dynamic model, actuators or sensing: scalar loop
+        return None
     if batched_law(config) is None:
         return None
     episode_shape = scenario.path.for_episode(task.seed)  # as KinematicBackend.reset builds it

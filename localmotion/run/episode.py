@@ -83,11 +83,12 @@ def _loop(
     while True:
         if obs.events:  # the usual tick has none
             _record_events(obs, log)
+        seen = obs.state if obs.measured is None else obs.measured  # a sensor's, if any
         start_ns = clock()
         command = (
-            compute(obs.state, obs.surroundings)  # type: ignore[call-arg]
+            compute(seen, obs.surroundings)  # type: ignore[call-arg]
             if reads
-            else compute(obs.state)
+            else compute(seen)
         )
         compute_us = (clock() - start_ns) * 1e-3
         applied, traffic_row = guard.bound(obs, command)

@@ -27,7 +27,7 @@ from pydantic import BaseModel
 
 import localmotion.plugins.hookspecs as hookspecs
 from localmotion.backends.kinematic.shapes import PathShape
-from localmotion.control.vehicle import VehicleConfig
+from localmotion.control import VehicleConfig
 from localmotion.plugins import backends, controllers
 
 ROOT = Path(__file__).resolve().parents[2]

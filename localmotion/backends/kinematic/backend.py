@@ -1,4 +1,5 @@
-"""The kinematic backend: a unicycle or kinematic bicycle integrated exactly as commanded."""
+"""The kinematic backend: a vehicle model (unicycle, kinematic bicycle or a CommonRoad
+single-track model) driven through its actuators, seen through its sensing."""
 
 from __future__ import annotations
 
@@ -15,6 +16,8 @@ from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIOS
 from localmotion.backends.kinematic.shapes import PathShape, SinusoidPath
 from localmotion.backends.kinematic.traffic import KinematicTraffic, ScriptedTraffic
 from localmotion.control import BicycleConfig, Command, VehicleConfig, VehicleSpec, VehicleState
+from localmotion.control.actuators import Actuators
+from localmotion.control.sensing import Sensor
 from localmotion.geometry import Path, Pose2D
 from localmotion.interfaces import Observation, ScenarioConfig, Status
 from localmotion.interfaces.backend import doc_sentence
@@ -49,7 +52,8 @@ class PerturbationConfig(BaseModel):
 
 
 class KinematicScenario(ScenarioConfig):
-    """A reference path and a vehicle model, simulated with forward Euler."""
+    """A reference path and a vehicle model: kinematic ones with forward Euler, dynamic ones
+    with RK4."""
 
     type: Literal["kinematic"] = "kinematic"
     path: PathShape = Field(default_factory=SinusoidPath, description="Reference path shape.")
@@ -151,7 +155,8 @@ def _start_draws(seed: int) -> tuple[float, float]:
 
 
 class KinematicBackend:
-    """Simulates the vehicle model of the scenario exactly as commanded (no simulator needed)."""
+    """Simulates the scenario's vehicle model (no simulator needed): commands pass its
+    actuators, the controller sees its sensing (both ideal unless configured)."""
 
     Scenario: ClassVar[type[KinematicScenario]] = KinematicScenario
     named_scenarios: ClassVar[Mapping[str, Mapping[str, Any]]] = BUILTIN_SCENARIOS
@@ -162,6 +167,8 @@ class KinematicBackend:
         self._path: Path | None = None
         self._state: VehicleState | None = None
         self._traffic: ScriptedTraffic | None = None
+        self._actuators: Actuators | None = None  # None: ideal
+        self._sensor: Sensor | None = None  # None: the controller sees the true state
 
     @property
     def vehicle(self) -> VehicleSpec:
@@ -185,23 +192,34 @@ class KinematicBackend:
         self._state = VehicleState(pose, scenario.initial_speed_mps, 0.0)
         traffic = scenario.traffic
         self._traffic = None if traffic.empty else ScriptedTraffic(traffic, self._path)
+        vehicle, dt_s = scenario.vehicle, scenario.dt_s
+        ideal = vehicle.actuators.ideal
+        self._actuators = (
+            None if ideal else Actuators(vehicle.actuators, dt_s, self._state.speed_mps)
+        )
+        self._sensor = None if vehicle.sensing.ideal else Sensor(vehicle.sensing, dt_s, seed)
         return self._observation()
 
     def step(self, command: Command) -> Observation:
         """Integrate the vehicle model over one period."""
         if self._state is None or self._path is None:
             raise RuntimeError("KinematicBackend.step() before reset()")
+        if self._actuators is not None:
+            command = self._actuators.apply(command)
         self._state = self._scenario.vehicle.step(self._state, command, self._scenario.dt_s)
         return self._observation()
 
     def _observation(self) -> Observation:
         assert self._state is not None and self._path is not None
+        seen = None if self._sensor is None else self._sensor.measure(self._state)
         if self._traffic is None:
-            return Observation(self._state, self._path)
+            return Observation(self._state, self._path, measured=seen)
         pose = self._state.pose
         around, events = self._traffic.update(pose.x_m, pose.y_m, self._state.time_s)
         status = Status.COLLISION if "collision" in events else None
-        return Observation(self._state, self._path, events, status, surroundings=around)
+        return Observation(
+            self._state, self._path, events, status, surroundings=around, measured=seen
+        )
 
     def close(self) -> None:
         """Nothing to release."""
