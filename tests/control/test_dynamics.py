@@ -1,0 +1,167 @@
+"""CommonRoad's single-track models against the kinematic bicycle and the linear formulas."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pytest
+
+from localmotion.config import ConfigError, load_run
+from localmotion.control import Command, SingleTrackConfig, VehicleState
+from localmotion.control.dynamics import car_parameters, plant, rk4, substeps
+from localmotion.geometry import Pose2D
+from localmotion.run import EpisodeResult
+from localmotion.run.batch import SCALAR, run_episodes, run_task
+from localmotion.run.tasks import EpisodeTask
+
+BMW = car_parameters("bmw_320i")
+CAR = {"type": "single_track", "parameters": "bmw_320i"}
+# The kinematic bicycle with the BMW's wheelbase and limits.
+BICYCLE = {
+    "type": "bicycle",
+    "wheelbase_m": BMW.wheelbase_m,
+    "max_steer_rad": BMW.max_steer_rad,
+    "max_steer_rate_radps": BMW.max_steer_rate_radps,
+    "max_speed_mps": 30.0,
+    "max_accel_mps2": 3.0,
+    "max_decel_mps2": 6.0,
+}
+
+
+def task(
+    vehicle: dict[str, Any], path: dict[str, Any], speed_mps: float, **extra: Any
+) -> EpisodeTask:
+    controller = {"type": "pure_pursuit", "lookahead_gain_s": 0.0, "max_lookahead_m": 50.0}
+    controller.update(extra.pop("controller", {}), target_speed_mps=speed_mps)
+    scenario = {"type": "kinematic", "path": path, "vehicle": vehicle}
+    scenario.update(initial_speed_mps=speed_mps, time_limit_s=600.0, **extra)
+    run = load_run({"scenario": scenario, "controller": controller})
+    return EpisodeTask(run.scenario, run.controller, extra.get("seed", 0))
+
+
+def drive(*args: Any, **kwargs: Any) -> EpisodeResult:
+    return run_task(task(*args, **kwargs))
+
+
+def test_at_1_mps_the_single_track_model_follows_the_kinematic_bicycle_within_1_cm() -> None:
+    eight = {"type": "figure_eight", "half_width_m": 60.0, "num_points": 2000}
+    lookahead = {"lookahead_m": 3.0}
+    dynamic = drive(CAR, eight, 1.0, controller=lookahead)
+    kinematic = drive(BICYCLE, eight, 1.0, controller=lookahead)
+    assert dynamic.status.value == kinematic.status.value == "goal"  # a whole lap
+    a, b = dynamic.log.columns(), kinematic.log.columns()
+    ticks = min(len(a["x_m"]), len(b["x_m"]))
+    assert ticks > 15_000
+    gap_m = np.hypot(a["x_m"][:ticks] - b["x_m"][:ticks], a["y_m"][:ticks] - b["y_m"][:ticks])
+    assert gap_m.max() < 0.01
+    assert np.abs(a["yaw_rate_radps"]).max() > 0.01  # it did turn
+
+
+def test_steady_state_on_a_100_m_circle_at_25_mps_matches_the_linear_single_track() -> None:
+    config = SingleTrackConfig(parameters="bmw_320i")
+    state = VehicleState(Pose2D(0.0, 0.0, 0.0), 25.0, 0.0)
+    for _ in range(1000):  # 20 s of the command for a 100 m circle: long settled
+        state = config.step(state, Command(25.0, 0.01), 0.02)
+    steer, slip, yaw_rate = state.steer_rad, state.slip_rad, state.yaw_rate_radps
+    v = state.speed_mps / math.cos(slip)  # along the velocity of the centre of mass
+    radius = v / yaw_rate
+    assert radius == pytest.approx(100.0, rel=0.01)
+    # The linear single-track model: axle cornering stiffness C = μ·C_S·(axle load).
+    lf, lr, length, m = BMW.front_axle_m, BMW.rear_axle_m, BMW.wheelbase_m, BMW.mass_kg
+    assert m is not None
+    mu_c = BMW.friction * BMW.cornering_stiffness_1prad
+    c_front, c_rear = mu_c * m * 9.81 * lr / length, mu_c * m * 9.81 * lf / length
+    understeer_rad_per_mps2 = m / length * (lr / c_front - lf / c_rear)
+    lateral = v * v / radius
+    assert steer == pytest.approx(length / radius + understeer_rad_per_mps2 * lateral, rel=0.02)
+    assert slip == pytest.approx(
+        lr / radius - m * lf * v * v / (c_rear * length * radius), rel=0.02
+    )
+    front_slip = steer - slip - lf * yaw_rate / v
+    rear_slip = -slip + lr * yaw_rate / v
+    assert front_slip == pytest.approx(m * lr / (length * c_front) * lateral, rel=0.02)
+    assert rear_slip == pytest.approx(m * lf / (length * c_rear) * lateral, rel=0.02)
+    assert rear_slip > 0.02  # the tyres do slip: 0.029 rad at 6.25 m/s²
+
+
+def test_a_steering_delay_makes_a_short_lookahead_oscillate_and_a_long_one_settle() -> None:
+    bicycle = {"type": "bicycle", "wheelbase_m": 2.58, "max_steer_rad": 0.6, "max_speed_mps": 30}
+
+    def late_error_m(lookahead_m: float, delay_s: float) -> float:
+        vehicle = {**bicycle, "actuators": {"steer_delay_s": delay_s}}
+        straight = {"type": "straight", "length_m": 300.0}
+        result = drive(
+            vehicle,
+            straight,
+            10.0,
+            controller={"lookahead_m": lookahead_m},
+            initial_offset={"lateral_m": 0.5},
+        )
+        cols = result.log.columns()
+        late = (cols["time_s"] > 10.0) & (cols["time_s"] < 25.0)
+        return float(np.abs(cols["cross_track_m"][late]).max())
+
+    assert late_error_m(1.5, 0.0) < 0.001  # short lookahead, no delay: settles
+    assert late_error_m(1.5, 0.1) > 0.2  # with 0.1 s of dead time: a sustained oscillation
+    assert late_error_m(6.0, 0.1) < 0.001  # a longer lookahead settles despite it
+
+
+def test_rk4_sub_steps_agree_with_a_fine_reference() -> None:
+    config = SingleTrackConfig()
+    model = plant(config)
+    x0 = [0.0, 0.0, 0.05, 20.0, 0.0, 0.3, -0.01]
+    inputs = (0.2, 1.0)
+    one = rk4(model.derivative, x0, inputs, model.params, 0.02, 1)
+    fine = rk4(model.derivative, x0, inputs, model.params, 0.02, 64)
+    assert max(abs(p - q) for p, q in zip(one, fine, strict=True)) < 1e-6
+    assert one != x0
+
+
+def test_sub_steps_shrink_where_the_tyres_are_stiff() -> None:
+    rate = plant(SingleTrackConfig()).stiff_rate_mps
+    assert substeps(0.02, 0.02, rate, 25.0) == 1
+    assert substeps(0.02, 0.02, rate, 0.2) > 10
+    assert substeps(0.02, 0.005, 0.0, 0.2) == 4  # the kinematic model is not stiff
+
+
+def test_starting_from_rest_stays_finite_and_reaches_the_speed() -> None:
+    config = SingleTrackConfig()
+    state = VehicleState(Pose2D(0.0, 0.0, 0.0), 0.0, 0.0)
+    for _ in range(500):
+        state = config.step(state, Command(10.0, 0.05), 0.02)
+    assert state.speed_mps == pytest.approx(10.0, abs=0.05)
+    assert 0.0 < state.yaw_rate_radps < 10.0 * 0.05 * 1.05
+
+
+@pytest.mark.parametrize(
+    ("vehicle", "message"),
+    [
+        ({**CAR, "max_steer_rad": 1.2}, "max_steer_rad: 1.2 rad is beyond the car's limit"),
+        ({**CAR, "max_speed_mps": 60}, "max_speed_mps: 60 m/s is beyond the car's limit"),
+        ({**CAR, "parameters": "semi_trailer_truck", "max_speed_mps": 20}, "has no mass_kg"),
+        ({**CAR, "max_reverse_speed_mps": 2}, "drives forwards only"),
+        ({**CAR, "parameters": "bmw"}, "bmw"),
+    ],
+)
+def test_limits_beyond_the_car_are_one_line_errors(vehicle: dict[str, Any], message: str) -> None:
+    with pytest.raises(ConfigError, match=message.replace("(", r"\(")):
+        load_run(
+            {
+                "scenario": {"type": "kinematic", "vehicle": vehicle},
+                "controller": {"type": "stanley"},
+            }
+        )
+
+
+def test_the_truck_drives_as_a_kinematic_single_track() -> None:
+    truck = {"type": "kinematic_single_track", "parameters": "semi_trailer_truck"}
+    truck["max_speed_mps"] = 10.0
+    result = drive(truck, {"type": "s_curve", "radius_m": 20.0}, 5.0)
+    assert result.status.value == "goal", result.error
+
+
+def test_dynamic_models_run_on_the_scalar_loop() -> None:
+    tasks = [task(CAR, {"type": "circle", "radius_m": 30.0}, 10.0)] * 2
+    assert [engine for _, engine in run_episodes(tasks)] == [SCALAR, SCALAR]
