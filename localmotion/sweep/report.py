@@ -24,6 +24,7 @@ from localmotion.sweep.plots import (
 )
 from localmotion.sweep.spec import BenchmarkPlan
 from localmotion.sweep.summary import ERROR, GOAL, MISSING, Cell, Summary
+from localmotion.sweep.sweepplots import plot_swept_fields
 from localmotion.sweep.tables import format_stat, markdown_table, write_csv
 from localmotion.sweep.traces import read_traces
 
@@ -250,6 +251,7 @@ def _figures(
         jobs.append((plot_scenario, (ranked[scenario], part, mine, colours, png)))
     drawn_files = draw(jobs)
     files["metrics_plot"], files["pareto_plot"] = drawn_files[:2]
+    swept = [f.name for f in plot_swept_fields(plan, cells, folder)]  # metric vs swept field
     lines = [
         "## Figures",
         "",
@@ -258,6 +260,7 @@ def _figures(
         "![tracking error vs smoothness](plots/pareto.png)",
         "",
     ]
+    lines += [f"![metrics against a swept field](plots/{name})\n" for name in swept]
     for scenario, png in zip(scenarios, drawn_files[2:], strict=True):
         files[f"plot:{scenario}"] = png
         lines += [f"### {scenario}", "", f"![{scenario}](plots/{png.name})", ""]
