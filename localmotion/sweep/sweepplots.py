@@ -2,8 +2,8 @@
 controllers' speed, or a scenario field such as `vehicle.actuators.steer_delay_s`), a line
 plot per metric, controllers as series, each point the mean over seeds.
 
-A field is read one at a time: its points are the cells whose other swept fields are at their
-baseline (the first scenario's value; for a scenario field, the middle swept speed)."""
+A field is read one at a time: the first scenario is the baseline, the speed is swept on it,
+and each scenario field at the middle swept speed (see `swept_scenario_fields`)."""
 
 from __future__ import annotations
 
@@ -29,23 +29,38 @@ def leaves(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
         yield prefix.rstrip("."), value
 
 
+def _number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
+
+
 def swept_scenario_fields(scenarios: Mapping[str, Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Scenario field -> {scenario label: value} for the numeric fields that vary (a field
-    a scenario leaves out counts as 0, its default for actuators and sensing); of fields that
-    vary in the same scenarios, the first by name stands for them all."""
-    flat = {label: dict(leaves(config)) for label, config in scenarios.items()}
-    names = sorted({name for values in flat.values() for name in values})
+    """Scenario field -> {scenario label: value}: the first scenario is the baseline, and a
+    scenario that differs from it in numbers only (a field left out counts as 0, the default
+    of actuators and sensing) is a point of a sweep. Fields that differ together are one
+    sweep, named by the first; scenarios that differ otherwise are no sweep."""
+    flat = {label: {k: v for k, v in leaves(c) if k != "name"} for label, c in scenarios.items()}
     first = next(iter(flat))
+    base = flat[first]
     swept: dict[tuple[str, ...], tuple[str, dict[str, Any]]] = {}
-    for name in names:
-        values = {label: flat[label].get(name, 0.0) for label in flat}
-        numeric = all(
-            isinstance(v, int | float) and not isinstance(v, bool) for v in values.values()
-        )
-        if numeric and len(set(values.values())) > 1:
-            off = tuple(label for label, v in values.items() if v != values[first])
-            swept.setdefault(off, (name, values))
+    for label, values in flat.items():
+        names = sorted(set(values) | set(base))
+        differ = tuple(n for n in names if values.get(n, 0.0) != base.get(n, 0.0))
+        if label == first or not differ:
+            continue
+        if all(_number(values.get(n, 0.0)) and _number(base.get(n, 0.0)) for n in differ):
+            name = differ[0]
+            swept.setdefault(differ, (name, {first: base.get(name, 0.0)}))
+            swept[differ][1][label] = values.get(name, 0.0)
     return dict(swept.values())
+
+
+def held_speed(
+    cells: Sequence[Cell], speeds: Mapping[tuple[str, str], float | None], first: str
+) -> float | None:
+    """The middle speed when the controllers' speed is swept (one series at several speeds
+    on the baseline scenario), else None."""
+    on_first = sorted({s for (sc, _), s in speeds.items() if sc == first and s is not None})
+    return on_first[len(on_first) // 2] if len(on_first) > 1 else None
 
 
 def series_points(
@@ -54,26 +69,24 @@ def series_points(
     series: Mapping[str, str],
     scenarios: Mapping[str, Mapping[str, Any]],
 ) -> dict[str, dict[str, list[tuple[float, Cell]]]]:
-    """Swept field -> series -> [(x, cell)] sorted by x, one field held at a time."""
+    """Swept field -> series -> [(x, cell)] sorted by x: the speed on the baseline scenario,
+    and each scenario field at the middle swept speed (if the speed is swept)."""
     fields = swept_scenario_fields(scenarios)
     first = next(iter(scenarios))
-    baseline = {name: values[first] for name, values in fields.items()}
-    swept_speeds = sorted({s for s in speeds.values() if s is not None})
-    middle = swept_speeds[len(swept_speeds) // 2] if len(swept_speeds) > 1 else None
+    held = held_speed(cells, speeds, first)
     out: dict[str, dict[str, list[tuple[float, Cell]]]] = {}
+
+    def add(field: str, x: float, cell: Cell) -> None:
+        out.setdefault(field, {}).setdefault(series[cell.controller], []).append((x, cell))
+
     for cell in cells:
         speed = speeds.get((cell.scenario, cell.controller))
-        off = {n for n, values in fields.items() if values[cell.scenario] != baseline[n]}
-        if middle is not None and not off and speed is not None:
-            out.setdefault(SPEED, {}).setdefault(series[cell.controller], []).append((speed, cell))
-        if len(off) == 1 and (middle is None or speed == middle):
-            (name,) = off
-            x = float(fields[name][cell.scenario])
-            out.setdefault(name, {}).setdefault(series[cell.controller], []).append((x, cell))
-        if not off and (middle is None or speed == middle):
-            for name in fields:
-                x = float(baseline[name])
-                out.setdefault(name, {}).setdefault(series[cell.controller], []).append((x, cell))
+        if held is not None and cell.scenario == first and speed is not None:
+            add(SPEED, speed, cell)
+        if held is None or speed == held:
+            for name, values in fields.items():
+                if cell.scenario in values:
+                    add(name, float(values[cell.scenario]), cell)
     return {f: {s: sorted(p, key=lambda q: q[0]) for s, p in by.items()} for f, by in out.items()}
 
 
@@ -89,8 +102,8 @@ def plot_swept_fields(
     scenarios = {s.label: s.json for s in plan.episodes.scenarios}
     speeds = plan.target_speeds()
     points = series_points(cells, speeds, series, scenarios)
-    swept = sorted({s for s in speeds.values() if s is not None})
-    held = f"at {swept[len(swept) // 2]:g} m/s" if len(swept) > 1 else "at the set speed"
+    middle = held_speed(cells, speeds, next(iter(scenarios)))
+    held = "at the set speeds" if middle is None else f"at {middle:g} m/s"
     colours = {name: f"C{i % 10}" for i, name in enumerate(dict.fromkeys(series.values()))}
     return plot_swept(points, colours, held, folder)
 

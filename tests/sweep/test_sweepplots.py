@@ -21,7 +21,13 @@ SCENARIOS = {"base": BASE, "delayed": DELAYED, "noisy": NOISY}
 def test_fields_that_vary_are_swept_and_fields_that_vary_together_are_one() -> None:
     swept = swept_scenario_fields(SCENARIOS)
     assert set(swept) == {"vehicle.actuators.steer_delay_s", "vehicle.sensing.position_std_m"}
-    assert swept["vehicle.actuators.steer_delay_s"] == {"base": 0.0, "delayed": 0.1, "noisy": 0.0}
+    assert swept["vehicle.actuators.steer_delay_s"] == {"base": 0.0, "delayed": 0.1}
+    assert swept["vehicle.sensing.position_std_m"] == {"base": 0.0, "noisy": 0.1}
+
+
+def test_scenarios_that_differ_in_more_than_numbers_are_no_sweep() -> None:
+    other_road = {**BASE, "path": {"type": "circle", "radius_m": 4.0}}
+    assert swept_scenario_fields({"base": BASE, "circle": other_road}) == {}
 
 
 def _cell(controller: str, scenario: str, rms_m: float) -> Cell:
