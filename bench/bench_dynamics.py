@@ -58,6 +58,7 @@ def _run(vehicle: dict[str, Any]) -> Any:
                 "target_speed_mps": 20.0,
                 "lookahead_m": 10.0,
                 "lookahead_gain_s": 0.0,
+                "max_lookahead_m": 10.0,
             },
         }
     )
