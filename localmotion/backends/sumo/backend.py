@@ -2,9 +2,10 @@
 
 Starting SUMO and diagnosing its refusals is `process.py`; adding, placing and reading the ego
 is `ego.py`; what the ego's surroundings are (leader, lights, right of way, limits) is
-`perception.py`. Each step the kinematic bicycle moves the rear axle by the (traffic-bounded)
-command, the front bumper (SUMO's reference point) is placed with `moveToXY(..., keepRoute=2)`,
-SUMO steps, and the ego's true speed is reported with `setPreviousSpeed`.
+`perception.py`. Each step the ego's vehicle model (the kinematic bicycle, or `ego.model`)
+moves the rear axle by the (traffic-bounded) command, the front bumper (SUMO's reference
+point) is placed with `moveToXY(..., keepRoute=2)`, SUMO steps, and the ego's true speed is
+reported with `setPreviousSpeed`.
 
 Observation extras, per tick: `lane_offset_m` (SUMO's lateral offset of the ego from the centre
 of the lane it is mapped to, + left; NaN off every lane). Events: `collision`, `teleport`,
@@ -16,6 +17,7 @@ libsumo runs one simulation per process, so only one `SumoBackend` may be open a
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import math
 from types import MappingProxyType, ModuleType
 from typing import Any, ClassVar
@@ -28,6 +30,7 @@ from localmotion.backends.sumo.process import start_sumo
 from localmotion.backends.sumo.scenario import EgoConfig, SumoOptions, SumoScenario
 from localmotion.backends.sumo.scene import net_scenery, vehicle_boxes
 from localmotion.control import BicycleConfig, Command, VehicleSpec, VehicleState
+from localmotion.control.dynamics import DynamicConfig
 from localmotion.geometry import ProgressTracker
 from localmotion.interfaces import NO_SURROUNDINGS, Observation, ScenarioConfig, Status
 from localmotion.interfaces.scene import Scenery, VehicleBox
@@ -50,7 +53,7 @@ class SumoBackend:
         self._ego: Ego | None = None
         self._perception: Perception | None = None
         self._ref: Reference | None = None
-        self._model: BicycleConfig = EgoConfig().bicycle()
+        self._model: BicycleConfig | DynamicConfig = EgoConfig().motion_model()
         self._state: VehicleState | None = None
         self._tracker: ProgressTracker | None = None
         self._t0_s = 0.0
@@ -61,7 +64,7 @@ class SumoBackend:
 
     @property
     def vehicle(self) -> VehicleSpec:
-        """The ego as controllers see it (kinematic bicycle with the ego's limits)."""
+        """The ego as controllers see it (its model's wheelbase and limits)."""
         return self._model.spec()
 
     @property
@@ -95,7 +98,7 @@ class SumoBackend:
                 "close it first or run episodes in separate processes"
             )
         self._scenario = scenario
-        self._model = scenario.ego.bicycle()
+        self._model = scenario.ego.motion_model()
         prepared = prepare(scenario)
         self._net = prepared.net
         self._ref = prepared.reference
@@ -238,4 +241,4 @@ class SumoBackend:
 
 
 def _at_time(state: VehicleState, time_s: float) -> VehicleState:
-    return VehicleState(state.pose, state.speed_mps, time_s, state.steer_rad, state.yaw_rate_radps)
+    return dataclasses.replace(state, time_s=time_s)  # a dynamic model's slip stays

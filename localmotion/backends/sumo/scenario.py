@@ -15,7 +15,7 @@ from typing import Annotated, ClassVar, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from localmotion.backends.sumo.inputs import input_files, prepare
-from localmotion.control import BicycleConfig
+from localmotion.control import BicycleConfig, KinematicSingleTrackConfig, SingleTrackConfig
 from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import ScenarioConfig
 
@@ -48,7 +48,7 @@ class _Model(BaseModel):
 
 
 class EgoConfig(_Model):
-    """The ego car: its body as SUMO draws it and the kinematic bicycle that moves it."""
+    """The ego car: its body as SUMO draws it and the vehicle model that moves it."""
 
     length_m: float = Field(4.5, gt=0, description="Bumper-to-bumper length [m].")
     width_m: float = Field(1.8, gt=0, description="Width [m].")
@@ -65,6 +65,12 @@ class EgoConfig(_Model):
     max_steer_rate_radps: float = Field(
         1.2, gt=0, description="Steering-rate limit |dδ/dt| [rad/s]."
     )
+    model: KinematicSingleTrackConfig | SingleTrackConfig | None = Field(
+        None,
+        discriminator="type",
+        description="A CommonRoad model that moves the ego instead of the kinematic bicycle "
+        "(its own limits apply; `wheelbase_m` must be its car's); null: the bicycle.",
+    )
     color: str = Field(
         "0,200,255",
         pattern=r"^\d{1,3},\d{1,3},\d{1,3}$",
@@ -73,6 +79,17 @@ class EgoConfig(_Model):
 
     @model_validator(mode="after")
     def _fits(self) -> EgoConfig:
+        car = self.model.car if self.model is not None else None
+        if self.model is not None and not (self.model.actuators.ideal and self.model.sensing.ideal):
+            raise ValueError(
+                "model: the SUMO backend applies no actuators or sensing (yet); "
+                "allowed: their defaults (the kinematic backend has them)"
+            )
+        if car is not None and abs(car.wheelbase_m - self.wheelbase_m) > 1e-6:
+            raise ValueError(
+                f"wheelbase_m: {self.wheelbase_m:g} m, but the model's car has "
+                f"{car.wheelbase_m:.6g} m; set wheelbase_m: {car.wheelbase_m:.6g}"
+            )
         if self.wheelbase_m + self.front_overhang_m >= self.length_m:
             raise ValueError(
                 f"wheelbase_m + front_overhang_m ({self.wheelbase_m + self.front_overhang_m}) "
@@ -80,8 +97,12 @@ class EgoConfig(_Model):
             )
         return self
 
+    def motion_model(self) -> BicycleConfig | KinematicSingleTrackConfig | SingleTrackConfig:
+        """The vehicle model driving the ego: `model`, else the kinematic bicycle."""
+        return self.model if self.model is not None else self.bicycle()
+
     def bicycle(self) -> BicycleConfig:
-        """The vehicle model driving the ego."""
+        """The kinematic bicycle with the ego's wheelbase and limits."""
         return BicycleConfig(
             wheelbase_m=self.wheelbase_m,
             max_speed_mps=self.max_speed_mps,

@@ -1,0 +1,60 @@
+"""The SUMO ego moved by CommonRoad's single-track model, on real SUMO (libsumo)."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from localmotion.control.dynamics import car_parameters
+
+MOTORWAY = Path(__file__).resolve().parents[2] / "sumo_scenarios" / "motorway"
+
+
+def _run(tmp_path: Path, ego: dict) -> subprocess.CompletedProcess[str]:
+    run = yaml.safe_load((MOTORWAY / "motorway.yaml").read_text())
+    run["scenario"]["net_file"] = str(MOTORWAY / "motorway.net.xml")
+    run["scenario"]["routes_files"] = [str(MOTORWAY / "motorway.rou.xml")]
+    run["scenario"]["ego"] = ego
+    file = tmp_path / "run.yaml"
+    file.write_text(yaml.safe_dump(run))
+    command = ["run", str(file), "--out", str(tmp_path / "out"), "--no-plot"]
+    return subprocess.run(
+        [sys.executable, "-m", "localmotion", *command], capture_output=True, text=True, timeout=180
+    )
+
+
+def test_the_motorway_ego_drives_as_a_single_track_car(tmp_path: Path) -> None:
+    wheelbase_m = car_parameters("bmw_320i").wheelbase_m
+    model = {"type": "single_track", "parameters": "bmw_320i"}
+    done = _run(tmp_path, {"wheelbase_m": wheelbase_m, "model": model})
+    assert done.returncode == 0, done.stderr
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())["metrics"]
+    assert metrics["status"] == "goal"
+    assert metrics["collisions"] == 0
+    assert metrics["max_cross_track_m"] < 0.5
+    # The tyres' dynamics, not the bicycle's ω = v·tan δ / L (which holds to 1e-17 there).
+    with (tmp_path / "out" / "log.csv").open() as handle:
+        rows = list(csv.reader(handle))
+    log = dict(zip(rows[0], np.asarray(rows[1:], dtype=float).T, strict=True))
+    kinematic = log["speed_mps"] * np.tan(log["steer_rad"]) / wheelbase_m
+    assert np.abs(log["yaw_rate_radps"] - kinematic).max() > 0.01  # 0.06 rad/s measured
+
+
+def test_a_wheelbase_other_than_the_cars_is_a_one_line_error(tmp_path: Path) -> None:
+    done = _run(tmp_path, {"model": {"type": "single_track", "parameters": "bmw_320i"}})
+    assert done.returncode == 2
+    assert "wheelbase_m: 2.7 m, but the model's car has 2.57891 m" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_actuators_on_the_sumo_ego_are_refused_not_ignored(tmp_path: Path) -> None:
+    model = {"type": "single_track", "actuators": {"steer_delay_s": 0.1}}
+    done = _run(tmp_path, {"wheelbase_m": car_parameters("bmw_320i").wheelbase_m, "model": model})
+    assert done.returncode == 2
+    assert "the SUMO backend applies no actuators or sensing" in done.stderr
