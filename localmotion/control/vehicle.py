@@ -10,9 +10,15 @@ ideal by default; the dynamic single-track models are in `localmotion.control.dy
 from __future__ import annotations
 
 import math
-from typing import Literal, Protocol
+from typing import Any, Literal, Protocol
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    model_serializer,
+)
 
 from localmotion.control.actuators import ActuatorConfig
 from localmotion.control.sensing import SensingConfig
@@ -59,6 +65,16 @@ class VehicleConfigBase(BaseModel):
     sensing: SensingConfig = Field(
         default_factory=SensingConfig, description="Noise, bias and latency of the state seen."
     )
+
+    @model_serializer(mode="wrap")
+    def _without_ideal_stages(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """A dump leaves out ideal actuators and sensing, so a config (and an episode key
+        hashed from it) reads as it did before they existed."""
+        data: dict[str, Any] = handler(self)
+        for name in ("actuators", "sensing"):
+            if getattr(self, name).ideal:
+                data.pop(name, None)
+        return data
 
     @property
     def batchable(self) -> bool:

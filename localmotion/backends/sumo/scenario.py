@@ -10,9 +10,18 @@ from __future__ import annotations
 
 import math
 from pathlib import Path as FilePath
-from typing import Annotated, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    SerializerFunctionWrapHandler,
+    ValidationInfo,
+    field_validator,
+    model_serializer,
+    model_validator,
+)
 
 from localmotion.backends.sumo.inputs import input_files, prepare
 from localmotion.control import BicycleConfig, KinematicSingleTrackConfig, SingleTrackConfig
@@ -76,6 +85,15 @@ class EgoConfig(_Model):
         pattern=r"^\d{1,3},\d{1,3},\d{1,3}$",
         description="Colour in sumo-gui, 'r,g,b' (0–255 each).",
     )
+
+    @model_serializer(mode="wrap")
+    def _without_default_model(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        """A dump leaves out `model` when it is the bicycle's (null), so episode keys hashed
+        from a config stay as they were before it existed."""
+        data: dict[str, Any] = handler(self)
+        if self.model is None:
+            data.pop("model", None)
+        return data
 
     @model_validator(mode="after")
     def _fits(self) -> EgoConfig:
