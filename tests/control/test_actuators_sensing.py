@@ -8,7 +8,13 @@ from typing import Any
 import pytest
 
 from localmotion.config import load_run
-from localmotion.control import ActuatorConfig, Command, SensingConfig, VehicleState
+from localmotion.control import (
+    ActuatorConfig,
+    BicycleConfig,
+    Command,
+    SensingConfig,
+    VehicleState,
+)
 from localmotion.control.actuators import Actuators
 from localmotion.control.sensing import Sensor
 from localmotion.geometry import Pose2D
@@ -76,3 +82,10 @@ def test_ideal_actuators_and_sensing_keep_the_batched_engine_and_its_results() -
     assert (engine_a, engine_b, engine_c) == (BATCHED, BATCHED, SCALAR)
     assert a.log.columns()["x_m"].tobytes() == b.log.columns()["x_m"].tobytes()
     assert a.log.columns()["x_m"].tobytes() == run_task(plain).log.columns()["x_m"].tobytes()
+
+
+def test_a_dump_leaves_out_ideal_stages_so_episode_keys_stay() -> None:
+    assert {"actuators", "sensing"}.isdisjoint(BicycleConfig().model_dump())
+    delayed = BicycleConfig(actuators=ActuatorConfig(steer_delay_s=0.1)).model_dump()
+    assert delayed["actuators"]["steer_delay_s"] == 0.1
+    assert "sensing" not in delayed

@@ -165,3 +165,13 @@ def test_the_truck_drives_as_a_kinematic_single_track() -> None:
 def test_dynamic_models_run_on_the_scalar_loop() -> None:
     tasks = [task(CAR, {"type": "circle", "radius_m": 30.0}, 10.0)] * 2
     assert [engine for _, engine in run_episodes(tasks)] == [SCALAR, SCALAR]
+
+
+def test_a_full_parameter_mapping_drives_as_the_named_car() -> None:
+    circle = {"type": "circle", "radius_m": 30.0}
+    named = drive(CAR, circle, 10.0).log.columns()
+    mapping = {**CAR, "parameters": BMW.model_dump()}
+    given = drive(mapping, circle, 10.0).log.columns()
+    assert named["x_m"].tobytes() == given["x_m"].tobytes()
+    heavier = {**CAR, "parameters": {**BMW.model_dump(), "mass_kg": 2000.0}}
+    assert drive(heavier, circle, 10.0).log.columns()["x_m"].tobytes() != named["x_m"].tobytes()
