@@ -295,10 +295,25 @@ def substeps(dt_s: float, substep_s: float, stiff_rate_mps: float, speed_mps: fl
     return count
 
 
-@lru_cache(maxsize=256)
+_PLANTS: dict[int, tuple[DynamicConfig, Plant]] = {}  # by id, the config kept alive with it
+MAX_PLANTS = 256
+
+
 def plant(config: DynamicConfig) -> Plant:
-    """The configured model: vehiclemodels' right-hand side and its parameters, with the
-    config's limits in force (kept: a frozen config always makes the same one)."""
+    """The configured model, made once per config object (a frozen config always makes the
+    same one; looked up by identity, which costs far less than hashing it every step)."""
+    entry = _PLANTS.get(id(config))
+    if entry is not None and entry[0] is config:
+        return entry[1]
+    if len(_PLANTS) >= MAX_PLANTS:
+        _PLANTS.clear()
+    made = _make_plant(config)
+    _PLANTS[id(config)] = (config, made)
+    return made
+
+
+def _make_plant(config: DynamicConfig) -> Plant:
+    """vehiclemodels' right-hand side and its parameters, with the config's limits in force."""
     car = config.car
     steering = SteeringBounds(
         config.max_curvature_1pm,
