@@ -91,9 +91,8 @@ def test_an_episode_key_hashes_its_whole_content(
     if files:
         content["files"] = files
     text = json.dumps(content, sort_keys=True, separators=(",", ":"))
-    assert (
-        episode_key(controller, scenario, seed, files)
-        == (hashlib.sha256(text.encode()).hexdigest()[:20])
+    assert episode_key(controller, scenario, seed, files) == (
+        hashlib.sha256(text.encode()).hexdigest()[:20]
     )
 
 
