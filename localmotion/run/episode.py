@@ -96,12 +96,13 @@ def _loop(
     while True:
         if obs.events:  # the usual tick has none
             _record_events(obs, log)
+        seen = obs.state if obs.measured is None else obs.measured  # a sensor's, if any
         start_ns = clock()
         try:
             command = (
-                compute(obs.state, obs.surroundings)  # type: ignore[call-arg]
+                compute(seen, obs.surroundings)  # type: ignore[call-arg]
                 if reads
-                else compute(obs.state)
+                else compute(seen)
             )
         except (Exception, SystemExit) as exc:  # sys.exit() in a controller ends its episode
             raise ControllerError.raised(controller_name(controller), "compute", exc) from exc
