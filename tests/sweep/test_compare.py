@@ -403,7 +403,10 @@ def test_setup_differences_name_the_perturbation_and_the_input_files() -> None:
 def test_a_record_without_a_field_is_one_line(tmp_path: Path, missing: str) -> None:
     folder = _write_records(tmp_path / "a", [("pp", 0, {"rms_cross_track_m": 0.1})])
     record = json.loads((folder / "results.jsonl").read_text())
-    del record[missing]
+    if missing == "status":  # a line without a status is no record at all (the store's rule)
+        record[missing] = 3
+    else:
+        del record[missing]
     (folder / "results.jsonl").write_text(json.dumps(record) + "\n")
     with pytest.raises(InputFileError, match=f"record 'pp-0' has no {missing}"):
         compare_folders(folder, folder)
