@@ -272,7 +272,7 @@ class _Side:
 @dataclass
 class _Cell:
     """Running statistics of one controller x scenario: per metric over the pairs (A, B and
-    their difference) and over all of A's and all of B's episodes."""
+    their difference) and over A's and B's unpaired episodes (used where nothing pairs)."""
 
     paired: list[tuple[Running, Running, Running]] = field(
         default_factory=lambda: [(Running(), Running(), Running()) for _ in COMPARED]
@@ -326,26 +326,30 @@ class _Pass:
         return self.values[index * width : (index + 1) * width]
 
     def fold(self, triple: Triple, record: Record) -> None:
+        """Fold one of B's episodes in: into its pair's statistics, or (unpaired) into B's."""
         cell = self.cells[triple[:2]]
         b = _values(record)
-        for running, value in zip(cell.b, b, strict=True):
-            running.add(value)
         index = self.rows.get(triple)
         if index is None:
             self.only_b.append(triple)
+            for running, value in zip(cell.b, b, strict=True):
+                running.add(value)
             return
         self.matched[index] = 1
         self.changed += self.digests[index] != _digest(record)
         cell.add_pair(self._row(index), b)
 
     def finish(self) -> Iterator[Triple]:
-        """Fold A's own statistics in; yield A's episodes that B lacks."""
+        """Fold A's unpaired episodes into A's statistics of cells without pairs (a cell
+        with pairs is compared on them alone); yield A's episodes that B lacks."""
         for triple, index in self.rows.items():
+            if self.matched[index]:
+                continue
             cell = self.cells[triple[:2]]
-            for running, value in zip(cell.a, self._row(index), strict=True):
-                running.add(value)
-            if not self.matched[index]:
-                yield triple
+            if not cell.pairs:
+                for running, value in zip(cell.a, self._row(index), strict=True):
+                    running.add(value)
+            yield triple
 
 
 @dataclass
