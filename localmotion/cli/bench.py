@@ -258,8 +258,10 @@ def _unmatched(comparison: Comparison) -> str:
 def _verdict(comparison: Comparison) -> str:
     tests, shown = comparison.tests, len(comparison.significant)
     method = f"simultaneous {CONFIDENCE:.0%} t intervals over {tests} tests"
-    if comparison.identical:
-        return f"No change: the {comparison.pairs} episodes in both folders are identical."
+    if comparison.pairs and not comparison.changed_episodes:
+        alone = comparison.only_a.count + comparison.only_b.count
+        rest = f" ({alone} more are in one folder only)" * bool(alone)
+        return f"No change: the {comparison.pairs} episodes in both folders are identical{rest}."
     untested = sum(c.untested in (ONE_SEED, NO_SPREAD) for c in comparison.changes)
     counted = f"; {untested} changes cannot be tested (one seed, or no spread)" * bool(untested)
     if not tests:

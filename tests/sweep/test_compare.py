@@ -71,6 +71,7 @@ def folders(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "near": _run(root, "near", _lookahead(0.6, [0, 1, 2, 3, 4])),
         "far": _run(root, "far", _lookahead(1.5, [0, 1, 2, 3, 4])),
         "near_again": _run(root, "near_again", _lookahead(0.6, [0, 1, 2, 3, 4])),
+        "near_plus": _run(root, "near_plus", _lookahead(0.6, list(range(10)))),
     }
 
 
@@ -407,3 +408,13 @@ def test_a_record_without_a_field_is_one_line(tmp_path: Path, missing: str) -> N
     (folder / "results.jsonl").write_text(json.dumps(record) + "\n")
     with pytest.raises(InputFileError, match=f"record 'pp-0' has no {missing}"):
         compare_folders(folder, folder)
+
+
+def test_identical_pairs_with_extra_seeds_are_no_change(folders: dict[str, Path]) -> None:
+    """B repeats A's seeds 0–4 and adds 5 more: what pairs did not change."""
+    result = _compare(str(folders["near"]), str(folders["near_plus"]))
+    assert result.exit_code == 0, result.output
+    assert (
+        "No change: the 10 episodes in both folders are identical (10 more are in one folder only)."
+        in " ".join(result.output.split())
+    )
