@@ -29,7 +29,6 @@ import statistics
 import time
 
 from localmotion.config.loading import load_run
-from localmotion.run import batch
 from localmotion.run.batch import BATCHED, EpisodeTask, iter_episodes, run_episodes, run_task
 
 SHAPES = ("s_curve", "hairpin", "figure_eight", "lane_change", "sinusoid")
@@ -116,9 +115,7 @@ def main() -> None:
     print(f"load average before: {os.getloadavg()[0]:.2f}")
     tasks = sweep(args.episodes, args.controller)
     start = time.process_time()
-    threshold, batch.COMPILED_FROM = batch.COMPILED_FROM, 1
     run_episodes(tasks[:1])  # loads the compiled loop (numba, its cached code), once a process
-    batch.COMPILED_FROM = threshold
     load_s = time.process_time() - start
     step = max(1, len(tasks) // args.scalar_sample)
     sample = list(range(0, len(tasks), step))[: args.scalar_sample]

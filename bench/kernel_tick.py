@@ -26,10 +26,10 @@ def kernel_inputs(name: str, episodes: int) -> list[tuple[np.ndarray, ...]]:
     cache: dict[object, object] = {}
     inputs = []
     for k, task in enumerate(sweep(episodes, name)):
-        prepared = batch._prepare(k, task, cache)
-        law = batch.batched_law(task.controller)
-        assert prepared is not None and law is not None, "a batched episode"
-        arrays = compiled._kernel_path(prepared.path, law.curvature_ranges)
+        chosen = batch.engine_of(k, task, cache)
+        assert chosen is not None, "an episode for the compiled loop"
+        prepared, law = chosen
+        arrays = compiled.kernel_path(prepared.path, law.curvature_ranges)
         params, start = compiled._kernel_inputs(prepared, task.scenario, law)  # type: ignore[arg-type]
         capacity = int(task.scenario.time_limit_s / task.scenario.dt_s) + 3
         log = np.empty((TABLE_ROWS, capacity))

@@ -59,7 +59,7 @@ Plots = Annotated[bool, typer.Option(help="Draw the PNG figures.")]
 Engine = Annotated[
     str,
     typer.Option(
-        help="auto: the batched kinematic engine for the episodes it applies to, the executor "
+        help="auto: the compiled kinematic engine for the episodes it applies to, the executor "
         "for the rest; scalar: every episode on the executor."
     ),
 ]

@@ -1,6 +1,7 @@
 """Control layer: the controller interface, commands, pursuit machinery and vehicle models."""
 
 from localmotion.control.controller import Controller, ControllerConfig
+from localmotion.control.law import CompiledLaw, LawParameters
 from localmotion.control.pursuit import (
     FollowerConfig,
     PathFollower,
@@ -15,10 +16,12 @@ from localmotion.control.vehicle import BicycleConfig, UnicycleConfig, VehicleCo
 __all__ = [
     "BicycleConfig",
     "Command",
+    "CompiledLaw",
     "Controller",
     "ControllerConfig",
     "Diagnostics",
     "FollowerConfig",
+    "LawParameters",
     "PathFollower",
     "PursuitConfig",
     "PursuitController",

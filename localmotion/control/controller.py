@@ -33,7 +33,8 @@ class Controller(Protocol):
     `speed_field: ClassVar[str | None] = None` — the `Config` field that is the controller's
     cruise speed [m/s], which a benchmark's `speeds_mps` sets; `reverses: ClassVar[bool] =
     True` — False for a controller that cannot drive the reversing sections of paths with
-    cusps (the conformance check then leaves such paths out).
+    cusps (the conformance check then leaves such paths out); `compiled_law:
+    ClassVar[CompiledLaw | None] = None` — its law as the compiled kinematic engine runs it.
     """
 
     Config: ClassVar[type[ControllerConfig]]

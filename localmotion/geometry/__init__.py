@@ -7,12 +7,20 @@ from localmotion.geometry.cusps import (
     cusp_vertices,
     split_at_cusps,
 )
-from localmotion.geometry.path import CircleHit, Path, PathError, ProgressTracker, Projection
+from localmotion.geometry.path import (
+    CircleHit,
+    Path,
+    PathArrays,
+    PathError,
+    ProgressTracker,
+    Projection,
+)
 from localmotion.geometry.pose import Pose2D, PoseError, wrap_angle
 
 __all__ = [
     "CircleHit",
     "Path",
+    "PathArrays",
     "PathError",
     "PathSection",
     "Pose2D",

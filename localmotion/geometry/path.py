@@ -72,6 +72,22 @@ class CircleHit:
     segment: int
 
 
+@dataclass(frozen=True, slots=True)
+class PathArrays:
+    """A path as read-only arrays, for an engine that runs its own queries on them (the
+    compiled loop): the same numbers `Path`'s own queries read.
+
+    `segments`: one row per segment, (ax, ay, ux, uy, length, s_start, heading): its start
+    point [m], unit direction, length [m], start arclength [m] and direction [rad].
+    `s_vertex_m`: the vertices' arclengths [m]. `vertices`: one row per vertex, (curvature
+    [1/m], half-width of the heading's blending window [m], signed turn [rad]).
+    """
+
+    segments: np.ndarray
+    s_vertex_m: np.ndarray
+    vertices: np.ndarray
+
+
 class Path:
     """Polyline through waypoints (N x 2, metres), with arclength s in [0, length_m].
 
@@ -119,9 +135,30 @@ class Path:
         # (Stanley asks about its front axle in between).
         self._recent_near: tuple[_NearAnswer, _NearAnswer] = (_NO_ANSWER, _NO_ANSWER)
         self._range_table: np.ndarray | None = None  # `max_abs_curvature`'s, when first asked
+        self._arrays: PathArrays | None = None  # `arrays`', when first asked
 
     def __len__(self) -> int:
         return len(self.points)
+
+    @property
+    def arrays(self) -> PathArrays:
+        """The path as read-only arrays (`PathArrays`), built on the first call."""
+        if self._arrays is None:
+            segments = np.column_stack([np.array(self._seg), self.segment_heading_rad])
+            vertices = np.column_stack(
+                [np.array(self._vertex_curvature), np.array(self._vertex_blend)]
+            )
+            for array in (segments, vertices):
+                array.setflags(write=False)
+            self._arrays = PathArrays(segments, self.s_m, vertices)
+        return self._arrays
+
+    def curvature_range_maxima(self) -> np.ndarray:
+        """`max_abs_curvature`'s table, read-only: row j, column i holds the largest |vertex
+        curvature| [1/m] of vertices i .. i + 2^j - 1 (0 where the run passes the end)."""
+        if self._range_table is None:
+            self._range_table = range_maxima(np.abs(np.array(self._vertex_curvature)))
+        return self._range_table
 
     def __repr__(self) -> str:
         return f"Path({len(self)} points, length {self.length_m:.3f} m)"
@@ -223,17 +260,11 @@ class Path:
         at_end = abs(self._curvature_on(last, s_to_m))
         largest = at_end if at_end > largest else largest
         if first < last:  # vertices first + 1 .. last lie inside the interval
-            table = self._range_maxima()
+            table = self.curvature_range_maxima()
             level = (last - first).bit_length() - 1
             inside = max(table.item(level, first + 1), table.item(level, last + 1 - (1 << level)))
             largest = inside if inside > largest else largest
         return largest
-
-    def _range_maxima(self) -> np.ndarray:
-        """Row j, column i: the largest |vertex curvature| of vertices i .. i + 2^j - 1."""
-        if self._range_table is None:
-            self._range_table = range_maxima(np.abs(np.array(self._vertex_curvature)))
-        return self._range_table
 
     # --- projections ------------------------------------------------------------------------
 
@@ -282,13 +313,13 @@ class Path:
         self._recent_near = ((query, found), newest)
         return found
 
-    def _remember_near(
+    def remember_near(
         self, x_m: float, y_m: float, segment_hint: int, window_m: float, found: Projection
     ) -> None:
         """Take `found` as `project_near`'s answer to this query, as if it had searched: for a
-        caller that ran the same search in compiled code (`localmotion.run.tick`), so that the
-        episode loop's own query that tick finds it (its distance within an ulp of this
-        search's)."""
+        caller that ran the same search on `arrays` (`localmotion.run.tick`), so that the
+        episode loop's own query that tick finds it instead of searching again (its distance
+        within an ulp of this search's)."""
         query = (x_m, y_m, segment_hint, window_m)
         self._recent_near = ((query, found), self._recent_near[0])
 

@@ -16,8 +16,8 @@ from typing import Any, ClassVar, Generic, Literal, TypeVar, get_args, get_origi
 
 from pydantic import BaseModel
 
-from localmotion.control.batch import FollowerBatch
 from localmotion.control.controller import Controller, ControllerConfig
+from localmotion.control.law import CompiledLaw
 from localmotion.errors import ConfigError, MissingExtraError, PluginError, UnknownNameError
 from localmotion.hints import did_you_mean
 from localmotion.interfaces import Backend, ScenarioConfig
@@ -110,9 +110,9 @@ class ControllerEntry(Entry):
     `speeds_mps`. `is_default`: the controller a run without a `controller:` section uses
     (class attribute `is_default`; one controller declares it). `reverses`: it drives the
     reversing sections of paths with cusps (class attribute `reverses`; True unless declared
-    False). `batched_law`: the controller's law restated on arrays for the batched kinematic
-    engine (class attribute `batched_law`, a `localmotion.control.batch.FollowerBatch`
-    subclass; None runs it on the scalar loop only).
+    False). `compiled_law`: the controller's law as the compiled engine runs it (class
+    attribute `compiled_law`, a `localmotion.control.CompiledLaw`; None runs it on the scalar
+    loop only).
     """
 
     config_attr: ClassVar[str] = "Config"
@@ -121,7 +121,7 @@ class ControllerEntry(Entry):
     speed_field: str | None = None
     is_default: bool = False
     reverses: bool = True
-    batched_law: type[FollowerBatch] | None = None
+    compiled_law: CompiledLaw | None = None
 
     @classmethod
     def of(cls, controller: type, plugin: str = "", **kwargs: Any) -> ControllerEntry:
@@ -135,12 +135,7 @@ class ControllerEntry(Entry):
             )
         default = _declared(controller, "is_default", bool, False)
         reverse = _declared(controller, "reverses", bool, True)
-        law = _declared(controller, "batched_law", (type, type(None)), None)
-        if law is not None and not issubclass(law, FollowerBatch):
-            raise PluginError(
-                f"{controller.__qualname__}.batched_law must subclass "
-                f"localmotion.control.batch.FollowerBatch (got {law!r})"
-            )
+        law = _declared(controller, "compiled_law", (CompiledLaw, type(None)), None)
         name = registered_name(config)
         return cls(name, controller, config, plugin, speed, default, reverse, law, **kwargs)
 
@@ -155,8 +150,8 @@ class BackendEntry(Entry):
     `length_extras`: the observation extras that are lengths [m]; the metrics add their RMS
     and max |·| (`rms_<name>`, `max_abs_<name>`). `named_scenarios`: scenarios a user can
     give by name (`localmotion run lesson`), name -> scenario mapping. `batchable`: its
-    episodes are the kinematic vehicle models the batched engine (`localmotion.run.batch`)
-    steps in lockstep, so a benchmark may run them there.
+    episodes are the kinematic vehicle models the compiled engine (`localmotion.run.batch`)
+    runs, so a benchmark may hand them to it.
     """
 
     config_attr: ClassVar[str] = "Scenario"

@@ -1,18 +1,17 @@
-"""The batched engine's episodes on the compiled loop (`localmotion.run.kernel`): each
+"""An episode on the compiled loop (`localmotion.run.kernel`): each
 episode's path, parameters and start laid out as the loop reads them, its log and metrics
 made into the `EpisodeResult` the scalar loop would give."""
 
 from __future__ import annotations
 
+import functools
 import math
 import time
-from collections.abc import Iterator
 
 import numpy as np
 
 from localmotion.backends.kinematic import KinematicScenario
-from localmotion.control import FollowerConfig, VehicleSpec
-from localmotion.control.batch import FollowerBatch
+from localmotion.control import CompiledLaw, FollowerConfig, VehicleSpec
 from localmotion.geometry import Path, ProgressTracker
 from localmotion.interfaces import Status
 from localmotion.run import compiled_metrics, kernel
@@ -28,37 +27,26 @@ _CODES = np.array(
 )
 
 
-def run_compiled(
-    law: type[FollowerBatch], members: list[Prepared]
-) -> Iterator[tuple[int, EpisodeResult | None]]:
-    """(task index, result) of each episode by the compiled loop (`localmotion.run.kernel`);
-    None for one it cannot finish (a non-finite command), which the scalar loop must run.
-    A tick's `compute_us` is the episode's time in the compiled loop (controller, vehicle
-    model, episode end) per tick."""
-    paths: dict[int, tuple[np.ndarray, ...]] = {}
-    log = np.empty((TABLE_ROWS, 0))  # one buffer for every episode, grown as needed
-    work = np.empty(kernel.WORK_SIZE)
-    for m in members:
-        if id(m.path) not in paths:
-            paths[id(m.path)] = _kernel_path(m.path, law.curvature_ranges)
-        seg, s_vertex, vertex, geo = paths[id(m.path)]
-        scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
-        params, start = _kernel_inputs(m, scenario, law)
-        capacity = int(scenario.time_limit_s / scenario.dt_s) + 3
-        if log.shape[1] < capacity:
-            log = np.empty((TABLE_ROWS, capacity))
-        start_ns = time.perf_counter_ns()
-        ticks, code = kernel.run_episode(
-            seg, s_vertex, vertex, geo, params, start, _CODES, log[:, :capacity], work
-        )
-        log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
-        if code < 0:  # DROPPED or FULL
-            yield m.index, None
-            continue
-        table = log[:, :ticks].copy()
-        final = _STATUSES[code]
-        result = TableLog(vehicle_kind=m.vehicle.kind, table=table)
-        yield m.index, EpisodeResult(final, _metrics(result, m.path, final), result, m.path)
+def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
+    """The episode's result by the compiled loop (`localmotion.run.kernel`) with its
+    controller's `law`; None where it
+    cannot finish it (a non-finite command), which the scalar loop must run. A tick's
+    `compute_us` is the episode's time in the compiled loop (controller, vehicle model,
+    episode end) per tick."""
+    scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
+    seg, s_vertex, vertex, geo = kernel_path(m.path, law.curvature_ranges)
+    params, start = _kernel_inputs(m, scenario, law)
+    log = np.empty((TABLE_ROWS, int(scenario.time_limit_s / scenario.dt_s) + 3))
+    start_ns = time.perf_counter_ns()
+    ticks, code = kernel.run_episode(
+        seg, s_vertex, vertex, geo, params, start, _CODES, log, np.empty(kernel.WORK_SIZE)
+    )
+    log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
+    if code < 0:  # DROPPED or FULL
+        return None
+    final = _STATUSES[code]
+    result = TableLog(vehicle_kind=m.vehicle.kind, table=log[:, :ticks].copy())
+    return EpisodeResult(final, _metrics(result, m.path, final), result, m.path)
 
 
 def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
@@ -72,23 +60,24 @@ def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
     return metrics
 
 
-def _kernel_path(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
+@functools.lru_cache(maxsize=256)
+def kernel_path(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
     """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo (with
     `ranges`, `vertex` holds the range maxima of |κ| too: only the adaptive law reads them)."""
-    seg = np.column_stack([np.array(path._seg, dtype=float), path.segment_heading_rad])
+    arrays = path.arrays
     heading = path.heading_at(path.length_m)
     end_x, end_y = path.end_xy
     geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))
     tracker = ProgressTracker(path)  # its defaults: the follower's 10 m window, 0.5 m margin
     geo += (math.cos(heading), math.sin(heading), float(tracker.closed))
     geo += (tracker.window_m, tracker.acquire_margin_m)
-    columns = [path._vertex_curvature, np.array(path._vertex_blend, dtype=float)]
-    vertex = np.column_stack(columns + ([path._range_maxima().T] if ranges else []))
-    return seg, np.array(path.s_m, dtype=float), vertex, np.array(geo)
+    maxima = [path.curvature_range_maxima().T] if ranges else []
+    vertex = np.column_stack([arrays.vertices, *maxima])
+    return np.array(arrays.segments), np.array(arrays.s_vertex_m), vertex, np.array(geo)
 
 
 def _kernel_inputs(
-    m: Prepared, scenario: KinematicScenario, law: type[FollowerBatch]
+    m: Prepared, scenario: KinematicScenario, law: CompiledLaw
 ) -> tuple[np.ndarray, ...]:
     """An episode's `params` and `start` vectors (`kernel.PARAMS` + `LAW_PARAMS`, `START`)."""
     vehicle = scenario.vehicle
@@ -116,7 +105,7 @@ def _kernel_inputs(
 
 
 def controller_values(
-    config: FollowerConfig, spec: VehicleSpec, law: type[FollowerBatch]
+    config: FollowerConfig, spec: VehicleSpec, law: CompiledLaw
 ) -> dict[str, float]:
     """The parameters a controller's tick reads (names of `kernel.PARAMS` + `LAW_PARAMS`):
     the follower's, the vehicle spec's, the law's (0.0 where it has none)."""
@@ -128,5 +117,5 @@ def controller_values(
         "stop_speed_mps": config.cusp_stop_speed_mps,
         "goal_decel_mps2": min(config.goal_decel_mps2, spec.max_decel_mps2),
         **dict.fromkeys(kernel.LAW_PARAMS, 0.0),
-        **law.kernel_params(config, spec),
+        **law.parameters(config, spec),
     }

@@ -11,7 +11,6 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel
 
-from localmotion.geometry.batch import wrap_angle
 from localmotion.run.traffic import TRAFFIC_COLUMNS
 
 # Per-tick log columns, in order. The row of tick k holds the state the controller saw at
@@ -66,10 +65,15 @@ class EpisodeLog:
         flat = np.fromiter(chain.from_iterable(self.rows), float)  # faster than from tuples
         table = flat.reshape(-1, TABLE_ROWS)
         cols = {name: table[:, k] for k, name in enumerate(LOG_COLUMNS[:TABLE_ROWS])}
-        cols["heading_error_rad"] = wrap_angle(cols["heading_error_rad"])
+        cols["heading_error_rad"] = _wrapped(cols["heading_error_rad"])
         cols.update(_traffic_columns(self.traffic, len(table)))
         cols.update({name: np.asarray(values, dtype=float) for name, values in self.extras.items()})
         return cols
+
+
+def _wrapped(angle_rad: np.ndarray) -> np.ndarray:
+    """`localmotion.geometry.wrap_angle` on an array: to [-π, π)."""
+    return np.mod(angle_rad + math.pi, 2.0 * math.pi) - math.pi
 
 
 def _traffic_columns(traffic: dict[int, tuple[float, ...]], ticks: int) -> dict[str, np.ndarray]:

@@ -24,8 +24,8 @@ from localmotion.control import (
 from localmotion.geometry import Path, Projection
 from localmotion.plugins import controllers
 from localmotion.run import kernel
-from localmotion.run.batch import is_compiled, no_cusps
-from localmotion.run.compiled import _kernel_path, controller_values
+from localmotion.run.batch import no_cusps
+from localmotion.run.compiled import controller_values, kernel_path
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
 _WINDOW = kernel.GEO.index("window_m")  # in the path's `geo`: the compiled law's search window
@@ -77,7 +77,7 @@ class CompiledTick:
     """`controller`, its ticks run in compiled code where its law is compiled.
 
     That is where the controller's class is the one registered for its config's `type` (so
-    no override of a subclass is skipped), its `batched_law` is compiled, and the path has
+    no override of a subclass is skipped), it declares a `compiled_law`, and the path has
     no cusps for it. There `compute` returns the controller's own command (speed, curvature,
     arrival, diagnostics and the law's notes) to 1e-9, and leaves its progress with the path,
     where the episode loop's tracker finds it instead of searching again; elsewhere it calls
@@ -140,7 +140,7 @@ class CompiledTick:
         finds it, as it finds the Python controller's."""
         x, y, s, segment, distance, lateral, beyond = projection.tolist()
         found = Projection(x, y, s, int(segment), distance, lateral, beyond)
-        self._path._remember_near(x_m, y_m, hint, self._window_m, found)  # type: ignore[union-attr]
+        self._path.remember_near(x_m, y_m, hint, self._window_m, found)  # type: ignore[union-attr]
 
 
 def _tick_arrays(
@@ -151,8 +151,8 @@ def _tick_arrays(
     if not isinstance(config, ControllerConfig) or config.type not in controllers():
         return None
     entry = controllers().get(config.type)
-    law = entry.batched_law
-    if not (entry.cls is type(controller) and is_compiled(law)):
+    law = entry.compiled_law
+    if not (entry.cls is type(controller) and law is not None):
         return None
     if not (isinstance(config, FollowerConfig) and no_cusps(path, config)):
         return None
@@ -163,4 +163,4 @@ def _tick_arrays(
     params = np.array([values.get(name, np.nan) for name in kernel.PARAMS + kernel.LAW_PARAMS])
     proj, memory = np.empty(len(kernel.PROJECTION)), kernel.fresh_memory()
     scratch = (np.empty(len(kernel.START)), np.empty((_ROWS, 1)))
-    return (*_kernel_path(path, law.curvature_ranges), params, proj, memory, *scratch)
+    return (*kernel_path(path, law.curvature_ranges), params, proj, memory, *scratch)

@@ -307,17 +307,18 @@ def run_spec(spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS) -> Record
 
 
 def may_batch(spec: EpisodeSpec) -> bool:
-    """Whether the batched engine may take the episode (it still hands a path with cusps, or
-    anything else it cannot step, to the scalar loop itself)."""
+    """Whether the compiled engine may take the episode: its backend is `batchable` and its
+    controller declares a `compiled_law` (`localmotion.run.batch.engine_of` decides the rest,
+    from the episode alone)."""
     if spec.backend not in backends() or not backends().get(spec.backend).batchable:
         return False
     kind = str(spec.controller.get("type"))
-    return kind in controllers() and controllers().get(kind).batched_law is not None
+    return kind in controllers() and controllers().get(kind).compiled_law is not None
 
 
 def run_batch(specs: Sequence[EpisodeSpec], trace_ticks: int | None) -> Iterator[Record]:
-    """The records of `specs`, run by the batched engine (`localmotion.run.batch`) in this
-    process, as their episodes end; each record's `timing.engine` says which engine ran it."""
+    """The records of `specs`, each on the engine `localmotion.run.batch` chooses for it, in
+    this process, as their episodes end; each record's `timing.engine` says which engine ran it."""
     tasks = []
     cells: dict[str, RunConfig] = {}  # validated once a cell: its seeds share the configs
     for spec in specs:
@@ -353,7 +354,7 @@ def chunk_records(
     specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS, batched: bool = False
 ) -> Iterator[Record]:
     """The records of several episodes as they end: one after another with `run_spec`, or
-    together on the batched engine (`batched`, for specs that `may_batch`)."""
+    together with `run_batch` (`batched`, for specs that `may_batch`)."""
     if batched:
         yield from run_batch(specs, trace_ticks)
     else:

@@ -8,9 +8,25 @@ from typing import ClassVar, Literal
 from pydantic import Field, model_validator
 
 from localmotion import hookimpl
-from localmotion.control import PursuitConfig, PursuitController, VehicleState
+from localmotion.control import (
+    CompiledLaw,
+    PursuitConfig,
+    PursuitController,
+    VehicleSpec,
+    VehicleState,
+)
 from localmotion.geometry import Projection
-from localmotion_plugins.batched import AdaptivePursuitBatch
+from localmotion_plugins.pure_pursuit import pursuit_parameters
+
+
+def _parameters(config: AdaptivePurePursuit.Config, vehicle: VehicleSpec) -> dict[str, float]:
+    """The compiled loop's adaptive lookahead: the schedule, k_κ and the floor."""
+    return {
+        **pursuit_parameters(config, vehicle),
+        "law": 1.0,  # kernel.ADAPTIVE
+        "curvature_gain_m": config.curvature_gain_m,
+        "lookahead_floor_m": config.lookahead_floor_m,
+    }
 
 
 class AdaptivePurePursuit(PursuitController):
@@ -48,7 +64,7 @@ class AdaptivePurePursuit(PursuitController):
             return self
 
     config: Config
-    batched_law: ClassVar[type[AdaptivePursuitBatch]] = AdaptivePursuitBatch
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters, curvature_ranges=True)
 
     def lookahead_distance(
         self, state: VehicleState, projection: Projection, extra: dict[str, float]

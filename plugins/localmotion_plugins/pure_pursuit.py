@@ -6,8 +6,17 @@ from collections.abc import Callable
 from typing import ClassVar, Literal
 
 from localmotion import hookimpl
-from localmotion.control import PursuitConfig, PursuitController
-from localmotion.control.batch import PursuitBatch
+from localmotion.control import CompiledLaw, PursuitConfig, PursuitController, VehicleSpec
+
+
+def pursuit_parameters(config: PursuitConfig, vehicle: VehicleSpec) -> dict[str, float]:
+    """The compiled loop's pursuit and its lookahead schedule."""
+    return {
+        "law": 0.0,  # kernel.PURSUIT
+        "lookahead_m": config.lookahead_m,
+        "lookahead_gain_s": config.lookahead_gain_s,
+        "max_lookahead_m": config.max_lookahead_m,
+    }
 
 
 class PurePursuit(PursuitController):
@@ -26,7 +35,7 @@ class PurePursuit(PursuitController):
         type: Literal["pure_pursuit"] = "pure_pursuit"
 
     is_default: ClassVar[bool] = True  # what a run without a `controller:` section uses
-    batched_law: ClassVar[type[PursuitBatch]] = PursuitBatch
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(pursuit_parameters)
 
 
 @hookimpl

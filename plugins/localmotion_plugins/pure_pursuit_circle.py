@@ -6,9 +6,20 @@ from collections.abc import Callable
 from typing import ClassVar, Literal
 
 from localmotion import hookimpl
-from localmotion.control import PursuitConfig, PursuitController, VehicleState
+from localmotion.control import (
+    CompiledLaw,
+    PursuitConfig,
+    PursuitController,
+    VehicleSpec,
+    VehicleState,
+)
 from localmotion.geometry import Projection
-from localmotion_plugins.batched import CirclePursuitBatch
+from localmotion_plugins.pure_pursuit import pursuit_parameters
+
+
+def _parameters(config: PursuitConfig, vehicle: VehicleSpec) -> dict[str, float]:
+    """The compiled loop's circle pursuit: the schedule, the circle's exit."""
+    return {**pursuit_parameters(config, vehicle), "law": 4.0}  # kernel.CIRCLE
 
 
 class PurePursuitCircle(PursuitController):
@@ -27,7 +38,7 @@ class PurePursuitCircle(PursuitController):
 
         type: Literal["pure_pursuit_circle"] = "pure_pursuit_circle"
 
-    batched_law: ClassVar[type[CirclePursuitBatch]] = CirclePursuitBatch
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters)
 
     def lookahead_point(
         self,

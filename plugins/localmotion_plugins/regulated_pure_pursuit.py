@@ -9,7 +9,13 @@ from typing import ClassVar, Literal
 from pydantic import Field, model_validator
 
 from localmotion import hookimpl
-from localmotion.control import PursuitConfig, PursuitController, VehicleState
+from localmotion.control import (
+    CompiledLaw,
+    PursuitConfig,
+    PursuitController,
+    VehicleSpec,
+    VehicleState,
+)
 from localmotion.control.pursuit import Steering, pursuit_curvature
 from localmotion.control.regulation import (
     approach_constraint,
@@ -18,7 +24,29 @@ from localmotion.control.regulation import (
     rotation_curvature,
 )
 from localmotion.geometry import Projection
-from localmotion_plugins.batched import RegulatedPursuitBatch
+from localmotion_plugins.pure_pursuit import pursuit_parameters
+
+
+def _parameters(config: RegulatedPurePursuit.Config, vehicle: VehicleSpec) -> dict[str, float]:
+    """The compiled loop's regulated pursuit: the schedule, the constraints, the turn on the
+    spot."""
+    fixed = config.curvature_lookahead_m
+    return {
+        **pursuit_parameters(config, vehicle),
+        "law": 3.0,  # kernel.REGULATED
+        "regulation": float(config.curvature_regulation),
+        "min_radius_m": config.min_radius_m,
+        "min_regulated_speed_mps": config.min_regulated_speed_mps,
+        "approach_distance_m": config.approach_distance_m,
+        "min_approach_speed_mps": config.min_approach_speed_mps,
+        "regulated_accel_mps2": config.max_accel_mps2,
+        "regulated_decel_mps2": config.max_decel_mps2,
+        "curvature_lookahead_m": math.nan if fixed is None else fixed,
+        "rotates": float(vehicle.kind == "unicycle" and config.rotate_to_heading),
+        "rotate_min_angle_rad": config.rotate_to_heading_min_angle_rad,
+        "rotate_yaw_rate_radps": config.rotate_yaw_rate_radps,
+        "rotate_speed_mps": config.rotate_speed_mps,
+    }
 
 
 class RegulatedPurePursuit(PursuitController):
@@ -141,7 +169,7 @@ class RegulatedPurePursuit(PursuitController):
             return self
 
     config: Config
-    batched_law: ClassVar[type[RegulatedPursuitBatch]] = RegulatedPursuitBatch
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters)
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]

@@ -9,10 +9,27 @@ from typing import ClassVar, Literal, NamedTuple
 from pydantic import Field
 
 from localmotion import hookimpl
-from localmotion.control import VehicleSpec, VehicleState
+from localmotion.control import CompiledLaw, VehicleSpec, VehicleState
 from localmotion.control.pursuit import FollowerConfig, PathFollower, Steering
 from localmotion.geometry import Path, ProgressTracker, Projection, wrap_angle
-from localmotion_plugins.batched import StanleyBatch
+
+
+def _parameters(config: Stanley.Config, vehicle: VehicleSpec) -> dict[str, float]:
+    """The compiled loop's Stanley: gains, damping, reference point, steering limit."""
+    bicycle = vehicle.wheelbase_m > 0.0
+    wheelbase = vehicle.wheelbase_m if bicycle else config.unicycle_wheelbase_m
+    limit = min(config.max_steer_rad, math.atan(wheelbase * vehicle.max_curvature_1pm))
+    return {
+        "law": 2.0,  # kernel.STANLEY
+        "gain": config.gain,
+        "softening_mps": config.softening_mps,
+        "yaw_rate_gain_s": config.yaw_rate_gain_s,
+        "steer_damping_s": config.steer_damping_s,
+        "heading_filter_s": config.heading_filter_s,
+        "at_front_axle": float(bicycle and config.reference == "front_axle"),
+        "law_wheelbase_m": wheelbase,
+        "steer_limit_rad": limit,
+    }
 
 
 class Stanley(PathFollower):
@@ -99,7 +116,7 @@ class Stanley(PathFollower):
         )
 
     config: Config
-    batched_law: ClassVar[type[StanleyBatch]] = StanleyBatch
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters)
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""

@@ -2,7 +2,7 @@
 every built-in shape, on three vehicles (one saturating its steering and speed limits), and in
 the conformance battery's situations at the edges (facing away, behind the start, past the end,
 far off, a closed loop, standstill, a short path) on both vehicle models, and outside a corner,
-gives the same status, metrics and per-tick log (to 1e-9)."""
+gives the same status, metrics and per-tick log (to 1e-12)."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from episode_cases import BUILT_IN, VEHICLES, builtin_task, close, random_episode
+from episode_cases import BUILT_IN, VEHICLES, builtin_task, random_episode
 from hypothesis import given, settings
 
 from localmotion.backends.kinematic.builtin import (
@@ -25,22 +25,22 @@ from localmotion.run.episode import EpisodeResult
 from localmotion.testing import EDGE_VEHICLES, edge_cases
 
 TIMING = ("compute_us", "mean_compute_us", "p95_compute_us")
+TOLERANCE = 1e-12  # relative above 1, absolute below
 
 
-@pytest.fixture(autouse=True, params=["arrays", "compiled"])
-def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
-    """Every test on both batched engines: the arrays, and the compiled loop where the law
-    has one (it runs a group of any size)."""
-    from localmotion.run import batch
+def close(a: object, b: object) -> bool:
+    """Equal to `TOLERANCE`, NaN equal to NaN; other values exactly equal."""
+    if isinstance(a, float) and isinstance(b, float):
+        if math.isnan(a) or math.isnan(b):
+            return math.isnan(a) and math.isnan(b)
+        return abs(a - b) <= TOLERANCE * max(1.0, abs(a))
+    return a == b
 
-    monkeypatch.setattr(batch, "COMPILED_FROM", 0 if request.param == "compiled" else 10**9)
-    return str(request.param)
 
-
-def test_every_built_in_controller_has_a_batched_law() -> None:
+def test_every_built_in_controller_declares_a_compiled_law() -> None:
     for name in BUILT_IN:
-        assert controllers().get(name).batched_law is not None, name
-    assert controllers().get("heading_pursuit").batched_law is None  # a third party's
+        assert controllers().get(name).compiled_law is not None, name
+    assert controllers().get("heading_pursuit").compiled_law is None  # a third party's
 
 
 def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
@@ -60,7 +60,7 @@ def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
     for name, values in theirs.items():
         if name not in TIMING:
             np.testing.assert_allclose(
-                ours[name], values, rtol=1e-9, atol=1e-9, err_msg=f"{where}: {name}"
+                ours[name], values, rtol=TOLERANCE, atol=TOLERANCE, err_msg=f"{where}: {name}"
             )
 
 
@@ -79,7 +79,7 @@ def test_batched_equals_scalar_on_every_shape_and_vehicle(controller: str) -> No
         cases, tasks, run_episodes(tasks), strict=True
     ):
         where = f"{controller} on {shape} ({vehicle}, seed {seed})"
-        # paths with cusps are the scalar loop's; everything else is stepped in lockstep
+        # paths with cusps are the scalar loop's; everything else the compiled loop's
         assert engine == (SCALAR if shape in REVERSING_SHAPES else BATCHED), where
         _assert_same(where, result, task)
         statuses.add(result.status.value)
@@ -111,21 +111,19 @@ def test_an_unbatchable_episode_runs_on_the_scalar_loop() -> None:
     assert first.status.value == "goal" and second.status.value == "goal"
 
 
-def test_a_batched_law_must_be_a_follower_batch() -> None:
+def test_a_compiled_law_must_be_a_compiled_law() -> None:
     from localmotion.errors import PluginError
     from localmotion.plugins.registry import ControllerEntry
 
     class Odd:
         Config = controllers().get("pure_pursuit").config
-        batched_law = int
+        compiled_law = int
 
-    with pytest.raises(PluginError, match="batched_law must subclass"):
+    with pytest.raises(PluginError, match="compiled_law must be CompiledLaw or None"):
         ControllerEntry.of(Odd)
 
 
-def test_every_built_in_law_runs_on_the_compiled_loop(
-    monkeypatch: pytest.MonkeyPatch, engine: str
-) -> None:
+def test_every_built_in_law_runs_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
     from localmotion.run import kernel
 
     laws = []
@@ -145,8 +143,7 @@ def test_every_built_in_law_runs_on_the_compiled_loop(
         kernel.REGULATED,
         kernel.CIRCLE,
     ]
-    expected = laws_compiled if engine == "compiled" else []
-    assert sorted(laws) == expected
+    assert sorted(laws) == laws_compiled
     assert [engine for _, engine in results] == [BATCHED] * len(BUILT_IN)
 
 
@@ -180,7 +177,7 @@ def test_regulated_pursuit_settings_batched_equal_scalar(settings: dict[str, obj
         _assert_same(where, result, task)
 
 
-@settings(max_examples=12)  # the arrays take ~1 s an example
+@settings(max_examples=12)
 @given(random_episode())
 def test_batched_equals_scalar_on_random_paths_and_poses(episode: tuple[dict, str]) -> None:
     """Paths, starts and vehicles nobody chose, every built-in controller."""

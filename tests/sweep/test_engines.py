@@ -1,12 +1,13 @@
-"""`localmotion bench` runs the episodes the batched kinematic engine applies to in lockstep
-and the rest on the executor, says which engine ran how many, and gives the records of the
-scalar loop (`--engine scalar`), metrics within 1e-9; split in shares over the pool's workers
-the batched engine gives the records it gives inline. A controller with too few episodes for
-the lockstep to pay goes to the scalar loop (`BATCH_FROM`, lowered here so small benchmarks
-test the batched engine)."""
+"""`localmotion bench` runs the episodes the compiled kinematic engine applies to on it and the
+rest on the executor, says which engine ran how many, and gives the records of the scalar loop
+(`--engine scalar`), metrics within 1e-12. Which engine runs an episode is decided from the
+episode alone: its records, down to the bytes of its metrics, are the same inline, on a pool
+of one or two workers and on Dask."""
 
 from __future__ import annotations
 
+import importlib.util
+import json
 import math
 import os
 from pathlib import Path
@@ -17,23 +18,16 @@ from typer.testing import CliRunner
 
 from localmotion.cli.main import core_commands
 from localmotion.errors import UsageError
-from localmotion.sweep import InlineExecutor, compared_part, engines, load_benchmark
+from localmotion.sweep import InlineExecutor, compared_part, load_benchmark
 from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.traces import read_traces
 
 from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
 
 
-@pytest.fixture(autouse=True)
-def every_group_batched(monkeypatch: pytest.MonkeyPatch) -> None:
-    """The batched engine for a group of any size (decided in this process, for every
-    executor)."""
-    monkeypatch.setattr(engines, "BATCH_FROM", 1)
-
-
 @pytest.fixture
 def mixed_benchmark(tmp_path: Path) -> Path:
-    """Two built-in controllers and a third party's (no batched law) on two scenarios."""
+    """Two built-in controllers and a third party's (no compiled law) on two scenarios."""
     return write_benchmark(
         tmp_path,
         {
@@ -46,32 +40,34 @@ def mixed_benchmark(tmp_path: Path) -> Path:
     )
 
 
-def _bench(benchmark: Path, out: Path, engine: str) -> str:
-    args = ["bench", str(benchmark), "--out", str(out), "--no-plots", "--engine", engine]
-    result = CliRunner().invoke(core_commands.app, [*args, "--executor", "inline"])
+def _bench(benchmark: Path, out: Path, *options: str) -> str:
+    args = ["bench", str(benchmark), "--out", str(out), "--no-plots", *options]
+    result = CliRunner().invoke(core_commands.app, args)
     assert result.exit_code == 0, result.output
     return result.output
 
 
 def _close(a: object, b: object) -> bool:
     if isinstance(a, float) and isinstance(b, float):
-        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
+        return math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12)
     return a == b
 
 
-def test_bench_batches_what_it_can_and_matches_the_scalar_loop(
+def test_bench_compiles_what_it_can_and_matches_the_scalar_loop(
     mixed_benchmark: Path, tmp_path: Path
 ) -> None:
-    auto = _bench(mixed_benchmark, tmp_path / "auto", "auto")
-    scalar = _bench(mixed_benchmark, tmp_path / "scalar", "scalar")
-    assert "8 episodes on the batched kinematic engine, 4 on the scalar loop" in auto
-    assert "0 episodes on the batched kinematic engine, 12 on the scalar loop" in scalar
+    auto = _bench(mixed_benchmark, tmp_path / "auto", "--executor", "inline")
+    scalar = _bench(
+        mixed_benchmark, tmp_path / "scalar", "--executor", "inline", "--engine", "scalar"
+    )
+    assert "8 episodes on the compiled kinematic engine, 4 on the scalar loop" in auto
+    assert "0 episodes on the compiled kinematic engine, 12 on the scalar loop" in scalar
     ours, theirs = records_by_key(tmp_path / "auto"), records_by_key(tmp_path / "scalar")
     assert ours.keys() == theirs.keys()
     for key, record in ours.items():
         other = theirs[key]
-        batched = record["controller_label"] != "heading_pursuit"
-        assert record["timing"]["engine"] == ("batched" if batched else "scalar")
+        compiled = record["controller_label"] != "heading_pursuit"
+        assert record["timing"]["engine"] == ("batched" if compiled else "scalar")
         assert other["timing"]["engine"] == "scalar"
         assert record["status"] == other["status"] == "goal"
         differ = {
@@ -97,45 +93,60 @@ def test_an_unknown_engine_is_a_usage_error() -> None:
         BatchedExecutor(InlineExecutor(), "fast")
 
 
-def test_batched_shares_on_the_pool_give_the_inline_records(
+def _metric_bytes(folder: Path) -> dict[str, bytes]:
+    """Each record's compared part (status, metrics…) as bytes, by key."""
+    return {
+        key: json.dumps(compared_part(record), sort_keys=True).encode()
+        for key, record in records_by_key(folder).items()
+    }
+
+
+def test_the_same_bits_on_every_executor_and_worker_count(tmp_path: Path) -> None:
+    """24 episodes of one compiled controller a worker inline and on one worker, 12 on two:
+    every record's metrics are the same bytes (a rule on the episodes' count per worker
+    would run them on different engines, whose last bits differ)."""
+    benchmark = write_benchmark(
+        tmp_path,
+        {
+            "name": "counted",
+            "controllers": ["pure_pursuit", "heading_pursuit"],
+            "scenarios": SMALL_SCENARIOS,
+            "seeds": list(range(12)),
+            "perturbation": {"lateral_std_m": 0.1, "yaw_std_rad": 0.05},
+        },
+    )
+    runs = {
+        "inline": ("--executor", "inline"),
+        "one": ("--executor", "process", "--workers", "1"),
+        "two": ("--executor", "process", "--workers", "2"),
+    }
+    if importlib.util.find_spec("distributed") is not None:
+        runs["dask"] = ("--executor", "dask", "--workers", "2")
+    for name, options in runs.items():
+        _bench(benchmark, tmp_path / name, *options)
+    inline = _metric_bytes(tmp_path / "inline")
+    assert len(inline) == 48
+    for name in runs:
+        assert _metric_bytes(tmp_path / name) == inline, name
+        engines = {
+            (r["controller_label"], r["timing"]["engine"])
+            for r in records_by_key(tmp_path / name).values()
+        }
+        assert engines == {("pure_pursuit", "batched"), ("heading_pursuit", "scalar")}, name
+
+
+def test_shares_on_the_pool_give_the_inline_records_and_traces(
     mixed_benchmark: Path, tmp_path: Path
 ) -> None:
-    args = ["bench", str(mixed_benchmark), "--no-plots"]
-    for out, executor in (("inline", ["--executor", "inline"]), ("pool", ["--workers", "2"])):
-        result = CliRunner().invoke(
-            core_commands.app, [*args, "--out", str(tmp_path / out), *executor]
-        )
-        assert result.exit_code == 0, result.output
+    _bench(mixed_benchmark, tmp_path / "inline", "--executor", "inline")
+    _bench(mixed_benchmark, tmp_path / "pool", "--workers", "2")
     inline, pool = records_by_key(tmp_path / "inline"), records_by_key(tmp_path / "pool")
-    assert {k: compared_part(r) for k, r in pool.items()} == {
-        k: compared_part(r) for k, r in inline.items()
-    }
     batched = [r["timing"] for r in pool.values() if r["timing"]["engine"] == "batched"]
     assert len(batched) == 8
-    # each of the two workers stepped a share; none ran here
+    # each of the two workers ran a share; none ran here
     assert len({timing["pid"] for timing in batched}) == 2
     assert os.getpid() not in {timing["pid"] for timing in batched}
     traces = [read_traces(tmp_path / out, list(pool)) for out in ("inline", "pool")]
-    assert traces[0].keys() == traces[1].keys() == pool.keys()
+    assert traces[0].keys() == traces[1].keys() == pool.keys() == inline.keys()
     for key, columns in traces[0].items():
         assert all(np.array_equal(v, traces[1][key][n], equal_nan=True) for n, v in columns.items())
-
-
-def test_a_controller_with_few_episodes_runs_on_the_scalar_loop(
-    mixed_benchmark: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """Four episodes each of pure_pursuit and stanley: from 4 a worker they are batched,
-    under it they run on the scalar loop, each record saying so."""
-    specs = load_benchmark(mixed_benchmark).episodes
-    for least, expected in ((4, {"batched": 8, "scalar": 4}), (5, {"scalar": 12})):
-        monkeypatch.setattr(engines, "BATCH_FROM", least)
-        runner = BatchedExecutor(InlineExecutor())
-        records = list(runner.run(iter(specs), 0))
-        assert runner.engines == expected, least
-        engines_by_controller = {(r["controller_label"], r["timing"]["engine"]) for r in records}
-        batched = "batched" if least == 4 else "scalar"
-        assert engines_by_controller == {
-            ("pure_pursuit", batched),
-            ("stanley", batched),
-            ("heading_pursuit", "scalar"),
-        }

@@ -21,7 +21,6 @@ from localmotion.sweep import (
     DaskExecutor,
     ProcessExecutor,
     compared_part,
-    engines,
     load_benchmark,
     run_spec,
 )
@@ -80,11 +79,8 @@ def _quiet() -> tuple[bool, str | None]:
     return profiling, os.environ.get("MALLOC_TRIM_THRESHOLD_")
 
 
-def test_dask_steps_batched_shares_on_quiet_workers(
-    small_benchmark: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
+def test_dask_steps_batched_shares_on_quiet_workers(small_benchmark: Path, tmp_path: Path) -> None:
     pytest.importorskip("distributed")
-    monkeypatch.setattr(engines, "BATCH_FROM", 1)  # the small benchmark's groups batched too
     _bench([str(small_benchmark), "--out", str(tmp_path / "inline"), "--executor", "inline"])
     _bench([str(small_benchmark), "--out", str(tmp_path / "dask"), "--executor", "dask", "-w", "2"])
     assert _compared(tmp_path / "dask") == _compared(tmp_path / "inline")
