@@ -53,6 +53,7 @@ nav:
       - highway-env: backends/highway.md
   - Benchmarks: benchmarks.md
   - Tuning: tuning.md
+  - Architecture: architecture.md
   - "Tutorial: a controller plugin": tutorial.md
   - Reference:
       - Command line: reference/cli.md

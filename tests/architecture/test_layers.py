@@ -1,4 +1,4 @@
-"""The layer contract of DESIGN.md holds, and no code outside the plugins names a built-in."""
+"""The layer contract of docs/architecture.md holds, and no code outside the plugins names a built-in."""
 
 from __future__ import annotations
 
