@@ -64,7 +64,7 @@ EXTRA_PURPOSES: dict[str, str] = {
 
 CORE_DISTRIBUTION = "localmotion"
 
-# Units of the suffixes the project's naming convention uses (docs/architecture.md: units in field names).
+# Units of the suffixes the naming convention uses (docs/architecture.md: units in names).
 UNIT_SUFFIXES: tuple[tuple[str, str], ...] = (
     ("_radps", "rad/s"),
     ("_mps2", "m/s²"),

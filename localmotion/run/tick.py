@@ -8,12 +8,11 @@ law (~0.5 s), and the first on a machine compiles it (~23 s of CPU, then cached 
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
 from localmotion.control import (
     Command,
+    CompiledLaw,
     Controller,
     ControllerConfig,
     Diagnostics,
@@ -29,48 +28,6 @@ from localmotion.run.compiled import controller_values, kernel_path
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
 _WINDOW = kernel.GEO.index("window_m")  # in the path's `geo`: the compiled law's search window
-
-# Each law's notes (`Diagnostics.extra`) from `kernel.tick`'s results 11-13, named as its
-# Python class names them; and those it reports on a tick the follower drove back to the end
-# point, where the law's `steer` is not asked.
-Notes = Callable[[tuple], dict[str, float]]
-
-
-def _no_notes(out: tuple) -> dict[str, float]:
-    return {}
-
-
-def _adaptive_notes(out: tuple) -> dict[str, float]:
-    return {
-        "lookahead_speed_m": out[11],
-        "curvature_ahead_1pm": out[12],
-        "curvature_factor": out[13],
-    }
-
-
-def _circle_notes(out: tuple) -> dict[str, float]:
-    return {"circle_fallback": out[11]}
-
-
-def _regulated_notes(out: tuple) -> dict[str, float]:
-    return {"rotating": out[11], "curvature_speed_mps": out[12], "approach_speed_mps": out[13]}
-
-
-def _regulated_speed_notes(out: tuple) -> dict[str, float]:
-    return {"curvature_speed_mps": out[12], "approach_speed_mps": out[13]}
-
-
-def _stanley_notes(out: tuple) -> dict[str, float]:
-    return {"heading_error_rad": out[11], "front_cross_track_m": out[12], "steer_rad": out[13]}
-
-
-NOTES: dict[float, tuple[Notes, Notes]] = {
-    kernel.PURSUIT: (_no_notes, _no_notes),
-    kernel.ADAPTIVE: (_adaptive_notes, _no_notes),
-    kernel.CIRCLE: (_circle_notes, _no_notes),
-    kernel.REGULATED: (_regulated_notes, _regulated_speed_notes),
-    kernel.STANLEY: (_stanley_notes, _no_notes),
-}
 
 
 class CompiledTick:
@@ -88,7 +45,7 @@ class CompiledTick:
         self.controller = controller
         self.Config = controller.Config
         self._arrays: tuple[np.ndarray, ...] | None = None
-        self._notes: tuple[Notes, Notes] = (_no_notes, _no_notes)
+        self._law: CompiledLaw | None = None
         self._path: Path | None = None
         self._window_m = 0.0  # the compiled law's search window on the path [m]
         self._acquired = False  # whether the compiled law has acquired the path since `reset`
@@ -101,10 +58,12 @@ class CompiledTick:
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Reset the controller on `path`; lay out the compiled law's arrays where it applies."""
         self.controller.reset(path, vehicle)
-        self._arrays = _tick_arrays(self.controller, path, vehicle)
+        self._law = _compiled_law(self.controller, path)
+        self._arrays = (
+            None if self._law is None else _tick_arrays(self.controller, path, vehicle, self._law)
+        )
         self._path, self._acquired = path, False
         if self._arrays is not None:
-            self._notes = NOTES[float(self._arrays[4][len(kernel.PARAMS)])]  # the `law`
             self._window_m = float(self._arrays[3][_WINDOW])
 
     def compute(self, state: VehicleState) -> Command:
@@ -129,8 +88,7 @@ class CompiledTick:
             self._share(pose.x_m, pose.y_m, hint, projection)
         self._acquired = True
         # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
-        steered, drove_back = self._notes  # the law's notes; those when it did not steer
-        extra = steered(out) if out[10] else drove_back(out)
+        extra = self._law.notes_of(out[11:], bool(out[10]))  # type: ignore[union-attr]
         diagnostics = Diagnostics(out[6], out[7], out[8], out[3], out[4], out[5], out[9], extra)
         return Command(out[1], out[2], out[0], diagnostics)
 
@@ -143,19 +101,24 @@ class CompiledTick:
         self._path.remember_near(x_m, y_m, hint, self._window_m, found)  # type: ignore[union-attr]
 
 
-def _tick_arrays(
-    controller: Controller, path: Path, vehicle: VehicleSpec
-) -> tuple[np.ndarray, ...] | None:
-    """`kernel.tick`'s arrays for the controller on `path`, or None where it does not apply."""
+def _compiled_law(controller: Controller, path: Path) -> CompiledLaw | None:
+    """The controller's compiled law where it applies on `path`, else None."""
     config = getattr(controller, "config", None)
     if not isinstance(config, ControllerConfig) or config.type not in controllers():
         return None
     entry = controllers().get(config.type)
-    law = entry.compiled_law
-    if not (entry.cls is type(controller) and law is not None):
+    if entry.cls is not type(controller) or entry.compiled_law is None:
         return None
     if not (isinstance(config, FollowerConfig) and no_cusps(path, config)):
         return None
+    return entry.compiled_law
+
+
+def _tick_arrays(
+    controller: Controller, path: Path, vehicle: VehicleSpec, law: CompiledLaw
+) -> tuple[np.ndarray, ...]:
+    """`kernel.tick`'s arrays for the controller on `path`."""
+    config: FollowerConfig = controller.config  # type: ignore[attr-defined]
     values = controller_values(config, vehicle, law)
     spec_fields = ("max_speed_mps", "max_accel_mps2", "max_decel_mps2", "wheelbase_m")
     values.update({name: getattr(vehicle, name) for name in spec_fields})

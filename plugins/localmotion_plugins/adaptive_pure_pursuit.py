@@ -64,7 +64,11 @@ class AdaptivePurePursuit(PursuitController):
             return self
 
     config: Config
-    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters, curvature_ranges=True)
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        _parameters,
+        curvature_ranges=True,
+        notes=("lookahead_speed_m", "curvature_ahead_1pm", "curvature_factor"),
+    )
 
     def lookahead_distance(
         self, state: VehicleState, projection: Projection, extra: dict[str, float]

@@ -38,7 +38,7 @@ class PurePursuitCircle(PursuitController):
 
         type: Literal["pure_pursuit_circle"] = "pure_pursuit_circle"
 
-    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters)
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters, notes=("circle_fallback",))
 
     def lookahead_point(
         self,

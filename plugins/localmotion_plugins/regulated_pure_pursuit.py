@@ -169,7 +169,11 @@ class RegulatedPurePursuit(PursuitController):
             return self
 
     config: Config
-    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters)
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        _parameters,
+        notes=("rotating", "curvature_speed_mps", "approach_speed_mps"),
+        kept_notes=("curvature_speed_mps", "approach_speed_mps"),  # the speed is regulated
+    )
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]

@@ -116,7 +116,9 @@ class Stanley(PathFollower):
         )
 
     config: Config
-    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters)
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        _parameters, notes=("heading_error_rad", "front_cross_track_m", "steer_rad")
+    )
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""
