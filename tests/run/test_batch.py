@@ -7,18 +7,23 @@ gives the same status, metrics and per-tick log (to 1e-12)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import ClassVar, Literal
 
 import numpy as np
 import pytest
 from episode_cases import BUILT_IN, VEHICLES, builtin_task, random_episode
 from hypothesis import given, settings
 
+import localmotion
 from localmotion.backends.kinematic.builtin import (
     BUILTIN_SCENARIO_NAMES,
     REVERSING_SHAPES,
 )
 from localmotion.config.loading import load_run
-from localmotion.plugins import controllers, make_backend, make_controller
+from localmotion.control import CompiledLaw, PursuitConfig, PursuitController
+from localmotion.plugins import controllers, make_backend, make_controller, register_plugin
+from localmotion.plugins.manager import unregister_plugin
 from localmotion.run import run_episode
 from localmotion.run.batch import BATCHED, SCALAR, EpisodeTask, run_episodes
 from localmotion.run.episode import EpisodeResult
@@ -212,3 +217,43 @@ def test_batched_equals_scalar_outside_a_corner() -> None:
         )
         assert corner[:5].all(), f"{name}: the corner is not the closest point at the start"
         _assert_same(f"{name} outside a corner", result, task)
+
+
+class FixedCarrot(PursuitController):
+    """A third party's pursuit on a lookahead that does not change with speed."""
+
+    class Config(PursuitConfig):
+        type: Literal["fixed_carrot"] = "fixed_carrot"
+
+    def scheduled_lookahead(self, speed_mps: float) -> float:
+        return self.config.lookahead_m
+
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        lambda config, vehicle: {
+            "law": 0.0,  # the loop's arclength pursuit, on its schedule
+            "lookahead_m": config.lookahead_m,
+            "lookahead_gain_s": 0.0,
+            "max_lookahead_m": config.lookahead_m,
+        }
+    )
+
+
+class _FixedCarrotPlugin:
+    @localmotion.hookimpl
+    def localmotion_register_controllers(self, register: Callable[[type], None]) -> None:
+        register(FixedCarrot)
+
+
+def test_a_third_party_compiled_law_gives_the_scalar_loops_results() -> None:
+    register_plugin(_FixedCarrotPlugin(), name="fixed-carrot")
+    try:
+        cases = [(shape, vehicle) for shape in ("s_curve", "hairpin") for vehicle in VEHICLES]
+        tasks = [builtin_task(shape, vehicle, "fixed_carrot", 3) for shape, vehicle in cases]
+        for (shape, vehicle), task, (result, engine) in zip(
+            cases, tasks, run_episodes(tasks), strict=True
+        ):
+            where = f"fixed_carrot on {shape} ({vehicle})"
+            assert engine == BATCHED, where
+            _assert_same(where, result, task)
+    finally:
+        unregister_plugin("fixed-carrot")
