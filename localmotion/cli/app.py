@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path as FilePath
@@ -20,6 +21,7 @@ from localmotion.plugins import backends, controllers, make_backend
 from localmotion.run.catalogue import file_items, named_items
 from localmotion.run.episode import EpisodeResult
 from localmotion.run.output import write_episode
+from localmotion.run.profile import profile_run
 from localmotion.run.runs import prepare_run
 from localmotion.sweep.summary import COLUMNS, episode_value, format_value
 
@@ -191,3 +193,34 @@ def run(
         console.print(f"{kind:>8}: {file}")
     if result.error:
         raise typer.Exit(1)
+
+
+ProfiledArg = Annotated[str, typer.Argument(help="Registered controller name (see `controllers`).")]
+
+
+@app.command()
+def profile(
+    controller: ProfiledArg,
+    scenario: Annotated[
+        str, typer.Option("--scenario", help="Scenario or run file, or a built-in name.")
+    ] = "lesson",
+    overrides: SetOpt = None,
+    repeats: Annotated[
+        int, typer.Option(min=1, help="Runs of the episode; the fastest counts.")
+    ] = 5,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the figures as JSON.")] = False,
+) -> None:
+    """What CONTROLLER costs a tick on the scalar loop: the whole episode and its `compute`."""
+    cost = profile_run(
+        prepare_run(scenario, controller=controller, overrides=overrides or ()), repeats
+    )
+    if as_json:
+        console.print_json(json.dumps(cost.as_dict()))
+        return
+    console.print(
+        f"{cost.controller} on {cost.scenario} ({cost.status}, {cost.ticks} ticks, best of "
+        f"{cost.repeats}): {cost.episode_us:.2f} µs CPU a tick for the episode, "
+        f"{cost.compute_us:.2f} µs wall clock in compute",
+        markup=False,
+        soft_wrap=True,
+    )
