@@ -1,12 +1,12 @@
 """Per-tick controller cost against path size, next to two baselines run in the same process.
 
-    python bench/bench_tracking.py [--ticks 900] [--repeats 5] [--rounds 1]
+    python bench/bench_tracking.py [--ticks 900] [--repeats 5] [--json FILE] [--against REV]
 
 The states are those of one closed-loop run of the lesson's demo (pure_pursuit, kinematic
 bicycle); every method is replayed over the same states on the lesson path and on the same shape
 resampled to 5,000, 50,000 and 500,000 points, and so are the built-in controllers wrapped in
 `CompiledTick` (their law in compiled code). Figures are the best of `repeats` runs, in µs per
-tick (with `rounds`, the best over that many whole tables, measured one after the other).
+tick, wall clock (with `--rounds`, the best over that many whole tables).
 Baselines: the lesson's approach (every segment searched every tick) and the point-walking
 search of simple tracking scripts (see `baselines.py`).
 """
@@ -17,6 +17,7 @@ import argparse
 import time
 from collections.abc import Callable
 
+import harness
 import numpy as np
 from baselines import PointWalkingPursuit, lesson_path, lesson_tick
 
@@ -55,7 +56,7 @@ def demo_states(ticks: int) -> list[VehicleState]:
 
 def logged_states(log: EpisodeLog) -> list[VehicleState]:
     """The states an episode's log records, tick by tick, in Python floats (from its columns,
-    which every tree `tick_probe.py` is run in has)."""
+    which every revision `--against` measures has)."""
     cols = {name: values.tolist() for name, values in log.columns().items()}
     return [
         VehicleState(
@@ -70,17 +71,8 @@ def logged_states(log: EpisodeLog) -> list[VehicleState]:
 
 
 def best_us_per_tick(prepare: Callable[[], Callable[[], int]], repeats: int) -> float:
-    """Best wall time, µs per tick, of the runs that `prepare` sets up (untimed) `repeats` times.
-
-    A run returns the number of ticks it timed.
-    """
-    best = float("inf")
-    for _ in range(repeats):
-        run = prepare()
-        start = time.perf_counter()
-        ticks = run()
-        best = min(best, (time.perf_counter() - start) / ticks * 1e6)
-    return best
+    """`harness.best_of`, wall clock."""
+    return harness.best_of(prepare, repeats, time.perf_counter)
 
 
 def controller_run(
@@ -90,7 +82,7 @@ def controller_run(
     with `compiled`, wrapped in `CompiledTick`."""
     entry = controllers().get(name)
     controller = entry.cls(entry.config())
-    if compiled:  # imported here: tick_probe.py runs this in trees that have no compiled tick
+    if compiled:  # imported here: numba only where timed
         from localmotion.run.tick import CompiledTick
 
         controller = CompiledTick(controller)
@@ -147,7 +139,20 @@ def measure(path: Path, states: list[VehicleState], repeats: int, lesson: bool) 
     return row
 
 
-def main() -> None:
+def figures(args: argparse.Namespace) -> dict[str, float]:
+    """µs per tick of every method at every path size, named 'METHOD @POINTS'."""
+    states = demo_states(args.ticks)
+    base = Path(lesson_path())
+    paths = {size: base if size == len(base) else base.resampled(size) for size in SIZES}
+    found: dict[str, float] = {}
+    for size, path in paths.items():
+        lesson = size <= args.lesson_max_points
+        for method, us in measure(path, states, args.repeats, lesson).items():
+            found[f"{method} @{size}"] = us
+    return found
+
+
+if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=900, help="ticks replayed per method")
     parser.add_argument("--repeats", type=int, default=5, help="best of this many runs")
@@ -157,50 +162,4 @@ def main() -> None:
         default=50_000,
         help="largest path the (slow) lesson baseline is timed on",
     )
-    parser.add_argument(
-        "--rounds", type=int, default=1, help="whole tables measured; each cell's best is kept"
-    )
-    args = parser.parse_args()
-    states = demo_states(args.ticks)
-    base = Path(lesson_path())
-    paths = {size: base if size == len(base) else base.resampled(size) for size in SIZES}
-    rows: dict[int, dict[str, float]] = {size: {} for size in SIZES}
-    for round_ in range(args.rounds):  # a burst of load then spoils one round's cells only
-        for size, path in paths.items():
-            lesson = round_ == 0 and size <= args.lesson_max_points
-            for method, us in measure(path, states, args.repeats, lesson).items():
-                rows[size][method] = min(rows[size].get(method, float("inf")), us)
-    methods = [*controllers().names(), "point_walking", "lesson_full_search"]
-    print(f"per-tick cost [µs], {len(states) - 1} ticks of the lesson demo, best of {args.repeats}")
-    print_table(rows, methods)
-    print("\nin CompiledTick [µs]")
-    print_table(rows, [f"{name}{TICK}" for name in COMPILED])
-    for tick in ("", TICK):
-        print_ratios(rows, tick)
-
-
-def print_table(rows: dict[int, dict[str, float]], methods: list[str]) -> None:
-    """One row of `methods`' figures per path size."""
-    print(f"{'points':>8} " + " ".join(f"{m.replace(TICK, ''):>22}" for m in methods))
-    for size, row in rows.items():
-        print(f"{size:>8} " + " ".join(f"{row.get(m, float('nan')):>22.2f}" for m in methods))
-
-
-def print_ratios(rows: dict[int, dict[str, float]], tick: str) -> None:
-    """pure_pursuit against the baselines and across sizes; circle and adaptive against it."""
-    pp = {size: row[f"pure_pursuit{tick}"] for size, row in rows.items()}
-    print(f"\nratios for pure_pursuit{tick}:")
-    lesson_ratio = rows[500]["lesson_full_search"] / pp[500]
-    print(f"  lesson_full_search / pure_pursuit at 500 points: {lesson_ratio:.0f}x")
-    for size in SIZES:
-        walking = pp[size] / rows[size]["point_walking"]
-        print(f"  pure_pursuit / point_walking at {size:>7} points: {walking:.3f}")
-    for size in SIZES[1:]:
-        print(f"  pure_pursuit at {size:>7} / at 500 points: {pp[size] / pp[500]:.3f}")
-    for name in ("pure_pursuit_circle", "adaptive_pure_pursuit"):
-        worst = max(rows[size][f"{name}{tick}"] / pp[size] for size in SIZES)
-        print(f"  {name} / pure_pursuit, worst size: {worst:.2f}x")
-
-
-if __name__ == "__main__":
-    main()
+    harness.main(parser, figures)

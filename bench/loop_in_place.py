@@ -2,7 +2,7 @@
 
     python bench/loop_in_place.py [--repeats 7] [--no-gc]
 
-`tick_probe.py` gives the loop's overhead as the episode minus the same controller ticks and
+`loop_overhead.py` gives the loop's overhead as the episode minus the same controller ticks and
 backend steps replayed alone. This script times them inside the episode instead: the
 controller's `compute` and the backend's `step` and `reset` are each timed around their calls
 (subclasses adding the timing), and so is `episode_metrics`. What remains of the episode's

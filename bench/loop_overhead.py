@@ -1,6 +1,6 @@
 """The episode loop's own cost per tick, with a controller and a backend that cost nothing.
 
-    python bench/loop_overhead.py [--repeats 7]
+    python bench/loop_overhead.py [--repeats 7] [--json FILE] [--against REV] [--rounds N]
 
 The lesson demo's episode is run once and every observation the backend returned and every
 command the controller returned are kept. Then `run_episode` runs it again with stand-ins
@@ -18,11 +18,11 @@ and backend, per tick: `pure_pursuit`, and `pure_pursuit` in `CompiledTick`.
 from __future__ import annotations
 
 import argparse
-import json
 import math
+import time
 from collections.abc import Callable
 
-from bench_tracking import best_us_per_tick
+import harness
 
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
@@ -104,10 +104,13 @@ def whole_episode(scenario: KinematicScenario, compiled: bool, ticks: int) -> Ca
     return run
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=7)
-    args = parser.parse_args()
+def best_us_per_tick(prepare: Callable[[], Callable[[], int]], repeats: int) -> float:
+    """`harness.best_of`, wall clock (the stand-ins' cost is taken off in the same clock)."""
+    return harness.best_of(prepare, repeats, time.perf_counter)
+
+
+def measure(args: argparse.Namespace) -> dict[str, float]:
+    """The figures, µs per tick (and the episode's ticks)."""
     scenario = KinematicScenario.model_validate(LESSON_SCENARIO)
     recording = Recording()
     result = run_episode(recording, scenario, PURSUIT.cls(PURSUIT.config()))
@@ -148,8 +151,10 @@ def main() -> None:
         figures[f"episode, {name}"] = best_us_per_tick(
             lambda wrap=wrap: whole_episode(scenario, wrap, ticks), args.repeats
         )
-    print(json.dumps({k: round(v, 2) for k, v in figures.items()}))
+    return figures
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    harness.main(parser, measure)
