@@ -1,4 +1,4 @@
-"""What a controller declares for the compiled engine: its law's parameters on the loop."""
+"""What a controller declares for the compiled engine: its law, once, in its plugin's file."""
 
 from __future__ import annotations
 
@@ -6,24 +6,62 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from localmotion.control.types import VehicleSpec
 
 LawParameters = Callable[[Any, VehicleSpec], Mapping[str, float]]
+
+
+def unregulated(
+    seg: np.ndarray,
+    s_vertex: np.ndarray,
+    geo: np.ndarray,
+    lp: np.ndarray,
+    x: float,
+    y: float,
+    v: float,
+    c: float,
+    s: float,
+    proj: np.ndarray,
+    curvature: float,
+    steered: bool,
+    speed: float,
+    dt_s: float,
+    memory: np.ndarray,
+    notes: np.ndarray,
+) -> float:
+    """The `regulate` of a law that leaves the follower's speed as it is."""
+    return speed
 
 
 @dataclass(frozen=True, slots=True)
 class CompiledLaw:
     """A controller's law as the compiled engine (`localmotion.run.kernel`) runs it.
 
-    `parameters(config, vehicle)` gives the values of the loop's law parameters for one
-    episode (names of `kernel.LAW_PARAMS`; those it leaves out are 0.0). `curvature_ranges`:
-    the loop reads the path's range maxima of |κ| (`Path.max_abs_curvature`'s table).
-    `notes`: the names of the law's notes (`Diagnostics.extra`, at most three) in the order
-    the loop reports them; `kept_notes`: those of them it also reports on a tick the follower
-    drove back to the end point, where the law does not steer.
+    `layout` names the law's parameters in the order of its `lp` vector, and
+    `parameters(config, vehicle)` gives their values for one episode. `steer` and `regulate`
+    are plain Python functions of arrays and floats, which the engine compiles with numba
+    (with every plain function they call: the float math the scalar controller calls too):
+
+    - `steer(seg, s_vertex, vertex, geo, lp, x, y, yaw, v, steer_rad, yaw_rate, c, s, proj,
+      dt_s, memory, notes) -> (curvature, aim_x, aim_y, lookahead)`, the law's steering at the
+      state (c, s: the cosine and sine of the yaw) given the progress `proj`;
+    - `regulate(seg, s_vertex, geo, lp, x, y, v, c, s, proj, curvature, steered, speed,
+      dt_s, memory, notes) -> speed`, the law's bound on the follower's speed (`steered`:
+      whether `steer` ran this tick; the follower drove back to the end point otherwise).
+
+    The path's arrays and `proj` are those of `localmotion.geometry.arrays`, whose queries
+    they call. `memory` (10 floats, NaN after a reset) is the law's own from tick to tick;
+    `notes` (3 floats) its diagnostics, named by `notes` in that order; `kept_notes` are
+    those it also reports on a tick it did not steer. `curvature_ranges`: the loop reads the
+    path's range maxima of |κ| (`vertex`'s columns 3 on).
     """
 
+    layout: tuple[str, ...]
     parameters: LawParameters
+    steer: Callable[..., tuple[float, float, float, float]]
+    regulate: Callable[..., float] = unregulated
     curvature_ranges: bool = False
     notes: tuple[str, ...] = ()
     kept_notes: tuple[str, ...] = ()
@@ -34,6 +72,11 @@ class CompiledLaw:
                 f"CompiledLaw: notes {self.notes} must be at most three names, kept_notes "
                 f"{self.kept_notes} some of them"
             )
+
+    def values(self, config: Any, vehicle: VehicleSpec) -> np.ndarray:
+        """The law's `lp` vector for one episode, in `layout`'s order."""
+        given = self.parameters(config, vehicle)
+        return np.array([given[name] for name in self.layout], dtype=float)
 
     def notes_of(self, values: tuple[float, ...], steered: bool) -> dict[str, float]:
         """The law's notes by name from the loop's `values` (one per name of `notes`)."""

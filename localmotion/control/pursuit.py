@@ -12,6 +12,7 @@ from localmotion.control.controller import ControllerConfig
 from localmotion.control.regulation import stopping_speed
 from localmotion.control.types import NAN, Command, Diagnostics, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D, Projection, SectionTracker
+from localmotion.geometry.pose import arc_curvature
 
 
 def pursuit_curvature(
@@ -27,14 +28,14 @@ def pursuit_curvature(
     left; a point at the vehicle gives 0.
     """
     x_r, y_r = pose.to_body(x_m, y_m)
-    dist_sq = x_r * x_r + y_r * y_r
-    if dist_sq <= 1e-18:
-        return 0.0
-    if x_r > 0.0:
-        return 2.0 * y_r / dist_sq
-    distance_m = math.sqrt(dist_sq)
-    turn = max_curvature_1pm if math.isfinite(max_curvature_1pm) else 2.0 / distance_m
-    return -turn if y_r < -1e-9 * distance_m else turn
+    return arc_curvature(x_r, y_r, max_curvature_1pm)
+
+
+def scheduled_lookahead_m(
+    lookahead_m: float, lookahead_gain_s: float, max_lookahead_m: float, speed_mps: float
+) -> float:
+    """L_d = clip(L_min + k_v·|v|, L_min, L_max) [m] (L_min ≤ L_max, as the configs check)."""
+    return min(max_lookahead_m, lookahead_m + lookahead_gain_s * abs(speed_mps))
 
 
 class FollowerConfig(ControllerConfig):
@@ -301,7 +302,9 @@ class PursuitController(PathFollower):
     def scheduled_lookahead(self, speed_mps: float) -> float:
         """L_d = clip(L_min + k_v·|v|, L_min, L_max) [m]."""
         c = self.config
-        return min(c.max_lookahead_m, c.lookahead_m + c.lookahead_gain_s * abs(speed_mps))
+        return scheduled_lookahead_m(
+            c.lookahead_m, c.lookahead_gain_s, c.max_lookahead_m, speed_mps
+        )
 
     def lookahead_distance(
         self, state: VehicleState, projection: Projection, extra: dict[str, float]

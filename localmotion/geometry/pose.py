@@ -26,6 +26,21 @@ def wrap_angle(angle_rad: float) -> float:
     return (angle_rad + math.pi) % TWO_PI - math.pi
 
 
+def arc_curvature(x_r: float, y_r: float, max_curvature_1pm: float) -> float:
+    """Curvature [1/m] of the lesson's pursuit towards the body-frame point (x_r, y_r) [m]:
+    κ = 2·y_r / (x_r² + y_r²) ahead (x_r > 0); abeam or behind, the tightest turn towards the
+    point's side (±κ_max, or ±2/ℓ when unlimited; straight behind turns left); 0 at the
+    vehicle (see `localmotion.control.pursuit_curvature`)."""
+    dist_sq = x_r * x_r + y_r * y_r
+    if dist_sq <= 1e-18:
+        return 0.0
+    if x_r > 0.0:
+        return 2.0 * y_r / dist_sq
+    distance_m = math.sqrt(dist_sq)
+    turn = max_curvature_1pm if math.isfinite(max_curvature_1pm) else 2.0 / distance_m
+    return -turn if y_r < -1e-9 * distance_m else turn
+
+
 @dataclass(frozen=True, slots=True)
 class Pose2D:
     """Position [m] and yaw [rad] of a vehicle in the world frame.

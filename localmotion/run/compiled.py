@@ -35,11 +35,12 @@ def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
     episode end) per tick."""
     scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
     seg, s_vertex, vertex, geo = kernel_path(m.path, law.curvature_ranges)
-    params, start = _kernel_inputs(m, scenario, law)
+    params, start = _kernel_inputs(m, scenario)
+    law_params, work = law.values(m.task.controller, m.vehicle), np.empty(kernel.WORK_SIZE)
     log = np.empty((TABLE_ROWS, int(scenario.time_limit_s / scenario.dt_s) + 3))
     start_ns = time.perf_counter_ns()
-    ticks, code = kernel.run_episode(
-        seg, s_vertex, vertex, geo, params, start, _CODES, log, np.empty(kernel.WORK_SIZE)
+    ticks, code = kernel.loop_for(law).run_episode(
+        seg, s_vertex, vertex, geo, params, law_params, start, _CODES, log, work
     )
     log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
     if code < 0:  # DROPPED or FULL
@@ -76,10 +77,8 @@ def kernel_path(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
     return np.array(arrays.segments), np.array(arrays.s_vertex_m), vertex, np.array(geo)
 
 
-def _kernel_inputs(
-    m: Prepared, scenario: KinematicScenario, law: CompiledLaw
-) -> tuple[np.ndarray, ...]:
-    """An episode's `params` and `start` vectors (`kernel.PARAMS` + `LAW_PARAMS`, `START`)."""
+def _kernel_inputs(m: Prepared, scenario: KinematicScenario) -> tuple[np.ndarray, ...]:
+    """An episode's `params` and `start` vectors (`kernel.PARAMS`, `START`)."""
     vehicle = scenario.vehicle
     fields = vars(vehicle)
     values = {
@@ -96,19 +95,17 @@ def _kernel_inputs(
         "wheelbase_m": fields.get("wheelbase_m", 1.0),
         "max_steer_rad": fields.get("max_steer_rad", math.inf),
         "max_steer_rate_radps": fields.get("max_steer_rate_radps", math.inf),
-        **controller_values(m.task.controller, m.vehicle, law),
+        **controller_values(m.task.controller, m.vehicle),
     }
     s = m.state
     start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)
-    params = np.array([values[name] for name in kernel.PARAMS + kernel.LAW_PARAMS])
+    params = np.array([values[name] for name in kernel.PARAMS])
     return params, np.array((*start, s.yaw_rate_radps))
 
 
-def controller_values(
-    config: FollowerConfig, spec: VehicleSpec, law: CompiledLaw
-) -> dict[str, float]:
-    """The parameters a controller's tick reads (names of `kernel.PARAMS` + `LAW_PARAMS`):
-    the follower's, the vehicle spec's, the law's (0.0 where it has none)."""
+def controller_values(config: FollowerConfig, spec: VehicleSpec) -> dict[str, float]:
+    """The parameters of `kernel.PARAMS` a controller's tick reads: the follower's and the
+    vehicle spec's."""
     return {
         "bicycle": float(spec.kind == "bicycle"),
         "spec_curvature_1pm": spec.max_curvature_1pm,
@@ -116,6 +113,4 @@ def controller_values(
         "follower_tolerance_m": config.goal_tolerance_m,
         "stop_speed_mps": config.cusp_stop_speed_mps,
         "goal_decel_mps2": min(config.goal_decel_mps2, spec.max_decel_mps2),
-        **dict.fromkeys(kernel.LAW_PARAMS, 0.0),
-        **law.parameters(config, spec),
     }

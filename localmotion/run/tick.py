@@ -8,6 +8,9 @@ law (~0.5 s), and the first on a machine compiles it (~23 s of CPU, then cached 
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from localmotion.control import (
@@ -27,7 +30,7 @@ from localmotion.run.batch import no_cusps
 from localmotion.run.compiled import controller_values, kernel_path
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
-_WINDOW = kernel.GEO.index("window_m")  # in the path's `geo`: the compiled law's search window
+_WINDOW = kernel.GEO.index("window_m")  # in the path's `geo`: the compiled search window
 
 
 class CompiledTick:
@@ -46,6 +49,7 @@ class CompiledTick:
         self.Config = controller.Config
         self._arrays: tuple[np.ndarray, ...] | None = None
         self._law: CompiledLaw | None = None
+        self._tick: Callable[..., tuple[Any, ...]] | None = None  # the law's compiled tick
         self._path: Path | None = None
         self._window_m = 0.0  # the compiled law's search window on the path [m]
         self._acquired = False  # whether the compiled law has acquired the path since `reset`
@@ -63,8 +67,9 @@ class CompiledTick:
             None if self._law is None else _tick_arrays(self.controller, path, vehicle, self._law)
         )
         self._path, self._acquired = path, False
-        if self._arrays is not None:
+        if self._law is not None and self._arrays is not None:
             self._window_m = float(self._arrays[3][_WINDOW])
+            self._tick = kernel.loop_for(self._law).tick
 
     def compute(self, state: VehicleState) -> Command:
         """The controller's command for this tick."""
@@ -72,9 +77,9 @@ class CompiledTick:
         if arrays is None:
             return self.controller.compute(state)
         pose = state.pose
-        projection = arrays[5]  # the progress: acquired on the first tick, then searched near
+        projection = arrays[6]  # the progress: acquired on the first tick, then searched near
         hint = int(projection[3]) if self._acquired else None
-        out = kernel.tick(
+        out = self._tick(  # type: ignore[misc]
             *arrays,
             pose.x_m,
             pose.y_m,
@@ -119,11 +124,13 @@ def _tick_arrays(
 ) -> tuple[np.ndarray, ...]:
     """`kernel.tick`'s arrays for the controller on `path`."""
     config: FollowerConfig = controller.config  # type: ignore[attr-defined]
-    values = controller_values(config, vehicle, law)
+    values = controller_values(config, vehicle)
     spec_fields = ("max_speed_mps", "max_accel_mps2", "max_decel_mps2", "wheelbase_m")
     values.update({name: getattr(vehicle, name) for name in spec_fields})
     # The scenario's and the vehicle config's parameters: the tick reads none of them.
-    params = np.array([values.get(name, np.nan) for name in kernel.PARAMS + kernel.LAW_PARAMS])
+    params = np.array([values.get(name, np.nan) for name in kernel.PARAMS])
+    law_params = law.values(config, vehicle)
     proj, memory = np.empty(len(kernel.PROJECTION)), kernel.fresh_memory()
     scratch = (np.empty(len(kernel.START)), np.empty((_ROWS, 1)))
-    return (*kernel_path(path, law.curvature_ranges), params, proj, memory, *scratch)
+    path_arrays = kernel_path(path, law.curvature_ranges)
+    return (*path_arrays, params, law_params, proj, memory, *scratch)

@@ -15,18 +15,64 @@ from localmotion.control import (
     VehicleSpec,
     VehicleState,
 )
+from localmotion.control.pursuit import scheduled_lookahead_m
 from localmotion.geometry import Projection
-from localmotion_plugins.pure_pursuit import pursuit_parameters
+from localmotion.geometry.arrays import max_abs_curvature
+from localmotion_plugins import pure_pursuit
+from localmotion_plugins.pure_pursuit import aim_ahead, pursuit_parameters
+
+LAYOUT = (*pure_pursuit.LAYOUT, "curvature_gain_m", "lookahead_floor_m")
+CURVATURE_GAIN, FLOOR = len(pure_pursuit.LAYOUT), len(pure_pursuit.LAYOUT) + 1
 
 
 def _parameters(config: AdaptivePurePursuit.Config, vehicle: VehicleSpec) -> dict[str, float]:
-    """The compiled loop's adaptive lookahead: the schedule, k_κ and the floor."""
+    """The compiled law's schedule, k_κ and the floor."""
     return {
         **pursuit_parameters(config, vehicle),
-        "law": 1.0,  # kernel.ADAPTIVE
         "curvature_gain_m": config.curvature_gain_m,
         "lookahead_floor_m": config.lookahead_floor_m,
     }
+
+
+def adapted_lookahead(
+    speed_term_m: float, kappa_ahead_1pm: float, gain_m: float, floor_m: float
+) -> tuple[float, float]:
+    """(L_d = max(L_floor, L_v / (1 + k_κ·|κ|_ahead)) [m], the factor 1 + k_κ·|κ|_ahead)."""
+    factor = 1.0 + gain_m * kappa_ahead_1pm
+    return max(floor_m, speed_term_m / factor), factor
+
+
+def steer_adaptive(
+    seg,
+    s_vertex,
+    vertex,
+    geo,
+    lp,
+    x,
+    y,
+    yaw,
+    v,
+    steer_rad,
+    yaw_rate,
+    c,
+    s,
+    proj,
+    dt_s,
+    memory,
+    notes,
+) -> tuple[float, float, float, float]:
+    """The compiled law's steering: the scheduled lookahead shortened by the curvature ahead."""
+    speed_term = scheduled_lookahead_m(
+        lp[pure_pursuit.LOOKAHEAD],
+        lp[pure_pursuit.LOOKAHEAD_GAIN],
+        lp[pure_pursuit.MAX_LOOKAHEAD],
+        v,
+    )
+    ahead = max_abs_curvature(seg, s_vertex, vertex, proj[2], proj[2] + speed_term, int(proj[3]))
+    lookahead, factor = adapted_lookahead(speed_term, ahead, lp[CURVATURE_GAIN], lp[FLOOR])
+    notes[0], notes[1], notes[2] = speed_term, ahead, factor
+    curvature, tx, ty = aim_ahead(seg, s_vertex, geo, lp, x, y, c, s, proj, lookahead)
+    return curvature, tx, ty, lookahead
 
 
 class AdaptivePurePursuit(PursuitController):
@@ -65,7 +111,9 @@ class AdaptivePurePursuit(PursuitController):
 
     config: Config
     compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        LAYOUT,
         _parameters,
+        steer_adaptive,
         curvature_ranges=True,
         notes=("lookahead_speed_m", "curvature_ahead_1pm", "curvature_factor"),
     )
@@ -79,11 +127,13 @@ class AdaptivePurePursuit(PursuitController):
         kappa_ahead = self.path.max_abs_curvature(
             projection.s_m, projection.s_m + speed_term, hint=projection.segment
         )
-        curvature_factor = 1.0 + c.curvature_gain_m * kappa_ahead
+        lookahead_m, curvature_factor = adapted_lookahead(
+            speed_term, kappa_ahead, c.curvature_gain_m, c.lookahead_floor_m
+        )
         extra["lookahead_speed_m"] = speed_term
         extra["curvature_ahead_1pm"] = kappa_ahead
         extra["curvature_factor"] = curvature_factor
-        return max(c.lookahead_floor_m, speed_term / curvature_factor)
+        return lookahead_m
 
 
 @hookimpl

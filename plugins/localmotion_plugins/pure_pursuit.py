@@ -5,18 +5,70 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import ClassVar, Literal
 
+import numpy as np
+
 from localmotion import hookimpl
 from localmotion.control import CompiledLaw, PursuitConfig, PursuitController, VehicleSpec
+from localmotion.control.pursuit import scheduled_lookahead_m
+from localmotion.geometry.arrays import point_ahead, pursuit_curvature
+
+# The compiled law's parameters (`lp`), which the pursuit family's laws begin with.
+LAYOUT = ("lookahead_m", "lookahead_gain_s", "max_lookahead_m", "max_curvature_1pm")
+LOOKAHEAD, LOOKAHEAD_GAIN, MAX_LOOKAHEAD, MAX_CURVATURE = range(len(LAYOUT))
+INLINE = frozenset({"aim_ahead", "steer_pursuit"})  # for the compiled loop
 
 
 def pursuit_parameters(config: PursuitConfig, vehicle: VehicleSpec) -> dict[str, float]:
-    """The compiled loop's pursuit and its lookahead schedule."""
+    """The compiled law's lookahead schedule and the vehicle's curvature limit."""
     return {
-        "law": 0.0,  # kernel.PURSUIT
         "lookahead_m": config.lookahead_m,
         "lookahead_gain_s": config.lookahead_gain_s,
         "max_lookahead_m": config.max_lookahead_m,
+        "max_curvature_1pm": vehicle.max_curvature_1pm,
     }
+
+
+def aim_ahead(
+    seg: np.ndarray,
+    s_vertex: np.ndarray,
+    geo: np.ndarray,
+    lp: np.ndarray,
+    x: float,
+    y: float,
+    c: float,
+    s: float,
+    proj: np.ndarray,
+    lookahead_m: float,
+) -> tuple[float, float, float]:
+    """`PursuitController.steer` on arrays: (curvature, aim x, aim y) at `lookahead_m` past
+    the progress."""
+    tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead_m, int(proj[3]))
+    return pursuit_curvature(x, y, c, s, tx, ty, lp[MAX_CURVATURE]), tx, ty
+
+
+def steer_pursuit(
+    seg,
+    s_vertex,
+    vertex,
+    geo,
+    lp,
+    x,
+    y,
+    yaw,
+    v,
+    steer_rad,
+    yaw_rate,
+    c,
+    s,
+    proj,
+    dt_s,
+    memory,
+    notes,
+) -> tuple[float, float, float, float]:
+    """The compiled law's steering (`CompiledLaw.steer`): the scheduled lookahead's point."""
+    lookahead = scheduled_lookahead_m(lp[LOOKAHEAD], lp[LOOKAHEAD_GAIN], lp[MAX_LOOKAHEAD], v)
+    curvature, tx, ty = aim_ahead(seg, s_vertex, geo, lp, x, y, c, s, proj, lookahead)
+    return curvature, tx, ty, lookahead
 
 
 class PurePursuit(PursuitController):
@@ -35,7 +87,7 @@ class PurePursuit(PursuitController):
         type: Literal["pure_pursuit"] = "pure_pursuit"
 
     is_default: ClassVar[bool] = True  # what a run without a `controller:` section uses
-    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(pursuit_parameters)
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(LAYOUT, pursuit_parameters, steer_pursuit)
 
 
 @hookimpl

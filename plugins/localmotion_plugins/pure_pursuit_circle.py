@@ -10,16 +10,46 @@ from localmotion.control import (
     CompiledLaw,
     PursuitConfig,
     PursuitController,
-    VehicleSpec,
     VehicleState,
 )
+from localmotion.control.pursuit import scheduled_lookahead_m
 from localmotion.geometry import Projection
+from localmotion.geometry.arrays import circle_exit, point_ahead, pursuit_curvature
+from localmotion_plugins import pure_pursuit
 from localmotion_plugins.pure_pursuit import pursuit_parameters
 
 
-def _parameters(config: PursuitConfig, vehicle: VehicleSpec) -> dict[str, float]:
-    """The compiled loop's circle pursuit: the schedule, the circle's exit."""
-    return {**pursuit_parameters(config, vehicle), "law": 4.0}  # kernel.CIRCLE
+def steer_circle(
+    seg,
+    s_vertex,
+    vertex,
+    geo,
+    lp,
+    x,
+    y,
+    yaw,
+    v,
+    steer_rad,
+    yaw_rate,
+    c,
+    s,
+    proj,
+    dt_s,
+    memory,
+    notes,
+) -> tuple[float, float, float, float]:
+    """The compiled law's steering: the circle's exit, else the point ahead."""
+    lookahead = scheduled_lookahead_m(
+        lp[pure_pursuit.LOOKAHEAD],
+        lp[pure_pursuit.LOOKAHEAD_GAIN],
+        lp[pure_pursuit.MAX_LOOKAHEAD],
+        v,
+    )
+    found, tx, ty = circle_exit(seg, s_vertex, geo, x, y, lookahead, proj)
+    notes[0] = 0.0 if found else 1.0
+    if not found:
+        tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
+    return pursuit_curvature(x, y, c, s, tx, ty, lp[pure_pursuit.MAX_CURVATURE]), tx, ty, lookahead
 
 
 class PurePursuitCircle(PursuitController):
@@ -38,7 +68,9 @@ class PurePursuitCircle(PursuitController):
 
         type: Literal["pure_pursuit_circle"] = "pure_pursuit_circle"
 
-    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(_parameters, notes=("circle_fallback",))
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        pure_pursuit.LAYOUT, pursuit_parameters, steer_circle, notes=("circle_fallback",)
+    )
 
     def lookahead_point(
         self,

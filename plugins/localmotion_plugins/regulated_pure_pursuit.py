@@ -24,16 +24,51 @@ from localmotion.control.regulation import (
     rotation_curvature,
 )
 from localmotion.geometry import Projection
-from localmotion_plugins.pure_pursuit import pursuit_parameters
+from localmotion.geometry.arrays import hypot, point_ahead
+from localmotion.geometry.arrays import pursuit_curvature as aim_curvature
+from localmotion_plugins import pure_pursuit
+from localmotion_plugins.pure_pursuit import pursuit_parameters, steer_pursuit
+
+LAYOUT = (
+    *pure_pursuit.LAYOUT,
+    "target_speed_mps",
+    "regulation",  # 1.0 where it regulates on the curvature
+    "min_radius_m",
+    "min_regulated_speed_mps",
+    "approach_distance_m",
+    "min_approach_speed_mps",
+    "regulated_accel_mps2",
+    "regulated_decel_mps2",
+    "curvature_lookahead_m",  # NaN: on the carrot's curvature
+    "rotates",  # 1.0: it turns on the spot (a unicycle with rotate_to_heading)
+    "rotate_min_angle_rad",
+    "rotate_yaw_rate_radps",
+    "rotate_speed_mps",
+)
+(
+    TARGET_SPEED,
+    REGULATION,
+    MIN_RADIUS,
+    MIN_REGULATED,
+    APPROACH,
+    MIN_APPROACH,
+    ACCEL,
+    DECEL,
+    CURVATURE_LOOKAHEAD,
+    ROTATES,
+    ROTATE_ANGLE,
+    ROTATE_YAW_RATE,
+    ROTATE_SPEED,
+) = range(len(pure_pursuit.LAYOUT), len(LAYOUT))
+INLINE = frozenset({"steer_regulated"})  # for the compiled loop
 
 
 def _parameters(config: RegulatedPurePursuit.Config, vehicle: VehicleSpec) -> dict[str, float]:
-    """The compiled loop's regulated pursuit: the schedule, the constraints, the turn on the
-    spot."""
+    """The compiled law's schedule, its constraints, the turn on the spot."""
     fixed = config.curvature_lookahead_m
     return {
         **pursuit_parameters(config, vehicle),
-        "law": 3.0,  # kernel.REGULATED
+        "target_speed_mps": config.target_speed_mps,
         "regulation": float(config.curvature_regulation),
         "min_radius_m": config.min_radius_m,
         "min_regulated_speed_mps": config.min_regulated_speed_mps,
@@ -47,6 +82,86 @@ def _parameters(config: RegulatedPurePursuit.Config, vehicle: VehicleSpec) -> di
         "rotate_yaw_rate_radps": config.rotate_yaw_rate_radps,
         "rotate_speed_mps": config.rotate_speed_mps,
     }
+
+
+def steer_regulated(
+    seg,
+    s_vertex,
+    vertex,
+    geo,
+    lp,
+    x,
+    y,
+    yaw,
+    v,
+    steer_rad,
+    yaw_rate,
+    c,
+    s,
+    proj,
+    dt_s,
+    memory,
+    notes,
+) -> tuple[float, float, float, float]:
+    """The compiled law's steering: the pursuit, or the turn on the spot towards its aim."""
+    curvature, tx, ty, lookahead = steer_pursuit(
+        seg,
+        s_vertex,
+        vertex,
+        geo,
+        lp,
+        x,
+        y,
+        yaw,
+        v,
+        steer_rad,
+        yaw_rate,
+        c,
+        s,
+        proj,
+        dt_s,
+        memory,
+        notes,
+    )
+    rotating = False
+    if lp[ROTATES] > 0.0:
+        dx, dy = tx - x, ty - y
+        bearing = math.atan2(-s * dx + c * dy, c * dx + s * dy)
+        if abs(bearing) > lp[ROTATE_ANGLE]:
+            crawl = rotation_curvature(
+                lp[ROTATE_YAW_RATE], v, lp[ROTATE_SPEED], lp[pure_pursuit.MAX_CURVATURE]
+            )
+            curvature, rotating = math.copysign(crawl, bearing), True
+    notes[0] = 1.0 if rotating else 0.0
+    return curvature, tx, ty, lookahead
+
+
+def regulate_regulated(
+    seg, s_vertex, geo, lp, x, y, v, c, s, proj, curvature, steered, speed, dt_s, memory, notes
+) -> float:
+    """The compiled law's speed (`RegulatedPurePursuit.regulate_speed`): the curvature and
+    approach constraints, the crawl while rotating, the rate limits; its notes."""
+    rotating = steered and notes[0] > 0.0
+    curvature_speed = lp[TARGET_SPEED]
+    if lp[REGULATION] > 0.0:
+        if not (math.isnan(lp[CURVATURE_LOOKAHEAD]) or rotating):
+            tx, ty = point_ahead(
+                seg, s_vertex, geo, proj[2] + lp[CURVATURE_LOOKAHEAD], int(proj[3])
+            )
+            curvature = aim_curvature(x, y, c, s, tx, ty, lp[pure_pursuit.MAX_CURVATURE])
+        curvature_speed = curvature_constraint(
+            curvature_speed, curvature, lp[MIN_RADIUS], lp[MIN_REGULATED]
+        )
+    approach_speed = approach_constraint(
+        curvature_speed,
+        hypot(geo[1] - x, geo[2] - y),
+        geo[0] - proj[2],
+        lp[APPROACH],
+        lp[MIN_APPROACH],
+    )
+    notes[1], notes[2] = curvature_speed, approach_speed
+    limited = min(speed, lp[ROTATE_SPEED]) if rotating else min(speed, approach_speed)
+    return rate_limited(limited, v, lp[ACCEL], lp[DECEL], dt_s)
 
 
 class RegulatedPurePursuit(PursuitController):
@@ -170,7 +285,10 @@ class RegulatedPurePursuit(PursuitController):
 
     config: Config
     compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        LAYOUT,
         _parameters,
+        steer_regulated,
+        regulate_regulated,
         notes=("rotating", "curvature_speed_mps", "approach_speed_mps"),
         kept_notes=("curvature_speed_mps", "approach_speed_mps"),  # the speed is regulated
     )

@@ -12,24 +12,123 @@ from localmotion import hookimpl
 from localmotion.control import CompiledLaw, VehicleSpec, VehicleState
 from localmotion.control.pursuit import FollowerConfig, PathFollower, Steering
 from localmotion.geometry import Path, ProgressTracker, Projection, wrap_angle
+from localmotion.geometry.arrays import (
+    WINDOW,
+    acquire,
+    blended_heading_on,
+    curvature_on,
+    project_near,
+    segment_at,
+)
+
+LAYOUT = (
+    "gain",
+    "softening_mps",
+    "yaw_rate_gain_s",
+    "steer_damping_s",
+    "heading_filter_s",
+    "at_front_axle",  # 1.0: the reference point is the front axle
+    "wheelbase_m",  # the vehicle's, or the unicycle's virtual one
+    "steer_limit_rad",  # min(max_steer_rad, atan(L·κ_max))
+    "bicycle",  # 1.0: the vehicle steers (its steering angle is the damping's previous value)
+)
+GAIN, SOFTENING, YAW_GAIN, STEER_TAU, HEADING_TAU, AT_FRONT, WHEELBASE, LIMIT, BICYCLE = range(
+    len(LAYOUT)
+)
 
 
 def _parameters(config: Stanley.Config, vehicle: VehicleSpec) -> dict[str, float]:
-    """The compiled loop's Stanley: gains, damping, reference point, steering limit."""
+    """The compiled law's gains, damping, reference point and steering limit."""
     bicycle = vehicle.wheelbase_m > 0.0
     wheelbase = vehicle.wheelbase_m if bicycle else config.unicycle_wheelbase_m
     limit = min(config.max_steer_rad, math.atan(wheelbase * vehicle.max_curvature_1pm))
     return {
-        "law": 2.0,  # kernel.STANLEY
         "gain": config.gain,
         "softening_mps": config.softening_mps,
         "yaw_rate_gain_s": config.yaw_rate_gain_s,
         "steer_damping_s": config.steer_damping_s,
         "heading_filter_s": config.heading_filter_s,
         "at_front_axle": float(bicycle and config.reference == "front_axle"),
-        "law_wheelbase_m": wheelbase,
+        "wheelbase_m": wheelbase,
         "steer_limit_rad": limit,
+        "bicycle": float(vehicle.kind == "bicycle"),
     }
+
+
+def stanley_angle(
+    heading_error_rad: float,
+    lateral_m: float,
+    speed_mps: float,
+    path_curvature_1pm: float,
+    yaw_rate_radps: float,
+    config: tuple[float, float, float, float],
+    at_front_axle: bool,
+) -> float:
+    """δ = ψ_f − atan(k·e/(k_soft + |v|)), fed forward atan(L·κ_path) off the front axle,
+    plus k_ω·(|v|·κ_path − ω) [rad]; `config`: (k, k_soft, k_ω, L), `speed_mps` ≥ 0."""
+    gain, softening_mps, yaw_rate_gain_s, wheelbase_m = config
+    steer = heading_error_rad - math.atan2(gain * lateral_m, softening_mps + speed_mps)
+    if not at_front_axle:
+        # The front-axle geometry puts the bend's steering into ψ; a point on the rear axle
+        # (or a unicycle's body point) needs it fed forward: atan(L·κ_path).
+        steer += math.atan(wheelbase_m * path_curvature_1pm)
+    if yaw_rate_gain_s > 0.0:
+        # The yaw rate is the same in the travel frame: its yaw differs by a constant π.
+        steer += yaw_rate_gain_s * (speed_mps * path_curvature_1pm - yaw_rate_radps)
+    return steer
+
+
+def _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory) -> None:
+    """The compiled law's front-axle tracker (in `memory`: its acquired flag, 2, and its
+    projection, 3-9) updated at the pose."""
+    front = memory[3:10]
+    wheelbase = lp[WHEELBASE]
+    fx, fy = x + c * wheelbase - s * 0.0, y + s * wheelbase + c * 0.0
+    if math.isnan(memory[2]):
+        acquire(seg, s_vertex, geo, fx, fy, front)
+        memory[2] = 1.0
+    else:
+        project_near(seg, s_vertex, fx, fy, int(front[3]), geo[WINDOW], front)
+
+
+def steer_stanley(
+    seg,
+    s_vertex,
+    vertex,
+    geo,
+    lp,
+    x,
+    y,
+    yaw,
+    v,
+    steer_rad,
+    yaw_rate,
+    c,
+    s,
+    proj,
+    dt_s,
+    memory,
+    notes,
+) -> tuple[float, float, float, float]:
+    """The compiled law's steering (`Stanley.steer`); `memory`: the heading error (0) and the
+    steering (1) carried over, the front axle's tracker (2-9)."""
+    at_front = lp[AT_FRONT] > 0.0
+    if at_front:
+        _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory)
+    front = memory[3:10] if at_front else proj
+    speed = abs(v)
+    i = segment_at(seg, s_vertex, front[2], int(front[3]))  # one lookup for both
+    kappa_path = curvature_on(seg, s_vertex, vertex, i, front[2])
+    heading = blended_heading_on(seg, s_vertex, vertex, i, front[2])
+    heading_error = follow(memory[0], wrap_angle(heading - yaw), lp[HEADING_TAU], dt_s)
+    gains = (lp[GAIN], lp[SOFTENING], lp[YAW_GAIN], lp[WHEELBASE])
+    steer = stanley_angle(heading_error, front[5], speed, kappa_path, yaw_rate, gains, at_front)
+    previous = steer_rad if lp[BICYCLE] > 0.0 else memory[1]
+    limit = lp[LIMIT]
+    steer = max(-limit, min(limit, follow(previous, steer, lp[STEER_TAU], dt_s)))
+    memory[0], memory[1] = heading_error, steer
+    notes[0], notes[1], notes[2] = heading_error, front[5], steer
+    return math.tan(steer) / lp[WHEELBASE], front[0], front[1], math.nan
 
 
 class Stanley(PathFollower):
@@ -117,7 +216,10 @@ class Stanley(PathFollower):
 
     config: Config
     compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
-        _parameters, notes=("heading_error_rad", "front_cross_track_m", "steer_rad")
+        LAYOUT,
+        _parameters,
+        steer_stanley,
+        notes=("heading_error_rad", "front_cross_track_m", "steer_rad"),
     )
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
@@ -151,14 +253,16 @@ class Stanley(PathFollower):
             c.heading_filter_s,
             dt_s,
         )
-        steer = heading_error - math.atan2(c.gain * front.lateral_m, c.softening_mps + speed_mps)
-        if not at_front_axle:
-            # The front-axle geometry puts the bend's steering into ψ; a point on the rear axle
-            # (or a unicycle's body point) needs it fed forward: atan(L·κ_path).
-            steer += math.atan(wheelbase_m * kappa_path)
-        if c.yaw_rate_gain_s > 0.0:
-            # The yaw rate is the same in the travel frame: its yaw differs by a constant π.
-            steer += c.yaw_rate_gain_s * (speed_mps * kappa_path - state.yaw_rate_radps)
+        gains = (c.gain, c.softening_mps, c.yaw_rate_gain_s, wheelbase_m)
+        steer = stanley_angle(
+            heading_error,
+            front.lateral_m,
+            speed_mps,
+            kappa_path,
+            state.yaw_rate_radps,
+            gains,
+            at_front_axle,
+        )
         # The vehicle's steering angle, in the travel frame (negated when reversing).
         previous = (-state.steer_rad if self.reversing else state.steer_rad) if bicycle else None
         steer = follow(

@@ -22,6 +22,7 @@ from localmotion.backends.kinematic.builtin import (
 )
 from localmotion.config.loading import load_run
 from localmotion.control import CompiledLaw, PursuitConfig, PursuitController
+from localmotion.geometry.arrays import point_ahead, pursuit_curvature
 from localmotion.plugins import controllers, make_backend, make_controller, register_plugin
 from localmotion.plugins.manager import unregister_plugin
 from localmotion.run import run_episode
@@ -128,30 +129,6 @@ def test_a_compiled_law_must_be_a_compiled_law() -> None:
         ControllerEntry.of(Odd)
 
 
-def test_every_built_in_law_runs_on_the_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
-    from localmotion.run import kernel
-
-    laws = []
-    compiled = kernel.run_episode
-
-    def counted(*args: np.ndarray) -> tuple[int, int]:
-        laws.append(args[4][len(kernel.PARAMS)])  # the `law` parameter
-        return compiled(*args)
-
-    monkeypatch.setattr(kernel, "run_episode", counted)
-    tasks = [builtin_task("s_curve", "bicycle", name, 0) for name in BUILT_IN]
-    results = run_episodes(tasks)
-    laws_compiled = [
-        kernel.PURSUIT,
-        kernel.ADAPTIVE,
-        kernel.STANLEY,
-        kernel.REGULATED,
-        kernel.CIRCLE,
-    ]
-    assert sorted(laws) == laws_compiled
-    assert [engine for _, engine in results] == [BATCHED] * len(BUILT_IN)
-
-
 @pytest.mark.parametrize(
     "settings",
     [
@@ -219,6 +196,31 @@ def test_batched_equals_scalar_outside_a_corner() -> None:
         _assert_same(f"{name} outside a corner", result, task)
 
 
+def steer_carrot(
+    seg,
+    s_vertex,
+    vertex,
+    geo,
+    lp,
+    x,
+    y,
+    yaw,
+    v,
+    steer_rad,
+    yaw_rate,
+    c,
+    s,
+    proj,
+    dt_s,
+    memory,
+    notes,
+) -> tuple[float, float, float, float]:
+    """A third party's compiled law: the pursuit of the point a fixed arclength ahead."""
+    lookahead_m, max_curvature_1pm = lp[0], lp[1]
+    tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead_m, int(proj[3]))
+    return pursuit_curvature(x, y, c, s, tx, ty, max_curvature_1pm), tx, ty, lookahead_m
+
+
 class FixedCarrot(PursuitController):
     """A third party's pursuit on a lookahead that does not change with speed."""
 
@@ -229,12 +231,12 @@ class FixedCarrot(PursuitController):
         return self.config.lookahead_m
 
     compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        ("lookahead_m", "max_curvature_1pm"),
         lambda config, vehicle: {
-            "law": 0.0,  # the loop's arclength pursuit, on its schedule
             "lookahead_m": config.lookahead_m,
-            "lookahead_gain_s": 0.0,
-            "max_lookahead_m": config.lookahead_m,
-        }
+            "max_curvature_1pm": vehicle.max_curvature_1pm,
+        },
+        steer_carrot,
     )
 
 

@@ -11,16 +11,16 @@ import pytest
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
-from localmotion.geometry import Path, wrap_angle
+from localmotion.geometry import Path, arrays, wrap_angle
 from localmotion.geometry.path import SKIP_SHARE
 from localmotion.run.compiled import kernel_path
-from localmotion.run.kernel import (
-    _circle_exit,
-    _max_abs_curvature,
-    _project_near,
-    _skip_from,
-    _wrap,
-)
+from localmotion.run.kernel import compiled_query
+
+_circle_exit = compiled_query(arrays.circle_exit)
+_max_abs_curvature = compiled_query(arrays.max_abs_curvature)
+_project_near = compiled_query(arrays.project_near)
+_skip_from = compiled_query(arrays.skip_from)
+_wrap = compiled_query(arrays.wrap)
 
 
 @given(st.floats(allow_nan=False, allow_infinity=False, min_value=-1e6, max_value=1e6))
