@@ -17,12 +17,13 @@ import time
 import numpy as np
 from bench_batch import sweep
 
+from localmotion.plugins import controllers
 from localmotion.run import batch, compiled, kernel
 from localmotion.run.log import TABLE_ROWS
 
 
 def kernel_inputs(name: str, episodes: int) -> list[tuple[np.ndarray, ...]]:
-    """`kernel.run_episode`'s arguments for each episode of the sweep."""
+    """The compiled loop's arguments for each episode of the sweep."""
     cache: dict[object, object] = {}
     inputs = []
     for k, task in enumerate(sweep(episodes, name)):
@@ -30,10 +31,12 @@ def kernel_inputs(name: str, episodes: int) -> list[tuple[np.ndarray, ...]]:
         assert chosen is not None, "an episode for the compiled loop"
         prepared, law = chosen
         arrays = compiled.kernel_path(prepared.path, law.curvature_ranges)
-        params, start = compiled._kernel_inputs(prepared, task.scenario, law)  # type: ignore[arg-type]
+        params, start = compiled._kernel_inputs(prepared, task.scenario)  # type: ignore[arg-type]
+        law_params = law.values(task.controller, prepared.vehicle)
         capacity = int(task.scenario.time_limit_s / task.scenario.dt_s) + 3
         log = np.empty((TABLE_ROWS, capacity))
-        inputs.append((*arrays, params, start, compiled._CODES, log, np.empty(kernel.WORK_SIZE)))
+        work = np.empty(kernel.WORK_SIZE)
+        inputs.append((*arrays, params, law_params, start, compiled._CODES, log, work))
     return inputs
 
 
@@ -44,12 +47,15 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=7)
     args = parser.parse_args()
     inputs = kernel_inputs(args.controller, args.episodes)
-    kernel.run_episode(*inputs[0])  # the compiled code loaded
+    law = controllers().get(args.controller).compiled_law
+    assert law is not None
+    run_episode = kernel.loop_for(law).run_episode
+    run_episode(*inputs[0])  # the compiled code loaded
     best_ns = float("inf")
     for _ in range(args.repeats):
         start, ticks = time.process_time(), 0
         for arguments in inputs:
-            ticks += kernel.run_episode(*arguments)[0]
+            ticks += run_episode(*arguments)[0]
         best_ns = min(best_ns, (time.process_time() - start) / ticks * 1e9)
     print(f"{args.controller}: {best_ns:.1f} ns a tick in the compiled loop ({ticks} ticks)")
 

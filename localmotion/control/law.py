@@ -11,18 +11,16 @@ import numpy as np
 from localmotion.control.types import VehicleSpec
 
 LawParameters = Callable[[Any, VehicleSpec], Mapping[str, float]]
+# What a law's functions get: the path's arrays (seg, s_vertex, vertex, geo) and the state
+# (x, y, yaw, speed, steering angle, yaw rate, then the cosine and sine of the yaw).
+PathArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+TickState = tuple[float, float, float, float, float, float, float, float]
 
 
 def unregulated(
-    seg: np.ndarray,
-    s_vertex: np.ndarray,
-    geo: np.ndarray,
+    path: PathArrays,
     lp: np.ndarray,
-    x: float,
-    y: float,
-    v: float,
-    c: float,
-    s: float,
+    state: TickState,
     proj: np.ndarray,
     curvature: float,
     steered: bool,
@@ -44,14 +42,13 @@ class CompiledLaw:
     are plain Python functions of arrays and floats, which the engine compiles with numba
     (with every plain function they call: the float math the scalar controller calls too):
 
-    - `steer(seg, s_vertex, vertex, geo, lp, x, y, yaw, v, steer_rad, yaw_rate, c, s, proj,
-      dt_s, memory, notes) -> (curvature, aim_x, aim_y, lookahead)`, the law's steering at the
-      state (c, s: the cosine and sine of the yaw) given the progress `proj`;
-    - `regulate(seg, s_vertex, geo, lp, x, y, v, c, s, proj, curvature, steered, speed,
-      dt_s, memory, notes) -> speed`, the law's bound on the follower's speed (`steered`:
-      whether `steer` ran this tick; the follower drove back to the end point otherwise).
+    - `steer(path, lp, state, proj, dt_s, memory, notes) -> (curvature, aim_x, aim_y,
+      lookahead)`, the law's steering at `state` (`TickState`) given the progress `proj`;
+    - `regulate(path, lp, state, proj, curvature, steered, speed, dt_s, memory, notes) ->
+      speed`, the law's bound on the follower's speed (`steered`: whether `steer` ran this
+      tick; the follower drove back to the end point otherwise).
 
-    The path's arrays and `proj` are those of `localmotion.geometry.arrays`, whose queries
+    `path` (`PathArrays`) and `proj` are those of `localmotion.geometry.arrays`, whose queries
     they call. `memory` (10 floats, NaN after a reset) is the law's own from tick to tick;
     `notes` (3 floats) its diagnostics, named by `notes` in that order; `kept_notes` are
     those it also reports on a tick it did not steer. `curvature_ranges`: the loop reads the

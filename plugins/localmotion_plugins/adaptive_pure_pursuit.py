@@ -15,11 +15,10 @@ from localmotion.control import (
     VehicleSpec,
     VehicleState,
 )
-from localmotion.control.pursuit import scheduled_lookahead_m
 from localmotion.geometry import Projection
 from localmotion.geometry.arrays import max_abs_curvature
 from localmotion_plugins import pure_pursuit
-from localmotion_plugins.pure_pursuit import aim_ahead, pursuit_parameters
+from localmotion_plugins.pure_pursuit import aim_ahead, lookahead_of, pursuit_parameters
 
 LAYOUT = (*pure_pursuit.LAYOUT, "curvature_gain_m", "lookahead_floor_m")
 CURVATURE_GAIN, FLOOR = len(pure_pursuit.LAYOUT), len(pure_pursuit.LAYOUT) + 1
@@ -42,32 +41,11 @@ def adapted_lookahead(
     return max(floor_m, speed_term_m / factor), factor
 
 
-def steer_adaptive(
-    seg,
-    s_vertex,
-    vertex,
-    geo,
-    lp,
-    x,
-    y,
-    yaw,
-    v,
-    steer_rad,
-    yaw_rate,
-    c,
-    s,
-    proj,
-    dt_s,
-    memory,
-    notes,
-) -> tuple[float, float, float, float]:
+def steer_adaptive(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """The compiled law's steering: the scheduled lookahead shortened by the curvature ahead."""
-    speed_term = scheduled_lookahead_m(
-        lp[pure_pursuit.LOOKAHEAD],
-        lp[pure_pursuit.LOOKAHEAD_GAIN],
-        lp[pure_pursuit.MAX_LOOKAHEAD],
-        v,
-    )
+    seg, s_vertex, vertex, geo = path
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    speed_term = lookahead_of(lp, v)
     ahead = max_abs_curvature(seg, s_vertex, vertex, proj[2], proj[2] + speed_term, int(proj[3]))
     lookahead, factor = adapted_lookahead(speed_term, ahead, lp[CURVATURE_GAIN], lp[FLOOR])
     notes[0], notes[1], notes[2] = speed_term, ahead, factor

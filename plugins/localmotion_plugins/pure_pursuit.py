@@ -15,7 +15,7 @@ from localmotion.geometry.arrays import point_ahead, pursuit_curvature
 # The compiled law's parameters (`lp`), which the pursuit family's laws begin with.
 LAYOUT = ("lookahead_m", "lookahead_gain_s", "max_lookahead_m", "max_curvature_1pm")
 LOOKAHEAD, LOOKAHEAD_GAIN, MAX_LOOKAHEAD, MAX_CURVATURE = range(len(LAYOUT))
-INLINE = frozenset({"aim_ahead", "steer_pursuit"})  # for the compiled loop
+INLINE = frozenset({"aim_ahead", "lookahead_of", "steer_pursuit"})  # for the compiled loop
 
 
 def pursuit_parameters(config: PursuitConfig, vehicle: VehicleSpec) -> dict[str, float]:
@@ -26,6 +26,11 @@ def pursuit_parameters(config: PursuitConfig, vehicle: VehicleSpec) -> dict[str,
         "max_lookahead_m": config.max_lookahead_m,
         "max_curvature_1pm": vehicle.max_curvature_1pm,
     }
+
+
+def lookahead_of(lp: np.ndarray, speed_mps: float) -> float:
+    """The compiled law's scheduled lookahead L_d [m] at `speed_mps`."""
+    return scheduled_lookahead_m(lp[LOOKAHEAD], lp[LOOKAHEAD_GAIN], lp[MAX_LOOKAHEAD], speed_mps)
 
 
 def aim_ahead(
@@ -46,27 +51,11 @@ def aim_ahead(
     return pursuit_curvature(x, y, c, s, tx, ty, lp[MAX_CURVATURE]), tx, ty
 
 
-def steer_pursuit(
-    seg,
-    s_vertex,
-    vertex,
-    geo,
-    lp,
-    x,
-    y,
-    yaw,
-    v,
-    steer_rad,
-    yaw_rate,
-    c,
-    s,
-    proj,
-    dt_s,
-    memory,
-    notes,
-) -> tuple[float, float, float, float]:
+def steer_pursuit(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """The compiled law's steering (`CompiledLaw.steer`): the scheduled lookahead's point."""
-    lookahead = scheduled_lookahead_m(lp[LOOKAHEAD], lp[LOOKAHEAD_GAIN], lp[MAX_LOOKAHEAD], v)
+    seg, s_vertex, _vertex, geo = path
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    lookahead = lookahead_of(lp, v)
     curvature, tx, ty = aim_ahead(seg, s_vertex, geo, lp, x, y, c, s, proj, lookahead)
     return curvature, tx, ty, lookahead
 

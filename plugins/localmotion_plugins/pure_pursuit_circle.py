@@ -12,39 +12,17 @@ from localmotion.control import (
     PursuitController,
     VehicleState,
 )
-from localmotion.control.pursuit import scheduled_lookahead_m
 from localmotion.geometry import Projection
 from localmotion.geometry.arrays import circle_exit, point_ahead, pursuit_curvature
 from localmotion_plugins import pure_pursuit
-from localmotion_plugins.pure_pursuit import pursuit_parameters
+from localmotion_plugins.pure_pursuit import lookahead_of, pursuit_parameters
 
 
-def steer_circle(
-    seg,
-    s_vertex,
-    vertex,
-    geo,
-    lp,
-    x,
-    y,
-    yaw,
-    v,
-    steer_rad,
-    yaw_rate,
-    c,
-    s,
-    proj,
-    dt_s,
-    memory,
-    notes,
-) -> tuple[float, float, float, float]:
+def steer_circle(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """The compiled law's steering: the circle's exit, else the point ahead."""
-    lookahead = scheduled_lookahead_m(
-        lp[pure_pursuit.LOOKAHEAD],
-        lp[pure_pursuit.LOOKAHEAD_GAIN],
-        lp[pure_pursuit.MAX_LOOKAHEAD],
-        v,
-    )
+    seg, s_vertex, _vertex, geo = path
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    lookahead = lookahead_of(lp, v)
     found, tx, ty = circle_exit(seg, s_vertex, geo, x, y, lookahead, proj)
     notes[0] = 0.0 if found else 1.0
     if not found:

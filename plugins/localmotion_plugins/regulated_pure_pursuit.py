@@ -85,44 +85,11 @@ def _parameters(config: RegulatedPurePursuit.Config, vehicle: VehicleSpec) -> di
 
 
 def steer_regulated(
-    seg,
-    s_vertex,
-    vertex,
-    geo,
-    lp,
-    x,
-    y,
-    yaw,
-    v,
-    steer_rad,
-    yaw_rate,
-    c,
-    s,
-    proj,
-    dt_s,
-    memory,
-    notes,
+    path, lp, state, proj, dt_s, memory, notes
 ) -> tuple[float, float, float, float]:
     """The compiled law's steering: the pursuit, or the turn on the spot towards its aim."""
-    curvature, tx, ty, lookahead = steer_pursuit(
-        seg,
-        s_vertex,
-        vertex,
-        geo,
-        lp,
-        x,
-        y,
-        yaw,
-        v,
-        steer_rad,
-        yaw_rate,
-        c,
-        s,
-        proj,
-        dt_s,
-        memory,
-        notes,
-    )
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    curvature, tx, ty, lookahead = steer_pursuit(path, lp, state, proj, dt_s, memory, notes)
     rotating = False
     if lp[ROTATES] > 0.0:
         dx, dy = tx - x, ty - y
@@ -137,10 +104,12 @@ def steer_regulated(
 
 
 def regulate_regulated(
-    seg, s_vertex, geo, lp, x, y, v, c, s, proj, curvature, steered, speed, dt_s, memory, notes
+    path, lp, state, proj, curvature, steered, speed, dt_s, memory, notes
 ) -> float:
     """The compiled law's speed (`RegulatedPurePursuit.regulate_speed`): the curvature and
     approach constraints, the crawl while rotating, the rate limits; its notes."""
+    seg, s_vertex, _vertex, geo = path
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
     rotating = steered and notes[0] > 0.0
     curvature_speed = lp[TARGET_SPEED]
     if lp[REGULATION] > 0.0:

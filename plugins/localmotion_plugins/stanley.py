@@ -67,15 +67,14 @@ def stanley_angle(
     """δ = ψ_f − atan(k·e/(k_soft + |v|)), fed forward atan(L·κ_path) off the front axle,
     plus k_ω·(|v|·κ_path − ω) [rad]; `config`: (k, k_soft, k_ω, L), `speed_mps` ≥ 0."""
     gain, softening_mps, yaw_rate_gain_s, wheelbase_m = config
-    steer = heading_error_rad - math.atan2(gain * lateral_m, softening_mps + speed_mps)
-    if not at_front_axle:
-        # The front-axle geometry puts the bend's steering into ψ; a point on the rear axle
-        # (or a unicycle's body point) needs it fed forward: atan(L·κ_path).
-        steer += math.atan(wheelbase_m * path_curvature_1pm)
-    if yaw_rate_gain_s > 0.0:
-        # The yaw rate is the same in the travel frame: its yaw differs by a constant π.
-        steer += yaw_rate_gain_s * (speed_mps * path_curvature_1pm - yaw_rate_radps)
-    return steer
+    # The front-axle geometry puts the bend's steering into ψ; a point on the rear axle (or a
+    # unicycle's body point) needs it fed forward: atan(L·κ_path).
+    bend = 0.0 if at_front_axle else math.atan(wheelbase_m * path_curvature_1pm)
+    # The yaw rate is the same in the travel frame: its yaw differs by a constant π.
+    yaw_error = speed_mps * path_curvature_1pm - yaw_rate_radps
+    damping = yaw_rate_gain_s * yaw_error if yaw_rate_gain_s > 0.0 else 0.0
+    cross_track = math.atan2(gain * lateral_m, softening_mps + speed_mps)
+    return heading_error_rad - cross_track + bend + damping
 
 
 def _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory) -> None:
@@ -91,27 +90,11 @@ def _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory) -> None:
         project_near(seg, s_vertex, fx, fy, int(front[3]), geo[WINDOW], front)
 
 
-def steer_stanley(
-    seg,
-    s_vertex,
-    vertex,
-    geo,
-    lp,
-    x,
-    y,
-    yaw,
-    v,
-    steer_rad,
-    yaw_rate,
-    c,
-    s,
-    proj,
-    dt_s,
-    memory,
-    notes,
-) -> tuple[float, float, float, float]:
+def steer_stanley(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """The compiled law's steering (`Stanley.steer`); `memory`: the heading error (0) and the
     steering (1) carried over, the front axle's tracker (2-9)."""
+    seg, s_vertex, vertex, geo = path
+    x, y, yaw, v, steer_rad, yaw_rate, c, s = state
     at_front = lp[AT_FRONT] > 0.0
     if at_front:
         _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory)

@@ -196,26 +196,10 @@ def test_batched_equals_scalar_outside_a_corner() -> None:
         _assert_same(f"{name} outside a corner", result, task)
 
 
-def steer_carrot(
-    seg,
-    s_vertex,
-    vertex,
-    geo,
-    lp,
-    x,
-    y,
-    yaw,
-    v,
-    steer_rad,
-    yaw_rate,
-    c,
-    s,
-    proj,
-    dt_s,
-    memory,
-    notes,
-) -> tuple[float, float, float, float]:
+def steer_carrot(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """A third party's compiled law: the pursuit of the point a fixed arclength ahead."""
+    seg, s_vertex, _vertex, geo = path
+    x, y, _yaw, _v, _steer_rad, _yaw_rate, c, s = state
     lookahead_m, max_curvature_1pm = lp[0], lp[1]
     tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead_m, int(proj[3]))
     return pursuit_curvature(x, y, c, s, tx, ty, max_curvature_1pm), tx, ty, lookahead_m
