@@ -289,14 +289,18 @@ class PursuitController(PathFollower):
     """Template for pure-pursuit variants: subclasses may change the lookahead distance and point.
 
     Each tick: progress along the section (local search), lookahead distance, lookahead point
-    (capped at a cusp; past the path's end, on the continuation of its end, so the aim stays
-    L_d away and the arc well defined as the vehicle stops on the end),
+    (the section's end point once s_c + L_d passes it: a cusp, or the final waypoint),
     κ = 2·y_r/(x_r² + y_r²) in the travel frame, and a speed that stops the vehicle at the end
     of the section.
     """
 
     Config: ClassVar[type[PursuitConfig]] = PursuitConfig
     config: PursuitConfig
+
+    def reset(self, path: Path, vehicle: VehicleSpec) -> None:
+        """Track `path` from scratch (no curvature held yet: 0)."""
+        super().reset(path, vehicle)
+        self._held_1pm = 0.0  # the law's last curvature [1/m]
 
     def scheduled_lookahead(self, speed_mps: float) -> float:
         """L_d = clip(L_min + k_v·|v|, L_min, L_max) [m]."""
@@ -323,34 +327,27 @@ class PursuitController(PathFollower):
         return self.point_ahead(projection, lookahead_m)
 
     def point_ahead(self, projection: Projection, distance_m: float) -> tuple[float, float]:
-        """The section's point `distance_m` of arclength past the projection [m].
-
-        Past a cusp, the cusp itself; past the path's end, on the continuation of its end: the
-        arc of the end's heading and curvature (a line where the path ends straight).
-        """
-        tracker = self.tracker
-        path = tracker.section.path
-        s_m = projection.s_m + distance_m
-        if s_m <= path.length_m or not tracker.is_last:
-            return path.point_at(s_m, projection.segment)
-        end_x, end_y = path.end_xy
-        heading = path.heading_at(path.length_m)
-        kappa = path.curvature_at(path.length_m)
-        over_m = s_m - path.length_m
-        turn = kappa * over_m
-        if abs(turn) < 1e-9:
-            return end_x + over_m * math.cos(heading), end_y + over_m * math.sin(heading)
-        return (
-            end_x + (math.sin(heading + turn) - math.sin(heading)) / kappa,
-            end_y - (math.cos(heading + turn) - math.cos(heading)) / kappa,
-        )
+        """The section's point `distance_m` of arclength past the projection [m]: the lesson's
+        `point_at_arclength`, clamped to the section's end (a cusp, or the path's final
+        waypoint) once s_c + L_d passes it."""
+        return self.tracker.section.path.point_at(projection.s_m + distance_m, projection.segment)
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
     ) -> Steering:
-        """Pursue the lookahead point: κ = 2·y_r/(x_r² + y_r²) in the travel frame."""
+        """Pursue the lookahead point: κ = 2·y_r/(x_r² + y_r²) in the travel frame; the last
+        tick's κ once the aim is the section's end within the tolerance (`holds_steering`)."""
         lookahead_m = self.lookahead_distance(state, projection, extra)
         look_x, look_y = self.lookahead_point(state, projection, lookahead_m, extra)
         pose = self.travel_pose(state.pose)
-        kappa = pursuit_curvature(pose, look_x, look_y, self.max_curvature_1pm)
-        return Steering(kappa, look_x, look_y, lookahead_m)
+        if not self.holds_steering(pose, look_x, look_y):
+            self._held_1pm = pursuit_curvature(pose, look_x, look_y, self.max_curvature_1pm)
+        return Steering(self._held_1pm, look_x, look_y, lookahead_m)
+
+    def holds_steering(self, pose: Pose2D, x_m: float, y_m: float) -> bool:
+        """Whether the aim (x_m, y_m) is the section's end point and within `goal_tolerance_m`
+        of the vehicle: too near to steer for, as κ = 2·y_r/ℓ² grows without bound as ℓ → 0,
+        so the law holds its last curvature (the lesson: at low speed, hold the steering)."""
+        end_x, end_y = self.path.end_xy
+        near = math.hypot(x_m - pose.x_m, y_m - pose.y_m) <= self.config.goal_tolerance_m
+        return near and x_m == end_x and y_m == end_y

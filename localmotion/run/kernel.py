@@ -151,7 +151,8 @@ _LAST_TIME = 10  # in a controller's `memory`: its last tick's time
 # Then the last tick's notes (`Diagnostics.extra`): whether the law steered (1.0; 0.0 when the
 # follower drove back to the end point), and up to three of the law's values (`tick.NOTES`).
 _NOTES = 11
-MEMORY_SIZE = _NOTES + 4
+_HELD = _NOTES + 4  # the pursuit's last curvature (`PursuitController.holds_steering`)
+MEMORY_SIZE = _HELD + 1
 # `run_episode`'s scratch: the state, the progress, the last tick's pose, the memory.
 _PROJ_AT = len(START)
 _LAST_AT = _PROJ_AT + len(PROJECTION)
@@ -438,24 +439,13 @@ def _pursuit_curvature(x, y, c, s, tx, ty, max_curvature):
 @_inline
 def _point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]:
     """`PursuitController.point_ahead` on a path without cusps."""
-    length, end_x, end_y = geo[0], geo[1], geo[2]
-    if s <= length:
-        if s <= 0.0:
-            return seg[0, 0], seg[0, 1]
-        if s >= length:
-            return end_x, end_y
-        i = _segment_at(seg, s_vertex, s, hint)
-        u = s - seg[i, 5]
-        return seg[i, 0] + u * seg[i, 2], seg[i, 1] + u * seg[i, 3]
-    heading, kappa = geo[3], geo[4]
-    over = s - length
-    turn = kappa * over
-    if abs(turn) < 1e-9:
-        return end_x + over * math.cos(heading), end_y + over * math.sin(heading)
-    return (
-        end_x + (math.sin(heading + turn) - math.sin(heading)) / kappa,
-        end_y - (math.cos(heading + turn) - math.cos(heading)) / kappa,
-    )
+    if s <= 0.0:
+        return seg[0, 0], seg[0, 1]
+    if s >= geo[0]:
+        return geo[1], geo[2]
+    i = _segment_at(seg, s_vertex, s, hint)
+    u = s - seg[i, 5]
+    return seg[i, 0] + u * seg[i, 2], seg[i, 1] + u * seg[i, 3]
 
 
 @_jit
@@ -617,8 +607,16 @@ def _pursue(seg, s_vertex, vertex, geo, p, state, c, s, proj, memory):
         memory[_NOTES + 1] = 0.0 if found else 1.0
     if not found:
         tx, ty = _point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
-    kappa = _pursuit_curvature(state[0], state[1], c, s, tx, ty, p[_SPEC_KAPPA])
-    return kappa, tx, ty, lookahead
+    if not _holds_steering(geo, p, state, tx, ty):
+        memory[_HELD] = _pursuit_curvature(state[0], state[1], c, s, tx, ty, p[_SPEC_KAPPA])
+    return memory[_HELD], tx, ty, lookahead
+
+
+@_inline
+def _holds_steering(geo, p, state, tx: float, ty: float) -> bool:
+    """`PursuitController.holds_steering`: the aim is the end point, within the tolerance."""
+    near = _hypot(tx - state[0], ty - state[1]) <= p[_TOL]
+    return near and tx == geo[1] and ty == geo[2]
 
 
 @_jit
@@ -663,11 +661,11 @@ def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
 
 
 @_inline
-def _rotate(p, state, c, s, tx: float, ty: float, kappa: float) -> tuple[float, bool]:
+def _rotate(geo, p, state, c, s, tx: float, ty: float, kappa: float) -> tuple[float, bool]:
     """`RegulatedPurePursuit.steer`'s turn on the spot: (curvature, rotating)."""
     dx, dy = tx - state[0], ty - state[1]
     bearing = math.atan2(-s * dx + c * dy, c * dx + s * dy)
-    if abs(bearing) <= p[_ROTATE_ANGLE]:
+    if abs(bearing) <= p[_ROTATE_ANGLE] or _holds_steering(geo, p, state, tx, ty):
         return kappa, False
     crawl = _min(p[_ROTATE_YAW_RATE] / _max(abs(state[3]), p[_ROTATE_SPEED]), p[_SPEC_KAPPA])
     return math.copysign(crawl, bearing), True
@@ -734,7 +732,7 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
     rotating = False
     if p[_LAW] == REGULATED and not from_beyond:
         if p[_ROTATES] > 0.0:
-            turn, rotating = _rotate(p, state, c, s, tx, ty, turn)
+            turn, rotating = _rotate(geo, p, state, c, s, tx, ty, turn)
         memory[_NOTES + 1] = 1.0 if rotating else 0.0
     speed = _min(p[_TARGET_SPEED], math.sqrt(2.0 * p[_GOAL_DECEL] * _max(stop_m, 0.0)))
     if p[_LAW] == REGULATED:
@@ -752,10 +750,10 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
 def reset_memory(memory: np.ndarray) -> None:
     """Set `memory` to what a controller carries from tick to tick, as after `reset`: Stanley's
     terms (items 0-9, see `_stanley`), the time of its last tick (10; NaN: none yet, the next
-    tick acquires the path), the last tick's notes (11-14)."""
+    tick acquires the path), the last tick's notes (11-14), the pursuit's held curvature (15)."""
     for k in range(MEMORY_SIZE):
         memory[k] = math.nan
-    memory[2] = 0.0
+    memory[2] = memory[_HELD] = 0.0
 
 
 def fresh_memory() -> np.ndarray:

@@ -155,7 +155,9 @@ class RegulatedPurePursuit(PursuitController):
                 steering.target_x_m, steering.target_y_m
             )
             bearing = math.atan2(y_r, x_r)
-            rotating = abs(bearing) > c.rotate_to_heading_min_angle_rad
+            rotating = abs(bearing) > c.rotate_to_heading_min_angle_rad and not (
+                self.holds_steering(state.pose, steering.target_x_m, steering.target_y_m)
+            )
             if rotating:
                 kappa = rotation_curvature(
                     c.rotate_yaw_rate_radps,

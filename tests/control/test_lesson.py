@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from baselines import lesson_trajectory
 
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.backend import OffsetConfig
@@ -22,16 +21,88 @@ def _controller(name: str, **fields):
     return entry.cls(entry.config(**fields))
 
 
-def test_seed_equivalence_with_the_lesson_demo() -> None:
+# The lesson's demo: the sinusoid y = 1.8·sin(0.22x), 500 points over x in [0, 25], from
+# (-2, -2, 0.2) at 1.5 m/s; wheelbase 0.33 m, κmax 1.6 1/m, δmax 32°, dt 0.02 s,
+# L_d = clip(0.8 + 0.8·|v|, 0.8, 3.5).
+DT_S, WHEELBASE_M, SPEED_MPS = 0.02, 0.33, 1.5
+KAPPA_MAX_1PM, DELTA_MAX_RAD = 1.6, math.radians(32.0)
+LOOKAHEAD_M = min(3.5, max(0.8, 0.8 + 0.8 * SPEED_MPS))
+
+
+def _closest_arclength(points: np.ndarray, x: float, y: float) -> float:
+    """s_c: the arclength of the point of the polyline closest to (x, y), every segment
+    searched in turn (the first of equally close ones) [m]."""
+    a, b = points[:-1], points[1:]
+    ab = b - a
+    t = np.clip(((x - a[:, 0]) * ab[:, 0] + (y - a[:, 1]) * ab[:, 1]) / (ab**2).sum(1), 0, 1)
+    distance = np.hypot(a[:, 0] + t * ab[:, 0] - x, a[:, 1] + t * ab[:, 1] - y)
+    i = int(np.argmin(distance))
+    seg = np.hypot(ab[:, 0], ab[:, 1])
+    return float(seg[:i].sum() + t[i] * seg[i])
+
+
+def _point_at_arclength(points: np.ndarray, s_m: float) -> tuple[float, float]:
+    """The polyline's point at arclength `s_m`, clamped to its end points [m]."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    s_vertex = np.concatenate([[0.0], np.cumsum(seg)])
+    if s_m <= 0.0:
+        return float(points[0, 0]), float(points[0, 1])
+    if s_m >= s_vertex[-1]:
+        return float(points[-1, 0]), float(points[-1, 1])
+    j = int(np.searchsorted(s_vertex, s_m, side="right") - 1)
+    t = (s_m - s_vertex[j]) / seg[j]
+    return tuple((1.0 - t) * points[j] + t * points[j + 1])
+
+
+def _lesson_reference(ticks: int) -> tuple[np.ndarray, np.ndarray]:
+    """The lesson's loop from its equations: (x, y, yaw) at ticks 0..ticks-1, and s_c at each.
+
+    Each tick: s_c by the full search, the aim at s_c + L_d (clamped to the final waypoint),
+    κ = 2·y_r/(x_r² + y_r²) clipped to κmax, δ = atan(L·κ) clipped to δmax, then forward
+    Euler on the kinematic bicycle, the yaw wrapped to [-π, π).
+    """
+    points = np.column_stack(
+        [np.linspace(0.0, 25.0, 500), 1.8 * np.sin(0.22 * np.linspace(0.0, 25.0, 500))]
+    )
+    x, y, yaw = -2.0, -2.0, 0.2
+    poses, progress = [], []
+    for _ in range(ticks):
+        poses.append((x, y, yaw))
+        s_c = _closest_arclength(points, x, y)
+        progress.append(s_c)
+        aim_x, aim_y = _point_at_arclength(points, s_c + LOOKAHEAD_M)
+        dx, dy = aim_x - x, aim_y - y
+        x_r = math.cos(yaw) * dx + math.sin(yaw) * dy
+        y_r = -math.sin(yaw) * dx + math.cos(yaw) * dy
+        ell = math.hypot(x_r, y_r)
+        kappa = 0.0 if ell <= 1e-9 else 2.0 * y_r / (ell * ell)
+        kappa = max(-KAPPA_MAX_1PM, min(KAPPA_MAX_1PM, kappa))
+        delta = max(-DELTA_MAX_RAD, min(DELTA_MAX_RAD, math.atan(WHEELBASE_M * kappa)))
+        x, y, yaw = (
+            x + SPEED_MPS * math.cos(yaw) * DT_S,
+            y + SPEED_MPS * math.sin(yaw) * DT_S,
+            (yaw + SPEED_MPS / WHEELBASE_M * math.tan(delta) * DT_S + math.pi) % (2 * math.pi)
+            - math.pi,
+        )
+    return np.array(poses), np.array(progress)
+
+
+def test_the_lesson_demo_tick_by_tick_until_the_goal_logic_can_act() -> None:
     scenario = KinematicScenario.model_validate(LESSON_SCENARIO)
-    result = run_episode(KinematicBackend(), scenario, _controller("pure_pursuit"))
+    controller = _controller("pure_pursuit")
+    result = run_episode(KinematicBackend(), scenario, controller)
     cols = result.log.columns()
-    ours = np.column_stack([cols["x_m"], cols["y_m"], cols["yaw_rad"]])[1:601]
-    reference = lesson_trajectory(600)
-    assert ours.shape == reference.shape
-    assert np.max(np.abs(ours - reference)) < 1e-9
-    # The lesson's lookahead: L_d = clip(0.8 + 0.8·1.5, 0.8, 3.5) = 2.0 m throughout.
-    assert np.all(cols["lookahead_m"][:600] == pytest.approx(2.0))
+    ours = np.column_stack([cols["x_m"], cols["y_m"], cols["yaw_rad"]])
+    reference, progress = _lesson_reference(len(ours))
+    # The goal logic can act once the path left is within the stopping distance from cruise,
+    # v²/(2·a): the follower then slows below the lesson's constant speed.
+    length_m = result.path.length_m
+    braking_m = SPEED_MPS**2 / (2.0 * controller.config.goal_decel_mps2)
+    first = int(np.argmax(length_m - progress < braking_m))
+    assert first > 900  # past tick 887, where s_c + L_d first passes the path's end
+    assert np.any(progress[:first] + LOOKAHEAD_M > length_m)
+    assert np.max(np.abs(ours[: first + 1] - reference[: first + 1])) <= 1e-12
+    assert np.all(cols["lookahead_m"][:first] == pytest.approx(LOOKAHEAD_M))
     assert result.status.value == "goal"
 
 
