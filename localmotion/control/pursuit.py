@@ -107,7 +107,7 @@ class Approach(NamedTuple):
 
     stop_m: float  # distance left to the stopping point at the section's end [m]
     at_end: bool  # within the goal tolerance of the end point, in distance and progress
-    from_beyond: bool  # past the end line, facing back towards the end point
+    from_beyond: bool  # reached the end line outside the goal: drive back to the end point
 
 
 class PathFollower:
@@ -165,6 +165,8 @@ class PathFollower:
         self._tracker = SectionTracker(path, c.cusp_angle_rad if c.reverse_at_cusps else None)
         self.vehicle = vehicle
         self._last_time_s: float | None = None
+        self._recovering = False  # reached the path's end line outside the goal
+        self._turning_away = False  # recovering: turning away from a point too near to reach
 
     def travel_pose(self, pose: Pose2D) -> Pose2D:
         """The pose as a vehicle driving forwards along the section sees it (yaw + π reversing)."""
@@ -223,11 +225,15 @@ class PathFollower:
         if len(tracker.sections) > 1:
             extra["section"] = float(tracker.index)
             extra["direction"] = direction
+        # Arrived: stopped in the goal, or slow enough to stop within the tick.
+        stop_within_mps = math.inf if vehicle is None else vehicle.max_decel_mps2 * dt_s
         arrived = (
             tracker.is_last
             and approach.at_end
-            and abs(state.speed_mps) <= self.config.cusp_stop_speed_mps
+            and abs(state.speed_mps) <= min(self.config.cusp_stop_speed_mps, stop_within_mps)
         )
+        if arrived:  # arrival is a standstill
+            speed = 0.0
         diagnostics = Diagnostics(
             whole.x_m,
             whole.y_m,
@@ -255,16 +261,16 @@ class PathFollower:
             math.hypot(end_x - pose.x_m, end_y - pose.y_m) <= tol
             and path.length_m - projection.s_m <= tol
         )
-        if projection.beyond_m <= 0.0:  # before the end line (before the start counts too)
-            return Approach(path.length_m - projection.s_m - projection.beyond_m, at_end, False)
-        travel = self.travel_pose(pose)
-        ahead_m, _ = travel.to_body(end_x, end_y)
-        # Beyond the end facing back towards it (against the path's direction there): drive
-        # to the end point. Otherwise the vehicle has passed it: stop.
-        facing_back = math.cos(travel.yaw_rad - path.heading_at(path.length_m)) < 0.0
-        if self.tracker.is_last and facing_back and ahead_m > tol:
-            return Approach(ahead_m, at_end, True)
-        return Approach(0.0, at_end, False)
+        stop_m = path.length_m - projection.s_m - projection.beyond_m
+        last = self.tracker.is_last
+        if not (self._recovering or at_end):
+            # On or past the end line outside the goal: from now on, back to the end point.
+            self._recovering = last and (projection.beyond_m > 0.0 or stop_m <= 0.0)
+        if self._recovering and not at_end:
+            return Approach(math.hypot(end_x - pose.x_m, end_y - pose.y_m), at_end, True)
+        if projection.beyond_m <= 0.0:
+            return Approach(stop_m, at_end, False)  # before the end line (or the start)
+        return Approach(0.0, at_end, False)  # past a cusp's line, or in the goal: stop
 
     def _stopped_at_end(self, state: VehicleState, approach: Approach) -> bool:
         """Stopped at the section's end: within the tolerance, or on or past its end line."""
@@ -279,10 +285,33 @@ class PathFollower:
         return stopping_speed(distance_m, decel)
 
     def _steer_to_end(self, state: VehicleState) -> Steering:
-        """Past the end line facing back: the pursuit law towards the section's end point."""
+        """Since reaching the end line outside the goal: `recovery_curvature` to the end point."""
         end_x, end_y = self.path.end_xy
         pose = self.travel_pose(state.pose)
-        return Steering(pursuit_curvature(pose, end_x, end_y, self.max_curvature_1pm), end_x, end_y)
+        kappa, self._turning_away = recovery_curvature(
+            pose, end_x, end_y, self.max_curvature_1pm, self._turning_away
+        )
+        return Steering(kappa, end_x, end_y)
+
+
+RECOVERY_MARGIN = 0.8  # turning away starts above κ_max / this, and ends below κ_max · this
+
+
+def recovery_curvature(
+    pose: Pose2D, x_m: float, y_m: float, max_curvature_1pm: float, turning_away: bool
+) -> tuple[float, bool]:
+    """(curvature [1/m], turning away) that bring a vehicle driving forwards to a world point,
+    turning circle and all. The pursuit law (clipped to κ_max) while its arc, κ = 2·|y_r|/ℓ²,
+    is within κ_max / `RECOVERY_MARGIN`: a point just inside a turning circle is passed within
+    a few percent of the circle's radius. A point further inside: full lock the other way until
+    the arc needs at most `RECOVERY_MARGIN`·κ_max (`turning_away`: it did last tick), so that
+    the way back has room to spare."""
+    x_r, y_r = pose.to_body(x_m, y_m)
+    needed_1pm = 2.0 * abs(y_r) / max(x_r * x_r + y_r * y_r, 1e-18)
+    share = RECOVERY_MARGIN if turning_away else 1.0 / RECOVERY_MARGIN
+    if needed_1pm > share * max_curvature_1pm:
+        return (-max_curvature_1pm if y_r > 0.0 else max_curvature_1pm), True
+    return pursuit_curvature(pose, x_m, y_m, max_curvature_1pm), False
 
 
 class PursuitController(PathFollower):

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 from enum import StrEnum
 from pathlib import Path as FilePath
 from types import MappingProxyType
-from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
+from typing import ClassVar, Literal, NamedTuple, Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -22,15 +22,45 @@ class Status(StrEnum):
     """How an episode ended."""
 
     GOAL = "goal"  # the end of the reference path (or of the route) was reached
-    MISSED_GOAL = "missed_goal"  # passed the end outside the goal tolerance, not heading back
+    MISSED_GOAL = "missed_goal"  # not stopped in the goal box, and no recovery left
     TIME_LIMIT = "time_limit"
     COLLISION = "collision"
     OFF_ROAD = "off_road"
     REMOVED = "removed"  # the simulator removed the ego vehicle (left the network, teleported…)
+    STUCK = "stuck"  # no progress for `stuck_after_s` with nothing (leader, light, stop) holding it
     ERROR = "error"  # the controller or the backend raised
 
 
 MAX_TICKS = 1_000_000  # control ticks an episode may last: time_limit_s / control period
+
+
+class GoalConfig(BaseModel):
+    """What counts as arriving at the end of the reference path."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    mode: Literal["stop", "pass"] = Field(
+        "stop",
+        description="stop: arrived once at a standstill within goal_tolerance_m of the end; "
+        "pass: a drive-through goal, arrived once the end line is crossed within it.",
+    )
+    recovery_s: float = Field(
+        20.0,
+        gt=0,
+        description="Time after first reaching the end line that a vehicle outside the goal "
+        "box has to come back into it (re-approach, or reverse) before the goal is missed [s].",
+    )
+
+
+def drive_through_goal() -> GoalConfig:
+    """A road route's goal by default: a drive-through (traffic goes on past its end)."""
+    return GoalConfig(mode="pass")
+
+
+ROAD_GOAL_DESCRIPTION = (
+    "Arrival: on a road a drive-through goal by default (mode: pass, as traffic goes on past "
+    "the route's end); mode: stop asks for a standstill within goal_tolerance_m."
+)
 
 
 class ScenarioConfig(BaseModel):
@@ -63,6 +93,16 @@ class ScenarioConfig(BaseModel):
         gt=0,
         description="The goal is reached within this distance of the reference path's end, "
         "along the last segment and across it [m].",
+    )
+    goal: GoalConfig = Field(
+        default_factory=GoalConfig,
+        description="Arrival: stopped in the goal box (default), or a drive-through goal.",
+    )
+    stuck_after_s: float = Field(
+        30.0,
+        gt=0,
+        description="An ego that gains less than 0.1 m of progress for this long while nothing "
+        "(leader, light, yield, stop) holds it ends the episode as stuck [s].",
     )
 
     @property

@@ -24,7 +24,7 @@ from localmotion.run.traffic import quiet_traffic_metrics
 
 _STATUSES = list(Status)  # a status code is its index here, as the loop reports it
 _CODES = np.array(
-    [_STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT)]
+    [_STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT, Status.STUCK)]
 )
 
 
@@ -97,6 +97,9 @@ def _kernel_inputs(
         "dt_s": scenario.dt_s,
         "time_limit_s": scenario.time_limit_s,
         "goal_tolerance_m": scenario.goal_tolerance_m,
+        "goal_pass": float(scenario.goal.mode == "pass"),
+        "recovery_s": scenario.goal.recovery_s,
+        "stuck_after_s": scenario.stuck_after_s,
         "max_speed_mps": vehicle.max_speed_mps,
         "max_reverse_speed_mps": vehicle.max_reverse_speed_mps,
         "max_accel_mps2": vehicle.max_accel_mps2,

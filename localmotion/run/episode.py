@@ -9,10 +9,11 @@ from dataclasses import dataclass
 from localmotion.control import Command, Controller, VehicleState
 from localmotion.geometry import Path, SectionTracker
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
+from localmotion.interfaces.backend import GoalConfig
 from localmotion.plugins import backends
 from localmotion.run.log import EpisodeLog
 from localmotion.run.metrics import episode_metrics
-from localmotion.run.traffic import NO_TRAFFIC_ROW, TrafficGuard
+from localmotion.run.traffic import NO_TRAFFIC_ROW, TRAFFIC_COLUMNS, TrafficGuard
 
 STOPPED_MPS = 0.05  # at or below this speed the vehicle counts as stopped [m/s]
 CLOSING_MPS = 1e-3  # moving towards the goal faster than this counts as heading for it [m/s]
@@ -78,7 +79,7 @@ def _loop(
     clock = time.perf_counter_ns
     time_limit_s = scenario.time_limit_s
     guard = TrafficGuard(controller, scenario, backend.vehicle, backend.dt_s)
-    ending = EpisodeEnd(tracker, scenario.goal_tolerance_m)
+    ending = EpisodeEnd(tracker, scenario.goal_tolerance_m, scenario.goal, scenario.stuck_after_s)
     compute, reads = controller.compute, guard.reads_surroundings
     while True:
         if obs.events:  # the usual tick has none
@@ -91,9 +92,12 @@ def _loop(
         )
         compute_us = (clock() - start_ns) * 1e-3
         applied, traffic_row = guard.bound(obs, command)
-        _record(obs, command, tracker, compute_us, log, traffic_row)
-        status = ending.status(obs.state, command, obs.status)
+        progress_m = _record(obs, command, tracker, compute_us, log, traffic_row)
+        held = traffic_row is not NO_TRAFFIC_ROW and _held(traffic_row, command)
+        status = ending.status(obs.state, command, obs.status, progress_m, held)
         if status is not None:
+            if ending.reason:
+                log.events.append((obs.state.time_s, ending.reason))
             return status
         if not (math.isfinite(command.speed_mps) and math.isfinite(command.curvature_1pm)):
             raise FloatingPointError(f"controller returned a non-finite command {command}")
@@ -102,36 +106,72 @@ def _loop(
         obs = backend.step(applied)
 
 
+_BOUND = TRAFFIC_COLUMNS.index("speed_bound_mps")
+_LEADER, _STOP = TRAFFIC_COLUMNS.index("leader_gap_m"), TRAFFIC_COLUMNS.index("stop_distance_m")
+
+
+def _held(traffic_row: tuple[float, ...], command: Command) -> bool:
+    """Whether traffic holds the ego this tick: the law's speed bound is at or below the
+    controller's command; for a controller that answers traffic itself (no bound), any leader
+    or stop point reported ahead."""
+    bound = traffic_row[_BOUND]
+    if math.isnan(bound):
+        return not (math.isnan(traffic_row[_LEADER]) and math.isnan(traffic_row[_STOP]))
+    return bound <= max(command.speed_mps, STOPPED_MPS)
+
+
 class EpisodeEnd:
     """How an episode ends: the one place that decides it, for every backend and controller.
 
     It reads the loop's own progress (`tracker`, updated for the tick before each `status`
     call). The goal is a box around the end of the path: on its last section, within
     `tolerance_m` of the end point along the last segment and across it. A backend's
-    collision, off-road, removal or time limit ends the episode as reported. Otherwise the
-    vehicle reaches the goal (`goal`) when
+    collision, off-road, removal or time limit ends the episode as reported. Otherwise:
 
-    - it is inside the box and has stopped, or its controller says it has arrived;
-    - it crosses the end line (through the end point, normal to the last segment), either
-      way, within `tolerance_m` across, even without slowing down;
-    - the backend reports the end of its route (lanes and road edges are the backend's to
-      judge) while the progress is within `tolerance_m` of the path's end.
+    - `goal`: in the box at a standstill (|v| ≤ `STOPPED_MPS`). With `goal.mode: pass` (a
+      drive-through goal) also on crossing the end line, either way, within `tolerance_m`
+      across, at any speed. A backend's end of route (its lanes are its to judge) counts
+      when the progress is within `tolerance_m` of the end, and stopped unless `pass`.
+    - `missed_goal`: arrival claimed by the controller outside the box; beyond the end line
+      outside the box, stopped and commanded no speed for two ticks (no recovery tried);
+      or still outside it `goal.recovery_s` after first reaching the end line (a recovery —
+      a re-approach, a reverse — that did not succeed). With `pass`: beyond the end line
+      outside the box, neither moving nor commanded towards the end point, two ticks in a row.
+    - `stuck`: less than `PROGRESS_M` of progress gained in `stuck_after_s` while nothing
+      holds the ego (the traffic guard's leader, light, yield or stop).
 
-    It misses the goal (`missed_goal`) when, for two ticks in a row, it is beyond the end line
-    outside the box and neither moves nor is commanded towards the end point, or when its
-    controller (or the backend) declares arrival elsewhere.
+    `reason` says why an episode ended `missed_goal` or `stuck` (for the log).
     """
 
-    def __init__(self, tracker: SectionTracker, tolerance_m: float) -> None:
+    PROGRESS_M = 0.1  # progress that counts as moving on [m]
+
+    def __init__(
+        self,
+        tracker: SectionTracker,
+        tolerance_m: float,
+        goal: GoalConfig | None = None,
+        stuck_after_s: float = math.inf,
+    ) -> None:
         self.tracker = tracker
         self.tolerance_m = tolerance_m
+        self.goal = GoalConfig() if goal is None else goal
+        self.stuck_after_s = stuck_after_s
+        self.reason = ""
         self._last: VehicleState | None = None  # the previous tick's, on the last section
         self._receding = False  # at the previous tick: past the end, outside, not heading back
+        self._beyond_s: float | None = None  # when the end line was first reached [s]
+        self._anchor = (-math.inf, 0.0)  # (progress [m], time [s]) when last moving on
 
     def status(
-        self, state: VehicleState, command: Command, reported: Status | None = None
+        self,
+        state: VehicleState,
+        command: Command,
+        reported: Status | None = None,
+        progress_m: float = math.nan,
+        held: bool = False,
     ) -> Status | None:
-        """The episode's status after this tick, or None while it goes on."""
+        """The episode's status after this tick, or None while it goes on (`progress_m`: the
+        progress along the whole path; `held`: traffic holds the ego)."""
         if reported is not None and reported is not Status.GOAL:
             return reported
         tracker = self.tracker
@@ -144,11 +184,19 @@ class EpisodeEnd:
             and local is not None
             and local.s_m >= tracker.section.path.length_m - self.tolerance_m
         )
+        stopped = abs(state.speed_mps) <= STOPPED_MPS
         if reported is Status.GOAL:  # the end of the route: the backend knows its lanes
-            return Status.GOAL if near else Status.MISSED_GOAL
-        if not near:  # the usual tick
-            return Status.MISSED_GOAL if command.goal_reached else None
-        return self._near_status(state, last_state, command)
+            if not near:
+                return Status.MISSED_GOAL
+            if stopped or self.goal.mode == "pass":
+                return Status.GOAL
+        elif near:
+            status = self._near_status(state, last_state, command)
+            if status is not None:
+                return status
+        elif command.goal_reached:
+            return self._missed("arrival claimed away from the goal")
+        return self._timed_out(state, progress_m, held)
 
     def _near_status(
         self, state: VehicleState, last_state: VehicleState | None, command: Command
@@ -157,10 +205,40 @@ class EpisodeEnd:
         tol = self.tolerance_m
         offset = _end_offset(self.tracker, state)
         inside = offset.inside(tol)
-        if command.goal_reached:
-            return Status.GOAL if inside else Status.MISSED_GOAL
-        if inside and abs(state.speed_mps) <= STOPPED_MPS:
+        stopped = abs(state.speed_mps) <= STOPPED_MPS
+        if inside and stopped:
             return Status.GOAL
+        if command.goal_reached and not inside:
+            return self._missed("arrival claimed outside the goal box")
+        if self.goal.mode == "pass":
+            return self._passed(state, last_state, command, offset)
+        if offset.along_m >= 0.0 and self._beyond_s is None:
+            self._beyond_s = state.time_s
+        gave_up = (
+            offset.along_m >= 0.0
+            and not inside
+            and stopped
+            and abs(command.speed_mps) <= CLOSING_MPS
+        )
+        gave_up, was_giving_up = gave_up, self._receding
+        self._receding = gave_up
+        if gave_up and was_giving_up:
+            return self._missed(
+                f"stopped {math.hypot(offset.along_m, offset.across_m):.3g} m from the end, "
+                "outside the goal box, and not moving on"
+            )
+        return None
+
+    def _passed(
+        self,
+        state: VehicleState,
+        last_state: VehicleState | None,
+        command: Command,
+        offset: _EndOffset,
+    ) -> Status | None:
+        """`goal.mode: pass` near the end: a crossing of the end line within the tolerance is
+        the goal; receding beyond it outside the box, two ticks in a row, misses it."""
+        tol = self.tolerance_m
         last = None if last_state is None else _end_offset(self.tracker, last_state)
         if last is not None and (last.along_m < 0.0) != (offset.along_m < 0.0):
             # Crossed the end line (either way) since the last tick: where, across it?
@@ -169,12 +247,37 @@ class EpisodeEnd:
                 return Status.GOAL
         closing = max(offset.closing * state.speed_mps, offset.closing * command.speed_mps)
         receding, was_receding = (
-            offset.along_m >= 0.0 and not inside and closing <= CLOSING_MPS,
+            offset.along_m >= 0.0 and not offset.inside(tol) and closing <= CLOSING_MPS,
             self._receding,
         )
         self._receding = receding
         # Two ticks in a row: a controller may hold its speed on its first tick.
-        return Status.MISSED_GOAL if receding and was_receding else None
+        if receding and was_receding:
+            return self._missed("passed the end line outside the goal box")
+        return None
+
+    def _timed_out(self, state: VehicleState, progress_m: float, held: bool) -> Status | None:
+        """`missed_goal` once the recovery time is over, `stuck` once no progress is made
+        for `stuck_after_s` with nothing holding the ego; else None."""
+        time_s = state.time_s
+        if self._beyond_s is not None and time_s - self._beyond_s >= self.goal.recovery_s:
+            return self._missed(
+                f"not back in the goal box {self.goal.recovery_s:g} s after reaching the end line"
+            )
+        anchor_m, anchor_s = self._anchor
+        if held or not progress_m < anchor_m + self.PROGRESS_M:  # NaN progress: no timer
+            self._anchor = (progress_m, time_s)
+        elif time_s - anchor_s >= self.stuck_after_s:
+            self.reason = (
+                f"stuck: less than {self.PROGRESS_M:g} m of progress in {self.stuck_after_s:g} s "
+                f"at {progress_m:.1f} m, {state.speed_mps:.2f} m/s, nothing holding the ego"
+            )
+            return Status.STUCK
+        return None
+
+    def _missed(self, why: str) -> Status:
+        self.reason = f"missed_goal: {why}"
+        return Status.MISSED_GOAL
 
 
 @dataclass(frozen=True, slots=True)
@@ -215,7 +318,8 @@ def _record(
     compute_us: float,
     log: EpisodeLog,
     traffic_row: tuple[float, ...],
-) -> None:
+) -> float:
+    """Log the tick; the progress along the whole path [m]."""
     state = obs.state
     pose = state.pose
     projection = tracker.update(pose.x_m, pose.y_m, state.speed_mps)
@@ -246,6 +350,7 @@ def _record(
         log.traffic[len(log.rows) - 1] = traffic_row
     if obs.extras or log.extras:  # the kinematic backend's ticks have none
         _record_extras(obs, log)
+    return projection.s_m
 
 
 def _record_extras(obs: Observation, log: EpisodeLog) -> None:

@@ -28,8 +28,9 @@ import math
 import numba
 import numpy as np
 
+from localmotion.control.pursuit import RECOVERY_MARGIN
 from localmotion.geometry.path import BOUND_MARGIN_M, SKIP_SHARE, TANGENT_JUMPS
-from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS
+from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeEnd
 from localmotion.run.log import LOG_COLUMNS
 
 # The episode's parameters, in the order of the `params` vector: the scenario's, the vehicle's,
@@ -38,6 +39,9 @@ PARAMS = (
     "dt_s",
     "time_limit_s",
     "goal_tolerance_m",  # the scenario's (EpisodeEnd)
+    "goal_pass",  # 1.0: goal.mode is pass
+    "recovery_s",  # goal.recovery_s
+    "stuck_after_s",
     "bicycle",  # 1.0 for the bicycle model, 0.0 for the unicycle
     "max_speed_mps",
     "max_reverse_speed_mps",
@@ -86,6 +90,8 @@ LAW_PARAMS = (
 PURSUIT, ADAPTIVE, STANLEY, REGULATED, CIRCLE = 0.0, 1.0, 2.0, 3.0, 4.0
 _P = {name: k for k, name in enumerate(PARAMS + LAW_PARAMS)}
 _DT, _TIME_LIMIT, _END_TOL = _P["dt_s"], _P["time_limit_s"], _P["goal_tolerance_m"]
+_GOAL_PASS, _RECOVERY, _STUCK_AFTER = _P["goal_pass"], _P["recovery_s"], _P["stuck_after_s"]
+_PROGRESS_M = EpisodeEnd.PROGRESS_M
 _BICYCLE = _P["bicycle"]
 _MAX_SPEED, _MAX_REVERSE = _P["max_speed_mps"], _P["max_reverse_speed_mps"]
 _MAX_ACCEL, _MAX_DECEL = _P["max_accel_mps2"], _P["max_decel_mps2"]
@@ -152,12 +158,15 @@ _LAST_TIME = 10  # in a controller's `memory`: its last tick's time
 # follower drove back to the end point), and up to three of the law's values (`tick.NOTES`).
 _NOTES = 11
 _HELD = _NOTES + 4  # the pursuit's last curvature (`PursuitController.holds_steering`)
-MEMORY_SIZE = _HELD + 1
+_RECOVERING = _HELD + 1  # 1.0 once the end line was reached outside the goal
+_AWAY = _HELD + 2  # 1.0 while the recovery turns away (`recovery_curvature`)
+MEMORY_SIZE = _HELD + 3
 # `run_episode`'s scratch: the state, the progress, the last tick's pose, the memory.
 _PROJ_AT = len(START)
 _LAST_AT = _PROJ_AT + len(PROJECTION)
 _MEMORY_AT = _LAST_AT + 4  # the last tick's x, y and its yaw's cosine and sine
-WORK_SIZE = _MEMORY_AT + MEMORY_SIZE
+_ANCHOR_AT = _MEMORY_AT + MEMORY_SIZE  # the stuck timer's progress and time
+WORK_SIZE = _ANCHOR_AT + 2
 
 # Without numba's reference counting (`_nrt=False`): the loop allocates nothing (its scratch
 # arrays come from the caller), and every array an inlined helper took as an argument cost
@@ -661,6 +670,18 @@ def _stanley(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory):
 
 
 @_inline
+def _recovery(x, y, c, s, tx: float, ty: float, max_curvature, away: bool) -> tuple[float, bool]:
+    """`localmotion.control.pursuit.recovery_curvature`: (curvature, turning away)."""
+    dx, dy = tx - x, ty - y
+    x_r, y_r = c * dx + s * dy, -s * dx + c * dy
+    needed = 2.0 * abs(y_r) / _max(x_r * x_r + y_r * y_r, 1e-18)
+    share = RECOVERY_MARGIN if away else 1.0 / RECOVERY_MARGIN
+    if needed > share * max_curvature:
+        return (-max_curvature if y_r > 0.0 else max_curvature), True
+    return _pursuit_curvature(x, y, c, s, tx, ty, max_curvature), False
+
+
+@_inline
 def _rotate(geo, p, state, c, s, tx: float, ty: float, kappa: float) -> tuple[float, bool]:
     """`RegulatedPurePursuit.steer`'s turn on the spot: (curvature, rotating)."""
     dx, dy = tx - state[0], ty - state[1]
@@ -705,22 +726,22 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
     """`PathFollower.compute` for one tick with the law's `steer`: the command and the aim
     into the log's column `tick` (rows 7, 8, 14–16), the notes into `memory`'s; whether the
     vehicle arrived."""
-    x, y, yaw, v = state[0], state[1], state[2], state[3]
-    length, end_x, end_y, end_heading = geo[0], geo[1], geo[2], geo[3]
+    x, y, v = state[0], state[1], state[3]
+    length, end_x, end_y = geo[0], geo[1], geo[2]
     tol = p[_TOL]
     dx, dy = end_x - x, end_y - y
     at_end = _hypot(dx, dy) <= tol and length - proj[2] <= tol
-    from_beyond = False
-    if proj[6] <= 0.0:
-        stop_m = length - proj[2] - proj[6]
-    else:
-        ahead_m = c * dx + s * dy
-        if math.cos(yaw - end_heading) < 0.0 and ahead_m > tol:
-            stop_m, from_beyond = ahead_m, True
-        else:
-            stop_m = 0.0
-    if from_beyond:  # the pursuit law to the end point; the law is not asked
-        turn = _pursuit_curvature(x, y, c, s, end_x, end_y, p[_SPEC_KAPPA])
+    stop_m = length - proj[2] - proj[6]
+    if memory[_RECOVERING] == 0.0 and not at_end and (proj[6] > 0.0 or stop_m <= 0.0):
+        memory[_RECOVERING] = 1.0
+    from_beyond = memory[_RECOVERING] > 0.0 and not at_end
+    if from_beyond:
+        stop_m = _hypot(dx, dy)
+    elif proj[6] > 0.0:
+        stop_m = 0.0
+    if from_beyond:  # the recovery to the end point; the law is not asked
+        turn, away = _recovery(x, y, c, s, end_x, end_y, p[_SPEC_KAPPA], memory[_AWAY] > 0.0)
+        memory[_AWAY] = 1.0 if away else 0.0
         tx, ty, lookahead = end_x, end_y, math.nan
     elif p[_LAW] == STANLEY:
         turn, tx, ty, lookahead = _stanley(
@@ -741,19 +762,23 @@ def _command(seg, s_vertex, vertex, geo, p, state, c, s, proj, dt_s, memory, log
         )
     if dt_s > 0.0 and v > 0.0:
         speed = _max(speed, abs(v) - p[_MAX_DECEL] * dt_s)
+    arrived = at_end and abs(v) <= _min(p[_STOP_SPEED], p[_MAX_DECEL] * dt_s)
+    if arrived:  # arrival is a standstill
+        speed = 0.0
     log[7, tick], log[8, tick] = speed, _clip(turn, p[_SPEC_KAPPA])
     log[14, tick], log[15, tick], log[16, tick] = tx, ty, lookahead
-    return at_end and abs(v) <= p[_STOP_SPEED]
+    return arrived
 
 
 @_jit
 def reset_memory(memory: np.ndarray) -> None:
     """Set `memory` to what a controller carries from tick to tick, as after `reset`: Stanley's
     terms (items 0-9, see `_stanley`), the time of its last tick (10; NaN: none yet, the next
-    tick acquires the path), the last tick's notes (11-14), the pursuit's held curvature (15)."""
+    tick acquires the path), the last tick's notes (11-14), the pursuit's held curvature (15),
+    the follower's recovery (16, 17)."""
     for k in range(MEMORY_SIZE):
         memory[k] = math.nan
-    memory[2] = memory[_HELD] = 0.0
+    memory[2] = memory[_HELD] = memory[_RECOVERING] = memory[_AWAY] = 0.0
 
 
 def fresh_memory() -> np.ndarray:
@@ -847,32 +872,49 @@ def _end_offset(geo, x: float, y: float, c: float, s: float) -> tuple[float, flo
 
 
 @_inline
-def _ending(geo, tol, state, c, s, last, speed_cmd, arrived, near, receding, codes):
-    """`EpisodeEnd.status` on a path without cusps: (status code, -1 going on; receding).
+def _ending(geo, p, state, c, s, last, speed_cmd, arrived, near, receding, beyond_s, codes):
+    """`EpisodeEnd.status` on a path without cusps and without traffic, before its timers:
+    (status code, -1 going on; receding or idle beyond the end; when the end line was reached).
 
     `last` is the previous tick's (x, y, cos yaw, sin yaw), NaN on the first tick; `codes`
     the codes of goal and missed goal."""
-    goal, missed = codes[0], codes[1]
-    inside = False
-    along = across = closing = 0.0
-    if near:
-        along, across, closing = _end_offset(geo, state[0], state[1], c, s)
-        inside = abs(along) <= tol and abs(across) <= tol
-    if arrived:
-        return (goal if inside else missed), receding
+    goal, missed, tol = codes[0], codes[1], p[_END_TOL]
     if not near:
-        return -1, receding
-    if inside and abs(state[3]) <= STOPPED_MPS:
-        return goal, receding
-    if not math.isnan(last[0]):
-        last_along, last_across, _ = _end_offset(geo, last[0], last[1], last[2], last[3])
-        if (last_along < 0.0) != (along < 0.0):
-            w = -last_along / (along - last_along)
-            if abs(last_across + w * (across - last_across)) <= tol:
-                return goal, receding
-    closing = _max(closing * state[3], closing * speed_cmd)
-    now = along >= 0.0 and not inside and closing <= CLOSING_MPS
-    return (missed if now and receding else -1), now
+        return (missed if arrived else -1), receding, beyond_s
+    along, across, closing = _end_offset(geo, state[0], state[1], c, s)
+    inside = abs(along) <= tol and abs(across) <= tol
+    stopped = abs(state[3]) <= STOPPED_MPS
+    if inside and stopped:
+        return goal, receding, beyond_s
+    if arrived and not inside:
+        return missed, receding, beyond_s
+    if p[_GOAL_PASS] > 0.0:  # `EpisodeEnd._passed`
+        if not math.isnan(last[0]):
+            last_along, last_across, _ = _end_offset(geo, last[0], last[1], last[2], last[3])
+            if (last_along < 0.0) != (along < 0.0):
+                w = -last_along / (along - last_along)
+                if abs(last_across + w * (across - last_across)) <= tol:
+                    return goal, receding, beyond_s
+        closing = _max(closing * state[3], closing * speed_cmd)
+        now = along >= 0.0 and not inside and closing <= CLOSING_MPS
+        return (missed if now and receding else -1), now, beyond_s
+    if along >= 0.0 and math.isnan(beyond_s):
+        beyond_s = state[4]
+    now = along >= 0.0 and not inside and stopped and abs(speed_cmd) <= CLOSING_MPS
+    return (missed if now and receding else -1), now, beyond_s
+
+
+@_inline
+def _timed_out(p, time_s: float, progress: float, beyond_s: float, anchor, codes) -> int:
+    """`EpisodeEnd._timed_out` without traffic: missed goal once the recovery time is over,
+    stuck once `stuck_after_s` pass without progress (`anchor`: progress, time); else -1."""
+    if not math.isnan(beyond_s) and time_s - beyond_s >= p[_RECOVERY]:
+        return codes[1]
+    if not progress < anchor[0] + _PROGRESS_M:
+        anchor[0], anchor[1] = progress, time_s
+    elif time_s - anchor[1] >= p[_STUCK_AFTER]:
+        return codes[3]
+    return -1
 
 
 @_jit
@@ -880,17 +922,19 @@ def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log, work) -> tuple
     """Step one episode to its end: (ticks logged into `log`, status code).
 
     The arrays are those of the module's docstring; `codes`: the status codes of goal,
-    missed goal and time limit; `log`: the log's columns × capacity, a column per tick (its
+    missed goal, time limit and stuck; `log`: the log's columns × capacity, a column per tick (its
     first LOGGED rows written); `work`: WORK_SIZE items of scratch. The status is DROPPED or
     FULL when the scalar loop must run the episode."""
     state, proj = work[:_PROJ_AT], work[_PROJ_AT:_LAST_AT]
-    last, memory = work[_LAST_AT:_MEMORY_AT], work[_MEMORY_AT:]
+    last, memory = work[_LAST_AT:_MEMORY_AT], work[_MEMORY_AT:_ANCHOR_AT]
+    anchor = work[_ANCHOR_AT:]
     for k in range(_PROJ_AT):
         state[k] = start[k]
     for k in range(_MEMORY_AT - _LAST_AT):
         last[k] = math.nan
     reset_memory(memory)
-    receding = False
+    receding, beyond_s = False, math.nan
+    anchor[0], anchor[1] = -math.inf, 0.0
     length, tol = geo[0], p[_END_TOL]
     for tick in range(log.shape[1]):
         arrived, c, s = _control(seg, s_vertex, vertex, geo, p, state, proj, memory, log, tick)
@@ -902,9 +946,11 @@ def run_episode(seg, s_vertex, vertex, geo, p, start, codes, log, work) -> tuple
         log[11, tick] = _wrap(state[2] - heading)
         log[12, tick], log[13, tick] = proj[0], proj[1]
         near = proj[2] >= length - tol
-        code, receding = _ending(
-            geo, tol, state, c, s, last, log[7, tick], arrived, near, receding, codes
+        code, receding, beyond_s = _ending(
+            geo, p, state, c, s, last, log[7, tick], arrived, near, receding, beyond_s, codes
         )
+        if code < 0:
+            code = _timed_out(p, state[4], proj[2], beyond_s, anchor, codes)
         if code >= 0:
             return tick + 1, code
         if not (math.isfinite(log[7, tick]) and math.isfinite(log[8, tick])):

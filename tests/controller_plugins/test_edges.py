@@ -84,7 +84,7 @@ def test_a_point_straight_behind_turns_left_at_the_curvature_limit() -> None:
     assert command.curvature_1pm == pytest.approx(vehicle.spec().max_curvature_1pm)
 
 
-# --- 4. a missed goal is stopped at, never driven away from or circled --------------------------
+# --- 4. a missed approach is recovered: one loop round the turning circle, then the goal ----------
 
 MISS_CASES = [(name, {}) for name in BUILT_IN] + [
     ("adaptive_pure_pursuit", {"max_steer_rad": 0.2}),
@@ -95,25 +95,29 @@ MISS_CASES = [(name, {}) for name in BUILT_IN] + [
 @pytest.mark.parametrize(
     ("name", "vehicle_fields"), MISS_CASES, ids=[f"{n}-{f}" for n, f in MISS_CASES]
 )
-def test_a_hook_at_the_end_is_reached_or_missed_but_never_driven_away_from(
+def test_a_hook_at_the_end_too_tight_to_follow_is_reached_after_one_loop_at_most(
     name: str, vehicle_fields: dict
 ) -> None:
     # A 0.5 m hook to the left at the end of a 5 m straight: too tight for the bicycle.
     # Before: stanley passed 0.22 m from the end and drove 82 m on; adaptive_pure_pursuit with
-    # max_steer_rad = 0.2 circled the end 7.7 times.
+    # max_steer_rad = 0.2 circled the end 7.7 times; then both stopped 0.5 m short
+    # (missed_goal). Measured now: the goal, after one loop of 6.6-6.8 rad within 3.4 m of it
+    # (turning radius R = 1.63 m), 12.4 s; with the default steering, no loop, 4.5-5.0 s.
+    vehicle = BicycleConfig(**vehicle_fields)
     scenario = KinematicScenario(
         path=WaypointsPath(points=[(0.0, 0.0), (5.0, 0.0), (5.0, 0.5)]),
-        vehicle=BicycleConfig(**vehicle_fields),
+        vehicle=vehicle,
         time_limit_s=60.0,
     )
     result = _run(name, scenario)
-    assert result.status.value in ("goal", "missed_goal"), result.error
+    assert result.status.value == "goal", result.error
     cols = result.log.columns()
     to_goal = np.hypot(cols["x_m"] - 5.0, cols["y_m"] - 0.5)
     near = int(np.argmax(to_goal < 1.0))
-    assert to_goal[near:].max() < 1.5  # never drives away
+    radius_m = 1.0 / vehicle.spec().max_curvature_1pm
+    assert to_goal[near:].max() < 2.0 * radius_m + 0.2  # within the loop's diameter
     turned = np.sum(np.abs(np.diff(np.unwrap(cols["yaw_rad"][near:]))))
-    assert turned < math.pi  # never circles it
+    assert turned < 2.5 * math.pi  # one loop at most
     assert result.metrics["duration_s"] < 15.0
     _well_behaved(result, scenario)
 

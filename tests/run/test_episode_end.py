@@ -52,8 +52,24 @@ def _straight(lateral_m: float = 0.0, **fields: object) -> KinematicScenario:
     )
 
 
-def test_a_controller_that_never_stops_ends_at_the_goal_when_it_crosses_the_end() -> None:
+PASS = {"goal": {"mode": "pass"}}
+
+
+def test_a_controller_that_never_stops_misses_the_goal_it_only_drove_through() -> None:
     result = run_episode(KinematicBackend(), _straight(lateral_m=0.1), _Straight())
+    assert result.status is Status.MISSED_GOAL
+    cols = result.log.columns()
+    # It reached the end line and had the recovery time, 20 s, to come back.
+    crossed_s = cols["time_s"][np.argmax(cols["x_m"] >= 5.0)]
+    assert result.metrics["duration_s"] == pytest.approx(crossed_s + 20.0, abs=0.021)
+    assert cols["x_m"][-1] > 20.0
+    ((when, why),) = result.log.events
+    assert when == pytest.approx(result.metrics["duration_s"])
+    assert why == "missed_goal: not back in the goal box 20 s after reaching the end line"
+
+
+def test_a_drive_through_goal_is_reached_when_the_end_line_is_crossed() -> None:
+    result = run_episode(KinematicBackend(), _straight(lateral_m=0.1, **PASS), _Straight())
     assert result.status is Status.GOAL
     x = result.log.columns()["x_m"]
     assert 5.0 <= x[-1] < 5.0 + 1.0 * 0.02 + 1e-9  # the first tick past the end line
@@ -62,7 +78,10 @@ def test_a_controller_that_never_stops_ends_at_the_goal_when_it_crosses_the_end(
 def test_crossing_the_end_line_between_ticks_counts_even_when_no_tick_is_inside() -> None:
     # 1 m per tick and a 0.2 m box: the ticks land at x = 4.5 and 5.5, on either side of it.
     scenario = _straight(
-        dt_s=1.0, initial_pose=PoseConfig(x_m=0.5, y_m=0.1, yaw_rad=0.0), goal_tolerance_m=0.2
+        dt_s=1.0,
+        initial_pose=PoseConfig(x_m=0.5, y_m=0.1, yaw_rad=0.0),
+        goal_tolerance_m=0.2,
+        **PASS,
     )
     result = run_episode(KinematicBackend(), scenario, _Straight())
     assert result.status is Status.GOAL
@@ -70,10 +89,46 @@ def test_crossing_the_end_line_between_ticks_counts_even_when_no_tick_is_inside(
 
 
 def test_passing_the_end_outside_the_box_is_a_missed_goal_not_a_drive_off() -> None:
-    result = run_episode(KinematicBackend(), _straight(lateral_m=0.5), _Straight())
+    result = run_episode(KinematicBackend(), _straight(lateral_m=0.5, **PASS), _Straight())
     assert result.status is Status.MISSED_GOAL
     assert result.metrics["duration_s"] < 6.0  # ended at the end line, not at the time limit
     assert result.log.columns()["x_m"][-1] < 5.05
+
+
+class _Standstill:
+    """Stands still, commanding 0 m/s, from `from_s` on (1 m/s before)."""
+
+    def __init__(self, from_s: float = 0.0) -> None:
+        self.from_s = from_s
+
+    def reset(self, path: Path, vehicle: VehicleSpec) -> None:
+        """Nothing to remember."""
+
+    def compute(self, state: VehicleState) -> Command:
+        """1 m/s straight on until `from_s`, then 0."""
+        return Command(1.0 if state.time_s < self.from_s else 0.0, 0.0)
+
+
+def test_a_standstill_with_nothing_ahead_ends_stuck_within_the_set_time() -> None:
+    scenario = _straight(initial_speed_mps=0.0, stuck_after_s=3.0)
+    result = run_episode(KinematicBackend(), scenario, _Standstill(from_s=1.0))
+    assert result.status is Status.STUCK
+    # Moving on until 1 s (and braking for 0.25 s at 4 m/s²), then 3 s without progress.
+    assert 3.9 <= result.metrics["duration_s"] <= 4.3
+    assert result.metrics["status"] == "stuck"
+    ((when, why),) = result.log.events
+    assert when == result.metrics["duration_s"]
+    assert why.startswith("stuck: less than 0.1 m of progress in 3 s at 0.")
+    assert why.endswith("nothing holding the ego")
+
+
+def test_a_standstill_held_by_an_obstacle_is_not_stuck() -> None:
+    traffic = {"obstacles": [{"s_m": 2.0}]}
+    scenario = _straight(initial_speed_mps=0.0, stuck_after_s=3.0, time_limit_s=10.0)
+    scenario = scenario.model_copy(update={"traffic": type(scenario.traffic)(**traffic)})
+    result = run_episode(KinematicBackend(), scenario, _Straight())
+    assert result.status is Status.TIME_LIMIT
+    assert result.log.columns()["x_m"][-1] < 2.0
 
 
 def test_arrival_claimed_away_from_the_goal_is_a_missed_goal() -> None:
@@ -82,10 +137,12 @@ def test_arrival_claimed_away_from_the_goal_is_a_missed_goal() -> None:
     assert result.metrics["duration_s"] == pytest.approx(1.0)
 
 
-def test_arrival_claimed_inside_the_box_is_the_goal() -> None:
+def test_arrival_claimed_at_speed_inside_the_box_is_no_goal() -> None:
     result = run_episode(KinematicBackend(), _straight(), _Straight(claim_after_s=4.85))
-    assert result.status is Status.GOAL
-    assert result.metrics["duration_s"] == pytest.approx(4.86)
+    # Still claimed once the vehicle, never slowing, has left the box: a missed goal.
+    assert result.status is Status.MISSED_GOAL
+    assert result.log.columns()["x_m"][-1] > 5.2
+    assert result.log.events[-1][1] == "missed_goal: arrival claimed outside the goal box"
 
 
 def _readme_controller() -> type:

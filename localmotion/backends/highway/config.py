@@ -22,7 +22,12 @@ from localmotion.backends.highway.traffic import HighwayDriverConfig
 from localmotion.backends.recording import RECORD_SUFFIXES
 from localmotion.geometry import Path
 from localmotion.interfaces import ScenarioConfig
-from localmotion.interfaces.backend import doc_sentence
+from localmotion.interfaces.backend import (
+    ROAD_GOAL_DESCRIPTION,
+    GoalConfig,
+    doc_sentence,
+    drive_through_goal,
+)
 
 HIGHWAY_ENV_MAX_SPEED_MPS = 40.0  # highway-env's Vehicle.MAX_SPEED [m/s]
 HIGHWAY_ENV_LENGTH_M = 5.0  # highway-env's Vehicle.LENGTH: lf = lr = LENGTH / 2 [m]
@@ -363,6 +368,7 @@ class HighwayScenario(ScenarioConfig):
     goal_tolerance_m: float = Field(
         0.5, gt=0, description="Progress short of the path's end that counts as the goal [m]."
     )
+    goal: GoalConfig = Field(default_factory=drive_through_goal, description=ROAD_GOAL_DESCRIPTION)
     record_path: FilePath | None = Field(
         None,
         description="Write an offscreen rendering of the episode here (.gif or .mp4; relative "

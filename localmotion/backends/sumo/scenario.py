@@ -18,6 +18,7 @@ from localmotion.backends.sumo.inputs import input_files, prepare
 from localmotion.control import BicycleConfig
 from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import ScenarioConfig
+from localmotion.interfaces.backend import ROAD_GOAL_DESCRIPTION, GoalConfig, drive_through_goal
 
 # Options the backend sets itself; passing them in `extra_args` would silently break it.
 RESERVED_OPTIONS = frozenset(
@@ -203,6 +204,7 @@ class SumoScenario(ScenarioConfig):
     goal_tolerance_m: float = Field(
         1.0, gt=0, description="Rear axle this close to the reference path's end is the goal [m]."
     )
+    goal: GoalConfig = Field(default_factory=drive_through_goal, description=ROAD_GOAL_DESCRIPTION)
     max_off_lane_s: float = Field(
         1.0, ge=0, description="Time off every lane after which the ego has left the road [s]."
     )
