@@ -10,9 +10,13 @@ controller at the edges of its domain, on a unicycle and on a bicycle: facing aw
 path, behind its start, past its end facing it, far off it (10× the lookahead the controller
 reports, or 10 m), round a closed loop started just behind its start (the whole lap), along a
 path with cusps (left out for a class that declares `reverses = False`), from standstill, and
-on a path shorter than half the lookahead. Each episode must reach the goal, without steering
-chatter (`steer_rate_reversals_per_s` below `MAX_REVERSALS_PER_S`) and without a command beyond
-the vehicle's limits (`limit_violations`).
+on a path shorter than half the lookahead. The battery `speed_cases` drives it over the speed
+range, at its default speed, at 3× it and at `ROAD_SPEED_MPS` on `CAR` (for a controller that
+declares a `speed_field`; the default alone otherwise), from 0.5 m off a straight and along an
+S-curve whose bends suit the speed. Each episode must reach the goal (arrival is a standstill,
+so a controller that never stops fails), without steering chatter (`steer_rate_reversals_per_s`
+below `MAX_REVERSALS_PER_S`) and without a command beyond the vehicle's limits
+(`limit_violations`); a non-finite command ends it with an error.
 """
 
 from __future__ import annotations
@@ -48,6 +52,16 @@ from localmotion.run.episode import EpisodeResult, run_episode
 MAX_REVERSALS_PER_S = 2.0  # steering chatter: more steering-rate reversals per second than this
 EDGE_VEHICLES = (UnicycleConfig(), BicycleConfig())
 DEFAULT_LOOKAHEAD_M = 1.0  # for controllers that report no lookahead distance [m]
+ROAD_SPEED_MPS = 20.0  # the speed battery's road speed, on `CAR` [m/s]
+CAR = BicycleConfig(  # a car-sized vehicle
+    wheelbase_m=2.7,
+    max_steer_rad=0.6,
+    max_steer_rate_radps=0.8,
+    max_speed_mps=40.0,
+    max_accel_mps2=3.0,
+    max_decel_mps2=6.0,
+)
+BEND_ACCEL_MPS2 = 2.0  # the speed battery's S-curve: lateral acceleration at its speed [m/s²]
 
 
 class ConformanceError(AssertionError):
@@ -219,17 +233,104 @@ def edge_failures(make: Callable[[], Controller]) -> list[str]:
 
 
 def _edge_failures(controller: Controller, case: str, scenario: KinematicScenario) -> list[str]:
-    result = run_episode(KinematicBackend(), scenario, controller)
     where = f"{case} ({scenario.vehicle.type})"
+    result, found = _episode_failures(controller, where, scenario)
+    lap_m = float(result.metrics["distance_m"])
+    if case == "closed loop" and result.status is Status.GOAL and lap_m < result.path.length_m:
+        found.append(f"{where}: goal after {lap_m:.2f} m of the lap")
+    return found
+
+
+def _episode_failures(
+    controller: Controller, where: str, scenario: KinematicScenario
+) -> tuple[EpisodeResult, list[str]]:
+    """One episode, and what goes wrong in it: no goal, a command beyond the limits, chatter."""
+    result = run_episode(KinematicBackend(), scenario, controller)
     if result.status is not Status.GOAL:
-        return [f"{where}: ended with {result.status.value!r} ({result.error or 'no error'})"]
+        return result, [f"{where}: ended with {result.status.value!r} ({_why(result)})"]
     found = [f"{where}: {issue}" for issue in limit_violations(result, scenario.vehicle.spec())]
     reversals = float(result.metrics["steer_rate_reversals_per_s"])
     if reversals >= MAX_REVERSALS_PER_S:
         found.append(f"{where}: steering chatter, {reversals:.1f} reversals/s")
-    if case == "closed loop" and float(result.metrics["distance_m"]) < result.path.length_m:
-        found.append(f"{where}: goal after {result.metrics['distance_m']:.2f} m of the lap")
-    return found
+    return result, found
+
+
+def speed_cases(
+    default_speed_mps: float | None,
+) -> dict[str, tuple[float | None, KinematicScenario]]:
+    """The speed battery: {case: (speed to set, or None for the default; scenario)}.
+
+    With `default_speed_mps` None (no speed field), the default speed alone, on the default
+    bicycle; else it, 3× it (each on the default bicycle, its top speed raised to suit) and
+    `ROAD_SPEED_MPS` on `CAR`. Each from 0.5 m off a straight, and along an S-curve with bends
+    of radius v²/`BEND_ACCEL_MPS2` (at least 4 m) and straights of 2 s.
+    """
+    speeds: list[tuple[str, float | None, BicycleConfig]] = [
+        ("default speed", None, BicycleConfig())
+    ]
+    if default_speed_mps is not None:
+        v0 = default_speed_mps
+        speeds = [
+            (f"default speed {v0:g} m/s", v0, _bicycle_for(v0)),
+            (f"3x default speed {3 * v0:g} m/s", 3 * v0, _bicycle_for(3 * v0)),
+            (f"road speed {ROAD_SPEED_MPS:g} m/s on a car", ROAD_SPEED_MPS, CAR),
+        ]
+    cases: dict[str, tuple[float | None, KinematicScenario]] = {}
+    for label, speed, vehicle in speeds:
+        v = 1.5 if speed is None else speed
+        length_m, radius_m = max(20.0, 15.0 * v), max(4.0, v * v / BEND_ACCEL_MPS2)
+        time_limit_s = 60.0 + 6.0 * (length_m + 4.0 * radius_m) / v
+        cases[f"{label}, 0.5 m off a straight"] = (
+            speed,
+            KinematicScenario(
+                path=StraightPath(length_m=length_m),
+                vehicle=vehicle,
+                initial_offset=OffsetConfig(lateral_m=0.5),
+                initial_speed_mps=min(v, vehicle.max_speed_mps),
+                time_limit_s=time_limit_s,
+            ),
+        )
+        cases[f"{label}, S-curve of radius {radius_m:.3g} m"] = (
+            speed,
+            KinematicScenario(
+                path=SCurvePath(radius_m=radius_m, straight_m=max(5.0, 2.0 * v)),
+                vehicle=vehicle,
+                time_limit_s=time_limit_s,
+            ),
+        )
+    return cases
+
+
+def _bicycle_for(speed_mps: float) -> BicycleConfig:
+    """The default bicycle, its top speed at least 1.2 × `speed_mps`."""
+    return BicycleConfig(max_speed_mps=max(BicycleConfig().max_speed_mps, 1.2 * speed_mps))
+
+
+def speed_failures(name: str) -> list[str]:
+    """What goes wrong in the battery of `speed_cases` for the registered controller `name`."""
+    entry = controllers().get(name)
+    field = entry.speed_field
+    default = None if field is None else float(getattr(_default_config(name), field))
+    failures = []
+    for case, (speed, scenario) in speed_cases(default).items():
+        fields = {} if speed is None or field is None else {field: speed}
+        controller = entry.cls(entry.config(**fields))  # type: ignore[call-arg]
+        failures += _episode_failures(controller, case, scenario)[1]
+    return failures
+
+
+def _why(result: EpisodeResult) -> str:
+    """The error, or the reason the loop logged for the episode's end."""
+    if result.error:
+        return result.error
+    ends = [event for _, event in result.log.events if event.startswith(result.status.value)]
+    return ends[-1] if ends else "no error"
+
+
+def _check_speeds(name: str) -> None:
+    failures = speed_failures(name)
+    if failures:
+        raise ConformanceError("; ".join(failures))
 
 
 def _check_edges(name: str) -> None:
@@ -244,6 +345,7 @@ CHECKS: tuple[Callable[[str], None], ...] = (
     _check_standstill_and_determinism,
     _check_closed_loop,
     _check_edges,
+    _check_speeds,
 )
 
 

@@ -199,11 +199,13 @@ def figure_lookahead_methods(file: FilePath) -> dict[str, float]:
 
 
 STEER_RATE_LIMIT_RADPS = 0.8  # a slow steering actuator for the tuning figure [rad/s]
+LOST_RMS_M = 0.5  # a settled RMS cross-track error above this has lost the path [m]
 
 
 def figure_tuning(file: FilePath) -> dict[str, float]:
     """Accuracy and smoothness against a fixed L_d on the lesson scenario, with and without a
-    steering-rate limit; returns settled RMS errors [m] and the longest failing L_d [m]."""
+    steering-rate limit; returns settled RMS errors [m] and the longest failing L_d [m] (the
+    path lost, or no goal)."""
     lookaheads = np.round(np.arange(0.3, 4.01, 0.1), 2)
     fig, (ax_err, ax_rate) = plt.subplots(1, 2, figsize=(12, 4.4), layout="constrained")
     numbers: dict[str, float] = {}
@@ -219,7 +221,7 @@ def figure_tuning(file: FilePath) -> dict[str, float]:
             settled = cols["progress_m"] > 5.0  # past the start-up transient from (-2, -2)
             rms_error.append(float(np.sqrt(np.mean(cols["cross_track_m"][settled] ** 2))))
             rms_rate.append(float(result.metrics["rms_curvature_rate_1pms"]))
-            failed.append(result.metrics["status"] != "goal")
+            failed.append(result.metrics["status"] != "goal" or rms_error[-1] > LOST_RMS_M)
         label = (
             "ideal steering" if math.isinf(rate_limit) else f"steering rate ≤ {rate_limit} rad/s"
         )
@@ -237,7 +239,7 @@ def figure_tuning(file: FilePath) -> dict[str, float]:
                 "x",
                 ms=9,
                 color="k",
-                label="did not reach the goal in time",
+                label=f"lost the path (RMS error above {LOST_RMS_M} m) or no goal",
             )
     ax_err.set_yscale("log")
     ax_err.set_ylabel("RMS cross-track error after the first 5 m [m]")

@@ -27,6 +27,9 @@ class HeadingPursuit:
         type: Literal["heading_pursuit"] = "heading_pursuit"
         speed_mps: float = Field(1.0, gt=0, description="Cruise speed [m/s].")
         lookahead_m: float = Field(1.5, gt=0, description="Distance of the aim point ahead [m].")
+        lookahead_gain_s: float = Field(
+            0.5, ge=0, description="k_v: the aim point is L_d + k_v·|v| ahead [s]."
+        )
         gain: float = Field(2.0, gt=0, description="k: curvature per bearing over L_d [1].")
         decel_mps2: float = Field(1.0, gt=0, description="Braking to stop at the end [m/s²].")
 
@@ -49,9 +52,10 @@ class HeadingPursuit:
             raise RuntimeError("reset() must be called before compute()")
         path, c, pose = self._tracker.path, self.config, state.pose
         progress = self._tracker.update(pose.x_m, pose.y_m)
-        aim_x, aim_y = path.point_at(progress.s_m + c.lookahead_m)
+        ahead_m = c.lookahead_m + c.lookahead_gain_s * abs(state.speed_mps)
+        aim_x, aim_y = path.point_at(progress.s_m + ahead_m)
         x_r, y_r = pose.to_body(aim_x, aim_y)
-        kappa = c.gain * math.atan2(y_r, x_r) / c.lookahead_m
+        kappa = c.gain * math.atan2(y_r, x_r) / ahead_m
         # The path left; past the end, how far ahead the end point is (none once passed).
         end_ahead_m, _ = pose.to_body(*path.end_xy)
         left_m = max(path.length_m - progress.s_m, end_ahead_m, 0.0)
