@@ -43,6 +43,11 @@ class Stanley(PathFollower):
     ±min(δ_max, atan(L·κ_max)), and the command is the bicycle relation κ = tan(δ)/L, so every
     backend drives it unchanged (a unicycle uses the virtual wheelbase `unicycle_wheelbase_m`).
 
+    The damping is one filter by default, the steering lag τ_δ: each lag alone keeps the loop
+    stable to 40 m/s, but the two in series (τ_δ = 0.06 s with τ_ψ = 0.02 s) add enough phase
+    lag that from 0.5 m off a straight the bicycle overshoots to 1.2 m at 30 m/s and chatters
+    (6.6 steering reversals/s), where τ_δ alone keeps it within the initial 0.5 m at 0.3/s.
+
     Parameters: `gain` k [1/s], `softening_mps` k_soft [m/s], `yaw_rate_gain_s` k_r [s],
     `steer_damping_s` τ_δ [s], `heading_filter_s` τ_ψ [s] (0 disables each damping),
     `reference`, `max_steer_rad` δ_max [rad], `unicycle_wheelbase_m` [m]; speed, goal and cusp
@@ -76,10 +81,11 @@ class Stanley(PathFollower):
             "this time constant; 0 disables [s].",
         )
         heading_filter_s: float = Field(
-            0.02,
+            0.0,
             ge=0,
             description="τ_ψ: time constant of the heading error's first-order low-pass; "
-            "0 disables [s].",
+            "0 disables [s]. Off by default: in series with τ_δ its phase lag destabilises "
+            "the loop at road speed.",
         )
         reference: Literal["front_axle", "pose"] = Field(
             "front_axle",

@@ -202,3 +202,25 @@ def test_steady_at_the_end_of_the_highway_env_racetrack() -> None:
     steer = result.log.columns()["steer_rad"]
     assert np.max(np.abs(np.diff(steer[-30:]))) < 0.05
     assert result.metrics["steer_rate_reversals_per_s"] < 2.0
+
+
+@pytest.mark.parametrize("speed_mps", [30.0, 40.0])
+@pytest.mark.parametrize("kind", ["unicycle", "bicycle"])
+def test_stable_at_road_speed_with_its_defaults(kind: str, speed_mps: float) -> None:
+    # Before (two lags in series, τ_δ 0.06 s and τ_ψ 0.02 s): the bicycle overshot to 1.2 m
+    # at 30 m/s and 1.4 m at 40 m/s with 6.6-7.8 steering reversals/s. Measured now: within
+    # the initial 0.5 m, 0.2-0.3 reversals/s.
+    vehicle = (UnicycleConfig if kind == "unicycle" else BicycleConfig)(max_speed_mps=45.0)
+    scenario = KinematicScenario(
+        path=StraightPath(length_m=1000.0),  # room to brake from 40 m/s at 1 m/s²
+        vehicle=vehicle,
+        initial_offset=OffsetConfig(lateral_m=0.5),
+        initial_speed_mps=speed_mps,
+        time_limit_s=120.0,
+    )
+    result = run_episode(KinematicBackend(), scenario, _stanley(target_speed_mps=speed_mps))
+    assert result.status.value == "goal"
+    assert result.metrics["max_cross_track_m"] < 1.0
+    assert result.metrics["steer_rate_reversals_per_s"] < 1.0
+    kappa = result.log.columns()["cmd_curvature_1pm"]
+    assert np.max(np.abs(kappa)) <= vehicle.spec().max_curvature_1pm
