@@ -181,7 +181,9 @@ class Path:
         i = self.segment_at(s_m, hint)
         length_m, s0_m = self._seg[i][4], self._seg[i][5]
         heading = self.segment_heading_rad[i]
-        from_start_m, to_end_m = s_m - s0_m, s0_m + length_m - s_m
+        # Never negative: rounding may place s a hair outside the segment that holds it (a
+        # zero-width window would then divide by zero).
+        from_start_m, to_end_m = max(s_m - s0_m, 0.0), max(s0_m + length_m - s_m, 0.0)
         half_m, turn_rad = self._vertex_blend[i]  # the window around the segment's start
         if from_start_m < half_m:
             return wrap_angle(heading - 0.5 * turn_rad * (1.0 - from_start_m / half_m))

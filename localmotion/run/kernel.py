@@ -570,7 +570,7 @@ def _blended_heading_on(seg, s_vertex, vertex, i: int, s: float) -> float:
     if s <= 0.0 or s >= s_vertex[n]:
         return seg[0, 6] if s <= 0.0 else seg[n - 1, 6]
     heading, s0 = seg[i, 6], seg[i, 5]
-    from_start, to_end = s - s0, s0 + seg[i, 4] - s
+    from_start, to_end = _max(s - s0, 0.0), _max(s0 + seg[i, 4] - s, 0.0)
     if from_start < vertex[i, 1]:
         return _wrap(heading - 0.5 * vertex[i, 2] * (1.0 - from_start / vertex[i, 1]))
     if to_end < vertex[i + 1, 1]:

@@ -39,6 +39,7 @@ _SCALE = settings.default.max_examples / 100  # 1 under the ci profile
 PATH_CASES = round(3000 * _SCALE)
 VEHICLE_CASES = round(5000 * _SCALE)
 CONTROLLER_CASES = round(2000 * _SCALE)  # each: reset on a random path, a few closed-loop ticks
+GOAL_CASES = round(10_000 * _SCALE)  # each: a random path and controller, ticks at its end
 TICKS = 4
 
 
@@ -255,6 +256,59 @@ def test_every_controller_commands_finite_values_anywhere(rng: random.Random) ->
             after = vehicle.step(state, command, dt_s)
             _check_step(vehicle, state, after, dt_s)
             state = after
+
+
+def _at_the_end(rng: random.Random, path: Path) -> Pose2D:
+    """A pose where the goal logic acts: near the path's end (within a few goal tolerances,
+    before or past its end line), or within a rounding unit of a vertex, facing anywhere."""
+    if rng.random() < 0.2:
+        s = float(np.nextafter(rng.choice(list(path.s_m)), rng.choice([-math.inf, math.inf])))
+    else:
+        s = path.length_m * rng.uniform(0.9, 1.0) + rng.choice([0.0, rng.uniform(0.0, 1.0)])
+    x, y = path.point_at(s)
+    if s > path.length_m:  # past the end line, along the last segment
+        heading = path.heading_at(path.length_m)
+        over = s - path.length_m
+        x, y = x + over * math.cos(heading), y + over * math.sin(heading)
+    offset, angle = rng.choice([0.0, rng.uniform(0.0, 0.5)]), rng.uniform(-math.pi, math.pi)
+    return Pose2D(x + offset * math.cos(angle), y + offset * math.sin(angle), rng.uniform(-4, 4))
+
+
+def _check_headings_at_vertices(path: Path) -> None:
+    """The blended heading a rounding unit either side of every vertex of every cusp section
+    (where rounding can put s outside the segment that holds it) is finite."""
+    for section in split_at_cusps(path):
+        part = section.path
+        for s_m in part.s_m:
+            for side in (-math.inf, math.inf):
+                assert math.isfinite(part.blended_heading_at(float(np.nextafter(s_m, side))))
+
+
+def test_every_controller_arrives_at_a_standstill_within_its_limits(rng: random.Random) -> None:
+    """10,000 random paths (cusps included) × the registered controllers, ticks at the end:
+    a `goal_reached` command has zero speed, no curvature exceeds the vehicle's limit, and
+    nothing raises (the blended heading within a rounding unit of a vertex, for one)."""
+    entries = list(controllers())
+    arrivals = 0
+    for case in range(GOAL_CASES):
+        entry = entries[case % len(entries)]
+        path, vehicle = _valid_path(rng), _vehicle(rng)
+        _check_headings_at_vertices(path)
+        spec = vehicle.spec()
+        controller = entry.cls(_config(rng, entry.config))
+        controller.reset(path, spec)
+        speed = rng.choice([0.0, 0.01, rng.uniform(-0.05, 0.05), rng.uniform(-1.0, 1.0)])
+        speed = max(-vehicle.max_reverse_speed_mps, min(vehicle.max_speed_mps, speed))
+        state = VehicleState(_at_the_end(rng, path), speed, 0.0)
+        for _ in range(TICKS):
+            command = controller.compute(state)
+            where = (entry.name, path, state, command)
+            assert abs(command.curvature_1pm) <= spec.max_curvature_1pm, where
+            if command.goal_reached:
+                arrivals += 1
+                assert command.speed_mps == 0.0, where
+            state = vehicle.step(state, command, 0.02)
+    assert arrivals > 0.05 * GOAL_CASES  # the arrival branch is exercised
 
 
 def test_controller_configs_refuse_non_finite_numbers_unless_inf_means_no_limit() -> None:
