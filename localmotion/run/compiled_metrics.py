@@ -132,7 +132,7 @@ def figures(log: np.ndarray, unicycle: bool, out: np.ndarray) -> None:
     out[5] = largest if largest >= 0.0 else math.nan
     out[6] = _rms(log[_HEADING])
     out[7] = _rms_rate(log[_KAPPA], t)
-    out[8] = _rms_rate(log[_STEER], t)
+    out[8] = math.nan if unicycle else _rms_rate(log[_STEER], t)  # no steering angle
     out[9] = _reversals_per_s(log[_KAPPA] if unicycle else log[_STEER], t)
     out[10] = np.mean(log[_COMPUTE])
     out[11] = _p95(log[_COMPUTE])

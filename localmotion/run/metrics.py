@@ -51,7 +51,8 @@ def episode_metrics(
 ) -> Metrics:
     """RMS/max cross-track, RMS heading error, goal and time to goal, smoothness, compute cost.
 
-    Rates are finite differences of the logged commands/states. Steering chatter counts the
+    Rates are finite differences of the logged commands/states; the steering rate is NaN on a
+    unicycle, which has no steering angle. Steering chatter counts the
     reversals of the steering angle's rate (of the commanded curvature's on a unicycle, which
     has no steering angle). The backend extras named in `length_extras` (what the backend
     declares lengths, e.g. `lane_offset_m`) also get `rms_…` and `max_abs_…` entries.
@@ -59,7 +60,8 @@ def episode_metrics(
     cols = log.columns()
     t = cols["time_s"]
     compute = cols["compute_us"]
-    steering = cols["cmd_curvature_1pm" if log.vehicle_kind == "unicycle" else "steer_rad"]
+    unicycle = log.vehicle_kind == "unicycle"
+    steering = cols["cmd_curvature_1pm" if unicycle else "steer_rad"]
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
     figures = {
         "duration_s": float(t[-1]) if len(t) else 0.0,
@@ -70,7 +72,8 @@ def episode_metrics(
         "max_cross_track_m": _max_abs(cols["cross_track_m"]),
         "rms_heading_error_rad": _rms(cols["heading_error_rad"]),
         "rms_curvature_rate_1pms": _rms(_rate(cols["cmd_curvature_1pm"], t)),
-        "rms_steer_rate_radps": _rms(_rate(cols["steer_rad"], t)),
+        # A unicycle has no steering angle: undefined, not 0.
+        "rms_steer_rate_radps": math.nan if unicycle else _rms(_rate(cols["steer_rad"], t)),
         "steer_rate_reversals_per_s": _reversals_per_s(steering, t),
         "mean_compute_us": float(np.mean(compute)) if len(compute) else math.nan,
         "p95_compute_us": float(np.percentile(compute, 95)) if len(compute) else math.nan,

@@ -167,7 +167,10 @@ def test_steady_past_the_end_and_before_the_start(vehicle) -> None:
         cols = result.log.columns()
         assert np.max(np.abs(cols["steer_rad"])) < 1e-6
         assert np.max(np.abs(cols["cmd_curvature_1pm"])) < 1e-6
-        assert result.metrics["rms_steer_rate_radps"] < 1e-6
+        if vehicle.type == "bicycle":  # a unicycle has no steering rate (NaN)
+            assert result.metrics["rms_steer_rate_radps"] < 1e-6
+        else:
+            assert math.isnan(result.metrics["rms_steer_rate_radps"])
 
 
 def test_the_steering_follows_the_law_with_the_damping_time_constant() -> None:

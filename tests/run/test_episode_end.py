@@ -222,3 +222,9 @@ def test_steering_reversals_count_direction_changes_above_the_dead_band() -> Non
     assert reversals(flat, "unicycle") == 0.0
     log_kind = {"bicycle": reversals(zigzag, "bicycle"), "unicycle": reversals(zigzag, "unicycle")}
     assert log_kind["unicycle"] == log_kind["bicycle"]
+
+
+def test_a_unicycle_has_no_steering_rate() -> None:
+    result = run_episode(KinematicBackend(), _straight(lateral_m=0.1), _Tracking())
+    assert math.isnan(result.metrics["rms_steer_rate_radps"])  # undefined, not 0
+    assert result.metrics["rms_curvature_rate_1pms"] >= 0.0
