@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import json
 import math
 import re
+import subprocess
+import sys
 from pathlib import Path as FilePath
 from typing import ClassVar, Literal
 
@@ -228,3 +231,40 @@ def test_a_unicycle_has_no_steering_rate() -> None:
     result = run_episode(KinematicBackend(), _straight(lateral_m=0.1), _Tracking())
     assert math.isnan(result.metrics["rms_steer_rate_radps"])  # undefined, not 0
     assert result.metrics["rms_curvature_rate_1pms"] >= 0.0
+
+
+SUMO_STANDSTILL = """
+import json
+from pathlib import Path
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.control import Command
+from localmotion.run import run_episode
+
+class Standstill:
+    def reset(self, path, vehicle):
+        pass
+
+    def compute(self, state):
+        return Command(0.0, 0.0)
+
+ring = Path({ring!r})
+scenario = SumoScenario(net_file=ring / "ring.net.xml", route_edges=["e0", "e1", "e2", "e3"],
+                        time_limit_s=60, stuck_after_s=5)
+result = run_episode(SumoBackend(), scenario, Standstill())
+print(json.dumps([result.status.value, result.metrics["duration_s"], result.log.events]))
+"""
+
+
+def test_a_standstill_on_a_sumo_road_with_nothing_ahead_ends_stuck() -> None:
+    # Before: the ego stood until SUMO teleported it away (`removed`), nothing said why.
+    pytest.importorskip("libsumo")
+    ring = FilePath(__file__).resolve().parents[2] / "sumo_scenarios" / "ring"
+    script = SUMO_STANDSTILL.format(ring=str(ring))
+    done = subprocess.run(  # libsumo: one simulation per process
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    status, duration_s, events = json.loads(done.stdout.strip().splitlines()[-1])
+    assert status == "stuck"
+    assert 5.0 <= duration_s <= 5.5
+    assert events[-1][1].startswith("stuck: less than 0.1 m of progress in 5 s")
