@@ -3,18 +3,11 @@
 from __future__ import annotations
 
 import pytest
+from episode_cases import BUILT_IN
 
 from localmotion.config.loading import load_run
 from localmotion.plugins import backends, controllers
 from localmotion.run import run_episode
-
-BUILT_IN = (
-    "pure_pursuit",
-    "pure_pursuit_circle",
-    "adaptive_pure_pursuit",
-    "regulated_pure_pursuit",
-    "stanley",
-)
 
 
 def _run(scenario: dict, controller: dict):
