@@ -70,6 +70,7 @@ def test_third_party_controller_is_listed_and_run(tmp_path: Path) -> None:
         "type": "heading_pursuit",
         "speed_mps": 1.0,
         "lookahead_m": 1.5,
+        "lookahead_gain_s": 0.5,
         "gain": 2.5,
         "decel_mps2": 1.0,
     }
