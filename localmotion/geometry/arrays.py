@@ -26,8 +26,6 @@ GEO = (
     "length",
     "end_x",
     "end_y",
-    "end_heading",
-    "end_curvature",
     "end_cos",
     "end_sin",
     # the progress tracker on the path: a lap (1.0) or not, its search window and the margin
@@ -37,6 +35,7 @@ GEO = (
     "acquire_margin_m",
 )
 CLOSED, WINDOW, MARGIN = GEO.index("closed"), GEO.index("window_m"), GEO.index("acquire_margin_m")
+END_COS, END_SIN = GEO.index("end_cos"), GEO.index("end_sin")
 TWO_PI = 2.0 * math.pi
 # What a compiler should inline into its callers: the small helpers, and what every tick runs
 # once (a third less time a tick than as calls; the searches' rarer branches stay calls).
@@ -294,25 +293,15 @@ def pursuit_curvature(x, y, c, s, tx, ty, max_curvature):
 
 
 def point_ahead(seg, s_vertex, geo, s: float, hint: int) -> tuple[float, float]:
-    """`PursuitController.point_ahead` on a path without cusps."""
-    length, end_x, end_y = geo[0], geo[1], geo[2]
-    if s <= length:
-        if s <= 0.0:
-            return seg[0, 0], seg[0, 1]
-        if s >= length:
-            return end_x, end_y
-        i = segment_at(seg, s_vertex, s, hint)
-        u = s - seg[i, 5]
-        return seg[i, 0] + u * seg[i, 2], seg[i, 1] + u * seg[i, 3]
-    heading, kappa = geo[3], geo[4]
-    over = s - length
-    turn = kappa * over
-    if abs(turn) < 1e-9:
-        return end_x + over * math.cos(heading), end_y + over * math.sin(heading)
-    return (
-        end_x + (math.sin(heading + turn) - math.sin(heading)) / kappa,
-        end_y - (math.cos(heading + turn) - math.cos(heading)) / kappa,
-    )
+    """`PursuitController.point_ahead` on a path without cusps (`Path.point_at`): clamped to
+    the start and to the final waypoint."""
+    if s <= 0.0:
+        return seg[0, 0], seg[0, 1]
+    if s >= geo[0]:
+        return geo[1], geo[2]
+    i = segment_at(seg, s_vertex, s, hint)
+    u = s - seg[i, 5]
+    return seg[i, 0] + u * seg[i, 2], seg[i, 1] + u * seg[i, 3]
 
 
 def skip_from(s_vertex: np.ndarray, k: int, gap_m: float) -> int:
@@ -420,7 +409,7 @@ def blended_heading_on(seg, s_vertex, vertex, i: int, s: float) -> float:
     if s <= 0.0 or s >= s_vertex[n]:
         return seg[0, 6] if s <= 0.0 else seg[n - 1, 6]
     heading, s0 = seg[i, 6], seg[i, 5]
-    from_start, to_end = s - s0, s0 + seg[i, 4] - s
+    from_start, to_end = py_max(s - s0, 0.0), py_max(s0 + seg[i, 4] - s, 0.0)
     if from_start < vertex[i, 1]:
         return wrap(heading - 0.5 * vertex[i, 2] * (1.0 - from_start / vertex[i, 1]))
     if to_end < vertex[i + 1, 1]:

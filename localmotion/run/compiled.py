@@ -23,7 +23,7 @@ from localmotion.run.traffic import quiet_traffic_metrics
 
 _STATUSES = list(Status)  # a status code is its index here, as the loop reports it
 _CODES = np.array(
-    [_STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT)]
+    [_STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT, Status.STUCK)]
 )
 
 
@@ -68,9 +68,8 @@ def kernel_path(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
     arrays = path.arrays
     heading = path.heading_at(path.length_m)
     end_x, end_y = path.end_xy
-    geo = (path.length_m, end_x, end_y, heading, path.curvature_at(path.length_m))
     tracker = ProgressTracker(path)  # its defaults: the follower's 10 m window, 0.5 m margin
-    geo += (math.cos(heading), math.sin(heading), float(tracker.closed))
+    geo = (path.length_m, end_x, end_y, math.cos(heading), math.sin(heading), float(tracker.closed))
     geo += (tracker.window_m, tracker.acquire_margin_m)
     maxima = [path.curvature_range_maxima().T] if ranges else []
     vertex = np.column_stack([arrays.vertices, *maxima])
@@ -85,6 +84,9 @@ def _kernel_inputs(m: Prepared, scenario: KinematicScenario) -> tuple[np.ndarray
         "dt_s": scenario.dt_s,
         "time_limit_s": scenario.time_limit_s,
         "goal_tolerance_m": scenario.goal_tolerance_m,
+        "goal_pass": float(scenario.goal.mode == "pass"),
+        "recovery_s": scenario.goal.recovery_s,
+        "stuck_after_s": scenario.stuck_after_s,
         "max_speed_mps": vehicle.max_speed_mps,
         "max_reverse_speed_mps": vehicle.max_reverse_speed_mps,
         "max_accel_mps2": vehicle.max_accel_mps2,

@@ -43,13 +43,12 @@ def adapted_lookahead(
 
 def steer_adaptive(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """The compiled law's steering: the scheduled lookahead shortened by the curvature ahead."""
-    seg, s_vertex, vertex, geo = path
-    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
-    speed_term = lookahead_of(lp, v)
+    seg, s_vertex, vertex, _geo = path
+    speed_term = lookahead_of(lp, state[3])
     ahead = max_abs_curvature(seg, s_vertex, vertex, proj[2], proj[2] + speed_term, int(proj[3]))
     lookahead, factor = adapted_lookahead(speed_term, ahead, lp[CURVATURE_GAIN], lp[FLOOR])
     notes[0], notes[1], notes[2] = speed_term, ahead, factor
-    curvature, tx, ty = aim_ahead(seg, s_vertex, geo, lp, x, y, c, s, proj, lookahead)
+    curvature, tx, ty = aim_ahead(path, lp, state, proj, lookahead, memory)
     return curvature, tx, ty, lookahead
 
 

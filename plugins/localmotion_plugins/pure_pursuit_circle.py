@@ -13,9 +13,9 @@ from localmotion.control import (
     VehicleState,
 )
 from localmotion.geometry import Projection
-from localmotion.geometry.arrays import circle_exit, point_ahead, pursuit_curvature
+from localmotion.geometry.arrays import circle_exit, point_ahead
 from localmotion_plugins import pure_pursuit
-from localmotion_plugins.pure_pursuit import lookahead_of, pursuit_parameters
+from localmotion_plugins.pure_pursuit import lookahead_of, pursue, pursuit_parameters
 
 
 def steer_circle(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
@@ -27,7 +27,8 @@ def steer_circle(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, flo
     notes[0] = 0.0 if found else 1.0
     if not found:
         tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
-    return pursuit_curvature(x, y, c, s, tx, ty, lp[pure_pursuit.MAX_CURVATURE]), tx, ty, lookahead
+    max_curvature, tolerance = lp[pure_pursuit.MAX_CURVATURE], lp[pure_pursuit.TOLERANCE]
+    return pursue(geo, x, y, c, s, (tx, ty), max_curvature, tolerance, memory), tx, ty, lookahead
 
 
 class PurePursuitCircle(PursuitController):

@@ -16,7 +16,7 @@ from localmotion.control import (
     VehicleSpec,
     VehicleState,
 )
-from localmotion.control.pursuit import Steering, pursuit_curvature
+from localmotion.control.pursuit import Steering, holds_aim, pursuit_curvature
 from localmotion.control.regulation import (
     approach_constraint,
     curvature_constraint,
@@ -88,13 +88,15 @@ def steer_regulated(
     path, lp, state, proj, dt_s, memory, notes
 ) -> tuple[float, float, float, float]:
     """The compiled law's steering: the pursuit, or the turn on the spot towards its aim."""
+    geo = path[3]
     x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
     curvature, tx, ty, lookahead = steer_pursuit(path, lp, state, proj, dt_s, memory, notes)
     rotating = False
     if lp[ROTATES] > 0.0:
         dx, dy = tx - x, ty - y
         bearing = math.atan2(-s * dx + c * dy, c * dx + s * dy)
-        if abs(bearing) > lp[ROTATE_ANGLE]:
+        held = holds_aim(x, y, (tx, ty), (geo[1], geo[2]), lp[pure_pursuit.TOLERANCE])
+        if abs(bearing) > lp[ROTATE_ANGLE] and not held:
             crawl = rotation_curvature(
                 lp[ROTATE_YAW_RATE], v, lp[ROTATE_SPEED], lp[pure_pursuit.MAX_CURVATURE]
             )
@@ -274,7 +276,9 @@ class RegulatedPurePursuit(PursuitController):
                 steering.target_x_m, steering.target_y_m
             )
             bearing = math.atan2(y_r, x_r)
-            rotating = abs(bearing) > c.rotate_to_heading_min_angle_rad
+            rotating = abs(bearing) > c.rotate_to_heading_min_angle_rad and not (
+                self.holds_steering(state.pose, steering.target_x_m, steering.target_y_m)
+            )
             if rotating:
                 kappa = rotation_curvature(
                     c.rotate_yaw_rate_radps,

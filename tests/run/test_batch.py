@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from episode_cases import BUILT_IN, VEHICLES, builtin_task, random_episode
 from hypothesis import given, settings
+from localmotion_plugins.pure_pursuit import pursue
 
 import localmotion
 from localmotion.backends.kinematic.builtin import (
@@ -22,7 +23,7 @@ from localmotion.backends.kinematic.builtin import (
 )
 from localmotion.config.loading import load_run
 from localmotion.control import CompiledLaw, PursuitConfig, PursuitController
-from localmotion.geometry.arrays import point_ahead, pursuit_curvature
+from localmotion.geometry.arrays import point_ahead
 from localmotion.plugins import controllers, make_backend, make_controller, register_plugin
 from localmotion.plugins.manager import unregister_plugin
 from localmotion.run import run_episode
@@ -197,12 +198,14 @@ def test_batched_equals_scalar_outside_a_corner() -> None:
 
 
 def steer_carrot(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
-    """A third party's compiled law: the pursuit of the point a fixed arclength ahead."""
+    """A third party's compiled law: the pursuit of the point a fixed arclength ahead (its
+    curvature held near the end, as `PursuitController.steer` holds it: `pursue`)."""
     seg, s_vertex, _vertex, geo = path
     x, y, _yaw, _v, _steer_rad, _yaw_rate, c, s = state
-    lookahead_m, max_curvature_1pm = lp[0], lp[1]
+    lookahead_m, max_curvature_1pm, tolerance_m = lp[0], lp[1], lp[2]
     tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead_m, int(proj[3]))
-    return pursuit_curvature(x, y, c, s, tx, ty, max_curvature_1pm), tx, ty, lookahead_m
+    curvature = pursue(geo, x, y, c, s, (tx, ty), max_curvature_1pm, tolerance_m, memory)
+    return curvature, tx, ty, lookahead_m
 
 
 class FixedCarrot(PursuitController):
@@ -215,10 +218,11 @@ class FixedCarrot(PursuitController):
         return self.config.lookahead_m
 
     compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
-        ("lookahead_m", "max_curvature_1pm"),
+        ("lookahead_m", "max_curvature_1pm", "goal_tolerance_m"),
         lambda config, vehicle: {
             "lookahead_m": config.lookahead_m,
             "max_curvature_1pm": vehicle.max_curvature_1pm,
+            "goal_tolerance_m": config.goal_tolerance_m,
         },
         steer_carrot,
     )
