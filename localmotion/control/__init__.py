@@ -8,6 +8,7 @@ from localmotion.control.dynamics import (
     SingleTrackConfig,
 )
 from localmotion.control.models import VehicleConfig
+from localmotion.control.law import CompiledLaw, LawParameters
 from localmotion.control.pursuit import (
     FollowerConfig,
     PathFollower,
@@ -25,11 +26,13 @@ __all__ = [
     "BicycleConfig",
     "CarParameters",
     "Command",
+    "CompiledLaw",
     "Controller",
     "ControllerConfig",
     "Diagnostics",
     "FollowerConfig",
     "KinematicSingleTrackConfig",
+    "LawParameters",
     "PathFollower",
     "PursuitConfig",
     "PursuitController",

@@ -12,6 +12,7 @@ from localmotion.control.controller import ControllerConfig
 from localmotion.control.regulation import stopping_speed
 from localmotion.control.types import NAN, Command, Diagnostics, VehicleSpec, VehicleState
 from localmotion.geometry import Path, Pose2D, Projection, SectionTracker
+from localmotion.geometry.pose import arc_curvature
 
 
 def pursuit_curvature(
@@ -27,14 +28,14 @@ def pursuit_curvature(
     left; a point at the vehicle gives 0.
     """
     x_r, y_r = pose.to_body(x_m, y_m)
-    dist_sq = x_r * x_r + y_r * y_r
-    if dist_sq <= 1e-18:
-        return 0.0
-    if x_r > 0.0:
-        return 2.0 * y_r / dist_sq
-    distance_m = math.sqrt(dist_sq)
-    turn = max_curvature_1pm if math.isfinite(max_curvature_1pm) else 2.0 / distance_m
-    return -turn if y_r < -1e-9 * distance_m else turn
+    return arc_curvature(x_r, y_r, max_curvature_1pm)
+
+
+def scheduled_lookahead_m(
+    lookahead_m: float, lookahead_gain_s: float, max_lookahead_m: float, speed_mps: float
+) -> float:
+    """L_d = clip(L_min + k_v·|v|, L_min, L_max) [m] (L_min ≤ L_max, as the configs check)."""
+    return min(max_lookahead_m, lookahead_m + lookahead_gain_s * abs(speed_mps))
 
 
 class FollowerConfig(ControllerConfig):
@@ -107,7 +108,7 @@ class Approach(NamedTuple):
 
     stop_m: float  # distance left to the stopping point at the section's end [m]
     at_end: bool  # within the goal tolerance of the end point, in distance and progress
-    from_beyond: bool  # past the end line, facing back towards the end point
+    from_beyond: bool  # reached the end line outside the goal: drive back to the end point
 
 
 class PathFollower:
@@ -165,6 +166,8 @@ class PathFollower:
         self._tracker = SectionTracker(path, c.cusp_angle_rad if c.reverse_at_cusps else None)
         self.vehicle = vehicle
         self._last_time_s: float | None = None
+        self._recovering = False  # reached the path's end line outside the goal
+        self._turning_away = False  # recovering: turning away from a point too near to reach
 
     def travel_pose(self, pose: Pose2D) -> Pose2D:
         """The pose as a vehicle driving forwards along the section sees it (yaw + π reversing)."""
@@ -223,11 +226,15 @@ class PathFollower:
         if len(tracker.sections) > 1:
             extra["section"] = float(tracker.index)
             extra["direction"] = direction
+        # Arrived: stopped in the goal, or slow enough to stop within the tick.
+        stop_within_mps = math.inf if vehicle is None else vehicle.max_decel_mps2 * dt_s
         arrived = (
             tracker.is_last
             and approach.at_end
-            and abs(state.speed_mps) <= self.config.cusp_stop_speed_mps
+            and abs(state.speed_mps) <= min(self.config.cusp_stop_speed_mps, stop_within_mps)
         )
+        if arrived:  # arrival is a standstill
+            speed = 0.0
         diagnostics = Diagnostics(
             whole.x_m,
             whole.y_m,
@@ -255,16 +262,16 @@ class PathFollower:
             math.hypot(end_x - pose.x_m, end_y - pose.y_m) <= tol
             and path.length_m - projection.s_m <= tol
         )
-        if projection.beyond_m <= 0.0:  # before the end line (before the start counts too)
-            return Approach(path.length_m - projection.s_m - projection.beyond_m, at_end, False)
-        travel = self.travel_pose(pose)
-        ahead_m, _ = travel.to_body(end_x, end_y)
-        # Beyond the end facing back towards it (against the path's direction there): drive
-        # to the end point. Otherwise the vehicle has passed it: stop.
-        facing_back = math.cos(travel.yaw_rad - path.heading_at(path.length_m)) < 0.0
-        if self.tracker.is_last and facing_back and ahead_m > tol:
-            return Approach(ahead_m, at_end, True)
-        return Approach(0.0, at_end, False)
+        stop_m = path.length_m - projection.s_m - projection.beyond_m
+        last = self.tracker.is_last
+        if not (self._recovering or at_end):
+            # On or past the end line outside the goal: from now on, back to the end point.
+            self._recovering = last and (projection.beyond_m > 0.0 or stop_m <= 0.0)
+        if self._recovering and not at_end:
+            return Approach(math.hypot(end_x - pose.x_m, end_y - pose.y_m), at_end, True)
+        if projection.beyond_m <= 0.0:
+            return Approach(stop_m, at_end, False)  # before the end line (or the start)
+        return Approach(0.0, at_end, False)  # past a cusp's line, or in the goal: stop
 
     def _stopped_at_end(self, state: VehicleState, approach: Approach) -> bool:
         """Stopped at the section's end: within the tolerance, or on or past its end line."""
@@ -279,18 +286,52 @@ class PathFollower:
         return stopping_speed(distance_m, decel)
 
     def _steer_to_end(self, state: VehicleState) -> Steering:
-        """Past the end line facing back: the pursuit law towards the section's end point."""
+        """Since reaching the end line outside the goal: `recovery_curvature` to the end point."""
         end_x, end_y = self.path.end_xy
         pose = self.travel_pose(state.pose)
-        return Steering(pursuit_curvature(pose, end_x, end_y, self.max_curvature_1pm), end_x, end_y)
+        x_r, y_r = pose.to_body(end_x, end_y)
+        kappa, self._turning_away = recovery_curvature(
+            x_r, y_r, self.max_curvature_1pm, self._turning_away
+        )
+        return Steering(kappa, end_x, end_y)
+
+
+RECOVERY_MARGIN = 0.8  # turning away starts above κ_max / this, and ends below κ_max · this
+
+
+def recovery_curvature(
+    x_r: float, y_r: float, max_curvature_1pm: float, turning_away: bool
+) -> tuple[float, bool]:
+    """(curvature [1/m], turning away) that bring a vehicle driving forwards to the point
+    (x_r, y_r) of its body frame [m], turning circle and all. The pursuit law (clipped to
+    κ_max) while its arc, κ = 2·|y_r|/ℓ², is within κ_max / `RECOVERY_MARGIN`: a point just
+    inside a turning circle is passed within a few percent of the circle's radius. A point
+    further inside: full lock the other way until the arc needs at most
+    `RECOVERY_MARGIN`·κ_max (`turning_away`: it did last tick), so that the way back has
+    room to spare."""
+    needed_1pm = 2.0 * abs(y_r) / max(x_r * x_r + y_r * y_r, 1e-18)
+    share = RECOVERY_MARGIN if turning_away else 1.0 / RECOVERY_MARGIN
+    if needed_1pm > share * max_curvature_1pm:
+        return (-max_curvature_1pm if y_r > 0.0 else max_curvature_1pm), True
+    return arc_curvature(x_r, y_r, max_curvature_1pm), False
+
+
+def holds_aim(
+    x_m: float, y_m: float, aim: tuple[float, float], end: tuple[float, float], tolerance_m: float
+) -> bool:
+    """Whether the pursuit holds its last curvature: its aim is the section's end point and
+    within `tolerance_m` of the vehicle at (x_m, y_m) [m]: too near to steer for, as
+    κ = 2·y_r/ℓ² grows without bound as ℓ → 0 (the lesson: at low speed, hold the steering)."""
+    aim_x, aim_y = aim
+    near = math.hypot(aim_x - x_m, aim_y - y_m) <= tolerance_m
+    return near and aim_x == end[0] and aim_y == end[1]
 
 
 class PursuitController(PathFollower):
     """Template for pure-pursuit variants: subclasses may change the lookahead distance and point.
 
     Each tick: progress along the section (local search), lookahead distance, lookahead point
-    (capped at a cusp; past the path's end, on the continuation of its end, so the aim stays
-    L_d away and the arc well defined as the vehicle stops on the end),
+    (the section's end point once s_c + L_d passes it: a cusp, or the final waypoint),
     κ = 2·y_r/(x_r² + y_r²) in the travel frame, and a speed that stops the vehicle at the end
     of the section.
     """
@@ -298,10 +339,17 @@ class PursuitController(PathFollower):
     Config: ClassVar[type[PursuitConfig]] = PursuitConfig
     config: PursuitConfig
 
+    def reset(self, path: Path, vehicle: VehicleSpec) -> None:
+        """Track `path` from scratch (no curvature held yet: 0)."""
+        super().reset(path, vehicle)
+        self._held_1pm = 0.0  # the law's last curvature [1/m]
+
     def scheduled_lookahead(self, speed_mps: float) -> float:
         """L_d = clip(L_min + k_v·|v|, L_min, L_max) [m]."""
         c = self.config
-        return min(c.max_lookahead_m, c.lookahead_m + c.lookahead_gain_s * abs(speed_mps))
+        return scheduled_lookahead_m(
+            c.lookahead_m, c.lookahead_gain_s, c.max_lookahead_m, speed_mps
+        )
 
     def lookahead_distance(
         self, state: VehicleState, projection: Projection, extra: dict[str, float]
@@ -323,34 +371,24 @@ class PursuitController(PathFollower):
         return self.point_ahead(projection, lookahead_m)
 
     def point_ahead(self, projection: Projection, distance_m: float) -> tuple[float, float]:
-        """The section's point `distance_m` of arclength past the projection [m].
-
-        Past a cusp, the cusp itself; past the path's end, on the continuation of its end: the
-        arc of the end's heading and curvature (a line where the path ends straight).
-        """
-        tracker = self.tracker
-        path = tracker.section.path
-        s_m = projection.s_m + distance_m
-        if s_m <= path.length_m or not tracker.is_last:
-            return path.point_at(s_m, projection.segment)
-        end_x, end_y = path.end_xy
-        heading = path.heading_at(path.length_m)
-        kappa = path.curvature_at(path.length_m)
-        over_m = s_m - path.length_m
-        turn = kappa * over_m
-        if abs(turn) < 1e-9:
-            return end_x + over_m * math.cos(heading), end_y + over_m * math.sin(heading)
-        return (
-            end_x + (math.sin(heading + turn) - math.sin(heading)) / kappa,
-            end_y - (math.cos(heading + turn) - math.cos(heading)) / kappa,
-        )
+        """The section's point `distance_m` of arclength past the projection [m]: the lesson's
+        `point_at_arclength`, clamped to the section's end (a cusp, or the path's final
+        waypoint) once s_c + L_d passes it."""
+        return self.tracker.section.path.point_at(projection.s_m + distance_m, projection.segment)
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
     ) -> Steering:
-        """Pursue the lookahead point: κ = 2·y_r/(x_r² + y_r²) in the travel frame."""
+        """Pursue the lookahead point: κ = 2·y_r/(x_r² + y_r²) in the travel frame; the last
+        tick's κ once the aim is the section's end within the tolerance (`holds_steering`)."""
         lookahead_m = self.lookahead_distance(state, projection, extra)
         look_x, look_y = self.lookahead_point(state, projection, lookahead_m, extra)
         pose = self.travel_pose(state.pose)
-        kappa = pursuit_curvature(pose, look_x, look_y, self.max_curvature_1pm)
-        return Steering(kappa, look_x, look_y, lookahead_m)
+        if not self.holds_steering(pose, look_x, look_y):
+            self._held_1pm = pursuit_curvature(pose, look_x, look_y, self.max_curvature_1pm)
+        return Steering(self._held_1pm, look_x, look_y, lookahead_m)
+
+    def holds_steering(self, pose: Pose2D, x_m: float, y_m: float) -> bool:
+        """Whether the law holds its last curvature with the aim (x_m, y_m) (`holds_aim`)."""
+        tolerance_m = self.config.goal_tolerance_m
+        return holds_aim(pose.x_m, pose.y_m, (x_m, y_m), self.path.end_xy, tolerance_m)

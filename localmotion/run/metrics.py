@@ -51,7 +51,8 @@ def episode_metrics(
 ) -> Metrics:
     """RMS/max cross-track, RMS heading error, goal and time to goal, smoothness, compute cost.
 
-    Rates are finite differences of the logged commands/states. Steering chatter counts the
+    Rates are finite differences of the logged commands/states; the steering rate is NaN on a
+    unicycle, which has no steering angle. Steering chatter counts the
     reversals of the steering angle's rate (of the commanded curvature's on a unicycle, which
     has no steering angle). Comfort: the lateral acceleration v·ω and its rate, the lateral
     jerk (as Nav2's controller benchmarks report them). The backend extras named in
@@ -61,7 +62,8 @@ def episode_metrics(
     cols = log.columns()
     t = cols["time_s"]
     compute = cols["compute_us"]
-    steering = cols["cmd_curvature_1pm" if log.vehicle_kind == "unicycle" else "steer_rad"]
+    unicycle = log.vehicle_kind == "unicycle"
+    steering = cols["cmd_curvature_1pm" if unicycle else "steer_rad"]
     xy = np.column_stack([cols["x_m"], cols["y_m"]])
     lateral = cols["speed_mps"] * cols["yaw_rate_radps"]  # lateral acceleration v·ω [m/s²]
     figures = {
@@ -73,7 +75,8 @@ def episode_metrics(
         "max_cross_track_m": _max_abs(cols["cross_track_m"]),
         "rms_heading_error_rad": _rms(cols["heading_error_rad"]),
         "rms_curvature_rate_1pms": _rms(_rate(cols["cmd_curvature_1pm"], t)),
-        "rms_steer_rate_radps": _rms(_rate(cols["steer_rad"], t)),
+        # A unicycle has no steering angle: undefined, not 0.
+        "rms_steer_rate_radps": math.nan if unicycle else _rms(_rate(cols["steer_rad"], t)),
         "steer_rate_reversals_per_s": _reversals_per_s(steering, t),
         "rms_lateral_accel_mps2": _rms(lateral),
         "rms_lateral_jerk_mps3": _rms(_rate(lateral, t)),

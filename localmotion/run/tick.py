@@ -9,11 +9,13 @@ law (~0.5 s), and the first on a machine compiles it (~23 s of CPU, then cached 
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
 from localmotion.control import (
     Command,
+    CompiledLaw,
     Controller,
     ControllerConfig,
     Diagnostics,
@@ -24,60 +26,18 @@ from localmotion.control import (
 from localmotion.geometry import Path, Projection
 from localmotion.plugins import controllers
 from localmotion.run import kernel
-from localmotion.run.batch import is_compiled, no_cusps
-from localmotion.run.compiled import _kernel_path, controller_values
+from localmotion.run.batch import no_cusps
+from localmotion.run.compiled import controller_values, kernel_path
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
-_WINDOW = kernel.GEO.index("window_m")  # in the path's `geo`: the compiled law's search window
-
-# Each law's notes (`Diagnostics.extra`) from `kernel.tick`'s results 11-13, named as its
-# Python class names them; and those it reports on a tick the follower drove back to the end
-# point, where the law's `steer` is not asked.
-Notes = Callable[[tuple], dict[str, float]]
-
-
-def _no_notes(out: tuple) -> dict[str, float]:
-    return {}
-
-
-def _adaptive_notes(out: tuple) -> dict[str, float]:
-    return {
-        "lookahead_speed_m": out[11],
-        "curvature_ahead_1pm": out[12],
-        "curvature_factor": out[13],
-    }
-
-
-def _circle_notes(out: tuple) -> dict[str, float]:
-    return {"circle_fallback": out[11]}
-
-
-def _regulated_notes(out: tuple) -> dict[str, float]:
-    return {"rotating": out[11], "curvature_speed_mps": out[12], "approach_speed_mps": out[13]}
-
-
-def _regulated_speed_notes(out: tuple) -> dict[str, float]:
-    return {"curvature_speed_mps": out[12], "approach_speed_mps": out[13]}
-
-
-def _stanley_notes(out: tuple) -> dict[str, float]:
-    return {"heading_error_rad": out[11], "front_cross_track_m": out[12], "steer_rad": out[13]}
-
-
-NOTES: dict[float, tuple[Notes, Notes]] = {
-    kernel.PURSUIT: (_no_notes, _no_notes),
-    kernel.ADAPTIVE: (_adaptive_notes, _no_notes),
-    kernel.CIRCLE: (_circle_notes, _no_notes),
-    kernel.REGULATED: (_regulated_notes, _regulated_speed_notes),
-    kernel.STANLEY: (_stanley_notes, _no_notes),
-}
+_WINDOW = kernel.GEO.index("window_m")  # in the path's `geo`: the compiled search window
 
 
 class CompiledTick:
     """`controller`, its ticks run in compiled code where its law is compiled.
 
     That is where the controller's class is the one registered for its config's `type` (so
-    no override of a subclass is skipped), its `batched_law` is compiled, and the path has
+    no override of a subclass is skipped), it declares a `compiled_law`, and the path has
     no cusps for it. There `compute` returns the controller's own command (speed, curvature,
     arrival, diagnostics and the law's notes) to 1e-9, and leaves its progress with the path,
     where the episode loop's tracker finds it instead of searching again; elsewhere it calls
@@ -88,7 +48,8 @@ class CompiledTick:
         self.controller = controller
         self.Config = controller.Config
         self._arrays: tuple[np.ndarray, ...] | None = None
-        self._notes: tuple[Notes, Notes] = (_no_notes, _no_notes)
+        self._law: CompiledLaw | None = None
+        self._tick: Callable[..., tuple[Any, ...]] | None = None  # the law's compiled tick
         self._path: Path | None = None
         self._window_m = 0.0  # the compiled law's search window on the path [m]
         self._acquired = False  # whether the compiled law has acquired the path since `reset`
@@ -101,11 +62,14 @@ class CompiledTick:
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Reset the controller on `path`; lay out the compiled law's arrays where it applies."""
         self.controller.reset(path, vehicle)
-        self._arrays = _tick_arrays(self.controller, path, vehicle)
+        self._law = _compiled_law(self.controller, path)
+        self._arrays = (
+            None if self._law is None else _tick_arrays(self.controller, path, vehicle, self._law)
+        )
         self._path, self._acquired = path, False
-        if self._arrays is not None:
-            self._notes = NOTES[float(self._arrays[4][len(kernel.PARAMS)])]  # the `law`
+        if self._law is not None and self._arrays is not None:
             self._window_m = float(self._arrays[3][_WINDOW])
+            self._tick = kernel.loop_for(self._law).tick
 
     def compute(self, state: VehicleState) -> Command:
         """The controller's command for this tick."""
@@ -113,9 +77,9 @@ class CompiledTick:
         if arrays is None:
             return self.controller.compute(state)
         pose = state.pose
-        projection = arrays[5]  # the progress: acquired on the first tick, then searched near
+        projection = arrays[6]  # the progress: acquired on the first tick, then searched near
         hint = int(projection[3]) if self._acquired else None
-        out = kernel.tick(
+        out = self._tick(  # type: ignore[misc]
             *arrays,
             pose.x_m,
             pose.y_m,
@@ -129,8 +93,7 @@ class CompiledTick:
             self._share(pose.x_m, pose.y_m, hint, projection)
         self._acquired = True
         # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
-        steered, drove_back = self._notes  # the law's notes; those when it did not steer
-        extra = steered(out) if out[10] else drove_back(out)
+        extra = self._law.notes_of(out[11:], bool(out[10]))  # type: ignore[union-attr]
         diagnostics = Diagnostics(out[6], out[7], out[8], out[3], out[4], out[5], out[9], extra)
         return Command(out[1], out[2], out[0], diagnostics)
 
@@ -140,27 +103,34 @@ class CompiledTick:
         finds it, as it finds the Python controller's."""
         x, y, s, segment, distance, lateral, beyond = projection.tolist()
         found = Projection(x, y, s, int(segment), distance, lateral, beyond)
-        self._path._remember_near(x_m, y_m, hint, self._window_m, found)  # type: ignore[union-attr]
+        self._path.remember_near(x_m, y_m, hint, self._window_m, found)  # type: ignore[union-attr]
 
 
-def _tick_arrays(
-    controller: Controller, path: Path, vehicle: VehicleSpec
-) -> tuple[np.ndarray, ...] | None:
-    """`kernel.tick`'s arrays for the controller on `path`, or None where it does not apply."""
+def _compiled_law(controller: Controller, path: Path) -> CompiledLaw | None:
+    """The controller's compiled law where it applies on `path`, else None."""
     config = getattr(controller, "config", None)
     if not isinstance(config, ControllerConfig) or config.type not in controllers():
         return None
     entry = controllers().get(config.type)
-    law = entry.batched_law
-    if not (entry.cls is type(controller) and is_compiled(law)):
+    if entry.cls is not type(controller) or entry.compiled_law is None:
         return None
     if not (isinstance(config, FollowerConfig) and no_cusps(path, config)):
         return None
-    values = controller_values(config, vehicle, law)
+    return entry.compiled_law
+
+
+def _tick_arrays(
+    controller: Controller, path: Path, vehicle: VehicleSpec, law: CompiledLaw
+) -> tuple[np.ndarray, ...]:
+    """`kernel.tick`'s arrays for the controller on `path`."""
+    config: FollowerConfig = controller.config  # type: ignore[attr-defined]
+    values = controller_values(config, vehicle)
     spec_fields = ("max_speed_mps", "max_accel_mps2", "max_decel_mps2", "wheelbase_m")
     values.update({name: getattr(vehicle, name) for name in spec_fields})
     # The scenario's and the vehicle config's parameters: the tick reads none of them.
-    params = np.array([values.get(name, np.nan) for name in kernel.PARAMS + kernel.LAW_PARAMS])
+    params = np.array([values.get(name, np.nan) for name in kernel.PARAMS])
+    law_params = law.values(config, vehicle)
     proj, memory = np.empty(len(kernel.PROJECTION)), kernel.fresh_memory()
     scratch = (np.empty(len(kernel.START)), np.empty((_ROWS, 1)))
-    return (*_kernel_path(path, law.curvature_ranges), params, proj, memory, *scratch)
+    path_arrays = kernel_path(path, law.curvature_ranges)
+    return (*path_arrays, params, law_params, proj, memory, *scratch)

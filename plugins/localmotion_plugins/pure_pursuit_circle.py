@@ -6,9 +6,29 @@ from collections.abc import Callable
 from typing import ClassVar, Literal
 
 from localmotion import hookimpl
-from localmotion.control import PursuitConfig, PursuitController, VehicleState
+from localmotion.control import (
+    CompiledLaw,
+    PursuitConfig,
+    PursuitController,
+    VehicleState,
+)
 from localmotion.geometry import Projection
-from localmotion_plugins.batched import CirclePursuitBatch
+from localmotion.geometry.arrays import circle_exit, point_ahead
+from localmotion_plugins import pure_pursuit
+from localmotion_plugins.pure_pursuit import lookahead_of, pursue, pursuit_parameters
+
+
+def steer_circle(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
+    """The compiled law's steering: the circle's exit, else the point ahead."""
+    seg, s_vertex, _vertex, geo = path
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    lookahead = lookahead_of(lp, v)
+    found, tx, ty = circle_exit(seg, s_vertex, geo, x, y, lookahead, proj)
+    notes[0] = 0.0 if found else 1.0
+    if not found:
+        tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead, int(proj[3]))
+    max_curvature, tolerance = lp[pure_pursuit.MAX_CURVATURE], lp[pure_pursuit.TOLERANCE]
+    return pursue(geo, x, y, c, s, (tx, ty), max_curvature, tolerance, memory), tx, ty, lookahead
 
 
 class PurePursuitCircle(PursuitController):
@@ -27,7 +47,9 @@ class PurePursuitCircle(PursuitController):
 
         type: Literal["pure_pursuit_circle"] = "pure_pursuit_circle"
 
-    batched_law: ClassVar[type[CirclePursuitBatch]] = CirclePursuitBatch
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        pure_pursuit.LAYOUT, pursuit_parameters, steer_circle, notes=("circle_fallback",)
+    )
 
     def lookahead_point(
         self,

@@ -9,8 +9,14 @@ from typing import ClassVar, Literal
 from pydantic import Field, model_validator
 
 from localmotion import hookimpl
-from localmotion.control import PursuitConfig, PursuitController, VehicleState
-from localmotion.control.pursuit import Steering, pursuit_curvature
+from localmotion.control import (
+    CompiledLaw,
+    PursuitConfig,
+    PursuitController,
+    VehicleSpec,
+    VehicleState,
+)
+from localmotion.control.pursuit import Steering, holds_aim, pursuit_curvature
 from localmotion.control.regulation import (
     approach_constraint,
     curvature_constraint,
@@ -18,7 +24,115 @@ from localmotion.control.regulation import (
     rotation_curvature,
 )
 from localmotion.geometry import Projection
-from localmotion_plugins.batched import RegulatedPursuitBatch
+from localmotion.geometry.arrays import hypot, point_ahead
+from localmotion.geometry.arrays import pursuit_curvature as aim_curvature
+from localmotion_plugins import pure_pursuit
+from localmotion_plugins.pure_pursuit import pursuit_parameters, steer_pursuit
+
+LAYOUT = (
+    *pure_pursuit.LAYOUT,
+    "target_speed_mps",
+    "regulation",  # 1.0 where it regulates on the curvature
+    "min_radius_m",
+    "min_regulated_speed_mps",
+    "approach_distance_m",
+    "min_approach_speed_mps",
+    "regulated_accel_mps2",
+    "regulated_decel_mps2",
+    "curvature_lookahead_m",  # NaN: on the carrot's curvature
+    "rotates",  # 1.0: it turns on the spot (a unicycle with rotate_to_heading)
+    "rotate_min_angle_rad",
+    "rotate_yaw_rate_radps",
+    "rotate_speed_mps",
+)
+(
+    TARGET_SPEED,
+    REGULATION,
+    MIN_RADIUS,
+    MIN_REGULATED,
+    APPROACH,
+    MIN_APPROACH,
+    ACCEL,
+    DECEL,
+    CURVATURE_LOOKAHEAD,
+    ROTATES,
+    ROTATE_ANGLE,
+    ROTATE_YAW_RATE,
+    ROTATE_SPEED,
+) = range(len(pure_pursuit.LAYOUT), len(LAYOUT))
+INLINE = frozenset({"steer_regulated"})  # for the compiled loop
+
+
+def _parameters(config: RegulatedPurePursuit.Config, vehicle: VehicleSpec) -> dict[str, float]:
+    """The compiled law's schedule, its constraints, the turn on the spot."""
+    fixed = config.curvature_lookahead_m
+    return {
+        **pursuit_parameters(config, vehicle),
+        "target_speed_mps": config.target_speed_mps,
+        "regulation": float(config.curvature_regulation),
+        "min_radius_m": config.min_radius_m,
+        "min_regulated_speed_mps": config.min_regulated_speed_mps,
+        "approach_distance_m": config.approach_distance_m,
+        "min_approach_speed_mps": config.min_approach_speed_mps,
+        "regulated_accel_mps2": config.max_accel_mps2,
+        "regulated_decel_mps2": config.max_decel_mps2,
+        "curvature_lookahead_m": math.nan if fixed is None else fixed,
+        "rotates": float(vehicle.kind == "unicycle" and config.rotate_to_heading),
+        "rotate_min_angle_rad": config.rotate_to_heading_min_angle_rad,
+        "rotate_yaw_rate_radps": config.rotate_yaw_rate_radps,
+        "rotate_speed_mps": config.rotate_speed_mps,
+    }
+
+
+def steer_regulated(
+    path, lp, state, proj, dt_s, memory, notes
+) -> tuple[float, float, float, float]:
+    """The compiled law's steering: the pursuit, or the turn on the spot towards its aim."""
+    geo = path[3]
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    curvature, tx, ty, lookahead = steer_pursuit(path, lp, state, proj, dt_s, memory, notes)
+    rotating = False
+    if lp[ROTATES] > 0.0:
+        dx, dy = tx - x, ty - y
+        bearing = math.atan2(-s * dx + c * dy, c * dx + s * dy)
+        held = holds_aim(x, y, (tx, ty), (geo[1], geo[2]), lp[pure_pursuit.TOLERANCE])
+        if abs(bearing) > lp[ROTATE_ANGLE] and not held:
+            crawl = rotation_curvature(
+                lp[ROTATE_YAW_RATE], v, lp[ROTATE_SPEED], lp[pure_pursuit.MAX_CURVATURE]
+            )
+            curvature, rotating = math.copysign(crawl, bearing), True
+    notes[0] = 1.0 if rotating else 0.0
+    return curvature, tx, ty, lookahead
+
+
+def regulate_regulated(
+    path, lp, state, proj, curvature, steered, speed, dt_s, memory, notes
+) -> float:
+    """The compiled law's speed (`RegulatedPurePursuit.regulate_speed`): the curvature and
+    approach constraints, the crawl while rotating, the rate limits; its notes."""
+    seg, s_vertex, _vertex, geo = path
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    rotating = steered and notes[0] > 0.0
+    curvature_speed = lp[TARGET_SPEED]
+    if lp[REGULATION] > 0.0:
+        if not (math.isnan(lp[CURVATURE_LOOKAHEAD]) or rotating):
+            tx, ty = point_ahead(
+                seg, s_vertex, geo, proj[2] + lp[CURVATURE_LOOKAHEAD], int(proj[3])
+            )
+            curvature = aim_curvature(x, y, c, s, tx, ty, lp[pure_pursuit.MAX_CURVATURE])
+        curvature_speed = curvature_constraint(
+            curvature_speed, curvature, lp[MIN_RADIUS], lp[MIN_REGULATED]
+        )
+    approach_speed = approach_constraint(
+        curvature_speed,
+        hypot(geo[1] - x, geo[2] - y),
+        geo[0] - proj[2],
+        lp[APPROACH],
+        lp[MIN_APPROACH],
+    )
+    notes[1], notes[2] = curvature_speed, approach_speed
+    limited = min(speed, lp[ROTATE_SPEED]) if rotating else min(speed, approach_speed)
+    return rate_limited(limited, v, lp[ACCEL], lp[DECEL], dt_s)
 
 
 class RegulatedPurePursuit(PursuitController):
@@ -141,7 +255,14 @@ class RegulatedPurePursuit(PursuitController):
             return self
 
     config: Config
-    batched_law: ClassVar[type[RegulatedPursuitBatch]] = RegulatedPursuitBatch
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        LAYOUT,
+        _parameters,
+        steer_regulated,
+        regulate_regulated,
+        notes=("rotating", "curvature_speed_mps", "approach_speed_mps"),
+        kept_notes=("curvature_speed_mps", "approach_speed_mps"),  # the speed is regulated
+    )
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
@@ -155,7 +276,9 @@ class RegulatedPurePursuit(PursuitController):
                 steering.target_x_m, steering.target_y_m
             )
             bearing = math.atan2(y_r, x_r)
-            rotating = abs(bearing) > c.rotate_to_heading_min_angle_rad
+            rotating = abs(bearing) > c.rotate_to_heading_min_angle_rad and not (
+                self.holds_steering(state.pose, steering.target_x_m, steering.target_y_m)
+            )
             if rotating:
                 kappa = rotation_curvature(
                     c.rotate_yaw_rate_radps,

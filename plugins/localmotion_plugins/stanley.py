@@ -9,10 +9,109 @@ from typing import ClassVar, Literal, NamedTuple
 from pydantic import Field
 
 from localmotion import hookimpl
-from localmotion.control import VehicleSpec, VehicleState
+from localmotion.control import CompiledLaw, VehicleSpec, VehicleState
 from localmotion.control.pursuit import FollowerConfig, PathFollower, Steering
 from localmotion.geometry import Path, ProgressTracker, Projection, wrap_angle
-from localmotion_plugins.batched import StanleyBatch
+from localmotion.geometry.arrays import (
+    WINDOW,
+    acquire,
+    blended_heading_on,
+    curvature_on,
+    project_near,
+    segment_at,
+)
+
+LAYOUT = (
+    "gain",
+    "softening_mps",
+    "yaw_rate_gain_s",
+    "steer_damping_s",
+    "heading_filter_s",
+    "at_front_axle",  # 1.0: the reference point is the front axle
+    "wheelbase_m",  # the vehicle's, or the unicycle's virtual one
+    "steer_limit_rad",  # min(max_steer_rad, atan(L·κ_max))
+    "bicycle",  # 1.0: the vehicle steers (its steering angle is the damping's previous value)
+)
+GAIN, SOFTENING, YAW_GAIN, STEER_TAU, HEADING_TAU, AT_FRONT, WHEELBASE, LIMIT, BICYCLE = range(
+    len(LAYOUT)
+)
+
+
+def _parameters(config: Stanley.Config, vehicle: VehicleSpec) -> dict[str, float]:
+    """The compiled law's gains, damping, reference point and steering limit."""
+    bicycle = vehicle.wheelbase_m > 0.0
+    wheelbase = vehicle.wheelbase_m if bicycle else config.unicycle_wheelbase_m
+    limit = min(config.max_steer_rad, math.atan(wheelbase * vehicle.max_curvature_1pm))
+    return {
+        "gain": config.gain,
+        "softening_mps": config.softening_mps,
+        "yaw_rate_gain_s": config.yaw_rate_gain_s,
+        "steer_damping_s": config.steer_damping_s,
+        "heading_filter_s": config.heading_filter_s,
+        "at_front_axle": float(bicycle and config.reference == "front_axle"),
+        "wheelbase_m": wheelbase,
+        "steer_limit_rad": limit,
+        "bicycle": float(vehicle.kind == "bicycle"),
+    }
+
+
+def stanley_angle(
+    heading_error_rad: float,
+    lateral_m: float,
+    speed_mps: float,
+    path_curvature_1pm: float,
+    yaw_rate_radps: float,
+    config: tuple[float, float, float, float],
+    at_front_axle: bool,
+) -> float:
+    """δ = ψ_f − atan(k·e/(k_soft + |v|)), fed forward atan(L·κ_path) off the front axle,
+    plus k_ω·(|v|·κ_path − ω) [rad]; `config`: (k, k_soft, k_ω, L), `speed_mps` ≥ 0."""
+    gain, softening_mps, yaw_rate_gain_s, wheelbase_m = config
+    # The front-axle geometry puts the bend's steering into ψ; a point on the rear axle (or a
+    # unicycle's body point) needs it fed forward: atan(L·κ_path).
+    bend = 0.0 if at_front_axle else math.atan(wheelbase_m * path_curvature_1pm)
+    # The yaw rate is the same in the travel frame: its yaw differs by a constant π.
+    yaw_error = speed_mps * path_curvature_1pm - yaw_rate_radps
+    damping = yaw_rate_gain_s * yaw_error if yaw_rate_gain_s > 0.0 else 0.0
+    cross_track = math.atan2(gain * lateral_m, softening_mps + speed_mps)
+    return heading_error_rad - cross_track + bend + damping
+
+
+def _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory) -> None:
+    """The compiled law's front-axle tracker (in `memory`: its acquired flag, 2, and its
+    projection, 3-9) updated at the pose."""
+    front = memory[3:10]
+    wheelbase = lp[WHEELBASE]
+    fx, fy = x + c * wheelbase - s * 0.0, y + s * wheelbase + c * 0.0
+    if math.isnan(memory[2]):
+        acquire(seg, s_vertex, geo, fx, fy, front)
+        memory[2] = 1.0
+    else:
+        project_near(seg, s_vertex, fx, fy, int(front[3]), geo[WINDOW], front)
+
+
+def steer_stanley(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
+    """The compiled law's steering (`Stanley.steer`); `memory`: the heading error (0) and the
+    steering (1) carried over, the front axle's tracker (2-9)."""
+    seg, s_vertex, vertex, geo = path
+    x, y, yaw, v, steer_rad, yaw_rate, c, s = state
+    at_front = lp[AT_FRONT] > 0.0
+    if at_front:
+        _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory)
+    front = memory[3:10] if at_front else proj
+    speed = abs(v)
+    i = segment_at(seg, s_vertex, front[2], int(front[3]))  # one lookup for both
+    kappa_path = curvature_on(seg, s_vertex, vertex, i, front[2])
+    heading = blended_heading_on(seg, s_vertex, vertex, i, front[2])
+    heading_error = follow(memory[0], wrap_angle(heading - yaw), lp[HEADING_TAU], dt_s)
+    gains = (lp[GAIN], lp[SOFTENING], lp[YAW_GAIN], lp[WHEELBASE])
+    steer = stanley_angle(heading_error, front[5], speed, kappa_path, yaw_rate, gains, at_front)
+    previous = steer_rad if lp[BICYCLE] > 0.0 else memory[1]
+    limit = lp[LIMIT]
+    steer = max(-limit, min(limit, follow(previous, steer, lp[STEER_TAU], dt_s)))
+    memory[0], memory[1] = heading_error, steer
+    notes[0], notes[1], notes[2] = heading_error, front[5], steer
+    return math.tan(steer) / lp[WHEELBASE], front[0], front[1], math.nan
 
 
 class Stanley(PathFollower):
@@ -42,6 +141,11 @@ class Stanley(PathFollower):
     the runner's cross-track error (measured at the pose) shows. δ is clipped to
     ±min(δ_max, atan(L·κ_max)), and the command is the bicycle relation κ = tan(δ)/L, so every
     backend drives it unchanged (a unicycle uses the virtual wheelbase `unicycle_wheelbase_m`).
+
+    The damping is one filter by default, the steering lag τ_δ: each lag alone keeps the loop
+    stable to 40 m/s, but the two in series (τ_δ = 0.06 s with τ_ψ = 0.02 s) add enough phase
+    lag that from 0.5 m off a straight the bicycle overshoots to 1.2 m at 30 m/s and chatters
+    (6.6 steering reversals/s), where τ_δ alone keeps it within the initial 0.5 m at 0.3/s.
 
     Parameters: `gain` k [1/s], `softening_mps` k_soft [m/s], `yaw_rate_gain_s` k_r [s],
     `steer_damping_s` τ_δ [s], `heading_filter_s` τ_ψ [s] (0 disables each damping),
@@ -76,10 +180,11 @@ class Stanley(PathFollower):
             "this time constant; 0 disables [s].",
         )
         heading_filter_s: float = Field(
-            0.02,
+            0.0,
             ge=0,
             description="τ_ψ: time constant of the heading error's first-order low-pass; "
-            "0 disables [s].",
+            "0 disables [s]. Off by default: in series with τ_δ its phase lag destabilises "
+            "the loop at road speed.",
         )
         reference: Literal["front_axle", "pose"] = Field(
             "front_axle",
@@ -99,7 +204,12 @@ class Stanley(PathFollower):
         )
 
     config: Config
-    batched_law: ClassVar[type[StanleyBatch]] = StanleyBatch
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        LAYOUT,
+        _parameters,
+        steer_stanley,
+        notes=("heading_error_rad", "front_cross_track_m", "steer_rad"),
+    )
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""
@@ -132,14 +242,16 @@ class Stanley(PathFollower):
             c.heading_filter_s,
             dt_s,
         )
-        steer = heading_error - math.atan2(c.gain * front.lateral_m, c.softening_mps + speed_mps)
-        if not at_front_axle:
-            # The front-axle geometry puts the bend's steering into ψ; a point on the rear axle
-            # (or a unicycle's body point) needs it fed forward: atan(L·κ_path).
-            steer += math.atan(wheelbase_m * kappa_path)
-        if c.yaw_rate_gain_s > 0.0:
-            # The yaw rate is the same in the travel frame: its yaw differs by a constant π.
-            steer += c.yaw_rate_gain_s * (speed_mps * kappa_path - state.yaw_rate_radps)
+        gains = (c.gain, c.softening_mps, c.yaw_rate_gain_s, wheelbase_m)
+        steer = stanley_angle(
+            heading_error,
+            front.lateral_m,
+            speed_mps,
+            kappa_path,
+            state.yaw_rate_radps,
+            gains,
+            at_front_axle,
+        )
         # The vehicle's steering angle, in the travel frame (negated when reversing).
         previous = (-state.steer_rad if self.reversing else state.steer_rad) if bicycle else None
         steer = follow(

@@ -2,45 +2,52 @@
 every built-in shape, on three vehicles (one saturating its steering and speed limits), and in
 the conformance battery's situations at the edges (facing away, behind the start, past the end,
 far off, a closed loop, standstill, a short path) on both vehicle models, and outside a corner,
-gives the same status, metrics and per-tick log (to 1e-9)."""
+gives the same status, metrics and per-tick log (to 1e-12)."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import ClassVar, Literal
 
 import numpy as np
 import pytest
-from episode_cases import BUILT_IN, VEHICLES, builtin_task, close, random_episode
+from episode_cases import BUILT_IN, VEHICLES, builtin_task, random_episode
 from hypothesis import given, settings
+from localmotion_plugins.pure_pursuit import pursue
 
+import localmotion
 from localmotion.backends.kinematic.builtin import (
     BUILTIN_SCENARIO_NAMES,
     REVERSING_SHAPES,
 )
 from localmotion.config.loading import load_run
-from localmotion.plugins import controllers, make_backend, make_controller
+from localmotion.control import CompiledLaw, PursuitConfig, PursuitController
+from localmotion.geometry.arrays import point_ahead
+from localmotion.plugins import controllers, make_backend, make_controller, register_plugin
+from localmotion.plugins.manager import unregister_plugin
 from localmotion.run import run_episode
 from localmotion.run.batch import BATCHED, SCALAR, EpisodeTask, run_episodes
 from localmotion.run.episode import EpisodeResult
 from localmotion.testing import EDGE_VEHICLES, edge_cases
 
 TIMING = ("compute_us", "mean_compute_us", "p95_compute_us")
+TOLERANCE = 1e-12  # relative above 1, absolute below
 
 
-@pytest.fixture(autouse=True, params=["arrays", "compiled"])
-def engine(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
-    """Every test on both batched engines: the arrays, and the compiled loop where the law
-    has one (it runs a group of any size)."""
-    from localmotion.run import batch
+def close(a: object, b: object) -> bool:
+    """Equal to `TOLERANCE`, NaN equal to NaN; other values exactly equal."""
+    if isinstance(a, float) and isinstance(b, float):
+        if math.isnan(a) or math.isnan(b):
+            return math.isnan(a) and math.isnan(b)
+        return abs(a - b) <= TOLERANCE * max(1.0, abs(a))
+    return a == b
 
-    monkeypatch.setattr(batch, "COMPILED_FROM", 0 if request.param == "compiled" else 10**9)
-    return str(request.param)
 
-
-def test_every_built_in_controller_has_a_batched_law() -> None:
+def test_every_built_in_controller_declares_a_compiled_law() -> None:
     for name in BUILT_IN:
-        assert controllers().get(name).batched_law is not None, name
-    assert controllers().get("heading_pursuit").batched_law is None  # a third party's
+        assert controllers().get(name).compiled_law is not None, name
+    assert controllers().get("heading_pursuit").compiled_law is None  # a third party's
 
 
 def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
@@ -60,7 +67,7 @@ def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
     for name, values in theirs.items():
         if name not in TIMING:
             np.testing.assert_allclose(
-                ours[name], values, rtol=1e-9, atol=1e-9, err_msg=f"{where}: {name}"
+                ours[name], values, rtol=TOLERANCE, atol=TOLERANCE, err_msg=f"{where}: {name}"
             )
 
 
@@ -79,7 +86,7 @@ def test_batched_equals_scalar_on_every_shape_and_vehicle(controller: str) -> No
         cases, tasks, run_episodes(tasks), strict=True
     ):
         where = f"{controller} on {shape} ({vehicle}, seed {seed})"
-        # paths with cusps are the scalar loop's; everything else is stepped in lockstep
+        # paths with cusps are the scalar loop's; everything else the compiled loop's
         assert engine == (SCALAR if shape in REVERSING_SHAPES else BATCHED), where
         _assert_same(where, result, task)
         statuses.add(result.status.value)
@@ -111,43 +118,16 @@ def test_an_unbatchable_episode_runs_on_the_scalar_loop() -> None:
     assert first.status.value == "goal" and second.status.value == "goal"
 
 
-def test_a_batched_law_must_be_a_follower_batch() -> None:
+def test_a_compiled_law_must_be_a_compiled_law() -> None:
     from localmotion.errors import PluginError
     from localmotion.plugins.registry import ControllerEntry
 
     class Odd:
         Config = controllers().get("pure_pursuit").config
-        batched_law = int
+        compiled_law = int
 
-    with pytest.raises(PluginError, match="batched_law must subclass"):
+    with pytest.raises(PluginError, match="compiled_law must be CompiledLaw or None"):
         ControllerEntry.of(Odd)
-
-
-def test_every_built_in_law_runs_on_the_compiled_loop(
-    monkeypatch: pytest.MonkeyPatch, engine: str
-) -> None:
-    from localmotion.run import kernel
-
-    laws = []
-    compiled = kernel.run_episode
-
-    def counted(*args: np.ndarray) -> tuple[int, int]:
-        laws.append(args[4][len(kernel.PARAMS)])  # the `law` parameter
-        return compiled(*args)
-
-    monkeypatch.setattr(kernel, "run_episode", counted)
-    tasks = [builtin_task("s_curve", "bicycle", name, 0) for name in BUILT_IN]
-    results = run_episodes(tasks)
-    laws_compiled = [
-        kernel.PURSUIT,
-        kernel.ADAPTIVE,
-        kernel.STANLEY,
-        kernel.REGULATED,
-        kernel.CIRCLE,
-    ]
-    expected = laws_compiled if engine == "compiled" else []
-    assert sorted(laws) == expected
-    assert [engine for _, engine in results] == [BATCHED] * len(BUILT_IN)
 
 
 @pytest.mark.parametrize(
@@ -180,7 +160,7 @@ def test_regulated_pursuit_settings_batched_equal_scalar(settings: dict[str, obj
         _assert_same(where, result, task)
 
 
-@settings(max_examples=12)  # the arrays take ~1 s an example
+@settings(max_examples=12)
 @given(random_episode())
 def test_batched_equals_scalar_on_random_paths_and_poses(episode: tuple[dict, str]) -> None:
     """Paths, starts and vehicles nobody chose, every built-in controller."""
@@ -215,3 +195,55 @@ def test_batched_equals_scalar_outside_a_corner() -> None:
         )
         assert corner[:5].all(), f"{name}: the corner is not the closest point at the start"
         _assert_same(f"{name} outside a corner", result, task)
+
+
+def steer_carrot(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
+    """A third party's compiled law: the pursuit of the point a fixed arclength ahead (its
+    curvature held near the end, as `PursuitController.steer` holds it: `pursue`)."""
+    seg, s_vertex, _vertex, geo = path
+    x, y, _yaw, _v, _steer_rad, _yaw_rate, c, s = state
+    lookahead_m, max_curvature_1pm, tolerance_m = lp[0], lp[1], lp[2]
+    tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead_m, int(proj[3]))
+    curvature = pursue(geo, x, y, c, s, (tx, ty), max_curvature_1pm, tolerance_m, memory)
+    return curvature, tx, ty, lookahead_m
+
+
+class FixedCarrot(PursuitController):
+    """A third party's pursuit on a lookahead that does not change with speed."""
+
+    class Config(PursuitConfig):
+        type: Literal["fixed_carrot"] = "fixed_carrot"
+
+    def scheduled_lookahead(self, speed_mps: float) -> float:
+        return self.config.lookahead_m
+
+    compiled_law: ClassVar[CompiledLaw] = CompiledLaw(
+        ("lookahead_m", "max_curvature_1pm", "goal_tolerance_m"),
+        lambda config, vehicle: {
+            "lookahead_m": config.lookahead_m,
+            "max_curvature_1pm": vehicle.max_curvature_1pm,
+            "goal_tolerance_m": config.goal_tolerance_m,
+        },
+        steer_carrot,
+    )
+
+
+class _FixedCarrotPlugin:
+    @localmotion.hookimpl
+    def localmotion_register_controllers(self, register: Callable[[type], None]) -> None:
+        register(FixedCarrot)
+
+
+def test_a_third_party_compiled_law_gives_the_scalar_loops_results() -> None:
+    register_plugin(_FixedCarrotPlugin(), name="fixed-carrot")
+    try:
+        cases = [(shape, vehicle) for shape in ("s_curve", "hairpin") for vehicle in VEHICLES]
+        tasks = [builtin_task(shape, vehicle, "fixed_carrot", 3) for shape, vehicle in cases]
+        for (shape, vehicle), task, (result, engine) in zip(
+            cases, tasks, run_episodes(tasks), strict=True
+        ):
+            where = f"fixed_carrot on {shape} ({vehicle})"
+            assert engine == BATCHED, where
+            _assert_same(where, result, task)
+    finally:
+        unregister_plugin("fixed-carrot")
