@@ -7,8 +7,8 @@ from localmotion.control.dynamics import (
     KinematicSingleTrackConfig,
     SingleTrackConfig,
 )
-from localmotion.control.models import VehicleConfig
 from localmotion.control.law import CompiledLaw, LawParameters
+from localmotion.control.models import VehicleConfig
 from localmotion.control.pursuit import (
     FollowerConfig,
     PathFollower,

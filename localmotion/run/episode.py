@@ -133,6 +133,8 @@ def _short(value: object) -> str:
     """`repr(value)`, cut to a few dozen characters."""
     text = repr(value)
     return text if len(text) <= 40 else text[:37] + "..."
+
+
 _BOUND = TRAFFIC_COLUMNS.index("speed_bound_mps")
 _LEADER, _STOP = TRAFFIC_COLUMNS.index("leader_gap_m"), TRAFFIC_COLUMNS.index("stop_distance_m")
 
