@@ -99,7 +99,7 @@ def test_a_controller_with_nan_above_3_mps_fails_at_3x_and_at_road_speed(
     failures = speed_failures("nan_above_3")
     assert failures, "NaN curvature at 4.5 and 20 m/s must fail"
     assert not [f for f in failures if f.startswith("default speed")]  # 1.5 m/s: fine
-    nan = "ended with 'error' (ValueError: Command(speed_mps="
+    nan = "ended with 'error' (controller 'nan_above_3' compute: raised ValueError: Command("
     assert any(f.startswith("3x default speed 4.5 m/s") and nan in f for f in failures)
     assert any(f.startswith("road speed 20 m/s on a car") and nan in f for f in failures)
     assert all("curvature_1pm=nan" in f for f in failures)
