@@ -55,14 +55,8 @@ class FollowerConfig(ControllerConfig):
     )
     reverse_at_cusps: bool = Field(
         True,
-        description="Split the path where it turns back on itself and drive alternate sections "
-        "in reverse; false drives the whole path forwards.",
-    )
-    cusp_angle_rad: float = Field(
-        math.pi / 2,
-        gt=0,
-        lt=math.pi,
-        description="A vertex where the path turns by more than this is a cusp [rad].",
+        description="Drive the sections between the path's declared cusps alternately forwards "
+        "and in reverse; false drives the whole path forwards.",
     )
     cusp_stop_speed_mps: float = Field(
         0.05,
@@ -162,7 +156,7 @@ class PathFollower:
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""
         c = self.config
-        self._tracker = SectionTracker(path, c.cusp_angle_rad if c.reverse_at_cusps else None)
+        self._tracker = SectionTracker(path, c.reverse_at_cusps)
         self.vehicle = vehicle
         self._last_time_s: float | None = None
 

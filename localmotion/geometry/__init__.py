@@ -4,7 +4,7 @@ from localmotion.geometry.cusps import (
     PathSection,
     SectionTracker,
     cusp_arclengths,
-    cusp_vertices,
+    near_reversals,
     split_at_cusps,
 )
 from localmotion.geometry.path import CircleHit, Path, PathError, ProgressTracker, Projection
@@ -21,7 +21,7 @@ __all__ = [
     "Projection",
     "SectionTracker",
     "cusp_arclengths",
-    "cusp_vertices",
+    "near_reversals",
     "split_at_cusps",
     "wrap_angle",
 ]

@@ -1,9 +1,10 @@
 """Cusps: where a path reverses its direction of travel, as in a parking manoeuvre.
 
-A path is driven forwards from its start and its direction of travel flips at every cusp: a
-vertex where consecutive segment directions turn by more than `min_turn_rad` (default 90°).
-The waypoints of a reversing section run in the direction the vehicle moves, so its tangent
-points out of the vehicle's rear.
+The direction of travel is declared by the path (`Path.cusp_vertices`): it is driven forwards
+from its start and flips at every cusp. The waypoints of a reversing section run in the
+direction the vehicle moves, so its tangent points out of the vehicle's rear. A sharp corner is
+a corner: only a caller that asks for it (`near_reversals`) reads cusps from the geometry, and
+then only where the path nearly turns back on itself.
 """
 
 from __future__ import annotations
@@ -13,10 +14,13 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from localmotion.geometry.path import Path, ProgressTracker, Projection
+from localmotion.geometry.polyline import arclengths
 
-CUSP_TURN_RAD = math.pi / 2  # a vertex turning by more than this reverses the travel [rad]
+NEAR_REVERSAL_RAD = 5.0 * math.pi / 6.0  # default turn read as a reversal: 150° [rad]
+MIN_REVERSAL_RAD = 3.0 * math.pi / 4.0  # the least turn that may be read as one: 135° [rad]
 MIN_SECTION_M = 0.1  # a back-and-forth shorter than this is noise, not a manoeuvre [m]
 
 
@@ -29,53 +33,59 @@ class PathSection:
     reverse: bool  # driven backwards (the vehicle's rear leads)
 
 
-def cusp_vertices(
-    path: Path, min_turn_rad: float = CUSP_TURN_RAD, min_section_m: float = MIN_SECTION_M
-) -> list[int]:
-    """Indices of the path's vertices where its direction of travel reverses.
+def near_reversals(
+    waypoints_m: ArrayLike,
+    min_turn_rad: float = NEAR_REVERSAL_RAD,
+    min_section_m: float = MIN_SECTION_M,
+) -> list[float]:
+    """Arclengths [m] of the waypoints where a polyline nearly turns back on itself.
 
-    A vertex is a cusp when the segments on either side of it differ in direction by more than
-    `min_turn_rad`. Cusps closer than `min_section_m` to the start, to the end or to each
-    other are dropped (pairs of close cusps both): such jitter is noise in the waypoints.
+    A waypoint counts when the segments on either side differ in direction by more than
+    `min_turn_rad`, at least `MIN_REVERSAL_RAD` (135°): a sharper corner than that is still a
+    corner. Reversals closer than `min_section_m` to the start, to the end or to each other
+    are dropped (pairs of close ones both): such jitter is noise in the waypoints. Repeated
+    points count as one. For `Path(waypoints, cusps_m=near_reversals(waypoints))`.
     """
-    deltas = np.diff(path.points, axis=0)
+    if min_turn_rad < MIN_REVERSAL_RAD:
+        raise ValueError(
+            f"min_turn_rad: {min_turn_rad!r} reads a corner as a reversal; at least "
+            f"{MIN_REVERSAL_RAD:.4f} rad (135°)"
+        )
+    points = np.asarray(waypoints_m, dtype=float)
+    deltas = np.diff(points, axis=0)
+    moving = np.hypot(deltas[:, 0], deltas[:, 1]) > 0.0
+    points = points[np.concatenate([[True], moving])]
+    s = arclengths(points)
+    deltas = np.diff(points, axis=0)
     heading = np.arctan2(deltas[:, 1], deltas[:, 0])
     turn = np.abs((np.diff(heading) + math.pi) % (2.0 * math.pi) - math.pi)
-    candidates = (np.flatnonzero(turn > min_turn_rad) + 1).tolist()
-    s = path.s_m
     kept: list[int] = []
-    for k in candidates:
+    for k in (np.flatnonzero(turn > min_turn_rad) + 1).tolist():
         if s[k] - (s[kept[-1]] if kept else 0.0) < min_section_m:
             if kept:
                 kept.pop()
             continue
         kept.append(k)
-    while kept and path.length_m - s[kept[-1]] < min_section_m:
+    while kept and s[-1] - s[kept[-1]] < min_section_m:
         kept.pop()
-    return kept
+    return [float(s[k]) for k in kept]
 
 
-def cusp_arclengths(
-    path: Path, min_turn_rad: float = CUSP_TURN_RAD, min_section_m: float = MIN_SECTION_M
-) -> list[float]:
-    """Arclengths of the path's cusps [m] (see `cusp_vertices`)."""
-    return [float(path.s_m[k]) for k in cusp_vertices(path, min_turn_rad, min_section_m)]
+def cusp_arclengths(path: Path) -> list[float]:
+    """Arclengths of the path's declared cusps [m]."""
+    return [float(path.s_m[k]) for k in path.cusp_vertices]
 
 
-def split_at_cusps(
-    path: Path, min_turn_rad: float = CUSP_TURN_RAD, min_section_m: float = MIN_SECTION_M
-) -> list[PathSection]:
-    """The path's sections between cusps, alternately forwards and in reverse.
+def split_at_cusps(path: Path) -> list[PathSection]:
+    """The path's sections between its declared cusps, alternately forwards and in reverse.
 
     A path without cusps is one forward section holding the path itself (the same object).
     Each section's arclengths are the whole path's measured from the section's start, so a
-    section's `length_m` is exactly the difference of the whole path's arclengths at its ends:
-    the lengths `cusp_vertices` compared with `min_section_m` are the sections' lengths.
+    section's `length_m` is exactly the difference of the whole path's arclengths at its ends.
     """
-    cusps = cusp_vertices(path, min_turn_rad, min_section_m)
-    if not cusps:
+    if not path.cusp_vertices:
         return [PathSection(path, 0.0, False)]
-    bounds = [0, *cusps, len(path) - 1]
+    bounds = [0, *path.cusp_vertices, len(path) - 1]
     return [
         PathSection(path.sub_path(a, b), float(path.s_m[a]), k % 2 == 1)
         for k, (a, b) in enumerate(itertools.pairwise(bounds))
@@ -85,25 +95,18 @@ def split_at_cusps(
 class SectionTracker:
     """Follows a vehicle's progress along a path with cusps, one section at a time.
 
-    Within a section it is a `ProgressTracker`. It moves on to the next section when told to
+    With `reverses` False the whole path is one forward section, its cusps ignored. Within a
+    section it is a `ProgressTracker`. It moves on to the next section when told to
     (`advance`), or, given the vehicle's speed, once the vehicle is within `switch_m` of the
     section's end and moving in the next section's direction. `update` returns the projection
     on the whole path; `local` holds the one on the current section.
     """
 
     def __init__(
-        self,
-        path: Path,
-        min_turn_rad: float | None = CUSP_TURN_RAD,
-        window_m: float = 10.0,
-        switch_m: float = 1.0,
+        self, path: Path, reverses: bool = True, window_m: float = 10.0, switch_m: float = 1.0
     ) -> None:
         self.path = path
-        self.sections = (
-            [PathSection(path, 0.0, False)]
-            if min_turn_rad is None
-            else split_at_cusps(path, min_turn_rad)
-        )
+        self.sections = split_at_cusps(path) if reverses else [PathSection(path, 0.0, False)]
         self.window_m = window_m
         self.switch_m = switch_m
         self.local: Projection | None = None  # the last projection on the current section

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left, bisect_right
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -75,13 +76,16 @@ class CircleHit:
 class Path:
     """Polyline through waypoints (N x 2, metres), with arclength s in [0, length_m].
 
-    Raises `PathError` unless every coordinate is finite and within ±`MAX_EXTENT_M`, the total
-    length is at most `MAX_EXTENT_M`, and at least two distinct points remain after dropping
-    repeated consecutive points. Queries at a point raise `PoseError` for a NaN or infinite
-    coordinate.
+    The direction of travel is declared, never read from the geometry: the path is driven
+    forwards from its start and reverses at each of `cusps_m`, the arclengths of inner vertices
+    where the vehicle stops and changes gear (none: forwards all the way, however sharp a
+    corner). Raises `PathError` unless every coordinate is finite and within ±`MAX_EXTENT_M`,
+    the total length is at most `MAX_EXTENT_M`, at least two distinct points remain after
+    dropping repeated consecutive points, and each cusp lies on an inner vertex, in increasing
+    order. Queries at a point raise `PoseError` for a NaN or infinite coordinate.
     """
 
-    def __init__(self, waypoints_m: ArrayLike) -> None:
+    def __init__(self, waypoints_m: ArrayLike, cusps_m: Sequence[float] = ()) -> None:
         points, s_m = _resolved_arclengths(_validated_points(waypoints_m))
         if not s_m[-1] <= MAX_EXTENT_M:
             raise PathError(
@@ -89,6 +93,8 @@ class Path:
                 "allowed (float64 arclengths lose the precision tracking needs beyond it)"
             )
         self._build(points, s_m)
+        # Inner vertices where the direction of travel reverses, in order.
+        self.cusp_vertices: tuple[int, ...] = _cusp_vertices(s_m, cusps_m)
 
     def _build(self, points: np.ndarray, s_m: np.ndarray) -> None:
         deltas = np.diff(points, axis=0)
@@ -350,6 +356,9 @@ class Path:
         vertices = slice(first_vertex, last_vertex + 1)
         sub = object.__new__(Path)
         sub._build(self.points[vertices], self.s_m[vertices] - self.s_m[first_vertex])
+        sub.cusp_vertices = tuple(
+            k - first_vertex for k in self.cusp_vertices if first_vertex < k < last_vertex
+        )
         return sub
 
     def resampled(self, num_points: int) -> Path:
@@ -359,7 +368,8 @@ class Path:
         (a there-and-back path sampled at 2 points, a closed loop at 2): the vertex between
         them farthest from them is kept too, so the result is always a valid path. Samples stay
         at least twice the distance apart at which consecutive points count as one (1e-12 m):
-        a path shorter than that per requested point gets fewer points.
+        a path shorter than that per requested point gets fewer points. The samples make a
+        path driven forwards: declared cusps are not kept.
         """
         if num_points < 2:
             raise PathError(f"num_points: {num_points} is too few; a path needs at least 2")
@@ -666,6 +676,23 @@ def _resolved_arclengths(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s_m = arclengths(points)
         steps = np.diff(s_m)
     return points, s_m
+
+
+def _cusp_vertices(s_m: np.ndarray, cusps_m: Sequence[float]) -> tuple[int, ...]:
+    """The inner vertices at the arclengths `cusps_m` (each within 1e-9 of the length of one)."""
+    tolerance_m = 1e-9 * max(1.0, float(s_m[-1]))
+    vertices: list[int] = []
+    for c in cusps_m:
+        k = int(np.argmin(np.abs(s_m - c)))
+        if not (abs(s_m[k] - c) <= tolerance_m and 0 < k < len(s_m) - 1):
+            raise PathError(
+                f"cusps_m: {c!r} is not the arclength of an inner waypoint; a cusp is a waypoint "
+                f"strictly between the start and the end (0 and {s_m[-1]:.6g} m)"
+            )
+        if vertices and k <= vertices[-1]:
+            raise PathError(f"cusps_m: {list(cusps_m)!r} must be increasing and distinct")
+        vertices.append(k)
+    return tuple(vertices)
 
 
 def _inner_turns(deltas: np.ndarray) -> np.ndarray:

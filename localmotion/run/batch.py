@@ -21,7 +21,7 @@ import numpy as np
 
 from localmotion.backends.kinematic import KinematicScenario
 from localmotion.backends.kinematic.backend import initial_pose
-from localmotion.control import ControllerConfig, FollowerConfig, VehicleState
+from localmotion.control import ControllerConfig, VehicleState
 from localmotion.control.batch import (
     CommandBatch,
     FollowerBatch,
@@ -29,10 +29,9 @@ from localmotion.control.batch import (
     VehicleBatch,
     py_max,
 )
-from localmotion.geometry import Path, cusp_vertices
+from localmotion.geometry import Path
 from localmotion.geometry.batch import PathTable, Projections
 from localmotion.geometry.batch import wrap_angle as wrap
-from localmotion.geometry.cusps import CUSP_TURN_RAD
 from localmotion.interfaces import Status
 from localmotion.plugins import controllers, make_backend, make_controller
 from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeResult, run_episode
@@ -62,13 +61,10 @@ def is_compiled(law: type[FollowerBatch] | None) -> TypeGuard[type[FollowerBatch
     return law is not None and bool(vars(law).get("compiled", False))
 
 
-def no_cusps(path: Path, config: ControllerConfig) -> bool:
-    """Whether `path` is one section for the controller: no cusp splits it (the tracker's,
-    or the follower's own when it reverses at cusps)."""
-    if cusp_vertices(path, CUSP_TURN_RAD):
-        return False
-    follower = isinstance(config, FollowerConfig) and config.reverse_at_cusps
-    return not (follower and cusp_vertices(path, config.cusp_angle_rad))
+def no_cusps(path: Path) -> bool:
+    """Whether `path` is one section: it declares no cusp (the episode's tracker splits it at
+    every one, whichever controller drives it)."""
+    return not path.cusp_vertices
 
 
 def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> Prepared | None:
@@ -83,10 +79,7 @@ def _prepare(index: int, task: EpisodeTask, cache: dict[Any, Any]) -> Prepared |
     if shape not in cache:
         cache[shape] = episode_shape.build()
     path = cache[shape]
-    angle = config.cusp_angle_rad if isinstance(config, FollowerConfig) else None
-    if (shape, angle) not in cache:
-        cache[shape, angle] = no_cusps(path, config)
-    if not cache[shape, angle]:
+    if not no_cusps(path):
         return None
     # The start KinematicBackend.reset makes (it reports no surroundings).
     pose = initial_pose(scenario, path, task.seed)
@@ -98,7 +91,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
     """(task index, result, engine) for every task, in the order the episodes end: on the
     compiled loop for `COMPILED_FROM` or more episodes of a law it restates, else in lockstep
     on the arrays where the engine applies, else with `run_episode`."""
-    cache: dict[Any, Any] = {}  # shape -> Path, (shape, cusp angle) -> no cusps
+    cache: dict[Any, Any] = {}  # shape -> Path
     groups: dict[Any, list[Prepared]] = {}  # by batched law
     for index, task in enumerate(tasks):
         prepared = _prepare(index, task, cache)

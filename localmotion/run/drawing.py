@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.collections import PolyCollection
 
-from localmotion.geometry import Path, cusp_vertices
+from localmotion.geometry import Path
 from localmotion.interfaces.scene import Scenery, VehicleBox
 
 ROAD_COLOUR = "0.86"
@@ -61,7 +61,7 @@ def draw_path(ax: Axes, path: Path) -> None:
     """The reference path, its cusps and its goal."""
     pts = path.points
     ax.plot(pts[:, 0], pts[:, 1], color="0.25", lw=1.0, ls="--", label="reference path", zorder=2)
-    cusps = cusp_vertices(path)
+    cusps = list(path.cusp_vertices)
     if cusps:
         ax.plot(
             pts[cusps, 0], pts[cusps, 1], "X", color="C4", ms=9, label="cusp (reverses)", zorder=5

@@ -154,7 +154,7 @@ def _tick_arrays(
     law = entry.batched_law
     if not (entry.cls is type(controller) and is_compiled(law)):
         return None
-    if not (isinstance(config, FollowerConfig) and no_cusps(path, config)):
+    if not (isinstance(config, FollowerConfig) and no_cusps(path)):
         return None
     values = controller_values(config, vehicle, law)
     spec_fields = ("max_speed_mps", "max_accel_mps2", "max_decel_mps2", "wheelbase_m")

@@ -16,12 +16,14 @@ from localmotion.backends.kinematic.shapes import (
     HairpinPath,
     SinusoidPath,
     ThreePointTurnPath,
+    WaypointsPath,
 )
 from localmotion.geometry import (
     Path,
+    PathError,
     SectionTracker,
     cusp_arclengths,
-    cusp_vertices,
+    near_reversals,
     split_at_cusps,
 )
 
@@ -53,24 +55,54 @@ def test_a_three_point_turn_has_two_cusps_and_alternating_sections() -> None:
 )
 def test_forward_shapes_have_no_cusps_and_stay_one_section(shape) -> None:
     path = shape.build()
-    assert cusp_vertices(path) == []
+    assert path.cusp_vertices == ()
     (section,) = split_at_cusps(path)
     assert section.path is path and not section.reverse
 
 
-def test_a_square_corner_is_no_cusp_but_a_u_turn_is() -> None:
-    square = Path([(0, 0), (2, 0), (2, 2), (0, 2)])
-    assert cusp_vertices(square) == []
-    back = Path([(0, 0), (2, 0), (1, 0.1), (0, 0.1)])
-    assert cusp_vertices(back) == [1]
-    assert cusp_vertices(back, min_turn_rad=math.radians(175.0)) == []
+def test_a_sharp_corner_is_a_corner_even_a_u_turn_unless_declared() -> None:
+    # The 100° corner of the issue and a full U-turn: driven forwards all the way.
+    for points in ([(0, 0), (10, 0), (8.26, 9.85)], [(0, 0), (2, 0), (1, 0.1), (0, 0.1)]):
+        (section,) = split_at_cusps(Path(points))
+        assert not section.reverse
+    back = Path([(0, 0), (2, 0), (1, 0.1), (0, 0.1)], cusps_m=[2.0])
+    assert back.cusp_vertices == (1,)
+    assert [s.reverse for s in split_at_cusps(back)] == [False, True]
+
+
+def test_a_declared_cusp_must_be_an_inner_waypoint_in_order() -> None:
+    for cusps in ([1.0], [0.0], [4.0], [3.0, 2.0]):
+        with pytest.raises(PathError, match="cusps_m"):
+            Path([(0, 0), (2, 0), (2, 2)], cusps_m=cusps)
+
+
+def test_only_near_reversals_are_detected_and_only_on_request() -> None:
+    corner = [(0, 0), (10, 0), (8.26, 9.85)]  # turns by 100°
+    assert near_reversals(corner) == []
+    back = [(0, 0), (2, 0), (1, 0.1), (0, 0.1)]  # turns back by 174°
+    assert near_reversals(back) == [2.0]
+    assert near_reversals(back, min_turn_rad=math.radians(175.0)) == []
+    with pytest.raises(ValueError, match="135"):
+        near_reversals(corner, min_turn_rad=math.radians(95.0))
 
 
 def test_jitter_shorter_than_min_section_is_not_a_manoeuvre() -> None:
-    # 1 cm back and forth in the middle of a straight: two cusps 1 cm apart, both dropped.
-    jitter = Path([(0, 0), (5, 0), (4.99, 0), (10, 0)])
-    assert cusp_vertices(jitter, min_section_m=0.0) == [1, 2]
-    assert cusp_vertices(jitter) == []
+    # 1 cm back and forth in the middle of a straight: two reversals 1 cm apart, both dropped.
+    jitter = [(0, 0), (5, 0), (4.99, 0), (10, 0)]
+    assert near_reversals(jitter, min_section_m=0.0) == pytest.approx([5.0, 5.01])
+    assert near_reversals(jitter) == []
+
+
+def test_waypoints_declare_reversing_per_waypoint_or_by_detection() -> None:
+    points = [(0, 0), (5, 0), (10, 0), (5, 0.1), (0, 0.2)]
+    declared = WaypointsPath(points=points, reverse=[False, False, True, True, True]).build()
+    detected = WaypointsPath(points=points, detect_reversals_rad=math.radians(150)).build()
+    assert declared.cusp_vertices == detected.cusp_vertices == (2,)
+    assert WaypointsPath(points=points).build().cusp_vertices == ()
+    with pytest.raises(ValueError, match="one per point"):
+        WaypointsPath(points=points, reverse=[False, True])
+    with pytest.raises(ValueError, match="detect_reversals_rad"):
+        WaypointsPath(points=points, detect_reversals_rad=math.radians(100))
 
 
 def test_section_tracker_reports_whole_path_progress_and_switches_on_the_speed_sign() -> None:
@@ -97,19 +129,18 @@ def test_section_tracker_reports_whole_path_progress_and_switches_on_the_speed_s
 zigzags = st.lists(
     st.tuples(st.floats(0.05, 3.0), st.floats(-math.pi, math.pi)), min_size=2, max_size=30
 ).map(
-    lambda steps: Path(
-        np.cumsum(
-            [(0.0, 0.0)]
-            + [(length * math.cos(angle), length * math.sin(angle)) for length, angle in steps],
-            axis=0,
-        )
+    lambda steps: np.cumsum(
+        [(0.0, 0.0)]
+        + [(length * math.cos(angle), length * math.sin(angle)) for length, angle in steps],
+        axis=0,
     )
 )
 
 
-@given(path=zigzags, min_section_m=st.sampled_from([0.0, 0.1, 1.0]))
-def test_sections_partition_the_path_and_alternate_direction(path, min_section_m) -> None:
-    sections = split_at_cusps(path, min_section_m=min_section_m)
+@given(points=zigzags, min_section_m=st.sampled_from([0.0, 0.1, 1.0]))
+def test_sections_partition_the_path_and_alternate_direction(points, min_section_m) -> None:
+    path = Path(points, cusps_m=near_reversals(points, min_section_m=min_section_m))
+    sections = split_at_cusps(path)
     assert [s.reverse for s in sections] == [k % 2 == 1 for k in range(len(sections))]
     joined = np.vstack([sections[0].path.points, *(s.path.points[1:] for s in sections[1:])])
     assert np.array_equal(joined, path.points)
@@ -118,13 +149,14 @@ def test_sections_partition_the_path_and_alternate_direction(path, min_section_m
         [0.0, *np.cumsum([s.path.length_m for s in sections[:-1]])], abs=1e-9
     )
     # Each section's length is the whole path's arclength between its ends, to the last ulp.
-    bounds = [0, *cusp_vertices(path, min_section_m=min_section_m), len(path) - 1]
+    bounds = [0, *path.cusp_vertices, len(path) - 1]
     for section, (a, b) in zip(sections, itertools.pairwise(bounds), strict=True):
         assert section.s_start_m == path.s_m[a]
         assert section.path.length_m == path.s_m[b] - path.s_m[a]
     for section in sections:
-        if min_section_m == 0.0:  # every sharp turn splits: none is left inside a section
-            assert cusp_vertices(section.path, min_section_m=0.0) == []
+        assert section.path.cusp_vertices == ()
+        if min_section_m == 0.0:  # every near-reversal splits: none is left inside a section
+            assert near_reversals(section.path.points, min_section_m=0.0) == []
         else:
             assert section.path.length_m >= min_section_m or len(sections) == 1
 

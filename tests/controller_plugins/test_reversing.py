@@ -69,7 +69,9 @@ def test_three_point_turn_is_driven_forwards_reverse_forwards(name: str, vehicle
 @pytest.mark.parametrize("name", ["pure_pursuit", "stanley"])
 def test_backing_up_from_an_offset_converges_without_turning_round(name: str, vehicle) -> None:
     # A 1 m stretch forwards, a cusp, then 15 m straight back along the x axis.
-    path = WaypointsPath(points=[(-1.0, 0.0), (0.0, 0.0), (-15.0, 0.0)])
+    path = WaypointsPath(
+        points=[(-1.0, 0.0), (0.0, 0.0), (-15.0, 0.0)], reverse=[False, True, True]
+    )
     scenario = KinematicScenario(
         path=path,
         vehicle=vehicle,
@@ -86,6 +88,15 @@ def test_backing_up_from_an_offset_converges_without_turning_round(name: str, ve
     assert np.max(np.abs(cols["yaw_rad"])) < 2.0 * math.atan(0.3 / 1.0) + 0.05
     converged = cols["x_m"] < -8.0
     assert np.max(np.abs(cols["cross_track_m"][converged])) < 0.02
+
+
+@pytest.mark.parametrize("name", controllers().names())
+def test_a_100_degree_corner_is_driven_forwards_to_the_goal(name: str) -> None:
+    # A vertex turning by 100°: a sharp corner, not a cusp (default vehicle, default settings).
+    scenario = KinematicScenario(path=WaypointsPath(points=[(0, 0), (10, 0), (8.26, 9.85)]))
+    result = run_episode(KinematicBackend(), scenario, _controller(name))
+    assert result.status.value == "goal", (result.status, result.error)
+    assert np.min(result.log.columns()["cmd_speed_mps"]) >= 0.0
 
 
 def test_reverse_at_cusps_off_drives_the_whole_path_forwards() -> None:

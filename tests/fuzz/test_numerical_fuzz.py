@@ -28,6 +28,7 @@ from localmotion.geometry import (
     Pose2D,
     PoseError,
     ProgressTracker,
+    near_reversals,
     split_at_cusps,
 )
 from localmotion.geometry.path import MAX_EXTENT_M
@@ -122,7 +123,8 @@ def _check_path(path: Path, rng: random.Random) -> None:
     resampled = path.resampled(rng.randint(2, 40))
     rounding = len(resampled) * 4.0 * float(np.spacing(np.abs(path.points).max()))
     assert resampled.length_m <= path.length_m * (1.0 + 1e-12) + rounding  # chords are shorter
-    sections = split_at_cusps(path, min_section_m=rng.choice([0.0, 0.1, 1.0]))
+    reversals = near_reversals(path.points, min_section_m=rng.choice([0.0, 0.1, 1.0]))
+    sections = split_at_cusps(Path(path.points, cusps_m=reversals))
     end = 0
     for section in sections:
         start, end = end, end + len(section.path) - 1

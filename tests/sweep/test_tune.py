@@ -77,10 +77,10 @@ def test_space_comes_from_the_field_constraints_and_defaults() -> None:
 
 
 def test_a_listed_field_takes_its_bounds_from_the_tune_file_or_the_field() -> None:
-    plan = _resolve(parameters=["goal_tolerance_m", "cusp_angle_rad"])
+    plan = _resolve(controller="stanley", parameters=["goal_tolerance_m", "max_steer_rad"])
     dims = {dim.name: dim for dim in plan.space}
     assert dims["goal_tolerance_m"].low == pytest.approx(0.02)
-    assert dims["cusp_angle_rad"].low > 0 and dims["cusp_angle_rad"].high < math.pi
+    assert dims["max_steer_rad"].low > 0 and dims["max_steer_rad"].high < math.pi / 2
 
 
 def test_the_documented_tune_file_resolves_as_described() -> None:

@@ -15,7 +15,9 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 from localmotion.config.files import read_text
 from localmotion.control.unions import tagged_union
 from localmotion.errors import ConfigError, InputFileError
-from localmotion.geometry import Path, PathError
+from localmotion.geometry import Path, PathError, near_reversals
+from localmotion.geometry.cusps import MIN_REVERSAL_RAD
+from localmotion.geometry.polyline import arclengths
 
 SAMPLE_SPACING_M = 0.05  # spacing of generated arc/straight shapes [m]
 MAX_PATH_POINTS = 1_000_000  # points a generated or read path may have
@@ -28,7 +30,8 @@ class _Shape(BaseModel):
     def build(self) -> Path:
         """The shape as a `Path`; a `ConfigError` (field `path`) if it makes no valid path."""
         try:
-            return Path(self.waypoints())
+            points = self.waypoints()
+            return Path(points, self.cusps_m(points))
         except PathError as exc:
             files = self.input_files()
             if files:
@@ -42,6 +45,10 @@ class _Shape(BaseModel):
     def waypoints(self) -> np.ndarray:
         """The shape's waypoints (N x 2) [m]."""
         raise NotImplementedError
+
+    def cusps_m(self, waypoints_m: np.ndarray) -> list[float]:
+        """Arclengths [m] where the shape declares that travel reverses: none, unless it says."""
+        return []
 
     def input_files(self) -> tuple[FilePath, ...]:
         """The files the shape is read from."""
@@ -217,6 +224,15 @@ class ThreePointTurnPath(_Shape):
         return self
 
     def waypoints(self) -> np.ndarray:
+        return np.vstack([np.zeros((1, 2)), *self._legs()])
+
+    def cusps_m(self, waypoints_m: np.ndarray) -> list[float]:
+        """The two gear changes: where the first and the second leg end."""
+        ends = np.cumsum([len(leg) for leg in self._legs()[:-1]])  # the start is point 0
+        return arclengths(waypoints_m)[ends].tolist()
+
+    def _legs(self) -> list[np.ndarray]:
+        """The waypoints of the three legs (forwards, reverse, forwards), the start left out."""
         r, k = self.radius_m, 1.0 / self.radius_m
         last_turn = math.pi - self.forward_turn_rad - self.reverse_turn_rad
         # (direction, pieces of (length [m], vehicle curvature [1/m])) for each leg.
@@ -225,18 +241,18 @@ class ThreePointTurnPath(_Shape):
             (-1.0, [(r * self.reverse_turn_rad, -k)]),
             (1.0, [(r * last_turn, k), (self.straight_m, 0.0)]),
         ]
-        points = [np.zeros((1, 2))]
-        yaw = 0.0  # the vehicle's heading [rad]
+        points: list[np.ndarray] = []
+        start, yaw = np.zeros(2), 0.0  # where the leg starts [m], the vehicle's heading [rad]
         for direction, pieces in legs:
             # Reversing, the path's tangent is the heading flipped and its curvature negated.
             heading = yaw if direction > 0 else yaw + math.pi
             turned = [(length, direction * kappa) for length, kappa in pieces if length > 0]
             local = arcs(turned)[1:]
             c, s = math.cos(heading), math.sin(heading)
-            start = points[-1][-1]
             points.append(start + local @ np.array([[c, s], [-s, c]]))
+            start = points[-1][-1]
             yaw += sum(length * kappa for length, kappa in turned)  # tangent turns as yaw
-        return np.vstack(points)
+        return points
 
 
 class RandomPath(_Shape):
@@ -290,16 +306,55 @@ class WaypointsPath(_Shape):
             raise ValueError(f"waypoint file '{value}': expected a .csv or .json file")
         return path
 
+    reverse: list[bool] | None = Field(
+        None,
+        description="Per waypoint, whether the vehicle reverses from it to the next (the last "
+        "one's value is unused); travel changes gear where the value changes. Null: forwards "
+        "all the way, however sharp a corner.",
+    )
+    detect_reversals_rad: float | None = Field(
+        None,
+        ge=MIN_REVERSAL_RAD,
+        le=math.pi,
+        description="Instead of `reverse`: reverse at every waypoint where the path turns back "
+        f"by more than this, at least {MIN_REVERSAL_RAD:.4f} (135°) [rad]. Null: no detection.",
+    )
+
     @model_validator(mode="after")
     def _one_source(self) -> WaypointsPath:
         if (self.points is None) == (self.file is None):
             raise ValueError("give exactly one of 'points' or 'file'")
+        if self.reverse is not None and self.detect_reversals_rad is not None:
+            raise ValueError("give at most one of 'reverse' or 'detect_reversals_rad'")
+        if self.reverse is not None and self.points is not None:
+            if len(self.reverse) != len(self.points):
+                raise ValueError(
+                    f"reverse: {len(self.reverse)} values for {len(self.points)} points; give "
+                    "one per point"
+                )
+            if self.reverse[0]:
+                raise ValueError("reverse: the path starts forwards; reverse[0] must be false")
         return self
 
     def waypoints(self) -> np.ndarray:
         if self.file is not None:
             return load_waypoints(self.file)
         return np.asarray(self.points, dtype=float)
+
+    def cusps_m(self, waypoints_m: np.ndarray) -> list[float]:
+        """Where the declared gear changes, or the near-reversals when detection is asked for."""
+        if self.detect_reversals_rad is not None:
+            return near_reversals(waypoints_m, self.detect_reversals_rad)
+        if self.reverse is None:
+            return []
+        if len(self.reverse) != len(waypoints_m):
+            raise ConfigError(
+                f"path.reverse: {len(self.reverse)} values for {len(waypoints_m)} waypoints; "
+                "give one per waypoint"
+            )
+        gear = np.asarray(self.reverse[:-1], dtype=bool)
+        changes = np.flatnonzero(gear[1:] != gear[:-1]) + 1
+        return arclengths(waypoints_m)[changes].tolist()
 
     def input_files(self) -> tuple[FilePath, ...]:
         """The waypoint file, if the points are read from one."""
