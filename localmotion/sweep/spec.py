@@ -149,15 +149,20 @@ class BenchmarkPlan:
 
 DEFAULT_SCENARIOS = ("lesson", "figure_eight", "s_curve", "hairpin")  # built-in kinematic
 DEFAULT_SUMO_SEEDS = [0]  # one traffic seed per bundled SUMO scenario keeps the suite short
+# Bundled networks with a benchmark of their own, left out of the default suite: the city's is
+# built on the user's machine and its sweep takes many minutes (examples/luxembourg-bench.yaml).
+OWN_BENCHMARK_FOLDERS = frozenset({"luxembourg"})
 
 
 def default_suite() -> dict[str, Any]:
     """The built-in suite as a benchmark mapping (paths relative to `BUNDLED_ROOT`): the
     built-in controllers on four kinematic shapes (3 seeds, seeded start perturbation) and on
-    the bundled SUMO scenarios (one traffic seed, each controller at the road's speed)."""
+    the bundled SUMO scenarios but the city (one traffic seed, each controller at the road's
+    speed)."""
     sumo = [
         {"file": path.relative_to(BUNDLED_ROOT).as_posix(), "seeds": list(DEFAULT_SUMO_SEEDS)}
         for path in bundled_sumo_scenarios()
+        if path.parent.name not in OWN_BENCHMARK_FOLDERS
     ]
     return {
         "name": "default",

@@ -94,6 +94,7 @@ class SumoBackend:
                 "libsumo runs one simulation per process and another SumoBackend is open; "
                 "close it first or run episodes in separate processes"
             )
+        scenario = scenario.for_episode(seed)
         self._scenario = scenario
         self._model = scenario.ego.bicycle()
         prepared = prepare(scenario)
@@ -213,11 +214,12 @@ class SumoBackend:
         self, events: set[str], state: VehicleState, status: Status | None
     ) -> Observation:
         """The last observation once SUMO no longer has the ego: it arrived at the end of its
-        route only if SUMO says so *and* it had got there; anything else removed it."""
+        route only if SUMO says so *and*, driven by the controller, it had got there (SUMO's own
+        driver arrives where SUMO says); anything else removed it."""
         self._state = _at_time(state, self.simulation.simulation.getTime() - self._t0_s)
         if status is None:
             arrived = self._sc.ego_vehicle_id in self.simulation.simulation.getArrivedIDList()
-            at_end = (
+            at_end = self._sc.ego_driver == "sumo" or (
                 self._progress(state) >= self.reference.path.length_m - self._sc.goal_tolerance_m
             )
             status = Status.GOAL if arrived and at_end else Status.REMOVED

@@ -11,11 +11,12 @@ every shape), the same frame TraCI reports positions in, so no offset is added o
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 import xml.sax
 from bisect import bisect_right
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from typing import Any
@@ -75,10 +76,22 @@ class Reference:
 
 
 def load_net(net_file: FilePath, field: str = "net_file") -> Any:
-    """Read a network with its internal lanes (sumolib), or raise a `SumoInputError`."""
+    """Read a network with its internal lanes (sumolib), or raise a `SumoInputError`.
+
+    The last networks read are kept (a city's takes seconds to read) while their file is
+    unchanged; callers only read them.
+    """
     allowed = "give a SUMO network (.net.xml) written by netconvert or netgenerate"
     if not net_file.is_file():
         raise SumoInputError(field, str(net_file), "does not exist", allowed)
+    stat = net_file.stat()
+    return _read_net(net_file.resolve(), stat.st_mtime_ns, stat.st_size, field)
+
+
+@functools.lru_cache(maxsize=2)
+def _read_net(net_file: FilePath, mtime_ns: int, size: int, field: str) -> Any:
+    """The network in `net_file` as it was at (`mtime_ns`, `size`)."""
+    allowed = "give a SUMO network (.net.xml) written by netconvert or netgenerate"
     sumolib = import_sumo("sumolib")
     try:
         net = sumolib.net.readNet(str(net_file), withInternal=True)
@@ -171,11 +184,17 @@ class _PathBuilder:
 def route_speed_limit_mps(net: Any, edges: Sequence[str], field: str = "route_edges") -> float:
     """The highest speed limit of the car lanes along `edges` [m/s]."""
     check_route(net, edges, field)
+    return _top_speed_mps(net.getEdge(edge_id) for edge_id in edges)
+
+
+def network_speed_limit_mps(net: Any) -> float:
+    """The highest speed limit of the network's car lanes [m/s]."""
+    return _top_speed_mps(e for e in net.getEdges() if not e.isSpecial())
+
+
+def _top_speed_mps(edges: Iterable[Any]) -> float:
     return max(
-        lane.getSpeed()
-        for edge_id in edges
-        for lane in net.getEdge(edge_id).getLanes()
-        if lane.allows(VEHICLE_CLASS)
+        lane.getSpeed() for edge in edges for lane in edge.getLanes() if lane.allows(VEHICLE_CLASS)
     )
 
 

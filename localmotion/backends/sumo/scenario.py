@@ -153,6 +153,31 @@ class SumoOptions(_Model):
         return args
 
 
+class RandomRoute(_Model):
+    """An ego route drawn from a seed: the shortest path between two random car edges."""
+
+    min_length_m: float = Field(700.0, gt=0, description="Shortest route drawn [m].")
+    max_length_m: float = Field(2000.0, gt=0, description="Longest route drawn [m].")
+    min_edge_m: float = Field(
+        30.0, gt=0, description="Shortest first and last edge, so the car fits on them [m]."
+    )
+    seed: int | None = Field(
+        None,
+        ge=0,
+        description="Seed of the draw; null (the default): the episode's seed, so a "
+        "benchmark's seeds each drive another route.",
+    )
+
+    @model_validator(mode="after")
+    def _ordered(self) -> RandomRoute:
+        if self.min_length_m > self.max_length_m:
+            raise ValueError(
+                f"min_length_m ({self.min_length_m:g}) must be at most max_length_m "
+                f"({self.max_length_m:g})"
+            )
+        return self
+
+
 class SumoScenario(ScenarioConfig):
     """The ego driven by a controller through a SUMO network, in SUMO's traffic.
 
@@ -168,6 +193,11 @@ class SumoScenario(ScenarioConfig):
     )
     route_edges: tuple[str, ...] | None = Field(
         None, min_length=1, description="The ego's route as edge IDs, in driving order."
+    )
+    random_route: RandomRoute | None = Field(
+        None,
+        description="Instead of `route_edges` (with `net_file`): a route drawn from a seed, "
+        "e.g. {min_length_m: 700, max_length_m: 2000}.",
     )
     ego_id: str | None = Field(
         None,
@@ -250,8 +280,12 @@ class SumoScenario(ScenarioConfig):
                 "give exactly one of net_file (with route_edges) or sumocfg (with ego_id or "
                 "route_edges)"
             )
-        if self.net_file is not None and self.route_edges is None:
-            raise ValueError("net_file needs route_edges: the ego's route as edge IDs")
+        if self.random_route is not None and (self.route_edges or self.net_file is None):
+            raise ValueError("random_route: give it with net_file and without route_edges")
+        if self.net_file is not None and not self.adds_ego:
+            raise ValueError(
+                "net_file needs route_edges (the ego's route as edge IDs) or random_route"
+            )
         if self.sumocfg is not None and self.route_edges is None and self.ego_id is None:
             raise ValueError("sumocfg needs ego_id (a vehicle of its routes) or route_edges")
         return self
@@ -287,27 +321,57 @@ class SumoScenario(ScenarioConfig):
 
     def check_inputs(self) -> None:
         """Parse every file, build the ego's route and check the departure against it."""
-        prepare(self)
+        prepare(self.for_episode(0))
+
+    def for_episode(self, seed: int) -> SumoScenario:
+        """The scenario an episode with `seed` drives: its random route drawn (if it has one)."""
+        if self.random_route is None:
+            return self
+        from localmotion.backends.sumo.inputs import resolve_inputs
+        from localmotion.backends.sumo.network import load_net
+        from localmotion.backends.sumo.routes import random_route
+
+        r = self.random_route
+        net = load_net(resolve_inputs(self).net_file)
+        edges = random_route(
+            net, seed if r.seed is None else r.seed, r.min_length_m, r.max_length_m, r.min_edge_m
+        )
+        return self.model_copy(update={"route_edges": edges, "random_route": None})
 
     def describe(self) -> str:
         """The network and the ego's route (or the vehicle it takes over)."""
         network = (self.net_file or self.sumocfg or FilePath("?")).name
+        if self.random_route is not None:
+            r = self.random_route
+            return (
+                f"SUMO {network}: ego on a random route of {r.min_length_m:g}-{r.max_length_m:g} m"
+            )
         if self.route_edges:
             edges = self.route_edges
             return f"SUMO {network}: ego on {edges[0]} ... {edges[-1]} ({len(edges)} edges)"
         return f"SUMO {network}: takes over vehicle {self.ego_vehicle_id!r}"
 
     def cruise_speed_mps(self) -> float | None:
-        """The highest lane speed limit along `route_edges` times `driver.speed_limit_factor`,
+        """The highest lane speed limit along `route_edges` (a random route: in the whole
+        network) times `driver.speed_limit_factor`,
         at most the ego's top speed [m/s]; None when the route is only known once SUMO runs
         (`sumocfg` with `ego_id`). The driver still slows to each lane's own limit."""
-        if self.route_edges is None:
+        if not self.adds_ego:
             return None
         from localmotion.backends.sumo.inputs import resolve_inputs
-        from localmotion.backends.sumo.network import load_net, route_speed_limit_mps
+        from localmotion.backends.sumo.network import (
+            load_net,
+            network_speed_limit_mps,
+            route_speed_limit_mps,
+        )
 
         net = load_net(resolve_inputs(self).net_file, "sumocfg" if self.sumocfg else "net_file")
-        limit = route_speed_limit_mps(net, self.route_edges) * self.driver.speed_limit_factor
+        top_mps = (
+            network_speed_limit_mps(net)
+            if self.route_edges is None
+            else route_speed_limit_mps(net, self.route_edges)
+        )
+        limit = top_mps * self.driver.speed_limit_factor
         return min(limit, self.ego.max_speed_mps)
 
     @property
@@ -323,7 +387,7 @@ class SumoScenario(ScenarioConfig):
     @property
     def adds_ego(self) -> bool:
         """Whether the backend adds the ego (else it takes over a vehicle of the routes)."""
-        return self.route_edges is not None
+        return self.route_edges is not None or self.random_route is not None
 
 
 def _resolve(path: FilePath, info: ValidationInfo) -> FilePath:

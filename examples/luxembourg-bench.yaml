@@ -1,0 +1,17 @@
+# Luxembourg City (sumo_scenarios/luxembourg; build it once with
+# `python sumo_scenarios/build.py luxembourg`): 20 random routes of 0.7-2 km, one per seed, in
+# random traffic, each driven by every built-in controller at the road's speed and by SUMO's own
+# driver on the same route, departure and traffic (the baseline).
+name: luxembourg
+controllers: [pure_pursuit, adaptive_pure_pursuit, pure_pursuit_circle, regulated_pure_pursuit, stanley]
+scenarios:
+  - ../sumo_scenarios/luxembourg/luxembourg.yaml
+  - name: luxembourg-sumo-driver
+    type: sumo
+    net_file: ../sumo_scenarios/luxembourg/luxembourg.net.xml
+    routes_files: [../sumo_scenarios/luxembourg/luxembourg.rou.xml]
+    random_route: {min_length_m: 700, max_length_m: 2000}
+    depart_time_s: 200
+    time_limit_s: 400
+    ego_driver: sumo
+seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]

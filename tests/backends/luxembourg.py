@@ -1,0 +1,22 @@
+"""The bundled Luxembourg network for tests: built by `sumo_scenarios/build.py` if missing,
+once across test processes (a file lock)."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from filelock import FileLock
+
+ROOT = Path(__file__).resolve().parents[2]
+FOLDER = ROOT / "sumo_scenarios" / "luxembourg"
+
+
+def luxembourg_folder() -> Path:
+    """The scenario folder, its network and traffic built."""
+    spec = importlib.util.spec_from_file_location("build", ROOT / "sumo_scenarios" / "build.py")
+    assert spec is not None and spec.loader is not None
+    build = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(build)
+    with FileLock(str(FOLDER / ".build.lock")):
+        return build.luxembourg_built()
