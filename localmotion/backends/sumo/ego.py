@@ -90,9 +90,7 @@ class Ego:
                 )
             self._step()
         route = sim.vehicle.getRoute(self.id)[sim.vehicle.getRouteIndex(self.id) :]
-        lane = sim.vehicle.getLaneIndex(self.id)
-        radius_m = sc.ego.min_turn_radius_m
-        ref = build_reference(net, route, lane, trim_m, "ego_id", min_radius_m=radius_m)
+        ref = build_reference(net, route, sim.vehicle.getLaneIndex(self.id), trim_m, "ego_id")
         sim.vehicle.setLength(self.id, sc.ego.length_m)
         sim.vehicle.setWidth(self.id, sc.ego.width_m)
         self._control()

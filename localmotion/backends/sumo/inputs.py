@@ -115,11 +115,7 @@ def prepare(scenario: SumoScenario) -> Prepared:
     assert scenario.route_edges is not None
     check_ego_id_free(scenario.ego_vehicle_id, inputs)
     ref = build_reference(
-        net,
-        scenario.route_edges,
-        scenario.depart_lane,
-        reference_trim_m(scenario),
-        min_radius_m=scenario.ego.min_turn_radius_m,
+        net, scenario.route_edges, scenario.depart_lane, reference_trim_m(scenario)
     )
     check_departure(scenario, net, ref)
     return Prepared(inputs, net, ref)

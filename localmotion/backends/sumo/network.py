@@ -11,7 +11,6 @@ every shape), the same frame TraCI reports positions in, so no offset is added o
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import itertools
 import math
@@ -25,11 +24,6 @@ from typing import Any
 import numpy as np
 
 from localmotion.backends.sumo.errors import SumoInputError, import_sumo, some
-from localmotion.backends.sumo.smoothing import (
-    WINDOW_MARGIN_M,
-    TooTightError,
-    smooth_tight_turns,
-)
 from localmotion.geometry import Path
 from localmotion.geometry.polyline import arclengths, cut_at, points_at
 from localmotion.interfaces import SpeedLimit
@@ -148,7 +142,6 @@ class _PathBuilder:
         self.lanes: list[str] = []
         self.crossings: list[Crossing] = []
         self.s_m = 0.0
-        self.first_lane_index = 0  # the lane index the ego departs on
 
     def extend(self, shape: Sequence[tuple[float, float]], speed_mps: float, lane_id: str) -> None:
         """Append a lane's shape, dropping points closer than MIN_POINT_SPACING_M."""
@@ -187,50 +180,6 @@ class _PathBuilder:
             )
         )
 
-    def smooth(self, min_radius_m: float, edges: Sequence[str], field: str) -> None:
-        """Widen the path's tight turns to `min_radius_m`, moving what lies along it with it."""
-        try:
-            done = smooth_tight_turns(np.asarray(self.points), min_radius_m)
-        except TooTightError as tight:
-            raise self._refusal(tight, min_radius_m, edges, field) from None
-        self.points = [tuple(p) for p in done.points.tolist()]
-        self.limit_s = [done.s_on_smoothed(s) for s in self.limit_s]
-        self.crossings = [
-            dataclasses.replace(
-                c,
-                start_s_m=done.s_on_smoothed(c.start_s_m),
-                wait_s_m=done.s_on_smoothed(c.wait_s_m),
-                end_s_m=done.s_on_smoothed(c.end_s_m),
-            )
-            for c in self.crossings
-        ]
-
-    def _refusal(
-        self, tight: TooTightError, min_radius_m: float, edges: Sequence[str], field: str
-    ) -> SumoInputError:
-        """The one-line error for a turn the ego cannot make: where it is, its radius, the ego's."""
-        where = self._place(tight.s_m)
-        return SumoInputError(
-            field,
-            " ".join(edges) if len(edges) <= 4 else f"{edges[0]} ... {edges[-1]}",
-            f"turns at {where} with a radius of {tight.radius_m:.2f} m at best within its "
-            f"lanes, tighter than the ego can turn ({min_radius_m:.2f} m)",
-            "choose a route without that turn, or an ego with a larger ego.max_steer_rad or a "
-            "shorter ego.wheelbase_m",
-        )
-
-    def _place(self, s_m: float) -> str:
-        """The junction whose passage (or its approach and exit) holds `s_m`, else the lane."""
-        near = [
-            c
-            for c in self.crossings
-            if c.start_s_m - WINDOW_MARGIN_M <= s_m <= c.end_s_m + WINDOW_MARGIN_M
-        ]
-        if near:
-            closest = min(near, key=lambda c: abs(s_m - 0.5 * (c.start_s_m + c.end_s_m)))
-            return f"junction '{closest.lanes[0][1:].rsplit('_', 2)[0]}'"
-        return f"lane '{self.lanes[max(0, bisect_right(self.limit_s, s_m) - 1)]}'"
-
 
 def route_speed_limit_mps(net: Any, edges: Sequence[str], field: str = "route_edges") -> float:
     """The highest speed limit of the car lanes along `edges` [m/s]."""
@@ -255,31 +204,11 @@ def build_reference(
     depart_lane: int | str,
     trim_end_m: float,
     field: str = "route_edges",
-    min_radius_m: float | None = None,
 ) -> Reference:
-    """The lane-level reference path along `edges`, cut `trim_end_m` before the route's end;
-    with `min_radius_m`, its tight turns widened to that radius (`smoothing`), a
-    `SumoInputError` naming the junction where that cannot be done within the lanes."""
-    build = _lane_path(net, edges, depart_lane, field)
-    if min_radius_m is not None:
-        build.smooth(min_radius_m, edges, field)
-    path = _trimmed(np.asarray(build.points), trim_end_m, edges, field)
-    return Reference(
-        path,
-        tuple(build.limit_s),
-        tuple(build.limits),
-        tuple(build.lanes),
-        build.first_lane_index,
-        tuple(build.crossings),
-    )
-
-
-def _lane_path(net: Any, edges: Sequence[str], depart_lane: int | str, field: str) -> _PathBuilder:
-    """The route's lanes and junction lanes chained, lane by lane as `_plan_lanes` picks."""
+    """The lane-level reference path along `edges`, cut `trim_end_m` before the route's end."""
     check_route(net, edges, field)
     plan = _plan_lanes(net, edges, depart_lane, field)
     build = _PathBuilder()
-    build.first_lane_index = plan[0][0]
     for k, edge_id in enumerate(edges):
         edge = net.getEdge(edge_id)
         enter, leave = plan[k]
@@ -294,7 +223,15 @@ def _lane_path(net: Any, edges: Sequence[str], depart_lane: int | str, field: st
             conn, vias = _connection(net, lane_out, target)
             if vias:
                 build.cross(conn, vias)
-    return build
+    path = _trimmed(np.asarray(build.points), trim_end_m, edges, field)
+    return Reference(
+        path,
+        tuple(build.limit_s),
+        tuple(build.limits),
+        tuple(build.lanes),
+        plan[0][0],
+        tuple(build.crossings),
+    )
 
 
 def _trimmed(full: np.ndarray, trim_end_m: float, edges: Sequence[str], field: str) -> Path:

@@ -92,11 +92,6 @@ class EgoConfig(_Model):
         )
 
     @property
-    def min_turn_radius_m(self) -> float:
-        """The tightest radius the rear axle turns on: wheelbase / tan(max steer) [m]."""
-        return self.wheelbase_m / math.tan(self.max_steer_rad)
-
-    @property
     def bumper_ahead_m(self) -> float:
         """Rear axle to front bumper [m]."""
         return self.wheelbase_m + self.front_overhang_m
@@ -332,29 +327,15 @@ class SumoScenario(ScenarioConfig):
         """The scenario an episode with `seed` drives: its random route drawn (if it has one)."""
         if self.random_route is None:
             return self
-        from localmotion.backends.sumo.errors import SumoInputError
-        from localmotion.backends.sumo.inputs import reference_trim_m, resolve_inputs
-        from localmotion.backends.sumo.network import build_reference, load_net
+        from localmotion.backends.sumo.inputs import resolve_inputs
+        from localmotion.backends.sumo.network import load_net
         from localmotion.backends.sumo.routes import random_route
 
         r = self.random_route
         net = load_net(resolve_inputs(self).net_file)
-
-        def drivable(edges: tuple[str, ...]) -> bool:
-            try:
-                build_reference(
-                    net,
-                    edges,
-                    self.depart_lane,
-                    reference_trim_m(self),
-                    min_radius_m=self.ego.min_turn_radius_m,
-                )
-            except SumoInputError:
-                return False
-            return True
-
-        seed = seed if r.seed is None else r.seed
-        edges = random_route(net, seed, (r.min_length_m, r.max_length_m), r.min_edge_m, drivable)
+        edges = random_route(
+            net, seed if r.seed is None else r.seed, r.min_length_m, r.max_length_m, r.min_edge_m
+        )
         return self.model_copy(update={"route_edges": edges, "random_route": None})
 
     def describe(self) -> str:
