@@ -42,7 +42,7 @@ def test_the_default_suite_has_the_shapes_and_the_bundled_roads() -> None:
     assert all(len(s.seeds) == 3 and s.cruise_speed_mps is None for s in kinematic)
     roads = [s for s in plan.episodes.scenarios if s.config.type == "sumo"]
     if HAS_SUMO:
-        assert [s.label for s in roads] == [p.stem for p in bundled_sumo_scenarios()]
+        assert [s.label for s in roads] == [p.stem for p in _suite_roads()]
         assert len(roads) >= 4
         speeds = plan.target_speeds()
         for road in roads:
@@ -67,7 +67,7 @@ def test_without_the_sumo_extra_the_roads_are_skipped_with_a_message(
     plan = default_plan()
     assert {s.backend for s in plan.episodes} == {"kinematic"}
     skipped = " ".join(plan.skipped)
-    for path in bundled_sumo_scenarios():
+    for path in _suite_roads():
         assert f"scenario '{path.stem}' skipped" in skipped
     assert "pip install 'localmotion[sumo]'" in skipped
 
@@ -162,3 +162,11 @@ def test_best_marks_and_ranks_follow_the_numbers(default_run: tuple[Path, str]) 
                 (ea, ra), (eb, rb) = point(a), point(b)
                 if eb <= ea and rb <= ra and (eb, rb) != (ea, ra):
                     assert int(b["rank"]) < int(a["rank"]), (scenario, a["controller"])
+
+
+def _suite_roads() -> list[Path]:
+    """The bundled SUMO scenarios of the default suite: all but those with a benchmark of
+    their own (the city)."""
+    return [
+        p for p in bundled_sumo_scenarios() if p.parent.name not in spec.OWN_BENCHMARK_FOLDERS
+    ]
