@@ -16,9 +16,8 @@ from typing import Any
 
 from localmotion.backends.kinematic import KinematicScenario
 from localmotion.backends.kinematic.backend import initial_pose
-from localmotion.control import CompiledLaw, ControllerConfig, FollowerConfig, VehicleState
-from localmotion.geometry import Path, cusp_vertices
-from localmotion.geometry.cusps import CUSP_TURN_RAD
+from localmotion.control import CompiledLaw, ControllerConfig, VehicleState
+from localmotion.geometry import Path
 from localmotion.plugins import controllers, make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
 from localmotion.run.tasks import EpisodeTask, Prepared
@@ -33,21 +32,17 @@ def compiled_law(config: ControllerConfig) -> CompiledLaw | None:
     return registered.get(config.type).compiled_law if config.type in registered else None
 
 
-def no_cusps(path: Path, config: ControllerConfig) -> bool:
-    """Whether `path` is one section for the controller: no cusp splits it (the tracker's,
-    or the follower's own when it reverses at cusps)."""
-    if cusp_vertices(path, CUSP_TURN_RAD):
-        return False
-    follower = isinstance(config, FollowerConfig) and config.reverse_at_cusps
-    return not (follower and cusp_vertices(path, config.cusp_angle_rad))
+def no_cusps(path: Path) -> bool:
+    """Whether `path` is one section: it declares no cusp (the episode's tracker splits it at
+    every one, whichever controller drives it)."""
+    return not path.cusp_vertices
 
 
 def engine_of(
     index: int, task: EpisodeTask, cache: dict[Any, Any]
 ) -> tuple[Prepared, CompiledLaw] | None:
     """The episode set up for the compiled loop with its controller's law, or None where
-    the scalar loop runs it (`cache` keeps the paths built and their cusp checks across the
-    tasks of a batch)."""
+    the scalar loop runs it (`cache` keeps the paths built across the tasks of a batch)."""
     scenario, config = task.scenario, task.controller
     if not isinstance(scenario, KinematicScenario) or not scenario.traffic.empty:
         return None
@@ -61,10 +56,7 @@ def engine_of(
     if shape not in cache:
         cache[shape] = episode_shape.build()
     path = cache[shape]
-    angle = config.cusp_angle_rad if isinstance(config, FollowerConfig) else None
-    if (shape, angle) not in cache:
-        cache[shape, angle] = no_cusps(path, config)
-    if not cache[shape, angle]:
+    if not no_cusps(path):
         return None
     # The start KinematicBackend.reset makes (it reports no surroundings).
     pose = initial_pose(scenario, path, task.seed)
@@ -76,7 +68,7 @@ def iter_episodes(tasks: Sequence[EpisodeTask]) -> Iterator[tuple[int, EpisodeRe
     """(task index, result, engine) for every task, in task order, each on the engine
     `engine_of` chooses (an episode the compiled loop cannot finish, a non-finite command,
     runs on the scalar loop, as it would on its own)."""
-    cache: dict[Any, Any] = {}  # shape -> Path, (shape, cusp angle) -> no cusps
+    cache: dict[Any, Any] = {}  # shape -> Path
     for index, task in enumerate(tasks):
         chosen = engine_of(index, task, cache)
         result = None

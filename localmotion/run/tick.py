@@ -114,7 +114,7 @@ def _compiled_law(controller: Controller, path: Path) -> CompiledLaw | None:
     entry = controllers().get(config.type)
     if entry.cls is not type(controller) or entry.compiled_law is None:
         return None
-    if not (isinstance(config, FollowerConfig) and no_cusps(path, config)):
+    if not (isinstance(config, FollowerConfig) and no_cusps(path)):
         return None
     return entry.compiled_law
 
