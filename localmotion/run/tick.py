@@ -93,7 +93,8 @@ class CompiledTick:
             self._share(pose.x_m, pose.y_m, hint, projection)
         self._acquired = True
         # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
-        extra = self._law.notes_of(out[11:], bool(out[10]))  # type: ignore[union-attr]
+        law: CompiledLaw = self._law  # type: ignore[assignment]
+        extra = law.notes_of(out[11:], bool(out[10]))
         diagnostics = Diagnostics(out[6], out[7], out[8], out[3], out[4], out[5], out[9], extra)
         return Command(out[1], out[2], out[0], diagnostics)
 
