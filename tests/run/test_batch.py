@@ -1,4 +1,4 @@
-"""The batched kinematic engine against the scalar episode loop: every built-in controller on
+"""The compiled kinematic engine against the scalar episode loop: every built-in controller on
 every built-in shape, on three vehicles (one saturating its steering and speed limits), and in
 the conformance battery's situations at the edges (facing away, behind the start, past the end,
 far off, a closed loop, standstill, a short path) on both vehicle models, and outside a corner,
