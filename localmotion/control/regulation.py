@@ -32,8 +32,9 @@ def approach_constraint(
     """Slow down approaching the goal: once less than d_a of path is left (`remaining_m`),
     v·d/d_a with d the straight-line distance to the goal, but not below `min_speed_mps`
     (nor above `speed_mps`) [m/s]. Scaling on d rather than on the path left keeps it smooth
-    however dense the path, and lets a vehicle past the end drive back at speed."""
-    if remaining_m >= approach_distance_m:
+    however dense the path, and lets a vehicle past the end drive back at speed. A d_a of 0
+    disables it."""
+    if remaining_m >= approach_distance_m or approach_distance_m <= 0.0:
         return speed_mps
     return _scaled(speed_mps, goal_distance_m / approach_distance_m, min_speed_mps)
 

@@ -711,7 +711,7 @@ def _regulate(seg, s_vertex, geo, p, state, c, s, proj, kappa, rotating, speed, 
         factor = _min(radius / p[_MIN_RADIUS], 1.0)
         curvature_speed = _scaled(curvature_speed, factor, p[_MIN_REGULATED])
     approach_speed = curvature_speed
-    if geo[0] - proj[2] < p[_APPROACH]:
+    if geo[0] - proj[2] < p[_APPROACH] and p[_APPROACH] > 0.0:
         goal_m = _hypot(geo[1] - state[0], geo[2] - state[1])
         approach_speed = _scaled(curvature_speed, goal_m / p[_APPROACH], p[_MIN_APPROACH])
     memory[_NOTES + 2], memory[_NOTES + 3] = curvature_speed, approach_speed
