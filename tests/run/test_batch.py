@@ -197,6 +197,53 @@ def test_batched_equals_scalar_outside_a_corner() -> None:
         _assert_same(f"{name} outside a corner", result, task)
 
 
+def _goal_cases() -> list[tuple[str, dict, dict]]:
+    """(name, scenario, controller): the short final legs after a right angle for every
+    built-in on both vehicles, a lookahead longer than the path, a corner too tight for the
+    steering (re-approached; missed once `goal.recovery_s` is too short), drive-through goals
+    and a stuck timer shorter than the start takes."""
+    cases = []
+    for name in BUILT_IN:
+        for vehicle in ("bicycle", "unicycle"):
+            for leg_m in (0.5, 1.0):
+                points = [[0.0, 0.0], [10.0, 0.0], [10.0, leg_m]]
+                scenario = {"path": {"type": "waypoints", "points": points}}
+                scenario["vehicle"] = {"type": vehicle}
+                cases.append((f"{name} {vehicle} {leg_m} m leg", scenario, {"type": name}))
+    corner = {"path": {"type": "waypoints", "points": [[0.0, 0.0], [5.0, 0.0], [5.0, 0.5]]}}
+    corner["vehicle"] = {"type": "bicycle", "max_steer_rad": 0.2}
+    adaptive = {"type": "adaptive_pure_pursuit"}
+    long_aim = {"type": "pure_pursuit", "lookahead_m": 30.0, "max_lookahead_m": 30.0}
+    return [
+        *cases,
+        ("lookahead 30 m", {"path": {"type": "sinusoid"}}, long_aim),
+        ("tight corner", corner, adaptive),
+        ("tight corner, 2 s to recover", {**corner, "goal": {"recovery_s": 2.0}}, adaptive),
+        ("tight corner, pass", {**corner, "goal": {"mode": "pass"}}, adaptive),
+        ("sinusoid, pass", {"path": {"type": "sinusoid"}, "goal": {"mode": "pass"}}, long_aim),
+        ("stuck at the start", {"path": {"type": "sinusoid"}, "stuck_after_s": 0.3}, adaptive),
+    ]
+
+
+def test_the_goal_rules_batched_equal_scalar() -> None:
+    """Arrival at a standstill, the recovery round the turning circle and its time limit,
+    drive-through goals and the stuck timer: the compiled loop's endings are the scalar's."""
+    cases = _goal_cases()
+    configs = [
+        load_run({"scenario": {"type": "kinematic", **scenario}, "controller": controller})
+        for _, scenario, controller in cases
+    ]
+    tasks = [EpisodeTask(config.scenario, config.controller) for config in configs]
+    statuses = set()
+    for (where, _, _), task, (result, engine) in zip(
+        cases, tasks, run_episodes(tasks), strict=True
+    ):
+        assert engine == BATCHED, where
+        _assert_same(where, result, task)
+        statuses.add(result.status.value)
+    assert statuses == {"goal", "missed_goal", "stuck"}
+
+
 def steer_carrot(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """A third party's compiled law: the pursuit of the point a fixed arclength ahead (its
     curvature held near the end, as `PursuitController.steer` holds it: `pursue`)."""
