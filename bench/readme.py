@@ -5,7 +5,8 @@
 Each benchmark below runs once, in a fresh interpreter, with `--json -` (the harness's JSON,
 `harness.py`), and so does `localmotion profile --json` for every registered controller; the
 page lists every script of this folder with the first line of its docstring, then the
-figures, with the machine's load, the revision and the command that made each table.
+figures, with the machine's load, the revision and the command that made each table. The
+sections from the heading `HAND_MARK` on, for benchmarks not yet on the harness, are kept.
 `--quick` runs smaller sizes (for a check, not for the page of record).
 """
 
@@ -20,6 +21,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+HAND_MARK = "## Recorded by hand"  # from this heading on, the page is kept as it is
 RUNS = {  # script -> (arguments, quick arguments)
     "bench_batch.py": (["--rounds", "3"], ["--episodes", "100", "--scalar-sample", "10"]),
     "loop_overhead.py": (["--repeats", "7"], ["--repeats", "1"]),
@@ -113,4 +115,7 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="smaller sizes, for a check")
     args = parser.parse_args()
-    (HERE / "README.md").write_text(page(args.quick))
+    readme = HERE / "README.md"
+    old = readme.read_text() if readme.exists() else ""
+    kept = old[old.index(HAND_MARK) :] if HAND_MARK in old else ""
+    readme.write_text(page(args.quick) + ("\n" + kept if kept else ""))

@@ -214,11 +214,7 @@ def _command(seg, s_vertex, vertex, geo, p, lp, state, c, s, proj, dt_s, memory,
         memory[_RECOVERING] = 1.0  # on or past the end line outside the goal: back to the end
     from_beyond = memory[_RECOVERING] > 0.0 and not at_end
     if from_beyond:  # the recovery to the end point; the law is not asked
-        stop_m = _hypot(dx, dy)
-        turn, away = recovery_curvature(
-            c * dx + s * dy, -s * dx + c * dy, p[_SPEC_KAPPA], memory[_AWAY] > 0.0
-        )
-        memory[_AWAY] = 1.0 if away else 0.0
+        stop_m, turn = _hypot(dx, dy), _recovery(p, c, s, dx, dy, memory)
         tx, ty, lookahead = end_x, end_y, math.nan
     else:
         if proj[6] > 0.0:
@@ -254,6 +250,16 @@ def _command(seg, s_vertex, vertex, geo, p, lp, state, c, s, proj, dt_s, memory,
     log[7, tick], log[8, tick] = speed, _clip(turn, p[_SPEC_KAPPA])
     log[14, tick], log[15, tick], log[16, tick] = tx, ty, lookahead
     return arrived
+
+
+def _recovery(p, c: float, s: float, dx: float, dy: float, memory) -> float:
+    """`PathFollower._steer_to_end`: the curvature back to the end point (dx, dy) away, the
+    turning away kept in `memory`."""
+    turn, away = recovery_curvature(
+        c * dx + s * dy, -s * dx + c * dy, p[_SPEC_KAPPA], memory[_AWAY] > 0.0
+    )
+    memory[_AWAY] = 1.0 if away else 0.0
+    return turn
 
 
 @_jit
