@@ -11,6 +11,7 @@ from localmotion.backends.highway import HighwayScenario, supported_env_ids
 from localmotion.backends.highway.environment import keep_traffic_class
 from localmotion.config import load_run, read_config_file
 from localmotion.plugins import make_backend
+from tests.backends.luxembourg import luxembourg_folder
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -56,6 +57,7 @@ def test_the_scenario_control_period_is_the_backends(scenario: dict) -> None:
 
 
 def test_every_bundled_sumo_scenario_passes_its_input_checks() -> None:
+    luxembourg_folder()  # the city's network and traffic are built on the user's machine
     for file in sorted((REPO / "sumo_scenarios").glob("*/*.yaml")):
         run = load_run(read_config_file(file), file.parent)
         run.scenario.check_inputs()  # raises on a problem
