@@ -119,7 +119,8 @@ def test_a_plugin_that_fails_to_import_is_named_once_and_the_commands_work(
     (tmp_path / "broken_plugin.py").write_text("import no_such_module_at_all\n")
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: broken\nVersion: 1.0\n")
     (info / "entry_points.txt").write_text("[localmotion]\nbroken = broken_plugin\n")
-    env = {**os.environ, "PYTHONPATH": f"{tmp_path}{os.pathsep}{os.environ['PYTHONPATH']}"}
+    paths = [str(tmp_path), *filter(None, [os.environ.get("PYTHONPATH")])]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(paths)}
     for command in (["controllers"], ["run", "-o", str(tmp_path / "out"), "--no-plot"]):
         done = subprocess.run(
             [sys.executable, "-m", "localmotion", *command],
