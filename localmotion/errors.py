@@ -35,6 +35,12 @@ class PluginError(LocalmotionError, ValueError):
     """A plugin registered something invalid."""
 
 
+def clipped(text: str, max_chars: int = 40) -> str:
+    """`text`, cut to `max_chars` characters with "..." where it is longer (for quoting a
+    user's value in a one-line message)."""
+    return text if len(text) <= max_chars else text[: max_chars - 3] + "..."
+
+
 def install_line(extra: str) -> str:
     """The command that installs one of localmotion's extras."""
     return f"python3 -m pip install 'localmotion[{extra}]'"

@@ -7,7 +7,7 @@ import time
 from dataclasses import dataclass
 
 from localmotion.control import Command, Controller, VehicleState
-from localmotion.errors import ControllerError
+from localmotion.errors import ControllerError, clipped
 from localmotion.geometry import Path, SectionTracker
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
 from localmotion.interfaces.backend import GoalConfig
@@ -112,7 +112,8 @@ def _loop(
             raise ControllerError(
                 controller_name(controller),
                 "compute",
-                f"returned {type(command).__name__} {_short(command)}; a Command was expected",
+                f"returned {type(command).__name__} {clipped(repr(command))}; "
+                "a Command was expected",
             )
         applied, traffic_row = guard.bound(obs, command)
         progress_m = _record(obs, command, tracker, compute_us, log, traffic_row)
@@ -127,12 +128,6 @@ def _loop(
         if obs.state.time_s >= time_limit_s - 1e-9:
             return Status.TIME_LIMIT
         obs = backend.step(applied)
-
-
-def _short(value: object) -> str:
-    """`repr(value)`, cut to a few dozen characters."""
-    text = repr(value)
-    return text if len(text) <= 40 else text[:37] + "..."
 
 
 _BOUND = TRAFFIC_COLUMNS.index("speed_bound_mps")

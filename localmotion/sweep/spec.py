@@ -50,7 +50,7 @@ from localmotion.config.loading import (
     validate_file_model,
     validate_plugin_config,
 )
-from localmotion.errors import LocalmotionError
+from localmotion.errors import LocalmotionError, clipped
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError
 from localmotion.run.log import json_safe
@@ -338,8 +338,7 @@ def _check_label(label: str, loc: str) -> None:
     elif label.startswith(FORMULA_STARTS):
         problem = f"starts with {label[0]!r}, which a spreadsheet reads as a formula"
     if problem is not None:
-        shown = label if len(label) <= 40 else label[:37] + "..."
-        raise ConfigError(f"{loc}: the label {shown!r} {problem}; give it another `name`")
+        raise ConfigError(f"{loc}: the label {clipped(label)!r} {problem}; give it another `name`")
 
 
 def _check_entry(entry: Any, loc: str, names: str) -> None:
