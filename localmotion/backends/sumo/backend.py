@@ -4,12 +4,14 @@ Starting SUMO and diagnosing its refusals is `process.py`; adding, placing and r
 is `ego.py`; what the ego's surroundings are (leader, lights, right of way, limits) is
 `perception.py`. Each step the ego's vehicle model (the kinematic bicycle, or `ego.model`)
 moves the rear axle by the (traffic-bounded) command, the front bumper (SUMO's reference
-point) is placed with `moveToXY(..., keepRoute=2)`, SUMO steps, and the ego's true speed is
+point) is placed with `moveToXY(..., keepRoute=3)` (exactly there, mapped onto its own route's
+lanes so SUMO never replaces the route), SUMO steps, and the ego's true speed is
 reported with `setPreviousSpeed`.
 
-Observation extras, per tick: `lane_offset_m` (SUMO's lateral offset of the ego from the centre
-of the lane it is mapped to, + left; NaN off every lane). Events: `collision`, `teleport`,
-`removed`, `arrived`, `off_lane`, `goal`.
+Observation extras, per tick: `lane_offset_m` (SUMO's lateral offset of the ego's front from the
+centre of the lane it is mapped to, + left; where SUMO maps the front onto another edge than the
+reference path has it on, its offset from the reference path; NaN off every lane). Events:
+`collision`, `teleport`, `removed`, `arrived`, `off_lane`, `goal`.
 
 libsumo runs one simulation per process, so only one `SumoBackend` may be open at a time.
 """
@@ -35,6 +37,7 @@ from localmotion.geometry import ProgressTracker
 from localmotion.interfaces import NO_SURROUNDINGS, Observation, ScenarioConfig, Status
 from localmotion.interfaces.scene import Scenery, VehicleBox
 
+LANE_WINDOW_M = 20.0  # the front's offset from the path is looked for this near it [m]
 _open_backend: SumoBackend | None = None  # the one simulation of this process
 
 
@@ -141,6 +144,8 @@ class SumoBackend:
         self._state = new
         status = status or self._off_lane(lane_id, events)
         progress = self._progress(new)
+        if lane_id and drives:
+            offset = self._lane_offset(lane_id, offset, progress)
         if status is None and progress >= self.reference.path.length_m - self._sc.goal_tolerance_m:
             events.add("goal")
             status = Status.GOAL
@@ -189,6 +194,19 @@ class SumoBackend:
         """The rear axle's arclength along the reference path [m]."""
         assert self._tracker is not None
         return self._tracker.update(state.pose.x_m, state.pose.y_m).s_m
+
+    def _lane_offset(self, lane_id: str, sumo_offset_m: float, progress_m: float) -> float:
+        """The ego's offset from its lane's centre [m, + left]: SUMO's, unless SUMO (mapping
+        the front onto its route) put it on another edge than the reference path has the
+        front on (near the end of a lane it may take the next one, with an offset to that
+        lane's first point); then the front's offset from the reference path."""
+        front_m = progress_m + self._sc.ego.bumper_ahead_m
+        if lane_id.rpartition("_")[0] == self.reference.edge_at(front_m):
+            return sumo_offset_m
+        assert self._state is not None
+        fx, fy = self._state.pose.to_world(self._sc.ego.bumper_ahead_m, 0.0)
+        path = self.reference.path
+        return path.project_near(fx, fy, path.segment_at(front_m), LANE_WINDOW_M).lateral_m
 
     def _step_events(self) -> tuple[set[str], Status | None]:
         """SUMO's teleports and collisions of the ego during the last step."""

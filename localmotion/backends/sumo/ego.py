@@ -133,8 +133,8 @@ class Ego:
         False when SUMO no longer has the ego."""
         fx, fy = state.pose.to_world(self.scenario.ego.bumper_ahead_m, 0.0)
         angle_deg = (90.0 - math.degrees(state.pose.yaw_rad)) % 360.0
-        try:
-            self.sim.vehicle.moveToXY(self.id, "", -1, fx, fy, angle_deg, keepRoute=2)
+        try:  # keepRoute 3: on its own route's lanes (SUMO keeps the route), at exactly x, y
+            self.sim.vehicle.moveToXY(self.id, "", -1, fx, fy, angle_deg, keepRoute=3)
         except self.sim.TraCIException:
             return False
         return True

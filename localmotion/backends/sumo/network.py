@@ -56,9 +56,15 @@ class Reference:
     path: Path
     limit_s_m: tuple[float, ...]  # arclength where each speed-limit piece starts [m]
     limit_mps: tuple[float, ...]  # the lane speed limit of each piece [m/s]
-    lanes: tuple[str, ...]  # lane IDs in driving order, junction lanes included
+    lanes: tuple[str, ...]  # lane IDs in driving order, junction lanes included; lane k
+    #   starts at limit_s_m[k]
     first_lane_index: int  # lane index the ego departs on
     crossings: tuple[Crossing, ...] = ()  # the junctions along the route, in driving order
+
+    def edge_at(self, s_m: float) -> str:
+        """The edge (or internal edge) the path is on at arclength `s_m`."""
+        lane_id = self.lanes[max(0, bisect_right(self.limit_s_m, s_m) - 1)]
+        return lane_id.rpartition("_")[0]
 
     def limits_ahead(
         self, s_m: float, horizon_m: float, factor: float = 1.0
