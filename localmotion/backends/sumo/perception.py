@@ -1,5 +1,6 @@
-"""What the SUMO backend reports of the ego's surroundings each step: SUMO's leader, the next
-traffic light while it says stop, right of way at the junctions ahead and the lanes' limits."""
+"""What the SUMO backend reports of the ego's surroundings each step: SUMO's leader, the lights
+of the route's junctions ahead while they say stop, right of way at the junctions ahead and the
+lanes' limits. Lights and junctions come from the reference path's own connections."""
 
 from __future__ import annotations
 
@@ -35,7 +36,10 @@ class Perception:
         brake_m = speed_mps * speed_mps / (2.0 * driver.comfort_decel_mps2)
         horizon_m = max(driver.leader_horizon_m, brake_m)
         limits = self._ref.limits_ahead(front_m, horizon_m, driver.speed_limit_factor)
-        stops = self._light_stops()
+        crossings = self._ref.crossings
+        while self._next < len(crossings) and crossings[self._next].end_s_m < front_m:
+            self._next += 1
+        stops = self._light_stops(front_m, horizon_m)
         crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
         if crossing is not None and driver.give_way:
             cruise = min(limit.speed_mps for limit in limits)
@@ -48,21 +52,28 @@ class Perception:
             return None
         return Leader(found[1] + self._min_gap_m, self._sim.vehicle.getSpeed(found[0]))
 
-    def _light_stops(self) -> list[StopPoint]:
+    def _light_stops(self, front_m: float, horizon_m: float) -> list[StopPoint]:
+        """The stop lines of the route's signalised junctions within `horizon_m` of the front
+        whose light says stop now: read from each light's state at the reference path's own
+        connection (not `vehicle.getNextTLS`, which follows SUMO's idea of the route)."""
         if not self._sc.driver.obey_traffic_lights:
             return []
-        lights = self._sim.vehicle.getNextTLS(self._ego)
-        if not lights:
-            return []
-        _, _, distance_m, letter = lights[0]
-        reason = LIGHT_STOPS.get(letter)
-        return [] if reason is None else [StopPoint(distance_m, reason)]
+        stops = []
+        crossings = self._ref.crossings
+        for k in range(self._next, len(crossings)):
+            crossing = crossings[k]
+            distance_m = crossing.start_s_m - front_m
+            if distance_m > horizon_m:
+                break
+            if crossing.tls_id and distance_m > 0.0:
+                reason = LIGHT_STOPS.get(self._state(crossing))
+                if reason is not None:
+                    stops.append(StopPoint(distance_m, reason))
+        return stops
 
     def _crossing_ahead(self, front_m: float, lookahead_m: float) -> Crossing | None:
         """The junction of the route the ego's front is in, or reaches within `lookahead_m`."""
         crossings = self._ref.crossings
-        while self._next < len(crossings) and crossings[self._next].end_s_m < front_m:
-            self._next += 1
         if self._next < len(crossings) and crossings[self._next].start_s_m - front_m < lookahead_m:
             return crossings[self._next]
         return None

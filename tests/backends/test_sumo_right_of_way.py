@@ -1,0 +1,150 @@
+"""Lights and routes as SUMO's drivers see them, on networks built here with fixed seeds.
+
+A 4×4 grid with guessed traffic lights and a random network with guessed lights
+(`netgenerate`), dense `randomTrips.py` traffic, ego routes drawn from seeds. A probe reads
+SUMO's signal state at the ego's connection before each step and, when the ego's front crosses
+that stop line during the step, counts a red pass; it also compares SUMO's route for the ego
+with the route it was given, every step. libsumo runs one simulation per process, so each
+network's episodes run in a fresh interpreter.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("libsumo")
+import sumo  # the eclipse-sumo wheel, installed with libsumo
+
+BIN = Path(sumo.SUMO_HOME) / "bin"
+TOOLS = Path(sumo.SUMO_HOME) / "tools"
+TIMEOUT_S = 300
+CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit",
+               "regulated_pure_pursuit", "stanley")
+COMMON = ["--default.speed", "13.89", "--no-turnarounds", "true",
+          "--default.junctions.radius", "6", "--tls.guess", "true",
+          "--tls.guess.threshold", "40"]
+# Network -> (netgenerate options, {route seed: controllers}). With `keepRoute=2` SUMO rebuilt
+# the ego's route on grid routes 4 and 9 and random-network route 5, and the ego crossed
+# on red on grid route 9 (measured before the fix).
+NETWORKS = {
+    "grid": (["--grid", "--grid.number", "4", "--grid.length", "120"],
+             {4: ("pure_pursuit", "regulated_pure_pursuit"), 9: CONTROLLERS}),
+    "rand": (["--rand", "--seed", "11", "--rand.iterations", "40"],
+             {5: ("stanley", "pure_pursuit")}),
+}
+
+# Runs in a fresh interpreter; prints one JSON line per episode.
+EPISODES = """
+import json, sys
+from pathlib import Path
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.backends.sumo.network import load_net
+from localmotion.backends.sumo.routes import random_route
+from localmotion.geometry import ProgressTracker
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+net_file, routes, plan = Path(sys.argv[1]), Path(sys.argv[2]), json.loads(sys.argv[3])
+
+class Probe(SumoBackend):
+    def reset(self, scenario, seed):
+        obs = super().reset(scenario, seed)
+        self.given = tuple(self.simulation.vehicle.getRoute(scenario.ego_vehicle_id))
+        self.front = ProgressTracker(self.reference.path)
+        self.front_m = self.front.update(*self._front(obs.state)).s_m
+        self.changed = self.light_crossings = 0
+        self.red_passes = []
+        return obs
+
+    def _front(self, state):
+        return state.pose.to_world(self._sc.ego.bumper_ahead_m, 0.0)
+
+    def step(self, command):
+        sim, ego = self.simulation, self._sc.ego_vehicle_id
+        lights = [(c, sim.trafficlight.getRedYellowGreenState(c.tls_id)[c.tls_index])
+                  for c in self.reference.crossings if c.tls_id]
+        obs = super().step(command)
+        if obs.status is None:
+            self.changed += tuple(sim.vehicle.getRoute(ego)) != self.given
+            before_m, self.front_m = self.front_m, self.front.update(*self._front(obs.state)).s_m
+            for crossing, state in lights:
+                if before_m < crossing.start_s_m <= self.front_m:
+                    self.light_crossings += 1
+                    if state in "ru":
+                        self.red_passes.append([crossing.tls_id, obs.state.speed_mps])
+        return obs
+
+net = load_net(net_file)
+for seed, names in plan:
+    route = random_route(net, seed, 300.0, 900.0, 30.0)
+    for name in names:
+        entry = controllers().get(name)
+        scenario = SumoScenario(net_file=net_file, routes_files=[routes], route_edges=route,
+                                depart_time_s=60, time_limit_s=200)
+        backend = Probe()
+        result = run_episode(backend, scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+        print(json.dumps({
+            "route": seed, "controller": name, "status": result.status.value,
+            "collisions": result.metrics["collisions"], "route_changes": backend.changed,
+            "light_crossings": backend.light_crossings, "red_passes": backend.red_passes,
+            "red_light_stops": result.metrics["red_light_stops"],
+        }))
+"""
+
+
+def _make(name: str, folder: Path) -> tuple[Path, Path]:
+    net = folder / f"{name}.net.xml"
+    subprocess.run([str(BIN / "netgenerate"), *NETWORKS[name][0], *COMMON, "-o", str(net)],
+                   check=True, capture_output=True, timeout=TIMEOUT_S)
+    trips, routes = folder / f"{name}.trips.xml", folder / f"{name}.rou.xml"
+    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
+                    str(trips), "-r", str(routes), "--seed", "5", "--period", "0.6",
+                    "--end", "400", "--fringe-factor", "5", "--validate",
+                    "--min-distance", "150"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=folder)
+    return net, routes
+
+
+def _episodes(name: str, folder: Path) -> list[dict]:
+    net, routes = _make(name, folder)
+    plan = json.dumps(list(NETWORKS[name][1].items()))
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(EPISODES), str(net), str(routes), plan],
+        capture_output=True, text=True, timeout=TIMEOUT_S,
+    )
+    assert done.returncode == 0, done.stderr
+    return [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+
+
+@pytest.fixture(scope="module")
+def probed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, list[dict]]:
+    """Every planned episode on both networks, the two networks at once."""
+    folder = tmp_path_factory.mktemp("lights")
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return dict(zip(NETWORKS, pool.map(lambda n: _episodes(n, folder), NETWORKS),
+                        strict=True))
+
+
+@pytest.mark.parametrize("network", list(NETWORKS))
+def test_sumo_keeps_the_ego_route(probed: dict[str, list[dict]], network: str) -> None:
+    episodes = probed[network]
+    assert len(episodes) == sum(len(names) for names in NETWORKS[network][1].values())
+    for episode in episodes:
+        assert episode["route_changes"] == 0, episode
+
+
+@pytest.mark.parametrize("network", list(NETWORKS))
+def test_no_red_passes_at_any_stop_line(probed: dict[str, list[dict]], network: str) -> None:
+    episodes = probed[network]
+    assert sum(e["light_crossings"] for e in episodes) >= 2 * len(episodes)  # lights on the way
+    for episode in episodes:
+        assert (episode["red_passes"], episode["collisions"]) == ([], 0), episode
+    if network == "grid":
+        assert any(e["red_light_stops"] for e in episodes)  # and some waited at a red
