@@ -25,6 +25,7 @@ there is still room to stop for them (`must_stop`).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from enum import StrEnum
 from typing import ClassVar, NamedTuple, Protocol, runtime_checkable
 
@@ -146,18 +147,20 @@ def speed_bound(
     vehicle: VehicleSpec,
     dt_s: float,
     allowed_mps: float | None = None,
+    stops_for: Callable[[StopPoint], bool] | None = None,
 ) -> float:
     """The highest speed the law allows for the next period [m/s]; inf when nothing is known,
     negative to back away from something coming towards the ego (the vehicle's own reverse
     limit applies). `allowed_mps` is `allowed_speed_here(surroundings, driver)` if the caller
-    has it."""
+    has it; `stops_for` says whether the ego stops for a stop point (default: `must_stop` now;
+    the episode loop decides each line once, `localmotion.run.traffic.LineDecisions`)."""
     if surroundings.empty:
         return math.inf
     v = state.speed_mps
     leader = surroundings.leader
     obstacles = [] if leader is None else [leader]  # a Leader is a (gap, speed) pair
     for stop in surroundings.stops:
-        if must_stop(stop, v, driver, vehicle):
+        if must_stop(stop, v, driver, vehicle) if stops_for is None else stops_for(stop):
             gap = line_gap(driver, stop.distance_m) if stop.reason in LINES else stop.distance_m
             obstacles.append((gap, 0.0))
     if allowed_mps is None:

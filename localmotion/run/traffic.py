@@ -13,10 +13,13 @@ import math
 import numpy as np
 
 from localmotion.control import Command, Controller, VehicleSpec
+from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import Observation, ScenarioConfig, StopReason
 from localmotion.interfaces.traffic import (
+    StopPoint,
     allowed_speed_here,
     handles_traffic,
+    must_stop,
     reads_surroundings,
     speed_bound,
 )
@@ -39,6 +42,54 @@ STANDSTILL_MPS = 0.1  # below this the ego is stopped [m/s]
 CLOSING_MPS = 0.1  # time-to-collision only while closing in faster than this [m/s]
 
 
+# Lines whose stop-or-go is decided once, by kind: a light stays one line from amber to red.
+LINE_KINDS = {
+    StopReason.RED_LIGHT: "light",
+    StopReason.AMBER_LIGHT: "light",
+    StopReason.YIELD: "yield",
+}
+LINE_MATCH_M = 1.0  # a line reported this much off where last tick's one should be is another [m]
+
+
+class LineDecisions:
+    """Stop or go at each line (a light, a yield line), decided once: when the line is first
+    reported, by `must_stop`, and kept while it is reported tick after tick. Deciding anew
+    each tick flips at the braking limit: braking for a red light, the ego comes within its
+    margin still moving, stopping there then needs more than the braking limit, and it would
+    clear the line on red. A line no longer reported (the light turned green) is forgotten."""
+
+    def __init__(self, driver: DriverConfig, vehicle: VehicleSpec, dt_s: float) -> None:
+        self._driver, self._vehicle, self._dt_s = driver, vehicle, dt_s
+        self._tolerance_m = LINE_MATCH_M + vehicle.max_decel_mps2 * dt_s * dt_s
+        self._held: list[tuple[str, float, bool]] = []  # (kind, expected distance [m], stops)
+        self._seen: list[tuple[str, float, bool]] = []
+        self._speed_mps = 0.0
+
+    def start_tick(self, speed_mps: float) -> None:
+        """Begin a tick at the ego's `speed_mps`: last tick's lines are what is held now."""
+        self._held, self._seen = self._seen, []
+        self._speed_mps = speed_mps
+
+    def __call__(self, stop: StopPoint) -> bool:
+        """Whether the ego stops for `stop` (every stop that is not a line: always)."""
+        kind = LINE_KINDS.get(stop.reason)
+        if kind is None:
+            return must_stop(stop, self._speed_mps, self._driver, self._vehicle)
+        decision = next(
+            (
+                stops
+                for held_kind, expected_m, stops in self._held
+                if held_kind == kind and abs(expected_m - stop.distance_m) <= self._tolerance_m
+            ),
+            None,
+        )
+        if decision is None:
+            decision = must_stop(stop, self._speed_mps, self._driver, self._vehicle)
+        travel_m = max(self._speed_mps, 0.0) * self._dt_s
+        self._seen.append((kind, stop.distance_m - travel_m, decision))
+        return decision
+
+
 class TrafficGuard:
     """Bounds a controller's speed in traffic by the law; says whether the controller reads
     the surroundings."""
@@ -52,17 +103,19 @@ class TrafficGuard:
         self._driver = scenario.driver
         self._vehicle = vehicle
         self._dt_s = dt_s
+        self._lines = LineDecisions(scenario.driver, vehicle, dt_s)
 
     def bound(self, obs: Observation, command: Command) -> tuple[Command, tuple[float, ...]]:
         """(the command to apply, the tick's `TRAFFIC_COLUMNS` values)."""
         around = obs.surroundings
+        self._lines.start_tick(obs.state.speed_mps)
         if around.empty and around.follower is None:
             return command, NO_TRAFFIC_ROW
         allowed_mps = allowed_speed_here(around, self._driver)
         limit = NAN
         if self._bounds and not around.empty:  # a follower alone bounds nothing
             limit = speed_bound(
-                around, obs.state, self._driver, self._vehicle, self._dt_s, allowed_mps
+                around, obs.state, self._driver, self._vehicle, self._dt_s, allowed_mps, self._lines
             )
             if command.speed_mps > limit:
                 command = Command(
