@@ -148,3 +148,86 @@ def test_no_red_passes_at_any_stop_line(probed: dict[str, list[dict]], network: 
         assert (episode["red_passes"], episode["collisions"]) == ([], 0), episode
     if network == "grid":
         assert any(e["red_light_stops"] for e in episodes)  # and some waited at a red
+
+
+# A junction where the ego's road (west to east) has priority over the crossing one.
+NODES = """<nodes>
+  <node id="c" x="0" y="0" type="priority"/>
+  <node id="w" x="-200" y="0"/> <node id="e" x="200" y="0"/>
+  <node id="s" x="0" y="-200"/> <node id="n" x="0" y="200"/>
+</nodes>"""
+EDGES = """<edges>
+  <edge id="wc" from="w" to="c" priority="2" numLanes="1" speed="13.89"/>
+  <edge id="ce" from="c" to="e" priority="2" numLanes="1" speed="13.89"/>
+  <edge id="sc" from="s" to="c" priority="1" numLanes="1" speed="13.89"/>
+  <edge id="cn" from="c" to="n" priority="1" numLanes="1" speed="13.89"/>
+</edges>"""
+# Runs in a fresh interpreter: a car crosses against the ego's priority, stands inside the
+# junction across the ego's way from 5 s to 40 s, then leaves; every controller in turn.
+BLOCKED = """
+import json, sys
+from pathlib import Path
+import numpy as np
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+net_file, names = Path(sys.argv[1]), sys.argv[2].split(",")
+STOP_AT_M, RELEASE_S = 7.0, 40.0
+
+class Blocked(SumoBackend):  # a car crosses against the ego's priority, stands in the junction
+    def reset(self, scenario, seed):
+        obs = super().reset(scenario, seed)
+        self.simulation.route.add("across", ["sc", "cn"])
+        self.simulation.vehicle.add("blocker", "across", departPos="150", departSpeed="10")
+        self.phase = "coming"
+        return obs
+
+    def step(self, command):
+        v, now = self.simulation.vehicle, self.simulation.simulation.getTime()
+        if self.phase == "coming" and "blocker" in v.getIDList():
+            v.setSpeedMode("blocker", 0)  # ignores the ego's right of way
+            v.setSpeed("blocker", 10.0)
+            self.phase = "crossing"
+        if self.phase == "crossing" and v.getLaneID("blocker").startswith(":c"):
+            if v.getLanePosition("blocker") >= STOP_AT_M:
+                v.setSpeed("blocker", 0.0)
+                self.phase, self.stood_at = "standing", now
+        if self.phase == "standing" and now >= RELEASE_S:
+            v.setSpeed("blocker", 10.0)
+            self.phase = "gone"
+        return super().step(command)
+
+for name in names:
+    entry = controllers().get(name)
+    scenario = SumoScenario(net_file=net_file, route_edges=["wc", "ce"], time_limit_s=90)
+    backend = Blocked()
+    result = run_episode(backend, scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+    cols = result.log.columns()
+    print(json.dumps({
+        "controller": name, "status": result.status.value,
+        "collisions": result.metrics["collisions"], "stood_at_s": backend.stood_at,
+        "min_speed_mps": float(np.min(cols["speed_mps"][cols["time_s"] > backend.stood_at])),
+    }))
+"""
+
+
+def test_a_car_standing_inside_the_junction_is_never_hit(tmp_path: Path) -> None:
+    (tmp_path / "x.nod.xml").write_text(NODES)
+    (tmp_path / "x.edg.xml").write_text(EDGES)
+    net = tmp_path / "x.net.xml"
+    subprocess.run([str(BIN / "netconvert"), "-n", "x.nod.xml", "-e", "x.edg.xml", "-o",
+                    str(net), "--no-turnarounds", "true"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(BLOCKED), str(net), ",".join(CONTROLLERS)],
+        capture_output=True, text=True, timeout=TIMEOUT_S,
+    )
+    assert done.returncode == 0, done.stderr
+    results = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    assert [r["controller"] for r in results] == list(CONTROLLERS)
+    for r in results:
+        # Before: the ego did not see it (standing on another connection's internal lane,
+        # slower than a vehicle that moves) and hit it at 13.8 m/s.
+        assert (r["status"], r["collisions"]) == ("goal", 0), r
+        assert r["min_speed_mps"] < 0.1, r  # it waited for the car to leave

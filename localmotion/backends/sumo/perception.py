@@ -4,6 +4,7 @@ lanes' limits. Lights and junctions come from the reference path's own connectio
 
 from __future__ import annotations
 
+import math
 from types import ModuleType
 
 from localmotion.backends.sumo.network import Crossing, Reference
@@ -12,6 +13,8 @@ from localmotion.backends.sumo.scenario import SumoScenario
 from localmotion.control.traffic import time_to_cover
 from localmotion.interfaces import Leader, StopPoint, StopReason, Surroundings
 
+IN_THE_WAY_MARGIN_M = 0.5  # a body this close to the ego's side of its path is in its way [m]
+JUNCTION_WINDOW_M = 20.0  # bodies are looked for this far around a junction's passage [m]
 JUNCTION_LOOKAHEAD_M = 60.0  # right of way is checked this far before a junction, at least [m]
 LIGHT_STOPS = {"r": StopReason.RED_LIGHT, "u": StopReason.RED_LIGHT}
 LIGHT_STOPS.update({"y": StopReason.AMBER_LIGHT, "Y": StopReason.AMBER_LIGHT})
@@ -41,9 +44,12 @@ class Perception:
             self._next += 1
         stops = self._light_stops(front_m, horizon_m)
         crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
-        if crossing is not None and driver.give_way:
-            cruise = min(limit.speed_mps for limit in limits)
-            stops += self._junction_stops(crossing, front_m, speed_mps, cruise)
+        if crossing is not None:
+            moving, standing = self._on_conflict_lanes(crossing)
+            stops += self._standing_in_the_way(standing, crossing, front_m)
+            if driver.give_way:
+                cruise = min(limit.speed_mps for limit in limits)
+                stops += self._junction_stops(crossing, front_m, speed_mps, cruise, moving)
         return Surroundings(self._leader(), tuple(stops), limits)
 
     def _leader(self) -> Leader | None:
@@ -79,15 +85,21 @@ class Perception:
         return None
 
     def _junction_stops(
-        self, crossing: Crossing, front_m: float, speed_mps: float, cruise_mps: float
+        self,
+        crossing: Crossing,
+        front_m: float,
+        speed_mps: float,
+        cruise_mps: float,
+        crossing_moves: bool,
     ) -> list[StopPoint]:
-        """Where the ego must wait at `crossing` now, if anywhere (see `right_of_way`)."""
+        """Where the ego must wait at `crossing` now, if anywhere (see `right_of_way`);
+        `crossing_moves`: a vehicle moves on a lane crossing the ego's connection."""
         wait_m = crossing.wait_s_m - front_m
         if wait_m <= 0.0:
             return []  # past the waiting point: clear the junction
-        prio_lanes, conflict_lanes = self._foe_lanes(crossing)
-        if any(self._moving_on(lane) for lane in conflict_lanes):
+        if crossing_moves:
             return [StopPoint(wait_m, StopReason.CROSSING)]
+        prio_lanes, _ = self._foe_lanes(crossing)
         if not gives_way(self._state(crossing)):
             return []
         ego = self._sc.ego
@@ -113,11 +125,57 @@ class Perception:
             self._foes[crossing] = (tuple(prio), tuple(conflicts))
         return self._foes[crossing]
 
-    def _moving_on(self, lane: str) -> bool:
-        vehicle = self._sim.vehicle
-        return any(
-            vehicle.getSpeed(v) >= MOVING_MPS for v in self._sim.lane.getLastStepVehicleIDs(lane)
-        )
+    def _on_conflict_lanes(self, crossing: Crossing) -> tuple[bool, list[str]]:
+        """(whether a vehicle moves on an internal lane crossing the ego's connection, the
+        vehicles standing on those lanes)."""
+        sim = self._sim
+        moving, standing = False, []
+        for lane in self._foe_lanes(crossing)[1]:
+            for v in sim.lane.getLastStepVehicleIDs(lane):
+                if sim.vehicle.getSpeed(v) >= MOVING_MPS:
+                    moving = True
+                else:
+                    standing.append(v)
+        return moving, standing
+
+    def _standing_in_the_way(
+        self, vehicles: list[str], crossing: Crossing, front_m: float
+    ) -> list[StopPoint]:
+        """Stops short of each of `vehicles` whose body reaches into the ego's way through
+        `crossing` (a corner within half the ego's width and a margin of the path, or corners
+        on both sides of it, each within the body's length of the path): a car standing in
+        the junction is something to stop behind, although SUMO's `getLeader` does not see
+        it on another connection's lane."""
+        path = self._ref.path
+        reach_m = 0.5 * self._sc.ego.width_m + IN_THE_WAY_MARGIN_M
+        hint = path.segment_at(crossing.start_s_m)
+        window_m = crossing.end_s_m - crossing.start_s_m + JUNCTION_WINDOW_M
+        stops = []
+        for v in vehicles:
+            points, length_m = self._corners(v)
+            corners = [path.project_near(x, y, hint, window_m) for x, y in points]
+            inside = [c for c in corners if c.beyond_m == 0.0 and c.distance_m <= length_m]
+            sides = {c.lateral_m > 0.0 for c in inside}
+            if inside and (len(sides) == 2 or min(abs(c.lateral_m) for c in inside) < reach_m):
+                near_m = min(c.s_m for c in inside) - front_m
+                if near_m > 0.0:
+                    stops.append(StopPoint(near_m, StopReason.CROSSING))
+        return stops
+
+    def _corners(self, vehicle: str) -> tuple[list[tuple[float, float]], float]:
+        """The four corners of `vehicle`'s body (SUMO gives its front bumper and heading),
+        and its length [m]."""
+        sim = self._sim.vehicle
+        fx, fy = sim.getPosition(vehicle)
+        yaw = math.radians(90.0 - sim.getAngle(vehicle))
+        ux, uy = math.cos(yaw), math.sin(yaw)
+        length_m, half_m = sim.getLength(vehicle), 0.5 * sim.getWidth(vehicle)
+        corners = [
+            (fx - along * ux - side * uy, fy - along * uy + side * ux)
+            for along in (0.0, length_m)
+            for side in (-half_m, half_m)
+        ]
+        return corners, length_m
 
     def _approaches(self, lane: str) -> list[Approach]:
         """The vehicles on `lane` as they come to the junction at its end."""
