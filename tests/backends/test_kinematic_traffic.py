@@ -235,3 +235,42 @@ def test_lead_vehicle_profile_is_integrated_exactly() -> None:
 def test_traffic_config_is_validated(traffic: dict[str, Any], message: str) -> None:
     with pytest.raises(ConfigError, match=message):
         load_run({"scenario": scenario(traffic), "controller": {"type": "pure_pursuit"}})
+
+
+# A three-point turn (the built-in shape: cusps at 6.57 m and 7.62 m of 13.14 m) on a bicycle
+# that may reverse, and traffic 4.4 m into the section after the second cusp. Tracked on the whole
+# path at once, the ego was placed back on the first section there and four of the five
+# controllers drove through it to the goal, with no collision reported.
+AFTER_CUSPS = {
+    "obstacle": ({"obstacles": [{"s_m": 12.0}]}, DRIVER.min_gap_m),
+    "red light": ({"lights": [{"s_m": 12.0, "red_s": 1000.0}]}, DRIVER.stop_line_margin_m),
+    "standing leader": (
+        {"leader": {"start_s_m": 12.0, "speed_profile": [[0, 0]]}},
+        DRIVER.min_gap_m,
+    ),
+}
+TURN_FRONT_M = 0.4  # the small bicycle's front ahead of its rear axle [m]
+
+
+@pytest.mark.parametrize("kind", list(AFTER_CUSPS))
+@pytest.mark.parametrize("name", BUILTIN)
+def test_traffic_after_a_three_point_turns_second_cusp_is_stopped_for(name: str, kind: str) -> None:
+    traffic, gap_m = AFTER_CUSPS[kind]
+    data = {
+        "type": "kinematic",
+        "path": {"type": "three_point_turn"},
+        "vehicle": {"type": "bicycle", "max_reverse_speed_mps": 1.0},
+        "time_limit_s": 30.0,
+        "traffic": {"ego_front_m": TURN_FRONT_M, **traffic},
+    }
+    loaded = load_run({"scenario": data, "controller": {"type": name}})
+    result = run_episode(
+        KinematicBackend(), loaded.scenario, controllers().get(name).cls(loaded.controller)
+    )
+    cols = columns(result)
+    front_m = cols["progress_m"] + TURN_FRONT_M
+    assert result.status.value == "time_limit", (result.status, result.error)
+    assert result.metrics["collisions"] == 0 and not {e for _, e in result.log.events}
+    assert cols["progress_m"][-1] > 7.62 + 0.1  # past the second cusp
+    assert np.max(front_m) < 12.0 - gap_m + 0.1  # stopped before it
+    assert cols["speed_mps"][-1] == pytest.approx(0.0, abs=0.01)

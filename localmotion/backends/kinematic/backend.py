@@ -222,7 +222,8 @@ class KinematicBackend:
         if self._traffic is None:
             return Observation(self._state, self._path, measured=seen)
         pose = self._state.pose
-        around, events = self._traffic.update(pose.x_m, pose.y_m, self._state.time_s)
+        state = self._state
+        around, events = self._traffic.update(pose.x_m, pose.y_m, state.time_s, state.speed_mps)
         status = Status.COLLISION if "collision" in events else None
         return Observation(
             self._state, self._path, events, status, surroundings=around, measured=seen

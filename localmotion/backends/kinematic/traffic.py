@@ -7,6 +7,10 @@ path (for ever, or until a given time). The ego's front is `ego_front_m` ahead o
 along the path, its back `ego_back_m` behind. The ego's front passing the leader's back or a
 standing obstacle, or its back reaching the follower's front, is a `collision` (the episode
 ends); crossing a stop line while its light is red is a `red_light_violation` event.
+
+On a path with cusps the ego is tracked section by section (as the controllers track it), so
+traffic on every section is where the ego meets it; on a section driven in reverse the end of
+the ego that leads along the path is its back.
 """
 
 from __future__ import annotations
@@ -18,7 +22,8 @@ from functools import cached_property
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from localmotion.geometry import Path, ProgressTracker
+from localmotion.geometry import Path
+from localmotion.geometry.cusps import SectionTracker
 from localmotion.interfaces import Follower, Leader, StopPoint, StopReason, Surroundings
 
 
@@ -167,15 +172,20 @@ class ScriptedTraffic:
     def __init__(self, config: KinematicTraffic, path: Path) -> None:
         self.config = config
         self._length_m = path.length_m
-        self._tracker = ProgressTracker(path)
+        self._tracker = SectionTracker(path)
         self._front_m = -math.inf  # the ego front's arclength at the last update [m]
 
-    def update(self, x_m: float, y_m: float, time_s: float) -> tuple[Surroundings, frozenset[str]]:
-        """The surroundings at `time_s` with the ego at (x, y), and what happened since."""
+    def update(
+        self, x_m: float, y_m: float, time_s: float, speed_mps: float = 0.0
+    ) -> tuple[Surroundings, frozenset[str]]:
+        """The surroundings at `time_s` with the ego at (x, y) moving at `speed_mps` (signed,
+        negative reversing: it moves on to the next section at a cusp), and what happened
+        since."""
         c = self.config
         previous_m = self._front_m
-        pose_m = self._tracker.update(x_m, y_m).s_m
-        front_m = pose_m + c.ego_front_m
+        pose_m = self._tracker.update(x_m, y_m, speed_mps).s_m
+        reverse = self._tracker.section.reverse
+        front_m = pose_m + (c.ego_back_m if reverse else c.ego_front_m)
         self._front_m = front_m
         events: set[str] = set()
         leader = follower = None
@@ -186,7 +196,8 @@ class ScriptedTraffic:
                 if front_m >= back_m:
                     events.add("collision")
         if c.follower is not None:
-            gap_m = pose_m - c.ego_back_m - c.follower.position_m(time_s)
+            gap_m = pose_m - (c.ego_front_m if reverse else c.ego_back_m)
+            gap_m -= c.follower.position_m(time_s)
             follower = Follower(gap_m, c.follower.speed_mps(time_s))
             if gap_m <= 0.0:
                 events.add("collision")
