@@ -175,6 +175,8 @@ def run(
             "file's controller section are not used",
             markup=False,
         )
+    if prepared.speed_note is not None:
+        errors.print(f"note: {prepared.speed_note}", markup=False, soft_wrap=True)
     config, name = prepared.config, prepared.name
     out_dir = out or FilePath("localmotion-out") / f"{name}-{config.controller.type}"
     backend = make_backend(config.scenario.type)

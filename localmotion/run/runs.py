@@ -11,6 +11,7 @@ The CLI and the Python API share this, so the same arguments give the same episo
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
@@ -25,7 +26,8 @@ from localmotion.config.loading import (
     load_run,
     switch_controller,
 )
-from localmotion.errors import UsageError
+from localmotion.config.speeds import road_speed
+from localmotion.errors import LocalmotionError, UsageError
 from localmotion.interfaces import Backend
 from localmotion.plugins import backends, make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
@@ -40,6 +42,7 @@ class PreparedRun:
     name: str  # the scenario's short name: a built-in name or the file's stem
     config: RunConfig
     dropped_keys: tuple[str, ...] = ()  # controller keys a `controller` switch left out
+    speed_note: str | None = None  # which speed the controller drives a road at, and why
     record: FilePath | None = None  # animation drawn by localmotion (backends without their own)
 
     @property
@@ -97,7 +100,13 @@ def prepare_run(
     flags, drawn = _flags(data, record, gui)
     config = load_run(apply_overrides(data, flags), file_dir)
     check_inputs(config.scenario, "scenario")
-    return PreparedRun(name, config, tuple(dropped), drawn)
+    try:
+        cruise_mps = config.scenario.cruise_speed_mps()
+    except LocalmotionError as exc:
+        raise ConfigError(f"scenario: {exc}") from None
+    controller, note = road_speed(config.controller, cruise_mps)
+    config = dataclasses.replace(config, controller=controller)
+    return PreparedRun(name, config, tuple(dropped), note, drawn)
 
 
 def _flags(

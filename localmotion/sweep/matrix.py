@@ -13,9 +13,9 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any, overload
 
-from pydantic import BaseModel, ValidationError
+from pydantic import BaseModel
 
-from localmotion.errors import ConfigError
+from localmotion.config.speeds import at_cruise_speed
 from localmotion.run.log import json_safe
 from localmotion.sweep.episodes import EpisodeSpec, cell_text, seeded_key
 
@@ -59,18 +59,11 @@ def follows_cruise(controller: PlannedController, scenario: PlannedScenario) -> 
 def cell_config(controller: PlannedController, scenario: PlannedScenario) -> BaseModel:
     """The controller's config on `scenario`: its speed field set to the scenario's cruise
     speed if it follows one, else unchanged (a `ConfigError` if that does not validate)."""
-    if not follows_cruise(controller, scenario):
+    field, cruise_mps = controller.follows, scenario.cruise_speed_mps
+    if field is None or cruise_mps is None:
         return controller.config
-    data = {**controller.json, controller.follows: scenario.cruise_speed_mps}
-    try:
-        return type(controller.config).model_validate(data)
-    except ValidationError as exc:
-        problem = exc.errors()[0]["msg"]
-        raise ConfigError(
-            f"controller '{controller.label}' at scenario '{scenario.label}''s cruise speed "
-            f"({controller.follows}={scenario.cruise_speed_mps:g}): {problem}; set its speed "
-            "in the benchmark file"
-        ) from None
+    where = f"controller '{controller.label}' on scenario '{scenario.label}'"
+    return at_cruise_speed(controller.config, field, cruise_mps, where)
 
 
 class EpisodeMatrix(Sequence[EpisodeSpec]):

@@ -50,6 +50,7 @@ from localmotion.config.loading import (
     validate_file_model,
     validate_plugin_config,
 )
+from localmotion.config.speeds import unset_speed_field
 from localmotion.errors import LocalmotionError, clipped
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError
@@ -373,7 +374,6 @@ class _Grid:
     loc: str
     name: str | None
     kind: str
-    follows: str | None
     data: dict[str, Any]
     axes: dict[str, list[Any]]
 
@@ -391,7 +391,7 @@ class _Grid:
             _round_trips(config, self.loc)
             shown = [f"{k}={_format_value(v)}" for k, v in values.items() if len(self.axes[k]) > 1]
             label = (self.name or self.kind) + (f"({', '.join(shown)})" if shown else "")
-            variants.append(PlannedController(label, config, self.follows))
+            variants.append(PlannedController(label, config, unset_speed_field(config)))
         return variants
 
 
@@ -413,7 +413,6 @@ def _controller_grid(entry: Entry, index: int, speeds: list[float] | None) -> _G
     except UnknownNameError as exc:
         raise ConfigError(f"{loc}.type: {exc}") from None
     field_name = controllers().get(kind).speed_field
-    follows = field_name if speeds is None and field_name not in data else None
     if speeds is not None:
         if field_name is None:
             raise ConfigError(
@@ -433,7 +432,7 @@ def _controller_grid(entry: Entry, index: int, speeds: list[float] | None) -> _G
                 raise ConfigError(f"{loc}.{key}: empty grid; give one or more values")
             _no_repeats(value, f"{loc}.{key}")
             axes[key] = value
-    return _Grid(loc, name, kind, follows, data, axes)
+    return _Grid(loc, name, kind, data, axes)
 
 
 def _round_trips(config: BaseModel, loc: str) -> None:

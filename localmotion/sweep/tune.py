@@ -19,15 +19,18 @@ from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import TYPE_CHECKING, Any
 
+from pydantic import BaseModel
+
 from localmotion.config.loading import ConfigError as InvalidConfig
 from localmotion.config.loading import validate_plugin_config
+from localmotion.config.speeds import unset_speed_field
 from localmotion.errors import ConfigError, UsageError, import_extra
 from localmotion.hints import did_you_mean
 from localmotion.plugins import controllers
-from localmotion.run.log import json_safe
 from localmotion.run.output import make_folder
-from localmotion.sweep.episodes import EpisodeSpec, Record, episode_key
+from localmotion.sweep.episodes import EpisodeSpec, Record
 from localmotion.sweep.executors import Executor
+from localmotion.sweep.matrix import EpisodeMatrix, PlannedController
 from localmotion.sweep.store import lock_folder
 from localmotion.sweep.tunespec import Dimension, TunePlan
 
@@ -111,36 +114,17 @@ def score(plan: TunePlan, records: Sequence[Record]) -> TrialScore:
     return TrialScore(value, tuple(constraints), aggregates, failed)
 
 
-def trial_config(plan: TunePlan, params: dict[str, Any]) -> dict[str, Any]:
-    """The controller config (JSON that validates back) of a parameter set; `InvalidConfig` if
-    its values do not validate together."""
-    config = validate_plugin_config({**plan.controller, **params}, controllers(), "controller")
-    return json_safe(config, "text")
+def trial_config(plan: TunePlan, params: dict[str, Any]) -> BaseModel:
+    """The controller config of a parameter set; `InvalidConfig` if its values do not
+    validate together."""
+    return validate_plugin_config({**plan.controller, **params}, controllers(), "controller")
 
 
-def trial_specs(plan: TunePlan, controller: dict[str, Any], label: str) -> list[EpisodeSpec]:
-    """The plan's episodes with `controller` in place of the defaults (at the speed the
-    defaults drive each scenario at, when the benchmark set it from the scenario's cruise
-    speed)."""
-    entry = controllers().get(str(controller["type"]))
-    speed = entry.speed_field
-    follows = (  # the speed is neither fixed nor tuned: it is the cruise speed's to set
-        speed is not None
-        and speed not in plan.controller
-        and controller.get(speed) == entry.config.model_fields[speed].default
-    )
-    specs = []
-    for spec in plan.episodes:
-        mine = {**controller, speed: spec.controller[speed]} if follows else controller
-        specs.append(
-            dataclasses.replace(
-                spec,
-                key=episode_key(mine, spec.scenario, spec.seed, spec.files),
-                controller_label=label,
-                controller=mine,
-            )
-        )
-    return specs
+def trial_specs(plan: TunePlan, config: BaseModel, label: str) -> list[EpisodeSpec]:
+    """The plan's episodes with `config` in place of the defaults (at each scenario's cruise
+    speed where neither the fixed values nor the trial set its speed)."""
+    trial = PlannedController(label, config, unset_speed_field(config))
+    return list(EpisodeMatrix((trial,), plan.episodes.scenarios))
 
 
 def evaluate(

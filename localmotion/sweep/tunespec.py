@@ -56,7 +56,7 @@ from localmotion.errors import ConfigError, UsageError
 from localmotion.hints import did_you_mean
 from localmotion.plugins import ControllerEntry, controllers
 from localmotion.plugins.registry import UnknownNameError
-from localmotion.sweep.episodes import EpisodeSpec
+from localmotion.sweep.matrix import EpisodeMatrix
 from localmotion.sweep.spec import resolve_benchmark
 
 Aggregate = Literal["mean", "min", "max"]
@@ -199,7 +199,7 @@ class TunePlan:
     space: tuple[Dimension, ...]
     objective: Objective
     constraints: tuple[Constraint, ...]
-    episodes: tuple[EpisodeSpec, ...]  # the defaults' episodes (scenarios x seeds)
+    episodes: EpisodeMatrix  # the defaults' episodes (scenarios x seeds)
     trials: int
     sampler: str
     sampler_seed: int
