@@ -66,10 +66,7 @@ from localmotion.sweep.summary import Cell, format_value
 
 TRACE_MODES: dict[str, int | None] = {"decimated": TRACE_TICKS, "full": None, "none": 0}
 FORMATS = ("table", "json", "csv")  # `compare --format`
-STARTING = (
-    "starting the workers; on first use the engines compile (numba, up to a minute, cached "
-    "afterwards)"
-)
+COMPILING = "compiling the compiled engine (numba, up to a minute; cached for the next runs)"
 DEFAULT_THRESHOLD_PCT = 5.0  # `compare --threshold` [%]
 MAX_ROWS_SHOWN = 12  # controllers per scenario in the terminal summary (all in report.md)
 MAX_SCENARIOS_SHOWN = 12  # scenarios in the terminal summary
@@ -167,6 +164,7 @@ def _run(
     )
     task = progress.add_task(escape(plan.name), total=len(plan.episodes), errors=0)
     failed = 0
+    runner.inner.on_compile = lambda: console.print(f"[dim]{COMPILING}[/dim]", highlight=False)
 
     def started(to_run: int, done: int) -> None:
         inner = runner.inner
@@ -175,8 +173,6 @@ def _run(
         progress.update(task, completed=done)
         if done:
             console.print(f"resuming: {done} of {len(plan.episodes)} episodes already recorded")
-        if to_run:
-            console.print(f"[dim]{STARTING}[/dim]", highlight=False)
 
     def recorded(record: Record) -> None:
         nonlocal failed

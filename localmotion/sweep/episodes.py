@@ -7,17 +7,21 @@ equal records once `timing` is dropped.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import json
 import math
 import os
+import select
 import subprocess
 import sys
+import tempfile
+import threading
 import time
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 
@@ -26,6 +30,7 @@ from localmotion.errors import ControllerError
 from localmotion.interfaces import ScenarioConfig
 from localmotion.plugins import backends, controllers, make_backend, make_controller
 from localmotion.run.batch import SCALAR, EpisodeTask, iter_episodes
+from localmotion.run.compiling import compiles_noticed
 from localmotion.run.episode import EpisodeResult, run_episode
 from localmotion.run.limits import EpisodeTimeout, timed_out, wall_clock_limit
 from localmotion.run.log import LOG_COLUMNS, json_safe
@@ -46,7 +51,7 @@ TRACE_COLUMNS = tuple(name for name in LOG_COLUMNS if name not in TRACE_LEFT_OUT
 PATH_COLUMNS = ("path_x_m", "path_y_m")  # a trace's reference path
 TRACE_PATH_POINTS = 200  # reference-path points kept with a trace
 TRACE_TICKS = 150  # ticks a decimated trace keeps (evenly spaced, first and last included)
-FRESH_GRACE_S = 10.0  # how long past its limit a fresh interpreter may take to start and end [s]
+FRESH_GRACE_S = 10.0  # how long past its limit a child interpreter may take to start and end [s]
 
 
 def file_digests(scenario: ScenarioConfig) -> dict[str, str]:
@@ -281,33 +286,136 @@ def _episode(spec: EpisodeSpec) -> EpisodeResult:
     )
 
 
+class Interpreter:
+    """A child interpreter (`python -m localmotion.sweep.isolated`) that runs episodes one at a
+    time: started for the first and kept while episodes end without an error, so a simulator
+    that allows one simulation per process pays for Python's start once, not every episode.
+    An episode that fails, kills the child or outlives its limit by FRESH_GRACE_S ends it;
+    the next episode starts a new one."""
+
+    def __init__(self) -> None:
+        self._child: subprocess.Popen[bytes] | None = None
+        self._stderr: IO[bytes] | None = None  # the child's stderr, kept for its last line
+        self._started_in: tuple[Any, ...] = ()  # `_surroundings()` when the child started
+
+    def run(self, spec: EpisodeSpec, trace_ticks: int | None, limit_s: float | None) -> Record:
+        """The record of `spec`, run in the child within `limit_s` [s] (None: no limit)."""
+        start_s = time.perf_counter()
+        child = self._started()
+        job = {"spec": spec.to_json(), "trace_ticks": trace_ticks, "limit_s": limit_s}
+        with contextlib.suppress(OSError):  # a child already gone: its exit is read below
+            assert child.stdin is not None
+            child.stdin.write(json.dumps(job).encode() + b"\n")
+            child.stdin.flush()
+        line = _read_line(child, None if limit_s is None else limit_s + FRESH_GRACE_S)
+        if line is None:
+            self.close()
+            return _timed(spec, _failed(timed_out(limit_s or 0.0)), start_s)
+        try:
+            record = _from_json(json.loads(line))
+        except json.JSONDecodeError:
+            return _timed(spec, _failed(self._exit_reason()), start_s)
+        if record["status"] == "error":
+            self.close()  # whatever the failure left behind ends with its interpreter
+        elif self._stderr is not None:
+            self._stderr.truncate(0)
+        return record
+
+    def _started(self) -> subprocess.Popen[bytes]:
+        """The running child, started if there is none (or the working directory or the
+        environment it inherited has changed since)."""
+        here = _surroundings()
+        if self._child is None or self._child.poll() is not None or here != self._started_in:
+            self.close()
+            self._started_in = here
+            self._stderr = tempfile.TemporaryFile("a+b")  # noqa: SIM115 (kept with the child)
+            self._child = subprocess.Popen(
+                [sys.executable, "-m", "localmotion.sweep.isolated", str(os.getpid())],
+                stdin=subprocess.PIPE,
+                stdout=subprocess.PIPE,
+                stderr=self._stderr,
+                bufsize=0,
+            )
+        return self._child
+
+    def _exit_reason(self) -> str:
+        """Why the child sent no record: its exit status and its last line on stderr."""
+        child, stderr = self._child, self._stderr
+        code = child.wait() if child is not None else None
+        lines = []
+        if stderr is not None:
+            stderr.seek(0)
+            lines = stderr.read().decode(errors="replace").strip().splitlines()
+        self.close()
+        return f"worker process exited {code}: {lines[-1] if lines else 'no record on stdout'}"
+
+    def close(self) -> None:
+        """End the child (safe to call more than once)."""
+        child, self._child = self._child, None
+        if child is not None:
+            child.kill()
+            child.wait()
+            for pipe in (child.stdin, child.stdout):
+                if pipe is not None:
+                    pipe.close()
+        if self._stderr is not None:
+            self._stderr.close()
+            self._stderr = None
+
+
+def _surroundings() -> tuple[Any, ...]:
+    """What a child interpreter inherits from this process: the working directory and the
+    environment."""
+    return os.getcwd(), tuple(sorted(os.environ.items()))
+
+
+def _read_line(child: subprocess.Popen[bytes], timeout_s: float | None) -> bytes | None:
+    """One line from `child`'s stdout (b"" or a partial line if it ends first), or None if
+    `timeout_s` [s] pass before the line is whole."""
+    assert child.stdout is not None
+    fd = child.stdout.fileno()
+    deadline = None if timeout_s is None else time.monotonic() + timeout_s
+    line = bytearray()
+    while not line.endswith(b"\n"):
+        wait_s = None if deadline is None else max(0.0, deadline - time.monotonic())
+        if not select.select([fd], [], [], wait_s)[0]:
+            return None
+        chunk = os.read(fd, 1 << 16)
+        if not chunk:
+            break
+        line += chunk
+    return bytes(line)
+
+
+_threads = threading.local()  # each thread's `Interpreter` (Dask runs episodes in threads)
+
+
 def run_in_fresh_process(
     spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS, limit_s: float | None = None
 ) -> Record:
-    """Run the episode in a new Python interpreter (`python -m localmotion.sweep.isolated`),
-    killed if it outlives `limit_s` [s] by FRESH_GRACE_S."""
-    start_s = time.perf_counter()
-    job = {"spec": spec.to_json(), "trace_ticks": trace_ticks, "limit_s": limit_s}
+    """Run the episode in a new Python interpreter, ended afterwards."""
+    interpreter = Interpreter()
     try:
-        done = subprocess.run(
-            [sys.executable, "-m", "localmotion.sweep.isolated", str(os.getpid())],
-            input=json.dumps(job),
-            capture_output=True,
-            text=True,
-            check=False,
-            timeout=None if limit_s is None else limit_s + FRESH_GRACE_S,
-        )
-    except subprocess.TimeoutExpired:
-        return _timed(spec, _failed(timed_out(limit_s or 0.0)), start_s)
-    lines = done.stdout.strip().splitlines()
-    if done.returncode == 0 and lines:
-        try:
-            return _from_json(json.loads(lines[-1]))
-        except json.JSONDecodeError:
-            pass
-    stderr = done.stderr.strip().splitlines()
-    detail = stderr[-1] if stderr else "no record on stdout"
-    return _timed(spec, _failed(f"worker process exited {done.returncode}: {detail}"), start_s)
+        return interpreter.run(spec, trace_ticks, limit_s)
+    finally:
+        interpreter.close()
+
+
+def run_in_own_process(
+    spec: EpisodeSpec, trace_ticks: int | None = TRACE_TICKS, limit_s: float | None = None
+) -> Record:
+    """Run the episode in this thread's child interpreter (an `Interpreter`, kept for the
+    thread's next episodes)."""
+    if not hasattr(_threads, "interpreter"):
+        _threads.interpreter = Interpreter()
+    return _threads.interpreter.run(spec, trace_ticks, limit_s)
+
+
+def close_own_process() -> None:
+    """End this thread's child interpreter, if it has one."""
+    interpreter = getattr(_threads, "interpreter", None)
+    if interpreter is not None:
+        interpreter.close()
 
 
 def _timed(spec: EpisodeSpec, fields: Record, start_s: float) -> Record:
@@ -329,11 +437,12 @@ def run_spec(
     """Run one episode and return its record; the function every executor calls.
 
     The episodes of a backend that declares `runs_in_own_process` (libsumo keeps one
-    simulation per process) each run in a fresh interpreter, whichever executor runs them.
+    simulation per process) run in a child interpreter, one at a time, whichever executor
+    runs them (`run_in_own_process`).
     """
     registered = backends()
     if spec.backend in registered and registered.get(spec.backend).runs_in_own_process:
-        return run_in_fresh_process(spec, trace_ticks, limit_s)
+        return run_in_own_process(spec, trace_ticks, limit_s)
     return run_here(spec, trace_ticks, limit_s)
 
 
@@ -347,9 +456,14 @@ def may_batch(spec: EpisodeSpec) -> bool:
     return kind in controllers() and controllers().get(kind).compiled_law is not None
 
 
-def run_batch(specs: Sequence[EpisodeSpec], trace_ticks: int | None) -> Iterator[Record]:
+def run_batch(
+    specs: Sequence[EpisodeSpec],
+    trace_ticks: int | None,
+    on_compile: Callable[[], None] | None = None,
+) -> Iterator[Record]:
     """The records of `specs`, each on the engine `localmotion.run.batch` chooses for it, in
-    this process, as their episodes end; each record's `timing.engine` says which engine ran it."""
+    this process, as their episodes end; each record's `timing.engine` says which engine ran it.
+    `on_compile()` is called if numba compiles the engine (not if it loads it from its cache)."""
     tasks = []
     cells: dict[str, RunConfig] = {}  # validated once a cell: its seeds share the configs
     for spec in specs:
@@ -363,16 +477,17 @@ def run_batch(specs: Sequence[EpisodeSpec], trace_ticks: int | None) -> Iterator
     start_s = time.perf_counter()
     done: set[int] = set()
     try:
-        for index, result, engine in iter_episodes(tasks):
-            fields = outcome(result, trace_ticks)
-            # Wall time per episode: the batch's so far, shared by the episodes it finished.
-            fields["timing"].update(
-                wall_s=(time.perf_counter() - start_s) / (len(done) + 1),
-                pid=os.getpid(),
-                engine=engine,
-            )
-            done.add(index)
-            yield {**specs[index].head(), **fields}
+        with compiles_noticed(on_compile):
+            for index, result, engine in iter_episodes(tasks):
+                fields = outcome(result, trace_ticks)
+                # Wall time per episode: the batch's so far, shared by the episodes it finished.
+                fields["timing"].update(
+                    wall_s=(time.perf_counter() - start_s) / (len(done) + 1),
+                    pid=os.getpid(),
+                    engine=engine,
+                )
+                done.add(index)
+                yield {**specs[index].head(), **fields}
     except Exception:  # one episode that cannot start (or a bug) must not end a sweep
         for index, spec in enumerate(specs):
             if index not in done:
@@ -386,12 +501,13 @@ def chunk_records(
     trace_ticks: int | None = TRACE_TICKS,
     batched: bool = False,
     limit_s: float | None = None,
+    on_compile: Callable[[], None] | None = None,
 ) -> Iterator[Record]:
     """The records of several episodes as they end: one after another with `run_spec` (each
     within `limit_s`), or together on the batched engine (`batched`, for specs that
-    `may_batch`: built-in laws that cannot hang)."""
+    `may_batch`: built-in laws that cannot hang; `on_compile` as for `run_batch`)."""
     if batched:
-        yield from run_batch(specs, trace_ticks)
+        yield from run_batch(specs, trace_ticks, on_compile)
     else:
         for spec in specs:
             yield run_spec(spec, trace_ticks, limit_s)

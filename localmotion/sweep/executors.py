@@ -34,6 +34,7 @@ from localmotion.sweep.episodes import (
     EpisodeSpec,
     Record,
     chunk_records,
+    close_own_process,
     failed_record,
     run_batch,
     run_chunk,
@@ -60,7 +61,9 @@ HEARTBEAT_TIMEOUT_S = 30.0  # [s]
 START_TIMEOUT_S = 120.0  # how long a new worker may take to send its first heartbeat [s]
 KILL_GRACE_S = 5.0  # [s]
 WATCH_S = 1.0  # [s]
-BEAT, EPISODE = 0, 1  # slots of a worker's shared clock: last heartbeat, episode start (0: none)
+# Slots of a worker's shared clock: last heartbeat, episode start (0: none), and whether numba
+# has begun compiling the compiled engine there (1.0: yes).
+BEAT, EPISODE, COMPILING = 0, 1, 2
 STALLED, OVERDUE = "stalled", "overdue"  # why the watchdog ends a worker
 # Dask settings for a local cluster this module starts, so that episodes share the CPU and the
 # GIL with as little of Dask's own bookkeeping as possible: no sampling of the running task's
@@ -97,6 +100,9 @@ class Executor(Protocol):
     """Runs episode specs and yields their records as they finish."""
 
     workers: int  # processes that run episodes at once
+    # Called once, as numba begins compiling the compiled engine (not when it loads it from
+    # its cache); a Dask cluster's workers are out of reach and never call it.
+    on_compile: Callable[[], None] | None
 
     def connect(self) -> None:
         """Get ready (reach a cluster…), or raise before anything is written."""
@@ -158,6 +164,7 @@ class InlineExecutor:
 
     def __init__(self, limit_s: float | None = EPISODE_LIMIT_S) -> None:
         self.limit_s = limit_s
+        self.on_compile: Callable[[], None] | None = None  # called if numba compiles
 
     def connect(self) -> None:
         """Nothing to prepare."""
@@ -173,18 +180,19 @@ class InlineExecutor:
         self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
     ) -> Iterator[Record]:
         """Records of `specs` from the batched engine, in this process."""
-        yield from run_batch(specs, trace_ticks)
+        yield from run_batch(specs, trace_ticks, self.on_compile)
 
     def call(self, jobs: Sequence[Job]) -> list[Any]:
         """`call_here`."""
         return call_here(jobs)
 
     def close(self) -> None:
-        """Nothing to release."""
+        """End the child interpreter of this thread's SUMO-like episodes, if one runs."""
+        close_own_process()
 
 
 # `chunk_records` arguments for a worker
-Task = tuple[list[EpisodeSpec], int | None, bool, float | None]
+Task = tuple[list[EpisodeSpec], int | None, bool, float | None, Callable[[], None] | None]
 _END = object()  # the end of a job's items
 
 
@@ -203,13 +211,24 @@ def _called(function: Callable[..., Any], args: tuple[Any, ...]) -> Iterator[Any
         yield _Failed(traceback.format_exc())
 
 
+_worker_clock: Any = None  # in a pool worker, its clock (`_worker_main` sets it)
+
+
+def _compiling() -> None:
+    """A batched share's `on_compile` in a worker: tell the pool through the clock."""
+    _worker_clock[COMPILING] = 1.0
+
+
 def _worker_main(conn: Connection, parent_pid: int, clock: Any) -> None:
     """A pool worker: for each (function, args, timed) received send every item
     `function(*args)` yields (one record per episode, one result per job); stop on None.
 
-    `clock` is shared with the pool: a heartbeat thread stamps `clock[BEAT]`, and while a
-    `timed` job computes an item `clock[EPISODE]` holds when it began.
+    `clock` is shared with the pool: a heartbeat thread stamps `clock[BEAT]`, while a
+    `timed` job computes an item `clock[EPISODE]` holds when it began, and `_compiling` sets
+    `clock[COMPILING]`.
     """
+    global _worker_clock
+    _worker_clock = clock
     exit_with_parent(parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent handles Ctrl-C and stops us
     _start_heartbeat(clock)
@@ -293,6 +312,8 @@ class ProcessExecutor:
         self.worker_deaths = 0  # times a worker died during a run
         self._context = multiprocessing.get_context("spawn")
         self._pool: list[_Worker] = []
+        self.on_compile: Callable[[], None] | None = None  # called once a worker compiles
+        self._compile_told = False
 
     def connect(self) -> None:
         """Start the workers (they load while the caller prepares the run)."""
@@ -311,7 +332,7 @@ class ProcessExecutor:
             self.worker_deaths += 1
         while len(self._pool) < self.workers:
             parent, child = self._context.Pipe()
-            clock = self._context.RawArray("d", 2)
+            clock = self._context.RawArray("d", 3)
             process = self._context.Process(
                 target=_worker_main,
                 args=(child, os.getpid(), clock),
@@ -337,7 +358,7 @@ class ProcessExecutor:
         for index, worker in enumerate(self._pool):
             share = list(specs[index :: self.workers])
             if share:
-                _send(worker, (share, trace_ticks, True, None))
+                _send(worker, (share, trace_ticks, True, None, _compiling))
         return self._until_done(iter(()), trace_ticks)
 
     def call(self, jobs: Sequence[Job]) -> list[Any]:
@@ -422,7 +443,7 @@ class ProcessExecutor:
                 chunk = _take(itertools.chain(_drain(retry), stream), size)
                 if not chunk:
                     return
-                _send(worker, (chunk, trace_ticks, False, self.limit_s))
+                _send(worker, (chunk, trace_ticks, False, self.limit_s, None))
 
     def _collect(
         self, retry: deque[EpisodeSpec], sizer: ChunkSizer, trace_ticks: int | None
@@ -431,6 +452,7 @@ class ProcessExecutor:
         workers in trouble and replace the dead."""
         busy = [w for w in self._pool if w.outstanding]
         wait([w.conn for w in busy] + [w.process.sentinel for w in busy], WATCH_S)
+        self._tell_compiling(busy)
         ended: list[tuple[_Worker, str | None]] = []
         for worker in busy:
             closed = yield from _records(worker, sizer)
@@ -444,6 +466,14 @@ class ProcessExecutor:
         for worker, trouble in ended:
             self._pool.remove(worker)
             yield from self._bury(worker, retry, trace_ticks, trouble)
+
+    def _tell_compiling(self, workers: list[_Worker]) -> None:
+        """Call `on_compile` (once) when one of `workers` has begun compiling."""
+        if self.on_compile is None or self._compile_told:
+            return
+        if any(worker.clock[COMPILING] for worker in workers):
+            self._compile_told = True
+            self.on_compile()
 
     def _bury(
         self,
@@ -539,6 +569,7 @@ class DaskExecutor:
         self.workers = workers
         self.client = client
         self.dashboard_link: str | None = None
+        self.on_compile: Callable[[], None] | None = None  # never called (see `Executor`)
         self._cluster: Any = None
         self._own_client = False
 

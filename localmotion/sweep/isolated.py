@@ -1,12 +1,16 @@
-"""Run one episode spec read as JSON from stdin; write its record as one JSON line to stdout.
+"""Run episode specs read as JSON lines from stdin, one at a time; write each record as one
+JSON line to stdout.
 
-Used by `run_in_fresh_process` for backends that allow one simulation per process. The
-process ends as soon as the process that started it (argument 1, its pid) is gone.
+The child interpreter of `localmotion.sweep.episodes.Interpreter`, for backends that allow one
+simulation per process. Whatever an episode prints (Python or native code) goes to stderr, so
+stdout holds only the records. The process ends at the end of its input, or as soon as the
+process that started it (argument 1, its pid) is gone.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 
 from localmotion.sweep.episodes import EpisodeSpec, json_record, run_here
@@ -14,12 +18,16 @@ from localmotion.sweep.lifeline import exit_with_parent
 
 
 def main() -> None:
-    """Read the spec, run it here, write the record."""
+    """Read the specs, run each here, write each record."""
     if len(sys.argv) > 1:
         exit_with_parent(int(sys.argv[1]))
-    job = json.loads(sys.stdin.read())
-    record = run_here(EpisodeSpec(**job["spec"]), job["trace_ticks"], job.get("limit_s"))
-    sys.stdout.write(json.dumps(json_record(record)) + "\n")
+    records = os.fdopen(os.dup(1), "w")
+    os.dup2(2, 1)  # file descriptor 1 (print, a simulator's messages) now writes to stderr
+    for line in sys.stdin:
+        job = json.loads(line)
+        record = run_here(EpisodeSpec(**job["spec"]), job["trace_ticks"], job.get("limit_s"))
+        records.write(json.dumps(json_record(record)) + "\n")
+        records.flush()
 
 
 if __name__ == "__main__":

@@ -16,8 +16,10 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from localmotion.cli.bench import COMPILING
 from localmotion.cli.main import core_commands
 from localmotion.errors import UsageError
+from localmotion.run.compiling import compiles_noticed
 from localmotion.sweep import InlineExecutor, compared_part, load_benchmark
 from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.traces import read_traces
@@ -150,3 +152,45 @@ def test_shares_on_the_pool_give_the_inline_records_and_traces(
     assert traces[0].keys() == traces[1].keys() == pool.keys() == inline.keys()
     for key, columns in traces[0].items():
         assert all(np.array_equal(v, traces[1][key][n], equal_nan=True) for n, v in columns.items())
+
+
+TINY_KERNELS = """
+import numba
+
+@numba.njit(cache=True)
+def double(x):
+    return 2.0 * x
+
+@numba.njit(cache=True)
+def triple(x):
+    return 3.0 * x
+"""
+
+
+def test_the_compile_notice_comes_once_on_a_cache_miss_and_not_on_a_cache_load(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    (tmp_path / "tiny_kernels.py").write_text(TINY_KERNELS)  # its cache: tmp_path/__pycache__
+    monkeypatch.syspath_prepend(str(tmp_path))
+    import tiny_kernels  # type: ignore[import-not-found]
+
+    notices: list[str] = []
+    with compiles_noticed(lambda: notices.append("compiling")):
+        assert tiny_kernels.double(1.0) + tiny_kernels.triple(1.0) == 5.0  # two compiled
+    assert notices == ["compiling"]
+    reloaded = importlib.reload(tiny_kernels)  # new dispatchers: numba's cache has both
+    with compiles_noticed(lambda: notices.append("again")):
+        assert reloaded.double(2.0) + reloaded.triple(2.0) == 10.0
+    assert notices == ["compiling"]
+    assert reloaded.double.stats.cache_hits and reloaded.triple.stats.cache_hits
+
+
+def test_bench_says_it_compiles_only_when_numba_compiles(tmp_path: Path) -> None:
+    bench = write_benchmark(
+        tmp_path, {"controllers": ["pure_pursuit"], "scenarios": SMALL_SCENARIOS[:1]}
+    )
+    inline = ("--executor", "inline")
+    _bench(bench, tmp_path / "first", *inline)  # compiles if numba's cache is empty
+    second = _bench(bench, tmp_path / "second", *inline)
+    assert "1 episodes on the compiled kinematic engine" in " ".join(second.split())
+    assert COMPILING not in " ".join(second.split()) and "compil" not in second.split("\n")[0]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import os
 from pathlib import Path
@@ -10,6 +11,12 @@ import pytest
 
 from localmotion.plugins import backends
 from localmotion.sweep import InlineExecutor, load_benchmark, run_benchmark
+from localmotion.sweep.episodes import (
+    close_own_process,
+    compared_part,
+    run_in_fresh_process,
+    run_spec,
+)
 
 from .conftest import write_benchmark
 
@@ -24,7 +31,7 @@ def _available(backend: str, *modules: str) -> bool:
     not _available("sumo", "libsumo", "sumolib") or not _available("highway", "highway_env"),
     reason="needs the sumo and highway extras",
 )
-def test_sumo_and_highway_scenarios_run_and_each_sumo_episode_gets_a_fresh_process(
+def test_sumo_and_highway_scenarios_run_and_sumo_episodes_share_a_child_interpreter(
     tmp_path: Path,
 ) -> None:
     ring = REPO / "sumo_scenarios" / "ring" / "ring.yaml"
@@ -48,7 +55,7 @@ def test_sumo_and_highway_scenarios_run_and_each_sumo_episode_gets_a_fresh_proce
     highway = [r for r in run.records if r["backend"] == "highway"]
     assert all(r["metrics"]["rms_cross_track_m"] < 0.5 for r in sumo)
     sumo_pids = {r["timing"]["pid"] for r in sumo}
-    assert len(sumo_pids) == 2 and os.getpid() not in sumo_pids  # one fresh process each
+    assert len(sumo_pids) == 1 and os.getpid() not in sumo_pids  # one child, kept
     assert {r["timing"]["pid"] for r in highway} == {os.getpid()}  # highway runs in place
 
 
@@ -99,3 +106,35 @@ def test_a_highway_env_scenario_declares_its_lanes_speed(tmp_path: Path) -> None
     speeds = plan.target_speeds()
     assert speeds["track", "pure_pursuit"] == 10.0  # follows the track
     assert speeds["track", "stanley"] == 4.0  # set in its entry: kept
+
+
+@pytest.mark.skipif(not _available("sumo", "libsumo", "sumolib"), reason="needs the sumo extra")
+def test_a_kept_child_interpreter_gives_a_fresh_ones_records_and_a_failure_ends_it(
+    tmp_path: Path,
+) -> None:
+    ring = REPO / "sumo_scenarios" / "ring"
+    short_ring = {  # the ring's first edge, 3 s of it
+        "type": "sumo",
+        "name": "ring",
+        "net_file": str(ring / "ring.net.xml"),
+        "routes_files": [str(ring / "ring.rou.xml")],
+        "route_edges": ["e0"],
+        "time_limit_s": 3.0,
+        "sumo": {"step_length_s": 0.1},
+    }
+    bench = write_benchmark(
+        tmp_path, {"controllers": ["pure_pursuit"], "scenarios": [short_ring], "seeds": [0, 1]}
+    )
+    first, second = load_benchmark(bench).episodes
+    broken = dataclasses.replace(second, controller={**second.controller, "lookahead_m": -1.0})
+    try:
+        kept = [run_spec(spec) for spec in (first, second, first, broken, first)]
+    finally:
+        close_own_process()
+    assert compared_part(kept[1]) == compared_part(run_in_fresh_process(second))
+    assert compared_part(kept[2]) == compared_part(kept[0])  # kept[0]: a new child's first
+    assert kept[0]["metrics"] != kept[1]["metrics"]  # SUMO's traffic seeded per episode
+    pids = [record["timing"]["pid"] for record in kept]
+    assert pids[0] == pids[1] == pids[2] == pids[3] != os.getpid()  # one child, kept
+    assert kept[3]["status"] == "error" and "lookahead_m" in kept[3]["error"]
+    assert kept[4]["status"] != "error" and pids[4] != pids[3]  # the failure ended it

@@ -153,7 +153,6 @@ def test_a_large_sweep_prints_a_bounded_summary(tmp_path: Path) -> None:
         core_commands.app, ["bench", str(bench), "--out", str(tmp_path / "out"), "--no-plots"]
     )
     assert result.exit_code == 0, result.output
-    assert "starting the workers; on first use the engines compile" in result.output
     rows = [line for line in result.output.splitlines() if line.startswith("pure_pursuit(")]
     assert len(rows) == 12
     assert "… and 18 more controller x scenario rows in " in " ".join(result.output.split())
