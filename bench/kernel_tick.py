@@ -31,7 +31,7 @@ def kernel_inputs(name: str, episodes: int) -> list[tuple[np.ndarray, ...]]:
         assert chosen is not None, "an episode for the compiled loop"
         prepared, law = chosen
         arrays = compiled.kernel_path(prepared.path, law.curvature_ranges)
-        params, start = compiled._kernel_inputs(prepared, task.scenario)  # type: ignore[arg-type]
+        params, start, _ = compiled._kernel_inputs(prepared, task.scenario)  # type: ignore[arg-type]
         law_params = law.values(task.controller, prepared.vehicle)
         capacity = int(task.scenario.time_limit_s / task.scenario.dt_s) + 3
         log = np.empty((TABLE_ROWS, capacity))

@@ -19,11 +19,10 @@ velocity of the centre of mass, v = v_x / cos β), with the yaw rate and the sid
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
-from types import SimpleNamespace
-from typing import Any, Literal
+from typing import Any, Literal, NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -32,13 +31,19 @@ from localmotion.control.vehicle import VehicleConfigBase, steer_towards
 from localmotion.errors import import_extra
 from localmotion.geometry import Pose2D, wrap_angle
 
+try:  # the `dynamics` extra; without it `plant` raises the error that names its install line
+    from vehiclemodels.vehicle_dynamics_ks import vehicle_dynamics_ks
+    from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
+except ImportError:
+    vehicle_dynamics_ks = vehicle_dynamics_st = None
+
 EXTRA = "dynamics"  # the localmotion extra that installs vehiclemodels
 GRAVITY_MPS2 = 9.81  # as vehiclemodels' own equations take it
 CARS = {"ford_escort": 1, "bmw_320i": 2, "vw_vanagon": 3, "semi_trailer_truck": 4}
 CarName = Literal["ford_escort", "bmw_320i", "vw_vanagon", "semi_trailer_truck"]
 RK4_STABLE_STEP = 2.0  # largest rate × sub-step taken (RK4's real stability bound is 2.785)
 
-Derivative = Callable[[Sequence[float], Sequence[float], Any], list[float]]
+KINEMATIC_SINGLE_TRACK, SINGLE_TRACK = 1, 2  # model codes (`Plant.kind`; 0: a kinematic model)
 
 
 class CarParameters(BaseModel):
@@ -99,6 +104,67 @@ def car_parameters(name: str) -> CarParameters:
     )
 
 
+class TyreParameters(NamedTuple):
+    """CommonRoad's `p.tire` as its linear models read it."""
+
+    p_dy1: float  # friction coefficient
+    p_ky1: float  # −(cornering stiffness per unit load) × p_dy1 [1/rad]
+
+
+class SteeringParameters(NamedTuple):
+    """CommonRoad's `p.steering`: the angle [rad] and rate [rad/s] limits."""
+
+    min: float
+    max: float
+    v_min: float
+    v_max: float
+
+
+class LongitudinalParameters(NamedTuple):
+    """CommonRoad's `p.longitudinal`: a_max [m/s²], v_switch, v_min, v_max [m/s]."""
+
+    a_max: float
+    v_switch: float
+    v_min: float
+    v_max: float
+
+
+class ModelParameters(NamedTuple):
+    """CommonRoad's parameter record `p`, the fields its single-track models read (named
+    tuples, so numba compiles the models with it unchanged; NaN where a car has no value)."""
+
+    a: float  # [m]
+    b: float  # [m]
+    m: float  # [kg]
+    I_z: float  # [kg m²]
+    h_s: float  # [m]
+    tire: TyreParameters
+    steering: SteeringParameters
+    longitudinal: LongitudinalParameters
+
+
+PARAMETER_COUNT = 15  # the floats of a `ModelParameters`, flattened (`parameter_values`)
+
+
+def parameter_values(p: ModelParameters) -> tuple[float, ...]:
+    """`p`'s floats in field order (`model_parameters` makes the record again)."""
+    return (*p[:5], *p.tire, *p.steering, *p.longitudinal)
+
+
+def model_parameters(v: Sequence[float]) -> ModelParameters:
+    """The record of the floats `parameter_values` gives."""
+    return ModelParameters(
+        v[0],
+        v[1],
+        v[2],
+        v[3],
+        v[4],
+        TyreParameters(v[5], v[6]),
+        SteeringParameters(v[7], v[8], v[9], v[10]),
+        LongitudinalParameters(v[11], v[12], v[13], v[14]),
+    )
+
+
 @dataclass(frozen=True, slots=True)
 class SteeringBounds:
     """The steering limits in force (the config's, or the car's where the config sets none)."""
@@ -112,8 +178,8 @@ class SteeringBounds:
 class Plant:
     """A configured model ready to step: its right-hand side, parameters and limits."""
 
-    derivative: Derivative  # vehiclemodels' f(x, u, p)
-    params: SimpleNamespace  # p, with the limits in force
+    kind: int  # KINEMATIC_SINGLE_TRACK or SINGLE_TRACK
+    params: ModelParameters  # p, with the limits in force
     car: CarParameters
     steering: SteeringBounds
     stiff_rate_mps: float  # the tyre dynamics' fastest rate × speed (0: not stiff) [m/s²]
@@ -143,11 +209,6 @@ class _SingleTrackBase(VehicleConfigBase):
         """The car's parameters."""
         p = self.parameters
         return car_parameters(p) if isinstance(p, str) else p
-
-    @property
-    def batchable(self) -> bool:
-        """The batched and compiled engines state kinematic models only."""
-        return False
 
     @model_validator(mode="after")
     def _within_the_car(self) -> _SingleTrackBase:
@@ -182,43 +243,28 @@ class _SingleTrackBase(VehicleConfigBase):
 
     def step(self, state: VehicleState, command: Command, dt_s: float) -> VehicleState:
         """Advance `dt_s`: the steering rate and acceleration of the limited command, held over
-        the period, integrated with RK4 sub-steps."""
+        the period, integrated with RK4 sub-steps (`advance`)."""
         model = plant(self)
-        car = model.car
-        steer = steer_towards(model.steering, car.wheelbase_m, state, command, dt_s)
-        # The limits act on the longitudinal speed; the model's speed is along its velocity.
-        x = self._to_model(state, car)
-        speed = self._model_speed(self.next_speed(state, command, dt_s), state.slip_rad)
-        inputs = ((steer - state.steer_rad) / dt_s, (speed - x[3]) / dt_s)
-        count = substeps(dt_s, self.substep_s, model.stiff_rate_mps, x[3])
-        x = rk4(model.derivative, x, inputs, model.params, dt_s, count)
-        return self._from_model(x, car, state.time_s + dt_s)
-
-    def _to_model(self, state: VehicleState, car: CarParameters) -> list[float]:
-        raise NotImplementedError
-
-    def _model_speed(self, longitudinal_mps: float, slip_rad: float) -> float:
-        """The model's speed state for a longitudinal speed [m/s]."""
-        return longitudinal_mps
-
-    def _from_model(self, x: Sequence[float], car: CarParameters, time_s: float) -> VehicleState:
-        raise NotImplementedError
+        steer = steer_towards(model.steering, model.car.wheelbase_m, state, command, dt_s)
+        pose, v_x = state.pose, state.speed_mps
+        now = (pose.x_m, pose.y_m, pose.yaw_rad, v_x, state.steer_rad, state.yaw_rate_radps)
+        x_m, y_m, yaw, speed, steer, yaw_rate, slip = advance(
+            model.params,
+            model.kind,
+            (self.substep_s, model.stiff_rate_mps),
+            (*now, state.slip_rad),
+            self.next_speed(state, command, dt_s),
+            steer,
+            dt_s,
+        )
+        pose = Pose2D(x_m, y_m, wrap_angle(yaw))
+        return VehicleState(pose, speed, state.time_s + dt_s, steer, yaw_rate, slip)
 
 
 class KinematicSingleTrackConfig(_SingleTrackBase):
     """CommonRoad's kinematic single-track model (about the rear axle, no tyre slip)."""
 
     type: Literal["kinematic_single_track"] = "kinematic_single_track"
-
-    def _to_model(self, state: VehicleState, car: CarParameters) -> list[float]:
-        pose = state.pose
-        return [pose.x_m, pose.y_m, state.steer_rad, state.speed_mps, pose.yaw_rad]
-
-    def _from_model(self, x: Sequence[float], car: CarParameters, time_s: float) -> VehicleState:
-        x_m, y_m, steer, speed, yaw = x
-        yaw_rate = speed * math.tan(steer) / car.wheelbase_m
-        slip = math.atan(car.rear_axle_m * math.tan(steer) / car.wheelbase_m)
-        return VehicleState(Pose2D(x_m, y_m, wrap_angle(yaw)), speed, time_s, steer, yaw_rate, slip)
 
 
 class SingleTrackConfig(_SingleTrackBase):
@@ -242,47 +288,70 @@ class SingleTrackConfig(_SingleTrackBase):
             )
         return self
 
-    def _model_speed(self, longitudinal_mps: float, slip_rad: float) -> float:
-        """The speed along the centre of mass's velocity [m/s]: v = v_x / cos β."""
-        return longitudinal_mps / math.cos(slip_rad)
-
-    def _to_model(self, state: VehicleState, car: CarParameters) -> list[float]:
-        pose = state.pose
-        b = car.rear_axle_m
-        return [
-            pose.x_m + b * math.cos(pose.yaw_rad),
-            pose.y_m + b * math.sin(pose.yaw_rad),
-            state.steer_rad,
-            self._model_speed(state.speed_mps, state.slip_rad),
-            pose.yaw_rad,
-            state.yaw_rate_radps,
-            state.slip_rad,
-        ]
-
-    def _from_model(self, x: Sequence[float], car: CarParameters, time_s: float) -> VehicleState:
-        x_m, y_m, steer, speed, yaw, yaw_rate, slip = x
-        b = car.rear_axle_m
-        pose = Pose2D(x_m - b * math.cos(yaw), y_m - b * math.sin(yaw), wrap_angle(yaw))
-        return VehicleState(pose, speed * math.cos(slip), time_s, steer, yaw_rate, slip)
-
 
 DynamicConfig = KinematicSingleTrackConfig | SingleTrackConfig
 
 
+State = tuple[float, float, float, float, float, float, float]
+"""A dynamic model's state as the controller sees it: the rear axle's x, y [m] and yaw [rad],
+the longitudinal speed [m/s], the steering angle [rad], the yaw rate [rad/s], the side slip
+[rad]."""
+
+
+def advance(
+    p: ModelParameters,
+    kind: int,
+    steps: tuple[float, float],
+    state: State,
+    speed_mps: float,
+    steer_rad: float,
+    dt_s: float,
+) -> State:
+    """`state` after `dt_s` of CommonRoad's model `kind`, the inputs held that take
+    it to `speed_mps` (longitudinal) and `steer_rad`: RK4 in sub-steps by `substeps` of
+    `steps` (longest sub-step [s], stiff rate × speed [m/s²]); the yaw is not wrapped.
+
+    Plain float code on lists and tuples: the scalar model's step and the compiled loop's
+    (`localmotion.run.compiled_vehicle`) run it, numba compiling it and CommonRoad's models
+    unchanged."""
+    b = p.b
+    x_m, y_m, yaw, v_x, steer, yaw_rate, slip = state
+    if kind == SINGLE_TRACK:  # about the centre of mass, speed along its velocity
+        c, s = math.cos(yaw), math.sin(yaw)
+        x = [x_m + b * c, y_m + b * s, steer, v_x / math.cos(slip), yaw, yaw_rate, slip]
+        target = speed_mps / math.cos(slip)
+    else:
+        x = [x_m, y_m, steer, v_x, yaw]
+        target = speed_mps
+    inputs = ((steer_rad - steer) / dt_s, (target - x[3]) / dt_s)
+    x = rk4(kind, x, inputs, p, dt_s, substeps(dt_s, steps[0], steps[1], x[3]))
+    if kind == SINGLE_TRACK:
+        c, s = math.cos(x[4]), math.sin(x[4])
+        return (x[0] - b * c, x[1] - b * s, x[4], x[3] * math.cos(x[6]), x[2], x[5], x[6])
+    length = p.a + b
+    rate = x[3] * math.tan(x[2]) / length
+    return (x[0], x[1], x[4], x[3], x[2], rate, math.atan(b * math.tan(x[2]) / length))
+
+
+def right_hand_side(kind: int, x: list[float], u: Sequence[float], p: Any) -> list[float]:
+    """CommonRoad's x' = f(x, u, p) of the model `kind`."""
+    if kind == SINGLE_TRACK:
+        return vehicle_dynamics_st(x, u, p)
+    return vehicle_dynamics_ks(x, u, p)
+
+
 def rk4(
-    f: Derivative, x: list[float], u: Sequence[float], p: Any, dt_s: float, count: int
+    kind: int, x: list[float], u: Sequence[float], p: Any, dt_s: float, count: int
 ) -> list[float]:
-    """`x` after `dt_s` of x' = f(x, u, p) with `u` held: `count` classic RK4 steps."""
+    """`x` after `dt_s` of the model `kind` with `u` held: `count` classic RK4 steps."""
     h = dt_s / count
+    n = len(x)
     for _ in range(count):
-        k1 = f(x, u, p)
-        k2 = f([xi + 0.5 * h * k for xi, k in zip(x, k1, strict=True)], u, p)
-        k3 = f([xi + 0.5 * h * k for xi, k in zip(x, k2, strict=True)], u, p)
-        k4 = f([xi + h * k for xi, k in zip(x, k3, strict=True)], u, p)
-        x = [
-            xi + h / 6.0 * (a + 2.0 * b + 2.0 * c + d)
-            for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=True)
-        ]
+        k1 = right_hand_side(kind, x, u, p)
+        k2 = right_hand_side(kind, [x[i] + 0.5 * h * k1[i] for i in range(n)], u, p)
+        k3 = right_hand_side(kind, [x[i] + 0.5 * h * k2[i] for i in range(n)], u, p)
+        k4 = right_hand_side(kind, [x[i] + h * k3[i] for i in range(n)], u, p)
+        x = [x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(n)]
     return x
 
 
@@ -320,33 +389,32 @@ def _make_plant(config: DynamicConfig) -> Plant:
         config.max_steer_rad or car.max_steer_rad,
         config.max_steer_rate_radps or car.max_steer_rate_radps,
     )
-    params = SimpleNamespace(
-        a=car.front_axle_m,
-        b=car.rear_axle_m,
-        m=car.mass_kg,
-        I_z=car.yaw_inertia_kgm2,
-        h_s=car.cg_height_m,
-        tire=SimpleNamespace(
-            p_dy1=car.friction, p_ky1=-car.cornering_stiffness_1prad * car.friction
+    nan = math.nan
+    params = ModelParameters(
+        car.front_axle_m,
+        car.rear_axle_m,
+        nan if car.mass_kg is None else car.mass_kg,
+        nan if car.yaw_inertia_kgm2 is None else car.yaw_inertia_kgm2,
+        nan if car.cg_height_m is None else car.cg_height_m,
+        TyreParameters(car.friction, -car.cornering_stiffness_1prad * car.friction),
+        SteeringParameters(
+            -steering.max_steer_rad,
+            steering.max_steer_rad,
+            -steering.max_steer_rate_radps,
+            steering.max_steer_rate_radps,
         ),
-        steering=SimpleNamespace(
-            min=-steering.max_steer_rad,
-            max=steering.max_steer_rad,
-            v_min=-steering.max_steer_rate_radps,
-            v_max=steering.max_steer_rate_radps,
-        ),
-        longitudinal=SimpleNamespace(
-            a_max=max(config.max_accel_mps2, config.max_decel_mps2),
-            v_switch=car.switching_speed_mps,
-            v_min=-config.max_reverse_speed_mps,
-            v_max=config.max_speed_mps,
+        LongitudinalParameters(
+            max(config.max_accel_mps2, config.max_decel_mps2),
+            car.switching_speed_mps,
+            -config.max_reverse_speed_mps,
+            config.max_speed_mps,
         ),
     )
     if isinstance(config, SingleTrackConfig):
-        module = import_extra("vehiclemodels.vehicle_dynamics_st", "the single_track model", EXTRA)
-        return Plant(module.vehicle_dynamics_st, params, car, steering, _stiff_rate(config))
-    module = import_extra("vehiclemodels.vehicle_dynamics_ks", "kinematic_single_track", EXTRA)
-    return Plant(module.vehicle_dynamics_ks, params, car, steering, 0.0)
+        import_extra("vehiclemodels.vehicle_dynamics_st", "the single_track model", EXTRA)
+        return Plant(SINGLE_TRACK, params, car, steering, _stiff_rate(config))
+    import_extra("vehiclemodels.vehicle_dynamics_ks", "kinematic_single_track", EXTRA)
+    return Plant(KINEMATIC_SINGLE_TRACK, params, car, steering, 0.0)
 
 
 def _stiff_rate(config: SingleTrackConfig) -> float:

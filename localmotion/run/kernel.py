@@ -68,6 +68,9 @@ PARAMS = (
     "follower_tolerance_m",  # the controller's goal tolerance
     "stop_speed_mps",
     "goal_decel_mps2",  # min(the controller's, the vehicle's braking limit)
+    "model",  # a dynamic model's code (`localmotion.control.dynamics`), 0.0 for a kinematic one
+    "substep_s",  # a dynamic model's longest sub-step
+    "stiff_rate_mps",  # and its stiff rate × speed; its parameters follow, from CAR_AT
 )
 _P = {name: k for k, name in enumerate(PARAMS)}
 _DT, _TIME_LIMIT, _END_TOL = _P["dt_s"], _P["time_limit_s"], _P["goal_tolerance_m"]
@@ -81,7 +84,8 @@ _MAX_YAW_RATE, _WHEELBASE = _P["max_yaw_rate_radps"], _P["wheelbase_m"]
 _MAX_STEER, _MAX_STEER_RATE = _P["max_steer_rad"], _P["max_steer_rate_radps"]
 _TARGET_SPEED, _TOL = _P["target_speed_mps"], _P["follower_tolerance_m"]
 _STOP_SPEED, _GOAL_DECEL = _P["stop_speed_mps"], _P["goal_decel_mps2"]
-START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate")  # the state at t = 0
+CAR_AT = len(PARAMS)  # where a dynamic model's parameters start in `p`
+START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate", "slip")  # the state at t = 0
 LOGGED = LOG_COLUMNS.index("compute_us")  # log columns the loop writes: those before it
 DROPPED = -2  # status: the command was not finite (the scalar loop raises)
 FULL = -3  # status: the log buffer filled before the episode ended
@@ -111,7 +115,7 @@ _OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"
 _jit = numba.njit(**_OPTIONS)
 _inline = numba.njit(**_OPTIONS, inline="always")
 # What `_compiled` inlines of this module's plain functions (`geometry.arrays` declares its own).
-INLINE = frozenset({"_command", "_control"})
+INLINE = frozenset({"_command", "_control", "_step", "_advance_kinematic"})
 
 
 def _reachable(roots: list[Callable[..., Any]]) -> list[types.FunctionType]:
@@ -137,14 +141,20 @@ def _digest(functions: list[types.FunctionType], identity: str) -> str:
 
 
 def _compiled(
-    roots: list[Callable[..., Any]], bound: dict[str, Any], memo: dict[int, Any]
+    roots: list[Callable[..., Any]],
+    bound: dict[str, Any],
+    memo: dict[int, Any],
+    counted: bool = False,
 ) -> dict[int, Any]:
     """numba dispatchers of `roots` and of every plain function they call (by id of the
     Python function; `memo` holds those compiled already), each with `bound` names
-    rebinding its globals; a function its module's `INLINE` names is inlined into callers."""
-    functions = [fn for fn in _reachable(roots) if id(fn) not in memo]
+    rebinding its globals; a function its module's `INLINE` names is inlined into callers.
+    `counted`: with numba's reference counting, for code that builds lists."""
+    reachable = _reachable(roots)
+    functions = [fn for fn in reachable if id(fn) not in memo]
     identity = " ".join(f"{fn.__module__}.{fn.__qualname__}" for fn in roots)
-    tag = _digest(functions, identity)
+    tag = _digest(reachable, identity)
+    options = {**_OPTIONS, "_nrt": counted}
     scopes: dict[str, dict[str, Any]] = {}
     for fn in functions:
         scope = scopes.setdefault(fn.__module__, {**fn.__globals__, **bound})
@@ -152,7 +162,7 @@ def _compiled(
         clone.__qualname__ = f"{fn.__qualname__}_{tag}"
         clone.__module__, clone.__doc__ = fn.__module__, fn.__doc__
         inline = "always" if fn.__name__ in fn.__globals__.get("INLINE", ()) else "never"
-        memo[id(fn)] = numba.njit(**_OPTIONS, inline=inline)(clone)
+        memo[id(fn)] = numba.njit(**options, inline=inline)(clone)
     for scope in scopes.values():
         for name, value in list(scope.items()):
             if isinstance(value, types.FunctionType) and id(value) in memo:
@@ -324,9 +334,9 @@ def tick(seg, s_vertex, vertex, geo, p, lp, proj, memory, state, out, x, y, yaw,
     )
 
 
-@_inline
 def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
-    """The unicycle or bicycle model's `step`, in place (c, s: of the yaw)."""
+    """The vehicle model's `step`, in place (c, s: of the yaw): the speed and steering the
+    limits allow, then `vehicle_advance`."""
     dt, v = p[_DT], state[3]
     target = _max(-p[_MAX_REVERSE], _min(p[_MAX_SPEED], speed_cmd))
     delta = target - v
@@ -342,7 +352,12 @@ def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     else:
         steer = 0.0
         yaw_rate = _clip(speed * kappa, p[_MAX_YAW_RATE])
-    yaw = state[2]
+    vehicle_advance(p, state, c, s, speed, steer, yaw_rate)
+
+
+def _advance_kinematic(p, state, c, s, speed: float, steer: float, yaw_rate: float) -> None:
+    """The unicycle's and the bicycle's forward Euler step over a period, in place."""
+    dt, yaw = p[_DT], state[2]
     state[0] = state[0] + speed * c * dt
     state[1] = state[1] + speed * s * dt
     state[2] = _wrap(yaw + yaw_rate * dt)
@@ -465,6 +480,7 @@ def run_episode(seg, s_vertex, vertex, geo, p, lp, start, codes, log, work) -> t
 
 law_steer: Callable[..., Any] | None = None  # bound to each law's `steer` by `loop_for`
 law_regulate: Callable[..., Any] | None = None  # and to its `regulate`
+vehicle_advance: Callable[..., None] | None = None  # and to the vehicle model's advance
 
 
 class Loop(NamedTuple):
@@ -475,13 +491,20 @@ class Loop(NamedTuple):
 
 
 @functools.lru_cache(maxsize=64)
-def _loop(steer: Callable[..., Any], regulate: Callable[..., Any]) -> Loop:
+def _loop(
+    steer: Callable[..., Any], regulate: Callable[..., Any], advance: Callable[..., None]
+) -> Loop:
     memo = dict(_QUERIES)
-    bound = {"law_steer": steer, "law_regulate": regulate}
-    _compiled([run_episode, tick, steer, regulate], bound, memo)
+    if advance is not _advance_kinematic:  # a dynamic model's: CommonRoad's build lists
+        _compiled([advance], {}, memo, counted=True)
+    bound = {"law_steer": steer, "law_regulate": regulate, "vehicle_advance": advance}
+    _compiled([run_episode, tick, steer, regulate, advance], bound, memo)
     return Loop(memo[id(run_episode)], memo[id(tick)])
 
 
-def loop_for(law: CompiledLaw) -> Loop:
-    """The compiled loop of `law` (compiled once a process, numba's code cached on disk)."""
-    return _loop(law.steer, law.regulate)
+def loop_for(law: CompiledLaw, advance: Callable[..., None] | None = None) -> Loop:
+    """The compiled loop of `law` (compiled once a process, numba's code cached on disk),
+    its vehicle moved by `advance(p, state, c, s, speed, steer, yaw_rate)` in place (the
+    kinematic models' forward Euler step unless given; given: compiled with reference
+    counting)."""
+    return _loop(law.steer, law.regulate, advance or _advance_kinematic)

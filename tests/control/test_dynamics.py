@@ -13,8 +13,10 @@ from localmotion.control import Command, SingleTrackConfig, VehicleState
 from localmotion.control.dynamics import car_parameters, plant, rk4, substeps
 from localmotion.geometry import Pose2D
 from localmotion.run import EpisodeResult
-from localmotion.run.batch import SCALAR, run_episodes, run_task
+from localmotion.run.batch import BATCHED, SCALAR, run_episodes, run_task
 from localmotion.run.tasks import EpisodeTask
+
+TIMING = ("compute_us", "mean_compute_us", "p95_compute_us")  # wall-clock: engines differ
 
 BMW = car_parameters("bmw_320i")
 CAR = {"type": "single_track", "parameters": "bmw_320i"}
@@ -36,7 +38,7 @@ def task(
     controller = {"type": "pure_pursuit", "lookahead_gain_s": 0.0, "max_lookahead_m": 50.0}
     controller.update(extra.pop("controller", {}), target_speed_mps=speed_mps)
     scenario = {"type": "kinematic", "path": path, "vehicle": vehicle}
-    scenario.update(initial_speed_mps=speed_mps, time_limit_s=600.0, **extra)
+    scenario.update({"initial_speed_mps": speed_mps, "time_limit_s": 600.0, **extra})
     run = load_run({"scenario": scenario, "controller": controller})
     return EpisodeTask(run.scenario, run.controller, extra.get("seed", 0))
 
@@ -113,8 +115,8 @@ def test_rk4_sub_steps_agree_with_a_fine_reference() -> None:
     model = plant(config)
     x0 = [0.0, 0.0, 0.05, 20.0, 0.0, 0.3, -0.01]
     inputs = (0.2, 1.0)
-    one = rk4(model.derivative, x0, inputs, model.params, 0.02, 1)
-    fine = rk4(model.derivative, x0, inputs, model.params, 0.02, 64)
+    one = rk4(model.kind, x0, inputs, model.params, 0.02, 1)
+    fine = rk4(model.kind, x0, inputs, model.params, 0.02, 64)
     assert max(abs(p - q) for p, q in zip(one, fine, strict=True)) < 1e-6
     assert one != x0
 
@@ -162,8 +164,54 @@ def test_the_truck_drives_as_a_kinematic_single_track() -> None:
     assert result.status.value == "goal", result.error
 
 
-def test_dynamic_models_run_on_the_scalar_loop() -> None:
-    tasks = [task(CAR, {"type": "circle", "radius_m": 30.0}, 10.0)] * 2
+def _assert_as_scalar(where: str, result: EpisodeResult, reference: EpisodeResult) -> None:
+    """`result` (the compiled engine's) is the scalar loop's: status, metrics, every log column."""
+    assert result.status == reference.status, where
+    for name, value in reference.metrics.items():
+        if name not in TIMING:
+            ours = result.metrics[name]
+            same = value == ours or (
+                isinstance(value, float) and ours == pytest.approx(value, 1e-12, 1e-12, True)
+            )
+            assert same, f"{where}: {name} {ours!r} != {value!r}"
+    ours = result.log.columns()
+    for name, values in reference.log.columns().items():
+        if name not in TIMING:
+            np.testing.assert_allclose(ours[name], values, rtol=1e-12, atol=1e-9, err_msg=where)
+
+
+def test_dynamic_models_run_on_the_compiled_engine_as_on_the_scalar_loop() -> None:
+    s_curve = {"type": "s_curve", "radius_m": 40.0}
+    car = {"controller": {"lookahead_m": 3.0, "lookahead_gain_s": 0.8}}  # a car's lookahead
+    cases = {
+        "single_track at 15 m/s": task(CAR, s_curve, 15.0, **car),
+        "single_track from rest": task(CAR, s_curve, 8.0, initial_speed_mps=0.0, **car),
+        "kinematic_single_track": task(
+            {**CAR, "type": "kinematic_single_track"}, s_curve, 8.0, **car
+        ),
+        "vw_vanagon on a figure eight": task(
+            {**CAR, "parameters": "vw_vanagon", "max_speed_mps": 20.0},
+            {"type": "figure_eight", "half_width_m": 30.0},
+            12.0,
+            **car,
+        ),
+    }
+    results = run_episodes(list(cases.values()))
+    for (where, case), (result, engine) in zip(cases.items(), results, strict=True):
+        assert engine == BATCHED, where
+        assert result.status.value == "goal", where
+        _assert_as_scalar(where, result, run_task(case))
+    # the tyres slipped in the compiled loop: the log's yaw rate is not the kinematic one
+    cols = results[0][0].log.columns()
+    kinematic_rate = cols["speed_mps"] * np.tan(cols["steer_rad"]) / BMW.wheelbase_m
+    assert np.abs(cols["yaw_rate_radps"] - kinematic_rate).max() > 1e-3
+
+
+def test_actuators_or_sensing_keep_a_dynamic_model_on_the_scalar_loop() -> None:
+    circle = {"type": "circle", "radius_m": 30.0}
+    delayed = {**CAR, "actuators": {"steer_delay_s": 0.1}}
+    noisy = {**CAR, "sensing": {"position_std_m": 0.1}}
+    tasks = [task(delayed, circle, 10.0, time_limit_s=2.0), task(noisy, circle, 10.0)]
     assert [engine for _, engine in run_episodes(tasks)] == [SCALAR, SCALAR]
 
 

@@ -1,0 +1,53 @@
+"""The dynamic vehicle models in the compiled loop (`localmotion.run.kernel`).
+
+`advance` is the loop's vehicle step for `kinematic_single_track` and `single_track`: it runs
+`localmotion.control.dynamics.advance`, the scalar model's own code, with CommonRoad's own
+right-hand sides (`vehicle_dynamics_ks`, `vehicle_dynamics_st`), all compiled by numba as
+they are, the parameter record rebuilt from the episode's `p` (`kernel.CAR_AT` on). Only
+imported where a dynamic model drives: it needs the `dynamics` extra.
+`kernel_values` lays a dynamic vehicle out in `p`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from localmotion.control.dynamics import (
+    DynamicConfig,
+    model_parameters,
+    parameter_values,
+    plant,
+)
+from localmotion.control.dynamics import advance as model_advance
+from localmotion.geometry.arrays import wrap
+from localmotion.run.kernel import CAR_AT, PARAMS
+
+_DT, _MODEL = PARAMS.index("dt_s"), PARAMS.index("model")
+_SUBSTEP, _STIFF = PARAMS.index("substep_s"), PARAMS.index("stiff_rate_mps")
+
+
+def advance(p, state, c: float, s: float, speed: float, steer: float, yaw_rate: float) -> None:
+    """The dynamic model's period, in place, towards `speed` and `steer` (the kinematic
+    bicycle's targets: `c`, `s` and `yaw_rate` are its, unused here)."""
+    dt = p[_DT]
+    params = model_parameters(p[CAR_AT:])
+    now = (state[0], state[1], state[2], state[3], state[5], state[6], state[7])
+    steps = (p[_SUBSTEP], p[_STIFF])
+    x = model_advance(params, int(p[_MODEL]), steps, now, speed, steer, dt)
+    state[0], state[1], state[2], state[3] = x[0], x[1], wrap(x[2]), x[3]
+    state[4] = state[4] + dt
+    state[5], state[6], state[7] = x[4], x[5], x[6]
+
+
+def kernel_values(vehicle: DynamicConfig) -> tuple[dict[str, float], tuple[float, ...]]:
+    """A dynamic vehicle's entries of `kernel.PARAMS` and its parameters (from `CAR_AT`)."""
+    model = plant(vehicle)
+    values: dict[str, Any] = {
+        "wheelbase_m": model.car.wheelbase_m,
+        "max_steer_rad": model.steering.max_steer_rad,
+        "max_steer_rate_radps": model.steering.max_steer_rate_radps,
+        "model": float(model.kind),
+        "substep_s": vehicle.substep_s,
+        "stiff_rate_mps": model.stiff_rate_mps,
+    }
+    return values, parameter_values(model.params)
