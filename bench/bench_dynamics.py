@@ -1,31 +1,42 @@
-"""The single-track model's cost per tick against the kinematic bicycle's, in one process.
+"""The dynamic vehicle models' cost against the kinematic bicycle's, side by side in one process.
 
-    python bench/bench_dynamics.py [--repeats 7]
+    python bench/bench_dynamics.py [--repeats 7] [--suite-repeats 3] [--rounds N] [--against REV]
 
-Two measurements, both on the scalar loop:
+Three models drive one closed-loop episode each — pure_pursuit (L_d = 10 m) on a 100 m circle
+at 20 m/s for 30 s (1,500 ticks of 20 ms): `bicycle` (the kinematic bicycle with the BMW 320i's
+wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `single_track`
+(the BMW). Figures, CPU time, best of `repeats`:
 
-1. the vehicle model's `step` alone, replayed over the 1,500 (state, command) pairs of one
-   closed-loop episode (pure_pursuit on a 100 m circle at 20 m/s; each model replays the
-   states of its own episode), µs per call, best of `repeats`;
-2. whole episodes through `run_episode` (that scenario, every model), ms per episode and µs
-   per tick, best of `repeats`.
-
-Also the RK4 error at the default sub-step: the single-track model's pose after the episode's
-commands against the same commands integrated with 64 sub-steps a period.
+1. *compiled*: µs per tick of the compiled loop alone (`kernel.run_episode` on the episode's
+   arrays as `run.compiled` lays them out, its code loaded first), and × bicycle;
+2. *scalar step*: µs per call of the model's `step` alone, replayed over its own episode's
+   (state, command) pairs; *scalar tick*: a whole scalar `run_episode` per tick;
+3. *suite*: seconds for the default suite's kinematic episodes (its four shapes × the
+   built-in controllers × seeds 0–2, start perturbed as the suite does) through
+   `iter_episodes` (each on the engine it chooses, results and metrics included), as given
+   and with every vehicle replaced by the BMW's bicycle or by its `single_track`;
+4. the RK4 error at the default sub-step: the single-track pose after the episode's commands
+   against the same commands integrated with 64 sub-steps a period [m].
 """
 
 from __future__ import annotations
 
 import argparse
 import math
-import time
 from typing import Any
 
+import harness
+import numpy as np
+
+from localmotion.backends.kinematic.builtin import builtin_scenario
 from localmotion.config import load_run
 from localmotion.control import Command, VehicleState
 from localmotion.geometry import Pose2D
-from localmotion.plugins import make_backend, make_controller
-from localmotion.run import run_episode
+from localmotion.plugins import controllers, make_backend, make_controller
+from localmotion.run import batch, compiled, kernel, run_episode
+from localmotion.run.log import TABLE_ROWS
+from localmotion.run.tasks import EpisodeTask
+from localmotion.sweep.spec import DEFAULT_SCENARIOS
 
 BMW_BICYCLE = {  # the kinematic bicycle with the BMW 320i's wheelbase and limits
     "type": "bicycle",
@@ -41,10 +52,15 @@ MODELS: dict[str, dict[str, Any]] = {
     "kinematic_single_track": {"type": "kinematic_single_track", "parameters": "bmw_320i"},
     "single_track": {"type": "single_track", "parameters": "bmw_320i"},
 }
+SUITE_VEHICLES: dict[str, dict[str, Any] | None] = {
+    "as given": None,
+    "bicycle": BMW_BICYCLE,
+    "single_track": MODELS["single_track"],
+}
 
 
-def _run(vehicle: dict[str, Any]) -> Any:
-    return load_run(
+def _circle(vehicle: dict[str, Any]) -> EpisodeTask:
+    run = load_run(
         {
             "scenario": {
                 "type": "kinematic",
@@ -62,85 +78,113 @@ def _run(vehicle: dict[str, Any]) -> Any:
             },
         }
     )
+    return EpisodeTask(run.scenario, run.controller, 0)
 
 
-def _pairs(run: Any) -> list[tuple[VehicleState, Command]]:
-    log = run_episode(make_backend("kinematic"), run.scenario, make_controller(run.controller)).log
-    cols = log.columns()
-    slips = [0.0] * len(cols["time_s"])  # the log keeps no slip: replay from slip 0
+def _pairs(task: EpisodeTask) -> list[tuple[VehicleState, Command]]:
+    """The (state, command) of every tick of the task's scalar episode (slip 0: not logged)."""
+    cols = batch.run_task(task).log.columns()
+    names = ("x_m", "y_m", "yaw_rad", "speed_mps", "time_s", "steer_rad", "yaw_rate_radps")
+    commands = (cols["cmd_speed_mps"], cols["cmd_curvature_1pm"])
+    rows = zip(*(cols[n] for n in names), *commands, strict=True)
     return [
-        (
-            VehicleState(Pose2D(x, y, yaw), v, t, steer, rate, slip),
-            Command(cv, ck),
-        )
-        for x, y, yaw, v, t, steer, rate, slip, cv, ck in zip(
-            cols["x_m"],
-            cols["y_m"],
-            cols["yaw_rad"],
-            cols["speed_mps"],
-            cols["time_s"],
-            cols["steer_rad"],
-            cols["yaw_rate_radps"],
-            slips,
-            cols["cmd_speed_mps"],
-            cols["cmd_curvature_1pm"],
-            strict=True,
-        )
+        (VehicleState(Pose2D(x, y, yaw), v, t, steer, rate), Command(cv, ck))
+        for x, y, yaw, v, t, steer, rate, cv, ck in rows
     ]
 
 
-def _best(fn: Any, repeats: int) -> float:
-    best = math.inf
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - start)
-    return best
+def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
+    """µs per tick of the compiled loop alone on the task's episode."""
+    chosen = batch.engine_of(0, task, {})
+    assert chosen is not None, "an episode for the compiled loop"
+    prepared, law = chosen
+    arrays = compiled.kernel_path(prepared.path, law.curvature_ranges)
+    params, start, advance = compiled._kernel_inputs(prepared, task.scenario)  # type: ignore[arg-type]
+    law_params = law.values(task.controller, prepared.vehicle)
+    log = np.empty((TABLE_ROWS, int(task.scenario.time_limit_s / task.scenario.dt_s) + 3))
+    work = np.empty(kernel.WORK_SIZE)
+    arguments = (*arrays, params, law_params, start, compiled._CODES, log, work)
+    loop = kernel.loop_for(law, advance).run_episode
+    loop(*arguments)  # the compiled code loaded (compiled on a first run)
+    return harness.best_of(lambda: lambda: loop(*arguments)[0], repeats)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--repeats", type=int, default=7)
-    repeats = parser.parse_args().repeats
-    runs = {name: _run(v) for name, v in MODELS.items()}
-    step_us, tick_us = {}, {}
-    for name, run in runs.items():
-        pairs = [(float(s.pose.x_m), s, c) for s, c in ((s, c) for s, c in _pairs(run))]
-        model, dt = run.scenario.vehicle, run.scenario.dt_s
-
-        def replay(model: Any = model, pairs: Any = pairs, dt: float = dt) -> None:
-            for _, state, command in pairs:
-                model.step(state, command, dt)
-
-        step_us[name] = _best(replay, repeats) / len(pairs) * 1e6
-
-        def episode(run: Any = run) -> None:
-            run_episode(make_backend("kinematic"), run.scenario, make_controller(run.controller))
-
-        ticks = len(pairs)
-        tick_us[name] = _best(episode, repeats) / ticks * 1e6
-    base_step, base_tick = step_us["bicycle"], tick_us["bicycle"]
-    print("| model | step [µs] | × bicycle | episode tick [µs] | × bicycle |")
-    print("|---|---:|---:|---:|---:|")
-    for name in MODELS:
-        print(
-            f"| {name} | {step_us[name]:.1f} | {step_us[name] / base_step:.2f} | "
-            f"{tick_us[name]:.1f} | {tick_us[name] / base_tick:.2f} |"
-        )
-    print(f"\nRK4 error at the default sub-step: {_rk4_error_m(runs['single_track']):.2e} m")
+def _suite(vehicle: dict[str, Any] | None) -> list[EpisodeTask]:
+    """The default suite's kinematic episodes, on `vehicle` (None: the scenarios' own)."""
+    tasks = []
+    for shape in DEFAULT_SCENARIOS:
+        scenario = builtin_scenario(shape)
+        assert scenario is not None
+        scenario["perturbation"] = {"lateral_std_m": 0.15, "yaw_std_rad": 0.05}
+        if vehicle is not None:
+            scenario["vehicle"] = vehicle
+        for entry in controllers().builtin():
+            for seed in (0, 1, 2):
+                run = load_run({"scenario": scenario, "controller": {"type": entry.name}})
+                tasks.append(EpisodeTask(run.scenario, run.controller, seed))
+    return tasks
 
 
-def _rk4_error_m(run: Any) -> float:
+def _suite_s(tasks: list[EpisodeTask], repeats: int) -> float:
+    """Seconds for the tasks through `iter_episodes` (compiled code loaded first)."""
+
+    def suite() -> int:
+        batch.run_episodes(tasks)
+        return 1
+
+    suite()
+    return harness.best_of(lambda: suite, repeats) * 1e-6
+
+
+def _rk4_error_m(task: EpisodeTask) -> float:
     """Pose gap after the episode's commands: default sub-steps against 64 a period."""
-    pairs = _pairs(run)
-    coarse = run.scenario.vehicle
-    fine = coarse.model_copy(update={"substep_s": run.scenario.dt_s / 64})
+    pairs, dt_s = _pairs(task), task.scenario.dt_s
+    coarse = task.scenario.vehicle
+    fine = coarse.model_copy(update={"substep_s": dt_s / 64})
     a = b = pairs[0][0]
     for _, command in pairs:
-        a = coarse.step(a, command, run.scenario.dt_s)
-        b = fine.step(b, command, run.scenario.dt_s)
+        a = coarse.step(a, command, dt_s)
+        b = fine.step(b, command, dt_s)
     return math.hypot(a.pose.x_m - b.pose.x_m, a.pose.y_m - b.pose.y_m)
 
 
+def measure(args: argparse.Namespace) -> harness.Figures:
+    """Every figure of the module's docstring."""
+    figures: harness.Figures = {}
+    for name, vehicle in MODELS.items():
+        task = _circle(vehicle)
+        figures[f"compiled {name} [µs/tick]"] = _compiled_tick_us(task, args.repeats)
+        pairs, model, dt_s = _pairs(task), task.scenario.vehicle, task.scenario.dt_s
+
+        def replay(pairs: Any = pairs, model: Any = model, dt_s: float = dt_s) -> int:
+            for state, command in pairs:
+                model.step(state, command, dt_s)
+            return len(pairs)
+
+        figures[f"scalar step {name} [µs]"] = harness.best_of(lambda r=replay: r, args.repeats)
+
+        def episode(task: EpisodeTask = task, ticks: int = len(pairs)) -> int:
+            backend, controller = make_backend("kinematic"), make_controller(task.controller)
+            run_episode(backend, task.scenario, controller)
+            return ticks
+
+        figures[f"scalar tick {name} [µs]"] = harness.best_of(lambda e=episode: e, args.repeats)
+    for name in MODELS:
+        for kind in ("compiled", "scalar tick"):
+            unit = "µs/tick" if kind == "compiled" else "µs"
+            base = figures[f"{kind} bicycle [{unit}]"]
+            figures[f"{kind} {name} × bicycle"] = figures[f"{kind} {name} [{unit}]"] / base
+    for name, vehicle in SUITE_VEHICLES.items():
+        figures[f"suite, {name} [s]"] = _suite_s(_suite(vehicle), args.suite_repeats)
+    figures["suite, single_track × as given"] = (
+        figures["suite, single_track [s]"] / figures["suite, as given [s]"]
+    )
+    figures["RK4 error at the default sub-step [m]"] = _rk4_error_m(_circle(MODELS["single_track"]))
+    return figures
+
+
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--suite-repeats", type=int, default=3)
+    harness.main(parser, measure)
