@@ -91,7 +91,8 @@ class Ego:
                 )
             self._step()
         route = sim.vehicle.getRoute(self.id)[sim.vehicle.getRouteIndex(self.id) :]
-        ref = build_reference(net, route, sim.vehicle.getLaneIndex(self.id), trim_m, "ego_id")
+        lane = sim.vehicle.getLaneIndex(self.id)
+        ref = build_reference(net, route, lane, trim_m, "ego_id", sc.ego.turning())
         sim.vehicle.setLength(self.id, sc.ego.length_m)
         sim.vehicle.setWidth(self.id, sc.ego.width_m)
         self._control()

@@ -9,7 +9,7 @@ from pathlib import Path as FilePath
 from typing import TYPE_CHECKING, Any
 
 from localmotion.backends.sumo.errors import SumoInputError, some
-from localmotion.backends.sumo.network import Reference, build_reference, load_net
+from localmotion.backends.sumo.network import Reference, build_reference, load_net, missing_file
 from localmotion.backends.sumo.options import sumo_options
 
 if TYPE_CHECKING:
@@ -45,7 +45,7 @@ class Inputs:
 
 def _parse(path: FilePath, field: str, allowed: str) -> ET.Element:
     if not path.is_file():
-        raise SumoInputError(field, str(path), "does not exist", allowed)
+        raise missing_file(field, path, allowed)
     try:
         return ET.parse(path).getroot()
     except ET.ParseError as exc:
@@ -162,9 +162,9 @@ def prepare(scenario: SumoScenario) -> Prepared:
     assert scenario.route_edges is not None
     check_ego_id_free(scenario.ego_vehicle_id, inputs)
     check_route_edges(inputs, net)
-    ref = build_reference(
-        net, scenario.route_edges, scenario.depart_lane, reference_trim_m(scenario)
-    )
+    trim_m = reference_trim_m(scenario)
+    edges, lane = scenario.route_edges, scenario.depart_lane
+    ref = build_reference(net, edges, lane, trim_m, ego=scenario.ego.turning())
     check_departure(scenario, net, ref)
     return Prepared(inputs, net, ref)
 

@@ -7,10 +7,16 @@ becomes a smooth blend between the two lanes' centrelines over the middle of the
 
 Coordinates are SUMO's network coordinates (netconvert has already applied the net offset to
 every shape), the same frame TraCI reports positions in, so no offset is added or removed here.
+
+For an ego (`Turning`), the chained polyline's corners become arcs no tighter than the ego
+turns where the lanes leave room (`smoothing`); a route with a turn tighter than
+`MIN_RADIUS_SHARE` of the ego's radius even then is refused, naming its junction.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
 import functools
 import itertools
 import math
@@ -24,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from localmotion.backends.sumo.errors import SumoInputError, import_sumo, some
+from localmotion.backends.sumo.smoothing import Turning, smooth_corners
 from localmotion.geometry import Path
 from localmotion.geometry.polyline import arclengths, cut_at, points_at
 from localmotion.interfaces import SpeedLimit
@@ -32,6 +39,10 @@ MIN_POINT_SPACING_M = 0.1  # points closer than this where shapes join are dropp
 LANE_CHANGE_SAMPLE_M = 2.0  # spacing of the blended centreline of a lane change [m]
 LANE_CHANGE_SPAN = (0.2, 0.8)  # fraction of the edge over which a lane change happens
 VEHICLE_CLASS = "passenger"
+# A turn still tighter than this share of the ego's radius with the path moved as far as its
+# lanes allow is refused: the ego, turning on its own radius, would leave the lane there.
+MIN_RADIUS_SHARE = 0.8
+JUNCTION_NEAR_M = 10.0  # a refused turn this close to a junction's passage is named after it [m]
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,6 +58,7 @@ class Crossing:
     state: str  # the connection's link state in the network (SUMO's letter, e.g. 'M', 'm')
     tls_id: str  # the traffic light controlling it, '' if none
     tls_index: int  # the connection's index in that light's state string, -1 if none
+    junction: str  # the junction's ID
 
 
 @dataclass(frozen=True)
@@ -83,9 +95,20 @@ def load_net(net_file: FilePath, field: str = "net_file") -> Any:
     """
     allowed = "give a SUMO network (.net.xml) written by netconvert or netgenerate"
     if not net_file.is_file():
-        raise SumoInputError(field, str(net_file), "does not exist", allowed)
+        raise missing_file(field, net_file, allowed)
     stat = net_file.stat()
     return _read_net(net_file.resolve(), stat.st_mtime_ns, stat.st_size, field)
+
+
+def missing_file(field: str, path: FilePath, allowed: str) -> SumoInputError:
+    """The error for an input file that does not exist; in a scenario folder next to a
+    `build.py` (the bundled city's, built on the user's machine), how to build it."""
+    build = path.parent.parent / "build.py"
+    if build.is_file():
+        with contextlib.suppress(ValueError):  # a path outside the working folder stays whole
+            build = build.relative_to(FilePath.cwd())
+        allowed = f"build the scenario first: python {build} {path.parent.name}"
+    return SumoInputError(field, str(path), "does not exist", allowed)
 
 
 @functools.lru_cache(maxsize=2)
@@ -107,9 +130,9 @@ def _read_net(net_file: FilePath, mtime_ns: int, size: int, field: str) -> Any:
 
 def check_route(net: Any, edges: Sequence[str], field: str = "route_edges") -> None:
     """Every edge exists, is drivable by a car, and leads to the next one."""
-    names = [e.getID() for e in net.getEdges() if not e.isSpecial()]
     for edge_id in edges:
         if not net.hasEdge(edge_id) or net.getEdge(edge_id).isSpecial():
+            names = [e.getID() for e in net.getEdges() if not e.isSpecial()]
             raise SumoInputError(
                 field,
                 edge_id,
@@ -140,10 +163,17 @@ class _PathBuilder:
         self.limit_s: list[float] = []
         self.limits: list[float] = []
         self.lanes: list[str] = []
+        self.widths_m: list[float] = []  # the width of the lane each point lies on [m]
         self.crossings: list[Crossing] = []
         self.s_m = 0.0
 
-    def extend(self, shape: Sequence[tuple[float, float]], speed_mps: float, lane_id: str) -> None:
+    def extend(
+        self,
+        shape: Sequence[tuple[float, float]],
+        speed_mps: float,
+        lane_id: str,
+        width_m: float,
+    ) -> None:
         """Append a lane's shape, dropping points closer than MIN_POINT_SPACING_M."""
         points = self.points
         self.limit_s.append(self.s_m)
@@ -156,13 +186,14 @@ class _PathBuilder:
                     continue
                 self.s_m += step
             points.append((float(x), float(y)))
+            self.widths_m.append(width_m)
 
     def cross(self, conn: Any, vias: Sequence[Any]) -> None:
         """Append a junction passage through every internal lane of connection `conn`."""
         start_m = self.s_m
         wait_m = start_m
         for k, via in enumerate(vias):
-            self.extend(via.getShape(), via.getSpeed(), via.getID())
+            self.extend(via.getShape(), via.getSpeed(), via.getID(), via.getWidth())
             if k == 0 and len(vias) > 1:  # split at an internal junction: wait at its end
                 wait_m = self.s_m
         tls_id = conn.getTLSID() or ""
@@ -177,8 +208,48 @@ class _PathBuilder:
                 conn.getState() or "",
                 tls_id,
                 conn.getTLLinkIndex() if tls_id else -1,
+                conn.getFrom().getToNode().getID(),
             )
         )
+
+    def smooth(self, ego: Turning, edges: Sequence[str], field: str) -> None:
+        """Round the path's corners for `ego`, moving what lies along it with it; a
+        `SumoInputError` for a turn it cannot make."""
+        room_m = np.maximum(0.5 * (np.asarray(self.widths_m) - ego.width_m), 0.0)
+        done = smooth_corners(np.asarray(self.points), room_m, ego.min_radius_m)
+        worst = min(done.tight, key=lambda t: t[1], default=None)
+        if worst is not None and worst[1] < MIN_RADIUS_SHARE * ego.min_radius_m:
+            raise SumoInputError(
+                field,
+                " ".join(edges) if len(edges) <= 4 else f"{edges[0]} ... {edges[-1]}",
+                f"turns at {self._place(worst[0])} on a radius of {worst[1]:.2f} m at best "
+                f"within its lanes, tighter than the ego can turn ({ego.min_radius_m:.2f} m)",
+                "choose a route without that turn, or an ego with a larger ego.max_steer_rad "
+                "or a shorter ego.wheelbase_m",
+            )
+        self.points = [tuple(p) for p in done.points.tolist()]
+        self.limit_s = [done.s_on_smoothed(s) for s in self.limit_s]
+        self.crossings = [
+            dataclasses.replace(
+                c,
+                start_s_m=done.s_on_smoothed(c.start_s_m),
+                wait_s_m=done.s_on_smoothed(c.wait_s_m),
+                end_s_m=done.s_on_smoothed(c.end_s_m),
+            )
+            for c in self.crossings
+        ]
+
+    def _place(self, s_m: float) -> str:
+        """The junction whose passage (or its approach or exit) holds `s_m`, else the lane."""
+        near = [
+            c
+            for c in self.crossings
+            if c.start_s_m - JUNCTION_NEAR_M <= s_m <= c.end_s_m + JUNCTION_NEAR_M
+        ]
+        if near:
+            nearest = min(near, key=lambda c: max(c.start_s_m - s_m, s_m - c.end_s_m, 0.0))
+            return f"junction '{nearest.junction}'"
+        return f"lane '{self.lanes[max(0, bisect_right(self.limit_s, s_m) - 1)]}'"
 
 
 def route_speed_limit_mps(net: Any, edges: Sequence[str], field: str = "route_edges") -> float:
@@ -204,8 +275,10 @@ def build_reference(
     depart_lane: int | str,
     trim_end_m: float,
     field: str = "route_edges",
+    ego: Turning | None = None,
 ) -> Reference:
-    """The lane-level reference path along `edges`, cut `trim_end_m` before the route's end."""
+    """The lane-level reference path along `edges`, cut `trim_end_m` before the route's end;
+    for an `ego`, its corners rounded (a `SumoInputError` for a turn it cannot make)."""
     check_route(net, edges, field)
     plan = _plan_lanes(net, edges, depart_lane, field)
     build = _PathBuilder()
@@ -217,12 +290,16 @@ def build_reference(
             shape = lane_in.getShape()
         else:
             shape = _blend(lane_in.getShape(), lane_out.getShape())
-        build.extend(shape, min(lane_in.getSpeed(), lane_out.getSpeed()), lane_out.getID())
+        speed_mps = min(lane_in.getSpeed(), lane_out.getSpeed())
+        width_m = min(lane_in.getWidth(), lane_out.getWidth())
+        build.extend(shape, speed_mps, lane_out.getID(), width_m)
         if k + 1 < len(edges):
             target = net.getEdge(edges[k + 1]).getLane(plan[k + 1][0])
             conn, vias = _connection(net, lane_out, target)
             if vias:
                 build.cross(conn, vias)
+    if ego is not None:
+        build.smooth(ego, edges, field)
     path = _trimmed(np.asarray(build.points), trim_end_m, edges, field)
     return Reference(
         path,

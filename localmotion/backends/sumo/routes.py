@@ -2,13 +2,15 @@
 
 A draw picks an origin edge, finds by Dijkstra every car edge reachable from it within the
 longest length asked for (edge lengths summed, the origin's included), and picks a destination
-among those whose route length falls in [min, max]. Ties are broken by edge ID, so one seed gives
-one route on one network, on every machine.
+among those whose route length falls in [min, max]; a route the ego cannot drive (a turn too
+tight for it) is drawn again. Ties are broken by edge ID, so one seed gives one route on one
+network, on every machine.
 """
 
 from __future__ import annotations
 
 import heapq
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -47,10 +49,15 @@ def _reachable(origin: Any, max_length_m: float) -> dict[str, tuple[float, str]]
 
 
 def random_route(
-    net: Any, seed: int, min_length_m: float, max_length_m: float, min_edge_m: float
+    net: Any,
+    seed: int,
+    lengths_m: tuple[float, float],
+    min_edge_m: float,
+    drivable: Callable[[tuple[str, ...]], bool],
 ) -> tuple[str, ...]:
-    """A route of `min_length_m` to `max_length_m` drawn from `seed`, between edges at least
+    """A `drivable` route of `lengths_m` (min, max) drawn from `seed`, between edges at least
     `min_edge_m` long (so the ego departs and arrives on a whole edge)."""
+    min_length_m, max_length_m = lengths_m
     rng = np.random.default_rng(seed)
     candidates = _car_edges(net, min_edge_m)
     ends = {e.getID() for e in candidates}
@@ -62,10 +69,11 @@ def random_route(
             route = [fits[int(rng.integers(len(fits)))]]
             while reach[route[-1]][1]:
                 route.append(reach[route[-1]][1])
-            return tuple(reversed(route))
+            if drivable(edges := tuple(reversed(route))):
+                return edges
     raise SumoInputError(
         "random_route",
         f"{min_length_m:g}-{max_length_m:g} m",
         f"was not found in {MAX_ROUTE_DRAWS} draws",
-        "give lengths the network's roads can make",
+        "give lengths the network's roads can make (on turns the ego can drive)",
     )

@@ -25,6 +25,7 @@ from pydantic import (
 
 from localmotion.backends.sumo.inputs import input_files, prepare
 from localmotion.backends.sumo.options import check_extra_args
+from localmotion.backends.sumo.smoothing import Turning
 from localmotion.control import BicycleConfig, KinematicSingleTrackConfig, SingleTrackConfig
 from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import ScenarioConfig
@@ -131,6 +132,10 @@ class EgoConfig(_Model):
             max_steer_rad=self.max_steer_rad,
             max_steer_rate_radps=self.max_steer_rate_radps,
         )
+
+    def turning(self) -> Turning:
+        """How tight the ego turns (the rear axle: wheelbase / tan(max steer)) and its width."""
+        return Turning(self.wheelbase_m / math.tan(self.max_steer_rad), self.width_m)
 
     @property
     def bumper_ahead_m(self) -> float:
@@ -371,15 +376,24 @@ class SumoScenario(ScenarioConfig):
         """The scenario an episode with `seed` drives: its random route drawn (if it has one)."""
         if self.random_route is None:
             return self
-        from localmotion.backends.sumo.inputs import resolve_inputs
-        from localmotion.backends.sumo.network import load_net
+        from localmotion.backends.sumo.errors import SumoInputError
+        from localmotion.backends.sumo.inputs import reference_trim_m, resolve_inputs
+        from localmotion.backends.sumo.network import build_reference, load_net
         from localmotion.backends.sumo.routes import random_route
 
         r = self.random_route
         net = load_net(resolve_inputs(self).net_file)
-        edges = random_route(
-            net, seed if r.seed is None else r.seed, r.min_length_m, r.max_length_m, r.min_edge_m
-        )
+
+        def drivable(edges: tuple[str, ...]) -> bool:
+            try:
+                trim_m = reference_trim_m(self)
+                build_reference(net, edges, self.depart_lane, trim_m, ego=self.ego.turning())
+            except SumoInputError:
+                return False
+            return True
+
+        seed = seed if r.seed is None else r.seed
+        edges = random_route(net, seed, (r.min_length_m, r.max_length_m), r.min_edge_m, drivable)
         return self.model_copy(update={"route_edges": edges, "random_route": None})
 
     def describe(self) -> str:

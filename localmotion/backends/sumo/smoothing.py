@@ -1,0 +1,260 @@
+"""Drivable reference paths: the corners of a lane polyline replaced by circular arcs.
+
+SUMO's lane shapes are polylines: a curve is a chain of straight pieces meeting at kinks (the
+bundled ring turns by 3° every 5.5 m), and a junction's internal lanes can turn by 90° or more
+at one vertex. A tracking controller sees each kink as a step of curvature. Here every corner
+becomes an arc tangent to the two pieces it joins (a fillet), so the heading is continuous and
+the curvature piecewise constant:
+
+- each corner gets the widest arc that uses at most half of either piece and moves the path at
+  most `FREE_SHIFT_M` off the corner (on a chain drawn along a circle: that circle);
+- a corner whose arc is then tighter than `RADIUS_MARGIN` × the ego's minimum radius gets one
+  as wide as that, moving the path no farther from the lane's line than the lane leaves room
+  for the ego ((lane width - ego width) / 2); where a corner's pieces are too short, it is
+  joined with its neighbours into one arc, tangent to the piece before the first and the piece
+  after the last.
+
+Corners left tighter than the ego turns are reported, for the caller to refuse. Done once when
+the path is built, so a tick costs nothing more.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from localmotion.geometry.polyline import arclengths
+
+FREE_SHIFT_M = 0.05  # farthest any corner's arc moves the path off it [m]
+RADIUS_MARGIN = 1.1  # a tight corner is widened to this multiple of the ego's radius [1]
+MIN_TURN_RAD = 1e-6  # a vertex turning less than this is straight [rad]
+MAX_ARC_TURN_RAD = math.radians(170.0)  # corners are joined into one arc up to this turn [rad]
+MAX_ARC_SPAN = 40  # most vertices joined into one arc
+JOIN_REACH = 3  # corners on either side a tight corner is tried joined with at once
+SAGITTA_M = 0.002  # an arc is drawn with chords this close to it [m]
+MAX_CHORD_M = 1.0  # and no longer than this [m]
+SAME_POINT_M = 1e-6  # points closer than this are one [m]
+RADIUS_STEPS = 48  # radii tried when a joined arc's widest fit is searched
+ARC_CHECKS = 16  # points of a joined arc checked against the pieces it replaces
+
+
+@dataclass(frozen=True, slots=True)
+class Turning:
+    """What the smoothing needs of the ego: how tight it turns and how wide it is."""
+
+    min_radius_m: float  # the rear axle's tightest radius, wheelbase / tan(max steer) [m]
+    width_m: float  # [m]
+
+
+@dataclass(frozen=True, slots=True)
+class Corner:
+    """An arc replacing the vertices `first`..`last` of the polyline."""
+
+    first: int
+    last: int
+    apex: tuple[float, float]  # where the pieces before and after meet [m]
+    tangent_m: float  # apex to either end of the arc [m]
+    radius_m: float  # [m]; inf for a straight vertex
+
+
+@dataclass(frozen=True, slots=True)
+class Smoothed:
+    """A smoothed polyline, how arclengths on the original map onto it, and its tight arcs."""
+
+    points: np.ndarray  # N x 2 [m]
+    old_s_m: np.ndarray  # places on the original (the arcs' ends), increasing [m]
+    new_s_m: np.ndarray  # the same places on the smoothed polyline [m]
+    tight: tuple[tuple[float, float], ...]  # (arclength on the original [m], radius [m]) of
+    # each arc tighter than the ego turns
+
+    def s_on_smoothed(self, s_m: float) -> float:
+        """Arclength on the smoothed polyline of the place at `s_m` on the original [m]."""
+        return float(np.interp(s_m, self.old_s_m, self.new_s_m))
+
+
+class _Fitter:
+    """Fits the arcs of one polyline: its pieces, and how far each vertex may move."""
+
+    def __init__(self, points: np.ndarray, shift_m: np.ndarray, goal_radius_m: float) -> None:
+        d = np.diff(points, axis=0)
+        length_m = np.hypot(d[:, 0], d[:, 1])
+        self.array = points
+        self.points: list[tuple[float, float]] = [tuple(p) for p in points.tolist()]
+        self.length_m: list[float] = length_m.tolist()
+        self.unit: list[tuple[float, float]] = [tuple(u) for u in (d / length_m[:, None]).tolist()]
+        self.shift_m: list[float] = shift_m.tolist()
+        self.goal_radius_m = goal_radius_m
+
+    def fit(self, first: int, last: int) -> Corner | None:
+        """The arc for vertices `first`..`last`, None if no arc replaces them."""
+        d_in, d_out = self.unit[first - 1], self.unit[last]
+        cross = d_in[0] * d_out[1] - d_in[1] * d_out[0]
+        turn = math.atan2(cross, d_in[0] * d_out[0] + d_in[1] * d_out[1])
+        p_in, p_out = self.points[first], self.points[last]
+        if first == last:
+            a_in = a_out = 0.0
+        else:
+            if abs(turn) > MAX_ARC_TURN_RAD or abs(cross) < 1e-9:
+                return None
+            gx, gy = p_out[0] - p_in[0], p_out[1] - p_in[1]  # apex = p_in + a_in d_in
+            a_in = (gx * d_out[1] - gy * d_out[0]) / cross  # = p_out - a_out d_out
+            a_out = (d_in[0] * gy - d_in[1] * gx) / cross
+            if a_in < 0.0 or a_out < 0.0:
+                return None
+        apex = (p_in[0] + a_in * d_in[0], p_in[1] + a_in * d_in[1])
+        if abs(turn) < MIN_TURN_RAD:
+            return Corner(first, last, apex, 0.0, math.inf) if first == last else None
+        half_tan = math.tan(0.5 * abs(turn))
+        lo_m = max(a_in, a_out) / half_tan
+        hi_m = min(a_in + 0.5 * self.length_m[first - 1], a_out + 0.5 * self.length_m[last])
+        hi_m /= half_tan
+        if lo_m > hi_m:
+            return None
+        radius_m = self._radius_m(first, last, apex, turn, lo_m, hi_m)
+        if radius_m is None:
+            return None
+        return Corner(first, last, apex, radius_m * half_tan, radius_m)
+
+    def _radius_m(
+        self, first: int, last: int, apex: tuple[float, float], turn: float, lo: float, hi: float
+    ) -> float | None:
+        """The widest radius in [lo, hi] off the vertices by at most FREE_SHIFT_M, if that is
+        at least the goal; else the widest up to the goal within the lane's room [m]."""
+        free = self._widest_m(first, last, apex, turn, lo, hi, FREE_SHIFT_M)
+        if free is not None and free >= self.goal_radius_m:
+            return free
+        room_m = max(FREE_SHIFT_M, min(self.shift_m[first - 1 : last + 2]))
+        top_m = max(lo, min(hi, self.goal_radius_m))
+        return self._widest_m(first, last, apex, turn, lo, top_m, room_m)
+
+    def _widest_m(
+        self,
+        first: int,
+        last: int,
+        apex: tuple[float, float],
+        turn: float,
+        lo: float,
+        hi: float,
+        shift_m: float,
+    ) -> float | None:
+        """The widest radius in [lo, hi] whose arc stays within `shift_m` of the pieces it
+        replaces and passes that close to their vertices, None if none does [m]."""
+        if first == last:  # the arc's middle is the farthest from the vertex
+            widest = shift_m / (1.0 / math.cos(0.5 * abs(turn)) - 1.0)
+            return min(hi, widest)
+        d_in = np.asarray(self.unit[first - 1])
+        side = math.copysign(1.0, turn)
+        normal = side * np.array([-d_in[1], d_in[0]])  # towards the turn
+        # The arc's centre: apex - R tan(turn/2) d_in + R normal.
+        w = normal - math.tan(0.5 * abs(turn)) * d_in
+        log_lo, log_hi = math.log(max(lo, 1e-3)), math.log(max(hi, 1e-3))
+        radii = np.exp(np.linspace(log_lo, log_hi, RADIUS_STEPS))
+        centres = np.asarray(apex) + radii[:, None] * w  # R x 2
+        rel = self.array[first : last + 1][None, :, :] - centres[:, None, :]
+        to_circle = np.abs(np.hypot(rel[..., 0], rel[..., 1]) - radii[:, None]).max(axis=1)
+        phase = math.atan2(-normal[1], -normal[0]) + side * np.linspace(0, abs(turn), ARC_CHECKS)
+        ring = np.column_stack([np.cos(phase), np.sin(phase)])  # S x 2
+        arc = centres[:, None, :] + radii[:, None, None] * ring[None, :, :]  # R x S x 2
+        to_pieces = _distance_to_chain(arc, self.array[first - 1 : last + 2]).max(axis=1)
+        fits = np.flatnonzero(np.maximum(to_circle, to_pieces) <= shift_m)
+        return float(radii[fits[-1]]) if fits.size else None
+
+
+def _distance_to_chain(points: np.ndarray, chain: np.ndarray) -> np.ndarray:
+    """Distance of each of `points` (... x 2) to the polyline `chain` (M x 2) [m]."""
+    a, d = chain[:-1], np.diff(chain, axis=0)
+    rel = points[..., None, :] - a  # ... x (M-1) x 2
+    t = np.clip((rel * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-12), 0.0, 1.0)
+    gap = rel - t[..., None] * d
+    return np.hypot(gap[..., 0], gap[..., 1]).min(axis=-1)
+
+
+def smooth_corners(points: np.ndarray, shift_m: np.ndarray, min_radius_m: float) -> Smoothed:
+    """`points` with every corner an arc (see the module's docstring); `shift_m`: how far the
+    path may move off each vertex to widen a corner towards the ego's `min_radius_m` [m]."""
+    goal_radius_m = RADIUS_MARGIN * min_radius_m
+    fitter = _Fitter(points, shift_m, goal_radius_m)
+    corners = [fitter.fit(k, k) for k in range(1, len(points) - 1)]
+    runs = _joined(fitter, [c for c in corners if c is not None], goal_radius_m)
+    return _drawn(points, fitter, runs, min_radius_m)
+
+
+def _joined(fitter: _Fitter, runs: list[Corner], goal_radius_m: float) -> list[Corner]:
+    """`runs` with each corner tighter than the goal joined with up to `JOIN_REACH` corners on
+    either side while that widens it."""
+    k = 0
+    while k < len(runs):
+        here = runs[k]
+        if here.radius_m >= goal_radius_m:
+            k += 1
+            continue
+        best: tuple[float, int, int, Corner] | None = None
+        for a in range(max(0, k - JOIN_REACH), k + 1):
+            for b in range(k, min(len(runs), k + JOIN_REACH + 1)):
+                if a == b or runs[b].last - runs[a].first >= MAX_ARC_SPAN:
+                    continue
+                joined = fitter.fit(runs[a].first, runs[b].last)
+                if joined and joined.radius_m > max(here.radius_m, best[0] if best else 0.0):
+                    best = (joined.radius_m, a, b, joined)
+        if best is None:
+            k += 1
+            continue
+        _, a, b, joined = best
+        runs[a : b + 1] = [joined]
+        k = a
+    return runs
+
+
+def _drawn(points: np.ndarray, fitter: _Fitter, runs: list[Corner], min_radius_m: float):
+    """The polyline with `runs` drawn as arcs, and the arclength map between the two."""
+    s = arclengths(points).tolist()
+    out, old_s, new_s, tight = [tuple(points[0])], [0.0], [0.0], []
+    for c in runs:
+        if c.tangent_m == 0.0:
+            out.append(c.apex)
+            continue
+        (ux, uy), (vx, vy) = fitter.unit[c.first - 1], fitter.unit[c.last]
+        ax, ay = c.apex
+        start = (ax - c.tangent_m * ux, ay - c.tangent_m * uy)
+        end = (ax + c.tangent_m * vx, ay + c.tangent_m * vy)
+        first, last = fitter.points[c.first], fitter.points[c.last]
+        before = s[c.first] - math.hypot(first[0] - start[0], first[1] - start[1])
+        after = s[c.last] + math.hypot(end[0] - last[0], end[1] - last[1])
+        reached = new_s[-1] + before - old_s[-1]  # the straight between is kept
+        turn = math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
+        arc = _arc(start, (ux, uy), turn, c.radius_m)
+        drawn_m = (len(arc) + 1) * 2.0 * c.radius_m * math.sin(0.5 * abs(turn) / (len(arc) + 1))
+        old_s += [before, after]
+        new_s += [reached, reached + drawn_m]
+        if math.dist(start, out[-1]) > SAME_POINT_M:  # the arc before may end where it starts
+            out.append(start)
+        out += [*arc, end]
+        if c.radius_m < min_radius_m:
+            tight.append((0.5 * (before + after), c.radius_m))
+    out.append(tuple(points[-1]))
+    old_s.append(s[-1])
+    new_s.append(new_s[-1] + s[-1] - old_s[-2])
+    return Smoothed(np.asarray(out), np.asarray(old_s), np.asarray(new_s), tuple(tight))
+
+
+def _arc(
+    start: tuple[float, float], heading: tuple[float, float], turn: float, radius_m: float
+) -> list[tuple[float, float]]:
+    """The inner points of the arc of `radius_m` leaving `start` along the unit vector
+    `heading` and turning by `turn` (+ left), with chords of at most MAX_CHORD_M within
+    SAGITTA_M of it."""
+    chord_m = min(MAX_CHORD_M, math.sqrt(8.0 * radius_m * SAGITTA_M))
+    count = max(1, math.ceil(abs(turn) * radius_m / chord_m))
+    side = math.copysign(1.0, turn)
+    nx, ny = -side * heading[1], side * heading[0]  # towards the centre
+    cx, cy = start[0] + radius_m * nx, start[1] + radius_m * ny
+    base = math.atan2(-ny, -nx)
+    return [
+        (
+            cx + radius_m * math.cos(base + turn * k / count),
+            cy + radius_m * math.sin(base + turn * k / count),
+        )
+        for k in range(1, count)
+    ]

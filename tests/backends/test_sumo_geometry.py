@@ -1,0 +1,112 @@
+"""The SUMO reference path's geometry: corners rounded into arcs the ego can drive, within its
+lanes, and no steering chatter from a lane polyline's kinks."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+
+import numpy as np
+import pytest
+import yaml
+from typer.testing import CliRunner
+
+from localmotion.backends.sumo.smoothing import FREE_SHIFT_M, RADIUS_MARGIN, smooth_corners
+from localmotion.cli.main import core_commands
+from localmotion.geometry.polyline import arclengths, points_at
+from localmotion.plugins import backends
+from localmotion.sweep import read_records, spec
+from localmotion.testing import MAX_REVERSALS_PER_S
+
+HAS_SUMO = "sumo" in backends() and all(importlib.util.find_spec(m) for m in ("libsumo", "sumolib"))
+EGO_RADIUS_M = 3.95  # the default ego's: 2.7 m / tan(0.6) [m]
+
+
+def _turns(points: np.ndarray) -> np.ndarray:
+    heading = np.arctan2(*np.diff(points, axis=0).T[::-1])
+    return (np.diff(heading) + math.pi) % (2 * math.pi) - math.pi
+
+
+def _radii(points: np.ndarray) -> np.ndarray:
+    """Radius at each inner vertex: its turn over the mean of its two chords [m]."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    return 0.5 * (seg[:-1] + seg[1:]) / np.maximum(np.abs(_turns(points)), 1e-12)
+
+
+def _off(points: np.ndarray, chain: np.ndarray) -> float:
+    """Farthest of `points` from the polyline `chain` [m]."""
+    a, d = chain[:-1], np.diff(chain, axis=0)
+    rel = points[:, None, :] - a
+    t = np.clip((rel * d).sum(-1) / (d * d).sum(-1), 0.0, 1.0)
+    return float(np.hypot(*(rel - t[..., None] * d).transpose(2, 0, 1)).min(axis=1).max())
+
+
+def test_a_polygon_drawn_along_a_circle_becomes_that_circle() -> None:
+    # The bundled ring's lanes: a vertex every 3° on a 100 m circle.
+    angles = np.radians(np.arange(0.0, 181.0, 3.0))
+    polygon = 100.0 * np.column_stack([np.cos(angles), np.sin(angles)])
+    done = smooth_corners(polygon, np.full(len(polygon), 0.7), EGO_RADIUS_M)
+    radius = np.hypot(*done.points[1:-1].T)
+    # The arcs touch the polygon's sides halfway: radius 100 cos(1.5°), 3.4 cm inside.
+    assert np.ptp(radius) < 1e-3 and abs(radius.mean() - 100.0 * math.cos(math.radians(1.5))) < 1e-3
+    assert np.abs(_turns(done.points)).max() < math.radians(0.6)  # was 3° at every vertex
+    assert not done.tight
+    assert _off(done.points, polygon) <= FREE_SHIFT_M
+
+
+def test_a_tight_junction_turn_is_widened_within_the_lane_and_mapped() -> None:
+    # A 90° right turn drawn with five chords on a 3 m radius, between two 30 m straights.
+    phase = np.linspace(math.pi, math.pi / 2, 6)
+    turn = np.column_stack([3.0 + 3.0 * np.cos(phase), -3.0 + 3.0 * np.sin(phase)])
+    points = np.vstack([[[0.0, -33.0]], turn, [[33.0, 0.0]]])
+    room_m = 0.7  # (3.2 m lane - 1.8 m car) / 2
+    done = smooth_corners(points, np.full(len(points), room_m), EGO_RADIUS_M)
+    assert np.min(_radii(done.points)) >= 0.99 * RADIUS_MARGIN * EGO_RADIUS_M
+    assert _off(done.points, points) <= room_m + 1e-6
+    assert not done.tight
+    s = arclengths(points)
+    mapped = [done.s_on_smoothed(v) for v in done.old_s_m]
+    new = points_at(done.points, arclengths(done.points), mapped)
+    old = points_at(points, s, done.old_s_m)
+    assert np.hypot(*(new - old).T).max() < 1e-6  # an arc's ends lie on the original
+    assert arclengths(done.points)[-1] < s[-1]
+
+
+def test_a_corner_the_lane_leaves_no_room_to_widen_is_reported() -> None:
+    # One vertex turning 90° between long straights: within 0.7 m, r = 0.7 / (√2 - 1) = 1.69 m.
+    points = np.array([[0.0, 0.0], [40.0, 0.0], [40.0, 40.0]])
+    done = smooth_corners(points, np.full(3, 0.7), EGO_RADIUS_M)
+    ((s_m, radius_m),) = done.tight
+    assert radius_m == pytest.approx(0.7 / (math.sqrt(2.0) - 1.0))
+    assert 39.0 < s_m < 41.0
+
+
+@pytest.mark.skipif(not HAS_SUMO, reason="needs the sumo extra")
+def test_the_default_suites_roads_do_not_chatter(tmp_path) -> None:
+    # The default suite's ring and rural road, one traffic seed, every built-in controller.
+    # Measured: 0.23-1.15 reversals/s on the ring, 0.47-1.22 on the rural road; the lanes'
+    # polylines as they were gave 3.8 and 3.2 (a kink every 5.5 m at 13.89 m/s, ~2.5 Hz).
+    suite = spec.default_suite()
+    roads = [s for s in suite["scenarios"] if isinstance(s, dict) and "ring" in s["file"]]
+    roads += [s for s in suite["scenarios"] if isinstance(s, dict) and "rural" in s["file"]]
+    assert len(roads) == 2
+    bench = {
+        "name": "roads",
+        "controllers": suite["controllers"],
+        "scenarios": [str(spec.BUNDLED_ROOT / s["file"]) for s in roads],
+        "seeds": [0],
+    }
+    file = tmp_path / "roads.yaml"
+    file.write_text(yaml.safe_dump(bench))
+    out = tmp_path / "out"
+    args = ["bench", str(file), "--out", str(out), "--workers", "1", "--no-plots"]
+    result = CliRunner().invoke(core_commands.app, args)
+    assert result.exit_code == 0, result.output
+    records = list(read_records(out / "results.jsonl"))
+    assert len(records) == 2 * len(suite["controllers"])
+    for r in records:
+        assert r["status"] == "goal", (r["controller_label"], r["scenario_label"])
+        assert r["metrics"]["steer_rate_reversals_per_s"] < MAX_REVERSALS_PER_S, (
+            r["controller_label"],
+            r["scenario_label"],
+        )
