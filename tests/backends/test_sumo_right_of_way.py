@@ -30,14 +30,17 @@ CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit",
 COMMON = ["--default.speed", "13.89", "--no-turnarounds", "true",
           "--default.junctions.radius", "6", "--tls.guess", "true",
           "--tls.guess.threshold", "40"]
-# Network -> (netgenerate options, {route seed: controllers}). With `keepRoute=2` SUMO rebuilt
-# the ego's route on grid routes 4 and 9 and random-network route 5, and the ego crossed
-# on red on grid route 9 (measured before the fix).
+# Network -> (netgenerate options, {route seed: controllers}, seconds between trips, the ego's
+# departure [s]). With `keepRoute=2` SUMO rebuilt the ego's route on grid routes 4 and 9 and
+# random-network route 5, and the ego crossed on red on grid route 9; on the two-lane network
+# it changed lanes into the side of a car on route 5 (all measured before the fixes).
 NETWORKS = {
     "grid": (["--grid", "--grid.number", "4", "--grid.length", "120"],
-             {4: ("pure_pursuit", "regulated_pure_pursuit"), 9: CONTROLLERS}),
+             {4: ("pure_pursuit", "regulated_pure_pursuit"), 9: CONTROLLERS}, "0.6", 60),
     "rand": (["--rand", "--seed", "11", "--rand.iterations", "40"],
-             {5: ("stanley", "pure_pursuit")}),
+             {5: ("stanley", "pure_pursuit")}, "0.6", 60),
+    "two_lanes": (["--rand", "--seed", "12", "--rand.iterations", "40", "-L", "2"],
+                  {5: ("pure_pursuit",)}, "0.5", 100),
 }
 
 # Runs in a fresh interpreter; prints one JSON line per episode.
@@ -52,6 +55,7 @@ from localmotion.plugins import controllers
 from localmotion.run import run_episode
 
 net_file, routes, plan = Path(sys.argv[1]), Path(sys.argv[2]), json.loads(sys.argv[3])
+depart_s = float(sys.argv[4])
 
 class Probe(SumoBackend):
     def reset(self, scenario, seed):
@@ -87,7 +91,7 @@ for seed, names in plan:
     for name in names:
         entry = controllers().get(name)
         scenario = SumoScenario(net_file=net_file, routes_files=[routes], route_edges=route,
-                                depart_time_s=60, time_limit_s=200)
+                                depart_time_s=depart_s, time_limit_s=200)
         backend = Probe()
         result = run_episode(backend, scenario, entry.cls(entry.config(target_speed_mps=13.89)))
         print(json.dumps({
@@ -105,8 +109,8 @@ def _make(name: str, folder: Path) -> tuple[Path, Path]:
                    check=True, capture_output=True, timeout=TIMEOUT_S)
     trips, routes = folder / f"{name}.trips.xml", folder / f"{name}.rou.xml"
     subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
-                    str(trips), "-r", str(routes), "--seed", "5", "--period", "0.6",
-                    "--end", "400", "--fringe-factor", "5", "--validate",
+                    str(trips), "-r", str(routes), "--seed", "5", "--period", NETWORKS[name][2],
+                    "--end", "500", "--fringe-factor", "5", "--validate",
                     "--min-distance", "150"],
                    check=True, capture_output=True, timeout=TIMEOUT_S, cwd=folder)
     return net, routes
@@ -116,7 +120,8 @@ def _episodes(name: str, folder: Path) -> list[dict]:
     net, routes = _make(name, folder)
     plan = json.dumps(list(NETWORKS[name][1].items()))
     done = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(EPISODES), str(net), str(routes), plan],
+        [sys.executable, "-c", textwrap.dedent(EPISODES), str(net), str(routes), plan,
+         str(NETWORKS[name][3])],
         capture_output=True, text=True, timeout=TIMEOUT_S,
     )
     assert done.returncode == 0, done.stderr
@@ -125,7 +130,7 @@ def _episodes(name: str, folder: Path) -> list[dict]:
 
 @pytest.fixture(scope="module")
 def probed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, list[dict]]:
-    """Every planned episode on both networks, the two networks at once."""
+    """Every planned episode on every network, two networks at once."""
     folder = tmp_path_factory.mktemp("lights")
     with ThreadPoolExecutor(max_workers=2) as pool:
         return dict(zip(NETWORKS, pool.map(lambda n: _episodes(n, folder), NETWORKS),
@@ -140,7 +145,12 @@ def test_sumo_keeps_the_ego_route(probed: dict[str, list[dict]], network: str) -
         assert episode["route_changes"] == 0, episode
 
 
-@pytest.mark.parametrize("network", list(NETWORKS))
+def test_no_collision_changing_lanes_on_two_lanes(probed: dict[str, list[dict]]) -> None:
+    for episode in probed["two_lanes"]:
+        assert (episode["status"], episode["collisions"]) == ("goal", 0), episode
+
+
+@pytest.mark.parametrize("network", ["grid", "rand"])
 def test_no_red_passes_at_any_stop_line(probed: dict[str, list[dict]], network: str) -> None:
     episodes = probed[network]
     assert sum(e["light_crossings"] for e in episodes) >= 2 * len(episodes)  # lights on the way

@@ -61,10 +61,14 @@ class Reference:
     first_lane_index: int  # lane index the ego departs on
     crossings: tuple[Crossing, ...] = ()  # the junctions along the route, in driving order
 
+    def lane_at(self, s_m: float) -> str:
+        """The lane (or internal lane) the path is on at arclength `s_m`; on an edge where
+        the path changes lanes, the lane it changes to."""
+        return self.lanes[max(0, bisect_right(self.limit_s_m, s_m) - 1)]
+
     def edge_at(self, s_m: float) -> str:
         """The edge (or internal edge) the path is on at arclength `s_m`."""
-        lane_id = self.lanes[max(0, bisect_right(self.limit_s_m, s_m) - 1)]
-        return lane_id.rpartition("_")[0]
+        return self.lane_at(s_m).rpartition("_")[0]
 
     def limits_ahead(
         self, s_m: float, horizon_m: float, factor: float = 1.0

@@ -15,6 +15,7 @@ from localmotion.interfaces import Leader, StopPoint, StopReason, Surroundings
 
 IN_THE_WAY_MARGIN_M = 0.5  # a body this close to the ego's side of its path is in its way [m]
 JUNCTION_WINDOW_M = 20.0  # bodies are looked for this far around a junction's passage [m]
+NEIGHBOUR_LEADERS_LEFT, NEIGHBOUR_LEADERS_RIGHT = 2, 3  # `vehicle.getNeighbors` modes
 JUNCTION_LOOKAHEAD_M = 60.0  # right of way is checked this far before a junction, at least [m]
 LIGHT_STOPS = {"r": StopReason.RED_LIGHT, "u": StopReason.RED_LIGHT}
 LIGHT_STOPS.update({"y": StopReason.AMBER_LIGHT, "Y": StopReason.AMBER_LIGHT})
@@ -50,13 +51,34 @@ class Perception:
             if driver.give_way:
                 cruise = min(limit.speed_mps for limit in limits)
                 stops += self._junction_stops(crossing, front_m, speed_mps, cruise, moving)
-        return Surroundings(self._leader(), tuple(stops), limits)
+        return Surroundings(self._leader(front_m), tuple(stops), limits)
 
-    def _leader(self) -> Leader | None:
-        found = self._sim.vehicle.getLeader(self._ego, self._sc.driver.leader_horizon_m)
-        if not found or not found[0]:
+    def _leader(self, front_m: float) -> Leader | None:
+        """SUMO's leader of the ego; while the path changes lanes, also the nearest vehicle
+        ahead on the lane it changes to (SUMO maps the ego onto that lane only half-way)."""
+        vehicle = self._sim.vehicle
+        found = vehicle.getLeader(self._ego, self._sc.driver.leader_horizon_m)
+        near = [found] if found and found[0] else []
+        mode = self._changing_to(front_m)
+        if mode is not None:
+            near += vehicle.getNeighbors(self._ego, mode)
+        if not near:
             return None
-        return Leader(found[1] + self._min_gap_m, self._sim.vehicle.getSpeed(found[0]))
+        leader_id, gap_m = min(near, key=_gap)
+        return Leader(gap_m + self._min_gap_m, vehicle.getSpeed(leader_id))
+
+    def _changing_to(self, front_m: float) -> int | None:
+        """`vehicle.getNeighbors`' mode for the leaders on the lane the path changes to (left
+        2, right 3), None unless the ego is on another lane of the edge the path is on."""
+        lane_id = self._sim.vehicle.getLaneID(self._ego)
+        target = self._ref.lane_at(front_m)
+        if lane_id == target or not lane_id or lane_id.startswith(":"):
+            return None
+        edge, _, index = lane_id.rpartition("_")
+        target_edge, _, target_index = target.rpartition("_")
+        if edge != target_edge:
+            return None
+        return NEIGHBOUR_LEADERS_LEFT if int(target_index) > int(index) else NEIGHBOUR_LEADERS_RIGHT
 
     def _light_stops(self, front_m: float, horizon_m: float) -> list[StopPoint]:
         """The stop lines of the route's signalised junctions within `horizon_m` of the front
@@ -199,3 +221,7 @@ class Perception:
             return crossing.state
         lights = self._sim.trafficlight.getRedYellowGreenState(crossing.tls_id)
         return lights[crossing.tls_index] if 0 <= crossing.tls_index < len(lights) else "m"
+
+
+def _gap(found: tuple[str, float]) -> float:
+    return found[1]
