@@ -1,6 +1,7 @@
 """Per-tick controller cost against path size, next to two baselines run in the same process.
 
-    python bench/bench_tracking.py [--ticks 900] [--repeats 5] [--json FILE] [--against REV]
+    python bench/bench_tracking.py [--ticks 900] [--repeats 5] [--sizes N ...] [--json FILE]
+        [--against REV]
 
 The states are those of one closed-loop run of the lesson's demo (pure_pursuit, kinematic
 bicycle); every method is replayed over the same states on the lesson path and on the same shape
@@ -143,7 +144,7 @@ def figures(args: argparse.Namespace) -> dict[str, float]:
     """µs per tick of every method at every path size, named 'METHOD @POINTS'."""
     states = demo_states(args.ticks)
     base = Path(lesson_path())
-    paths = {size: base if size == len(base) else base.resampled(size) for size in SIZES}
+    paths = {size: base if size == len(base) else base.resampled(size) for size in args.sizes}
     found: dict[str, float] = {}
     for size, path in paths.items():
         lesson = size <= args.lesson_max_points
@@ -156,6 +157,9 @@ if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=900, help="ticks replayed per method")
     parser.add_argument("--repeats", type=int, default=5, help="best of this many runs")
+    parser.add_argument(
+        "--sizes", type=int, nargs="+", default=SIZES, help="path sizes [points] to time on"
+    )
     parser.add_argument(
         "--lesson-max-points",
         type=int,

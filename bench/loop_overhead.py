@@ -7,9 +7,7 @@ command the controller returned are kept. Then `run_episode` runs it again with 
 that hand those back in order: the loop does all it does in a real episode (its own progress
 search, the log, the end rules, the traffic guard, the metrics) around a `compute` and a
 `step` that only read a list. The stand-ins' own cost, timed alone the same way (alternating
-with the episodes), is taken off. Twice: with a controller stand-in that only reads its list
-(the loop searches the progress itself), and with one that also tracks its progress first,
-as the built-in followers do (the loop's query then finds the answer cached). Figures: µs per
+with the episodes), is taken off. Figures: µs per
 tick, best of `repeats`, wall clock; the metrics (`episode_metrics`, included) are also timed
 alone on the episode's log, per tick of it. Last, the whole episode with the real controller
 and backend, per tick: `pure_pursuit`, and `pure_pursuit` in `CompiledTick`.
@@ -27,7 +25,7 @@ import harness
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
 from localmotion.control import Command, VehicleSpec, VehicleState
-from localmotion.geometry import Path, SectionTracker
+from localmotion.geometry import Path
 from localmotion.interfaces import Observation, Status
 from localmotion.plugins import controllers
 from localmotion.run import episode_metrics, run_episode
@@ -69,22 +67,18 @@ class ReplayedBackend:
 
 
 class ReplayedController:
-    """Hands back a recorded episode's commands, one per tick; with `tracks`, it follows its
-    progress along the path first, as the built-in followers do (so the loop's own progress
-    query finds the answer cached, as it does with them)."""
+    """Hands back a recorded episode's commands, one per tick (a built-in follower takes
+    its progress from the loop)."""
 
     Config = PURSUIT.config
 
-    def __init__(self, commands: list[Command], tracks: bool) -> None:
-        self.commands, self.tracks = commands, tracks
+    def __init__(self, commands: list[Command]) -> None:
+        self.commands = commands
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         self._next = iter(self.commands)
-        self._tracker = SectionTracker(path) if self.tracks else None
 
     def compute(self, state: VehicleState) -> Command:
-        if self._tracker is not None:
-            self._tracker.update(state.pose.x_m, state.pose.y_m)
         return next(self._next)
 
 
@@ -119,28 +113,27 @@ def measure(args: argparse.Namespace) -> dict[str, float]:
     ticks = len(recorded)
     backend = ReplayedBackend(recording.observations, recording.vehicle, recording.dt_s)
     figures: dict[str, float] = {"ticks": ticks}
-    for tracks, case in ((False, "own progress search"), (True, "the controller's cached")):
-        controller = ReplayedController(recorded, tracks)
+    controller = ReplayedController(recorded)
 
-        def replayed(controller: ReplayedController = controller) -> int:
-            again = run_episode(backend, scenario, controller)
-            assert again.status is result.status is Status.GOAL and len(again.log.rows) == ticks
-            return ticks
+    def replayed() -> int:
+        again = run_episode(backend, scenario, controller)
+        assert again.status is result.status is Status.GOAL and len(again.log.rows) == ticks
+        return ticks
 
-        def stand_ins(controller: ReplayedController = controller) -> int:
-            backend.reset(scenario, 0)
-            controller.reset(result.path, recording.vehicle)
-            for obs in recording.observations[:ticks]:
-                controller.compute(obs.state)
-            for _ in range(ticks - 1):  # the last tick ends the episode before a step
-                backend.step(recorded[0])
-            return ticks
+    def stand_ins() -> int:
+        backend.reset(scenario, 0)
+        controller.reset(result.path, recording.vehicle)
+        for obs in recording.observations[:ticks]:
+            controller.compute(obs.state)
+        for _ in range(ticks - 1):  # the last tick ends the episode before a step
+            backend.step(recorded[0])
+        return ticks
 
-        episode_us = alone_us = math.inf
-        for _ in range(args.repeats):  # alternated, so that a slow minute slows both
-            episode_us = min(episode_us, best_us_per_tick(lambda run=replayed: run, 1))
-            alone_us = min(alone_us, best_us_per_tick(lambda run=stand_ins: run, 1))
-        figures[f"loop, {case}"] = episode_us - alone_us
+    episode_us = alone_us = math.inf
+    for _ in range(args.repeats):  # alternated, so that a slow minute slows both
+        episode_us = min(episode_us, best_us_per_tick(lambda: replayed, 1))
+        alone_us = min(alone_us, best_us_per_tick(lambda: stand_ins, 1))
+    figures["loop"] = episode_us - alone_us
 
     def metrics() -> int:
         episode_metrics(result.log, result.path, Status.GOAL)

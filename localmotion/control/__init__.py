@@ -1,7 +1,7 @@
 """Control layer: the controller interface, commands, pursuit machinery and vehicle models."""
 
 from localmotion.control.actuators import ActuatorConfig
-from localmotion.control.controller import Controller, ControllerConfig
+from localmotion.control.controller import Controller, ControllerConfig, reads_progress
 from localmotion.control.dynamics import (
     CarParameters,
     KinematicSingleTrackConfig,
@@ -44,4 +44,5 @@ __all__ = [
     "VehicleSpec",
     "VehicleState",
     "pursuit_curvature",
+    "reads_progress",
 ]

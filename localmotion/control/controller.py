@@ -34,7 +34,10 @@ class Controller(Protocol):
     cruise speed [m/s], which a benchmark's `speeds_mps` sets; `reverses: ClassVar[bool] =
     True` — False for a controller that cannot drive the reversing sections of paths with
     cusps (the conformance check then leaves such paths out); `compiled_law:
-    ClassVar[CompiledLaw | None] = None` — its law as the compiled kinematic engine runs it.
+    ClassVar[CompiledLaw | None] = None` — its law as the compiled kinematic engine runs it;
+    `reads_progress: ClassVar[bool] = False` — True for a `compute(state, progress=None)`
+    that takes the episode loop's progress at `state` (a `localmotion.geometry.Progress`)
+    instead of searching the path again.
     """
 
     Config: ClassVar[type[ControllerConfig]]
@@ -46,3 +49,9 @@ class Controller(Protocol):
     def compute(self, state: VehicleState) -> Command:
         """The command for this tick."""
         ...
+
+
+def reads_progress(controller_cls: type) -> bool:
+    """Whether a controller class's `compute` takes the episode loop's progress
+    (`compute(state, progress=...)`)."""
+    return bool(getattr(controller_cls, "reads_progress", False))

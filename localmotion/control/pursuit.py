@@ -11,7 +11,7 @@ from pydantic import Field, model_validator
 from localmotion.control.controller import ControllerConfig
 from localmotion.control.regulation import stopping_speed
 from localmotion.control.types import NAN, Command, Diagnostics, VehicleSpec, VehicleState
-from localmotion.geometry import Path, Pose2D, Projection, SectionTracker
+from localmotion.geometry import Path, Pose2D, Progress, Projection, SectionTracker
 from localmotion.geometry.pose import arc_curvature
 
 
@@ -126,6 +126,7 @@ class PathFollower:
 
     Config: ClassVar[type[FollowerConfig]] = FollowerConfig
     speed_field: ClassVar[str] = "target_speed_mps"  # the cruise speed a benchmark may set
+    reads_progress: ClassVar[bool] = True  # `compute` takes the episode loop's `Progress`
 
     def __init__(self, config: FollowerConfig) -> None:
         self.config = config
@@ -190,15 +191,18 @@ class PathFollower:
         `dt_s` the time since the previous tick, 0 on the first after `reset`)."""
         return speed_mps
 
-    def compute(self, state: VehicleState) -> Command:
-        """Steer along the current section; stop at cusps and at the end of the path."""
+    def compute(self, state: VehicleState, progress: Progress | None = None) -> Command:
+        """Steer along the current section; stop at cusps and at the end of the path.
+
+        `progress`: the vehicle's progress at `state` as the episode loop found it, taken
+        instead of searching again where it lies on the current section."""
         tracker = self.tracker
         pose = state.pose
-        whole, projection = self._progress(pose)
+        whole, projection = self._progress(pose, progress)
         approach = self._approach(pose, projection)
         if not tracker.is_last and self._stopped_at_end(state, approach):
             tracker.advance()
-            whole, projection = self._progress(pose)
+            whole, projection = self._progress(pose, None)
             approach = self._approach(pose, projection)
         last_time_s = self._last_time_s
         dt_s = 0.0 if last_time_s is None else max(state.time_s - last_time_s, 0.0)
@@ -241,9 +245,10 @@ class PathFollower:
         )
         return Command(direction * speed, kappa, arrived, diagnostics)
 
-    def _progress(self, pose: Pose2D) -> tuple[Projection, Projection]:
-        """The vehicle's projection on the whole path and on the current section."""
-        whole = self.tracker.update(pose.x_m, pose.y_m)
+    def _progress(self, pose: Pose2D, given: Progress | None) -> tuple[Projection, Projection]:
+        """The vehicle's projection on the whole path and on the current section (`given`'s
+        where it lies on the current section)."""
+        whole = self.tracker.update(pose.x_m, pose.y_m, None, given)
         local = self.tracker.local
         assert local is not None  # set by update
         return whole, local

@@ -2,6 +2,7 @@
 
 from localmotion.geometry.cusps import (
     PathSection,
+    Progress,
     SectionTracker,
     cusp_arclengths,
     near_reversals,
@@ -25,6 +26,7 @@ __all__ = [
     "PathSection",
     "Pose2D",
     "PoseError",
+    "Progress",
     "ProgressTracker",
     "Projection",
     "SectionTracker",

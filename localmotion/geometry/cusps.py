@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import itertools
 import math
+import weakref
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -76,20 +78,40 @@ def cusp_arclengths(path: Path) -> list[float]:
     return [float(path.s_m[k]) for k in path.cusp_vertices]
 
 
+# Each path's sections, split once: every tracker of a path tracks the same section objects,
+# so one tracker's progress on a section is recognisably another's (`Progress.section`).
+_SECTIONS: weakref.WeakKeyDictionary[Path, list[PathSection]] = weakref.WeakKeyDictionary()
+
+
 def split_at_cusps(path: Path) -> list[PathSection]:
     """The path's sections between its declared cusps, alternately forwards and in reverse.
 
     A path without cusps is one forward section holding the path itself (the same object).
     Each section's arclengths are the whole path's measured from the section's start, so a
     section's `length_m` is exactly the difference of the whole path's arclengths at its ends.
+    The sections are the same objects at every call for the same path.
     """
-    if not path.cusp_vertices:
-        return [PathSection(path, 0.0, False)]
-    bounds = [0, *path.cusp_vertices, len(path) - 1]
-    return [
-        PathSection(path.sub_path(a, b), float(path.s_m[a]), k % 2 == 1)
-        for k, (a, b) in enumerate(itertools.pairwise(bounds))
-    ]
+    sections = _SECTIONS.get(path)
+    if sections is None:
+        sections = [PathSection(path, 0.0, False)]
+        if path.cusp_vertices:
+            bounds = [0, *path.cusp_vertices, len(path) - 1]
+            sections = [
+                PathSection(path.sub_path(a, b), float(path.s_m[a]), k % 2 == 1)
+                for k, (a, b) in enumerate(itertools.pairwise(bounds))
+            ]
+        _SECTIONS[path] = sections
+    return list(sections)
+
+
+class Progress(NamedTuple):
+    """A vehicle's progress at one tick, as a `SectionTracker` found it: computed once by
+    whoever tracks the path (the episode loop) and handed to whoever needs it (a path
+    follower, its law) instead of searching again."""
+
+    section: Path  # the section it lies on (`PathSection.path`, the same object)
+    whole: Projection  # on the whole path
+    local: Projection  # on the section
 
 
 class SectionTracker:
@@ -133,13 +155,24 @@ class SectionTracker:
             raise IndexError("SectionTracker.advance(): already on the last section")
         self._enter(self.index + 1)
 
-    def update(self, x_m: float, y_m: float, speed_mps: float | None = None) -> Projection:
+    def update(
+        self,
+        x_m: float,
+        y_m: float,
+        speed_mps: float | None = None,
+        given: Progress | None = None,
+    ) -> Projection:
         """Projection of (x, y) on the whole path, continuing from the previous one.
 
         With `speed_mps` (signed, negative reversing), switches sections on its own.
         `lateral_m` and `beyond_m` are measured on the current section: past a cusp, against
-        the line of the section's end segment.
+        the line of the section's end segment. `given`: the progress at (x, y) that another
+        tracker of the path found; taken as this update's where it lies on this tracker's
+        section (the trackers then search the same way from the same place).
         """
+        if given is not None and given.section is self.section.path:
+            self._tracker.last = self.local = given.local
+            return given.whole
         local = self._tracker.update(x_m, y_m)
         if speed_mps is not None and not self.is_last:
             reverse_next = self.sections[self.index + 1].reverse
@@ -159,6 +192,11 @@ class SectionTracker:
             local.lateral_m,
             local.beyond_m,
         )
+
+    def progress(self, x_m: float, y_m: float, speed_mps: float | None = None) -> Progress:
+        """`update`, as the `Progress` to hand on."""
+        whole = self.update(x_m, y_m, speed_mps)
+        return Progress(self.section.path, whole, self.local)  # type: ignore[arg-type]
 
     def travel_heading(self) -> float:
         """Direction the vehicle should face at the last update [rad]: that of the segment

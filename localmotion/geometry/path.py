@@ -53,11 +53,6 @@ class Projection(NamedTuple):
     beyond_m: float = 0.0  # along the end segment's line: < 0 before the start, > 0 past the end
 
 
-# A `project_near` query (x, y, segment hint, window) and its answer; none yet: (None, None).
-_NearAnswer = tuple[tuple[float, float, int, float] | None, Projection | None]
-_NO_ANSWER: _NearAnswer = (None, None)
-
-
 # `_NEW(Projection, fields)` makes a projection from its seven fields in order: in less than
 # half the time of the named tuple's own constructor, which every tracker's search pays a tick.
 _NEW = tuple.__new__
@@ -136,10 +131,6 @@ class Path:
         )
         self._vertex_curvature: list[float] = _vertex_curvature(deltas, seg_len).tolist()
         self._vertex_blend: list[tuple[float, float]] = _vertex_blend(deltas, seg_len)
-        # The last two `project_near` queries and their answers, newest first: the episode
-        # loop and its controller track the same path and ask the same question each tick
-        # (Stanley asks about its front axle in between).
-        self._recent_near: tuple[_NearAnswer, _NearAnswer] = (_NO_ANSWER, _NO_ANSWER)
         self._range_table: np.ndarray | None = None  # `max_abs_curvature`'s, when first asked
         self._arrays: PathArrays | None = None  # `arrays`', when first asked
 
@@ -306,35 +297,10 @@ class Path:
         Descends from the hint segment by galloping and bisection over segments, so it never
         jumps to another branch where the path passes near itself, and its cost grows with the
         logarithm of the number of segments moved, not with the path's size. The search stays
-        within `window_m` of arclength around the hint. Asked the same as one of the last two
-        times, it gives the same answer without searching again.
+        within `window_m` of arclength around the hint.
         """
         if not (math.isfinite(x_m) and math.isfinite(y_m)):
             require_finite("Path.project_near", x_m=x_m, y_m=y_m)
-        query = (x_m, y_m, segment_hint, window_m)
-        newest, older = self._recent_near
-        if newest[0] == query:
-            return newest[1]
-        if older[0] == query:
-            return older[1]
-        found = self._search_near(x_m, y_m, segment_hint, window_m)
-        self._recent_near = ((query, found), newest)
-        return found
-
-    def remember_near(
-        self, x_m: float, y_m: float, segment_hint: int, window_m: float, found: Projection
-    ) -> None:
-        """Take `found` as `project_near`'s answer to this query, as if it had searched: for a
-        caller that ran the same search on `arrays` (`localmotion.run.tick`), so that the
-        episode loop's own query that tick finds it instead of searching again (its distance
-        within an ulp of this search's)."""
-        query = (x_m, y_m, segment_hint, window_m)
-        self._recent_near = ((query, found), self._recent_near[0])
-
-    def _search_near(
-        self, x_m: float, y_m: float, segment_hint: int, window_m: float
-    ) -> Projection:
-        """`project_near`'s search (the point is finite)."""
         last_segment = self.num_segments - 1
         i = 0 if segment_hint < 0 else last_segment if segment_hint > last_segment else segment_hint
         ax, ay, ux, uy, length, s0 = self._seg[i]

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
-from localmotion.control import Command, Controller, VehicleState
+from localmotion.control import Command, Controller, VehicleState, reads_progress
 from localmotion.errors import ControllerError, clipped
-from localmotion.geometry import Path, SectionTracker
+from localmotion.geometry import Path, Progress, SectionTracker
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
 from localmotion.interfaces.backend import GoalConfig
 from localmotion.plugins import backends
@@ -93,18 +94,16 @@ def _loop(
     time_limit_s = scenario.time_limit_s
     guard = TrafficGuard(controller, scenario, backend.vehicle, backend.dt_s)
     ending = EpisodeEnd(tracker, scenario.goal_tolerance_m, scenario.goal, scenario.stuck_after_s)
-    compute, reads = controller.compute, guard.reads_surroundings
+    ask = _asking(controller, guard.reads_surroundings)
     while True:
         if obs.events:  # the usual tick has none
             _record_events(obs, log)
-        seen = obs.state if obs.measured is None else obs.measured  # a sensor's, if any
+        state = obs.state
+        progress = tracker.progress(state.pose.x_m, state.pose.y_m, state.speed_mps)
+        seen = state if obs.measured is None else obs.measured  # a sensor's, if any
         start_ns = clock()
         try:
-            command = (
-                compute(seen, obs.surroundings)  # type: ignore[call-arg]
-                if reads
-                else compute(seen)
-            )
+            command = ask(seen, obs, progress if seen is state else None)
         except (Exception, SystemExit) as exc:  # sys.exit() in a controller ends its episode
             raise ControllerError.raised(controller_name(controller), "compute", exc) from exc
         compute_us = (clock() - start_ns) * 1e-3
@@ -116,7 +115,7 @@ def _loop(
                 "a Command was expected",
             )
         applied, traffic_row = guard.bound(obs, command)
-        progress_m = _record(obs, command, tracker, compute_us, log, traffic_row)
+        progress_m = _record(obs, command, progress, tracker, compute_us, log, traffic_row)
         held = traffic_row is not NO_TRAFFIC_ROW and _held(traffic_row, command)
         status = ending.status(obs.state, command, obs.status, progress_m, held)
         if status is not None:
@@ -128,6 +127,24 @@ def _loop(
         if obs.state.time_s >= time_limit_s - 1e-9:
             return Status.TIME_LIMIT
         obs = backend.step(applied)
+
+
+Ask = Callable[[VehicleState, Observation, Progress | None], Command]
+
+
+def _asking(controller: Controller, reads_surroundings: bool) -> Ask:
+    """`controller.compute` called with what it reads: the state, the surroundings where it
+    reads them, the loop's progress at the state where it reads it (`reads_progress`)."""
+    compute = controller.compute
+    if reads_progress(type(controller)):
+        if reads_surroundings:
+            return lambda seen, obs, progress: compute(  # type: ignore[call-arg]
+                seen, obs.surroundings, progress=progress
+            )
+        return lambda seen, obs, progress: compute(seen, progress=progress)  # type: ignore[call-arg]
+    if reads_surroundings:
+        return lambda seen, obs, progress: compute(seen, obs.surroundings)  # type: ignore[call-arg]
+    return lambda seen, obs, progress: compute(seen)
 
 
 _BOUND = TRAFFIC_COLUMNS.index("speed_bound_mps")
@@ -338,15 +355,16 @@ def _record_events(obs: Observation, log: EpisodeLog) -> None:
 def _record(
     obs: Observation,
     command: Command,
+    progress: Progress,
     tracker: SectionTracker,
     compute_us: float,
     log: EpisodeLog,
     traffic_row: tuple[float, ...],
 ) -> float:
-    """Log the tick; the progress along the whole path [m]."""
+    """Log the tick (`progress`: the tracker's at it); the progress along the whole path [m]."""
     state = obs.state
     pose = state.pose
-    projection = tracker.update(pose.x_m, pose.y_m, state.speed_mps)
+    projection = progress.whole
     heading_error = pose.yaw_rad - tracker.travel_heading()  # wrapped by EpisodeLog.columns
     diag = command.diagnostics
     row = (

@@ -279,12 +279,15 @@ def fresh_memory() -> np.ndarray:
     return memory
 
 
-def _control(seg, s_vertex, vertex, geo, p, lp, state, proj, memory, log, tick):
-    """`PathFollower.compute` at `state`: the progress into `proj` (the path acquired on the
-    first tick after a reset, else searched near the last), the command and the aim into the
-    log's column `tick`; (arrived, cos yaw, sin yaw)."""
+def _control(seg, s_vertex, vertex, geo, p, lp, state, proj, found, memory, log, tick):
+    """`PathFollower.compute` at `state`: the progress into `proj` (unless `found`, when
+    `proj` holds it already: the path acquired on the first tick after a reset, else searched
+    near the last), the command and the aim into the log's column `tick`; (arrived, cos yaw,
+    sin yaw)."""
     last_time = memory[_LAST_TIME]
-    if math.isnan(last_time):
+    if found:
+        pass
+    elif math.isnan(last_time):
         _acquire(seg, s_vertex, geo, state[0], state[1], proj)
     else:
         _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), geo[WINDOW], proj)
@@ -297,15 +300,21 @@ def _control(seg, s_vertex, vertex, geo, p, lp, state, proj, memory, log, tick):
     return arrived, c, s
 
 
-def tick(seg, s_vertex, vertex, geo, p, lp, proj, memory, state, out, x, y, yaw, v, t, steer, w):
-    """One controller tick at the state (x, y, yaw, v, t, steer, w), for
-    `localmotion.run.tick`: (arrived, speed, curvature, aim x, aim y, lookahead, then the
-    progress's x, y, s and lateral offset, then whether the law steered and its three notes).
-    `proj` and `memory` carry over between ticks (`fresh_memory` after a reset); `state` (as
-    `START`) and `out` (a column of at least 17 rows) are scratch."""
-    state[0], state[1], state[2], state[3], state[4] = x, y, yaw, v, t
-    state[5], state[6] = steer, w
-    arrived, _, _ = _control(seg, s_vertex, vertex, geo, p, lp, state, proj, memory, out, 0)
+def tick(seg, s_vertex, vertex, geo, p, lp, proj, memory, state, out, *at):
+    """One controller tick at the state `at` (x, y, yaw, v, t, steer, w, as `START`) with
+    the tick's progress (the seven fields of `PROJECTION` after it: found by the caller; with a
+    segment of -1, none, and searched here), for `localmotion.run.tick`: (arrived, speed,
+    curvature, aim x, aim y, lookahead, then the progress's x, y, s and lateral offset, then
+    whether the law steered and its three notes). `proj` and `memory` carry over between ticks
+    (`fresh_memory` after a reset); `state` (as `START`) and `out` (a column of at least 17
+    rows) are scratch."""
+    state[0], state[1], state[2], state[3], state[4] = at[0], at[1], at[2], at[3], at[4]
+    state[5], state[6] = at[5], at[6]
+    found = at[10] >= 0
+    if found:
+        proj[0], proj[1], proj[2], proj[3] = at[7], at[8], at[9], at[10]
+        proj[4], proj[5], proj[6] = at[11], at[12], at[13]
+    arrived, _, _ = _control(seg, s_vertex, vertex, geo, p, lp, state, proj, found, memory, out, 0)
     return (
         arrived,
         out[7, 0],
@@ -438,7 +447,9 @@ def run_episode(seg, s_vertex, vertex, geo, p, lp, start, codes, log, work) -> t
     anchor[0], anchor[1] = -math.inf, 0.0
     length, tol = geo[0], p[_END_TOL]
     for tick in range(log.shape[1]):
-        arrived, c, s = _control(seg, s_vertex, vertex, geo, p, lp, state, proj, memory, log, tick)
+        arrived, c, s = _control(
+            seg, s_vertex, vertex, geo, p, lp, state, proj, False, memory, log, tick
+        )
         log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
         log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
         log[6, tick], log[9, tick] = state[6], proj[2]

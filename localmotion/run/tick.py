@@ -8,8 +8,9 @@ law (~0.5 s), and the first on a machine compiles it (~23 s of CPU, then cached 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -22,15 +23,17 @@ from localmotion.control import (
     FollowerConfig,
     VehicleSpec,
     VehicleState,
+    reads_progress,
 )
-from localmotion.geometry import Path, Projection
+from localmotion.geometry import Path, Progress
 from localmotion.plugins import controllers
 from localmotion.run import kernel
 from localmotion.run.batch import no_cusps
 from localmotion.run.compiled import controller_values, kernel_path
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
-_WINDOW = kernel.GEO.index("window_m")  # in the path's `geo`: the compiled search window
+# `kernel.tick`'s progress when the caller has none: a segment of -1, searched there.
+_NOT_FOUND = (math.nan, math.nan, math.nan, -1, math.nan, math.nan, math.nan)
 
 
 class CompiledTick:
@@ -39,10 +42,11 @@ class CompiledTick:
     That is where the controller's class is the one registered for its config's `type` (so
     no override of a subclass is skipped), it declares a `compiled_law`, and the path has
     no cusps for it. There `compute` returns the controller's own command (speed, curvature,
-    arrival, diagnostics and the law's notes) to 1e-9, and leaves its progress with the path,
-    where the episode loop's tracker finds it instead of searching again; elsewhere it calls
-    the controller's own `compute`.
+    arrival, diagnostics and the law's notes) to 1e-9, from the episode loop's progress where
+    it is given (`reads_progress`); elsewhere it calls the controller's own `compute`.
     """
+
+    reads_progress: ClassVar[bool] = True
 
     def __init__(self, controller: Controller) -> None:
         self.controller = controller
@@ -51,8 +55,6 @@ class CompiledTick:
         self._law: CompiledLaw | None = None
         self._tick: Callable[..., tuple[Any, ...]] | None = None  # the law's compiled tick
         self._path: Path | None = None
-        self._window_m = 0.0  # the compiled law's search window on the path [m]
-        self._acquired = False  # whether the compiled law has acquired the path since `reset`
 
     @property
     def compiled(self) -> bool:
@@ -66,19 +68,22 @@ class CompiledTick:
         self._arrays = (
             None if self._law is None else _tick_arrays(self.controller, path, vehicle, self._law)
         )
-        self._path, self._acquired = path, False
-        if self._law is not None and self._arrays is not None:
-            self._window_m = float(self._arrays[3][_WINDOW])
+        self._path = path
+        if self._law is not None:
             self._tick = kernel.loop_for(self._law).tick
 
-    def compute(self, state: VehicleState) -> Command:
-        """The controller's command for this tick."""
+    def compute(self, state: VehicleState, progress: Progress | None = None) -> Command:
+        """The controller's command for this tick (`progress`: the episode loop's at `state`,
+        taken instead of searching again where it lies on the path)."""
         arrays = self._arrays
         if arrays is None:
+            if reads_progress(type(self.controller)):
+                return self.controller.compute(state, progress=progress)  # type: ignore[call-arg]
             return self.controller.compute(state)
         pose = state.pose
-        projection = arrays[6]  # the progress: acquired on the first tick, then searched near
-        hint = int(projection[3]) if self._acquired else None
+        at = (
+            _NOT_FOUND if progress is None or progress.section is not self._path else progress.whole
+        )
         out = self._tick(  # type: ignore[misc]
             *arrays,
             pose.x_m,
@@ -88,23 +93,13 @@ class CompiledTick:
             state.time_s,
             state.steer_rad,
             state.yaw_rate_radps,
+            *at,
         )
-        if hint is not None:  # the episode loop's own query this tick, answered: the same search
-            self._share(pose.x_m, pose.y_m, hint, projection)
-        self._acquired = True
         # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
         law: CompiledLaw = self._law  # type: ignore[assignment]
         extra = law.notes_of(out[11:], bool(out[10]))
         diagnostics = Diagnostics(out[6], out[7], out[8], out[3], out[4], out[5], out[9], extra)
         return Command(out[1], out[2], out[0], diagnostics)
-
-    def _share(self, x_m: float, y_m: float, hint: int, projection: np.ndarray) -> None:
-        """The compiled law's progress this tick as the path's answer to the query a tracker
-        with its window makes (`Path.project_near` from `hint`): the episode loop's own query
-        finds it, as it finds the Python controller's."""
-        x, y, s, segment, distance, lateral, beyond = projection.tolist()
-        found = Projection(x, y, s, int(segment), distance, lateral, beyond)
-        self._path.remember_near(x_m, y_m, hint, self._window_m, found)  # type: ignore[union-attr]
 
 
 def _compiled_law(controller: Controller, path: Path) -> CompiledLaw | None:

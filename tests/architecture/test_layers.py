@@ -116,3 +116,23 @@ def test_the_core_holds_no_built_in_law() -> None:
         hits = (in_names & names) | (in_strings & (names | own_fields))
         found += [f"{file.relative_to(ROOT)}: {name!r}" for name in sorted(hits)]
     assert not found, "built-in controllers named in the core:\n" + "\n".join(found)
+
+
+def test_the_scalar_loop_never_imports_numba() -> None:
+    # A SUMO episode runs the scalar loop in a fresh interpreter: numba's import (~0.6 s)
+    # is not its to pay. Here a fresh interpreter runs the lesson's episode on that loop.
+    script = (
+        "import sys\n"
+        "from localmotion.backends.kinematic.builtin import LESSON_SCENARIO\n"
+        "from localmotion.config.loading import load_run\n"
+        "from localmotion.run.batch import run_task\n"
+        "from localmotion.run.tasks import EpisodeTask\n"
+        "config = load_run({'scenario': LESSON_SCENARIO})\n"
+        "result = run_task(EpisodeTask(config.scenario, config.controller, 0))\n"
+        "print(result.status.value, 'numba' in sys.modules)\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, check=False
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.split() == ["goal", "False"]

@@ -15,7 +15,8 @@ from localmotion.geometry import (
     Pose2D,
     PoseError,
     ProgressTracker,
-    Projection,
+    SectionTracker,
+    split_at_cusps,
 )
 
 LESSON_EXERCISE = [(0.0, 0.0), (5.0, 0.0), (8.0, 2.0), (10.0, 5.0)]
@@ -272,28 +273,17 @@ def test_repeats_are_measured_from_the_last_point_kept() -> None:
     assert np.diff(path.s_m).min() > 1e-12
 
 
-def test_project_near_answers_the_last_two_queries_from_memory(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    # The episode loop asks what its controller asked: Stanley asks about its front axle in
-    # between, so the two most recent queries are remembered.
-    path = Path([(float(x), 0.1 * x * x) for x in range(20)])
-    searched: list[tuple[float, float]] = []
-    search = Path._search_near
-
-    def counted(self: Path, x_m: float, y_m: float, hint: int, window_m: float) -> Projection:
-        searched.append((x_m, y_m))
-        return search(self, x_m, y_m, hint, window_m)
-
-    monkeypatch.setattr(Path, "_search_near", counted)
-    rear, front = path.project_near(3.0, 1.5, 2, 10.0), path.project_near(3.3, 1.6, 2, 10.0)
-    assert path.project_near(3.0, 1.5, 2, 10.0) is rear
-    assert path.project_near(3.3, 1.6, 2, 10.0) is front
-    assert len(searched) == 2
-    path.project_near(3.0, 1.5, 3, 10.0)  # another hint is another query; it evicts `rear`'s
-    assert path.project_near(3.3, 1.6, 2, 10.0) is front
-    assert len(searched) == 3
-    path.project_near(3.0, 1.5, 2, 10.0)
-    assert len(searched) == 4
-    fresh = Path(path.points)
-    assert fresh.project_near(3.3, 1.6, 2, 10.0) == front  # remembered is what it found
+def test_a_tracker_takes_the_progress_another_found_on_its_own_section() -> None:
+    # Two trackers of one path: the second takes what the first found where it tracks the
+    # same section (the same object), and searches itself elsewhere.
+    path = Path([(0.0, 0.0), (4.0, 0.0), (8.0, 0.0), (4.0, 0.5), (0.0, 0.5)], cusps_m=[8.0])
+    loop, follower = SectionTracker(path), SectionTracker(path)
+    given = loop.progress(3.0, 0.2, 1.0)
+    assert given.section is follower.section.path is split_at_cusps(path)[0].path
+    assert follower.update(3.0, 0.2, None, given) is given.whole
+    assert follower.local is given.local
+    assert follower.update(3.1, 0.2) == loop.update(3.1, 0.2, 1.0)  # from the same place
+    follower.advance()  # on the reversing section now, the loop's progress is not its own
+    assert follower.update(7.5, 0.1, None, loop.progress(7.5, 0.1, 1.0)).s_m > 8.0
+    whole = SectionTracker(path, reverses=False)  # one section, the whole path: another
+    assert whole.update(3.0, 0.2, None, given) is not given.whole

@@ -6,6 +6,8 @@ driven by it equal to the controller's own; and the cases it leaves to the contr
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from bench_tracking import logged_states
@@ -16,7 +18,7 @@ from localmotion.backends.kinematic import KinematicScenario
 from localmotion.backends.kinematic.builtin import BUILTIN_SCENARIO_NAMES, REVERSING_SHAPES
 from localmotion.config.loading import load_run
 from localmotion.control import Command, Controller
-from localmotion.geometry import Path, Projection
+from localmotion.geometry import Path
 from localmotion.plugins import controllers, make_backend, make_controller
 from localmotion.run import run_episode
 from localmotion.run.tasks import EpisodeTask
@@ -103,25 +105,29 @@ def test_an_episode_it_drives_is_the_controllers_own(controller: str) -> None:
 
 
 @pytest.mark.parametrize("controller", BUILT_IN)
-def test_the_loop_finds_the_progress_it_found(
+def test_the_progress_is_searched_once_a_tick(
     controller: str, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    # The episode loop tracks the progress as the compiled law does, from the same segment
-    # within the same window: it asks the path what the law's search found, and finds it.
+    # The episode loop finds the progress and hands it on: neither the controller nor its
+    # compiled law searches the path again (on a unicycle Stanley has no front axle to track).
     searched: list[int] = []
-    search = Path._search_near
+    search = Path.project_near
 
-    def counted(self: Path, x_m: float, y_m: float, hint: int, window_m: float) -> Projection:
+    def counted(self: Path, x_m: float, y_m: float, hint: int, window_m: float = math.inf):
         searched.append(hint)
         return search(self, x_m, y_m, hint, window_m)
 
-    monkeypatch.setattr(Path, "_search_near", counted)
-    task = builtin_task("figure_eight", "bicycle", controller, 2)
-    result = run_episode(
-        make_backend("kinematic"), task.scenario, CompiledTick(make_controller(task.controller))
-    )
-    assert len(result.log.rows) > 500
-    assert len(searched) <= 2  # the loop's own acquiring of the path, on its first tick
+    monkeypatch.setattr(Path, "project_near", counted)
+    task = builtin_task("figure_eight", "unicycle", controller, 2)
+    for wrap in (CompiledTick, lambda controller: controller):
+        searched.clear()
+        result = run_episode(
+            make_backend("kinematic"), task.scenario, wrap(make_controller(task.controller))
+        )
+        ticks = len(result.log.rows)
+        assert ticks > 500
+        # the first tick acquires the closed path: two queries at most (its start line too)
+        assert ticks - 1 <= len(searched) <= ticks + 1, (wrap, len(searched), ticks)
 
 
 def test_what_it_leaves_to_the_controller() -> None:
