@@ -1,6 +1,7 @@
 """highway backend speed: control ticks per second through gymnasium's env.step and the road.
 
-    python bench/bench_highway.py [--repeats 3] [--controller pure_pursuit] [--seconds 60]
+    python bench/bench_highway.py [--controller pure_pursuit] [--seconds 60] [--rounds 3]
+        [--json FILE] [--against REV]
 
 Each case runs one episode through the shared runner (`run_episode`) with the controller driving
 highway-env's ego. `env` stepping calls gymnasium's public `env.step` (which also computes the
@@ -8,7 +9,8 @@ environment's observation, reward and info); `road` stepping acts on the ego and
 highway-env's `Road` directly, the same simulation (the test suite checks the trajectories
 agree). The backend's default `env_observation: none` makes highway-env compute an empty
 observation; the "default observation" cases keep the environment's own. Figures are the best
-of `repeats` runs, in CPU time of this process (steady on a shared machine, unlike wall time):
+over `--rounds` rounds (`harness.py`), in CPU time of this process (steady on a shared
+machine, unlike wall time):
 control ticks per second of the episode loop (reset and close excluded; the runner's per-tick
 bookkeeping and final metrics included), its time per tick, and the shares of it spent in the
 backend's `step` and in the controller's `compute`.
@@ -17,12 +19,12 @@ backend's `step` and in the controller's `compute`.
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
-from typing import Any, TextIO
+from typing import Any
 
+import harness
 from timing import TimedBackend, TimedController
 
 from localmotion.backends.highway import HighwayBackend, HighwayScenario
@@ -59,7 +61,6 @@ class Timing:
     loop_s: float  # episode loop CPU time, reset and close excluded [s]
     step_s: float  # backend steps [s]
     compute_s: float  # controller computes [s]
-    status: str
 
     @property
     def per_tick_ms(self) -> float:
@@ -88,45 +89,33 @@ def time_case(fields: dict[str, Any], controller: str, seed: int) -> Timing:
     result = run_episode(backend, scenario, controller_, seed)  # type: ignore[arg-type]
     loop_s = CLOCK() - start - backend.reset_s - backend.close_s
     ticks = int(result.metrics["ticks"])
-    return Timing(ticks, loop_s, backend.step_s, controller_.compute_s, result.status.value)
+    return Timing(ticks, loop_s, backend.step_s, controller_.compute_s)
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Print one Markdown table row per case and stepping mode."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3, help="runs per case (best is kept)")
-    parser.add_argument("--controller", default="pure_pursuit", help="registered controller")
-    parser.add_argument("--seconds", type=float, default=60.0, help="time limit per run [s]")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
+def figures(args: argparse.Namespace) -> harness.Figures:
+    """One round: every case once in each of its stepping modes; per case, its ticks, ticks
+    per second, ms per tick and the shares of the backend's `step` and the controller."""
+    found: harness.Figures = {}
     with tempfile.TemporaryDirectory() as tmp:
-        _table(args, tmp, sys.stdout)
-    return 0
-
-
-def _table(args: argparse.Namespace, tmp: str, out: TextIO) -> None:
-    out.write(
-        "| case | stepping | ticks | ticks/s | ms/tick | backend step | controller | status |\n"
-        "|---|---|---:|---:|---:|---:|---:|---|\n"
-    )
-    for name, fields in CASES:
-        fields = {**fields, "time_limit_s": args.seconds}
-        if "record_path" in fields:
-            fields["record_path"] = str(fields["record_path"]).format(tmp=tmp)
-        env_model = HighwayScenario.model_validate(fields).env
-        for stepping in env_model.stepping_modes[::-1]:  # env first where both are allowed
-            runs = [
-                time_case({**fields, "stepping": stepping}, args.controller, args.seed)
-                for _ in range(args.repeats)
-            ]
-            best = min(runs, key=lambda t: t.per_tick_ms)
-            out.write(
-                f"| {name} | {stepping} | {best.ticks} | {best.ticks / best.loop_s:,.0f} | "
-                f"{best.per_tick_ms:.3f} | {best.step_s / best.loop_s:.0%} | "
-                f"{best.compute_s / best.loop_s:.1%} | {best.status} |\n"
-            )
-            out.flush()
+        for name, fields in CASES:
+            fields = {**fields, "time_limit_s": args.seconds}
+            if "record_path" in fields:
+                fields["record_path"] = str(fields["record_path"]).format(tmp=tmp)
+            env_model = HighwayScenario.model_validate(fields).env
+            for stepping in env_model.stepping_modes[::-1]:  # env first where both are allowed
+                run = time_case({**fields, "stepping": stepping}, args.controller, args.seed)
+                case = f"{name} ({stepping})"
+                found[f"{case}: ticks"] = run.ticks
+                found[f"{case}: ticks/s"] = run.ticks / run.loop_s
+                found[f"{case}: ms/tick"] = run.per_tick_ms
+                found[f"{case}: backend step share"] = run.step_s / run.loop_s
+                found[f"{case}: controller share"] = run.compute_s / run.loop_s
+    return found
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--controller", default="pure_pursuit", help="registered controller")
+    parser.add_argument("--seconds", type=float, default=60.0, help="time limit per run [s]")
+    parser.add_argument("--seed", type=int, default=0)
+    harness.main(parser, figures)

@@ -2,10 +2,11 @@
 (its SUMO scenarios left out) with 1 and 2 local workers, and the per-episode overhead of the
 benchmark machinery against a plain loop.
 
-    /work/venv/bin/python bench/bench_suite.py [--repeats 3] [--seeds N]
+    python bench/bench_suite.py [--seeds N] [--rounds 3] [--json FILE] [--against REV]
 
-The variants run interleaved (so a change in machine load hits all of them) and every figure
-is the median over the repeats; each benchmark run writes into a fresh output folder.
+A round runs every variant once, in turn (so a change in machine load hits all of them); with
+`--rounds` each figure is the best over the rounds (`harness.py`). Each benchmark run writes
+into a fresh output folder.
 "steady" rates count from the first stored record to the last, leaving out the start of the
 worker processes (imports, plugin loading), which dominates a suite this small. CPU/wall is the
 number of cores the variant kept busy (this process plus its workers): on a shared machine it
@@ -17,12 +18,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import statistics
 import tempfile
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+
+import harness
 
 from localmotion.config.loading import load_run
 from localmotion.plugins import make_backend, make_controller
@@ -91,8 +93,9 @@ def through_benchmark(plan: BenchmarkPlan, executor: Executor) -> Measurement:
 
 
 def append_cost_s(plan: BenchmarkPlan) -> float:
-    """Seconds per `ResultStore.append` (JSON line, flush, fsync) of this plan's records."""
-    records = [run_spec(spec) for spec in plan.episodes]
+    """Seconds per `ResultStore.append` (JSON line, flush; fsync'ed at intervals) of this
+    plan's records (without traces, which a benchmark stores apart)."""
+    records = [run_spec(spec, 0) for spec in plan.episodes]
     with tempfile.TemporaryDirectory() as folder:
         store = ResultStore(Path(folder))
         start = time.perf_counter()
@@ -111,14 +114,10 @@ def suite_plan(seeds: int) -> BenchmarkPlan:
     return resolve_benchmark(data, Path(), "x")
 
 
-def main() -> None:
-    """Measure and print the figures."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument(
-        "--seeds", type=int, default=0, help="run the default suite with this many seeds instead"
-    )
-    args = parser.parse_args()
+def figures(args: argparse.Namespace) -> harness.Figures:
+    """One round: every variant once (in turn, so a change in machine load hits them all),
+    and the figures: wall time, episodes per second (steady: first stored record to last),
+    cores kept busy (CPU / wall), the scaling and the per-episode overheads."""
     plan = suite_plan(args.seeds)
     variants: dict[str, Callable[[], Measurement]] = {
         "plain loop (run_episode)": lambda: plain_loop(plan),
@@ -127,48 +126,30 @@ def main() -> None:
         "process pool, 2 workers": lambda: through_benchmark(plan, ProcessExecutor(2)),
     }
     plain_loop(plan)  # warm caches (paths, imports) so every variant starts equal
-    load_before = os.getloadavg()[0]
-    runs: dict[str, list[Measurement]] = {name: [] for name in variants}
-    for _ in range(args.repeats):  # interleaved: a change in machine load hits every variant
-        for name, measure in variants.items():
-            runs[name].append(measure())
-    append_s = statistics.median(append_cost_s(plan) for _ in range(args.repeats))
-    print(
-        f"{'default suite' + (', more seeds' if args.seeds else '')}: "
-        f"{len(plan.episodes)} episodes ({len(plan.controllers)} controllers x "
-        f"{len(plan.scenarios)} scenarios x {len(plan.seeds)} seeds), "
-        f"median of {args.repeats} interleaved runs on {os.cpu_count()} CPUs"
+    runs = {name: measure() for name, measure in variants.items()}
+    n = len(plan.episodes)
+    found: harness.Figures = {"episodes": n}
+    for name, m in runs.items():
+        steady = (n - 1) / m.steady_s if math.isfinite(m.steady_s) else n / m.wall_s
+        found[f"{name}: wall [s]"] = m.wall_s
+        found[f"{name}: episodes/s"] = n / m.wall_s
+        found[f"{name}: steady episodes/s"] = steady
+        found[f"{name}: CPU/wall"] = m.cpu_s / m.wall_s
+    plain, inline = runs["plain loop (run_episode)"], runs["inline executor"]
+    pool1, pool2 = runs["process pool, 1 worker"], runs["process pool, 2 workers"]
+    found["scaling, 2 workers vs 1, end to end [x]"] = pool1.wall_s / pool2.wall_s
+    found["scaling, 2 workers vs 1, steady [x]"] = pool1.steady_s / pool2.steady_s
+    found["inline executor vs plain loop, per episode [ms]"] = (
+        (inline.wall_s - plain.wall_s) / n * 1e3
     )
-    print(f"load average (1 min) before/after: {load_before:.2f} / {os.getloadavg()[0]:.2f}")
-    print_figures(len(plan.episodes), runs, append_s)
-
-
-def print_figures(n: int, runs: dict[str, list[Measurement]], append_s: float) -> None:
-    """The table of the `n`-episode variants' medians, the scaling and the overheads."""
-    wall = {name: statistics.median(m.wall_s for m in ms) for name, ms in runs.items()}
-    steady = {name: statistics.median(m.steady_s for m in ms) for name, ms in runs.items()}
-    cores = {name: statistics.median(m.cpu_s / m.wall_s for m in ms) for name, ms in runs.items()}
-    plain, inline = wall["plain loop (run_episode)"], wall["inline executor"]
-    pool1, pool2 = wall["process pool, 1 worker"], wall["process pool, 2 workers"]
-    print(f"{'variant':<28}{'wall [s]':>10}{'episodes/s':>12}{'steady ep/s':>13}{'CPU/wall':>10}")
-    for name, seconds in wall.items():
-        rate = (n - 1) / steady[name] if math.isfinite(steady[name]) else n / seconds
-        print(f"{name:<28}{seconds:>10.3f}{n / seconds:>12.1f}{rate:>13.1f}{cores[name]:>10.2f}")
-    print(
-        f"scaling, 2 workers vs 1 worker: {pool1 / pool2:.2f}x end to end, "
-        f"{steady['process pool, 1 worker'] / steady['process pool, 2 workers']:.2f}x steady "
-        "(first to last record)"
-    )
-    print(
-        "machinery overhead per episode, inline executor vs plain loop: "
-        f"{(inline - plain) / n * 1e3:+.2f} ms ({(inline / plain - 1) * 100:+.1f} %)"
-    )
-    print(f"of which storing one record (JSON line + flush + fsync): {append_s * 1e3:.2f} ms")
-    print(
-        "overhead per episode, 1-worker pool vs plain loop (incl. worker start): "
-        f"{(pool1 - plain) / n * 1e3:+.2f} ms"
-    )
+    found["storing one record [ms]"] = append_cost_s(plan) * 1e3
+    found["1-worker pool vs plain loop, per episode [ms]"] = (pool1.wall_s - plain.wall_s) / n * 1e3
+    return found
 
 
 if __name__ == "__main__":
-    main()
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--seeds", type=int, default=0, help="run the default suite with this many seeds instead"
+    )
+    harness.main(parser, figures)

@@ -2,9 +2,12 @@
 executor, and scaling from 1 to 2 workers with the report and plots included.
 
     python bench/bench_sweep.py memory --episodes 2000 20000
-    python bench/bench_sweep.py overhead --episodes 2000
-    python bench/bench_sweep.py scaling --episodes 1000 --repeats 3 --engine scalar
+    python bench/bench_sweep.py overhead --episodes 2000 --rounds 3
+    python bench/bench_sweep.py scaling --episodes 1000 --rounds 3 --engine scalar
     python bench/bench_sweep.py scaling --episodes 1000 --sweep default --engine scalar
+
+Every mode takes `--json FILE`, `--against REV` and `--rounds N` (`harness.py`): a round
+runs each variant once, and each figure is the best over the rounds.
 
 `memory` runs `localmotion bench` (2 workers, records streamed, decimated traces, report and
 plots) in a subprocess and samples the resident memory of it and of its workers every 50 ms.
@@ -22,8 +25,6 @@ measured is the machinery, not the controllers.
 from __future__ import annotations
 
 import argparse
-import os
-import statistics
 import subprocess
 import sys
 import tempfile
@@ -31,6 +32,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import harness
 import psutil
 import yaml
 from bench_suite import plain_loop, through_benchmark
@@ -139,24 +141,24 @@ def run_sampled(command: list[str]) -> Sampled:
     return Sampled(wall, peak_main / 1e6, peak_worker / 1e6, main_cpu, sum(cpu_s.values()))
 
 
-def memory(sizes: list[int], engine: str) -> None:
+def memory(args: argparse.Namespace) -> harness.Figures:
     """Peak memory and wall time of `localmotion bench` at each size."""
-    print(
-        f"{'episodes':>9} {'wall [s]':>9} {'ms/episode':>11} {'main peak RSS [MB]':>19} "
-        f"{'worker peak RSS [MB]':>21} {'results.jsonl [MB]':>19} {'traces [MB]':>12}"
-    )
+    found: harness.Figures = {}
     with tempfile.TemporaryDirectory() as folder:
-        for size in sizes:
+        for size in args.episodes:
             bench = tiny_benchmark(Path(folder), size)
             out = Path(folder) / f"out{size}"
-            seen = run_sampled(_command(bench, out, 2, engine))
-            results = (out / "results.jsonl").stat().st_size / 1e6
-            traces = sum(p.stat().st_size for p in (out / "traces").glob("*.parquet")) / 1e6
-            print(
-                f"{size:>9} {seen.wall_s:>9.1f} {seen.wall_s / size * 1e3:>11.2f} "
-                f"{seen.main_mb:>19.0f} {seen.worker_mb:>21.0f} {results:>19.1f} {traces:>12.1f}"
-            )
-    print(f"load average {os.getloadavg()[0]:.1f}")
+            seen = run_sampled(_command(bench, out, 2, args.engine))
+            traces = sum(p.stat().st_size for p in (out / "traces").glob("*.parquet"))
+            found[f"{size} episodes: wall [s]"] = seen.wall_s
+            found[f"{size} episodes: ms/episode"] = seen.wall_s / size * 1e3
+            found[f"{size} episodes: main peak RSS [MB]"] = seen.main_mb
+            found[f"{size} episodes: worker peak RSS [MB]"] = seen.worker_mb
+            found[f"{size} episodes: results.jsonl [MB]"] = (
+                out / "results.jsonl"
+            ).stat().st_size / 1e6
+            found[f"{size} episodes: traces [MB]"] = traces / 1e6
+    return found
 
 
 def plain(bench: Path) -> float:
@@ -172,8 +174,9 @@ def through(bench: Path, executor: Executor) -> float:
     return steady_s * len(plan.episodes) / (len(plan.episodes) - 1)
 
 
-def overhead(size: int, repeats: int) -> None:
+def overhead(args: argparse.Namespace) -> harness.Figures:
     """Per-episode cost of each executor over a plain loop, 1 worker each."""
+    size = args.episodes[0]
     with tempfile.TemporaryDirectory() as folder:
         bench = tiny_benchmark(Path(folder), size)
         variants = {
@@ -183,24 +186,12 @@ def overhead(size: int, repeats: int) -> None:
             "dask local cluster, 1 worker": lambda: through(bench, DaskExecutor(None, 1)),
         }
         plain(bench)  # warm caches
-        times: dict[str, list[float]] = {name: [] for name in variants}
-        for _ in range(repeats):
-            for name, measure in variants.items():
-                times[name].append(measure())
-    base = statistics.median(times["plain loop"])
-    print(f"{size} episodes, median of {repeats}; load average {os.getloadavg()[0]:.1f}")
-    pool = times["process pool, 1 worker"]
-    print(
-        f"{'variant':<30}{'s':>8}{'ms/episode':>12}{'overhead ms/episode':>21}"
-        f"{'ms/episode - pool, paired':>27}"
-    )
-    for name, values in times.items():
-        t = statistics.median(values)
-        paired = statistics.median(v - p for v, p in zip(values, pool, strict=True)) / size * 1e3
-        print(
-            f"{name:<30}{t:>8.2f}{t / size * 1e3:>12.2f}{(t - base) / size * 1e3:>21.2f}"
-            f"{paired:>27.2f}"
-        )
+        times = {name: measure() for name, measure in variants.items()}
+    found: harness.Figures = {}
+    for name, t in times.items():
+        found[f"{name}: ms/episode"] = t / size * 1e3
+        found[f"{name}: overhead [ms/episode]"] = (t - times["plain loop"]) / size * 1e3
+    return found
 
 
 SPIN_LOOPS = 120_000_000  # iterations of the ceiling's pure-Python work in all [5-10 s]
@@ -225,52 +216,44 @@ def ceiling(workers: int) -> float:
         return time.perf_counter() - start
 
 
-def scaling(size: int, repeats: int, engine: str, sweep: str) -> None:
+def scaling(args: argparse.Namespace) -> harness.Figures:
     """`localmotion bench` end to end (report and plots included) with 1 and 2 workers, and
     the CPU time of its main process (serial: start, plan, storing, report) and workers;
     beside each run, the machine's own ceiling (`ceiling`) for the same number of processes."""
-    seen: dict[int, list[Sampled]] = {1: [], 2: []}
-    spun: dict[int, list[float]] = {1: [], 2: []}
+    found: harness.Figures = {}
+    walls, spun = {}, {}
     with tempfile.TemporaryDirectory() as folder:
-        bench = SWEEPS[sweep](Path(folder), size)
-        for k in range(repeats):
-            for workers in (1, 2):
-                out = Path(folder) / f"out{workers}-{k}"
-                seen[workers].append(run_sampled(_command(bench, out, workers, engine)))
-                spun[workers].append(ceiling(workers))
-    print(
-        f"{size} episodes of the {sweep} sweep (--engine {engine}), report and plots included, "
-        f"median of {repeats} interleaved runs; load average {os.getloadavg()[0]:.1f}"
-    )
-    walls = {}
-    for workers, runs in seen.items():
-        walls[workers] = statistics.median(r.wall_s for r in runs)
-        main_cpu = statistics.median(r.main_cpu_s for r in runs)
-        workers_cpu = statistics.median(r.workers_cpu_s for r in runs)
-        cpu_per_wall = statistics.median((r.main_cpu_s + r.workers_cpu_s) / r.wall_s for r in runs)
-        print(
-            f"  {workers} worker(s): {walls[workers]:.2f} s (CPU/wall {cpu_per_wall:.2f}; "
-            f"CPU main {main_cpu:.2f} s, workers {workers_cpu:.2f} s); "
-            f"ceiling work {statistics.median(spun[workers]):.2f} s"
-        )
-    machine = statistics.median(spun[1]) / statistics.median(spun[2])
-    print(f"  scaling 1 -> 2 workers: {walls[1] / walls[2]:.2f}x")
-    print(f"  the machine's ceiling (pure-Python work, no coordination): {machine:.2f}x")
-    print(f"  scaling as a share of the ceiling: {walls[1] / walls[2] / machine:.0%}")
+        bench = SWEEPS[args.sweep](Path(folder), args.episodes[0])
+        for workers in (1, 2):
+            run = run_sampled(_command(bench, Path(folder) / f"out{workers}", workers, args.engine))
+            walls[workers], spun[workers] = run.wall_s, ceiling(workers)
+            found[f"{workers} worker(s): wall [s]"] = run.wall_s
+            found[f"{workers} worker(s): CPU/wall"] = (
+                run.main_cpu_s + run.workers_cpu_s
+            ) / run.wall_s
+            found[f"{workers} worker(s): CPU of the main process [s]"] = run.main_cpu_s
+            found[f"{workers} worker(s): CPU of the workers [s]"] = run.workers_cpu_s
+            found[f"{workers} worker(s): ceiling work [s]"] = spun[workers]
+    machine = spun[1] / spun[2]
+    found["scaling 1 -> 2 workers [x]"] = walls[1] / walls[2]
+    found["the machine's ceiling (pure-Python work, no coordination) [x]"] = machine
+    found["scaling as a share of the ceiling"] = walls[1] / walls[2] / machine
+    return found
 
 
-def main() -> None:
-    """Parse the command line and run one measurement."""
+MODES = {"memory": memory, "overhead": overhead, "scaling": scaling}
+
+
+if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("what", choices=["memory", "overhead", "scaling"])
+    parser.add_argument("what", choices=sorted(MODES))
     parser.add_argument("--episodes", type=int, nargs="+", default=[2000])
-    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument(
         "--engine",
         choices=["auto", "scalar"],
         default="auto",
-        help="`localmotion bench --engine` (memory, scaling): auto steps the kinematic "
-        "episodes in lockstep, one share per worker; scalar runs them one by one",
+        help="`localmotion bench --engine` (memory, scaling): auto runs the kinematic "
+        "episodes on the compiled engine, one share per worker; scalar runs them one by one",
     )
     parser.add_argument(
         "--sweep",
@@ -278,14 +261,4 @@ def main() -> None:
         default="tiny",
         help="scaling: tiny episodes (the machinery) or the default suite's kinematic part",
     )
-    args = parser.parse_args()
-    if args.what == "memory":
-        memory(args.episodes, args.engine)
-    elif args.what == "overhead":
-        overhead(args.episodes[0], args.repeats)
-    else:
-        scaling(args.episodes[0], args.repeats, args.engine, args.sweep)
-
-
-if __name__ == "__main__":
-    main()
+    harness.main(parser, lambda args: MODES[args.what](args))

@@ -1,29 +1,30 @@
-"""What the traffic layer costs per tick: this tree against a baseline revision, side by side.
+"""What the traffic layer costs per tick, and its parts per call.
 
-    python bench/bench_traffic.py [--baseline 355213e] [--repeats 7]
+    python bench/bench_traffic.py [--rounds 7] [--json FILE] [--against 355213e]
 
-The baseline (by default the last commit before the traffic layer) is extracted with
-`git archive` into a temporary folder. Each case is an episode run in a fresh process per tree
-and repeat, baseline and current alternating so both see the same machine load; the best of
-`repeats` is kept. Per tick, of the episode loop after reset (imports, SUMO's start and warm-up
-excluded): *µs per tick* is the whole loop (controller, traffic bound, log, backend step),
-*µs per step* the part inside the backend's `step`.
+Each case is an episode run in a fresh process; with `--rounds` each figure is the best over
+the rounds, and with `--against REV` (the last commit before the traffic layer was 355213e)
+the same figures of that revision alternate with this tree's (`harness.py`). Per tick, of the
+episode loop after reset (imports, SUMO's start and warm-up excluded): *µs per tick* is the
+whole loop (controller, traffic bound, log, backend step), *µs per step* the part inside the
+backend's `step`.
 
-Cases: the kinematic `lesson` scenario (pure_pursuit) as it is, and — current tree
-only, against the baseline's plain tick — with scripted traffic (a lead vehicle and a light);
-every bundled SUMO scenario with pure_pursuit steering the ego.
+Cases: the kinematic `lesson` scenario (pure_pursuit) as it is and with scripted traffic (a
+lead vehicle and a light; a revision without scripted traffic runs it without); every bundled
+SUMO scenario with pure_pursuit steering the ego. Then the traffic layer's parts, µs per call
+(NaN on a revision without them).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
+import math
 import subprocess
 import sys
-import tarfile
-import tempfile
 from pathlib import Path
+
+import harness
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "sumo_scenarios"
@@ -70,36 +71,20 @@ print(json.dumps({"ticks": ticks, "tick_us": loop_s / ticks * 1e6,
 """
 
 
-def extract(revision: str, folder: Path) -> Path:
-    """The tree of `revision` of this repository, unpacked into `folder`."""
-    archive = folder / "baseline.tar"
-    subprocess.run(["git", "-C", str(ROOT), "archive", "-o", str(archive), revision], check=True)
-    with tarfile.open(archive) as tar:
-        tar.extractall(folder / "tree", filter="data")
-    return folder / "tree"
-
-
-def probe(tree: Path, case: dict) -> dict:
-    """One episode of `case` with the code of `tree`, in its own process."""
-    env = dict(os.environ, PYTHONPATH=f"{tree}{os.pathsep}{tree / 'plugins'}")
+def probe(case: dict) -> dict | None:
+    """One episode of `case` in its own process, with this interpreter's library (None: that
+    library cannot run it)."""
     done = subprocess.run(
-        [sys.executable, "-c", PROBE, json.dumps(case), str(tree / "bench")],
+        [sys.executable, "-c", PROBE, json.dumps(case), str(ROOT / "bench")],
         capture_output=True,
         text=True,
-        env=env,
-        cwd=tree,
         check=False,
         timeout=600,
     )
     if done.returncode != 0:
-        raise RuntimeError(f"{case} on {tree}: {done.stderr.strip().splitlines()[-1:]}")
+        print(f"{case}: {done.stderr.strip().splitlines()[-1:]}", file=sys.stderr)
+        return None
     return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def keep_best(results: dict, key: tuple[str, str], run: dict) -> None:
-    """Keep the fastest run per (case, tree)."""
-    if key not in results or run["tick_us"] < results[key]["tick_us"]:
-        results[key] = run
 
 
 LAYER = """
@@ -124,70 +109,53 @@ def per_call_us(call):
     return min(timeit.repeat(call, number=20000, repeat=5)) / 20000 * 1e6
 for name, obs in (("empty", Observation(state, path)),
                   ("leader, red light, 2 limits", Observation(state, path, surroundings=busy))):
-    print(f"| TrafficGuard.bound, surroundings {name} | "
-          f"{per_call_us(lambda: guard.bound(obs, command)):.2f} |")
-print(f"| ScriptedTraffic.update (leader + light) | "
-      f"{per_call_us(lambda: traffic.update(10.0, 0.0, 1.0)):.2f} |")
+    print(f"TrafficGuard.bound, surroundings {name} [µs]",
+          per_call_us(lambda: guard.bound(obs, command)), sep="\t")
+print("ScriptedTraffic.update (leader + light) [µs]",
+      per_call_us(lambda: traffic.update(10.0, 0.0, 1.0)), sep="\t")
 """
+LAYER_PARTS = (
+    "TrafficGuard.bound, surroundings empty [µs]",
+    "TrafficGuard.bound, surroundings leader, red light, 2 limits [µs]",
+    "ScriptedTraffic.update (leader + light) [µs]",
+)
 
 
-def layer_costs() -> str:
-    """Per-call cost of the traffic layer's own parts in this tree, in a fresh process [µs]."""
+def layer_costs() -> harness.Figures:
+    """Per-call cost of the traffic layer's own parts, in a fresh process [µs] (NaN where the
+    library has none)."""
     code = f"TRAFFIC = {LESSON_TRAFFIC!r}\n" + LAYER
-    env = dict(os.environ, PYTHONPATH=f"{ROOT}{os.pathsep}{ROOT / 'plugins'}")
     done = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        env=env,
-        check=True,
-        timeout=600,
+        [sys.executable, "-c", code], capture_output=True, text=True, check=False, timeout=600
     )
-    return done.stdout
+    found = dict.fromkeys(LAYER_PARTS, math.nan)
+    if done.returncode == 0:
+        found |= {
+            name: float(us) for name, us in (line.split("\t") for line in done.stdout.splitlines())
+        }
+    return found
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Print a Markdown table: baseline and current µs per tick and per step, and ratios."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--baseline", default="355213e", help="git revision to compare with")
-    parser.add_argument("--repeats", type=int, default=7, help="runs per case (best is kept)")
-    args = parser.parse_args(argv)
+def figures(args: argparse.Namespace) -> harness.Figures:
+    """One round: every case's episode once, then the layer's parts."""
     cases = {"kinematic lesson": {"file": "", "traffic": None}}
+    cases["kinematic lesson + traffic"] = {"file": "", "traffic": LESSON_TRAFFIC}
     cases |= {
         f"sumo {f.parent.name}/{f.stem}": {"file": str(f), "traffic": None}
         for f in sorted(SCENARIOS.glob("*/*.yaml"))
     }
-    with tempfile.TemporaryDirectory(prefix="bench-traffic-") as tmp:
-        base_tree = extract(args.baseline, Path(tmp))
-        trees = {"baseline": base_tree, "current": ROOT}
-        results: dict[tuple[str, str], dict] = {}
-        for name, case in cases.items():
-            for _ in range(args.repeats):  # alternate, so both trees see the same load
-                for label, tree in trees.items():
-                    keep_best(results, (name, label), probe(tree, case))
-                if name == "kinematic lesson":
-                    traffic = probe(ROOT, {"file": "", "traffic": LESSON_TRAFFIC})
-                    keep_best(results, ("kinematic lesson + traffic", "current"), traffic)
-    results["kinematic lesson + traffic", "baseline"] = results["kinematic lesson", "baseline"]
-    out = sys.stdout
-    out.write(
-        "| case | ticks (base / now) | µs per tick: baseline | current | ratio "
-        "| µs per step: baseline | current | ratio |\n|---|---:|---:|---:|---:|---:|---:|---:|\n"
-    )
-    for name in [*cases, "kinematic lesson + traffic"]:
-        b, c = results[name, "baseline"], results[name, "current"]
-        out.write(
-            f"| {name} | {b['ticks']} / {c['ticks']} | {b['tick_us']:.1f} | {c['tick_us']:.1f} "
-            f"| {c['tick_us'] / b['tick_us']:.2f} | {b['step_us']:.1f} | {c['step_us']:.1f} "
-            f"| {c['step_us'] / b['step_us']:.2f} |\n"
-        )
-        for label, r in (("baseline", b), ("current", c)):
-            if r["status"] != "goal":
-                out.write(f"<!-- {name} ({label}) ended with status {r['status']} -->\n")
-    out.write("\n| traffic layer part (current tree) | µs per call |\n|---|---:|\n")
-    out.write(layer_costs())
-    return 0
+    found: harness.Figures = {}
+    for name, case in cases.items():
+        run = probe(case)
+        if run is None and case["traffic"]:  # a revision without scripted traffic
+            run = probe({**case, "traffic": None})
+        if run is None:  # said why on stderr (a network not built yet, `sumo_scenarios/build.py`)
+            continue
+        found[f"{name}: ticks"] = run["ticks"]
+        found[f"{name}: µs per tick"] = run["tick_us"]
+        found[f"{name}: µs per step"] = run["step_us"]
+    return found | layer_costs()
 
 
 if __name__ == "__main__":
-    raise SystemExit(main())
+    harness.main(argparse.ArgumentParser(description=__doc__.splitlines()[0]), figures)

@@ -29,6 +29,11 @@ RUNS = {  # script -> (arguments, quick arguments)
         ["--repeats", "5", "--lesson-max-points", "500"],
         ["--ticks", "100", "--repeats", "1", "--lesson-max-points", "500"],
     ),
+    "bench_suite.py": ([], ["--seeds", "1"]),
+    "bench_sweep.py": (["overhead", "--episodes", "500"], ["overhead", "--episodes", "20"]),
+    "bench_traffic.py": ([], []),
+    "bench_sumo.py": ([], []),
+    "bench_highway.py": (["--seconds", "20"], ["--seconds", "2"]),
 }
 
 
