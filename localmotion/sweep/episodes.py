@@ -438,10 +438,14 @@ def run_spec(
 
     The episodes of a backend that declares `runs_in_own_process` (libsumo keeps one
     simulation per process) run in a child interpreter, one at a time, whichever executor
-    runs them (`run_in_own_process`).
+    runs them (`run_in_own_process`); so does an episode with a `limit_s` off the main
+    thread (Dask's worker threads), which no timer could interrupt there: the child's main
+    thread takes the limit, and a child deaf to it is killed FRESH_GRACE_S later.
     """
     registered = backends()
     if spec.backend in registered and registered.get(spec.backend).runs_in_own_process:
+        return run_in_own_process(spec, trace_ticks, limit_s)
+    if limit_s is not None and threading.current_thread() is not threading.main_thread():
         return run_in_own_process(spec, trace_ticks, limit_s)
     return run_here(spec, trace_ticks, limit_s)
 

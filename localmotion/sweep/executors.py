@@ -557,10 +557,18 @@ class DaskExecutor:
 
     Give the scheduler `address`, an existing `distributed.Client`, or neither: then a
     `LocalCluster` of `workers` single-threaded worker processes is started on this machine
-    (its dashboard is at `dashboard_link`).
+    (its dashboard is at `dashboard_link`). Each episode gets `limit_s` [s] of wall time
+    (None: no limit): a worker thread cannot take a timer, so it runs the episode in a child
+    interpreter that can (`run_spec`).
     """
 
-    def __init__(self, address: str | None = None, workers: int = 1, client: Any = None) -> None:
+    def __init__(
+        self,
+        address: str | None = None,
+        workers: int = 1,
+        client: Any = None,
+        limit_s: float | None = EPISODE_LIMIT_S,
+    ) -> None:
         if address is not None and client is not None:
             raise ExecutorError("give a Dask scheduler address or a client, not both")
         if workers < 1:
@@ -568,6 +576,7 @@ class DaskExecutor:
         self.address = address
         self.workers = workers
         self.client = client
+        self.limit_s = limit_s
         self.dashboard_link: str | None = None
         self.on_compile: Callable[[], None] | None = None  # never called (see `Executor`)
         self._cluster: Any = None
@@ -623,7 +632,9 @@ class DaskExecutor:
         def submit() -> bool:
             chunk = _take(stream, sizer.size())
             if chunk:
-                future = self.client.submit(run_chunk, chunk, trace_ticks, pure=False)
+                future = self.client.submit(
+                    run_chunk, chunk, trace_ticks, False, self.limit_s, pure=False
+                )
                 futures.add(future)
                 pending.add(future)
             return bool(chunk)
@@ -708,7 +719,7 @@ def make_executor(
     name: str, workers: int, scheduler: str | None, limit_s: float | None = EPISODE_LIMIT_S
 ) -> Executor:
     """The executor called `name` ('process', 'inline' or 'dask'); episodes get `limit_s` [s]
-    of wall time each (on Dask, whose worker threads cannot take a timer, none)."""
+    of wall time each."""
     if scheduler is not None and name != "dask":
         raise ExecutorError(f"--scheduler is for --executor dask only (got --executor {name})")
     if name == "process":
@@ -716,5 +727,5 @@ def make_executor(
     if name == "inline":
         return InlineExecutor(limit_s)
     if name == "dask":
-        return DaskExecutor(scheduler, workers)
+        return DaskExecutor(scheduler, workers, limit_s=limit_s)
     raise ExecutorError(f"--executor: unknown '{name}'; choose one of {', '.join(EXECUTOR_NAMES)}")

@@ -397,11 +397,17 @@ def _misbehaving_benchmark(folder: Path, how: str, seeds: int = 2) -> Path:
 
 @pytest.mark.usefixtures("misbehaving")
 @pytest.mark.parametrize(
-    ("executor", "how"), [("process", "spin"), ("inline", "spin"), ("process", "sleep_in_reset")]
+    ("executor", "how"),
+    [("process", "spin"), ("inline", "spin"), ("process", "sleep_in_reset"), ("dask", "spin")],
 )
 def test_a_hanging_controller_is_recorded_as_timed_out_and_the_others_complete(
-    tmp_path: Path, executor: str, how: str
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, executor: str, how: str
 ) -> None:
+    if executor == "dask":
+        pytest.importorskip("distributed")
+        # A local cluster's worker processes find the plugin on PYTHONPATH.
+        paths = [str(tmp_path / "site"), os.environ.get("PYTHONPATH", "")]
+        monkeypatch.setenv("PYTHONPATH", os.pathsep.join(p for p in paths if p))
     bench = _misbehaving_benchmark(tmp_path, how)
     out = tmp_path / "out"
     args = ["bench", str(bench), "-o", str(out), "--no-plots", "--engine", "scalar"]
