@@ -218,12 +218,15 @@ def _small_tmpfs(folder: Path, size: str) -> Iterator[Callable[[str], None]]:
     """A real tmpfs of `size` mounted on `folder` (skips where mounting is not allowed); yields
     a function that resizes it."""
     folder.mkdir()
-    mounted = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
-        capture_output=True,
-        check=False,
-    )
-    if mounted.returncode != 0:
+    try:
+        mounted = subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(folder)],
+            capture_output=True,
+            check=False,
+        )
+    except OSError as exc:  # no mount(8) at all
+        pytest.skip(f"cannot mount a tmpfs here: {exc}")
+    if mounted.returncode != 0:  # e.g. not root: the RLIMIT_FSIZE test still runs
         pytest.skip(f"cannot mount a tmpfs here: {mounted.stderr.decode().strip()}")
 
     def resize(new_size: str) -> None:
