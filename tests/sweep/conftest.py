@@ -9,6 +9,16 @@ import yaml
 
 from localmotion.sweep import Record, read_records
 
+_RING = Path(__file__).resolve().parents[2] / "sumo_scenarios" / "ring"
+SHORT_RING = {  # the bundled SUMO ring's first edge, 3 s of it
+    "type": "sumo",
+    "name": "ring",
+    "net_file": str(_RING / "ring.net.xml"),
+    "routes_files": [str(_RING / "ring.rou.xml")],
+    "route_edges": ["e0"],
+    "time_limit_s": 3.0,
+}
+
 # Short kinematic scenarios so a matrix of them runs in a few seconds.
 SMALL_SCENARIOS = [
     {

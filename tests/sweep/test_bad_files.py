@@ -21,7 +21,7 @@ from localmotion.plugins.manager import unregister_plugin
 from localmotion.sweep import load_benchmark
 from localmotion.sweep.plots import file_slug
 
-from .conftest import write_benchmark
+from .conftest import SHORT_RING, write_benchmark
 
 GOOD = {"controllers": ["pure_pursuit"], "scenarios": ["lesson"]}
 
@@ -192,17 +192,6 @@ def test_speeds_for_a_controller_without_a_speed_field_fail_clearly(tmp_path: Pa
             load_benchmark(bench)
     finally:
         unregister_plugin("test-no-speed")
-
-
-RING = Path(__file__).resolve().parents[2] / "sumo_scenarios" / "ring"
-SHORT_RING = {
-    "type": "sumo",
-    "name": "ring",
-    "net_file": str(RING / "ring.net.xml"),
-    "routes_files": [str(RING / "ring.rou.xml")],
-    "route_edges": ["e0"],
-    "time_limit_s": 3.0,
-}
 
 
 def _bench_cli(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:

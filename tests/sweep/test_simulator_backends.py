@@ -18,7 +18,7 @@ from localmotion.sweep.episodes import (
     run_spec,
 )
 
-from .conftest import write_benchmark
+from .conftest import SHORT_RING, write_benchmark
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -112,16 +112,7 @@ def test_a_highway_env_scenario_declares_its_lanes_speed(tmp_path: Path) -> None
 def test_a_kept_child_interpreter_gives_a_fresh_ones_records_and_a_failure_ends_it(
     tmp_path: Path,
 ) -> None:
-    ring = REPO / "sumo_scenarios" / "ring"
-    short_ring = {  # the ring's first edge, 3 s of it
-        "type": "sumo",
-        "name": "ring",
-        "net_file": str(ring / "ring.net.xml"),
-        "routes_files": [str(ring / "ring.rou.xml")],
-        "route_edges": ["e0"],
-        "time_limit_s": 3.0,
-        "sumo": {"step_length_s": 0.1},
-    }
+    short_ring = {**SHORT_RING, "sumo": {"step_length_s": 0.1}}
     bench = write_benchmark(
         tmp_path, {"controllers": ["pure_pursuit"], "scenarios": [short_ring], "seeds": [0, 1]}
     )
