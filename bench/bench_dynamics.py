@@ -99,12 +99,12 @@ def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
     assert chosen is not None, "an episode for the compiled loop"
     prepared, law = chosen
     arrays = compiled.kernel_path(prepared.path, law.curvature_ranges)
-    params, start, advance = compiled._kernel_inputs(prepared, task.scenario)  # type: ignore[arg-type]
+    params, start, vehicle = compiled._kernel_inputs(prepared, task.scenario)  # type: ignore[arg-type]
     law_params = law.values(task.controller, prepared.vehicle)
     log = np.empty((TABLE_ROWS, int(task.scenario.time_limit_s / task.scenario.dt_s) + 3))
     work = np.empty(kernel.WORK_SIZE)
     arguments = (*arrays, params, law_params, start, compiled._CODES, log, work)
-    loop = kernel.loop_for(law, advance).run_episode
+    loop = kernel.loop_for(law, *vehicle).run_episode
     loop(*arguments)  # the compiled code loaded (compiled on a first run)
     return harness.best_of(lambda: lambda: loop(*arguments)[0], repeats)
 

@@ -2,8 +2,10 @@
 
 `commonroad-vehicle-models` (package `vehiclemodels`, the `dynamics` extra) states the
 right-hand sides: the kinematic single-track model (`vehicle_dynamics_ks`, about the rear
-axle) and the single-track model with linear tyres (`vehicle_dynamics_st`, about the centre of
-mass; kinematic below 0.1 m/s). Their inputs are the steering rate and the longitudinal
+axle), the single-track model with linear tyres (`vehicle_dynamics_st`, about the centre of
+mass; kinematic below 0.1 m/s) and the single-track drift model (`vehicle_dynamics_std`:
+Pacejka tyres with combined slip, wheel speeds, blended with the kinematic model below
+0.2 m/s). Their inputs are the steering rate and the longitudinal
 acceleration. Each control period holds both constant: the rate that brings the wheels to the
 angle the kinematic bicycle would reach (`steer_towards`, so the angle and rate limits are the
 same), and the acceleration that brings the speed to the limited command (`next_speed`).
@@ -34,8 +36,9 @@ from localmotion.geometry import Pose2D, wrap_angle
 try:  # the `dynamics` extra; without it `plant` raises the error that names its install line
     from vehiclemodels.vehicle_dynamics_ks import vehicle_dynamics_ks
     from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
+    from vehiclemodels.vehicle_dynamics_std import vehicle_dynamics_std
 except ImportError:
-    vehicle_dynamics_ks = vehicle_dynamics_st = None
+    vehicle_dynamics_ks = vehicle_dynamics_st = vehicle_dynamics_std = None
 
 EXTRA = "dynamics"  # the localmotion extra that installs vehiclemodels
 GRAVITY_MPS2 = 9.81  # as vehiclemodels' own equations take it
@@ -43,7 +46,8 @@ CARS = {"ford_escort": 1, "bmw_320i": 2, "vw_vanagon": 3, "semi_trailer_truck": 
 CarName = Literal["ford_escort", "bmw_320i", "vw_vanagon", "semi_trailer_truck"]
 RK4_STABLE_STEP = 2.0  # largest rate × sub-step taken (RK4's real stability bound is 2.785)
 
-KINEMATIC_SINGLE_TRACK, SINGLE_TRACK = 1, 2  # model codes (`Plant.kind`; 0: a kinematic model)
+# Model codes (`Plant.kind`; 0: a kinematic model of `localmotion.control.vehicle`).
+KINEMATIC_SINGLE_TRACK, SINGLE_TRACK, SINGLE_TRACK_DRIFT = 1, 2, 3
 
 
 class CarParameters(BaseModel):
@@ -178,8 +182,8 @@ class SteeringBounds:
 class Plant:
     """A configured model ready to step: its right-hand side, parameters and limits."""
 
-    kind: int  # KINEMATIC_SINGLE_TRACK or SINGLE_TRACK
-    params: ModelParameters  # p, with the limits in force
+    kind: int  # KINEMATIC_SINGLE_TRACK, SINGLE_TRACK or SINGLE_TRACK_DRIFT
+    params: Any  # p, with the limits in force: a ModelParameters, the drift model's CommonRoad's
     car: CarParameters
     steering: SteeringBounds
     stiff_rate_mps: float  # the tyre dynamics' fastest rate × speed (0: not stiff) [m/s²]
@@ -248,13 +252,13 @@ class _SingleTrackBase(VehicleConfigBase):
         steer = steer_towards(model.steering, model.car.wheelbase_m, state, command, dt_s)
         pose, v_x = state.pose, state.speed_mps
         now = (pose.x_m, pose.y_m, pose.yaw_rad, v_x, state.steer_rad, state.yaw_rate_radps)
-        x_m, y_m, yaw, speed, steer, yaw_rate, slip = advance(
+        (x_m, y_m, yaw, speed, steer, yaw_rate, slip), _ = advance(
             model.params,
             model.kind,
             (self.substep_s, model.stiff_rate_mps),
             (*now, state.slip_rad),
-            self.next_speed(state, command, dt_s),
-            steer,
+            (0.0, 0.0),
+            (self.next_speed(state, command, dt_s), steer),
             dt_s,
         )
         pose = Pose2D(x_m, y_m, wrap_angle(yaw))
@@ -289,6 +293,61 @@ class SingleTrackConfig(_SingleTrackBase):
         return self
 
 
+@dataclass(frozen=True, slots=True)
+class DriftState(VehicleState):
+    """A vehicle state with the drift model's wheel speeds (front, rear) [rad/s]."""
+
+    wheel_speeds_radps: tuple[float, float] = (0.0, 0.0)
+
+
+class SingleTrackDriftConfig(SingleTrackConfig):
+    """CommonRoad's single-track drift model: Pacejka tyres (combined slip, saturating at the
+    friction limit), wheel speeds, brake and drive torque split (a named car only: its tyre
+    parameters are CommonRoad's)."""
+
+    type: Literal["single_track_drift"] = "single_track_drift"  # type: ignore[assignment]
+
+    @property
+    def batchable(self) -> bool:
+        """The compiled engine runs no drift model (numba does not reach CommonRoad's tyre
+        functions through their module): its episodes run on the scalar loop."""
+        return False
+
+    @model_validator(mode="after")
+    def _named_car(self) -> SingleTrackDriftConfig:
+        if not isinstance(self.parameters, str):
+            raise ValueError(
+                "parameters: a mapping; the drift model takes a named car (its Pacejka tyre "
+                f"parameters are CommonRoad's): allowed: {', '.join(CARS)} but the truck"
+            )
+        return self
+
+    def step(self, state: VehicleState, command: Command, dt_s: float) -> VehicleState:
+        """As the single-track model's, the wheel speeds carried in a `DriftState` (at the
+        start: rolling freely, as CommonRoad's `init_std` sets them)."""
+        model = plant(self)
+        steer = steer_towards(model.steering, model.car.wheelbase_m, state, command, dt_s)
+        pose, v_x = state.pose, state.speed_mps
+        if isinstance(state, DriftState):
+            wheels = state.wheel_speeds_radps
+        else:
+            radius = model.params.R_w
+            wheels = (v_x * math.cos(state.steer_rad) / radius, v_x / radius)
+        now = (pose.x_m, pose.y_m, pose.yaw_rad, v_x, state.steer_rad, state.yaw_rate_radps)
+        (x_m, y_m, yaw, speed, steer, yaw_rate, slip), wheels = advance(
+            model.params,
+            model.kind,
+            (self.substep_s, model.stiff_rate_mps),
+            (*now, state.slip_rad),
+            wheels,
+            (self.next_speed(state, command, dt_s), steer),
+            dt_s,
+        )
+        pose = Pose2D(x_m, y_m, wrap_angle(yaw))
+        time_s = state.time_s + dt_s
+        return DriftState(pose, speed, time_s, steer, yaw_rate, slip, wheels)
+
+
 DynamicConfig = KinematicSingleTrackConfig | SingleTrackConfig
 
 
@@ -299,16 +358,17 @@ the longitudinal speed [m/s], the steering angle [rad], the yaw rate [rad/s], th
 
 
 def advance(
-    p: ModelParameters,
+    p: Any,
     kind: int,
     steps: tuple[float, float],
     state: State,
-    speed_mps: float,
-    steer_rad: float,
+    wheels: tuple[float, float],
+    targets: tuple[float, float],
     dt_s: float,
-) -> State:
-    """`state` after `dt_s` of CommonRoad's model `kind`, the inputs held that take
-    it to `speed_mps` (longitudinal) and `steer_rad`: RK4 in sub-steps by `substeps` of
+) -> tuple[State, tuple[float, float]]:
+    """`state` and the drift model's `wheels` speeds [rad/s] (the other models leave them)
+    after `dt_s` of CommonRoad's model `kind`, the inputs held that take it to the `targets`
+    (longitudinal speed [m/s], steering angle [rad]): RK4 in sub-steps by `substeps` of
     `steps` (longest sub-step [s], stiff rate × speed [m/s²]); the yaw is not wrapped.
 
     Plain float code on lists and tuples: the scalar model's step and the compiled loop's
@@ -316,28 +376,35 @@ def advance(
     unchanged."""
     b = p.b
     x_m, y_m, yaw, v_x, steer, yaw_rate, slip = state
-    if kind == SINGLE_TRACK:  # about the centre of mass, speed along its velocity
+    if kind == KINEMATIC_SINGLE_TRACK:
+        x = [x_m, y_m, steer, v_x, yaw]
+        target = targets[0]
+    else:  # about the centre of mass, speed along its velocity
         c, s = math.cos(yaw), math.sin(yaw)
         x = [x_m + b * c, y_m + b * s, steer, v_x / math.cos(slip), yaw, yaw_rate, slip]
-        target = speed_mps / math.cos(slip)
-    else:
-        x = [x_m, y_m, steer, v_x, yaw]
-        target = speed_mps
-    inputs = ((steer_rad - steer) / dt_s, (target - x[3]) / dt_s)
+        target = targets[0] / math.cos(slip)
+        if kind == SINGLE_TRACK_DRIFT:
+            x.append(wheels[0])
+            x.append(wheels[1])
+    inputs = ((targets[1] - steer) / dt_s, (target - x[3]) / dt_s)
     x = rk4(kind, x, inputs, p, dt_s, substeps(dt_s, steps[0], steps[1], x[3]))
-    if kind == SINGLE_TRACK:
-        c, s = math.cos(x[4]), math.sin(x[4])
-        return (x[0] - b * c, x[1] - b * s, x[4], x[3] * math.cos(x[6]), x[2], x[5], x[6])
-    length = p.a + b
-    rate = x[3] * math.tan(x[2]) / length
-    return (x[0], x[1], x[4], x[3], x[2], rate, math.atan(b * math.tan(x[2]) / length))
+    if kind == KINEMATIC_SINGLE_TRACK:
+        length = p.a + b
+        rate = x[3] * math.tan(x[2]) / length
+        kinematic = (x[0], x[1], x[4], x[3], x[2], rate, math.atan(b * math.tan(x[2]) / length))
+        return kinematic, wheels
+    c, s = math.cos(x[4]), math.sin(x[4])
+    moved = (x[0] - b * c, x[1] - b * s, x[4], x[3] * math.cos(x[6]), x[2], x[5], x[6])
+    return moved, ((x[7], x[8]) if kind == SINGLE_TRACK_DRIFT else wheels)
 
 
 def right_hand_side(kind: int, x: list[float], u: Sequence[float], p: Any) -> list[float]:
     """CommonRoad's x' = f(x, u, p) of the model `kind`."""
     if kind == SINGLE_TRACK:
         return vehicle_dynamics_st(x, u, p)
-    return vehicle_dynamics_ks(x, u, p)
+    if kind == KINEMATIC_SINGLE_TRACK:
+        return vehicle_dynamics_ks(x, u, p)
+    return vehicle_dynamics_std(x, u, p)
 
 
 def rk4(
@@ -410,11 +477,37 @@ def _make_plant(config: DynamicConfig) -> Plant:
             config.max_speed_mps,
         ),
     )
+    if isinstance(config, SingleTrackDriftConfig):
+        import_extra("vehiclemodels.vehicle_dynamics_std", "the single_track_drift model", EXTRA)
+        drift = _drift_parameters(config, params)
+        return Plant(SINGLE_TRACK_DRIFT, drift, car, steering, _wheel_rate(config, drift))
     if isinstance(config, SingleTrackConfig):
         import_extra("vehiclemodels.vehicle_dynamics_st", "the single_track model", EXTRA)
         return Plant(SINGLE_TRACK, params, car, steering, _stiff_rate(config))
     import_extra("vehiclemodels.vehicle_dynamics_ks", "kinematic_single_track", EXTRA)
     return Plant(KINEMATIC_SINGLE_TRACK, params, car, steering, 0.0)
+
+
+def _drift_parameters(config: SingleTrackDriftConfig, limits: ModelParameters) -> Any:
+    """CommonRoad's full parameter set of the named car, with the limits in force."""
+    module = import_extra("vehiclemodels.vehicle_parameters", "the drift model", EXTRA)
+    p = module.setup_vehicle_parameters(vehicle_id=CARS[str(config.parameters)])
+    for name, value in limits.steering._asdict().items():
+        setattr(p.steering, name, value)
+    for name, value in limits.longitudinal._asdict().items():
+        setattr(p.longitudinal, name, value)
+    return p
+
+
+def _wheel_rate(config: SingleTrackDriftConfig, p: Any) -> float:
+    """A bound on the fastest rate × speed of the drift model (parameters `p`) [m/s²]: its
+    wheels' spin, R_w²·K_x/I_y_w with the Pacejka slip stiffness K_x = p_kx1·F_z at the
+    heavier axle's load and the largest acceleration's transfer (or the single-track tyres'
+    rate where that is faster)."""
+    transfer = max(config.max_accel_mps2, config.max_decel_mps2) * p.h_s
+    load_n = p.m * (GRAVITY_MPS2 * max(p.a, p.b) + transfer) / (p.a + p.b)
+    spin = p.R_w * p.R_w * p.tire.p_kx1 * load_n / p.I_y_w
+    return max(spin, _stiff_rate(config))
 
 
 def _stiff_rate(config: SingleTrackConfig) -> float:

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from localmotion.control.dynamics import KinematicSingleTrackConfig, SingleTrackConfig
+from localmotion.control.dynamics import (
+    KinematicSingleTrackConfig,
+    SingleTrackConfig,
+    SingleTrackDriftConfig,
+)
 from localmotion.control.unions import tagged_union
 from localmotion.control.vehicle import BicycleConfig, UnicycleConfig
 
@@ -11,5 +15,6 @@ VehicleConfig = tagged_union(
     BicycleConfig,
     KinematicSingleTrackConfig,
     SingleTrackConfig,
+    SingleTrackDriftConfig,
     default="bicycle",
 )

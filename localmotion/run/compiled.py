@@ -7,7 +7,7 @@ from __future__ import annotations
 import functools
 import math
 import time
-from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -37,11 +37,11 @@ def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
     episode end) per tick."""
     scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
     seg, s_vertex, vertex, geo = kernel_path(m.path, law.curvature_ranges)
-    params, start, advance = _kernel_inputs(m, scenario)
+    params, start, vehicle = _kernel_inputs(m, scenario)
     law_params, work = law.values(m.task.controller, m.vehicle), np.empty(kernel.WORK_SIZE)
     log = np.empty((TABLE_ROWS, int(scenario.time_limit_s / scenario.dt_s) + 3))
     start_ns = time.perf_counter_ns()
-    ticks, code = kernel.loop_for(law, advance).run_episode(
+    ticks, code = kernel.loop_for(law, *vehicle).run_episode(
         seg, s_vertex, vertex, geo, params, law_params, start, _CODES, log, work
     )
     log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
@@ -80,9 +80,9 @@ def kernel_path(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
 
 def _kernel_inputs(
     m: Prepared, scenario: KinematicScenario
-) -> tuple[np.ndarray, np.ndarray, Callable[..., None] | None]:
+) -> tuple[np.ndarray, np.ndarray, tuple[Any, ...]]:
     """An episode's `params` and `start` vectors (`kernel.PARAMS`, `START`) and its vehicle
-    model's advance (None: the kinematic models')."""
+    model's code, `kernel.loop_for`'s `advance` and `rebound` (none: the kinematic models')."""
     vehicle = scenario.vehicle
     fields = vars(vehicle)
     values = {
@@ -108,18 +108,18 @@ def _kernel_inputs(
         "stiff_rate_mps": 0.0,
     }
     car: tuple[float, ...] = ()
-    advance = None
+    code: tuple[Any, ...] = ()
     if isinstance(vehicle, DynamicConfig):
         # Imported here: CommonRoad's models are an extra, compiled only where one drives.
         from localmotion.run import compiled_vehicle
 
         dynamic, car = compiled_vehicle.kernel_values(vehicle)
         values.update(dynamic)
-        advance = compiled_vehicle.advance
+        code = (compiled_vehicle.advance, compiled_vehicle.REBOUND)
     s = m.state
     start = (s.pose.x_m, s.pose.y_m, s.pose.yaw_rad, s.speed_mps, s.time_s, s.steer_rad)
     params = np.array([*(values[name] for name in kernel.PARAMS), *car])
-    return params, np.array((*start, s.yaw_rate_radps, s.slip_rad)), advance
+    return params, np.array((*start, s.yaw_rate_radps, s.slip_rad)), code
 
 
 def controller_values(config: FollowerConfig, spec: VehicleSpec) -> dict[str, float]:

@@ -10,9 +10,14 @@ imported where a dynamic model drives: it needs the `dynamics` extra.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
+from vehiclemodels.vehicle_dynamics_ks import vehicle_dynamics_ks
+from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
+
 from localmotion.control.dynamics import (
+    SINGLE_TRACK,
     DynamicConfig,
     model_parameters,
     parameter_values,
@@ -33,10 +38,21 @@ def advance(p, state, c: float, s: float, speed: float, steer: float, yaw_rate: 
     params = model_parameters(p[CAR_AT:])
     now = (state[0], state[1], state[2], state[3], state[5], state[6], state[7])
     steps = (p[_SUBSTEP], p[_STIFF])
-    x = model_advance(params, int(p[_MODEL]), steps, now, speed, steer, dt)
+    x, _ = model_advance(params, int(p[_MODEL]), steps, now, (0.0, 0.0), (speed, steer), dt)
     state[0], state[1], state[2], state[3] = x[0], x[1], wrap(x[2]), x[3]
     state[4] = state[4] + dt
     state[5], state[6], state[7] = x[4], x[5], x[6]
+
+
+def right_hand_side(kind: int, x: list[float], u: Sequence[float], p: Any) -> list[float]:
+    """`dynamics.right_hand_side` of the two models the compiled loop runs (bound in its
+    place: numba cannot reach the drift model's tyre functions through their module)."""
+    if kind == SINGLE_TRACK:
+        return vehicle_dynamics_st(x, u, p)
+    return vehicle_dynamics_ks(x, u, p)
+
+
+REBOUND = {"right_hand_side": right_hand_side}  # names rebound in the compiled model's code
 
 
 def kernel_values(vehicle: DynamicConfig) -> tuple[dict[str, float], tuple[float, ...]]:

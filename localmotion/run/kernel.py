@@ -492,19 +492,28 @@ class Loop(NamedTuple):
 
 @functools.lru_cache(maxsize=64)
 def _loop(
-    steer: Callable[..., Any], regulate: Callable[..., Any], advance: Callable[..., None]
+    steer: Callable[..., Any],
+    regulate: Callable[..., Any],
+    advance: Callable[..., None],
+    rebound: tuple[tuple[str, Callable[..., Any]], ...],
 ) -> Loop:
     memo = dict(_QUERIES)
     if advance is not _advance_kinematic:  # a dynamic model's: CommonRoad's build lists
-        _compiled([advance], {}, memo, counted=True)
+        _compiled([advance, *(fn for _, fn in rebound)], dict(rebound), memo, counted=True)
     bound = {"law_steer": steer, "law_regulate": regulate, "vehicle_advance": advance}
     _compiled([run_episode, tick, steer, regulate, advance], bound, memo)
     return Loop(memo[id(run_episode)], memo[id(tick)])
 
 
-def loop_for(law: CompiledLaw, advance: Callable[..., None] | None = None) -> Loop:
+def loop_for(
+    law: CompiledLaw,
+    advance: Callable[..., None] | None = None,
+    rebound: dict[str, Callable[..., Any]] | None = None,
+) -> Loop:
     """The compiled loop of `law` (compiled once a process, numba's code cached on disk),
     its vehicle moved by `advance(p, state, c, s, speed, steer, yaw_rate)` in place (the
     kinematic models' forward Euler step unless given; given: compiled with reference
-    counting)."""
-    return _loop(law.steer, law.regulate, advance or _advance_kinematic)
+    counting, the names of `rebound` bound to its functions in the code it calls)."""
+    return _loop(
+        law.steer, law.regulate, advance or _advance_kinematic, tuple((rebound or {}).items())
+    )

@@ -10,7 +10,14 @@ import pytest
 
 from localmotion.config import ConfigError, load_run
 from localmotion.control import Command, SingleTrackConfig, VehicleState
-from localmotion.control.dynamics import car_parameters, plant, rk4, substeps
+from localmotion.control.dynamics import (
+    DriftState,
+    SingleTrackDriftConfig,
+    car_parameters,
+    plant,
+    rk4,
+    substeps,
+)
 from localmotion.geometry import Pose2D
 from localmotion.run import EpisodeResult
 from localmotion.run.batch import BATCHED, SCALAR, run_episodes, run_task
@@ -110,6 +117,41 @@ def test_a_steering_delay_makes_a_short_lookahead_oscillate_and_a_long_one_settl
     assert late_error_m(6.0, 0.1) < 0.001  # a longer lookahead settles despite it
 
 
+def _settled(config: SingleTrackConfig, speed_mps: float, radius_m: float) -> VehicleState:
+    """The state after 10 s of the command for a circle of `radius_m` at `speed_mps`."""
+    state = VehicleState(Pose2D(0.0, 0.0, 0.0), speed_mps, 0.0)
+    for _ in range(500):
+        state = config.step(state, Command(speed_mps, 1.0 / radius_m), 0.02)
+    return state
+
+
+def test_the_drift_model_is_the_single_track_one_until_its_tyres_saturate() -> None:
+    linear, drift = SingleTrackConfig(), SingleTrackDriftConfig()
+    # 1 m/s² (a tenth of the friction limit): the same steady state to 1 %
+    a, b = _settled(linear, 10.0, 100.0), _settled(drift, 10.0, 100.0)
+    assert b.steer_rad == pytest.approx(a.steer_rad, rel=1e-3)
+    assert b.yaw_rate_radps == pytest.approx(a.yaw_rate_radps, rel=0.01)
+    assert b.slip_rad == pytest.approx(a.slip_rad, rel=0.01)
+    # 8.9 m/s² (0.86 of it): Pacejka's tyres give less force than the linear ones at the
+    # slip, so the same steering turns less (understeer) and the body slips twice as much
+    a, b = _settled(linear, 20.0, 45.0), _settled(drift, 20.0, 45.0)
+    assert b.steer_rad == pytest.approx(a.steer_rad, rel=1e-3)
+    assert b.yaw_rate_radps < 0.95 * a.yaw_rate_radps
+    assert b.slip_rad < 1.5 * a.slip_rad < 0.0
+    assert isinstance(b, DriftState) and min(b.wheel_speeds_radps) > 0.0
+
+
+def test_the_drift_model_drives_an_episode_on_the_scalar_loop() -> None:
+    drift = {**CAR, "type": "single_track_drift"}
+    car = {"controller": {"lookahead_m": 3.0, "lookahead_gain_s": 0.8}}
+    [(result, engine)] = run_episodes(
+        [task(drift, {"type": "s_curve", "radius_m": 40.0}, 15.0, **car)]
+    )
+    assert engine == SCALAR
+    assert result.status.value == "goal", result.error
+    assert np.abs(result.log.columns()["cross_track_m"]).max() < 1.0  # single_track: 0.69 m
+
+
 def test_rk4_sub_steps_agree_with_a_fine_reference() -> None:
     config = SingleTrackConfig()
     model = plant(config)
@@ -145,6 +187,10 @@ def test_starting_from_rest_stays_finite_and_reaches_the_speed() -> None:
         ({**CAR, "parameters": "semi_trailer_truck", "max_speed_mps": 20}, "has no mass_kg"),
         ({**CAR, "max_reverse_speed_mps": 2}, "drives forwards only"),
         ({**CAR, "parameters": "bmw"}, "bmw"),
+        (
+            {**CAR, "type": "single_track_drift", "parameters": BMW.model_dump()},
+            "the drift model takes a named car",
+        ),
     ],
 )
 def test_limits_beyond_the_car_are_one_line_errors(vehicle: dict[str, Any], message: str) -> None:
