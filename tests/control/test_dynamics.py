@@ -51,14 +51,17 @@ def task(
 
 
 def drive(*args: Any, **kwargs: Any) -> EpisodeResult:
-    return run_task(task(*args, **kwargs))
+    """The episode on the engine `localmotion bench` would run it on."""
+    [(result, _)] = run_episodes([task(*args, **kwargs)])
+    return result
 
 
 def test_at_1_mps_the_single_track_model_follows_the_kinematic_bicycle_within_1_cm() -> None:
     eight = {"type": "figure_eight", "half_width_m": 60.0, "num_points": 2000}
     lookahead = {"lookahead_m": 3.0}
-    dynamic = drive(CAR, eight, 1.0, controller=lookahead)
-    kinematic = drive(BICYCLE, eight, 1.0, controller=lookahead)
+    tasks = [task(vehicle, eight, 1.0, controller=lookahead) for vehicle in (CAR, BICYCLE)]
+    [(dynamic, engine), (kinematic, _)] = run_episodes(tasks)
+    assert engine == BATCHED  # the compiled engine, whose results are the scalar loop's
     assert dynamic.status.value == kinematic.status.value == "goal"  # a whole lap
     a, b = dynamic.log.columns(), kinematic.log.columns()
     ticks = min(len(a["x_m"]), len(b["x_m"]))
