@@ -11,10 +11,11 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
    arrays as `run.compiled` lays them out, its code loaded first), and × bicycle;
 2. *scalar step*: µs per call of the model's `step` alone, replayed over its own episode's
    (state, command) pairs; *scalar tick*: a whole scalar `run_episode` per tick;
-3. *suite*: seconds for the default suite's kinematic episodes (its four shapes × the
-   built-in controllers × seeds 0–2, start perturbed as the suite does) through
-   `iter_episodes` (each on the engine it chooses, results and metrics included), as given
-   and with every vehicle replaced by the BMW's bicycle or by its `single_track`;
+3. *suite*: wall seconds of the default suite's kinematic part (its four shapes × the
+   built-in controllers × seeds 0–2, start perturbed, 60 episodes) through `run_benchmark` on
+   the inline executor (records written, each episode on the engine it chooses; fastest of
+   `suite-repeats`), as given and with every vehicle replaced by the BMW's bicycle or by
+   its `single_track`;
 4. the RK4 error at the default sub-step: the single-track pose after the episode's commands
    against the same commands integrated with 64 sub-steps a period [m].
 """
@@ -23,20 +24,23 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 from typing import Any
 
 import harness
 import numpy as np
+from bench_suite import through_benchmark
 
 from localmotion.backends.kinematic.builtin import builtin_scenario
 from localmotion.config import load_run
 from localmotion.control import Command, VehicleState
 from localmotion.geometry import Pose2D
-from localmotion.plugins import controllers, make_backend, make_controller
+from localmotion.plugins import make_backend, make_controller
 from localmotion.run import batch, compiled, kernel, run_episode
 from localmotion.run.log import TABLE_ROWS
 from localmotion.run.tasks import EpisodeTask
-from localmotion.sweep.spec import DEFAULT_SCENARIOS
+from localmotion.sweep import BenchmarkPlan, InlineExecutor, resolve_benchmark
+from localmotion.sweep.spec import DEFAULT_SCENARIOS, default_suite
 
 BMW_BICYCLE = {  # the kinematic bicycle with the BMW 320i's wheelbase and limits
     "type": "bicycle",
@@ -109,31 +113,21 @@ def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
     return harness.best_of(lambda: lambda: loop(*arguments)[0], repeats)
 
 
-def _suite(vehicle: dict[str, Any] | None) -> list[EpisodeTask]:
-    """The default suite's kinematic episodes, on `vehicle` (None: the scenarios' own)."""
-    tasks = []
+def _suite(vehicle: dict[str, Any] | None) -> BenchmarkPlan:
+    """The default suite's kinematic part, on `vehicle` (None: the scenarios' own)."""
+    scenarios = []
     for shape in DEFAULT_SCENARIOS:
         scenario = builtin_scenario(shape)
         assert scenario is not None
-        scenario["perturbation"] = {"lateral_std_m": 0.15, "yaw_std_rad": 0.05}
-        if vehicle is not None:
-            scenario["vehicle"] = vehicle
-        for entry in controllers().builtin():
-            for seed in (0, 1, 2):
-                run = load_run({"scenario": scenario, "controller": {"type": entry.name}})
-                tasks.append(EpisodeTask(run.scenario, run.controller, seed))
-    return tasks
+        scenarios.append({"name": shape, **scenario, **({"vehicle": vehicle} if vehicle else {})})
+    return resolve_benchmark({**default_suite(), "scenarios": scenarios}, Path(), "suite")
 
 
-def _suite_s(tasks: list[EpisodeTask], repeats: int) -> float:
-    """Seconds for the tasks through `iter_episodes` (compiled code loaded first)."""
-
-    def suite() -> int:
-        batch.run_episodes(tasks)
-        return 1
-
-    suite()
-    return harness.best_of(lambda: suite, repeats) * 1e-6
+def _suite_s(plan: BenchmarkPlan, repeats: int) -> float:
+    """Wall seconds of the plan through `run_benchmark` on the inline executor (records,
+    JSON lines, each episode on the engine it chooses), the fastest of `repeats`."""
+    through_benchmark(plan, InlineExecutor())  # the compiled code loaded (compiled if new)
+    return min(through_benchmark(plan, InlineExecutor()).wall_s for _ in range(repeats))
 
 
 def _rk4_error_m(task: EpisodeTask) -> float:
@@ -176,9 +170,10 @@ def measure(args: argparse.Namespace) -> harness.Figures:
             figures[f"{kind} {name} × bicycle"] = figures[f"{kind} {name} [{unit}]"] / base
     for name, vehicle in SUITE_VEHICLES.items():
         figures[f"suite, {name} [s]"] = _suite_s(_suite(vehicle), args.suite_repeats)
-    figures["suite, single_track × as given"] = (
-        figures["suite, single_track [s]"] / figures["suite, as given [s]"]
-    )
+    for name in ("as given", "bicycle"):
+        figures[f"suite, single_track × {name}"] = (
+            figures["suite, single_track [s]"] / figures[f"suite, {name} [s]"]
+        )
     figures["RK4 error at the default sub-step [m]"] = _rk4_error_m(_circle(MODELS["single_track"]))
     return figures
 
