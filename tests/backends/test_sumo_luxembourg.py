@@ -2,15 +2,29 @@
 
 from __future__ import annotations
 
+import json
 import math
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from localmotion.backends.sumo import SumoScenario
-from localmotion.backends.sumo.network import VEHICLE_CLASS, build_reference, load_net
+from localmotion.backends.sumo.errors import SumoInputError
+from localmotion.backends.sumo.network import (
+    MIN_RADIUS_SHARE,
+    VEHICLE_CLASS,
+    build_reference,
+    load_net,
+)
+from localmotion.backends.sumo.scenario import EgoConfig
 from localmotion.geometry import split_at_cusps
 from tests.backends.luxembourg import luxembourg_folder
+
+EXE = Path(sys.executable).with_name("localmotion")
 
 
 @pytest.fixture(scope="module")
@@ -23,22 +37,45 @@ def _largest_turn_rad(points: np.ndarray) -> float:
     return float(np.max(np.abs((np.diff(heading) + math.pi) % (2 * math.pi) - math.pi)))
 
 
-def test_no_road_path_through_any_junction_reverses(net) -> None:
-    # Every pair of car edges joined at a junction, as a two-edge route: one forward section.
-    sharp = 0
-    pairs = 0
+def _radii_m(points: np.ndarray) -> np.ndarray:
+    """Radius at each inner vertex: the mean of its two chords over its turn [m]."""
+    seg = np.hypot(*np.diff(points, axis=0).T)
+    heading = np.arctan2(*np.diff(points, axis=0).T[::-1])
+    turn = np.abs((np.diff(heading) + math.pi) % (2 * math.pi) - math.pi)
+    return 0.5 * (seg[:-1] + seg[1:]) / np.maximum(turn, 1e-12)
+
+
+def test_every_junction_path_is_forwards_and_drivable_or_refused(net) -> None:
+    # Every pair of car edges joined at a junction, as a two-edge route: as chained, one
+    # forward section; rounded for the default ego, forwards and no tighter than it turns
+    # (but for the refused share), or refused in one line.
+    ego = EgoConfig().turning()
+    sharp = refused = pairs = 0
     for edge in net.getEdges():
         if edge.isSpecial() or not edge.allows(VEHICLE_CLASS):
             continue
         for nxt in edge.getAllowedOutgoing(VEHICLE_CLASS):
-            ref = build_reference(net, [edge.getID(), nxt.getID()], "best", 0.0)
-            sections = split_at_cusps(ref.path)
-            assert len(sections) == 1 and not sections[0].reverse, (edge.getID(), nxt.getID())
             pairs += 1
-            sharp += _largest_turn_rad(ref.path.points) > math.pi / 2
+            route = [edge.getID(), nxt.getID()]
+            raw = build_reference(net, route, "best", 0.0).path
+            sections = split_at_cusps(raw)
+            assert len(sections) == 1 and not sections[0].reverse, route
+            sharp += _largest_turn_rad(raw.points) > math.pi / 2
+            try:
+                path = build_reference(net, route, "best", 0.0, ego=ego).path
+            except SumoInputError as exc:
+                assert "\n" not in str(exc) and f"({ego.min_radius_m:.2f} m)" in str(exc)
+                refused += 1
+                continue
+            sections = split_at_cusps(path)
+            assert len(sections) == 1 and not sections[0].reverse, route
+            assert _largest_turn_rad(path.points) < math.radians(30.0), route
+            assert _radii_m(path.points).min() >= 0.99 * MIN_RADIUS_SHARE * ego.min_radius_m
     # The city has junction paths a vertex of which turns by more than 90°: a rule that read
-    # such a vertex as a cusp would have split them.
-    assert pairs > 8000 and sharp > 0, (pairs, sharp)
+    # such a vertex as a cusp would have split them. Measured: 11,528 pairs, 429 with such a
+    # vertex; 1,496 refused: 235 turnarounds onto the same road, 955 at a kink of an edge's own
+    # polyline (788 of all at 1.5-2 m: a 90° vertex that a 3.2 m lane leaves 1.69 m for).
+    assert pairs > 8000 and sharp > 100 and refused < 0.15 * pairs, (pairs, sharp, refused)
 
 
 def test_random_routes_are_drawn_from_the_seed_within_the_lengths() -> None:
@@ -53,3 +90,95 @@ def test_random_routes_are_drawn_from_the_seed_within_the_lengths() -> None:
     for edges in routes:
         length_m = sum(net.getEdge(e).getLength() for e in edges)
         assert 700.0 <= length_m <= 2000.0
+
+
+def test_a_route_with_a_turn_the_ego_cannot_make_is_refused_in_one_line(tmp_path) -> None:
+    run_file = tmp_path / "turnaround.yaml"
+    run_file.write_text(
+        "scenario:\n  type: sumo\n"
+        f"  net_file: {luxembourg_folder() / 'luxembourg.net.xml'}\n"
+        "  route_edges: ['--30254#0', '-30254#0']\n"  # a dead end's turnaround
+    )
+    done = subprocess.run(
+        [str(EXE), "run", str(run_file)], capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 2, done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    assert "junction '-13852'" in line and "radius of 0.56 m" in line and "(3.95 m)" in line
+
+
+# Three short routes through the city's sharpest junction turns the default ego can make
+# (the turn's internal lanes bend on 2.3-3.3 m): each one episode of pure_pursuit at the
+# road's speed, in the city's traffic, in one fresh interpreter (libsumo runs one simulation
+# per process). Prints one JSON line per route.
+SHARP_ROUTES = [["--32820#4", "-32640#0"], ["--30586#8", "-32094#0"], ["-31898#1", "--31030#1"]]
+SLICE = """
+import json, sys
+from pathlib import Path
+import numpy as np
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.backends.sumo.network import build_reference, load_net
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+folder = Path(sys.argv[1])
+net = load_net(folder / "luxembourg.net.xml")
+entry = controllers().get("pure_pursuit")
+for route in json.loads(sys.argv[2]):
+    scenario = SumoScenario(
+        net_file=folder / "luxembourg.net.xml", routes_files=[folder / "luxembourg.rou.xml"],
+        route_edges=route, depart_time_s=60, time_limit_s=120)
+    config = entry.config(target_speed_mps=scenario.cruise_speed_mps(), lookahead_m=2.5,
+                          lookahead_gain_s=0.35, max_lookahead_m=12.0)
+    result = run_episode(SumoBackend(), scenario, entry.cls(config))
+    lanes = build_reference(net, route, "best", 0.0).path  # the lanes' line as chained
+    cols = result.log.columns()
+    off = max(lanes.project(x, y).distance_m for x, y in zip(cols["x_m"], cols["y_m"]))
+    print(json.dumps({"route": route, "status": result.status.value,
+                      "collisions": result.metrics["collisions"], "rear_axle_off_m": off}))
+"""
+
+
+def test_the_sharpest_city_turns_are_driven_within_their_lanes() -> None:
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            textwrap.dedent(SLICE),
+            str(luxembourg_folder()),
+            json.dumps(SHARP_ROUTES),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    results = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    assert [r["route"] for r in results] == SHARP_ROUTES
+    for r in results:
+        assert (r["status"], r["collisions"]) == ("goal", 0), r
+        # The rear axle (the tracked point) from the lanes' line: measured 0.43-0.51 m; the
+        # path moves at most 0.7 m off it on these 3.2 m lanes.
+        assert r["rear_axle_off_m"] < 0.8, r
+
+
+def test_a_fresh_clone_is_told_how_to_build_the_city(tmp_path) -> None:
+    # The scenario folder as a clone has it: the build script, the scenario file, no network.
+    import shutil
+
+    scenarios = Path(__file__).resolve().parents[2] / "sumo_scenarios"
+    folder = tmp_path / "sumo_scenarios" / "luxembourg"
+    folder.mkdir(parents=True)
+    shutil.copy(scenarios / "build.py", folder.parent)
+    shutil.copy(scenarios / "luxembourg" / "luxembourg.yaml", folder)
+    done = subprocess.run(
+        [str(EXE), "run", "sumo_scenarios/luxembourg/luxembourg.yaml"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=tmp_path,
+    )
+    assert done.returncode == 2, done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    hint = "does not exist; build the scenario first: python sumo_scenarios/build.py luxembourg"
+    assert line.endswith(hint), line

@@ -87,8 +87,9 @@ class _Fitter:
         self.shift_m: list[float] = shift_m.tolist()
         self.goal_radius_m = goal_radius_m
 
-    def fit(self, first: int, last: int) -> Corner | None:
-        """The arc for vertices `first`..`last`, None if no arc replaces them."""
+    def fit(self, first: int, last: int, wider_than_m: float = 0.0) -> Corner | None:
+        """The arc for vertices `first`..`last`, None if no arc replaces them (or none wider
+        than `wider_than_m` would)."""
         d_in, d_out = self.unit[first - 1], self.unit[last]
         cross = d_in[0] * d_out[1] - d_in[1] * d_out[0]
         turn = math.atan2(cross, d_in[0] * d_out[0] + d_in[1] * d_out[1])
@@ -110,7 +111,7 @@ class _Fitter:
         lo_m = max(a_in, a_out) / half_tan
         hi_m = min(a_in + 0.5 * self.length_m[first - 1], a_out + 0.5 * self.length_m[last])
         hi_m /= half_tan
-        if lo_m > hi_m:
+        if lo_m > hi_m or hi_m <= wider_than_m:
             return None
         radius_m = self._radius_m(first, last, apex, turn, lo_m, hi_m)
         if radius_m is None:
@@ -122,9 +123,10 @@ class _Fitter:
     ) -> float | None:
         """The widest radius in [lo, hi] off the vertices by at most FREE_SHIFT_M, if that is
         at least the goal; else the widest up to the goal within the lane's room [m]."""
-        free = self._widest_m(first, last, apex, turn, lo, hi, FREE_SHIFT_M)
-        if free is not None and free >= self.goal_radius_m:
-            return free
+        if hi >= self.goal_radius_m:
+            free = self._widest_m(first, last, apex, turn, lo, hi, FREE_SHIFT_M)
+            if free is not None and free >= self.goal_radius_m:
+                return free
         room_m = max(FREE_SHIFT_M, min(self.shift_m[first - 1 : last + 2]))
         top_m = max(lo, min(hi, self.goal_radius_m))
         return self._widest_m(first, last, apex, turn, lo, top_m, room_m)
@@ -195,8 +197,9 @@ def _joined(fitter: _Fitter, runs: list[Corner], goal_radius_m: float) -> list[C
             for b in range(k, min(len(runs), k + JOIN_REACH + 1)):
                 if a == b or runs[b].last - runs[a].first >= MAX_ARC_SPAN:
                     continue
-                joined = fitter.fit(runs[a].first, runs[b].last)
-                if joined and joined.radius_m > max(here.radius_m, best[0] if best else 0.0):
+                widest_m = max(here.radius_m, best[0] if best else 0.0)
+                joined = fitter.fit(runs[a].first, runs[b].last, widest_m)
+                if joined and joined.radius_m > widest_m:
                     best = (joined.radius_m, a, b, joined)
         if best is None:
             k += 1
