@@ -192,10 +192,8 @@ class PathFollower:
         return speed_mps
 
     def compute(self, state: VehicleState, progress: Progress | None = None) -> Command:
-        """Steer along the current section; stop at cusps and at the end of the path.
-
-        `progress`: the vehicle's progress at `state` as the episode loop found it, taken
-        instead of searching again where it lies on the current section."""
+        """Steer along the current section; stop at cusps and at the end of the path
+        (`progress`: the loop's at `state`, taken where it lies on the current section)."""
         tracker = self.tracker
         pose = state.pose
         whole, projection = self._progress(pose, progress)

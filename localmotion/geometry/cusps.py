@@ -196,7 +196,8 @@ class SectionTracker:
     def progress(self, x_m: float, y_m: float, speed_mps: float | None = None) -> Progress:
         """`update`, as the `Progress` to hand on."""
         whole = self.update(x_m, y_m, speed_mps)
-        return Progress(self.section.path, whole, self.local)  # type: ignore[arg-type]
+        # tuple.__new__: a third of the named tuple's own constructor's time, every tick
+        return tuple.__new__(Progress, (self.section.path, whole, self.local))
 
     def travel_heading(self) -> float:
         """Direction the vehicle should face at the last update [rad]: that of the segment
