@@ -91,15 +91,15 @@ def split_at_cusps(path: Path) -> list[PathSection]:
     section's `length_m` is exactly the difference of the whole path's arclengths at its ends.
     The sections are the same objects at every call for the same path.
     """
+    if not path.cusp_vertices:  # not kept: the entry would hold its own key alive
+        return [PathSection(path, 0.0, False)]
     sections = _SECTIONS.get(path)
     if sections is None:
-        sections = [PathSection(path, 0.0, False)]
-        if path.cusp_vertices:
-            bounds = [0, *path.cusp_vertices, len(path) - 1]
-            sections = [
-                PathSection(path.sub_path(a, b), float(path.s_m[a]), k % 2 == 1)
-                for k, (a, b) in enumerate(itertools.pairwise(bounds))
-            ]
+        bounds = [0, *path.cusp_vertices, len(path) - 1]
+        sections = [
+            PathSection(path.sub_path(a, b), float(path.s_m[a]), k % 2 == 1)
+            for k, (a, b) in enumerate(itertools.pairwise(bounds))
+        ]
         _SECTIONS[path] = sections
     return list(sections)
 

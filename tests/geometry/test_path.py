@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import gc
 import math
+import weakref
 
 import numpy as np
 import pytest
@@ -287,3 +289,14 @@ def test_a_tracker_takes_the_progress_another_found_on_its_own_section() -> None
     assert follower.update(7.5, 0.1, None, loop.progress(7.5, 0.1, 1.0)).s_m > 8.0
     whole = SectionTracker(path, reverses=False)  # one section, the whole path: another
     assert whole.update(3.0, 0.2, None, given) is not given.whole
+
+
+def test_the_shared_sections_keep_no_path_alive() -> None:
+    with_cusp = Path([(0.0, 0.0), (4.0, 0.0), (8.0, 0.0), (4.0, 0.5)], cusps_m=[8.0])
+    straight = Path([(0.0, 0.0), (4.0, 0.0)])
+    for path in (with_cusp, straight):
+        assert split_at_cusps(path)[0].path is SectionTracker(path).section.path
+    gone = [weakref.ref(with_cusp), weakref.ref(straight)]
+    del with_cusp, straight, path
+    gc.collect()
+    assert [ref() for ref in gone] == [None, None]
