@@ -112,7 +112,7 @@ def page(quick: bool) -> str:
     for script, (full, small) in RUNS.items():
         arguments = small if quick else full
         command = [sys.executable, script, *arguments, "--json", "-"]
-        lines += ["", f"## `python bench/{script} {' '.join(arguments)}`", ""]
+        lines += ["", f"## `python {' '.join([f'bench/{script}', *arguments])}`", ""]
         lines += table(figures_of(command)["this"])
     return "\n".join(lines) + "\n"
 
