@@ -91,15 +91,15 @@ def split_at_cusps(path: Path) -> list[PathSection]:
     section's `length_m` is exactly the difference of the whole path's arclengths at its ends.
     The sections are the same objects at every call for the same path.
     """
+    if not path.cusp_vertices:  # not kept: the entry would hold its own key alive
+        return [PathSection(path, 0.0, False)]
     sections = _SECTIONS.get(path)
     if sections is None:
-        sections = [PathSection(path, 0.0, False)]
-        if path.cusp_vertices:
-            bounds = [0, *path.cusp_vertices, len(path) - 1]
-            sections = [
-                PathSection(path.sub_path(a, b), float(path.s_m[a]), k % 2 == 1)
-                for k, (a, b) in enumerate(itertools.pairwise(bounds))
-            ]
+        bounds = [0, *path.cusp_vertices, len(path) - 1]
+        sections = [
+            PathSection(path.sub_path(a, b), float(path.s_m[a]), k % 2 == 1)
+            for k, (a, b) in enumerate(itertools.pairwise(bounds))
+        ]
         _SECTIONS[path] = sections
     return list(sections)
 
@@ -196,7 +196,8 @@ class SectionTracker:
     def progress(self, x_m: float, y_m: float, speed_mps: float | None = None) -> Progress:
         """`update`, as the `Progress` to hand on."""
         whole = self.update(x_m, y_m, speed_mps)
-        return Progress(self.section.path, whole, self.local)  # type: ignore[arg-type]
+        # tuple.__new__: a third of the named tuple's own constructor's time, every tick
+        return tuple.__new__(Progress, (self.section.path, whole, self.local))
 
     def travel_heading(self) -> float:
         """Direction the vehicle should face at the last update [rad]: that of the segment
