@@ -12,10 +12,10 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
 2. *scalar step*: µs per call of the model's `step` alone, replayed over its own episode's
    (state, command) pairs; *scalar tick*: a whole scalar `run_episode` per tick;
 3. *suite*: wall seconds of the default suite's kinematic part (its four shapes × the
-   built-in controllers × seeds 0–2, start perturbed, 60 episodes) through `run_benchmark` on
-   the inline executor (records written, each episode on the engine it chooses; fastest of
-   `suite-repeats`), as given and with every vehicle replaced by the BMW's bicycle or by
-   its `single_track`;
+   built-in controllers × seeds 0–2, start perturbed, 60 episodes) through `run_benchmark` in
+   this process with the engines `localmotion bench` chooses (records and traces written;
+   fastest of `suite-repeats`), as given and with every vehicle replaced by the BMW's bicycle
+   or by its `single_track`;
 4. the RK4 error at the default sub-step: the single-track pose after the episode's commands
    against the same commands integrated with 64 sub-steps a period [m].
 """
@@ -40,6 +40,7 @@ from localmotion.run import batch, compiled, kernel, run_episode
 from localmotion.run.log import TABLE_ROWS
 from localmotion.run.tasks import EpisodeTask
 from localmotion.sweep import BenchmarkPlan, InlineExecutor, resolve_benchmark
+from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.spec import DEFAULT_SCENARIOS, default_suite
 
 BMW_BICYCLE = {  # the kinematic bicycle with the BMW 320i's wheelbase and limits
@@ -124,10 +125,11 @@ def _suite(vehicle: dict[str, Any] | None) -> BenchmarkPlan:
 
 
 def _suite_s(plan: BenchmarkPlan, repeats: int) -> float:
-    """Wall seconds of the plan through `run_benchmark` on the inline executor (records,
-    JSON lines, each episode on the engine it chooses), the fastest of `repeats`."""
-    through_benchmark(plan, InlineExecutor())  # the compiled code loaded (compiled if new)
-    return min(through_benchmark(plan, InlineExecutor()).wall_s for _ in range(repeats))
+    """Wall seconds of the plan through `run_benchmark` in this process with the engines
+    `localmotion bench` chooses (records written), the fastest of `repeats`."""
+    through_benchmark(plan, BatchedExecutor(InlineExecutor()))  # compiled code loaded
+    runs = (through_benchmark(plan, BatchedExecutor(InlineExecutor())) for _ in range(repeats))
+    return min(run.wall_s for run in runs)
 
 
 def _rk4_error_m(task: EpisodeTask) -> float:

@@ -78,8 +78,8 @@ class VehicleConfigBase(BaseModel):
 
     @property
     def batchable(self) -> bool:
-        """Whether the batched and compiled engines can step this vehicle: a kinematic model
-        with ideal actuators and sensing (they state nothing else)."""
+        """Whether the compiled engine can step this vehicle: ideal actuators and sensing (it
+        states none; a model it does not state says so itself)."""
         return self.actuators.ideal and self.sensing.ideal
 
     def next_speed(self, state: VehicleState, command: Command, dt_s: float) -> float:

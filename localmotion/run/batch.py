@@ -2,7 +2,9 @@
 
 The rule, the one place it is decided (`engine_of`): an episode runs on the compiled loop
 (`localmotion.run.compiled`) when its backend is the kinematic one without scripted traffic,
-its controller declares a `compiled_law` and the path has no cusps for it; every other
+its vehicle is `batchable` (ideal actuators and sensing, a model the loop states: the
+kinematic ones and CommonRoad's two single-track ones), its controller declares a
+`compiled_law` and the path has no cusps for it; every other
 episode runs on the scalar loop (`run_episode`). The rule reads only the episode itself, so
 the same episode runs on the same engine, and gives the same bits, however a sweep is split
 over executors and workers. `iter_episodes` runs tasks by that rule and says which engine ran
@@ -46,7 +48,7 @@ def engine_of(
     scenario, config = task.scenario, task.controller
     if not isinstance(scenario, KinematicScenario) or not scenario.traffic.empty:
         return None
-    if not scenario.vehicle.batchable:  # a dynamic model, actuators or sensing: scalar loop
+    if not scenario.vehicle.batchable:  # actuators, sensing or the drift model: scalar loop
         return None
     law = compiled_law(config)
     if law is None:

@@ -4,8 +4,9 @@ declaration (`localmotion.control.CompiledLaw`).
 `loop_for(law)` compiles, once a process (and caches on disk), the loop of one law: the
 generic part written here once — the progress (`localmotion.geometry.arrays`, the queries
 of `Path` on its array view), `PathFollower.compute`'s approach to the end and goal speed,
-the unicycle and bicycle models of `localmotion.control.vehicle`, `EpisodeEnd`'s rules and the
-per-tick log of `run.episode` — around the law's own `steer` and `regulate`, plain Python
+the unicycle and bicycle models of `localmotion.control.vehicle` (or, through `loop_for`'s
+`advance`, a dynamic model's period: `localmotion.run.compiled_vehicle`), `EpisodeEnd`'s rules
+and the per-tick log of `run.episode` — around the law's own `steer` and `regulate`, plain Python
 functions in the controller's plugin file that numba compiles here, together with every
 plain function they call (so the float math a scalar controller calls is compiled as is).
 It restates, operation for operation in the same order, the scalar code one kinematic
