@@ -4,11 +4,11 @@ against highway-env's own `IDMVehicle` put in as the ego on the same environment
     python bench/highway_traffic.py [--seeds 10] [--controllers pure_pursuit,stanley]
                                     [--envs highway-v0,roundabout-v1,intersection-v2]
                                     [--idm] [--blind] [--jobs 1] [--per-seed]
-                                    [--time-limit-s 60]
+                                    [--time-limit-s 60] [--defaults]
 
-Each built-in controller (fixed 3 m lookahead; 25 m/s on highway-v0, 8 m/s elsewhere) drives
-the ego through the shared runner (Stanley with `reference_point: rear_axle`, the pose its
-front-axle law assumes) with the traffic layer on (`driver.report_surroundings`);
+Each built-in controller (fixed 3 m lookahead, or with `--defaults` its own defaults; 25 m/s on
+highway-v0, 8 m/s elsewhere) drives the ego through the shared runner (the backend's default
+reference point, the rear axle) with the traffic layer on (`driver.report_surroundings`);
 `--blind` adds the same runs with it off (the behaviour before the layer). `--idm` adds
 highway-env's `IDMVehicle` as the ego (its own IDM and lane changes, the same target speed and
 destination, the same environment config and seeds), ended by the same rules: a collision, the
@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from localmotion.backends.highway import HighwayBackend, HighwayScenario
+from localmotion.backends.highway.backend import ends_policy_step
 from localmotion.geometry import ProgressTracker
 from localmotion.interfaces import StopReason
 from localmotion.plugins import controllers
@@ -41,16 +42,12 @@ SPEED_MPS = {"highway-v0": 25.0}  # 8 m/s elsewhere
 TIME_LIMIT_S = 60.0
 TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
 IDM = "IDMVehicle ego"
-# Stanley steers from a front axle a wheelbase ahead of the pose: the pose must be the rear axle.
-REFERENCE_POINT = {"stanley": "rear_axle"}
 STANDING_MPS = 0.1  # slower than this is standing [m/s]
 QUEUE_M = 20.0  # a standing leader nearer than this blocks the path [m]
 END_WINDOW_S = 10.0  # the last seconds of an episode that `blocked_share` looks at [s]
 
 
-def scenario(
-    env_id: str, see: bool = True, reference: str = "centre", time_limit_s: float = TIME_LIMIT_S
-) -> HighwayScenario:
+def scenario(env_id: str, see: bool = True, time_limit_s: float = TIME_LIMIT_S) -> HighwayScenario:
     """The scenario of `env_id` as swept: highway-v0 500 m of the ego's lane, 60 s."""
     env: dict[str, Any] = {"id": env_id}
     if env_id.startswith("highway"):
@@ -60,7 +57,6 @@ def scenario(
             "env": env,
             "time_limit_s": time_limit_s,
             "driver": {"report_surroundings": see},
-            "reference_point": reference,
         }
     )
 
@@ -73,16 +69,22 @@ def builtin_controllers() -> list[str]:
 
 
 def run_controller(
-    env_id: str, name: str, seed: int, see: bool, time_limit_s: float = TIME_LIMIT_S
+    env_id: str,
+    name: str,
+    seed: int,
+    see: bool,
+    time_limit_s: float = TIME_LIMIT_S,
+    tuned: bool = True,
 ) -> dict[str, Any]:
-    """One episode of a registered controller: status and traffic metrics."""
+    """One episode of a registered controller (`TUNING`, or only its speed set): status and
+    traffic metrics."""
     entry = controllers().get(name)
-    values = {**TUNING, "target_speed_mps": SPEED_MPS.get(env_id, 8.0)}
+    values = {**(TUNING if tuned else {}), "target_speed_mps": SPEED_MPS.get(env_id, 8.0)}
     fields = entry.config.model_fields
     config = entry.config.model_validate(
         {"type": name, **{k: v for k, v in values.items() if k in fields}}
     )
-    sc = scenario(env_id, see, REFERENCE_POINT.get(name, "centre"), time_limit_s)
+    sc = scenario(env_id, see, time_limit_s)
     result = run_episode(HighwayBackend(), sc, entry.cls(config), seed)
     m = result.metrics
     return {
@@ -129,6 +131,7 @@ def run_idm(env_id: str, seed: int, time_limit_s: float = TIME_LIMIT_S) -> dict[
     env.road.vehicles[env.road.vehicles.index(old)] = ego
     env.controlled_vehicles = [ego]
     tracker, dt_s = ProgressTracker(path), backend.dt_s
+    own_hz, frequency_hz = type(env).default_config()["policy_frequency"], round(1 / dt_s)
     status, ticks = "time_limit", 0
     while ticks * dt_s < sc.time_limit_s:
         if sc.stepping_mode == "env":
@@ -137,6 +140,8 @@ def run_idm(env_id: str, seed: int, time_limit_s: float = TIME_LIMIT_S) -> dict[
             env.road.act()
             env.road.step(dt_s)
         ticks += 1
+        if sc.env.refreshes_traffic and ends_policy_step(ticks, own_hz, frequency_hz):
+            sc.env.refresh_traffic(env)  # as the backend does: at the env's own rate
         if ego.crashed:
             status = "collision"
             break
@@ -148,12 +153,12 @@ def run_idm(env_id: str, seed: int, time_limit_s: float = TIME_LIMIT_S) -> dict[
 
 
 def _one(
-    job: tuple[str, str, int, bool, float],
+    job: tuple[str, str, int, bool, float, bool],
 ) -> tuple[tuple[str, str, bool], dict[str, Any]]:
-    env_id, name, seed, see, limit_s = job
+    env_id, name, seed, see, limit_s, tuned = job
     if name == IDM:
         return (env_id, name, see), run_idm(env_id, seed, limit_s)
-    outcome = run_controller(env_id, name, seed, see, limit_s)
+    outcome = run_controller(env_id, name, seed, see, limit_s, tuned)
     return (env_id, name, see), outcome
 
 
@@ -183,11 +188,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--jobs", type=int, default=1, help="worker processes")
     parser.add_argument("--per-seed", action="store_true", help="how each episode ended")
     parser.add_argument("--time-limit-s", type=float, default=TIME_LIMIT_S, help="per episode")
+    parser.add_argument("--defaults", action="store_true", help="only the speed set")
     args = parser.parse_args(argv)
     names = args.controllers.split(",") + ([IDM] if args.idm else [])
     layers = (True, False) if args.blind else (True,)
     jobs = [
-        (env_id, name, seed, see, args.time_limit_s)
+        (env_id, name, seed, see, args.time_limit_s, not args.defaults)
         for env_id in args.envs.split(",")
         for name in names
         for see in (layers if name != IDM else (False,))

@@ -321,7 +321,7 @@ def test_recording_is_offscreen_with_one_frame_per_tick(
             {"env": "racetrack-v1", "initial_speed_mps": 35},
             "initial_speed_mps: 35.0 m/s is above the vehicle's maximum",
         ),
-        ({"env": "intersection-v0", "stepping": "road"}, "allowed: env"),
+        ({"env": "intersection-v0", "stepping": "env"}, "allowed: road"),
         ({"env": "racetrack-v1", "record_path": "a.avi"}, "allowed: .gif, .mp4"),
     ],
 )
@@ -358,6 +358,35 @@ def test_the_ego_turns_left_through_the_intersection_to_its_exit() -> None:
     assert result.status is Status.GOAL, (result.status, result.error)
     assert result.metrics["rms_cross_track_m"] < 0.3  # measured 0.17 m
     assert abs(result.metrics["completion"] - 1.0) < 0.01
+
+
+@pytest.mark.parametrize("frequency_hz", [None, 10])  # the environment's own 15 Hz, and 10 Hz
+def test_the_intersection_spawns_at_its_own_policy_rate_whatever_the_control_period(
+    frequency_hz: int | None,
+) -> None:
+    # intersection-v2 tries to spawn a vehicle once per policy step of its own (1 Hz, 0.6
+    # chance); one env.step per control tick tried 15 times a second and its traffic grew
+    # from 6 to 47 vehicles in 30 s.
+    backend = HighwayBackend()
+    env = {"id": "intersection-v2", "frequency_hz": frequency_hz}
+    scenario = _scenario(env=env, driver={"report_surroundings": False})
+    first = backend.reset(scenario, seed=0)
+    env = backend.env.unwrapped
+    assert env.config["policy_frequency"] == round(1 / backend.dt_s)  # one tick, one env step
+    spawn, attempts = env._spawn_vehicle, []
+
+    def counted(*args: object, **kwargs: object) -> None:
+        attempts.append(kwargs)
+        spawn(*args, **kwargs)
+
+    env._spawn_vehicle = counted  # the real spawn, counted
+    seconds = 4
+    for _ in range(seconds * round(1 / backend.dt_s)):
+        last = backend.step(Command(0.0, 0.0))
+    backend.close()
+    assert len(attempts) == seconds  # once a second
+    added = last.extras["other_vehicles"] - first.extras["other_vehicles"]
+    assert 0 < added <= seconds
 
 
 def test_an_intersection_made_elsewhere_does_not_change_the_traffic_of_the_next_episode() -> None:

@@ -160,9 +160,6 @@ BUILT_IN = sorted(
 )
 SPEED_MPS = {"highway-v0": 25.0, "roundabout-v1": 8.0, "intersection-v2": 8.0}
 TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
-# Stanley steers from a front axle a wheelbase ahead of the pose, so the pose must be the rear
-# axle (from the centre it leaves the roundabout's entry, with or without traffic).
-REFERENCE_POINT = {"stanley": "rear_axle"}
 
 
 def _episode(env_id: str, name: str, seed: int, time_limit_s: float = 60.0, **driver: object):
@@ -179,7 +176,6 @@ def _episode(env_id: str, name: str, seed: int, time_limit_s: float = 60.0, **dr
             "env": env,
             "time_limit_s": time_limit_s,
             "driver": driver,
-            "reference_point": REFERENCE_POINT.get(name, "centre"),
         }
     )
     return run_episode(HighwayBackend(), scenario, entry.cls(config), seed)
@@ -218,11 +214,28 @@ def test_every_builtin_controller_in_traffic(name: str, env_id: str) -> None:
     _check(env_id, name, FEW_SEEDS, COLLISION_BOUND[env_id])
 
 
+def test_stanley_with_only_its_speed_set_takes_the_roundabout_to_its_exit() -> None:
+    # Stanley steers from the front axle a wheelbase ahead of the pose: from highway-env's
+    # centre (the backend's earlier default) it aimed 2.5 m too far ahead and left the road at
+    # 9 % of the route in 10 of 10 seeds; from the rear axle (the default) 10 of 10 goals.
+    config = controllers().get("stanley").config.model_validate({"target_speed_mps": 8.0})
+    scenario = HighwayScenario.model_validate({"env": {"id": "roundabout-v1"}})
+    for seed in FEW_SEEDS:
+        result = run_episode(
+            HighwayBackend(), scenario, controllers().get("stanley").cls(config), seed
+        )
+        assert result.status is Status.GOAL, (seed, result.status, result.metrics["completion"])
+
+
 # intersection-v2 (measured the same way, bench/README.md): pure_pursuit 0/10 collisions and
 # 2/10 goals (the other episodes end at the time limit, waiting at the junction's entry or
 # behind wrecks of the traffic); the IDMVehicle ego 7/10 collisions and no goal in 60 s
-# (6/10 in an earlier run). Every other built-in controller: at most 1/10. The bound is the aim of at most 1/10. (Ten intersection episodes cost
-# 5–10 minutes of CPU.)
+# (6/10 in an earlier run). Every other built-in controller: at most 1/10. Those figures had
+# the environment spawning 15 times a second and the centre as the reference point; with
+# traffic spawned at its own rate and the rear axle (now the defaults), pure_pursuit: 1/10
+# collisions (seed 0: a leader backing at 14.5 m/s, faster than the ego's 5 m/s reverse) and
+# 4/10 goals. The bound is the aim of at most 1/10. (Ten intersection episodes cost minutes of
+# CPU.)
 COLLISION_BOUND_INTERSECTION = TARGET_COLLISIONS
 
 

@@ -1,18 +1,21 @@
 """The `highway` backend: a controller drives the ego vehicle of a highway-env environment.
 
-Reference point (`HighwayScenario.reference_point`): by default `VehicleState.pose` is
-highway-env's vehicle position, the centre of the vehicle (its centre of gravity), with yaw its
-body heading, and a command's curvature is the curvature of the centre's path: it becomes the
-steering angle of highway-env's centre-of-gravity bicycle, δ = atan(2·tan(asin(κ·L/2))),
-saturated to the steering range. The centre moves at the slip angle β = atan(tan(δ)/2) off the
-heading, so in a steady turn the logged heading error includes β (≈ κ·L/2); reporting heading
-+ the last tick's β as yaw instead makes the loop weave, since β follows each new command at
-once. With `rear_axle` the pose is the rear axle, 2.5 m behind the centre, which moves along the
-heading without slip, and δ = atan(L·κ). `speed_mps` is highway-env's speed (of the centre).
+Reference point (`HighwayScenario.reference_point`): by default `VehicleState.pose` is the
+rear axle, 2.5 m behind highway-env's vehicle position (the centre of gravity), which moves
+along the heading without slip, and a command's curvature becomes δ = atan(L·κ): the pose every
+bicycle of the project reports, the front axle a wheelbase ahead of it (where Stanley steers
+from). With `centre` the pose is highway-env's position with yaw its body heading, and a
+command's curvature is the curvature of the centre's path: it becomes the steering angle of
+highway-env's centre-of-gravity bicycle, δ = atan(2·tan(asin(κ·L/2))), saturated to the
+steering range. The centre moves at the slip angle β = atan(tan(δ)/2) off the heading, so in a
+steady turn the logged heading error includes β (≈ κ·L/2); reporting heading + the last tick's
+β as yaw instead makes the loop weave, since β follows each new command at once.
+`speed_mps` is highway-env's speed (of the centre).
 The speed command becomes an acceleration (`acceleration_for_speed`) that brakes to standstill
 and reverses only for a negative command, down to `vehicle.max_reverse_speed_mps`. Simulation
 and policy frequency are equal, so each `step` is exactly one simulation step of `dt_s` and
-simulated time is ticks × dt_s.
+simulated time is ticks × dt_s. An environment that brings traffic in as it runs
+(intersection) does so at its own policy frequency (once a second), whatever the control period.
 
 highway-env and gymnasium are imported when an episode starts, never at import time.
 """
@@ -72,6 +75,12 @@ def _offscreen_video() -> Iterator[None]:
             os.environ[SDL_DRIVER_VAR] = previous
 
 
+def ends_policy_step(ticks: int, policy_hz: int, frequency_hz: int) -> bool:
+    """Whether simulation step `ticks` (1 the first) at `frequency_hz` [Hz] ends a policy step
+    of `policy_hz` [Hz]: simulated time crosses a multiple of 1 / `policy_hz` in it."""
+    return ticks * policy_hz // frequency_hz > (ticks - 1) * policy_hz // frequency_hz
+
+
 def _to_unit(value: float, low: float, high: float) -> float:
     """Inverse of highway-env's `lmap(action, [-1, 1], [low, high])`."""
     return 2.0 * (value - low) / (high - low) - 1.0
@@ -97,6 +106,8 @@ class HighwayBackend:
         self._perception: RoadPerception | None = None  # None: the ego sees no traffic
         self._dt_s = 0.0
         self._ticks = 0
+        self._frequency_hz = 1  # simulation = control frequency [Hz]
+        self._own_policy_hz = 1  # the environment's own policy frequency [Hz]
 
     # --- Backend protocol -------------------------------------------------------------------
 
@@ -127,7 +138,8 @@ class HighwayBackend:
         self._restore_traffic_class = keep_traffic_class(scenario)
         self._env = make_env(scenario)
         unwrapped = self._env.unwrapped
-        frequency_hz = unwrapped.config["simulation_frequency"]
+        frequency_hz = self._frequency_hz = int(unwrapped.config["simulation_frequency"])
+        self._own_policy_hz = int(unwrapped.config["policy_frequency"])
         unwrapped.configure({"policy_frequency": frequency_hz})
         if scenario.record_path is not None:
             unwrapped.render_mode = "rgb_array"
@@ -201,6 +213,11 @@ class HighwayBackend:
             road.act()
             road.step(self._dt_s)
         self._ticks += 1
+        env_config = self._scenario.env
+        if env_config.refreshes_traffic and ends_policy_step(
+            self._ticks, self._own_policy_hz, self._frequency_hz
+        ):
+            env_config.refresh_traffic(self._env.unwrapped)
         if self._writer is not None and self._writer.due(self._ticks):
             self._writer.append(self._env.unwrapped.render())
         observation = self._observe(accel_mps2=accel)

@@ -47,6 +47,8 @@ class _EnvBase(BaseModel):
     # highway-env 1.12's own simulation_frequency, in force when frequency_hz is None [Hz]
     # (tests/backends/test_control_periods.py checks it against highway-env).
     default_frequency_hz: ClassVar[int] = 15
+    # Whether the environment brings traffic in and out as it runs (`refresh_traffic`).
+    refreshes_traffic: ClassVar[bool] = False
 
     id: str = Field(description="gymnasium id of the environment (a Literal in each family).")
     frequency_hz: int | None = Field(
@@ -82,6 +84,10 @@ class _EnvBase(BaseModel):
     ) -> Path:
         """The ego's reference path from `start_s_m` [m] along lane `start`: its lane chain."""
         return lane_path(network, start, start_s_m, spacing_m)
+
+    def refresh_traffic(self, env: Any) -> None:
+        """What the environment's own step does to its traffic besides simulating it (called
+        once a policy step of the environment's own, only if `refreshes_traffic`)."""
 
 
 class RacetrackEnvConfig(_EnvBase):
@@ -225,7 +231,11 @@ class RoundaboutEnvConfig(_EnvBase):
 class IntersectionEnvConfig(_EnvBase):
     """intersection: cross a four-way junction with traffic, to the chosen exit."""
 
-    stepping_modes: ClassVar[tuple[Literal["env", "road"], ...]] = ("env",)
+    # env.step spawns a vehicle each call, meant once a policy step (1 s); at one call per
+    # control tick it would spawn 15 times a second. So the backend steps the road and calls
+    # `refresh_traffic` at the environment's own policy frequency.
+    stepping_modes: ClassVar[tuple[Literal["env", "road"], ...]] = ("road",)
+    refreshes_traffic: ClassVar[bool] = True
 
     id: Literal["intersection-v0", "intersection-v1", "intersection-v2"] = Field(
         description="gymnasium id of the environment."
@@ -237,7 +247,11 @@ class IntersectionEnvConfig(_EnvBase):
         10, ge=1, le=50, description="Vehicles placed before the start."
     )
     spawn_probability: float = Field(
-        0.6, ge=0, le=1, description="Chance of a new vehicle entering each control tick."
+        0.6,
+        ge=0,
+        le=1,
+        description="Chance of a new vehicle entering at each of the environment's own policy "
+        "steps (once a second), whatever the control period.",
     )
 
     def env_overrides(self) -> dict[str, Any]:
@@ -255,6 +269,12 @@ class IntersectionEnvConfig(_EnvBase):
         """Across the junction to `destination`."""
         route = route_to(network, start, self.destination)
         return lane_path(network, start, start_s_m, spacing_m, route=route)
+
+    def refresh_traffic(self, env: Any) -> None:
+        """intersection's step after simulating: vehicles that left are removed, and one
+        enters with `spawn_probability`."""
+        env._clear_vehicles()
+        env._spawn_vehicle(spawn_probability=env.config["spawn_probability"])
 
 
 EnvConfig = Annotated[
@@ -338,11 +358,12 @@ class HighwayScenario(ScenarioConfig):
         "what the backend reads of the road's vehicles for it.",
     )
     reference_point: ReferencePoint = Field(
-        "centre",
+        "rear_axle",
         description="The point the controller tracks (VehicleState.pose) and whose path a "
-        "command's curvature describes: `centre` (highway-env's position, steering "
-        "δ = atan(2·tan(asin(κ·L/2)))) or `rear_axle` (2.5 m behind it, δ = atan(L·κ), the "
-        "project's usual bicycle reference, which front-axle laws such as Stanley assume).",
+        "command's curvature describes: `rear_axle` (2.5 m behind highway-env's position, "
+        "δ = atan(L·κ): the pose of the project's other bicycles, a wheelbase behind the "
+        "front axle that laws such as Stanley steer from) or `centre` (highway-env's "
+        "position, steering δ = atan(2·tan(asin(κ·L/2)))).",
     )
     initial_speed_mps: float | None = Field(
         None, ge=0, description="Ego speed at the start [m/s]; None keeps the environment's."
@@ -351,10 +372,10 @@ class HighwayScenario(ScenarioConfig):
         None,
         description="`env`: gymnasium's env.step (observation, reward, env bookkeeping). "
         "`road`: act on the ego and step highway-env's Road directly - the same simulation, "
-        "faster. Not every environment allows both: intersection's env.step also spawns "
-        "traffic (env only); lane-keeping's env.step needs its dynamic vehicle and "
-        "roundabout's rejects a two-axis continuous action (road only). None picks `road` "
-        "where allowed, else `env`.",
+        "faster. Not every environment allows both: intersection's env.step spawns traffic "
+        "at each call, lane-keeping's needs its dynamic vehicle and roundabout's rejects a "
+        "two-axis continuous action (road only; intersection's traffic then enters at the "
+        "environment's own rate). None picks `road` where allowed, else `env`.",
     )
     env_observation: Literal["none", "default"] = Field(
         "none",
