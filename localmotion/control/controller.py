@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import inspect
 from typing import ClassVar, Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict
@@ -53,5 +54,9 @@ class Controller(Protocol):
 
 def reads_progress(controller_cls: type) -> bool:
     """Whether a controller class's `compute` takes the episode loop's progress
-    (`compute(state, progress=...)`)."""
-    return bool(getattr(controller_cls, "reads_progress", False))
+    (`compute(state, progress=...)`): it declares `reads_progress`, and its `compute` has
+    that parameter (a subclass may override `compute` without it)."""
+    if not getattr(controller_cls, "reads_progress", False):
+        return False
+    compute = getattr(controller_cls, "compute", None)
+    return callable(compute) and "progress" in inspect.signature(compute).parameters

@@ -130,6 +130,22 @@ def test_the_progress_is_searched_once_a_tick(
         assert ticks - 1 <= len(searched) <= ticks + 1, (wrap, len(searched), ticks)
 
 
+def test_a_subclass_whose_compute_takes_no_progress_searches_itself() -> None:
+    # `reads_progress` is inherited, but an override without the parameter is not handed it.
+    task = builtin_task("s_curve", "bicycle", "pure_pursuit", 0)
+    base = controllers().get("pure_pursuit").cls
+
+    class Plain(base):  # type: ignore[misc, valid-type]
+        def compute(self, state: object) -> Command:
+            return super().compute(state)
+
+    own = _episode(task, make_controller(task.controller))
+    plain = _episode(task, Plain(task.controller))
+    assert plain.pop("status") == own.pop("status")
+    for name, values in own.items():
+        assert np.array_equal(plain[name], values, equal_nan=True), name
+
+
 def test_what_it_leaves_to_the_controller() -> None:
     task = builtin_task("s_curve", "bicycle", "pure_pursuit", 0)
     vehicle, path = task.scenario.vehicle.spec(), task.scenario.path.build()
