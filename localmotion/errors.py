@@ -12,7 +12,24 @@ from types import ModuleType
 
 
 class LocalmotionError(Exception):
-    """Base of every error the user can fix; the message is one line saying what and where."""
+    """Base of every error the user can fix; the message is one line saying what and where.
+
+    It pickles as its type, message and attributes, whatever its subclass's `__init__` takes, so
+    that it crosses from a worker process to the one that reports it.
+    """
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (_rebuilt, (type(self), str(self), self.__dict__))
+
+
+def _rebuilt(
+    kind: type[LocalmotionError], message: str, attributes: dict[str, object]
+) -> LocalmotionError:
+    """A `kind` error with `message` and `attributes`, made without calling its `__init__`."""
+    error = kind.__new__(kind)
+    Exception.__init__(error, message)
+    error.__dict__.update(attributes)
+    return error
 
 
 class ConfigError(LocalmotionError, ValueError):
