@@ -28,19 +28,22 @@ TIMEOUT_S = 300
 CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit",
                "regulated_pure_pursuit", "stanley")
 COMMON = ["--default.speed", "13.89", "--no-turnarounds", "true",
-          "--default.junctions.radius", "6", "--tls.guess", "true",
-          "--tls.guess.threshold", "40"]
+          "--default.junctions.radius", "6"]
+LIGHTS = ["--tls.guess", "true", "--tls.guess.threshold", "40"]
 # Network -> (netgenerate options, {route seed: controllers}, seconds between trips, the ego's
 # departure [s]). With `keepRoute=2` SUMO rebuilt the ego's route on grid routes 4 and 9 and
 # random-network route 5, and the ego crossed on red on grid route 9; on the two-lane network
-# it changed lanes into the side of a car on route 5 (all measured before the fixes).
+# it changed lanes into the side of a car on route 5; on the spider, route 1, a left turn
+# waiting at its internal junction drove into the ego's way (all measured before the fixes).
 NETWORKS = {
-    "grid": (["--grid", "--grid.number", "4", "--grid.length", "120"],
+    "grid": (["--grid", "--grid.number", "4", "--grid.length", "120", *LIGHTS],
              {4: ("pure_pursuit", "regulated_pure_pursuit"), 9: CONTROLLERS}, "0.6", 60),
-    "rand": (["--rand", "--seed", "11", "--rand.iterations", "40"],
+    "rand": (["--rand", "--seed", "11", "--rand.iterations", "40", *LIGHTS],
              {5: ("stanley", "pure_pursuit")}, "0.6", 60),
-    "two_lanes": (["--rand", "--seed", "12", "--rand.iterations", "40", "-L", "2"],
+    "two_lanes": (["--rand", "--seed", "12", "--rand.iterations", "40", "-L", "2", *LIGHTS],
                   {5: ("pure_pursuit",)}, "0.5", 100),
+    "spider": (["--spider", "--spider.arm-number", "5", "--spider.circle-number", "3",
+                "--spider.space-radius", "80"], {1: ("pure_pursuit", "stanley")}, "0.6", 60),
 }
 
 # Runs in a fresh interpreter; prints one JSON line per episode.
@@ -145,8 +148,9 @@ def test_sumo_keeps_the_ego_route(probed: dict[str, list[dict]], network: str) -
         assert episode["route_changes"] == 0, episode
 
 
-def test_no_collision_changing_lanes_on_two_lanes(probed: dict[str, list[dict]]) -> None:
-    for episode in probed["two_lanes"]:
+@pytest.mark.parametrize("network", ["two_lanes", "spider"])
+def test_reaches_the_goal_without_collision(probed: dict[str, list[dict]], network: str) -> None:
+    for episode in probed[network]:
         assert (episode["status"], episode["collisions"]) == ("goal", 0), episode
 
 

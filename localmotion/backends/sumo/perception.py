@@ -8,7 +8,7 @@ import math
 from types import ModuleType
 
 from localmotion.backends.sumo.network import Crossing, Reference
-from localmotion.backends.sumo.right_of_way import MOVING_MPS, Approach, gives_way, must_yield
+from localmotion.backends.sumo.right_of_way import Approach, gives_way, must_yield
 from localmotion.backends.sumo.scenario import SumoScenario
 from localmotion.control.traffic import time_to_cover
 from localmotion.interfaces import Leader, StopPoint, StopReason, Surroundings
@@ -46,22 +46,26 @@ class Perception:
         stops = self._light_stops(front_m, horizon_m)
         crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
         if crossing is not None:
-            moving, standing = self._on_conflict_lanes(crossing)
-            stops += self._standing_in_the_way(standing, crossing, front_m)
+            crossing_ids = self._on_conflict_lanes(crossing)
+            stops += self._in_the_way(crossing_ids, crossing, front_m)
             if driver.give_way:
                 cruise = min(limit.speed_mps for limit in limits)
-                stops += self._junction_stops(crossing, front_m, speed_mps, cruise, moving)
-        return Surroundings(self._leader(front_m), tuple(stops), limits)
+                stops += self._junction_stops(
+                    crossing, front_m, speed_mps, cruise, bool(crossing_ids)
+                )
+        return Surroundings(self._leader(front_m, speed_mps), tuple(stops), limits)
 
-    def _leader(self, front_m: float) -> Leader | None:
+    def _leader(self, front_m: float, speed_mps: float) -> Leader | None:
         """SUMO's leader of the ego; while the path changes lanes, also the nearest vehicle
-        ahead on the lane it changes to (SUMO maps the ego onto that lane only half-way)."""
-        vehicle = self._sim.vehicle
-        found = vehicle.getLeader(self._ego, self._sc.driver.leader_horizon_m)
+        ahead on the lane it changes to (SUMO maps the ego onto that lane only half-way) if
+        it is nearer than the time gap the driver keeps, so the ego does not cut in."""
+        vehicle, driver = self._sim.vehicle, self._sc.driver
+        found = vehicle.getLeader(self._ego, driver.leader_horizon_m)
         near = [found] if found and found[0] else []
         mode = self._changing_to(front_m)
         if mode is not None:
-            near += vehicle.getNeighbors(self._ego, mode)
+            reach_m = driver.min_gap_m + max(speed_mps, 0.0) * driver.time_headway_s
+            near += [n for n in vehicle.getNeighbors(self._ego, mode) if n[1] < reach_m]
         if not near:
             return None
         leader_id, gap_m = min(near, key=_gap)
@@ -112,14 +116,14 @@ class Perception:
         front_m: float,
         speed_mps: float,
         cruise_mps: float,
-        crossing_moves: bool,
+        crossing_occupied: bool,
     ) -> list[StopPoint]:
         """Where the ego must wait at `crossing` now, if anywhere (see `right_of_way`);
-        `crossing_moves`: a vehicle moves on a lane crossing the ego's connection."""
+        `crossing_occupied`: a vehicle is on an internal lane crossing the ego's connection."""
         wait_m = crossing.wait_s_m - front_m
         if wait_m <= 0.0:
             return []  # past the waiting point: clear the junction
-        if crossing_moves:
+        if crossing_occupied:
             return [StopPoint(wait_m, StopReason.CROSSING)]
         prio_lanes, _ = self._foe_lanes(crossing)
         if not gives_way(self._state(crossing)):
@@ -147,27 +151,19 @@ class Perception:
             self._foes[crossing] = (tuple(prio), tuple(conflicts))
         return self._foes[crossing]
 
-    def _on_conflict_lanes(self, crossing: Crossing) -> tuple[bool, list[str]]:
-        """(whether a vehicle moves on an internal lane crossing the ego's connection, the
-        vehicles standing on those lanes)."""
-        sim = self._sim
-        moving, standing = False, []
-        for lane in self._foe_lanes(crossing)[1]:
-            for v in sim.lane.getLastStepVehicleIDs(lane):
-                if sim.vehicle.getSpeed(v) >= MOVING_MPS:
-                    moving = True
-                else:
-                    standing.append(v)
-        return moving, standing
+    def _on_conflict_lanes(self, crossing: Crossing) -> list[str]:
+        """The vehicles on the internal lanes that cross the ego's connection."""
+        lane = self._sim.lane
+        return [v for foe in self._foe_lanes(crossing)[1] for v in lane.getLastStepVehicleIDs(foe)]
 
-    def _standing_in_the_way(
+    def _in_the_way(
         self, vehicles: list[str], crossing: Crossing, front_m: float
     ) -> list[StopPoint]:
         """Stops short of each of `vehicles` whose body reaches into the ego's way through
         `crossing` (a corner within half the ego's width and a margin of the path, or corners
         on both sides of it, each within the body's length of the path): a car standing in
-        the junction is something to stop behind, although SUMO's `getLeader` does not see
-        it on another connection's lane."""
+        the junction is something to stop behind, also once the ego is inside it, although
+        SUMO's `getLeader` does not see it on another connection's lane."""
         path = self._ref.path
         reach_m = 0.5 * self._sc.ego.width_m + IN_THE_WAY_MARGIN_M
         hint = path.segment_at(crossing.start_s_m)

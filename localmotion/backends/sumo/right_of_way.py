@@ -11,8 +11,10 @@ left turn split at an internal junction, the case that matters most.) Then:
   minor 'm', right-before-left '=', stop signs…; `MINOR_STATES`) and a vehicle with right of
   way would reach the junction before the ego has left it, with `yield_gap_s` to spare —
   unless that vehicle is stopping for its own red light;
-- it stops (`CROSSING`) while a vehicle moves on an internal lane crossing its way, whatever
-  the priorities (a stopped one there is waiting for the ego).
+- it stops (`CROSSING`) while a vehicle is on an internal lane crossing its way, whatever
+  the priorities, moving or standing: SUMO's drivers do not see a moveToXY ego coming until it
+  is in the junction, so one standing there (a left turn waiting at its internal junction) is
+  not waiting for the ego and goes when it sees a gap.
 
 Both stop at the connection's waiting point: the stop line, or for a left turn split at an
 internal junction, that internal junction (where SUMO's drivers wait too).
