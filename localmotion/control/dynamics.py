@@ -248,21 +248,27 @@ class _SingleTrackBase(VehicleConfigBase):
     def step(self, state: VehicleState, command: Command, dt_s: float) -> VehicleState:
         """Advance `dt_s`: the steering rate and acceleration of the limited command, held over
         the period, integrated with RK4 sub-steps (`advance`)."""
+        return self._advanced(state, command, dt_s, (0.0, 0.0))[0]
+
+    def _advanced(
+        self, state: VehicleState, command: Command, dt_s: float, wheels: tuple[float, float]
+    ) -> tuple[VehicleState, tuple[float, float]]:
+        """The state `dt_s` on, and the wheel speeds [rad/s] (the drift model's; else unused)."""
         model = plant(self)
         steer = steer_towards(model.steering, model.car.wheelbase_m, state, command, dt_s)
         pose, v_x = state.pose, state.speed_mps
         now = (pose.x_m, pose.y_m, pose.yaw_rad, v_x, state.steer_rad, state.yaw_rate_radps)
-        (x_m, y_m, yaw, speed, steer, yaw_rate, slip), _ = advance(
+        (x_m, y_m, yaw, speed, steer, yaw_rate, slip), wheels = advance(
             model.params,
             model.kind,
             (self.substep_s, model.stiff_rate_mps),
             (*now, state.slip_rad),
-            (0.0, 0.0),
+            wheels,
             (self.next_speed(state, command, dt_s), steer),
             dt_s,
         )
         pose = Pose2D(x_m, y_m, wrap_angle(yaw))
-        return VehicleState(pose, speed, state.time_s + dt_s, steer, yaw_rate, slip)
+        return VehicleState(pose, speed, state.time_s + dt_s, steer, yaw_rate, slip), wheels
 
 
 class KinematicSingleTrackConfig(_SingleTrackBase):
@@ -325,27 +331,17 @@ class SingleTrackDriftConfig(SingleTrackConfig):
     def step(self, state: VehicleState, command: Command, dt_s: float) -> VehicleState:
         """As the single-track model's, the wheel speeds carried in a `DriftState` (at the
         start: rolling freely, as CommonRoad's `init_std` sets them)."""
-        model = plant(self)
-        steer = steer_towards(model.steering, model.car.wheelbase_m, state, command, dt_s)
-        pose, v_x = state.pose, state.speed_mps
         if isinstance(state, DriftState):
             wheels = state.wheel_speeds_radps
         else:
-            radius = model.params.R_w
+            radius = plant(self).params.R_w
+            v_x = state.speed_mps
             wheels = (v_x * math.cos(state.steer_rad) / radius, v_x / radius)
-        now = (pose.x_m, pose.y_m, pose.yaw_rad, v_x, state.steer_rad, state.yaw_rate_radps)
-        (x_m, y_m, yaw, speed, steer, yaw_rate, slip), wheels = advance(
-            model.params,
-            model.kind,
-            (self.substep_s, model.stiff_rate_mps),
-            (*now, state.slip_rad),
-            wheels,
-            (self.next_speed(state, command, dt_s), steer),
-            dt_s,
+        moved, wheels = self._advanced(state, command, dt_s, wheels)
+        m = moved
+        return DriftState(
+            m.pose, m.speed_mps, m.time_s, m.steer_rad, m.yaw_rate_radps, m.slip_rad, wheels
         )
-        pose = Pose2D(x_m, y_m, wrap_angle(yaw))
-        time_s = state.time_s + dt_s
-        return DriftState(pose, speed, time_s, steer, yaw_rate, slip, wheels)
 
 
 DynamicConfig = KinematicSingleTrackConfig | SingleTrackConfig

@@ -20,15 +20,8 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("libsumo")
-import sumo  # the eclipse-sumo wheel, installed with libsumo
+from tests.backends.sumo_tools import BIN, COMMON, CONTROLLERS, TIMEOUT_S, TOOLS
 
-BIN = Path(sumo.SUMO_HOME) / "bin"
-TOOLS = Path(sumo.SUMO_HOME) / "tools"
-TIMEOUT_S = 300
-CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit",
-               "regulated_pure_pursuit", "stanley")
-COMMON = ["--default.speed", "13.89", "--no-turnarounds", "true",
-          "--default.junctions.radius", "6"]
 LIGHTS = ["--tls.guess", "true", "--tls.guess.threshold", "40"]
 # Network -> (netgenerate options, {route seed: controllers}, seconds between trips, the ego's
 # departure [s]). With `keepRoute=2` SUMO rebuilt the ego's route on grid routes 4 and 9 and

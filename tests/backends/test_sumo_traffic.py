@@ -20,15 +20,8 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("libsumo")
-import sumo  # the eclipse-sumo wheel, installed with libsumo
+from tests.backends.sumo_tools import BIN, COMMON, CONTROLLERS, TIMEOUT_S, TOOLS
 
-BIN = Path(sumo.SUMO_HOME) / "bin"
-TOOLS = Path(sumo.SUMO_HOME) / "tools"
-TIMEOUT_S = 300
-CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit",
-               "regulated_pure_pursuit", "stanley")
-COMMON = ["--default.speed", "13.89", "--no-turnarounds", "true",
-          "--default.junctions.radius", "6"]
 NETWORKS = {
     "rand11": ["--rand", "--seed", "11", "--rand.iterations", "40"],
     "rand12": ["--rand", "--seed", "12", "--rand.iterations", "40", "-j", "right_before_left"],
