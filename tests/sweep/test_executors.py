@@ -31,7 +31,7 @@ from localmotion.sweep import (
     run_benchmark,
     run_spec,
 )
-from localmotion.sweep.episodes import run_here, run_in_fresh_process
+from localmotion.sweep.episodes import FRESH_GRACE_S, run_here, run_in_fresh_process
 from localmotion.sweep.executors import ChunkSizer
 from localmotion.sweep.traces import read_traces
 
@@ -418,7 +418,10 @@ def test_a_hanging_controller_is_recorded_as_timed_out_and_the_others_complete(
     assert len(records) == 4
     hung = [r for r in records if r["controller_label"] != "pure_pursuit"]
     assert [r["error"] for r in hung] == ["timed out after 1.5 s"] * 2
-    assert all(1.5 <= r["timing"]["wall_s"] < 5 for r in hung)
+    # Ended by its timer, or else by the kill its executor promises (a child interpreter's start,
+    # counted in the wall time on Dask, takes seconds on a loaded machine).
+    grace_s = FRESH_GRACE_S if executor == "dask" else executors.KILL_GRACE_S
+    assert all(1.5 <= r["timing"]["wall_s"] < 1.5 + grace_s for r in hung)
     assert {r["status"] for r in records if r not in hung} == {"goal"}
 
 
