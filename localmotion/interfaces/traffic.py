@@ -48,6 +48,7 @@ class StopReason(StrEnum):
     CROSSING = "crossing"  # traffic crossing the path ahead: always stop short of it
     OBSTACLE = "obstacle"  # something standing on the path: always stop short of it
     END_OF_PATH = "end_of_path"  # the path ends (a dead end): always stop at it
+    LANE_CHANGE = "lane_change"  # a car behind on the lane changed to: hold until it is by
 
     @property
     def code(self) -> int:

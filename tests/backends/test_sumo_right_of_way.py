@@ -139,15 +139,17 @@ def test_sumo_keeps_the_ego_route(probed: dict[str, list[dict]], network: str) -
 
 
 # Two-lane route 5 is now drawn again (its first draw holds a turn the ego cannot make); the new
-# one ends in a collision: the ego changes lanes at 1.7 m/s in front of a car coming from behind
-# on the target lane at 11.1 m/s (edge 32, lane 1): a lane change does not look behind yet.
-BLIND_LANE_CHANGE = pytest.mark.xfail(
-    strict=True, reason="a lane change does not look behind on the target lane (issue #28)"
+# one ended in a collision: the ego changed lanes at 1.7 m/s in front of a car coming from behind
+# on the target lane at 11.1 m/s (edge 32, lane 1). With the lane-change hold it is not hit, but
+# it times out (completion 0.55 at 200 s, 0.71 at 400 s): it holds half-way into a crawling queue
+# on lane 32_1 that never leaves it a gap, as SUMO's drivers there do not see the ego coming.
+NO_GAP_IN_QUEUE = pytest.mark.xfail(
+    strict=True, reason="a lane change into a crawling queue finds no gap (issue #28)"
 )
 
 
 @pytest.mark.parametrize(
-    "network", [pytest.param("two_lanes", marks=BLIND_LANE_CHANGE), "spider"]
+    "network", [pytest.param("two_lanes", marks=NO_GAP_IN_QUEUE), "spider"]
 )
 def test_reaches_the_goal_without_collision(probed: dict[str, list[dict]], network: str) -> None:
     for episode in probed[network]:
@@ -245,3 +247,64 @@ def test_a_car_standing_inside_the_junction_is_never_hit(tmp_path: Path) -> None
         # slower than a vehicle that moves) and hit it at 13.8 m/s.
         assert (r["status"], r["collisions"]) == ("goal", 0), r
         assert r["min_speed_mps"] < 0.1, r  # it waited for the car to leave
+
+
+# Two lanes west of the junction, one east of it: only the left lane goes on, so the ego,
+# departing on the right lane, changes lanes on edge "a" (0.2–0.8 of its 300 m).
+MERGE_NODES = """<nodes>
+  <node id="w" x="0" y="0"/> <node id="m" x="300" y="0" type="priority"/>
+  <node id="e" x="500" y="0"/>
+</nodes>"""
+MERGE_EDGES = """<edges>
+  <edge id="a" from="w" to="m" numLanes="2" speed="13.89"/>
+  <edge id="b" from="m" to="e" numLanes="1" speed="13.89"/>
+</edges>"""
+MERGE_CONNECTIONS = """<connections>
+  <connection from="a" to="b" fromLane="1" toLane="0"/>
+</connections>"""
+# Runs in a fresh interpreter: the ego changes lanes at 5 m/s; a car departs 20 s later behind
+# it on the lane it changes to, at 13.89 m/s (which, before the hold, hit it mid-change).
+FROM_BEHIND = """
+import json, sys
+from pathlib import Path
+import numpy as np
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.interfaces import StopReason
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+class FromBehind(SumoBackend):
+    def reset(self, scenario, seed):
+        obs = super().reset(scenario, seed)
+        self.simulation.route.add("behind", ["a", "b"])
+        self.simulation.vehicle.add("fast", "behind", depart="20", departLane="1",
+                                    departPos="0", departSpeed="13.89")
+        return obs
+
+entry = controllers().get("pure_pursuit")
+scenario = SumoScenario(net_file=Path(sys.argv[1]), route_edges=["a", "b"], depart_lane=0,
+                        time_limit_s=120)
+result = run_episode(FromBehind(), scenario, entry.cls(entry.config(target_speed_mps=5.0)))
+reasons = result.log.columns()["stop_reason"]
+print(json.dumps({
+    "status": result.status.value, "collisions": result.metrics["collisions"],
+    "held_ticks": int(np.sum(reasons == StopReason.LANE_CHANGE.code)),
+}))
+"""
+
+
+def test_a_lane_change_waits_for_a_car_coming_from_behind(tmp_path: Path) -> None:
+    (tmp_path / "m.nod.xml").write_text(MERGE_NODES)
+    (tmp_path / "m.edg.xml").write_text(MERGE_EDGES)
+    (tmp_path / "m.con.xml").write_text(MERGE_CONNECTIONS)
+    net = tmp_path / "m.net.xml"
+    subprocess.run([str(BIN / "netconvert"), "-n", "m.nod.xml", "-e", "m.edg.xml", "-x",
+                    "m.con.xml", "-o", str(net), "--no-turnarounds", "true"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(FROM_BEHIND), str(net)],
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.splitlines()[-1])
+    # Before: it changed lanes blind to the car behind and was hit (status `collision`).
+    assert (result["status"], result["collisions"]) == ("goal", 0), result
+    assert result["held_ticks"] > 0, result  # it held at the change, and the log says why

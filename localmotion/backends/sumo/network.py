@@ -78,6 +78,13 @@ class Reference:
         the path changes lanes, the lane it changes to."""
         return self.lanes[max(0, bisect_right(self.limit_s_m, s_m) - 1)]
 
+    def change_start_m(self, s_m: float) -> float:
+        """Where a lane change on the edge holding `s_m` begins (`LANE_CHANGE_SPAN`) [m]."""
+        k = max(0, bisect_right(self.limit_s_m, s_m) - 1)
+        start_m = self.limit_s_m[k]
+        end_m = self.limit_s_m[k + 1] if k + 1 < len(self.limit_s_m) else self.path.length_m
+        return start_m + LANE_CHANGE_SPAN[0] * (end_m - start_m)
+
     def edge_at(self, s_m: float) -> str:
         """The edge (or internal edge) the path is on at arclength `s_m`."""
         return self.lane_at(s_m).rpartition("_")[0]

@@ -16,6 +16,7 @@ from localmotion.interfaces import Leader, StopPoint, StopReason, Surroundings
 IN_THE_WAY_MARGIN_M = 0.5  # a body this close to the ego's side of its path is in its way [m]
 JUNCTION_WINDOW_M = 20.0  # bodies are looked for this far around a junction's passage [m]
 NEIGHBOUR_LEADERS_LEFT, NEIGHBOUR_LEADERS_RIGHT = 2, 3  # `vehicle.getNeighbors` modes
+FOLLOWERS = 2  # `getNeighbors`' leader bit: clearing it asks for the followers instead
 JUNCTION_LOOKAHEAD_M = 60.0  # right of way is checked this far before a junction, at least [m]
 LIGHT_STOPS = {"r": StopReason.RED_LIGHT, "u": StopReason.RED_LIGHT}
 LIGHT_STOPS.update({"y": StopReason.AMBER_LIGHT, "Y": StopReason.AMBER_LIGHT})
@@ -43,7 +44,10 @@ class Perception:
         crossings = self._ref.crossings
         while self._next < len(crossings) and crossings[self._next].end_s_m < front_m:
             self._next += 1
+        mode = self._changing_to(front_m)
         stops = self._light_stops(front_m, horizon_m)
+        if mode is not None:
+            stops += self._lane_change_hold(front_m, speed_mps, mode)
         crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
         if crossing is not None:
             crossing_ids = self._on_conflict_lanes(crossing)
@@ -53,16 +57,16 @@ class Perception:
                 stops += self._junction_stops(
                     crossing, front_m, speed_mps, cruise, bool(crossing_ids)
                 )
-        return Surroundings(self._leader(front_m, speed_mps), tuple(stops), limits)
+        return Surroundings(self._leader(speed_mps, mode), tuple(stops), limits)
 
-    def _leader(self, front_m: float, speed_mps: float) -> Leader | None:
+    def _leader(self, speed_mps: float, mode: int | None) -> Leader | None:
         """SUMO's leader of the ego; while the path changes lanes, also the nearest vehicle
         ahead on the lane it changes to (SUMO maps the ego onto that lane only half-way) if
-        it is nearer than the time gap the driver keeps, so the ego does not cut in."""
+        it is nearer than the time gap the driver keeps, so the ego does not cut in (`mode`:
+        `_changing_to`'s)."""
         vehicle, driver = self._sim.vehicle, self._sc.driver
         found = vehicle.getLeader(self._ego, driver.leader_horizon_m)
         near = [found] if found and found[0] else []
-        mode = self._changing_to(front_m)
         if mode is not None:
             reach_m = driver.min_gap_m + max(speed_mps, 0.0) * driver.time_headway_s
             near += [n for n in vehicle.getNeighbors(self._ego, mode) if n[1] < reach_m]
@@ -70,6 +74,21 @@ class Perception:
             return None
         leader_id, gap_m = min(near, key=_gap)
         return Leader(gap_m + self._min_gap_m, vehicle.getSpeed(leader_id))
+
+    def _lane_change_hold(self, front_m: float, speed_mps: float, mode: int) -> list[StopPoint]:
+        """A hold at the start of the path's lane change (where the ego is, once past it)
+        while a car behind on the lane it changes to is nearer than the gap that car needs
+        behind the ego: its secure gap in SUMO's lane-change model, its speed times its time
+        headway plus its braking distance less the ego's (`LANE_CHANGE`)."""
+        vehicle = self._sim.vehicle
+        ego_brake_m = speed_mps * speed_mps / (2.0 * self._sc.ego.max_decel_mps2)
+        for follower, gap_m in vehicle.getNeighbors(self._ego, mode & ~FOLLOWERS):
+            v = vehicle.getSpeed(follower)
+            needed_m = v * vehicle.getTau(follower) + v * v / (2.0 * vehicle.getDecel(follower))
+            if gap_m < max(needed_m - ego_brake_m, 0.0):
+                start_m = self._ref.change_start_m(front_m)
+                return [StopPoint(max(start_m - front_m, 0.0), StopReason.LANE_CHANGE)]
+        return []
 
     def _changing_to(self, front_m: float) -> int | None:
         """`vehicle.getNeighbors`' mode for the leaders on the lane the path changes to (left
