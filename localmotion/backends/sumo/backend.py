@@ -236,10 +236,15 @@ class SumoBackend:
     ) -> Observation:
         """The last observation once SUMO no longer has the ego: it arrived at the end of its
         route only if SUMO says so *and*, driven by the controller, it had got there (SUMO's own
-        driver arrives where SUMO says); anything else removed it."""
-        self._state = _at_time(state, self.simulation.simulation.getTime() - self._t0_s)
+        driver arrives where SUMO says: its front passed the route's end during the step, so
+        the last state read, a step earlier, is moved on by that step); anything else removed
+        it."""
+        sim = self.simulation.simulation
+        arrived = status is None and self._sc.ego_vehicle_id in sim.getArrivedIDList()
+        if arrived and self._sc.ego_driver == "sumo":
+            state = _one_step_on(state, self.dt_s)
+        self._state = _at_time(state, sim.getTime() - self._t0_s)
         if status is None:
-            arrived = self._sc.ego_vehicle_id in self.simulation.simulation.getArrivedIDList()
             at_end = self._sc.ego_driver == "sumo" or (
                 self._progress(state) >= self.reference.path.length_m - self._sc.goal_tolerance_m
             )
@@ -258,6 +263,13 @@ class SumoBackend:
         return Observation(
             self._state, self.reference.path, frozenset(events), status, extras, around
         )
+
+
+def _one_step_on(state: VehicleState, dt_s: float) -> VehicleState:
+    """`state` moved straight on at its speed for one step (SUMO's driver's last step, which
+    can no longer be read once SUMO has taken the vehicle out)."""
+    x_m, y_m = state.pose.to_world(state.speed_mps * dt_s, 0.0)
+    return dataclasses.replace(state, pose=dataclasses.replace(state.pose, x_m=x_m, y_m=y_m))
 
 
 def _at_time(state: VehicleState, time_s: float) -> VehicleState:

@@ -1,0 +1,53 @@
+"""SUMO's own driver (`ego_driver: sumo`) arrives where SUMO says it arrives.
+
+On a two-lane `netgenerate --rand` network with `randomTrips.py` traffic, random route 4 ends
+at 15.5 m/s: SUMO takes the ego out during the step in which its front passes the route's end,
+when the last position read lies 1.05 m before the reference path's end (more than the goal
+tolerance). Measured before the fix: `missed_goal` at completion 0.9989.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("libsumo")
+from tests.backends.sumo_tools import BIN, COMMON, TIMEOUT_S, TOOLS
+
+NETWORK = ["--rand", "--seed", "12", "--rand.iterations", "40", "-L", "2",
+           "--tls.guess", "true", "--tls.guess.threshold", "40"]
+EPISODE = """
+import json, sys
+from pathlib import Path
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+drawn = {"min_length_m": 300.0, "max_length_m": 900.0, "seed": 4}
+scenario = SumoScenario(net_file=Path(sys.argv[1]), routes_files=[Path(sys.argv[2])],
+                        random_route=drawn, depart_time_s=100, time_limit_s=200,
+                        ego_driver="sumo").for_episode(0)
+entry = controllers().get("pure_pursuit")
+result = run_episode(SumoBackend(), scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+print(json.dumps({"status": result.status.value, "completion": result.metrics["completion"]}))
+"""
+
+
+def test_sumo_driver_arriving_at_speed_is_the_goal(tmp_path: Path) -> None:
+    net, trips, routes = (tmp_path / name for name in ("n.net.xml", "n.trips.xml", "n.rou.xml"))
+    subprocess.run([str(BIN / "netgenerate"), *NETWORK, *COMMON, "-o", str(net)],
+                   check=True, capture_output=True, timeout=TIMEOUT_S)
+    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
+                    str(trips), "-r", str(routes), "--seed", "5", "--period", "0.5", "--end",
+                    "500", "--fringe-factor", "5", "--validate", "--min-distance", "150"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(EPISODE), str(net), str(routes)],
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    episode = json.loads(done.stdout.splitlines()[-1])
+    assert (episode["status"], episode["completion"]) == ("goal", 1.0), episode
