@@ -19,15 +19,22 @@ from localmotion.config.speeds import at_cruise_speed
 from localmotion.run.log import json_safe
 from localmotion.sweep.episodes import EpisodeSpec, cell_text, seeded_key
 
+# The controller entry that names SUMO's own driver: its episodes run each (SUMO) scenario with
+# `ego_driver: sumo`, on the same routes, departures and traffic as the controllers'.
+SUMO_DRIVER = "sumo_driver"
+
 
 @dataclass(frozen=True)
 class PlannedController:
     """A controller of the plan: its label, its config, and the config field that follows a
-    scenario's cruise speed (None when its speed is set, or it has no speed field)."""
+    scenario's cruise speed (None when its speed is set, or it has no speed field). With
+    `baseline`, SUMO's own driver drives its episodes (the controller runs, its commands are
+    ignored)."""
 
     label: str
     config: BaseModel
     follows: str | None = None
+    baseline: bool = False
 
     @functools.cached_property
     def json(self) -> dict[str, Any]:
@@ -136,8 +143,11 @@ class EpisodeMatrix(Sequence[EpisodeSpec]):
                 c_json = json_safe(config, "text")
             else:
                 config, c_json = controller.config, controller.json
-            text = cell_text(c_json, scenario.json, scenario.files)
-            self._last_cell = ((s, c), (config, c_json, scenario.json, text))
+            s_json = (
+                {**scenario.json, "ego_driver": "sumo"} if controller.baseline else scenario.json
+            )
+            text = cell_text(c_json, s_json, scenario.files)
+            self._last_cell = ((s, c), (config, c_json, s_json, text))
         return self._last_cell[1]
 
     def _spec(self, s: int, c: int, seed: int) -> EpisodeSpec:

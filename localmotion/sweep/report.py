@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any
 
+from localmotion.sweep.baseline import BaselineTally
 from localmotion.sweep.episodes import Record
 from localmotion.sweep.executors import Job, call_here
 from localmotion.sweep.plots import (
@@ -185,17 +186,21 @@ def _seed_count(plan: BenchmarkPlan) -> str:
     return f"{seeds} seeds" + ("" if uniform else " (or a scenario's own seeds)")
 
 
-def _gather(records: Iterable[Record], plots: bool) -> tuple[Summary, _Errors, FigureData | None]:
-    """One pass over `records`: the summary, the errors and (with `plots`) the figures' data."""
-    summary, errors = Summary(), _Errors()
+def _gather(
+    records: Iterable[Record], plots: bool
+) -> tuple[Summary, BaselineTally, _Errors, FigureData | None]:
+    """One pass over `records`: the summary, the comparison with SUMO's driver, the errors and
+    (with `plots`) the figures' data."""
+    summary, baseline, errors = Summary(), BaselineTally(), _Errors()
     figures = FigureData() if plots else None
     for record in records:
         summary.add(record)
+        baseline.add(record)
         if record["status"] == ERROR:
             errors.add(record)
         if figures is not None:
             figures.add(record)
-    return summary, errors, figures
+    return summary, baseline, errors, figures
 
 
 def write_report(
@@ -207,7 +212,7 @@ def write_report(
 ) -> Report:
     """Summarise `records` (the plan's episodes, read once) and write the report files; the
     figures are drawn by `draw` (default: here, one after another)."""
-    summary, errors, figures = _gather(records, plots)
+    summary, baseline, errors, figures = _gather(records, plots)
     cells = summary.cells(plan.controllers, plan.scenarios)
     flags = scenario_flags(plan, cells)
     files = {"csv": write_csv(cells, out_dir / "summary.csv")}
@@ -238,6 +243,7 @@ def write_report(
         "the machine.",
         "",
         table,
+        *baseline.lines(plan.controllers, plan.scenarios),
         *_not_at_goal(cells),
         *_error_lines(errors),
         *figure_lines,

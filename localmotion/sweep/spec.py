@@ -8,6 +8,7 @@ A benchmark file (YAML or TOML) looks like::
       - type: adaptive_pure_pursuit  # ... or a config; a list value is a parameter grid
         lookahead_m: [0.5, 1.0]
         name: adaptive               # optional label
+      - sumo_driver                  # SUMO's own driver as the baseline (SUMO scenarios only)
     scenarios:
       - lesson                       # a built-in kinematic scenario ...
       - my_scenario.yaml             # ... a scenario or run file (its scenario part),
@@ -19,7 +20,9 @@ A benchmark file (YAML or TOML) looks like::
     perturbation: {lateral_std_m: 0.1, yaw_std_rad: 0.05}  # optional, for backends that have it
 
 A list value of a controller field is a grid (one controller per value; several grids give
-their product); a field whose type is itself a list takes the list as its value. A controller
+their product); a field whose type is itself a list takes the list as its value. The entry
+`sumo_driver` runs every scenario with `ego_driver: sumo` (same routes, departures, traffic);
+the report compares each controller with it. A controller
 whose entry sets no speed (and no `speeds_mps`) drives each scenario at the scenario's cruise
 speed where the scenario declares one (`ScenarioConfig.cruise_speed_mps`, e.g. a SUMO route's
 speed limit). Scenarios of an optional backend that is not installed are skipped with a
@@ -57,7 +60,12 @@ from localmotion.plugins.registry import UnknownNameError
 from localmotion.run.log import json_safe
 from localmotion.run.scenarios import BUNDLED_ROOT, bundled_sumo_scenarios, scenario_ref
 from localmotion.sweep.episodes import file_digests
-from localmotion.sweep.matrix import EpisodeMatrix, PlannedController, PlannedScenario
+from localmotion.sweep.matrix import (
+    SUMO_DRIVER,
+    EpisodeMatrix,
+    PlannedController,
+    PlannedScenario,
+)
 
 Entry = str | dict[str, Any]
 # A plan holds each controller variant (a validated config), so grids are counted before they
@@ -121,13 +129,15 @@ class BenchmarkPlan:
 
     def target_speeds(self) -> dict[tuple[str, str], float | None]:
         """(scenario, controller) -> the speed the controller is set to there [m/s], None
-        for a controller without a speed field."""
+        for a controller without a speed field and for SUMO's own driver."""
         speeds: dict[tuple[str, str], float | None] = {}
         for s, scenario in enumerate(self.episodes.scenarios):
             for c, controller in enumerate(self.episodes.controllers):
                 field_name = controllers().get(controller.config.type).speed_field
                 config = self.episodes.cell(s, c)
-                value = getattr(config, field_name) if field_name else None
+                value = (
+                    getattr(config, field_name) if field_name and not controller.baseline else None
+                )
                 speeds[scenario.label, controller.label] = value
         return speeds
 
@@ -205,9 +215,16 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
         if any(speed <= 0 for speed in bench.speeds_mps):
             raise ConfigError(f"speeds_mps: every speed must be > 0 (got {bench.speeds_mps})")
     speeds = bench.speeds_mps
-    grids = [_controller_grid(entry, k, speeds) for k, entry in enumerate(bench.controllers)]
-    _check_count(sum(grid.count for grid in grids), MAX_CONTROLLERS, "controllers", "controllers")
-    ctrl = [variant for grid in grids for variant in grid.variants()]
+    entries = bench.controllers
+    grids = {k: _controller_grid(e, k, speeds) for k, e in enumerate(entries) if e != SUMO_DRIVER}
+    _check_count(
+        sum(g.count for g in grids.values()), MAX_CONTROLLERS, "controllers", "controllers"
+    )
+    ctrl = [
+        variant
+        for k in range(len(entries))
+        for variant in (grids[k].variants() if k in grids else [_sumo_driver(k)])
+    ]
     _unique_labels(ctrl, "controllers")
     scen: list[PlannedScenario] = []
     skipped: list[str] = []
@@ -222,6 +239,8 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
     if not scen:
         raise ConfigError(f"no scenario can run here: {'; '.join(skipped)}")
     _unique_labels(scen, "scenarios")
+    if any(c.baseline for c in ctrl):
+        _check_sumo_only(scen)
     episodes = EpisodeMatrix(tuple(ctrl), tuple(scen))
     _check_count(len(episodes), MAX_EPISODES, "episodes", "controllers x scenarios x seeds")
     _check_speeds(episodes)
@@ -234,6 +253,24 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
         skipped=tuple(skipped),
         notes=tuple(notes),
     )
+
+
+def _sumo_driver(index: int) -> PlannedController:
+    """The `sumo_driver` entry: SUMO's own driver, beside a default `pure_pursuit` whose
+    commands it ignores (an episode needs a controller)."""
+    config = validate_plugin_config(
+        {"type": "pure_pursuit"}, controllers(), f"controllers[{index}]"
+    )
+    return PlannedController(SUMO_DRIVER, config, baseline=True)
+
+
+def _check_sumo_only(scenarios: list[PlannedScenario]) -> None:
+    for scenario in scenarios:
+        if scenario.json["type"] != "sumo":
+            raise ConfigError(
+                f"controllers: {SUMO_DRIVER} (SUMO's own driver) drives SUMO scenarios only; "
+                f"scenario '{scenario.label}' is {scenario.json['type']!r}"
+            )
 
 
 def _dump(data: dict[str, Any]) -> str:
@@ -257,14 +294,15 @@ def _check_distinct(episodes: EpisodeMatrix) -> None:
                 f"(seed {seed} in both); list it once"
             )
         seen.setdefault(text, (scenario.label, set()))[1].update(scenario.seeds)
-    fixed = {_dump(c.json): c.label for c in episodes.controllers}
-    if len(fixed) < len(episodes.controllers):
-        _same_controllers(episodes.controllers, [_dump(c.json) for c in episodes.controllers], "")
+    own = [_dump({"driven_by_sumo": c.baseline, **c.json}) for c in episodes.controllers]
+    if len(set(own)) < len(episodes.controllers):
+        _same_controllers(episodes.controllers, own, "")
     for s, scenario in enumerate(episodes.scenarios):
         if scenario.cruise_speed_mps is None:
             continue  # every controller keeps its own config, checked above
         texts = [
-            _dump(json_safe(episodes.cell(s, c), "text")) for c in range(len(episodes.controllers))
+            _dump({"driven_by_sumo": planned.baseline, **json_safe(episodes.cell(s, c), "text")})
+            for c, planned in enumerate(episodes.controllers)
         ]
         _same_controllers(episodes.controllers, texts, f" on {scenario.label}")
 

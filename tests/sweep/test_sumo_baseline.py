@@ -1,0 +1,65 @@
+"""SUMO's own driver listed beside the controllers of a benchmark (`sumo_driver`)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from localmotion.config.loading import ConfigError
+from localmotion.sweep import load_benchmark
+from localmotion.sweep.summary import format_value
+
+RING = Path(__file__).parents[2] / "sumo_scenarios" / "ring" / "ring.yaml"
+ROAD = {"type": "pure_pursuit", "lookahead_m": 2.5, "lookahead_gain_s": 0.35,
+        "max_lookahead_m": 12.0}
+
+
+def _bench(folder: Path, scenarios: list) -> Path:
+    file = folder / "bench.yaml"
+    file.write_text(yaml.safe_dump(
+        {"name": "ring", "controllers": [ROAD, "sumo_driver"], "scenarios": scenarios,
+         "seeds": [0]}
+    ))
+    return file
+
+
+def test_sumo_driver_runs_the_same_scenario_with_sumo_driving(tmp_path: Path) -> None:
+    plan = load_benchmark(_bench(tmp_path, [str(RING)]))
+    controlled, driven = plan.episodes
+    assert driven.controller_label == "sumo_driver"
+    assert controlled.scenario.get("ego_driver", "controller") == "controller"
+    assert driven.scenario == {**controlled.scenario, "ego_driver": "sumo"}
+    assert driven.key != controlled.key
+
+
+def test_sumo_driver_needs_sumo_scenarios(tmp_path: Path) -> None:
+    with pytest.raises(ConfigError, match=r"sumo_driver .* SUMO scenarios only; scenario "
+                       r"'lesson' is 'kinematic'"):
+        load_benchmark(_bench(tmp_path, [str(RING), "lesson"]))
+
+
+def test_the_report_sets_each_controller_against_sumo_driver(tmp_path: Path) -> None:
+    out = tmp_path / "out"
+    done = subprocess.run(
+        [sys.executable, "-m", "localmotion", "bench", str(_bench(tmp_path, [str(RING)])),
+         "--out", str(out), "--workers", "1", "--no-plots"],
+        capture_output=True, text=True, check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = (out / "results.jsonl").read_text().splitlines()
+    records = {r["controller_label"]: r for r in map(json.loads, lines)}
+    assert {r["status"] for r in records.values()} == {"goal"}
+    times = {name: r["metrics"]["time_to_goal_s"] for name, r in records.items()}
+    ratio = times["pure_pursuit"] / times["sumo_driver"]
+    assert ratio > 1.0  # measured: 62.0 s against SUMO's 45.2 s
+    report = (out / "report.md").read_text()
+    assert "## Against SUMO's driver" in report
+    shown = {name: format_value(value, 3) for name, value in times.items()}
+    assert (f"| ring | pure_pursuit | 1/1 | {shown['pure_pursuit']} | {format_value(ratio, 3)} "
+            "| 0 | 0 | 0 |") in report
+    assert f"| ring | sumo_driver | 1/1 | {shown['sumo_driver']} | 1.00 |" in report
