@@ -33,6 +33,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 from localmotion.sweep.episodes import Record
+from localmotion.sweep.matrix import SUMO_DRIVER
 from localmotion.testing import MAX_REVERSALS_PER_S
 
 GOAL = "goal"
@@ -352,8 +353,9 @@ def _ranked(
     stats: dict[str, dict[str, Stat]],
     statuses: dict[str, dict[str, int]],
 ) -> list[Cell]:
-    keys = _rank(present, stats, statuses)
-    best = _best(present, stats)
+    ranked_here = [c for c in present if c != SUMO_DRIVER]  # the baseline steers nothing
+    keys = dict.fromkeys(present) | _rank(ranked_here, stats, statuses)
+    best: dict[str, set[str]] = {c: set() for c in present} | _best(ranked_here, stats)
     ranked = sorted(
         ((key, c) for c, key in keys.items() if key is not None),
         key=lambda item: (item[0], present.index(item[1])),
@@ -365,7 +367,8 @@ def _ranked(
         completion = stats[c]["completion"].mean
         return -completion if math.isfinite(completion) else 0.0
 
-    order = [c for _, c in ranked] + sorted((c for c in present if keys[c] is None), key=unranked)
+    failed = sorted((c for c in ranked_here if keys[c] is None), key=unranked)
+    order = [c for _, c in ranked] + failed + [c for c in present if c == SUMO_DRIVER]
     return [
         Cell(
             c,
