@@ -42,6 +42,11 @@ class PlannedController:
         return json_safe(self.config, "text")
 
 
+def own_driver_fields(config: BaseModel) -> dict[str, Any]:
+    """The fields that let a scenario's simulator drive the ego itself (none: it cannot)."""
+    return dict(getattr(type(config), "own_driver_fields", {}))
+
+
 @dataclass(frozen=True)
 class PlannedScenario:
     """A scenario of the plan: its label, config, seeds and declared cruise speed [m/s]."""
@@ -144,7 +149,9 @@ class EpisodeMatrix(Sequence[EpisodeSpec]):
             else:
                 config, c_json = controller.config, controller.json
             s_json = (
-                {**scenario.json, "ego_driver": "sumo"} if controller.baseline else scenario.json
+                {**scenario.json, **own_driver_fields(scenario.config)}
+                if controller.baseline
+                else scenario.json
             )
             text = cell_text(c_json, s_json, scenario.files)
             self._last_cell = ((s, c), (config, c_json, s_json, text))

@@ -56,7 +56,7 @@ from localmotion.config.loading import (
 from localmotion.config.speeds import unset_speed_field
 from localmotion.errors import LocalmotionError, clipped
 from localmotion.plugins import backends, controllers
-from localmotion.plugins.registry import UnknownNameError
+from localmotion.plugins.registry import UnknownNameError, default_controller
 from localmotion.run.log import json_safe
 from localmotion.run.scenarios import BUNDLED_ROOT, bundled_sumo_scenarios, scenario_ref
 from localmotion.sweep.episodes import file_digests
@@ -65,6 +65,7 @@ from localmotion.sweep.matrix import (
     EpisodeMatrix,
     PlannedController,
     PlannedScenario,
+    own_driver_fields,
 )
 
 Entry = str | dict[str, Any]
@@ -256,17 +257,16 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
 
 
 def _sumo_driver(index: int) -> PlannedController:
-    """The `sumo_driver` entry: SUMO's own driver, beside a default `pure_pursuit` whose
+    """The `sumo_driver` entry: SUMO's own driver, beside the default controller, whose
     commands it ignores (an episode needs a controller)."""
-    config = validate_plugin_config(
-        {"type": "pure_pursuit"}, controllers(), f"controllers[{index}]"
-    )
+    chosen = {"type": default_controller().name}
+    config = validate_plugin_config(chosen, controllers(), f"controllers[{index}]")
     return PlannedController(SUMO_DRIVER, config, baseline=True)
 
 
 def _check_sumo_only(scenarios: list[PlannedScenario]) -> None:
     for scenario in scenarios:
-        if scenario.json["type"] != "sumo":
+        if not own_driver_fields(scenario.config):
             raise ConfigError(
                 f"controllers: {SUMO_DRIVER} (SUMO's own driver) drives SUMO scenarios only; "
                 f"scenario '{scenario.label}' is {scenario.json['type']!r}"

@@ -354,6 +354,8 @@ class SumoScenario(ScenarioConfig):
         return self
 
     control_period_field: ClassVar[str] = "sumo.step_length_s"
+    # The fields that hand the ego to the simulator's own driver (a benchmark's baseline).
+    own_driver_fields: ClassVar[dict[str, str]] = {"ego_driver": "sumo"}
 
     @property
     def control_period_s(self) -> float:
