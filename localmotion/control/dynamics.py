@@ -10,8 +10,9 @@ acceleration. Each control period holds both constant: the rate that brings the 
 angle the kinematic bicycle would reach (`steer_towards`, so the angle and rate limits are the
 same), and the acceleration that brings the speed to the limited command (`next_speed`).
 The period is integrated with classic fourth-order Runge–Kutta in equal sub-steps of at most
-`substep_s`; below a few m/s the tyre dynamics are stiff (their fastest rate grows as 1/v),
-and the sub-steps shrink so that rate × sub-step stays under 2 (RK4 is stable to 2.78).
+`substep_s`; below a few m/s the tyre dynamics are stiff (the eigenvalues of the model's
+Jacobian grow as 1/v), and the sub-steps shrink so that the largest, at the period's slowest
+speed and held acceleration, × sub-step stays within RK4's stability region (`substeps`).
 
 The controller sees the rear-axle pose, as every controller here assumes, and the longitudinal
 speed (the same at every point of the body; `single_track`'s own speed state is along the
@@ -44,7 +45,11 @@ EXTRA = "dynamics"  # the localmotion extra that installs vehiclemodels
 GRAVITY_MPS2 = 9.81  # as vehiclemodels' own equations take it
 CARS = {"ford_escort": 1, "bmw_320i": 2, "vw_vanagon": 3, "semi_trailer_truck": 4}
 CarName = Literal["ford_escort", "bmw_320i", "vw_vanagon", "semi_trailer_truck"]
-RK4_STABLE_STEP = 2.0  # largest rate × sub-step taken (RK4's real stability bound is 2.785)
+# Largest |rate| × sub-step taken: classic RK4 is stable for |hλ| up to 2.62 in every
+# direction of the left half-plane (2.785 on the negative real axis).
+RK4_STEP_LIMIT = 2.5
+KINEMATIC_BELOW_MPS = 0.1  # below it `vehicle_dynamics_st` runs its kinematic equations
+DRIFT_BLEND_MPS = 0.05  # `vehicle_dynamics_std`'s blend width (v_b): stiff from there on
 
 # Model codes (`Plant.kind`; 0: a kinematic model of `localmotion.control.vehicle`).
 KINEMATIC_SINGLE_TRACK, SINGLE_TRACK, SINGLE_TRACK_DRIFT = 1, 2, 3
@@ -155,17 +160,17 @@ def parameter_values(p: ModelParameters) -> tuple[float, ...]:
     return (*p[:5], *p.tire, *p.steering, *p.longitudinal)
 
 
-def model_parameters(v: Sequence[float]) -> ModelParameters:
-    """The record of the floats `parameter_values` gives."""
+def model_parameters(v: Sequence[float], at: int = 0) -> ModelParameters:
+    """The record of the floats `parameter_values` gives, read from `v[at]` on."""
     return ModelParameters(
-        v[0],
-        v[1],
-        v[2],
-        v[3],
-        v[4],
-        TyreParameters(v[5], v[6]),
-        SteeringParameters(v[7], v[8], v[9], v[10]),
-        LongitudinalParameters(v[11], v[12], v[13], v[14]),
+        v[at],
+        v[at + 1],
+        v[at + 2],
+        v[at + 3],
+        v[at + 4],
+        TyreParameters(v[at + 5], v[at + 6]),
+        SteeringParameters(v[at + 7], v[at + 8], v[at + 9], v[at + 10]),
+        LongitudinalParameters(v[at + 11], v[at + 12], v[at + 13], v[at + 14]),
     )
 
 
@@ -186,7 +191,7 @@ class Plant:
     params: Any  # p, with the limits in force: a ModelParameters, the drift model's CommonRoad's
     car: CarParameters
     steering: SteeringBounds
-    stiff_rate_mps: float  # the tyre dynamics' fastest rate × speed (0: not stiff) [m/s²]
+    stiff_rate_mps: float  # the drift model's wheel spin rate × speed (else 0) [m/s²]
 
 
 class _SingleTrackBase(VehicleConfigBase):
@@ -365,7 +370,8 @@ def advance(
     """`state` and the drift model's `wheels` speeds [rad/s] (the other models leave them)
     after `dt_s` of CommonRoad's model `kind`, the inputs held that take it to the `targets`
     (longitudinal speed [m/s], steering angle [rad]): RK4 in sub-steps by `substeps` of
-    `steps` (longest sub-step [s], stiff rate × speed [m/s²]); the yaw is not wrapped.
+    `steps` (longest sub-step [s], the drift model's wheel rate × speed [m/s²]); the yaw is
+    not wrapped.
 
     Plain float code on lists and tuples: the scalar model's step and the compiled loop's
     (`localmotion.run.compiled_vehicle`) run it, numba compiling it and CommonRoad's models
@@ -383,7 +389,8 @@ def advance(
             x.append(wheels[0])
             x.append(wheels[1])
     inputs = ((targets[1] - steer) / dt_s, (target - x[3]) / dt_s)
-    x = rk4(kind, x, inputs, p, dt_s, substeps(dt_s, steps[0], steps[1], x[3]))
+    count = substeps(p, kind, steps, (x[3], target), inputs[1], dt_s)
+    x = rk4(kind, x, inputs, p, dt_s, count)
     if kind == KINEMATIC_SINGLE_TRACK:
         length = p.a + b
         rate = x[3] * math.tan(x[2]) / length
@@ -406,25 +413,77 @@ def right_hand_side(kind: int, x: list[float], u: Sequence[float], p: Any) -> li
 def rk4(
     kind: int, x: list[float], u: Sequence[float], p: Any, dt_s: float, count: int
 ) -> list[float]:
-    """`x` after `dt_s` of the model `kind` with `u` held: `count` classic RK4 steps."""
+    """`x`, in place, after `dt_s` of the model `kind` with `u` held: `count` classic RK4
+    steps (the stages reuse two lists, so a step allocates only CommonRoad's own)."""
     h = dt_s / count
     n = len(x)
+    stage, total = [0.0] * n, [0.0] * n  # a stage's state; k1 + 2·k2 + 2·k3 so far
     for _ in range(count):
-        k1 = right_hand_side(kind, x, u, p)
-        k2 = right_hand_side(kind, [x[i] + 0.5 * h * k1[i] for i in range(n)], u, p)
-        k3 = right_hand_side(kind, [x[i] + 0.5 * h * k2[i] for i in range(n)], u, p)
-        k4 = right_hand_side(kind, [x[i] + h * k3[i] for i in range(n)], u, p)
-        x = [x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]) for i in range(n)]
+        k = right_hand_side(kind, x, u, p)
+        for i in range(n):
+            total[i] = k[i]
+            stage[i] = x[i] + 0.5 * h * k[i]
+        k = right_hand_side(kind, stage, u, p)
+        for i in range(n):
+            total[i] += 2.0 * k[i]
+            stage[i] = x[i] + 0.5 * h * k[i]
+        k = right_hand_side(kind, stage, u, p)
+        for i in range(n):
+            total[i] += 2.0 * k[i]
+            stage[i] = x[i] + h * k[i]
+        k = right_hand_side(kind, stage, u, p)
+        for i in range(n):
+            x[i] = x[i] + h / 6.0 * (total[i] + k[i])
     return x
 
 
-def substeps(dt_s: float, substep_s: float, stiff_rate_mps: float, speed_mps: float) -> int:
-    """Sub-steps for one period: of at most `substep_s`, and short enough for the tyres'
-    fastest rate (`stiff_rate_mps` / |v|) where the model is dynamic (|v| ≥ 0.1 m/s)."""
-    count = math.ceil(dt_s / substep_s - 1e-9)
-    if stiff_rate_mps and abs(speed_mps) >= 0.05:
-        count = max(count, math.ceil(dt_s * stiff_rate_mps / abs(speed_mps) / RK4_STABLE_STEP))
-    return count
+def substeps(
+    p: Any,
+    kind: int,
+    steps: tuple[float, float],
+    speeds: tuple[float, float],
+    accel: float,
+    dt_s: float,
+) -> int:
+    """Sub-steps for one period from `speeds` (start, end) [m/s] at the held acceleration
+    `accel` [m/s²]: of at most `steps[0]`, and short enough that RK4 stays stable on the tyre
+    dynamics (`lateral_rate_1ps` at the period's slowest speed; for the drift model, its
+    wheels' rate `steps[1]` / v too). A period wholly below `KINEMATIC_BELOW_MPS` runs
+    `vehicle_dynamics_st`'s kinematic equations, which are not stiff."""
+    count = math.ceil(dt_s / steps[0] - 1e-9)
+    if kind == KINEMATIC_SINGLE_TRACK:
+        return count
+    floor_mps = KINEMATIC_BELOW_MPS if kind == SINGLE_TRACK else DRIFT_BLEND_MPS
+    fast, slow = max(abs(speeds[0]), abs(speeds[1])), min(abs(speeds[0]), abs(speeds[1]))
+    if fast < floor_mps:
+        return count
+    speed_mps = max(slow, floor_mps)
+    a_max = p.longitudinal.a_max
+    rate = lateral_rate_1ps(p, speed_mps, min(max(accel, -a_max), a_max))
+    if kind == SINGLE_TRACK_DRIFT:
+        rate = max(rate, steps[1] / speed_mps)
+    return max(count, math.ceil(dt_s * rate / RK4_STEP_LIMIT - 1e-9))
+
+
+def lateral_rate_1ps(p: Any, speed_mps: float, accel_mps2: float) -> float:
+    """The spectral radius [1/s] of the Jacobian of `vehicle_dynamics_st` (parameters `p`) at
+    `speed_mps` and `accel_mps2`: its only non-zero eigenvalues are those of the tyre dynamics'
+    (yaw rate, slip) block, which grow as 1/v."""
+    lf, lr, g = p.a, p.b, GRAVITY_MPS2
+    length = lf + lr
+    mu = p.tire.p_dy1
+    c = -p.tire.p_ky1 / mu  # C_Sf = C_Sr
+    load_f, load_r = g * lr - accel_mps2 * p.h_s, g * lf + accel_mps2 * p.h_s
+    yaw_yaw = -mu * p.m * c * (lf * lf * load_f + lr * lr * load_r) / (speed_mps * p.I_z * length)
+    yaw_slip = mu * p.m * c * (lr * load_r - lf * load_f) / (p.I_z * length)
+    slip_yaw = mu * c * (lr * load_r - lf * load_f) / (speed_mps * speed_mps * length) - 1.0
+    slip_slip = -mu * c * (load_r + load_f) / (speed_mps * length)
+    half_trace = 0.5 * (yaw_yaw + slip_slip)
+    det = yaw_yaw * slip_slip - yaw_slip * slip_yaw
+    disc = half_trace * half_trace - det
+    if disc >= 0.0:  # real eigenvalues
+        return abs(half_trace) + math.sqrt(disc)
+    return math.sqrt(det)
 
 
 _PLANTS: dict[int, tuple[DynamicConfig, Plant]] = {}  # by id, the config kept alive with it
@@ -479,7 +538,7 @@ def _make_plant(config: DynamicConfig) -> Plant:
         return Plant(SINGLE_TRACK_DRIFT, drift, car, steering, _wheel_rate(config, drift))
     if isinstance(config, SingleTrackConfig):
         import_extra("vehiclemodels.vehicle_dynamics_st", "the single_track model", EXTRA)
-        return Plant(SINGLE_TRACK, params, car, steering, _stiff_rate(config))
+        return Plant(SINGLE_TRACK, params, car, steering, 0.0)
     import_extra("vehiclemodels.vehicle_dynamics_ks", "kinematic_single_track", EXTRA)
     return Plant(KINEMATIC_SINGLE_TRACK, params, car, steering, 0.0)
 
@@ -496,27 +555,9 @@ def _drift_parameters(config: SingleTrackDriftConfig, limits: ModelParameters) -
 
 
 def _wheel_rate(config: SingleTrackDriftConfig, p: Any) -> float:
-    """A bound on the fastest rate × speed of the drift model (parameters `p`) [m/s²]: its
-    wheels' spin, R_w²·K_x/I_y_w with the Pacejka slip stiffness K_x = p_kx1·F_z at the
-    heavier axle's load and the largest acceleration's transfer (or the single-track tyres'
-    rate where that is faster)."""
+    """A bound on the drift model's wheel spin rate × speed (parameters `p`) [m/s²]:
+    R_w²·K_x/I_y_w with the Pacejka slip stiffness K_x = p_kx1·F_z at the heavier axle's load
+    and the largest acceleration's transfer."""
     transfer = max(config.max_accel_mps2, config.max_decel_mps2) * p.h_s
     load_n = p.m * (GRAVITY_MPS2 * max(p.a, p.b) + transfer) / (p.a + p.b)
-    spin = p.R_w * p.R_w * p.tire.p_kx1 * load_n / p.I_y_w
-    return max(spin, _stiff_rate(config))
-
-
-def _stiff_rate(config: SingleTrackConfig) -> float:
-    """A bound on the fastest rate × speed of the single-track tyre dynamics [m/s²]: the
-    larger diagonal term of their linearisation in (yaw rate, slip), plus the coupling term,
-    at the largest acceleration's load transfer."""
-    car = config.car
-    assert car.mass_kg and car.yaw_inertia_kgm2 and car.cg_height_m is not None
-    lf, lr, length = car.front_axle_m, car.rear_axle_m, car.wheelbase_m
-    m, inertia = car.mass_kg, car.yaw_inertia_kgm2
-    transfer = max(config.max_accel_mps2, config.max_decel_mps2) * car.cg_height_m
-    load_f, load_r = GRAVITY_MPS2 * lr + transfer, GRAVITY_MPS2 * lf + transfer
-    mu_c = car.friction * car.cornering_stiffness_1prad
-    yaw_term = mu_c * m * (lf * lf * load_f + lr * lr * load_r) / (inertia * length)
-    slip_term = mu_c * (load_f + load_r) / length
-    return max(yaw_term, slip_term) + mu_c * transfer * math.sqrt(m / inertia)
+    return p.R_w * p.R_w * p.tire.p_kx1 * load_n / p.I_y_w

@@ -35,7 +35,7 @@ def advance(p, state, c: float, s: float, speed: float, steer: float, yaw_rate: 
     """The dynamic model's period, in place, towards `speed` and `steer` (the kinematic
     bicycle's targets: `c`, `s` and `yaw_rate` are its, unused here)."""
     dt = p[_DT]
-    params = model_parameters(p[CAR_AT:])
+    params = model_parameters(p, CAR_AT)  # read in place: no view of `p`
     now = (state[0], state[1], state[2], state[3], state[5], state[6], state[7])
     steps = (p[_SUBSTEP], p[_STIFF])
     x, _ = model_advance(params, int(p[_MODEL]), steps, now, (0.0, 0.0), (speed, steer), dt)

@@ -7,13 +7,17 @@ from typing import Any
 
 import numpy as np
 import pytest
+from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
 
 from localmotion.config import ConfigError, load_run
 from localmotion.control import Command, SingleTrackConfig, VehicleState
 from localmotion.control.dynamics import (
+    KINEMATIC_SINGLE_TRACK,
+    SINGLE_TRACK,
     DriftState,
     SingleTrackDriftConfig,
     car_parameters,
+    lateral_rate_1ps,
     plant,
     rk4,
     substeps,
@@ -160,17 +164,61 @@ def test_rk4_sub_steps_agree_with_a_fine_reference() -> None:
     model = plant(config)
     x0 = [0.0, 0.0, 0.05, 20.0, 0.0, 0.3, -0.01]
     inputs = (0.2, 1.0)
-    one = rk4(model.kind, x0, inputs, model.params, 0.02, 1)
-    fine = rk4(model.kind, x0, inputs, model.params, 0.02, 64)
+    one = rk4(model.kind, list(x0), inputs, model.params, 0.02, 1)
+    fine = rk4(model.kind, list(x0), inputs, model.params, 0.02, 64)
     assert max(abs(p - q) for p, q in zip(one, fine, strict=True)) < 1e-6
     assert one != x0
 
 
+@pytest.mark.parametrize(
+    ("path", "speed_mps", "lookahead_m"),
+    [
+        ({"type": "figure_eight", "half_width_m": 60.0, "num_points": 2000}, 1.0, 3.0),
+        ({"type": "circle", "radius_m": 100.0}, 25.0, 20.0),
+    ],
+)
+def test_the_sub_step_rule_keeps_a_lap_within_1_mm_of_a_fine_integration(
+    path: dict[str, Any], speed_mps: float, lookahead_m: float
+) -> None:
+    """A lap (to the stop at the goal) with the rule's sub-steps against 32 a period."""
+    lookahead = {"lookahead_m": lookahead_m}
+    tasks = [
+        task({**CAR, "substep_s": substep_s}, path, speed_mps, controller=lookahead)
+        for substep_s in (0.02, 0.02 / 32)
+    ]
+    [(ruled, engine), (fine, _)] = run_episodes(tasks)
+    assert engine == BATCHED
+    assert ruled.status.value == fine.status.value == "goal"
+    a, b = ruled.log.columns(), fine.log.columns()
+    assert len(a["x_m"]) == len(b["x_m"])
+    assert np.hypot(a["x_m"] - b["x_m"], a["y_m"] - b["y_m"]).max() < 1e-3
+
+
+def test_the_rate_the_sub_steps_follow_is_the_models_fastest_eigenvalue() -> None:
+    model = plant(SingleTrackConfig())
+    u = np.array([0.0, -6.0])  # braking: load on the front axle
+    for speed in (0.5, 2.0, 20.0):
+        x = np.array([0.0, 0.0, 0.05, speed, 0.0, 0.1, 0.01])
+        jacobian = np.empty((7, 7))
+        for k in range(7):  # central differences of CommonRoad's right-hand side
+            dx = np.zeros(7)
+            dx[k] = 1e-6 * max(1.0, abs(x[k]))
+            f = [
+                np.array(vehicle_dynamics_st(list(x + s * dx), list(u), model.params))
+                for s in (1, -1)
+            ]
+            jacobian[:, k] = (f[0] - f[1]) / (2 * dx[k])
+        fastest = np.abs(np.linalg.eigvals(jacobian)).max()
+        assert lateral_rate_1ps(model.params, speed, -6.0) == pytest.approx(fastest, rel=1e-4)
+
+
 def test_sub_steps_shrink_where_the_tyres_are_stiff() -> None:
-    rate = plant(SingleTrackConfig()).stiff_rate_mps
-    assert substeps(0.02, 0.02, rate, 25.0) == 1
-    assert substeps(0.02, 0.02, rate, 0.2) > 10
-    assert substeps(0.02, 0.005, 0.0, 0.2) == 4  # the kinematic model is not stiff
+    p, kind = plant(SingleTrackConfig()).params, SINGLE_TRACK
+    assert substeps(p, kind, (0.02, 0.0), (25.0, 25.0), 0.0, 0.02) == 1
+    assert substeps(p, kind, (0.02, 0.0), (1.0, 1.0), 0.0, 0.02) == 2  # 216/v s⁻¹ at 1 m/s
+    assert substeps(p, kind, (0.02, 0.0), (0.2, 0.1), -5.0, 0.02) > 10  # the slower end
+    assert substeps(p, kind, (0.005, 0.0), (0.09, 0.02), -3.5, 0.02) == 4  # kinematic below 0.1
+    assert substeps(p, KINEMATIC_SINGLE_TRACK, (0.005, 0.0), (0.2, 0.2), 0.0, 0.02) == 4
 
 
 def test_starting_from_rest_stays_finite_and_reaches_the_speed() -> None:
