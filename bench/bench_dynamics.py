@@ -8,14 +8,19 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
 (the BMW). Figures, CPU time, best of `repeats`:
 
 1. *compiled*: µs per tick of the compiled loop alone (`kernel.run_episode` on the episode's
-   arrays as `run.compiled` lays them out, its code loaded first), and × bicycle;
+   arrays as `run.compiled` lays them out, its code loaded first), and × bicycle; where it
+   goes: CommonRoad's `vehicle_dynamics_st` alone, compiled as the loop compiles it, µs per
+   call, one RK4 sub-step (`dynamics.rk4`, four calls), and the right-hand-side calls a tick
+   (4 × the sub-steps `dynamics.substeps` takes between the logged speeds of successive
+   ticks); the floor: the bicycle's tick plus four calls, × bicycle;
 2. *scalar step*: µs per call of the model's `step` alone, replayed over its own episode's
    (state, command) pairs; *scalar tick*: a whole scalar `run_episode` per tick;
-3. *suite*: wall seconds of the default suite's kinematic part (its four shapes × the
-   built-in controllers × seeds 0–2, start perturbed, 60 episodes) through `run_benchmark` in
-   this process with the engines `localmotion bench` chooses (records and traces written;
-   fastest of `suite-repeats`), as given and with every vehicle replaced by the BMW's bicycle
-   or by its `single_track`;
+3. *suite*: wall and CPU seconds of the default suite's kinematic part (its four shapes ×
+   the built-in controllers × seeds 0–2, start perturbed, 60 episodes) through
+   `run_benchmark` in this process with the engines `localmotion bench` chooses (records and
+   traces written; numba's code loaded by a first, untimed run; fastest of `suite-repeats`),
+   as given and with every vehicle replaced by the BMW's bicycle or by its `single_track`,
+   and the right-hand-side calls a tick of the `single_track` suite;
 4. the RK4 error at the default sub-step: the single-track pose after the episode's commands
    against the same commands integrated with 64 sub-steps a period [m].
 """
@@ -23,6 +28,7 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
 from __future__ import annotations
 
 import argparse
+import itertools
 import math
 from pathlib import Path
 from typing import Any
@@ -33,10 +39,19 @@ from bench_suite import through_benchmark
 
 from localmotion.backends.kinematic.builtin import builtin_scenario
 from localmotion.config import load_run
-from localmotion.control import Command, VehicleState
+from localmotion.control import Command, SingleTrackConfig, VehicleState
+from localmotion.control.dynamics import (
+    SINGLE_TRACK,
+    model_parameters,
+    parameter_values,
+    plant,
+    right_hand_side,
+    rk4,
+    substeps,
+)
 from localmotion.geometry import Pose2D
 from localmotion.plugins import make_backend, make_controller
-from localmotion.run import batch, compiled, kernel, run_episode
+from localmotion.run import batch, compiled, compiled_vehicle, kernel, run_episode
 from localmotion.run.log import TABLE_ROWS
 from localmotion.run.tasks import EpisodeTask
 from localmotion.sweep import BenchmarkPlan, InlineExecutor, resolve_benchmark
@@ -114,6 +129,57 @@ def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
     return harness.best_of(lambda: lambda: loop(*arguments)[0], repeats)
 
 
+def _calls(values: np.ndarray, count: int) -> float:
+    """`count` calls of CommonRoad's single-track right-hand side (compiled by `_floor_us`)."""
+    p = model_parameters(values)
+    x = [0.0, 0.0, 0.05, 20.0, 0.0, 0.3, -0.01]
+    total = 0.0
+    for k in range(count):
+        x[5] = 0.3 + k * 1e-12
+        total += right_hand_side(SINGLE_TRACK, x, (0.2, 1.0), p)[5]
+    return total
+
+
+def _sub_steps(values: np.ndarray, count: int) -> float:
+    """`count` single RK4 sub-steps of the single-track model (compiled by `_floor_us`)."""
+    p = model_parameters(values)
+    total = 0.0
+    for k in range(count):
+        x = [0.0, 0.0, 0.05, 20.0, 0.0, 0.3 + k * 1e-12, -0.01]
+        total += rk4(SINGLE_TRACK, x, (0.2, 1.0), p, 0.02, 1)[5]
+    return total
+
+
+def _floor_us(repeats: int) -> tuple[float, float]:
+    """µs per call of CommonRoad's `vehicle_dynamics_st` and per RK4 sub-step, compiled as the
+    loop compiles them (`kernel.loop_for` with `compiled_vehicle.REBOUND`)."""
+    roots = [_calls, _sub_steps]
+    rebound = compiled_vehicle.REBOUND
+    memo = kernel._compiled([*roots, *rebound.values()], rebound, {}, counted=True)
+    values = np.array(parameter_values(plant(SingleTrackConfig()).params))
+    count = 100_000
+    figures = []
+    for root in roots:
+        fn = memo[id(root)]
+        fn(values, 10)  # compiled
+        figures.append(harness.best_of(lambda fn=fn: lambda: fn(values, count) and count, repeats))
+    return figures[0], figures[1]
+
+
+def _calls_a_tick(episodes: list[tuple[Any, np.ndarray]], dt_s: float) -> float:
+    """Right-hand-side calls a tick: 4 × the sub-steps between successive logged speeds of
+    `episodes` ((vehicle, speeds) pairs)."""
+    calls = ticks = 0
+    for vehicle, speeds in episodes:
+        model = plant(vehicle)
+        steps = (vehicle.substep_s, model.stiff_rate_mps)
+        for v0, v1 in itertools.pairwise(speeds):
+            count = substeps(model.params, model.kind, steps, (v0, v1), (v1 - v0) / dt_s, dt_s)
+            calls += 4 * count
+        ticks += len(speeds) - 1
+    return calls / ticks
+
+
 def _suite(vehicle: dict[str, Any] | None) -> BenchmarkPlan:
     """The default suite's kinematic part, on `vehicle` (None: the scenarios' own)."""
     scenarios = []
@@ -124,12 +190,24 @@ def _suite(vehicle: dict[str, Any] | None) -> BenchmarkPlan:
     return resolve_benchmark({**default_suite(), "scenarios": scenarios}, Path(), "suite")
 
 
-def _suite_s(plan: BenchmarkPlan, repeats: int) -> float:
-    """Wall seconds of the plan through `run_benchmark` in this process with the engines
-    `localmotion bench` chooses (records written), the fastest of `repeats`."""
+def _suite_s(plan: BenchmarkPlan, repeats: int) -> tuple[float, float]:
+    """Wall and CPU seconds of the plan through `run_benchmark` in this process with the
+    engines `localmotion bench` chooses (records written), the fastest of `repeats`."""
     through_benchmark(plan, BatchedExecutor(InlineExecutor()))  # compiled code loaded
-    runs = (through_benchmark(plan, BatchedExecutor(InlineExecutor())) for _ in range(repeats))
-    return min(run.wall_s for run in runs)
+    runs = [through_benchmark(plan, BatchedExecutor(InlineExecutor())) for _ in range(repeats)]
+    return min(run.wall_s for run in runs), min(run.cpu_s for run in runs)
+
+
+def _suite_calls_a_tick(plan: BenchmarkPlan) -> float:
+    """Right-hand-side calls a tick of the plan's episodes (all on one dynamic vehicle)."""
+    episodes, dt_s = [], 0.0
+    for spec in plan.episodes:
+        run = load_run({"scenario": spec.scenario, "controller": spec.controller})
+        task = EpisodeTask(run.scenario, run.controller, spec.seed)
+        [(result, _)] = batch.run_episodes([task])
+        episodes.append((run.scenario.vehicle, result.log.columns()["speed_mps"]))
+        dt_s = run.scenario.dt_s
+    return _calls_a_tick(episodes, dt_s)
 
 
 def _rk4_error_m(task: EpisodeTask) -> float:
@@ -165,17 +243,30 @@ def measure(args: argparse.Namespace) -> harness.Figures:
             return ticks
 
         figures[f"scalar tick {name} [µs]"] = harness.best_of(lambda e=episode: e, args.repeats)
+        if name == "single_track":
+            speeds = batch.run_task(task).log.columns()["speed_mps"]
+            figures["single_track calls a tick"] = _calls_a_tick([(model, speeds)], dt_s)
+    call_us, sub_step_us = _floor_us(args.repeats)
+    figures["vehicle_dynamics_st [µs/call]"] = call_us
+    figures["RK4 sub-step [µs]"] = sub_step_us
+    bicycle_us = figures["compiled bicycle [µs/tick]"]
+    figures["floor: bicycle + 4 calls × bicycle"] = (bicycle_us + 4 * call_us) / bicycle_us
     for name in MODELS:
         for kind in ("compiled", "scalar tick"):
             unit = "µs/tick" if kind == "compiled" else "µs"
             base = figures[f"{kind} bicycle [{unit}]"]
             figures[f"{kind} {name} × bicycle"] = figures[f"{kind} {name} [{unit}]"] / base
     for name, vehicle in SUITE_VEHICLES.items():
-        figures[f"suite, {name} [s]"] = _suite_s(_suite(vehicle), args.suite_repeats)
+        wall_s, cpu_s = _suite_s(_suite(vehicle), args.suite_repeats)
+        figures[f"suite, {name} [s]"], figures[f"suite, {name} [CPU s]"] = wall_s, cpu_s
     for name in ("as given", "bicycle"):
-        figures[f"suite, single_track × {name}"] = (
-            figures["suite, single_track [s]"] / figures[f"suite, {name} [s]"]
-        )
+        for unit in ("s", "CPU s"):
+            figures[f"suite, single_track × {name} [{unit}]"] = (
+                figures[f"suite, single_track [{unit}]"] / figures[f"suite, {name} [{unit}]"]
+            )
+    figures["suite, single_track calls a tick"] = _suite_calls_a_tick(
+        _suite(MODELS["single_track"])
+    )
     figures["RK4 error at the default sub-step [m]"] = _rk4_error_m(_circle(MODELS["single_track"]))
     return figures
 
