@@ -22,7 +22,9 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
    as given and with every vehicle replaced by the BMW's bicycle or by its `single_track`,
    and the right-hand-side calls a tick of the `single_track` suite;
 4. the RK4 error at the default sub-step: the single-track pose after the episode's commands
-   against the same commands integrated with 64 sub-steps a period [m].
+   against the same commands integrated with 64 sub-steps a period [m]; and the largest
+   position [m] and side-slip [rad] gaps over an open-loop slalom (κ = 0.02·sin(2πt / 2.5 s),
+   the speed command 5 m/s up from t = 2 s, 5 s) from 25, 2 and 1 m/s, likewise.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import time
 from pathlib import Path
 from typing import Any
 
@@ -191,11 +194,16 @@ def _suite(vehicle: dict[str, Any] | None) -> BenchmarkPlan:
 
 
 def _suite_s(plan: BenchmarkPlan, repeats: int) -> tuple[float, float]:
-    """Wall and CPU seconds of the plan through `run_benchmark` in this process with the
-    engines `localmotion bench` chooses (records written), the fastest of `repeats`."""
+    """Wall and CPU seconds (this process's, which runs every episode) of the plan through
+    `run_benchmark` with the engines `localmotion bench` chooses (records written), the
+    fastest of `repeats`."""
     through_benchmark(plan, BatchedExecutor(InlineExecutor()))  # compiled code loaded
-    runs = [through_benchmark(plan, BatchedExecutor(InlineExecutor())) for _ in range(repeats)]
-    return min(run.wall_s for run in runs), min(run.cpu_s for run in runs)
+    wall_s = cpu_s = math.inf
+    for _ in range(repeats):
+        start_s = time.process_time()
+        run = through_benchmark(plan, BatchedExecutor(InlineExecutor()))
+        wall_s, cpu_s = min(wall_s, run.wall_s), min(cpu_s, time.process_time() - start_s)
+    return wall_s, cpu_s
 
 
 def _suite_calls_a_tick(plan: BenchmarkPlan) -> float:
@@ -220,6 +228,23 @@ def _rk4_error_m(task: EpisodeTask) -> float:
         a = coarse.step(a, command, dt_s)
         b = fine.step(b, command, dt_s)
     return math.hypot(a.pose.x_m - b.pose.x_m, a.pose.y_m - b.pose.y_m)
+
+
+def _slalom_gaps(speed_mps: float, dt_s: float = 0.02) -> tuple[float, float]:
+    """Largest position [m] and side-slip [rad] gaps over the slalom from `speed_mps`: the
+    single-track model at its default sub-steps against 64 a period."""
+    coarse = SingleTrackConfig()
+    fine = coarse.model_copy(update={"substep_s": dt_s / 64})
+    a = b = VehicleState(Pose2D(0.0, 0.0, 0.0), speed_mps, 0.0)
+    position_m = slip_rad = 0.0
+    for k in range(int(5.0 / dt_s)):
+        t = k * dt_s
+        faster = 5.0 if t >= 2.0 else 0.0
+        command = Command(speed_mps + faster, 0.02 * math.sin(2.0 * math.pi * t / 2.5))
+        a, b = coarse.step(a, command, dt_s), fine.step(b, command, dt_s)
+        gap_m = math.hypot(a.pose.x_m - b.pose.x_m, a.pose.y_m - b.pose.y_m)
+        position_m, slip_rad = max(position_m, gap_m), max(slip_rad, abs(a.slip_rad - b.slip_rad))
+    return position_m, slip_rad
 
 
 def measure(args: argparse.Namespace) -> harness.Figures:
@@ -268,6 +293,10 @@ def measure(args: argparse.Namespace) -> harness.Figures:
         _suite(MODELS["single_track"])
     )
     figures["RK4 error at the default sub-step [m]"] = _rk4_error_m(_circle(MODELS["single_track"]))
+    for speed_mps in (25.0, 2.0, 1.0):
+        position_m, slip_rad = _slalom_gaps(speed_mps)
+        figures[f"RK4 slalom from {speed_mps:g} m/s, position [m]"] = position_m
+        figures[f"RK4 slalom from {speed_mps:g} m/s, slip [rad]"] = slip_rad
     return figures
 
 
