@@ -455,7 +455,7 @@ def substeps(
         return count
     floor_mps = KINEMATIC_BELOW_MPS if kind == SINGLE_TRACK else DRIFT_BLEND_MPS
     fast, slow = max(abs(speeds[0]), abs(speeds[1])), min(abs(speeds[0]), abs(speeds[1]))
-    if fast < floor_mps:
+    if not fast >= floor_mps:  # a NaN speed takes no more sub-steps either
         return count
     speed_mps = max(slow, floor_mps)
     a_max = p.longitudinal.a_max
