@@ -63,3 +63,36 @@ def test_the_report_sets_each_controller_against_sumo_driver(tmp_path: Path) -> 
     assert (f"| ring | pure_pursuit | 1/1 | {shown['pure_pursuit']} | {format_value(ratio, 3)} "
             "| 0 | 0 | 0 |") in report
     assert f"| ring | sumo_driver | 1/1 | {shown['sumo_driver']} | 1.00 |" in report
+
+
+# Runs in a fresh interpreter (libsumo: one simulation per process): SUMO's driver on the ring.
+DRIVEN = """
+import json, sys
+from pathlib import Path
+import numpy as np
+import yaml
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+file = Path(sys.argv[1])
+data = {**yaml.safe_load(file.read_text())["scenario"], "ego_driver": "sumo"}
+scenario = SumoScenario.model_validate(data, context={"base_dir": file.parent})
+entry = controllers().get("pure_pursuit")
+backend = SumoBackend()
+result = run_episode(backend, scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+print(json.dumps({"status": result.status.value,
+                  "top_speed_mps": float(np.max(result.log.columns()["speed_mps"])),
+                  "limit_mps": max(backend.reference.limit_mps)}))
+"""
+
+
+def test_sumo_driver_keeps_to_the_road_speed_the_ego_drives_at() -> None:
+    # Before: SUMO drew the driver's speed factor from the default type's spread (speedDev
+    # 0.1) although its mean was 1.0, and it drove the 13.89 m/s ring at up to 15.4 m/s.
+    done = subprocess.run([sys.executable, "-c", DRIVEN, str(RING)],
+                          capture_output=True, text=True, check=False)
+    assert done.returncode == 0, done.stderr
+    episode = json.loads(done.stdout.splitlines()[-1])
+    assert episode["status"] == "goal", episode
+    assert episode["top_speed_mps"] <= episode["limit_mps"] + 1e-6, episode

@@ -58,7 +58,6 @@ class Ego:
         sim.vehicletype.setLength(type_id, ego.length_m)
         sim.vehicletype.setWidth(type_id, ego.width_m)
         sim.vehicletype.setMaxSpeed(type_id, ego.max_speed_mps)
-        sim.vehicletype.setSpeedFactor(type_id, 1.0)
         sim.vehicletype.setAccel(type_id, ego.max_accel_mps2)
         sim.vehicletype.setDecel(type_id, self.scenario.driver.comfort_decel_mps2)
         sim.vehicletype.setEmergencyDecel(type_id, ego.max_decel_mps2)
@@ -114,8 +113,13 @@ class Ego:
             raise SumoStartError(f"SUMO stopped before the ego could start: {reason}") from None
 
     def _control(self) -> None:
+        """Take the ego over; whoever drives it, at the lanes' limits times the driver's
+        `speed_limit_factor`: SUMO draws each vehicle's own speed factor at insertion from
+        its type's mean and spread (`speedDev` 0.1 for SUMO's default type), so SUMO's driver
+        would otherwise keep to a limit up to a fifth above the lanes' (`getAllowedSpeed`)."""
         sim = self.sim
         self.min_gap_m = sim.vehicle.getMinGap(self.id)
+        sim.vehicle.setSpeedFactor(self.id, self.scenario.driver.speed_limit_factor)
         if self.scenario.ego_driver == "controller":
             sim.vehicle.setSpeedMode(self.id, 0)
             sim.vehicle.setLaneChangeMode(self.id, 0)
