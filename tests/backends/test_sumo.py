@@ -23,7 +23,13 @@ from pydantic import ValidationError
 from localmotion.backends.sumo import SumoScenario
 from localmotion.backends.sumo.errors import SumoInputError
 from localmotion.backends.sumo.network import build_reference, load_net
-from localmotion.backends.sumo.right_of_way import Approach, gives_way, must_yield
+from localmotion.backends.sumo.right_of_way import (
+    Approach,
+    Window,
+    gives_way,
+    holds_crossing,
+    must_yield,
+)
 from localmotion.control.traffic import allowed_speed
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -625,13 +631,25 @@ def test_speed_limits_ahead_brake_comfortably_for_the_hairpin() -> None:
 def test_sumo_right_of_way_rules() -> None:
     assert gives_way("g") and gives_way("m") and gives_way("=")
     assert not gives_way("G") and not gives_way("M") and not gives_way("O")
-    coming = Approach(30.0, 10.0, "")  # at the junction in 3 s
-    assert must_yield([coming], ego_clears_s=2.0, yield_gap_s=2.0)
-    assert not must_yield([coming], ego_clears_s=0.5, yield_gap_s=2.0)
-    assert not must_yield([Approach(30.0, 10.0, "r")], 2.0, 2.0)  # stops at its red
-    assert must_yield([Approach(5.0, 10.0, "r")], 2.0, 2.0)  # too close to stop for it
-    assert not must_yield([Approach(5.0, 0.0, "")], 2.0, 2.0)  # waiting
-    assert must_yield([Approach(0.0, 3.0, "")], 2.0, 2.0)  # in the junction, moving
+    ego = Window(arrival_s=0.5, leave_s=2.0)
+
+    def car(distance_m: float, speed_mps: float, light: str = "") -> Approach:
+        return Approach(distance_m, speed_mps, light, clear_m=20.0, decel_mps2=4.5)
+
+    coming = car(30.0, 10.0)  # at the junction in 3 s, gone 2 s later
+    assert must_yield([coming], ego, gap_s=1.0)
+    assert not must_yield([coming], Window(0.5, 1.5), gap_s=1.0)  # the ego is gone by then
+    assert not must_yield([car(30.0, 10.0, "r")], ego, 1.0)  # stops at its red
+    assert must_yield([car(5.0, 10.0, "r")], ego, 1.0)  # too close to stop for it
+    assert not must_yield([car(5.0, 0.0)], ego, 1.0)  # waiting
+    assert must_yield([car(0.0, 3.0)], ego, 1.0)  # in the junction, moving
+    assert not must_yield([car(0.0, 10.0)], Window(2.5, 5.0), 1.0)  # gone before the ego comes
+    # Impatient (SUMO's impatience), the ego counts on a foe braking that can stop in time,
+    # never on one that cannot.
+    assert not must_yield([coming], ego, 1.0, impatience=0.1)  # 3 s + 0.1 × 30 s later
+    assert must_yield([car(8.0, 10.0)], ego, 1.0, impatience=1.0)  # needs 11 m to stop
+    assert holds_crossing([car(0.0, 0.0)], ego, 1.0)  # standing in the junction
+    assert not holds_crossing([car(0.0, 12.0)], Window(2.0, 4.0), 1.0)  # leaves before
 
 
 def test_scenario_paths_resolve_against_the_scenario_folder(tmp_path: Path) -> None:

@@ -308,3 +308,47 @@ def test_a_lane_change_waits_for_a_car_coming_from_behind(tmp_path: Path) -> Non
     # Before: it changed lanes blind to the car behind and was hit (status `collision`).
     assert (result["status"], result["collisions"]) == ("goal", 0), result
     assert result["held_ticks"] > 0, result  # it held at the change, and the log says why
+
+
+# A two-lane random network of priority junctions (no lights) and dense traffic; on route 1 the
+# ego waits on a minor road at a junction of five major approaches. Before: it alternated
+# `yield` and `crossing` stops there for 115 s (every car on a crossing internal lane held it,
+# whatever its window), then stood 140 s at a lane change, and ended `time_limit` at 300 s at
+# completion 0.56; SUMO's driver on the same route, departure and traffic arrived after 145 s.
+STARVED = ["--rand", "--seed", "12", "--rand.iterations", "40", "-L", "2"]
+# Runs in a fresh interpreter: SUMO's driver, then the controller, on the same route.
+AGAINST_SUMO = """
+import json, sys
+from pathlib import Path
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+drawn = {"min_length_m": 300.0, "max_length_m": 900.0, "seed": 1}
+scenario = SumoScenario(net_file=Path(sys.argv[1]), routes_files=[Path(sys.argv[2])],
+                        random_route=drawn, depart_time_s=100, time_limit_s=300).for_episode(0)
+entry = controllers().get("pure_pursuit")
+for driver in ("sumo", "controller"):
+    result = run_episode(SumoBackend(), scenario.model_copy(update={"ego_driver": driver}),
+                         entry.cls(entry.config(target_speed_mps=13.89)))
+    print(json.dumps({"driver": driver, "status": result.status.value,
+                      "time_s": result.metrics["duration_s"],
+                      "collisions": result.metrics["collisions"]}))
+"""
+
+
+def test_a_minor_road_in_dense_traffic_is_not_starved(tmp_path: Path) -> None:
+    net, trips, routes = (tmp_path / name for name in ("p.net.xml", "p.trips.xml", "p.rou.xml"))
+    subprocess.run([str(BIN / "netgenerate"), *STARVED, *COMMON, "-o", str(net)],
+                   check=True, capture_output=True, timeout=TIMEOUT_S)
+    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
+                    str(trips), "-r", str(routes), "--seed", "5", "--period", "1.0", "--end",
+                    "600", "--fringe-factor", "5", "--validate", "--min-distance", "150"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(AGAINST_SUMO), str(net),
+                           str(routes)], capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    sumo, ego = (json.loads(line) for line in done.stdout.splitlines() if line.startswith("{"))
+    assert sumo["status"] == "goal", sumo  # measured: 149.8 s
+    assert (ego["status"], ego["collisions"]) == ("goal", 0), ego  # measured: 142.5 s
+    assert ego["time_s"] <= 1.5 * sumo["time_s"], (ego, sumo)

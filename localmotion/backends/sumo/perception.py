@@ -8,12 +8,24 @@ import math
 from types import ModuleType
 
 from localmotion.backends.sumo.network import Crossing, Reference
-from localmotion.backends.sumo.right_of_way import Approach, gives_way, must_yield
+from localmotion.backends.sumo.right_of_way import (
+    MOVING_MPS,
+    Approach,
+    Window,
+    gives_way,
+    holds_crossing,
+    must_yield,
+)
 from localmotion.backends.sumo.scenario import SumoScenario
 from localmotion.control.traffic import time_to_cover
-from localmotion.interfaces import Leader, StopPoint, StopReason, Surroundings
+from localmotion.interfaces import Leader, SpeedLimit, StopPoint, StopReason, Surroundings
 
 IN_THE_WAY_MARGIN_M = 0.5  # a body this close to the ego's side of its path is in its way [m]
+# A standing body that leaves this much beside the ego's side of its path is passed at
+# `CREEP_MPS` (at a crawl the ego keeps to its path within millimetres: 0.003 m measured in
+# junctions below 3 m/s) [m].
+PASSING_CLEARANCE_M = 0.15
+CREEP_MPS = 1.5  # the speed the ego passes a standing body at, that close [m/s]
 JUNCTION_WINDOW_M = 20.0  # bodies are looked for this far around a junction's passage [m]
 NEIGHBOUR_LEADERS_LEFT, NEIGHBOUR_LEADERS_RIGHT = 2, 3  # `vehicle.getNeighbors` modes
 FOLLOWERS = 2  # `getNeighbors`' leader bit: clearing it asks for the followers instead
@@ -50,13 +62,12 @@ class Perception:
             stops += self._lane_change_hold(front_m, speed_mps, mode)
         crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
         if crossing is not None:
-            crossing_ids = self._on_conflict_lanes(crossing)
-            stops += self._in_the_way(crossing_ids, crossing, front_m)
             if driver.give_way:
                 cruise = min(limit.speed_mps for limit in limits)
-                stops += self._junction_stops(
-                    crossing, front_m, speed_mps, cruise, bool(crossing_ids)
-                )
+                stops += self._junction_stops(crossing, front_m, speed_mps, cruise)
+            ahead, crawls = self._in_the_way(self._on_conflict_lanes(crossing), crossing, front_m)
+            stops += ahead
+            limits += crawls
         return Surroundings(self._leader(speed_mps, mode), tuple(stops), limits)
 
     def _leader(self, speed_mps: float, mode: int | None) -> Leader | None:
@@ -130,31 +141,42 @@ class Perception:
         return None
 
     def _junction_stops(
-        self,
-        crossing: Crossing,
-        front_m: float,
-        speed_mps: float,
-        cruise_mps: float,
-        crossing_occupied: bool,
+        self, crossing: Crossing, front_m: float, speed_mps: float, cruise_mps: float
     ) -> list[StopPoint]:
-        """Where the ego must wait at `crossing` now, if anywhere (see `right_of_way`);
-        `crossing_occupied`: a vehicle is on an internal lane crossing the ego's connection."""
+        """Where the ego must wait at `crossing` now, if anywhere (see `right_of_way`): for a
+        vehicle on an internal lane crossing its way that is there while the ego would be
+        (`CROSSING`), or, on a minor connection, for a vehicle with right of way that is
+        (`YIELD`; the ego counts on it braking as far as SUMO's impatience of the ego says)."""
         wait_m = crossing.wait_s_m - front_m
         if wait_m <= 0.0:
             return []  # past the waiting point: clear the junction
-        if crossing_occupied:
+        window = self._window(crossing, front_m, speed_mps, cruise_mps)
+        gap_s = self._sc.driver.yield_gap_s
+        prio_lanes, conflict_lanes = self._foe_lanes(crossing)
+        inside = [foe for lane in conflict_lanes for foe in self._approaches(lane, crossing)]
+        if holds_crossing(inside, window, gap_s):
             return [StopPoint(wait_m, StopReason.CROSSING)]
-        prio_lanes, _ = self._foe_lanes(crossing)
         if not gives_way(self._state(crossing)):
             return []
-        ego = self._sc.ego
-        clears_s = time_to_cover(
-            crossing.end_s_m - front_m + ego.length_m, speed_mps, ego.max_accel_mps2, cruise_mps
-        )
-        foes = [foe for lane in prio_lanes for foe in self._approaches(lane)]
-        if must_yield(foes, clears_s, self._sc.driver.yield_gap_s):
+        foes = [foe for lane in prio_lanes for foe in self._approaches(lane, crossing)]
+        impatience = self._sim.vehicle.getImpatience(self._ego)
+        if must_yield(foes, window, gap_s, impatience):
             return [StopPoint(wait_m, StopReason.YIELD)]
         return []
+
+    def _window(
+        self, crossing: Crossing, front_m: float, speed_mps: float, cruise_mps: float
+    ) -> Window:
+        """When the ego's front reaches `crossing` and its back has left it, driving on at
+        full acceleration up to `cruise_mps` [s from now]."""
+        ego = self._sc.ego
+        arrival_s = time_to_cover(
+            crossing.start_s_m - front_m, speed_mps, ego.max_accel_mps2, cruise_mps
+        )
+        leave_s = time_to_cover(
+            crossing.end_s_m - front_m + ego.length_m, speed_mps, ego.max_accel_mps2, cruise_mps
+        )
+        return Window(arrival_s, leave_s)
 
     def _foe_lanes(self, crossing: Crossing) -> tuple[tuple[str, ...], tuple[str, ...]]:
         """(lanes with right of way over the crossing, internal lanes crossing it), from SUMO's
@@ -177,27 +199,40 @@ class Perception:
 
     def _in_the_way(
         self, vehicles: list[str], crossing: Crossing, front_m: float
-    ) -> list[StopPoint]:
-        """Stops short of each of `vehicles` whose body reaches into the ego's way through
-        `crossing` (a corner within half the ego's width and a margin of the path, or corners
-        on both sides of it, each within the body's length of the path): a car standing in
-        the junction is something to stop behind, also once the ego is inside it, although
-        SUMO's `getLeader` does not see it on another connection's lane."""
-        path = self._ref.path
-        reach_m = 0.5 * self._sc.ego.width_m + IN_THE_WAY_MARGIN_M
+    ) -> tuple[list[StopPoint], tuple[SpeedLimit, ...]]:
+        """(stops short of each of `vehicles` whose body reaches into the ego's way through
+        `crossing`, a crawl past each standing one close beside it): a body is in the way
+        with corners on both sides of the path, or one within half the ego's width and
+        `IN_THE_WAY_MARGIN_M` of it, each within the body's length of the path; standing, it
+        is in the way only within `PASSING_CLEARANCE_M`, and passed at `CREEP_MPS` up to the
+        margin. A car standing in the junction is something to stop behind, also once the ego
+        is inside it, although SUMO's `getLeader` does not see it on another connection's
+        lane; one beside the way (a left turn waiting at its internal junction, for the ego)
+        is crept past, lest both wait for each other."""
+        path, ego = self._ref.path, self._sc.ego
         hint = path.segment_at(crossing.start_s_m)
         window_m = crossing.end_s_m - crossing.start_s_m + JUNCTION_WINDOW_M
-        stops = []
+        stops, crawls = [], []
         for v in vehicles:
             points, length_m = self._corners(v)
             corners = [path.project_near(x, y, hint, window_m) for x, y in points]
             inside = [c for c in corners if c.beyond_m == 0.0 and c.distance_m <= length_m]
-            sides = {c.lateral_m > 0.0 for c in inside}
-            if inside and (len(sides) == 2 or min(abs(c.lateral_m) for c in inside) < reach_m):
-                near_m = min(c.s_m for c in inside) - front_m
+            if not inside:
+                continue
+            beside_m = min(abs(c.lateral_m) for c in inside) - 0.5 * ego.width_m
+            near_m = min(c.s_m for c in inside) - front_m
+            standing = self._sim.vehicle.getSpeed(v) < MOVING_MPS
+            if len({c.lateral_m > 0.0 for c in inside}) == 2 or beside_m < (
+                PASSING_CLEARANCE_M if standing else IN_THE_WAY_MARGIN_M
+            ):
                 if near_m > 0.0:
                     stops.append(StopPoint(near_m, StopReason.CROSSING))
-        return stops
+            elif (
+                beside_m < IN_THE_WAY_MARGIN_M
+                and max(c.s_m for c in inside) > front_m - ego.length_m
+            ):
+                crawls.append(SpeedLimit(near_m, CREEP_MPS))
+        return stops, tuple(crawls)
 
     def _corners(self, vehicle: str) -> tuple[list[tuple[float, float]], float]:
         """The four corners of `vehicle`'s body (SUMO gives its front bumper and heading),
@@ -214,20 +249,27 @@ class Perception:
         ]
         return corners, length_m
 
-    def _approaches(self, lane: str) -> list[Approach]:
-        """The vehicles on `lane` as they come to the junction at its end."""
+    def _approaches(self, lane: str, crossing: Crossing) -> list[Approach]:
+        """The vehicles on `lane` as they come to the junction at its end (or, on an internal
+        lane, go through it); one coming from outside is taken to pass through as long a
+        passage as the ego's through `crossing`."""
         sim = self._sim
         ids = sim.lane.getLastStepVehicleIDs(lane)
         if not ids:
             return []
         inside = lane.startswith(":")
         length_m = sim.lane.getLength(lane)
+        passage_m = crossing.end_s_m - crossing.start_s_m
         found = []
         for v in ids:
-            distance_m = 0.0 if inside else length_m - sim.vehicle.getLanePosition(v)
-            lights = () if inside else sim.vehicle.getNextTLS(v)
+            vehicle = sim.vehicle
+            to_end_m = length_m - vehicle.getLanePosition(v)
+            distance_m, clear_m = (0.0, to_end_m) if inside else (to_end_m, passage_m)
+            lights = () if inside else vehicle.getNextTLS(v)
             light = lights[0][3] if lights and lights[0][2] <= distance_m + 1.0 else ""
-            found.append(Approach(distance_m, sim.vehicle.getSpeed(v), light))
+            clear_m += vehicle.getLength(v)
+            speed_mps = vehicle.getSpeed(v)
+            found.append(Approach(distance_m, speed_mps, light, clear_m, vehicle.getDecel(v)))
         return found
 
     def _state(self, crossing: Crossing) -> str:
