@@ -171,8 +171,8 @@ class EpisodeEnd:
 
     - `goal`: in the box at a standstill (|v| ≤ `STOPPED_MPS`). With `goal.mode: pass` (a
       drive-through goal) also on crossing the end line, either way, within `tolerance_m`
-      across, at any speed. A backend's end of route (its lanes are its to judge) counts
-      when the progress is within `tolerance_m` of the end, and stopped unless `pass`.
+      across, at any speed. An arrival the backend reports (status `goal`: e.g. SUMO took
+      the vehicle out at the end of its route) is taken as it is.
     - `missed_goal`: arrival claimed by the controller outside the box; beyond the end line
       outside the box, stopped and commanded no speed for two ticks (no recovery tried);
       or still outside it `goal.recovery_s` after first reaching the end line (a recovery —
@@ -213,7 +213,7 @@ class EpisodeEnd:
     ) -> Status | None:
         """The episode's status after this tick, or None while it goes on (`progress_m`: the
         progress along the whole path; `held`: traffic holds the ego)."""
-        if reported is not None and reported is not Status.GOAL:
+        if reported is not None:  # the backend's end, an arrival it reports included
             return reported
         tracker = self.tracker
         last_state, self._last = self._last, state if tracker.is_last else None
@@ -225,13 +225,7 @@ class EpisodeEnd:
             and local is not None
             and local.s_m >= tracker.section.path.length_m - self.tolerance_m
         )
-        stopped = abs(state.speed_mps) <= STOPPED_MPS
-        if reported is Status.GOAL:  # the end of the route: the backend knows its lanes
-            if not near:
-                return Status.MISSED_GOAL
-            if stopped or self.goal.mode == "pass":
-                return Status.GOAL
-        elif near:
+        if near:
             status = self._near_status(state, last_state, command)
             if status is not None:
                 return status

@@ -422,7 +422,8 @@ def test_sumo_can_drive_the_ego_itself_as_a_baseline(tmp_path: Path) -> None:
     )
     assert info["metrics"]["status"] == "goal", info["error"]
     assert np.max(log["speed_mps"]) > 10.0
-    assert np.max(np.abs(log["lane_offset_m"])) < 0.05  # SUMO keeps it on the lane centre
+    # SUMO keeps it on the lane centre (NaN once SUMO has taken it out at the end of its route)
+    assert np.nanmax(np.abs(log["lane_offset_m"])) < 0.05
 
 
 # --- events -----------------------------------------------------------------------------------

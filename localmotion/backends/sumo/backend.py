@@ -11,7 +11,8 @@ reported with `setPreviousSpeed`.
 Observation extras, per tick: `lane_offset_m` (SUMO's lateral offset of the ego's front from the
 centre of the lane it is mapped to, + left; where SUMO maps the front onto another edge than the
 reference path has it on, its offset from the reference path; NaN off every lane). Events:
-`collision`, `teleport`, `removed`, `arrived`, `off_lane`, `goal`.
+`collision`, `teleport`, `removed`, `arrived`, `off_lane`. The episode judges the goal
+itself, except an arrival SUMO reports (`arrived`).
 
 libsumo runs one simulation per process, so only one `SumoBackend` may be open at a time.
 """
@@ -146,9 +147,6 @@ class SumoBackend:
         progress = self._progress(new)
         if lane_id and drives:
             offset = self._lane_offset(lane_id, offset, progress)
-        if status is None and progress >= self.reference.path.length_m - self._sc.goal_tolerance_m:
-            events.add("goal")
-            status = Status.GOAL
         return self._observation(events, status, offset)
 
     def scenery(self) -> Scenery:
@@ -235,14 +233,12 @@ class SumoBackend:
         self, events: set[str], state: VehicleState, status: Status | None
     ) -> Observation:
         """The last observation once SUMO no longer has the ego: it arrived at the end of its
-        route only if SUMO says so *and*, driven by the controller, it had got there (SUMO's own
-        driver arrives where SUMO says: its front passed the route's end during the step, so
-        the last state read, a step earlier, is moved on by that step); anything else removed
-        it."""
+        route (status `goal`, event `arrived`) only if SUMO says so *and*, driven by the
+        controller, it had got there (SUMO's own driver arrives where SUMO says: its front
+        passed the route's end during the step, after the last state that could be read,
+        which stays the last one logged); anything else removed it."""
         sim = self.simulation.simulation
         arrived = status is None and self._sc.ego_vehicle_id in sim.getArrivedIDList()
-        if arrived and self._sc.ego_driver == "sumo":
-            state = _one_step_on(state, self.dt_s)
         self._state = _at_time(state, sim.getTime() - self._t0_s)
         if status is None:
             at_end = self._sc.ego_driver == "sumo" or (
@@ -263,13 +259,6 @@ class SumoBackend:
         return Observation(
             self._state, self.reference.path, frozenset(events), status, extras, around
         )
-
-
-def _one_step_on(state: VehicleState, dt_s: float) -> VehicleState:
-    """`state` moved straight on at its speed for one step (SUMO's driver's last step, which
-    can no longer be read once SUMO has taken the vehicle out)."""
-    x_m, y_m = state.pose.to_world(state.speed_mps * dt_s, 0.0)
-    return dataclasses.replace(state, pose=dataclasses.replace(state.pose, x_m=x_m, y_m=y_m))
 
 
 def _at_time(state: VehicleState, time_s: float) -> VehicleState:
