@@ -10,7 +10,12 @@ import numpy as np
 from localmotion.geometry import Path
 from localmotion.interfaces import Status
 from localmotion.run.log import EpisodeLog
-from localmotion.run.traffic import hard_brakes, quiet_traffic_metrics, traffic_metrics
+from localmotion.run.traffic import (
+    STANDSTILL_MPS,
+    hard_brakes,
+    quiet_traffic_metrics,
+    traffic_metrics,
+)
 
 Metrics = dict[str, float | int | bool | str]
 
@@ -18,6 +23,7 @@ Metrics = dict[str, float | int | bool | str]
 # numeric noise of a steady turn (~1e-3 rad/s on a polyline) is not counted as chatter
 # [rad/s; 1/(m·s) for the curvature command of a unicycle].
 REVERSAL_DEADBAND = 0.01
+STOP_MIN_S = 1.0  # a standstill this long (speed below STANDSTILL_MPS) is a stop [s]
 
 
 def _rms(values: np.ndarray) -> float:
@@ -44,6 +50,24 @@ def _reversals_per_s(values: np.ndarray, time_s: np.ndarray) -> float:
     rate = _rate(values, time_s)
     signs = np.sign(rate[np.isfinite(rate) & (np.abs(rate) > REVERSAL_DEADBAND)])
     return float(np.count_nonzero(signs[1:] != signs[:-1])) / duration_s
+
+
+def stops(speed_mps: np.ndarray, time_s: np.ndarray) -> int:
+    """How many times the vehicle came to a standstill: its speed below `STANDSTILL_MPS`
+    (0.1 m/s) for at least `STOP_MIN_S` (1 s); standing from the first tick (waiting to
+    depart) is no stop, and the last one counts once it has lasted `STOP_MIN_S`."""
+    still = np.abs(speed_mps) < STANDSTILL_MPS
+    edges = np.flatnonzero(np.diff(still.astype(np.int8)))  # the tick before each change
+    starts = [int(k) + 1 for k in edges if still[k + 1]]
+    ends = [int(k) + 1 for k in edges if not still[k + 1]]  # the first tick moving again
+    if still[0]:
+        ends = ends[1:]  # the departure's standstill
+    last = len(time_s) - 1
+    return sum(
+        1
+        for k, start in enumerate(starts)
+        if time_s[ends[k] if k < len(ends) else last] - time_s[start] >= STOP_MIN_S - 1e-9
+    )
 
 
 def episode_metrics(
@@ -86,6 +110,7 @@ def episode_metrics(
     metrics = assemble_metrics(figures, path, status, log.events)
     if log.traffic:
         metrics.update(traffic_metrics(cols))
+        metrics["stops"] = stops(cols["speed_mps"], t)
     else:  # the traffic columns are NaN: only the ego's own braking counts
         metrics.update(quiet_traffic_metrics(hard_brakes(cols["speed_mps"], t)))
     for name in log.extras:

@@ -1,5 +1,6 @@
 """Each controller against SUMO's own driver (the `sumo_driver` entry of a benchmark): time to
-goal as a ratio of the driver's, red-light stops, hard brakes and collisions, side by side.
+goal as a ratio of the driver's, stops (standstills of at least a second: the `stops` metric),
+red-light stops, hard brakes and collisions, side by side.
 
 The figures are means over the episodes that produced metrics; the ratio is the controller's
 mean time to goal over the driver's on the same scenario (the same routes, departures and
@@ -14,10 +15,10 @@ from localmotion.sweep.episodes import Record
 from localmotion.sweep.matrix import SUMO_DRIVER
 from localmotion.sweep.summary import GOAL, MISSING, Running, episode_value, format_value
 
-METRICS = ("time_to_goal_s", "red_light_stops", "hard_brakes", "collisions")
+METRICS = ("time_to_goal_s", "stops", "red_light_stops", "hard_brakes", "collisions")
 HEADER = (
-    "| scenario | controller | goal | time to goal [s] | ÷ SUMO's driver | red-light stops "
-    "| hard brakes | collisions |"
+    "| scenario | controller | goal | time to goal [s] | ÷ SUMO's driver | stops "
+    "| red-light stops | hard brakes | collisions |"
 )
 
 
@@ -53,7 +54,7 @@ class BaselineTally:
             intro,
             "",
             HEADER,
-            "|---|---|---:" + "|---:" * 5 + "|",
+            "|---|---|---:" + "|---:" * (len(METRICS) + 1) + "|",
             *rows,
             "",
         ]

@@ -60,9 +60,11 @@ def test_the_report_sets_each_controller_against_sumo_driver(tmp_path: Path) -> 
     report = (out / "report.md").read_text()
     assert "## Against SUMO's driver" in report
     shown = {name: format_value(value, 3) for name, value in times.items()}
+    stops = {name: r["metrics"]["stops"] for name, r in records.items()}
     assert (f"| ring | pure_pursuit | 1/1 | {shown['pure_pursuit']} | {format_value(ratio, 3)} "
-            "| 0 | 0 | 0 |") in report
-    assert f"| ring | sumo_driver | 1/1 | {shown['sumo_driver']} | 1.00 |" in report
+            f"| {format_value(stops['pure_pursuit'], 3)} | 0 | 0 | 0 |") in report
+    assert (f"| ring | sumo_driver | 1/1 | {shown['sumo_driver']} | 1.00 "
+            f"| {format_value(stops['sumo_driver'], 3)} |") in report
 
 
 # Runs in a fresh interpreter (libsumo: one simulation per process): SUMO's driver on the ring.
