@@ -143,6 +143,11 @@ def test_sumo_keeps_the_ego_route(probed: dict[str, list[dict]], network: str) -
 # on the target lane at 11.1 m/s (edge 32, lane 1). With the lane-change hold it is not hit, but
 # it times out (completion 0.55 at 200 s, 0.71 at 400 s): it holds half-way into a crawling queue
 # on lane 32_1 that never leaves it a gap, as SUMO's drivers there do not see the ego coming.
+# Tried since: a TraCI lane-change request for the ego while its path changes lanes
+# (`vehicle.changeLane`, lane-change modes 0, 512, 768) or its blinker leave it at completion
+# 0.47-0.55; changing lanes on the earliest edge the route allows gets it past that queue but
+# it holds the same way in the next one, on edge 32 before junction 31 (0.72 at 200 s and at
+# 300 s). SUMO's own driver, at the road speed, needs 226 s on this route and departure.
 NO_GAP_IN_QUEUE = pytest.mark.xfail(
     strict=True, reason="a lane change into a crawling queue finds no gap (issue #28)"
 )
@@ -352,3 +357,28 @@ def test_a_minor_road_in_dense_traffic_is_not_starved(tmp_path: Path) -> None:
     assert sumo["status"] == "goal", sumo  # measured: 149.8 s
     assert (ego["status"], ego["collisions"]) == ("goal", 0), ego  # measured: 142.5 s
     assert ego["time_s"] <= 1.5 * sumo["time_s"], (ego, sumo)
+
+
+# Runs in a fresh interpreter: the ego on the bundled ring with an impatient driver.
+IMPATIENT = """
+import sys
+from pathlib import Path
+import yaml
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+
+file = Path(sys.argv[1])
+data = yaml.safe_load(file.read_text())["scenario"]
+data["driver"] = {"impatience": 0.4}
+backend = SumoBackend()
+backend.reset(SumoScenario.model_validate(data, context={"base_dir": file.parent}), 0)
+print(backend.simulation.vehicle.getImpatience("ego"))
+backend.close()
+"""
+
+
+def test_the_ego_driver_impatience_is_the_one_sumo_judges_by() -> None:
+    ring = Path(__file__).parents[2] / "sumo_scenarios" / "ring" / "ring.yaml"
+    done = subprocess.run([sys.executable, "-c", IMPATIENT, str(ring)],
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    assert float(done.stdout.splitlines()[-1]) >= 0.4  # SUMO's own, growing with its wait

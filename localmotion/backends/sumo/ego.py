@@ -113,13 +113,15 @@ class Ego:
             raise SumoStartError(f"SUMO stopped before the ego could start: {reason}") from None
 
     def _control(self) -> None:
-        """Take the ego over; whoever drives it, at the lanes' limits times the driver's
-        `speed_limit_factor`: SUMO draws each vehicle's own speed factor at insertion from
-        its type's mean and spread (`speedDev` 0.1 for SUMO's default type), so SUMO's driver
-        would otherwise keep to a limit up to a fifth above the lanes' (`getAllowedSpeed`)."""
+        """Take the ego over; whoever drives it, with the driver's `impatience` and at the
+        lanes' limits times its `speed_limit_factor`: SUMO draws each vehicle's own speed
+        factor at insertion from its type's mean and spread (`speedDev` 0.1 for SUMO's
+        default type), so SUMO's driver would otherwise keep to a limit up to a fifth above
+        the lanes' (`getAllowedSpeed`)."""
         sim = self.sim
         self.min_gap_m = sim.vehicle.getMinGap(self.id)
         sim.vehicle.setSpeedFactor(self.id, self.scenario.driver.speed_limit_factor)
+        sim.vehicle.setImpatience(self.id, self.scenario.driver.impatience)
         if self.scenario.ego_driver == "controller":
             sim.vehicle.setSpeedMode(self.id, 0)
             sim.vehicle.setLaneChangeMode(self.id, 0)

@@ -161,8 +161,17 @@ class SumoDriverConfig(DriverConfig):
     yield_gap_s: float = Field(
         2.0,
         ge=0,
-        description="Time a foe with right of way must still be away from a junction's "
-        "conflict area after the ego would have cleared it, for the ego to go first [s].",
+        description="Time a foe with right of way must still be away from a junction after "
+        "the ego would have cleared it, for the ego to go first (SUMO's `jmTimegapMinor`, "
+        "1 s for SUMO's drivers) [s].",
+    )
+    impatience: float = Field(
+        0.0,
+        ge=0,
+        le=1,
+        description="SUMO's `impatience` of the ego's driver (0, SUMO's default): it grows "
+        "with the time the ego waits (SUMO's --time-to-impatience, 180 s), and that share "
+        "of a foe's braking the ego counts on to go first.",
     )
 
 
