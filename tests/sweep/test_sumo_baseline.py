@@ -56,7 +56,7 @@ def test_the_report_sets_each_controller_against_sumo_driver(tmp_path: Path) -> 
     assert {r["status"] for r in records.values()} == {"goal"}
     times = {name: r["metrics"]["time_to_goal_s"] for name, r in records.items()}
     ratio = times["pure_pursuit"] / times["sumo_driver"]
-    assert ratio > 1.0  # measured: 62.0 s against SUMO's 45.2 s
+    assert ratio > 1.0  # measured: 63.3 s against SUMO's 49.8 s (45.2 s at its drawn 1.1 speed factor)
     report = (out / "report.md").read_text()
     assert "## Against SUMO's driver" in report
     shown = {name: format_value(value, 3) for name, value in times.items()}
