@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import sumo  # the eclipse-sumo wheel, installed with libsumo
@@ -13,3 +15,19 @@ CONTROLLERS = ("pure_pursuit", "pure_pursuit_circle", "adaptive_pure_pursuit",
                "regulated_pure_pursuit", "stanley")
 COMMON = ["--default.speed", "13.89", "--no-turnarounds", "true",
           "--default.junctions.radius", "6"]
+
+
+def random_traffic(folder: Path, name: str, network: list[str], period_s: float,
+                   end_s: float) -> tuple[Path, Path]:
+    """(network, routes): a `netgenerate` network with `network`'s options and `COMMON`'s, and
+    `randomTrips.py` traffic on it (seed 5, a trip every `period_s` until `end_s`, trips from
+    the fringe, of 150 m at least)."""
+    net, trips, routes = (folder / f"{name}.{kind}.xml" for kind in ("net", "trips", "rou"))
+    subprocess.run([str(BIN / "netgenerate"), *network, *COMMON, "-o", str(net)],
+                   check=True, capture_output=True, timeout=TIMEOUT_S)
+    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
+                    str(trips), "-r", str(routes), "--seed", "5", "--period", f"{period_s:g}",
+                    "--end", f"{end_s:g}", "--fringe-factor", "5", "--validate",
+                    "--min-distance", "150"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=folder)
+    return net, routes

@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("libsumo")
-from tests.backends.sumo_tools import BIN, COMMON, TIMEOUT_S, TOOLS
+from tests.backends.sumo_tools import TIMEOUT_S, random_traffic
 
 NETWORK = ["--rand", "--seed", "12", "--rand.iterations", "40", "-L", "2",
            "--tls.guess", "true", "--tls.guess.threshold", "40"]
@@ -53,13 +53,7 @@ print(json.dumps({"status": result.status.value, "completion": result.metrics["c
 
 
 def test_sumo_driver_arriving_at_speed_is_the_goal(tmp_path: Path) -> None:
-    net, trips, routes = (tmp_path / name for name in ("n.net.xml", "n.trips.xml", "n.rou.xml"))
-    subprocess.run([str(BIN / "netgenerate"), *NETWORK, *COMMON, "-o", str(net)],
-                   check=True, capture_output=True, timeout=TIMEOUT_S)
-    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
-                    str(trips), "-r", str(routes), "--seed", "5", "--period", "0.5", "--end",
-                    "500", "--fringe-factor", "5", "--validate", "--min-distance", "150"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    net, routes = random_traffic(tmp_path, "n", NETWORK, period_s=0.5, end_s=500)
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(EPISODE), str(net), str(routes)],
                           capture_output=True, text=True, timeout=TIMEOUT_S)
     assert done.returncode == 0, done.stderr

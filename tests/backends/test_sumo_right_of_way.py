@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("libsumo")
-from tests.backends.sumo_tools import BIN, COMMON, CONTROLLERS, TIMEOUT_S, TOOLS
+from tests.backends.sumo_tools import BIN, CONTROLLERS, TIMEOUT_S, random_traffic
 
 LIGHTS = ["--tls.guess", "true", "--tls.guess.threshold", "40"]
 # Network -> (netgenerate options, {route seed: controllers}, seconds between trips, the ego's
@@ -96,21 +96,8 @@ for seed, names in plan:
 """
 
 
-def _make(name: str, folder: Path) -> tuple[Path, Path]:
-    net = folder / f"{name}.net.xml"
-    subprocess.run([str(BIN / "netgenerate"), *NETWORKS[name][0], *COMMON, "-o", str(net)],
-                   check=True, capture_output=True, timeout=TIMEOUT_S)
-    trips, routes = folder / f"{name}.trips.xml", folder / f"{name}.rou.xml"
-    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
-                    str(trips), "-r", str(routes), "--seed", "5", "--period", NETWORKS[name][2],
-                    "--end", "500", "--fringe-factor", "5", "--validate",
-                    "--min-distance", "150"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=folder)
-    return net, routes
-
-
 def _episodes(name: str, folder: Path) -> list[dict]:
-    net, routes = _make(name, folder)
+    net, routes = random_traffic(folder, name, NETWORKS[name][0], float(NETWORKS[name][2]), 500)
     plan = json.dumps(list(NETWORKS[name][1].items()))
     done = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(EPISODES), str(net), str(routes), plan,
@@ -343,13 +330,7 @@ for driver in ("sumo", "controller"):
 
 
 def test_a_minor_road_in_dense_traffic_is_not_starved(tmp_path: Path) -> None:
-    net, trips, routes = (tmp_path / name for name in ("p.net.xml", "p.trips.xml", "p.rou.xml"))
-    subprocess.run([str(BIN / "netgenerate"), *STARVED, *COMMON, "-o", str(net)],
-                   check=True, capture_output=True, timeout=TIMEOUT_S)
-    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
-                    str(trips), "-r", str(routes), "--seed", "5", "--period", "1.0", "--end",
-                    "600", "--fringe-factor", "5", "--validate", "--min-distance", "150"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    net, routes = random_traffic(tmp_path, "p", STARVED, period_s=1.0, end_s=600)
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(AGAINST_SUMO), str(net),
                            str(routes)], capture_output=True, text=True, timeout=TIMEOUT_S)
     assert done.returncode == 0, done.stderr
