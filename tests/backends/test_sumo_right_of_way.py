@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("libsumo")
-from tests.backends.sumo_tools import BIN, COMMON, CONTROLLERS, TIMEOUT_S, TOOLS
+from tests.backends.sumo_tools import BIN, CONTROLLERS, TIMEOUT_S, random_traffic
 
 LIGHTS = ["--tls.guess", "true", "--tls.guess.threshold", "40"]
 # Network -> (netgenerate options, {route seed: controllers}, seconds between trips, the ego's
@@ -96,21 +96,8 @@ for seed, names in plan:
 """
 
 
-def _make(name: str, folder: Path) -> tuple[Path, Path]:
-    net = folder / f"{name}.net.xml"
-    subprocess.run([str(BIN / "netgenerate"), *NETWORKS[name][0], *COMMON, "-o", str(net)],
-                   check=True, capture_output=True, timeout=TIMEOUT_S)
-    trips, routes = folder / f"{name}.trips.xml", folder / f"{name}.rou.xml"
-    subprocess.run([sys.executable, str(TOOLS / "randomTrips.py"), "-n", str(net), "-o",
-                    str(trips), "-r", str(routes), "--seed", "5", "--period", NETWORKS[name][2],
-                    "--end", "500", "--fringe-factor", "5", "--validate",
-                    "--min-distance", "150"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=folder)
-    return net, routes
-
-
 def _episodes(name: str, folder: Path) -> list[dict]:
-    net, routes = _make(name, folder)
+    net, routes = random_traffic(folder, name, NETWORKS[name][0], float(NETWORKS[name][2]), 500)
     plan = json.dumps(list(NETWORKS[name][1].items()))
     done = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(EPISODES), str(net), str(routes), plan,
@@ -143,6 +130,11 @@ def test_sumo_keeps_the_ego_route(probed: dict[str, list[dict]], network: str) -
 # on the target lane at 11.1 m/s (edge 32, lane 1). With the lane-change hold it is not hit, but
 # it times out (completion 0.55 at 200 s, 0.71 at 400 s): it holds half-way into a crawling queue
 # on lane 32_1 that never leaves it a gap, as SUMO's drivers there do not see the ego coming.
+# Tried since: a TraCI lane-change request for the ego while its path changes lanes
+# (`vehicle.changeLane`, lane-change modes 0, 512, 768) or its blinker leave it at completion
+# 0.47-0.55; changing lanes on the earliest edge the route allows gets it past that queue but
+# it holds the same way in the next one, on edge 32 before junction 31 (0.72 at 200 s and at
+# 300 s). SUMO's own driver, at the road speed, needs 226 s on this route and departure.
 NO_GAP_IN_QUEUE = pytest.mark.xfail(
     strict=True, reason="a lane change into a crawling queue finds no gap (issue #28)"
 )
@@ -308,3 +300,66 @@ def test_a_lane_change_waits_for_a_car_coming_from_behind(tmp_path: Path) -> Non
     # Before: it changed lanes blind to the car behind and was hit (status `collision`).
     assert (result["status"], result["collisions"]) == ("goal", 0), result
     assert result["held_ticks"] > 0, result  # it held at the change, and the log says why
+
+
+# A two-lane random network of priority junctions (no lights) and dense traffic; on route 1 the
+# ego waits on a minor road at a junction of five major approaches. Before: it alternated
+# `yield` and `crossing` stops there for 115 s (every car on a crossing internal lane held it,
+# whatever its window), then stood 140 s at a lane change, and ended `time_limit` at 300 s at
+# completion 0.56; SUMO's driver on the same route, departure and traffic arrived after 145 s.
+STARVED = ["--rand", "--seed", "12", "--rand.iterations", "40", "-L", "2"]
+# Runs in a fresh interpreter: SUMO's driver, then the controller, on the same route.
+AGAINST_SUMO = """
+import json, sys
+from pathlib import Path
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+drawn = {"min_length_m": 300.0, "max_length_m": 900.0, "seed": 1}
+scenario = SumoScenario(net_file=Path(sys.argv[1]), routes_files=[Path(sys.argv[2])],
+                        random_route=drawn, depart_time_s=100, time_limit_s=300).for_episode(0)
+entry = controllers().get("pure_pursuit")
+for driver in ("sumo", "controller"):
+    result = run_episode(SumoBackend(), scenario.model_copy(update={"ego_driver": driver}),
+                         entry.cls(entry.config(target_speed_mps=13.89)))
+    print(json.dumps({"driver": driver, "status": result.status.value,
+                      "time_s": result.metrics["duration_s"],
+                      "collisions": result.metrics["collisions"]}))
+"""
+
+
+def test_a_minor_road_in_dense_traffic_is_not_starved(tmp_path: Path) -> None:
+    net, routes = random_traffic(tmp_path, "p", STARVED, period_s=1.0, end_s=600)
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(AGAINST_SUMO), str(net),
+                           str(routes)], capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    sumo, ego = (json.loads(line) for line in done.stdout.splitlines() if line.startswith("{"))
+    assert sumo["status"] == "goal", sumo  # measured: 149.8 s
+    assert (ego["status"], ego["collisions"]) == ("goal", 0), ego  # measured: 142.5 s
+    assert ego["time_s"] <= 1.5 * sumo["time_s"], (ego, sumo)
+
+
+# Runs in a fresh interpreter: the ego on the bundled ring with an impatient driver.
+IMPATIENT = """
+import sys
+from pathlib import Path
+import yaml
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+
+file = Path(sys.argv[1])
+data = yaml.safe_load(file.read_text())["scenario"]
+data["driver"] = {"impatience": 0.4}
+backend = SumoBackend()
+backend.reset(SumoScenario.model_validate(data, context={"base_dir": file.parent}), 0)
+print(backend.simulation.vehicle.getImpatience("ego"))
+backend.close()
+"""
+
+
+def test_the_ego_driver_impatience_is_the_one_sumo_judges_by() -> None:
+    ring = Path(__file__).parents[2] / "sumo_scenarios" / "ring" / "ring.yaml"
+    done = subprocess.run([sys.executable, "-c", IMPATIENT, str(ring)],
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    assert float(done.stdout.splitlines()[-1]) >= 0.4  # SUMO's own, growing with its wait
