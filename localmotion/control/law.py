@@ -11,10 +11,12 @@ import numpy as np
 from localmotion.control.types import VehicleSpec
 
 LawParameters = Callable[[Any, VehicleSpec], Mapping[str, float]]
-# What a law's functions get: the path's arrays (seg, s_vertex, vertex, geo) and the state
-# (x, y, yaw, speed, steering angle, yaw rate, then the cosine and sine of the yaw).
+# What a law's functions get: the arrays of the path's section being driven (seg, s_vertex,
+# vertex, geo) and the state in the travel frame (`PathFollower.travel_pose`): x, y, yaw
+# (turned by π when reversing), signed speed, steering angle (negated when reversing), yaw
+# rate, the cosine and sine of that yaw, then the direction of travel (1.0, or -1.0 reversing).
 PathArrays = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
-TickState = tuple[float, float, float, float, float, float, float, float]
+TickState = tuple[float, float, float, float, float, float, float, float, float]
 
 
 def unregulated(
@@ -52,7 +54,8 @@ class CompiledLaw:
     they call. `memory` (10 floats, NaN after a reset) is the law's own from tick to tick;
     `notes` (3 floats) its diagnostics, named by `notes` in that order; `kept_notes` are
     those it also reports on a tick it did not steer. `curvature_ranges`: the loop reads the
-    path's range maxima of |κ| (`vertex`'s columns 3 on).
+    path's range maxima of |κ| (`vertex`'s columns 3 on). `memory_per_section`: the law's
+    memory starts afresh (NaN) on each section of a path with cusps, as its controller's does.
     """
 
     layout: tuple[str, ...]
@@ -62,6 +65,7 @@ class CompiledLaw:
     curvature_ranges: bool = False
     notes: tuple[str, ...] = ()
     kept_notes: tuple[str, ...] = ()
+    memory_per_section: bool = False
 
     def __post_init__(self) -> None:
         if len(self.notes) > 3 or not set(self.kept_notes) <= set(self.notes):

@@ -24,6 +24,7 @@ from localmotion.geometry.polyline import arclengths
 NEAR_REVERSAL_RAD = 5.0 * math.pi / 6.0  # default turn read as a reversal: 150° [rad]
 MIN_REVERSAL_RAD = 3.0 * math.pi / 4.0  # the least turn that may be read as one: 135° [rad]
 MIN_SECTION_M = 0.1  # a back-and-forth shorter than this is noise, not a manoeuvre [m]
+SWITCH_M = 1.0  # a tracker moves on to the next section within this of a section's end [m]
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,7 +126,7 @@ class SectionTracker:
     """
 
     def __init__(
-        self, path: Path, reverses: bool = True, window_m: float = 10.0, switch_m: float = 1.0
+        self, path: Path, reverses: bool = True, window_m: float = 10.0, switch_m: float = SWITCH_M
     ) -> None:
         self.path = path
         self.sections = split_at_cusps(path) if reverses else [PathSection(path, 0.0, False)]

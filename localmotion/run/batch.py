@@ -4,7 +4,7 @@ The rule, the one place it is decided (`engine_of`): an episode runs on the comp
 (`localmotion.run.compiled`) when its backend is the kinematic one without scripted traffic,
 its vehicle is `batchable` (ideal actuators and sensing, a model the loop states: the
 kinematic ones and CommonRoad's two single-track ones), its controller declares a
-`compiled_law` and the path has no cusps for it; every other
+`compiled_law` and, on a path with cusps, reverses at them; every other
 episode runs on the scalar loop (`run_episode`). The rule reads only the episode itself, so
 the same episode runs on the same engine, and gives the same bits, however a sweep is split
 over executors and workers. `iter_episodes` runs tasks by that rule and says which engine ran
@@ -34,10 +34,10 @@ def compiled_law(config: ControllerConfig) -> CompiledLaw | None:
     return registered.get(config.type).compiled_law if config.type in registered else None
 
 
-def no_cusps(path: Path) -> bool:
-    """Whether `path` is one section: it declares no cusp (the episode's tracker splits it at
-    every one, whichever controller drives it)."""
-    return not path.cusp_vertices
+def tracks_sections(config: ControllerConfig, path: Path) -> bool:
+    """Whether the configured controller drives `path` section by section, as the episode's
+    tracker splits it (at every declared cusp): it reverses at cusps, or there are none."""
+    return getattr(config, "reverse_at_cusps", True) or not path.cusp_vertices
 
 
 def engine_of(
@@ -58,7 +58,7 @@ def engine_of(
     if shape not in cache:
         cache[shape] = episode_shape.build()
     path = cache[shape]
-    if not no_cusps(path):
+    if not tracks_sections(config, path):
         return None
     # The start KinematicBackend.reset makes (it reports no surroundings).
     pose = initial_pose(scenario, path, task.seed)

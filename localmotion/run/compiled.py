@@ -14,7 +14,7 @@ import numpy as np
 from localmotion.backends.kinematic import KinematicScenario
 from localmotion.control import CompiledLaw, FollowerConfig, VehicleSpec
 from localmotion.control.dynamics import DynamicConfig
-from localmotion.geometry import Path, ProgressTracker
+from localmotion.geometry import Path, ProgressTracker, split_at_cusps
 from localmotion.interfaces import Status
 from localmotion.run import compiled_metrics, kernel
 from localmotion.run.episode import EpisodeResult
@@ -36,13 +36,13 @@ def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
     `compute_us` is the episode's time in the compiled loop (controller, vehicle model,
     episode end) per tick."""
     scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
-    seg, s_vertex, vertex, geo = kernel_path(m.path, law.curvature_ranges)
+    arrays = kernel_path(m.path, law.curvature_ranges)
     params, start, vehicle = _kernel_inputs(m, scenario)
     law_params, work = law.values(m.task.controller, m.vehicle), np.empty(kernel.WORK_SIZE)
     log = np.empty((TABLE_ROWS, int(scenario.time_limit_s / scenario.dt_s) + 3))
     start_ns = time.perf_counter_ns()
     ticks, code = kernel.loop_for(law, *vehicle).run_episode(
-        seg, s_vertex, vertex, geo, params, law_params, start, _CODES, log, work
+        *arrays, params, law_params, start, _CODES, log, work
     )
     log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
     if code < 0:  # DROPPED or FULL
@@ -65,8 +65,27 @@ def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
 
 @functools.lru_cache(maxsize=256)
 def kernel_path(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
-    """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo (with
-    `ranges`, `vertex` holds the range maxima of |κ| too: only the adaptive law reads them)."""
+    """A path's arrays as `kernel.run_episode` reads them: seg, s_vertex, vertex, geo of its
+    sections (`split_at_cusps`) laid end to end, and their table, `sections` (with `ranges`,
+    `vertex` holds the range maxima of |κ| too: only the adaptive law reads them)."""
+    sections = split_at_cusps(path)
+    parts = [path_arrays(section.path, ranges) for section in sections]
+    firsts = np.cumsum([0, *(len(seg) for seg, *_ in parts)])
+    table = [
+        (first, len(seg), section.s_start_m, float(section.reverse))
+        for first, (seg, *_), section in zip(firsts, parts, sections, strict=False)
+    ]
+    width = max(vertex.shape[1] for _, _, vertex, _ in parts)  # a short section: fewer ranges
+    vertex = [
+        np.pad(v, ((0, 0), (0, width - v.shape[1])), constant_values=np.nan) for *_, v, _ in parts
+    ]
+    seg, s_vertex = (np.concatenate([part[j] for part in parts]) for j in (0, 1))
+    geo = np.array([part[3] for part in parts])
+    return seg, s_vertex, np.concatenate(vertex), geo, np.array(table, dtype=float)
+
+
+def path_arrays(path: Path, ranges: bool = False) -> tuple[np.ndarray, ...]:
+    """A path's seg, s_vertex, vertex and geo, as `kernel_path` lays them out."""
     arrays = path.arrays
     heading = path.heading_at(path.length_m)
     end_x, end_y = path.end_xy

@@ -10,13 +10,15 @@ and the per-tick log of `run.episode` — around the law's own `steer` and `regu
 functions in the controller's plugin file that numba compiles here, together with every
 plain function they call (so the float math a scalar controller calls is compiled as is).
 It restates, operation for operation in the same order, the scalar code one kinematic
-episode runs on a path without cusps; `tests/run/test_batch.py` holds its results to the
+episode runs, section by section on a path with cusps (the episode loop's `SectionTracker`
+and the follower's, each its own); `tests/run/test_batch.py` holds its results to the
 scalar loop's (every metric within 1e-12).
 
 `run_episode` steps one episode to its end and writes its log into a buffer; `tick` runs one
-controller tick, for `localmotion.run.tick`. Arrays they read: the path's (`seg`, `s_vertex`,
-`vertex`, `geo`, see `localmotion.geometry.arrays`), the episode's parameters `p` (`PARAMS`),
-the law's `lp` (its `CompiledLaw.layout`) and the start (`START`).
+controller tick, for `localmotion.run.tick`. Arrays they read: the path's sections' (`seg`,
+`s_vertex`, `vertex`, `geo`, see `localmotion.geometry.arrays`, laid end to end as `SECTION`
+says), the episode's parameters `p` (`PARAMS`), the law's `lp` (its `CompiledLaw.layout`)
+and the start (`START`).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ import numpy as np
 
 from localmotion.control.law import CompiledLaw
 from localmotion.control.pursuit import recovery_curvature
-from localmotion.geometry import arrays
+from localmotion.geometry import arrays, cusps
 from localmotion.geometry import path as geometry_path
 from localmotion.geometry.arrays import END_COS, END_SIN, GEO, PROJECTION, WINDOW
 from localmotion.run import episode as episode_rules
@@ -94,17 +96,27 @@ FULL = -3  # status: the log buffer filled before the episode ended
 # items), its last tick's time, then that tick's notes (`Diagnostics.extra`): whether the law
 # steered (1.0; 0.0 when the follower drove back to the end point), and the law's three; then
 # the follower's recovery (`PathFollower._approach`): 1.0 once the end line was reached
-# outside the goal, and 1.0 while it turns away (`recovery_curvature`).
+# outside the goal, and 1.0 while it turns away (`recovery_curvature`); then its section
+# (`SectionTracker.index`) and whether its progress on it was found yet (1.0; 0.0: the next
+# tick acquires the section).
 _LAW_MEMORY = 10
 _LAST_TIME = _LAW_MEMORY
 _NOTES = _LAST_TIME + 1
 _RECOVERING = _NOTES + 4
 _AWAY = _RECOVERING + 1
-MEMORY_SIZE = _AWAY + 1
-# `run_episode`'s scratch: the state, the progress, the last tick's pose, the memory, the
-# stuck timer's progress and time.
+_SECTION = _AWAY + 1
+_FOUND = _SECTION + 1
+MEMORY_SIZE = _FOUND + 1
+# A path's sections (`localmotion.geometry.split_at_cusps`), one row each in `sections`: its
+# first segment in the arrays of all sections, laid end to end, its segment count, its start's
+# arclength on the whole path and 1.0 where it is driven in reverse. Section k's vertices start
+# at row first + k of `s_vertex` and `vertex`; its `geo` is row k of theirs.
+SECTION = ("first_segment", "segments", "s_start_m", "reverse")
+# `run_episode`'s scratch: the state, the controller's progress, the loop's (each on its
+# section), the last tick's pose, the memory, the stuck timer's progress and time.
 _PROJ_AT = len(START)
-_LAST_AT = _PROJ_AT + len(PROJECTION)
+_LOOP_AT = _PROJ_AT + len(PROJECTION)
+_LAST_AT = _LOOP_AT + len(PROJECTION)
 _MEMORY_AT = _LAST_AT + 4  # the last tick's x, y and its yaw's cosine and sine
 _ANCHOR_AT = _MEMORY_AT + MEMORY_SIZE
 WORK_SIZE = _ANCHOR_AT + 2
@@ -116,7 +128,7 @@ _OPTIONS: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"
 _jit = numba.njit(**_OPTIONS)
 _inline = numba.njit(**_OPTIONS, inline="always")
 # What `_compiled` inlines of this module's plain functions (`geometry.arrays` declares its own).
-INLINE = frozenset({"_command", "_control", "_step", "_advance_kinematic"})
+INLINE = frozenset({"_command", "_control", "_follow", "_track", "_step", "_advance_kinematic"})
 
 
 def _reachable(roots: list[Callable[..., Any]]) -> list[types.FunctionType]:
@@ -146,14 +158,16 @@ def _compiled(
     bound: dict[str, Any],
     memo: dict[int, Any],
     counted: bool = False,
+    variant: str = "",
 ) -> dict[int, Any]:
     """numba dispatchers of `roots` and of every plain function they call (by id of the
     Python function; `memo` holds those compiled already), each with `bound` names
     rebinding its globals; a function its module's `INLINE` names is inlined into callers.
-    `counted`: with numba's reference counting, for code that builds lists."""
+    `counted`: with numba's reference counting, for code that builds lists; `variant`: what
+    else tells the compiled code apart (in its cache entries' names)."""
     reachable = _reachable(roots)
     functions = [fn for fn in reachable if id(fn) not in memo]
-    identity = " ".join(f"{fn.__module__}.{fn.__qualname__}" for fn in roots)
+    identity = " ".join(f"{fn.__module__}.{fn.__qualname__}" for fn in roots) + variant
     tag = _digest(reachable, identity)
     options = {**_OPTIONS, "_nrt": counted}
     scopes: dict[str, dict[str, Any]] = {}
@@ -172,7 +186,8 @@ def _compiled(
 
 
 _DEPENDENCIES = {
-    FilePath(inspect.getfile(module)) for module in (arrays, geometry_path, episode_rules, run_log)
+    FilePath(inspect.getfile(module))
+    for module in (arrays, cusps, geometry_path, episode_rules, run_log)
 } | {FilePath(__file__)}
 # The path's queries, compiled: shared by every law's loop.
 _QUERIES = _compiled(
@@ -211,54 +226,88 @@ def _towards(current: float, target: float, max_step: float) -> float:
     return value
 
 
-def _command(seg, s_vertex, vertex, geo, p, lp, state, c, s, proj, dt_s, memory, log, tick):
-    """`PathFollower.compute` for one tick with the law's `steer` and `regulate`: the command
-    and the aim into the log's column `tick` (rows 7, 8, 14–16), the notes into `memory`'s;
-    whether the vehicle arrived."""
-    x, y, yaw, v = state[0], state[1], state[2], state[3]
-    length, end_x, end_y = geo[0], geo[1], geo[2]
+@_inline
+def _section(arrays, sections, k: int):
+    """Section k's (seg, s_vertex, vertex, geo): views into the arrays of all sections."""
+    seg, s_vertex, vertex, geo = arrays
+    first, count = int(sections[k, 0]), int(sections[k, 1])
+    return (
+        seg[first : first + count],
+        s_vertex[first + k : first + k + count + 1],
+        vertex[first + k : first + k + count + 1],
+        geo[k],
+    )
+
+
+@_inline
+def _search(seg, s_vertex, geo, x: float, y: float, proj, found: bool) -> None:
+    """`ProgressTracker.update` on a section into `proj`: near the last projection where one
+    was `found`, else acquiring the section."""
+    if found:
+        _project_near(seg, s_vertex, x, y, int(proj[3]), geo[WINDOW], proj)
+    else:
+        _acquire(seg, s_vertex, geo, x, y, proj)
+
+
+def _track(arrays, sections, k: int, first: bool, x: float, y: float, v: float, local) -> int:
+    """The episode loop's `SectionTracker.update` with the speed `v`: the progress on its
+    section into `local` (`first`: the episode's first tick); its section, k or the next."""
+    seg, s_vertex, _vertex, geo = _section(arrays, sections, k)
+    _search(seg, s_vertex, geo, x, y, local, not first)
+    if k + 1 < sections.shape[0]:
+        moving_on = v < 0.0 if sections[k + 1, 3] > 0.0 else v > 0.0
+        if moving_on and geo[0] - local[2] <= cusps.SWITCH_M:
+            seg, s_vertex, _vertex, geo = _section(arrays, sections, k + 1)
+            _acquire(seg, s_vertex, geo, x, y, local)
+            return k + 1
+    return k
+
+
+@_inline
+def _approach(geo, p, state, proj, last: bool, memory) -> tuple[float, bool, bool]:
+    """`PathFollower._approach` on a section (`last`: the path's last): (stop_m, at_end,
+    from_beyond), the recovery's start kept in `memory`."""
+    length, dx, dy = geo[0], geo[1] - state[0], geo[2] - state[1]
     tol = p[_TOL]
-    dx, dy = end_x - x, end_y - y
     at_end = _hypot(dx, dy) <= tol and length - proj[2] <= tol
     stop_m = length - proj[2] - proj[6]
-    if memory[_RECOVERING] == 0.0 and not at_end and (proj[6] > 0.0 or stop_m <= 0.0):
+    if last and memory[_RECOVERING] == 0.0 and not at_end and (proj[6] > 0.0 or stop_m <= 0.0):
         memory[_RECOVERING] = 1.0  # on or past the end line outside the goal: back to the end
     from_beyond = memory[_RECOVERING] > 0.0 and not at_end
+    if from_beyond:
+        stop_m = _hypot(dx, dy)
+    elif proj[6] > 0.0:
+        stop_m = 0.0  # past a cusp's line, or in the goal past the end line: stop
+    return stop_m, at_end, from_beyond
+
+
+def _command(path, p, lp, travel, proj, dt_s, approach, direction, last, memory, log, tick):
+    """`PathFollower.compute`'s command on a section, given its `approach` and the `travel`
+    state (`TickState`, its yaw turned by π when reversing), with the law's `steer` and
+    `regulate`: the command and the aim into the log's column `tick` (rows 7, 8, 14-16), the
+    notes into `memory`'s; whether the vehicle arrived."""
+    stop_m, at_end, from_beyond = approach
+    v, c, s, geo = travel[3], travel[6], travel[7], path[3]
     if from_beyond:  # the recovery to the end point; the law is not asked
-        stop_m, turn = _hypot(dx, dy), _recovery(p, c, s, dx, dy, memory)
-        tx, ty, lookahead = end_x, end_y, math.nan
+        dx, dy = geo[1] - travel[0], geo[2] - travel[1]
+        turn, tx, ty, lookahead = _recovery(p, c, s, dx, dy, memory), geo[1], geo[2], math.nan
     else:
-        if proj[6] > 0.0:
-            stop_m = 0.0  # in the goal past the end line: stop
+        notes = memory[_NOTES + 1 : _RECOVERING]
         turn, tx, ty, lookahead = law_steer(
-            (seg, s_vertex, vertex, geo),
-            lp,
-            (x, y, yaw, v, state[5], state[6], c, s),
-            proj,
-            dt_s,
-            memory[:_LAW_MEMORY],
-            memory[_NOTES + 1 : _RECOVERING],
+            path, lp, travel, proj, dt_s, memory[:_LAW_MEMORY], notes
         )
     memory[_NOTES] = 0.0 if from_beyond else 1.0
     speed = _min(p[_TARGET_SPEED], math.sqrt(2.0 * p[_GOAL_DECEL] * _max(stop_m, 0.0)))
+    notes = memory[_NOTES + 1 : _RECOVERING]
     speed = law_regulate(
-        (seg, s_vertex, vertex, geo),
-        lp,
-        (x, y, yaw, v, state[5], state[6], c, s),
-        proj,
-        turn,
-        not from_beyond,
-        speed,
-        dt_s,
-        memory[:_LAW_MEMORY],
-        memory[_NOTES + 1 : _RECOVERING],
+        path, lp, travel, proj, turn, not from_beyond, speed, dt_s, memory[:_LAW_MEMORY], notes
     )
-    if dt_s > 0.0 and v > 0.0:
+    if dt_s > 0.0 and direction * v > 0.0:
         speed = _max(speed, abs(v) - p[_MAX_DECEL] * dt_s)
-    arrived = at_end and abs(v) <= _min(p[_STOP_SPEED], p[_MAX_DECEL] * dt_s)
+    arrived = last and at_end and abs(v) <= _min(p[_STOP_SPEED], p[_MAX_DECEL] * dt_s)
     if arrived:  # arrival is a standstill
         speed = 0.0
-    log[7, tick], log[8, tick] = speed, _clip(turn, p[_SPEC_KAPPA])
+    log[7, tick], log[8, tick] = direction * speed, _clip(direction * turn, p[_SPEC_KAPPA])
     log[14, tick], log[15, tick], log[16, tick] = tx, ty, lookahead
     return arrived
 
@@ -276,11 +325,11 @@ def _recovery(p, c: float, s: float, dx: float, dy: float, memory) -> float:
 @_jit
 def reset_memory(memory: np.ndarray) -> None:
     """Set `memory` to what a controller carries from tick to tick, as after `reset`: NaN
-    (the law's own items 0-9, the time of its last tick, 10: none yet, the next tick acquires
-    the path; the last tick's notes, 11-14), and no recovery (15, 16: 0)."""
+    (the law's own items 0-9, the time of its last tick, 10: none yet; the last tick's notes,
+    11-14), no recovery (15, 16: 0), the first section, its progress not found (17, 18: 0)."""
     for k in range(MEMORY_SIZE):
         memory[k] = math.nan
-    memory[_RECOVERING] = memory[_AWAY] = 0.0
+    memory[_RECOVERING] = memory[_AWAY] = memory[_SECTION] = memory[_FOUND] = 0.0
 
 
 def fresh_memory() -> np.ndarray:
@@ -290,42 +339,77 @@ def fresh_memory() -> np.ndarray:
     return memory
 
 
-def _control(seg, s_vertex, vertex, geo, p, lp, state, proj, found, memory, log, tick):
-    """`PathFollower.compute` at `state`: the progress into `proj` (unless `found`, when
-    `proj` holds it already: the path acquired on the first tick after a reset, else searched
-    near the last), the command and the aim into the log's column `tick`; (arrived, cos yaw,
-    sin yaw)."""
-    last_time = memory[_LAST_TIME]
-    if found:
-        pass
-    elif math.isnan(last_time):
-        _acquire(seg, s_vertex, geo, state[0], state[1], proj)
+def _follow(arrays, sections, p, state, proj, given_k: int, given, memory) -> int:
+    """`PathFollower.compute`'s progress: its section's into `proj` (`given`, the episode
+    loop's on section `given_k`, taken where that is the follower's), the section moved on
+    from where the vehicle stopped at its end (a new section's law memory afresh where the
+    law keeps it per section); the follower's section."""
+    k = int(memory[_SECTION])
+    x, y = state[0], state[1]
+    if given_k == k:
+        for j in range(7):
+            proj[j] = given[j]
     else:
-        _project_near(seg, s_vertex, state[0], state[1], int(proj[3]), geo[WINDOW], proj)
+        seg, s_vertex, _vertex, geo = _section(arrays, sections, k)
+        _search(seg, s_vertex, geo, x, y, proj, memory[_FOUND] > 0.0)
+    memory[_FOUND] = 1.0
+    if k + 1 == sections.shape[0] or abs(state[3]) > p[_STOP_SPEED]:
+        return k
+    geo = arrays[3][k]
+    stop_m, at_end, _ = _approach(geo, p, state, proj, False, memory)
+    if not (at_end or stop_m <= 0.0):
+        return k
+    memory[_SECTION] = k + 1
+    if law_memory_per_section:
+        for j in range(_LAW_MEMORY):
+            memory[j] = math.nan
+    seg, s_vertex, _vertex, geo = _section(arrays, sections, k + 1)
+    _acquire(seg, s_vertex, geo, x, y, proj)
+    return k + 1
+
+
+def _control(arrays, sections, p, lp, state, proj, given_k, given, memory, log, tick):
+    """`PathFollower.compute` at `state` (`_follow`'s progress), the command and the aim into
+    the log's column `tick`; (arrived, cos yaw, sin yaw)."""
+    k = _follow(arrays, sections, p, state, proj, given_k, given, memory)
+    path = _section(arrays, sections, k)
+    last = k + 1 == sections.shape[0]
+    approach = _approach(path[3], p, state, proj, last, memory)
+    last_time = memory[_LAST_TIME]
     dt_s = 0.0 if math.isnan(last_time) else _max(state[4] - last_time, 0.0)
     memory[_LAST_TIME] = state[4]
-    c, s = math.cos(state[2]), math.sin(state[2])
+    yaw = state[2]
+    c, s = math.cos(yaw), math.sin(yaw)
+    direction, steer, c_travel, s_travel = 1.0, state[5], c, s
+    if sections[k, 3] > 0.0:  # the travel frame: as `PathFollower.travel_pose` turns it
+        direction, steer, yaw = -1.0, -state[5], yaw + math.pi
+        c_travel, s_travel = math.cos(yaw), math.sin(yaw)
+    travel = (state[0], state[1], yaw, state[3], steer, state[6], c_travel, s_travel, direction)
     arrived = _command(
-        seg, s_vertex, vertex, geo, p, lp, state, c, s, proj, dt_s, memory, log, tick
+        path, p, lp, travel, proj, dt_s, approach, direction, last, memory, log, tick
     )
     return arrived, c, s
 
 
-def tick(seg, s_vertex, vertex, geo, p, lp, proj, memory, state, out, *at):
+def tick(seg, s_vertex, vertex, geo, sections, p, lp, proj, memory, state, out, *at):
     """One controller tick at the state `at` (x, y, yaw, v, t, steer, w, as `START`) with
-    the tick's progress (the seven fields of `PROJECTION` after it: found by the caller; with a
-    segment of -1, none, and searched here), for `localmotion.run.tick`: (arrived, speed,
-    curvature, aim x, aim y, lookahead, then the progress's x, y, s and lateral offset, then
-    whether the law steered and its three notes). `proj` and `memory` carry over between ticks
-    (`fresh_memory` after a reset); `state` (as `START`) and `out` (a column of at least 17
-    rows) are scratch."""
+    the tick's progress (the seven fields of `PROJECTION` after it, on the section whose index
+    follows them: found by the caller; with a section of -1, none, and searched here), for
+    `localmotion.run.tick`: (arrived, speed, curvature, aim x, aim y, lookahead, then the
+    progress's x, y, s and lateral offset, then whether the law steered and its three notes,
+    then the section and the direction). The arrays are those of all sections; `proj` and
+    `memory` carry over between ticks (`fresh_memory` after a reset); `state` (as `START`) and
+    `out` (a column of at least 17 rows) are scratch."""
     state[0], state[1], state[2], state[3], state[4] = at[0], at[1], at[2], at[3], at[4]
     state[5], state[6] = at[5], at[6]
-    found = at[10] >= 0
-    if found:
+    given_k = int(at[14])
+    if given_k >= 0:  # the caller's progress: `_follow` takes it from `proj`
         proj[0], proj[1], proj[2], proj[3] = at[7], at[8], at[9], at[10]
         proj[4], proj[5], proj[6] = at[11], at[12], at[13]
-    arrived, _, _ = _control(seg, s_vertex, vertex, geo, p, lp, state, proj, found, memory, out, 0)
+    arrays = (seg, s_vertex, vertex, geo)
+    arrived, _, _ = _control(arrays, sections, p, lp, state, proj, given_k, proj, memory, out, 0)
+    k = int(memory[_SECTION])
+    s_whole = proj[2] + sections[k, 2] if k > 0 else proj[2]
     return (
         arrived,
         out[7, 0],
@@ -335,12 +419,14 @@ def tick(seg, s_vertex, vertex, geo, p, lp, proj, memory, state, out, *at):
         out[16, 0],
         proj[0],
         proj[1],
-        proj[2],
+        s_whole,
         proj[5],
         memory[_NOTES] > 0.0,
         memory[_NOTES + 1],
         memory[_NOTES + 2],
         memory[_NOTES + 3],
+        k,
+        -1.0 if sections[k, 3] > 0.0 else 1.0,
     )
 
 
@@ -389,7 +475,7 @@ def _end_offset(geo, x: float, y: float, c: float, s: float) -> tuple[float, flo
 
 @_inline
 def _ending(geo, p, state, c, s, last, speed_cmd, arrived, near, receding, beyond_s, codes):
-    """`EpisodeEnd.status` on a path without cusps and without traffic, before its timers:
+    """`EpisodeEnd.status` without traffic, before its timers (`geo`: the loop's section's):
     (status code, -1 going on; receding or idle beyond the end; when the end line was reached).
 
     `last` is the previous tick's (x, y, cos yaw, sin yaw), NaN on the first tick; `codes`
@@ -444,14 +530,14 @@ def _timed_out(p, time_s: float, progress: float, beyond_s: float, anchor, codes
     return -1
 
 
-def run_episode(seg, s_vertex, vertex, geo, p, lp, start, codes, log, work) -> tuple[int, int]:
+def run_episode(seg, s_vertex, vertex, geo, sections, p, lp, start, codes, log, work):
     """Step one episode to its end: (ticks logged into `log`, status code).
 
-    The arrays are those of the module's docstring; `codes`: the status codes of goal,
-    missed goal, time limit and stuck; `log`: the log's columns × capacity, a column per tick (its
-    first LOGGED rows written); `work`: WORK_SIZE items of scratch. The status is DROPPED or
-    FULL when the scalar loop must run the episode."""
-    state, proj = work[:_PROJ_AT], work[_PROJ_AT:_LAST_AT]
+    The arrays are those of the module's docstring, of all the path's sections; `codes`: the
+    status codes of goal, missed goal, time limit and stuck; `log`: the log's columns ×
+    capacity, a column per tick (its first LOGGED rows written); `work`: WORK_SIZE items of
+    scratch. The status is DROPPED or FULL when the scalar loop must run the episode."""
+    state, proj, local = work[:_PROJ_AT], work[_PROJ_AT:_LOOP_AT], work[_LOOP_AT:_LAST_AT]
     last, memory = work[_LAST_AT:_MEMORY_AT], work[_MEMORY_AT:_ANCHOR_AT]
     anchor = work[_ANCHOR_AT:]
     for k in range(_PROJ_AT):
@@ -461,37 +547,49 @@ def run_episode(seg, s_vertex, vertex, geo, p, lp, start, codes, log, work) -> t
     reset_memory(memory)
     receding, beyond_s = False, math.nan
     anchor[0], anchor[1] = -math.inf, 0.0
-    length, tol = geo[0], p[_END_TOL]
+    arrays, tol, k, final = (seg, s_vertex, vertex, geo), p[_END_TOL], 0, sections.shape[0] - 1
     for tick in range(log.shape[1]):
-        arrived, c, s = _control(
-            seg, s_vertex, vertex, geo, p, lp, state, proj, False, memory, log, tick
-        )
-        log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
-        log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
-        log[6, tick], log[9, tick] = state[6], proj[2]
-        log[10, tick] = math.copysign(proj[4], proj[5])
-        heading = seg[int(proj[3]), 6]  # the direction of the closest point's segment
-        log[11, tick] = _wrap(state[2] - heading)
-        log[12, tick], log[13, tick] = proj[0], proj[1]
-        near = proj[2] >= length - tol
+        k = _track(arrays, sections, k, tick == 0, state[0], state[1], state[3], local)
+        arrived, c, s = _control(arrays, sections, p, lp, state, proj, k, local, memory, log, tick)
+        section = _section(arrays, sections, k)
+        _log_tick(section, sections, k, state, local, log, tick)
+        near = k == final and local[2] >= section[3][0] - tol
         code, receding, beyond_s = _ending(
-            geo, p, state, c, s, last, log[7, tick], arrived, near, receding, beyond_s, codes
+            section[3], p, state, c, s, last, log[7, tick], arrived, near, receding, beyond_s, codes
         )
         if code < 0:
-            code = _timed_out(p, state[4], proj[2], beyond_s, anchor, codes)
+            code = _timed_out(p, state[4], log[9, tick], beyond_s, anchor, codes)
         if code >= 0:
             return tick + 1, code
         if not (math.isfinite(log[7, tick]) and math.isfinite(log[8, tick])):
             return tick + 1, DROPPED
         if state[4] >= p[_TIME_LIMIT] - 1e-9:
             return tick + 1, codes[2]
-        last[0], last[1], last[2], last[3] = state[0], state[1], c, s
+        if k == final:  # `EpisodeEnd` keeps the last tick's state on the last section only
+            last[0], last[1], last[2], last[3] = state[0], state[1], c, s
         _step(p, state, c, s, log[7, tick], log[8, tick])
     return log.shape[1], FULL
 
 
+@_inline
+def _log_tick(section, sections, k: int, state, local, log, tick: int) -> None:
+    """`run.episode._record`'s row (but the command and the aim) into the log's column `tick`:
+    the state, and the loop's progress (`local`, on section k) on the whole path."""
+    log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
+    log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
+    log[6, tick] = state[6]
+    log[9, tick] = local[2] + sections[k, 2] if k > 0 else local[2]
+    log[10, tick] = math.copysign(local[4], local[5])
+    heading = section[0][int(local[3]), 6]  # the direction of the closest point's segment
+    if sections[k, 3] > 0.0:
+        heading = heading + math.pi  # `SectionTracker.travel_heading`
+    log[11, tick] = _wrap(state[2] - heading)
+    log[12, tick], log[13, tick] = local[0], local[1]
+
+
 law_steer: Callable[..., Any] | None = None  # bound to each law's `steer` by `loop_for`
 law_regulate: Callable[..., Any] | None = None  # and to its `regulate`
+law_memory_per_section = False  # and to its `CompiledLaw.memory_per_section`
 vehicle_advance: Callable[..., None] | None = None  # and to the vehicle model's advance
 
 
@@ -506,6 +604,7 @@ class Loop(NamedTuple):
 def _loop(
     steer: Callable[..., Any],
     regulate: Callable[..., Any],
+    per_section: bool,
     advance: Callable[..., None],
     rebound: tuple[tuple[str, Callable[..., Any]], ...],
 ) -> Loop:
@@ -513,7 +612,8 @@ def _loop(
     if advance is not _advance_kinematic:  # a dynamic model's: CommonRoad's build lists
         _compiled([advance, *(fn for _, fn in rebound)], dict(rebound), memo, counted=True)
     bound = {"law_steer": steer, "law_regulate": regulate, "vehicle_advance": advance}
-    _compiled([run_episode, tick, steer, regulate, advance], bound, memo)
+    bound["law_memory_per_section"] = per_section
+    _compiled([run_episode, tick, steer, regulate, advance], bound, memo, variant=str(per_section))
     return Loop(memo[id(run_episode)], memo[id(tick)])
 
 
@@ -527,5 +627,9 @@ def loop_for(
     kinematic models' forward Euler step unless given; given: compiled with reference
     counting, the names of `rebound` bound to its functions in the code it calls)."""
     return _loop(
-        law.steer, law.regulate, advance or _advance_kinematic, tuple((rebound or {}).items())
+        law.steer,
+        law.regulate,
+        law.memory_per_section,
+        advance or _advance_kinematic,
+        tuple((rebound or {}).items()),
     )

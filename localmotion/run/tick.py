@@ -25,25 +25,26 @@ from localmotion.control import (
     VehicleState,
     reads_progress,
 )
-from localmotion.geometry import Path, Progress
+from localmotion.geometry import Path, Progress, split_at_cusps
 from localmotion.plugins import controllers
 from localmotion.run import kernel
-from localmotion.run.batch import no_cusps
+from localmotion.run.batch import tracks_sections
 from localmotion.run.compiled import controller_values, kernel_path
 
 _ROWS = 17  # the log rows `kernel.tick` writes its command and aim into: 7, 8, 14-16
-# `kernel.tick`'s progress when the caller has none: a segment of -1, searched there.
-_NOT_FOUND = (math.nan, math.nan, math.nan, -1, math.nan, math.nan, math.nan)
+# `kernel.tick`'s progress when the caller has none: on a section of -1, searched there.
+_NOT_FOUND = (math.nan, math.nan, math.nan, -1, math.nan, math.nan, math.nan, -1)
 
 
 class CompiledTick:
     """`controller`, its ticks run in compiled code where its law is compiled.
 
     That is where the controller's class is the one registered for its config's `type` (so
-    no override of a subclass is skipped), it declares a `compiled_law`, and the path has
-    no cusps for it. There `compute` returns the controller's own command (speed, curvature,
-    arrival, diagnostics and the law's notes) to 1e-9, from the episode loop's progress where
-    it is given (`reads_progress`); elsewhere it calls the controller's own `compute`.
+    no override of a subclass is skipped), it declares a `compiled_law`, and, on a path with
+    cusps, it reverses at them. There `compute` returns the controller's own command (speed,
+    curvature, arrival, diagnostics and the law's notes) to 1e-9, from the episode loop's
+    progress where it is given (`reads_progress`); elsewhere it calls the controller's own
+    `compute`.
     """
 
     reads_progress: ClassVar[bool] = True
@@ -54,7 +55,7 @@ class CompiledTick:
         self._arrays: tuple[np.ndarray, ...] | None = None
         self._law: CompiledLaw | None = None
         self._tick: Callable[..., tuple[Any, ...]] | None = None  # the law's compiled tick
-        self._path: Path | None = None
+        self._sections: dict[int, int] = {}  # id of a section's path -> its index
 
     @property
     def compiled(self) -> bool:
@@ -68,7 +69,7 @@ class CompiledTick:
         self._arrays = (
             None if self._law is None else _tick_arrays(self.controller, path, vehicle, self._law)
         )
-        self._path = path
+        self._sections = {id(s.path): k for k, s in enumerate(split_at_cusps(path))}
         if self._law is not None:
             self._tick = kernel.loop_for(self._law).tick
 
@@ -81,9 +82,8 @@ class CompiledTick:
                 return self.controller.compute(state, progress=progress)  # type: ignore[call-arg]
             return self.controller.compute(state)
         pose = state.pose
-        at = (
-            _NOT_FOUND if progress is None or progress.section is not self._path else progress.whole
-        )
+        k = -1 if progress is None else self._sections.get(id(progress.section), -1)
+        at = _NOT_FOUND if k < 0 else (*progress.local, k)  # type: ignore[union-attr]
         out = self._tick(  # type: ignore[misc]
             *arrays,
             pose.x_m,
@@ -97,7 +97,9 @@ class CompiledTick:
         )
         # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
         law: CompiledLaw = self._law  # type: ignore[assignment]
-        extra = law.notes_of(out[11:], bool(out[10]))
+        extra = law.notes_of(out[11:14], bool(out[10]))
+        if len(self._sections) > 1:
+            extra["section"], extra["direction"] = float(out[14]), out[15]
         diagnostics = Diagnostics(out[6], out[7], out[8], out[3], out[4], out[5], out[9], extra)
         return Command(out[1], out[2], out[0], diagnostics)
 
@@ -110,7 +112,7 @@ def _compiled_law(controller: Controller, path: Path) -> CompiledLaw | None:
     entry = controllers().get(config.type)
     if entry.cls is not type(controller) or entry.compiled_law is None:
         return None
-    if not (isinstance(config, FollowerConfig) and no_cusps(path)):
+    if not (isinstance(config, FollowerConfig) and tracks_sections(config, path)):
         return None
     return entry.compiled_law
 
@@ -128,5 +130,5 @@ def _tick_arrays(
     law_params = law.values(config, vehicle)
     proj, memory = np.empty(len(kernel.PROJECTION)), kernel.fresh_memory()
     scratch = (np.empty(len(kernel.START)), np.empty((_ROWS, 1)))
-    path_arrays = kernel_path(path, law.curvature_ranges)
-    return (*path_arrays, params, law_params, proj, memory, *scratch)
+    arrays = kernel_path(path, law.curvature_ranges)
+    return (*arrays, params, law_params, proj, memory, *scratch)

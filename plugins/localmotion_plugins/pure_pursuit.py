@@ -67,7 +67,7 @@ def aim_ahead(
     """`PursuitController.steer` on arrays: (curvature, aim x, aim y) at `lookahead_m` past
     the progress."""
     seg, s_vertex, _vertex, geo = path
-    x, y, _yaw, _v, _steer_rad, _yaw_rate, c, s = state
+    x, y, _yaw, _v, _steer_rad, _yaw_rate, c, s, _direction = state
     tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead_m, int(proj[3]))
     curvature = pursue(geo, x, y, c, s, (tx, ty), lp[MAX_CURVATURE], lp[TOLERANCE], memory)
     return curvature, tx, ty

@@ -21,7 +21,7 @@ from localmotion_plugins.pure_pursuit import lookahead_of, pursue, pursuit_param
 def steer_circle(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """The compiled law's steering: the circle's exit, else the point ahead."""
     seg, s_vertex, _vertex, geo = path
-    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s, _direction = state
     lookahead = lookahead_of(lp, v)
     found, tx, ty = circle_exit(seg, s_vertex, geo, x, y, lookahead, proj)
     notes[0] = 0.0 if found else 1.0

@@ -89,7 +89,7 @@ def steer_regulated(
 ) -> tuple[float, float, float, float]:
     """The compiled law's steering: the pursuit, or the turn on the spot towards its aim."""
     geo = path[3]
-    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s, _direction = state
     curvature, tx, ty, lookahead = steer_pursuit(path, lp, state, proj, dt_s, memory, notes)
     rotating = False
     if lp[ROTATES] > 0.0:
@@ -111,7 +111,7 @@ def regulate_regulated(
     """The compiled law's speed (`RegulatedPurePursuit.regulate_speed`): the curvature and
     approach constraints, the crawl while rotating, the rate limits; its notes."""
     seg, s_vertex, _vertex, geo = path
-    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s = state
+    x, y, _yaw, v, _steer_rad, _yaw_rate, c, s, _direction = state
     rotating = steered and notes[0] > 0.0
     curvature_speed = lp[TARGET_SPEED]
     if lp[REGULATION] > 0.0:

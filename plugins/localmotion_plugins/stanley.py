@@ -94,8 +94,8 @@ def steer_stanley(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, fl
     """The compiled law's steering (`Stanley.steer`); `memory`: the heading error (0) and the
     steering (1) carried over, the front axle's tracker (2-9)."""
     seg, s_vertex, vertex, geo = path
-    x, y, yaw, v, steer_rad, yaw_rate, c, s = state
-    at_front = lp[AT_FRONT] > 0.0
+    x, y, yaw, v, steer_rad, yaw_rate, c, s, direction = state
+    at_front = lp[AT_FRONT] > 0.0 and direction > 0.0  # reversing: the pose's projection
     if at_front:
         _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory)
     front = memory[3:10] if at_front else proj
@@ -209,6 +209,7 @@ class Stanley(PathFollower):
         _parameters,
         steer_stanley,
         notes=("heading_error_rad", "front_cross_track_m", "steer_rad"),
+        memory_per_section=True,
     )
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:

@@ -1,8 +1,9 @@
 """The compiled kinematic engine against the scalar episode loop: every built-in controller on
-every built-in shape, on three vehicles (one saturating its steering and speed limits), and in
-the conformance battery's situations at the edges (facing away, behind the start, past the end,
-far off, a closed loop, standstill, a short path) on both vehicle models, and outside a corner,
-gives the same status, metrics and per-tick log (to 1e-12)."""
+every built-in shape, on three vehicles (one saturating its steering and speed limits), on
+paths that reverse at declared cusps, and in the conformance battery's situations at the edges
+(facing away, behind the start, past the end, far off, a closed loop, standstill, a short path)
+on both vehicle models, and outside a corner, gives the same status, metrics and per-tick log
+(to 1e-12)."""
 
 from __future__ import annotations
 
@@ -86,8 +87,7 @@ def test_batched_equals_scalar_on_every_shape_and_vehicle(controller: str) -> No
         cases, tasks, run_episodes(tasks), strict=True
     ):
         where = f"{controller} on {shape} ({vehicle}, seed {seed})"
-        # paths with cusps are the scalar loop's; everything else the compiled loop's
-        assert engine == (SCALAR if shape in REVERSING_SHAPES else BATCHED), where
+        assert engine == BATCHED, where
         _assert_same(where, result, task)
         statuses.add(result.status.value)
     assert "goal" in statuses
@@ -106,7 +106,7 @@ def test_batched_equals_scalar_at_the_edges(controller: str) -> None:
         cases, tasks, run_episodes(tasks), strict=True
     ):
         where = f"{controller}: {case} ({vehicle.type})"
-        assert engine == (SCALAR if case == "cusps" else BATCHED), where
+        assert engine == BATCHED, where
         _assert_same(where, result, task)
 
 
@@ -248,7 +248,7 @@ def steer_carrot(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, flo
     """A third party's compiled law: the pursuit of the point a fixed arclength ahead (its
     curvature held near the end, as `PursuitController.steer` holds it: `pursue`)."""
     seg, s_vertex, _vertex, geo = path
-    x, y, _yaw, _v, _steer_rad, _yaw_rate, c, s = state
+    x, y, _yaw, _v, _steer_rad, _yaw_rate, c, s, _direction = state
     lookahead_m, max_curvature_1pm, tolerance_m = lp[0], lp[1], lp[2]
     tx, ty = point_ahead(seg, s_vertex, geo, proj[2] + lookahead_m, int(proj[3]))
     curvature = pursue(geo, x, y, c, s, (tx, ty), max_curvature_1pm, tolerance_m, memory)
@@ -294,3 +294,52 @@ def test_a_third_party_compiled_law_gives_the_scalar_loops_results() -> None:
             _assert_same(where, result, task)
     finally:
         unregister_plugin("fixed-carrot")
+
+
+def _reversing_cases() -> list[tuple[str, dict]]:
+    """(name, scenario): paths that declare where travel reverses, on both vehicle models."""
+    park = {  # forwards, then backing up to the left: the goal is reached in reverse
+        "type": "waypoints",
+        "points": [[0.0, 0.0], [4.0, 0.0], [8.0, 0.0], [6.0, 1.0], [4.0, 2.0], [2.0, 2.5]],
+        "reverse": [False, False, True, True, True, False],
+    }
+    there_and_back = {  # the cusp read from the geometry where it turns back on itself
+        "type": "waypoints",
+        "points": [[0.0, 0.0], [3.0, 0.0], [6.0, 0.0], [3.0, 0.4], [0.0, 1.0]],
+        "detect_reversals_rad": 2.7,
+    }
+    cases = []
+    for vehicle in ("bicycle", "unicycle"):
+        reversing = {"type": vehicle, "max_reverse_speed_mps": 1.0}
+        for name, path, goal in (
+            ("parking, goal in reverse", park, {}),
+            ("there and back", there_and_back, {}),
+            ("three-point turn, pass", {"type": "three_point_turn"}, {"mode": "pass"}),
+        ):
+            scenario = {"type": "kinematic", "path": path, "vehicle": reversing, "goal": goal}
+            cases.append((f"{name} ({vehicle})", scenario))
+    return cases
+
+
+@pytest.mark.parametrize("controller", BUILT_IN)
+def test_batched_equals_scalar_on_reversing_paths(controller: str) -> None:
+    """Declared cusps (a `reverse` column, reversals read from the geometry, the three-point
+    turn), the last section reversed, drive-through goals: the compiled loop tracks the
+    sections as the scalar loop and its follower do (a follower that does not reverse at
+    cusps stays on the scalar loop)."""
+    cases = _reversing_cases()
+    configs = [
+        load_run({"scenario": scenario, "controller": {"type": controller}})
+        for _, scenario in cases
+    ]
+    tasks = [EpisodeTask(config.scenario, config.controller) for config in configs]
+    forwards = tasks[0].controller.model_copy(update={"reverse_at_cusps": False})
+    tasks.append(EpisodeTask(tasks[0].scenario, forwards))
+    cases.append(("parking, no reversing", {}))
+    results = run_episodes(tasks)
+    for (where, _), task, (result, engine) in zip(cases, tasks, results, strict=True):
+        where = f"{controller}: {where}"
+        assert engine == (BATCHED if task.controller.reverse_at_cusps else SCALAR), where
+        _assert_same(where, result, task)
+    reversed_goal = results[0][0].log.columns()["cmd_speed_mps"]
+    assert results[0][0].status.value == "goal" and (reversed_goal < 0.0).any(), controller

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from localmotion.geometry import Path, arrays, wrap_angle
 from localmotion.geometry.path import SKIP_SHARE
-from localmotion.run.compiled import kernel_path
+from localmotion.run.compiled import path_arrays
 from localmotion.run.kernel import compiled_query
 
 _circle_exit = compiled_query(arrays.circle_exit)
@@ -74,7 +74,7 @@ HAIRPIN = Path([(0.0, 0.0), (4.0, 0.0), (4.0, 0.6), (0.0, 0.6)])
 def test_circle_exit_is_path_circle_exit(query: tuple[Path, float, float, float, int]) -> None:
     """From the local projection the follower would have (around a random segment)."""
     path, cx, cy, radius, hint = query
-    seg, s_vertex, _, geo = kernel_path(path)
+    seg, s_vertex, _, geo = path_arrays(path)
     start = path.project_near(cx, cy, hint)
     proj = np.array([*start[:7]], dtype=float)
     found, x, y = _circle_exit(seg, s_vertex, geo, cx, cy, radius, proj)
@@ -112,7 +112,7 @@ def test_max_abs_curvature_is_path_max_abs_curvature(
     """The compiled range-maximum lookup against the scalar one, bit for bit (random paths,
     intervals before the start and past the end, any hint)."""
     path, _, _, _, hint = query
-    seg, s_vertex, vertex, _ = kernel_path(path, ranges=True)
+    seg, s_vertex, vertex, _ = path_arrays(path, ranges=True)
     s_from = start * path.length_m
     s_to = s_from + span * path.length_m
     expected = path.max_abs_curvature(s_from, s_to, hint=hint)
@@ -133,7 +133,7 @@ def test_project_near_is_path_project_near(
     window's end only when it gets near it): the same segment and closest point."""
     path, x, y, _, hint = query
     x += shift_m  # sometimes far along the path from the hint
-    seg, s_vertex, _, _ = kernel_path(path)
+    seg, s_vertex, _, _ = path_arrays(path)
     out = np.empty(7)
     _project_near(seg, s_vertex, x, y, hint, window_m, out)
     expected = path.project_near(x, y, hint, window_m)

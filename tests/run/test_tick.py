@@ -1,8 +1,8 @@
 """`CompiledTick` against the controller it wraps: replayed along real episodes (every built-in
-law on every built-in shape without cusps, three vehicles, the battery's edge situations,
-random paths and starts), every tick's command and diagnostics (the law's notes too) equal to
-1e-9; an episode
-driven by it equal to the controller's own; and the cases it leaves to the controller."""
+law on every built-in shape, three vehicles, the battery's edge situations, random paths and
+starts), every tick's command and diagnostics (the law's notes too) equal to 1e-9; an episode
+driven by it equal to the controller's own, on a path with cusps too; and the cases it leaves
+to the controller."""
 
 from __future__ import annotations
 
@@ -58,8 +58,8 @@ def _replay(where: str, scenario: KinematicScenario, config: object, seed: int =
 def test_every_tick_equals_the_controllers_on_every_shape_and_vehicle(controller: str) -> None:
     for shape in BUILTIN_SCENARIO_NAMES:
         for vehicle in VEHICLES:
-            if shape in REVERSING_SHAPES:
-                continue
+            if vehicle == "unicycle" and shape in REVERSING_SHAPES:
+                continue  # its scenario is a bicycle's
             task = builtin_task(shape, vehicle, controller, 1)
             _replay(f"{controller} on {shape} ({vehicle})", task.scenario, task.controller, 1)
 
@@ -69,8 +69,7 @@ def test_every_tick_equals_the_controllers_at_the_edges(controller: str) -> None
     config = controllers().get(controller).config()
     for vehicle in EDGE_VEHICLES:
         for case, scenario in edge_cases(1.0, vehicle).items():
-            if case != "cusps":
-                _replay(f"{controller}: {case} ({vehicle.type})", scenario, config)
+            _replay(f"{controller}: {case} ({vehicle.type})", scenario, config)
 
 
 @settings(max_examples=12)
@@ -92,9 +91,10 @@ def _episode(task: EpisodeTask, controller: Controller) -> dict[str, object]:
     return {"status": result.status, **columns}
 
 
+@pytest.mark.parametrize("shape", ["hairpin", "three_point_turn"])
 @pytest.mark.parametrize("controller", BUILT_IN)
-def test_an_episode_it_drives_is_the_controllers_own(controller: str) -> None:
-    task = builtin_task("hairpin", "saturated", controller, 3)
+def test_an_episode_it_drives_is_the_controllers_own(controller: str, shape: str) -> None:
+    task = builtin_task(shape, "saturated", controller, 3)
     wrapped = CompiledTick(make_controller(task.controller))
     first, again = _episode(task, wrapped), _episode(task, wrapped)  # `reset` forgets
     own = _episode(task, make_controller(task.controller))
@@ -157,10 +157,11 @@ def test_what_it_leaves_to_the_controller() -> None:
 
     heading = make_controller(controllers().get("heading_pursuit").config())
     cusps = edge_cases(1.0, task.scenario.vehicle)["cusps"]
+    forwards = task.controller.model_copy(update={"reverse_at_cusps": False})
     cases = {
         "a subclass": (Shorter(pursuit.config()), path),
         "a third party's controller": (heading, path),
-        "a path with cusps": (make_controller(task.controller), cusps.path.build()),
+        "cusps it does not reverse at": (make_controller(forwards), cusps.path.build()),
     }
     state = make_backend("kinematic").reset(task.scenario, 0).state
     for case, (controller, on) in cases.items():
