@@ -600,6 +600,20 @@ class Loop(NamedTuple):
     tick: Callable[..., tuple[Any, ...]]
 
 
+# What `tick` takes after its arrays, as one tuple: the state and the progress (floats), the
+# progress's segment and its section (integers).
+_AT = numba.types.Tuple((*[numba.float64] * 10, numba.int64, *[numba.float64] * 3, numba.int64))
+
+
+def direct_tick(loop: Loop, arrays: tuple[np.ndarray, ...]) -> Callable[..., tuple[Any, ...]]:
+    """`loop.tick`'s compiled code for `arrays`, called as `entry(*arrays, at)` with `at`
+    the tick's values as one tuple (`_AT`): without numba's dispatch on the types of its
+    arguments, a third of the call's cost."""
+    signature = (*(numba.typeof(a) for a in arrays), _AT)
+    loop.tick.compile(signature)
+    return loop.tick.overloads[signature].entry_point
+
+
 @functools.lru_cache(maxsize=64)
 def _loop(
     steer: Callable[..., Any],

@@ -70,8 +70,8 @@ class CompiledTick:
             None if self._law is None else _tick_arrays(self.controller, path, vehicle, self._law)
         )
         self._sections = {id(s.path): k for k, s in enumerate(split_at_cusps(path))}
-        if self._law is not None:
-            self._tick = kernel.loop_for(self._law).tick
+        if self._arrays is not None:
+            self._tick = kernel.direct_tick(kernel.loop_for(self._law), self._arrays)
 
     def compute(self, state: VehicleState, progress: Progress | None = None) -> Command:
         """The controller's command for this tick (`progress`: the episode loop's at `state`,
@@ -86,14 +86,16 @@ class CompiledTick:
         at = _NOT_FOUND if k < 0 else (*progress.local, k)  # type: ignore[union-attr]
         out = self._tick(  # type: ignore[misc]
             *arrays,
-            pose.x_m,
-            pose.y_m,
-            pose.yaw_rad,
-            state.speed_mps,
-            state.time_s,
-            state.steer_rad,
-            state.yaw_rate_radps,
-            *at,
+            (
+                pose.x_m,
+                pose.y_m,
+                pose.yaw_rad,
+                state.speed_mps,
+                state.time_s,
+                state.steer_rad,
+                state.yaw_rate_radps,
+                *at,
+            ),
         )
         # (arrived, speed, curvature, aim x, aim y, lookahead, progress x, y, s, lateral, ...)
         law: CompiledLaw = self._law  # type: ignore[assignment]
