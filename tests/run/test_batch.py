@@ -336,6 +336,11 @@ def test_batched_equals_scalar_on_reversing_paths(controller: str) -> None:
     forwards = tasks[0].controller.model_copy(update={"reverse_at_cusps": False})
     tasks.append(EpisodeTask(tasks[0].scenario, forwards))
     cases.append(("parking, no reversing", {}))
+    # Hard stops at the cusp and at the goal in reverse: the braking floor binds reversing.
+    hard = tasks[0].controller.model_copy(update={"goal_decel_mps2": 6.0})
+    vehicle = tasks[0].scenario.vehicle.model_copy(update={"max_decel_mps2": 6.0})
+    tasks.append(EpisodeTask(tasks[0].scenario.model_copy(update={"vehicle": vehicle}), hard))
+    cases.append(("parking, hard stops", {}))
     results = run_episodes(tasks)
     for (where, _), task, (result, engine) in zip(cases, tasks, results, strict=True):
         where = f"{controller}: {where}"
