@@ -120,7 +120,9 @@ def test_the_core_holds_no_built_in_law() -> None:
 
 def test_the_scalar_loop_never_imports_numba() -> None:
     # A SUMO episode runs the scalar loop in a fresh interpreter: numba's import (~0.6 s)
-    # is not its to pay. Here a fresh interpreter runs the lesson's episode on that loop.
+    # is not its to pay. Here a fresh interpreter runs the lesson's episode on that loop, then
+    # 3 s of the bundled ring road on SUMO (libsumo).
+    ring = ROOT / "sumo_scenarios" / "ring"
     script = (
         "import sys\n"
         "from localmotion.backends.kinematic.builtin import LESSON_SCENARIO\n"
@@ -129,10 +131,15 @@ def test_the_scalar_loop_never_imports_numba() -> None:
         "from localmotion.run.tasks import EpisodeTask\n"
         "config = load_run({'scenario': LESSON_SCENARIO})\n"
         "result = run_task(EpisodeTask(config.scenario, config.controller, 0))\n"
-        "print(result.status.value, 'numba' in sys.modules)\n"
+        f"sumo = {{'type': 'sumo', 'net_file': {str(ring / 'ring.net.xml')!r},\n"
+        f"        'routes_files': [{str(ring / 'ring.rou.xml')!r}],\n"
+        "        'route_edges': ['e0', 'e1'], 'time_limit_s': 3.0}\n"
+        "road = load_run({'scenario': sumo})\n"
+        "ticks = len(run_task(EpisodeTask(road.scenario, road.controller, 0)).log.rows)\n"
+        "print(result.status.value, ticks > 10, 'numba' in sys.modules)\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", script], capture_output=True, text=True, check=False
     )
     assert done.returncode == 0, done.stderr[-2000:]
-    assert done.stdout.split() == ["goal", "False"]
+    assert done.stdout.split() == ["goal", "True", "False"]
