@@ -248,7 +248,7 @@ def test_steering_off_the_track_ends_off_road() -> None:
     ("env", "exit_node"),
     [
         ({"id": "roundabout-v1", "exit": "west"}, ROUNDABOUT_EXIT_NODES["west"]),
-        ({"id": "intersection-v2", "destination": "o3"}, "o3"),
+        ({"id": "intersection-v2", "destination": "o3", "exit_distance_m": None}, "o3"),
     ],
 )
 def test_junction_paths_end_at_the_chosen_exit(env: dict, exit_node: str) -> None:
@@ -266,6 +266,27 @@ def test_junction_paths_end_at_the_chosen_exit(env: dict, exit_node: str) -> Non
     assert min(np.hypot(*(end - lane.position(lane.length, 0))) for lane in exit_lanes) < 0.5
     obs = backend.step(Command(5.0, 0.0))
     assert obs.status is None
+    backend.close()
+
+
+@pytest.mark.parametrize("destination", ["o1", "o2", "o3"])
+def test_the_intersection_path_ends_where_highway_env_counts_a_vehicle_arrived(
+    destination: str,
+) -> None:
+    backend = HighwayBackend()
+    env = {"id": "intersection-v2", "destination": destination}
+    path = backend.reset(_scenario(env=env), seed=0).path
+    intersection = backend.env.unwrapped
+    vehicle = intersection.vehicle
+
+    def arrived_at(s_m: float) -> bool:
+        vehicle.position = np.array(path.point_at(s_m), dtype=float)
+        vehicle.heading = path.heading_at(s_m)
+        vehicle.on_state_update()  # its lane, from the new position
+        return bool(intersection.has_arrived(vehicle))
+
+    assert arrived_at(path.length_m)
+    assert not arrived_at(path.length_m - 1.0)
     backend.close()
 
 

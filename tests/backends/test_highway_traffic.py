@@ -162,13 +162,21 @@ SPEED_MPS = {"highway-v0": 25.0, "roundabout-v1": 8.0, "intersection-v2": 8.0}
 TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
 
 
-def _episode(env_id: str, name: str, seed: int, time_limit_s: float = 60.0, **driver: object):
+def _episode(
+    env_id: str,
+    name: str,
+    seed: int,
+    time_limit_s: float = 60.0,
+    tuned: bool = True,
+    env_fields: dict[str, object] | None = None,
+    **driver: object,
+):
     entry = controllers().get(name)
-    values = {**TUNING, "target_speed_mps": SPEED_MPS[env_id]}
+    values = {**(TUNING if tuned else {}), "target_speed_mps": SPEED_MPS[env_id]}
     config = entry.config.model_validate(
         {"type": name, **{k: v for k, v in values.items() if k in entry.config.model_fields}}
     )
-    env: dict[str, object] = {"id": env_id}
+    env: dict[str, object] = {"id": env_id, **(env_fields or {})}
     if env_id == "highway-v0":
         env["path_length_m"] = 500.0
     scenario = HighwayScenario.model_validate(
@@ -266,9 +274,10 @@ def test_at_the_intersection_the_ego_waits_outside_the_junction() -> None:
 
 
 def test_at_the_intersection_the_ego_backs_away_from_a_leader_backing_into_it() -> None:
-    # Seed 2: a car in the exit lane brakes into reverse (highway-env's exit-lane vehicles
-    # see the oncoming lane as the road ahead) and used to back into the ego at 30 s.
-    result = _episode("intersection-v2", "pure_pursuit", 2)
+    # Seed 2, the whole exit lane: a car in the exit lane brakes into reverse (highway-env's
+    # exit-lane vehicles see the oncoming lane as the road ahead) and used to back into the
+    # ego at 30 s.
+    result = _episode("intersection-v2", "pure_pursuit", 2, env_fields={"exit_distance_m": None})
     assert result.status is Status.GOAL, result.status
     cols = result.log.columns()
     assert np.min(cols["speed_mps"]) < -0.5  # it backed off
@@ -282,3 +291,15 @@ def test_the_blind_ego_collides_where_the_one_that_sees_does_not() -> None:
     assert seeing.status is Status.GOAL
     reasons = seeing.log.columns()["stop_reason"]
     assert np.any(reasons == StopReason.YIELD.code)  # it gave way at the entry
+
+
+def test_at_the_intersection_the_ego_arrives_before_the_exit_lanes_reversing_traffic() -> None:
+    # Seed 0, only the speed set: when the path ran the whole exit lane, regulated_pure_pursuit
+    # was hit there at 35.4 s, 52 m past the junction, backing at its 5 m/s limit: the car
+    # ahead in the exit lane met an oncoming car (highway-env's exit-lane vehicles take the
+    # oncoming lane for their road ahead) and braked into reverse, up to 14.1 m/s. The path
+    # now ends where highway-env counts a vehicle arrived, 25 m into the exit road.
+    result = _episode("intersection-v2", "regulated_pure_pursuit", 0, tuned=False)
+    assert result.status is Status.GOAL, (result.status, result.metrics["completion"])
+    assert result.metrics["collisions"] == 0
+

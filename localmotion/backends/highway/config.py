@@ -21,6 +21,7 @@ from localmotion.backends.highway.lanes import reference_path as lane_path
 from localmotion.backends.highway.traffic import HighwayDriverConfig
 from localmotion.backends.recording import RECORD_SUFFIXES
 from localmotion.geometry import Path
+from localmotion.geometry.polyline import cut_at
 from localmotion.interfaces import ScenarioConfig
 from localmotion.interfaces.backend import (
     ROAD_GOAL_DESCRIPTION,
@@ -31,6 +32,9 @@ from localmotion.interfaces.backend import (
 
 HIGHWAY_ENV_MAX_SPEED_MPS = 40.0  # highway-env's Vehicle.MAX_SPEED [m/s]
 HIGHWAY_ENV_LENGTH_M = 5.0  # highway-env's Vehicle.LENGTH: lf = lr = LENGTH / 2 [m]
+# How far into its exit road highway-env's intersection counts a vehicle arrived
+# (`IntersectionEnv.has_arrived`'s `exit_distance`) [m].
+HIGHWAY_ENV_EXIT_DISTANCE_M = 25.0
 ROUNDABOUT_EXIT_NODES = {"east": "exr", "north": "nxr", "west": "wxr", "south": "sxr"}
 
 
@@ -253,6 +257,15 @@ class IntersectionEnvConfig(_EnvBase):
         description="Chance of a new vehicle entering at each of the environment's own policy "
         "steps (once a second), whatever the control period.",
     )
+    exit_distance_m: float | None = Field(
+        HIGHWAY_ENV_EXIT_DISTANCE_M,
+        gt=0,
+        le=100,
+        description="How far into the exit road the reference path ends [m]: by default where "
+        "highway-env's intersection counts a vehicle arrived (`has_arrived`, 25 m); null: the "
+        "whole exit lane (100 m), on which highway-env's own traffic brakes into reverse as it "
+        "meets oncoming cars.",
+    )
 
     def env_overrides(self) -> dict[str, Any]:
         """Traffic keys plus the shared ones."""
@@ -266,9 +279,14 @@ class IntersectionEnvConfig(_EnvBase):
     def reference_path(
         self, network: RoadNetwork, start: LaneIndex, start_s_m: float, spacing_m: float
     ) -> Path:
-        """Across the junction to `destination`."""
+        """Across the junction to `destination`, `exit_distance_m` into the exit road."""
         route = route_to(network, start, self.destination)
-        return lane_path(network, start, start_s_m, spacing_m, route=route)
+        path = lane_path(network, start, start_s_m, spacing_m, route=route)
+        if self.exit_distance_m is None:
+            return path
+        arrival = network.get_lane(route[-1]).position(self.exit_distance_m, 0.0)
+        end_m = path.project(float(arrival[0]), float(arrival[1])).s_m
+        return Path(cut_at(path.points, end_m, path.s_m))
 
     def refresh_traffic(self, env: Any) -> None:
         """intersection's step after simulating: vehicles that left are removed, and one
