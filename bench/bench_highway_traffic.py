@@ -2,14 +2,14 @@
 
     python bench/bench_highway_traffic.py [--repeats 3] [--seed 0]
 
-Each case is one episode (pure_pursuit; 25 m/s on highway-v0, 8 m/s elsewhere; time limit
-60 s) with the traffic layer on. The time inside `RoadPerception.read` (leader, crossing
-traffic, limits) is added up apart from the rest of the backend's `step` (highway-env's
-simulation and the ego's actuation) over the very same steps, so *added* = read / (step −
-read) compares like with like; the whole tick (controller, law, log) is shown too. A second
-run of the same case with the layer off (`driver.report_surroundings: false`) gives the plain
-step of that run (its own trajectory: the blind ego collides sooner). CPU time of this
-process, best of `repeats`.
+Each case is one episode of a scenario of examples/highway-traffic.yaml (pure_pursuit with
+only its speed set: the scenario's `road_speed_mps`) with the traffic layer on. The time
+inside `RoadPerception.read` (leader, crossing traffic, limits) is added up apart from the
+rest of the backend's `step` (highway-env's simulation and the ego's actuation) over the very
+same steps, so *added* = read / (step − read) compares like with like; the whole tick
+(controller, law, log) is shown too. A second run of the same case with the layer off
+(`driver.report_surroundings: false`) gives the plain step of that run (its own trajectory:
+the blind ego collides sooner). CPU time of this process, best of `repeats`.
 """
 
 from __future__ import annotations
@@ -18,15 +18,13 @@ import argparse
 from typing import Any
 
 from bench_highway import CLOCK
-from highway_traffic import scenario
+from highway_traffic import traffic_scenarios
 from timing import TimedBackend
 
-from localmotion.backends.highway import HighwayBackend
+from localmotion.backends.highway import HighwayBackend, HighwayScenario
 from localmotion.backends.highway import traffic as highway_traffic
 from localmotion.plugins import controllers
 from localmotion.run import run_episode
-
-ENVS = ("highway-v0", "roundabout-v1", "intersection-v2")
 
 
 class ReadTimer:
@@ -46,23 +44,19 @@ class ReadTimer:
         highway_traffic.RoadPerception.read = timed  # type: ignore[method-assign]
 
 
-def run(env_id: str, seed: int, see: bool, timer: ReadTimer) -> dict[str, float | str]:
+def run(
+    scenario: HighwayScenario, seed: int, see: bool, timer: ReadTimer
+) -> dict[str, float | str]:
     """One episode: ticks, status and per-tick CPU times [µs]."""
     entry = controllers().get("pure_pursuit")
-    speed = 25.0 if env_id.startswith("highway") else 8.0
-    config = entry.config.model_validate(
-        {
-            "type": "pure_pursuit",
-            "target_speed_mps": speed,
-            "lookahead_m": 3.0,
-            "lookahead_gain_s": 0.0,
-            "max_lookahead_m": 3.0,
-        }
-    )
+    config = entry.config.model_validate({"target_speed_mps": scenario.cruise_speed_mps()})
+    driver = scenario.driver.model_copy(update={"report_surroundings": see})
     backend = TimedBackend(HighwayBackend(), CLOCK)
     timer.calls_s.clear()
     start = CLOCK()
-    result = run_episode(backend, scenario(env_id, see), entry.cls(config), seed)
+    result = run_episode(
+        backend, scenario.model_copy(update={"driver": driver}), entry.cls(config), seed
+    )
     loop_s = CLOCK() - start - backend.reset_s - backend.close_s
     ticks = int(result.metrics["ticks"])
     steps = max(ticks - 1, 1)
@@ -88,17 +82,17 @@ def main(argv: list[str] | None = None) -> int:
         "µs per tick | layer off: ticks | status | µs per step |\n"
         "|---|---:|---|---:|---:|---:|---:|---:|---|---:|"
     )
-    for env_id in ENVS:
+    for label, scenario in traffic_scenarios().items():
         on = min(
-            (run(env_id, args.seed, True, timer) for _ in range(args.repeats)),
+            (run(scenario, args.seed, True, timer) for _ in range(args.repeats)),
             key=lambda r: r["tick_us"],
         )
         off = min(
-            (run(env_id, args.seed, False, timer) for _ in range(args.repeats)),
+            (run(scenario, args.seed, False, timer) for _ in range(args.repeats)),
             key=lambda r: r["tick_us"],
         )
         print(
-            f"| {env_id} | {on['ticks']} | {on['status']} | {on['step_us']:,.0f} | "
+            f"| {label} | {on['ticks']} | {on['status']} | {on['step_us']:,.0f} | "
             f"{on['read_us']:,.0f} | {on['read_us'] / on['step_us']:.0%} | "
             f"{on['tick_us']:,.0f} | {off['ticks']} | {off['status']} | {off['step_us']:,.0f} |",
             flush=True,

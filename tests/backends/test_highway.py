@@ -342,6 +342,10 @@ def test_recording_is_offscreen_with_one_frame_per_tick(
             {"env": "racetrack-v1", "initial_speed_mps": 35},
             "initial_speed_mps: 35.0 m/s is above the vehicle's maximum",
         ),
+        (
+            {"env": "racetrack-v1", "road_speed_mps": 35},
+            "road_speed_mps: 35.0 m/s is above the vehicle's maximum",
+        ),
         ({"env": "intersection-v0", "stepping": "env"}, "allowed: road"),
         ({"env": "racetrack-v1", "record_path": "a.avi"}, "allowed: .gif, .mp4"),
     ],

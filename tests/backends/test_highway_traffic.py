@@ -303,3 +303,15 @@ def test_at_the_intersection_the_ego_arrives_before_the_exit_lanes_reversing_tra
     assert result.status is Status.GOAL, (result.status, result.metrics["completion"])
     assert result.metrics["collisions"] == 0
 
+
+def test_the_traffic_benchmark_drives_each_scenario_at_its_declared_speed() -> None:
+    from pathlib import Path
+
+    from localmotion.sweep.spec import load_benchmark
+
+    plan = load_benchmark(Path(__file__).parents[2] / "examples" / "highway-traffic.yaml")
+    assert set(plan.controllers) == set(BUILT_IN)  # each with only its speed set, by the file
+    speeds = plan.target_speeds()
+    for scenario in plan.scenarios:
+        assert {speeds[scenario, c] for c in plan.controllers} == {SPEED_MPS[scenario]}
+

@@ -386,6 +386,13 @@ class HighwayScenario(ScenarioConfig):
     initial_speed_mps: float | None = Field(
         None, ge=0, description="Ego speed at the start [m/s]; None keeps the environment's."
     )
+    road_speed_mps: float | None = Field(
+        None,
+        gt=0,
+        description="The scenario's cruise speed: a controller whose speed is not set drives "
+        "at it [m/s]; None: the speed limit highway-env gives the lane the ego starts in, at "
+        "most vehicle.max_speed_mps.",
+    )
     stepping: Literal["env", "road"] | None = Field(
         None,
         description="`env`: gymnasium's env.step (observation, reward, env bookkeeping). "
@@ -453,8 +460,11 @@ class HighwayScenario(ScenarioConfig):
         return value
 
     def cruise_speed_mps(self) -> float | None:
-        """The speed limit highway-env gives the lane the ego starts in (the environment is
-        built once, seed 0), at most `vehicle.max_speed_mps` [m/s]; None if it gives none."""
+        """`road_speed_mps` if set, else the speed limit highway-env gives the lane the ego
+        starts in (the environment is built once, seed 0), at most `vehicle.max_speed_mps`
+        [m/s]; None if it gives none."""
+        if self.road_speed_mps is not None:
+            return self.road_speed_mps
         from localmotion.backends.highway.environment import start_speed_limit_mps
 
         return start_speed_limit_mps(self)
@@ -466,14 +476,14 @@ class HighwayScenario(ScenarioConfig):
 
     @model_validator(mode="after")
     def _consistent(self) -> HighwayScenario:
-        if (
-            self.initial_speed_mps is not None
-            and self.initial_speed_mps > self.vehicle.max_speed_mps
-        ):
-            raise ValueError(
-                f"initial_speed_mps: {self.initial_speed_mps} m/s is above the vehicle's "
-                f"maximum vehicle.max_speed_mps = {self.vehicle.max_speed_mps} m/s"
-            )
+        top_mps = self.vehicle.max_speed_mps
+        for name in ("initial_speed_mps", "road_speed_mps"):
+            speed_mps = getattr(self, name)
+            if speed_mps is not None and speed_mps > top_mps:
+                raise ValueError(
+                    f"{name}: {speed_mps} m/s is above the vehicle's maximum "
+                    f"vehicle.max_speed_mps = {top_mps} m/s"
+                )
         allowed = self.env.stepping_modes
         if self.stepping is not None and self.stepping not in allowed:
             raise ValueError(
