@@ -189,16 +189,15 @@ def _episode(
     return run_episode(HighwayBackend(), scenario, entry.cls(config), seed)
 
 
-# Collisions in ten seeds (0–9) with the traffic layer, measured with
-# `localmotion bench examples/highway-traffic.yaml` (figures in bench/README.md): 0/10 on
-# highway-v0 and roundabout-v1 with every built-in controller, against 0/10 and 1/10 for
-# highway-env's own IDMVehicle put in as the ego on the same environments and seeds
-# (bench/highway_traffic.py). The bound is the aim of at most 1/10. (intersection-v2 is in the
-# benchmark only: its episodes cost 5–20 s of CPU each.)
+# Collisions in ten seeds (0–9) with the traffic layer, measured with bench/highway_traffic.py
+# (figures in bench/README.md): 0/10 on highway-v0 and roundabout-v1 with every built-in
+# controller, against 0/10 and 1/10 for highway-env's own IDMVehicle put in as the ego on the
+# same environments and seeds. The bound is the aim of at most 1/10. (intersection-v2 is in
+# bench/highway_traffic.py only: its episodes cost 15–40 s of CPU each.)
 TARGET_COLLISIONS = 1
 COLLISION_BOUND = {"highway-v0": TARGET_COLLISIONS, "roundabout-v1": TARGET_COLLISIONS}
 SEEDS = range(10)
-# The other controllers run three seeds; the benchmark runs all of them on all ten.
+# The other controllers run three seeds; bench/highway_traffic.py runs all of them on all ten.
 FEW_SEEDS = range(3)
 
 
@@ -248,7 +247,7 @@ def test_stanley_with_only_its_speed_set_takes_the_roundabout_to_its_exit() -> N
 COLLISION_BOUND_INTERSECTION = TARGET_COLLISIONS
 
 
-@pytest.mark.slow  # minutes of CPU; the benchmark file gives the figures of every controller
+@pytest.mark.slow  # 5–10 min of CPU; `bench/highway_traffic.py` gives the same figures
 def test_pure_pursuit_at_the_intersection_over_ten_seeds() -> None:
     results = [_episode("intersection-v2", "pure_pursuit", seed) for seed in SEEDS]
     statuses = [r.status for r in results]
@@ -276,14 +275,13 @@ def test_at_the_intersection_the_ego_waits_outside_the_junction() -> None:
 
 def test_at_the_intersection_the_ego_backs_away_from_a_leader_backing_into_it() -> None:
     # Seed 2, the whole exit lane: a car in the exit lane brakes into reverse (highway-env's
-    # exit-lane vehicles see the oncoming lane as the road ahead) and comes towards the ego;
-    # the ego backs away while it does (whether it escapes depends on how fast the car backs:
-    # up to 14 m/s, against the ego's 5 m/s reverse, which is why the path ends short of it).
+    # exit-lane vehicles see the oncoming lane as the road ahead) and used to back into the
+    # ego at 30 s.
     result = _episode("intersection-v2", "pure_pursuit", 2, env_fields={"exit_distance_m": None})
+    assert result.status is Status.GOAL, result.status
     cols = result.log.columns()
-    backing = cols["speed_mps"] < -0.5  # it backed off…
-    assert backing.any(), result.status
-    assert np.all(cols["leader_speed_mps"][backing] < 0.0)  # …from a leader coming towards it
+    assert np.min(cols["speed_mps"]) < -0.5  # it backed off
+    assert np.nanmin(cols["leader_speed_mps"]) < -0.5  # from a leader coming towards it
 
 
 def test_the_blind_ego_collides_where_the_one_that_sees_does_not() -> None:
