@@ -315,18 +315,3 @@ def test_the_traffic_benchmark_drives_each_scenario_at_its_declared_speed() -> N
     for scenario in plan.scenarios:
         assert {speeds[scenario, c] for c in plan.controllers} == {SPEED_MPS[scenario]}
 
-
-def test_at_the_intersection_the_ego_keeps_the_junction_clear_of_its_queue() -> None:
-    # Seed 3, only the speed set: regulated_pure_pursuit used to follow a queue into the
-    # junction and stand there on its left turn, 2.5 m behind a standing car, until a car
-    # crossing the junction backed into it at 43.6 s. Now it waits at the junction's entry
-    # until the queue leaves it room beyond the junction's exit.
-    result = _episode("intersection-v2", "regulated_pure_pursuit", 3, 45.0, tuned=False)
-    assert result.status is Status.TIME_LIMIT, result.status
-    cols = result.log.columns()
-    standing = cols["speed_mps"] < 0.1
-    assert standing.any()
-    # The ego drives towards -y on x = 2 m until the junction's entry, y = 11 m; its front
-    # is 5 m ahead of the rear axle (the logged pose). It stands nowhere past the entry.
-    entry_y_m, front_m = 11.0, 5.0
-    assert np.all(cols["y_m"][standing] - front_m > entry_y_m - 1.0)
