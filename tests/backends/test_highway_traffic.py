@@ -189,15 +189,16 @@ def _episode(
     return run_episode(HighwayBackend(), scenario, entry.cls(config), seed)
 
 
-# Collisions in ten seeds (0–9) with the traffic layer, measured with bench/highway_traffic.py
-# (figures in bench/README.md): 0/10 on highway-v0 and roundabout-v1 with every built-in
-# controller, against 0/10 and 1/10 for highway-env's own IDMVehicle put in as the ego on the
-# same environments and seeds. The bound is the aim of at most 1/10. (intersection-v2 is in
-# bench/highway_traffic.py only: its episodes cost 15–40 s of CPU each.)
+# Collisions in ten seeds (0–9) with the traffic layer, measured with
+# `localmotion bench examples/highway-traffic.yaml` (figures in bench/README.md): 0/10 on
+# highway-v0 and roundabout-v1 with every built-in controller, against 0/10 and 1/10 for
+# highway-env's own IDMVehicle put in as the ego on the same environments and seeds
+# (bench/highway_traffic.py). The bound is the aim of at most 1/10. (intersection-v2 is in the
+# benchmark only: its episodes cost 5–20 s of CPU each.)
 TARGET_COLLISIONS = 1
 COLLISION_BOUND = {"highway-v0": TARGET_COLLISIONS, "roundabout-v1": TARGET_COLLISIONS}
 SEEDS = range(10)
-# The other controllers run three seeds; bench/highway_traffic.py runs all of them on all ten.
+# The other controllers run three seeds; the benchmark runs all of them on all ten.
 FEW_SEEDS = range(3)
 
 
@@ -241,13 +242,14 @@ def test_stanley_with_only_its_speed_set_takes_the_roundabout_to_its_exit() -> N
 # (6/10 in an earlier run). Every other built-in controller: at most 1/10. Those figures had
 # the environment spawning 15 times a second and the centre as the reference point; with
 # traffic spawned at its own rate and the rear axle (now the defaults), pure_pursuit: 1/10
-# collisions (seed 0: a leader backing at 14.5 m/s, faster than the ego's 5 m/s reverse) and
-# 4/10 goals. The bound is the aim of at most 1/10. (Ten intersection episodes cost minutes of
-# CPU.)
+# collisions (seed 0: a leader backing at 5.2 m/s, 62 m into the exit lane, with a car 3.5 m
+# behind the ego) and 4/10 goals. With the path ending where highway-env counts a vehicle
+# arrived (25 m into the exit road) and only its speed set: 0/10 and 6/10 goals. The bound is
+# the aim of at most 1/10. (Ten intersection episodes cost minutes of CPU.)
 COLLISION_BOUND_INTERSECTION = TARGET_COLLISIONS
 
 
-@pytest.mark.slow  # 5–10 min of CPU; `bench/highway_traffic.py` gives the same figures
+@pytest.mark.slow  # minutes of CPU; the benchmark file gives the figures of every controller
 def test_pure_pursuit_at_the_intersection_over_ten_seeds() -> None:
     results = [_episode("intersection-v2", "pure_pursuit", seed) for seed in SEEDS]
     statuses = [r.status for r in results]
