@@ -162,13 +162,21 @@ SPEED_MPS = {"highway-v0": 25.0, "roundabout-v1": 8.0, "intersection-v2": 8.0}
 TUNING = {"lookahead_m": 3.0, "lookahead_gain_s": 0.0, "max_lookahead_m": 3.0}
 
 
-def _episode(env_id: str, name: str, seed: int, time_limit_s: float = 60.0, **driver: object):
+def _episode(
+    env_id: str,
+    name: str,
+    seed: int,
+    time_limit_s: float = 60.0,
+    tuned: bool = True,
+    env_fields: dict[str, object] | None = None,
+    **driver: object,
+):
     entry = controllers().get(name)
-    values = {**TUNING, "target_speed_mps": SPEED_MPS[env_id]}
+    values = {**(TUNING if tuned else {}), "target_speed_mps": SPEED_MPS[env_id]}
     config = entry.config.model_validate(
         {"type": name, **{k: v for k, v in values.items() if k in entry.config.model_fields}}
     )
-    env: dict[str, object] = {"id": env_id}
+    env: dict[str, object] = {"id": env_id, **(env_fields or {})}
     if env_id == "highway-v0":
         env["path_length_m"] = 500.0
     scenario = HighwayScenario.model_validate(
@@ -181,15 +189,16 @@ def _episode(env_id: str, name: str, seed: int, time_limit_s: float = 60.0, **dr
     return run_episode(HighwayBackend(), scenario, entry.cls(config), seed)
 
 
-# Collisions in ten seeds (0–9) with the traffic layer, measured with bench/highway_traffic.py
-# (figures in bench/README.md): 0/10 on highway-v0 and roundabout-v1 with every built-in
-# controller, against 0/10 and 1/10 for highway-env's own IDMVehicle put in as the ego on the
-# same environments and seeds. The bound is the aim of at most 1/10. (intersection-v2 is in
-# bench/highway_traffic.py only: its episodes cost 15–40 s of CPU each.)
+# Collisions in ten seeds (0–9) with the traffic layer, measured with
+# `localmotion bench examples/highway-traffic.yaml` (figures in bench/README.md): 0/10 on
+# highway-v0 and roundabout-v1 with every built-in controller, against 0/10 and 1/10 for
+# highway-env's own IDMVehicle put in as the ego on the same environments and seeds
+# (bench/highway_traffic.py). The bound is the aim of at most 1/10. (intersection-v2 is in the
+# benchmark only: its episodes cost 5–20 s of CPU each.)
 TARGET_COLLISIONS = 1
 COLLISION_BOUND = {"highway-v0": TARGET_COLLISIONS, "roundabout-v1": TARGET_COLLISIONS}
 SEEDS = range(10)
-# The other controllers run three seeds; bench/highway_traffic.py runs all of them on all ten.
+# The other controllers run three seeds; the benchmark runs all of them on all ten.
 FEW_SEEDS = range(3)
 
 
@@ -233,13 +242,14 @@ def test_stanley_with_only_its_speed_set_takes_the_roundabout_to_its_exit() -> N
 # (6/10 in an earlier run). Every other built-in controller: at most 1/10. Those figures had
 # the environment spawning 15 times a second and the centre as the reference point; with
 # traffic spawned at its own rate and the rear axle (now the defaults), pure_pursuit: 1/10
-# collisions (seed 0: a leader backing at 14.5 m/s, faster than the ego's 5 m/s reverse) and
-# 4/10 goals. The bound is the aim of at most 1/10. (Ten intersection episodes cost minutes of
-# CPU.)
+# collisions (seed 0: a leader backing at 5.2 m/s, 62 m into the exit lane, with a car 3.5 m
+# behind the ego) and 4/10 goals. With the path ending where highway-env counts a vehicle
+# arrived (25 m into the exit road) and only its speed set: 0/10 and 6/10 goals. The bound is
+# the aim of at most 1/10. (Ten intersection episodes cost minutes of CPU.)
 COLLISION_BOUND_INTERSECTION = TARGET_COLLISIONS
 
 
-@pytest.mark.slow  # 5–10 min of CPU; `bench/highway_traffic.py` gives the same figures
+@pytest.mark.slow  # minutes of CPU; the benchmark file gives the figures of every controller
 def test_pure_pursuit_at_the_intersection_over_ten_seeds() -> None:
     results = [_episode("intersection-v2", "pure_pursuit", seed) for seed in SEEDS]
     statuses = [r.status for r in results]
@@ -266,9 +276,10 @@ def test_at_the_intersection_the_ego_waits_outside_the_junction() -> None:
 
 
 def test_at_the_intersection_the_ego_backs_away_from_a_leader_backing_into_it() -> None:
-    # Seed 2: a car in the exit lane brakes into reverse (highway-env's exit-lane vehicles
-    # see the oncoming lane as the road ahead) and used to back into the ego at 30 s.
-    result = _episode("intersection-v2", "pure_pursuit", 2)
+    # Seed 2, the whole exit lane: a car in the exit lane brakes into reverse (highway-env's
+    # exit-lane vehicles see the oncoming lane as the road ahead) and used to back into the
+    # ego at 30 s.
+    result = _episode("intersection-v2", "pure_pursuit", 2, env_fields={"exit_distance_m": None})
     assert result.status is Status.GOAL, result.status
     cols = result.log.columns()
     assert np.min(cols["speed_mps"]) < -0.5  # it backed off
@@ -282,3 +293,27 @@ def test_the_blind_ego_collides_where_the_one_that_sees_does_not() -> None:
     assert seeing.status is Status.GOAL
     reasons = seeing.log.columns()["stop_reason"]
     assert np.any(reasons == StopReason.YIELD.code)  # it gave way at the entry
+
+
+def test_at_the_intersection_the_ego_arrives_before_the_exit_lanes_reversing_traffic() -> None:
+    # Seed 0, only the speed set: when the path ran the whole exit lane, regulated_pure_pursuit
+    # was hit there at 35.4 s, 52 m past the junction, backing at its 5 m/s limit: the car
+    # ahead in the exit lane met an oncoming car (highway-env's exit-lane vehicles take the
+    # oncoming lane for their road ahead) and braked into reverse, up to 14.1 m/s. The path
+    # now ends where highway-env counts a vehicle arrived, 25 m into the exit road.
+    result = _episode("intersection-v2", "regulated_pure_pursuit", 0, tuned=False)
+    assert result.status is Status.GOAL, (result.status, result.metrics["completion"])
+    assert result.metrics["collisions"] == 0
+
+
+def test_the_traffic_benchmark_drives_each_scenario_at_its_declared_speed() -> None:
+    from pathlib import Path
+
+    from localmotion.sweep.spec import load_benchmark
+
+    plan = load_benchmark(Path(__file__).parents[2] / "examples" / "highway-traffic.yaml")
+    assert set(plan.controllers) == set(BUILT_IN)  # each with only its speed set, by the file
+    speeds = plan.target_speeds()
+    for scenario in plan.scenarios:
+        assert {speeds[scenario, c] for c in plan.controllers} == {SPEED_MPS[scenario]}
+
