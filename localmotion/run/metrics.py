@@ -111,6 +111,7 @@ def assemble_metrics(
         "completion": figures["max_progress_m"] / path.length_m if ticks else 0.0,
         **{name: figures[name] for name in _TRACKING},
         "collisions": sum(1 for _, event in events if event == "collision"),
+        "red_passes": sum(1 for _, event in events if event == "red_pass"),
         **{name: figures[name] for name in _COMPUTE},
     }
 

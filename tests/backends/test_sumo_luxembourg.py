@@ -110,7 +110,8 @@ def test_a_route_with_a_turn_the_ego_cannot_make_is_refused_in_one_line(tmp_path
 # Three short routes through the city's sharpest junction turns the default ego can make
 # (the turn's internal lanes bend on 2.3-3.3 m): each one episode of pure_pursuit at the
 # road's speed, in the city's traffic, in one fresh interpreter (libsumo runs one simulation
-# per process). Prints one JSON line per route.
+# per process). Prints one JSON line per route, with the front bumper's farthest distance from
+# the lanes' line.
 SHARP_ROUTES = [["--32820#4", "-32640#0"], ["--30586#8", "-32094#0"], ["-31898#1", "--31030#1"]]
 SLICE = """
 import json, sys
@@ -133,9 +134,12 @@ for route in json.loads(sys.argv[2]):
     result = run_episode(SumoBackend(), scenario, entry.cls(config))
     lanes = build_reference(net, route, "best", 0.0).path  # the lanes' line as chained
     cols = result.log.columns()
-    off = max(lanes.project(x, y).distance_m for x, y in zip(cols["x_m"], cols["y_m"]))
+    ahead = scenario.ego.bumper_ahead_m  # the front bumper: SUMO's reference point
+    fx = cols["x_m"] + ahead * np.cos(cols["yaw_rad"])
+    fy = cols["y_m"] + ahead * np.sin(cols["yaw_rad"])
+    off = max(lanes.project(x, y).distance_m for x, y in zip(fx, fy))
     print(json.dumps({"route": route, "status": result.status.value,
-                      "collisions": result.metrics["collisions"], "rear_axle_off_m": off}))
+                      "collisions": result.metrics["collisions"], "front_off_m": off}))
 """
 
 
@@ -157,9 +161,10 @@ def test_the_sharpest_city_turns_are_driven_within_their_lanes() -> None:
     assert [r["route"] for r in results] == SHARP_ROUTES
     for r in results:
         assert (r["status"], r["collisions"]) == ("goal", 0), r
-        # The rear axle (the tracked point) from the lanes' line: measured 0.43-0.51 m; the
-        # path moves at most 0.7 m off it on these 3.2 m lanes.
-        assert r["rear_axle_off_m"] < 0.8, r
+        # The front bumper (SUMO's reference point) from the lanes' line: measured 0.44-0.77 m
+        # (1.08 m on the first route with the rear axle tracking the rounded lanes, its front
+        # swinging out); the front's line moves at most 0.7 m off the lanes on these 3.2 m lanes.
+        assert r["front_off_m"] < 0.8, r
 
 
 def test_a_fresh_clone_is_told_how_to_build_the_city(tmp_path) -> None:

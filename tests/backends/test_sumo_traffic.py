@@ -213,3 +213,49 @@ def test_the_ego_gives_way_and_without_it_collides(generated: dict[str, list[dic
     assert grid["pure_pursuit", True]["yield_ticks"] > 0  # it did wait for someone
     reckless = grid["pure_pursuit", False]
     assert (reckless["status"], reckless["collisions"]) == ("collision", 1)
+
+
+# Runs in a fresh interpreter: the bundled grid (a light at every junction) driven by
+# pure_pursuit obeying its lights, then ignoring them; prints one JSON line each.
+LIGHTS = """
+import json, sys
+from pathlib import Path
+import yaml
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+file = Path(sys.argv[1])
+data = yaml.safe_load(file.read_text())
+entry = controllers().get("pure_pursuit")
+config = {k: v for k, v in data["controller"].items() if k != "type"}
+for obey in (True, False):
+    scenario = SumoScenario.model_validate(
+        {**data["scenario"], "driver": {"obey_traffic_lights": obey}},
+        context={"base_dir": file.parent})
+    backend = SumoBackend()
+    result = run_episode(backend, scenario, entry.cls(entry.config(**config)))
+    front_m = result.log.columns()["progress_m"] + scenario.ego.bumper_ahead_m
+    lines = [c.start_s_m for c in backend.reference.crossings if c.tls_id]
+    print(json.dumps({
+        "obey": obey, "status": result.status.value,
+        "stop_lines_crossed": sum(bool(front_m.max() >= m) for m in lines),
+        "red_passes": result.metrics["red_passes"],
+        "red_pass_events": sum(1 for _, e in result.log.events if e == "red_pass"),
+    }))
+"""
+
+
+def test_a_red_pass_is_counted_when_the_ego_runs_a_red_and_only_then() -> None:
+    grid = Path(__file__).resolve().parents[2] / "sumo_scenarios" / "grid" / "grid.yaml"
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(LIGHTS), str(grid)],
+        capture_output=True, text=True, timeout=TIMEOUT_S,
+    )
+    assert done.returncode == 0, done.stderr
+    obeying, ignoring = (json.loads(line) for line in done.stdout.splitlines())
+    # Obeying, it crosses the route's four signalised stop lines, none on red (it waits at
+    # one); ignoring the lights, it meets that red and drives through it.
+    assert (obeying["status"], obeying["stop_lines_crossed"]) == ("goal", 4), obeying
+    assert (obeying["red_passes"], obeying["red_pass_events"]) == (0, 0), obeying
+    assert ignoring["red_passes"] == ignoring["red_pass_events"] >= 1, ignoring

@@ -9,9 +9,12 @@ lanes so SUMO never replaces the route), SUMO steps, and the ego's true speed is
 reported with `setPreviousSpeed`.
 
 Observation extras, per tick: `lane_offset_m` (SUMO's lateral offset of the ego's front from the
-centre of the lane it is mapped to, + left; where SUMO maps the front onto another edge than the
-reference path has it on, its offset from the reference path; NaN off every lane). Events:
-`collision`, `teleport`, `removed`, `arrived`, `off_lane`, `goal`.
+centre of the lane it is mapped to, + left; where SUMO maps the front onto another lane than the
+reference path has it on, or the path changes lanes, its offset from the line the front follows;
+NaN off every lane). Events:
+`collision`, `teleport`, `removed`, `arrived`, `off_lane`, `goal`, `red_pass` (the front crossed a
+stop line of the path while SUMO's light for the path's own link there was red or red-yellow,
+read before the step).
 
 libsumo runs one simulation per process, so only one `SumoBackend` may be open at a time.
 """
@@ -26,7 +29,7 @@ from typing import Any, ClassVar
 
 from localmotion.backends.sumo.ego import Ego
 from localmotion.backends.sumo.inputs import prepare, reference_trim_m
-from localmotion.backends.sumo.network import Reference
+from localmotion.backends.sumo.network import Crossing, Reference
 from localmotion.backends.sumo.perception import Perception
 from localmotion.backends.sumo.process import start_sumo
 from localmotion.backends.sumo.scenario import EgoConfig, SumoOptions, SumoScenario
@@ -37,7 +40,7 @@ from localmotion.geometry import ProgressTracker
 from localmotion.interfaces import NO_SURROUNDINGS, Observation, ScenarioConfig, Status
 from localmotion.interfaces.scene import Scenery, VehicleBox
 
-LANE_WINDOW_M = 20.0  # the front's offset from the path is looked for this near it [m]
+RED_STATES = frozenset("ru")  # SUMO's signal states a car must not pass: red, red-yellow
 _open_backend: SumoBackend | None = None  # the one simulation of this process
 
 
@@ -61,6 +64,8 @@ class SumoBackend:
         self._tracker: ProgressTracker | None = None
         self._t0_s = 0.0
         self._off_lane_s = 0.0
+        self._lights: tuple[Crossing, ...] = ()  # the path's signalised junction passages
+        self._next_light = 0  # the first of them whose stop line the front has not passed
         self._net: Any = None  # sumolib network of the last episode (for `scenery`)
 
     # --- Backend protocol -------------------------------------------------------------------
@@ -125,6 +130,7 @@ class SumoBackend:
         if sim is None or ego is None or state is None:
             raise RuntimeError("SumoBackend.step() before reset()")
         drives = self._sc.ego_driver == "controller"
+        light = self._light_ahead()
         if drives:
             moved = self._model.step(state, command, self.dt_s)
             if not ego.place(moved):  # removed by someone else since the last step
@@ -144,6 +150,8 @@ class SumoBackend:
         self._state = new
         status = status or self._off_lane(lane_id, events)
         progress = self._progress(new)
+        if light is not None and self._red_passed(light, progress):
+            events.add("red_pass")
         if lane_id and drives:
             offset = self._lane_offset(lane_id, offset, progress)
         if status is None and progress >= self.reference.path.length_m - self._sc.goal_tolerance_m:
@@ -188,6 +196,8 @@ class SumoBackend:
         self._tracker = ProgressTracker(self.reference.path)
         self._progress(self._state)
         self._perception = Perception(sim, self._sc, self.reference, ego.min_gap_m)
+        self._lights = tuple(c for c in self.reference.crossings if c.tls_id)
+        self._next_light = 0
         return self._observation(set(), None, sim.vehicle.getLateralLanePosition(ego.id))
 
     def _progress(self, state: VehicleState) -> float:
@@ -195,18 +205,43 @@ class SumoBackend:
         assert self._tracker is not None
         return self._tracker.update(state.pose.x_m, state.pose.y_m).s_m
 
+    def _light_ahead(self) -> tuple[float, str] | None:
+        """The next signalised stop line of the path, if the front could cross it during the
+        coming step (within a step at the ego's top speed): its place on the path and its
+        light's state at the path's own link now."""
+        assert self._tracker is not None and self._tracker.last is not None
+        front_m = self._tracker.last.s_m + self._sc.ego.bumper_ahead_m
+        lights = self._lights
+        while self._next_light < len(lights) and lights[self._next_light].start_s_m < front_m:
+            self._next_light += 1
+        if self._next_light == len(lights):
+            return None
+        light = lights[self._next_light]
+        if light.start_s_m - front_m > self._sc.ego.max_speed_mps * self.dt_s:
+            return None
+        state = self.simulation.trafficlight.getRedYellowGreenState(light.tls_id)
+        return light.start_s_m, state[light.tls_index]
+
+    def _red_passed(self, light: tuple[float, str], progress_m: float) -> bool:
+        """Whether the front crossed the stop line `light` (`_light_ahead`'s) during the step,
+        the light then red or red-yellow."""
+        line_m, state = light
+        return state in RED_STATES and progress_m + self._sc.ego.bumper_ahead_m >= line_m
+
     def _lane_offset(self, lane_id: str, sumo_offset_m: float, progress_m: float) -> float:
-        """The ego's offset from its lane's centre [m, + left]: SUMO's, unless SUMO (mapping
-        the front onto its route) put it on another edge than the reference path has the
-        front on (near the end of a lane it may take the next one, with an offset to that
-        lane's first point); then the front's offset from the reference path."""
+        """The ego's offset from its lane's centre [m, + left]: SUMO's, unless SUMO has the
+        front on another lane than the path has it on: while the path changes lanes (the
+        front crosses from one lane to the other, SUMO's offset jumps from + to − half a
+        lane), on a neighbouring lane of a junction's internal edge, or on the next lane near
+        a lane's end; then the front's offset from its line (the lanes' rounded line, a lane
+        change's blend), which is also its offset from its own lane when it has left it."""
+        ref = self.reference
         front_m = progress_m + self._sc.ego.bumper_ahead_m
-        if lane_id.rpartition("_")[0] == self.reference.edge_at(front_m):
+        if lane_id == ref.lane_at(front_m) and not ref.changes_lanes_at(front_m):
             return sumo_offset_m
-        assert self._state is not None
+        assert self._state is not None and ref.front is not None
         fx, fy = self._state.pose.to_world(self._sc.ego.bumper_ahead_m, 0.0)
-        path = self.reference.path
-        return path.project_near(fx, fy, path.segment_at(front_m), LANE_WINDOW_M).lateral_m
+        return ref.front.offset_m(fx, fy, progress_m)
 
     def _step_events(self) -> tuple[set[str], Status | None]:
         """SUMO's teleports and collisions of the ego during the last step."""

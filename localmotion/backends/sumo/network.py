@@ -8,9 +8,11 @@ becomes a smooth blend between the two lanes' centrelines over the middle of the
 Coordinates are SUMO's network coordinates (netconvert has already applied the net offset to
 every shape), the same frame TraCI reports positions in, so no offset is added or removed here.
 
-For an ego (`Turning`), the chained polyline's corners become arcs no tighter than the ego
-turns where the lanes leave room (`smoothing`); a route with a turn tighter than
-`MIN_RADIUS_SHARE` of the ego's radius even then is refused, naming its junction.
+For an ego (`Turning`), the chained polyline's corners become arcs no tighter than the ego's
+front bumper turns where the lanes leave room (`smoothing`): the line SUMO's reference point,
+the front bumper, is to follow (`FrontLine`); the reference path is the rear axle's trace when
+the front is pulled along it. A route with a turn tighter than `MIN_RADIUS_SHARE` of the rear
+axle's radius even then is refused, naming its junction.
 """
 
 from __future__ import annotations
@@ -30,7 +32,14 @@ from typing import Any
 import numpy as np
 
 from localmotion.backends.sumo.errors import SumoInputError, import_sumo, some
-from localmotion.backends.sumo.smoothing import Turning, smooth_corners
+from localmotion.backends.sumo.smoothing import (
+    RADIUS_MARGIN,
+    Smoothed,
+    Trace,
+    Turning,
+    pulled_trace,
+    smooth_corners,
+)
 from localmotion.geometry import Path
 from localmotion.geometry.polyline import arclengths, cut_at, points_at
 from localmotion.interfaces import SpeedLimit
@@ -43,6 +52,7 @@ VEHICLE_CLASS = "passenger"
 # lanes allow is refused: the ego, turning on its own radius, would leave the lane there.
 MIN_RADIUS_SHARE = 0.8
 JUNCTION_NEAR_M = 10.0  # a refused turn this close to a junction's passage is named after it [m]
+FRONT_WINDOW_M = 20.0  # the front's offset from its line is looked for this near it [m]
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,6 +71,22 @@ class Crossing:
     junction: str  # the junction's ID
 
 
+@dataclass(frozen=True, eq=False)
+class FrontLine:
+    """The line the ego's front bumper (SUMO's reference point) is to follow: its lanes'
+    rounded line, and where on it the front is at each place of the rear axle's path."""
+
+    path: Path
+    rear_s_m: np.ndarray  # places on the reference path, increasing [m]
+    front_s_m: np.ndarray  # where on `path` the front is then [m]
+
+    def offset_m(self, x_m: float, y_m: float, rear_s_m: float) -> float:
+        """The front at (`x_m`, `y_m`), the rear axle at `rear_s_m` on the reference path:
+        its offset from the line [m, + left]."""
+        s_m = float(np.interp(rear_s_m, self.rear_s_m, self.front_s_m))
+        return self.path.project_near(x_m, y_m, self.path.segment_at(s_m), FRONT_WINDOW_M).lateral_m
+
+
 @dataclass(frozen=True)
 class Reference:
     """The reference path and what the driver needs to know along it."""
@@ -72,6 +98,12 @@ class Reference:
     #   starts at limit_s_m[k]
     first_lane_index: int  # lane index the ego departs on
     crossings: tuple[Crossing, ...] = ()  # the junctions along the route, in driving order
+    front: FrontLine | None = None  # built for an ego: the line its front bumper follows
+    lane_changes_m: tuple[tuple[float, float], ...] = ()  # (start, end) of each lane change [m]
+
+    def changes_lanes_at(self, s_m: float) -> bool:
+        """Whether the path is changing lanes at arclength `s_m`."""
+        return any(start_m <= s_m <= end_m for start_m, end_m in self.lane_changes_m)
 
     def lane_at(self, s_m: float) -> str:
         """The lane (or internal lane) the path is on at arclength `s_m`; on an edge where
@@ -182,6 +214,8 @@ class _PathBuilder:
         self.lanes: list[str] = []
         self.widths_m: list[float] = []  # the width of the lane each point lies on [m]
         self.crossings: list[Crossing] = []
+        self.front: FrontLine | None = None
+        self.lane_changes: list[tuple[float, float]] = []  # (start, end) [m]
         self.s_m = 0.0
 
     def extend(
@@ -204,6 +238,12 @@ class _PathBuilder:
                 self.s_m += step
             points.append((float(x), float(y)))
             self.widths_m.append(width_m)
+
+    def change_lanes(self, start_m: float) -> None:
+        """Mark the shape appended from `start_m` on as a lane change (`LANE_CHANGE_SPAN`)."""
+        length_m = self.s_m - start_m
+        first, last = LANE_CHANGE_SPAN
+        self.lane_changes.append((start_m + first * length_m, start_m + last * length_m))
 
     def cross(self, conn: Any, vias: Sequence[Any]) -> None:
         """Append a junction passage through every internal lane of connection `conn`."""
@@ -230,10 +270,34 @@ class _PathBuilder:
         )
 
     def smooth(self, ego: Turning, edges: Sequence[str], field: str) -> None:
-        """Round the path's corners for `ego`, moving what lies along it with it; a
-        `SumoInputError` for a turn it cannot make."""
+        """Round the path's corners for the `ego`'s front bumper and make the path its rear
+        axle's trace behind it, moving what lies along it with it; a `SumoInputError` for a
+        turn it cannot make."""
         room_m = np.maximum(0.5 * (np.asarray(self.widths_m) - ego.width_m), 0.0)
-        done = smooth_corners(np.asarray(self.points), room_m, ego.min_radius_m)
+        done = smooth_corners(np.asarray(self.points), room_m, ego.front_min_radius_m)
+        self._refuse_tight(done, ego, edges, field)
+        trace = pulled_trace(done.points, ego.lead_m, RADIUS_MARGIN * ego.min_radius_m)
+
+        def place(s_m: float) -> float:  # the rear axle at a place of the lanes' line
+            return trace.rear_s(done.s_on_smoothed(s_m) + ego.lead_m)
+
+        self.points = [tuple(p) for p in trace.points.tolist()]
+        self.limit_s = [place(s) for s in self.limit_s]
+        self.crossings = [
+            dataclasses.replace(
+                c,
+                start_s_m=place(c.start_s_m),
+                wait_s_m=place(c.wait_s_m),
+                end_s_m=place(c.end_s_m),
+            )
+            for c in self.crossings
+        ]
+        self.lane_changes = [(place(a), place(b)) for a, b in self.lane_changes]
+        self.front = _front_line(done, trace)
+
+    def _refuse_tight(self, done: Smoothed, ego: Turning, edges: Sequence[str], field: str) -> None:
+        """A `SumoInputError` if a corner of `done` is tighter than the share of the ego's radius
+        a route may hold."""
         worst = min(done.tight, key=lambda t: t[1], default=None)
         if worst is not None and worst[1] < MIN_RADIUS_SHARE * ego.min_radius_m:
             raise SumoInputError(
@@ -244,17 +308,6 @@ class _PathBuilder:
                 "choose a route without that turn, or an ego with a larger ego.max_steer_rad "
                 "or a shorter ego.wheelbase_m",
             )
-        self.points = [tuple(p) for p in done.points.tolist()]
-        self.limit_s = [done.s_on_smoothed(s) for s in self.limit_s]
-        self.crossings = [
-            dataclasses.replace(
-                c,
-                start_s_m=done.s_on_smoothed(c.start_s_m),
-                wait_s_m=done.s_on_smoothed(c.wait_s_m),
-                end_s_m=done.s_on_smoothed(c.end_s_m),
-            )
-            for c in self.crossings
-        ]
 
     def _place(self, s_m: float) -> str:
         """The junction whose passage (or its approach or exit) holds `s_m`, else the lane."""
@@ -309,7 +362,10 @@ def build_reference(
             shape = _blend(lane_in.getShape(), lane_out.getShape())
         speed_mps = min(lane_in.getSpeed(), lane_out.getSpeed())
         width_m = min(lane_in.getWidth(), lane_out.getWidth())
+        start_m = build.s_m
         build.extend(shape, speed_mps, lane_out.getID(), width_m)
+        if enter != leave:
+            build.change_lanes(start_m)
         if k + 1 < len(edges):
             target = net.getEdge(edges[k + 1]).getLane(plan[k + 1][0])
             conn, vias = _connection(net, lane_out, target)
@@ -325,7 +381,14 @@ def build_reference(
         tuple(build.lanes),
         plan[0][0],
         tuple(build.crossings),
+        build.front,
+        tuple(build.lane_changes),
     )
+
+
+def _front_line(done: Smoothed, trace: Trace) -> FrontLine:
+    """The front's line `done` with where the front is on it along the rear axle's `trace`."""
+    return FrontLine(Path(done.points), trace.rear_s_m, trace.front_s_m)
 
 
 def _trimmed(full: np.ndarray, trim_end_m: float, edges: Sequence[str], field: str) -> Path:

@@ -134,8 +134,11 @@ class EgoConfig(_Model):
         )
 
     def turning(self) -> Turning:
-        """How tight the ego turns (the rear axle: wheelbase / tan(max steer)) and its width."""
-        return Turning(self.wheelbase_m / math.tan(self.max_steer_rad), self.width_m)
+        """How tight the ego turns (the rear axle: wheelbase / tan(max steer)), its width and
+        where its front bumper is."""
+        return Turning(
+            self.wheelbase_m / math.tan(self.max_steer_rad), self.width_m, self.bumper_ahead_m
+        )
 
     @property
     def bumper_ahead_m(self) -> float:

@@ -14,8 +14,15 @@ the curvature piecewise constant:
   joined with its neighbours into one arc, tangent to the piece before the first and the piece
   after the last.
 
-Corners left tighter than the ego turns are reported, for the caller to refuse. Done once when
-the path is built, so a tick costs nothing more.
+Corners left tighter than the ego turns are reported, for the caller to refuse.
+
+SUMO places a car by its front bumper, `lead_m` ahead of the rear axle a controller tracks: a
+rear axle on a lane's arc of radius R puts the front √(R² + lead²) − R outside it. So the
+rounded line is the front's, and the rear axle's path is the trace the rear axle leaves when the
+front is pulled along it (`pulled_trace`, a tractrix: on an arc of radius R the rear runs on
+√(R² − lead²)), its turning no tighter than the ego's, so where the front's line bends tighter
+than that the front swings out by no more than the ego must. Done once when the path is built,
+so a tick costs nothing more.
 """
 
 from __future__ import annotations
@@ -26,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from localmotion.geometry.polyline import arclengths
+from localmotion.geometry.pose import wrap_angle
 
 FREE_SHIFT_M = 0.05  # farthest any corner's arc moves the path off it [m]
 RADIUS_MARGIN = 1.1  # a tight corner is widened to this multiple of the ego's radius [1]
@@ -38,14 +46,25 @@ MAX_CHORD_M = 1.0  # and no longer than this [m]
 SAME_POINT_M = 1e-6  # points closer than this are one [m]
 RADIUS_STEPS = 48  # radii tried when a joined arc's widest fit is searched
 ARC_CHECKS = 16  # points of a joined arc checked against the pieces it replaces
+TRACE_STEP_M = 0.2  # the rear axle's step while its trace turns [m]
+TRACE_STRAIGHT_STEP_M = 2.0  # and its longest, heading straight at a straight piece [m]
+TRACE_STRAIGHT_RAD = 1e-5  # a step turning less than this heads straight [rad]
+TRACE_TURN_RAD = math.radians(1.0)  # a trace point is kept once its heading turned this much
 
 
 @dataclass(frozen=True, slots=True)
 class Turning:
-    """What the smoothing needs of the ego: how tight it turns and how wide it is."""
+    """What the smoothing needs of the ego: how tight it turns, how wide it is and where the
+    point SUMO places it by (its front bumper) lies."""
 
     min_radius_m: float  # the rear axle's tightest radius, wheelbase / tan(max steer) [m]
     width_m: float  # [m]
+    lead_m: float = 0.0  # rear axle to the front bumper [m]
+
+    @property
+    def front_min_radius_m(self) -> float:
+        """The front bumper's tightest radius, √(min_radius² + lead²) [m]."""
+        return math.hypot(self.min_radius_m, self.lead_m)
 
 
 @dataclass(frozen=True, slots=True)
@@ -261,3 +280,91 @@ def _arc(
         )
         for k in range(1, count)
     ]
+
+
+@dataclass(frozen=True, slots=True)
+class Trace:
+    """The rear axle's path while the front is pulled along a line, and which point of the
+    line the front was pulled to at each of its points."""
+
+    points: np.ndarray  # N x 2 [m]
+    rear_s_m: np.ndarray  # arclength of each point on the trace, increasing [m]
+    front_s_m: np.ndarray  # arclength on the line the front was pulled to there [m]
+
+    def rear_s(self, front_s_m: float) -> float:
+        """Where the rear axle is on the trace when the front is pulled to `front_s_m` [m]."""
+        return float(np.interp(front_s_m, self.front_s_m, self.rear_s_m))
+
+
+def pulled_trace(line: np.ndarray, lead_m: float, min_radius_m: float) -> Trace:
+    """The rear axle's trace (from `line`'s first point) when a point `lead_m` ahead of it on
+    its axis is pulled along `line`, extended straight by `lead_m` so the rear reaches the
+    line's end: each `TRACE_STEP_M` the rear axle heads at the line's point `lead_m` away,
+    turning by at most step / `min_radius_m`. Without a lead, the line itself."""
+    if lead_m <= 0.0:
+        s_m = arclengths(line)
+        return Trace(line, s_m, s_m)
+    end = line[-1] + lead_m * _unit(line[-1] - line[-2])
+    chain_array = np.vstack([line, end])
+    s_line: list[float] = arclengths(chain_array).tolist()
+    chain: list[list[float]] = chain_array.tolist()
+    d: list[list[float]] = np.diff(chain_array, axis=0).tolist()
+    x, y = chain[0]
+    yaw = math.atan2(d[0][1], d[0][0])
+    max_turn = TRACE_STEP_M / min_radius_m
+    seg, t, turn = 0, 0.0, 1.0
+    kept, rear, front = [(x, y)], [0.0], [0.0]
+    walked_m, turned = 0.0, 0.0
+    while True:
+        seg, t = _pulled_to(chain, d, seg, t, x, y, lead_m)
+        if seg < 0:
+            break
+        fx, fy = chain[seg][0] + t * d[seg][0], chain[seg][1] + t * d[seg][1]
+        straight = abs(turn) < TRACE_STRAIGHT_RAD  # the front's piece is then straight ahead
+        turn = min(max_turn, max(-max_turn, wrap_angle(math.atan2(fy - y, fx - x) - yaw)))
+        yaw += turn
+        turned += abs(turn)
+        step_m = TRACE_STEP_M
+        if straight and abs(turn) < TRACE_STRAIGHT_RAD:  # on to the piece's end at most
+            piece_left_m = (1.0 - t) * (s_line[seg + 1] - s_line[seg])
+            step_m = min(TRACE_STRAIGHT_STEP_M, max(TRACE_STEP_M, piece_left_m))
+        x, y = x + step_m * math.cos(yaw), y + step_m * math.sin(yaw)
+        walked_m += step_m
+        if turned >= TRACE_TURN_RAD or walked_m >= MAX_CHORD_M:
+            kept.append((x, y))
+            rear.append(rear[-1] + math.dist(kept[-2], kept[-1]))
+            front.append(s_line[seg] + t * (s_line[seg + 1] - s_line[seg]))
+            walked_m, turned = 0.0, 0.0
+    if walked_m > 0.0:
+        kept.append((x, y))
+        rear.append(rear[-1] + math.dist(kept[-2], kept[-1]))
+        front.append(s_line[-1])
+    return Trace(np.asarray(kept), np.asarray(rear), np.maximum.accumulate(front))
+
+
+def _pulled_to(
+    chain: list[list[float]],
+    d: list[list[float]],
+    seg: int,
+    t: float,
+    x: float,
+    y: float,
+    lead_m: float,
+) -> tuple[int, float]:
+    """The first point of `chain` from (`seg`, `t`) on at `lead_m` from (x, y), as (segment,
+    fraction along it); (-1, 0) past the chain's end."""
+    for k in range(seg, len(d)):
+        bx, by = chain[k + 1][0] - x, chain[k + 1][1] - y
+        if bx * bx + by * by < lead_m * lead_m:
+            continue
+        ax, ay = chain[k][0] - x, chain[k][1] - y  # |a + t d| = lead: the root leaving it
+        dx, dy = d[k]
+        qa, qb = dx * dx + dy * dy, ax * dx + ay * dy
+        qc = ax * ax + ay * ay - lead_m * lead_m
+        root = (-qb + math.sqrt(max(qb * qb - qa * qc, 0.0))) / qa
+        return k, max(root, t if k == seg else 0.0)
+    return -1, 0.0
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / max(float(np.hypot(v[0], v[1])), SAME_POINT_M)
