@@ -46,15 +46,18 @@ net_file, routes, controllers_csv = Path(sys.argv[1]), Path(sys.argv[2]), sys.ar
 route = json.loads(sys.argv[4])
 net = load_net(net_file)
 
-def junction_offsets(ref, log):
-    # Distance of the rear axle (the tracked point) from the centre of the junction lanes
-    # it is in, per tick inside a junction.
+def junction_offsets(ref, log, ahead_m):
+    # Distance of the front bumper (SUMO's reference point, which the path has follow the
+    # lanes) from the centre of the junction lanes it is in, per tick inside a junction.
     cols = log.columns()
+    front_m = cols["progress_m"] + ahead_m
+    fx = cols["x_m"] + ahead_m * np.cos(cols["yaw_rad"])
+    fy = cols["y_m"] + ahead_m * np.sin(cols["yaw_rad"])
     worst = 0.0
     for crossing in ref.crossings:
         shape = np.vstack([np.asarray(net.getLane(v).getShape()) for v in crossing.lanes])
-        inside = (cols["progress_m"] > crossing.start_s_m) & (cols["progress_m"] < crossing.end_s_m)
-        for x, y in zip(cols["x_m"][inside], cols["y_m"][inside]):
+        inside = (front_m > crossing.start_s_m) & (front_m < crossing.end_s_m)
+        for x, y in zip(fx[inside], fy[inside]):
             a, b = shape[:-1], shape[1:]
             d = b - a
             t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1])
@@ -77,7 +80,8 @@ for name in controllers_csv.split(","):
         "error": result.error, "collisions": result.metrics["collisions"],
         "min_gap_m": result.metrics["min_gap_m"], "split_turns":
         sum(len(c.lanes) > 1 for c in ref.crossings),
-        "junction_offset_m": junction_offsets(ref, result.log),
+        "junction_offset_m": junction_offsets(
+            backend.reference, result.log, scenario.ego.bumper_ahead_m),
         "yield_ticks": int(np.sum(result.log.columns()["stop_reason"] == 2)),
     }))
 """
@@ -197,7 +201,9 @@ def test_every_controller_reaches_the_goal_without_collision(
     assert [r["controller"] for r in results] == list(CONTROLLERS)
     for r in results:
         assert (r["controller"], r["status"], r["collisions"]) == (r["controller"], "goal", 0), r
-        # Measured: 0.31–0.54 m (stanley widest); a chord across a split left turn was 2–5 m.
+        # The front bumper off its junction lanes, measured: 0.21–0.79 m (stanley widest, on
+        # rand13); 0.95–1.45 m for pure_pursuit with the rear axle tracking the lanes' rounded
+        # line (its front swinging out); a chord across a split left turn was 2–5 m.
         assert r["junction_offset_m"] < JUNCTION_OFFSET_BOUND_M, r
 
 
