@@ -2,10 +2,12 @@
 # `python sumo_scenarios/build.py luxembourg`): 20 random routes of 0.7-2 km, one per seed, in
 # random traffic, each driven by every built-in controller at the road's speed (the pursuit
 # laws with the bundled roads' lookahead settings) and by SUMO's own driver on the same route,
-# departure and traffic (the baseline). Routes holding a turn the ego cannot make within its
-# lanes are drawn again, for the controllers and SUMO's driver alike.
+# departure and traffic (`sumo_driver`, the baseline; listed first so its figures come first).
+# Routes holding a turn the ego cannot make within its lanes are drawn again, for the
+# controllers and SUMO's driver alike.
 name: luxembourg
 controllers:
+  - sumo_driver
   - {type: pure_pursuit, lookahead_m: 2.5, lookahead_gain_s: 0.35, max_lookahead_m: 12.0}
   - {type: adaptive_pure_pursuit, lookahead_m: 2.5, lookahead_gain_s: 0.35, max_lookahead_m: 12.0}
   - {type: pure_pursuit_circle, lookahead_m: 2.5, lookahead_gain_s: 0.35, max_lookahead_m: 12.0}
@@ -13,12 +15,4 @@ controllers:
   - {type: stanley}
 scenarios:
   - ../sumo_scenarios/luxembourg/luxembourg.yaml
-  - name: luxembourg-sumo-driver
-    type: sumo
-    net_file: ../sumo_scenarios/luxembourg/luxembourg.net.xml
-    routes_files: [../sumo_scenarios/luxembourg/luxembourg.rou.xml]
-    random_route: {min_length_m: 700, max_length_m: 2000}
-    depart_time_s: 200
-    time_limit_s: 400
-    ego_driver: sumo
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19]
