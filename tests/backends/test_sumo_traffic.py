@@ -46,15 +46,18 @@ net_file, routes, controllers_csv = Path(sys.argv[1]), Path(sys.argv[2]), sys.ar
 route = json.loads(sys.argv[4])
 net = load_net(net_file)
 
-def junction_offsets(ref, log):
-    # Distance of the rear axle (the tracked point) from the centre of the junction lanes
-    # it is in, per tick inside a junction.
+def junction_offsets(ref, log, ahead_m):
+    # Distance of the front bumper (SUMO's reference point, which the path has follow the
+    # lanes) from the centre of the junction lanes it is in, per tick inside a junction.
     cols = log.columns()
+    front_m = cols["progress_m"] + ahead_m
+    fx = cols["x_m"] + ahead_m * np.cos(cols["yaw_rad"])
+    fy = cols["y_m"] + ahead_m * np.sin(cols["yaw_rad"])
     worst = 0.0
     for crossing in ref.crossings:
         shape = np.vstack([np.asarray(net.getLane(v).getShape()) for v in crossing.lanes])
-        inside = (cols["progress_m"] > crossing.start_s_m) & (cols["progress_m"] < crossing.end_s_m)
-        for x, y in zip(cols["x_m"][inside], cols["y_m"][inside]):
+        inside = (front_m > crossing.start_s_m) & (front_m < crossing.end_s_m)
+        for x, y in zip(fx[inside], fy[inside]):
             a, b = shape[:-1], shape[1:]
             d = b - a
             t = np.clip(((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1])
@@ -77,7 +80,8 @@ for name in controllers_csv.split(","):
         "error": result.error, "collisions": result.metrics["collisions"],
         "min_gap_m": result.metrics["min_gap_m"], "split_turns":
         sum(len(c.lanes) > 1 for c in ref.crossings),
-        "junction_offset_m": junction_offsets(ref, result.log),
+        "junction_offset_m": junction_offsets(
+            backend.reference, result.log, scenario.ego.bumper_ahead_m),
         "yield_ticks": int(np.sum(result.log.columns()["stop_reason"] == 2)),
     }))
 """
@@ -197,7 +201,9 @@ def test_every_controller_reaches_the_goal_without_collision(
     assert [r["controller"] for r in results] == list(CONTROLLERS)
     for r in results:
         assert (r["controller"], r["status"], r["collisions"]) == (r["controller"], "goal", 0), r
-        # Measured: 0.31–0.54 m (stanley widest); a chord across a split left turn was 2–5 m.
+        # The front bumper off its junction lanes, measured: 0.21–0.79 m (stanley widest, on
+        # rand13); 0.95–1.45 m for pure_pursuit with the rear axle tracking the lanes' rounded
+        # line (its front swinging out); a chord across a split left turn was 2–5 m.
         assert r["junction_offset_m"] < JUNCTION_OFFSET_BOUND_M, r
 
 
@@ -213,3 +219,49 @@ def test_the_ego_gives_way_and_without_it_collides(generated: dict[str, list[dic
     assert grid["pure_pursuit", True]["yield_ticks"] > 0  # it did wait for someone
     reckless = grid["pure_pursuit", False]
     assert (reckless["status"], reckless["collisions"]) == ("collision", 1)
+
+
+# Runs in a fresh interpreter: the bundled grid (a light at every junction) driven by
+# pure_pursuit obeying its lights, then ignoring them; prints one JSON line each.
+LIGHTS = """
+import json, sys
+from pathlib import Path
+import yaml
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+file = Path(sys.argv[1])
+data = yaml.safe_load(file.read_text())
+entry = controllers().get("pure_pursuit")
+config = {k: v for k, v in data["controller"].items() if k != "type"}
+for obey in (True, False):
+    scenario = SumoScenario.model_validate(
+        {**data["scenario"], "driver": {"obey_traffic_lights": obey}},
+        context={"base_dir": file.parent})
+    backend = SumoBackend()
+    result = run_episode(backend, scenario, entry.cls(entry.config(**config)))
+    front_m = result.log.columns()["progress_m"] + scenario.ego.bumper_ahead_m
+    lines = [c.start_s_m for c in backend.reference.crossings if c.tls_id]
+    print(json.dumps({
+        "obey": obey, "status": result.status.value,
+        "stop_lines_crossed": sum(bool(front_m.max() >= m) for m in lines),
+        "red_passes": result.metrics["red_passes"],
+        "red_pass_events": sum(1 for _, e in result.log.events if e == "red_pass"),
+    }))
+"""
+
+
+def test_a_red_pass_is_counted_when_the_ego_runs_a_red_and_only_then() -> None:
+    grid = Path(__file__).resolve().parents[2] / "sumo_scenarios" / "grid" / "grid.yaml"
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(LIGHTS), str(grid)],
+        capture_output=True, text=True, timeout=TIMEOUT_S,
+    )
+    assert done.returncode == 0, done.stderr
+    obeying, ignoring = (json.loads(line) for line in done.stdout.splitlines())
+    # Obeying, it crosses the route's four signalised stop lines, none on red (it waits at
+    # one); ignoring the lights, it meets that red and drives through it.
+    assert (obeying["status"], obeying["stop_lines_crossed"]) == ("goal", 4), obeying
+    assert (obeying["red_passes"], obeying["red_pass_events"]) == (0, 0), obeying
+    assert ignoring["red_passes"] == ignoring["red_pass_events"] >= 1, ignoring
