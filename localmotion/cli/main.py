@@ -9,16 +9,9 @@ import sys
 from rich.markup import escape
 
 from localmotion.cli import app as core_commands
-from localmotion.cli import bench as bench_commands
-from localmotion.cli import tune as tune_commands
+from localmotion.cli import bench, tune  # noqa: F401 (importing them registers their commands)
 from localmotion.errors import LocalmotionError
 from localmotion.plugins.manager import plugin_problems
-
-COMMAND_MODULES = (
-    core_commands,
-    bench_commands,
-    tune_commands,
-)
 
 
 def main() -> None:

@@ -151,8 +151,6 @@ class Unmatched:
     """The episodes of one folder that the other lacks."""
 
     count: int
-    scenarios: frozenset[str]
-    controllers: frozenset[str]
     seeds: frozenset[int]
 
 
@@ -291,16 +289,8 @@ class _Cell:
 
 
 def _unmatched(triples: Iterable[Triple]) -> Unmatched:
-    scenarios: set[str] = set()
-    controllers: set[str] = set()
-    seeds: set[int] = set()
-    count = 0
-    for s, c, seed in triples:
-        count += 1
-        scenarios.add(s)
-        controllers.add(c)
-        seeds.add(seed)
-    return Unmatched(count, frozenset(scenarios), frozenset(controllers), frozenset(seeds))
+    seeds = [seed for _, _, seed in triples]
+    return Unmatched(len(seeds), frozenset(seeds))
 
 
 @dataclass

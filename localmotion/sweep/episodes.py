@@ -310,11 +310,11 @@ class Interpreter:
         line = _read_line(child, None if limit_s is None else limit_s + FRESH_GRACE_S)
         if line is None:
             self.close()
-            return _timed(spec, _failed(timed_out(limit_s or 0.0)), start_s)
+            return failed_record(spec, timed_out(limit_s or 0.0), time.perf_counter() - start_s)
         try:
             record = _from_json(json.loads(line))
         except json.JSONDecodeError:
-            return _timed(spec, _failed(self._exit_reason()), start_s)
+            return failed_record(spec, self._exit_reason(), time.perf_counter() - start_s)
         if record["status"] == "error":
             self.close()  # whatever the failure left behind ends with its interpreter
         elif self._stderr is not None:
@@ -416,12 +416,6 @@ def close_own_process() -> None:
     interpreter = getattr(_threads, "interpreter", None)
     if interpreter is not None:
         interpreter.close()
-
-
-def _timed(spec: EpisodeSpec, fields: Record, start_s: float) -> Record:
-    """The record of `spec` with `fields` and the wall time since `start_s`."""
-    fields["timing"]["wall_s"] = time.perf_counter() - start_s
-    return {**spec.head(), **fields}
 
 
 def failed_record(spec: EpisodeSpec, error: str, wall_s: float) -> Record:

@@ -25,21 +25,27 @@ SUMO_DRIVER = "sumo_driver"
 
 
 @dataclass(frozen=True)
-class PlannedController:
-    """A controller of the plan: its label, its config, and the config field that follows a
-    scenario's cruise speed (None when its speed is set, or it has no speed field). With
-    `baseline`, SUMO's own driver drives its episodes (the controller runs, its commands are
-    ignored)."""
+class _Planned:
+    """A labelled config of the plan."""
 
     label: str
     config: BaseModel
-    follows: str | None = None
-    baseline: bool = False
 
     @functools.cached_property
     def json(self) -> dict[str, Any]:
         """The config in `json_safe(..., "text")` form (computed once)."""
         return json_safe(self.config, "text")
+
+
+@dataclass(frozen=True)
+class PlannedController(_Planned):
+    """A controller of the plan: its label, its config, and the config field that follows a
+    scenario's cruise speed (None when its speed is set, or it has no speed field). With
+    `baseline`, SUMO's own driver drives its episodes (the controller runs, its commands are
+    ignored)."""
+
+    follows: str | None = None
+    baseline: bool = False
 
 
 def own_driver_fields(config: BaseModel) -> dict[str, Any]:
@@ -48,24 +54,12 @@ def own_driver_fields(config: BaseModel) -> dict[str, Any]:
 
 
 @dataclass(frozen=True)
-class PlannedScenario:
+class PlannedScenario(_Planned):
     """A scenario of the plan: its label, config, seeds and declared cruise speed [m/s]."""
 
-    label: str
-    config: BaseModel
     seeds: tuple[int, ...]
     cruise_speed_mps: float | None = None
     files: dict[str, str] = field(default_factory=dict)  # SHA-256 of each input file, by path
-
-    @functools.cached_property
-    def json(self) -> dict[str, Any]:
-        """The config in `json_safe(..., "text")` form (computed once)."""
-        return json_safe(self.config, "text")
-
-
-def follows_cruise(controller: PlannedController, scenario: PlannedScenario) -> bool:
-    """Whether the controller's speed on `scenario` is the scenario's cruise speed."""
-    return controller.follows is not None and scenario.cruise_speed_mps is not None
 
 
 def cell_config(controller: PlannedController, scenario: PlannedScenario) -> BaseModel:
@@ -143,11 +137,8 @@ class EpisodeMatrix(Sequence[EpisodeSpec]):
         asked is kept, as iteration asks for each cell once per seed."""
         if self._last_cell is None or self._last_cell[0] != (s, c):
             controller, scenario = self.controllers[c], self.scenarios[s]
-            if follows_cruise(controller, scenario):
-                config = cell_config(controller, scenario)
-                c_json = json_safe(config, "text")
-            else:
-                config, c_json = controller.config, controller.json
+            config = cell_config(controller, scenario)
+            c_json = controller.json if config is controller.config else json_safe(config, "text")
             s_json = (
                 {**scenario.json, **own_driver_fields(scenario.config)}
                 if controller.baseline
