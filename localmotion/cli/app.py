@@ -11,6 +11,7 @@ from typing import Annotated, Any
 import typer
 from rich.console import Console
 from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn
 from rich.table import Table
 
 from localmotion.cli.listing import show_entries, show_scenarios
@@ -71,6 +72,12 @@ app = typer.Typer(
 )
 console = Console()
 errors = Console(stderr=True)
+
+
+def progress_bar(*columns: ProgressColumn) -> Progress:
+    """A progress bar on the console: the task's name, the bar, done of total, `columns`."""
+    bar = (TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn())
+    return Progress(*bar, *columns, console=console)
 
 
 def _episode_table(result: EpisodeResult, title: str) -> Table:

@@ -14,16 +14,9 @@ from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
+from rich.progress import TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from localmotion.cli.app import app, console, errors
+from localmotion.cli.app import app, console, errors, progress_bar
 from localmotion.cli.options import (
     Engine,
     EpisodeLimit,
@@ -152,15 +145,11 @@ def _run(
     plan: BenchmarkPlan, out_dir: FilePath, runner: BatchedExecutor, trace_ticks: int | None
 ) -> BenchmarkRun:
     """`run_benchmark` with a progress bar counting the episodes and the errors."""
-    progress = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
+    progress = progress_bar(
         TextColumn("{task.fields[errors]} errors"),
         TimeElapsedColumn(),
         TextColumn("left"),
         TimeRemainingColumn(),
-        console=console,
     )
     task = progress.add_task(escape(plan.name), total=len(plan.episodes), errors=0)
     failed = 0

@@ -9,8 +9,7 @@ from typing import Annotated
 
 import typer
 
-from localmotion.errors import UsageError
-from localmotion.sweep.executors import EXECUTOR_NAMES
+from localmotion.sweep.executors import EXECUTOR_NAMES, check_workers
 
 SCHEDULER_PROTOCOLS = ("tcp", "tls", "inproc", "ucx", "ws", "wss")
 _SCHEDULER = re.compile(
@@ -31,9 +30,7 @@ def scheduler_address(value: str | None) -> str | None:
 def worker_count(workers: int | None) -> int:
     """The `--workers` in force: as given, else one per CPU; below 1 is a `UsageError`
     whatever the executor (inline runs one episode at a time but still refuses it)."""
-    if workers is not None and workers < 1:
-        raise UsageError(f"--workers must be at least 1 (got {workers})")
-    return (os.cpu_count() or 1) if workers is None else workers
+    return (os.cpu_count() or 1) if workers is None else check_workers(workers)
 
 
 def episode_limit(value: float) -> float:

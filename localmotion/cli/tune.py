@@ -9,10 +9,10 @@ from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from localmotion.cli.app import app, console, errors
+from localmotion.cli.app import app, console, errors, progress_bar
 from localmotion.cli.options import Engine, ExecutorName, Plots, Scheduler, Workers, worker_count
 from localmotion.sweep.engines import BatchedExecutor
 from localmotion.sweep.executors import make_executor
@@ -99,14 +99,7 @@ def _run_with_progress(
     plan: TunePlan, out_dir: FilePath, runner: BatchedExecutor, batch: int
 ) -> TuneRun:
     """`run_tune` with a progress bar showing the trials done and the best objective."""
-    progress = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("best {task.fields[best]}"),
-        TimeElapsedColumn(),
-        console=console,
-    )
+    progress = progress_bar(TextColumn("best {task.fields[best]}"), TimeElapsedColumn())
     task = progress.add_task(escape(plan.name), total=plan.trials, best="–")
 
     def update(state: TuneProgress) -> None:

@@ -91,6 +91,13 @@ class ExecutorError(UsageError):
 Job = tuple[Callable[..., Any], tuple[Any, ...]]  # a picklable function and its arguments
 
 
+def check_workers(workers: int) -> int:
+    """`workers` (`--workers`) if it is at least 1, else an `ExecutorError`."""
+    if workers < 1:
+        raise ExecutorError(f"--workers must be at least 1 (got {workers})")
+    return workers
+
+
 def call_here(jobs: Sequence[Job]) -> list[Any]:
     """`function(*args)` of every job, one after another in this process."""
     return [function(*args) for function, args in jobs]
@@ -305,9 +312,7 @@ class ProcessExecutor:
     """
 
     def __init__(self, workers: int, limit_s: float | None = EPISODE_LIMIT_S) -> None:
-        if workers < 1:
-            raise ExecutorError(f"--workers must be at least 1 (got {workers})")
-        self.workers = workers
+        self.workers = check_workers(workers)
         self.limit_s = limit_s
         self.worker_deaths = 0  # times a worker died during a run
         self._context = multiprocessing.get_context("spawn")
@@ -571,10 +576,8 @@ class DaskExecutor:
     ) -> None:
         if address is not None and client is not None:
             raise ExecutorError("give a Dask scheduler address or a client, not both")
-        if workers < 1:
-            raise ExecutorError(f"--workers must be at least 1 (got {workers})")
         self.address = address
-        self.workers = workers
+        self.workers = check_workers(workers)
         self.client = client
         self.limit_s = limit_s
         self.dashboard_link: str | None = None

@@ -273,12 +273,8 @@ def _check_sumo_only(scenarios: list[PlannedScenario]) -> None:
             )
 
 
-def _dump(data: dict[str, Any]) -> str:
-    return json.dumps(data, sort_keys=True)
-
-
-def _dump_value(value: Any) -> str:
-    """A hashable stand-in for a YAML value (mappings and lists included)."""
+def _dump(value: Any) -> str:
+    """A hashable stand-in for a YAML or JSON value (mappings and lists included)."""
     return json.dumps(value, sort_keys=True, default=str)
 
 
@@ -347,8 +343,8 @@ def _cruise_notes(episodes: EpisodeMatrix) -> list[str]:
 
 def _no_repeats(values: list[Any], loc: str) -> None:
     """A `ConfigError` naming the values listed more than once (in linear time)."""
-    counts = Counter(_dump_value(v) for v in values)
-    repeated = sorted({v for v in values if counts[_dump_value(v)] > 1}, key=_dump_value)
+    counts = Counter(_dump(v) for v in values)
+    repeated = sorted({v for v in values if counts[_dump(v)] > 1}, key=_dump)
     if repeated:
         raise ConfigError(f"{loc}: repeated value(s) {', '.join(map(str, repeated))}")
 

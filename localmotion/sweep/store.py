@@ -24,7 +24,7 @@ from localmotion.run.output import make_folder
 from localmotion.sweep.episodes import Record
 
 RESULTS_FILE = "results.jsonl"
-CORRUPT_SUFFIX = ".corrupt"  # where a cut last line is set aside
+CORRUPT_SUFFIX = ".corrupt"  # what is set aside (a cut last line, a cut trace part) ends so
 LOCK_FILE = ".results.lock"  # held while a run appends, so two runs never write one folder
 SYNC_INTERVAL_S = 1.0  # longest time between two fsyncs of the results [s]
 SCAN_BLOCK = 1 << 16  # bytes read at a time looking for the last line

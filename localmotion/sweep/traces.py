@@ -22,6 +22,7 @@ import numpy as np
 
 from localmotion.errors import InputFileError
 from localmotion.sweep.episodes import PATH_COLUMNS, TRACE_COLUMNS, Trace
+from localmotion.sweep.store import CORRUPT_SUFFIX
 
 TRACE_DIR = "traces"
 PART_ROWS = 2000  # episodes per part file
@@ -31,7 +32,6 @@ GROUP_ROWS = 256  # episodes per row group
 # by byte stream and without a dictionary: a third of the time and half the bytes of a
 # dictionary per column, which distinct floats fill to no use.
 FLOAT_LEAVES = [f"{name}.list.element" for name in (*TRACE_COLUMNS, *PATH_COLUMNS)]
-CORRUPT_SUFFIX = ".corrupt"
 
 
 def _pyarrow() -> tuple[Any, Any]:

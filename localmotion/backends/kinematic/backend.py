@@ -143,8 +143,7 @@ def initial_pose(scenario: KinematicScenario, path: Path, seed: int) -> Pose2D:
     yaw = scenario.perturbation.yaw_std_rad * yaw_draw
     if scenario.initial_pose is not None:
         p = scenario.initial_pose
-        heading = p.yaw_rad
-        x, y = p.x_m, p.y_m
+        x, y, heading = p.x_m, p.y_m, p.yaw_rad
     else:
         heading = path.heading_at(0.0)
         x, y = path.point_at(0.0)
@@ -195,15 +194,13 @@ class KinematicBackend:
             )
         self._scenario = scenario
         self._path = scenario.path.for_episode(seed).build()
-        pose = initial_pose(scenario, self._path, seed)
-        self._state = VehicleState(pose, scenario.initial_speed_mps, 0.0)
+        speed_mps = scenario.initial_speed_mps
+        self._state = VehicleState(initial_pose(scenario, self._path, seed), speed_mps, 0.0)
         traffic = scenario.traffic
         self._traffic = None if traffic.empty else ScriptedTraffic(traffic, self._path)
         vehicle, dt_s = scenario.vehicle, scenario.dt_s
         ideal = vehicle.actuators.ideal
-        self._actuators = (
-            None if ideal else Actuators(vehicle.actuators, dt_s, self._state.speed_mps)
-        )
+        self._actuators = None if ideal else Actuators(vehicle.actuators, dt_s, speed_mps)
         self._sensor = None if vehicle.sensing.ideal else Sensor(vehicle.sensing, dt_s, seed)
         return self._observation()
 
@@ -221,13 +218,11 @@ class KinematicBackend:
         seen = None if self._sensor is None else self._sensor.measure(self._state)
         if self._traffic is None:
             return Observation(self._state, self._path, measured=seen)
-        pose = self._state.pose
         state = self._state
-        around, events = self._traffic.update(pose.x_m, pose.y_m, state.time_s, state.speed_mps)
+        x_m, y_m = state.pose.x_m, state.pose.y_m
+        around, events = self._traffic.update(x_m, y_m, state.time_s, state.speed_mps)
         status = Status.COLLISION if "collision" in events else None
-        return Observation(
-            self._state, self._path, events, status, surroundings=around, measured=seen
-        )
+        return Observation(state, self._path, events, status, surroundings=around, measured=seen)
 
     def close(self) -> None:
         """Nothing to release."""

@@ -86,7 +86,7 @@ def arcs(pieces: list[tuple[float, float]], spacing_m: float = SAMPLE_SPACING_M)
     points = [(0.0, 0.0)]
     x, y, heading = 0.0, 0.0, 0.0
     for length_m, kappa in pieces:
-        count = max(1, math.ceil(length_m / spacing_m))
+        count = _sample_count(length_m, spacing_m)
         s = np.linspace(0.0, length_m, count + 1)[1:]
         if abs(kappa) < 1e-12:
             xs = x + s * math.cos(heading)
@@ -441,7 +441,7 @@ def _is_number(text: str) -> bool:
     return True
 
 
-PathShape = tagged_union(
+GENERATED_SHAPES = (
     SinusoidPath,
     StraightPath,
     CirclePath,
@@ -451,17 +451,6 @@ PathShape = tagged_union(
     HairpinPath,
     ThreePointTurnPath,
     RandomPath,
-    WaypointsPath,
-    default="sinusoid",
 )
-SHAPE_NAMES: tuple[str, ...] = (
-    "sinusoid",
-    "straight",
-    "circle",
-    "figure_eight",
-    "lane_change",
-    "s_curve",
-    "hairpin",
-    "three_point_turn",
-    "random",
-)
+PathShape = tagged_union(*GENERATED_SHAPES, WaypointsPath, default="sinusoid")
+SHAPE_NAMES: tuple[str, ...] = tuple(s.model_fields["type"].default for s in GENERATED_SHAPES)
