@@ -20,9 +20,7 @@ earlier version of the benchmark file are left out (the report's rule).
 
 from __future__ import annotations
 
-import csv
 import hashlib
-import io
 import json
 import math
 from array import array
@@ -39,6 +37,7 @@ from localmotion.sweep.episodes import Record
 from localmotion.sweep.runner import KEYS_FILE, PLAN_FILE
 from localmotion.sweep.store import RESULTS_FILE, iter_records
 from localmotion.sweep.summary import COLUMNS, GOAL, MAIN_METRICS, Running, episode_value
+from localmotion.sweep.tables import csv_text
 
 COMPARED: tuple[str, ...] = (
     "goal",
@@ -522,13 +521,4 @@ def comparison_json(comparison: Comparison, regressions: list[Change]) -> str:
 def comparison_csv(changes: list[Change]) -> str:
     """One row per change (the `--format json` fields), empty where a value does not apply;
     floats at full precision."""
-    rows = [c.to_json() for c in changes]
-    handle = io.StringIO()
-    fields = list(rows[0]) if rows else ["scenario"]
-    writer = csv.DictWriter(handle, fieldnames=fields, lineterminator="\n")
-    writer.writeheader()
-    for row in rows:
-        writer.writerow(
-            {k: "" if v is None else repr(v) if isinstance(v, float) else v for k, v in row.items()}
-        )
-    return handle.getvalue()
+    return csv_text([c.to_json() for c in changes], "\n")

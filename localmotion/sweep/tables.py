@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import io
 import math
 from pathlib import Path as FilePath
 from typing import Any
@@ -75,19 +76,23 @@ def table_rows(cells: list[Cell]) -> list[dict[str, Any]]:
     return rows
 
 
+def csv_text(rows: list[dict[str, Any]], line_end: str = "\r\n") -> str:
+    """`rows` as CSV under a header of their keys: empty where a value is None, floats at
+    full precision."""
+    handle = io.StringIO()
+    fields = list(rows[0]) if rows else ["scenario"]
+    writer = csv.DictWriter(handle, fieldnames=fields, lineterminator=line_end)
+    writer.writeheader()
+    for row in rows:
+        writer.writerow(
+            {k: "" if v is None else repr(v) if isinstance(v, float) else v for k, v in row.items()}
+        )
+    return handle.getvalue()
+
+
 def write_csv(cells: list[Cell], file: FilePath) -> FilePath:
     """`summary.csv`: `table_rows`, empty where a value does not apply."""
-    rows = table_rows(cells)
-    with file.open("w", newline="") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(rows[0]) if rows else ["scenario"])
-        writer.writeheader()
-        for row in rows:
-            writer.writerow(
-                {
-                    k: "" if v is None else repr(v) if isinstance(v, float) else v
-                    for k, v in row.items()
-                }
-            )
+    file.write_text(csv_text(table_rows(cells)), newline="")
     return file
 
 
