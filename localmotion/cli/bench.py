@@ -128,17 +128,22 @@ def bench(
             result = _run(plan, out_dir, runner, TRACE_MODES[traces])
             _report(plan, result, runner, out_dir, plots)  # figures drawn on the workers
     except (KeyboardInterrupt, Terminated) as exc:
-        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
-        errors.print(
-            f"{what}: finished episodes are in {out_dir / RESULTS_FILE}; "
-            "run the same command again to resume",
-            markup=False,
-            highlight=False,
-            soft_wrap=True,
-        )
-        raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
+        raise _stopped(exc, out_dir) from None
     finally:
         runner.close()
+
+
+def _stopped(exc: BaseException, out_dir: FilePath) -> typer.Exit:
+    """Say where the finished episodes are; the exit of a run stopped by Ctrl-C or SIGTERM."""
+    what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+    errors.print(
+        f"{what}: finished episodes are in {out_dir / RESULTS_FILE}; "
+        "run the same command again to resume",
+        markup=False,
+        highlight=False,
+        soft_wrap=True,
+    )
+    return typer.Exit(143 if isinstance(exc, Terminated) else 130)
 
 
 def _run(

@@ -625,36 +625,11 @@ class DaskExecutor:
         """Records of `specs`, in completion order; a bounded number of chunks in flight."""
         if self.client is None:
             self.connect()
-        from distributed import as_completed
-
         stream, sizer = iter(specs), ChunkSizer(DASK_CHUNK_TARGET_S)
-        window = 2 * self.workers
-        pending = as_completed()
-        futures: set[Any] = set()
-
-        def submit() -> bool:
-            chunk = _take(stream, sizer.size())
-            if chunk:
-                future = self.client.submit(
-                    run_chunk, chunk, trace_ticks, False, self.limit_s, pure=False
-                )
-                futures.add(future)
-                pending.add(future)
-            return bool(chunk)
-
-        try:
-            while len(futures) < window and submit():
-                pass
-            for future in pending:
-                futures.discard(future)
-                for record in future.result():
-                    sizer.observe(record)
-                    yield record
-                while len(futures) < window and submit():
-                    pass
-        finally:
-            if futures:
-                self.client.cancel(list(futures))
+        chunks = iter(lambda: _take(stream, sizer.size()), [])
+        for record in self._completed(chunks, 2 * self.workers, trace_ticks, False):
+            sizer.observe(record)
+            yield record
 
     def run_batched(
         self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
@@ -662,18 +637,38 @@ class DaskExecutor:
         """Records of `specs` from the batched engine, one share per worker of the cluster."""
         if self.client is None:
             self.connect()
+        shares = [share for k in range(self.workers) if (share := list(specs[k :: self.workers]))]
+        yield from self._completed(iter(shares), self.workers, trace_ticks, True)
+
+    def _completed(
+        self,
+        chunks: Iterator[list[EpisodeSpec]],
+        window: int,
+        trace_ticks: int | None,
+        batched: bool,
+    ) -> Iterator[Record]:
+        """Records of `chunks` (`batched`: shares for the batched engine), at most `window`
+        chunks in flight; what is in flight is cancelled if the caller stops early."""
         from distributed import as_completed
 
-        shares = [list(specs[k :: self.workers]) for k in range(self.workers)]
-        futures = {
-            self.client.submit(run_chunk, share, trace_ticks, True, pure=False)
-            for share in shares
-            if share
-        }
+        pending = as_completed()
+        futures: set[Any] = set()
+
+        def top_up() -> None:
+            for chunk in itertools.islice(chunks, window - len(futures)):
+                limit_s = None if batched else self.limit_s
+                future = self.client.submit(
+                    run_chunk, chunk, trace_ticks, batched, limit_s, pure=False
+                )
+                futures.add(future)
+                pending.add(future)
+
         try:
-            for future in as_completed(list(futures)):
+            top_up()
+            for future in pending:
                 futures.discard(future)
                 yield from future.result()
+                top_up()
         finally:
             if futures:
                 self.client.cancel(list(futures))

@@ -299,19 +299,17 @@ class TuneProgress:
     best: float | None  # best feasible objective so far
 
 
+def feasible(trial: Any) -> bool:
+    """Whether a trial's objective is finite and every constraint it recorded holds."""
+    constraints = trial.user_attrs.get("constraints", (math.inf,))
+    value = trial.value
+    return value is not None and math.isfinite(value) and all(c <= 0.0 for c in constraints)
+
+
 def best_trial(plan: TunePlan, trials: Sequence[Any]) -> Any | None:
     """The feasible completed trial with the best objective (the earliest among equals)."""
-    feasible = [
-        t
-        for t in trials
-        if t.value is not None
-        and math.isfinite(t.value)
-        and all(c <= 0.0 for c in t.user_attrs.get("constraints", (math.inf,)))
-    ]
-    if not feasible:
-        return None
     sign = 1.0 if plan.objective.direction == "minimize" else -1.0
-    return min(feasible, key=lambda t: (sign * t.value, t.number))
+    return min(filter(feasible, trials), key=lambda t: (sign * t.value, t.number), default=None)
 
 
 def _tell(study: Any, trial: Any, result: TrialScore) -> None:

@@ -12,7 +12,7 @@ from typing import Any
 
 import yaml
 
-from localmotion.sweep.tune import TuneRun, import_optuna
+from localmotion.sweep.tune import TuneRun, feasible, import_optuna
 from localmotion.sweep.tunespec import Dimension, TunePlan
 
 TRIALS_FILE = "trials.csv"
@@ -20,11 +20,6 @@ BEST_FILE = "best.yaml"
 CHECK_FILE = "bench.yaml"
 HISTORY_FILE = "history.png"
 IMPORTANCE_FILE = "importance.png"
-
-
-def _feasible(trial: Any) -> bool:
-    constraints = trial.user_attrs.get("constraints", (math.inf,))
-    return math.isfinite(trial.value) and all(c <= 0.0 for c in constraints)
 
 
 def write_trials(run: TuneRun, file: FilePath) -> FilePath:
@@ -41,7 +36,7 @@ def write_trials(run: TuneRun, file: FilePath) -> FilePath:
                 [
                     trial.number,
                     bool(trial.user_attrs.get("defaults", False)),
-                    _feasible(trial),
+                    feasible(trial),
                     trial.value,
                     *(trial.params.get(name) for name in names),
                     *(aggregates.get(label) for label in labels),
@@ -84,7 +79,7 @@ def write_best(run: TuneRun, trial: Any, out_dir: FilePath) -> dict[str, FilePat
         "name": f"{plan.name}-check",
         "controllers": [
             {**plan.controller, "name": "defaults"},
-            {**best_controller(plan, trial), "name": "tuned"},
+            {**controller, "name": "tuned"},
         ],
         "scenarios": [{**data, "name": label} for label, data in scenarios.items()],
         "seeds": list(dict.fromkeys(spec.seed for spec in plan.episodes)),
@@ -108,21 +103,15 @@ def plot_history(run: TuneRun, file: FilePath) -> FilePath:
     fig = Figure(figsize=(8, 4.5), layout="constrained")
     ax = fig.subplots()
     shown = [t for t in run.trials if math.isfinite(t.value)]
-    good = [t for t in shown if _feasible(t)]
-    bad = [t for t in shown if not _feasible(t)]
-    ax.scatter(
-        [t.number for t in bad],
-        [t.value for t in bad],
-        color="0.7",
-        marker="x",
-        label="constraint broken",
-    )
-    ax.scatter(
-        [t.number for t in good], [t.value for t in good], color="C0", s=18, label="feasible trial"
-    )
+    good = [t for t in shown if feasible(t)]
+    bad = [t for t in shown if not feasible(t)]
+    numbers, values = [t.number for t in bad], [t.value for t in bad]
+    ax.scatter(numbers, values, color="0.7", marker="x", label="constraint broken")
+    numbers, values = [t.number for t in good], [t.value for t in good]
+    ax.scatter(numbers, values, color="C0", s=18, label="feasible trial")
     best, steps = math.inf, []
     for trial in run.trials:
-        if _feasible(trial) and sign * trial.value < best:
+        if feasible(trial) and sign * trial.value < best:
             best = sign * trial.value
         steps.append(sign * best if math.isfinite(best) else math.nan)
     ax.step([t.number for t in run.trials], steps, where="post", color="C1", label="best so far")
@@ -143,7 +132,7 @@ def importances(run: TuneRun) -> dict[str, float] | None:
     """Each parameter's share of the objective's variation over the feasible trials
     (PED-ANOVA), or None when too few trials vary."""
     optuna = import_optuna()
-    good = [t for t in run.trials if _feasible(t)]
+    good = [t for t in run.trials if feasible(t)]
     if len(good) < 2 or not run.plan.space:
         return None
     scratch = optuna.create_study(direction=run.plan.objective.direction)
