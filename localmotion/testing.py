@@ -85,11 +85,8 @@ def limit_violations(result: EpisodeResult, vehicle: VehicleSpec) -> list[str]:
     """What the episode's commands asked beyond the vehicle's limits: a speed above its top
     speed, a curvature beyond its limit, or a speed below what it can brake to in one tick."""
     cols = result.log.columns()
-    speed, cmd_speed, cmd_kappa = (
-        cols["speed_mps"],
-        cols["cmd_speed_mps"],
-        cols["cmd_curvature_1pm"],
-    )
+    speed, cmd_speed = cols["speed_mps"], cols["cmd_speed_mps"]
+    cmd_kappa = cols["cmd_curvature_1pm"]
     found = []
     if len(speed) and np.max(np.abs(cmd_speed)) > vehicle.max_speed_mps * (1 + 1e-9):
         found.append(f"speed {np.max(np.abs(cmd_speed)):.3g} m/s > {vehicle.max_speed_mps} m/s")

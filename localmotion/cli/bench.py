@@ -133,15 +133,17 @@ def bench(
         runner.close()
 
 
+def _say(text: str) -> None:
+    """`text` on stderr as it is (no markup, no highlighting), one line however long."""
+    errors.print(text, markup=False, highlight=False, soft_wrap=True)
+
+
 def _stopped(exc: BaseException, out_dir: FilePath) -> typer.Exit:
     """Say where the finished episodes are; the exit of a run stopped by Ctrl-C or SIGTERM."""
     what = "terminated" if isinstance(exc, Terminated) else "interrupted"
-    errors.print(
+    _say(
         f"{what}: finished episodes are in {out_dir / RESULTS_FILE}; "
-        "run the same command again to resume",
-        markup=False,
-        highlight=False,
-        soft_wrap=True,
+        "run the same command again to resume"
     )
     return typer.Exit(143 if isinstance(exc, Terminated) else 130)
 
@@ -318,13 +320,10 @@ def _gate(regressions: list[Change], threshold_pct: float) -> None:
     if not regressions:
         return
     for c in regressions[:MAX_REGRESSIONS_LISTED]:
-        errors.print(
+        _say(
             f"regression: {c.metric} of {c.controller} on {c.scenario}: "
             f"{format_value(c.mean_a)} → {format_value(c.mean_b)} ({percent_text(c)}, "
-            f"{c.verdict}; threshold {threshold_pct:g}%)",
-            markup=False,
-            highlight=False,
-            soft_wrap=True,
+            f"{c.verdict}; threshold {threshold_pct:g}%)"
         )
     more = len(regressions) - MAX_REGRESSIONS_LISTED
     if more > 0:
@@ -338,12 +337,9 @@ def _warnings(comparison: Comparison) -> None:
     if differences:
         listed = "; ".join(differences[:MAX_DIFFERENCES_LISTED])
         more = len(differences) - MAX_DIFFERENCES_LISTED
-        errors.print(
+        _say(
             f"warning: the two setups differ in {len(differences)} "
-            f"field{'s' * (len(differences) > 1)}: {listed}" + f"; and {more} more" * (more > 0),
-            markup=False,
-            highlight=False,
-            soft_wrap=True,
+            f"field{'s' * (len(differences) > 1)}: {listed}" + f"; and {more} more" * (more > 0)
         )
     for name, stale in zip("AB", comparison.stale, strict=True):
         if stale:

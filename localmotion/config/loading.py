@@ -35,20 +35,6 @@ Resolved = TypeVar("Resolved")
 RUN_KEYS = ("scenario", "controller", "seed")
 MAX_SEED = 2**31 - 1  # seeds are passed on to SUMO, whose seed is a 32-bit integer
 
-__all__ = [
-    "ConfigError",
-    "RunConfig",
-    "apply_overrides",
-    "check_inputs",
-    "check_speed",
-    "load_run",
-    "read_config_file",
-    "registry_union",
-    "run_mapping",
-    "switch_controller",
-    "validate_plugin_config",
-]
-
 
 @dataclass(frozen=True)
 class RunConfig:

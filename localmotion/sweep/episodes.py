@@ -437,9 +437,9 @@ def run_spec(
     thread takes the limit, and a child deaf to it is killed FRESH_GRACE_S later.
     """
     registered = backends()
-    if spec.backend in registered and registered.get(spec.backend).runs_in_own_process:
-        return run_in_own_process(spec, trace_ticks, limit_s)
-    if limit_s is not None and threading.current_thread() is not threading.main_thread():
+    own = spec.backend in registered and registered.get(spec.backend).runs_in_own_process
+    off_main = threading.current_thread() is not threading.main_thread()
+    if own or (limit_s is not None and off_main):
         return run_in_own_process(spec, trace_ticks, limit_s)
     return run_here(spec, trace_ticks, limit_s)
 
