@@ -102,8 +102,7 @@ def show_scenarios(
     for kind in dict.fromkeys(item.backend for item in files):
         entry = by_name.get(kind)
         title = f"\n{kind} scenario files: localmotion run FILE"
-        missing = entry.missing() if isinstance(entry, BackendEntry) else None
-        if missing is not None and isinstance(entry, BackendEntry) and entry.extra:
+        if isinstance(entry, BackendEntry) and entry.extra and entry.missing() is not None:
             title += f" (needs {install_line(entry.extra)})"
         console.print(Text(title, style="bold"))
         chosen = [item for item in files if item.backend == kind]

@@ -134,13 +134,21 @@ def validate_plugin_config(
     data: Any, registry: Registry, loc: str, context: Mapping[str, Any] | None = None
 ) -> BaseModel:
     """Validate `data` against the model of the registered entry its `type` names."""
-    union = registry_union(registry)
+    adapter, shown = _adapter(registry), registry_union(registry)
+    return _validated(
+        lambda: adapter.validate_python(data, context=dict(context or {})), data, shown, loc
+    )
+
+
+def _validated(validate: Callable[[], Model], data: Any, shown: Any, loc: str) -> Model:
+    """`validate()` (of `data`), a failure as a one-line `ConfigError` located at `loc` (in
+    terms of `shown`, the model or type validated), a boolean given for a number refused."""
     try:
-        config = _adapter(registry).validate_python(data, context=dict(context or {}))
+        validated = validate()
     except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, union, loc)) from None
-    refuse_booleans_as_numbers(config, data, loc)
-    return config
+        raise ConfigError(format_validation_error(exc, shown, loc).lstrip(".")) from None
+    refuse_booleans_as_numbers(validated, data, loc)
+    return validated
 
 
 def refuse_booleans_as_numbers(model: BaseModel, data: Any, loc: str) -> None:
@@ -216,11 +224,7 @@ def load_run(
         controller["type"] = default_controller or registered_default().name
     model = _run_model(backends(), controllers())
     context = {"base_dir": base_dir} if base_dir is not None else {}
-    try:
-        run = model.model_validate(data, context=context)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, model, "")) from None
-    refuse_booleans_as_numbers(run, data, "")
+    run = _validated(lambda: model.model_validate(data, context=context), data, model, "")
     check_speed(run.controller, run.scenario)
     return RunConfig(run.scenario, run.controller, run.seed)
 
@@ -228,12 +232,7 @@ def load_run(
 def validate_file_model(model: type[Model], data: Any) -> Model:
     """`model` validated from a file's top-level mapping, or a `ConfigError` naming the
     fields (top-level keys as they are written, without a leading dot)."""
-    try:
-        validated = model.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, model, "").lstrip(".")) from None
-    refuse_booleans_as_numbers(validated, data, "")
-    return validated
+    return _validated(lambda: model.model_validate(data), data, model, "")
 
 
 def load_resolved(

@@ -627,9 +627,7 @@ class DaskExecutor:
             self.connect()
         stream, sizer = iter(specs), ChunkSizer(DASK_CHUNK_TARGET_S)
         chunks = iter(lambda: _take(stream, sizer.size()), [])
-        for record in self._completed(chunks, 2 * self.workers, trace_ticks, False):
-            sizer.observe(record)
-            yield record
+        yield from self._completed(chunks, 2 * self.workers, trace_ticks, False, sizer.observe)
 
     def run_batched(
         self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
@@ -646,9 +644,11 @@ class DaskExecutor:
         window: int,
         trace_ticks: int | None,
         batched: bool,
+        observe: Callable[[Record], None] | None = None,
     ) -> Iterator[Record]:
-        """Records of `chunks` (`batched`: shares for the batched engine), at most `window`
-        chunks in flight; what is in flight is cancelled if the caller stops early."""
+        """Records of `chunks` (`batched`: shares for the batched engine), each shown to
+        `observe` first, at most `window` chunks in flight; what is in flight is cancelled if
+        the caller stops early."""
         from distributed import as_completed
 
         pending = as_completed()
@@ -667,7 +667,10 @@ class DaskExecutor:
             top_up()
             for future in pending:
                 futures.discard(future)
-                yield from future.result()
+                for record in future.result():
+                    if observe is not None:
+                        observe(record)
+                    yield record
                 top_up()
         finally:
             if futures:
