@@ -14,16 +14,9 @@ from typing import Annotated
 
 import typer
 from rich.markup import escape
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
+from rich.progress import TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from localmotion.cli.app import app, console, errors
+from localmotion.cli.app import app, console, errors, progress_bar
 from localmotion.cli.options import (
     Engine,
     EpisodeLimit,
@@ -135,32 +128,35 @@ def bench(
             result = _run(plan, out_dir, runner, TRACE_MODES[traces])
             _report(plan, result, runner, out_dir, plots)  # figures drawn on the workers
     except (KeyboardInterrupt, Terminated) as exc:
-        what = "terminated" if isinstance(exc, Terminated) else "interrupted"
-        errors.print(
-            f"{what}: finished episodes are in {out_dir / RESULTS_FILE}; "
-            "run the same command again to resume",
-            markup=False,
-            highlight=False,
-            soft_wrap=True,
-        )
-        raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
+        raise _stopped(exc, out_dir) from None
     finally:
         runner.close()
+
+
+def _say(text: str) -> None:
+    """`text` on stderr as it is (no markup, no highlighting), one line however long."""
+    errors.print(text, markup=False, highlight=False, soft_wrap=True)
+
+
+def _stopped(exc: BaseException, out_dir: FilePath) -> typer.Exit:
+    """Say where the finished episodes are; the exit of a run stopped by Ctrl-C or SIGTERM."""
+    what = "terminated" if isinstance(exc, Terminated) else "interrupted"
+    _say(
+        f"{what}: finished episodes are in {out_dir / RESULTS_FILE}; "
+        "run the same command again to resume"
+    )
+    return typer.Exit(143 if isinstance(exc, Terminated) else 130)
 
 
 def _run(
     plan: BenchmarkPlan, out_dir: FilePath, runner: BatchedExecutor, trace_ticks: int | None
 ) -> BenchmarkRun:
     """`run_benchmark` with a progress bar counting the episodes and the errors."""
-    progress = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
+    progress = progress_bar(
         TextColumn("{task.fields[errors]} errors"),
         TimeElapsedColumn(),
         TextColumn("left"),
         TimeRemainingColumn(),
-        console=console,
     )
     task = progress.add_task(escape(plan.name), total=len(plan.episodes), errors=0)
     failed = 0
@@ -324,13 +320,10 @@ def _gate(regressions: list[Change], threshold_pct: float) -> None:
     if not regressions:
         return
     for c in regressions[:MAX_REGRESSIONS_LISTED]:
-        errors.print(
+        _say(
             f"regression: {c.metric} of {c.controller} on {c.scenario}: "
             f"{format_value(c.mean_a)} → {format_value(c.mean_b)} ({percent_text(c)}, "
-            f"{c.verdict}; threshold {threshold_pct:g}%)",
-            markup=False,
-            highlight=False,
-            soft_wrap=True,
+            f"{c.verdict}; threshold {threshold_pct:g}%)"
         )
     more = len(regressions) - MAX_REGRESSIONS_LISTED
     if more > 0:
@@ -344,12 +337,9 @@ def _warnings(comparison: Comparison) -> None:
     if differences:
         listed = "; ".join(differences[:MAX_DIFFERENCES_LISTED])
         more = len(differences) - MAX_DIFFERENCES_LISTED
-        errors.print(
+        _say(
             f"warning: the two setups differ in {len(differences)} "
-            f"field{'s' * (len(differences) > 1)}: {listed}" + f"; and {more} more" * (more > 0),
-            markup=False,
-            highlight=False,
-            soft_wrap=True,
+            f"field{'s' * (len(differences) > 1)}: {listed}" + f"; and {more} more" * (more > 0)
         )
     for name, stale in zip("AB", comparison.stale, strict=True):
         if stale:

@@ -310,11 +310,11 @@ class Interpreter:
         line = _read_line(child, None if limit_s is None else limit_s + FRESH_GRACE_S)
         if line is None:
             self.close()
-            return _timed(spec, _failed(timed_out(limit_s or 0.0)), start_s)
+            return failed_record(spec, timed_out(limit_s or 0.0), time.perf_counter() - start_s)
         try:
             record = _from_json(json.loads(line))
         except json.JSONDecodeError:
-            return _timed(spec, _failed(self._exit_reason()), start_s)
+            return failed_record(spec, self._exit_reason(), time.perf_counter() - start_s)
         if record["status"] == "error":
             self.close()  # whatever the failure left behind ends with its interpreter
         elif self._stderr is not None:
@@ -418,12 +418,6 @@ def close_own_process() -> None:
         interpreter.close()
 
 
-def _timed(spec: EpisodeSpec, fields: Record, start_s: float) -> Record:
-    """The record of `spec` with `fields` and the wall time since `start_s`."""
-    fields["timing"]["wall_s"] = time.perf_counter() - start_s
-    return {**spec.head(), **fields}
-
-
 def failed_record(spec: EpisodeSpec, error: str, wall_s: float) -> Record:
     """The record of an episode that failed with `error` after `wall_s` [s]."""
     fields = _failed(error)
@@ -443,9 +437,9 @@ def run_spec(
     thread takes the limit, and a child deaf to it is killed FRESH_GRACE_S later.
     """
     registered = backends()
-    if spec.backend in registered and registered.get(spec.backend).runs_in_own_process:
-        return run_in_own_process(spec, trace_ticks, limit_s)
-    if limit_s is not None and threading.current_thread() is not threading.main_thread():
+    own = spec.backend in registered and registered.get(spec.backend).runs_in_own_process
+    off_main = threading.current_thread() is not threading.main_thread()
+    if own or (limit_s is not None and off_main):
         return run_in_own_process(spec, trace_ticks, limit_s)
     return run_here(spec, trace_ticks, limit_s)
 

@@ -91,6 +91,13 @@ class ExecutorError(UsageError):
 Job = tuple[Callable[..., Any], tuple[Any, ...]]  # a picklable function and its arguments
 
 
+def check_workers(workers: int) -> int:
+    """`workers` (`--workers`) if it is at least 1, else an `ExecutorError`."""
+    if workers < 1:
+        raise ExecutorError(f"--workers must be at least 1 (got {workers})")
+    return workers
+
+
 def call_here(jobs: Sequence[Job]) -> list[Any]:
     """`function(*args)` of every job, one after another in this process."""
     return [function(*args) for function, args in jobs]
@@ -305,9 +312,7 @@ class ProcessExecutor:
     """
 
     def __init__(self, workers: int, limit_s: float | None = EPISODE_LIMIT_S) -> None:
-        if workers < 1:
-            raise ExecutorError(f"--workers must be at least 1 (got {workers})")
-        self.workers = workers
+        self.workers = check_workers(workers)
         self.limit_s = limit_s
         self.worker_deaths = 0  # times a worker died during a run
         self._context = multiprocessing.get_context("spawn")
@@ -571,10 +576,8 @@ class DaskExecutor:
     ) -> None:
         if address is not None and client is not None:
             raise ExecutorError("give a Dask scheduler address or a client, not both")
-        if workers < 1:
-            raise ExecutorError(f"--workers must be at least 1 (got {workers})")
         self.address = address
-        self.workers = workers
+        self.workers = check_workers(workers)
         self.client = client
         self.limit_s = limit_s
         self.dashboard_link: str | None = None
@@ -622,36 +625,9 @@ class DaskExecutor:
         """Records of `specs`, in completion order; a bounded number of chunks in flight."""
         if self.client is None:
             self.connect()
-        from distributed import as_completed
-
         stream, sizer = iter(specs), ChunkSizer(DASK_CHUNK_TARGET_S)
-        window = 2 * self.workers
-        pending = as_completed()
-        futures: set[Any] = set()
-
-        def submit() -> bool:
-            chunk = _take(stream, sizer.size())
-            if chunk:
-                future = self.client.submit(
-                    run_chunk, chunk, trace_ticks, False, self.limit_s, pure=False
-                )
-                futures.add(future)
-                pending.add(future)
-            return bool(chunk)
-
-        try:
-            while len(futures) < window and submit():
-                pass
-            for future in pending:
-                futures.discard(future)
-                for record in future.result():
-                    sizer.observe(record)
-                    yield record
-                while len(futures) < window and submit():
-                    pass
-        finally:
-            if futures:
-                self.client.cancel(list(futures))
+        chunks = iter(lambda: _take(stream, sizer.size()), [])
+        yield from self._completed(chunks, 2 * self.workers, trace_ticks, False, sizer.observe)
 
     def run_batched(
         self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
@@ -659,18 +635,43 @@ class DaskExecutor:
         """Records of `specs` from the batched engine, one share per worker of the cluster."""
         if self.client is None:
             self.connect()
+        shares = [share for k in range(self.workers) if (share := list(specs[k :: self.workers]))]
+        yield from self._completed(iter(shares), self.workers, trace_ticks, True)
+
+    def _completed(
+        self,
+        chunks: Iterator[list[EpisodeSpec]],
+        window: int,
+        trace_ticks: int | None,
+        batched: bool,
+        observe: Callable[[Record], None] | None = None,
+    ) -> Iterator[Record]:
+        """Records of `chunks` (`batched`: shares for the batched engine), each shown to
+        `observe` first, at most `window` chunks in flight; what is in flight is cancelled if
+        the caller stops early."""
         from distributed import as_completed
 
-        shares = [list(specs[k :: self.workers]) for k in range(self.workers)]
-        futures = {
-            self.client.submit(run_chunk, share, trace_ticks, True, pure=False)
-            for share in shares
-            if share
-        }
+        pending = as_completed()
+        futures: set[Any] = set()
+
+        def top_up() -> None:
+            for chunk in itertools.islice(chunks, window - len(futures)):
+                limit_s = None if batched else self.limit_s
+                future = self.client.submit(
+                    run_chunk, chunk, trace_ticks, batched, limit_s, pure=False
+                )
+                futures.add(future)
+                pending.add(future)
+
         try:
-            for future in as_completed(list(futures)):
+            top_up()
+            for future in pending:
                 futures.discard(future)
-                yield from future.result()
+                for record in future.result():
+                    if observe is not None:
+                        observe(record)
+                    yield record
+                top_up()
         finally:
             if futures:
                 self.client.cancel(list(futures))
