@@ -7,6 +7,9 @@ from __future__ import annotations
 import math
 from types import ModuleType
 
+import numpy as np
+
+from localmotion.backends.sumo.footprint import clearances_m, swept_bodies
 from localmotion.backends.sumo.network import Crossing, Reference
 from localmotion.backends.sumo.right_of_way import (
     MOVING_MPS,
@@ -20,13 +23,13 @@ from localmotion.backends.sumo.scenario import SumoScenario
 from localmotion.control.traffic import time_to_cover
 from localmotion.interfaces import Leader, SpeedLimit, StopPoint, StopReason, Surroundings
 
-IN_THE_WAY_MARGIN_M = 0.5  # a body this close to the ego's side of its path is in its way [m]
-# A standing body that leaves this much beside the ego's side of its path is passed at
-# `CREEP_MPS` (at a crawl the ego keeps to its path within millimetres: 0.003 m measured in
-# junctions below 3 m/s) [m].
-PASSING_CLEARANCE_M = 0.15
+IN_THE_WAY_MARGIN_M = 0.5  # a moving body this close to the ego's swept body is in its way [m]
+# A standing body the ego's swept body keeps this clear of is passed at `CREEP_MPS`: at a crawl
+# the ego keeps to its path within millimetres (0.003 m measured in junctions below 3 m/s), and
+# a car standing beside the way in a junction usually waits for the ego, so waiting for it would
+# be a deadlock [m].
+PASSING_CLEARANCE_M = 0.05
 CREEP_MPS = 1.5  # the speed the ego passes a standing body at, that close [m/s]
-JUNCTION_WINDOW_M = 20.0  # bodies are looked for this far around a junction's passage [m]
 NEIGHBOUR_LEADERS_LEFT, NEIGHBOUR_LEADERS_RIGHT = 2, 3  # `vehicle.getNeighbors` modes
 FOLLOWERS = 2  # `getNeighbors`' leader bit: clearing it asks for the followers instead
 JUNCTION_LOOKAHEAD_M = 60.0  # right of way is checked this far before a junction, at least [m]
@@ -200,54 +203,49 @@ class Perception:
     def _in_the_way(
         self, vehicles: list[str], crossing: Crossing, front_m: float
     ) -> tuple[list[StopPoint], tuple[SpeedLimit, ...]]:
-        """(stops short of each of `vehicles` whose body reaches into the ego's way through
-        `crossing`, a crawl past each standing one close beside it): a body is in the way
-        with corners on both sides of the path, or one within half the ego's width and
-        `IN_THE_WAY_MARGIN_M` of it, each within the body's length of the path; standing, it
-        is in the way only within `PASSING_CLEARANCE_M`, and passed at `CREEP_MPS` up to the
-        margin. A car standing in the junction is something to stop behind, also once the ego
-        is inside it, although SUMO's `getLeader` does not see it on another connection's
-        lane; one beside the way (a left turn waiting at its internal junction, for the ego)
-        is crept past, lest both wait for each other."""
-        path, ego = self._ref.path, self._sc.ego
-        hint = path.segment_at(crossing.start_s_m)
-        window_m = crossing.end_s_m - crossing.start_s_m + JUNCTION_WINDOW_M
+        """(stops short of each of `vehicles` that the ego's body, driving on through
+        `crossing`, would come closer to than `IN_THE_WAY_MARGIN_M` (a standing one: than
+        `PASSING_CLEARANCE_M`) and closer than it is now; a crawl at `CREEP_MPS` past each
+        standing one it passes within the margin). The ego's body is placed along its path
+        (`footprint`): in a turn its rear axle runs inside the front's line. A car standing
+        in the junction is something to stop behind, also once the ego is inside it, although
+        SUMO's `getLeader` does not see it on another connection's lane; one beside the way (a
+        left turn waiting at its internal junction, for the ego) is crept past, lest both wait
+        for each other."""
+        if not vehicles:
+            return [], ()
+        ego = self._sc.ego
+        rear_m = front_m - ego.bumper_ahead_m
+        places_m, bodies = swept_bodies(
+            self._ref.path,
+            rear_m,
+            crossing.end_s_m,
+            ego.bumper_ahead_m,
+            ego.length_m - ego.bumper_ahead_m,
+            ego.width_m,
+        )
         stops, crawls = [], []
         for v in vehicles:
-            points, length_m = self._corners(v)
-            corners = [path.project_near(x, y, hint, window_m) for x, y in points]
-            inside = [c for c in corners if c.beyond_m == 0.0 and c.distance_m <= length_m]
-            if not inside:
-                continue
-            beside_m = min(abs(c.lateral_m) for c in inside) - 0.5 * ego.width_m
-            near_m = min(c.s_m for c in inside) - front_m
+            gaps_m = clearances_m(bodies, self._corners(v))
             standing = self._sim.vehicle.getSpeed(v) < MOVING_MPS
-            if len({c.lateral_m > 0.0 for c in inside}) == 2 or beside_m < (
-                PASSING_CLEARANCE_M if standing else IN_THE_WAY_MARGIN_M
-            ):
-                if near_m > 0.0:
-                    stops.append(StopPoint(near_m, StopReason.CROSSING))
-            elif (
-                beside_m < IN_THE_WAY_MARGIN_M
-                and max(c.s_m for c in inside) > front_m - ego.length_m
-            ):
-                crawls.append(SpeedLimit(near_m, CREEP_MPS))
+            limit_m = PASSING_CLEARANCE_M if standing else IN_THE_WAY_MARGIN_M
+            closing = np.flatnonzero((gaps_m < limit_m) & (gaps_m < gaps_m[0]))
+            if closing.size:
+                stops.append(StopPoint(places_m[closing[0] - 1] - rear_m, StopReason.CROSSING))
+            elif standing and (passing := np.flatnonzero(gaps_m < IN_THE_WAY_MARGIN_M)).size:
+                crawls.append(SpeedLimit(places_m[passing[0]] - rear_m, CREEP_MPS))
         return stops, tuple(crawls)
 
-    def _corners(self, vehicle: str) -> tuple[list[tuple[float, float]], float]:
-        """The four corners of `vehicle`'s body (SUMO gives its front bumper and heading),
-        and its length [m]."""
+    def _corners(self, vehicle: str) -> list[tuple[float, float]]:
+        """The four corners of `vehicle`'s body, in order around it (SUMO gives its front
+        bumper and heading)."""
         sim = self._sim.vehicle
         fx, fy = sim.getPosition(vehicle)
         yaw = math.radians(90.0 - sim.getAngle(vehicle))
         ux, uy = math.cos(yaw), math.sin(yaw)
         length_m, half_m = sim.getLength(vehicle), 0.5 * sim.getWidth(vehicle)
-        corners = [
-            (fx - along * ux - side * uy, fy - along * uy + side * ux)
-            for along in (0.0, length_m)
-            for side in (-half_m, half_m)
-        ]
-        return corners, length_m
+        around = ((0.0, half_m), (0.0, -half_m), (length_m, -half_m), (length_m, half_m))
+        return [(fx - a * ux - side * uy, fy - a * uy + side * ux) for a, side in around]
 
     def _approaches(self, lane: str, crossing: Crossing) -> list[Approach]:
         """The vehicles on `lane` as they come to the junction at its end (or, on an internal
