@@ -92,8 +92,8 @@ class Entry:
 
     @property
     def summary(self) -> str:
-        """First line of the class docstring."""
-        return (self.cls.__doc__ or "").strip().splitlines()[0] if self.cls.__doc__ else ""
+        """First line of the class docstring ("" without one)."""
+        return next(iter((self.cls.__doc__ or "").strip().splitlines()), "")
 
     @classmethod
     def config_of(cls, registered: type) -> type[BaseModel]:

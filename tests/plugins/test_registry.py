@@ -172,3 +172,16 @@ def test_backends_build_and_report_a_vehicle() -> None:
     backend = backends().get("kinematic").cls()
     assert isinstance(backend, KinematicBackend)
     assert backend.vehicle.kind == "bicycle"
+
+
+@pytest.mark.parametrize(
+    ("doc", "summary"), [(None, ""), ("  \n  ", ""), ("\n  Drives.\n  More.", "Drives.")]
+)
+def test_a_summary_is_the_docstring_s_first_line_or_nothing(doc: str | None, summary: str) -> None:
+    """A blank docstring gives an empty summary (it raised IndexError)."""
+    from pydantic import BaseModel
+
+    from localmotion.plugins.registry import Entry
+
+    owner = type("Documented", (), {"__doc__": doc})
+    assert Entry("documented", owner, BaseModel, "tests").summary == summary
