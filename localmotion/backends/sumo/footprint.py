@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from localmotion.geometry import Path
+from localmotion.geometry.polyline import points_at
 
 SAMPLE_STEP_M = 0.5  # the ego's body is placed along the path this often [m]
 
@@ -25,12 +26,11 @@ def swept_bodies(
     reaches `ahead_m` before and `behind_m` behind the rear axle, `width_m` wide."""
     count = max(2, int(np.ceil((s_to_m - s_from_m) / SAMPLE_STEP_M)) + 1)
     places_m = np.linspace(s_from_m, max(s_to_m, s_from_m), count)
-    hint = path.segment_at(s_from_m)
-    poses = []
-    for s_m in places_m:
-        hint = path.segment_at(s_m, hint)
-        poses.append((*path.point_at(s_m, hint), path.heading_at(s_m, hint)))
-    x, y, yaw = np.asarray(poses).T
+    x, y = points_at(path.points, path.s_m, places_m).T
+    segment = np.clip(
+        np.searchsorted(path.s_m, places_m, side="right") - 1, 0, path.num_segments - 1
+    )
+    yaw = path.arrays.segments[segment, 6]  # the heading of the segment holding each place
     along = np.array([ahead_m, ahead_m, -behind_m, -behind_m])
     side = 0.5 * width_m * np.array([1.0, -1.0, -1.0, 1.0])
     cos, sin = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
@@ -46,6 +46,15 @@ def clearances_m(bodies: np.ndarray, other: Sequence[tuple[float, float]]) -> np
     b = np.broadcast_to(np.asarray(other, dtype=float), bodies.shape)
     gaps = np.minimum(_vertex_to_edges_m(bodies, b), _vertex_to_edges_m(b, bodies))
     return np.where(_overlap(bodies, b), 0.0, gaps)
+
+
+def could_come_within(bodies: np.ndarray, other: np.ndarray, margin_m: float) -> bool:
+    """Whether the rectangle `other` (4, 2) may come within `margin_m` of any of `bodies`
+    (N, 4, 2): False when even their circumscribed circles stay that far apart (a cheap,
+    exact bound on `clearances_m`)."""
+    centres, centre = bodies.mean(axis=1), other.mean(axis=0)
+    radii_m = 0.5 * (np.hypot(*(bodies[0, 0] - bodies[0, 2])) + np.hypot(*(other[0] - other[2])))
+    return bool(np.hypot(*(centres - centre).T).min() - radii_m < margin_m)
 
 
 def _vertex_to_edges_m(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:

@@ -9,7 +9,7 @@ from types import ModuleType
 
 import numpy as np
 
-from localmotion.backends.sumo.footprint import clearances_m, swept_bodies
+from localmotion.backends.sumo.footprint import clearances_m, could_come_within, swept_bodies
 from localmotion.backends.sumo.network import Crossing, Reference
 from localmotion.backends.sumo.right_of_way import (
     MOVING_MPS,
@@ -226,7 +226,10 @@ class Perception:
         )
         stops, crawls = [], []
         for v in vehicles:
-            gaps_m = clearances_m(bodies, self._corners(v))
+            corners = np.asarray(self._corners(v))
+            if not could_come_within(bodies, corners, IN_THE_WAY_MARGIN_M):
+                continue
+            gaps_m = clearances_m(bodies, corners)
             standing = self._sim.vehicle.getSpeed(v) < MOVING_MPS
             limit_m = PASSING_CLEARANCE_M if standing else IN_THE_WAY_MARGIN_M
             closing = np.flatnonzero((gaps_m < limit_m) & (gaps_m < gaps_m[0]))
@@ -258,9 +261,8 @@ class Perception:
         inside = lane.startswith(":")
         length_m = sim.lane.getLength(lane)
         passage_m = crossing.end_s_m - crossing.start_s_m
-        found = []
+        found, vehicle = [], sim.vehicle
         for v in ids:
-            vehicle = sim.vehicle
             to_end_m = length_m - vehicle.getLanePosition(v)
             distance_m, clear_m = (0.0, to_end_m) if inside else (to_end_m, passage_m)
             lights = () if inside else vehicle.getNextTLS(v)
