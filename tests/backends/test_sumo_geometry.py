@@ -11,6 +11,7 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
+from localmotion.backends.sumo.network import TURN_LATERAL_ACCEL_MPS2, curve_limits
 from localmotion.backends.sumo.smoothing import FREE_SHIFT_M, RADIUS_MARGIN, smooth_corners
 from localmotion.cli.main import core_commands
 from localmotion.geometry.polyline import arclengths, points_at
@@ -79,6 +80,22 @@ def test_a_corner_the_lane_leaves_no_room_to_widen_is_reported() -> None:
     ((s_m, radius_m),) = done.tight
     assert radius_m == pytest.approx(0.7 / (math.sqrt(2.0) - 1.0))
     assert 39.0 < s_m < 41.0
+
+
+def test_a_bend_is_limited_to_its_turn_speed_and_a_straight_is_not() -> None:
+    # 50 m straight, a quarter circle of 20 m drawn every degree, 50 m straight.
+    phase = np.radians(np.arange(0.0, 91.0))
+    arc = np.column_stack([50.0 + 20.0 * np.sin(phase), 20.0 - 20.0 * np.cos(phase)])
+    points = np.vstack([[[0.0, 0.0]], arc, [[70.0, 70.0]]])
+    (bend,) = curve_limits(points, 3.6, 13.89)
+    # Within the bend, the average over any stretch is the arc's own radius.
+    assert bend.speed_mps == pytest.approx(math.sqrt(TURN_LATERAL_ACCEL_MPS2 * 20.0), rel=0.01)
+    # From where the bend's average turn first asks for less (1 m in: half of the 8 m
+    # averaged over lies on the straight) to where the rear axle leaves it, the front 3.6 m on.
+    s_arc = 50.0 + 20.0 * math.pi / 2  # where the arc ends [m]
+    assert 50.0 < bend.start_s_m < 52.0 and s_arc + 1.6 < bend.end_s_m < s_arc + 3.6
+    assert curve_limits(points, 3.6, bend.speed_mps - 0.01) == ()  # no bend tighter
+    assert curve_limits(np.array([[0.0, 0.0], [40.0, 0.0], [90.0, 0.0]]), 3.6, 13.89) == ()
 
 
 @pytest.mark.skipif(not HAS_SUMO, reason="needs the sumo extra")

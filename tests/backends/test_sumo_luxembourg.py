@@ -139,18 +139,20 @@ for route in json.loads(sys.argv[2]):
     fy = cols["y_m"] + ahead * np.sin(cols["yaw_rad"])
     off = max(lanes.project(x, y).distance_m for x, y in zip(fx, fy))
     print(json.dumps({"route": route, "status": result.status.value,
-                      "collisions": result.metrics["collisions"], "front_off_m": off}))
+                      "collisions": result.metrics["collisions"], "front_off_m": off,
+                      "lane_offset_m": result.metrics["max_abs_lane_offset_m"]}))
 """
 
 
-def test_the_sharpest_city_turns_are_driven_within_their_lanes() -> None:
+def _drive(routes: list[list[str]]) -> list[dict]:
+    """`SLICE`'s line for each of `routes`, driven in a fresh interpreter."""
     done = subprocess.run(
         [
             sys.executable,
             "-c",
             textwrap.dedent(SLICE),
             str(luxembourg_folder()),
-            json.dumps(SHARP_ROUTES),
+            json.dumps(routes),
         ],
         capture_output=True,
         text=True,
@@ -158,7 +160,12 @@ def test_the_sharpest_city_turns_are_driven_within_their_lanes() -> None:
     )
     assert done.returncode == 0, done.stderr
     results = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
-    assert [r["route"] for r in results] == SHARP_ROUTES
+    assert [r["route"] for r in results] == routes
+    return results
+
+
+def test_the_sharpest_city_turns_are_driven_within_their_lanes() -> None:
+    results = _drive(SHARP_ROUTES)
     for r in results:
         assert (r["status"], r["collisions"]) == ("goal", 0), r
         # The front bumper (SUMO's reference point) from the lanes' line: measured 0.44-0.77 m
@@ -187,3 +194,13 @@ def test_a_fresh_clone_is_told_how_to_build_the_city(tmp_path) -> None:
     (line,) = done.stderr.strip().splitlines()
     hint = "does not exist; build the scenario first: python sumo_scenarios/build.py luxembourg"
     assert line.endswith(hint), line
+
+
+def test_a_lane_kink_tighter_than_the_front_turns_is_slowed_for_and_kept_within_a_metre() -> None:
+    # `--30832#0`'s polyline turns by 69° at one vertex (its rounded line bends on 3.24 m, the
+    # front turns on 5.34 m at best). Driven at the lane's 13.89 m/s, SUMO's lateral offset of
+    # the front reached 1.19 m there (pure_pursuit's lookahead cut the bend at 13 m/s); slowed
+    # to the bend's turn speed (√(5.5 m/s² × R), netconvert's rule: 6.5 m/s) it measured 0.87 m.
+    (r,) = _drive([["--30832#1", "--30832#0"]])
+    assert (r["status"], r["collisions"]) == ("goal", 0), r
+    assert r["lane_offset_m"] < 1.0, r

@@ -13,6 +13,12 @@ front bumper turns where the lanes leave room (`smoothing`): the line SUMO's ref
 the front bumper, is to follow (`FrontLine`); the reference path is the rear axle's trace when
 the front is pulled along it. A route with a turn tighter than `MIN_RADIUS_SHARE` of the rear
 axle's radius even then is refused, naming its junction.
+
+Where the path bends on a lane (a kink of its polyline), the ego is held to the speed at which
+the bend's average lateral acceleration is `TURN_LATERAL_ACCEL_MPS2` (v = √(a·R), the rule
+netconvert applies to a junction's turns, `--junctions.limit-turn-speed`, whose internal lanes
+carry it already), from where the front enters the bend until the rear axle leaves it
+(`CurveLimit`).
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ from bisect import bisect_right
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -53,6 +59,8 @@ VEHICLE_CLASS = "passenger"
 MIN_RADIUS_SHARE = 0.8
 JUNCTION_NEAR_M = 10.0  # a refused turn this close to a junction's passage is named after it [m]
 FRONT_WINDOW_M = 20.0  # the front's offset from its line is looked for this near it [m]
+TURN_LATERAL_ACCEL_MPS2 = 5.5  # a bend is driven at v = √(a·R): netconvert's turn rule [m/s²]
+BEND_WINDOW_M = 8.0  # a bend's radius is its turn averaged over this length of path [m]
 
 
 @dataclass(frozen=True, slots=True)
@@ -87,6 +95,14 @@ class FrontLine:
         return self.path.project_near(x_m, y_m, self.path.segment_at(s_m), FRONT_WINDOW_M).lateral_m
 
 
+class CurveLimit(NamedTuple):
+    """A bend of the reference path and the speed it is driven at."""
+
+    start_s_m: float  # where the front enters it [m]
+    end_s_m: float  # where the front is when the rear axle leaves it [m]
+    speed_mps: float  # √(TURN_LATERAL_ACCEL_MPS2 × its tightest radius) [m/s]
+
+
 @dataclass(frozen=True)
 class Reference:
     """The reference path and what the driver needs to know along it."""
@@ -100,6 +116,7 @@ class Reference:
     crossings: tuple[Crossing, ...] = ()  # the junctions along the route, in driving order
     front: FrontLine | None = None  # built for an ego: the line its front bumper follows
     lane_changes_m: tuple[tuple[float, float], ...] = ()  # (start, end) of each lane change [m]
+    curves: tuple[CurveLimit, ...] = ()  # built for an ego: its bends' speeds, in driving order
 
     def changes_lanes_at(self, s_m: float) -> bool:
         """Whether the path is changing lanes at arclength `s_m`."""
@@ -124,7 +141,8 @@ class Reference:
     def limits_ahead(
         self, s_m: float, horizon_m: float, factor: float = 1.0
     ) -> tuple[SpeedLimit, ...]:
-        """The speed limits (× `factor`) from `s_m` to `horizon_m` ahead, the one in force first."""
+        """The speed limits from the front at `s_m` to `horizon_m` ahead, the one in force first:
+        the lanes' (× `factor`), then the bends' (`curves`)."""
         starts = self.limit_s_m
         k = max(0, bisect_right(starts, s_m) - 1)
         limits = [SpeedLimit(0.0, factor * self.limit_mps[k])]
@@ -133,7 +151,15 @@ class Reference:
             if ahead_m > horizon_m:
                 break
             limits.append(SpeedLimit(ahead_m, factor * self.limit_mps[j]))
+        for curve in self.curves[bisect_right(self._curve_ends_m, s_m) :]:
+            if curve.start_s_m - s_m > horizon_m:
+                break
+            limits.append(SpeedLimit(max(curve.start_s_m - s_m, 0.0), curve.speed_mps))
         return tuple(limits)
+
+    @functools.cached_property
+    def _curve_ends_m(self) -> tuple[float, ...]:
+        return tuple(curve.end_s_m for curve in self.curves)
 
 
 def load_net(net_file: FilePath, field: str = "net_file") -> Any:
@@ -295,6 +321,14 @@ class _PathBuilder:
         self.lane_changes = [(place(a), place(b)) for a, b in self.lane_changes]
         self.front = _front_line(done, trace)
 
+    def curves(self, lead_m: float) -> tuple[CurveLimit, ...]:
+        """The bends of the path's lanes (`curve_limits`); a junction's turns keep the speed
+        of its internal lanes, which netconvert has already limited by the same rule."""
+        points = np.asarray(self.points)
+        lane = np.searchsorted(self.limit_s, arclengths(points), side="right") - 1
+        plain = ~np.char.startswith(np.asarray(self.lanes)[np.maximum(lane, 0)], ":")
+        return curve_limits(points, lead_m, max(self.limits), plain)
+
     def _refuse_tight(self, done: Smoothed, ego: Turning, edges: Sequence[str], field: str) -> None:
         """A `SumoInputError` if a corner of `done` is tighter than the share of the ego's radius
         a route may hold."""
@@ -371,8 +405,10 @@ def build_reference(
             conn, vias = _connection(net, lane_out, target)
             if vias:
                 build.cross(conn, vias)
+    curves: tuple[CurveLimit, ...] = ()
     if ego is not None:
         build.smooth(ego, edges, field)
+        curves = build.curves(ego.lead_m)
     path = _trimmed(np.asarray(build.points), trim_end_m, edges, field)
     return Reference(
         path,
@@ -383,6 +419,34 @@ def build_reference(
         tuple(build.crossings),
         build.front,
         tuple(build.lane_changes),
+        curves,
+    )
+
+
+def curve_limits(
+    points: np.ndarray, lead_m: float, top_mps: float, counted: np.ndarray | None = None
+) -> tuple[CurveLimit, ...]:
+    """The bends of the rear axle's path `points` that allow less than `top_mps` at an average
+    lateral acceleration of `TURN_LATERAL_ACCEL_MPS2`, each a run of vertices at its tightest
+    radius (a vertex's: `BEND_WINDOW_M` over the path's turn within that length centred on
+    it, as netconvert averages a turn over its lane), counting the turns of the vertices
+    `counted` (all if None); `lead_m` the front's lead [m]."""
+    chord = np.diff(points, axis=0)
+    length_m = np.hypot(chord[:, 0], chord[:, 1])
+    s_m = np.concatenate([[0.0], np.cumsum(length_m)])
+    heading = np.arctan2(chord[:, 1], chord[:, 0])
+    turn = np.abs((np.diff(heading) + math.pi) % (2.0 * math.pi) - math.pi)
+    if counted is not None:
+        turn = np.where(counted[1:-1], turn, 0.0)
+    turned = np.concatenate([[0.0], np.cumsum(turn), [turn.sum()]])  # by each point [rad]
+    half_m = 0.5 * BEND_WINDOW_M
+    window = np.interp(s_m + half_m, s_m, turned) - np.interp(s_m - half_m, s_m, turned)
+    speed_mps = np.sqrt(TURN_LATERAL_ACCEL_MPS2 * BEND_WINDOW_M / np.maximum(window, 1e-12))
+    bent = np.flatnonzero(speed_mps < top_mps)
+    runs = np.split(bent, np.flatnonzero(np.diff(bent) > 1) + 1) if bent.size else []
+    return tuple(
+        CurveLimit(float(s_m[run[0]]), float(s_m[run[-1]]) + lead_m, float(speed_mps[run].min()))
+        for run in runs
     )
 
 
