@@ -90,8 +90,9 @@ def test_a_bend_is_limited_to_its_turn_speed_and_a_straight_is_not() -> None:
     (bend,) = curve_limits(points, 3.6, 13.89)
     # Within the bend, the average over any stretch is the arc's own radius.
     assert bend.speed_mps == pytest.approx(math.sqrt(TURN_LATERAL_ACCEL_MPS2 * 20.0), rel=0.01)
-    # From where the bend's average turn first asks for less (1 m in: half of the 8 m
-    # averaged over lies on the straight) to where the rear axle leaves it, the front 3.6 m on.
+    # From where the bend's average turn first asks for less (just inside it: part of the
+    # length averaged over lies on the straight) to where the rear axle leaves it, the front
+    # 3.6 m on.
     s_arc = 50.0 + 20.0 * math.pi / 2  # where the arc ends [m]
     assert 50.0 < bend.start_s_m < 52.0 and s_arc + 1.6 < bend.end_s_m < s_arc + 3.6
     assert curve_limits(points, 3.6, bend.speed_mps - 0.01) == ()  # no bend tighter

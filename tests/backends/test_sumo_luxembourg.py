@@ -200,7 +200,7 @@ def test_a_lane_kink_tighter_than_the_front_turns_is_slowed_for_and_kept_within_
     # `--30832#0`'s polyline turns by 69° at one vertex (its rounded line bends on 3.24 m, the
     # front turns on 5.34 m at best). Driven at the lane's 13.89 m/s, SUMO's lateral offset of
     # the front reached 1.19 m there (pure_pursuit's lookahead cut the bend at 13 m/s); slowed
-    # to the bend's turn speed (√(5.5 m/s² × R), netconvert's rule: 6.5 m/s) it measured 0.87 m.
+    # to the bend's turn speed (√(5.5 m/s² × R), netconvert's rule: 5.6 m/s) it measured 0.95 m.
     (r,) = _drive([["--30832#1", "--30832#0"]])
     assert (r["status"], r["collisions"]) == ("goal", 0), r
     assert r["lane_offset_m"] < 1.0, r

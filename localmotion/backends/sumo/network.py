@@ -60,7 +60,7 @@ MIN_RADIUS_SHARE = 0.8
 JUNCTION_NEAR_M = 10.0  # a refused turn this close to a junction's passage is named after it [m]
 FRONT_WINDOW_M = 20.0  # the front's offset from its line is looked for this near it [m]
 TURN_LATERAL_ACCEL_MPS2 = 5.5  # a bend is driven at v = √(a·R): netconvert's turn rule [m/s²]
-BEND_WINDOW_M = 8.0  # a bend's radius is its turn averaged over this length of path [m]
+BEND_WINDOW_M = 4.0  # a bend's radius is its turn averaged over this length, about a car's [m]
 
 
 @dataclass(frozen=True, slots=True)
