@@ -31,3 +31,20 @@ def random_traffic(folder: Path, name: str, network: list[str], period_s: float,
                     "--min-distance", "150"],
                    check=True, capture_output=True, timeout=TIMEOUT_S, cwd=folder)
     return net, routes
+
+
+# Source put before the scripts the tests run in fresh interpreters (libsumo: one simulation
+# per process).
+FOLLOWER_NEED = '''
+def follower_need(vehicle, ego):
+    # The braking the car behind the ego needs to stay behind it, were the ego to brake at
+    # its decel from now, over that car's own decel (0 without a car behind).
+    follower, gap_m = vehicle.getFollower(ego)
+    if not follower:
+        return 0.0
+    ego_mps = vehicle.getSpeed(ego)
+    room_m = gap_m + vehicle.getMinGap(follower) + ego_mps**2 / (2.0 * vehicle.getDecel(ego))
+    if room_m <= 0.0:
+        return float("inf")
+    return vehicle.getSpeed(follower)**2 / (2.0 * room_m) / vehicle.getDecel(follower)
+'''

@@ -20,23 +20,25 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("libsumo")
-from tests.backends.sumo_tools import BIN, CONTROLLERS, TIMEOUT_S, random_traffic
+from tests.backends.sumo_tools import BIN, CONTROLLERS, FOLLOWER_NEED, TIMEOUT_S, random_traffic
 
 LIGHTS = ["--tls.guess", "true", "--tls.guess.threshold", "40"]
-# Network -> (netgenerate options, {route seed: controllers}, seconds between trips, the ego's
-# departure [s]). With `keepRoute=2` SUMO rebuilt the ego's route on grid routes 4 and 9 and
-# random-network route 5, and the ego crossed on red on grid route 9; on the two-lane network
-# it changed lanes into the side of a car on route 5; on the spider, route 1, a left turn
-# waiting at its internal junction drove into the ego's way (all measured before the fixes).
+# Network -> (netgenerate options, {route seed: drivers}, seconds between trips, the ego's
+# departure [s], the episodes' time limit [s]); a driver is a controller or SUMO's own ("sumo").
+# With `keepRoute=2` SUMO rebuilt the ego's route on grid routes 4 and 9 and random-network
+# route 5, and the ego crossed on red on grid route 9; on the two-lane network it changed lanes
+# into the side of a car on route 5; on the spider, route 1, a left turn waiting at its internal
+# junction drove into the ego's way (all measured before the fixes). Two-lane route 5's time
+# limit is a cap that lets SUMO's driver (226 s) and the ego finish.
 NETWORKS = {
     "grid": (["--grid", "--grid.number", "4", "--grid.length", "120", *LIGHTS],
-             {4: ("pure_pursuit", "regulated_pure_pursuit"), 9: CONTROLLERS}, "0.6", 60),
+             {4: ("pure_pursuit", "regulated_pure_pursuit"), 9: CONTROLLERS}, "0.6", 60, 200),
     "rand": (["--rand", "--seed", "11", "--rand.iterations", "40", *LIGHTS],
-             {5: ("stanley", "pure_pursuit")}, "0.6", 60),
+             {5: ("stanley", "pure_pursuit")}, "0.6", 60, 200),
     "two_lanes": (["--rand", "--seed", "12", "--rand.iterations", "40", "-L", "2", *LIGHTS],
-                  {5: ("pure_pursuit",)}, "0.5", 100),
+                  {5: ("sumo", "pure_pursuit")}, "0.5", 100, 400),
     "spider": (["--spider", "--spider.arm-number", "5", "--spider.circle-number", "3",
-                "--spider.space-radius", "80"], {1: ("pure_pursuit", "stanley")}, "0.6", 60),
+                "--spider.space-radius", "80"], {1: ("pure_pursuit", "stanley")}, "0.6", 60, 200),
 }
 
 # Runs in a fresh interpreter; prints one JSON line per episode.
@@ -49,7 +51,7 @@ from localmotion.plugins import controllers
 from localmotion.run import run_episode
 
 net_file, routes, plan = Path(sys.argv[1]), Path(sys.argv[2]), json.loads(sys.argv[3])
-depart_s = float(sys.argv[4])
+depart_s, limit_s = float(sys.argv[4]), float(sys.argv[5])
 
 class Probe(SumoBackend):
     def reset(self, scenario, seed):
@@ -58,7 +60,7 @@ class Probe(SumoBackend):
         self.front = ProgressTracker(self.reference.path)
         self.front_m = self.front.update(*self._front(obs.state)).s_m
         self.changed = self.light_crossings = 0
-        self.red_passes = []
+        self.red_passes, self.follower_need = [], 0.0
         return obs
 
     def _front(self, state):
@@ -77,18 +79,22 @@ class Probe(SumoBackend):
                     self.light_crossings += 1
                     if state in "ru":
                         self.red_passes.append([crossing.tls_id, obs.state.speed_mps])
+            self.follower_need = max(self.follower_need, follower_need(sim.vehicle, ego))
         return obs
 
 for seed, names in plan:
     drawn = {"min_length_m": 300.0, "max_length_m": 900.0, "seed": seed}
     scenario = SumoScenario(net_file=net_file, routes_files=[routes], random_route=drawn,
-                            depart_time_s=depart_s, time_limit_s=200).for_episode(0)
+                            depart_time_s=depart_s, time_limit_s=limit_s).for_episode(0)
     for name in names:
-        entry = controllers().get(name)
+        driver = "sumo" if name == "sumo" else "controller"
+        entry = controllers().get("pure_pursuit" if name == "sumo" else name)
         backend = Probe()
-        result = run_episode(backend, scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+        result = run_episode(backend, scenario.model_copy(update={"ego_driver": driver}),
+                             entry.cls(entry.config(target_speed_mps=13.89)))
         print(json.dumps({
             "route": seed, "controller": name, "status": result.status.value,
+            "time_s": result.metrics["duration_s"], "follower_need": backend.follower_need,
             "collisions": result.metrics["collisions"], "route_changes": backend.changed,
             "light_crossings": backend.light_crossings, "red_passes": backend.red_passes,
             "red_light_stops": result.metrics["red_light_stops"],
@@ -100,8 +106,8 @@ def _episodes(name: str, folder: Path) -> list[dict]:
     net, routes = random_traffic(folder, name, NETWORKS[name][0], float(NETWORKS[name][2]), 500)
     plan = json.dumps(list(NETWORKS[name][1].items()))
     done = subprocess.run(
-        [sys.executable, "-c", textwrap.dedent(EPISODES), str(net), str(routes), plan,
-         str(NETWORKS[name][3])],
+        [sys.executable, "-c", FOLLOWER_NEED + textwrap.dedent(EPISODES), str(net), str(routes),
+         plan, str(NETWORKS[name][3]), str(NETWORKS[name][4])],
         capture_output=True, text=True, timeout=TIMEOUT_S,
     )
     assert done.returncode == 0, done.stderr
@@ -125,27 +131,28 @@ def test_sumo_keeps_the_ego_route(probed: dict[str, list[dict]], network: str) -
         assert episode["route_changes"] == 0, episode
 
 
-# Two-lane route 5 is now drawn again (its first draw holds a turn the ego cannot make); the new
-# one ended in a collision: the ego changed lanes at 1.7 m/s in front of a car coming from behind
-# on the target lane at 11.1 m/s (edge 32, lane 1). With the lane-change hold it is not hit, but
-# it times out (completion 0.55 at 200 s, 0.71 at 400 s): it holds half-way into a crawling queue
-# on lane 32_1 that never leaves it a gap, as SUMO's drivers there do not see the ego coming.
-# Tried since: a TraCI lane-change request for the ego while its path changes lanes
-# (`vehicle.changeLane`, lane-change modes 0, 512, 768) or its blinker leave it at completion
-# 0.47-0.55; changing lanes on the earliest edge the route allows gets it past that queue but
-# it holds the same way in the next one, on edge 32 before junction 31 (0.72 at 200 s and at
-# 300 s). SUMO's own driver, at the road speed, needs 226 s on this route and departure.
-NO_GAP_IN_QUEUE = pytest.mark.xfail(
-    strict=True, reason="a lane change into a crawling queue finds no gap (issue #28)"
-)
-
-
-@pytest.mark.parametrize(
-    "network", [pytest.param("two_lanes", marks=NO_GAP_IN_QUEUE), "spider"]
-)
+# Two-lane route 5 changes lanes twice into traffic: on edge 20 into a stream passing at 12 m/s,
+# on edge 32 into a crawling queue. It was drawn again (its first draw holds a turn the ego
+# cannot make); the new one ended in a collision: the ego changed lanes at 1.7 m/s in front of
+# a car coming from behind on the target lane at 11.1 m/s. With a hold for such a car it was
+# not hit, but it timed out (completion 0.55 at 200 s, 0.71 at 600 s): it held half-way into
+# the queue on lane 32_1, which never left it a gap, as SUMO's drivers do not see a moveToXY
+# ego's wish to change lanes. SUMO's own driver arrives after 226 s on this route.
+@pytest.mark.parametrize("network", ["two_lanes", "spider"])
 def test_reaches_the_goal_without_collision(probed: dict[str, list[dict]], network: str) -> None:
-    for episode in probed[network]:
+    episodes = probed[network]
+    sumo = {e["route"]: e for e in episodes if e["controller"] == "sumo"}
+    for episode in episodes:
         assert (episode["status"], episode["collisions"]) == ("goal", 0), episode
+        if episode["route"] in sumo:  # measured: 231.5 s against SUMO's driver's 226.4 s
+            assert episode["time_s"] <= 1.5 * sumo[episode["route"]]["time_s"], episode
+
+
+def test_a_lane_change_never_makes_the_car_behind_brake_beyond_its_decel(
+    probed: dict[str, list[dict]],
+) -> None:
+    for episode in probed["two_lanes"]:  # measured: 0.59 for the ego, 0.49 for SUMO's driver
+        assert episode["follower_need"] <= 1.0, episode
 
 
 @pytest.mark.parametrize("network", ["grid", "rand"])
@@ -254,8 +261,10 @@ MERGE_EDGES = """<edges>
 MERGE_CONNECTIONS = """<connections>
   <connection from="a" to="b" fromLane="1" toLane="0"/>
 </connections>"""
-# Runs in a fresh interpreter: the ego changes lanes at 5 m/s; a car departs 20 s later behind
-# it on the lane it changes to, at 13.89 m/s (which, before the hold, hit it mid-change).
+# Runs in a fresh interpreter: the ego changes lanes at 5 m/s; on the lane it changes to, a car
+# departs 8 s later 20 m from the start, too near and too fast to stay behind it (it is let
+# pass), and one 20 s later at the start, both at 13.89 m/s (which, before the hold, hit it
+# mid-change); the second can stay behind it and is asked to.
 FROM_BEHIND = """
 import json, sys
 from pathlib import Path
@@ -269,18 +278,31 @@ class FromBehind(SumoBackend):
     def reset(self, scenario, seed):
         obs = super().reset(scenario, seed)
         self.simulation.route.add("behind", ["a", "b"])
-        self.simulation.vehicle.add("fast", "behind", depart="20", departLane="1",
-                                    departPos="0", departSpeed="13.89")
+        for car, depart, pos in (("near", "8", "20"), ("far", "20", "0")):
+            self.simulation.vehicle.add(car, "behind", depart=depart, departLane="1",
+                                        departPos=pos, departSpeed="13.89")
+        self.need, self.far_mps = 0.0, 13.89
+        return obs
+
+    def step(self, command):
+        obs = super().step(command)
+        vehicle = self.simulation.vehicle
+        if obs.status is None:
+            self.need = max(self.need, follower_need(vehicle, self._sc.ego_vehicle_id))
+            if "far" in vehicle.getIDList():
+                self.far_mps = min(self.far_mps, vehicle.getSpeed("far"))
         return obs
 
 entry = controllers().get("pure_pursuit")
 scenario = SumoScenario(net_file=Path(sys.argv[1]), route_edges=["a", "b"], depart_lane=0,
                         time_limit_s=120)
-result = run_episode(FromBehind(), scenario, entry.cls(entry.config(target_speed_mps=5.0)))
+backend = FromBehind()
+result = run_episode(backend, scenario, entry.cls(entry.config(target_speed_mps=5.0)))
 reasons = result.log.columns()["stop_reason"]
 print(json.dumps({
     "status": result.status.value, "collisions": result.metrics["collisions"],
     "held_ticks": int(np.sum(reasons == StopReason.LANE_CHANGE.code)),
+    "follower_need": backend.need, "far_min_mps": backend.far_mps,
 }))
 """
 
@@ -293,13 +315,17 @@ def test_a_lane_change_waits_for_a_car_coming_from_behind(tmp_path: Path) -> Non
     subprocess.run([str(BIN / "netconvert"), "-n", "m.nod.xml", "-e", "m.edg.xml", "-x",
                     "m.con.xml", "-o", str(net), "--no-turnarounds", "true"],
                    check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
-    done = subprocess.run([sys.executable, "-c", textwrap.dedent(FROM_BEHIND), str(net)],
-                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    done = subprocess.run(
+        [sys.executable, "-c", FOLLOWER_NEED + textwrap.dedent(FROM_BEHIND), str(net)],
+        capture_output=True, text=True, timeout=TIMEOUT_S,
+    )
     assert done.returncode == 0, done.stderr
     result = json.loads(done.stdout.splitlines()[-1])
     # Before: it changed lanes blind to the car behind and was hit (status `collision`).
     assert (result["status"], result["collisions"]) == ("goal", 0), result
-    assert result["held_ticks"] > 0, result  # it held at the change, and the log says why
+    assert result["held_ticks"] > 0, result  # it let the near car pass, and the log says why
+    assert result["far_min_mps"] < 5.5, result  # the far one fell in behind it (measured 1.48)
+    assert result["follower_need"] <= 1.0, result  # within the decel of the car behind
 
 
 # A two-lane random network of priority junctions (no lights) and dense traffic; on route 1 the

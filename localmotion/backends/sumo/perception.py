@@ -1,6 +1,8 @@
 """What the SUMO backend reports of the ego's surroundings each step: SUMO's leader, the lights
 of the route's junctions ahead while they say stop, right of way at the junctions ahead and the
-lanes' limits. Lights and junctions come from the reference path's own connections."""
+lanes' limits. Lights and junctions come from the reference path's own connections. While the
+path changes lanes, the car behind on the lane it changes to is asked to let the ego in, as
+SUMO's lane changer asks it (SUMO's drivers do not see a moveToXY ego's wish to change)."""
 
 from __future__ import annotations
 
@@ -20,7 +22,7 @@ from localmotion.backends.sumo.right_of_way import (
     must_yield,
 )
 from localmotion.backends.sumo.scenario import SumoScenario
-from localmotion.control.traffic import time_to_cover
+from localmotion.control.traffic import braking_needed, time_to_cover
 from localmotion.interfaces import Leader, SpeedLimit, StopPoint, StopReason, Surroundings
 
 IN_THE_WAY_MARGIN_M = 0.5  # a moving body this close to the ego's swept body is in its way [m]
@@ -91,18 +93,36 @@ class Perception:
 
     def _lane_change_hold(self, front_m: float, speed_mps: float, mode: int) -> list[StopPoint]:
         """A hold at the start of the path's lane change (where the ego is, once past it)
-        while a car behind on the lane it changes to is nearer than the gap that car needs
-        behind the ego: its secure gap in SUMO's lane-change model, its speed times its time
-        headway plus its braking distance less the ego's (`LANE_CHANGE`)."""
+        while the car behind on the lane it changes to is beside the ego (its front past the
+        ego's back) or could not stay behind it braking at its own `decel`, were the ego to
+        brake at its own: the gap SUMO's lane changer accepts. A car that could is asked to
+        let the ego in (`_ask_to_let_in`), as SUMO's changer asks the follower it needs."""
         vehicle = self._sim.vehicle
-        ego_brake_m = speed_mps * speed_mps / (2.0 * self._sc.ego.max_decel_mps2)
+        ego_decel_mps2 = self._sc.driver.comfort_decel_mps2  # the ego's decel in SUMO
+        ego_brake_m = speed_mps * speed_mps / (2.0 * ego_decel_mps2)
         for follower, gap_m in vehicle.getNeighbors(self._ego, mode & ~FOLLOWERS):
             v = vehicle.getSpeed(follower)
-            needed_m = v * vehicle.getTau(follower) + v * v / (2.0 * vehicle.getDecel(follower))
-            if gap_m < max(needed_m - ego_brake_m, 0.0):
+            beside = gap_m + vehicle.getMinGap(follower) < 0.0  # SUMO's gap leaves out minGap
+            if beside or braking_needed(gap_m + ego_brake_m, v) > vehicle.getDecel(follower):
                 start_m = self._ref.change_start_m(front_m)
                 return [StopPoint(max(start_m - front_m, 0.0), StopReason.LANE_CHANGE)]
+            self._ask_to_let_in(follower, v, max(gap_m, 0.0), speed_mps, ego_decel_mps2)
         return []
+
+    def _ask_to_let_in(
+        self, follower: str, speed_mps: float, gap_m: float, ego_mps: float, ego_decel_mps2: float
+    ) -> None:
+        """Ask `follower` (`gap_m` behind the ego, at `speed_mps`) to keep behind the ego
+        during the coming step: no faster than SUMO's car-following model would follow the
+        ego as its leader, braking no harder than its `decel` (`vehicle.slowDown` lasts the
+        step)."""
+        vehicle, dt_s = self._sim.vehicle, self._sc.sumo.step_length_s
+        follow_mps = vehicle.getFollowSpeed(
+            follower, speed_mps, gap_m, ego_mps, ego_decel_mps2, self._ego
+        )
+        if follow_mps < speed_mps:
+            floor_mps = max(speed_mps - vehicle.getDecel(follower) * dt_s, 0.0)
+            vehicle.slowDown(follower, max(follow_mps, floor_mps), dt_s)
 
     def _changing_to(self, front_m: float) -> int | None:
         """`vehicle.getNeighbors`' mode for the leaders on the lane the path changes to (left
