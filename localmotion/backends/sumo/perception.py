@@ -7,6 +7,7 @@ SUMO's lane changer asks it (SUMO's drivers do not see a moveToXY ego's wish to 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from types import ModuleType
 
 import numpy as np
@@ -67,10 +68,12 @@ class Perception:
             stops += self._lane_change_hold(front_m, speed_mps, mode)
         crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
         if crossing is not None:
+            inside = self._on_conflict_lanes(crossing)
             if driver.give_way:
                 cruise = min(limit.speed_mps for limit in limits)
-                stops += self._junction_stops(crossing, front_m, speed_mps, cruise)
-            ahead, crawls = self._in_the_way(self._on_conflict_lanes(crossing), crossing, front_m)
+                stops += self._junction_stops(crossing, inside, front_m, speed_mps, cruise)
+            everyone = [v for ids in inside.values() for v in ids]
+            ahead, crawls = self._in_the_way(everyone, crossing, front_m)
             stops += ahead
             limits += crawls
         return Surroundings(self._leader(speed_mps, mode), tuple(stops), limits)
@@ -164,24 +167,34 @@ class Perception:
         return None
 
     def _junction_stops(
-        self, crossing: Crossing, front_m: float, speed_mps: float, cruise_mps: float
+        self,
+        crossing: Crossing,
+        inside: dict[str, tuple[str, ...]],
+        front_m: float,
+        speed_mps: float,
+        cruise_mps: float,
     ) -> list[StopPoint]:
         """Where the ego must wait at `crossing` now, if anywhere (see `right_of_way`): for a
         vehicle on an internal lane crossing its way that is there while the ego would be
         (`CROSSING`), or, on a minor connection, for a vehicle with right of way that is
-        (`YIELD`; the ego counts on it braking as far as SUMO's impatience of the ego says)."""
+        (`YIELD`; the ego counts on it braking as far as SUMO's impatience of the ego says);
+        `inside`: the vehicles on each internal lane crossing its way (`_on_conflict_lanes`)."""
         wait_m = crossing.wait_s_m - front_m
         if wait_m <= 0.0:
             return []  # past the waiting point: clear the junction
         window = self._window(crossing, front_m, speed_mps, cruise_mps)
         gap_s = self._sc.driver.yield_gap_s
-        prio_lanes, conflict_lanes = self._foe_lanes(crossing)
-        inside = [foe for lane in conflict_lanes for foe in self._approaches(lane, crossing)]
-        if holds_crossing(inside, window, gap_s):
+        there = [f for lane, ids in inside.items() for f in self._approaches(lane, ids, crossing)]
+        if holds_crossing(there, window, gap_s):
             return [StopPoint(wait_m, StopReason.CROSSING)]
         if not gives_way(self._state(crossing)):
             return []
-        foes = [foe for lane in prio_lanes for foe in self._approaches(lane, crossing)]
+        lanes = self._sim.lane
+        foes = [
+            foe
+            for lane in self._foe_lanes(crossing)[0]
+            for foe in self._approaches(lane, lanes.getLastStepVehicleIDs(lane), crossing)
+        ]
         impatience = self._sim.vehicle.getImpatience(self._ego)
         if must_yield(foes, window, gap_s, impatience):
             return [StopPoint(wait_m, StopReason.YIELD)]
@@ -215,10 +228,11 @@ class Perception:
             self._foes[crossing] = (tuple(prio), tuple(conflicts))
         return self._foes[crossing]
 
-    def _on_conflict_lanes(self, crossing: Crossing) -> list[str]:
-        """The vehicles on the internal lanes that cross the ego's connection."""
+    def _on_conflict_lanes(self, crossing: Crossing) -> dict[str, tuple[str, ...]]:
+        """The vehicles on each internal lane that crosses the ego's connection, read once a
+        step for both the right of way and the bodies in the way."""
         lane = self._sim.lane
-        return [v for foe in self._foe_lanes(crossing)[1] for v in lane.getLastStepVehicleIDs(foe)]
+        return {foe: lane.getLastStepVehicleIDs(foe) for foe in self._foe_lanes(crossing)[1]}
 
     def _in_the_way(
         self, vehicles: list[str], crossing: Crossing, front_m: float
@@ -270,12 +284,11 @@ class Perception:
         around = ((0.0, half_m), (0.0, -half_m), (length_m, -half_m), (length_m, half_m))
         return [(fx - a * ux - side * uy, fy - a * uy + side * ux) for a, side in around]
 
-    def _approaches(self, lane: str, crossing: Crossing) -> list[Approach]:
-        """The vehicles on `lane` as they come to the junction at its end (or, on an internal
-        lane, go through it); one coming from outside is taken to pass through as long a
-        passage as the ego's through `crossing`."""
+    def _approaches(self, lane: str, ids: Sequence[str], crossing: Crossing) -> list[Approach]:
+        """The vehicles `ids` on `lane` as they come to the junction at its end (or, on an
+        internal lane, go through it); one coming from outside is taken to pass through as
+        long a passage as the ego's through `crossing`."""
         sim = self._sim
-        ids = sim.lane.getLastStepVehicleIDs(lane)
         if not ids:
             return []
         inside = lane.startswith(":")
