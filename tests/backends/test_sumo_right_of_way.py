@@ -362,7 +362,7 @@ def test_a_minor_road_in_dense_traffic_is_not_starved(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     sumo, ego = (json.loads(line) for line in done.stdout.splitlines() if line.startswith("{"))
     assert sumo["status"] == "goal", sumo  # measured: 149.8 s
-    assert (ego["status"], ego["collisions"]) == ("goal", 0), ego  # measured: 142.5 s
+    assert (ego["status"], ego["collisions"]) == ("goal", 0), ego  # measured: 142.3 s
     assert ego["time_s"] <= 1.5 * sumo["time_s"], (ego, sumo)
 
 
