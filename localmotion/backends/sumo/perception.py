@@ -1,10 +1,13 @@
 """What the SUMO backend reports of the ego's surroundings each step: SUMO's leader, the lights
 of the route's junctions ahead while they say stop, right of way at the junctions ahead and the
-lanes' limits. Lights and junctions come from the reference path's own connections."""
+lanes' limits. Lights and junctions come from the reference path's own connections. While the
+path changes lanes, the car behind on the lane it changes to is asked to let the ego in, as
+SUMO's lane changer asks it (SUMO's drivers do not see a moveToXY ego's wish to change)."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from types import ModuleType
 
 import numpy as np
@@ -20,7 +23,7 @@ from localmotion.backends.sumo.right_of_way import (
     must_yield,
 )
 from localmotion.backends.sumo.scenario import SumoScenario
-from localmotion.control.traffic import time_to_cover
+from localmotion.control.traffic import braking_needed, time_to_cover
 from localmotion.interfaces import Leader, SpeedLimit, StopPoint, StopReason, Surroundings
 
 IN_THE_WAY_MARGIN_M = 0.5  # a moving body this close to the ego's swept body is in its way [m]
@@ -65,10 +68,12 @@ class Perception:
             stops += self._lane_change_hold(front_m, speed_mps, mode)
         crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
         if crossing is not None:
+            inside = self._on_conflict_lanes(crossing)
             if driver.give_way:
                 cruise = min(limit.speed_mps for limit in limits)
-                stops += self._junction_stops(crossing, front_m, speed_mps, cruise)
-            ahead, crawls = self._in_the_way(self._on_conflict_lanes(crossing), crossing, front_m)
+                stops += self._junction_stops(crossing, inside, front_m, speed_mps, cruise)
+            everyone = [v for ids in inside.values() for v in ids]
+            ahead, crawls = self._in_the_way(everyone, crossing, front_m)
             stops += ahead
             limits += crawls
         return Surroundings(self._leader(speed_mps, mode), tuple(stops), limits)
@@ -91,18 +96,36 @@ class Perception:
 
     def _lane_change_hold(self, front_m: float, speed_mps: float, mode: int) -> list[StopPoint]:
         """A hold at the start of the path's lane change (where the ego is, once past it)
-        while a car behind on the lane it changes to is nearer than the gap that car needs
-        behind the ego: its secure gap in SUMO's lane-change model, its speed times its time
-        headway plus its braking distance less the ego's (`LANE_CHANGE`)."""
+        while the car behind on the lane it changes to is beside the ego (its front past the
+        ego's back) or could not stay behind it braking at its own `decel`, were the ego to
+        brake at its own: the gap SUMO's lane changer accepts. A car that could is asked to
+        let the ego in (`_ask_to_let_in`), as SUMO's changer asks the follower it needs."""
         vehicle = self._sim.vehicle
-        ego_brake_m = speed_mps * speed_mps / (2.0 * self._sc.ego.max_decel_mps2)
+        ego_decel_mps2 = self._sc.driver.comfort_decel_mps2  # the ego's decel in SUMO
+        ego_brake_m = speed_mps * speed_mps / (2.0 * ego_decel_mps2)
         for follower, gap_m in vehicle.getNeighbors(self._ego, mode & ~FOLLOWERS):
             v = vehicle.getSpeed(follower)
-            needed_m = v * vehicle.getTau(follower) + v * v / (2.0 * vehicle.getDecel(follower))
-            if gap_m < max(needed_m - ego_brake_m, 0.0):
+            beside = gap_m + vehicle.getMinGap(follower) < 0.0  # SUMO's gap leaves out minGap
+            if beside or braking_needed(gap_m + ego_brake_m, v) > vehicle.getDecel(follower):
                 start_m = self._ref.change_start_m(front_m)
                 return [StopPoint(max(start_m - front_m, 0.0), StopReason.LANE_CHANGE)]
+            self._ask_to_let_in(follower, v, max(gap_m, 0.0), speed_mps, ego_decel_mps2)
         return []
+
+    def _ask_to_let_in(
+        self, follower: str, speed_mps: float, gap_m: float, ego_mps: float, ego_decel_mps2: float
+    ) -> None:
+        """Ask `follower` (`gap_m` behind the ego, at `speed_mps`) to keep behind the ego
+        during the coming step: no faster than SUMO's car-following model would follow the
+        ego as its leader, braking no harder than its `decel` (`vehicle.slowDown` lasts the
+        step)."""
+        vehicle, dt_s = self._sim.vehicle, self._sc.sumo.step_length_s
+        follow_mps = vehicle.getFollowSpeed(
+            follower, speed_mps, gap_m, ego_mps, ego_decel_mps2, self._ego
+        )
+        if follow_mps < speed_mps:
+            floor_mps = max(speed_mps - vehicle.getDecel(follower) * dt_s, 0.0)
+            vehicle.slowDown(follower, max(follow_mps, floor_mps), dt_s)
 
     def _changing_to(self, front_m: float) -> int | None:
         """`vehicle.getNeighbors`' mode for the leaders on the lane the path changes to (left
@@ -144,24 +167,34 @@ class Perception:
         return None
 
     def _junction_stops(
-        self, crossing: Crossing, front_m: float, speed_mps: float, cruise_mps: float
+        self,
+        crossing: Crossing,
+        inside: dict[str, tuple[str, ...]],
+        front_m: float,
+        speed_mps: float,
+        cruise_mps: float,
     ) -> list[StopPoint]:
         """Where the ego must wait at `crossing` now, if anywhere (see `right_of_way`): for a
         vehicle on an internal lane crossing its way that is there while the ego would be
         (`CROSSING`), or, on a minor connection, for a vehicle with right of way that is
-        (`YIELD`; the ego counts on it braking as far as SUMO's impatience of the ego says)."""
+        (`YIELD`; the ego counts on it braking as far as SUMO's impatience of the ego says);
+        `inside`: the vehicles on each internal lane crossing its way (`_on_conflict_lanes`)."""
         wait_m = crossing.wait_s_m - front_m
         if wait_m <= 0.0:
             return []  # past the waiting point: clear the junction
         window = self._window(crossing, front_m, speed_mps, cruise_mps)
         gap_s = self._sc.driver.yield_gap_s
-        prio_lanes, conflict_lanes = self._foe_lanes(crossing)
-        inside = [foe for lane in conflict_lanes for foe in self._approaches(lane, crossing)]
-        if holds_crossing(inside, window, gap_s):
+        there = [f for lane, ids in inside.items() for f in self._approaches(lane, ids, crossing)]
+        if holds_crossing(there, window, gap_s):
             return [StopPoint(wait_m, StopReason.CROSSING)]
         if not gives_way(self._state(crossing)):
             return []
-        foes = [foe for lane in prio_lanes for foe in self._approaches(lane, crossing)]
+        lanes = self._sim.lane
+        foes = [
+            foe
+            for lane in self._foe_lanes(crossing)[0]
+            for foe in self._approaches(lane, lanes.getLastStepVehicleIDs(lane), crossing)
+        ]
         impatience = self._sim.vehicle.getImpatience(self._ego)
         if must_yield(foes, window, gap_s, impatience):
             return [StopPoint(wait_m, StopReason.YIELD)]
@@ -195,10 +228,11 @@ class Perception:
             self._foes[crossing] = (tuple(prio), tuple(conflicts))
         return self._foes[crossing]
 
-    def _on_conflict_lanes(self, crossing: Crossing) -> list[str]:
-        """The vehicles on the internal lanes that cross the ego's connection."""
+    def _on_conflict_lanes(self, crossing: Crossing) -> dict[str, tuple[str, ...]]:
+        """The vehicles on each internal lane that crosses the ego's connection, read once a
+        step for both the right of way and the bodies in the way."""
         lane = self._sim.lane
-        return [v for foe in self._foe_lanes(crossing)[1] for v in lane.getLastStepVehicleIDs(foe)]
+        return {foe: lane.getLastStepVehicleIDs(foe) for foe in self._foe_lanes(crossing)[1]}
 
     def _in_the_way(
         self, vehicles: list[str], crossing: Crossing, front_m: float
@@ -250,12 +284,11 @@ class Perception:
         around = ((0.0, half_m), (0.0, -half_m), (length_m, -half_m), (length_m, half_m))
         return [(fx - a * ux - side * uy, fy - a * uy + side * ux) for a, side in around]
 
-    def _approaches(self, lane: str, crossing: Crossing) -> list[Approach]:
-        """The vehicles on `lane` as they come to the junction at its end (or, on an internal
-        lane, go through it); one coming from outside is taken to pass through as long a
-        passage as the ego's through `crossing`."""
+    def _approaches(self, lane: str, ids: Sequence[str], crossing: Crossing) -> list[Approach]:
+        """The vehicles `ids` on `lane` as they come to the junction at its end (or, on an
+        internal lane, go through it); one coming from outside is taken to pass through as
+        long a passage as the ego's through `crossing`."""
         sim = self._sim
-        ids = sim.lane.getLastStepVehicleIDs(lane)
         if not ids:
             return []
         inside = lane.startswith(":")
