@@ -16,13 +16,16 @@ law, with speeds and gaps taken rearwards (`reverse_limit`), so it backs only as
 as the gap behind allows and not at all towards a vehicle closing in from behind.
 
 Everything here works on plain numbers; `localmotion.interfaces.traffic` maps a backend's
-surroundings onto them.
+surroundings onto them. The functions read a driver's parameters by name, from a
+`DriverConfig` or its `DriverLaw` (plain floats), and obstacles by index (a list of pairs, or
+an array of rows), so the compiled loop (`localmotion.run.kernel`) compiles them as they are.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from typing import NamedTuple
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -43,6 +46,21 @@ class DriverConfig(BaseModel):
     stop_line_margin_m: float = Field(
         1.0, ge=0, description="Distance kept before a stop line (light, yield line) [m]."
     )
+
+    @property
+    def law(self) -> DriverLaw:
+        """The parameters as plain floats, for compiled code."""
+        return DriverLaw(*(getattr(self, name) for name in DriverLaw._fields))
+
+
+class DriverLaw(NamedTuple):
+    """`DriverConfig`'s parameters as plain floats (what compiled code passes as `driver`)."""
+
+    time_headway_s: float  # [s]
+    min_gap_m: float  # [m]
+    comfort_decel_mps2: float  # [m/s²]
+    accel_exponent: float  # [1]
+    stop_line_margin_m: float  # [m]
 
 
 def free_accel(
@@ -82,11 +100,12 @@ def idm_accel(
     max_accel_mps2: float,
     speed_mps: float,
     v0_mps: float,
-    obstacles: Iterable[tuple[float, float]] = (),
+    obstacles: Sequence[Sequence[float]] = (),
 ) -> float:
     """IDM+ acceleration [m/s²] towards `v0_mps` behind every (gap [m], speed [m/s]) obstacle."""
     accel = free_accel(driver, max_accel_mps2, speed_mps, v0_mps)
-    for gap_m, lead_mps in obstacles:
+    for k in range(len(obstacles)):
+        gap_m, lead_mps = obstacles[k][0], obstacles[k][1]
         accel = min(accel, follow_accel(driver, max_accel_mps2, speed_mps, gap_m, lead_mps))
     return accel
 
@@ -109,6 +128,14 @@ def braking_needed(distance_m: float, speed_mps: float) -> float:
     return v * v / (2.0 * max(distance_m, MIN_GAP_CLAMP_M))
 
 
+def room_to_stop(
+    driver: DriverConfig, distance_m: float, speed_mps: float, decel_mps2: float
+) -> bool:
+    """Whether braking at `decel_mps2` stops from `speed_mps` `stop_line_margin_m` before a
+    line `distance_m` ahead."""
+    return braking_needed(distance_m - driver.stop_line_margin_m, speed_mps) <= decel_mps2
+
+
 def line_gap(driver: DriverConfig, distance_m: float) -> float:
     """The IDM gap that makes the vehicle stop `stop_line_margin_m` before a line `distance_m`
     ahead (IDM itself keeps s0 to whatever it stops behind) [m]."""
@@ -119,32 +146,29 @@ def backing_speed(
     driver: DriverConfig,
     max_accel_mps2: float,
     speed_mps: float,
-    obstacles: Iterable[tuple[float, float]],
+    obstacles: Sequence[Sequence[float]],
 ) -> float:
     """The speed ≤ 0 [m/s] of the fastest (gap [m], speed [m/s]) obstacle that comes towards
     the vehicle closer than the gap the vehicle wants to it; 0 when there is none. Only such an
     obstacle is a reason to back away: a far one, or a stop point, is not."""
-    return min(
-        (
-            lead_mps
-            for gap_m, lead_mps in obstacles
-            if lead_mps < 0.0
-            and follow_accel(driver, max_accel_mps2, speed_mps, gap_m, lead_mps) < 0.0
-        ),
-        default=0.0,
-    )
+    backing_mps = 0.0
+    for k in range(len(obstacles)):
+        gap_m, lead_mps = obstacles[k][0], obstacles[k][1]
+        closing = follow_accel(driver, max_accel_mps2, speed_mps, gap_m, lead_mps) < 0.0
+        if lead_mps < 0.0 and closing:
+            backing_mps = min(backing_mps, lead_mps)
+    return backing_mps
 
 
 def reverse_limit(
-    driver: DriverConfig, max_accel_mps2: float, behind: tuple[float, float] | None
+    driver: DriverConfig, max_accel_mps2: float, gap_m: float, follower_mps: float
 ) -> float:
     """The fastest backing [m/s, ≥ 0] the vehicle behind allows: the speed at which the gap
-    behind is the one IDM wants, s0 + v_f⁺·T + u·T + u·(u + v_f) / (2√(a·b)) = gap, for
-    behind = (gap from the back to its front [m], its speed v_f along the path [m/s], positive
-    when it comes towards the back); inf when nothing is behind."""
-    if behind is None:
+    behind is the one IDM wants, s0 + v_f⁺·T + u·T + u·(u + v_f) / (2√(a·b)) = gap, for the
+    gap from the back to its front `gap_m` and its speed along the path `follower_mps`
+    (positive when it comes towards the back); inf when nothing is behind (a NaN gap)."""
+    if math.isnan(gap_m):
         return math.inf
-    gap_m, follower_mps = behind
     room_m = gap_m - driver.min_gap_m - max(0.0, follower_mps) * driver.time_headway_s
     if room_m <= 0.0:
         return 0.0
@@ -158,19 +182,18 @@ def bounded_speed(
     max_accel_mps2: float,
     speed_mps: float,
     v0_mps: float,
-    obstacles: Iterable[tuple[float, float]],
+    obstacles: Sequence[Sequence[float]],
     dt_s: float,
-    behind: tuple[float, float] | None = None,
+    behind: Sequence[float] = (math.nan, math.nan),
 ) -> float:
     """The speed [m/s] the law allows after one period `dt_s`: v + a·dt, never below 0 nor
     below `backing_speed` (negative: back away), backing no faster than `reverse_limit`
-    allows for the vehicle `behind` (see there; None: nothing known behind)."""
-    obstacles = list(obstacles)
+    allows for the vehicle `behind` (its gap and speed, see there; NaN: nothing known)."""
     accel = idm_accel(driver, max_accel_mps2, speed_mps, v0_mps, obstacles)
     backing_mps = backing_speed(driver, max_accel_mps2, speed_mps, obstacles)
     if backing_mps < 0.0:  # from the speed it has, which may be backing already
         bound = max(backing_mps, speed_mps + accel * dt_s)
-        return max(bound, -reverse_limit(driver, max_accel_mps2, behind))
+        return max(bound, -reverse_limit(driver, max_accel_mps2, behind[0], behind[1]))
     return max(0.0, max(speed_mps, 0.0) + accel * dt_s)
 
 

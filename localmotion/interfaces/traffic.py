@@ -33,8 +33,8 @@ from localmotion.control.traffic import (
     DriverConfig,
     allowed_speed,
     bounded_speed,
-    braking_needed,
     line_gap,
+    room_to_stop,
 )
 from localmotion.control.types import Command, VehicleSpec, VehicleState
 
@@ -129,11 +129,9 @@ def must_stop(
     room at the braking limit (else it clears them), amber only at comfortable braking."""
     if stop.reason not in LINES or stop.reason is StopReason.END_OF_PATH:
         return True
-    room_m = stop.distance_m - driver.stop_line_margin_m
-    needed = braking_needed(room_m, speed_mps)
-    if stop.reason is StopReason.AMBER_LIGHT:
-        return needed <= driver.comfort_decel_mps2
-    return needed <= vehicle.max_decel_mps2
+    amber = stop.reason is StopReason.AMBER_LIGHT
+    decel_mps2 = driver.comfort_decel_mps2 if amber else vehicle.max_decel_mps2
+    return room_to_stop(driver, stop.distance_m, speed_mps, decel_mps2)
 
 
 def allowed_speed_here(surroundings: Surroundings, driver: DriverConfig) -> float:
@@ -166,9 +164,11 @@ def speed_bound(
             obstacles.append((gap, 0.0))
     if allowed_mps is None:
         allowed_mps = allowed_speed_here(surroundings, driver)
-    return bounded_speed(
-        driver, vehicle.max_accel_mps2, v, allowed_mps, obstacles, dt_s, surroundings.follower
-    )
+    behind = surroundings.follower or _NOTHING_BEHIND
+    return bounded_speed(driver, vehicle.max_accel_mps2, v, allowed_mps, obstacles, dt_s, behind)
+
+
+_NOTHING_BEHIND = (math.nan, math.nan)  # `bounded_speed`'s vehicle behind when none is known
 
 
 @runtime_checkable

@@ -9,6 +9,7 @@ and gives the tick's `TRAFFIC_COLUMNS`, from which `traffic_metrics` are compute
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -43,12 +44,14 @@ CLOSING_MPS = 0.1  # time-to-collision only while closing in faster than this [m
 
 
 # Lines whose stop-or-go is decided once, by kind: a light stays one line from amber to red.
+LIGHT, YIELD = 0.0, 1.0  # the kinds of line
 LINE_KINDS = {
-    StopReason.RED_LIGHT: "light",
-    StopReason.AMBER_LIGHT: "light",
-    StopReason.YIELD: "yield",
+    StopReason.RED_LIGHT: LIGHT,
+    StopReason.AMBER_LIGHT: LIGHT,
+    StopReason.YIELD: YIELD,
 }
 LINE_MATCH_M = 1.0  # a line reported this much off where last tick's one should be is another [m]
+UNDECIDED = -1  # `held_decision`: no line held matches
 
 
 class LineDecisions:
@@ -60,9 +63,10 @@ class LineDecisions:
 
     def __init__(self, driver: DriverConfig, vehicle: VehicleSpec, dt_s: float) -> None:
         self._driver, self._vehicle, self._dt_s = driver, vehicle, dt_s
-        self._tolerance_m = LINE_MATCH_M + vehicle.max_decel_mps2 * dt_s * dt_s
-        self._held: list[tuple[str, float, bool]] = []  # (kind, expected distance [m], stops)
-        self._seen: list[tuple[str, float, bool]] = []
+        self._tolerance_m = line_tolerance(vehicle.max_decel_mps2, dt_s)
+        # (kind, expected distance [m], 1.0: stops, 0.0: goes) of last tick's lines and this's
+        self._held: list[tuple[float, float, float]] = []
+        self._seen: list[tuple[float, float, float]] = []
         self._speed_mps = 0.0
 
     def start_tick(self, speed_mps: float) -> None:
@@ -75,19 +79,38 @@ class LineDecisions:
         kind = LINE_KINDS.get(stop.reason)
         if kind is None:
             return must_stop(stop, self._speed_mps, self._driver, self._vehicle)
-        decision = next(
-            (
-                stops
-                for held_kind, expected_m, stops in self._held
-                if held_kind == kind and abs(expected_m - stop.distance_m) <= self._tolerance_m
-            ),
-            None,
+        held = self._held
+        decision = held_decision(held, len(held), kind, stop.distance_m, self._tolerance_m)
+        stops = (
+            must_stop(stop, self._speed_mps, self._driver, self._vehicle)
+            if decision == UNDECIDED
+            else decision == 1
         )
-        if decision is None:
-            decision = must_stop(stop, self._speed_mps, self._driver, self._vehicle)
-        travel_m = max(self._speed_mps, 0.0) * self._dt_s
-        self._seen.append((kind, stop.distance_m - travel_m, decision))
-        return decision
+        expected_m = expected_distance(stop.distance_m, self._speed_mps, self._dt_s)
+        self._seen.append((kind, expected_m, 1.0 if stops else 0.0))
+        return stops
+
+
+def line_tolerance(max_decel_mps2: float, dt_s: float) -> float:
+    """How far off a line may be reported from where it was expected and still be it [m]."""
+    return LINE_MATCH_M + max_decel_mps2 * dt_s * dt_s
+
+
+def expected_distance(distance_m: float, speed_mps: float, dt_s: float) -> float:
+    """Where a line `distance_m` ahead is expected at the next tick [m]."""
+    return distance_m - max(speed_mps, 0.0) * dt_s
+
+
+def held_decision(
+    held: Sequence[Sequence[float]], count: int, kind: float, distance_m: float, tolerance_m: float
+) -> int:
+    """The decision (1 stop, 0 go) of the first of the `count` lines `held` (kind, expected
+    distance [m], 1.0: stops) of the `kind` expected within `tolerance_m` of `distance_m`;
+    `UNDECIDED` if none."""
+    for k in range(count):
+        if held[k][0] == kind and abs(held[k][1] - distance_m) <= tolerance_m:
+            return 1 if held[k][2] > 0.0 else 0
+    return UNDECIDED
 
 
 class TrafficGuard:

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from bisect import bisect_right
+from collections.abc import Sequence
 from functools import cached_property
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
@@ -56,7 +56,7 @@ class ScriptedVehicleConfig(_Model):
         return profile
 
     @cached_property
-    def _breaks(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
+    def breaks(self) -> tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]:
         """(times [s], speeds [m/s], arclength [m]) at the profile's points."""
         times, speeds = zip(*self.speed_profile, strict=True)
         s_m = [self.start_s_m]
@@ -66,24 +66,49 @@ class ScriptedVehicleConfig(_Model):
 
     def position_m(self, time_s: float) -> float:
         """Its arclength at `time_s` [m] (the profile integrated exactly)."""
-        times, speeds, s_m = self._breaks
-        if time_s <= 0.0:
-            return s_m[0]
-        k = bisect_right(times, time_s) - 1
-        if k == len(times) - 1:
-            return s_m[k] + speeds[k] * max(time_s - times[k], 0.0)
-        t0, v0 = times[k], speeds[k]
-        v_end = v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
-        return s_m[k] + 0.5 * (v0 + v_end) * (time_s - t0)
+        return profile_position(*self.breaks, time_s)
 
     def speed_mps(self, time_s: float) -> float:
         """Its speed at `time_s` [m/s]."""
-        times, speeds, _ = self._breaks
-        k = bisect_right(times, time_s) - 1
-        if k >= len(times) - 1:
-            return speeds[-1]
-        t0, v0 = times[k], speeds[k]
-        return v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
+        times, speeds, _ = self.breaks
+        return profile_speed(times, speeds, time_s)
+
+
+def last_break(times: Sequence[float], time_s: float) -> int:
+    """The index of the last of the increasing `times` at or before `time_s`, -1 if none
+    (`bisect_right(times, time_s) - 1`)."""
+    low, high = 0, len(times)
+    while low < high:
+        middle = (low + high) // 2
+        if time_s < times[middle]:
+            high = middle
+        else:
+            low = middle + 1
+    return low - 1
+
+
+def profile_position(
+    times: Sequence[float], speeds: Sequence[float], s_m: Sequence[float], time_s: float
+) -> float:
+    """The arclength at `time_s` [m] of a speed profile with the arclengths `s_m` at its
+    points (`ScriptedVehicleConfig.breaks`)."""
+    if time_s <= 0.0:
+        return s_m[0]
+    k = last_break(times, time_s)
+    if k == len(times) - 1:
+        return s_m[k] + speeds[k] * max(time_s - times[k], 0.0)
+    t0, v0 = times[k], speeds[k]
+    v_end = v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
+    return s_m[k] + 0.5 * (v0 + v_end) * (time_s - t0)
+
+
+def profile_speed(times: Sequence[float], speeds: Sequence[float], time_s: float) -> float:
+    """The speed at `time_s` [m/s] of a speed profile: linear between its points, held after."""
+    k = last_break(times, time_s)
+    if k >= len(times) - 1:
+        return speeds[len(speeds) - 1]
+    t0, v0 = times[k], speeds[k]
+    return v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
 
 
 class LeadVehicleConfig(ScriptedVehicleConfig):
@@ -118,12 +143,25 @@ class TrafficLightConfig(_Model):
 
     def phase(self, time_s: float) -> StopReason | None:
         """RED_LIGHT or AMBER_LIGHT while the light says stop, else None (green)."""
-        t = (time_s + self.offset_s) % (self.red_s + self.green_s + self.amber_s)
-        if t < self.red_s:
-            return StopReason.RED_LIGHT
-        if t < self.red_s + self.green_s:
-            return None
-        return StopReason.AMBER_LIGHT
+        phase = light_phase(self.red_s, self.green_s, self.amber_s, self.offset_s, time_s)
+        return _PHASES[phase]
+
+
+RED, GREEN, AMBER = 0, 1, 2  # a light's phases, as `light_phase` gives them
+_PHASES = (StopReason.RED_LIGHT, None, StopReason.AMBER_LIGHT)
+
+
+def light_phase(
+    red_s: float, green_s: float, amber_s: float, offset_s: float, time_s: float
+) -> int:
+    """The phase (RED, GREEN or AMBER) at `time_s` of a light cycling red → green → amber,
+    `offset_s` into its cycle at the start."""
+    t = (time_s + offset_s) % (red_s + green_s + amber_s)
+    if t < red_s:
+        return RED
+    if t < red_s + green_s:
+        return GREEN
+    return AMBER
 
 
 class ObstacleConfig(_Model):
@@ -136,7 +174,12 @@ class ObstacleConfig(_Model):
 
     def present(self, time_s: float) -> bool:
         """Whether it stands on the path at `time_s`."""
-        return self.until_s is None or time_s < self.until_s
+        return stands(math.inf if self.until_s is None else self.until_s, time_s)
+
+
+def stands(until_s: float, time_s: float) -> bool:
+    """Whether an obstacle that leaves the path at `until_s` (inf: never) stands at `time_s`."""
+    return time_s < until_s
 
 
 class KinematicTraffic(_Model):
