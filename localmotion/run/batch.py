@@ -1,14 +1,15 @@
 """Which engine runs an episode, and the episodes of a batch run on it.
 
 The rule, the one place it is decided (`engine_of`): an episode runs on the compiled loop
-(`localmotion.run.compiled`) when its backend is the kinematic one without scripted traffic,
-its vehicle is `batchable` (ideal actuators and sensing, a model the loop states: the
-kinematic ones and CommonRoad's two single-track ones), its controller declares a
-`compiled_law` and, on a path with cusps, reverses at them; every other
-episode runs on the scalar loop (`run_episode`). The rule reads only the episode itself, so
-the same episode runs on the same engine, and gives the same bits, however a sweep is split
-over executors and workers. `iter_episodes` runs tasks by that rule and says which engine ran
-each; both engines give the same `EpisodeResult` (every metric within 1e-12).
+(`localmotion.run.compiled`) when its backend is the kinematic one, its scripted traffic (if
+any) bounds a controller that does not read the surroundings, its vehicle is `batchable`
+(ideal actuators and sensing, a model the loop states: the kinematic ones and CommonRoad's
+two single-track ones), its controller declares a `compiled_law` and, on a path with cusps,
+reverses at them; every other episode runs on the scalar loop (`run_episode`). The rule
+reads only the episode itself, so the same episode runs on the same engine, and gives the
+same bits, however a sweep is split over executors and workers. `iter_episodes` runs tasks
+by that rule and says which engine ran each; both engines give the same `EpisodeResult`
+(every metric within 1e-12).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from localmotion.backends.kinematic import KinematicScenario
 from localmotion.backends.kinematic.backend import initial_pose
 from localmotion.control import CompiledLaw, ControllerConfig, VehicleState
 from localmotion.geometry import Path
+from localmotion.interfaces.traffic import reads_surroundings
 from localmotion.plugins import controllers, make_backend, make_controller
 from localmotion.run.episode import EpisodeResult, run_episode
 from localmotion.run.tasks import EpisodeTask, Prepared
@@ -40,13 +42,24 @@ def tracks_sections(config: ControllerConfig, path: Path) -> bool:
     return getattr(config, "reverse_at_cusps", True) or not path.cusp_vertices
 
 
+def runs_traffic(task: EpisodeTask) -> bool:
+    """Whether the compiled loop runs the scripted traffic of the task's kinematic scenario:
+    none, or every kind of it with a controller that neither reads the surroundings nor
+    answers traffic itself (the traffic guard bounds its speed)."""
+    if task.scenario.traffic.empty:  # type: ignore[attr-defined]
+        return True
+    registered = controllers()
+    kind = task.controller.type
+    return kind in registered and not reads_surroundings(registered.get(kind).cls)
+
+
 def engine_of(
     index: int, task: EpisodeTask, cache: dict[Any, Any]
 ) -> tuple[Prepared, CompiledLaw] | None:
     """The episode set up for the compiled loop with its controller's law, or None where
     the scalar loop runs it (`cache` keeps the paths built across the tasks of a batch)."""
     scenario, config = task.scenario, task.controller
-    if not isinstance(scenario, KinematicScenario) or not scenario.traffic.empty:
+    if not isinstance(scenario, KinematicScenario) or not runs_traffic(task):
         return None
     if not scenario.vehicle.batchable:  # actuators, sensing or the drift model: scalar loop
         return None

@@ -16,17 +16,16 @@ from localmotion.control import CompiledLaw, FollowerConfig, VehicleSpec
 from localmotion.control.dynamics import DynamicConfig
 from localmotion.geometry import Path, ProgressTracker, split_at_cusps
 from localmotion.interfaces import Status
-from localmotion.run import compiled_metrics, kernel
+from localmotion.run import compiled_metrics, compiled_traffic, kernel
 from localmotion.run.episode import EpisodeResult
 from localmotion.run.log import TABLE_ROWS, TableLog
-from localmotion.run.metrics import FIGURES, Metrics, assemble_metrics
+from localmotion.run.metrics import FIGURES, Metrics, assemble_metrics, stops
 from localmotion.run.tasks import Prepared
-from localmotion.run.traffic import quiet_traffic_metrics
+from localmotion.run.traffic import quiet_traffic_metrics, traffic_metrics
 
 _STATUSES = list(Status)  # a status code is its index here, as the loop reports it
-_CODES = np.array(
-    [_STATUSES.index(s) for s in (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT, Status.STUCK)]
-)
+_ENDS = (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT, Status.STUCK, Status.COLLISION)
+_CODES = np.array([_STATUSES.index(s) for s in _ENDS])
 
 
 def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
@@ -39,17 +38,41 @@ def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
     arrays = kernel_path(m.path, law.curvature_ranges)
     params, start, vehicle = _kernel_inputs(m, scenario)
     law_params, work = law.values(m.task.controller, m.vehicle), np.empty(kernel.WORK_SIZE)
-    log = np.empty((TABLE_ROWS, int(scenario.time_limit_s / scenario.dt_s) + 3))
+    capacity = int(scenario.time_limit_s / scenario.dt_s) + 3
+    log = np.empty((TABLE_ROWS, capacity))
+    traffic, tlog = _NO_TRAFFIC, _NO_TRAFFIC_LOG
+    if not scenario.traffic.empty:
+        traffic = compiled_traffic.traffic_inputs(scenario, m.vehicle, m.path.length_m)
+        tlog = np.empty((len(compiled_traffic.ROWS), capacity))
     start_ns = time.perf_counter_ns()
     ticks, code = kernel.loop_for(law, *vehicle).run_episode(
-        *arrays, params, law_params, start, _CODES, log, work
+        *arrays, params, law_params, start, _CODES, log, work, traffic, tlog
     )
     log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
     if code < 0:  # DROPPED or FULL
         return None
     final = _STATUSES[code]
     result = TableLog(vehicle_kind=m.vehicle.kind, table=log[:, :ticks].copy())
+    if tlog is not _NO_TRAFFIC_LOG:
+        _traffic_log(result, tlog[:, :ticks])
     return EpisodeResult(final, _metrics(result, m.path, final), result, m.path)
+
+
+_NO_TRAFFIC = compiled_traffic.no_traffic()
+_NO_TRAFFIC_LOG = np.empty((len(compiled_traffic.ROWS), 0))
+
+
+def _traffic_log(log: TableLog, tlog: np.ndarray) -> None:
+    """The traffic rows of a compiled episode into `log`: its traffic columns (NaN at the
+    ticks that logged none), whether any tick logged some, and its events."""
+    flags = tlog[-1].astype(int)
+    log.traffic_table = tlog[:-1].copy()
+    log.traffic_logged = bool(np.any(flags & int(compiled_traffic.LOGGED)))
+    time_s = log.table[0]
+    for tick in np.flatnonzero(flags > int(compiled_traffic.LOGGED)):
+        for flag, event in compiled_traffic.EVENTS:
+            if flags[tick] & int(flag):
+                log.events.append((float(time_s[tick]), event))
 
 
 def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
@@ -59,7 +82,12 @@ def _metrics(log: TableLog, path: Path, status: Status) -> Metrics:
     values = out.tolist()
     figures = dict(zip(FIGURES, values, strict=False))  # all but the last, the hard brakes
     metrics = assemble_metrics(figures, path, status, log.events)
-    metrics.update(quiet_traffic_metrics(int(values[-1])))
+    if log.traffic_logged:  # as `episode_metrics`
+        cols = log.columns()
+        metrics.update(traffic_metrics(cols))
+        metrics["stops"] = stops(cols["speed_mps"], cols["time_s"])
+    else:
+        metrics.update(quiet_traffic_metrics(int(values[-1])))
     return metrics
 
 

@@ -42,6 +42,7 @@ from localmotion.geometry import path as geometry_path
 from localmotion.geometry.arrays import END_COS, END_SIN, GEO, PROJECTION, WINDOW
 from localmotion.run import episode as episode_rules
 from localmotion.run import log as run_log
+from localmotion.run.compiled_traffic import bound, has_traffic, observe
 from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeEnd
 from localmotion.run.log import LOG_COLUMNS
 
@@ -518,25 +519,30 @@ def _passed(geo, tol, state, last, speed_cmd, offset, receding, codes) -> tuple[
 
 
 @_inline
-def _timed_out(p, time_s: float, progress: float, beyond_s: float, anchor, codes) -> int:
-    """`EpisodeEnd._timed_out` without traffic: missed goal once the recovery time is over,
-    stuck once `stuck_after_s` pass without progress (`anchor`: progress, time); else -1."""
+def _timed_out(p, time_s, progress, beyond_s, anchor, codes, held: bool) -> int:
+    """`EpisodeEnd._timed_out`: missed goal once the recovery time is over, stuck once
+    `stuck_after_s` pass without progress while traffic does not hold the ego (`anchor`:
+    progress, time); else -1."""
     if not math.isnan(beyond_s) and time_s - beyond_s >= p[_RECOVERY]:
         return codes[1]
-    if not progress < anchor[0] + _PROGRESS_M:
+    if held or not progress < anchor[0] + _PROGRESS_M:
         anchor[0], anchor[1] = progress, time_s
     elif time_s - anchor[1] >= p[_STUCK_AFTER]:
         return codes[3]
     return -1
 
 
-def run_episode(seg, s_vertex, vertex, geo, sections, p, lp, start, codes, log, work):
+def run_episode(
+    seg, s_vertex, vertex, geo, sections, p, lp, start, codes, log, work, traffic, tlog
+):
     """Step one episode to its end: (ticks logged into `log`, status code).
 
     The arrays are those of the module's docstring, of all the path's sections; `codes`: the
-    status codes of goal, missed goal, time limit and stuck; `log`: the log's columns ×
-    capacity, a column per tick (its first LOGGED rows written); `work`: WORK_SIZE items of
-    scratch. The status is DROPPED or FULL when the scalar loop must run the episode."""
+    status codes of goal, missed goal, time limit, stuck and collision; `log`: the log's
+    columns × capacity, a column per tick (its first LOGGED rows written); `work`: WORK_SIZE
+    items of scratch; `traffic`: the scripted traffic (`compiled_traffic.traffic_inputs`),
+    and `tlog` the log its rows (`compiled_traffic.ROWS`) go into, as `log`. The status is
+    DROPPED or FULL when the scalar loop must run the episode."""
     state, proj, local = work[:_PROJ_AT], work[_PROJ_AT:_LOOP_AT], work[_LOOP_AT:_LAST_AT]
     last, memory = work[_LAST_AT:_MEMORY_AT], work[_MEMORY_AT:_ANCHOR_AT]
     anchor = work[_ANCHOR_AT:]
@@ -548,17 +554,26 @@ def run_episode(seg, s_vertex, vertex, geo, sections, p, lp, start, codes, log, 
     receding, beyond_s = False, math.nan
     anchor[0], anchor[1] = -math.inf, 0.0
     arrays, tol, k, final = (seg, s_vertex, vertex, geo), p[_END_TOL], 0, sections.shape[0] - 1
+    scripted = has_traffic(traffic)
     for tick in range(log.shape[1]):
         k = _track(arrays, sections, k, tick == 0, state[0], state[1], state[3], local)
+        collided = scripted and observe(
+            traffic, _whole_s(local, sections, k), sections[k, 3] > 0.0, state[4], tlog, tick
+        )
         arrived, c, s = _control(arrays, sections, p, lp, state, proj, k, local, memory, log, tick)
+        applied, held = log[7, tick], False
+        if scripted:
+            applied, held = bound(traffic, state[3], log[7, tick], tlog, tick)
         section = _section(arrays, sections, k)
         _log_tick(section, sections, k, state, local, log, tick)
+        if collided:  # the backend's end, reported
+            return tick + 1, codes[4]
         near = k == final and local[2] >= section[3][0] - tol
         code, receding, beyond_s = _ending(
             section[3], p, state, c, s, last, log[7, tick], arrived, near, receding, beyond_s, codes
         )
         if code < 0:
-            code = _timed_out(p, state[4], log[9, tick], beyond_s, anchor, codes)
+            code = _timed_out(p, state[4], log[9, tick], beyond_s, anchor, codes, held)
         if code >= 0:
             return tick + 1, code
         if not (math.isfinite(log[7, tick]) and math.isfinite(log[8, tick])):
@@ -567,8 +582,14 @@ def run_episode(seg, s_vertex, vertex, geo, sections, p, lp, start, codes, log, 
             return tick + 1, codes[2]
         if k == final:  # `EpisodeEnd` keeps the last tick's state on the last section only
             last[0], last[1], last[2], last[3] = state[0], state[1], c, s
-        _step(p, state, c, s, log[7, tick], log[8, tick])
+        _step(p, state, c, s, applied, log[8, tick])
     return log.shape[1], FULL
+
+
+@_inline
+def _whole_s(local, sections, k: int) -> float:
+    """The arclength on the whole path of the progress `local` on section k [m]."""
+    return local[2] + sections[k, 2] if k > 0 else local[2]
 
 
 @_inline
@@ -578,7 +599,7 @@ def _log_tick(section, sections, k: int, state, local, log, tick: int) -> None:
     log[0, tick], log[1, tick], log[2, tick] = state[4], state[0], state[1]
     log[3, tick], log[4, tick], log[5, tick] = state[2], state[3], state[5]
     log[6, tick] = state[6]
-    log[9, tick] = local[2] + sections[k, 2] if k > 0 else local[2]
+    log[9, tick] = _whole_s(local, sections, k)
     log[10, tick] = math.copysign(local[4], local[5])
     heading = section[0][int(local[3]), 6]  # the direction of the closest point's segment
     if sections[k, 3] > 0.0:

@@ -106,13 +106,20 @@ def json_safe(value: Any, non_finite: Literal["null", "text"] = "null") -> Any:
 
 @dataclass
 class TableLog(EpisodeLog):
-    """An episode log the engine filled as one table: a row per column of `LOG_COLUMNS` up to
-    `compute_us`; the traffic columns after it, which the kinematic engine never has, are NaN."""
+    """An episode log the engine filled as tables: a row per column of `LOG_COLUMNS` up to
+    `compute_us` (`table`), and one per `TRAFFIC_COLUMNS` (`traffic_table`, NaN at the ticks
+    without surroundings; None: none at all, every traffic column NaN). `traffic_logged`:
+    some tick had surroundings (as a non-empty `EpisodeLog.traffic`)."""
 
     table: np.ndarray = field(default_factory=lambda: np.empty((TABLE_ROWS, 0)))
+    traffic_table: np.ndarray | None = None
+    traffic_logged: bool = False
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every column as a float array (name -> values)."""
         cols = dict(zip(LOG_COLUMNS, self.table, strict=False))
-        cols.update(_traffic_columns({}, self.table.shape[1]))
+        if self.traffic_table is None:
+            cols.update(_traffic_columns({}, self.table.shape[1]))
+        else:
+            cols.update(zip(TRAFFIC_COLUMNS, self.traffic_table, strict=True))
         return cols

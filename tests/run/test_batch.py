@@ -28,7 +28,7 @@ from localmotion.geometry.arrays import point_ahead
 from localmotion.plugins import controllers, make_backend, make_controller, register_plugin
 from localmotion.plugins.manager import unregister_plugin
 from localmotion.run import run_episode
-from localmotion.run.batch import BATCHED, SCALAR, EpisodeTask, run_episodes
+from localmotion.run.batch import BATCHED, SCALAR, EpisodeTask, run_episodes, run_task
 from localmotion.run.episode import EpisodeResult
 from localmotion.testing import EDGE_VEHICLES, edge_cases
 
@@ -348,3 +348,112 @@ def test_batched_equals_scalar_on_reversing_paths(controller: str) -> None:
         _assert_same(where, result, task)
     reversed_goal = results[0][0].log.columns()["cmd_speed_mps"]
     assert results[0][0].status.value == "goal" and (reversed_goal < 0.0).any(), controller
+
+
+FRONT_M = 3.5  # the ego's front ahead of its pose, in the traffic cases [m]
+
+
+def _traffic_case(traffic: dict, **scenario: object) -> dict:
+    """A scenario on a straight road at 8 m/s, braking at up to 4 m/s², in `traffic`."""
+    return {
+        "type": "kinematic",
+        "path": {"type": "straight", "length_m": 70.0},
+        "vehicle": {"type": "bicycle", "max_speed_mps": 12.0, "max_decel_mps2": 4.0},
+        "initial_speed_mps": 8.0,
+        "time_limit_s": 16.0,
+        "dt_s": 0.05,
+        "traffic": {"ego_front_m": FRONT_M, **traffic},
+        **scenario,
+    }
+
+
+def _red_at(before_m: float) -> dict:
+    """The ego at 8 m/s, its light turning red when its front is `before_m` before the line:
+    stopping 1 m before it from 9 m takes the braking limit, 4 m/s² (the ego, a tick of
+    0.4 m later, clears the line from 9 m and stops from 9.05 m)."""
+    line_m = FRONT_M + 8.0 * 2.0 + before_m
+    light = {"s_m": line_m, "red_s": 5.0, "green_s": 2.0, "amber_s": 0.0, "offset_s": 5.0}
+    return _traffic_case({"lights": [light]})
+
+
+TRAFFIC_CASES = {
+    "a leader braking to a stop, then driving on": _traffic_case(
+        {
+            "leader": {
+                "start_s_m": 12.0,
+                "speed_profile": [[0, 8.0], [2, 8.0], [4, 0.0], [7, 0.0], [8, 8.0]],
+            }
+        },
+        stuck_after_s=2.0,  # held behind it for longer: not stuck
+    ),
+    "red at the braking limit: cleared": _red_at(9.0),
+    "red within the braking limit: stopped for": _red_at(9.05),
+    "an amber light, then red, and an obstacle leaving": _traffic_case(
+        {
+            "lights": [
+                {"s_m": 30.0, "red_s": 3.0, "green_s": 4.0, "amber_s": 2.0, "offset_s": 7.0}
+            ],
+            "obstacles": [{"s_m": 45.0, "until_s": 9.0}],
+        }
+    ),
+    "a leader backing towards the ego, a vehicle behind": _traffic_case(
+        {
+            "ego_back_m": 1.0,
+            "leader": {
+                "start_s_m": 20.0,
+                "speed_profile": [[0, 0.0], [1, -2.0], [3, -2.0], [4, 0.0], [6, 0.0], [7, 6.0]],
+            },
+            "follower": {"start_s_m": 2.0, "speed_profile": [[0, 0.0], [2, 0.5], [3, 0.0]]},
+        },
+        initial_pose={"x_m": 10.0, "y_m": 0.0},
+        initial_speed_mps=0.0,
+        vehicle={"type": "bicycle", "max_speed_mps": 12.0, "max_reverse_speed_mps": 2.0},
+        stuck_after_s=2.0,
+    ),
+    "a leader backing into an ego that cannot reverse": _traffic_case(
+        {"leader": {"start_s_m": 12.0, "speed_profile": [[0, 0.0], [1, -3.0]]}},
+        initial_speed_mps=0.0,
+        vehicle={"type": "bicycle", "max_reverse_speed_mps": 0.0},
+    ),
+    "a collision with a standing obstacle": _traffic_case(
+        {"obstacles": [{"s_m": 8.0}]}, initial_speed_mps=12.0
+    ),
+    "a three-point turn, traffic after its second cusp": {
+        "type": "kinematic",
+        "path": {"type": "three_point_turn"},
+        "vehicle": {"type": "bicycle", "max_reverse_speed_mps": 1.0},
+        "time_limit_s": 30.0,
+        "traffic": {
+            "ego_front_m": 0.3,
+            "ego_back_m": 0.1,
+            "lights": [{"s_m": 9.5, "red_s": 14.0, "green_s": 30.0, "offset_s": 0.0}],
+            "obstacles": [{"s_m": 11.0, "until_s": 20.0}],
+        },
+    },
+}
+TRAFFIC_EVENTS = ("collision", "red_light_violation")
+
+
+@pytest.mark.parametrize("controller", BUILT_IN)
+def test_batched_equals_scalar_in_scripted_traffic(controller: str) -> None:
+    """Every traffic rule is in the compiled loop: the leader, the vehicle behind, the lights
+    and their decisions at the braking limit, obstacles, collisions, on a cusp path too."""
+    tasks = [
+        EpisodeTask(
+            load_run({"scenario": scenario, "controller": {"type": controller}}).scenario,
+            controllers().get(controller).config(target_speed_mps=8.0),
+        )
+        for scenario in TRAFFIC_CASES.values()
+    ]
+    statuses, red_stops = [], []
+    for case, task, (result, engine) in zip(TRAFFIC_CASES, tasks, run_episodes(tasks), strict=True):
+        where = f"{controller}: {case}"
+        assert engine == BATCHED, where
+        _assert_same(where, result, task)
+        scalar = run_task(task)
+        events = [e for e in scalar.log.events if e[1] in TRAFFIC_EVENTS]
+        assert result.log.events == events, where
+        statuses.append(result.status.value)
+        red_stops.append(result.metrics["red_light_stops"])
+    assert statuses[-3:-1] == ["collision", "collision"] and "goal" in statuses
+    assert red_stops[1:3] == [0, 1]  # the braking limit lies between the two lights
