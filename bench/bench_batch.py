@@ -1,11 +1,12 @@
 """The compiled kinematic engine against the scalar episode loop, side by side in one process.
 
     python bench/bench_batch.py [--episodes 1000] [--scalar-sample 40] [--controller NAME]
-                                [--rounds N] [--json FILE] [--against REV]
+                                [--traffic] [--rounds N] [--json FILE] [--against REV]
 
 A sweep of `episodes` kinematic episodes — pure_pursuit (or another built-in controller) with a
 grid of 20 settings (the lookahead schedule; Stanley's gain and softening) on five built-in
-shapes, each seed with a random start offset — is run by the compiled engine
+shapes, each seed with a random start offset (with `--traffic`, in scripted traffic: a lead
+vehicle that stops and drives on, a light, an obstacle that leaves) — is run by the compiled engine
 (`localmotion.run.batch.iter_episodes`: the compiled loop, metrics and logs included; the
 one-off load of the compiled code, timed first on one episode, apart) and, for an evenly
 spaced sample of the same episodes, by the scalar loop (`run_task`). Each keeps an episode's
@@ -37,10 +38,20 @@ GRIDS = {
 }
 TIMING = ("mean_compute_us", "p95_compute_us")
 BIG_SWEEP = 1_000 * 20 * 10
+TRAFFIC = {
+    "ego_front_m": 0.3,
+    "leader": {
+        "start_s_m": 4.0,
+        "speed_profile": [[0, 1.0], [6, 1.0], [8, 0.0], [11, 0.0], [12, 1.5]],
+    },
+    "lights": [{"s_m": 12.0, "red_s": 6.0, "green_s": 20.0, "amber_s": 2.0, "offset_s": 15.0}],
+    "obstacles": [{"s_m": 20.0, "until_s": 18.0}],
+}
 
 
-def sweep(count: int, controller: str = "pure_pursuit") -> list[EpisodeTask]:
-    """`count` episodes: parameter grid x shapes x seeds, in that order, cycling."""
+def sweep(count: int, controller: str = "pure_pursuit", traffic: bool = False) -> list[EpisodeTask]:
+    """`count` episodes: parameter grid x shapes x seeds, in that order, cycling (in
+    `TRAFFIC` with `traffic`)."""
     axes = GRIDS["stanley" if controller == "stanley" else "pursuit"]
     grid = list(itertools.product(*axes.values(), SHAPES))
     tasks = []
@@ -51,6 +62,7 @@ def sweep(count: int, controller: str = "pure_pursuit") -> list[EpisodeTask]:
                 "type": "kinematic",
                 "path": {"type": shape},
                 "perturbation": {"lateral_std_m": 0.15, "yaw_std_rad": 0.05},
+                **({"traffic": TRAFFIC} if traffic else {}),
             },
             "controller": {"type": controller, **dict(zip(axes, settings, strict=True))},
             "seed": k // len(grid),
@@ -78,7 +90,7 @@ def largest_difference(a: dict, b: dict) -> float:
 def measure(args: argparse.Namespace) -> dict[str, float]:
     """One round's figures: CPU µs per tick of each engine, their ratio, the largest metric
     difference on the sample, and the compiled engine holding every log."""
-    tasks = sweep(args.episodes, args.controller)
+    tasks = sweep(args.episodes, args.controller, args.traffic)
     start = time.process_time()
     run_episodes(tasks[:1])  # loads the compiled loop (numba, its cached code), once a process
     load_s = time.process_time() - start
@@ -117,4 +129,5 @@ if __name__ == "__main__":
     parser.add_argument("--episodes", type=int, default=1000)
     parser.add_argument("--scalar-sample", type=int, default=40)
     parser.add_argument("--controller", default="pure_pursuit", help="a built-in controller")
+    parser.add_argument("--traffic", action="store_true", help="in scripted traffic")
     harness.main(parser, measure)

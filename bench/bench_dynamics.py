@@ -55,7 +55,6 @@ from localmotion.control.dynamics import (
 from localmotion.geometry import Pose2D
 from localmotion.plugins import make_backend, make_controller
 from localmotion.run import batch, compiled, compiled_vehicle, kernel, run_episode
-from localmotion.run.log import TABLE_ROWS
 from localmotion.run.tasks import EpisodeTask
 from localmotion.sweep import BenchmarkPlan, InlineExecutor, resolve_benchmark
 from localmotion.sweep.engines import BatchedExecutor
@@ -121,12 +120,7 @@ def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
     chosen = batch.engine_of(0, task, {})
     assert chosen is not None, "an episode for the compiled loop"
     prepared, law = chosen
-    arrays = compiled.kernel_path(prepared.path, law.curvature_ranges)
-    params, start, vehicle = compiled._kernel_inputs(prepared, task.scenario)  # type: ignore[arg-type]
-    law_params = law.values(task.controller, prepared.vehicle)
-    log = np.empty((TABLE_ROWS, int(task.scenario.time_limit_s / task.scenario.dt_s) + 3))
-    work = np.empty(kernel.WORK_SIZE)
-    arguments = (*arrays, params, law_params, start, compiled._CODES, log, work)
+    arguments, vehicle = compiled.kernel_arguments(prepared, law)
     loop = kernel.loop_for(law, *vehicle).run_episode
     loop(*arguments)  # the compiled code loaded (compiled on a first run)
     return harness.best_of(lambda: lambda: loop(*arguments)[0], repeats)

@@ -19,7 +19,6 @@ from bench_batch import sweep
 
 from localmotion.plugins import controllers
 from localmotion.run import batch, compiled, kernel
-from localmotion.run.log import TABLE_ROWS
 
 
 def kernel_inputs(name: str, episodes: int) -> list[tuple[np.ndarray, ...]]:
@@ -30,13 +29,7 @@ def kernel_inputs(name: str, episodes: int) -> list[tuple[np.ndarray, ...]]:
         chosen = batch.engine_of(k, task, cache)
         assert chosen is not None, "an episode for the compiled loop"
         prepared, law = chosen
-        arrays = compiled.kernel_path(prepared.path, law.curvature_ranges)
-        params, start, _ = compiled._kernel_inputs(prepared, task.scenario)  # type: ignore[arg-type]
-        law_params = law.values(task.controller, prepared.vehicle)
-        capacity = int(task.scenario.time_limit_s / task.scenario.dt_s) + 3
-        log = np.empty((TABLE_ROWS, capacity))
-        work = np.empty(kernel.WORK_SIZE)
-        inputs.append((*arrays, params, law_params, start, compiled._CODES, log, work))
+        inputs.append(compiled.kernel_arguments(prepared, law)[0])
     return inputs
 
 

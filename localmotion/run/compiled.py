@@ -34,6 +34,24 @@ def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
     cannot finish it (a non-finite command), which the scalar loop must run. A tick's
     `compute_us` is the episode's time in the compiled loop (controller, vehicle model,
     episode end) per tick."""
+    arguments, vehicle = kernel_arguments(m, law)
+    *_, log, _work, _traffic, tlog = arguments
+    start_ns = time.perf_counter_ns()
+    ticks, code = kernel.loop_for(law, *vehicle).run_episode(*arguments)
+    log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
+    if code < 0:  # DROPPED or FULL
+        return None
+    final = _STATUSES[code]
+    result = TableLog(vehicle_kind=m.vehicle.kind, table=log[:, :ticks].copy())
+    if tlog is not _NO_TRAFFIC_LOG:
+        _traffic_log(result, tlog[:, :ticks])
+    return EpisodeResult(final, _metrics(result, m.path, final), result, m.path)
+
+
+def kernel_arguments(m: Prepared, law: CompiledLaw) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
+    """The episode's arguments of `kernel.run_episode` with its controller's `law` (the log,
+    the traffic log and the scratch as empty buffers) and its vehicle model's (`loop_for`'s
+    `advance` and `rebound`)."""
     scenario: KinematicScenario = m.task.scenario  # type: ignore[assignment]
     arrays = kernel_path(m.path, law.curvature_ranges)
     params, start, vehicle = _kernel_inputs(m, scenario)
@@ -44,18 +62,8 @@ def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
     if not scenario.traffic.empty:
         traffic = compiled_traffic.traffic_inputs(scenario, m.vehicle, m.path.length_m)
         tlog = np.empty((len(compiled_traffic.ROWS), capacity))
-    start_ns = time.perf_counter_ns()
-    ticks, code = kernel.loop_for(law, *vehicle).run_episode(
-        *arrays, params, law_params, start, _CODES, log, work, traffic, tlog
-    )
-    log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
-    if code < 0:  # DROPPED or FULL
-        return None
-    final = _STATUSES[code]
-    result = TableLog(vehicle_kind=m.vehicle.kind, table=log[:, :ticks].copy())
-    if tlog is not _NO_TRAFFIC_LOG:
-        _traffic_log(result, tlog[:, :ticks])
-    return EpisodeResult(final, _metrics(result, m.path, final), result, m.path)
+    arguments = (*arrays, params, law_params, start, _CODES, log, work, traffic, tlog)
+    return arguments, vehicle
 
 
 _NO_TRAFFIC = compiled_traffic.no_traffic()
