@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from localmotion.backends.kinematic import KinematicBackend
-from localmotion.backends.kinematic.traffic import LeadVehicleConfig
+from localmotion.backends.kinematic.traffic import LeadVehicleConfig, last_break
 from localmotion.config import ConfigError, load_run
 from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import StopReason
@@ -274,3 +277,14 @@ def test_traffic_after_a_three_point_turns_second_cusp_is_stopped_for(name: str,
     assert cols["progress_m"][-1] > 7.62 + 0.1  # past the second cusp
     assert np.max(front_m) < 12.0 - gap_m + 0.1  # stopped before it
     assert cols["speed_mps"][-1] == pytest.approx(0.0, abs=0.01)
+
+
+@given(
+    st.lists(st.floats(0.0, 100.0), min_size=1, max_size=12, unique=True).map(sorted),
+    st.floats(-10.0, 110.0),
+)
+def test_a_profiles_last_break_is_bisects(times: list[float], time_s: float) -> None:
+    """`last_break`, the profiles' search (plain enough for the compiled loop), is
+    `bisect_right - 1`, on the breaks themselves too."""
+    for t in (time_s, *times):
+        assert last_break(times, t) == bisect_right(times, t) - 1
