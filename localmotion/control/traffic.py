@@ -154,8 +154,9 @@ def backing_speed(
     backing_mps = 0.0
     for k in range(len(obstacles)):
         gap_m, lead_mps = obstacles[k][0], obstacles[k][1]
-        closing = follow_accel(driver, max_accel_mps2, speed_mps, gap_m, lead_mps) < 0.0
-        if lead_mps < 0.0 and closing:
+        if lead_mps < 0.0 and (
+            follow_accel(driver, max_accel_mps2, speed_mps, gap_m, lead_mps) < 0.0
+        ):
             backing_mps = min(backing_mps, lead_mps)
     return backing_mps
 
