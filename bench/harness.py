@@ -7,8 +7,9 @@ and hands it to `main`, which adds three options to the script's parser:
 - `--json FILE` writes the figures as JSON (`-`: to stdout, instead of the table);
 - `--against REV` also measures the figures with the library of git revision REV (exported
   with `git archive` into a temporary folder): this script, run again in a fresh interpreter
-  whose `PYTHONPATH` is that tree, alternating with this tree for `--rounds` rounds so both
-  see the same machine load; each figure is printed with this tree's ratio to REV's;
+  whose `PYTHONPATH` is that tree, alternating with this tree (run the same way) for
+  `--rounds` rounds so both see the same machine load; each figure is printed with this
+  tree's ratio to REV's;
 - `--rounds N` (default 1): each figure is the smallest over N rounds (a time's fastest, a
   ratio's most conservative). An exported revision starts without numba's cache: its first
   round compiles the compiled loop, so compare compiled figures with `--rounds 2` or more.
@@ -59,7 +60,7 @@ def main(parser: argparse.ArgumentParser, measure: Callable[[argparse.Namespace]
         rounds = [measure(args) for _ in range(args.rounds)]
         figures = {"this": _best(rounds)}
     else:
-        figures = _side_by_side(args, measure)
+        figures = _side_by_side(args)
     if args.json == "-":
         json.dump(figures, sys.stdout, indent=1)
         print()
@@ -75,16 +76,16 @@ def _best(rounds: list[Figures]) -> Figures:
     return {name: min(r[name] for r in rounds) for name in rounds[0]}
 
 
-def _side_by_side(
-    args: argparse.Namespace, measure: Callable[[argparse.Namespace], Figures]
-) -> dict[str, Figures]:
-    """This tree's figures and REV's, measured in turns for `args.rounds` rounds."""
+def _side_by_side(args: argparse.Namespace) -> dict[str, Figures]:
+    """This tree's figures and REV's, each from a fresh interpreter, in turns for
+    `args.rounds` rounds."""
+    argv = _forwarded(sys.argv[1:])
     ours: list[Figures] = []
     theirs: list[Figures] = []
     with exported(args.against) as tree:
         for _ in range(args.rounds):
-            ours.append(measure(args))
-            theirs.append(_measure_in(tree, _forwarded(sys.argv[1:])))
+            ours.append(_measure_in(ROOT, argv))
+            theirs.append(_measure_in(tree, argv))
     return {"this": _best(ours), args.against: _best(theirs)}
 
 

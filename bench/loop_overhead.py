@@ -8,7 +8,7 @@ that hand those back in order: the loop does all it does in a real episode (its 
 search, the log, the end rules, the traffic guard, the metrics) around a `compute` and a
 `step` that only read a list. The stand-ins' own cost, timed alone the same way (alternating
 with the episodes), is taken off. Figures: µs per
-tick, best of `repeats`, wall clock; the metrics (`episode_metrics`, included) are also timed
+tick, best of `repeats`, CPU time; the metrics (`episode_metrics`, included) are also timed
 alone on the episode's log, per tick of it. Last, the whole episode with the real controller
 and backend, per tick: `pure_pursuit`, and `pure_pursuit` in `CompiledTick`.
 """
@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import time
 from collections.abc import Callable
 
 import harness
@@ -98,11 +97,6 @@ def whole_episode(scenario: KinematicScenario, compiled: bool, ticks: int) -> Ca
     return run
 
 
-def best_us_per_tick(prepare: Callable[[], Callable[[], int]], repeats: int) -> float:
-    """`harness.best_of`, wall clock (the stand-ins' cost is taken off in the same clock)."""
-    return harness.best_of(prepare, repeats, time.perf_counter)
-
-
 def measure(args: argparse.Namespace) -> dict[str, float]:
     """The figures, µs per tick (and the episode's ticks)."""
     scenario = KinematicScenario.model_validate(LESSON_SCENARIO)
@@ -131,17 +125,17 @@ def measure(args: argparse.Namespace) -> dict[str, float]:
 
     episode_us = alone_us = math.inf
     for _ in range(args.repeats):  # alternated, so that a slow minute slows both
-        episode_us = min(episode_us, best_us_per_tick(lambda: replayed, 1))
-        alone_us = min(alone_us, best_us_per_tick(lambda: stand_ins, 1))
+        episode_us = min(episode_us, harness.best_of(lambda: replayed, 1))
+        alone_us = min(alone_us, harness.best_of(lambda: stand_ins, 1))
     figures["loop"] = episode_us - alone_us
 
     def metrics() -> int:
         episode_metrics(result.log, result.path, Status.GOAL)
         return ticks
 
-    figures["of which metrics"] = best_us_per_tick(lambda: metrics, args.repeats)
+    figures["of which metrics"] = harness.best_of(lambda: metrics, args.repeats)
     for name, wrap in (("pure_pursuit", False), ("CompiledTick(pure_pursuit)", True)):
-        figures[f"episode, {name}"] = best_us_per_tick(
+        figures[f"episode, {name}"] = harness.best_of(
             lambda wrap=wrap: whole_episode(scenario, wrap, ticks), args.repeats
         )
     return figures

@@ -160,13 +160,15 @@ class PathFollower:
         c = self.config
         self._tracker = SectionTracker(path, c.reverse_at_cusps)
         self.vehicle = vehicle
+        # The planned deceleration for stopping at a section's end [m/s²].
+        self._stop_decel_mps2 = min(c.goal_decel_mps2, vehicle.max_decel_mps2)
         self._last_time_s: float | None = None
         self._recovering = False  # reached the path's end line outside the goal
         self._turning_away = False  # recovering: turning away from a point too near to reach
 
     def travel_pose(self, pose: Pose2D) -> Pose2D:
         """The pose as a vehicle driving forwards along the section sees it (yaw + π reversing)."""
-        if self.tracker.section.reverse:
+        if self._tracker.section.reverse:  # type: ignore[union-attr]
             return Pose2D(pose.x_m, pose.y_m, pose.yaw_rad + math.pi)
         return pose
 
@@ -211,19 +213,20 @@ class PathFollower:
         else:
             steering = self.steer(state, projection, dt_s, extra)
         direction = -1.0 if tracker.section.reverse else 1.0
-        speed = min(self.config.target_speed_mps, self._stopping_speed(approach.stop_m))
+        stop_mps = stopping_speed(approach.stop_m, self._stop_decel_mps2)
+        speed = min(self.config.target_speed_mps, stop_mps)
         speed = self.regulate_speed(state, projection, steering, speed, dt_s, extra)
-        vehicle = self.vehicle
-        if dt_s > 0.0 and vehicle is not None and direction * state.speed_mps > 0.0:
+        vehicle: VehicleSpec = self.vehicle  # type: ignore[assignment]  # set by `reset`
+        if dt_s > 0.0 and direction * state.speed_mps > 0.0:
             # Never ask for more braking than the vehicle has (an end line passed at speed).
             speed = max(speed, abs(state.speed_mps) - vehicle.max_decel_mps2 * dt_s)
-        kappa_max = math.inf if vehicle is None else vehicle.max_curvature_1pm
+        kappa_max = vehicle.max_curvature_1pm
         kappa = max(-kappa_max, min(kappa_max, direction * steering.curvature_1pm))
         if len(tracker.sections) > 1:
             extra["section"] = float(tracker.index)
             extra["direction"] = direction
         # Arrived: stopped in the goal, or slow enough to stop within the tick.
-        stop_within_mps = math.inf if vehicle is None else vehicle.max_decel_mps2 * dt_s
+        stop_within_mps = vehicle.max_decel_mps2 * dt_s
         arrived = (
             tracker.is_last
             and approach.at_end
@@ -246,13 +249,13 @@ class PathFollower:
     def _progress(self, pose: Pose2D, given: Progress | None) -> tuple[Projection, Projection]:
         """The vehicle's projection on the whole path and on the current section (`given`'s
         where it lies on the current section)."""
-        whole = self.tracker.update(pose.x_m, pose.y_m, None, given)
-        local = self.tracker.local
-        assert local is not None  # set by update
-        return whole, local
+        tracker: SectionTracker = self._tracker  # type: ignore[assignment]
+        whole = tracker.update(pose.x_m, pose.y_m, None, given)
+        return whole, tracker.local  # type: ignore[return-value]
 
     def _approach(self, pose: Pose2D, projection: Projection) -> Approach:
-        path, tol = self.tracker.section.path, self.config.goal_tolerance_m
+        tracker: SectionTracker = self._tracker  # type: ignore[assignment]
+        path, tol = tracker.section.path, self.config.goal_tolerance_m
         end_x, end_y = path.end_xy
         # Progress too: the start of a closed path is also within reach of its end point.
         at_end = (
@@ -260,7 +263,7 @@ class PathFollower:
             and path.length_m - projection.s_m <= tol
         )
         stop_m = path.length_m - projection.s_m - projection.beyond_m
-        last = self.tracker.is_last
+        last = tracker.is_last
         if not (self._recovering or at_end):
             # On or past the end line outside the goal: from now on, back to the end point.
             self._recovering = last and (projection.beyond_m > 0.0 or stop_m <= 0.0)
@@ -274,13 +277,6 @@ class PathFollower:
         """Stopped at the section's end: within the tolerance, or on or past its end line."""
         stopped = abs(state.speed_mps) <= self.config.cusp_stop_speed_mps
         return stopped and (approach.at_end or approach.stop_m <= 0.0)
-
-    def _stopping_speed(self, distance_m: float) -> float:
-        """Speed that stops within `distance_m` at the planned deceleration [m/s]."""
-        decel = self.config.goal_decel_mps2
-        if self.vehicle is not None:
-            decel = min(decel, self.vehicle.max_decel_mps2)
-        return stopping_speed(distance_m, decel)
 
     def _steer_to_end(self, state: VehicleState) -> Steering:
         """Since reaching the end line outside the goal: `recovery_curvature` to the end point."""
@@ -371,7 +367,8 @@ class PursuitController(PathFollower):
         """The section's point `distance_m` of arclength past the projection [m]: the lesson's
         `point_at_arclength`, clamped to the section's end (a cusp, or the path's final
         waypoint) once s_c + L_d passes it."""
-        return self.tracker.section.path.point_at(projection.s_m + distance_m, projection.segment)
+        section: Path = self._tracker.section.path  # type: ignore[union-attr]
+        return section.point_at(projection.s_m + distance_m, projection.segment)
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
@@ -388,4 +385,5 @@ class PursuitController(PathFollower):
     def holds_steering(self, pose: Pose2D, x_m: float, y_m: float) -> bool:
         """Whether the law holds its last curvature with the aim (x_m, y_m) (`holds_aim`)."""
         tolerance_m = self.config.goal_tolerance_m
-        return holds_aim(pose.x_m, pose.y_m, (x_m, y_m), self.path.end_xy, tolerance_m)
+        end_xy = self._tracker.section.path.end_xy  # type: ignore[union-attr]
+        return holds_aim(pose.x_m, pose.y_m, (x_m, y_m), end_xy, tolerance_m)

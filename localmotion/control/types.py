@@ -9,12 +9,12 @@ from types import MappingProxyType
 from typing import NamedTuple
 
 from localmotion.geometry import Pose2D
-from localmotion.geometry.pose import require_finite
+from localmotion.geometry.pose import require_finite, slot_setters
 
 NAN = math.nan
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class VehicleState:
     """The vehicle as a controller sees it at one tick (`PoseError` if a value is not finite)."""
 
@@ -25,23 +25,43 @@ class VehicleState:
     yaw_rate_radps: float = 0.0  # current yaw rate [rad/s]
     slip_rad: float = 0.0  # side-slip angle at the centre of mass [rad] (single-track models)
 
-    def __post_init__(self) -> None:
+    def __init__(
+        self,
+        pose: Pose2D,
+        speed_mps: float,
+        time_s: float,
+        steer_rad: float = 0.0,
+        yaw_rate_radps: float = 0.0,
+        slip_rad: float = 0.0,
+    ) -> None:
         finite = math.isfinite
         if not (
-            finite(self.speed_mps)
-            and finite(self.time_s)
-            and finite(self.steer_rad)
-            and finite(self.yaw_rate_radps)
-            and finite(self.slip_rad)
+            finite(speed_mps)
+            and finite(time_s)
+            and finite(steer_rad)
+            and finite(yaw_rate_radps)
+            and finite(slip_rad)
         ):
             require_finite(
                 "VehicleState",
-                speed_mps=self.speed_mps,
-                time_s=self.time_s,
-                steer_rad=self.steer_rad,
-                yaw_rate_radps=self.yaw_rate_radps,
-                slip_rad=self.slip_rad,
+                speed_mps=speed_mps,
+                time_s=time_s,
+                steer_rad=steer_rad,
+                yaw_rate_radps=yaw_rate_radps,
+                slip_rad=slip_rad,
             )
+        set_pose, set_speed, set_time, set_steer, set_yaw_rate, set_slip = _STATE_SETTERS
+        set_pose(self, pose)
+        set_speed(self, speed_mps)
+        set_time(self, time_s)
+        set_steer(self, steer_rad)
+        set_yaw_rate(self, yaw_rate_radps)
+        set_slip(self, slip_rad)
+
+
+_STATE_SETTERS = slot_setters(
+    VehicleState, "pose", "speed_mps", "time_s", "steer_rad", "yaw_rate_radps", "slip_rad"
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,7 +95,7 @@ class Diagnostics(NamedTuple):
 NO_DIAGNOSTICS = Diagnostics()
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(frozen=True, slots=True, init=False)
 class Command:
     """A controller's output: drive at `speed_mps` along an arc of `curvature_1pm`.
 
@@ -88,9 +108,25 @@ class Command:
     goal_reached: bool = False
     diagnostics: Diagnostics = NO_DIAGNOSTICS
 
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.speed_mps) and math.isfinite(self.curvature_1pm)):
+    def __init__(
+        self,
+        speed_mps: float,
+        curvature_1pm: float,
+        goal_reached: bool = False,
+        diagnostics: Diagnostics = NO_DIAGNOSTICS,
+    ) -> None:
+        if not (math.isfinite(speed_mps) and math.isfinite(curvature_1pm)):
             raise ValueError(
-                f"Command(speed_mps={self.speed_mps}, curvature_1pm={self.curvature_1pm}): a "
+                f"Command(speed_mps={speed_mps}, curvature_1pm={curvature_1pm}): a "
                 "controller must command finite values"
             )
+        set_speed, set_curvature, set_goal, set_diagnostics = _COMMAND_SETTERS
+        set_speed(self, speed_mps)
+        set_curvature(self, curvature_1pm)
+        set_goal(self, goal_reached)
+        set_diagnostics(self, diagnostics)
+
+
+_COMMAND_SETTERS = slot_setters(
+    Command, "speed_mps", "curvature_1pm", "goal_reached", "diagnostics"
+)

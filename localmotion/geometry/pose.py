@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 from localmotion.errors import ConfigError
 
@@ -41,7 +43,14 @@ def arc_curvature(x_r: float, y_r: float, max_curvature_1pm: float) -> float:
     return -turn if y_r < -1e-9 * distance_m else turn
 
 
-@dataclass(frozen=True, slots=True)
+def slot_setters(cls: type, *names: str) -> tuple[Callable[[Any, Any], None], ...]:
+    """The slots' own setters of a frozen slotted dataclass, for an `__init__` of its own: a
+    frozen dataclass's generated one sets each field through `object.__setattr__`, which
+    costs about as much again as the values' checks (these run every tick)."""
+    return tuple(getattr(cls, name).__set__ for name in names)
+
+
+@dataclass(frozen=True, slots=True, init=False)
 class Pose2D:
     """Position [m] and yaw [rad] of a vehicle in the world frame.
 
@@ -52,11 +61,12 @@ class Pose2D:
     y_m: float
     yaw_rad: float
 
-    def __post_init__(self) -> None:
-        if not (
-            math.isfinite(self.x_m) and math.isfinite(self.y_m) and math.isfinite(self.yaw_rad)
-        ):
-            require_finite("Pose2D", x_m=self.x_m, y_m=self.y_m, yaw_rad=self.yaw_rad)
+    def __init__(self, x_m: float, y_m: float, yaw_rad: float) -> None:
+        if not (math.isfinite(x_m) and math.isfinite(y_m) and math.isfinite(yaw_rad)):
+            require_finite("Pose2D", x_m=x_m, y_m=y_m, yaw_rad=yaw_rad)
+        _SET_X(self, x_m)
+        _SET_Y(self, y_m)
+        _SET_YAW(self, yaw_rad)
 
     def to_body(self, x_m: float, y_m: float) -> tuple[float, float]:
         """World point -> body frame (x forward, y left) [m]."""
@@ -71,3 +81,6 @@ class Pose2D:
         c = math.cos(self.yaw_rad)
         s = math.sin(self.yaw_rad)
         return self.x_m + c * x_body_m - s * y_body_m, self.y_m + s * x_body_m + c * y_body_m
+
+
+_SET_X, _SET_Y, _SET_YAW = slot_setters(Pose2D, "x_m", "y_m", "yaw_rad")

@@ -122,8 +122,6 @@ def _loop(
             if ending.reason:
                 log.events.append((obs.state.time_s, ending.reason))
             return status
-        if not (math.isfinite(command.speed_mps) and math.isfinite(command.curvature_1pm)):
-            raise FloatingPointError(f"controller returned a non-finite command {command}")
         if obs.state.time_s >= time_limit_s - 1e-9:
             return Status.TIME_LIMIT
         obs = backend.step(applied)
