@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import inspect
+from functools import cache
 from typing import ClassVar, Protocol, runtime_checkable
 
 from pydantic import BaseModel, ConfigDict
@@ -52,6 +53,7 @@ class Controller(Protocol):
         ...
 
 
+@cache  # asked once an episode; a class's answer does not change
 def reads_progress(controller_cls: type) -> bool:
     """Whether a controller class's `compute` takes the episode loop's progress
     (`compute(state, progress=...)`): it declares `reads_progress`, and its `compute` has

@@ -91,7 +91,7 @@ def _loop(
     log: EpisodeLog,
 ) -> Status:
     clock = time.perf_counter_ns
-    time_limit_s = scenario.time_limit_s
+    last_tick_s = scenario.time_limit_s - 1e-9  # at or past it, the time limit ends the episode
     guard = TrafficGuard(controller, scenario, backend.vehicle, backend.dt_s)
     ending = EpisodeEnd(tracker, scenario.goal_tolerance_m, scenario.goal, scenario.stuck_after_s)
     ask = _asking(controller, guard.reads_surroundings)
@@ -117,12 +117,12 @@ def _loop(
         applied, traffic_row = guard.bound(obs, command)
         progress_m = _record(obs, command, progress, tracker, compute_us, log, traffic_row)
         held = traffic_row is not NO_TRAFFIC_ROW and _held(traffic_row, command)
-        status = ending.status(obs.state, command, obs.status, progress_m, held)
+        status = ending.status(state, command, obs.status, progress_m, held)
         if status is not None:
             if ending.reason:
-                log.events.append((obs.state.time_s, ending.reason))
+                log.events.append((state.time_s, ending.reason))
             return status
-        if obs.state.time_s >= time_limit_s - 1e-9:
+        if state.time_s >= last_tick_s:
             return Status.TIME_LIMIT
         obs = backend.step(applied)
 

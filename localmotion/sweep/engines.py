@@ -24,22 +24,20 @@ from localmotion.sweep.episodes import TRACE_TICKS, EpisodeSpec, Record, may_bat
 from localmotion.sweep.executors import Executor, Job
 
 ENGINE_CHOICES = ("auto", "scalar")
+SHARE = 1024  # batchable episodes gathered per worker when no `chunk` is given
 
 
 class BatchedExecutor:
     """Runs the episodes the compiled engine may take in shares on `inner`'s workers, the
     rest one by one on `inner` (everything one by one with `engine="scalar"`); `chunk` such
-    episodes are gathered at most (default `share` per worker)."""
+    episodes are gathered at most (default `SHARE` per worker)."""
 
-    def __init__(
-        self, inner: Executor, engine: str = "auto", chunk: int | None = None, share: int = 1024
-    ) -> None:
+    def __init__(self, inner: Executor, engine: str = "auto", chunk: int | None = None) -> None:
         if engine not in ENGINE_CHOICES:
             raise UsageError(f"--engine: unknown '{engine}'; choose {' or '.join(ENGINE_CHOICES)}")
         self.inner = inner
         self.batched = engine == "auto"
-        self.chunk = chunk  # None: `share` per worker, counted when a run starts
-        self.share = share
+        self.chunk = chunk  # None: `SHARE` per worker, counted when a run starts
         self.engines: Counter[str] = Counter()  # episodes run by each engine
 
     def connect(self) -> None:
@@ -61,7 +59,7 @@ class BatchedExecutor:
         they stream past, until `chunk` batchable ones have gathered; those run in shares
         (one per worker), then the stream goes on."""
         stream = iter(specs)
-        chunk = self.chunk or self.share * self.inner.workers
+        chunk = self.chunk or SHARE * self.inner.workers
         while True:
             held: list[EpisodeSpec] = []
             others = self._others(stream, held, chunk)
