@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from typing import ClassVar
 
-from localmotion.control import Command, Controller, VehicleSpec, VehicleState
-from localmotion.geometry import Path
+from localmotion.control import Command, Controller, VehicleSpec, VehicleState, reads_progress
+from localmotion.geometry import Path, Progress
 from localmotion.interfaces import Backend, Observation, ScenarioConfig
 
 
@@ -50,7 +51,11 @@ class TimedBackend:
 
 
 class TimedController:
-    """Forwards to a controller and adds up the time of its `compute` calls [s]."""
+    """Forwards to a controller and adds up the time of its `compute` calls [s]; the episode
+    loop's progress goes through to a controller that takes it (`reads_progress`), so it is
+    timed as the loop runs it, without a search of its own."""
+
+    reads_progress: ClassVar[bool] = True
 
     def __init__(
         self, controller: Controller, clock: Callable[[], float] = time.perf_counter
@@ -59,13 +64,16 @@ class TimedController:
         self.Config = controller.Config
         self.clock = clock
         self.compute_s = 0.0
+        self._takes_progress = reads_progress(type(controller))
 
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         self.controller.reset(path, vehicle)
 
-    def compute(self, state: VehicleState) -> Command:
+    def compute(self, state: VehicleState, progress: Progress | None = None) -> Command:
         start = self.clock()
         try:
+            if self._takes_progress:
+                return self.controller.compute(state, progress=progress)  # type: ignore[call-arg]
             return self.controller.compute(state)
         finally:
             self.compute_s += self.clock() - start
