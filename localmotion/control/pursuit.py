@@ -128,17 +128,20 @@ class PathFollower:
     speed_field: ClassVar[str] = "target_speed_mps"  # the cruise speed a benchmark may set
     reads_progress: ClassVar[bool] = True  # `compute` takes the episode loop's `Progress`
 
+    _tracker: SectionTracker  # set by `reset`
+
     def __init__(self, config: FollowerConfig) -> None:
         self.config = config
-        self._tracker: SectionTracker | None = None
         self.vehicle: VehicleSpec | None = None
 
     @property
     def tracker(self) -> SectionTracker:
         """The path's sections and the progress along the current one."""
-        if self._tracker is None:
-            raise RuntimeError(f"{type(self).__name__}.reset(path, vehicle) was not called")
-        return self._tracker
+        try:
+            return self._tracker
+        except AttributeError:
+            name = type(self).__name__
+            raise RuntimeError(f"{name}.reset(path, vehicle) was not called") from None
 
     @property
     def path(self) -> Path:
@@ -168,7 +171,7 @@ class PathFollower:
 
     def travel_pose(self, pose: Pose2D) -> Pose2D:
         """The pose as a vehicle driving forwards along the section sees it (yaw + π reversing)."""
-        if self._tracker.section.reverse:  # type: ignore[union-attr]
+        if self._tracker.section.reverse:
             return Pose2D(pose.x_m, pose.y_m, pose.yaw_rad + math.pi)
         return pose
 
@@ -249,12 +252,12 @@ class PathFollower:
     def _progress(self, pose: Pose2D, given: Progress | None) -> tuple[Projection, Projection]:
         """The vehicle's projection on the whole path and on the current section (`given`'s
         where it lies on the current section)."""
-        tracker: SectionTracker = self._tracker  # type: ignore[assignment]
+        tracker = self._tracker
         whole = tracker.update(pose.x_m, pose.y_m, None, given)
-        return whole, tracker.local  # type: ignore[return-value]
+        return whole, tracker.local  # type: ignore[return-value]  # set by update
 
     def _approach(self, pose: Pose2D, projection: Projection) -> Approach:
-        tracker: SectionTracker = self._tracker  # type: ignore[assignment]
+        tracker = self._tracker
         path, tol = tracker.section.path, self.config.goal_tolerance_m
         end_x, end_y = path.end_xy
         # Progress too: the start of a closed path is also within reach of its end point.
@@ -367,8 +370,7 @@ class PursuitController(PathFollower):
         """The section's point `distance_m` of arclength past the projection [m]: the lesson's
         `point_at_arclength`, clamped to the section's end (a cusp, or the path's final
         waypoint) once s_c + L_d passes it."""
-        section: Path = self._tracker.section.path  # type: ignore[union-attr]
-        return section.point_at(projection.s_m + distance_m, projection.segment)
+        return self._tracker.section.path.point_at(projection.s_m + distance_m, projection.segment)
 
     def steer(
         self, state: VehicleState, projection: Projection, dt_s: float, extra: dict[str, float]
@@ -385,5 +387,5 @@ class PursuitController(PathFollower):
     def holds_steering(self, pose: Pose2D, x_m: float, y_m: float) -> bool:
         """Whether the law holds its last curvature with the aim (x_m, y_m) (`holds_aim`)."""
         tolerance_m = self.config.goal_tolerance_m
-        end_xy = self._tracker.section.path.end_xy  # type: ignore[union-attr]
+        end_xy = self._tracker.section.path.end_xy
         return holds_aim(pose.x_m, pose.y_m, (x_m, y_m), end_xy, tolerance_m)
