@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import pytest
 
 from localmotion.control import BicycleConfig, Command, UnicycleConfig, VehicleState
+from localmotion.control.types import NO_DIAGNOSTICS
 from localmotion.geometry import Pose2D, PoseError
 
 START = VehicleState(Pose2D(0.0, 0.0, 0.0), 1.0, 0.0)
@@ -100,3 +102,19 @@ def test_non_finite_states_and_commands_are_rejected(bad) -> None:
         VehicleState(Pose2D(0.0, 0.0, 0.0), bad, 0.0)
     with pytest.raises(ValueError, match="controller must command finite values"):
         Command(1.0, bad)
+
+
+def test_tick_values_hold_their_fields_and_stay_frozen_dataclasses() -> None:
+    pose = Pose2D(1.0, -2.0, 0.5)
+    state = VehicleState(pose=pose, speed_mps=1.5, time_s=2.0, slip_rad=0.1)
+    command = Command(0.7, -0.2, goal_reached=True)
+    assert (pose.x_m, pose.y_m, pose.yaw_rad) == (1.0, -2.0, 0.5)
+    assert dataclasses.astuple(state) == ((1.0, -2.0, 0.5), 1.5, 2.0, 0.0, 0.0, 0.1)
+    assert (command.speed_mps, command.curvature_1pm, command.goal_reached) == (0.7, -0.2, True)
+    assert command.diagnostics is NO_DIAGNOSTICS
+    later = dataclasses.replace(state, time_s=2.5)
+    again = VehicleState(pose, 1.5, 2.5, 0.0, 0.0, 0.1)
+    assert later == again and hash(later) == hash(again) and later != state
+    for value, name in ((pose, "x_m"), (state, "time_s"), (command, "speed_mps")):
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(value, name, 0.0)
