@@ -9,9 +9,10 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
 
 1. *compiled*: µs per tick of the compiled loop alone (`kernel.run_episode` on the episode's
    arrays as `run.compiled` lays them out, its code loaded first), and × bicycle; where it
-   goes: CommonRoad's `vehicle_dynamics_st` alone, compiled as the loop compiles it, µs per
-   call, one RK4 sub-step (`dynamics.rk4`, four calls), and the right-hand-side calls a tick
-   (4 × the sub-steps `dynamics.substeps` takes between the logged speeds of successive
+   goes: the single-track right-hand side alone (`dynamics.single_track_rates`, the
+   restatement of CommonRoad's `vehicle_dynamics_st`), compiled as the loop compiles it, µs
+   per call, one RK4 sub-step (`dynamics.rk4`, four calls), and the right-hand-side calls a
+   tick (4 × the sub-steps `dynamics.substeps` takes between the logged speeds of successive
    ticks); the floor: the bicycle's tick plus four calls, × bicycle;
 2. *scalar step*: µs per call of the model's `step` alone, replayed over its own episode's
    (state, command) pairs; *scalar tick*: a whole scalar `run_episode` per tick;
@@ -48,8 +49,8 @@ from localmotion.control.dynamics import (
     model_parameters,
     parameter_values,
     plant,
-    right_hand_side,
     rk4,
+    single_track_rates,
     substeps,
 )
 from localmotion.geometry import Pose2D
@@ -133,13 +134,12 @@ def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
 
 
 def _calls(values: np.ndarray, count: int) -> float:
-    """`count` calls of CommonRoad's single-track right-hand side (compiled by `_floor_us`)."""
+    """`count` calls of the single-track right-hand side (compiled by `_floor_us`)."""
     p = model_parameters(values)
-    x = [0.0, 0.0, 0.05, 20.0, 0.0, 0.3, -0.01]
     total = 0.0
     for k in range(count):
-        x[5] = 0.3 + k * 1e-12
-        total += right_hand_side(SINGLE_TRACK, x, (0.2, 1.0), p)[5]
+        x = (0.0, 0.0, 0.05, 20.0, 0.0, 0.3 + k * 1e-12, -0.01, 0.0, 0.0)
+        total += single_track_rates(SINGLE_TRACK, x, (0.2, 1.0), p)[5]
     return total
 
 
@@ -148,17 +148,17 @@ def _sub_steps(values: np.ndarray, count: int) -> float:
     p = model_parameters(values)
     total = 0.0
     for k in range(count):
-        x = [0.0, 0.0, 0.05, 20.0, 0.0, 0.3 + k * 1e-12, -0.01]
+        x = (0.0, 0.0, 0.05, 20.0, 0.0, 0.3 + k * 1e-12, -0.01, 0.0, 0.0)
         total += rk4(SINGLE_TRACK, x, (0.2, 1.0), p, 0.02, 1)[5]
     return total
 
 
 def _floor_us(repeats: int) -> tuple[float, float]:
-    """µs per call of CommonRoad's `vehicle_dynamics_st` and per RK4 sub-step, compiled as the
+    """µs per call of the single-track right-hand side and per RK4 sub-step, compiled as the
     loop compiles them (`kernel.loop_for` with `compiled_vehicle.REBOUND`)."""
     roots = [_calls, _sub_steps]
     rebound = compiled_vehicle.REBOUND
-    memo = kernel._compiled([*roots, *rebound.values()], rebound, {}, counted=True)
+    memo = kernel._compiled([*roots, *rebound.values()], rebound, {})
     values = np.array(parameter_values(plant(SingleTrackConfig()).params))
     count = 100_000
     figures = []
@@ -272,7 +272,7 @@ def measure(args: argparse.Namespace) -> harness.Figures:
             speeds = batch.run_task(task).log.columns()["speed_mps"]
             figures["single_track calls a tick"] = _calls_a_tick([(model, speeds)], dt_s)
     call_us, sub_step_us = _floor_us(args.repeats)
-    figures["vehicle_dynamics_st [µs/call]"] = call_us
+    figures["single-track right-hand side [µs/call]"] = call_us
     figures["RK4 sub-step [µs]"] = sub_step_us
     bicycle_us = figures["compiled bicycle [µs/tick]"]
     figures["floor: bicycle + 4 calls × bicycle"] = (bicycle_us + 4 * call_us) / bicycle_us

@@ -35,11 +35,9 @@ from localmotion.errors import import_extra
 from localmotion.geometry import Pose2D, wrap_angle
 
 try:  # the `dynamics` extra; without it `plant` raises the error that names its install line
-    from vehiclemodels.vehicle_dynamics_ks import vehicle_dynamics_ks
-    from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
     from vehiclemodels.vehicle_dynamics_std import vehicle_dynamics_std
 except ImportError:
-    vehicle_dynamics_ks = vehicle_dynamics_st = vehicle_dynamics_std = None
+    vehicle_dynamics_std = None
 
 EXTRA = "dynamics"  # the localmotion extra that installs vehiclemodels
 GRAVITY_MPS2 = 9.81  # as vehiclemodels' own equations take it
@@ -357,6 +355,12 @@ State = tuple[float, float, float, float, float, float, float]
 the longitudinal speed [m/s], the steering angle [rad], the yaw rate [rad/s], the side slip
 [rad]."""
 
+ModelState = tuple[float, float, float, float, float, float, float, float, float]
+"""CommonRoad's state vector of the model integrated, padded with zeros to the drift model's
+nine: x, y [m] (the rear axle's for `kinematic_single_track`, else the centre of mass's),
+steering angle [rad], speed [m/s], yaw [rad], yaw rate [rad/s], side slip [rad], the front
+and rear wheel speeds [rad/s]."""
+
 
 def advance(
     p: Any,
@@ -373,21 +377,27 @@ def advance(
     `steps` (longest sub-step [s], the drift model's wheel rate × speed [m/s²]); the yaw is
     not wrapped.
 
-    Plain float code on lists and tuples: the scalar model's step and the compiled loop's
-    (`localmotion.run.compiled_vehicle`) run it, numba compiling it and CommonRoad's models
-    unchanged."""
+    Plain float code on tuples: the scalar model's step runs it as Python and the compiled
+    loop (`localmotion.run.compiled_vehicle`) as numba compiles it."""
     b = p.b
     x_m, y_m, yaw, v_x, steer, yaw_rate, slip = state
     if kind == KINEMATIC_SINGLE_TRACK:
-        x = [x_m, y_m, steer, v_x, yaw]
+        x = (x_m, y_m, steer, v_x, yaw, 0.0, 0.0, 0.0, 0.0)
         target = targets[0]
     else:  # about the centre of mass, speed along its velocity
         c, s = math.cos(yaw), math.sin(yaw)
-        x = [x_m + b * c, y_m + b * s, steer, v_x / math.cos(slip), yaw, yaw_rate, slip]
+        x = (
+            x_m + b * c,
+            y_m + b * s,
+            steer,
+            v_x / math.cos(slip),
+            yaw,
+            yaw_rate,
+            slip,
+            wheels[0],
+            wheels[1],
+        )
         target = targets[0] / math.cos(slip)
-        if kind == SINGLE_TRACK_DRIFT:
-            x.append(wheels[0])
-            x.append(wheels[1])
     inputs = ((targets[1] - steer) / dt_s, (target - x[3]) / dt_s)
     count = substeps(p, kind, steps, (x[3], target), inputs[1], dt_s)
     x = rk4(kind, x, inputs, p, dt_s, count)
@@ -401,40 +411,151 @@ def advance(
     return moved, ((x[7], x[8]) if kind == SINGLE_TRACK_DRIFT else wheels)
 
 
-def right_hand_side(kind: int, x: list[float], u: Sequence[float], p: Any) -> list[float]:
-    """CommonRoad's x' = f(x, u, p) of the model `kind`."""
-    if kind == SINGLE_TRACK:
-        return vehicle_dynamics_st(x, u, p)
-    if kind == KINEMATIC_SINGLE_TRACK:
-        return vehicle_dynamics_ks(x, u, p)
-    return vehicle_dynamics_std(x, u, p)
-
-
 def rk4(
-    kind: int, x: list[float], u: Sequence[float], p: Any, dt_s: float, count: int
-) -> list[float]:
-    """`x`, in place, after `dt_s` of the model `kind` with `u` held: `count` classic RK4
-    steps (the stages reuse two lists, so a step allocates only CommonRoad's own)."""
+    kind: int, x: ModelState, u: tuple[float, float], p: Any, dt_s: float, count: int
+) -> ModelState:
+    """`x` after `dt_s` of the model `kind` with `u` held: `count` classic RK4 steps."""
     h = dt_s / count
-    n = len(x)
-    stage, total = [0.0] * n, [0.0] * n  # a stage's state; k1 + 2·k2 + 2·k3 so far
     for _ in range(count):
-        k = right_hand_side(kind, x, u, p)
-        for i in range(n):
-            total[i] = k[i]
-            stage[i] = x[i] + 0.5 * h * k[i]
-        k = right_hand_side(kind, stage, u, p)
-        for i in range(n):
-            total[i] += 2.0 * k[i]
-            stage[i] = x[i] + 0.5 * h * k[i]
-        k = right_hand_side(kind, stage, u, p)
-        for i in range(n):
-            total[i] += 2.0 * k[i]
-            stage[i] = x[i] + h * k[i]
-        k = right_hand_side(kind, stage, u, p)
-        for i in range(n):
-            x[i] = x[i] + h / 6.0 * (total[i] + k[i])
+        k1 = right_hand_side(kind, x, u, p)
+        k2 = right_hand_side(kind, _along(x, 0.5 * h, k1), u, p)
+        k3 = right_hand_side(kind, _along(x, 0.5 * h, k2), u, p)
+        k4 = right_hand_side(kind, _along(x, h, k3), u, p)
+        x = _along(x, h / 6.0, _weighted(k1, k2, k3, k4))
     return x
+
+
+def _along(x: ModelState, h: float, k: ModelState) -> ModelState:
+    """x + h·k."""
+    return (
+        x[0] + h * k[0],
+        x[1] + h * k[1],
+        x[2] + h * k[2],
+        x[3] + h * k[3],
+        x[4] + h * k[4],
+        x[5] + h * k[5],
+        x[6] + h * k[6],
+        x[7] + h * k[7],
+        x[8] + h * k[8],
+    )
+
+
+def _weighted(a: ModelState, b: ModelState, c: ModelState, d: ModelState) -> ModelState:
+    """RK4's a + 2·b + 2·c + d."""
+    return (
+        a[0] + 2.0 * b[0] + 2.0 * c[0] + d[0],
+        a[1] + 2.0 * b[1] + 2.0 * c[1] + d[1],
+        a[2] + 2.0 * b[2] + 2.0 * c[2] + d[2],
+        a[3] + 2.0 * b[3] + 2.0 * c[3] + d[3],
+        a[4] + 2.0 * b[4] + 2.0 * c[4] + d[4],
+        a[5] + 2.0 * b[5] + 2.0 * c[5] + d[5],
+        a[6] + 2.0 * b[6] + 2.0 * c[6] + d[6],
+        a[7] + 2.0 * b[7] + 2.0 * c[7] + d[7],
+        a[8] + 2.0 * b[8] + 2.0 * c[8] + d[8],
+    )
+
+
+def right_hand_side(kind: int, x: ModelState, u: tuple[float, float], p: Any) -> ModelState:
+    """x' = f(x, u, p) of the model `kind`: the drift model's is CommonRoad's own
+    `vehicle_dynamics_std`, the others restated (`single_track_rates`)."""
+    if kind == SINGLE_TRACK_DRIFT:
+        f = vehicle_dynamics_std(list(x), u, p)
+        return (f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], f[8])
+    return single_track_rates(kind, x, u, p)
+
+
+def single_track_rates(kind: int, x: ModelState, u: tuple[float, float], p: Any) -> ModelState:
+    """CommonRoad's `vehicle_dynamics_ks` (`kind` KINEMATIC_SINGLE_TRACK) or
+    `vehicle_dynamics_st` (SINGLE_TRACK), restated operation for operation on floats (their
+    lists left out); `tests/control/test_dynamics.py::test_the_restated_models_are_commonroads`
+    holds them to CommonRoad's code."""
+    steer_rate = steering_rate(x[2], u[0], p.steering)
+    accel = acceleration(x[3], u[1], p.longitudinal)
+    if kind == KINEMATIC_SINGLE_TRACK:  # about the rear axle
+        yaw_rate = x[3] / (p.a + p.b) * math.tan(x[2])
+        x_rate, y_rate = x[3] * math.cos(x[4]), x[3] * math.sin(x[4])
+        return (x_rate, y_rate, steer_rate, accel, yaw_rate, 0.0, 0.0, 0.0, 0.0)
+    if abs(x[3]) < KINEMATIC_BELOW_MPS:
+        return _slow_single_track(x, steer_rate, accel, p)
+    return _tyre_rates(x, steer_rate, accel, p)
+
+
+def _tyre_rates(x: ModelState, steer_rate: float, accel: float, p: Any) -> ModelState:
+    """`vehicle_dynamics_st` from `KINEMATIC_BELOW_MPS` on: linear tyres, load transfer."""
+    g, mu, h, m, inertia = GRAVITY_MPS2, p.tire.p_dy1, p.h_s, p.m, p.I_z
+    c_sf = c_sr = -p.tire.p_ky1 / p.tire.p_dy1
+    lf, lr = p.a, p.b
+    load_f, load_r = g * lr - accel * h, g * lf + accel * h
+    turning = lf**2 * c_sf * load_f + lr**2 * c_sr * load_r
+    yaw_accel = (
+        -mu * m / (x[3] * inertia * (lr + lf)) * turning * x[5]
+        + mu * m / (inertia * (lr + lf)) * (lr * c_sr * load_r - lf * c_sf * load_f) * x[6]
+        + mu * m / (inertia * (lr + lf)) * lf * c_sf * load_f * x[2]
+    )
+    slip_rate = (
+        (mu / (x[3] ** 2 * (lr + lf)) * (c_sr * load_r * lr - c_sf * load_f * lf) - 1) * x[5]
+        - mu / (x[3] * (lr + lf)) * (c_sr * load_r + c_sf * load_f) * x[6]
+        + mu / (x[3] * (lr + lf)) * (c_sf * load_f) * x[2]
+    )
+    x_rate, y_rate = x[3] * math.cos(x[6] + x[4]), x[3] * math.sin(x[6] + x[4])
+    return (x_rate, y_rate, steer_rate, accel, x[5], yaw_accel, slip_rate, 0.0, 0.0)
+
+
+def _slow_single_track(x: ModelState, steer_rate: float, accel: float, p: Any) -> ModelState:
+    """`vehicle_dynamics_st` below `KINEMATIC_BELOW_MPS`: the kinematic model about the centre
+    of mass (`vehicle_dynamics_ks_cog`), with the side slip's and yaw rate's derivatives."""
+    lwb = p.a + p.b
+    beta = math.atan(math.tan(x[2]) * p.b / lwb)
+    d_beta = (p.b * steer_rate) / (
+        lwb * math.cos(x[2]) ** 2 * (1 + (math.tan(x[2]) ** 2 * p.b / lwb) ** 2)
+    )
+    dd_psi = (
+        1
+        / lwb
+        * (
+            accel * math.cos(x[6]) * math.tan(x[2])
+            - x[3] * math.sin(x[6]) * d_beta * math.tan(x[2])
+            + x[3] * math.cos(x[6]) * steer_rate / math.cos(x[2]) ** 2
+        )
+    )
+    return (
+        x[3] * math.cos(beta + x[4]),
+        x[3] * math.sin(beta + x[4]),
+        steer_rate,
+        accel,
+        x[3] * math.cos(beta) * math.tan(x[2]) / lwb,
+        dd_psi,
+        d_beta,
+        0.0,
+        0.0,
+    )
+
+
+def steering_rate(steer_rad: float, rate_radps: float, s: SteeringParameters) -> float:
+    """CommonRoad's `steering_constraints`: the steering rate [rad/s], none beyond the angle
+    limits, within the rate limits."""
+    if (steer_rad <= s.min and rate_radps <= 0.0) or (steer_rad >= s.max and rate_radps >= 0.0):
+        return 0.0
+    if rate_radps <= s.v_min:
+        return s.v_min
+    if rate_radps >= s.v_max:
+        return s.v_max
+    return rate_radps
+
+
+def acceleration(speed_mps: float, accel_mps2: float, lon: LongitudinalParameters) -> float:
+    """CommonRoad's `acceleration_constraints`: the acceleration [m/s²], none beyond the speed
+    limits, within ±a_max (and a_max·v_switch/v above v_switch)."""
+    top = lon.a_max * lon.v_switch / speed_mps if speed_mps > lon.v_switch else lon.a_max
+    if (speed_mps <= lon.v_min and accel_mps2 <= 0.0) or (
+        speed_mps >= lon.v_max and accel_mps2 >= 0.0
+    ):
+        return 0.0
+    if accel_mps2 <= -lon.a_max:
+        return -lon.a_max
+    if accel_mps2 >= top:
+        return top
+    return accel_mps2
 
 
 def substeps(

@@ -124,7 +124,6 @@ def _kernel_inputs(
         **controller_values(m.task.controller, m.vehicle),
         "model": 0.0,
         "substep_s": 0.0,
-        "stiff_rate_mps": 0.0,
     }
     car: tuple[float, ...] = ()
     code: tuple[Any, ...] = ()

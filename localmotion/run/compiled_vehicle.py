@@ -1,34 +1,28 @@
 """The dynamic vehicle models in the compiled loop (`localmotion.run.kernel`).
 
 `advance` is the loop's vehicle step for `kinematic_single_track` and `single_track`: it runs
-`localmotion.control.dynamics.advance`, the scalar model's own code, with CommonRoad's own
-right-hand sides (`vehicle_dynamics_ks`, `vehicle_dynamics_st`), all compiled by numba as
-they are, the parameter record rebuilt from the episode's `p` (`kernel.CAR_AT` on). Only
-imported where a dynamic model drives: it needs the `dynamics` extra.
+`localmotion.control.dynamics.advance`, the scalar model's own code, with the project's
+restatement of CommonRoad's right-hand sides (`dynamics.single_track_rates`), compiled by
+numba as they are, the parameter record rebuilt from the episode's `p` (`kernel.CAR_AT` on).
 `kernel_values` lays a dynamic vehicle out in `p`.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
-from vehiclemodels.vehicle_dynamics_ks import vehicle_dynamics_ks
-from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
-
 from localmotion.control.dynamics import (
-    SINGLE_TRACK,
     DynamicConfig,
     model_parameters,
     parameter_values,
     plant,
+    single_track_rates,
 )
 from localmotion.control.dynamics import advance as model_advance
 from localmotion.geometry.arrays import wrap
 from localmotion.run.kernel import CAR_AT, PARAMS
 
-_DT, _MODEL = PARAMS.index("dt_s"), PARAMS.index("model")
-_SUBSTEP, _STIFF = PARAMS.index("substep_s"), PARAMS.index("stiff_rate_mps")
+_DT, _MODEL, _SUBSTEP = PARAMS.index("dt_s"), PARAMS.index("model"), PARAMS.index("substep_s")
 
 
 def advance(p, state, c: float, s: float, speed: float, steer: float, yaw_rate: float) -> None:
@@ -37,22 +31,16 @@ def advance(p, state, c: float, s: float, speed: float, steer: float, yaw_rate: 
     dt = p[_DT]
     params = model_parameters(p, CAR_AT)  # read in place: no view of `p`
     now = (state[0], state[1], state[2], state[3], state[5], state[6], state[7])
-    steps = (p[_SUBSTEP], p[_STIFF])
+    steps = (p[_SUBSTEP], 0.0)  # no drift model here: no wheels' rate
     x, _ = model_advance(params, int(p[_MODEL]), steps, now, (0.0, 0.0), (speed, steer), dt)
     state[0], state[1], state[2], state[3] = x[0], x[1], wrap(x[2]), x[3]
     state[4] = state[4] + dt
     state[5], state[6], state[7] = x[4], x[5], x[6]
 
 
-def right_hand_side(kind: int, x: list[float], u: Sequence[float], p: Any) -> list[float]:
-    """`dynamics.right_hand_side` of the two models the compiled loop runs (bound in its
-    place: numba cannot reach the drift model's tyre functions through their module)."""
-    if kind == SINGLE_TRACK:
-        return vehicle_dynamics_st(x, u, p)
-    return vehicle_dynamics_ks(x, u, p)
-
-
-REBOUND = {"right_hand_side": right_hand_side}  # names rebound in the compiled model's code
+# Names rebound in the compiled model's code: the right-hand side of the two models the loop
+# runs (numba cannot reach the drift model's, CommonRoad's own, through its module).
+REBOUND = {"right_hand_side": single_track_rates}
 
 
 def kernel_values(vehicle: DynamicConfig) -> tuple[dict[str, float], tuple[float, ...]]:
@@ -64,6 +52,5 @@ def kernel_values(vehicle: DynamicConfig) -> tuple[dict[str, float], tuple[float
         "max_steer_rate_radps": model.steering.max_steer_rate_radps,
         "model": float(model.kind),
         "substep_s": vehicle.substep_s,
-        "stiff_rate_mps": model.stiff_rate_mps,
     }
     return values, parameter_values(model.params)

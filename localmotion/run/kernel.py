@@ -72,8 +72,7 @@ PARAMS = (
     "stop_speed_mps",
     "goal_decel_mps2",  # min(the controller's, the vehicle's braking limit)
     "model",  # a dynamic model's code (`localmotion.control.dynamics`), 0.0 for a kinematic one
-    "substep_s",  # a dynamic model's longest sub-step
-    "stiff_rate_mps",  # and its stiff rate × speed; its parameters follow, from CAR_AT
+    "substep_s",  # a dynamic model's longest sub-step; its parameters follow, from CAR_AT
 )
 _P = {name: k for k, name in enumerate(PARAMS)}
 _DT, _TIME_LIMIT, _END_TOL = _P["dt_s"], _P["time_limit_s"], _P["goal_tolerance_m"]
@@ -157,19 +156,16 @@ def _compiled(
     roots: list[Callable[..., Any]],
     bound: dict[str, Any],
     memo: dict[int, Any],
-    counted: bool = False,
     variant: str = "",
 ) -> dict[int, Any]:
     """numba dispatchers of `roots` and of every plain function they call (by id of the
     Python function; `memo` holds those compiled already), each with `bound` names
     rebinding its globals; a function its module's `INLINE` names is inlined into callers.
-    `counted`: with numba's reference counting, for code that builds lists; `variant`: what
-    else tells the compiled code apart (in its cache entries' names)."""
+    `variant`: what else tells the compiled code apart (in its cache entries' names)."""
     reachable = _reachable(roots)
     functions = [fn for fn in reachable if id(fn) not in memo]
     identity = " ".join(f"{fn.__module__}.{fn.__qualname__}" for fn in roots) + variant
     tag = _digest(reachable, identity)
-    options = {**_OPTIONS, "_nrt": counted}
     scopes: dict[str, dict[str, Any]] = {}
     for fn in functions:
         scope = scopes.setdefault(fn.__module__, {**fn.__globals__, **bound})
@@ -177,7 +173,7 @@ def _compiled(
         clone.__qualname__ = f"{fn.__qualname__}_{tag}"
         clone.__module__, clone.__doc__ = fn.__module__, fn.__doc__
         inline = "always" if fn.__name__ in fn.__globals__.get("INLINE", ()) else "never"
-        memo[id(fn)] = numba.njit(**options, inline=inline)(clone)
+        memo[id(fn)] = numba.njit(**_OPTIONS, inline=inline)(clone)
     for scope in scopes.values():
         for name, value in list(scope.items()):
             if isinstance(value, types.FunctionType) and id(value) in memo:
@@ -623,8 +619,8 @@ def _loop(
     rebound: tuple[tuple[str, Callable[..., Any]], ...],
 ) -> Loop:
     memo = dict(_QUERIES)
-    if advance is not _advance_kinematic:  # a dynamic model's: CommonRoad's build lists
-        _compiled([advance, *(fn for _, fn in rebound)], dict(rebound), memo, counted=True)
+    if advance is not _advance_kinematic:  # a dynamic model's
+        _compiled([advance, *(fn for _, fn in rebound)], dict(rebound), memo)
     bound = {"law_steer": steer, "law_regulate": regulate, "vehicle_advance": advance}
     bound["law_memory_per_section"] = per_section
     _compiled([run_episode, tick, steer, regulate, advance], bound, memo, variant=str(per_section))
@@ -638,8 +634,8 @@ def loop_for(
 ) -> Loop:
     """The compiled loop of `law` (compiled once a process, numba's code cached on disk),
     its vehicle moved by `advance(p, state, c, s, speed, steer, yaw_rate)` in place (the
-    kinematic models' forward Euler step unless given; given: compiled with reference
-    counting, the names of `rebound` bound to its functions in the code it calls)."""
+    kinematic models' forward Euler step unless given; given: the names of `rebound` bound to
+    its functions in the code it calls)."""
     return _loop(
         law.steer,
         law.regulate,

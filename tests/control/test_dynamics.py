@@ -7,7 +7,11 @@ from typing import Any
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from vehiclemodels.vehicle_dynamics_ks import vehicle_dynamics_ks
 from vehiclemodels.vehicle_dynamics_st import vehicle_dynamics_st
+from vehiclemodels.vehicle_parameters import setup_vehicle_parameters
 
 from localmotion.config import ConfigError, load_run
 from localmotion.control import Command, SingleTrackConfig, VehicleState
@@ -20,6 +24,7 @@ from localmotion.control.dynamics import (
     lateral_rate_1ps,
     plant,
     rk4,
+    single_track_rates,
     substeps,
 )
 from localmotion.geometry import Pose2D
@@ -162,12 +167,63 @@ def test_the_drift_model_drives_an_episode_on_the_scalar_loop() -> None:
 def test_rk4_sub_steps_agree_with_a_fine_reference() -> None:
     config = SingleTrackConfig()
     model = plant(config)
-    x0 = [0.0, 0.0, 0.05, 20.0, 0.0, 0.3, -0.01]
+    x0 = (0.0, 0.0, 0.05, 20.0, 0.0, 0.3, -0.01, 0.0, 0.0)
     inputs = (0.2, 1.0)
-    one = rk4(model.kind, list(x0), inputs, model.params, 0.02, 1)
-    fine = rk4(model.kind, list(x0), inputs, model.params, 0.02, 64)
+    one = rk4(model.kind, x0, inputs, model.params, 0.02, 1)
+    fine = rk4(model.kind, x0, inputs, model.params, 0.02, 64)
     assert max(abs(p - q) for p, q in zip(one, fine, strict=True)) < 1e-6
     assert one != x0
+
+
+# CommonRoad's own parameter records (the truck has no tyres: kinematic model only) and the
+# record the project builds from a config.
+COMMONROAD_CARS = [setup_vehicle_parameters(vehicle_id=k) for k in (1, 2, 3, 4)]
+RECORDS = [*COMMONROAD_CARS, plant(SingleTrackConfig()).params]
+KS_SWITCH_MPS = 0.1  # CommonRoad's own constant in vehicle_dynamics_st, restated here
+
+
+def _around(values: list[float], low: float, high: float) -> st.SearchStrategy[float]:
+    """Floats in [low, high], or exactly one of `values` (the limits, the switches)."""
+    return st.one_of(st.sampled_from(values), st.floats(low, high))
+
+
+@given(
+    kind=st.sampled_from([KINEMATIC_SINGLE_TRACK, SINGLE_TRACK]),
+    car=st.integers(0, len(RECORDS) - 1),
+    speed_mps=st.one_of(
+        _around([0.0, KS_SWITCH_MPS, -KS_SWITCH_MPS, 0.0999999], -0.2, 0.2),
+        _around([7.319, 50.8, -13.9, 45.8, 4.755], -15.0, 60.0),
+    ),
+    steer_rad=_around([0.91, -0.91, 1.066, -1.066, 1.023, 0.55, -0.55, 0.0], -1.2, 1.2),
+    angles=st.tuples(st.floats(-7.0, 7.0), st.floats(-3.0, 3.0), st.floats(-0.5, 0.5)),
+    steer_rate_radps=_around([0.4, -0.4, 0.7103, 0.0], -1.0, 1.0),
+    accel_mps2=_around([11.5, -11.5, 6.0, -6.0, 0.0], -15.0, 15.0),
+)
+def test_the_restated_models_are_commonroads(
+    kind: int,
+    car: int,
+    speed_mps: float,
+    steer_rad: float,
+    angles: tuple[float, float, float],
+    steer_rate_radps: float,
+    accel_mps2: float,
+) -> None:
+    """`single_track_rates` is `vehicle_dynamics_ks` / `_st` on random states and inputs, below
+    the kinematic switch and at the steering, speed and acceleration limits, to 1e-12."""
+    p = RECORDS[car]
+    if kind == SINGLE_TRACK and p.m is None:
+        return  # the truck has no tyres
+    yaw, yaw_rate, slip = angles
+    x = [3.0, -2.0, steer_rad, speed_mps, yaw, yaw_rate, slip]
+    u = [steer_rate_radps, accel_mps2]
+    if kind == KINEMATIC_SINGLE_TRACK:  # its state: x, y, steering angle, speed, yaw
+        reference = vehicle_dynamics_ks(x[:5], u, p)
+    else:
+        reference = vehicle_dynamics_st(x, u, p)
+    ours = single_track_rates(kind, (*x, 0.0, 0.0), (u[0], u[1]), p)
+    n = len(reference)
+    assert ours[:n] == pytest.approx(reference, rel=1e-12, abs=0.0)
+    assert ours[n:] == (0.0,) * (9 - n)  # the states the model does not have
 
 
 @pytest.mark.parametrize(
