@@ -137,9 +137,10 @@ def _calls(values: np.ndarray, count: int) -> float:
     """`count` calls of the single-track right-hand side (compiled by `_floor_us`)."""
     p = model_parameters(values)
     total = 0.0
-    for k in range(count):
-        x = (0.0, 0.0, 0.05, 20.0, 0.0, 0.3 + k * 1e-12, -0.01, 0.0, 0.0)
-        total += single_track_rates(SINGLE_TRACK, x, (0.2, 1.0), p)[5]
+    for k in range(count):  # each call on another state, every output used
+        x = (0.0, 0.0, 0.05, 20.0 + k * 1e-9, 0.0, 0.3 + k * 1e-12, -0.01, 0.0, 0.0)
+        f = single_track_rates(SINGLE_TRACK, x, (0.2, 1.0), p)
+        total += f[0] + f[1] + f[2] + f[3] + f[4] + f[5] + f[6]
     return total
 
 

@@ -51,6 +51,24 @@ DRIFT_BLEND_MPS = 0.05  # `vehicle_dynamics_std`'s blend width (v_b): stiff from
 
 # Model codes (`Plant.kind`; 0: a kinematic model of `localmotion.control.vehicle`).
 KINEMATIC_SINGLE_TRACK, SINGLE_TRACK, SINGLE_TRACK_DRIFT = 1, 2, 3
+# What the compiled loop inlines of the functions here (`localmotion.run.kernel._compiled`):
+# the model's period, whole, in the loop's vehicle step.
+INLINE = frozenset(
+    {
+        "advance",
+        "rk4",
+        "_along",
+        "_weighted",
+        "single_track_rates",
+        "_tyre_rates",
+        "_slow_single_track",
+        "steering_rate",
+        "acceleration",
+        "substeps",
+        "lateral_rate_1ps",
+        "model_parameters",
+    }
+)
 
 
 class CarParameters(BaseModel):
