@@ -8,12 +8,9 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
 (the BMW). Figures, CPU time, best of `repeats`:
 
 1. *compiled*: µs per tick of the compiled loop alone (`kernel.run_episode` on the episode's
-   arrays as `run.compiled` lays them out, its code loaded first), and × bicycle; where it
-   goes: the single-track right-hand side alone (`dynamics.single_track_rates`, the
-   restatement of CommonRoad's `vehicle_dynamics_st`), compiled as the loop compiles it, µs
-   per call, one RK4 sub-step (`dynamics.rk4`, four calls), and the right-hand-side calls a
-   tick (4 × the sub-steps `dynamics.substeps` takes between the logged speeds of successive
-   ticks); the floor: the bicycle's tick plus four calls, × bicycle;
+   arrays as `run.compiled` lays them out, its code loaded first), and × bicycle; the
+   right-hand-side calls a tick (4 × the sub-steps `dynamics.substeps` takes between the
+   logged speeds of successive ticks);
 2. *scalar step*: µs per call of the model's `step` alone, replayed over its own episode's
    (state, command) pairs; *scalar tick*: a whole scalar `run_episode` per tick;
 3. *suite*: wall and CPU seconds of the default suite's kinematic part (its four shapes ×
@@ -45,17 +42,12 @@ from localmotion.backends.kinematic.builtin import builtin_scenario
 from localmotion.config import load_run
 from localmotion.control import Command, SingleTrackConfig, VehicleState
 from localmotion.control.dynamics import (
-    SINGLE_TRACK,
-    model_parameters,
-    parameter_values,
     plant,
-    rk4,
-    single_track_rates,
     substeps,
 )
 from localmotion.geometry import Pose2D
 from localmotion.plugins import make_backend, make_controller
-from localmotion.run import batch, compiled, compiled_vehicle, kernel, run_episode
+from localmotion.run import batch, compiled, kernel, run_episode
 from localmotion.run.log import TABLE_ROWS
 from localmotion.run.tasks import EpisodeTask
 from localmotion.sweep import BenchmarkPlan, InlineExecutor, resolve_benchmark
@@ -131,43 +123,6 @@ def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
     loop = kernel.loop_for(law, *vehicle).run_episode
     loop(*arguments)  # the compiled code loaded (compiled on a first run)
     return harness.best_of(lambda: lambda: loop(*arguments)[0], repeats)
-
-
-def _calls(values: np.ndarray, count: int) -> float:
-    """`count` calls of the single-track right-hand side (compiled by `_floor_us`)."""
-    p = model_parameters(values)
-    total = 0.0
-    for k in range(count):  # each call on another state, every output used
-        x = (0.0, 0.0, 0.05, 20.0 + k * 1e-9, 0.0, 0.3 + k * 1e-12, -0.01, 0.0, 0.0)
-        f = single_track_rates(SINGLE_TRACK, x, (0.2, 1.0), p)
-        total += f[0] + f[1] + f[2] + f[3] + f[4] + f[5] + f[6]
-    return total
-
-
-def _sub_steps(values: np.ndarray, count: int) -> float:
-    """`count` single RK4 sub-steps of the single-track model (compiled by `_floor_us`)."""
-    p = model_parameters(values)
-    total = 0.0
-    for k in range(count):
-        x = (0.0, 0.0, 0.05, 20.0, 0.0, 0.3 + k * 1e-12, -0.01, 0.0, 0.0)
-        total += rk4(SINGLE_TRACK, x, (0.2, 1.0), p, 0.02, 1)[5]
-    return total
-
-
-def _floor_us(repeats: int) -> tuple[float, float]:
-    """µs per call of the single-track right-hand side and per RK4 sub-step, compiled as the
-    loop compiles them (`kernel.loop_for` with `compiled_vehicle.REBOUND`)."""
-    roots = [_calls, _sub_steps]
-    rebound = compiled_vehicle.REBOUND
-    memo = kernel._compiled([*roots, *rebound.values()], rebound, {})
-    values = np.array(parameter_values(plant(SingleTrackConfig()).params))
-    count = 100_000
-    figures = []
-    for root in roots:
-        fn = memo[id(root)]
-        fn(values, 10)  # compiled
-        figures.append(harness.best_of(lambda fn=fn: lambda: fn(values, count) and count, repeats))
-    return figures[0], figures[1]
 
 
 def _calls_a_tick(episodes: list[tuple[Any, np.ndarray]], dt_s: float) -> float:
@@ -272,11 +227,6 @@ def measure(args: argparse.Namespace) -> harness.Figures:
         if name == "single_track":
             speeds = batch.run_task(task).log.columns()["speed_mps"]
             figures["single_track calls a tick"] = _calls_a_tick([(model, speeds)], dt_s)
-    call_us, sub_step_us = _floor_us(args.repeats)
-    figures["single-track right-hand side [µs/call]"] = call_us
-    figures["RK4 sub-step [µs]"] = sub_step_us
-    bicycle_us = figures["compiled bicycle [µs/tick]"]
-    figures["floor: bicycle + 4 calls × bicycle"] = (bicycle_us + 4 * call_us) / bicycle_us
     for name in MODELS:
         for kind in ("compiled", "scalar tick"):
             unit = "µs/tick" if kind == "compiled" else "µs"
