@@ -11,6 +11,7 @@ import pytest
 pytest.importorskip("highway_env", reason="needs the highway extra: pip install -e '.[highway]'")
 
 from localmotion.backends.highway import HighwayBackend, HighwayScenario
+from localmotion.backends.highway.config import HIGHWAY_ENV_LENGTH_M
 from localmotion.backends.highway.traffic import (
     Conflict,
     Foe,
@@ -19,6 +20,7 @@ from localmotion.backends.highway.traffic import (
     conflict_of,
     conflict_zones,
     junction_entries_m,
+    junction_exits_m,
     must_give_way,
     shared_run,
 )
@@ -135,7 +137,7 @@ def test_stretches_too_close_to_wait_between_form_one_zone() -> None:
     assert conflict_zones([], room_m=6.0) == []
 
 
-def test_the_junction_entry_is_where_the_ego_road_branches() -> None:
+def test_the_junction_entry_is_where_the_ego_road_branches_and_its_exit_the_next_node() -> None:
     backend = HighwayBackend()
     scenario = HighwayScenario.model_validate({"env": {"id": "intersection-v2"}})
     path = backend.reset(scenario, seed=0).path
@@ -144,6 +146,10 @@ def test_the_junction_entry_is_where_the_ego_road_branches() -> None:
     (entry_m,) = junction_entries_m(network, path)
     assert path.project(*entry).s_m == pytest.approx(entry_m)
     assert math.dist(path.point_at(entry_m), entry) < 0.5
+    exit_ = network.get_lane(("il1", "o1", 0)).position(0.0, 0.0)  # where the left turn ends
+    (exit_m,) = junction_exits_m(network, path, np.array([entry_m]))
+    assert math.dist(path.point_at(exit_m), exit_) < 0.5
+    assert exit_m - entry_m > 0.5 * math.pi * 9.0  # at least a quarter of the turn's 13 m radius
     backend.close()
 
 
@@ -275,6 +281,31 @@ def test_at_the_intersection_the_ego_waits_outside_the_junction() -> None:
     assert np.all(cols["y_m"][standing] > entry_y_m + half_length_m)
 
 
+def test_at_the_intersection_the_ego_keeps_the_junction_clear_of_a_queue_that_stands() -> None:
+    # Seed 3, only the speed set: two cars crash 25 m into the exit road at 13 s and the queue
+    # behind them stands on the ego's left turn. regulated_pure_pursuit (and stanley) drove in
+    # behind it and stood inside the junction, where a car backing out of the crossing road's
+    # exit at up to 13 m/s (highway-env's traffic reverses when an oncoming car on the next lane
+    # comes near) hit it at 43.6 s. Now it waits at the entry while the queue would leave it no
+    # room beyond the junction's exit.
+    result = _episode("intersection-v2", "regulated_pure_pursuit", 3, 45.0, tuned=False)
+    assert result.status is Status.TIME_LIMIT, result.status
+    cols = result.log.columns()
+    # The pose is the rear axle, the front bumper a wheelbase (5 m) ahead; the ego drives
+    # towards -y, and the junction's entry is at y = 11 m (see the test above).
+    front_y_m = cols["y_m"] + HIGHWAY_ENV_LENGTH_M * np.sin(cols["yaw_rad"])
+    assert np.all(front_y_m > 11.0)  # it never entered the junction
+
+
+def test_at_the_intersection_a_queue_that_moves_on_leaves_room_in_time() -> None:
+    # Seed 4: a rule that held the ego at the entry until the leader, one time gap on, had
+    # left room beyond the exit kept it standing there for 12 s, where a car backing out of
+    # the exit road beside its lane hit it at 22.9 s. The queue, moving, clears the exit by
+    # the time the ego gets there: the ego drives on and arrives.
+    result = _episode("intersection-v2", "pure_pursuit", 4, 30.0, tuned=False)
+    assert result.status is Status.GOAL, (result.status, result.metrics["completion"])
+
+
 def test_at_the_intersection_the_ego_backs_away_from_a_leader_backing_into_it() -> None:
     # Seed 2, the whole exit lane: a car in the exit lane brakes into reverse (highway-env's
     # exit-lane vehicles see the oncoming lane as the road ahead) and used to back into the
@@ -316,4 +347,3 @@ def test_the_traffic_benchmark_drives_each_scenario_at_its_declared_speed() -> N
     speeds = plan.target_speeds()
     for scenario in plan.scenarios:
         assert {speeds[scenario, c] for c in plan.controllers} == {SPEED_MPS[scenario]}
-

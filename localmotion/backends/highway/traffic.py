@@ -25,7 +25,10 @@ lane's way while giving way to the next (once past a stretch, it waits before th
 backing out is no option). A zone that begins within `JUNCTION_REACH_M` after a junction's
 entry — a node where the ego's road branches into several (`junction_entries_m`) — is waited
 for at that entry instead: inside the junction, vehicles turning past sweep wider than their
-lanes' centre lines.
+lanes' centre lines. The ego also keeps the junction clear: it waits at the entry while the
+leader, driven on at its present speed, would not have left it room beyond the junction's
+exit (`junction_exits_m`: its length and s0) by the time it got there, so it never stands
+inside the junction behind a queue, in crossing traffic's way.
 
 Distances are from the ego's front, which is half a vehicle length ahead of highway-env's
 position (the centre). The lanes' speed limits along the path are reported too.
@@ -218,19 +221,33 @@ def conflict_zones(conflicts: list[Conflict], room_m: float) -> list[list[Confli
     return zones
 
 
-def junction_entries_m(network: Any, path: Path) -> np.ndarray:
+def _nodes_on_path_m(network: Any, path: Path, min_roads: int) -> np.ndarray:
     """Arclengths (sorted) along `path` of the nodes of highway-env's road `network` from which
-    more than one road leaves (a junction's entry), where the path passes them [m]."""
-    entries = []
+    at least `min_roads` roads leave, where the path passes them [m]."""
+    found = []
     for roads in network.graph.values():
-        if len(roads) < 2:
+        if len(roads) < min_roads:
             continue
         for lanes in roads.values():
             x_m, y_m = (float(v) for v in lanes[0].position(0.0, 0.0))
             seen = path.project(x_m, y_m)
             if seen.distance_m < ON_PATH_M:
-                entries.append(seen.s_m)
-    return np.unique(np.array(entries, dtype=float))
+                found.append(seen.s_m)
+    return np.unique(np.array(found, dtype=float))
+
+
+def junction_entries_m(network: Any, path: Path) -> np.ndarray:
+    """Arclengths (sorted) along `path` of the nodes from which more than one road leaves (a
+    junction's entry), where the path passes them [m]."""
+    return _nodes_on_path_m(network, path, min_roads=2)
+
+
+def junction_exits_m(network: Any, path: Path, entries_m: np.ndarray) -> np.ndarray:
+    """For each junction entry at `entries_m` along `path`, where the path leaves that
+    junction: the next node it passes [m] (inf where none follows)."""
+    nodes = _nodes_on_path_m(network, path, min_roads=1)
+    following = np.searchsorted(nodes, entries_m, side="right")
+    return np.array([nodes[k] if k < nodes.size else math.inf for k in following], dtype=float)
 
 
 def must_give_way(ego_in_s: float, ego_out_s: float, conflict: Conflict, gap_s: float) -> bool:
@@ -331,6 +348,7 @@ class RoadPerception:
         before = self._s_m < 0.0
         self._points_m[before] += np.outer(self._s_m[before], _start_tangent(path))
         self._entries_m = junction_entries_m(network, path)
+        self._exits_m = junction_exits_m(network, path, self._entries_m)
 
     def read(self, road: Any, ego: Any, max_speed_mps: float) -> Surroundings:
         """The surroundings of highway-env's `ego` on `road` now."""
@@ -358,7 +376,28 @@ class RoadPerception:
             elif d.give_way:
                 conflicts.extend(self._conflicts(vehicle, position, near))
         stops = self._stops(conflicts, front_m, ego, cruise_mps)
+        if d.give_way:
+            stops += self._keep_clear(queue.leader, front_m, ego, cruise_mps)
         return Surroundings(queue.leader, stops, limits, queue.follower)
+
+    def _keep_clear(
+        self, leader: Leader | None, front_m: float, ego: Any, cruise_mps: float
+    ) -> tuple[StopPoint, ...]:
+        """A `YIELD` stop at the next junction's entry while the queue ahead, predicted at its
+        present speed, would leave the ego no room beyond the junction's exit (its length and
+        s0 after it) by the time the ego got there: the ego never waits inside the junction,
+        in crossing traffic's way (a queue standing behind a wreck on the exit road)."""
+        ahead = np.flatnonzero(self._entries_m > front_m)
+        if leader is None or not ahead.size:
+            return ()
+        d = self._driver
+        clear_m = self._exits_m[ahead[0]] + self._ego_length_m  # its back past the exit
+        accel = 0.5 * self._ego_accel_mps2
+        clear_s = time_to_cover(clear_m - front_m, float(ego.speed), accel, cruise_mps)
+        back_m = front_m + leader.gap_m + max(leader.speed_mps, 0.0) * clear_s
+        if back_m >= clear_m + d.min_gap_m:
+            return ()
+        return (StopPoint(float(self._entries_m[ahead[0]]) - front_m, StopReason.YIELD),)
 
     def _stops(
         self, conflicts: list[Conflict], front_m: float, ego: Any, cruise_mps: float
