@@ -276,9 +276,10 @@ def test_at_the_intersection_the_ego_waits_outside_the_junction() -> None:
     standing = cols["speed_mps"] < 0.1
     assert standing.any()
     # The ego drives towards -y; its lane ends at the junction's entry, y = 11 m (highway-env's
-    # right-turn radius, 9 m, plus half a lane). Its front (2.5 m ahead) waits before that.
-    entry_y_m, half_length_m = 11.0, 2.5
-    assert np.all(cols["y_m"][standing] > entry_y_m + half_length_m)
+    # right-turn radius, 9 m, plus half a lane). Its front (a wheelbase, 5 m, ahead of the
+    # pose, the rear axle) waits before that.
+    front_y_m = cols["y_m"] + HIGHWAY_ENV_LENGTH_M * np.sin(cols["yaw_rad"])
+    assert np.all(front_y_m[standing] > 11.0)
 
 
 def test_at_the_intersection_the_ego_keeps_the_junction_clear_of_a_queue_that_stands() -> None:
