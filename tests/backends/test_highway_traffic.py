@@ -250,8 +250,10 @@ def test_stanley_with_only_its_speed_set_takes_the_roundabout_to_its_exit() -> N
 # traffic spawned at its own rate and the rear axle (now the defaults), pure_pursuit: 1/10
 # collisions (seed 0: a leader backing at 5.2 m/s, 62 m into the exit lane, with a car 3.5 m
 # behind the ego) and 4/10 goals. With the path ending where highway-env counts a vehicle
-# arrived (25 m into the exit road) and only its speed set: 0/10 and 6/10 goals. The bound is
-# the aim of at most 1/10. (Ten intersection episodes cost minutes of CPU.)
+# arrived (25 m into the exit road) and only its speed set: 0/10 and 6/10 goals; with the
+# junction kept clear, every built-in controller 0/10 and 6/10 goals (the other four seeds
+# blocked for good by highway-env's own wrecks or gridlock). The bound is the aim of at most
+# 1/10. (Ten intersection episodes cost minutes of CPU.)
 COLLISION_BOUND_INTERSECTION = TARGET_COLLISIONS
 
 
