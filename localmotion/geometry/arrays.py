@@ -14,6 +14,7 @@ progress tracker (`GEO`); a projection is a vector of `PROJECTION`'s fields.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -96,14 +97,20 @@ def segment_at(seg: np.ndarray, s_vertex: np.ndarray, s: float, hint: int) -> in
         for j in (guess + 1, guess - 1):
             if 0 <= j < n and seg[j, 5] <= s < seg[j, 5] + seg[j, 4]:
                 return j
-    lo, hi = 0, n + 1  # bisect_right(s_vertex, s) - 1
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if s < s_vertex[mid]:
-            hi = mid
+    return last_at_or_before(s_vertex, s)
+
+
+def last_at_or_before(values: np.ndarray | Sequence[float], x: float) -> int:
+    """The index of the last of the increasing `values` at or before `x`, -1 if none
+    (`bisect_right(values, x) - 1`)."""
+    low, high = 0, len(values)
+    while low < high:
+        middle = (low + high) // 2
+        if x < values[middle]:
+            high = middle
         else:
-            lo = mid + 1
-    return lo - 1
+            low = middle + 1
+    return low - 1
 
 
 def along_segment(seg: np.ndarray, i: int, x: float, y: float) -> float:

@@ -12,9 +12,10 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from localmotion.backends.kinematic import KinematicBackend
-from localmotion.backends.kinematic.traffic import LeadVehicleConfig, last_break
+from localmotion.backends.kinematic.traffic import LeadVehicleConfig
 from localmotion.config import ConfigError, load_run
 from localmotion.control.traffic import DriverConfig
+from localmotion.geometry.arrays import last_at_or_before
 from localmotion.interfaces import StopReason
 from localmotion.plugins import controllers
 from localmotion.run import EpisodeResult, run_episode
@@ -287,4 +288,4 @@ def test_a_profiles_last_break_is_bisects(times: list[float], time_s: float) -> 
     """`last_break`, the profiles' search (plain enough for the compiled loop), is
     `bisect_right - 1`, on the breaks themselves too."""
     for t in (time_s, *times):
-        assert last_break(times, t) == bisect_right(times, t) - 1
+        assert last_at_or_before(times, t) == bisect_right(times, t) - 1

@@ -23,6 +23,7 @@ from functools import cached_property
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from localmotion.geometry import Path
+from localmotion.geometry.arrays import last_at_or_before
 from localmotion.geometry.cusps import SectionTracker
 from localmotion.interfaces import Follower, Leader, StopPoint, StopReason, Surroundings
 
@@ -74,19 +75,6 @@ class ScriptedVehicleConfig(_Model):
         return profile_speed(times, speeds, time_s)
 
 
-def last_break(times: Sequence[float], time_s: float) -> int:
-    """The index of the last of the increasing `times` at or before `time_s`, -1 if none
-    (`bisect_right(times, time_s) - 1`)."""
-    low, high = 0, len(times)
-    while low < high:
-        middle = (low + high) // 2
-        if time_s < times[middle]:
-            high = middle
-        else:
-            low = middle + 1
-    return low - 1
-
-
 def profile_position(
     times: Sequence[float], speeds: Sequence[float], s_m: Sequence[float], time_s: float
 ) -> float:
@@ -94,7 +82,7 @@ def profile_position(
     points (`ScriptedVehicleConfig.breaks`)."""
     if time_s <= 0.0:
         return s_m[0]
-    k = last_break(times, time_s)
+    k = last_at_or_before(times, time_s)
     if k == len(times) - 1:
         return s_m[k] + speeds[k] * max(time_s - times[k], 0.0)
     t0, v0 = times[k], speeds[k]
@@ -104,7 +92,7 @@ def profile_position(
 
 def profile_speed(times: Sequence[float], speeds: Sequence[float], time_s: float) -> float:
     """The speed at `time_s` [m/s] of a speed profile: linear between its points, held after."""
-    k = last_break(times, time_s)
+    k = last_at_or_before(times, time_s)
     if k >= len(times) - 1:
         return speeds[len(speeds) - 1]
     t0, v0 = times[k], speeds[k]
