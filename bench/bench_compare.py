@@ -22,22 +22,33 @@ import numpy as np
 
 from localmotion.sweep.summary import MAIN_METRICS
 
-READ = """
-import resource, sys, time
+# The child's own peak RSS [KiB]: VmHWM (ru_maxrss would carry over the forking parent's).
+PEAK = """
+def peak_kib():
+    return next(line for line in open("/proc/self/status") if line.startswith("VmHWM")).split()[1]
+"""
+READ = (
+    PEAK
+    + """
+import sys, time
 from pathlib import Path
 from localmotion.sweep.store import iter_records
 start = time.perf_counter()
 count = sum(1 for f in sys.argv[1:] for _ in iter_records(Path(f) / "results.jsonl"))
-print(time.perf_counter() - start, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, count)
+print(time.perf_counter() - start, peak_kib(), count)
 """
-COMPARE = """
-import resource, sys, time
+)
+COMPARE = (
+    PEAK
+    + """
+import sys, time
 from pathlib import Path
 from localmotion.sweep import compare_folders
 start = time.perf_counter()
 c = compare_folders(Path(sys.argv[1]), Path(sys.argv[2]))
-print(time.perf_counter() - start, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, c.tests)
+print(time.perf_counter() - start, peak_kib(), c.tests)
 """
+)
 
 
 def write_folder(folder: Path, episodes: int, seed: int) -> None:

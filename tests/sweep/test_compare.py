@@ -353,15 +353,17 @@ def _synthetic(folder: Path, episodes: int, shift: float) -> None:
 
 
 def test_compare_of_200000_episodes_stays_under_1_gb(tmp_path: Path) -> None:
-    """Memory is linear in episodes and small per episode (peak RSS of a fresh process)."""
+    """Memory is linear in episodes and small per episode (peak RSS of a fresh process: its
+    VmHWM, not `ru_maxrss`, which Linux carries over from the forking pytest worker)."""
     _synthetic(tmp_path / "a", 200_000, 0.0)
     _synthetic(tmp_path / "b", 200_000, 0.01)
     script = (
-        "import resource, sys\n"
+        "import sys\n"
         "from pathlib import Path\n"
         "from localmotion.sweep import compare_folders\n"
         "c = compare_folders(Path(sys.argv[1]), Path(sys.argv[2]))\n"
-        "print(c.pairs, c.tests, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+        "peak = next(line for line in open('/proc/self/status') if line.startswith('VmHWM'))\n"
+        "print(c.pairs, c.tests, peak.split()[1])\n"
     )
     done = subprocess.run(
         [sys.executable, "-c", script, str(tmp_path / "a"), str(tmp_path / "b")],
