@@ -431,9 +431,7 @@ def curve_limits(
     radius (a vertex's: `BEND_WINDOW_M` over the path's turn within that length centred on
     it, as netconvert averages a turn over its lane), counting the turns of the vertices
     `counted` (all if None); `lead_m` the front's lead [m]."""
-    chord = np.diff(points, axis=0)
-    length_m = np.hypot(chord[:, 0], chord[:, 1])
-    s_m = np.concatenate([[0.0], np.cumsum(length_m)])
+    chord, s_m = np.diff(points, axis=0), arclengths(points)
     heading = np.arctan2(chord[:, 1], chord[:, 0])
     turn = np.abs((np.diff(heading) + math.pi) % (2.0 * math.pi) - math.pi)
     if counted is not None:
