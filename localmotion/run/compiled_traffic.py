@@ -14,20 +14,23 @@ own.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 
+import numba
 import numpy as np
+from numba.extending import overload
 
 from localmotion.backends.kinematic import KinematicScenario
 from localmotion.backends.kinematic.traffic import (
     GREEN,
     RED,
     light_phase,
-    profile_position,
-    profile_speed,
+    profile_at,
     stands,
 )
 from localmotion.control import VehicleSpec
 from localmotion.control.traffic import DriverLaw, bounded_speed, line_gap, room_to_stop
+from localmotion.geometry.arrays import last_at_or_before
 from localmotion.interfaces import StopReason
 from localmotion.run.episode import STOPPED_MPS
 from localmotion.run.traffic import (
@@ -69,6 +72,16 @@ _PREVIOUS_M, _STOPS, _BEHIND_MPS, _HELD, _SEEN, _HELD_ROW = range(6)
 MEMO_SIZE = 6
 
 
+_search = numba.njit(cache=True, nogil=True)(last_at_or_before)
+
+
+@overload(bisect_right)
+def _bisect_right(values, x):
+    """`bisect.bisect_right` on an array as numba compiles it, for the profiles'
+    `profile_at` (which runs the standard library's in the scalar code)."""
+    return lambda values, x: _search(values, x) + 1
+
+
 def traffic_inputs(
     scenario: KinematicScenario, spec: VehicleSpec, length_m: float
 ) -> tuple[np.ndarray, ...]:
@@ -92,14 +105,8 @@ def traffic_inputs(
         np.empty((3, 0)) if v is None else np.array(v.breaks, dtype=float)
         for v in (traffic.leader, traffic.follower)
     ]
-    lights = np.array(
-        [(t.s_m, t.red_s, t.green_s, t.amber_s, t.offset_s) for t in traffic.lights],
-        dtype=float,
-    ).reshape(-1, 5)
-    obstacles = np.array(
-        [(o.s_m, math.inf if o.until_s is None else o.until_s) for o in traffic.obstacles],
-        dtype=float,
-    ).reshape(-1, 2)
+    lights = np.array(traffic.light_rows, dtype=float).reshape(-1, 5)
+    obstacles = np.array(traffic.obstacle_rows, dtype=float).reshape(-1, 2)
     stops = len(lights) + len(obstacles)
     memo = np.zeros(MEMO_SIZE)
     memo[_PREVIOUS_M] = -math.inf
@@ -140,14 +147,14 @@ def observe(traffic, pose_m: float, reverse: bool, time_s: float, tlog, tick: in
     flags, gap_m, lead_mps, behind_m = 0.0, math.nan, math.nan, math.nan
     memo[_BEHIND_MPS] = math.nan
     if leader.shape[1] > 0:
-        back_m = profile_position(leader[0], leader[1], leader[2], time_s)
+        back_m, speed_mps = profile_at(leader[0], leader[1], leader[2], time_s)
         if back_m < head[_LENGTH]:  # still on the path
-            gap_m, lead_mps = back_m - front_m, profile_speed(leader[0], leader[1], time_s)
+            gap_m, lead_mps = back_m - front_m, speed_mps
             flags = COLLIDED if front_m >= back_m else 0.0
     if behind.shape[1] > 0:
-        behind_m = pose_m - (head[_FRONT_M] if reverse else head[_BACK_M])
-        behind_m -= profile_position(behind[0], behind[1], behind[2], time_s)
-        memo[_BEHIND_MPS] = profile_speed(behind[0], behind[1], time_s)
+        its_front_m, its_mps = profile_at(behind[0], behind[1], behind[2], time_s)
+        behind_m = pose_m - (head[_FRONT_M] if reverse else head[_BACK_M]) - its_front_m
+        memo[_BEHIND_MPS] = its_mps
         flags = COLLIDED if behind_m <= 0.0 else flags
     n, crossed = 0, False
     for j in range(lights.shape[0]):

@@ -211,17 +211,16 @@ def test_a_follower_alone_is_logged_and_bounds_nothing() -> None:
 
 def test_lead_vehicle_profile_is_integrated_exactly() -> None:
     lead = LeadVehicleConfig(start_s_m=10.0, speed_profile=((0, 2), (2, 4), (4, 0)))
-    assert lead.position_m(2.0) == pytest.approx(10.0 + 6.0)
-    assert lead.position_m(5.0) == pytest.approx(10.0 + 6.0 + 4.0)
-    assert lead.speed_mps(1.0) == pytest.approx(3.0) and lead.speed_mps(9.0) == 0.0
-    assert lead.position_m(0.0) == 10.0 and lead.position_m(1.0) == pytest.approx(12.5)
-    assert lead.position_m(3.0) == pytest.approx(16.0 + 3.0)  # inside a braking segment
+    assert lead.at(2.0)[0] == pytest.approx(10.0 + 6.0)
+    assert lead.at(5.0)[0] == pytest.approx(10.0 + 6.0 + 4.0)
+    assert lead.at(1.0)[1] == pytest.approx(3.0) and lead.at(9.0)[1] == 0.0
+    assert lead.at(0.0)[0] == 10.0 and lead.at(1.0)[0] == pytest.approx(12.5)
+    assert lead.at(3.0)[0] == pytest.approx(16.0 + 3.0)  # inside a braking segment
     times_s = np.linspace(0.0, 6.0, 601)  # the position is the integral of the speed
-    speeds = [lead.speed_mps(t) for t in times_s]
+    positions, speeds = np.array([lead.at(t) for t in times_s]).T
     integral_m = 10.0 + np.concatenate(
-        ([0.0], np.cumsum(np.diff(times_s) * 0.5 * (np.array(speeds[1:]) + speeds[:-1])))
+        ([0.0], np.cumsum(np.diff(times_s) * 0.5 * (speeds[1:] + speeds[:-1])))
     )
-    positions = [lead.position_m(t) for t in times_s]
     assert np.allclose(positions, integral_m, atol=1e-9)
 
 
@@ -284,8 +283,9 @@ def test_traffic_after_a_three_point_turns_second_cusp_is_stopped_for(name: str,
     st.lists(st.floats(0.0, 100.0), min_size=1, max_size=12, unique=True).map(sorted),
     st.floats(-10.0, 110.0),
 )
-def test_a_profiles_last_break_is_bisects(times: list[float], time_s: float) -> None:
-    """`last_break`, the profiles' search (plain enough for the compiled loop), is
-    `bisect_right - 1`, on the breaks themselves too."""
+def test_the_compiled_profiles_search_is_bisects(times: list[float], time_s: float) -> None:
+    """`last_at_or_before`, the search the compiled loop runs for the profiles'
+    `bisect_right` (`localmotion.run.compiled_traffic`), is `bisect_right - 1`, on the breaks
+    themselves too."""
     for t in (time_s, *times):
         assert last_at_or_before(times, t) == bisect_right(times, t) - 1

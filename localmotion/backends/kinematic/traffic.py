@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import itertools
 import math
+from bisect import bisect_right
 from collections.abc import Sequence
 from functools import cached_property
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from localmotion.geometry import Path
-from localmotion.geometry.arrays import last_at_or_before
 from localmotion.geometry.cusps import SectionTracker
 from localmotion.interfaces import Follower, Leader, StopPoint, StopReason, Surroundings
 
@@ -65,38 +65,27 @@ class ScriptedVehicleConfig(_Model):
             s_m.append(s_m[-1] + 0.5 * (v0 + v1) * (t1 - t0))
         return times, speeds, tuple(s_m)
 
-    def position_m(self, time_s: float) -> float:
-        """Its arclength at `time_s` [m] (the profile integrated exactly)."""
-        return profile_position(*self.breaks, time_s)
-
-    def speed_mps(self, time_s: float) -> float:
-        """Its speed at `time_s` [m/s]."""
-        times, speeds, _ = self.breaks
-        return profile_speed(times, speeds, time_s)
+    def at(self, time_s: float) -> tuple[float, float]:
+        """(its arclength [m], its speed [m/s]) at `time_s`."""
+        return profile_at(*self.breaks, time_s)
 
 
-def profile_position(
+def profile_at(
     times: Sequence[float], speeds: Sequence[float], s_m: Sequence[float], time_s: float
-) -> float:
-    """The arclength at `time_s` [m] of a speed profile with the arclengths `s_m` at its
-    points (`ScriptedVehicleConfig.breaks`)."""
-    if time_s <= 0.0:
-        return s_m[0]
-    k = last_at_or_before(times, time_s)
-    if k == len(times) - 1:
-        return s_m[k] + speeds[k] * max(time_s - times[k], 0.0)
-    t0, v0 = times[k], speeds[k]
-    v_end = v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
-    return s_m[k] + 0.5 * (v0 + v_end) * (time_s - t0)
-
-
-def profile_speed(times: Sequence[float], speeds: Sequence[float], time_s: float) -> float:
-    """The speed at `time_s` [m/s] of a speed profile: linear between its points, held after."""
-    k = last_at_or_before(times, time_s)
-    if k >= len(times) - 1:
-        return speeds[len(speeds) - 1]
-    t0, v0 = times[k], speeds[k]
-    return v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
+) -> tuple[float, float]:
+    """(arclength [m], speed [m/s]) at `time_s` of a speed profile with the arclengths `s_m` at
+    its points (`ScriptedVehicleConfig.breaks`): the speed linear between the points and held
+    after the last, the arclength its exact integral."""
+    k = bisect_right(times, time_s) - 1
+    last = len(times) - 1
+    if k >= last:
+        speed_mps = speeds[last]
+        position_m = s_m[last] + speed_mps * max(time_s - times[last], 0.0)
+    else:
+        t0, v0 = times[k], speeds[k]
+        speed_mps = v0 + (speeds[k + 1] - v0) * (time_s - t0) / (times[k + 1] - t0)
+        position_m = s_m[k] + 0.5 * (v0 + speed_mps) * (time_s - t0)
+    return (s_m[0] if time_s <= 0.0 else position_m), speed_mps
 
 
 class LeadVehicleConfig(ScriptedVehicleConfig):
@@ -129,11 +118,6 @@ class TrafficLightConfig(_Model):
         0.0, ge=0, description="Time into the cycle at the start (0: red begins) [s]."
     )
 
-    def phase(self, time_s: float) -> StopReason | None:
-        """RED_LIGHT or AMBER_LIGHT while the light says stop, else None (green)."""
-        phase = light_phase(self.red_s, self.green_s, self.amber_s, self.offset_s, time_s)
-        return _PHASES[phase]
-
 
 RED, GREEN, AMBER = 0, 1, 2  # a light's phases, as `light_phase` gives them
 _PHASES = (StopReason.RED_LIGHT, None, StopReason.AMBER_LIGHT)
@@ -159,10 +143,6 @@ class ObstacleConfig(_Model):
     until_s: float | None = Field(
         None, gt=0, description="When it leaves the path [s]; default: it stays."
     )
-
-    def present(self, time_s: float) -> bool:
-        """Whether it stands on the path at `time_s`."""
-        return stands(math.inf if self.until_s is None else self.until_s, time_s)
 
 
 def stands(until_s: float, time_s: float) -> bool:
@@ -193,6 +173,16 @@ class KinematicTraffic(_Model):
             self.leader is None and self.follower is None and not self.lights and not self.obstacles
         )
 
+    @cached_property
+    def light_rows(self) -> tuple[tuple[float, float, float, float, float], ...]:
+        """The lights as (stop line [m], red [s], green [s], amber [s], offset [s]) rows."""
+        return tuple((t.s_m, t.red_s, t.green_s, t.amber_s, t.offset_s) for t in self.lights)
+
+    @cached_property
+    def obstacle_rows(self) -> tuple[tuple[float, float], ...]:
+        """The obstacles as (near side [m], when it leaves [s]; inf: never) rows."""
+        return tuple((o.s_m, math.inf if o.until_s is None else o.until_s) for o in self.obstacles)
+
 
 NO_EVENTS: frozenset[str] = frozenset()
 
@@ -205,6 +195,10 @@ class ScriptedTraffic:
         self._length_m = path.length_m
         self._tracker = SectionTracker(path)
         self._front_m = -math.inf  # the ego front's arclength at the last update [m]
+        self._ends_m = (config.ego_front_m, config.ego_back_m)  # ahead of the pose and behind
+        self._leader = None if config.leader is None else config.leader.breaks
+        self._follower = None if config.follower is None else config.follower.breaks
+        self._lights, self._obstacles = config.light_rows, config.obstacle_rows
 
     def update(
         self, x_m: float, y_m: float, time_s: float, speed_mps: float = 0.0
@@ -212,37 +206,36 @@ class ScriptedTraffic:
         """The surroundings at `time_s` with the ego at (x, y) moving at `speed_mps` (signed,
         negative reversing: it moves on to the next section at a cusp), and what happened
         since."""
-        c = self.config
         previous_m = self._front_m
         pose_m = self._tracker.update(x_m, y_m, speed_mps).s_m
-        reverse = self._tracker.section.reverse
-        front_m = pose_m + (c.ego_back_m if reverse else c.ego_front_m)
-        self._front_m = front_m
+        ahead_m, behind_m = self._ends_m
+        if self._tracker.section.reverse:  # the back leads along the path
+            ahead_m, behind_m = behind_m, ahead_m
+        front_m = self._front_m = pose_m + ahead_m
         events: set[str] = set()
         leader = follower = None
-        if c.leader is not None:
-            back_m = c.leader.position_m(time_s)
+        if self._leader is not None:
+            back_m, lead_mps = profile_at(*self._leader, time_s)
             if back_m < self._length_m:  # still on the path
-                leader = Leader(back_m - front_m, c.leader.speed_mps(time_s))
+                leader = Leader(back_m - front_m, lead_mps)
                 if front_m >= back_m:
                     events.add("collision")
-        if c.follower is not None:
-            gap_m = pose_m - (c.ego_front_m if reverse else c.ego_back_m)
-            gap_m -= c.follower.position_m(time_s)
-            follower = Follower(gap_m, c.follower.speed_mps(time_s))
-            if gap_m <= 0.0:
+        if self._follower is not None:
+            its_front_m, its_mps = profile_at(*self._follower, time_s)
+            follower = Follower(pose_m - behind_m - its_front_m, its_mps)
+            if follower.gap_m <= 0.0:
                 events.add("collision")
         stops: list[StopPoint] = []
-        for light in c.lights:
-            phase = light.phase(time_s)
-            if phase is StopReason.RED_LIGHT and previous_m < light.s_m <= front_m:
+        for line_m, red_s, green_s, amber_s, offset_s in self._lights:
+            phase = light_phase(red_s, green_s, amber_s, offset_s, time_s)
+            if phase == RED and previous_m < line_m <= front_m:
                 events.add("red_light_violation")
-            if phase is not None and front_m < light.s_m:
-                stops.append(StopPoint(light.s_m - front_m, phase))
-        for obstacle in c.obstacles:
-            if obstacle.present(time_s):
-                if front_m >= obstacle.s_m:
+            if phase != GREEN and front_m < line_m:
+                stops.append(StopPoint(line_m - front_m, _PHASES[phase]))
+        for near_m, until_s in self._obstacles:
+            if stands(until_s, time_s):
+                if front_m >= near_m:
                     events.add("collision")
-                stops.append(StopPoint(obstacle.s_m - front_m, StopReason.OBSTACLE))
+                stops.append(StopPoint(near_m - front_m, StopReason.OBSTACLE))
         surroundings = Surroundings(leader, tuple(stops), follower=follower)
         return surroundings, frozenset(events) if events else NO_EVENTS
