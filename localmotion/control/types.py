@@ -91,6 +91,11 @@ class Diagnostics(NamedTuple):
     cross_track_m: float = NAN  # signed, + when the vehicle is left of the path [m]
     extra: Mapping[str, float] = MappingProxyType({})  # controller-specific terms
 
+    def __reduce__(self) -> tuple[type[Diagnostics], tuple]:
+        """Pickled with `extra` as a plain dict (a read-only view does not pickle), so a
+        command crosses to a worker process."""
+        return Diagnostics, (*self[:7], dict(self.extra))
+
 
 NO_DIAGNOSTICS = Diagnostics()
 

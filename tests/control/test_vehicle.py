@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import pickle
 
 import pytest
+from episode_cases import BUILT_IN
 
 from localmotion.control import BicycleConfig, Command, UnicycleConfig, VehicleState
 from localmotion.control.types import NO_DIAGNOSTICS
-from localmotion.geometry import Pose2D, PoseError
+from localmotion.geometry import Path, Pose2D, PoseError
+from localmotion.plugins import controllers
 
 START = VehicleState(Pose2D(0.0, 0.0, 0.0), 1.0, 0.0)
 
@@ -102,6 +105,20 @@ def test_non_finite_states_and_commands_are_rejected(bad) -> None:
         VehicleState(Pose2D(0.0, 0.0, 0.0), bad, 0.0)
     with pytest.raises(ValueError, match="controller must command finite values"):
         Command(1.0, bad)
+
+
+@pytest.mark.parametrize("name", sorted(BUILT_IN))
+def test_a_controllers_command_pickles_for_a_process_pool(name: str) -> None:
+    entry = controllers().get(name)
+    controller = entry.cls(entry.config())
+    controller.reset(Path([(0.0, 0.0), (5.0, 0.0), (10.0, 2.0)]), BicycleConfig().spec())
+    for command in (controller.compute(START), Command(1.0, 0.5)):
+        again = pickle.loads(pickle.dumps(command))
+        fields, extra = again.diagnostics[:7], dict(again.diagnostics.extra)
+        assert again.speed_mps == command.speed_mps and again.goal_reached == command.goal_reached
+        assert repr((fields, extra)) == repr(
+            (command.diagnostics[:7], dict(command.diagnostics.extra))
+        )
 
 
 def test_tick_values_hold_their_fields_and_stay_frozen_dataclasses() -> None:
