@@ -12,7 +12,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from localmotion.backends.kinematic import KinematicBackend
-from localmotion.backends.kinematic.traffic import LeadVehicleConfig
+from localmotion.backends.kinematic.traffic import LeadVehicleConfig, profile_at
 from localmotion.config import ConfigError, load_run
 from localmotion.control.traffic import DriverConfig
 from localmotion.geometry.arrays import last_at_or_before
@@ -211,13 +211,17 @@ def test_a_follower_alone_is_logged_and_bounds_nothing() -> None:
 
 def test_lead_vehicle_profile_is_integrated_exactly() -> None:
     lead = LeadVehicleConfig(start_s_m=10.0, speed_profile=((0, 2), (2, 4), (4, 0)))
-    assert lead.at(2.0)[0] == pytest.approx(10.0 + 6.0)
-    assert lead.at(5.0)[0] == pytest.approx(10.0 + 6.0 + 4.0)
-    assert lead.at(1.0)[1] == pytest.approx(3.0) and lead.at(9.0)[1] == 0.0
-    assert lead.at(0.0)[0] == 10.0 and lead.at(1.0)[0] == pytest.approx(12.5)
-    assert lead.at(3.0)[0] == pytest.approx(16.0 + 3.0)  # inside a braking segment
+
+    def at(time_s: float) -> tuple[float, float]:
+        return profile_at(*lead.breaks, time_s)
+
+    assert at(2.0)[0] == pytest.approx(10.0 + 6.0)
+    assert at(5.0)[0] == pytest.approx(10.0 + 6.0 + 4.0)
+    assert at(1.0)[1] == pytest.approx(3.0) and at(9.0)[1] == 0.0
+    assert at(0.0)[0] == 10.0 and at(1.0)[0] == pytest.approx(12.5)
+    assert at(3.0)[0] == pytest.approx(16.0 + 3.0)  # inside a braking segment
     times_s = np.linspace(0.0, 6.0, 601)  # the position is the integral of the speed
-    positions, speeds = np.array([lead.at(t) for t in times_s]).T
+    positions, speeds = np.array([at(t) for t in times_s]).T
     integral_m = 10.0 + np.concatenate(
         ([0.0], np.cumsum(np.diff(times_s) * 0.5 * (speeds[1:] + speeds[:-1])))
     )

@@ -65,10 +65,6 @@ class ScriptedVehicleConfig(_Model):
             s_m.append(s_m[-1] + 0.5 * (v0 + v1) * (t1 - t0))
         return times, speeds, tuple(s_m)
 
-    def at(self, time_s: float) -> tuple[float, float]:
-        """(its arclength [m], its speed [m/s]) at `time_s`."""
-        return profile_at(*self.breaks, time_s)
-
 
 def profile_at(
     times: Sequence[float], speeds: Sequence[float], s_m: Sequence[float], time_s: float
