@@ -11,8 +11,9 @@ and hands it to `main`, which adds three options to the script's parser:
   `--rounds` rounds so both see the same machine load; each figure is printed with this
   tree's ratio to REV's;
 - `--rounds N` (default 1): each figure is the smallest over N rounds (a time's fastest, a
-  ratio's most conservative). An exported revision starts without numba's cache: its first
-  round compiles the compiled loop, so compare compiled figures with `--rounds 2` or more.
+  ratio's most conservative); with `--median`, the median over them. An exported revision
+  starts without numba's cache: its first round compiles the compiled loop, so compare
+  compiled figures with `--rounds 2` or more.
 
 `best_of` is the one timer: the fastest of some runs of a prepared piece of work.
 """
@@ -22,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tarfile
@@ -55,10 +57,11 @@ def main(parser: argparse.ArgumentParser, measure: Callable[[argparse.Namespace]
     parser.add_argument("--json", metavar="FILE", help="write the figures as JSON ('-': stdout)")
     parser.add_argument("--against", metavar="REV", help="also measure git revision REV")
     parser.add_argument("--rounds", type=int, default=1, help="rounds, alternating trees")
+    parser.add_argument("--median", action="store_true", help="the median over the rounds")
     args = parser.parse_args()
     if args.against is None:
         rounds = [measure(args) for _ in range(args.rounds)]
-        figures = {"this": _best(rounds)}
+        figures = {"this": _best(rounds, args.median)}
     else:
         figures = _side_by_side(args)
     if args.json == "-":
@@ -70,10 +73,11 @@ def main(parser: argparse.ArgumentParser, measure: Callable[[argparse.Namespace]
     print_table(figures)
 
 
-def _best(rounds: list[Figures]) -> Figures:
-    """Each figure's best over the rounds, its smallest: a time's fastest, a ratio's most
-    conservative."""
-    return {name: min(r[name] for r in rounds) for name in rounds[0]}
+def _best(rounds: list[Figures], median: bool = False) -> Figures:
+    """Each figure's best over the rounds, its smallest (a time's fastest, a ratio's most
+    conservative), or with `median` its median."""
+    pick = statistics.median if median else min
+    return {name: pick(r[name] for r in rounds) for name in rounds[0]}
 
 
 def _side_by_side(args: argparse.Namespace) -> dict[str, Figures]:
@@ -86,7 +90,7 @@ def _side_by_side(args: argparse.Namespace) -> dict[str, Figures]:
         for _ in range(args.rounds):
             ours.append(_measure_in(ROOT, argv))
             theirs.append(_measure_in(tree, argv))
-    return {"this": _best(ours), args.against: _best(theirs)}
+    return {"this": _best(ours, args.median), args.against: _best(theirs, args.median)}
 
 
 def _forwarded(argv: list[str]) -> list[str]:
@@ -97,8 +101,8 @@ def _forwarded(argv: list[str]) -> list[str]:
             skip = False
             continue
         name = arg.split("=", 1)[0]
-        if name in ("--json", "--against", "--rounds"):
-            skip = "=" not in arg
+        if name in ("--json", "--against", "--rounds", "--median"):
+            skip = "=" not in arg and name != "--median"
             continue
         kept.append(arg)
     return kept

@@ -10,7 +10,9 @@ search, the log, the end rules, the traffic guard, the metrics) around a `comput
 with the episodes), is taken off. Figures: µs per
 tick, best of `repeats`, CPU time; the metrics (`episode_metrics`, included) are also timed
 alone on the episode's log, per tick of it. Last, the whole episode with the real controller
-and backend, per tick: `pure_pursuit`, and `pure_pursuit` in `CompiledTick`.
+and backend, per tick: `pure_pursuit`, `pure_pursuit` in `CompiledTick`, and `pure_pursuit`
+in scripted traffic (`bench_traffic.LESSON_TRAFFIC`: a lead vehicle that stops and drives
+on, a light).
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import math
 from collections.abc import Callable
 
 import harness
+from bench_traffic import LESSON_TRAFFIC
 
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
@@ -138,6 +141,11 @@ def measure(args: argparse.Namespace) -> dict[str, float]:
         figures[f"episode, {name}"] = harness.best_of(
             lambda wrap=wrap: whole_episode(scenario, wrap, ticks), args.repeats
         )
+    busy = KinematicScenario.model_validate({**LESSON_SCENARIO, "traffic": LESSON_TRAFFIC})
+    busy_ticks = len(run_episode(KinematicBackend(), busy, PURSUIT.cls(PURSUIT.config())).log.rows)
+    figures["episode, pure_pursuit in scripted traffic"] = harness.best_of(
+        lambda: whole_episode(busy, False, busy_ticks), args.repeats
+    )
     return figures
 
 
