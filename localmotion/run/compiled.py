@@ -17,8 +17,8 @@ from localmotion.control.dynamics import DynamicConfig
 from localmotion.geometry import Path, ProgressTracker, split_at_cusps
 from localmotion.interfaces import Status
 from localmotion.run import compiled_metrics, compiled_traffic, kernel
-from localmotion.run.episode import EpisodeResult
-from localmotion.run.log import TABLE_ROWS, TableLog
+from localmotion.run.episode import EpisodeResult, stuck_reason
+from localmotion.run.log import LOG_COLUMNS, TABLE_ROWS, TableLog
 from localmotion.run.metrics import FIGURES, Metrics, assemble_metrics, stops
 from localmotion.run.tasks import Prepared
 from localmotion.run.traffic import quiet_traffic_metrics, traffic_metrics
@@ -26,6 +26,7 @@ from localmotion.run.traffic import quiet_traffic_metrics, traffic_metrics
 _STATUSES = list(Status)  # a status code is its index here, as the loop reports it
 _ENDS = (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT, Status.STUCK, Status.COLLISION)
 _CODES = np.array([_STATUSES.index(s) for s in _ENDS])
+_PROGRESS, _SPEED = LOG_COLUMNS.index("progress_m"), LOG_COLUMNS.index("speed_mps")
 
 
 def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
@@ -45,6 +46,10 @@ def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
     result = TableLog(vehicle_kind=m.vehicle.kind, table=log[:, :ticks].copy())
     if tlog is not _NO_TRAFFIC_LOG:
         _traffic_log(result, tlog[:, :ticks])
+    if final is Status.STUCK:  # the scalar loop's event, from the last tick's row
+        last = result.table[:, -1]
+        why = stuck_reason(last[_PROGRESS], last[_SPEED], m.task.scenario.stuck_after_s)
+        result.events.append((float(last[0]), why))
     return EpisodeResult(final, _metrics(result, m.path, final), result, m.path)
 
 

@@ -301,16 +301,21 @@ class EpisodeEnd:
         if held or not progress_m < anchor_m + self.PROGRESS_M:  # NaN progress: no timer
             self._anchor = (progress_m, time_s)
         elif time_s - anchor_s >= self.stuck_after_s:
-            self.reason = (
-                f"stuck: less than {self.PROGRESS_M:g} m of progress in {self.stuck_after_s:g} s "
-                f"at {progress_m:.1f} m, {state.speed_mps:.2f} m/s, nothing holding the ego"
-            )
+            self.reason = stuck_reason(progress_m, state.speed_mps, self.stuck_after_s)
             return Status.STUCK
         return None
 
     def _missed(self, why: str) -> Status:
         self.reason = f"missed_goal: {why}"
         return Status.MISSED_GOAL
+
+
+def stuck_reason(progress_m: float, speed_mps: float, stuck_after_s: float) -> str:
+    """The log's event of an episode ended `stuck` at `progress_m` [m] and `speed_mps`."""
+    return (
+        f"stuck: less than {EpisodeEnd.PROGRESS_M:g} m of progress in {stuck_after_s:g} s "
+        f"at {progress_m:.1f} m, {speed_mps:.2f} m/s, nothing holding the ego"
+    )
 
 
 @dataclass(frozen=True, slots=True)

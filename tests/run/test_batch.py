@@ -52,7 +52,7 @@ def test_every_built_in_controller_declares_a_compiled_law() -> None:
 
 
 def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
-    """`result` equals the scalar loop's episode of `task`: status, metrics and log."""
+    """`result` equals the scalar loop's episode of `task`: status, metrics, log and events."""
     scalar = run_episode(
         make_backend("kinematic"), task.scenario, make_controller(task.controller), task.seed
     )
@@ -70,6 +70,11 @@ def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
             np.testing.assert_allclose(
                 ours[name], values, rtol=TOLERANCE, atol=TOLERANCE, err_msg=f"{where}: {name}"
             )
+    # Every event but why a goal was missed (the compiled loop does not say which rule).
+    told = [
+        [e for e in r.log.events if not e[1].startswith("missed_goal:")] for r in (result, scalar)
+    ]
+    assert told[0] == told[1], where
 
 
 @pytest.mark.parametrize("controller", BUILT_IN)
