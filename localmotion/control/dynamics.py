@@ -30,7 +30,12 @@ from typing import Any, Literal, NamedTuple
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from localmotion.control.types import Command, VehicleSpec, VehicleState
-from localmotion.control.vehicle import VehicleConfigBase, steer_towards
+from localmotion.control.vehicle import (
+    SteeringMap,
+    VehicleConfigBase,
+    steady_curvature_1pm,
+    steer_towards,
+)
 from localmotion.errors import import_extra
 from localmotion.geometry import Pose2D, wrap_angle
 
@@ -208,6 +213,7 @@ class Plant:
     car: CarParameters
     steering: SteeringBounds
     stiff_rate_mps: float  # the drift model's wheel spin rate × speed (else 0) [m/s²]
+    steering_map: SteeringMap  # how its steady state turns (`vehicle.steady_steer_rad`)
 
 
 class _SingleTrackBase(VehicleConfigBase):
@@ -255,13 +261,15 @@ class _SingleTrackBase(VehicleConfigBase):
         return self
 
     def spec(self) -> VehicleSpec:
-        """What controllers are told: a bicycle with the car's wheelbase, posed at its rear axle."""
-        wheelbase = self.car.wheelbase_m
+        """What controllers are told: a bicycle with the car's wheelbase, posed at its rear axle,
+        its curvature limit the model's own steady state at full lock from rest."""
+        model = plant(self)
+        at_lock = steady_curvature_1pm(model.steering.max_steer_rad, model.steering_map)
         return VehicleSpec(
             "bicycle",
-            wheelbase,
+            model.car.wheelbase_m,
             self.max_speed_mps,
-            min(self.max_curvature_1pm, math.tan(plant(self).steering.max_steer_rad) / wheelbase),
+            min(self.max_curvature_1pm, at_lock),
             self.max_accel_mps2,
             self.max_decel_mps2,
         )
@@ -276,7 +284,7 @@ class _SingleTrackBase(VehicleConfigBase):
     ) -> tuple[VehicleState, tuple[float, float]]:
         """The state `dt_s` on, and the wheel speeds [rad/s] (the drift model's; else unused)."""
         model = plant(self)
-        steer = steer_towards(model.steering, model.car.wheelbase_m, state, command, dt_s)
+        steer = steer_towards(model.steering, model.steering_map, state, command, dt_s)
         pose, v_x = state.pose, state.speed_mps
         now = (pose.x_m, pose.y_m, pose.yaw_rad, v_x, state.steer_rad, state.yaw_rate_radps)
         (x_m, y_m, yaw, speed, steer, yaw_rate, slip), wheels = advance(
@@ -625,6 +633,19 @@ def lateral_rate_1ps(p: Any, speed_mps: float, accel_mps2: float) -> float:
     return math.sqrt(det)
 
 
+def linear_steering(p: ModelParameters) -> SteeringMap:
+    """The steady state of `vehicle_dynamics_st` with parameters `p` (the linear single-track
+    formulas; its axles' cornering stiffness C = μ·C_S·(static load) [N/rad]): the understeer
+    gradient K = (m/L)·(l_r/C_f − l_f/C_r) and the side slip's G = m·l_f/(C_r·L). CommonRoad's
+    cars have the same C_S front and rear, so K = 0 (neutral steer)."""
+    length, mu = p.a + p.b, p.tire.p_dy1
+    c_sf = c_sr = -p.tire.p_ky1 / mu  # as `_tyre_rates` takes them
+    c_front = mu * c_sf * p.m * GRAVITY_MPS2 * p.b / length
+    c_rear = mu * c_sr * p.m * GRAVITY_MPS2 * p.a / length
+    understeer = p.m / length * (p.b / c_front - p.a / c_rear)
+    return SteeringMap(length, understeer, p.b, p.m * p.a / (c_rear * length))
+
+
 _PLANTS: dict[int, tuple[DynamicConfig, Plant]] = {}  # by id, the config kept alive with it
 MAX_PLANTS = 256
 
@@ -674,12 +695,14 @@ def _make_plant(config: DynamicConfig) -> Plant:
     if isinstance(config, SingleTrackDriftConfig):
         import_extra("vehiclemodels.vehicle_dynamics_std", "the single_track_drift model", EXTRA)
         drift = _drift_parameters(config, params)
-        return Plant(SINGLE_TRACK_DRIFT, drift, car, steering, _wheel_rate(config, drift))
+        rate, turning = _wheel_rate(config, drift), linear_steering(params)
+        return Plant(SINGLE_TRACK_DRIFT, drift, car, steering, rate, turning)
     if isinstance(config, SingleTrackConfig):
         import_extra("vehiclemodels.vehicle_dynamics_st", "the single_track model", EXTRA)
-        return Plant(SINGLE_TRACK, params, car, steering, 0.0)
+        return Plant(SINGLE_TRACK, params, car, steering, 0.0, linear_steering(params))
     import_extra("vehiclemodels.vehicle_dynamics_ks", "kinematic_single_track", EXTRA)
-    return Plant(KINEMATIC_SINGLE_TRACK, params, car, steering, 0.0)
+    kinematic = SteeringMap(car.wheelbase_m)
+    return Plant(KINEMATIC_SINGLE_TRACK, params, car, steering, 0.0, kinematic)
 
 
 def _drift_parameters(config: SingleTrackDriftConfig, limits: ModelParameters) -> Any:

@@ -10,7 +10,7 @@ ideal by default; the dynamic single-track models are in `localmotion.control.dy
 from __future__ import annotations
 
 import math
-from typing import Any, Literal, Protocol
+from typing import Any, Literal, NamedTuple, Protocol
 
 from pydantic import (
     BaseModel,
@@ -24,6 +24,9 @@ from localmotion.control.actuators import ActuatorConfig
 from localmotion.control.sensing import SensingConfig
 from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.geometry import Pose2D, wrap_angle
+
+# What the compiled loop (`localmotion.run.kernel`) inlines of the functions here.
+INLINE = frozenset({"steady_steer_rad"})
 
 
 def _clip(value: float, limit: float) -> float:
@@ -160,7 +163,7 @@ class BicycleConfig(VehicleConfigBase):
         tan never lets the yaw rate exceed |v|·κmax.
         """
         speed = self.next_speed(state, command, dt_s)
-        steer = steer_towards(self, self.wheelbase_m, state, command, dt_s)
+        steer = steer_towards(self, SteeringMap(self.wheelbase_m), state, command, dt_s)
         kappa_steer = _clip(math.tan(steer) / self.wheelbase_m, self._max_kappa_1pm())
         return _integrate(state, speed, speed * kappa_steer, steer, dt_s)
 
@@ -173,13 +176,63 @@ class SteeringLimits(Protocol):
     max_steer_rate_radps: float
 
 
+KINEMATIC = math.nan  # a `SteeringMap`'s understeer gradient for the kinematic models
+
+
+class SteeringMap(NamedTuple):
+    """How a model turns in steady state at a steering angle: the kinematic models' rear axle
+    at tan(δ)/L (`understeer_radps2pm` KINEMATIC); a single track with linear tyres' centre of
+    mass at κ_cg = δ/(L + K·v²) with the side slip β = κ_cg·(l_r − G·v²), v = v_x / cos β the
+    speed of the centre of mass, and so its rear axle at ψ̇/v_x = κ_cg / cos β."""
+
+    wheelbase_m: float  # L [m]
+    understeer_radps2pm: float = KINEMATIC  # K [rad s²/m]
+    rear_axle_m: float = 0.0  # l_r, centre of mass to rear axle [m]
+    slip_gain_s2pm: float = 0.0  # G [s²/m]
+
+
+def steady_steer_rad(curvature_1pm: float, steering: SteeringMap, speed_mps: float) -> float:
+    """The front-wheel angle [rad] at which the rear axle turns at `curvature_1pm` in steady
+    state at the longitudinal speed `speed_mps`: atan(L·κ) for the kinematic models; for a
+    linear single track (`SteeringMap`) κ_cg·(L + K·v²), κ_cg = κ·cos β, with the slip β that
+    solves β = κ·cos β·l_r − κ·G·v_x²/cos β by one Newton step from (l_r − G·v_x²)·κ·cos(κ·l_r)
+    (the rear axle then within 0.3 % of κ up to CommonRoad's cars' full lock, 10⁻⁶ at
+    0.2 1/m)."""
+    length, arm = steering.wheelbase_m, steering.rear_axle_m
+    if math.isnan(steering.understeer_radps2pm):
+        return math.atan(length * curvature_1pm)
+    fast = curvature_1pm * steering.slip_gain_s2pm * speed_mps * speed_mps  # κ·G·v_x² [rad]
+    slip = (arm * curvature_1pm - fast) * math.cos(arm * curvature_1pm)
+    c, s = math.cos(slip), math.sin(slip)
+    residual = slip - curvature_1pm * arm * c + fast / c
+    step = -residual / (1.0 + curvature_1pm * arm * s + fast * s / (c * c))
+    cg = curvature_1pm * (c - s * step)  # κ·cos β, β = slip + step
+    squared = speed_mps * speed_mps / (c * c)  # v² of the centre of mass
+    return cg * (length + steering.understeer_radps2pm * squared)
+
+
+def steady_curvature_1pm(steer_rad: float, steering: SteeringMap) -> float:
+    """The curvature [1/m] at which the rear axle turns in steady state with `steer_rad`
+    from rest (`SteeringMap`; the linear single track: κ_cg = δ/L, β = l_r·κ_cg)."""
+    length = steering.wheelbase_m
+    if math.isnan(steering.understeer_radps2pm):
+        return math.tan(steer_rad) / length
+    return steer_rad / length / math.cos(steer_rad * steering.rear_axle_m / length)
+
+
 def steer_towards(
-    limits: SteeringLimits, wheelbase_m: float, state: VehicleState, command: Command, dt_s: float
+    limits: SteeringLimits,
+    steering: SteeringMap,
+    state: VehicleState,
+    command: Command,
+    dt_s: float,
 ) -> float:
-    """The front-wheel angle [rad] after `dt_s`: κ clipped, δ = atan(L·κ) clipped, then moved
-    from the current angle at most the rate limit."""
+    """The front-wheel angle [rad] after `dt_s`: κ clipped, the angle that turns at it
+    (`steady_steer_rad` at the state's speed) clipped, then moved from the current angle at
+    most the rate limit."""
     kappa = _clip(command.curvature_1pm, limits.max_curvature_1pm)
-    steer = _clip(math.atan(wheelbase_m * kappa), limits.max_steer_rad)
+    steer = steady_steer_rad(kappa, steering, state.speed_mps)
+    steer = _clip(steer, limits.max_steer_rad)
     return _towards(state.steer_rad, steer, limits.max_steer_rate_radps * dt_s)
 
 

@@ -14,6 +14,7 @@ import numpy as np
 from localmotion.backends.kinematic import KinematicScenario
 from localmotion.control import CompiledLaw, FollowerConfig, VehicleSpec
 from localmotion.control.dynamics import DynamicConfig
+from localmotion.control.vehicle import SteeringMap
 from localmotion.geometry import Path, ProgressTracker, split_at_cusps
 from localmotion.interfaces import Status
 from localmotion.run import compiled_metrics, compiled_traffic, kernel
@@ -159,6 +160,7 @@ def _kernel_inputs(
         "max_steer_rate_radps": fields.get("max_steer_rate_radps", math.inf),
         **controller_values(m.task.controller, m.vehicle),
         "model": 0.0,
+        **dict(zip(kernel.STEERING_MAP, SteeringMap(1.0)[1:], strict=True)),  # kinematic
         "substep_s": 0.0,
     }
     car: tuple[float, ...] = ()

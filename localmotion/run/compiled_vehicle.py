@@ -20,7 +20,7 @@ from localmotion.control.dynamics import (
 )
 from localmotion.control.dynamics import advance as model_advance
 from localmotion.geometry.arrays import wrap
-from localmotion.run.kernel import CAR_AT, PARAMS
+from localmotion.run.kernel import CAR_AT, PARAMS, STEERING_MAP
 
 _DT, _MODEL, _SUBSTEP = PARAMS.index("dt_s"), PARAMS.index("model"), PARAMS.index("substep_s")
 
@@ -51,6 +51,7 @@ def kernel_values(vehicle: DynamicConfig) -> tuple[dict[str, float], tuple[float
         "max_steer_rad": model.steering.max_steer_rad,
         "max_steer_rate_radps": model.steering.max_steer_rate_radps,
         "model": float(model.kind),
+        **dict(zip(STEERING_MAP, model.steering_map[1:], strict=True)),
         "substep_s": vehicle.substep_s,
     }
     return values, parameter_values(model.params)

@@ -37,6 +37,7 @@ import numpy as np
 
 from localmotion.control.law import CompiledLaw
 from localmotion.control.pursuit import recovery_curvature
+from localmotion.control.vehicle import SteeringMap, steady_steer_rad
 from localmotion.geometry import arrays, cusps
 from localmotion.geometry import path as geometry_path
 from localmotion.geometry.arrays import END_COS, END_SIN, GEO, PROJECTION, WINDOW
@@ -48,6 +49,8 @@ from localmotion.run.log import LOG_COLUMNS
 
 __all__ = ["GEO", "PROJECTION"]
 
+# A `vehicle.SteeringMap`'s fields after the wheelbase, as the episode's parameters name them.
+STEERING_MAP = ("understeer_radps2pm", "rear_axle_m", "slip_gain_s2pm")
 # The episode's parameters, in the order of the `p` vector: the scenario's, the vehicle's,
 # the follower's.
 PARAMS = (
@@ -73,6 +76,7 @@ PARAMS = (
     "stop_speed_mps",
     "goal_decel_mps2",  # min(the controller's, the vehicle's braking limit)
     "model",  # a dynamic model's code (`localmotion.control.dynamics`), 0.0 for a kinematic one
+    *STEERING_MAP,
     "substep_s",  # a dynamic model's longest sub-step; its parameters follow, from CAR_AT
 )
 _P = {name: k for k, name in enumerate(PARAMS)}
@@ -87,6 +91,7 @@ _MAX_YAW_RATE, _WHEELBASE = _P["max_yaw_rate_radps"], _P["wheelbase_m"]
 _MAX_STEER, _MAX_STEER_RATE = _P["max_steer_rad"], _P["max_steer_rate_radps"]
 _TARGET_SPEED, _TOL = _P["target_speed_mps"], _P["follower_tolerance_m"]
 _STOP_SPEED, _GOAL_DECEL = _P["stop_speed_mps"], _P["goal_decel_mps2"]
+_UNDERSTEER, _REAR_AXLE, _SLIP_GAIN = (_P[name] for name in STEERING_MAP)
 CAR_AT = len(PARAMS)  # where a dynamic model's parameters start in `p`
 START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate", "slip")  # the state at t = 0
 LOGGED = LOG_COLUMNS.index("compute_us")  # log columns the loop writes: those before it
@@ -429,7 +434,8 @@ def tick(seg, s_vertex, vertex, geo, sections, p, lp, proj, memory, state, out, 
 
 def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     """The vehicle model's `step`, in place (c, s: of the yaw): the speed and steering the
-    limits allow, then `vehicle_advance`."""
+    limits allow (the angle from the model's steady state, `vehicle.steer_towards`), then
+    `vehicle_advance` (the yaw rate is the kinematic bicycle's; a dynamic model finds its own)."""
     dt, v = p[_DT], state[3]
     target = _max(-p[_MAX_REVERSE], _min(p[_MAX_SPEED], speed_cmd))
     delta = target - v
@@ -439,7 +445,8 @@ def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
         speed = 0.0
     kappa = _clip(kappa_cmd, p[_MAX_KAPPA])
     if p[_BICYCLE] > 0.0:
-        steer = _clip(math.atan(p[_WHEELBASE] * kappa), p[_MAX_STEER])
+        steering = SteeringMap(p[_WHEELBASE], p[_UNDERSTEER], p[_REAR_AXLE], p[_SLIP_GAIN])
+        steer = _clip(steady_steer_rad(kappa, steering, v), p[_MAX_STEER])
         steer = _towards(state[5], steer, p[_MAX_STEER_RATE] * dt)
         yaw_rate = speed * _clip(math.tan(steer) / p[_WHEELBASE], p[_SPEC_KAPPA])
     else:

@@ -107,6 +107,20 @@ def test_steady_state_on_a_100_m_circle_at_25_mps_matches_the_linear_single_trac
     assert rear_slip > 0.02  # the tyres do slip: 0.029 rad at 6.25 m/s²
 
 
+@pytest.mark.parametrize(("speed_mps", "share"), [(1.5, 0.4), (1.5, 0.95), (5.0, 0.8), (10.0, 0.8)])
+def test_a_curvature_command_turns_the_rear_axle_at_it(speed_mps: float, share: float) -> None:
+    """The steering map inverts the model's own steady state: the rear axle turns at the
+    commanded curvature, nearly up to full lock from rest (the limit controllers are told)."""
+    config = SingleTrackConfig(parameters="bmw_320i")
+    limit_1pm = config.spec().max_curvature_1pm
+    assert limit_1pm == pytest.approx(0.4968, abs=1e-4)  # a 2.01 m radius, not tan(δmax)/L's 1.42
+    state = VehicleState(Pose2D(0.0, 0.0, 0.0), speed_mps, 0.0)
+    for _ in range(1000):  # 20 s: settled
+        state = config.step(state, Command(speed_mps, share * limit_1pm), 0.02)
+    turning_1pm = state.yaw_rate_radps / state.speed_mps  # the rear axle's, ψ̇ / v_x
+    assert turning_1pm == pytest.approx(share * limit_1pm, rel=0.002)
+
+
 def test_a_steering_delay_makes_a_short_lookahead_oscillate_and_a_long_one_settle() -> None:
     bicycle = {"type": "bicycle", "wheelbase_m": 2.58, "max_steer_rad": 0.6, "max_speed_mps": 30}
 
