@@ -25,9 +25,9 @@ from localmotion.run.kernel import CAR_AT, PARAMS, STEERING_MAP
 _DT, _MODEL, _SUBSTEP = PARAMS.index("dt_s"), PARAMS.index("model"), PARAMS.index("substep_s")
 
 
-def advance(p, state, c: float, s: float, speed: float, steer: float, yaw_rate: float) -> None:
-    """The dynamic model's period, in place, towards `speed` and `steer` (the kinematic
-    bicycle's targets: `c`, `s` and `yaw_rate` are its, unused here)."""
+def advance(p, state, c: float, s: float, speed: float, steer: float, kappa: float) -> None:
+    """The dynamic model's period, in place, towards `speed` and `steer` (`kernel._step`'s
+    targets; the yaw's `c`, `s` and the curvature `kappa` are the kinematic models', unused)."""
     dt = p[_DT]
     params = model_parameters(p, CAR_AT)  # read in place: no view of `p`
     now = (state[0], state[1], state[2], state[3], state[5], state[6], state[7])

@@ -433,9 +433,9 @@ def tick(seg, s_vertex, vertex, geo, sections, p, lp, proj, memory, state, out, 
 
 
 def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
-    """The vehicle model's `step`, in place (c, s: of the yaw): the speed and steering the
-    limits allow (the angle from the model's steady state, `vehicle.steer_towards`), then
-    `vehicle_advance` (the yaw rate is the kinematic bicycle's; a dynamic model finds its own)."""
+    """The vehicle model's `step`, in place (c, s: of the yaw): the speed, curvature and
+    steering the limits allow (the angle from the model's steady state,
+    `vehicle.steer_towards`; 0 for the unicycle), then `vehicle_advance`."""
     dt, v = p[_DT], state[3]
     target = _max(-p[_MAX_REVERSE], _min(p[_MAX_SPEED], speed_cmd))
     delta = target - v
@@ -444,20 +444,22 @@ def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     if speed * v < 0.0:
         speed = 0.0
     kappa = _clip(kappa_cmd, p[_MAX_KAPPA])
+    steer = 0.0
     if p[_BICYCLE] > 0.0:
         steering = SteeringMap(p[_WHEELBASE], p[_UNDERSTEER], p[_REAR_AXLE], p[_SLIP_GAIN])
         steer = _clip(steady_steer_rad(kappa, steering, v), p[_MAX_STEER])
         steer = _towards(state[5], steer, p[_MAX_STEER_RATE] * dt)
+    vehicle_advance(p, state, c, s, speed, steer, kappa)
+
+
+def _advance_kinematic(p, state, c, s, speed: float, steer: float, kappa: float) -> None:
+    """The unicycle's and the bicycle's forward Euler step over a period, in place: the yaw
+    rate the unicycle's v·κ or the bicycle's v·tan(δ)/L, each within its limit."""
+    dt, yaw = p[_DT], state[2]
+    if p[_BICYCLE] > 0.0:
         yaw_rate = speed * _clip(math.tan(steer) / p[_WHEELBASE], p[_SPEC_KAPPA])
     else:
-        steer = 0.0
         yaw_rate = _clip(speed * kappa, p[_MAX_YAW_RATE])
-    vehicle_advance(p, state, c, s, speed, steer, yaw_rate)
-
-
-def _advance_kinematic(p, state, c, s, speed: float, steer: float, yaw_rate: float) -> None:
-    """The unicycle's and the bicycle's forward Euler step over a period, in place."""
-    dt, yaw = p[_DT], state[2]
     state[0] = state[0] + speed * c * dt
     state[1] = state[1] + speed * s * dt
     state[2] = _wrap(yaw + yaw_rate * dt)
@@ -661,7 +663,7 @@ def loop_for(
     rebound: dict[str, Callable[..., Any]] | None = None,
 ) -> Loop:
     """The compiled loop of `law` (compiled once a process, numba's code cached on disk),
-    its vehicle moved by `advance(p, state, c, s, speed, steer, yaw_rate)` in place (the
+    its vehicle moved by `advance(p, state, c, s, speed, steer, kappa)` in place (the
     kinematic models' forward Euler step unless given; given: the names of `rebound` bound to
     its functions in the code it calls)."""
     return _loop(
