@@ -5,14 +5,15 @@ right-hand sides: the kinematic single-track model (`vehicle_dynamics_ks`, about
 axle), the single-track model with linear tyres (`vehicle_dynamics_st`, about the centre of
 mass; kinematic below 0.1 m/s) and the single-track drift model (`vehicle_dynamics_std`:
 Pacejka tyres with combined slip, wheel speeds, blended with the kinematic model below
-0.2 m/s). Their inputs are the steering rate and the longitudinal
-acceleration. Each control period holds both constant: the rate that brings the wheels to the
-angle the kinematic bicycle would reach (`steer_towards`, so the angle and rate limits are the
-same), and the acceleration that brings the speed to the limited command (`next_speed`).
-The period is integrated with classic fourth-order Runge–Kutta in equal sub-steps of at most
-`substep_s`; below a few m/s the tyre dynamics are stiff (the eigenvalues of the model's
-Jacobian grow as 1/v), and the sub-steps shrink so that the largest, at the period's slowest
-speed and held acceleration, × sub-step stays within RK4's stability region (`substeps`).
+0.2 m/s). Their inputs are the steering rate and the longitudinal acceleration. Each control
+period holds both constant: the rate that brings the wheels to the angle at which the model's
+steady state turns at the command (`steer_towards` with the plant's `steering_map`, so the
+angle and rate limits are the kinematic models'), and the acceleration that brings the speed to
+the limited command (`next_speed`). The period is integrated with classic fourth-order
+Runge–Kutta in equal sub-steps of at most `substep_s`; below a few m/s the tyre dynamics are
+stiff (the eigenvalues of the model's Jacobian grow as 1/v), and the sub-steps shrink so that
+the largest, at the period's slowest speed and held acceleration, × sub-step stays within RK4's
+stability region (`substeps`).
 
 The controller sees the rear-axle pose, as every controller here assumes, and the longitudinal
 speed (the same at every point of the body; `single_track`'s own speed state is along the
