@@ -37,6 +37,7 @@ import numpy as np
 
 from localmotion.control.law import CompiledLaw
 from localmotion.control.pursuit import recovery_curvature
+from localmotion.control.vehicle import SteeringMap, steady_steer_rad
 from localmotion.geometry import arrays, cusps
 from localmotion.geometry import path as geometry_path
 from localmotion.geometry.arrays import END_COS, END_SIN, GEO, PROJECTION, WINDOW
@@ -48,6 +49,8 @@ from localmotion.run.log import LOG_COLUMNS
 
 __all__ = ["GEO", "PROJECTION"]
 
+# A `vehicle.SteeringMap`'s fields after the wheelbase, as the episode's parameters name them.
+STEERING_MAP = ("understeer_radps2pm", "rear_axle_m", "slip_gain_s2pm")
 # The episode's parameters, in the order of the `p` vector: the scenario's, the vehicle's,
 # the follower's.
 PARAMS = (
@@ -73,6 +76,7 @@ PARAMS = (
     "stop_speed_mps",
     "goal_decel_mps2",  # min(the controller's, the vehicle's braking limit)
     "model",  # a dynamic model's code (`localmotion.control.dynamics`), 0.0 for a kinematic one
+    *STEERING_MAP,
     "substep_s",  # a dynamic model's longest sub-step; its parameters follow, from CAR_AT
 )
 _P = {name: k for k, name in enumerate(PARAMS)}
@@ -87,6 +91,7 @@ _MAX_YAW_RATE, _WHEELBASE = _P["max_yaw_rate_radps"], _P["wheelbase_m"]
 _MAX_STEER, _MAX_STEER_RATE = _P["max_steer_rad"], _P["max_steer_rate_radps"]
 _TARGET_SPEED, _TOL = _P["target_speed_mps"], _P["follower_tolerance_m"]
 _STOP_SPEED, _GOAL_DECEL = _P["stop_speed_mps"], _P["goal_decel_mps2"]
+_UNDERSTEER, _REAR_AXLE, _SLIP_GAIN = (_P[name] for name in STEERING_MAP)
 CAR_AT = len(PARAMS)  # where a dynamic model's parameters start in `p`
 START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate", "slip")  # the state at t = 0
 LOGGED = LOG_COLUMNS.index("compute_us")  # log columns the loop writes: those before it
@@ -428,8 +433,9 @@ def tick(seg, s_vertex, vertex, geo, sections, p, lp, proj, memory, state, out, 
 
 
 def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
-    """The vehicle model's `step`, in place (c, s: of the yaw): the speed and steering the
-    limits allow, then `vehicle_advance`."""
+    """The vehicle model's `step`, in place (c, s: of the yaw): the speed, curvature and
+    steering the limits allow (the angle from the model's steady state,
+    `vehicle.steer_towards`; 0 for the unicycle), then `vehicle_advance`."""
     dt, v = p[_DT], state[3]
     target = _max(-p[_MAX_REVERSE], _min(p[_MAX_SPEED], speed_cmd))
     delta = target - v
@@ -438,19 +444,22 @@ def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     if speed * v < 0.0:
         speed = 0.0
     kappa = _clip(kappa_cmd, p[_MAX_KAPPA])
+    steer = 0.0
     if p[_BICYCLE] > 0.0:
-        steer = _clip(math.atan(p[_WHEELBASE] * kappa), p[_MAX_STEER])
+        steering = SteeringMap(p[_WHEELBASE], p[_UNDERSTEER], p[_REAR_AXLE], p[_SLIP_GAIN])
+        steer = _clip(steady_steer_rad(kappa, steering, v), p[_MAX_STEER])
         steer = _towards(state[5], steer, p[_MAX_STEER_RATE] * dt)
+    vehicle_advance(p, state, c, s, speed, steer, kappa)
+
+
+def _advance_kinematic(p, state, c, s, speed: float, steer: float, kappa: float) -> None:
+    """The unicycle's and the bicycle's forward Euler step over a period, in place: the yaw
+    rate the unicycle's v·κ or the bicycle's v·tan(δ)/L, each within its limit."""
+    dt, yaw = p[_DT], state[2]
+    if p[_BICYCLE] > 0.0:
         yaw_rate = speed * _clip(math.tan(steer) / p[_WHEELBASE], p[_SPEC_KAPPA])
     else:
-        steer = 0.0
         yaw_rate = _clip(speed * kappa, p[_MAX_YAW_RATE])
-    vehicle_advance(p, state, c, s, speed, steer, yaw_rate)
-
-
-def _advance_kinematic(p, state, c, s, speed: float, steer: float, yaw_rate: float) -> None:
-    """The unicycle's and the bicycle's forward Euler step over a period, in place."""
-    dt, yaw = p[_DT], state[2]
     state[0] = state[0] + speed * c * dt
     state[1] = state[1] + speed * s * dt
     state[2] = _wrap(yaw + yaw_rate * dt)
@@ -654,7 +663,7 @@ def loop_for(
     rebound: dict[str, Callable[..., Any]] | None = None,
 ) -> Loop:
     """The compiled loop of `law` (compiled once a process, numba's code cached on disk),
-    its vehicle moved by `advance(p, state, c, s, speed, steer, yaw_rate)` in place (the
+    its vehicle moved by `advance(p, state, c, s, speed, steer, kappa)` in place (the
     kinematic models' forward Euler step unless given; given: the names of `rebound` bound to
     its functions in the code it calls)."""
     return _loop(
