@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 from localmotion.backends.sumo.network import TURN_LATERAL_ACCEL_MPS2, curve_limits
 from localmotion.backends.sumo.smoothing import FREE_SHIFT_M, RADIUS_MARGIN, smooth_corners
 from localmotion.cli.main import core_commands
+from localmotion.geometry import Path
 from localmotion.geometry.polyline import arclengths, points_at
 from localmotion.plugins import backends
 from localmotion.sweep import read_records, spec
@@ -74,12 +75,38 @@ def test_a_tight_junction_turn_is_widened_within_the_lane_and_mapped() -> None:
 
 
 def test_a_corner_the_lane_leaves_no_room_to_widen_is_reported() -> None:
-    # One vertex turning 90° between long straights: within 0.7 m, r = 0.7 / (√2 - 1) = 1.69 m.
-    points = np.array([[0.0, 0.0], [40.0, 0.0], [40.0, 40.0]])
+    # One vertex turning 110° between long straights: swung within 0.7 m on either side,
+    # r = 0.7 / ((1 - cos 55°) / 2) = 3.28 m, tighter than the ego's 3.95 m.
+    heading = math.radians(110.0)
+    points = np.array(
+        [[0.0, 0.0], [40.0, 0.0], [40.0 + 40.0 * math.cos(heading), 40.0 * math.sin(heading)]]
+    )
     done = smooth_corners(points, np.full(3, 0.7), EGO_RADIUS_M)
     ((s_m, radius_m),) = done.tight
-    assert radius_m == pytest.approx(0.7 / (math.sqrt(2.0) - 1.0))
+    assert radius_m == pytest.approx(0.7 / (0.5 * (1.0 - math.cos(0.5 * heading))))
     assert 39.0 < s_m < 41.0
+
+
+def test_a_sharp_kink_is_swung_out_and_shares_its_offset_between_both_sides() -> None:
+    # Luxembourg's `--30832#0`: a 3.2 m lane turning 69.3° at one vertex between pieces of
+    # 14.34 and 11.77 m. An arc tangent to both pieces within 0.7 m of the vertex bent on
+    # 3.24 m and lay all inside, 0.57 m off the lane's line (R (1 - cos(θ/2))); swung out first,
+    # it bends on the widest radius half the shorter piece holds, and its farthest points on
+    # either side are half that arc's: R (1 - cos(θ/2)) / 2.
+    turn = math.radians(69.3)
+    out = np.array([math.cos(turn), math.sin(turn)])
+    points = np.array([[-40.0, 0.0], [-14.34, 0.0], [0.0, 0.0], 11.77 * out, 31.77 * out])
+    front_radius_m = math.hypot(EGO_RADIUS_M, 3.6)  # the default ego's front bumper's
+    done = smooth_corners(points, np.full(len(points), 0.7), front_radius_m)
+    radius_m = np.min(_radii(done.points))
+    assert 4.7 < radius_m < 5.0
+    lane = Path(points)
+    lateral_m = np.array([lane.project(x, y).lateral_m for x, y in done.points])
+    half_m = 0.5 * radius_m * (1.0 - math.cos(0.5 * turn))
+    assert lateral_m.max() == pytest.approx(half_m, abs=0.01)  # inside (left)
+    assert -lateral_m.min() == pytest.approx(half_m, abs=0.01)  # outside
+    assert np.abs(_turns(done.points)).max() < math.radians(5.0)  # no kink left
+    assert [r for _, r in done.tight] == pytest.approx([radius_m], rel=0.01)
 
 
 def test_a_bend_is_limited_to_its_turn_speed_and_a_straight_is_not() -> None:

@@ -111,7 +111,7 @@ def test_a_route_with_a_turn_the_ego_cannot_make_is_refused_in_one_line(tmp_path
 # (the turn's internal lanes bend on 2.3-3.3 m): each one episode of pure_pursuit at the
 # road's speed, in the city's traffic, in one fresh interpreter (libsumo runs one simulation
 # per process). Prints one JSON line per route, with the front bumper's farthest distance from
-# the lanes' line.
+# the lanes' line and the largest lane offset on each lane the front was on.
 SHARP_ROUTES = [["--32820#4", "-32640#0"], ["--30586#8", "-32094#0"], ["-31898#1", "--31030#1"]]
 SLICE = """
 import json, sys
@@ -131,16 +131,22 @@ for route in json.loads(sys.argv[2]):
         route_edges=route, depart_time_s=60, time_limit_s=120)
     config = entry.config(target_speed_mps=scenario.cruise_speed_mps(), lookahead_m=2.5,
                           lookahead_gain_s=0.35, max_lookahead_m=12.0)
-    result = run_episode(SumoBackend(), scenario, entry.cls(config))
+    backend = SumoBackend()
+    result = run_episode(backend, scenario, entry.cls(config))
     lanes = build_reference(net, route, "best", 0.0).path  # the lanes' line as chained
     cols = result.log.columns()
     ahead = scenario.ego.bumper_ahead_m  # the front bumper: SUMO's reference point
     fx = cols["x_m"] + ahead * np.cos(cols["yaw_rad"])
     fy = cols["y_m"] + ahead * np.sin(cols["yaw_rad"])
     off = max(lanes.project(x, y).distance_m for x, y in zip(fx, fy))
+    on_lane = {}
+    for s_m, lane_off in zip(cols["progress_m"], result.log.extras["lane_offset_m"]):
+        lane = backend.reference.lane_at(s_m + ahead)
+        on_lane[lane] = max(on_lane.get(lane, 0.0), abs(lane_off))
     print(json.dumps({"route": route, "status": result.status.value,
                       "collisions": result.metrics["collisions"], "front_off_m": off,
-                      "lane_offset_m": result.metrics["max_abs_lane_offset_m"]}))
+                      "lane_offset_m": result.metrics["max_abs_lane_offset_m"],
+                      "on_lane_m": on_lane}))
 """
 
 
@@ -196,11 +202,16 @@ def test_a_fresh_clone_is_told_how_to_build_the_city(tmp_path) -> None:
     assert line.endswith(hint), line
 
 
-def test_a_lane_kink_tighter_than_the_front_turns_is_slowed_for_and_kept_within_a_metre() -> None:
-    # `--30832#0`'s polyline turns by 69° at one vertex (its rounded line bends on 3.24 m, the
-    # front turns on 5.34 m at best). Driven at the lane's 13.89 m/s, SUMO's lateral offset of
-    # the front reached 1.19 m there (pure_pursuit's lookahead cut the bend at 13 m/s); slowed
-    # to the bend's turn speed (√(5.5 m/s² × R), netconvert's rule: 5.6 m/s) it measured 0.95 m.
+def test_a_lane_kink_tighter_than_the_front_turns_is_slowed_for_swung_out_and_kept_in_lane() -> (
+    None
+):
+    # `--30832#0`'s polyline turns by 69° at one vertex (the front turns on 5.34 m at best).
+    # Driven at the lane's 13.89 m/s, SUMO's lateral offset of the front reached 1.19 m there
+    # (pure_pursuit's lookahead cut the bend at 13 m/s); slowed to the bend's turn speed
+    # (√(5.5 m/s² × R), netconvert's rule: 5.6 m/s), 0.95 m, its rounded line bending on 3.24 m
+    # all inside the kink, 0.57 m off the lane's line; swung out (on 4.83 m, 0.43 m off either
+    # side), 0.69 m: within the 0.8 m the generated networks' junction turns are held to.
     (r,) = _drive([["--30832#1", "--30832#0"]])
     assert (r["status"], r["collisions"]) == ("goal", 0), r
-    assert r["lane_offset_m"] < 1.0, r
+    assert r["on_lane_m"]["--30832#0_0"] < 0.8, r
+    assert r["lane_offset_m"] < 1.0, r  # the route's largest: junction -26830's turn, 0.90 m

@@ -12,7 +12,13 @@ the curvature piecewise constant:
   as wide as that, moving the path no farther from the lane's line than the lane leaves room
   for the ego ((lane width - ego width) / 2); where a corner's pieces are too short, it is
   joined with its neighbours into one arc, tangent to the piece before the first and the piece
-  after the last.
+  after the last;
+- an arc tangent to both pieces lies all inside its corner, R (1 - cos(θ/2)) off the pieces at
+  its middle for a turn θ, so a single vertex that is widened is swung out instead where that
+  is at least as wide: three arcs of one radius R, turning away from the corner by α, round it
+  by θ + 2α, and away again by α, with cos α = (3 + cos(θ/2)) / 4, so that the line passes as
+  far outside the pieces (2R (1 - cos α)) as inside (R (2 cos α - 1 - cos(θ/2))): half the
+  tangent arc's offset either side, the least a fillet of radius R can keep.
 
 Corners left tighter than the ego turns are reported, for the caller to refuse.
 
@@ -76,6 +82,7 @@ class Corner:
     apex: tuple[float, float]  # where the pieces before and after meet [m]
     tangent_m: float  # apex to either end of the arc [m]
     radius_m: float  # [m]; inf for a straight vertex
+    swing_rad: float = 0.0  # the outward turn at either end of a swung corner [rad]
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,9 +140,30 @@ class _Fitter:
         if lo_m > hi_m or hi_m <= wider_than_m:
             return None
         radius_m = self._radius_m(first, last, apex, turn, lo_m, hi_m)
+        swung = self._swung(first, turn, radius_m) if first == last else None
+        if swung is not None:
+            return swung
         if radius_m is None:
             return None
         return Corner(first, last, apex, radius_m * half_tan, radius_m)
+
+    def _swung(self, k: int, turn: float, plain_m: float | None) -> Corner | None:
+        """Vertex `k` as a swung corner (the module's docstring) if its plain arc moves the
+        path more than `FREE_SHIFT_M` and the swung one is at least as wide, else None."""
+        if plain_m is not None and plain_m >= self.goal_radius_m:
+            return None
+        half = 0.5 * abs(turn)
+        off_per_m = 0.5 * (1.0 - math.cos(half))  # either side's farthest offset / radius
+        swing_rad = math.acos(0.25 * (3.0 + math.cos(half)))
+        if abs(turn) + 2.0 * swing_rad > MAX_ARC_TURN_RAD:
+            return None
+        reach_per_m = 2.0 * math.sin(swing_rad) + math.sin(half) + off_per_m * math.tan(half)
+        room_m = max(FREE_SHIFT_M, min(self.shift_m[k - 1 : k + 2]))
+        half_piece_m = 0.5 * min(self.length_m[k - 1], self.length_m[k])
+        radius_m = min(self.goal_radius_m, room_m / off_per_m, half_piece_m / reach_per_m)
+        if plain_m is not None and radius_m < plain_m:
+            return None
+        return Corner(k, k, self.points[k], radius_m * reach_per_m, radius_m, swing_rad)
 
     def _radius_m(
         self, first: int, last: int, apex: tuple[float, float], turn: float, lo: float, hi: float
@@ -246,19 +274,45 @@ def _drawn(points: np.ndarray, fitter: _Fitter, runs: list[Corner], min_radius_m
         after = s[c.last] + math.hypot(end[0] - last[0], end[1] - last[1])
         reached = new_s[-1] + before - old_s[-1]  # the straight between is kept
         turn = math.atan2(ux * vy - uy * vx, ux * vx + uy * vy)
-        arc = _arc(start, (ux, uy), turn, c.radius_m)
-        drawn_m = (len(arc) + 1) * 2.0 * c.radius_m * math.sin(0.5 * abs(turn) / (len(arc) + 1))
+        arcs, drawn_m = _drawn_arcs(start, math.atan2(uy, ux), turn, c)
         old_s += [before, after]
         new_s += [reached, reached + drawn_m]
         if math.dist(start, out[-1]) > SAME_POINT_M:  # the arc before may end where it starts
             out.append(start)
-        out += [*arc, end]
+        out += [*arcs, end]
         if c.radius_m < min_radius_m:
             tight.append((0.5 * (before + after), c.radius_m))
     out.append(tuple(points[-1]))
     old_s.append(s[-1])
     new_s.append(new_s[-1] + s[-1] - old_s[-2])
     return Smoothed(np.asarray(out), np.asarray(old_s), np.asarray(new_s), tuple(tight))
+
+
+def _drawn_arcs(
+    start: tuple[float, float], heading_rad: float, turn: float, corner: Corner
+) -> tuple[list[tuple[float, float]], float]:
+    """The inner points of `corner`'s arcs from `start`, heading `heading_rad` and turning by
+    `turn` in all (a swung corner: out, round, out), and their drawn length [m]."""
+    swing = -math.copysign(corner.swing_rad, turn)
+    turns = [swing, turn - 2.0 * swing, swing] if corner.swing_rad else [turn]
+    points: list[tuple[float, float]] = []
+    drawn_m, at = 0.0, start
+    for piece in turns:
+        heading = (math.cos(heading_rad), math.sin(heading_rad))
+        arc = [*_arc(at, heading, piece, corner.radius_m), _arc_end(at, heading, piece, corner)]
+        drawn_m += len(arc) * 2.0 * corner.radius_m * math.sin(0.5 * abs(piece) / len(arc))
+        points += arc
+        at, heading_rad = arc[-1], heading_rad + piece
+    return points[:-1], drawn_m
+
+
+def _arc_end(
+    start: tuple[float, float], heading: tuple[float, float], turn: float, corner: Corner
+) -> tuple[float, float]:
+    """Where the arc of `corner`'s radius leaving `start` along `heading` ends after `turn`."""
+    chord_m = 2.0 * corner.radius_m * math.sin(0.5 * abs(turn))
+    angle = math.atan2(heading[1], heading[0]) + 0.5 * turn
+    return (start[0] + chord_m * math.cos(angle), start[1] + chord_m * math.sin(angle))
 
 
 def _arc(
