@@ -73,8 +73,9 @@ def test_every_junction_path_is_forwards_and_drivable_or_refused(net) -> None:
             assert _radii_m(path.points).min() >= 0.99 * MIN_RADIUS_SHARE * ego.min_radius_m
     # The city has junction paths a vertex of which turns by more than 90°: a rule that read
     # such a vertex as a cusp would have split them. Measured: 11,528 pairs, 429 with such a
-    # vertex; 1,496 refused: 235 turnarounds onto the same road, 955 at a kink of an edge's own
-    # polyline (788 of all at 1.5-2 m: a 90° vertex that a 3.2 m lane leaves 1.69 m for).
+    # vertex; 867 refused (1,496 with every kink rounded by an arc tangent to both pieces, all
+    # inside it: 955 of them at a kink of an edge's own polyline, most a 90° vertex that a
+    # 3.2 m lane leaves 1.69 m for; swung out, up to 4.78 m where its pieces are 15 m long).
     assert pairs > 8000 and sharp > 100 and refused < 0.15 * pairs, (pairs, sharp, refused)
 
 
