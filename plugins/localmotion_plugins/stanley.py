@@ -11,13 +11,10 @@ from pydantic import Field
 from localmotion import hookimpl
 from localmotion.control import CompiledLaw, VehicleSpec, VehicleState
 from localmotion.control.pursuit import FollowerConfig, PathFollower, Steering
-from localmotion.geometry import Path, ProgressTracker, Projection, wrap_angle
+from localmotion.geometry import Path, Projection, wrap_angle
 from localmotion.geometry.arrays import (
-    WINDOW,
-    acquire,
     blended_heading_on,
     curvature_on,
-    project_near,
     segment_at,
 )
 
@@ -77,53 +74,82 @@ def stanley_angle(
     return heading_error_rad - cross_track + bend + damping
 
 
-def _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory) -> None:
-    """The compiled law's front-axle tracker (in `memory`: its acquired flag, 2, and its
-    projection, 3-9) updated at the pose."""
-    front = memory[3:10]
-    wheelbase = lp[WHEELBASE]
-    fx, fy = x + c * wheelbase - s * 0.0, y + s * wheelbase + c * 0.0
-    if math.isnan(memory[2]):
-        acquire(seg, s_vertex, geo, fx, fy, front)
-        memory[2] = 1.0
-    else:
-        project_near(seg, s_vertex, fx, fy, int(front[3]), geo[WINDOW], front)
+def front_error(
+    x_m: float,
+    y_m: float,
+    yaw_rad: float,
+    point: tuple[float, float, float, float, float],
+    lead_m: float,
+) -> tuple[float, float]:
+    """The error of the vehicle's point `lead_m` ahead of its pose from the line that point
+    draws when the pose drives the path exactly: (heading error [rad], cross-track [m, + left]).
+
+    `point`: the pose's projection on the path (x, y [m], the pose's signed offset from it
+    [m]), the path's heading there and its turn over `lead_m` centred there [rad]. The line's
+    point is the projection moved `lead_m` along the path's heading; its direction is that
+    heading plus atan(turn), the front wheels' when the rear axle runs on the path (on a
+    circle of radius R the turn is lead/R). With no lead, the path's own heading and the
+    pose's offset."""
+    px, py, pose_lateral_m, heading, turn_rad = point
+    if lead_m == 0.0:
+        return wrap_angle(heading - yaw_rad), pose_lateral_m
+    line_heading = heading + math.atan(turn_rad)
+    dx = x_m + lead_m * math.cos(yaw_rad) - (px + lead_m * math.cos(heading))
+    dy = y_m + lead_m * math.sin(yaw_rad) - (py + lead_m * math.sin(heading))
+    lateral = math.cos(line_heading) * dy - math.sin(line_heading) * dx
+    return wrap_angle(line_heading - yaw_rad), lateral
+
+
+def turn_over(seg, s_vertex, vertex, i: int, s: float, span_m: float) -> float:
+    """The path's blended heading turned over `span_m` centred on `s` (segment `i`) [rad]."""
+    half = 0.5 * span_m
+    back = blended_heading_on(
+        seg, s_vertex, vertex, segment_at(seg, s_vertex, s - half, i), s - half
+    )
+    ahead = blended_heading_on(
+        seg, s_vertex, vertex, segment_at(seg, s_vertex, s + half, i), s + half
+    )
+    return wrap_angle(ahead - back)
 
 
 def steer_stanley(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, float, float, float]:
     """The compiled law's steering (`Stanley.steer`); `memory`: the heading error (0) and the
-    steering (1) carried over, the front axle's tracker (2-9)."""
-    seg, s_vertex, vertex, geo = path
-    x, y, yaw, v, steer_rad, yaw_rate, c, s, direction = state
+    steering (1) carried over."""
+    seg, s_vertex, vertex, _ = path
+    x, y, yaw, v, steer_rad, yaw_rate, _, _, direction = state
     at_front = lp[AT_FRONT] > 0.0 and direction > 0.0  # reversing: the pose's projection
-    if at_front:
-        _track_front(seg, s_vertex, geo, lp, x, y, c, s, memory)
-    front = memory[3:10] if at_front else proj
-    speed = abs(v)
-    i = segment_at(seg, s_vertex, front[2], int(front[3]))  # one lookup for both
-    kappa_path = curvature_on(seg, s_vertex, vertex, i, front[2])
-    heading = blended_heading_on(seg, s_vertex, vertex, i, front[2])
-    heading_error = follow(memory[0], wrap_angle(heading - yaw), lp[HEADING_TAU], dt_s)
+    lead_m = lp[WHEELBASE] if at_front else 0.0
+    i = segment_at(seg, s_vertex, proj[2], int(proj[3]))  # one lookup for both
+    kappa_path = curvature_on(seg, s_vertex, vertex, i, proj[2])
+    heading = blended_heading_on(seg, s_vertex, vertex, i, proj[2])
+    turn = turn_over(seg, s_vertex, vertex, i, proj[2], lead_m) if at_front else 0.0
+    point = (proj[0], proj[1], proj[5], heading, turn)
+    raw_error, lateral = front_error(x, y, yaw, point, lead_m)
+    heading_error = follow(memory[0], raw_error, lp[HEADING_TAU], dt_s)
     gains = (lp[GAIN], lp[SOFTENING], lp[YAW_GAIN], lp[WHEELBASE])
-    steer = stanley_angle(heading_error, front[5], speed, kappa_path, yaw_rate, gains, at_front)
+    steer = stanley_angle(heading_error, lateral, abs(v), kappa_path, yaw_rate, gains, at_front)
     previous = steer_rad if lp[BICYCLE] > 0.0 else memory[1]
     limit = lp[LIMIT]
     steer = max(-limit, min(limit, follow(previous, steer, lp[STEER_TAU], dt_s)))
     memory[0], memory[1] = heading_error, steer
-    notes[0], notes[1], notes[2] = heading_error, front[5], steer
-    return math.tan(steer) / lp[WHEELBASE], front[0], front[1], math.nan
+    notes[0], notes[1], notes[2] = heading_error, lateral, steer
+    aim_x, aim_y = proj[0] + lead_m * math.cos(heading), proj[1] + lead_m * math.sin(heading)
+    return math.tan(steer) / lp[WHEELBASE], aim_x, aim_y, math.nan
 
 
 class Stanley(PathFollower):
     """Stanley steering: heading error plus a cross-track term at the front axle, damped.
 
-    Law: with the reference point p_f at the front axle (L = `VehicleSpec.wheelbase_m` ahead of
-    the rear axle; the body point itself for a unicycle, and the leading rear axle when
-    reversing), e the signed cross-track error of p_f (+ left of the path; past the path's
-    ends, from the line of its end segment), ψ = θ_path(s_f) − θ the heading error and v the
-    speed,
+    Law: the path is the one the pose (the rear axle) is to follow, as on every backend (a
+    SUMO road's is the rear axle's trace behind the front bumper). With the reference point
+    p_f at the front axle (L = `VehicleSpec.wheelbase_m` ahead of the rear axle), its line is
+    the one the front axle draws when the rear axle drives the path exactly: at the rear axle's
+    closest point p(s) of the path, the point p(s) + L·t(s) (t the path's unit tangent there),
+    heading θ_path(s) + atan(Δθ_L), Δθ_L the path's turn over the wheelbase centred on s (L/R on
+    a circle of radius R: the front wheels' angle). e is p_f's signed cross-track error from
+    that line (+ left), ψ = θ_line − θ the heading error and v the speed,
 
-        δ_law = ψ_f − atan(k·e / (k_soft + |v|)) + k_r·(|v|·κ_path(s_f) − r),
+        δ_law = ψ_f − atan(k·e / (k_soft + |v|)) + k_r·(|v|·κ_path(s) − r),
         ψ_f ← ψ_f + w(τ_ψ)·(ψ − ψ_f),    δ = δ_prev + w(τ_δ)·(δ_law − δ_prev),
 
     with w(τ) = Δt/(τ + Δt) over the tick Δt: ψ_f is the heading error low-passed with time
@@ -134,13 +160,15 @@ class Stanley(PathFollower):
     over half the shorter adjacent segment (`Path.blended_heading_at`): continuous, so the
     steering does not step at each vertex (the chatter of a piecewise-constant heading), and
     exact between the blending windows, so a long straight before a short bend (a road's lane
-    shapes) keeps its heading instead of leaning into the bend. When the reference point is
-    the pose (a unicycle, reversing, or `reference = "pose"`) the bend's steering
-    atan(L·κ_path) is added as feedforward (at the front axle ψ already holds it). On bends the
-    classic front-axle law leaves the rear axle about L²/(2R) inside the path, which is what
-    the runner's cross-track error (measured at the pose) shows. δ is clipped to
-    ±min(δ_max, atan(L·κ_max)), and the command is the bicycle relation κ = tan(δ)/L, so every
-    backend drives it unchanged (a unicycle uses the virtual wheelbase `unicycle_wheelbase_m`).
+    shapes) keeps its heading instead of leaning into the bend. Steering the front axle onto
+    the path itself (the classic law) instead left the rear axle about L²/(2R) inside it, and
+    the whole car inside a road's tight junction turn (the front bumper 1.11 m off its lane
+    through Luxembourg's junction -22036; 0.45 m steered onto the front axle's line). When
+    the reference point is the pose (a unicycle, reversing, or `reference = "pose"`) e and ψ
+    are the pose's own and the bend's steering atan(L·κ_path(s)) is added as feedforward. δ
+    is clipped to ±min(δ_max, atan(L·κ_max)), and the command is the bicycle relation
+    κ = tan(δ)/L, so every backend drives it unchanged (a unicycle uses the virtual wheelbase
+    `unicycle_wheelbase_m`).
 
     The damping is one filter by default, the steering lag τ_δ: each lag alone keeps the loop
     stable to 40 m/s, but the two in series (τ_δ = 0.06 s with τ_ψ = 0.02 s) add enough phase
@@ -153,9 +181,9 @@ class Stanley(PathFollower):
     handling as for the pursuit controllers.
 
     Use it for car-like vehicles on dense, smooth paths: it converges exponentially to the path
-    with no lookahead to tune and cuts no corners with its front axle; but it sees the path only
-    where the reference point is, so it does not anticipate bends and dislikes sparse or kinked
-    paths. Diagnostics: `heading_error_rad` (ψ_f), `front_cross_track_m`, `steer_rad`.
+    with no lookahead to tune and cuts no corners; but it sees the path only around the rear
+    axle's closest point (a wheelbase), so it does not anticipate bends and dislikes sparse or
+    kinked paths. Diagnostics: `heading_error_rad` (ψ_f), `front_cross_track_m`, `steer_rad`.
     """
 
     class Config(FollowerConfig):
@@ -188,8 +216,9 @@ class Stanley(PathFollower):
         )
         reference: Literal["front_axle", "pose"] = Field(
             "front_axle",
-            description="Point whose error is steered out: the front axle (classic Stanley, "
-            "wheelbase ahead of the pose) or the pose itself, with curvature feedforward.",
+            description="Point whose error is steered out: the front axle (a wheelbase ahead "
+            "of the pose, from the line it draws when the pose drives the path) or the pose "
+            "itself, with curvature feedforward.",
         )
         max_steer_rad: float = Field(
             1.0,
@@ -215,7 +244,6 @@ class Stanley(PathFollower):
     def reset(self, path: Path, vehicle: VehicleSpec) -> None:
         """Track `path` from scratch."""
         super().reset(path, vehicle)
-        self._front: ProgressTracker | None = None
         self._memory = _Memory(-1, math.nan, math.nan)
 
     def steer(
@@ -228,26 +256,21 @@ class Stanley(PathFollower):
         bicycle = self.vehicle.wheelbase_m > 0.0
         wheelbase_m = self.vehicle.wheelbase_m if bicycle else c.unicycle_wheelbase_m
         at_front_axle = bicycle and not self.reversing and c.reference == "front_axle"
-        if at_front_axle:
-            front = self._front_projection(*pose.to_world(self.vehicle.wheelbase_m, 0.0))
-        else:
-            front = projection
+        lead_m = self.vehicle.wheelbase_m if at_front_axle else 0.0
         memory = self._memory
         if memory.section != self.tracker.index:  # a new section: the damping starts afresh
             memory = _Memory(self.tracker.index, math.nan, math.nan)
-        speed_mps = abs(state.speed_mps)
-        kappa_path = self.path.curvature_at(front.s_m, front.segment)
-        heading_error = follow(
-            memory.heading_error_rad,
-            wrap_angle(self.path.blended_heading_at(front.s_m, front.segment) - pose.yaw_rad),
-            c.heading_filter_s,
-            dt_s,
-        )
+        kappa_path = self.path.curvature_at(projection.s_m, projection.segment)
+        heading = self.path.blended_heading_at(projection.s_m, projection.segment)
+        turn_rad = self._turn_over(projection, lead_m) if at_front_axle else 0.0
+        point = (projection.x_m, projection.y_m, projection.lateral_m, heading, turn_rad)
+        raw_error, lateral_m = front_error(pose.x_m, pose.y_m, pose.yaw_rad, point, lead_m)
+        heading_error = follow(memory.heading_error_rad, raw_error, c.heading_filter_s, dt_s)
         gains = (c.gain, c.softening_mps, c.yaw_rate_gain_s, wheelbase_m)
         steer = stanley_angle(
             heading_error,
-            front.lateral_m,
-            speed_mps,
+            lateral_m,
+            abs(state.speed_mps),
             kappa_path,
             state.yaw_rate_radps,
             gains,
@@ -262,15 +285,18 @@ class Stanley(PathFollower):
         steer = max(-limit, min(limit, steer))
         self._memory = _Memory(memory.section, heading_error, steer)
         extra["heading_error_rad"] = heading_error
-        extra["front_cross_track_m"] = front.lateral_m
+        extra["front_cross_track_m"] = lateral_m
         extra["steer_rad"] = steer
-        return Steering(math.tan(steer) / wheelbase_m, front.x_m, front.y_m)
+        aim_x = projection.x_m + lead_m * math.cos(heading)
+        aim_y = projection.y_m + lead_m * math.sin(heading)
+        return Steering(math.tan(steer) / wheelbase_m, aim_x, aim_y)
 
-    def _front_projection(self, x_m: float, y_m: float) -> Projection:
-        """Progress of the front axle along the current section (its own local search)."""
-        if self._front is None or self._front.path is not self.path:
-            self._front = ProgressTracker(self.path)
-        return self._front.update(x_m, y_m)
+    def _turn_over(self, projection: Projection, span_m: float) -> float:
+        """`turn_over` on the current section, centred on the pose's projection [rad]."""
+        half = 0.5 * span_m
+        back = self.path.blended_heading_at(projection.s_m - half, projection.segment)
+        ahead = self.path.blended_heading_at(projection.s_m + half, projection.segment)
+        return wrap_angle(ahead - back)
 
 
 class _Memory(NamedTuple):
