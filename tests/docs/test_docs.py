@@ -577,7 +577,7 @@ def test_controller_page_numbers_match_the_figure(
         assert -0.2 < n[f"{name}_outside_m"] < -0.14, name  # "0.17 m to the outside"
     adaptive = max(n["adaptive_pure_pursuit_inside_m"], -n["adaptive_pure_pursuit_outside_m"])
     assert adaptive < 0.08  # "stays within about 0.07 m"
-    assert 0.0 < n["stanley_inside_m"] < 0.02 and n["stanley_outside_m"] > -0.01
+    assert max(n["stanley_inside_m"], -n["stanley_outside_m"]) < 0.015  # "within 1.5 cm"
     for side in ("inside", "outside"):  # "steers exactly like pure_pursuit here"
         same = n[f"regulated_pure_pursuit_{side}_m"] - n[f"pure_pursuit_{side}_m"]
         assert abs(same) < 1e-3
