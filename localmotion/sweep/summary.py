@@ -81,14 +81,7 @@ COLUMNS: tuple[Column, ...] = (
 )
 COLUMN_NAMES = tuple(column.name for column in COLUMNS)
 # The metrics every table shows first, in this order (accuracy, smoothness, chatter, time).
-MAIN_METRICS: tuple[str, ...] = (
-    "rms_cross_track_m",
-    "rms_steer_rate_radps",
-    "steer_rate_reversals_per_s",
-    "time_to_goal_s",
-    "max_cross_track_m",
-    "rms_heading_error_rad",
-)
+MAIN_METRICS = COLUMN_NAMES[:6]
 ERROR_METRIC = "rms_cross_track_m"
 SMOOTHNESS_METRICS = ("rms_steer_rate_radps", "rms_curvature_rate_1pms")  # first that applies
 RANK_DIGITS = 3  # significant digits the ranking compares: finer differences are not ranks

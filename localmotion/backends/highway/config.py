@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path as FilePath
-from typing import Annotated, Any, ClassVar, Literal, get_args
+from typing import Annotated, Any, ClassVar, Literal, Union, get_args
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -295,15 +295,6 @@ class IntersectionEnvConfig(_EnvBase):
         env._spawn_vehicle(spawn_probability=env.config["spawn_probability"])
 
 
-EnvConfig = Annotated[
-    RacetrackEnvConfig
-    | LaneKeepingEnvConfig
-    | HighwayEnvConfig
-    | RoundaboutEnvConfig
-    | IntersectionEnvConfig,
-    Field(discriminator="id"),
-]
-
 ENV_CONFIGS: tuple[type[_EnvBase], ...] = (
     RacetrackEnvConfig,
     LaneKeepingEnvConfig,
@@ -311,6 +302,7 @@ ENV_CONFIGS: tuple[type[_EnvBase], ...] = (
     RoundaboutEnvConfig,
     IntersectionEnvConfig,
 )
+EnvConfig = Annotated[Union[ENV_CONFIGS], Field(discriminator="id")]  # noqa: UP007
 
 
 def supported_env_ids() -> list[str]:
