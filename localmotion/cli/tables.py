@@ -16,7 +16,7 @@ from rich.table import Table
 from rich.text import Text
 
 from localmotion.sweep.compare import CONFIDENCE, ONE_SEED, Change
-from localmotion.sweep.summary import COLUMNS, MISSING, Cell, format_value
+from localmotion.sweep.summary import MISSING, TITLES, Cell, format_value
 from localmotion.sweep.tables import REPORT_COLUMNS, goal_text, rank_text
 
 PADDING = 3  # characters between two columns: a space on each side and a divider
@@ -25,7 +25,7 @@ MAX_WORD = 40  # a wrapping column is as wide as its longest word up to this; be
 HEADER_WIDTH = 7  # a number column is at least this wide (or as its header), so headers wrap less
 # Summary columns in the order they are given room (after rank, controller and goal).
 SUMMARY_ORDER = (*REPORT_COLUMNS, "rms_curvature_rate_1pms", "collisions")
-METRIC_TITLES = {"goal": "goal share", **{c.name: c.title for c in COLUMNS}}
+METRIC_TITLES = {"goal": "goal share", **TITLES}
 
 
 @dataclass(frozen=True)
@@ -162,9 +162,8 @@ def summary_table(cells: Sequence[Cell], console: Console) -> Table:
         _column(rows, "#", rank_text),
         _column(rows, "goal", goal_text),
     ]
-    titles = {c.name: c.title for c in COLUMNS}
     optional = [
-        _column(rows, titles[n], lambda c, n=n: _number(c.stats[n].mean, n in c.best, colour))
+        _column(rows, TITLES[n], lambda c, n=n: _number(c.stats[n].mean, n in c.best, colour))
         for n in SUMMARY_ORDER
         if any(math.isfinite(c.stats[n].mean) for c in cells)
     ]

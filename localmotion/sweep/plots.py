@@ -21,8 +21,8 @@ import numpy as np
 
 from localmotion.sweep.episodes import PROFILE_BINS, Record
 from localmotion.sweep.summary import (
-    COLUMNS,
     ERROR_METRIC,
+    TITLES,
     Cell,
     pareto_fronts,
     smoothness_metric,
@@ -189,7 +189,6 @@ def plot_metrics(
     one panel each, one group per scenario, one bar per drawn controller."""
     from matplotlib.figure import Figure  # no pyplot: no GUI backend, no global figure state
 
-    titles = {c.name: c.title for c in COLUMNS}
     shown = chart_controllers(cells)
     panels = ("goal", *CHART_COLUMNS)
     fig = Figure(
@@ -221,7 +220,7 @@ def plot_metrics(
                 label=controller,
             )
         ax.set_xticks(positions, scenarios)
-        ax.set_ylabel("goal share" if panel == "goal" else titles[panel])
+        ax.set_ylabel("goal share" if panel == "goal" else TITLES[panel])
         ax.grid(True, axis="y", alpha=0.3)
     handles, labels = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", fontsize=8, ncols=2, frameon=False)
@@ -268,7 +267,6 @@ def plot_pareto(cells: Sequence[Cell], scenarios: list[str], file: FilePath) -> 
     rows = math.ceil(len(scenarios) / columns)
     fig = Figure(figsize=(4.6 * columns, 3.8 * rows), layout="constrained")
     axes = fig.subplots(rows, columns, squeeze=False)
-    titles = {c.name: c.title for c in COLUMNS}
     for ax, scenario in zip(axes.flat, scenarios, strict=False):
         mine = [c for c in cells if c.scenario == scenario and c.rank is not None]
         smooth = smoothness_metric(c.stats for c in mine) if mine else ERROR_METRIC
@@ -281,7 +279,7 @@ def plot_pareto(cells: Sequence[Cell], scenarios: list[str], file: FilePath) -> 
             ax.plot(*zip(*front, strict=True), "o-", color="C3", ms=5, label="Pareto front")
         if points:
             _label_points(ax, mine, points)
-        ax.set(xlabel=titles[ERROR_METRIC], ylabel=titles.get(smooth, smooth), title=scenario)
+        ax.set(xlabel=TITLES[ERROR_METRIC], ylabel=TITLES.get(smooth, smooth), title=scenario)
         ax.grid(True, alpha=0.3)
         if not mine:
             ax.text(0.5, 0.5, "no controller reached the goal", ha="center", transform=ax.transAxes)

@@ -80,6 +80,7 @@ COLUMNS: tuple[Column, ...] = (
     Column("compute_us_per_tick", "compute [µs/tick]", True),
 )
 COLUMN_NAMES = tuple(column.name for column in COLUMNS)
+TITLES = {column.name: column.title for column in COLUMNS}  # header by metric name
 # The metrics every table shows first, in this order (accuracy, smoothness, chatter, time).
 MAIN_METRICS = COLUMN_NAMES[:6]
 ERROR_METRIC = "rms_cross_track_m"
