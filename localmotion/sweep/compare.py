@@ -421,13 +421,13 @@ def _changes(estimates: list[_Estimate]) -> list[Change]:
     ]
 
 
-def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
+def flat_fields(value: Any, prefix: str = "") -> dict[str, Any]:
     """A nested mapping as {"a.b.c": leaf}."""
     if not isinstance(value, dict):
         return {prefix: value}
     flat: dict[str, Any] = {}
     for key, item in value.items():
-        flat.update(_flat(item, f"{prefix}.{key}" if prefix else str(key)))
+        flat.update(flat_fields(item, f"{prefix}.{key}" if prefix else str(key)))
     return flat
 
 
@@ -436,7 +436,7 @@ def _setup(entry: dict[str, Any]) -> dict[str, Any]:
     another checkout are the same setup), flat."""
     files = entry.get("files") or {}
     named = {FilePath(str(name)).name: digest for name, digest in files.items()}
-    return _flat({"": entry.get("config"), "files": named})
+    return flat_fields({"": entry.get("config"), "files": named})
 
 
 def _differences(kind: str, a: list[Any], b: list[Any]) -> Iterator[str]:
@@ -492,18 +492,11 @@ def compare_folders(folder_a: FilePath, folder_b: FilePath) -> Comparison:
     )
 
 
-def method_text(comparison: Comparison) -> str:
-    """The method, in one sentence (as the table and the JSON state it)."""
-    return (
-        f"paired (or Welch) t-tests; intervals simultaneous at {CONFIDENCE:.0%} over the "
-        f"{comparison.tests} tests (Bonferroni); significant when the interval excludes 0"
-    )
-
-
 def comparison_json(comparison: Comparison, regressions: list[Change]) -> str:
     """The comparison as a JSON document (the `--format json` output)."""
     document = {
-        "method": method_text(comparison),
+        "method": f"paired (or Welch) t-tests; intervals simultaneous at {CONFIDENCE:.0%} over "
+        f"the {comparison.tests} tests (Bonferroni); significant when the interval excludes 0",
         "pairs": comparison.pairs,
         "changed_episodes": comparison.changed_episodes,
         "only_a": comparison.only_a.count,

@@ -8,25 +8,17 @@ and each scenario field at the middle swept speed (see `swept_scenario_fields`).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path as FilePath
 from typing import Any
 
 from localmotion.plugins import controllers
+from localmotion.sweep.compare import flat_fields
 from localmotion.sweep.spec import BenchmarkPlan
 from localmotion.sweep.summary import Cell
 
 LINE_METRICS = ("rms_cross_track_m", "max_cross_track_m", "rms_steer_rate_radps")
 SPEED = "speed [m/s]"
-
-
-def leaves(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
-    """(dotted path, value) of every scalar in a JSON-like mapping."""
-    if isinstance(value, Mapping):
-        for key, item in value.items():
-            yield from leaves(item, f"{prefix}{key}.")
-    else:
-        yield prefix.rstrip("."), value
 
 
 def _number(value: Any) -> bool:
@@ -38,7 +30,10 @@ def swept_scenario_fields(scenarios: Mapping[str, Mapping[str, Any]]) -> dict[st
     scenario that differs from it in numbers only (a field left out counts as 0, the default
     of actuators and sensing) is a point of a sweep. Fields that differ together are one
     sweep, named by the first; scenarios that differ otherwise are no sweep."""
-    flat = {label: {k: v for k, v in leaves(c) if k != "name"} for label, c in scenarios.items()}
+    flat = {
+        label: {k: v for k, v in flat_fields(c).items() if k != "name"}
+        for label, c in scenarios.items()
+    }
     first = next(iter(flat))
     base = flat[first]
     swept: dict[tuple[str, ...], tuple[str, dict[str, Any]]] = {}
