@@ -61,7 +61,8 @@ def read_config_file(file: FilePath) -> dict[str, Any]:
     text = read_text(file, MAX_CONFIG_BYTES)
     kind = "TOML" if suffix == ".toml" else "YAML"
     try:
-        data = tomllib.loads(text) if kind == "TOML" else _load_yaml(text)
+        # _BoundedLoader is a SafeLoader subclass
+        data = tomllib.loads(text) if kind == "TOML" else yaml.load(text, Loader=_BoundedLoader)
     except (yaml.YAMLError, tomllib.TOMLDecodeError) as exc:
         first_line = str(exc).strip().splitlines()[0]
         raise InputFileError(file, f"not valid {kind}: {first_line}") from None
@@ -108,10 +109,6 @@ def _check_unique_keys(node: yaml.MappingNode) -> None:
                 "mapping (YAML would keep the last silently); keep one"
             )
         seen.add(key.value)
-
-
-def _load_yaml(text: str) -> Any:
-    return yaml.load(text, Loader=_BoundedLoader)  # a SafeLoader subclass
 
 
 def _check_expansion(root: yaml.Node) -> None:

@@ -159,10 +159,6 @@ class ChunkSizer:
         return max(1, min(MAX_CHUNK, int(self.target_s / max(self.mean_s, 1e-6))))
 
 
-def _take(specs: Iterator[EpisodeSpec], count: int) -> list[EpisodeSpec]:
-    return list(itertools.islice(specs, count))
-
-
 class InlineExecutor:
     """Runs the episodes one after another in this process (debugging, profiling), each
     within `limit_s` [s] of wall time (None: no limit)."""
@@ -445,7 +441,7 @@ class ProcessExecutor:
         size = sizer.size()
         for worker in self._pool:
             if len(worker.outstanding) < size:
-                chunk = _take(itertools.chain(_drain(retry), stream), size)
+                chunk = list(itertools.islice(itertools.chain(_drain(retry), stream), size))
                 if not chunk:
                     return
                 _send(worker, (chunk, trace_ticks, False, self.limit_s, None))
@@ -626,7 +622,7 @@ class DaskExecutor:
         if self.client is None:
             self.connect()
         stream, sizer = iter(specs), ChunkSizer(DASK_CHUNK_TARGET_S)
-        chunks = iter(lambda: _take(stream, sizer.size()), [])
+        chunks = iter(lambda: list(itertools.islice(stream, sizer.size())), [])
         yield from self._completed(chunks, 2 * self.workers, trace_ticks, False, sizer.observe)
 
     def run_batched(

@@ -114,12 +114,6 @@ def score(plan: TunePlan, records: Sequence[Record]) -> TrialScore:
     return TrialScore(value, tuple(constraints), aggregates, failed)
 
 
-def trial_config(plan: TunePlan, params: dict[str, Any]) -> BaseModel:
-    """The controller config of a parameter set; `InvalidConfig` if its values do not
-    validate together."""
-    return validate_plugin_config({**plan.controller, **params}, controllers(), "controller")
-
-
 def trial_specs(plan: TunePlan, config: BaseModel, label: str) -> list[EpisodeSpec]:
     """The plan's episodes with `config` in place of the defaults (at each scenario's cruise
     speed where neither the fixed values nor the trial set its speed)."""
@@ -135,7 +129,10 @@ def evaluate(
     errors: list[str | None] = []
     for index, params in enumerate(param_sets):
         try:
-            specs.append(trial_specs(plan, trial_config(plan, params), f"trial-{index}"))
+            config = validate_plugin_config(
+                {**plan.controller, **params}, controllers(), "controller"
+            )
+            specs.append(trial_specs(plan, config, f"trial-{index}"))
             errors.append(None)
         except InvalidConfig as exc:
             specs.append([])

@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 
 from localmotion.sweep.tune import TuneRun, feasible, import_optuna
-from localmotion.sweep.tunespec import Dimension, TunePlan
+from localmotion.sweep.tunespec import Dimension
 
 TRIALS_FILE = "trials.csv"
 BEST_FILE = "best.yaml"
@@ -47,11 +47,6 @@ def write_trials(run: TuneRun, file: FilePath) -> FilePath:
     return file
 
 
-def best_controller(plan: TunePlan, trial: Any) -> dict[str, Any]:
-    """The tuned controller as a config mapping: the fixed values and the trial's."""
-    return {**plan.controller, **trial.params}
-
-
 def _header(run: TuneRun, trial: Any) -> str:
     objective = run.plan.objective
     return (
@@ -67,7 +62,7 @@ def write_best(run: TuneRun, trial: Any, out_dir: FilePath) -> dict[str, FilePat
     plan = run.plan
     first = plan.episodes[0]
     run_file = out_dir / BEST_FILE
-    controller = best_controller(plan, trial)
+    controller = {**plan.controller, **trial.params}  # the fixed values and the trial's
     body = {"scenario": first.scenario, "controller": controller, "seed": first.seed}
     run_file.write_text(
         _header(run, trial)
