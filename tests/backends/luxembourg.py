@@ -4,6 +4,10 @@ once across test processes (a file lock)."""
 from __future__ import annotations
 
 import importlib.util
+import json
+import subprocess
+import sys
+import textwrap
 from pathlib import Path
 
 from filelock import FileLock
@@ -20,3 +24,22 @@ def luxembourg_folder() -> Path:
     spec.loader.exec_module(build)
     with FileLock(str(FOLDER / ".build.lock")):
         return build.luxembourg_built()
+
+
+def city_episodes(script: str, routes: list[list[str]]) -> list[dict]:
+    """The JSON lines `script` prints given the scenario folder and `routes`, run in a fresh
+    interpreter (libsumo runs one simulation per process)."""
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            textwrap.dedent(script),
+            str(luxembourg_folder()),
+            json.dumps(routes),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    return [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]

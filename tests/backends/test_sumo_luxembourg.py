@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +20,7 @@ from localmotion.backends.sumo.network import (
 )
 from localmotion.backends.sumo.scenario import EgoConfig
 from localmotion.geometry import split_at_cusps
-from tests.backends.luxembourg import luxembourg_folder
+from tests.backends.luxembourg import city_episodes, luxembourg_folder
 
 EXE = Path(sys.executable).with_name("localmotion")
 
@@ -153,20 +151,7 @@ for route in json.loads(sys.argv[2]):
 
 def _drive(routes: list[list[str]]) -> list[dict]:
     """`SLICE`'s line for each of `routes`, driven in a fresh interpreter."""
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            textwrap.dedent(SLICE),
-            str(luxembourg_folder()),
-            json.dumps(routes),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0, done.stderr
-    results = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    results = city_episodes(SLICE, routes)
     assert [r["route"] for r in results] == routes
     return results
 

@@ -2,12 +2,7 @@
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
-import textwrap
-
-from tests.backends.luxembourg import luxembourg_folder
+from tests.backends.luxembourg import city_episodes
 
 # Through Luxembourg's junction -22036 (an 87° turn rounded on 5.03 m) in the city's traffic,
 # departing at 200 s as the benchmark does: the ego waits at the junction and turns while it
@@ -24,7 +19,7 @@ from localmotion.run import run_episode
 folder = Path(sys.argv[1])
 scenario = SumoScenario(
     net_file=folder / "luxembourg.net.xml", routes_files=[folder / "luxembourg.rou.xml"],
-    route_edges=json.loads(sys.argv[2]), depart_time_s=200, time_limit_s=120)
+    route_edges=json.loads(sys.argv[2])[0], depart_time_s=200, time_limit_s=120)
 entry = controllers().get("stanley")
 controller = entry.cls(entry.config(target_speed_mps=scenario.cruise_speed_mps()))
 result = run_episode(SumoBackend(), scenario, controller)
@@ -34,20 +29,7 @@ print(json.dumps({"status": result.status.value, "collisions": result.metrics["c
 
 
 def test_stanley_turns_through_a_city_junction_within_its_lane() -> None:
-    done = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            textwrap.dedent(EPISODE),
-            str(luxembourg_folder()),
-            json.dumps(ROUTE),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert done.returncode == 0, done.stderr
-    result = json.loads(done.stdout.splitlines()[-1])
+    (result,) = city_episodes(EPISODE, [ROUTE])
     assert (result["status"], result["collisions"]) == ("goal", 0), result
     # SUMO's lateral offset of the front bumper from its lane: measured 0.45 m; 1.11 m when the
     # front axle was steered onto the path itself (the rear axle's), the car pulled inside.
