@@ -1,4 +1,4 @@
-"""Dynamic vehicle models: CommonRoad's single-track models, integrated with RK4 sub-steps.
+"""Dynamic vehicle models: CommonRoad's single-track models, integrated in fixed sub-steps.
 
 `commonroad-vehicle-models` (package `vehiclemodels`, the `dynamics` extra) states the
 right-hand sides: the kinematic single-track model (`vehicle_dynamics_ks`, about the rear
@@ -9,11 +9,15 @@ Pacejka tyres with combined slip, wheel speeds, blended with the kinematic model
 period holds both constant: the rate that brings the wheels to the angle at which the model's
 steady state turns at the command (`steer_towards` with the plant's `steering_map`, so the
 angle and rate limits are the kinematic models'), and the acceleration that brings the speed to
-the limited command (`next_speed`). The period is integrated with classic fourth-order
-Runge–Kutta in equal sub-steps of at most `substep_s`; below a few m/s the tyre dynamics are
-stiff (the eigenvalues of the model's Jacobian grow as 1/v), and the sub-steps shrink so that
-the largest, at the period's slowest speed and held acceleration, × sub-step stays within RK4's
-stability region (`substeps`).
+the limited command (`next_speed`). The period is integrated in equal sub-steps of at most
+`substep_s`. `single_track` from `KINEMATIC_BELOW_MPS` on: each sub-step solves the model's
+(yaw rate, slip) system, linear at a given speed, exactly at the sub-step's middle speed
+(`linear_lateral`): stable at any step, so the sub-steps are set by accuracy alone. The other
+models, and `single_track` below the switch: classic fourth-order Runge–Kutta on the
+right-hand side; below a few m/s the drift model's tyres and wheels are stiff (the
+eigenvalues of its Jacobian grow as 1/v), and its sub-steps shrink so that the largest, at the
+period's slowest speed and held acceleration, × sub-step stays within RK4's stability region
+(`substeps`).
 
 The controller sees the rear-axle pose, as every controller here assumes, and the longitudinal
 speed (the same at every point of the body; `single_track`'s own speed state is along the
@@ -72,6 +76,11 @@ INLINE = frozenset(
         "acceleration",
         "substeps",
         "lateral_rate_1ps",
+        "lateral_system",
+        "linear_lateral",
+        "_lateral_step",
+        "exponential",
+        "_sinc",
         "model_parameters",
     }
 )
@@ -233,7 +242,7 @@ class _SingleTrackBase(VehicleConfigBase):
         None, gt=0, description="Steering-rate limit |dδ/dt| [rad/s]; default: the car's."
     )
     substep_s: float = Field(
-        0.02, gt=0, le=0.1, description="Longest RK4 sub-step within a control period [s]."
+        0.02, gt=0, le=0.1, description="Longest integration sub-step within a control period [s]."
     )
 
     @property
@@ -277,7 +286,7 @@ class _SingleTrackBase(VehicleConfigBase):
 
     def step(self, state: VehicleState, command: Command, dt_s: float) -> VehicleState:
         """Advance `dt_s`: the steering rate and acceleration of the limited command, held over
-        the period, integrated with RK4 sub-steps (`advance`)."""
+        the period, integrated in sub-steps (`advance`)."""
         return self._advanced(state, command, dt_s, (0.0, 0.0))[0]
 
     def _advanced(
@@ -296,6 +305,7 @@ class _SingleTrackBase(VehicleConfigBase):
             wheels,
             (self.next_speed(state, command, dt_s), steer),
             dt_s,
+            (math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)),
         )
         pose = Pose2D(x_m, y_m, wrap_angle(yaw))
         return VehicleState(pose, speed, state.time_s + dt_s, steer, yaw_rate, slip), wheels
@@ -397,12 +407,14 @@ def advance(
     wheels: tuple[float, float],
     targets: tuple[float, float],
     dt_s: float,
+    heading: tuple[float, float],
 ) -> tuple[State, tuple[float, float]]:
     """`state` and the drift model's `wheels` speeds [rad/s] (the other models leave them)
     after `dt_s` of CommonRoad's model `kind`, the inputs held that take it to the `targets`
-    (longitudinal speed [m/s], steering angle [rad]): RK4 in sub-steps by `substeps` of
-    `steps` (longest sub-step [s], the drift model's wheel rate × speed [m/s²]); the yaw is
-    not wrapped.
+    (longitudinal speed [m/s], steering angle [rad]), in sub-steps of at most `steps[0]` [s]:
+    `single_track`'s by `linear_lateral`, the others' RK4 sub-steps by `substeps` (`steps[1]`:
+    the drift model's wheel rate × speed [m/s²]); `heading`: the cosine and sine of the
+    state's yaw; the yaw is not wrapped.
 
     Plain float code on tuples: the scalar model's step runs it as Python and the compiled
     loop (`localmotion.run.compiled_vehicle`) as numba compiles it."""
@@ -412,7 +424,7 @@ def advance(
         x = (x_m, y_m, steer, v_x, yaw, 0.0, 0.0, 0.0, 0.0)
         target = targets[0]
     else:  # about the centre of mass, speed along its velocity
-        c, s = math.cos(yaw), math.sin(yaw)
+        c, s = heading
         x = (
             x_m + b * c,
             y_m + b * s,
@@ -426,8 +438,10 @@ def advance(
         )
         target = targets[0] / math.cos(slip)
     inputs = ((targets[1] - steer) / dt_s, (target - x[3]) / dt_s)
-    count = substeps(p, kind, steps, (x[3], target), inputs[1], dt_s)
-    x = rk4(kind, x, inputs, p, dt_s, count)
+    if kind == SINGLE_TRACK:  # exact on the tyres: as many sub-steps as accuracy asks
+        x = linear_lateral(x, inputs, p, dt_s, math.ceil(dt_s / steps[0] - 1e-9))
+    else:
+        x = rk4(kind, x, inputs, p, dt_s, substeps(p, kind, steps, (x[3], target), inputs[1], dt_s))
     if kind == KINEMATIC_SINGLE_TRACK:
         length = p.a + b
         rate = x[3] * math.tan(x[2]) / length
@@ -450,6 +464,92 @@ def rk4(
         k4 = right_hand_side(kind, _along(x, h, k3), u, p)
         x = _along(x, h / 6.0, _weighted(k1, k2, k3, k4))
     return x
+
+
+def linear_lateral(
+    x: ModelState, u: tuple[float, float], p: Any, dt_s: float, count: int
+) -> ModelState:
+    """`x` after `dt_s` of `vehicle_dynamics_st` with `u` held, in `count` equal sub-steps:
+    each one `_lateral_step` from `KINEMATIC_BELOW_MPS` on, else (CommonRoad's switch) an RK4
+    step of its kinematic equations."""
+    h = dt_s / count
+    for _ in range(count):
+        if abs(x[3]) < KINEMATIC_BELOW_MPS:
+            x = rk4(SINGLE_TRACK, x, u, p, h, 1)
+        else:
+            x = _lateral_step(x, u, p, h)
+    return x
+
+
+def _lateral_step(x: ModelState, u: tuple[float, float], p: Any, h: float) -> ModelState:
+    """One sub-step `h` of `vehicle_dynamics_st` with the speed at the sub-step's middle in its
+    (yaw rate, slip) system: that linear system solved exactly for the steering angle's ramp
+    (stable at any step), the yaw its exact integral, the centre of mass along the chord of
+    the arc the course angle turns through at the mean speed."""
+    steer_rate = steering_rate(x[2], u[0], p.steering)
+    accel = acceleration(
+        x[3] + 0.5 * h * acceleration(x[3], u[1], p.longitudinal), u[1], p.longitudinal
+    )
+    v_mid = x[3] + 0.5 * h * accel
+    a11, a12, a21, a22, b1, b2 = lateral_system(p, v_mid, accel)
+    inv_det = 1.0 / (a11 * a22 - a12 * a21)
+    # particular solution x_p(t) = c + q·t of x' = A·x + B·(δ0 + r·t): A·q = −B·r, A·c = q − B·δ0
+    ramp = steer_rate * inv_det
+    q1, q2 = (a12 * b2 - a22 * b1) * ramp, (a21 * b1 - a11 * b2) * ramp
+    f1, f2 = q1 - b1 * x[2], q2 - b2 * x[2]
+    c1, c2 = (a22 * f1 - a12 * f2) * inv_det, (a11 * f2 - a21 * f1) * inv_det
+    e11, e12, e21, e22 = exponential(a11, a12, a21, a22, h)
+    d1, d2 = x[5] - c1, x[6] - c2
+    yaw_rate = c1 + q1 * h + e11 * d1 + e12 * d2
+    slip = c2 + q2 * h + e21 * d1 + e22 * d2
+    # X = ∫ state dt = A⁻¹·(state(h) − state(0) − B·∫δ), and ∫X dt likewise one order up
+    steer_integral = (x[2] + 0.5 * steer_rate * h) * h
+    g1, g2 = yaw_rate - x[5] - b1 * steer_integral, slip - x[6] - b2 * steer_integral
+    turned, slip_integral = (a22 * g1 - a12 * g2) * inv_det, (a11 * g2 - a21 * g1) * inv_det
+    steer_twice = (0.5 * x[2] + steer_rate * h / 6.0) * h * h
+    k1, k2 = turned - x[5] * h - b1 * steer_twice, slip_integral - x[6] * h - b2 * steer_twice
+    yaw = x[4] + turned
+    # along the mean course angle (exact mean), the arc's chord factor of its turn
+    course = x[4] + ((a22 * k1 - a12 * k2) * inv_det + slip_integral) / h
+    chord = v_mid * h * _sinc(0.5 * (yaw + slip - x[4] - x[6]))
+    return (
+        x[0] + chord * math.cos(course),
+        x[1] + chord * math.sin(course),
+        x[2] + steer_rate * h,
+        x[3] + accel * h,
+        yaw,
+        yaw_rate,
+        slip,
+        0.0,
+        0.0,
+    )
+
+
+def _sinc(angle_rad: float) -> float:
+    """sin(x)/x; below 0.01 rad its series to x⁴ (the next term: x⁶/5040 < 2·10⁻¹⁶)."""
+    if abs(angle_rad) < 0.01:
+        square = angle_rad * angle_rad
+        return 1.0 - square / 6.0 * (1.0 - square / 20.0)
+    return math.sin(angle_rad) / angle_rad
+
+
+def exponential(a11: float, a12: float, a21: float, a22: float, h: float) -> tuple[float, ...]:
+    """exp(A·h) of the 2×2 matrix A (row by row), closed form: e^{sh}·(ch·I + sh_w·(A − s·I))
+    with s half A's trace and w the square root of s² − det A (cosh, sinh/w; cos, sin/w when
+    the eigenvalues are complex)."""
+    s = 0.5 * (a11 + a22)
+    disc = s * s - (a11 * a22 - a12 * a21)
+    if disc > 0.0:
+        w = math.sqrt(disc)
+        even, odd = math.cosh(w * h), math.sinh(w * h) / w
+    elif disc < 0.0:
+        w = math.sqrt(-disc)
+        even, odd = math.cos(w * h), math.sin(w * h) / w
+    else:
+        even, odd = 1.0, h
+    scale = math.exp(s * h)
+    even, odd = scale * even, scale * odd
+    return even + odd * (a11 - s), odd * a12, odd * a21, even + odd * (a22 - s)
 
 
 def _along(x: ModelState, h: float, k: ModelState) -> ModelState:
@@ -613,19 +713,32 @@ def substeps(
     return max(count, math.ceil(dt_s * rate / RK4_STEP_LIMIT - 1e-9))
 
 
-def lateral_rate_1ps(p: Any, speed_mps: float, accel_mps2: float) -> float:
-    """The spectral radius [1/s] of the Jacobian of `vehicle_dynamics_st` (parameters `p`) at
-    `speed_mps` and `accel_mps2`: its only non-zero eigenvalues are those of the tyre dynamics'
-    (yaw rate, slip) block, which grow as 1/v."""
+def lateral_system(p: Any, speed_mps: float, accel_mps2: float) -> tuple[float, ...]:
+    """The (yaw rate, slip) system of `vehicle_dynamics_st` (parameters `p`) at `speed_mps`
+    and `accel_mps2` (its load transfer), linear in them and the steering angle δ:
+    (ψ̈, β̇) = A·(ψ̇, β) + B·δ, as (A₁₁, A₁₂, A₂₁, A₂₂, B₁, B₂). Its A is the only block of the
+    model's Jacobian with non-zero eigenvalues, which grow as 1/v."""
     lf, lr, g = p.a, p.b, GRAVITY_MPS2
     length = lf + lr
     mu = p.tire.p_dy1
     c = -p.tire.p_ky1 / mu  # C_Sf = C_Sr
     load_f, load_r = g * lr - accel_mps2 * p.h_s, g * lf + accel_mps2 * p.h_s
-    yaw_yaw = -mu * p.m * c * (lf * lf * load_f + lr * lr * load_r) / (speed_mps * p.I_z * length)
-    yaw_slip = mu * p.m * c * (lr * load_r - lf * load_f) / (p.I_z * length)
-    slip_yaw = mu * c * (lr * load_r - lf * load_f) / (speed_mps * speed_mps * length) - 1.0
-    slip_slip = -mu * c * (load_r + load_f) / (speed_mps * length)
+    yaw_gain = mu * p.m * c / (p.I_z * length)
+    slip_gain = mu * c / (speed_mps * length)
+    return (
+        -yaw_gain * (lf * lf * load_f + lr * lr * load_r) / speed_mps,
+        yaw_gain * (lr * load_r - lf * load_f),
+        slip_gain * (lr * load_r - lf * load_f) / speed_mps - 1.0,
+        -slip_gain * (load_r + load_f),
+        yaw_gain * lf * load_f,
+        slip_gain * load_f,
+    )
+
+
+def lateral_rate_1ps(p: Any, speed_mps: float, accel_mps2: float) -> float:
+    """The spectral radius [1/s] of the Jacobian of `vehicle_dynamics_st` (parameters `p`) at
+    `speed_mps` and `accel_mps2`: that of its `lateral_system`."""
+    yaw_yaw, yaw_slip, slip_yaw, slip_slip, _, _ = lateral_system(p, speed_mps, accel_mps2)
     half_trace = 0.5 * (yaw_yaw + slip_slip)
     det = yaw_yaw * slip_slip - yaw_slip * slip_yaw
     disc = half_trace * half_trace - det

@@ -27,12 +27,13 @@ _DT, _MODEL, _SUBSTEP = PARAMS.index("dt_s"), PARAMS.index("model"), PARAMS.inde
 
 def advance(p, state, c: float, s: float, speed: float, steer: float, kappa: float) -> None:
     """The dynamic model's period, in place, towards `speed` and `steer` (`kernel._step`'s
-    targets; the yaw's `c`, `s` and the curvature `kappa` are the kinematic models', unused)."""
+    targets; `c`, `s`: of the yaw; the curvature `kappa` is the kinematic models', unused)."""
     dt = p[_DT]
     params = model_parameters(p, CAR_AT)  # read in place: no view of `p`
     now = (state[0], state[1], state[2], state[3], state[5], state[6], state[7])
     steps = (p[_SUBSTEP], 0.0)  # no drift model here: no wheels' rate
-    x, _ = model_advance(params, int(p[_MODEL]), steps, now, (0.0, 0.0), (speed, steer), dt)
+    targets = (speed, steer)
+    x, _ = model_advance(params, int(p[_MODEL]), steps, now, (0.0, 0.0), targets, dt, (c, s))
     state[0], state[1], state[2], state[3] = x[0], x[1], wrap(x[2]), x[3]
     state[4] = state[4] + dt
     state[5], state[6], state[7] = x[4], x[5], x[6]

@@ -20,8 +20,12 @@ from localmotion.control.dynamics import (
     SINGLE_TRACK,
     DriftState,
     SingleTrackDriftConfig,
+    _tyre_rates,  # the tyre equations alone
     car_parameters,
+    exponential,
     lateral_rate_1ps,
+    lateral_system,
+    linear_lateral,
     plant,
     rk4,
     single_track_rates,
@@ -187,6 +191,66 @@ def test_rk4_sub_steps_agree_with_a_fine_reference() -> None:
     fine = rk4(model.kind, x0, inputs, model.params, 0.02, 64)
     assert max(abs(p - q) for p, q in zip(one, fine, strict=True)) < 1e-6
     assert one != x0
+
+
+@given(
+    speed_mps=st.floats(0.1, 60.0),
+    accel_mps2=st.floats(-11.5, 11.5),
+    state=st.tuples(st.floats(-1.0, 1.0), st.floats(-3.0, 3.0), st.floats(-0.5, 0.5)),
+)
+def test_the_lateral_system_is_the_tyre_equations(
+    speed_mps: float, accel_mps2: float, state: tuple[float, float, float]
+) -> None:
+    """(ψ̈, β̇) = A·(ψ̇, β) + B·δ of `lateral_system` is `vehicle_dynamics_st`'s, restated (to
+    the rounding of CommonRoad's l_r·F_zr − l_f·F_zf, 0 at constant speed, × 1/v² at 0.1 m/s)."""
+    p = plant(SingleTrackConfig()).params
+    steer, yaw_rate, slip = state
+    f = _tyre_rates((0.0, 0.0, steer, speed_mps, 0.0, yaw_rate, slip, 0.0, 0.0), 0.0, accel_mps2, p)
+    a11, a12, a21, a22, b1, b2 = lateral_system(p, speed_mps, accel_mps2)
+    scale = abs(a11 * yaw_rate) + abs(a12 * slip) + abs(b1 * steer)
+    assert abs(a11 * yaw_rate + a12 * slip + b1 * steer - f[5]) <= 1e-10 * (1.0 + scale)
+    scale = abs(a21 * yaw_rate) + abs(a22 * slip) + abs(b2 * steer)
+    assert abs(a21 * yaw_rate + a22 * slip + b2 * steer - f[6]) <= 1e-10 * (1.0 + scale)
+
+
+@pytest.mark.parametrize(
+    "matrix",
+    [
+        (-216.0, 3.0, -0.9, -200.0),  # the BMW at 1 m/s: real eigenvalues
+        (-10.8, 60.0, -1.0, -10.0),  # at 20 m/s: complex
+        (-2.0, 1.0, 0.0, -2.0),  # a repeated eigenvalue
+        (0.5, 2.0, -3.0, 0.1),  # unstable
+    ],
+)
+def test_the_closed_form_exponential_is_expm(matrix: tuple[float, ...]) -> None:
+    from scipy.linalg import expm
+
+    a = np.array(matrix).reshape(2, 2)
+    for h in (0.001, 0.02, 0.1):
+        want = expm(a * h).ravel()
+        assert np.abs(np.array(exponential(*matrix, h)) - want).max() <= 1e-12 * np.abs(want).max()
+
+
+@pytest.mark.parametrize("speed_mps", [25.0, 2.0, 1.0, 0.3])
+def test_one_exact_sub_step_agrees_with_a_fine_rk4_reference(speed_mps: float) -> None:
+    """At a constant speed the lateral system's step is exact but for the position's chord:
+    one 20 ms sub-step from a state off the steady one against 256 RK4 steps."""
+    p = plant(SingleTrackConfig()).params
+    x0 = (0.0, 0.0, 0.05, speed_mps, 0.3, 0.3, -0.01, 0.0, 0.0)
+    inputs = (0.2, 0.0)
+    one = linear_lateral(x0, inputs, p, 0.02, 1)
+    fine = rk4(SINGLE_TRACK, x0, inputs, p, 0.02, 256)
+    assert max(abs(a - b) for a, b in zip(one, fine, strict=True)) < 1e-6
+
+
+def test_the_exact_sub_step_is_stable_where_rk4_is_not() -> None:
+    """At 0.2 m/s a 0.1 s sub-step is 100 times the tyres' time scale: RK4 blows up, the exact
+    lateral step lands on the steady turn (ψ̇ = v·δ/L: the BMW is neutral steer)."""
+    p = plant(SingleTrackConfig()).params
+    x0 = (0.0, 0.0, 0.05, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0)
+    exact = linear_lateral(x0, (0.0, 0.0), p, 0.1, 1)
+    assert exact[5] == pytest.approx(0.2 * math.tan(0.05) / (p.a + p.b), rel=1e-3)
+    assert abs(rk4(SINGLE_TRACK, x0, (0.0, 0.0), p, 0.1, 1)[5]) > 10.0
 
 
 # CommonRoad's own parameter records (the truck has no tyres: kinematic model only) and the
