@@ -9,8 +9,9 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
 
 1. *compiled*: µs per tick of the compiled loop alone (`kernel.run_episode` on the episode's
    arrays as `run.compiled` lays them out, its code loaded first), and × bicycle; the
-   right-hand-side calls a tick (4 × the sub-steps `dynamics.substeps` takes between the
-   logged speeds of successive ticks);
+   sub-steps a tick (`single_track`'s exact lateral step: `substep_s`'s alone, where the
+   library has it; RK4's: those `dynamics.substeps` takes between the logged speeds of
+   successive ticks);
 2. *scalar step*: µs per call of the model's `step` alone, replayed over its own episode's
    (state, command) pairs; *scalar tick*: a whole scalar `run_episode` per tick;
 3. *suite*: wall and CPU seconds of the default suite's kinematic part (its four shapes ×
@@ -18,8 +19,8 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
    `run_benchmark` in this process with the engines `localmotion bench` chooses (records and
    traces written; numba's code loaded by a first, untimed run; fastest of `suite-repeats`),
    as given and with every vehicle replaced by the BMW's bicycle or by its `single_track`,
-   and the right-hand-side calls a tick of the `single_track` suite;
-4. the RK4 error at the default sub-step: the single-track pose after the episode's commands
+   and the sub-steps a tick of the `single_track` suite;
+4. the integration error at the default sub-step: the single-track pose after the episode's commands
    against the same commands integrated with 64 sub-steps a period [m]; and the largest
    position [m] and side-slip [rad] gaps over an open-loop slalom (κ = 0.02·sin(2πt / 2.5 s),
    the speed command 5 m/s up from t = 2 s, 5 s) from 25, 2 and 1 m/s, likewise.
@@ -40,11 +41,8 @@ from bench_suite import through_benchmark
 
 from localmotion.backends.kinematic.builtin import builtin_scenario
 from localmotion.config import load_run
-from localmotion.control import Command, SingleTrackConfig, VehicleState
-from localmotion.control.dynamics import (
-    plant,
-    substeps,
-)
+from localmotion.control import Command, SingleTrackConfig, VehicleState, dynamics
+from localmotion.control.dynamics import SINGLE_TRACK, plant, substeps
 from localmotion.geometry import Pose2D
 from localmotion.plugins import make_backend, make_controller
 from localmotion.run import batch, compiled, kernel, run_episode
@@ -119,18 +117,23 @@ def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
     return harness.best_of(lambda: lambda: loop(*arguments)[0], repeats)
 
 
-def _calls_a_tick(episodes: list[tuple[Any, np.ndarray]], dt_s: float) -> float:
-    """Right-hand-side calls a tick: 4 × the sub-steps between successive logged speeds of
-    `episodes` ((vehicle, speeds) pairs)."""
-    calls = ticks = 0
+def _substeps_a_tick(episodes: list[tuple[Any, np.ndarray]], dt_s: float) -> float:
+    """Sub-steps a tick between successive logged speeds of `episodes` ((vehicle, speeds)
+    pairs): `substep_s`'s for `single_track`'s exact step (a library with
+    `dynamics.linear_lateral`), else RK4's by `dynamics.substeps`."""
+    count = ticks = 0
+    exact = hasattr(dynamics, "linear_lateral")  # an older revision's: RK4 throughout
     for vehicle, speeds in episodes:
         model = plant(vehicle)
         steps = (vehicle.substep_s, model.stiff_rate_mps)
         for v0, v1 in itertools.pairwise(speeds):
-            count = substeps(model.params, model.kind, steps, (v0, v1), (v1 - v0) / dt_s, dt_s)
-            calls += 4 * count
+            if exact and model.kind == SINGLE_TRACK:
+                count += math.ceil(dt_s / steps[0] - 1e-9)
+            else:
+                accel = (v1 - v0) / dt_s
+                count += substeps(model.params, model.kind, steps, (v0, v1), accel, dt_s)
         ticks += len(speeds) - 1
-    return calls / ticks
+    return count / ticks
 
 
 def _suite(vehicle: dict[str, Any] | None) -> BenchmarkPlan:
@@ -156,8 +159,8 @@ def _suite_s(plan: BenchmarkPlan, repeats: int) -> tuple[float, float]:
     return wall_s, cpu_s
 
 
-def _suite_calls_a_tick(plan: BenchmarkPlan) -> float:
-    """Right-hand-side calls a tick of the plan's episodes (all on one dynamic vehicle)."""
+def _suite_substeps_a_tick(plan: BenchmarkPlan) -> float:
+    """Sub-steps a tick of the plan's episodes (all on one dynamic vehicle)."""
     episodes, dt_s = [], 0.0
     for spec in plan.episodes:
         run = load_run({"scenario": spec.scenario, "controller": spec.controller})
@@ -165,10 +168,10 @@ def _suite_calls_a_tick(plan: BenchmarkPlan) -> float:
         [(result, _)] = batch.run_episodes([task])
         episodes.append((run.scenario.vehicle, result.log.columns()["speed_mps"]))
         dt_s = run.scenario.dt_s
-    return _calls_a_tick(episodes, dt_s)
+    return _substeps_a_tick(episodes, dt_s)
 
 
-def _rk4_error_m(task: EpisodeTask) -> float:
+def _error_m(task: EpisodeTask) -> float:
     """Pose gap after the episode's commands: default sub-steps against 64 a period."""
     pairs, dt_s = _pairs(task), task.scenario.dt_s
     coarse = task.scenario.vehicle
@@ -220,7 +223,7 @@ def measure(args: argparse.Namespace) -> harness.Figures:
         figures[f"scalar tick {name} [µs]"] = harness.best_of(lambda e=episode: e, args.repeats)
         if name == "single_track":
             speeds = batch.run_task(task).log.columns()["speed_mps"]
-            figures["single_track calls a tick"] = _calls_a_tick([(model, speeds)], dt_s)
+            figures["single_track sub-steps a tick"] = _substeps_a_tick([(model, speeds)], dt_s)
     for name in MODELS:
         for kind in ("compiled", "scalar tick"):
             unit = "µs/tick" if kind == "compiled" else "µs"
@@ -234,14 +237,14 @@ def measure(args: argparse.Namespace) -> harness.Figures:
             figures[f"suite, single_track × {name} [{unit}]"] = (
                 figures[f"suite, single_track [{unit}]"] / figures[f"suite, {name} [{unit}]"]
             )
-    figures["suite, single_track calls a tick"] = _suite_calls_a_tick(
+    figures["suite, single_track sub-steps a tick"] = _suite_substeps_a_tick(
         _suite(MODELS["single_track"])
     )
-    figures["RK4 error at the default sub-step [m]"] = _rk4_error_m(_circle(MODELS["single_track"]))
+    figures["error at the default sub-step [m]"] = _error_m(_circle(MODELS["single_track"]))
     for speed_mps in (25.0, 2.0, 1.0):
         position_m, slip_rad = _slalom_gaps(speed_mps)
-        figures[f"RK4 slalom from {speed_mps:g} m/s, position [m]"] = position_m
-        figures[f"RK4 slalom from {speed_mps:g} m/s, slip [rad]"] = slip_rad
+        figures[f"slalom from {speed_mps:g} m/s, position [m]"] = position_m
+        figures[f"slalom from {speed_mps:g} m/s, slip [rad]"] = slip_rad
     return figures
 
 
