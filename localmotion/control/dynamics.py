@@ -57,6 +57,10 @@ CarName = Literal["ford_escort", "bmw_320i", "vw_vanagon", "semi_trailer_truck"]
 # direction of the left half-plane (2.785 on the negative real axis).
 RK4_STEP_LIMIT = 2.5
 KINEMATIC_BELOW_MPS = 0.1  # below it `vehicle_dynamics_st` runs its kinematic equations
+# Where det A of `lateral_system` is this small against its terms (an oversteering car, as
+# braking makes CommonRoad's, at its critical speed: the BMW's 28 m/s at 6 m/s²), the exact
+# step's A⁻¹ loses its digits; RK4 is stable there (its rates are slow at such speeds).
+NEAR_SINGULAR = 1e-6
 DRIFT_BLEND_MPS = 0.05  # `vehicle_dynamics_std`'s blend width (v_b): stiff from there on
 
 # Model codes (`Plant.kind`; 0: a kinematic model of `localmotion.control.vehicle`).
@@ -485,14 +489,18 @@ def _lateral_step(x: ModelState, u: tuple[float, float], p: Any, h: float) -> Mo
     """One sub-step `h` of `vehicle_dynamics_st` with the speed at the sub-step's middle in its
     (yaw rate, slip) system: that linear system solved exactly for the steering angle's ramp
     (stable at any step), the yaw its exact integral, the centre of mass along the chord of
-    the arc the course angle turns through at the mean speed."""
+    the arc the course angle turns through at the mean speed; RK4 where the system is
+    singular (`NEAR_SINGULAR`)."""
     steer_rate = steering_rate(x[2], u[0], p.steering)
     accel = acceleration(
         x[3] + 0.5 * h * acceleration(x[3], u[1], p.longitudinal), u[1], p.longitudinal
     )
     v_mid = x[3] + 0.5 * h * accel
     a11, a12, a21, a22, b1, b2 = lateral_system(p, v_mid, accel)
-    inv_det = 1.0 / (a11 * a22 - a12 * a21)
+    det = a11 * a22 - a12 * a21
+    if abs(det) <= NEAR_SINGULAR * (abs(a11 * a22) + abs(a12 * a21)):
+        return rk4(SINGLE_TRACK, x, u, p, h, 1)  # at its critical speed: A⁻¹ is no use there
+    inv_det = 1.0 / det
     # particular solution x_p(t) = c + q·t of x' = A·x + B·(δ0 + r·t): A·q = −B·r, A·c = q − B·δ0
     ramp = steer_rate * inv_det
     q1, q2 = (a12 * b2 - a22 * b1) * ramp, (a21 * b1 - a11 * b2) * ramp

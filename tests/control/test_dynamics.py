@@ -243,6 +243,21 @@ def test_one_exact_sub_step_agrees_with_a_fine_rk4_reference(speed_mps: float) -
     assert max(abs(a - b) for a, b in zip(one, fine, strict=True)) < 1e-6
 
 
+def test_braking_through_the_critical_speed_stays_exact() -> None:
+    """Braking at 6 m/s² makes the BMW oversteer, det A = 0 at about 28 m/s: a sub-step whose
+    middle speed is that one is RK4's, not a division by zero."""
+    p = plant(SingleTrackConfig()).params
+    slow, fast = 20.0, 40.0
+    for _ in range(200):  # bisection on det A's sign change
+        mid = 0.5 * (slow + fast)
+        a11, a12, a21, a22, _, _ = lateral_system(p, mid, -6.0)
+        slow, fast = (mid, fast) if a11 * a22 - a12 * a21 > 0.0 else (slow, mid)
+    x0 = (0.0, 0.0, 0.02, slow + 0.5 * 0.02 * 6.0, 0.0, 0.1, 0.0, 0.0, 0.0)
+    one = linear_lateral(x0, (0.0, -6.0), p, 0.02, 1)
+    fine = rk4(SINGLE_TRACK, x0, (0.0, -6.0), p, 0.02, 64)
+    assert max(abs(a - b) for a, b in zip(one, fine, strict=True)) < 1e-6
+
+
 def test_the_exact_sub_step_is_stable_where_rk4_is_not() -> None:
     """At 0.2 m/s a 0.1 s sub-step is 100 times the tyres' time scale: RK4 blows up, the exact
     lateral step lands on the steady turn (ψ̇ = v·δ/L: the BMW is neutral steer)."""
