@@ -9,6 +9,7 @@ ideal by default; the dynamic single-track models are in `localmotion.control.dy
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, Literal, NamedTuple, Protocol
 
@@ -163,7 +164,7 @@ class BicycleConfig(VehicleConfigBase):
         tan never lets the yaw rate exceed |v|·κmax.
         """
         speed = self.next_speed(state, command, dt_s)
-        steer = steer_towards(self, SteeringMap(self.wheelbase_m), state, command, dt_s)
+        steer = steer_towards(self, kinematic_steering(self.wheelbase_m), state, command, dt_s)
         kappa_steer = _clip(math.tan(steer) / self.wheelbase_m, self._max_kappa_1pm())
         return _integrate(state, speed, speed * kappa_steer, steer, dt_s)
 
@@ -189,6 +190,13 @@ class SteeringMap(NamedTuple):
     understeer_radps2pm: float = KINEMATIC  # K [rad s²/m]
     rear_axle_m: float = 0.0  # l_r, centre of mass to rear axle [m]
     slip_gain_s2pm: float = 0.0  # G [s²/m]
+
+
+@functools.lru_cache(maxsize=64)
+def kinematic_steering(wheelbase_m: float) -> SteeringMap:
+    """The kinematic models' `SteeringMap` of wheelbase `wheelbase_m` [m], made once (the
+    bicycle's step asks for it every tick)."""
+    return SteeringMap(wheelbase_m)
 
 
 def steady_steer_rad(curvature_1pm: float, steering: SteeringMap, speed_mps: float) -> float:
