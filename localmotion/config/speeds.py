@@ -56,5 +56,6 @@ def road_speed(
         speed = getattr(controller, field)
         return controller, f"{kind} drives at its set {field} = {speed:.4g} m/s"
     return at_cruise_speed(controller, field, cruise_mps), (
-        f"{kind} drives at the road's speed, {field} = {cruise_mps:.4g} m/s (its speed is not set)"
+        f"{kind} drives at the road's speed, {field} = {cruise_mps:.4g} m/s (its speed is not "
+        "set; a lane with a lower limit keeps its own)"
     )

@@ -337,7 +337,8 @@ def _cruise_notes(episodes: EpisodeMatrix) -> list[str]:
         return []
     return [
         f"controllers without a set speed ({', '.join(followers)}) drive at each scenario's "
-        f"cruise speed: {', '.join(speeds)}"
+        f"cruise speed, its top lane limit (a lane with a lower limit keeps its own): "
+        f"{', '.join(speeds)}"
     ]
 
 
