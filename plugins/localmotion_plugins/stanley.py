@@ -119,10 +119,12 @@ def steer_stanley(path, lp, state, proj, dt_s, memory, notes) -> tuple[float, fl
     x, y, yaw, v, steer_rad, yaw_rate, _, _, direction = state
     at_front = lp[AT_FRONT] > 0.0 and direction > 0.0  # reversing: the pose's projection
     lead_m = lp[WHEELBASE] if at_front else 0.0
-    i = segment_at(seg, s_vertex, proj[2], int(proj[3]))  # one lookup for both
-    kappa_path = curvature_on(seg, s_vertex, vertex, i, proj[2])
+    i = segment_at(seg, s_vertex, proj[2], int(proj[3]))  # one lookup for all three
+    s_bend = proj[2] + abs(v) * steering_lag_s(lp[STEER_TAU], dt_s)  # as `Stanley.steer`
+    i_bend = segment_at(seg, s_vertex, s_bend, i)
+    kappa_path = curvature_on(seg, s_vertex, vertex, i_bend, s_bend)
     heading = blended_heading_on(seg, s_vertex, vertex, i, proj[2])
-    turn = turn_over(seg, s_vertex, vertex, i, proj[2], lead_m) if at_front else 0.0
+    turn = turn_over(seg, s_vertex, vertex, i_bend, s_bend, lead_m) if at_front else 0.0
     point = (proj[0], proj[1], proj[5], heading, turn)
     raw_error, lateral = front_error(x, y, yaw, point, lead_m)
     heading_error = follow(memory[0], raw_error, lp[HEADING_TAU], dt_s)
@@ -260,9 +262,11 @@ class Stanley(PathFollower):
         memory = self._memory
         if memory.section != self.tracker.index:  # a new section: the damping starts afresh
             memory = _Memory(self.tracker.index, math.nan, math.nan)
-        kappa_path = self.path.curvature_at(projection.s_m, projection.segment)
+        # The bend is read where the pose will be once the steering has followed it.
+        s_bend_m = projection.s_m + abs(state.speed_mps) * steering_lag_s(c.steer_damping_s, dt_s)
+        kappa_path = self.path.curvature_at(s_bend_m, projection.segment)
         heading = self.path.blended_heading_at(projection.s_m, projection.segment)
-        turn_rad = self._turn_over(projection, lead_m) if at_front_axle else 0.0
+        turn_rad = self._turn_over(s_bend_m, projection.segment, lead_m) if at_front_axle else 0.0
         point = (projection.x_m, projection.y_m, projection.lateral_m, heading, turn_rad)
         raw_error, lateral_m = front_error(pose.x_m, pose.y_m, pose.yaw_rad, point, lead_m)
         heading_error = follow(memory.heading_error_rad, raw_error, c.heading_filter_s, dt_s)
@@ -291,11 +295,11 @@ class Stanley(PathFollower):
         aim_y = projection.y_m + lead_m * math.sin(heading)
         return Steering(math.tan(steer) / wheelbase_m, aim_x, aim_y)
 
-    def _turn_over(self, projection: Projection, span_m: float) -> float:
-        """`turn_over` on the current section, centred on the pose's projection [rad]."""
+    def _turn_over(self, s_m: float, hint: int, span_m: float) -> float:
+        """`turn_over` on the current section, centred on `s_m` [rad]."""
         half = 0.5 * span_m
-        back = self.path.blended_heading_at(projection.s_m - half, projection.segment)
-        ahead = self.path.blended_heading_at(projection.s_m + half, projection.segment)
+        back = self.path.blended_heading_at(s_m - half, hint)
+        ahead = self.path.blended_heading_at(s_m + half, hint)
         return wrap_angle(ahead - back)
 
 
@@ -305,6 +309,14 @@ class _Memory(NamedTuple):
     section: int  # the section it belongs to
     heading_error_rad: float  # ψ_f (NaN: none yet)
     steer_rad: float  # the steering commanded, in the travel frame (NaN: none yet)
+
+
+def steering_lag_s(time_constant_s: float, dt_s: float) -> float:
+    """How late the steering follows a steadily turning law: τ_δ + Δt [s].
+
+    The lag δ ← δ + Δt/(τ + Δt)·(δ_law − δ), sampled every Δt, trails a law turning at a
+    constant rate by that rate times τ + Δt; a law read that much time ahead is met on time."""
+    return time_constant_s + dt_s
 
 
 def follow(previous: float, target: float, time_constant_s: float, dt_s: float) -> float:
