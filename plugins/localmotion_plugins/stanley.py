@@ -147,11 +147,14 @@ class Stanley(PathFollower):
     p_f at the front axle (L = `VehicleSpec.wheelbase_m` ahead of the rear axle), its line is
     the one the front axle draws when the rear axle drives the path exactly: at the rear axle's
     closest point p(s) of the path, the point p(s) + L·t(s) (t the path's unit tangent there),
-    heading θ_path(s) + atan(Δθ_L), Δθ_L the path's turn over the wheelbase centred on s (L/R on
-    a circle of radius R: the front wheels' angle). e is p_f's signed cross-track error from
-    that line (+ left), ψ = θ_line − θ the heading error and v the speed,
+    heading θ_path(s) + atan(Δθ_L), Δθ_L the path's turn over the wheelbase centred on
+    s_b = s + |v|·(τ_δ + Δt) (L/R on a circle of radius R: the front wheels' angle): the bend
+    is read where the pose will be when the damped steering has followed it, since the lag
+    below trails a steadily turning law by τ_δ + Δt (`steering_lag_s`). e is p_f's signed
+    cross-track error from that line (+ left), ψ = θ_line − θ the heading error and v the
+    speed,
 
-        δ_law = ψ_f − atan(k·e / (k_soft + |v|)) + k_r·(|v|·κ_path(s) − r),
+        δ_law = ψ_f − atan(k·e / (k_soft + |v|)) + k_r·(|v|·κ_path(s_b) − r),
         ψ_f ← ψ_f + w(τ_ψ)·(ψ − ψ_f),    δ = δ_prev + w(τ_δ)·(δ_law − δ_prev),
 
     with w(τ) = Δt/(τ + Δt) over the tick Δt: ψ_f is the heading error low-passed with time
@@ -165,9 +168,11 @@ class Stanley(PathFollower):
     shapes) keeps its heading instead of leaning into the bend. Steering the front axle onto
     the path itself (the classic law) instead left the rear axle about L²/(2R) inside it, and
     the whole car inside a road's tight junction turn (the front bumper 1.11 m off its lane
-    through Luxembourg's junction -22036; 0.45 m steered onto the front axle's line). When
-    the reference point is the pose (a unicycle, reversing, or `reference = "pose"`) e and ψ
-    are the pose's own and the bend's steering atan(L·κ_path(s)) is added as feedforward. δ
+    through Luxembourg's junction -22036; 0.45 m steered onto the front axle's line). Read at
+    s itself, the bend left the steering trailing a lane's S-jog (Luxembourg's -29524 at
+    8 m/s: 1.22 m off the lane; 0.65 m read at s_b). When the reference point is the pose (a
+    unicycle, reversing, or `reference = "pose"`) e and ψ are the pose's own and the bend's
+    steering atan(L·κ_path(s_b)) is added as feedforward. δ
     is clipped to ±min(δ_max, atan(L·κ_max)), and the command is the bicycle relation
     κ = tan(δ)/L, so every backend drives it unchanged (a unicycle uses the virtual wheelbase
     `unicycle_wheelbase_m`).
@@ -183,9 +188,10 @@ class Stanley(PathFollower):
     handling as for the pursuit controllers.
 
     Use it for car-like vehicles on dense, smooth paths: it converges exponentially to the path
-    with no lookahead to tune and cuts no corners; but it sees the path only around the rear
-    axle's closest point (a wheelbase), so it does not anticipate bends and dislikes sparse or
-    kinked paths. Diagnostics: `heading_error_rad` (ψ_f), `front_cross_track_m`, `steer_rad`.
+    with no lookahead to tune and cuts no corners; but it sees the path only a wheelbase and
+    its steering's lag ahead of the rear axle's closest point, so it anticipates bends no
+    further and dislikes sparse or kinked paths. Diagnostics: `heading_error_rad` (ψ_f),
+    `front_cross_track_m`, `steer_rad`.
     """
 
     class Config(FollowerConfig):
