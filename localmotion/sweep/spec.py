@@ -337,7 +337,8 @@ def _cruise_notes(episodes: EpisodeMatrix) -> list[str]:
         return []
     return [
         f"controllers without a set speed ({', '.join(followers)}) drive at each scenario's "
-        f"cruise speed, its top lane limit (a lane with a lower limit keeps its own): "
+        f"cruise speed, a ceiling (the roads' top limit, at most the ego's top speed; a lane "
+        f"with a lower limit keeps its own): "
         f"{', '.join(speeds)}"
     ]
 

@@ -159,7 +159,7 @@ def test_tune_trials_and_its_best_run_file_drive_at_the_road_speed(tmp_path: Pat
     args = ("tune", "tune.yaml", "-o", "tuned", "--executor", "inline", "--no-plots")
     code, stderr = cli(tmp_path, *args)
     assert code == 0, stderr
-    assert "drive at each scenario's cruise speed, its top lane limit (a lane with a lower limit keeps its own): ring 13.9 m/s" in " ".join(stderr.split())
+    assert "drive at each scenario's cruise speed, a ceiling (the roads' top limit, at most the ego's top speed; a lane with a lower limit keeps its own): ring 13.9 m/s" in " ".join(stderr.split())
     with (tmp_path / "tuned" / "trials.csv").open() as rows:
         trials = list(csv.DictReader(rows))
     assert len(trials) == 1 and float(trials[0]["objective"]) > 1.5 * TIME_LIMIT_S

@@ -81,7 +81,7 @@ def test_the_readme_benchmark_drives_the_ring_at_the_roads_speed(tmp_path: Path)
     speeds = plan.target_speeds()
     assert {speeds["ring", c] for c in plan.controllers} == {ring.cruise_speed_mps}
     assert {speeds["lesson", c] for c in plan.controllers} == {1.5}  # kinematic: their own
-    assert any("drive at each scenario's cruise speed, its top lane limit (a lane with a lower limit keeps its own): ring 13.9 m/s" in n for n in plan.notes)
+    assert any("drive at each scenario's cruise speed, a ceiling (the roads' top limit, at most the ego's top speed; a lane with a lower limit keeps its own): ring 13.9 m/s" in n for n in plan.notes)
     run = run_benchmark(plan, tmp_path / "out", InlineExecutor(), trace_ticks=0)
     laps = [r for r in run.records if r["scenario_label"] == "ring"]
     assert len(laps) == 4
