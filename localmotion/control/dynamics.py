@@ -36,8 +36,11 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.control.vehicle import (
+    SERIES_BELOW_RAD,
     SteeringMap,
     VehicleConfigBase,
+    cos_sin,
+    cos_sinc,
     steady_curvature_1pm,
     steer_towards,
 )
@@ -85,6 +88,7 @@ INLINE = frozenset(
         "_lateral_step",
         "exponential",
         "_sinc",
+        "_heading_at",
         "model_parameters",
     }
 )
@@ -429,21 +433,24 @@ def advance(
         target = targets[0]
     else:  # about the centre of mass, speed along its velocity
         c, s = heading
+        cos_slip = cos_sin(slip)[0]
         x = (
             x_m + b * c,
             y_m + b * s,
             steer,
-            v_x / math.cos(slip),
+            v_x / cos_slip,
             yaw,
             yaw_rate,
             slip,
             wheels[0],
             wheels[1],
         )
-        target = targets[0] / math.cos(slip)
+        target = targets[0] / cos_slip
     inputs = ((targets[1] - steer) / dt_s, (target - x[3]) / dt_s)
+    frame = (yaw, heading[0], heading[1])
     if kind == SINGLE_TRACK:  # exact on the tyres: as many sub-steps as accuracy asks
-        x = linear_lateral(x, inputs, p, dt_s, math.ceil(dt_s / steps[0] - 1e-9))
+        count = math.ceil(dt_s / steps[0] - 1e-9)
+        x = linear_lateral(x, inputs, p, dt_s, count, frame)
     else:
         x = rk4(kind, x, inputs, p, dt_s, substeps(p, kind, steps, (x[3], target), inputs[1], dt_s))
     if kind == KINEMATIC_SINGLE_TRACK:
@@ -451,8 +458,8 @@ def advance(
         rate = x[3] * math.tan(x[2]) / length
         kinematic = (x[0], x[1], x[4], x[3], x[2], rate, math.atan(b * math.tan(x[2]) / length))
         return kinematic, wheels
-    c, s = math.cos(x[4]), math.sin(x[4])
-    moved = (x[0] - b * c, x[1] - b * s, x[4], x[3] * math.cos(x[6]), x[2], x[5], x[6])
+    c, s = _heading_at(frame, x[4] - yaw)
+    moved = (x[0] - b * c, x[1] - b * s, x[4], x[3] * cos_sin(x[6])[0], x[2], x[5], x[6])
     return moved, ((x[7], x[8]) if kind == SINGLE_TRACK_DRIFT else wheels)
 
 
@@ -471,21 +478,35 @@ def rk4(
 
 
 def linear_lateral(
-    x: ModelState, u: tuple[float, float], p: Any, dt_s: float, count: int
+    x: ModelState,
+    u: tuple[float, float],
+    p: Any,
+    dt_s: float,
+    count: int,
+    frame: tuple[float, float, float],
 ) -> ModelState:
     """`x` after `dt_s` of `vehicle_dynamics_st` with `u` held, in `count` equal sub-steps:
     each one `_lateral_step` from `KINEMATIC_BELOW_MPS` on, else (CommonRoad's switch) an RK4
-    step of its kinematic equations."""
+    step of its kinematic equations; `frame`: the start's yaw and its cosine and sine."""
     h = dt_s / count
     for _ in range(count):
         if abs(x[3]) < KINEMATIC_BELOW_MPS:
             x = rk4(SINGLE_TRACK, x, u, p, h, 1)
         else:
-            x = _lateral_step(x, u, p, h)
+            x = _lateral_step(x, u, p, h, frame)
     return x
 
 
-def _lateral_step(x: ModelState, u: tuple[float, float], p: Any, h: float) -> ModelState:
+def _heading_at(frame: tuple[float, float, float], turn_rad: float) -> tuple[float, float]:
+    """The cosine and sine of the angle `turn_rad` on from `frame` (an angle, its cosine and
+    sine), by angle addition (`cos_sin` of the turn: a series where it is small)."""
+    c, s = cos_sin(turn_rad)
+    return frame[1] * c - frame[2] * s, frame[2] * c + frame[1] * s
+
+
+def _lateral_step(
+    x: ModelState, u: tuple[float, float], p: Any, h: float, frame: tuple[float, float, float]
+) -> ModelState:
     """One sub-step `h` of `vehicle_dynamics_st` with the speed at the sub-step's middle in its
     (yaw rate, slip) system: that linear system solved exactly for the steering angle's ramp
     (stable at any step), the yaw its exact integral, the centre of mass along the chord of
@@ -518,11 +539,12 @@ def _lateral_step(x: ModelState, u: tuple[float, float], p: Any, h: float) -> Mo
     k1, k2 = turned - x[5] * h - b1 * steer_twice, slip_integral - x[6] * h - b2 * steer_twice
     yaw = x[4] + turned
     # along the mean course angle (exact mean), the arc's chord factor of its turn
-    course = x[4] + ((a22 * k1 - a12 * k2) * inv_det + slip_integral) / h
-    chord = v_mid * h * _sinc(0.5 * (yaw + slip - x[4] - x[6]))
+    course = x[4] - frame[0] + ((a22 * k1 - a12 * k2) * inv_det + slip_integral) / h
+    chord = v_mid * h * _sinc(0.5 * (turned + slip - x[6]))
+    c, s = _heading_at(frame, course)
     return (
-        x[0] + chord * math.cos(course),
-        x[1] + chord * math.sin(course),
+        x[0] + chord * c,
+        x[1] + chord * s,
         x[2] + steer_rate * h,
         x[3] + accel * h,
         yaw,
@@ -534,27 +556,29 @@ def _lateral_step(x: ModelState, u: tuple[float, float], p: Any, h: float) -> Mo
 
 
 def _sinc(angle_rad: float) -> float:
-    """sin(x)/x; below 0.01 rad its series to x⁴ (the next term: x⁶/5040 < 2·10⁻¹⁶)."""
-    if abs(angle_rad) < 0.01:
-        square = angle_rad * angle_rad
-        return 1.0 - square / 6.0 * (1.0 - square / 20.0)
+    """sin(x)/x."""
+    if abs(angle_rad) <= SERIES_BELOW_RAD:
+        return cos_sinc(angle_rad * angle_rad)[1]
     return math.sin(angle_rad) / angle_rad
 
 
 def exponential(a11: float, a12: float, a21: float, a22: float, h: float) -> tuple[float, ...]:
     """exp(A·h) of the 2×2 matrix A (row by row), closed form: e^{sh}·(ch·I + sh_w·(A − s·I))
     with s half A's trace and w the square root of s² − det A (cosh, sinh/w; cos, sin/w when
-    the eigenvalues are complex)."""
+    the eigenvalues are complex; their series in (wh)² while |wh| is within
+    `SERIES_BELOW_RAD`, as at a steady speed, where s² − det A is near 0)."""
     s = 0.5 * (a11 + a22)
     disc = s * s - (a11 * a22 - a12 * a21)
-    if disc > 0.0:
+    square = disc * h * h  # (wh)²
+    if abs(square) <= SERIES_BELOW_RAD * SERIES_BELOW_RAD:
+        even, odd = cos_sinc(-square)
+        odd = odd * h
+    elif disc > 0.0:
         w = math.sqrt(disc)
         even, odd = math.cosh(w * h), math.sinh(w * h) / w
-    elif disc < 0.0:
+    else:
         w = math.sqrt(-disc)
         even, odd = math.cos(w * h), math.sin(w * h) / w
-    else:
-        even, odd = 1.0, h
     scale = math.exp(s * h)
     even, odd = scale * even, scale * odd
     return even + odd * (a11 - s), odd * a12, odd * a21, even + odd * (a22 - s)

@@ -27,7 +27,29 @@ from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.geometry import Pose2D, wrap_angle
 
 # What the compiled loop (`localmotion.run.kernel`) inlines of the functions here.
-INLINE = frozenset({"steady_steer_rad"})
+INLINE = frozenset({"steady_steer_rad", "cos_sin", "cos_sinc"})
+# Below it (|x| [rad]) `cos_sin` sums the series: their first terms left out are under 10⁻¹⁹.
+SERIES_BELOW_RAD = 0.25
+_COS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(7))  # cos x, to x¹²
+_SINC = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(7))  # sin(x)/x, to x¹²
+
+
+def cos_sinc(square: float) -> tuple[float, float]:
+    """cos x and sin(x)/x of x² = `square` by their Taylor series to x¹² (within 1 ulp for
+    |x| up to `SERIES_BELOW_RAD`); a negative `square`, −y²: cosh y and sinh(y)/y."""
+    q, c, s = square, _COS, _SINC
+    cos = c[0] + q * (c[1] + q * (c[2] + q * (c[3] + q * (c[4] + q * (c[5] + q * c[6])))))
+    sinc = s[0] + q * (s[1] + q * (s[2] + q * (s[3] + q * (s[4] + q * (s[5] + q * s[6])))))
+    return cos, sinc
+
+
+def cos_sin(angle_rad: float) -> tuple[float, float]:
+    """cos and sin of `angle_rad`: up to `SERIES_BELOW_RAD` by `cos_sinc` (a few
+    multiplications in compiled code, against two library calls), else the library's."""
+    if abs(angle_rad) <= SERIES_BELOW_RAD:
+        cos, sinc = cos_sinc(angle_rad * angle_rad)
+        return cos, angle_rad * sinc
+    return math.cos(angle_rad), math.sin(angle_rad)
 
 
 def _clip(value: float, limit: float) -> float:
@@ -210,8 +232,8 @@ def steady_steer_rad(curvature_1pm: float, steering: SteeringMap, speed_mps: flo
     if math.isnan(steering.understeer_radps2pm):
         return math.atan(length * curvature_1pm)
     fast = curvature_1pm * steering.slip_gain_s2pm * speed_mps * speed_mps  # κ·G·v_x² [rad]
-    slip = (arm * curvature_1pm - fast) * math.cos(arm * curvature_1pm)
-    c, s = math.cos(slip), math.sin(slip)
+    slip = (arm * curvature_1pm - fast) * cos_sin(arm * curvature_1pm)[0]
+    c, s = cos_sin(slip)
     residual = slip - curvature_1pm * arm * c + fast / c
     step = -residual / (1.0 + curvature_1pm * arm * s + fast * s / (c * c))
     cg = curvature_1pm * (c - s * step)  # κ·cos β, β = slip + step

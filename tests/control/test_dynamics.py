@@ -231,6 +231,11 @@ def test_the_closed_form_exponential_is_expm(matrix: tuple[float, ...]) -> None:
         assert np.abs(np.array(exponential(*matrix, h)) - want).max() <= 1e-12 * np.abs(want).max()
 
 
+def _frame(x: tuple[float, ...]) -> tuple[float, float, float]:
+    """The yaw of the model state `x` and its cosine and sine (`linear_lateral`'s frame)."""
+    return x[4], math.cos(x[4]), math.sin(x[4])
+
+
 @pytest.mark.parametrize("speed_mps", [25.0, 2.0, 1.0, 0.3])
 def test_one_exact_sub_step_agrees_with_a_fine_rk4_reference(speed_mps: float) -> None:
     """At a constant speed the lateral system's step is exact but for the position's chord:
@@ -238,7 +243,7 @@ def test_one_exact_sub_step_agrees_with_a_fine_rk4_reference(speed_mps: float) -
     p = plant(SingleTrackConfig()).params
     x0 = (0.0, 0.0, 0.05, speed_mps, 0.3, 0.3, -0.01, 0.0, 0.0)
     inputs = (0.2, 0.0)
-    one = linear_lateral(x0, inputs, p, 0.02, 1)
+    one = linear_lateral(x0, inputs, p, 0.02, 1, _frame(x0))
     fine = rk4(SINGLE_TRACK, x0, inputs, p, 0.02, 256)
     assert max(abs(a - b) for a, b in zip(one, fine, strict=True)) < 1e-6
 
@@ -253,7 +258,7 @@ def test_braking_through_the_critical_speed_stays_exact() -> None:
         a11, a12, a21, a22, _, _ = lateral_system(p, mid, -6.0)
         slow, fast = (mid, fast) if a11 * a22 - a12 * a21 > 0.0 else (slow, mid)
     x0 = (0.0, 0.0, 0.02, slow + 0.5 * 0.02 * 6.0, 0.0, 0.1, 0.0, 0.0, 0.0)
-    one = linear_lateral(x0, (0.0, -6.0), p, 0.02, 1)
+    one = linear_lateral(x0, (0.0, -6.0), p, 0.02, 1, _frame(x0))
     fine = rk4(SINGLE_TRACK, x0, (0.0, -6.0), p, 0.02, 64)
     assert max(abs(a - b) for a, b in zip(one, fine, strict=True)) < 1e-6
 
@@ -263,7 +268,7 @@ def test_the_exact_sub_step_is_stable_where_rk4_is_not() -> None:
     lateral step lands on the steady turn (ψ̇ = v·δ/L: the BMW is neutral steer)."""
     p = plant(SingleTrackConfig()).params
     x0 = (0.0, 0.0, 0.05, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0)
-    exact = linear_lateral(x0, (0.0, 0.0), p, 0.1, 1)
+    exact = linear_lateral(x0, (0.0, 0.0), p, 0.1, 1, _frame(x0))
     assert exact[5] == pytest.approx(0.2 * math.tan(0.05) / (p.a + p.b), rel=1e-3)
     assert abs(rk4(SINGLE_TRACK, x0, (0.0, 0.0), p, 0.1, 1)[5]) > 10.0
 

@@ -8,9 +8,12 @@ import pickle
 
 import pytest
 from episode_cases import BUILT_IN
+from hypothesis import given
+from hypothesis import strategies as st
 
 from localmotion.control import BicycleConfig, Command, UnicycleConfig, VehicleState
 from localmotion.control.types import NO_DIAGNOSTICS
+from localmotion.control.vehicle import SERIES_BELOW_RAD, cos_sin, cos_sinc
 from localmotion.geometry import Path, Pose2D, PoseError
 from localmotion.plugins import controllers
 
@@ -135,3 +138,16 @@ def test_tick_values_hold_their_fields_and_stay_frozen_dataclasses() -> None:
     for value, name in ((pose, "x_m"), (state, "time_s"), (command, "speed_mps")):
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(value, name, 0.0)
+
+
+@given(st.floats(-SERIES_BELOW_RAD, SERIES_BELOW_RAD))
+def test_the_series_cosine_and_sine_are_the_librarys_to_an_ulp(angle_rad: float) -> None:
+    """`cos_sin` sums series up to SERIES_BELOW_RAD; they are the library's within an ulp, and
+    `cos_sinc` of a negative square the hyperbolic functions likewise."""
+    cos, sin = cos_sin(angle_rad)
+    assert abs(cos - math.cos(angle_rad)) <= math.ulp(1.0)
+    assert abs(sin - math.sin(angle_rad)) <= math.ulp(math.sin(angle_rad))
+    cosh, sinhc = cos_sinc(-angle_rad * angle_rad)
+    assert abs(cosh - math.cosh(angle_rad)) <= math.ulp(cosh)
+    if angle_rad != 0.0:
+        assert abs(sinhc * angle_rad - math.sinh(angle_rad)) <= 2 * math.ulp(math.sinh(angle_rad))
