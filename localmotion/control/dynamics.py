@@ -725,23 +725,22 @@ def substeps(
     accel: float,
     dt_s: float,
 ) -> int:
-    """Sub-steps for one period from `speeds` (start, end) [m/s] at the held acceleration
-    `accel` [m/s²]: of at most `steps[0]`, and short enough that RK4 stays stable on the tyre
-    dynamics (`lateral_rate_1ps` at the period's slowest speed; for the drift model, its
-    wheels' rate `steps[1]` / v too). A period wholly below `KINEMATIC_BELOW_MPS` runs
-    `vehicle_dynamics_st`'s kinematic equations, which are not stiff."""
+    """RK4's sub-steps for one period of the model `kind` (`kinematic_single_track` or
+    `single_track_drift`) from `speeds` (start, end) [m/s] at the held acceleration `accel`
+    [m/s²]: of at most `steps[0]`, and for the drift model short enough that RK4 stays stable
+    on its tyres and wheels (the larger of `lateral_rate_1ps` at the period's slowest speed and
+    its wheels' rate `steps[1]` / v). A period wholly below `DRIFT_BLEND_MPS` runs its
+    kinematic blend, which is not stiff."""
     count = math.ceil(dt_s / steps[0] - 1e-9)
     if kind == KINEMATIC_SINGLE_TRACK:
         return count
-    floor_mps = KINEMATIC_BELOW_MPS if kind == SINGLE_TRACK else DRIFT_BLEND_MPS
     fast, slow = max(abs(speeds[0]), abs(speeds[1])), min(abs(speeds[0]), abs(speeds[1]))
-    if not fast >= floor_mps:  # a NaN speed takes no more sub-steps either
+    if not fast >= DRIFT_BLEND_MPS:  # a NaN speed takes no more sub-steps either
         return count
-    speed_mps = max(slow, floor_mps)
+    speed_mps = max(slow, DRIFT_BLEND_MPS)
     a_max = p.longitudinal.a_max
     rate = lateral_rate_1ps(p, speed_mps, min(max(accel, -a_max), a_max))
-    if kind == SINGLE_TRACK_DRIFT:
-        rate = max(rate, steps[1] / speed_mps)
+    rate = max(rate, steps[1] / speed_mps)
     return max(count, math.ceil(dt_s * rate / RK4_STEP_LIMIT - 1e-9))
 
 

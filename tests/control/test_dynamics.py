@@ -18,6 +18,7 @@ from localmotion.control import Command, SingleTrackConfig, VehicleState
 from localmotion.control.dynamics import (
     KINEMATIC_SINGLE_TRACK,
     SINGLE_TRACK,
+    SINGLE_TRACK_DRIFT,
     DriftState,
     SingleTrackDriftConfig,
     _tyre_rates,  # the tyre equations alone
@@ -367,12 +368,18 @@ def test_the_rate_the_sub_steps_follow_is_the_models_fastest_eigenvalue() -> Non
 
 
 def test_sub_steps_shrink_where_the_tyres_are_stiff() -> None:
-    p, kind = plant(SingleTrackConfig()).params, SINGLE_TRACK
+    """The drift model's RK4 sub-steps: at least the single-track tyres' rate's (wheels' rate
+    0), then its wheels' (5, 10 and 93 a period at 20, 10 and 1 m/s)."""
+    p, kind = plant(SingleTrackConfig()).params, SINGLE_TRACK_DRIFT
     assert substeps(p, kind, (0.02, 0.0), (25.0, 25.0), 0.0, 0.02) == 1
     assert substeps(p, kind, (0.02, 0.0), (1.0, 1.0), 0.0, 0.02) == 2  # 216/v s⁻¹ at 1 m/s
     assert substeps(p, kind, (0.02, 0.0), (0.2, 0.1), -5.0, 0.02) > 10  # the slower end
-    assert substeps(p, kind, (0.005, 0.0), (0.09, 0.02), -3.5, 0.02) == 4  # kinematic below 0.1
+    assert substeps(p, kind, (0.005, 0.0), (0.04, 0.02), -3.5, 0.02) == 4  # blended below 0.05
     assert substeps(p, KINEMATIC_SINGLE_TRACK, (0.005, 0.0), (0.2, 0.2), 0.0, 0.02) == 4
+    drift = plant(SingleTrackDriftConfig())
+    wheels = (0.02, drift.stiff_rate_mps)
+    counts = [substeps(drift.params, kind, wheels, (v, v), 0.0, 0.02) for v in (20.0, 10.0, 1.0)]
+    assert counts == [5, 10, 93]
 
 
 def test_starting_from_rest_stays_finite_and_reaches_the_speed() -> None:
