@@ -18,6 +18,7 @@ from localmotion.control import Command, SingleTrackConfig, VehicleState
 from localmotion.control.dynamics import (
     KINEMATIC_SINGLE_TRACK,
     SINGLE_TRACK,
+    SINGLE_TRACK_DRIFT,
     DriftState,
     SingleTrackDriftConfig,
     _tyre_rates,  # the tyre equations alone
@@ -231,6 +232,11 @@ def test_the_closed_form_exponential_is_expm(matrix: tuple[float, ...]) -> None:
         assert np.abs(np.array(exponential(*matrix, h)) - want).max() <= 1e-12 * np.abs(want).max()
 
 
+def _frame(x: tuple[float, ...]) -> tuple[float, float, float]:
+    """The yaw of the model state `x` and its cosine and sine (`linear_lateral`'s frame)."""
+    return x[4], math.cos(x[4]), math.sin(x[4])
+
+
 @pytest.mark.parametrize("speed_mps", [25.0, 2.0, 1.0, 0.3])
 def test_one_exact_sub_step_agrees_with_a_fine_rk4_reference(speed_mps: float) -> None:
     """At a constant speed the lateral system's step is exact but for the position's chord:
@@ -238,7 +244,7 @@ def test_one_exact_sub_step_agrees_with_a_fine_rk4_reference(speed_mps: float) -
     p = plant(SingleTrackConfig()).params
     x0 = (0.0, 0.0, 0.05, speed_mps, 0.3, 0.3, -0.01, 0.0, 0.0)
     inputs = (0.2, 0.0)
-    one = linear_lateral(x0, inputs, p, 0.02, 1)
+    one = linear_lateral(x0, inputs, p, 0.02, 1, _frame(x0))
     fine = rk4(SINGLE_TRACK, x0, inputs, p, 0.02, 256)
     assert max(abs(a - b) for a, b in zip(one, fine, strict=True)) < 1e-6
 
@@ -253,7 +259,7 @@ def test_braking_through_the_critical_speed_stays_exact() -> None:
         a11, a12, a21, a22, _, _ = lateral_system(p, mid, -6.0)
         slow, fast = (mid, fast) if a11 * a22 - a12 * a21 > 0.0 else (slow, mid)
     x0 = (0.0, 0.0, 0.02, slow + 0.5 * 0.02 * 6.0, 0.0, 0.1, 0.0, 0.0, 0.0)
-    one = linear_lateral(x0, (0.0, -6.0), p, 0.02, 1)
+    one = linear_lateral(x0, (0.0, -6.0), p, 0.02, 1, _frame(x0))
     fine = rk4(SINGLE_TRACK, x0, (0.0, -6.0), p, 0.02, 64)
     assert max(abs(a - b) for a, b in zip(one, fine, strict=True)) < 1e-6
 
@@ -263,7 +269,7 @@ def test_the_exact_sub_step_is_stable_where_rk4_is_not() -> None:
     lateral step lands on the steady turn (ψ̇ = v·δ/L: the BMW is neutral steer)."""
     p = plant(SingleTrackConfig()).params
     x0 = (0.0, 0.0, 0.05, 0.2, 0.0, 0.0, 0.0, 0.0, 0.0)
-    exact = linear_lateral(x0, (0.0, 0.0), p, 0.1, 1)
+    exact = linear_lateral(x0, (0.0, 0.0), p, 0.1, 1, _frame(x0))
     assert exact[5] == pytest.approx(0.2 * math.tan(0.05) / (p.a + p.b), rel=1e-3)
     assert abs(rk4(SINGLE_TRACK, x0, (0.0, 0.0), p, 0.1, 1)[5]) > 10.0
 
@@ -362,12 +368,18 @@ def test_the_rate_the_sub_steps_follow_is_the_models_fastest_eigenvalue() -> Non
 
 
 def test_sub_steps_shrink_where_the_tyres_are_stiff() -> None:
-    p, kind = plant(SingleTrackConfig()).params, SINGLE_TRACK
+    """The drift model's RK4 sub-steps: at least the single-track tyres' rate's (wheels' rate
+    0), then its wheels' (5, 10 and 93 a period at 20, 10 and 1 m/s)."""
+    p, kind = plant(SingleTrackConfig()).params, SINGLE_TRACK_DRIFT
     assert substeps(p, kind, (0.02, 0.0), (25.0, 25.0), 0.0, 0.02) == 1
     assert substeps(p, kind, (0.02, 0.0), (1.0, 1.0), 0.0, 0.02) == 2  # 216/v s⁻¹ at 1 m/s
     assert substeps(p, kind, (0.02, 0.0), (0.2, 0.1), -5.0, 0.02) > 10  # the slower end
-    assert substeps(p, kind, (0.005, 0.0), (0.09, 0.02), -3.5, 0.02) == 4  # kinematic below 0.1
+    assert substeps(p, kind, (0.005, 0.0), (0.04, 0.02), -3.5, 0.02) == 4  # blended below 0.05
     assert substeps(p, KINEMATIC_SINGLE_TRACK, (0.005, 0.0), (0.2, 0.2), 0.0, 0.02) == 4
+    drift = plant(SingleTrackDriftConfig())
+    wheels = (0.02, drift.stiff_rate_mps)
+    counts = [substeps(drift.params, kind, wheels, (v, v), 0.0, 0.02) for v in (20.0, 10.0, 1.0)]
+    assert counts == [5, 10, 93]
 
 
 def test_starting_from_rest_stays_finite_and_reaches_the_speed() -> None:
