@@ -15,19 +15,31 @@ from localmotion.backends.kinematic import KinematicScenario
 from localmotion.control import CompiledLaw, FollowerConfig, VehicleSpec
 from localmotion.control.dynamics import DynamicConfig
 from localmotion.control.vehicle import SteeringMap
-from localmotion.geometry import Path, ProgressTracker, split_at_cusps
+from localmotion.geometry import Path, Pose2D, ProgressTracker, split_at_cusps
+from localmotion.geometry.arrays import END_COS, END_SIN
 from localmotion.interfaces import Status
 from localmotion.run import compiled_metrics, compiled_traffic, kernel
-from localmotion.run.episode import EpisodeResult, stuck_reason
+from localmotion.run.episode import (
+    EpisodeResult,
+    MissedGoal,
+    end_offset,
+    missed_reason,
+    stuck_reason,
+)
 from localmotion.run.log import LOG_COLUMNS, TABLE_ROWS, TableLog
 from localmotion.run.metrics import FIGURES, Metrics, assemble_metrics, stops
 from localmotion.run.tasks import Prepared
 from localmotion.run.traffic import quiet_traffic_metrics, traffic_metrics
 
-_STATUSES = list(Status)  # a status code is its index here, as the loop reports it
-_ENDS = (Status.GOAL, Status.MISSED_GOAL, Status.TIME_LIMIT, Status.STUCK, Status.COLLISION)
-_CODES = np.array([_STATUSES.index(s) for s in _ENDS])
+_ENDS = {  # the loop's ends (`kernel.run_episode`'s status)
+    kernel.GOAL: Status.GOAL,
+    kernel.TIME_LIMIT: Status.TIME_LIMIT,
+    kernel.STUCK: Status.STUCK,
+    kernel.COLLISION: Status.COLLISION,
+    **{kernel.MISSED + int(why): Status.MISSED_GOAL for why in MissedGoal},
+}
 _PROGRESS, _SPEED = LOG_COLUMNS.index("progress_m"), LOG_COLUMNS.index("speed_mps")
+_POSE = tuple(LOG_COLUMNS.index(name) for name in ("x_m", "y_m", "yaw_rad"))
 
 
 def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
@@ -43,15 +55,33 @@ def run_compiled(m: Prepared, law: CompiledLaw) -> EpisodeResult | None:
     log[kernel.LOGGED, :ticks] = (time.perf_counter_ns() - start_ns) * 1e-3 / ticks
     if code < 0:  # DROPPED or FULL
         return None
-    final = _STATUSES[code]
+    final = _ENDS[code]
     result = TableLog(vehicle_kind=m.vehicle.kind, table=log[:, :ticks].copy())
     if tlog is not _NO_TRAFFIC_LOG:
         _traffic_log(result, tlog[:, :ticks])
-    if final is Status.STUCK:  # the scalar loop's event, from the last tick's row
-        last = result.table[:, -1]
-        why = stuck_reason(last[_PROGRESS], last[_SPEED], m.task.scenario.stuck_after_s)
-        result.events.append((float(last[0]), why))
+    reason = _end_reason(code, result.table[:, -1], arguments[3][-1], m.task.scenario)
+    if reason:  # the scalar loop's event, at the last tick
+        result.events.append((float(result.table[0, -1]), reason))
     return EpisodeResult(final, _metrics(result, m.path, final), result, m.path)
+
+
+def _end_reason(code: int, last: np.ndarray, geo: np.ndarray, scenario: KinematicScenario) -> str:
+    """The event `EpisodeEnd.reason` says of the loop's end `code` ("" but for a missed goal
+    or stuck), from the last tick's row of the log and the last section's `geo`."""
+    if code == kernel.STUCK:
+        return stuck_reason(last[_PROGRESS], last[_SPEED], scenario.stuck_after_s)
+    if code < kernel.MISSED:
+        return ""
+    why = MissedGoal(code - kernel.MISSED)
+    from_end_m = math.nan
+    if why is MissedGoal.GAVE_UP:
+        pose = Pose2D(*(float(last[row]) for row in _POSE))
+        end_xy, direction = (
+            (float(geo[1]), float(geo[2])),
+            (float(geo[END_COS]), float(geo[END_SIN])),
+        )
+        from_end_m = end_offset(end_xy, direction, pose).from_end_m
+    return missed_reason(why, scenario.goal.recovery_s, from_end_m)
 
 
 def kernel_arguments(m: Prepared, law: CompiledLaw) -> tuple[tuple[Any, ...], tuple[Any, ...]]:
@@ -68,7 +98,7 @@ def kernel_arguments(m: Prepared, law: CompiledLaw) -> tuple[tuple[Any, ...], tu
     if not scenario.traffic.empty:
         traffic = compiled_traffic.traffic_inputs(scenario, m.vehicle, m.path.length_m)
         tlog = np.empty((len(compiled_traffic.ROWS), capacity))
-    arguments = (*arrays, params, law_params, start, _CODES, log, work, traffic, tlog)
+    arguments = (*arrays, params, law_params, start, log, work, traffic, tlog)
     return arguments, vehicle
 
 

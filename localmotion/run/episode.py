@@ -6,10 +6,11 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from enum import IntEnum
 
 from localmotion.control import Command, Controller, VehicleState, reads_progress
 from localmotion.errors import ControllerError, clipped
-from localmotion.geometry import Path, Progress, SectionTracker
+from localmotion.geometry import Path, Pose2D, Progress, SectionTracker
 from localmotion.interfaces import Backend, Observation, ScenarioConfig, Status
 from localmotion.interfaces.backend import GoalConfig
 from localmotion.plugins import backends
@@ -228,7 +229,7 @@ class EpisodeEnd:
             if status is not None:
                 return status
         elif command.goal_reached:
-            return self._missed("arrival claimed away from the goal")
+            return self._missed(MissedGoal.CLAIMED_AWAY)
         return self._timed_out(state, progress_m, held)
 
     def _near_status(
@@ -242,7 +243,7 @@ class EpisodeEnd:
         if inside and stopped:
             return Status.GOAL
         if command.goal_reached and not inside:
-            return self._missed("arrival claimed outside the goal box")
+            return self._missed(MissedGoal.CLAIMED_OUTSIDE)
         if self.goal.mode == "pass":
             return self._passed(state, last_state, command, offset)
         if offset.along_m >= 0.0 and self._beyond_s is None:
@@ -256,10 +257,7 @@ class EpisodeEnd:
         gave_up, was_giving_up = gave_up, self._receding
         self._receding = gave_up
         if gave_up and was_giving_up:
-            return self._missed(
-                f"stopped {math.hypot(offset.along_m, offset.across_m):.3g} m from the end, "
-                "outside the goal box, and not moving on"
-            )
+            return self._missed(MissedGoal.GAVE_UP, offset.from_end_m)
         return None
 
     def _passed(
@@ -286,7 +284,7 @@ class EpisodeEnd:
         self._receding = receding
         # Two ticks in a row: a controller may hold its speed on its first tick.
         if receding and was_receding:
-            return self._missed("passed the end line outside the goal box")
+            return self._missed(MissedGoal.PASSED)
         return None
 
     def _timed_out(self, state: VehicleState, progress_m: float, held: bool) -> Status | None:
@@ -294,9 +292,7 @@ class EpisodeEnd:
         for `stuck_after_s` with nothing holding the ego; else None."""
         time_s = state.time_s
         if self._beyond_s is not None and time_s - self._beyond_s >= self.goal.recovery_s:
-            return self._missed(
-                f"not back in the goal box {self.goal.recovery_s:g} s after reaching the end line"
-            )
+            return self._missed(MissedGoal.NOT_BACK)
         anchor_m, anchor_s = self._anchor
         if held or not progress_m < anchor_m + self.PROGRESS_M:  # NaN progress: no timer
             self._anchor = (progress_m, time_s)
@@ -305,9 +301,35 @@ class EpisodeEnd:
             return Status.STUCK
         return None
 
-    def _missed(self, why: str) -> Status:
-        self.reason = f"missed_goal: {why}"
+    def _missed(self, why: MissedGoal, from_end_m: float = math.nan) -> Status:
+        self.reason = missed_reason(why, self.goal.recovery_s, from_end_m)
         return Status.MISSED_GOAL
+
+
+class MissedGoal(IntEnum):
+    """Which of `EpisodeEnd`'s rules missed the goal (the compiled loop reports its value)."""
+
+    CLAIMED_AWAY = 0  # the controller claimed arrival away from the end
+    CLAIMED_OUTSIDE = 1  # ... near the end, outside the goal box
+    GAVE_UP = 2  # stopped beyond the end line, outside the box, commanded no speed
+    PASSED = 3  # goal.mode pass: receding beyond the end line outside the box
+    NOT_BACK = 4  # still outside the box goal.recovery_s after reaching the end line
+
+
+def missed_reason(why: MissedGoal, recovery_s: float, from_end_m: float = math.nan) -> str:
+    """The log's event of an episode ended `missed_goal` by the rule `why` (`recovery_s`: the
+    scenario's `goal.recovery_s` [s]; `from_end_m`: the distance from the end point [m], which
+    `GAVE_UP` reports)."""
+    texts = {
+        MissedGoal.CLAIMED_AWAY: "arrival claimed away from the goal",
+        MissedGoal.CLAIMED_OUTSIDE: "arrival claimed outside the goal box",
+        MissedGoal.GAVE_UP: f"stopped {from_end_m:.3g} m from the end, outside the goal box, "
+        "and not moving on",
+        MissedGoal.PASSED: "passed the end line outside the goal box",
+        MissedGoal.NOT_BACK: f"not back in the goal box {recovery_s:g} s after reaching the "
+        "end line",
+    }
+    return f"missed_goal: {texts[why]}"
 
 
 def stuck_reason(progress_m: float, speed_mps: float, stuck_after_s: float) -> str:
@@ -330,13 +352,25 @@ class _EndOffset:
         """Within the goal box."""
         return abs(self.along_m) <= tolerance_m and abs(self.across_m) <= tolerance_m
 
+    @property
+    def from_end_m(self) -> float:
+        """The distance from the end point [m]."""
+        return math.hypot(self.along_m, self.across_m)
+
 
 def _end_offset(tracker: SectionTracker, state: VehicleState) -> _EndOffset:
     section = tracker.section.path
-    end_x, end_y = section.end_xy
     heading = section.heading_at(section.length_m)
-    ux, uy = math.cos(heading), math.sin(heading)
     pose = state.pose
+    return end_offset(section.end_xy, (math.cos(heading), math.sin(heading)), pose)
+
+
+def end_offset(
+    end_xy: tuple[float, float], direction: tuple[float, float], pose: Pose2D
+) -> _EndOffset:
+    """The offset of `pose` from the end point `end_xy` of a path whose last segment points
+    along the unit vector `direction`."""
+    (end_x, end_y), (ux, uy) = end_xy, direction
     dx, dy = pose.x_m - end_x, pose.y_m - end_y
     distance_m = math.hypot(dx, dy)
     cos_yaw, sin_yaw = math.cos(pose.yaw_rad), math.sin(pose.yaw_rad)

@@ -44,7 +44,7 @@ from localmotion.geometry.arrays import END_COS, END_SIN, GEO, PROJECTION, WINDO
 from localmotion.run import episode as episode_rules
 from localmotion.run import log as run_log
 from localmotion.run.compiled_traffic import bound, has_traffic, observe
-from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeEnd
+from localmotion.run.episode import CLOSING_MPS, STOPPED_MPS, EpisodeEnd, MissedGoal
 from localmotion.run.log import LOG_COLUMNS
 
 __all__ = ["GEO", "PROJECTION"]
@@ -95,8 +95,16 @@ _UNDERSTEER, _REAR_AXLE, _SLIP_GAIN = (_P[name] for name in STEERING_MAP)
 CAR_AT = len(PARAMS)  # where a dynamic model's parameters start in `p`
 START = ("x", "y", "yaw", "speed", "time", "steer", "yaw_rate", "slip")  # the state at t = 0
 LOGGED = LOG_COLUMNS.index("compute_us")  # log columns the loop writes: those before it
+# `run_episode`'s ends (its status), which `localmotion.run.compiled` maps to a `Status` and
+# the log's event: a missed goal is MISSED plus its rule (`episode.MissedGoal`).
+GOAL, TIME_LIMIT, STUCK, COLLISION, MISSED = 0, 1, 2, 3, 4
 DROPPED = -2  # status: the command was not finite (the scalar loop raises)
 FULL = -3  # status: the log buffer filled before the episode ended
+_CLAIMED_AWAY = MISSED + int(MissedGoal.CLAIMED_AWAY)
+_CLAIMED_OUTSIDE = MISSED + int(MissedGoal.CLAIMED_OUTSIDE)
+_GAVE_UP = MISSED + int(MissedGoal.GAVE_UP)
+_PASSED = MISSED + int(MissedGoal.PASSED)
+_NOT_BACK = MISSED + int(MissedGoal.NOT_BACK)
 # A controller's `memory`: the law's own (`CompiledLaw.memory`, its first `_LAW_MEMORY`
 # items), its last tick's time, then that tick's notes (`Diagnostics.extra`): whether the law
 # steered (1.0; 0.0 when the follower drove back to the end point), and the law's three; then
@@ -480,70 +488,65 @@ def _end_offset(geo, x: float, y: float, c: float, s: float) -> tuple[float, flo
 
 
 @_inline
-def _ending(geo, p, state, c, s, last, speed_cmd, arrived, near, receding, beyond_s, codes):
+def _ending(geo, p, state, c, s, last, speed_cmd, arrived, near, receding, beyond_s):
     """`EpisodeEnd.status` without traffic, before its timers (`geo`: the loop's section's):
-    (status code, -1 going on; receding or idle beyond the end; when the end line was reached).
+    (end, -1 going on; receding or idle beyond the end; when the end line was reached).
 
-    `last` is the previous tick's (x, y, cos yaw, sin yaw), NaN on the first tick; `codes`
-    the codes of goal and missed goal."""
-    goal, missed, tol = codes[0], codes[1], p[_END_TOL]
+    `last` is the previous tick's (x, y, cos yaw, sin yaw), NaN on the first tick."""
+    tol = p[_END_TOL]
     if not near:
-        return (missed if arrived else -1), receding, beyond_s
+        return (_CLAIMED_AWAY if arrived else -1), receding, beyond_s
     along, across, closing = _end_offset(geo, state[0], state[1], c, s)
     inside = abs(along) <= tol and abs(across) <= tol
     stopped = abs(state[3]) <= STOPPED_MPS
     if inside and stopped:
-        return goal, receding, beyond_s
+        return GOAL, receding, beyond_s
     if arrived and not inside:
-        return missed, receding, beyond_s
+        return _CLAIMED_OUTSIDE, receding, beyond_s
     if p[_GOAL_PASS] > 0.0:
-        code, now = _passed(
-            geo, tol, state, last, speed_cmd, (along, across, closing), receding, codes
-        )
+        code, now = _passed(geo, tol, state, last, speed_cmd, (along, across, closing), receding)
         return code, now, beyond_s
     if along >= 0.0 and math.isnan(beyond_s):
         beyond_s = state[4]
     now = along >= 0.0 and not inside and stopped and abs(speed_cmd) <= CLOSING_MPS
-    return (missed if now and receding else -1), now, beyond_s
+    return (_GAVE_UP if now and receding else -1), now, beyond_s
 
 
 @_inline
-def _passed(geo, tol, state, last, speed_cmd, offset, receding, codes) -> tuple[int, bool]:
+def _passed(geo, tol, state, last, speed_cmd, offset, receding) -> tuple[int, bool]:
     """`EpisodeEnd._passed`, given the (along, across, closing) `offset` outside the box:
-    (status code, -1 going on; receding)."""
+    (end, -1 going on; receding)."""
     along, across, closing = offset
     if not math.isnan(last[0]):
         last_along, last_across, _ = _end_offset(geo, last[0], last[1], last[2], last[3])
         if (last_along < 0.0) != (along < 0.0):
             w = -last_along / (along - last_along)
             if abs(last_across + w * (across - last_across)) <= tol:
-                return codes[0], receding
+                return GOAL, receding
     closing = _max(closing * state[3], closing * speed_cmd)
     now = along >= 0.0 and not (abs(along) <= tol and abs(across) <= tol) and closing <= CLOSING_MPS
-    return (codes[1] if now and receding else -1), now
+    return (_PASSED if now and receding else -1), now
 
 
 @_inline
-def _timed_out(p, time_s, progress, beyond_s, anchor, codes, held: bool) -> int:
+def _timed_out(p, time_s, progress, beyond_s, anchor, held: bool) -> int:
     """`EpisodeEnd._timed_out`: missed goal once the recovery time is over, stuck once
     `stuck_after_s` pass without progress while traffic does not hold the ego (`anchor`:
     progress, time); else -1."""
     if not math.isnan(beyond_s) and time_s - beyond_s >= p[_RECOVERY]:
-        return codes[1]
+        return _NOT_BACK
     if held or not progress < anchor[0] + _PROGRESS_M:
         anchor[0], anchor[1] = progress, time_s
     elif time_s - anchor[1] >= p[_STUCK_AFTER]:
-        return codes[3]
+        return STUCK
     return -1
 
 
-def run_episode(
-    seg, s_vertex, vertex, geo, sections, p, lp, start, codes, log, work, traffic, tlog
-):
-    """Step one episode to its end: (ticks logged into `log`, status code).
+def run_episode(seg, s_vertex, vertex, geo, sections, p, lp, start, log, work, traffic, tlog):
+    """Step one episode to its end: (ticks logged into `log`, its end: GOAL, MISSED + the
+    rule, TIME_LIMIT, STUCK or COLLISION).
 
-    The arrays are those of the module's docstring, of all the path's sections; `codes`: the
-    status codes of goal, missed goal, time limit, stuck and collision; `log`: the log's
+    The arrays are those of the module's docstring, of all the path's sections; `log`: the log's
     columns × capacity, a column per tick (its first LOGGED rows written); `work`: WORK_SIZE
     items of scratch; `traffic`: the scripted traffic (`compiled_traffic.traffic_inputs`),
     and `tlog` the log its rows (`compiled_traffic.ROWS`) go into, as `log`. The status is
@@ -572,19 +575,19 @@ def run_episode(
         section = _section(arrays, sections, k)
         _log_tick(section, sections, k, state, local, log, tick)
         if collided:  # the backend's end, reported
-            return tick + 1, codes[4]
+            return tick + 1, COLLISION
         near = k == final and local[2] >= section[3][0] - tol
         code, receding, beyond_s = _ending(
-            section[3], p, state, c, s, last, log[7, tick], arrived, near, receding, beyond_s, codes
+            section[3], p, state, c, s, last, log[7, tick], arrived, near, receding, beyond_s
         )
         if code < 0:
-            code = _timed_out(p, state[4], log[9, tick], beyond_s, anchor, codes, held)
+            code = _timed_out(p, state[4], log[9, tick], beyond_s, anchor, held)
         if code >= 0:
             return tick + 1, code
         if not (math.isfinite(log[7, tick]) and math.isfinite(log[8, tick])):
             return tick + 1, DROPPED
         if state[4] >= p[_TIME_LIMIT] - 1e-9:
-            return tick + 1, codes[2]
+            return tick + 1, TIME_LIMIT
         if k == final:  # `EpisodeEnd` keeps the last tick's state on the last section only
             last[0], last[1], last[2], last[3] = state[0], state[1], c, s
         _step(p, state, c, s, applied, log[8, tick])

@@ -70,11 +70,7 @@ def _assert_same(where: str, result: EpisodeResult, task: EpisodeTask) -> None:
             np.testing.assert_allclose(
                 ours[name], values, rtol=TOLERANCE, atol=TOLERANCE, err_msg=f"{where}: {name}"
             )
-    # Every event but why a goal was missed (the compiled loop does not say which rule).
-    told = [
-        [e for e in r.log.events if not e[1].startswith("missed_goal:")] for r in (result, scalar)
-    ]
-    assert told[0] == told[1], where
+    assert result.log.events == scalar.log.events, where  # why it ended too, when it did
 
 
 @pytest.mark.parametrize("controller", BUILT_IN)
@@ -205,8 +201,10 @@ def test_batched_equals_scalar_outside_a_corner() -> None:
 def _goal_cases() -> list[tuple[str, dict, dict]]:
     """(name, scenario, controller): the short final legs after a right angle for every
     built-in on both vehicles, a lookahead longer than the path, a corner too tight for the
-    steering (re-approached; missed once `goal.recovery_s` is too short), drive-through goals
-    and a stuck timer shorter than the start takes."""
+    steering (re-approached; missed once `goal.recovery_s` is too short), drive-through goals,
+    a stuck timer shorter than the start takes, a follower whose tolerance is wider than the
+    goal's claiming arrival away from the end (on a short path) and beside it, and a cruise
+    speed too slow to count as heading back from beyond the end."""
     cases = []
     for name in BUILT_IN:
         for vehicle in ("bicycle", "unicycle"):
@@ -219,6 +217,10 @@ def _goal_cases() -> list[tuple[str, dict, dict]]:
     corner["vehicle"] = {"type": "bicycle", "max_steer_rad": 0.2}
     adaptive = {"type": "adaptive_pure_pursuit"}
     long_aim = {"type": "pure_pursuit", "lookahead_m": 30.0, "max_lookahead_m": 30.0}
+    short = {"type": "straight", "length_m": 1.5}
+    wide = {"type": "pure_pursuit", "goal_tolerance_m": 2.0}
+    crawl = {"type": "pure_pursuit", "target_speed_mps": 1e-4}
+    beside, past = {"x_m": 1.4, "y_m": 0.5}, {"x_m": 2.5, "y_m": 0.0}
     return [
         *cases,
         ("lookahead 30 m", {"path": {"type": "sinusoid"}}, long_aim),
@@ -227,6 +229,9 @@ def _goal_cases() -> list[tuple[str, dict, dict]]:
         ("tight corner, pass", {**corner, "goal": {"mode": "pass"}}, adaptive),
         ("sinusoid, pass", {"path": {"type": "sinusoid"}, "goal": {"mode": "pass"}}, long_aim),
         ("stuck at the start", {"path": {"type": "sinusoid"}, "stuck_after_s": 0.3}, adaptive),
+        ("arrival claimed away", {"path": short}, wide),
+        ("arrival claimed beside the end", {"path": short, "initial_pose": beside}, wide),
+        ("stopped past the end", {"path": short, "initial_pose": past}, crawl),
     ]
 
 
