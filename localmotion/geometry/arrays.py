@@ -187,7 +187,7 @@ def descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, y
 
 
 def polish(seg: np.ndarray, i: int, along: float, x: float, y: float) -> tuple[int, float]:
-    """`Path._polish`: neighbours while strictly closer, back then on."""
+    """`Path._nearest`'s walk: neighbours while strictly closer, back then on."""
     n = seg.shape[0]
     dx = x - (seg[i, 0] + along * seg[i, 2])
     dy = y - (seg[i, 1] + along * seg[i, 3])

@@ -306,12 +306,19 @@ class Path:
         ax, ay, ux, uy, length, s0 = self._seg[i]
         along = (x_m - ax) * ux + (y_m - ay) * uy
         if along > length:  # the window's last segment looked up only if needed (`_descend`)
+            s_next, s_bound_m = s0 + along, s0 + length + window_m
+            j = self.segment_at(s_next, i) if s_next <= s_bound_m - BOUND_MARGIN_M else i
+            if j > i:  # `_descend`'s first jump, made here: a tick's step mostly ends on it
+                ax, ay, ux, uy, length, _ = self._seg[j]
+                along_j = (x_m - ax) * ux + (y_m - ay) * uy
+                if 0.0 <= along_j <= length:
+                    return self._nearest(j, along_j, x_m, y_m)
             hi_seg = -1 if window_m < math.inf else last_segment
-            i, along = self._descend(i, along, i, hi_seg, x_m, y_m, s0 + length + window_m)
+            i, along = self._descend(i, along, i, hi_seg, x_m, y_m, s_bound_m)
         elif along < 0.0:
             lo_seg = -1 if window_m < math.inf else 0
             i, along = self._descend(i, along, lo_seg, i, x_m, y_m, s0 - window_m)
-        return self._projection(*self._polish(i, along, x_m, y_m), x_m, y_m)
+        return self._nearest(i, along, x_m, y_m)
 
     def circle_exit(
         self, cx_m: float, cy_m: float, radius_m: float, start: Projection
@@ -486,32 +493,36 @@ class Path:
         along, length = self._along(hi, x_m, y_m)
         return hi, min(max(along, 0.0), length)
 
-    def _polish(self, i: int, along_m: float, x_m: float, y_m: float) -> tuple[int, float]:
-        """Move to neighbouring segments while they are strictly closer.
+    def _nearest(self, i: int, along_m: float, x_m: float, y_m: float) -> Projection:
+        """The projection from the foot `along_m` on segment i, moved to neighbouring segments
+        while they are strictly closer (made here where neither is: most calls).
 
         On the inner side of a bend the feet on two adjacent segments can both be interior: two
         local minima a vertex apart. Only a strictly closer neighbour wins, so ties keep the
         lower index as a whole-path search would.
         """
-        segments = self._seg
-        ax, ay, ux, uy, _, _ = segments[i]
-        dx = x_m - (ax + along_m * ux)
-        dy = y_m - (ay + along_m * uy)
-        best = dx * dx + dy * dy
+        segments, count = self._seg, self.num_segments
+        ax, ay, ux, uy, _, s0 = segments[i]
+        qx, qy = ax + along_m * ux, ay + along_m * uy
+        dx, dy = x_m - qx, y_m - qy
+        best, start = dx * dx + dy * dy, i
         for step in (-1, 1):
             j = i + step
-            while 0 <= j < self.num_segments:
-                ax, ay, ux, uy, length, _ = segments[j]
-                along_j = (x_m - ax) * ux + (y_m - ay) * uy
+            while 0 <= j < count:
+                bx, by, vx, vy, length, _ = segments[j]
+                along_j = (x_m - bx) * vx + (y_m - by) * vy
                 along_j = 0.0 if along_j < 0.0 else length if length < along_j else along_j
-                dx = x_m - (ax + along_j * ux)
-                dy = y_m - (ay + along_j * uy)
-                dist_j = dx * dx + dy * dy
+                ex, ey = x_m - (bx + along_j * vx), y_m - (by + along_j * vy)
+                dist_j = ex * ex + ey * ey
                 if dist_j >= best:
                     break
                 i, along_m, best = j, along_j, dist_j
                 j += step
-        return i, along_m
+        if i != start or i == 0 or i == count - 1:
+            return self._projection(i, along_m, x_m, y_m)
+        distance = math.hypot(dx, dy)
+        lateral = math.copysign(distance, ux * dy - uy * dx)
+        return _NEW(Projection, (qx, qy, s0 + along_m, i, distance, lateral, 0.0))
 
     def _projection(self, i: int, along_m: float, x_m: float, y_m: float) -> Projection:
         ax, ay, ux, uy, length, s0 = self._seg[i]
