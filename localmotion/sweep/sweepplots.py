@@ -49,9 +49,7 @@ def swept_scenario_fields(scenarios: Mapping[str, Mapping[str, Any]]) -> dict[st
     return dict(swept.values())
 
 
-def held_speed(
-    cells: Sequence[Cell], speeds: Mapping[tuple[str, str], float | None], first: str
-) -> float | None:
+def held_speed(speeds: Mapping[tuple[str, str], float | None], first: str) -> float | None:
     """The middle speed when the controllers' speed is swept (one series at several speeds
     on the baseline scenario), else None."""
     on_first = sorted({s for (sc, _), s in speeds.items() if sc == first and s is not None})
@@ -68,7 +66,7 @@ def series_points(
     and each scenario field at the middle swept speed (if the speed is swept)."""
     fields = swept_scenario_fields(scenarios)
     first = next(iter(scenarios))
-    held = held_speed(cells, speeds, first)
+    held = held_speed(speeds, first)
     out: dict[str, dict[str, list[tuple[float, Cell]]]] = {}
 
     def add(field: str, x: float, cell: Cell) -> None:
@@ -97,7 +95,7 @@ def plot_swept_fields(
     scenarios = {s.label: s.json for s in plan.episodes.scenarios}
     speeds = plan.target_speeds()
     points = series_points(cells, speeds, series, scenarios)
-    middle = held_speed(cells, speeds, next(iter(scenarios)))
+    middle = held_speed(speeds, next(iter(scenarios)))
     held = "at the set speeds" if middle is None else f"at {middle:g} m/s"
     colours = {name: f"C{i % 10}" for i, name in enumerate(dict.fromkeys(series.values()))}
     return plot_swept(points, colours, held, folder)

@@ -48,6 +48,7 @@ from pydantic.fields import FieldInfo
 
 from localmotion.config.loading import (
     load_resolved,
+    seed_field,
     validate_file_model,
     validate_plugin_config,
 )
@@ -146,7 +147,9 @@ class TuneFile(BaseModel):
     scenarios: list[Any] = Field(
         min_length=1, description="Built-in names, scenario/run files, or inline scenarios."
     )
-    seeds: list[int] = Field([0], min_length=1, description="Episode seeds.")
+    seeds: list[seed_field("An episode seed.")] = Field(  # type: ignore[valid-type]
+        [0], min_length=1, description="Episode seeds."
+    )
     perturbation: dict[str, Any] | None = Field(
         None, description="Seeded initial perturbation for scenarios of backends that have one."
     )

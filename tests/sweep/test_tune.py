@@ -113,6 +113,18 @@ def test_bad_tune_files_are_one_line_errors(changes: dict, message: str) -> None
         _resolve(**changes)
 
 
+def test_a_bad_seed_is_the_benchmarks_one_line_error(tmp_path: Path) -> None:
+    """Tune's seeds follow the bench file's rule (an integer in [0, MAX_SEED], not a string)."""
+    tune = _write(tmp_path, {**SMALL_TUNE, "seeds": [0, "3"]})
+    command = [*LOCALMOTION, "tune", str(tune), "-o", str(tmp_path / "out")]
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
+    assert done.returncode == 2, done.stderr
+    assert (
+        done.stderr.strip() == f"error: {tune}: seeds.1: Input should be a valid integer (got '3')"
+    )
+    assert not (tmp_path / "out").exists()
+
+
 def test_an_unknown_metric_is_reported_before_the_study(tmp_path: Path) -> None:
     plan = _resolve(objective={"metric": "rms_cross_trak_m"})
     with pytest.raises(ConfigError, match=r"objective.metric: .*Did you mean 'rms_cross_track_m'"):
