@@ -9,7 +9,8 @@ search, the log, the end rules, the traffic guard, the metrics) around a `comput
 `step` that only read a list. The stand-ins' own cost, timed alone the same way (alternating
 with the episodes), is taken off. Figures: µs per
 tick, best of `repeats`, CPU time; the metrics (`episode_metrics`, included) are also timed
-alone on the episode's log, per tick of it. Last, the whole episode with the real controller
+alone on the episode's log, per tick of it, and so is the loop's progress search (a
+`SectionTracker` on the recorded poses). Last, the whole episode with the real controller
 and backend, per tick: `pure_pursuit`, `pure_pursuit` in `CompiledTick`, and `pure_pursuit`
 in scripted traffic (`bench_traffic.LESSON_TRAFFIC`: a lead vehicle that stops and drives
 on, a light).
@@ -27,7 +28,7 @@ from bench_traffic import LESSON_TRAFFIC
 from localmotion.backends.kinematic import KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.builtin import LESSON_SCENARIO
 from localmotion.control import Command, VehicleSpec, VehicleState
-from localmotion.geometry import Path
+from localmotion.geometry import Path, SectionTracker
 from localmotion.interfaces import Observation, Status
 from localmotion.plugins import controllers
 from localmotion.run import episode_metrics, run_episode
@@ -137,6 +138,17 @@ def measure(args: argparse.Namespace) -> dict[str, float]:
         return ticks
 
     figures["of which metrics"] = harness.best_of(lambda: metrics, args.repeats)
+    states = [obs.state for obs in recording.observations[:ticks]]
+    poses = [(s.pose.x_m, s.pose.y_m, s.speed_mps) for s in states]
+
+    def searches() -> int:  # the loop's own search (`update` in a tree before `progress`)
+        tracker = SectionTracker(result.path)
+        search = getattr(tracker, "progress", tracker.update)
+        for x_m, y_m, speed_mps in poses:
+            search(x_m, y_m, speed_mps)
+        return ticks
+
+    figures["of which progress search"] = harness.best_of(lambda: searches, args.repeats)
     for name, wrap in (("pure_pursuit", False), ("CompiledTick(pure_pursuit)", True)):
         figures[f"episode, {name}"] = harness.best_of(
             lambda wrap=wrap: whole_episode(scenario, wrap, ticks), args.repeats
