@@ -12,7 +12,7 @@ plain function they call (so the float math a scalar controller calls is compile
 It restates, operation for operation in the same order, the scalar code one kinematic
 episode runs, section by section on a path with cusps (the episode loop's `SectionTracker`
 and the follower's, each its own); `tests/run/test_batch.py` holds its results to the
-scalar loop's (every metric within 1e-12).
+scalar loop's (every metric within 1e-12, the same end events and their texts).
 
 `run_episode` steps one episode to its end and writes its log into a buffer; `tick` runs one
 controller tick, for `localmotion.run.tick`. Arrays they read: the path's sections' (`seg`,
