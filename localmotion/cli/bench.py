@@ -59,7 +59,10 @@ from localmotion.sweep.summary import Cell, format_value
 
 TRACE_MODES: dict[str, int | None] = {"decimated": TRACE_TICKS, "full": None, "none": 0}
 FORMATS = ("table", "json", "csv")  # `compare --format`
-COMPILING = "compiling the compiled engine (numba, up to a minute; cached for the next runs)"
+COMPILING = (
+    "compiling the compiled engine (numba, 30-40 s of CPU per controller and vehicle model "
+    "the first time; cached for the next runs)"
+)
 DEFAULT_THRESHOLD_PCT = 5.0  # `compare --threshold` [%]
 MAX_ROWS_SHOWN = 12  # controllers per scenario in the terminal summary (all in report.md)
 MAX_SCENARIOS_SHOWN = 12  # scenarios in the terminal summary

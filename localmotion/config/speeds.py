@@ -14,6 +14,9 @@ from localmotion.control.controller import ControllerConfig
 from localmotion.errors import ConfigError
 from localmotion.plugins import controllers
 
+# What a road's cruise speed leaves to each lane (the road backends slow to a lane's limit).
+LANE_LIMITS = "a lane with a lower limit keeps its own"
+
 
 def unset_speed_field(controller: ControllerConfig) -> str | None:
     """The controller's speed field if its config leaves it unset (a road's speed may set
@@ -57,5 +60,5 @@ def road_speed(
         return controller, f"{kind} drives at its set {field} = {speed:.4g} m/s"
     return at_cruise_speed(controller, field, cruise_mps), (
         f"{kind} drives at the road's speed, {field} = {cruise_mps:.4g} m/s (its speed is not "
-        "set; a lane with a lower limit keeps its own)"
+        f"set; {LANE_LIMITS})"
     )

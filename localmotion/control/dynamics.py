@@ -69,11 +69,12 @@ DRIFT_BLEND_MPS = 0.05  # `vehicle_dynamics_std`'s blend width (v_b): stiff from
 # Model codes (`Plant.kind`; 0: a kinematic model of `localmotion.control.vehicle`).
 KINEMATIC_SINGLE_TRACK, SINGLE_TRACK, SINGLE_TRACK_DRIFT = 1, 2, 3
 # What the compiled loop inlines of the functions here (`localmotion.run.kernel._compiled`):
-# the model's period, whole, in the loop's vehicle step.
+# the leaves of a period. `advance`, `rk4` and `linear_lateral` stay calls: numba inlines a
+# function by compiling it afresh at each call site, nested inlines included, so inlining them
+# too took the single-track loop's first compile from about 40 s to 100 s of CPU, for no
+# measurable gain per tick.
 INLINE = frozenset(
     {
-        "advance",
-        "rk4",
         "_along",
         "_weighted",
         "single_track_rates",
@@ -82,9 +83,9 @@ INLINE = frozenset(
         "steering_rate",
         "acceleration",
         "substeps",
+        "equal_substeps",
         "lateral_rate_1ps",
         "lateral_system",
-        "linear_lateral",
         "_lateral_step",
         "exponential",
         "_sinc",
@@ -449,8 +450,7 @@ def advance(
     inputs = ((targets[1] - steer) / dt_s, (target - x[3]) / dt_s)
     frame = (yaw, heading[0], heading[1])
     if kind == SINGLE_TRACK:  # exact on the tyres: as many sub-steps as accuracy asks
-        count = math.ceil(dt_s / steps[0] - 1e-9)
-        x = linear_lateral(x, inputs, p, dt_s, count, frame)
+        x = linear_lateral(x, inputs, p, dt_s, equal_substeps(dt_s, steps[0]), frame)
     else:
         x = rk4(kind, x, inputs, p, dt_s, substeps(p, kind, steps, (x[3], target), inputs[1], dt_s))
     if kind == KINEMATIC_SINGLE_TRACK:
@@ -731,7 +731,7 @@ def substeps(
     on its tyres and wheels (the larger of `lateral_rate_1ps` at the period's slowest speed and
     its wheels' rate `steps[1]` / v). A period wholly below `DRIFT_BLEND_MPS` runs its
     kinematic blend, which is not stiff."""
-    count = math.ceil(dt_s / steps[0] - 1e-9)
+    count = equal_substeps(dt_s, steps[0])
     if kind == KINEMATIC_SINGLE_TRACK:
         return count
     fast, slow = max(abs(speeds[0]), abs(speeds[1])), min(abs(speeds[0]), abs(speeds[1]))
@@ -742,6 +742,12 @@ def substeps(
     rate = lateral_rate_1ps(p, speed_mps, min(max(accel, -a_max), a_max))
     rate = max(rate, steps[1] / speed_mps)
     return max(count, math.ceil(dt_s * rate / RK4_STEP_LIMIT - 1e-9))
+
+
+def equal_substeps(dt_s: float, longest_s: float) -> int:
+    """The fewest equal sub-steps of at most `longest_s` [s] in `dt_s` [s] (a sub-step that
+    only rounding makes longer counts as one)."""
+    return math.ceil(dt_s / longest_s - 1e-9)
 
 
 def lateral_system(p: Any, speed_mps: float, accel_mps2: float) -> tuple[float, ...]:

@@ -136,6 +136,27 @@ class Executor(Protocol):
         ...
 
 
+def batched_shares(specs: Sequence[EpisodeSpec], workers: int) -> list[list[EpisodeSpec]]:
+    """`specs` in at most `workers` shares of about equal size, the episodes of one compiled
+    loop (one controller on one vehicle type) kept together as far as that allows: a cold
+    numba cache then compiles each loop on one worker, not on all of them at once. Groups
+    larger than an equal share are cut into pieces; the pieces go, largest first, to the
+    share with the fewest episodes. Which share an episode lands in does not change its bits."""
+    groups: dict[tuple[str, str], list[EpisodeSpec]] = {}
+    for spec in specs:
+        vehicle = spec.scenario.get("vehicle") or {}
+        key = (str(spec.controller.get("type")), str(vehicle.get("type")))
+        groups.setdefault(key, []).append(spec)
+    size = max(1, math.ceil(len(specs) / workers))
+    pieces = [
+        group[at : at + size] for group in groups.values() for at in range(0, len(group), size)
+    ]
+    shares: list[list[EpisodeSpec]] = [[] for _ in range(workers)]
+    for piece in sorted(pieces, key=len, reverse=True):  # stable: first seen first
+        min(shares, key=len).extend(piece)
+    return [share for share in shares if share]
+
+
 @dataclass
 class ChunkSizer:
     """Chunk sizes that make a chunk last about `target_s`, from the episode times seen."""
@@ -354,12 +375,10 @@ class ProcessExecutor:
         self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
     ) -> Iterator[Record]:
         """Records of `specs` from the batched engine: every worker steps one share of them
-        (every `workers`-th episode, so that the shares are alike)."""
+        (`batched_shares`)."""
         self._staff()
-        for index, worker in enumerate(self._pool):
-            share = list(specs[index :: self.workers])
-            if share:
-                _send(worker, (share, trace_ticks, True, None, _compiling))
+        for worker, share in zip(self._pool, batched_shares(specs, self.workers), strict=False):
+            _send(worker, (share, trace_ticks, True, None, _compiling))
         return self._until_done(iter(()), trace_ticks)
 
     def call(self, jobs: Sequence[Job]) -> list[Any]:
@@ -628,10 +647,11 @@ class DaskExecutor:
     def run_batched(
         self, specs: Sequence[EpisodeSpec], trace_ticks: int | None = TRACE_TICKS
     ) -> Iterator[Record]:
-        """Records of `specs` from the batched engine, one share per worker of the cluster."""
+        """Records of `specs` from the batched engine, one share per worker of the cluster
+        (`batched_shares`)."""
         if self.client is None:
             self.connect()
-        shares = [share for k in range(self.workers) if (share := list(specs[k :: self.workers]))]
+        shares = batched_shares(specs, self.workers)
         yield from self._completed(iter(shares), self.workers, trace_ticks, True)
 
     def _completed(

@@ -53,7 +53,7 @@ from localmotion.config.loading import (
     validate_file_model,
     validate_plugin_config,
 )
-from localmotion.config.speeds import unset_speed_field
+from localmotion.config.speeds import LANE_LIMITS, unset_speed_field
 from localmotion.errors import LocalmotionError, clipped
 from localmotion.plugins import backends, controllers
 from localmotion.plugins.registry import UnknownNameError, default_controller
@@ -337,9 +337,8 @@ def _cruise_notes(episodes: EpisodeMatrix) -> list[str]:
         return []
     return [
         f"controllers without a set speed ({', '.join(followers)}) drive at each scenario's "
-        f"cruise speed, a ceiling (the roads' top limit, at most the ego's top speed; a lane "
-        f"with a lower limit keeps its own): "
-        f"{', '.join(speeds)}"
+        f"cruise speed, a ceiling (the roads' top limit, at most the ego's top speed; "
+        f"{LANE_LIMITS}): {', '.join(speeds)}"
     ]
 
 

@@ -31,8 +31,8 @@ from localmotion.sweep import (
     run_benchmark,
     run_spec,
 )
-from localmotion.sweep.episodes import FRESH_GRACE_S, run_here, run_in_fresh_process
-from localmotion.sweep.executors import ChunkSizer
+from localmotion.sweep.episodes import FRESH_GRACE_S, EpisodeSpec, run_here, run_in_fresh_process
+from localmotion.sweep.executors import ChunkSizer, batched_shares
 from localmotion.sweep.traces import read_traces
 
 from .conftest import SMALL_SCENARIOS, records_by_key, write_benchmark
@@ -561,3 +561,37 @@ def test_a_job_of_a_stopped_worker_runs_here(monkeypatch: pytest.MonkeyPatch) ->
         assert pool.worker_deaths == 1
     finally:
         pool.close()
+
+
+def _spec(controller: str, vehicle: str, seed: int) -> EpisodeSpec:
+    scenario = {"type": "kinematic", "vehicle": {"type": vehicle}}
+    return EpisodeSpec(
+        f"{controller}-{vehicle}-{seed}",
+        controller,
+        "s",
+        seed,
+        "kinematic",
+        {"type": controller},
+        scenario,
+    )
+
+
+def test_batched_shares_keep_each_compiled_loop_on_one_worker_while_balanced() -> None:
+    laws = ["pure_pursuit", "stanley", "regulated_pure_pursuit", "adaptive_pure_pursuit"]
+    specs = [
+        _spec(law, v, seed)
+        for law in laws
+        for v in ("bicycle", "single_track")
+        for seed in range(3)
+    ]
+    shares = batched_shares(specs, 2)
+    assert sorted(s.key for share in shares for s in share) == sorted(s.key for s in specs)
+    assert [len(share) for share in shares] == [12, 12]
+    loops = [
+        {(s.controller["type"], s.scenario["vehicle"]["type"]) for s in share} for share in shares
+    ]
+    assert not loops[0] & loops[1]  # no loop compiled twice
+    # One loop's episodes, more than an equal share: cut, so both workers step it.
+    one = [_spec("stanley", "bicycle", seed) for seed in range(7)]
+    assert [len(share) for share in batched_shares(one, 2)] == [4, 3]
+    assert batched_shares(one[:1], 3) == [one[:1]]
