@@ -6,10 +6,13 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[2]
 STUDY = ROOT / "examples" / "speed-study.yaml"
+
+pytestmark = pytest.mark.xdist_group("default-benchmark-and-speed-study")  # pyproject.toml
 
 
 def test_the_speed_study_runs_and_plots_each_metric_against_each_swept_field(

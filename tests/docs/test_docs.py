@@ -30,6 +30,8 @@ from localmotion.backends.kinematic.shapes import PathShape
 from localmotion.control import VehicleConfig
 from localmotion.plugins import backends, controllers
 
+pytestmark = pytest.mark.xdist_group("default-benchmark-and-speed-study")  # pyproject.toml
+
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 TUTORIAL_PACKAGE = "localmotion-heading"

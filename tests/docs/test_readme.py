@@ -23,6 +23,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.xdist_group("default-benchmark-and-speed-study")  # pyproject.toml
+
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 SHORT_LIMIT = "scenario.time_limit_s=5"

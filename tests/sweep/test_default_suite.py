@@ -24,6 +24,8 @@ from localmotion.sweep.tables import REPORT_COLUMNS
 
 from .conftest import records_by_key
 
+pytestmark = pytest.mark.xdist_group("default-benchmark-and-speed-study")  # pyproject.toml
+
 HAS_SUMO = "sumo" in backends() and all(importlib.util.find_spec(m) for m in ("libsumo", "sumolib"))
 
 
