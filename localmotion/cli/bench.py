@@ -60,7 +60,7 @@ from localmotion.sweep.summary import Cell, format_value
 TRACE_MODES: dict[str, int | None] = {"decimated": TRACE_TICKS, "full": None, "none": 0}
 FORMATS = ("table", "json", "csv")  # `compare --format`
 COMPILING = (
-    "compiling the compiled engine (numba, 30-40 s of CPU per controller and vehicle model "
+    "compiling the compiled engine (numba, 30-45 s of CPU per controller and vehicle model "
     "the first time; cached for the next runs)"
 )
 DEFAULT_THRESHOLD_PCT = 5.0  # `compare --threshold` [%]

@@ -71,8 +71,8 @@ KINEMATIC_SINGLE_TRACK, SINGLE_TRACK, SINGLE_TRACK_DRIFT = 1, 2, 3
 # What the compiled loop inlines of the functions here (`localmotion.run.kernel._compiled`):
 # the leaves of a period. `advance`, `rk4` and `linear_lateral` stay calls: numba inlines a
 # function by compiling it afresh at each call site, nested inlines included, so inlining them
-# too took the single-track loop's first compile from about 40 s to 100 s of CPU, for no
-# measurable gain per tick.
+# too took the single-track loop's first compile from about 45 s to 115 s of CPU
+# (`bench/compile_time.py`), for no measurable gain per tick.
 INLINE = frozenset(
     {
         "_along",
