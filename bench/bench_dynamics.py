@@ -17,9 +17,11 @@ wheelbase and limits, the baseline), CommonRoad's `kinematic_single_track` and `
 3. *suite*: wall and CPU seconds of the default suite's kinematic part (its four shapes ×
    the built-in controllers × seeds 0–2, start perturbed, 60 episodes) through
    `run_benchmark` in this process with the engines `localmotion bench` chooses (records and
-   traces written; numba's code loaded by a first, untimed run; fastest of `suite-repeats`),
-   as given and with every vehicle replaced by the BMW's bicycle or by its `single_track`,
-   and the sub-steps a tick of the `single_track` suite;
+   traces written; numba's code loaded by a first, untimed run), as given and with every
+   vehicle replaced by the BMW's bicycle or by its `single_track`, the three in turn
+   `suite-repeats` times (each one's fastest); each one's ticks and CPU µs a tick, the CPU
+   µs a tick of the compiled loop alone over its episodes (likewise in turn), and the
+   sub-steps a tick of the `single_track` suite;
 4. the integration error at the default sub-step: the single-track pose after the episode's commands
    against the same commands integrated with 64 sub-steps a period [m]; and the largest
    position [m] and side-slip [rad] gaps over an open-loop slalom (κ = 0.02·sin(2πt / 2.5 s),
@@ -32,6 +34,7 @@ import argparse
 import itertools
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -106,15 +109,37 @@ def _pairs(task: EpisodeTask) -> list[tuple[VehicleState, Command]]:
     ]
 
 
-def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
-    """µs per tick of the compiled loop alone on the task's episode."""
+def _compiled_episode(task: EpisodeTask) -> Callable[[], int]:
+    """The task's episode in the compiled loop alone, its code loaded (compiled on a first
+    run): a call runs it and returns its ticks."""
     chosen = batch.engine_of(0, task, {})
     assert chosen is not None, "an episode for the compiled loop"
     prepared, law = chosen
     arguments, vehicle = compiled.kernel_arguments(prepared, law)
     loop = kernel.loop_for(law, *vehicle).run_episode
-    loop(*arguments)  # the compiled code loaded (compiled on a first run)
-    return harness.best_of(lambda: lambda: loop(*arguments)[0], repeats)
+    loop(*arguments)
+    return lambda: int(loop(*arguments)[0])
+
+
+def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
+    """µs per tick of the compiled loop alone on the task's episode."""
+    episode = _compiled_episode(task)
+    return harness.best_of(lambda: episode, repeats)
+
+
+def _suite_loops_us(plans: dict[str, BenchmarkPlan], repeats: int) -> dict[str, float]:
+    """CPU µs a tick of the compiled loop alone over each plan's episodes: the plans in turn,
+    `repeats` times, each one's fastest."""
+    episodes = {
+        name: [_compiled_episode(task) for task in _tasks(plan)] for name, plan in plans.items()
+    }
+    fastest = dict.fromkeys(plans, math.inf)
+    for _ in range(repeats):
+        for name, runs in episodes.items():
+            start_s = time.process_time()
+            ticks = sum(run() for run in runs)
+            fastest[name] = min(fastest[name], (time.process_time() - start_s) / ticks * 1e6)
+    return fastest
 
 
 def _substeps_a_tick(episodes: list[tuple[Any, np.ndarray]], dt_s: float) -> float:
@@ -146,29 +171,38 @@ def _suite(vehicle: dict[str, Any] | None) -> BenchmarkPlan:
     return resolve_benchmark({**default_suite(), "scenarios": scenarios}, Path(), "suite")
 
 
-def _suite_s(plan: BenchmarkPlan, repeats: int) -> tuple[float, float]:
-    """Wall and CPU seconds (this process's, which runs every episode) of the plan through
-    `run_benchmark` with the engines `localmotion bench` chooses (records written), the
-    fastest of `repeats`."""
-    through_benchmark(plan, BatchedExecutor(InlineExecutor()))  # compiled code loaded
-    wall_s = cpu_s = math.inf
+def _suites_s(plans: dict[str, BenchmarkPlan], repeats: int) -> dict[str, tuple[float, float]]:
+    """Wall and CPU seconds (this process's, which runs every episode) of each plan through
+    `run_benchmark` with the engines `localmotion bench` chooses (records written): the plans
+    in turn, `repeats` times, each one's fastest."""
+    for plan in plans.values():
+        through_benchmark(plan, BatchedExecutor(InlineExecutor()))  # compiled code loaded
+    fastest = dict.fromkeys(plans, (math.inf, math.inf))
     for _ in range(repeats):
-        start_s = time.process_time()
-        run = through_benchmark(plan, BatchedExecutor(InlineExecutor()))
-        wall_s, cpu_s = min(wall_s, run.wall_s), min(cpu_s, time.process_time() - start_s)
-    return wall_s, cpu_s
+        for name, plan in plans.items():
+            start_s = time.process_time()
+            run = through_benchmark(plan, BatchedExecutor(InlineExecutor()))
+            cpu_s = time.process_time() - start_s
+            fastest[name] = (min(fastest[name][0], run.wall_s), min(fastest[name][1], cpu_s))
+    return fastest
 
 
-def _suite_substeps_a_tick(plan: BenchmarkPlan) -> float:
-    """Sub-steps a tick of the plan's episodes (all on one dynamic vehicle)."""
-    episodes, dt_s = [], 0.0
+def _tasks(plan: BenchmarkPlan) -> list[EpisodeTask]:
+    """The plan's episodes as tasks."""
+    tasks = []
     for spec in plan.episodes:
         run = load_run({"scenario": spec.scenario, "controller": spec.controller})
-        task = EpisodeTask(run.scenario, run.controller, spec.seed)
+        tasks.append(EpisodeTask(run.scenario, run.controller, spec.seed))
+    return tasks
+
+
+def _suite_logs(plan: BenchmarkPlan) -> list[tuple[Any, float, dict[str, np.ndarray]]]:
+    """(vehicle, period [s], log columns) of each of the plan's episodes."""
+    logs = []
+    for task in _tasks(plan):
         [(result, _)] = batch.run_episodes([task])
-        episodes.append((run.scenario.vehicle, result.log.columns()["speed_mps"]))
-        dt_s = run.scenario.dt_s
-    return _substeps_a_tick(episodes, dt_s)
+        logs.append((task.scenario.vehicle, task.scenario.dt_s, result.log.columns()))
+    return logs
 
 
 def _error_m(task: EpisodeTask) -> float:
@@ -200,6 +234,30 @@ def _slalom_gaps(speed_mps: float, dt_s: float = 0.02) -> tuple[float, float]:
     return position_m, slip_rad
 
 
+def _suite_figures(repeats: int) -> harness.Figures:
+    """The suite's figures (item 3 of the module's docstring but the sub-steps)."""
+    plans = {name: _suite(vehicle) for name, vehicle in SUITE_VEHICLES.items()}
+    figures: harness.Figures = {}
+    for name, tick_us in _suite_loops_us(plans, repeats).items():
+        figures[f"suite, {name}, compiled loop alone [CPU µs/tick]"] = tick_us
+    for name, (wall_s, cpu_s) in _suites_s(plans, repeats).items():
+        ticks = sum(len(log["time_s"]) for _, _, log in _suite_logs(plans[name]))
+        figures[f"suite, {name} [s]"], figures[f"suite, {name} [CPU s]"] = wall_s, cpu_s
+        figures[f"suite, {name} ticks"] = ticks
+        figures[f"suite, {name} [CPU µs/tick]"] = cpu_s / ticks * 1e6
+    for name in ("as given", "bicycle"):
+        for unit in ("s", "CPU s", "CPU µs/tick"):
+            if unit == "CPU µs/tick":
+                loop = "suite, {}, compiled loop alone [CPU µs/tick]"
+                figures[f"suite, single_track × {name}, compiled loop alone"] = (
+                    figures[loop.format("single_track")] / figures[loop.format(name)]
+                )
+            figures[f"suite, single_track × {name} [{unit}]"] = (
+                figures[f"suite, single_track [{unit}]"] / figures[f"suite, {name} [{unit}]"]
+            )
+    return figures
+
+
 def measure(args: argparse.Namespace) -> harness.Figures:
     """Every figure of the module's docstring."""
     figures: harness.Figures = {}
@@ -229,16 +287,10 @@ def measure(args: argparse.Namespace) -> harness.Figures:
             unit = "µs/tick" if kind == "compiled" else "µs"
             base = figures[f"{kind} bicycle [{unit}]"]
             figures[f"{kind} {name} × bicycle"] = figures[f"{kind} {name} [{unit}]"] / base
-    for name, vehicle in SUITE_VEHICLES.items():
-        wall_s, cpu_s = _suite_s(_suite(vehicle), args.suite_repeats)
-        figures[f"suite, {name} [s]"], figures[f"suite, {name} [CPU s]"] = wall_s, cpu_s
-    for name in ("as given", "bicycle"):
-        for unit in ("s", "CPU s"):
-            figures[f"suite, single_track × {name} [{unit}]"] = (
-                figures[f"suite, single_track [{unit}]"] / figures[f"suite, {name} [{unit}]"]
-            )
-    figures["suite, single_track sub-steps a tick"] = _suite_substeps_a_tick(
-        _suite(MODELS["single_track"])
+    figures.update(_suite_figures(args.suite_repeats))
+    logs = _suite_logs(_suite(MODELS["single_track"]))
+    figures["suite, single_track sub-steps a tick"] = _substeps_a_tick(
+        [(vehicle, log["speed_mps"]) for vehicle, _, log in logs], logs[0][1]
     )
     figures["error at the default sub-step [m]"] = _error_m(_circle(MODELS["single_track"]))
     for speed_mps in (25.0, 2.0, 1.0):
