@@ -30,21 +30,21 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from bench_dynamics import BMW_BICYCLE, MODELS
 from harness import Figures, main
 
-from localmotion.backends.kinematic.builtin import builtin_scenario
-from localmotion.sweep.spec import BUNDLED_ROOT, default_suite
-
 WORKERS = 2
-BMW_EGO = {k: v for k, v in BMW_BICYCLE.items() if k != "type"}  # the SUMO ego's fields
-VEHICLES: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {  # (kinematic vehicle, SUMO ego)
-    "bicycle": (BMW_BICYCLE, BMW_EGO),
-    "single_track": (
-        MODELS["single_track"],
-        {"wheelbase_m": BMW_BICYCLE["wheelbase_m"], "model": MODELS["single_track"]},
-    ),
-}
+WAYS = ("bicycle", "single_track")  # the vehicles `--vehicles` puts everywhere
+
+
+def _vehicle(name: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The BMW 320i as `name` (one of `WAYS`): a kinematic scenario's `vehicle` and a SUMO
+    scenario's `ego`. (Imported here: an older revision's library runs the plain command.)"""
+    from bench_dynamics import BMW_BICYCLE, MODELS
+
+    if name == "bicycle":
+        return BMW_BICYCLE, {k: v for k, v in BMW_BICYCLE.items() if k != "type"}
+    model = MODELS[name]
+    return model, {"wheelbase_m": BMW_BICYCLE["wheelbase_m"], "model": model}
 
 
 def _bench(folder: Path, *file: str) -> tuple[float, list[dict[str, Any]]]:
@@ -80,8 +80,11 @@ def _with_ego(folder: Path, file: Path, ego: dict[str, Any]) -> Path:
 
 
 def _suite_file(folder: Path, name: str) -> Path:
-    """The default suite as a benchmark file in `folder`, every vehicle `VEHICLES[name]`."""
-    vehicle, ego = VEHICLES[name]
+    """The default suite as a benchmark file in `folder`, every vehicle `_vehicle(name)`."""
+    from localmotion.backends.kinematic.builtin import builtin_scenario
+    from localmotion.sweep.spec import BUNDLED_ROOT, default_suite
+
+    vehicle, ego = _vehicle(name)
     suite = default_suite()
     scenarios: list[Any] = []
     for entry in suite["scenarios"]:
@@ -96,11 +99,11 @@ def _suite_file(folder: Path, name: str) -> Path:
 
 
 def _vehicles(repeats: int) -> Figures:
-    """The suite as given and on each of `VEHICLES`, in turn: fastest walls and goals."""
+    """The suite as given and on each of `WAYS`, in turn: fastest walls and goals."""
     walls: dict[str, float] = {}
     figures: Figures = {}
     for _ in range(repeats):
-        for name in ("as given", *VEHICLES):
+        for name in ("as given", *WAYS):
             with tempfile.TemporaryDirectory(prefix="bench-default-") as folder:
                 file = () if name == "as given" else (str(_suite_file(Path(folder), name)),)
                 wall_s, records = _bench(Path(folder), *file)
