@@ -27,7 +27,10 @@ from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.geometry import Pose2D, wrap_angle
 
 # What the compiled loop (`localmotion.run.kernel`) inlines of the functions here.
-INLINE = frozenset({"steady_steer_rad", "cos_sin", "cos_sinc"})
+INLINE = frozenset({"steady_steer_rad", "cos_sin", "cos_sinc", "through_rest"})
+# Within it of zero [m/s] a speed is at rest: a step from there may start either way (a
+# dynamic model settles near zero, not on it: the drift model's at rest, −5·10⁻⁵ m/s).
+AT_REST_MPS = 1e-3
 # Below it (|x| [rad]) `cos_sin` sums the series: their first terms left out are under 10⁻¹⁹.
 SERIES_BELOW_RAD = 0.25
 _COS = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(7))  # cos x, to x¹²
@@ -50,6 +53,14 @@ def cos_sin(angle_rad: float) -> tuple[float, float]:
         cos, sinc = cos_sinc(angle_rad * angle_rad)
         return cos, angle_rad * sinc
     return math.cos(angle_rad), math.sin(angle_rad)
+
+
+def through_rest(speed_mps: float, previous_mps: float) -> float:
+    """`speed_mps` after `previous_mps` [m/s], or 0: changing between forwards and reverse
+    takes a stop, so a step through zero from beyond `AT_REST_MPS` ends at rest."""
+    if speed_mps * previous_mps < 0.0 and abs(previous_mps) > AT_REST_MPS:
+        return 0.0
+    return speed_mps
 
 
 def _clip(value: float, limit: float) -> float:
@@ -116,9 +127,7 @@ class VehicleConfigBase(BaseModel):
         limit = (
             self.max_accel_mps2 if delta * (state.speed_mps or delta) > 0 else self.max_decel_mps2
         ) * dt_s
-        speed = _towards(state.speed_mps, target, limit)
-        # Changing between forwards and reverse takes a stop: a step through zero ends at rest.
-        return 0.0 if speed * state.speed_mps < 0.0 else speed
+        return through_rest(_towards(state.speed_mps, target, limit), state.speed_mps)
 
 
 class UnicycleConfig(VehicleConfigBase):

@@ -37,7 +37,7 @@ import numpy as np
 
 from localmotion.control.law import CompiledLaw
 from localmotion.control.pursuit import recovery_curvature
-from localmotion.control.vehicle import SteeringMap, steady_steer_rad
+from localmotion.control.vehicle import SteeringMap, steady_steer_rad, through_rest
 from localmotion.geometry import arrays, cusps
 from localmotion.geometry import path as geometry_path
 from localmotion.geometry.arrays import END_COS, END_SIN, GEO, PROJECTION, WINDOW
@@ -448,9 +448,7 @@ def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     target = _max(-p[_MAX_REVERSE], _min(p[_MAX_SPEED], speed_cmd))
     delta = target - v
     limit = (p[_MAX_ACCEL] if delta * (v if v != 0.0 else delta) > 0 else p[_MAX_DECEL]) * dt
-    speed = _towards(v, target, limit)
-    if speed * v < 0.0:
-        speed = 0.0
+    speed = through_rest(_towards(v, target, limit), v)
     kappa = _clip(kappa_cmd, p[_MAX_KAPPA])
     steer = 0.0
     if p[_BICYCLE] > 0.0:

@@ -32,6 +32,7 @@ from localmotion.control.dynamics import (
     single_track_rates,
     substeps,
 )
+from localmotion.control.vehicle import AT_REST_MPS
 from localmotion.geometry import Pose2D
 from localmotion.run import EpisodeResult
 from localmotion.run.batch import BATCHED, SCALAR, run_episodes, run_task
@@ -181,6 +182,31 @@ def test_the_drift_model_drives_an_episode_on_the_scalar_loop() -> None:
     assert engine == SCALAR
     assert result.status.value == "goal", result.error
     assert np.abs(result.log.columns()["cross_track_m"]).max() < 1.0  # single_track: 0.69 m
+
+
+def test_the_drift_model_starts_from_where_it_settles_at_rest() -> None:
+    """Held at rest, the drift model settles just below zero (−5·10⁻⁵ m/s): a forward command
+    from there starts it (a step through zero from that close to rest is no reversal);
+    regulated pure pursuit, whose first command is 0, stood there for good before."""
+    drift = SingleTrackDriftConfig()
+    state = drift.step(VehicleState(Pose2D(0.0, 0.0, 0.0), 0.0, 0.0), Command(0.0, 0.0), 0.02)
+    assert -AT_REST_MPS < state.speed_mps < 0.0
+    for _ in range(25):
+        state = drift.step(state, Command(0.05, 0.0), 0.02)
+    assert state.speed_mps == pytest.approx(0.05, abs=1e-3)
+    rpp = {"type": "regulated_pure_pursuit", "target_speed_mps": 1.5}
+    run = load_run(
+        {
+            "scenario": {
+                "type": "kinematic",
+                "path": {"type": "s_curve"},
+                "vehicle": {"type": "single_track_drift"},
+            },
+            "controller": rpp,
+        }
+    )
+    [(result, _)] = run_episodes([EpisodeTask(run.scenario, run.controller, 0)])
+    assert result.status.value == "goal", result.error
 
 
 def test_rk4_sub_steps_agree_with_a_fine_reference() -> None:

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from localmotion.control import BicycleConfig, Command, UnicycleConfig, VehicleState
 from localmotion.control.types import NO_DIAGNOSTICS
-from localmotion.control.vehicle import SERIES_BELOW_RAD, cos_sin, cos_sinc
+from localmotion.control.vehicle import AT_REST_MPS, SERIES_BELOW_RAD, cos_sin, cos_sinc
 from localmotion.geometry import Path, Pose2D, PoseError
 from localmotion.plugins import controllers
 
@@ -59,6 +59,14 @@ def test_acceleration_braking_and_no_reverse_by_default() -> None:
     backwards = reversing.step(stopped, Command(-1.0, 0.0), 1.0)
     assert backwards.speed_mps == pytest.approx(-0.5)
     assert backwards.pose.x_m == pytest.approx(-0.5)
+
+
+def test_a_change_of_direction_takes_a_stop_unless_already_at_rest() -> None:
+    reversing = BicycleConfig(max_reverse_speed_mps=1.0, max_decel_mps2=3.0)
+    forwards = VehicleState(Pose2D(0.0, 0.0, 0.0), 0.2, 0.0)
+    assert reversing.step(forwards, Command(-1.0, 0.0), 0.1).speed_mps == 0.0  # 0.2 → −0.1
+    creeping = VehicleState(Pose2D(0.0, 0.0, 0.0), 0.5 * AT_REST_MPS, 0.0)
+    assert reversing.step(creeping, Command(-1.0, 0.0), 0.1).speed_mps == pytest.approx(-0.2995)
 
 
 def test_standstill_is_safe() -> None:
