@@ -13,6 +13,7 @@ import functools
 import math
 from typing import Any, Literal, NamedTuple, Protocol
 
+import numpy as np
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -25,9 +26,12 @@ from localmotion.control.actuators import ActuatorConfig
 from localmotion.control.sensing import SensingConfig
 from localmotion.control.types import Command, VehicleSpec, VehicleState
 from localmotion.geometry import Pose2D, wrap_angle
+from localmotion.geometry.arrays import py_max, py_min
 
 # What the compiled loop (`localmotion.run.kernel`) inlines of the functions here.
-INLINE = frozenset({"steady_steer_rad", "cos_sin", "cos_sinc", "through_rest"})
+INLINE = frozenset(
+    {"steady_steer_rad", "cos_sin", "cos_sinc", "through_rest", "towards", "next_speed_mps"}
+)
 # Within it of zero [m/s] a speed is at rest: a step from there may start either way (a
 # dynamic model settles near zero, not on it: the drift model's at rest, −5·10⁻⁵ m/s).
 AT_REST_MPS = 1e-3
@@ -55,6 +59,20 @@ def cos_sin(angle_rad: float) -> tuple[float, float]:
     return math.cos(angle_rad), math.sin(angle_rad)
 
 
+def next_speed_mps(
+    speed_mps: float, command_mps: float, limits: tuple[float, float, float, float], dt_s: float
+) -> float:
+    """The speed [m/s] `dt_s` after `speed_mps`, towards `command_mps` within `limits` (top
+    speed, top reverse speed [m/s], acceleration and braking limits [m/s²]): speeding up away
+    from zero is acceleration, slowing towards zero braking, and `through_rest`."""
+    top_mps, reverse_mps, accel_mps2, decel_mps2 = limits
+    target = py_max(-reverse_mps, py_min(top_mps, command_mps))
+    delta = target - speed_mps
+    away = delta * (speed_mps if speed_mps != 0.0 else delta) > 0.0
+    limit = (accel_mps2 if away else decel_mps2) * dt_s
+    return through_rest(towards(speed_mps, target, limit), speed_mps)
+
+
 def through_rest(speed_mps: float, previous_mps: float) -> float:
     """`speed_mps` after `previous_mps` [m/s], or 0: changing between forwards and reverse
     takes a stop, so a step through zero from beyond `AT_REST_MPS` ends at rest."""
@@ -67,7 +85,7 @@ def _clip(value: float, limit: float) -> float:
     return max(-limit, min(limit, value))
 
 
-def _towards(current: float, target: float, max_step: float) -> float:
+def towards(current: float, target: float, max_step: float) -> float:
     """`target`, or the value `max_step` from `current` towards it when it is farther.
 
     Exact in floating point: the result is never more than `max_step` from `current` as
@@ -78,7 +96,7 @@ def _towards(current: float, target: float, max_step: float) -> float:
         return target
     value = current + math.copysign(max_step, target - current)
     while abs(value - current) > max_step:  # the sum rounded away from current: step back
-        value = math.nextafter(value, current)
+        value = float(np.nextafter(value, current))
     return value
 
 
@@ -120,14 +138,15 @@ class VehicleConfigBase(BaseModel):
         return self.actuators.ideal and self.sensing.ideal
 
     def next_speed(self, state: VehicleState, command: Command, dt_s: float) -> float:
-        """The speed [m/s] after `dt_s`: the command within the speed and acceleration limits."""
-        target = max(-self.max_reverse_speed_mps, min(self.max_speed_mps, command.speed_mps))
-        # Speeding up away from zero is acceleration; slowing towards zero is braking.
-        delta = target - state.speed_mps
-        limit = (
-            self.max_accel_mps2 if delta * (state.speed_mps or delta) > 0 else self.max_decel_mps2
-        ) * dt_s
-        return through_rest(_towards(state.speed_mps, target, limit), state.speed_mps)
+        """The speed [m/s] after `dt_s`: the command within the speed and acceleration limits
+        (`next_speed_mps`)."""
+        limits = (
+            self.max_speed_mps,
+            self.max_reverse_speed_mps,
+            self.max_accel_mps2,
+            self.max_decel_mps2,
+        )
+        return next_speed_mps(state.speed_mps, command.speed_mps, limits, dt_s)
 
 
 class UnicycleConfig(VehicleConfigBase):
@@ -272,7 +291,7 @@ def steer_towards(
     kappa = _clip(command.curvature_1pm, limits.max_curvature_1pm)
     steer = steady_steer_rad(kappa, steering, state.speed_mps)
     steer = _clip(steer, limits.max_steer_rad)
-    return _towards(state.steer_rad, steer, limits.max_steer_rate_radps * dt_s)
+    return towards(state.steer_rad, steer, limits.max_steer_rate_radps * dt_s)
 
 
 def _integrate(

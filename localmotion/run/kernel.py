@@ -37,7 +37,7 @@ import numpy as np
 
 from localmotion.control.law import CompiledLaw
 from localmotion.control.pursuit import recovery_curvature
-from localmotion.control.vehicle import SteeringMap, steady_steer_rad, through_rest
+from localmotion.control.vehicle import SteeringMap, next_speed_mps, steady_steer_rad, towards
 from localmotion.geometry import arrays, cusps
 from localmotion.geometry import path as geometry_path
 from localmotion.geometry.arrays import END_COS, END_SIN, GEO, PROJECTION, WINDOW
@@ -223,17 +223,6 @@ _max = _QUERIES[id(arrays.py_max)]
 _clip = _QUERIES[id(arrays.clip)]
 _acquire = _QUERIES[id(arrays.acquire)]
 _project_near = _QUERIES[id(arrays.project_near)]
-
-
-@_inline
-def _towards(current: float, target: float, max_step: float) -> float:
-    """`localmotion.control.vehicle._towards`."""
-    if abs(target - current) <= max_step:
-        return target
-    value = current + math.copysign(max_step, target - current)
-    while abs(value - current) > max_step:
-        value = np.nextafter(value, current)
-    return value
 
 
 @_inline
@@ -445,16 +434,14 @@ def _step(p, state, c, s, speed_cmd: float, kappa_cmd: float) -> None:
     steering the limits allow (the angle from the model's steady state,
     `vehicle.steer_towards`; 0 for the unicycle), then `vehicle_advance`."""
     dt, v = p[_DT], state[3]
-    target = _max(-p[_MAX_REVERSE], _min(p[_MAX_SPEED], speed_cmd))
-    delta = target - v
-    limit = (p[_MAX_ACCEL] if delta * (v if v != 0.0 else delta) > 0 else p[_MAX_DECEL]) * dt
-    speed = through_rest(_towards(v, target, limit), v)
+    limits = (p[_MAX_SPEED], p[_MAX_REVERSE], p[_MAX_ACCEL], p[_MAX_DECEL])
+    speed = next_speed_mps(v, speed_cmd, limits, dt)
     kappa = _clip(kappa_cmd, p[_MAX_KAPPA])
     steer = 0.0
     if p[_BICYCLE] > 0.0:
         steering = SteeringMap(p[_WHEELBASE], p[_UNDERSTEER], p[_REAR_AXLE], p[_SLIP_GAIN])
         steer = _clip(steady_steer_rad(kappa, steering, v), p[_MAX_STEER])
-        steer = _towards(state[5], steer, p[_MAX_STEER_RATE] * dt)
+        steer = towards(state[5], steer, p[_MAX_STEER_RATE] * dt)
     vehicle_advance(p, state, c, s, speed, steer, kappa)
 
 
