@@ -22,6 +22,7 @@ from hypothesis import settings
 from pydantic import BaseModel, ValidationError
 
 from localmotion.control import BicycleConfig, Command, UnicycleConfig, VehicleState
+from localmotion.control.vehicle import AT_REST_MPS
 from localmotion.geometry import (
     Path,
     PathError,
@@ -195,7 +196,8 @@ def _check_step(vehicle, before: VehicleState, after: VehicleState, dt_s: float)
         assert change <= vehicle.max_accel_mps2 * dt_s, (before, after)
     else:
         assert change <= vehicle.max_decel_mps2 * dt_s, (before, after)
-    assert after.speed_mps * before.speed_mps >= 0.0  # a change of direction stops first
+    # a change of direction stops first, unless it starts from rest (`vehicle.through_rest`)
+    assert after.speed_mps * before.speed_mps >= 0.0 or abs(before.speed_mps) <= AT_REST_MPS
     kappa_max = vehicle.spec().max_curvature_1pm
     if kappa_max < math.inf:
         assert abs(after.yaw_rate_radps) <= abs(after.speed_mps) * kappa_max, (before, after)
