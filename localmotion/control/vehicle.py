@@ -13,7 +13,6 @@ import functools
 import math
 from typing import Any, Literal, NamedTuple, Protocol
 
-import numpy as np
 from pydantic import (
     BaseModel,
     ConfigDict,
@@ -96,7 +95,7 @@ def towards(current: float, target: float, max_step: float) -> float:
         return target
     value = current + math.copysign(max_step, target - current)
     while abs(value - current) > max_step:  # the sum rounded away from current: step back
-        value = float(np.nextafter(value, current))
+        value = math.nextafter(value, current)
     return value
 
 
