@@ -127,18 +127,19 @@ def _compiled_tick_us(task: EpisodeTask, repeats: int) -> float:
     return harness.best_of(lambda: episode, repeats)
 
 
-def _suite_loops_us(plans: dict[str, BenchmarkPlan], repeats: int) -> dict[str, float]:
-    """CPU µs a tick of the compiled loop alone over each plan's episodes: the plans in turn,
-    `repeats` times, each one's fastest."""
+def _suite_loops_us(plans: dict[str, BenchmarkPlan], repeats: int) -> dict[str, tuple[float, int]]:
+    """CPU µs a tick of the compiled loop alone over each plan's episodes (the plans in turn,
+    `repeats` times, each one's fastest) and the ticks they run."""
     episodes = {
         name: [_compiled_episode(task) for task in _tasks(plan)] for name, plan in plans.items()
     }
-    fastest = dict.fromkeys(plans, math.inf)
+    fastest = dict.fromkeys(plans, (math.inf, 0))
     for _ in range(repeats):
         for name, runs in episodes.items():
             start_s = time.process_time()
             ticks = sum(run() for run in runs)
-            fastest[name] = min(fastest[name], (time.process_time() - start_s) / ticks * 1e6)
+            tick_us = (time.process_time() - start_s) / ticks * 1e6
+            fastest[name] = (min(fastest[name][0], tick_us), ticks)
     return fastest
 
 
@@ -237,24 +238,24 @@ def _slalom_gaps(speed_mps: float, dt_s: float = 0.02) -> tuple[float, float]:
 def _suite_figures(repeats: int) -> harness.Figures:
     """The suite's figures (item 3 of the module's docstring but the sub-steps)."""
     plans = {name: _suite(vehicle) for name, vehicle in SUITE_VEHICLES.items()}
+    loops = _suite_loops_us(plans, repeats)
     figures: harness.Figures = {}
-    for name, tick_us in _suite_loops_us(plans, repeats).items():
+    for name, (tick_us, _) in loops.items():
         figures[f"suite, {name}, compiled loop alone [CPU µs/tick]"] = tick_us
     for name, (wall_s, cpu_s) in _suites_s(plans, repeats).items():
-        ticks = sum(len(log["time_s"]) for _, _, log in _suite_logs(plans[name]))
+        ticks = loops[name][1]
         figures[f"suite, {name} [s]"], figures[f"suite, {name} [CPU s]"] = wall_s, cpu_s
         figures[f"suite, {name} ticks"] = ticks
         figures[f"suite, {name} [CPU µs/tick]"] = cpu_s / ticks * 1e6
     for name in ("as given", "bicycle"):
         for unit in ("s", "CPU s", "CPU µs/tick"):
-            if unit == "CPU µs/tick":
-                loop = "suite, {}, compiled loop alone [CPU µs/tick]"
-                figures[f"suite, single_track × {name}, compiled loop alone"] = (
-                    figures[loop.format("single_track")] / figures[loop.format(name)]
-                )
             figures[f"suite, single_track × {name} [{unit}]"] = (
                 figures[f"suite, single_track [{unit}]"] / figures[f"suite, {name} [{unit}]"]
             )
+        alone = "suite, {}, compiled loop alone [CPU µs/tick]"
+        figures[f"suite, single_track × {name}, compiled loop alone"] = (
+            figures[alone.format("single_track")] / figures[alone.format(name)]
+        )
     return figures
 
 
