@@ -176,12 +176,8 @@ def run(
         record=record,
         gui=gui,
     )
-    if prepared.dropped_keys:
-        errors.print(
-            f"note: {controller} has no {', '.join(prepared.dropped_keys)}; those keys of the "
-            "file's controller section are not used",
-            markup=False,
-        )
+    for section in prepared.retyped:
+        errors.print(f"note: {section.note()}", markup=False, soft_wrap=True)
     if prepared.speed_note is not None:
         errors.print(f"note: {prepared.speed_note}", markup=False, soft_wrap=True)
     config, name = prepared.config, prepared.name

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import copy
 import functools
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path as FilePath
 from types import UnionType
@@ -21,7 +21,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, create_model
 
 from localmotion.config.files import read_config_file
-from localmotion.config.messages import RegistryUnion, format_validation_error
+from localmotion.config.messages import RegistryUnion, format_validation_error, member_fields
 from localmotion.control.controller import ControllerConfig
 from localmotion.errors import ConfigError
 from localmotion.hints import closest_match
@@ -89,26 +89,72 @@ def run_mapping(data: Mapping[str, Any]) -> dict[str, Any]:
     return copied if is_run_mapping(copied) else {"scenario": copied}
 
 
-def switch_controller(data: Mapping[str, Any], name: str) -> tuple[dict[str, Any], list[str]]:
-    """The run mapping with controller `name`, keeping the file's controller keys that the
-    new controller also has; returns it and the keys dropped."""
+@dataclass(frozen=True)
+class Retyped:
+    """A section an override gave another `type`, and what became of its keys."""
+
+    section: str  # its dotted path, e.g. "scenario.vehicle"
+    type: str  # the type it now has
+    kept: tuple[str, ...]  # the keys the new type has too, sorted
+    dropped: tuple[str, ...]  # the keys it lacks, left out, sorted
+
+    def note(self) -> str:
+        """What became of the section's keys, in a sentence."""
+        kept = f"keeps {', '.join(self.kept)}" if self.kept else "keeps no key"
+        dropped = f"; {self.type} has no {', '.join(self.dropped)}, not used" * bool(self.dropped)
+        return f"{self.section} is now {self.type}: it {kept}{dropped}"
+
+
+def retype_sections(
+    data: Mapping[str, Any], overrides: Sequence[str]
+) -> tuple[dict[str, Any], list[Retyped]]:
+    """A copy of the run mapping `data` in which each section whose `type` one of `overrides`
+    sets keeps only the keys its new type also has (`--controller NAME` is
+    `controller.type=NAME`), and those sections that left keys out. An unknown type is left to
+    the validation to report."""
     result = run_mapping(data)
-    section = dict(result.get("controller") or {})
-    if section.get("type", name) == name:
-        result["controller"] = {**section, "type": name}
-        return result, []
-    fields = controllers().get(name).config.model_fields
-    kept = {k: v for k, v in section.items() if k in fields and k != "type"}
-    result["controller"] = {**kept, "type": name}
-    return result, sorted(k for k in section if k not in fields)
+    root = _run_model(backends(), controllers())
+    retyped: list[Retyped] = []
+    for parts, value, _ in _parsed(overrides):
+        section = _section_at(result, parts[:-1])
+        if parts[-1] != "type" or section is None:
+            continue
+        fields = member_fields(root, parts[:-1], result, value)
+        if fields is None:
+            continue
+        if section.get("type") == value:
+            continue
+        kept = tuple(sorted(k for k in section if k in fields and k != "type"))
+        dropped = tuple(sorted(k for k in section if k not in fields))
+        for key in dropped:
+            del section[key]
+        if kept or dropped:
+            retyped.append(Retyped(".".join(parts[:-1]), str(value), kept, dropped))
+    return result, retyped
 
 
-def apply_overrides(data: Mapping[str, Any], overrides: list[str]) -> dict[str, Any]:
+def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
     """Set `dotted.key=value` overrides (values parsed as YAML) on a copy of a run mapping.
 
-    Keys without a `scenario.`, `controller.` or `seed` prefix address the controller.
+    Keys without a `scenario.`, `controller.` or `seed` prefix address the controller. A
+    section given another `type` keeps the keys that type has too (`retype_sections`).
     """
-    result = run_mapping(data)
+    result, _ = retype_sections(data, overrides)
+    for parts, value, item in _parsed(overrides):
+        node = result
+        for part in parts[:-1]:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"--set '{item}': '{part}' is not a section")
+            node = child
+        node[parts[-1]] = value
+    return result
+
+
+def _parsed(overrides: Sequence[str]) -> list[tuple[list[str], Any, str]]:
+    """Each `key=value` override as (its key's parts, prefixed, its value parsed as YAML, the
+    override as given)."""
+    parsed = []
     for item in overrides:
         key, sep, raw = item.partition("=")
         if not sep or not key.strip():
@@ -120,14 +166,16 @@ def apply_overrides(data: Mapping[str, Any], overrides: list[str]) -> dict[str, 
             value = yaml.safe_load(raw)
         except yaml.YAMLError:
             value = raw
-        node = result
-        for part in parts[:-1]:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ConfigError(f"--set '{item}': '{part}' is not a section")
-            node = child
-        node[parts[-1]] = value
-    return result
+        parsed.append((parts, value, item))
+    return parsed
+
+
+def _section_at(data: dict[str, Any], parts: Sequence[str]) -> dict[str, Any] | None:
+    """The mapping at the dotted path `parts` of `data`, if there is one."""
+    node: Any = data
+    for part in parts:
+        node = node.get(part) if isinstance(node, dict) else None
+    return node if isinstance(node, dict) else None
 
 
 def validate_plugin_config(

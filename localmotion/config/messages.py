@@ -9,7 +9,7 @@ the field then joins the path.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Annotated, Any, Literal, get_args, get_origin
 
@@ -133,6 +133,32 @@ def _walk(root: _Slot, loc: tuple[Any, ...]) -> tuple[list[str], _Slot, _Slot]:
             continue
         parts.append(str(part))  # a list index (the slot's models are still below it) or a key
     return parts, parent, here
+
+
+def member_fields(root: Any, path: Sequence[str], data: Any, tag: Any) -> list[str] | None:
+    """The fields of the model the section at `path` of `data` (validated as `root`, a model
+    or a type) would be with `type` `tag`; None where no model there has that tag. Unions on
+    the way are resolved by the `type` the data gives them."""
+    members, node = _models_in(root), data
+    for part in path:
+        chosen = _tagged(members, node.get("type") if isinstance(node, Mapping) else None)
+        model = members[0] if len(members) == 1 else chosen
+        if model is None or part not in model.model_fields:
+            return None
+        members = _models_in(model.model_fields[part].annotation)
+        node = node.get(part) if isinstance(node, Mapping) else None
+    model = _tagged(members, tag)
+    return None if model is None else list(model.model_fields)
+
+
+def _tagged(members: list[type[BaseModel]], tag: Any) -> type[BaseModel] | None:
+    """The one member whose `type` field is the literal `tag`, if there is one."""
+    chosen = [
+        m
+        for m in members
+        if "type" in m.model_fields and tag in get_args(m.model_fields["type"].annotation)
+    ]
+    return chosen[0] if len(chosen) == 1 else None
 
 
 def _fields(slot: _Slot) -> list[str]:

@@ -20,11 +20,12 @@ from typing import Any
 from localmotion.backends.recording import check_record_file
 from localmotion.config.loading import (
     ConfigError,
+    Retyped,
     RunConfig,
     apply_overrides,
     check_inputs,
     load_run,
-    switch_controller,
+    retype_sections,
 )
 from localmotion.config.speeds import road_speed
 from localmotion.errors import LocalmotionError, UsageError
@@ -41,7 +42,7 @@ class PreparedRun:
 
     name: str  # the scenario's short name: a built-in name or the file's stem
     config: RunConfig
-    dropped_keys: tuple[str, ...] = ()  # controller keys a `controller` switch left out
+    retyped: tuple[Retyped, ...] = ()  # sections given another type, and the keys they lost
     speed_note: str | None = None  # which speed the controller drives a road at, and why
     record: FilePath | None = None  # animation drawn by localmotion (backends without their own)
 
@@ -92,10 +93,9 @@ def prepare_run(
         name, data, file_dir = scenario_ref(scenario, base_dir or FilePath.cwd())
     except ConfigError as exc:
         raise ConfigError(f"SCENARIO: {exc}") from None
-    dropped: list[str] = []
-    if controller is not None:
-        data, dropped = switch_controller(data, controller)
-    sets = [*overrides, *([f"seed={seed}"] if seed is not None else [])]
+    switch = [f"controller.type={controller}"] if controller is not None else []
+    sets = [*switch, *overrides, *([f"seed={seed}"] if seed is not None else [])]
+    data, retyped = retype_sections(data, sets)
     data = apply_overrides(data, sets)
     flags, drawn = _flags(data, record, gui)
     config = load_run(apply_overrides(data, flags), file_dir)
@@ -106,7 +106,7 @@ def prepare_run(
         raise ConfigError(f"scenario: {exc}") from None
     controller, note = road_speed(config.controller, cruise_mps)
     config = dataclasses.replace(config, controller=controller)
-    return PreparedRun(name, config, tuple(dropped), note, drawn)
+    return PreparedRun(name, config, tuple(retyped), note, drawn)
 
 
 def _flags(

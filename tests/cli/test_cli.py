@@ -99,6 +99,17 @@ def test_run_file_with_overrides(tmp_path: Path) -> None:
     assert not (tmp_path / "localmotion-out" / "run-pure_pursuit_circle" / "plot.png").exists()
 
 
+def test_a_vehicle_given_another_type_keeps_only_the_keys_it_has(tmp_path: Path) -> None:
+    sets = ["scenario.vehicle.parameters=bmw_320i", "scenario.vehicle.type=single_track"]
+    out = lm("run", "lesson", *(f"--set={s}" for s in sets), "--no-plot", "-o", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert (
+        "note: scenario.vehicle is now single_track: it keeps max_curvature_1pm, max_steer_rad; "
+        "single_track has no wheelbase_m, not used"
+    ) in out.stderr
+    assert json.loads((tmp_path / "metrics.json").read_text())["metrics"]["status"] == "goal"
+
+
 @pytest.mark.parametrize(
     ("args", "files", "message"),
     [

@@ -8,7 +8,7 @@ import pytest
 
 from localmotion.backends.kinematic import KinematicScenario
 from localmotion.config import ConfigError, apply_overrides, load_run, read_config_file
-from localmotion.config.loading import switch_controller
+from localmotion.config.loading import Retyped, retype_sections
 
 RUN_YAML = """
 seed: 3
@@ -153,13 +153,39 @@ def test_switching_controller_keeps_only_the_keys_it_has() -> None:
         "scenario": {"type": "kinematic"},
         "controller": {"type": "pure_pursuit", "target_speed_mps": 2.0, "lookahead_gain_s": 0.5},
     }
-    switched, dropped = switch_controller(data, "stanley")
-    run = load_run(switched)
+    switched, retyped = retype_sections(data, ["controller.type=stanley"])
+    run = load_run(apply_overrides(switched, ["controller.type=stanley"]))
     assert run.controller.type == "stanley"
     assert run.controller.target_speed_mps == 2.0
-    assert dropped == ["lookahead_gain_s"]
-    same, none_dropped = switch_controller(data, "pure_pursuit")
-    assert load_run(same).controller.lookahead_gain_s == 0.5 and none_dropped == []
+    kept = ("target_speed_mps",)
+    assert retyped == [Retyped("controller", "stanley", kept, ("lookahead_gain_s",))]
+    same, none = retype_sections(data, ["controller.type=pure_pursuit"])
+    assert load_run(same).controller.lookahead_gain_s == 0.5 and none == []
+
+
+def test_a_vehicle_given_another_type_keeps_the_keys_it_has_whatever_the_order() -> None:
+    lesson = {
+        "type": "kinematic",
+        "vehicle": {"type": "bicycle", "wheelbase_m": 0.33, "max_steer_rad": 0.5},
+    }
+    sets = ["scenario.vehicle.parameters=bmw_320i", "scenario.vehicle.type=single_track"]
+    for order in (sets, sets[::-1]):
+        vehicle = load_run(apply_overrides(lesson, order)).scenario.vehicle
+        assert vehicle.type == "single_track" and vehicle.max_steer_rad == 0.5
+        assert vehicle.parameters == "bmw_320i"
+    _, retyped = retype_sections(lesson, sets)
+    assert retyped == [
+        Retyped("scenario.vehicle", "single_track", ("max_steer_rad",), ("wheelbase_m",))
+    ]
+    assert retyped[0].note() == (
+        "scenario.vehicle is now single_track: it keeps max_steer_rad; "
+        "single_track has no wheelbase_m, not used"
+    )
+    kept = apply_overrides(lesson, ["scenario.vehicle.type=bicycle"])  # the same type
+    assert kept["scenario"]["vehicle"]["wheelbase_m"] == 0.33
+    with pytest.raises(ConfigError) as err:
+        load_run(apply_overrides(lesson, ["scenario.vehicle.type=single_trak"]))
+    assert str(err.value).startswith("scenario.vehicle.type: unknown type 'single_trak'")
 
 
 def test_nested_sections_default_their_type_and_typos_in_it_are_caught() -> None:
