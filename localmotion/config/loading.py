@@ -100,9 +100,9 @@ class Retyped:
 
     def note(self) -> str:
         """What became of the section's keys, in a sentence."""
-        kept = f"keeps {', '.join(self.kept)}" if self.kept else "keeps no key"
-        dropped = f"; {self.type} has no {', '.join(self.dropped)}, not used" * bool(self.dropped)
-        return f"{self.section} is now {self.type}: it {kept}{dropped}"
+        kept = f"it keeps {', '.join(self.kept)}; " if self.kept else ""
+        lacked = ", ".join(self.dropped)
+        return f"{self.section} is now {self.type}: {kept}{self.type} has no {lacked}, not used"
 
 
 def retype_sections(
@@ -110,25 +110,23 @@ def retype_sections(
 ) -> tuple[dict[str, Any], list[Retyped]]:
     """A copy of the run mapping `data` in which each section whose `type` one of `overrides`
     sets keeps only the keys its new type also has (`--controller NAME` is
-    `controller.type=NAME`), and those sections that left keys out. An unknown type is left to
+    `controller.type=NAME`), and the sections that left keys out. An unknown type is left to
     the validation to report."""
     result = run_mapping(data)
     root = _run_model(backends(), controllers())
     retyped: list[Retyped] = []
     for parts, value, _ in _parsed(overrides):
         section = _section_at(result, parts[:-1])
-        if parts[-1] != "type" or section is None:
+        if parts[-1] != "type" or section is None or section.get("type") == value:
             continue
         fields = member_fields(root, parts[:-1], result, value)
         if fields is None:
-            continue
-        if section.get("type") == value:
             continue
         kept = tuple(sorted(k for k in section if k in fields and k != "type"))
         dropped = tuple(sorted(k for k in section if k not in fields))
         for key in dropped:
             del section[key]
-        if kept or dropped:
+        if dropped:
             retyped.append(Retyped(".".join(parts[:-1]), str(value), kept, dropped))
     return result, retyped
 
