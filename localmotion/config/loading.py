@@ -105,21 +105,57 @@ class Retyped:
         return f"{self.section} is now {self.type}: {kept}{self.type} has no {lacked}, not used"
 
 
-def retype_sections(
+Assignment = tuple[list[str], Any, str]
+"""A field to set: its key's parts from the run mapping's top, the value, and how the user
+wrote it (for messages)."""
+
+
+def with_overrides(
     data: Mapping[str, Any], overrides: Sequence[str]
 ) -> tuple[dict[str, Any], list[Retyped]]:
-    """A copy of the run mapping `data` in which each section whose `type` one of `overrides`
-    sets keeps only the keys its new type also has (`--controller NAME` is
-    `controller.type=NAME`), and the sections that left keys out. An unknown type is left to
-    the validation to report."""
-    result = run_mapping(data)
+    """`apply_overrides`, and the sections the overrides gave another type that left keys
+    out (`--controller NAME` is `controller.type=NAME`)."""
+    return assign(run_mapping(data), _parsed(overrides))
+
+
+def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """Set `dotted.key=value` overrides (values parsed as YAML) on a copy of a run mapping.
+
+    Keys without a `scenario.`, `controller.` or `seed` prefix address the controller. A
+    section an override gives another `type` keeps only the keys that type has too, whatever
+    the order of the overrides; a type no model has is left to the validation to report.
+    """
+    return with_overrides(data, overrides)[0]
+
+
+def assign(
+    data: dict[str, Any], assignments: Sequence[Assignment]
+) -> tuple[dict[str, Any], list[Retyped]]:
+    """`data` (a run mapping, changed in place) with `assignments` made, each section given
+    another `type` first cut down to the keys that type has too; and those sections that
+    left keys out."""
+    retyped = _retyped(data, assignments)
+    for parts, value, given in assignments:
+        node = data
+        for part in parts[:-1]:
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ConfigError(f"{given}: '{part}' is not a section")
+            node = child
+        node[parts[-1]] = value
+    return data, retyped
+
+
+def _retyped(data: dict[str, Any], assignments: Sequence[Assignment]) -> list[Retyped]:
+    """Each section of `data` an assignment gives another type cut down, in place; those of
+    them that left keys out."""
     root = _run_model(backends(), controllers())
     retyped: list[Retyped] = []
-    for parts, value, _ in _parsed(overrides):
-        section = _section_at(result, parts[:-1])
+    for parts, value, _ in assignments:
+        section = _section_at(data, parts[:-1])
         if parts[-1] != "type" or section is None or section.get("type") == value:
             continue
-        fields = member_fields(root, parts[:-1], result, value)
+        fields = member_fields(root, parts[:-1], data, value)
         if fields is None:
             continue
         kept = tuple(sorted(k for k in section if k in fields and k != "type"))
@@ -128,30 +164,12 @@ def retype_sections(
             del section[key]
         if dropped:
             retyped.append(Retyped(".".join(parts[:-1]), str(value), kept, dropped))
-    return result, retyped
+    return retyped
 
 
-def apply_overrides(data: Mapping[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
-    """Set `dotted.key=value` overrides (values parsed as YAML) on a copy of a run mapping.
-
-    Keys without a `scenario.`, `controller.` or `seed` prefix address the controller. A
-    section given another `type` keeps the keys that type has too (`retype_sections`).
-    """
-    result, _ = retype_sections(data, overrides)
-    for parts, value, item in _parsed(overrides):
-        node = result
-        for part in parts[:-1]:
-            child = node.setdefault(part, {})
-            if not isinstance(child, dict):
-                raise ConfigError(f"--set '{item}': '{part}' is not a section")
-            node = child
-        node[parts[-1]] = value
-    return result
-
-
-def _parsed(overrides: Sequence[str]) -> list[tuple[list[str], Any, str]]:
-    """Each `key=value` override as (its key's parts, prefixed, its value parsed as YAML, the
-    override as given)."""
+def _parsed(overrides: Sequence[str]) -> list[Assignment]:
+    """Each `key=value` override as an assignment (its key prefixed `controller.` where it
+    names no run key, its value parsed as YAML)."""
     parsed = []
     for item in overrides:
         key, sep, raw = item.partition("=")
@@ -164,7 +182,7 @@ def _parsed(overrides: Sequence[str]) -> list[tuple[list[str], Any, str]]:
             value = yaml.safe_load(raw)
         except yaml.YAMLError:
             value = raw
-        parsed.append((parts, value, item))
+        parsed.append((parts, value, f"--set '{item}'"))
     return parsed
 
 

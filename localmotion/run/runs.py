@@ -25,7 +25,7 @@ from localmotion.config.loading import (
     apply_overrides,
     check_inputs,
     load_run,
-    retype_sections,
+    with_overrides,
 )
 from localmotion.config.speeds import road_speed
 from localmotion.errors import LocalmotionError, UsageError
@@ -95,8 +95,7 @@ def prepare_run(
         raise ConfigError(f"SCENARIO: {exc}") from None
     switch = [f"controller.type={controller}"] if controller is not None else []
     sets = [*switch, *overrides, *([f"seed={seed}"] if seed is not None else [])]
-    data, retyped = retype_sections(data, sets)
-    data = apply_overrides(data, sets)
+    data, retyped = with_overrides(data, sets)
     flags, drawn = _flags(data, record, gui)
     config = load_run(apply_overrides(data, flags), file_dir)
     check_inputs(config.scenario, "scenario")

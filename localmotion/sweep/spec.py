@@ -13,6 +13,7 @@ A benchmark file (YAML or TOML) looks like::
       - lesson                       # a built-in kinematic scenario ...
       - my_scenario.yaml             # ... a scenario or run file (its scenario part),
       - {file: road.yaml, name: road, seeds: [0]}  # relative to this file (own seeds) ...
+      - {file: road.yaml, name: car, set: {ego.max_speed_mps: 20}}  # ... fields set as --set
       - type: kinematic              # ... or an inline scenario (optional `name`)
         path: {type: circle, radius_m: 3}
     seeds: [0, 1, 2]
@@ -34,6 +35,7 @@ scenarios only.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import json
 import math
@@ -46,6 +48,8 @@ from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from localmotion.config.loading import (
     ConfigError,
+    Retyped,
+    assign,
     check_inputs,
     check_speed,
     load_resolved,
@@ -230,11 +234,14 @@ def resolve_benchmark(data: dict[str, Any], base_dir: FilePath, default_name: st
     scen: list[PlannedScenario] = []
     skipped: list[str] = []
     unperturbed: list[str] = []  # scenarios whose backend has no perturbation
+    retyped: list[str] = []
     for index, entry in enumerate(bench.scenarios):
-        resolved = _scenario(entry, index, base_dir, bench, skipped, unperturbed)
+        found = _scenario_entry(entry, index, base_dir)
+        retyped += [f"scenario '{found.label}': {r.note()}" for r in found.retyped]
+        resolved = _scenario(found, index, bench, skipped, unperturbed)
         if resolved is not None:
             scen.append(resolved)
-    notes = [
+    notes = retyped + [
         f"perturbation does not apply to {', '.join(unperturbed)} (their backends have none)"
     ] * bool(unperturbed)
     if not scen:
@@ -486,6 +493,7 @@ class _ScenarioEntry:
     data: dict[str, Any]  # the scenario mapping
     folder: FilePath  # where its relative paths start
     seeds: Any = None  # its own seeds, if the entry gives them
+    retyped: tuple[Retyped, ...] = ()  # the sections its `set` gave another type
 
 
 def _scenario_entry(entry: Entry, index: int, base_dir: FilePath) -> _ScenarioEntry:
@@ -493,14 +501,15 @@ def _scenario_entry(entry: Entry, index: int, base_dir: FilePath) -> _ScenarioEn
     loc = f"scenarios[{index}]"
     _check_entry(entry, loc, "a built-in scenario name, a file")
     if isinstance(entry, dict) and "type" not in entry and "file" in entry:
-        extra = sorted(set(entry) - {"file", "name", "seeds"})
+        extra = sorted(set(entry) - {"file", "name", "seeds", "set"})
         if extra:
             raise ConfigError(
-                f"{loc}.{extra[0]}: unknown key. Allowed with 'file': file, name, seeds"
+                f"{loc}.{extra[0]}: unknown key. Allowed with 'file': file, name, seeds, set"
             )
         inner = _scenario_entry(str(entry["file"]), index, base_dir)
         label = str(entry.get("name") or inner.label)
-        return _ScenarioEntry(label, inner.data, inner.folder, entry.get("seeds"))
+        data, retyped = _with_set(inner.data, entry.get("set"), f"{loc}.set")
+        return _ScenarioEntry(label, data, inner.folder, entry.get("seeds"), retyped)
     if isinstance(entry, dict):
         data = dict(entry)
         name, seeds = data.pop("name", None), data.pop("seeds", None)
@@ -516,6 +525,21 @@ def _scenario_entry(entry: Entry, index: int, base_dir: FilePath) -> _ScenarioEn
             f"{keys})"
         )
     return _ScenarioEntry(label, data["scenario"], folder or base_dir)
+
+
+def _with_set(
+    scenario: dict[str, Any], fields: Any, loc: str
+) -> tuple[dict[str, Any], tuple[Retyped, ...]]:
+    """The scenario of a file entry with its `set` fields ({dotted key: value}, as `--set`
+    sets them: a section given another `type` keeps the keys that type has too), and the
+    sections given another type."""
+    if fields is None:
+        return scenario, ()
+    if not isinstance(fields, dict) or not fields:
+        raise ConfigError(f"{loc}: expected a mapping of dotted keys to values (got {fields!r})")
+    made = [(["scenario", *str(k).split(".")], v, f"{loc}.{k}") for k, v in fields.items()]
+    data, retyped = assign({"scenario": copy.deepcopy(scenario)}, made)
+    return data["scenario"], tuple(retyped)
 
 
 _SEEDS = TypeAdapter(list[seed_field("An episode seed.")])  # type: ignore[misc]
@@ -546,15 +570,13 @@ def _unavailable(kind: str) -> str | None:
 
 
 def _scenario(
-    entry: Entry,
+    found: _ScenarioEntry,
     index: int,
-    base_dir: FilePath,
     bench: BenchmarkFile,
     skipped: list[str],
     unperturbed: list[str],
 ) -> PlannedScenario | None:
     loc = f"scenarios[{index}]"
-    found = _scenario_entry(entry, index, base_dir)
     label, data = found.label, found.data
     seeds = _own_seeds(found.seeds, loc, bench.seeds)
     kind = str(data.get("type"))

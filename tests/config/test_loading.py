@@ -8,7 +8,7 @@ import pytest
 
 from localmotion.backends.kinematic import KinematicScenario
 from localmotion.config import ConfigError, apply_overrides, load_run, read_config_file
-from localmotion.config.loading import Retyped, retype_sections
+from localmotion.config.loading import Retyped, with_overrides
 
 RUN_YAML = """
 seed: 3
@@ -153,13 +153,13 @@ def test_switching_controller_keeps_only_the_keys_it_has() -> None:
         "scenario": {"type": "kinematic"},
         "controller": {"type": "pure_pursuit", "target_speed_mps": 2.0, "lookahead_gain_s": 0.5},
     }
-    switched, retyped = retype_sections(data, ["controller.type=stanley"])
-    run = load_run(apply_overrides(switched, ["controller.type=stanley"]))
+    switched, retyped = with_overrides(data, ["controller.type=stanley"])
+    run = load_run(switched)
     assert run.controller.type == "stanley"
     assert run.controller.target_speed_mps == 2.0
     kept = ("target_speed_mps",)
     assert retyped == [Retyped("controller", "stanley", kept, ("lookahead_gain_s",))]
-    same, none = retype_sections(data, ["controller.type=pure_pursuit"])
+    same, none = with_overrides(data, ["controller.type=pure_pursuit"])
     assert load_run(same).controller.lookahead_gain_s == 0.5 and none == []
 
 
@@ -173,7 +173,7 @@ def test_a_vehicle_given_another_type_keeps_the_keys_it_has_whatever_the_order()
         vehicle = load_run(apply_overrides(lesson, order)).scenario.vehicle
         assert vehicle.type == "single_track" and vehicle.max_steer_rad == 0.5
         assert vehicle.parameters == "bmw_320i"
-    _, retyped = retype_sections(lesson, sets)
+    _, retyped = with_overrides(lesson, sets)
     assert retyped == [
         Retyped("scenario.vehicle", "single_track", ("max_steer_rad",), ("wheelbase_m",))
     ]

@@ -106,6 +106,18 @@ CASES = [
         {**GOOD, "scenarios": [{"type": "kinematic", "name": "x" * 300}]},
         "is 300 characters long; at most 120 are allowed; give it another `name`",
     ),
+    (
+        {**GOOD, "scenarios": [{"file": "lesson", "set": ["vehicle.type=unicycle"]}]},
+        "scenarios[0].set: expected a mapping of dotted keys to values (got [",
+    ),
+    (
+        {**GOOD, "scenarios": [{"file": "lesson", "set": {"vehicle.wheelbse_m": 1.0}}]},
+        "scenarios[0].vehicle.wheelbse_m: unknown key. Did you mean 'wheelbase_m'?",
+    ),
+    (
+        {**GOOD, "scenarios": [{"file": "lesson", "sett": {}}]},
+        "scenarios[0].sett: unknown key. Allowed with 'file': file, name, seeds, set",
+    ),
 ]
 
 
@@ -117,6 +129,20 @@ def test_a_bad_benchmark_is_a_config_error(tmp_path: Path, data: dict, message: 
     text = str(info.value)
     assert message in text
     assert "\n" not in text and text.startswith(str(bench))
+
+
+def test_a_file_entry_sets_fields_of_its_scenario_as_set_does(tmp_path: Path) -> None:
+    car = {"vehicle.parameters": "bmw_320i", "vehicle.type": "single_track"}
+    data = {**GOOD, "scenarios": ["lesson", {"file": "lesson", "name": "car", "set": car}]}
+    plan = load_benchmark(write_benchmark(tmp_path, data))
+    robot, bmw = (s.config.vehicle for s in plan.episodes.scenarios)
+    assert robot.type == "bicycle" and robot.wheelbase_m == 0.33
+    assert bmw.type == "single_track" and bmw.parameters == "bmw_320i"
+    assert bmw.max_steer_rad == robot.max_steer_rad  # kept: single_track has it too
+    assert plan.notes[0] == (
+        "scenario 'car': scenario.vehicle is now single_track: it keeps max_curvature_1pm, "
+        "max_steer_rad; single_track has no wheelbase_m, not used"
+    )
 
 
 def test_the_cli_prints_one_line_exits_2_and_runs_nothing(tmp_path: Path) -> None:
