@@ -58,3 +58,27 @@ def test_actuators_on_the_sumo_ego_are_refused_not_ignored(tmp_path: Path) -> No
     done = _run(tmp_path, {"wheelbase_m": car_parameters("bmw_320i").wheelbase_m, "model": model})
     assert done.returncode == 2
     assert "the SUMO backend applies no actuators or sensing" in done.stderr
+
+
+def test_a_slow_steering_car_is_slowed_where_the_city_s_bends_ask_more_than_it_steers(
+    tmp_path: Path,
+) -> None:
+    # CommonRoad's BMW turns its wheels at 0.4 rad/s at most; on this route adaptive pure
+    # pursuit left the lane 18 s in (off_road, 9 m off) until the bends' speed counted it.
+    from tests.backends.luxembourg import luxembourg_folder
+
+    ego = {"wheelbase_m": car_parameters("bmw_320i").wheelbase_m}
+    sets = [f"scenario.ego.wheelbase_m={ego['wheelbase_m']}"]
+    sets += ["scenario.ego.model.type=single_track", "scenario.ego.model.parameters=bmw_320i"]
+    command = [str(luxembourg_folder() / "luxembourg.yaml"), "-c", "adaptive_pure_pursuit"]
+    command += ["--seed", "0", *(f"--set={s}" for s in sets)]
+    done = subprocess.run(
+        [sys.executable, "-m", "localmotion", "run", *command, "-o", str(tmp_path), "--no-plot"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stderr
+    metrics = json.loads((tmp_path / "metrics.json").read_text())["metrics"]
+    assert metrics["status"] == "goal" and metrics["collisions"] == 0
+    assert metrics["max_cross_track_m"] < 0.5  # 0.19 m measured

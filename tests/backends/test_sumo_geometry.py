@@ -3,6 +3,7 @@ lanes, and no steering chatter from a lane polyline's kinks."""
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import math
 
@@ -11,8 +12,17 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from localmotion.backends.sumo.network import TURN_LATERAL_ACCEL_MPS2, curve_limits
-from localmotion.backends.sumo.smoothing import FREE_SHIFT_M, RADIUS_MARGIN, smooth_corners
+from localmotion.backends.sumo.network import (
+    STEERING_RATE_SHARE,
+    TURN_LATERAL_ACCEL_MPS2,
+    curve_limits,
+)
+from localmotion.backends.sumo.smoothing import (
+    FREE_SHIFT_M,
+    RADIUS_MARGIN,
+    Turning,
+    smooth_corners,
+)
 from localmotion.cli.main import core_commands
 from localmotion.geometry import Path
 from localmotion.geometry.polyline import arclengths, points_at
@@ -124,6 +134,35 @@ def test_a_bend_is_limited_to_its_turn_speed_and_a_straight_is_not() -> None:
     assert 50.0 < bend.start_s_m < 52.0 and s_arc + 1.6 < bend.end_s_m < s_arc + 3.6
     assert curve_limits(points, 3.6, bend.speed_mps - 0.01) == ()  # no bend tighter
     assert curve_limits(np.array([[0.0, 0.0], [40.0, 0.0], [90.0, 0.0]]), 3.6, 13.89) == ()
+
+
+def _curvature_path(pieces: list[tuple[float, float, float]], step_m: float = 0.25) -> np.ndarray:
+    """Points of a path whose curvature runs linearly from k0 to k1 over each (length, k0,
+    k1) piece [m, 1/m], heading +x from the origin."""
+    kappa = np.concatenate(
+        [np.linspace(k0, k1, int(length / step_m), endpoint=False) for length, k0, k1 in pieces]
+    )
+    heading = np.concatenate([[0.0], np.cumsum(kappa * step_m)])
+    steps = step_m * np.column_stack([np.cos(heading), np.sin(heading)])
+    return np.vstack([[[0.0, 0.0]], np.cumsum(steps, axis=0)])
+
+
+def test_a_bend_is_limited_where_its_curvature_changes_faster_than_the_steering_follows() -> None:
+    # An S whose curvature swings from +0.05 to -0.05 1/m over 5 m (dκ/ds = 0.02 1/m²), eased
+    # in and out over 20 m (0.0025 1/m²): v = 0.75 · 0.4 / (2.5 · 0.02) = 6 m/s at the swing
+    # for a car steering at 0.4 rad/s, under the 10.5 m/s its radius allows.
+    s_path = [(30, 0, 0), (20, 0, 0.05), (10, 0.05, 0.05), (5, 0.05, -0.05)]
+    points = _curvature_path([*s_path, (10, -0.05, -0.05), (20, -0.05, 0), (30, 0, 0)])
+    assert STEERING_RATE_SHARE == 0.75
+    car = Turning(5.0, 1.8, 3.6, wheelbase_m=2.5, max_steer_rate_radps=0.4)
+    slowest = min(b.speed_mps for b in curve_limits(points, 3.6, 13.89, steering=car))
+    assert slowest == pytest.approx(6.0, rel=0.03)
+    radius_mps = math.sqrt(TURN_LATERAL_ACCEL_MPS2 / 0.05)
+    alone = min(b.speed_mps for b in curve_limits(points, 3.6, 13.89 * 2))
+    assert alone == pytest.approx(radius_mps, rel=0.01)  # the radius's speed without steering
+    quick = dataclasses.replace(car, max_steer_rate_radps=1.2)  # 18 m/s at the swing
+    quickest = min(b.speed_mps for b in curve_limits(points, 3.6, 13.89 * 2, steering=quick))
+    assert quickest == pytest.approx(radius_mps, rel=0.01)
 
 
 @pytest.mark.skipif(not HAS_SUMO, reason="needs the sumo extra")

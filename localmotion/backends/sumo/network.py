@@ -61,6 +61,11 @@ JUNCTION_NEAR_M = 10.0  # a refused turn this close to a junction's passage is n
 FRONT_WINDOW_M = 20.0  # the front's offset from its line is looked for this near it [m]
 TURN_LATERAL_ACCEL_MPS2 = 5.5  # a bend is driven at v = √(a·R): netconvert's turn rule [m/s²]
 BEND_WINDOW_M = 4.0  # a bend's radius is its turn averaged over this length, about a car's [m]
+# A bend's change of curvature may ask this share of the ego's steering rate at its speed; the
+# rest is the law's, to correct its errors. Without the bound, CommonRoad's BMW (0.4 rad/s)
+# left Luxembourg's lanes on 3 of 4 routes with adaptive pure pursuit; with 0.75, on none, the
+# routes taking 3-33 % longer (0.5: none, 11-69 % longer); docs/backends/sumo.md.
+STEERING_RATE_SHARE = 0.75
 
 
 @dataclass(frozen=True, slots=True)
@@ -321,13 +326,14 @@ class _PathBuilder:
         self.lane_changes = [(place(a), place(b)) for a, b in self.lane_changes]
         self.front = _front_line(done, trace)
 
-    def curves(self, lead_m: float) -> tuple[CurveLimit, ...]:
+    def curves(self, ego: Turning) -> tuple[CurveLimit, ...]:
         """The bends of the path's lanes (`curve_limits`); a junction's turns keep the speed
-        of its internal lanes, which netconvert has already limited by the same rule."""
+        of its internal lanes, which netconvert has already limited by the same rule, but not
+        the steering rate they ask for, which is the ego's own."""
         points = np.asarray(self.points)
         lane = np.searchsorted(self.limit_s, arclengths(points), side="right") - 1
         plain = ~np.char.startswith(np.asarray(self.lanes)[np.maximum(lane, 0)], ":")
-        return curve_limits(points, lead_m, max(self.limits), plain)
+        return curve_limits(points, ego.lead_m, max(self.limits), plain, steering=ego)
 
     def _refuse_tight(self, done: Smoothed, ego: Turning, edges: Sequence[str], field: str) -> None:
         """A `SumoInputError` if a corner of `done` is tighter than the share of the ego's radius
@@ -408,7 +414,7 @@ def build_reference(
     curves: tuple[CurveLimit, ...] = ()
     if ego is not None:
         build.smooth(ego, edges, field)
-        curves = build.curves(ego.lead_m)
+        curves = build.curves(ego)
     path = _trimmed(np.asarray(build.points), trim_end_m, edges, field)
     return Reference(
         path,
@@ -424,28 +430,51 @@ def build_reference(
 
 
 def curve_limits(
-    points: np.ndarray, lead_m: float, top_mps: float, counted: np.ndarray | None = None
+    points: np.ndarray,
+    lead_m: float,
+    top_mps: float,
+    counted: np.ndarray | None = None,
+    steering: Turning | None = None,
 ) -> tuple[CurveLimit, ...]:
-    """The bends of the rear axle's path `points` that allow less than `top_mps` at an average
-    lateral acceleration of `TURN_LATERAL_ACCEL_MPS2`, each a run of vertices at its tightest
-    radius (a vertex's: `BEND_WINDOW_M` over the path's turn within that length centred on
-    it, as netconvert averages a turn over its lane), counting the turns of the vertices
-    `counted` (all if None); `lead_m` the front's lead [m]."""
+    """The bends of the rear axle's path `points` that allow less than `top_mps`, each a run
+    of vertices at its slowest: at an average lateral acceleration of
+    `TURN_LATERAL_ACCEL_MPS2` on a vertex's radius (`BEND_WINDOW_M` over the path's turn
+    within that length centred on it, as netconvert averages a turn over its lane), counting
+    the turns of the vertices `counted` (all if None); and, for a `steering` ego, where the
+    curvature κ changes along the path faster than `STEERING_RATE_SHARE` of its steering rate
+    follows at the speed, v = share·δ̇_max / (L·|dκ/ds|) (δ ≈ L·κ), at every vertex; `lead_m`
+    the front's lead [m]."""
     chord, s_m = np.diff(points, axis=0), arclengths(points)
     heading = np.arctan2(chord[:, 1], chord[:, 0])
-    turn = np.abs((np.diff(heading) + math.pi) % (2.0 * math.pi) - math.pi)
-    if counted is not None:
-        turn = np.where(counted[1:-1], turn, 0.0)
-    turned = np.concatenate([[0.0], np.cumsum(turn), [turn.sum()]])  # by each point [rad]
-    half_m = 0.5 * BEND_WINDOW_M
-    window = np.interp(s_m + half_m, s_m, turned) - np.interp(s_m - half_m, s_m, turned)
-    speed_mps = np.sqrt(TURN_LATERAL_ACCEL_MPS2 * BEND_WINDOW_M / np.maximum(window, 1e-12))
+    turn = (np.diff(heading) + math.pi) % (2.0 * math.pi) - math.pi  # signed [rad]
+    counts = np.ones_like(turn, dtype=bool) if counted is None else counted[1:-1]
+    speed_mps = _turn_speeds(s_m, np.where(counts, np.abs(turn), 0.0))
+    if steering is not None and steering.wheelbase_m > 0.0:
+        kappa = _window_turns(s_m, turn) / BEND_WINDOW_M
+        rate = STEERING_RATE_SHARE * steering.max_steer_rate_radps / steering.wheelbase_m
+        changing = np.maximum(np.abs(np.gradient(kappa, s_m)), 1e-12)
+        speed_mps = np.minimum(speed_mps, rate / changing)
     bent = np.flatnonzero(speed_mps < top_mps)
     runs = np.split(bent, np.flatnonzero(np.diff(bent) > 1) + 1) if bent.size else []
     return tuple(
         CurveLimit(float(s_m[run[0]]), float(s_m[run[-1]]) + lead_m, float(speed_mps[run].min()))
         for run in runs
     )
+
+
+def _window_turns(s_m: np.ndarray, turn: np.ndarray) -> np.ndarray:
+    """The path's turn [rad] within `BEND_WINDOW_M` centred on each point, from the turns at
+    its inner vertices."""
+    turned = np.concatenate([[0.0], np.cumsum(turn), [turn.sum()]])  # by each point [rad]
+    half_m = 0.5 * BEND_WINDOW_M
+    return np.interp(s_m + half_m, s_m, turned) - np.interp(s_m - half_m, s_m, turned)
+
+
+def _turn_speeds(s_m: np.ndarray, turn: np.ndarray) -> np.ndarray:
+    """Each point's speed [m/s] at `TURN_LATERAL_ACCEL_MPS2` on its window's radius, from the
+    (unsigned) turns at the inner vertices."""
+    window = _window_turns(s_m, turn)
+    return np.sqrt(TURN_LATERAL_ACCEL_MPS2 * BEND_WINDOW_M / np.maximum(window, 1e-12))
 
 
 def _front_line(done: Smoothed, trace: Trace) -> FrontLine:

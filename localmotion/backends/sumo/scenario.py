@@ -27,6 +27,7 @@ from localmotion.backends.sumo.inputs import input_files, prepare
 from localmotion.backends.sumo.options import check_extra_args
 from localmotion.backends.sumo.smoothing import Turning
 from localmotion.control import BicycleConfig, KinematicSingleTrackConfig, SingleTrackConfig
+from localmotion.control.dynamics import plant
 from localmotion.control.traffic import DriverConfig
 from localmotion.interfaces import ScenarioConfig
 from localmotion.interfaces.backend import ROAD_GOAL_DESCRIPTION, GoalConfig, drive_through_goal
@@ -134,10 +135,17 @@ class EgoConfig(_Model):
         )
 
     def turning(self) -> Turning:
-        """How tight the ego turns (the rear axle: wheelbase / tan(max steer)), its width and
-        where its front bumper is."""
+        """How tight the ego turns (the rear axle: wheelbase / tan(max steer)), its width,
+        where its front bumper is, and its wheelbase and steering rate (its model's)."""
+        model = self.model
+        steering = None if model is None else plant(model).steering
+        rate_radps = steering.max_steer_rate_radps if steering else self.max_steer_rate_radps
         return Turning(
-            self.wheelbase_m / math.tan(self.max_steer_rad), self.width_m, self.bumper_ahead_m
+            self.wheelbase_m / math.tan(self.max_steer_rad),
+            self.width_m,
+            self.bumper_ahead_m,
+            self.wheelbase_m,
+            rate_radps,
         )
 
     @property

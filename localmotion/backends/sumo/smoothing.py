@@ -66,6 +66,8 @@ class Turning:
     min_radius_m: float  # the rear axle's tightest radius, wheelbase / tan(max steer) [m]
     width_m: float  # [m]
     lead_m: float = 0.0  # rear axle to the front bumper [m]
+    wheelbase_m: float = 0.0  # [m]
+    max_steer_rate_radps: float = math.inf  # how fast its wheels can turn [rad/s]
 
     @property
     def front_min_radius_m(self) -> float:
