@@ -238,6 +238,42 @@ def test_generated_network_runs_through_the_cli(
     assert np.all(np.isfinite(log["x_m"]))
 
 
+def test_the_ego_stays_on_sumo_s_lanes_where_a_junction_splits_its_straight_lanes(
+    tmp_path: Path,
+) -> None:
+    """A 3 x 3 two-lane grid re-imported with `netconvert --lefthand` gives the straight
+    connections of each lane their own internal edge (lane 1 straight on through :B0_7 here,
+    lane 0 through :B0_5). SUMO maps a moveToXY ego on its route only onto the first of them,
+    so an ego crossing on lane 1 was off every lane, unseen by the traffic, for the whole
+    junction: before the reference path kept to the lanes SUMO maps, this episode ended
+    `off_road` at the junction."""
+    grid, left = tmp_path / "grid.net.xml", tmp_path / "left.net.xml"
+    for tool, args in (
+        ("netgenerate", ["--grid", "--grid.number", "3", "--grid.length", "120",
+                         "--default.lanenumber", "2", "--default.speed", "13.89",
+                         "--no-turnarounds", "true", "--default.junctions.radius", "6",
+                         "-o", str(grid)]),
+        ("netconvert", ["-s", str(grid), "--lefthand", "true", "-o", str(left)]),
+    ):
+        exe = Path(sys.executable).with_name(tool)
+        done = subprocess.run([str(exe), *args], capture_output=True, text=True,
+                              timeout=TIMEOUT_S)
+        assert done.returncode == 0, done.stderr
+    net = load_net(left)
+    straight = {
+        c.getFromLane().getIndex(): c.getViaLaneID()
+        for c in net.getEdge("A0B0").getOutgoing()[net.getEdge("B0C0")]
+    }
+    assert straight[0].rsplit("_", 1)[0] != straight[1].rsplit("_", 1)[0]  # split, as said
+    (tmp_path / "run.yaml").write_text(
+        "scenario:\n  type: sumo\n  net_file: left.net.xml\n  route_edges: [A0B0, B0C0]\n"
+        "  depart_lane: 1\n  time_limit_s: 60\n" + CONTROLLER_YAML
+    )
+    info, _ = run_cli(tmp_path / "run.yaml", "pure_pursuit", tmp_path / "out")
+    assert info["metrics"]["status"] == "goal", info["error"]
+    assert "off_lane" not in {name for _, name in info["events"]}
+
+
 def test_sumocfg_with_an_ego_vehicle_of_its_routes(
     user_net: tuple[Path, list[str]], tmp_path: Path
 ) -> None:

@@ -500,10 +500,38 @@ def _usable(edge: Any) -> list[int]:
     return [i for i, lane in enumerate(edge.getLanes()) if lane.allows(VEHICLE_CLASS)]
 
 
-def _connected_lanes(edge: Any, lane_index: int, next_edge: Any) -> list[int]:
-    """Lane indices of `next_edge` that lane `lane_index` of `edge` connects to."""
+def _connected_lanes(net: Any, edge: Any, lane_index: int, next_edge: Any) -> list[int]:
+    """Lane indices of `next_edge` that lane `lane_index` of `edge` connects to through the
+    junction lanes SUMO places the ego on (`_mapped_junction_edge`)."""
     lane = edge.getLane(lane_index)
-    return sorted(c.getToLane().getIndex() for c in lane.getOutgoing() if c.getTo() == next_edge)
+    mapped = _mapped_junction_edge(net, edge, next_edge)
+    return sorted(
+        c.getToLane().getIndex()
+        for c in lane.getOutgoing()
+        if c.getTo() == next_edge and (mapped is None or _via_edge_id(net, c) == mapped)
+    )
+
+
+def _mapped_junction_edge(net: Any, edge: Any, next_edge: Any) -> str | None:
+    """The one internal edge between `edge` and `next_edge` on which `moveToXY(keepRoute=3)`
+    finds the ego (SUMO's `MSEdge::getInternalFollowingEdge`: the via of the first lane, in
+    index order, whose link to `next_edge` a car may use); None without internal lanes. Where
+    netconvert gives the lanes' connections separate internal edges (it did on a network
+    re-imported with `--lefthand`), SUMO maps an ego crossing on another one onto none: it is off
+    every lane, and unseen by the traffic, until the next edge."""
+    for lane in edge.getLanes():
+        for conn in lane.getOutgoing():
+            if conn.getTo() != next_edge:
+                continue
+            if not conn.getViaLaneID():
+                return None
+            if net.getLane(conn.getViaLaneID()).allows(VEHICLE_CLASS):
+                return _via_edge_id(net, conn)
+    return None
+
+
+def _via_edge_id(net: Any, conn: Any) -> str:
+    return str(net.getLane(conn.getViaLaneID()).getEdge().getID())
 
 
 _Choices = list[dict[int, tuple[int, int | None]]]  # per edge: entry lane -> (exit, next entry)
@@ -513,7 +541,7 @@ def _plan_lanes(
     net: Any, edges: Sequence[str], depart_lane: int | str, field: str
 ) -> list[tuple[int, int]]:
     """(entry lane, exit lane) per edge with the fewest lane changes."""
-    cost, choice = _lane_change_costs([net.getEdge(e) for e in edges])
+    cost, choice = _lane_change_costs(net, [net.getEdge(e) for e in edges])
     lane = _start_lane(cost[0], edges, depart_lane, field)
     plan = []
     for options in choice:
@@ -523,7 +551,7 @@ def _plan_lanes(
     return plan
 
 
-def _lane_change_costs(objs: Sequence[Any]) -> tuple[list[dict[int, float]], _Choices]:
+def _lane_change_costs(net: Any, objs: Sequence[Any]) -> tuple[list[dict[int, float]], _Choices]:
     """cost[k][a]: fewest lane changes from entering edge k on lane a to the route's end, and
     the choice that achieves it, by dynamic programming from the last edge back."""
     n = len(objs)
@@ -539,7 +567,7 @@ def _lane_change_costs(objs: Sequence[Any]) -> tuple[list[dict[int, float]], _Ch
                 if k == n - 1:
                     candidates.append((abs(a - d), abs(a - d), d, -1))
                     continue
-                for b in _connected_lanes(objs[k], d, objs[k + 1]):
+                for b in _connected_lanes(net, objs[k], d, objs[k + 1]):
                     if b in cost[k + 1]:
                         candidates.append((abs(a - d) + cost[k + 1][b], abs(a - d), d, b))
             if candidates:
