@@ -139,10 +139,6 @@ class Reference:
         end_m = self.limit_s_m[k + 1] if k + 1 < len(self.limit_s_m) else self.path.length_m
         return start_m + LANE_CHANGE_SPAN[0] * (end_m - start_m)
 
-    def edge_at(self, s_m: float) -> str:
-        """The edge (or internal edge) the path is on at arclength `s_m`."""
-        return self.lane_at(s_m).rpartition("_")[0]
-
     def limits_ahead(
         self, s_m: float, horizon_m: float, factor: float = 1.0
     ) -> tuple[SpeedLimit, ...]:
