@@ -7,11 +7,14 @@ docs/about-docs.md, "Property-based tests").
 
 from __future__ import annotations
 
+import math
 import os
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
+from localmotion.geometry import Path
 from localmotion.plugins import controllers
 
 # Every run draws the same examples (derandomize) and nothing is read from or saved to a
@@ -35,3 +38,12 @@ def controller_names() -> list[str]:
 def cli_env(monkeypatch: pytest.MonkeyPatch) -> None:
     """A CLI environment without plugin blocking."""
     monkeypatch.delenv("LOCALMOTION_BLOCK_PLUGINS", raising=False)
+
+
+def recorded_track(rng: np.random.Generator) -> tuple[Path, Path]:
+    """(A recording, the line it recorded): a 60 m S sampled every 0.5 m with 5 cm of noise,
+    and at 15, 30 and 45 m twelve samples logged while the recorder stood still."""
+    line = [(s, 3.0 * math.sin(s / 10.0)) for s in np.arange(0.0, 60.0, 0.5)]
+    samples = [p for p in line for _ in range(12 if p[0] in (15.0, 30.0, 45.0) else 1)]
+    noisy = np.asarray(samples) + rng.normal(0.0, 0.05, (len(samples), 2))
+    return Path(noisy), Path(line)

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from localmotion.geometry.path import BOUND_MARGIN_M, SKIP_SHARE, TANGENT_JUMPS
+from localmotion.geometry.path import BOUND_MARGIN_M, DETOUR_M, SKIP_SHARE, TANGENT_JUMPS
 from localmotion.geometry.pose import arc_curvature
 
 PROJECTION = ("x", "y", "s", "segment", "distance", "lateral", "beyond")
@@ -187,25 +187,65 @@ def descend(seg, s_vertex, i: int, along_i: float, lo: int, hi: int, x: float, y
 
 
 def polish(seg: np.ndarray, i: int, along: float, x: float, y: float) -> tuple[int, float]:
-    """`Path._nearest`'s walk: neighbours while strictly closer, back then on."""
+    """`Path._nearest`'s walk: neighbours while strictly closer, back then on; from a vertex,
+    on past a tangle (`past_detour`)."""
     n = seg.shape[0]
     dx = x - (seg[i, 0] + along * seg[i, 2])
     dy = y - (seg[i, 1] + along * seg[i, 3])
     best = dx * dx + dy * dy
-    for step in (-1, 1):
-        j = i + step
-        while 0 <= j < n:
-            length = seg[j, 4]
-            a = along_segment(seg, j, x, y)
-            a = 0.0 if a < 0.0 else length if length < a else a
-            dx = x - (seg[j, 0] + a * seg[j, 2])
-            dy = y - (seg[j, 1] + a * seg[j, 3])
-            dist = dx * dx + dy * dy
-            if dist >= best:
-                break
-            i, along, best = j, a, dist
-            j += step
+    while True:
+        for step in (-1, 1):
+            j = i + step
+            while 0 <= j < n:
+                length = seg[j, 4]
+                a = along_segment(seg, j, x, y)
+                a = 0.0 if a < 0.0 else length if length < a else a
+                dx = x - (seg[j, 0] + a * seg[j, 2])
+                dy = y - (seg[j, 1] + a * seg[j, 3])
+                dist = dx * dx + dy * dy
+                if dist >= best:
+                    break
+                i, along, best = j, a, dist
+                j += step
+        if 0.0 < along < seg[i, 4]:
+            break
+        j, a, dist = past_detour(seg, i, along, best, x, y)
+        if j < 0:
+            break
+        i, along, best = j, a, dist
     return i, along
+
+
+def past_detour(seg, i: int, along: float, best: float, x: float, y: float):
+    """`Path._past_detour`: (segment, foot, squared distance), segment -1 for none."""
+    n = seg.shape[0]
+    if along >= seg[i, 4]:
+        vertex = i + 1
+    elif along <= 0.0 < i:
+        vertex = i
+    else:
+        return -1, 0.0, 0.0
+    if vertex + 1 >= n:
+        return -1, 0.0, 0.0
+    if seg[vertex - 1, 2] * seg[vertex, 2] + seg[vertex - 1, 3] * seg[vertex, 3] >= 0.0:
+        return -1, 0.0, 0.0
+    cx, cy = seg[vertex, 0], seg[vertex, 1]
+    j = vertex + 1
+    while j < n:
+        if (seg[j, 0] - cx) * (seg[j, 0] - cx) + (seg[j, 1] - cy) * (seg[j, 1] - cy) > (
+            DETOUR_M * DETOUR_M
+        ):
+            return -1, 0.0, 0.0
+        length = seg[j, 4]
+        a = along_segment(seg, j, x, y)
+        a = 0.0 if a < 0.0 else length if length < a else a
+        dx = x - (seg[j, 0] + a * seg[j, 2])
+        dy = y - (seg[j, 1] + a * seg[j, 3])
+        dist = dx * dx + dy * dy
+        if dist < best:
+            return j, a, dist
+        j += 1
+    return -1, 0.0, 0.0
 
 
 def project_near(seg, s_vertex, x: float, y: float, hint: int, window_m: float, out):

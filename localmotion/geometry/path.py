@@ -29,6 +29,11 @@ _DUPLICATE_TOLERANCE_M = 1e-12  # consecutive points closer than this are one po
 SKIP_SHARE = 0.9
 TANGENT_JUMPS = 3  # jumps along the tangent before a local search falls back to bisection
 BOUND_MARGIN_M = 1.0  # far beyond rounding: see `Path._descend` [m]
+# From a foot at a vertex where the path turns back, the path is looked along while it stays
+# this near the vertex: a recorder standing still logs a tangle of jitter there, which doubles
+# back on itself by centimetres, and its vertex nearest the vehicle, a local minimum of the
+# distance, trapped the progress (`Path._past_detour`) [m].
+DETOUR_M = 0.5
 
 
 class PathError(ConfigError):
@@ -495,7 +500,8 @@ class Path:
 
     def _nearest(self, i: int, along_m: float, x_m: float, y_m: float) -> Projection:
         """The projection from the foot `along_m` on segment i, moved to neighbouring segments
-        while they are strictly closer (made here where neither is: most calls).
+        while they are strictly closer (made here where neither is: most calls), and from a
+        foot at a vertex on past a tangle where the path turns back (`_past_detour`).
 
         On the inner side of a bend the feet on two adjacent segments can both be interior: two
         local minima a vertex apart. Only a strictly closer neighbour wins, so ties keep the
@@ -506,23 +512,63 @@ class Path:
         qx, qy = ax + along_m * ux, ay + along_m * uy
         dx, dy = x_m - qx, y_m - qy
         best, start = dx * dx + dy * dy, i
-        for step in (-1, 1):
-            j = i + step
-            while 0 <= j < count:
-                bx, by, vx, vy, length, _ = segments[j]
-                along_j = (x_m - bx) * vx + (y_m - by) * vy
-                along_j = 0.0 if along_j < 0.0 else length if length < along_j else along_j
-                ex, ey = x_m - (bx + along_j * vx), y_m - (by + along_j * vy)
-                dist_j = ex * ex + ey * ey
-                if dist_j >= best:
-                    break
-                i, along_m, best = j, along_j, dist_j
-                j += step
+        while True:
+            for step in (-1, 1):
+                j = i + step
+                while 0 <= j < count:
+                    bx, by, vx, vy, length, _ = segments[j]
+                    along_j = (x_m - bx) * vx + (y_m - by) * vy
+                    along_j = 0.0 if along_j < 0.0 else length if length < along_j else along_j
+                    ex, ey = x_m - (bx + along_j * vx), y_m - (by + along_j * vy)
+                    dist_j = ex * ex + ey * ey
+                    if dist_j >= best:
+                        break
+                    i, along_m, best = j, along_j, dist_j
+                    j += step
+            if 0.0 < along_m < segments[i][4]:  # inside the segment: no vertex to look past
+                break
+            past = self._past_detour(i, along_m, best, x_m, y_m)
+            if past is None:
+                break
+            i, along_m, best = past
         if i != start or i == 0 or i == count - 1:
             return self._projection(i, along_m, x_m, y_m)
         distance = math.hypot(dx, dy)
         lateral = math.copysign(distance, ux * dy - uy * dx)
         return _NEW(Projection, (qx, qy, s0 + along_m, i, distance, lateral, 0.0))
+
+    def _past_detour(
+        self, i: int, along_m: float, best: float, x_m: float, y_m: float
+    ) -> tuple[int, float, float] | None:
+        """With the foot at a vertex (an end of segment i) where the path turns back by more
+        than 90°, the first of the segments after it that start within `DETOUR_M` of it that is
+        strictly closer: the vehicle has passed a tangle it cannot be on. None otherwise."""
+        segments, count = self._seg, self.num_segments
+        if along_m >= segments[i][4]:
+            vertex = i + 1
+        elif along_m <= 0.0 < i:
+            vertex = i
+        else:
+            return None
+        if vertex + 1 >= count:
+            return None
+        into, out = segments[vertex - 1], segments[vertex]
+        if into[2] * out[2] + into[3] * out[3] >= 0.0:
+            return None
+        cx, cy = out[0], out[1]
+        j = vertex + 1
+        while j < count:
+            bx, by, vx, vy, length, _ = segments[j]
+            if (bx - cx) * (bx - cx) + (by - cy) * (by - cy) > DETOUR_M * DETOUR_M:
+                return None
+            along_j = (x_m - bx) * vx + (y_m - by) * vy
+            along_j = 0.0 if along_j < 0.0 else length if length < along_j else along_j
+            ex, ey = x_m - (bx + along_j * vx), y_m - (by + along_j * vy)
+            dist_j = ex * ex + ey * ey
+            if dist_j < best:
+                return j, along_j, dist_j
+            j += 1
+        return None
 
     def _projection(self, i: int, along_m: float, x_m: float, y_m: float) -> Projection:
         ax, ay, ux, uy, length, s0 = self._seg[i]

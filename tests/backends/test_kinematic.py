@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import controller_names
+from conftest import controller_names, recorded_track
 
 from localmotion.backends.kinematic import SHAPE_NAMES, KinematicBackend, KinematicScenario
 from localmotion.backends.kinematic.backend import PerturbationConfig
@@ -31,6 +31,28 @@ def test_every_controller_completes_every_built_in_shape(name: str, shape: str) 
         assert np.all(np.isfinite(cols[column])), column
     assert result.metrics["completion"] > 0.98
     assert result.metrics["max_cross_track_m"] < 0.5
+
+
+@pytest.mark.parametrize("name", controller_names())
+def test_every_controller_drives_a_recorded_track_past_where_the_recorder_stood(
+    name: str,
+) -> None:
+    """A recorded drive, with the jitter of three stops (`recorded_track`): each of them kept
+    the progress at one of the jitter's vertices, and every built-in controller circled there
+    until `stuck`."""
+    track, _ = recorded_track(np.random.default_rng(3))
+    points = track.points.tolist()
+    run = load_run(
+        {
+            "scenario": {"type": "kinematic", "path": {"type": "waypoints", "points": points}},
+            "controller": {"type": name},
+        }
+    )
+    result = run_episode(
+        KinematicBackend(), run.scenario, controllers().get(name).cls(run.controller)
+    )
+    assert result.status.value == "goal", result.error
+    assert result.metrics["rms_cross_track_m"] < 0.25
 
 
 def test_seeded_perturbation_is_reproducible_and_differs_between_seeds() -> None:

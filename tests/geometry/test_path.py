@@ -8,6 +8,7 @@ import weakref
 
 import numpy as np
 import pytest
+from conftest import recorded_track
 
 from localmotion.backends.kinematic.shapes import CirclePath, FigureEightPath, HairpinPath
 from localmotion.errors import ConfigError
@@ -163,6 +164,30 @@ def test_global_search_would_jump_where_local_search_does_not() -> None:
     tracker = ProgressTracker(path)
     tracker.update(4.0, 0.0)
     assert tracker.update(x, y).s_m < path.length_m / 2
+
+
+def test_progress_passes_where_a_recorder_stood_still() -> None:
+    """Standing, the recorder left a tangle of jitter that doubles back on itself by
+    centimetres. Its vertex nearest a passing vehicle was a local minimum of the distance that
+    the local search never left: the progress stayed there while the vehicle drove on."""
+    track, line = recorded_track(np.random.default_rng(3))
+    tracker = ProgressTracker(track)
+    progress = [tracker.update(*line.point_at(float(s))) for s in np.arange(0.0, 60.0, 0.05)]
+    assert np.diff([p.s_m for p in progress]).min() > -0.2  # back and forth in a tangle only
+    assert max(p.distance_m for p in progress) < 0.2
+    assert progress[-1].s_m > track.length_m - 1.0
+
+
+def test_a_corner_that_turns_back_for_good_is_not_looked_past() -> None:
+    """Past a vertex where the path turns back by 171° and stays away, the nearest point stays
+    the vertex for a vehicle that overshoots it, however finely the leg after it is drawn."""
+    back = [(10.0 - 0.1 * k, 0.015 * k) for k in range(1, 101)]
+    path = Path([(0.0, 0.0), (10.0, 0.0), *back])
+    tracker = ProgressTracker(path)
+    tracker.update(9.0, 0.0)
+    for x in (10.2, 10.5, 11.0):
+        assert tracker.update(x, 0.1).s_m == pytest.approx(10.0)
+    assert tracker.update(9.0, 0.16).s_m == pytest.approx(11.0, abs=0.02)  # on the leg back
 
 
 def test_resampled_keeps_shape_and_length() -> None:

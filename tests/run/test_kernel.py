@@ -8,6 +8,7 @@ from bisect import bisect_left
 
 import numpy as np
 import pytest
+from conftest import recorded_track
 from hypothesis import assume, example, given
 from hypothesis import strategies as st
 
@@ -144,6 +145,26 @@ def test_project_near_is_path_project_near(
         expected.s_m,
     )
     assert out[4] == pytest.approx(expected.distance_m, rel=1e-15, abs=1e-15)
+
+
+def test_the_compiled_search_passes_a_recorder_s_tangle_as_path_does() -> None:
+    """Tick by tick past the jitter a recorder left standing still (looked past from a vertex
+    where the path turns back, `Path._past_detour`): the same segment and closest point."""
+    track, line = recorded_track(np.random.default_rng(3))
+    seg, s_vertex, _, _ = path_arrays(track)
+    out, hint = np.empty(7), 0
+    for s in np.arange(0.0, line.length_m, 0.05):
+        x, y = line.point_at(float(s))
+        expected = track.project_near(x, y, hint, 10.0)
+        _project_near(seg, s_vertex, x, y, hint, 10.0, out)
+        assert (int(out[3]), out[0], out[1], out[2]) == (
+            expected.segment,
+            expected.x_m,
+            expected.y_m,
+            expected.s_m,
+        )
+        hint = expected.segment
+    assert expected.s_m > track.length_m - 1.0
 
 
 @given(
