@@ -143,6 +143,14 @@ RUN_CASES: dict[str, tuple[dict[str, str | bytes], str]] = {
         {"run.yaml": _kinematic(path="{type: waypoints, file: wp.csv}"), "wp.csv": ""},
         "wp.csv: no waypoints",
     ),
+    "csv_header_without_x_and_y": (
+        {
+            "run.yaml": _kinematic(path="{type: waypoints, file: wp.csv}"),
+            "wp.csv": "time,lat,lon\n0,49.61,6.13\n1,49.62,6.13\n",
+        },
+        "wp.csv: line 1: the header names no x and y columns (got 'time, lat, lon'); name them x "
+        "and y, in metres, or leave the header out to use the first two columns",
+    ),
     "csv_with_a_nan": (
         {
             "run.yaml": _kinematic(path="{type: waypoints, file: wp.csv}"),

@@ -128,6 +128,17 @@ def test_unreadable_files(tmp_path: Path) -> None:
         read_config_file(tmp_path / "list.yaml")
 
 
+@pytest.mark.parametrize("header", ["x,y", "X,Y", "x_m,y_m", "x [m],y [m]"])
+def test_a_waypoint_file_s_header_names_its_columns(tmp_path: Path, header: str) -> None:
+    """The columns a header names are read, in any order and beside others; a header that
+    names no x and y is refused (`test_bad_inputs`), not read as its first two columns."""
+    x_name, y_name = header.split(",")
+    (tmp_path / "wp.csv").write_text(f"t,{y_name},speed,{x_name}\n0,0,1,0\n1,0,1,4\n2,3,1,8\n")
+    data = {"scenario": {"type": "kinematic", "path": {"type": "waypoints", "file": "wp.csv"}}}
+    run = load_run(data, base_dir=tmp_path)
+    assert run.scenario.path.build().points.tolist() == [[0, 0], [4, 0], [8, 3]]
+
+
 def test_waypoint_files_resolve_relative_to_the_scenario(tmp_path: Path) -> None:
     (tmp_path / "wp.csv").write_text("x,y\n0,0\n4,0\n8,3\n")
     (tmp_path / "wp.json").write_text('{"waypoints": [[0, 0], [4, 0], [8, 3]]}')

@@ -414,8 +414,7 @@ def _csv_rows(file: FilePath, text: str) -> list[tuple[float, float]]:
         raise InputFileError(file, f"line {reader.line_num}: not CSV ({exc})") from None
     cols = (0, 1)
     if lines and not _is_number(lines[0][1][0]):
-        header = [name.strip().lower() for name in lines[0][1]]
-        cols = (header.index("x"), header.index("y")) if {"x", "y"} <= set(header) else (0, 1)
+        cols = _header_columns(file, *lines[0])
         lines = lines[1:]
     if not lines:
         raise InputFileError(file, "no waypoints; expected rows of x,y numbers (header optional)")
@@ -431,6 +430,28 @@ def _csv_rows(file: FilePath, text: str) -> list[tuple[float, float]]:
             raise InputFileError(file, f"line {number}: x and y must be finite (got {x}, {y})")
         rows.append((x, y))
     return rows
+
+
+def _header_columns(file: FilePath, number: int, header: list[str]) -> tuple[int, int]:
+    """The x and y columns a header names: `x` and `y`, alone or with a unit (`x_m`,
+    `x [m]`); an error for a header that names no such pair (its columns are not guessed)."""
+    names = [name.strip().lower() for name in header]
+    found = [
+        next((k for k, n in enumerate(names) if n == axis or _with_unit(n, axis)), -1)
+        for axis in ("x", "y")
+    ]
+    if min(found) < 0:
+        shown = ", ".join(name.strip() for name in header)
+        raise InputFileError(
+            file,
+            f"line {number}: the header names no x and y columns (got {shown!r}); name them "
+            "x and y, in metres, or leave the header out to use the first two columns",
+        )
+    return found[0], found[1]
+
+
+def _with_unit(name: str, axis: str) -> bool:
+    return name.startswith(axis) and len(name) > 1 and not name[1].isalnum()
 
 
 def _is_number(text: str) -> bool:
