@@ -45,6 +45,7 @@ INLINE = frozenset(
         "along_segment",
         "circle_exit",
         "circle_hit",
+        "clamped_foot",
         "clip",
         "curvature_on",
         "hypot",
@@ -197,12 +198,7 @@ def polish(seg: np.ndarray, i: int, along: float, x: float, y: float) -> tuple[i
         for step in (-1, 1):
             j = i + step
             while 0 <= j < n:
-                length = seg[j, 4]
-                a = along_segment(seg, j, x, y)
-                a = 0.0 if a < 0.0 else length if length < a else a
-                dx = x - (seg[j, 0] + a * seg[j, 2])
-                dy = y - (seg[j, 1] + a * seg[j, 3])
-                dist = dx * dx + dy * dy
+                a, dist = clamped_foot(seg, j, x, y)
                 if dist >= best:
                     break
                 i, along, best = j, a, dist
@@ -214,6 +210,17 @@ def polish(seg: np.ndarray, i: int, along: float, x: float, y: float) -> tuple[i
             break
         i, along, best = j, a, dist
     return i, along
+
+
+def clamped_foot(seg: np.ndarray, j: int, x: float, y: float) -> tuple[float, float]:
+    """(foot on segment j, clamped to it; squared distance to it), as `Path._nearest` takes
+    them."""
+    length = seg[j, 4]
+    a = along_segment(seg, j, x, y)
+    a = 0.0 if a < 0.0 else length if length < a else a
+    dx = x - (seg[j, 0] + a * seg[j, 2])
+    dy = y - (seg[j, 1] + a * seg[j, 3])
+    return a, dx * dx + dy * dy
 
 
 def past_detour(seg, i: int, along: float, best: float, x: float, y: float):
@@ -236,12 +243,7 @@ def past_detour(seg, i: int, along: float, best: float, x: float, y: float):
             DETOUR_M * DETOUR_M
         ):
             return -1, 0.0, 0.0
-        length = seg[j, 4]
-        a = along_segment(seg, j, x, y)
-        a = 0.0 if a < 0.0 else length if length < a else a
-        dx = x - (seg[j, 0] + a * seg[j, 2])
-        dy = y - (seg[j, 1] + a * seg[j, 3])
-        dist = dx * dx + dy * dy
+        a, dist = clamped_foot(seg, j, x, y)
         if dist < best:
             return j, a, dist
         j += 1
