@@ -49,6 +49,7 @@ from localmotion.sweep.compare import (
     ONE_SEED,
     Change,
     Comparison,
+    StatusChange,
     comparison_csv,
     comparison_json,
 )
@@ -267,6 +268,24 @@ def _unmatched(comparison: Comparison) -> str:
     return f"Unmatched: {', '.join(parts) if parts else 'none'}."
 
 
+STATUS_LINES = 10  # status changes listed one a line before "… more" (json lists every one)
+
+
+def _status_lines(changes: list[StatusChange]) -> list[str]:
+    """The paired episodes whose status differs, one a line: whatever the statistics say of
+    their cell, an episode that reached its goal in A and not in B is for a person to see."""
+    if not changes:
+        return []
+    lines = [f"Status changed in {len(changes)} of the paired episodes:"]
+    lines += [
+        f"  {c.scenario} / {c.controller} seed {c.seed}: {c.a} → {c.b}"
+        for c in changes[:STATUS_LINES]
+    ]
+    if len(changes) > STATUS_LINES:
+        lines.append(f"  … {len(changes) - STATUS_LINES} more (--format json lists them all)")
+    return lines
+
+
 def _verdict(comparison: Comparison) -> str:
     tests, shown = comparison.tests, len(comparison.significant)
     method = f"simultaneous {CONFIDENCE:.0%} t intervals over {tests} tests"
@@ -403,6 +422,8 @@ def _print_comparison(comparison: Comparison, rows: list[Change]) -> None:
         highlight=False,
     )
     console.print(_unmatched(comparison), highlight=False, soft_wrap=True)
+    for line in _status_lines(comparison.status_changes):
+        console.print(line, highlight=False, soft_wrap=True)
     if rows:
         console.print(comparison_table(rows, console))
     console.print(_verdict(comparison), highlight=False, soft_wrap=True)

@@ -28,7 +28,7 @@ from collections import defaultdict
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -153,6 +153,16 @@ class Unmatched:
     seeds: frozenset[int]
 
 
+class StatusChange(NamedTuple):
+    """A paired episode whose status differs: in A it ended `a`, in B `b`."""
+
+    scenario: str
+    controller: str
+    seed: int
+    a: str
+    b: str
+
+
 @dataclass(frozen=True)
 class Comparison:
     """What changed from folder A to folder B."""
@@ -160,6 +170,7 @@ class Comparison:
     changes: list[Change]  # every cell x metric with a value on both sides
     pairs: int  # episodes in both folders
     changed_episodes: int  # of those, the ones whose outcome differs
+    status_changes: list[StatusChange]  # of those, the ones whose status differs, in B's order
     only_a: Unmatched
     only_b: Unmatched
     setup_differences: list[str] = field(default_factory=list)  # "where: field A → B"
@@ -303,11 +314,14 @@ class _Pass:
     cells: dict[tuple[str, str], _Cell] = field(default_factory=lambda: defaultdict(_Cell))
     only_b: list[Triple] = field(default_factory=list)
     changed: int = 0
+    statuses: list[str] = field(default_factory=list)
+    status_changes: list[StatusChange] = field(default_factory=list)
 
     def hold(self, triple: Triple, record: Record) -> None:
         self.rows[triple] = len(self.digests)
         self.values.extend(_values(record))
         self.digests.append(_digest(record))
+        self.statuses.append(str(record.get("status")))
         self.matched.append(0)
 
     def _row(self, index: int) -> array[float]:
@@ -326,6 +340,8 @@ class _Pass:
             return
         self.matched[index] = 1
         self.changed += self.digests[index] != _digest(record)
+        if (status := str(record.get("status"))) != self.statuses[index]:
+            self.status_changes.append(StatusChange(*triple, self.statuses[index], status))
         cell.add_pair(self._row(index), b)
 
     def finish(self) -> Iterator[Triple]:
@@ -485,6 +501,7 @@ def compare_folders(folder_a: FilePath, folder_b: FilePath) -> Comparison:
         changes=_changes(estimates),
         pairs=len(state.rows) - only_a.count,
         changed_episodes=state.changed,
+        status_changes=state.status_changes,
         only_a=only_a,
         only_b=_unmatched(state.only_b),
         setup_differences=setup_differences(a.plan, b.plan),
@@ -499,6 +516,7 @@ def comparison_json(comparison: Comparison, regressions: list[Change]) -> str:
         f"the {comparison.tests} tests (Bonferroni); significant when the interval excludes 0",
         "pairs": comparison.pairs,
         "changed_episodes": comparison.changed_episodes,
+        "status_changes": [c._asdict() for c in comparison.status_changes],
         "only_a": comparison.only_a.count,
         "only_b": comparison.only_b.count,
         "stale": list(comparison.stale),

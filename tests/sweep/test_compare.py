@@ -246,6 +246,33 @@ def _write_records(folder: Path, rows: list[tuple[str, int, dict[str, float]]]) 
     return folder
 
 
+def test_an_episode_whose_status_changed_is_listed_whatever_its_cell_s_test_says(
+    tmp_path: Path,
+) -> None:
+    """One seed of six leaves the road in B: not significant in its cell (a paired t of 1.0
+    over 6 seeds), and the table of changes shows nothing by default, so the episode is listed
+    on a line of its own (the JSON holds every one)."""
+    rows = [(c, s, {"rms_cross_track_m": 0.1}) for c in ("pp", "stanley") for s in range(6)]
+    a = _write_records(tmp_path / "a", rows)
+    b = _write_records(tmp_path / "b", rows)
+    records = [json.loads(line) for line in (b / "results.jsonl").read_text().splitlines()]
+    records[2]["status"] = "off_road"  # pp, seed 2
+    (b / "results.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    comparison = compare_folders(a, b)
+    assert comparison.status_changes == [("road", "pp", 2, "goal", "off_road")]
+    assert not comparison.significant
+    result = _compare(str(a), str(b))
+    assert result.exit_code == 0, result.output
+    assert "Status changed in 1 of the paired episodes:\n  road / pp seed 2: goal → off_road\n" in (
+        result.output
+    )
+    document = json.loads(_compare(str(a), str(b), "--format", "json").output)
+    assert document["status_changes"] == [
+        {"scenario": "road", "controller": "pp", "seed": 2, "a": "goal", "b": "off_road"}
+    ]
+    assert "Status changed" not in _compare(str(a), str(a)).output
+
+
 def test_constant_samples_are_not_an_exact_change(tmp_path: Path) -> None:
     """Time to goal 20.00 s on every seed of A and 20.02 s on every seed of B: no spread, so
     no test and no p = 0; the change is still shown and a threshold applies."""
