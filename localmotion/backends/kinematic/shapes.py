@@ -437,7 +437,7 @@ def _header_columns(file: FilePath, number: int, header: list[str]) -> tuple[int
     `x [m]`); an error for a header that names no such pair (its columns are not guessed)."""
     names = [name.strip().lower() for name in header]
     found = [
-        next((k for k, n in enumerate(names) if n == axis or _with_unit(n, axis)), -1)
+        next((k for k, n in enumerate(names) if n[:1] == axis and not n[1:2].isalnum()), -1)
         for axis in ("x", "y")
     ]
     if min(found) < 0:
@@ -448,10 +448,6 @@ def _header_columns(file: FilePath, number: int, header: list[str]) -> tuple[int
             "x and y, in metres, or leave the header out to use the first two columns",
         )
     return found[0], found[1]
-
-
-def _with_unit(name: str, axis: str) -> bool:
-    return name.startswith(axis) and len(name) > 1 and not name[1].isalnum()
 
 
 def _is_number(text: str) -> bool:

@@ -496,16 +496,20 @@ def _usable(edge: Any) -> list[int]:
     return [i for i, lane in enumerate(edge.getLanes()) if lane.allows(VEHICLE_CLASS)]
 
 
-def _connected_lanes(net: Any, edge: Any, lane_index: int, next_edge: Any) -> list[int]:
-    """Lane indices of `next_edge` that lane `lane_index` of `edge` connects to through the
-    junction lanes SUMO places the ego on (`_mapped_junction_edge`)."""
-    lane = edge.getLane(lane_index)
+def _connected_lanes(
+    net: Any, edge: Any, lanes: Sequence[int], next_edge: Any
+) -> dict[int, list[int]]:
+    """Per lane index of `edge` in `lanes`: the lane indices of `next_edge` it connects to
+    through the junction lanes SUMO places the ego on (`_mapped_junction_edge`)."""
     mapped = _mapped_junction_edge(net, edge, next_edge)
-    return sorted(
-        c.getToLane().getIndex()
-        for c in lane.getOutgoing()
-        if c.getTo() == next_edge and (mapped is None or _via_edge_id(net, c) == mapped)
-    )
+    return {
+        d: sorted(
+            c.getToLane().getIndex()
+            for c in edge.getLane(d).getOutgoing()
+            if c.getTo() == next_edge and (mapped is None or _via_edge_id(net, c) == mapped)
+        )
+        for d in lanes
+    }
 
 
 def _mapped_junction_edge(net: Any, edge: Any, next_edge: Any) -> str | None:
@@ -555,6 +559,7 @@ def _lane_change_costs(net: Any, objs: Sequence[Any]) -> tuple[list[dict[int, fl
     choice: _Choices = [{} for _ in range(n)]
     for k in range(n - 1, -1, -1):
         lanes = _usable(objs[k])
+        onward = _connected_lanes(net, objs[k], lanes, objs[k + 1]) if k + 1 < n else {}
         for a in lanes:
             # (changes to the end, changes here, exit lane, next entry lane): fewest changes,
             # then staying in lane, then the rightmost lanes.
@@ -563,7 +568,7 @@ def _lane_change_costs(net: Any, objs: Sequence[Any]) -> tuple[list[dict[int, fl
                 if k == n - 1:
                     candidates.append((abs(a - d), abs(a - d), d, -1))
                     continue
-                for b in _connected_lanes(net, objs[k], d, objs[k + 1]):
+                for b in onward[d]:
                     if b in cost[k + 1]:
                         candidates.append((abs(a - d) + cost[k + 1][b], abs(a - d), d, b))
             if candidates:
