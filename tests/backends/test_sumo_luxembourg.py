@@ -201,3 +201,45 @@ def test_a_lane_kink_tighter_than_the_front_turns_is_slowed_for_swung_out_and_ke
     assert (r["status"], r["collisions"]) == ("goal", 0), r
     assert r["on_lane_m"]["--30832#0_0"] < 0.8, r
     assert r["lane_offset_m"] < 1.0, r  # the route's largest: junction -26830's turn, 0.90 m
+
+
+# Runs in a fresh interpreter: the ego at 13.89 m/s on a straight through a junction whose
+# right turn, from the same lane, SUMO's junction logic counts as a foe of the straight (as on
+# 7,072 lane pairs of this network); a car 40 m ahead of it at the same speed turns right there.
+TURNING_OFF = """
+import json, sys
+from pathlib import Path
+import numpy as np
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.interfaces import StopReason
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+class TurningOff(SumoBackend):
+    def reset(self, scenario, seed):
+        obs = super().reset(scenario, seed)
+        self.simulation.route.add("turn", ["--30270#3", "--31900#2"])
+        self.simulation.vehicle.add("lead", "turn", depart="now", departPos="40",
+                                    departSpeed="13.89")
+        return obs
+
+folder, (route,) = Path(sys.argv[1]), json.loads(sys.argv[2])
+entry = controllers().get("pure_pursuit")
+scenario = SumoScenario(net_file=folder / "luxembourg.net.xml", route_edges=route,
+                        depart_speed_mps=13.89, time_limit_s=60)
+result = run_episode(TurningOff(), scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+reasons = result.log.columns()["stop_reason"]
+print(json.dumps({"status": result.status.value, "collisions": result.metrics["collisions"],
+                  "hard_brakes": result.metrics["hard_brakes"],
+                  "crossing_ticks": int(np.sum(reasons == StopReason.CROSSING.code))}))
+"""
+
+
+def test_a_car_turning_off_ahead_is_followed_not_stopped_for() -> None:
+    (r,) = city_episodes(TURNING_OFF, [["--30270#3", "--30270#2"]])
+    assert (r["status"], r["collisions"]) == ("goal", 0), r
+    # Before, once SUMO no longer gave it as the ego's leader, the car on its turn, still in
+    # the way, was a standing obstacle (`crossing` stop points) and the ego braked at 5.2 m/s²
+    # (measured); now it is a leader at its speed along the path: 3.6 m/s² at most, where
+    # SUMO's driver brakes at 1.2.
+    assert (r["hard_brakes"], r["crossing_ticks"]) == (0, 0), r

@@ -328,6 +328,82 @@ def test_a_lane_change_waits_for_a_car_coming_from_behind(tmp_path: Path) -> Non
     assert result["follower_need"] <= 1.0, result  # within the decel of the car behind
 
 
+# A side road joins the ego's road at 45° from the right, 300 m from the ego's start.
+CUT_IN_NODES = """<nodes>
+  <node id="w" x="0" y="0"/> <node id="m" x="300" y="0" type="priority"/>
+  <node id="e" x="600" y="0"/> <node id="s" x="200" y="-100"/>
+</nodes>"""
+CUT_IN_EDGES = """<edges>
+  <edge id="a" from="w" to="m" speed="13.89" priority="2"/>
+  <edge id="side" from="s" to="m" speed="13.89" priority="1"/>
+  <edge id="b" from="m" to="e" speed="13.89" priority="2"/>
+</edges>"""
+# Runs in a fresh interpreter: the ego departs at 13.89 m/s; a car from the side road, at
+# 7 m/s, enters the ego's road ahead of it (it does not give way: speed mode 55), at departure
+# `t` [s] from 100 m along the side road; the ego, then SUMO's driver in its place, for each t.
+CUT_IN = """
+import json, sys
+from pathlib import Path
+import numpy as np
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+class CutIn(SumoBackend):
+    def __init__(self, depart_s):
+        super().__init__()
+        self.depart_s = depart_s
+
+    def reset(self, scenario, seed):
+        obs = super().reset(scenario, seed)
+        vehicle = self.simulation.vehicle
+        self.simulation.route.add("in", ["side", "b"])
+        vehicle.add("cut", "in", depart=str(self.depart_s), departPos="100", departSpeed="7")
+        vehicle.setSpeedMode("cut", 55)
+        vehicle.setMaxSpeed("cut", 7.0)
+        return obs
+
+entry = controllers().get("pure_pursuit")
+for depart_s in (12.5, 13.0, 13.5):
+    for driver in ("controller", "sumo"):
+        scenario = SumoScenario(net_file=Path(sys.argv[1]), route_edges=["a", "b"],
+                                depart_speed_mps=13.89, time_limit_s=120, ego_driver=driver)
+        result = run_episode(CutIn(depart_s), scenario,
+                             entry.cls(entry.config(target_speed_mps=13.89)))
+        cols = result.log.columns()
+        decel = -np.diff(cols["speed_mps"]) / np.diff(cols["time_s"])
+        print(json.dumps({"depart_s": depart_s, "driver": driver, "status": result.status.value,
+                          "collisions": result.metrics["collisions"],
+                          "hard_brakes": result.metrics["hard_brakes"],
+                          "max_decel_mps2": float(decel.max())}))
+"""
+
+
+def test_a_car_entering_ahead_from_a_side_road_is_followed_not_stopped_for(
+    tmp_path: Path,
+) -> None:
+    """It is SUMO's leader of the ego while still on its junction lane, which merges into the
+    ego's next lane, so it is followed at its speed, as SUMO's driver follows it."""
+    (tmp_path / "c.nod.xml").write_text(CUT_IN_NODES)
+    (tmp_path / "c.edg.xml").write_text(CUT_IN_EDGES)
+    net = tmp_path / "c.net.xml"
+    subprocess.run([str(BIN / "netconvert"), "-n", "c.nod.xml", "-e", "c.edg.xml", "-o",
+                    str(net), "--no-turnarounds", "true"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(CUT_IN), str(net)],
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    runs = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    assert len(runs) == 6
+    sumo = {r["depart_s"]: r for r in runs if r["driver"] == "sumo"}
+    for r in (r for r in runs if r["driver"] == "controller"):
+        assert (r["status"], r["collisions"], r["hard_brakes"]) == ("goal", 0, 0), r
+        # Before, it stopped for the car as for one standing where its way met the ego's
+        # (a `crossing` stop point) and braked at 2.73, 4.19 and 5.97 m/s²; now 1.55, 1.52
+        # and 3.85, where SUMO's driver brakes at 2.5, 2.5 and 3.61 (measured).
+        assert r["max_decel_mps2"] <= sumo[r["depart_s"]]["max_decel_mps2"] + 0.5, (r, sumo)
+
+
 # A two-lane random network of priority junctions (no lights) and dense traffic; on route 1 the
 # ego waits on a minor road at a junction of five major approaches. Before: it alternated
 # `yield` and `crossing` stops there for 115 s (every car on a crossing internal lane held it,

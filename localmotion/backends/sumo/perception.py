@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from types import ModuleType
+from typing import NamedTuple
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from localmotion.backends.sumo.right_of_way import (
     must_yield,
 )
 from localmotion.backends.sumo.scenario import SumoScenario
-from localmotion.control.traffic import braking_needed, time_to_cover
+from localmotion.control.traffic import braking_needed, follow_accel, time_to_cover
 from localmotion.interfaces import Leader, SpeedLimit, StopPoint, StopReason, Surroundings
 
 IN_THE_WAY_MARGIN_M = 0.5  # a moving body this close to the ego's swept body is in its way [m]
@@ -50,7 +51,7 @@ class Perception:
         self._ego = scenario.ego_vehicle_id
         self._min_gap_m = min_gap_m
         self._next = 0  # the first crossing the ego's front has not left
-        self._foes: dict[Crossing, tuple[tuple[str, ...], tuple[str, ...]]] = {}
+        self._foes: dict[Crossing, _Foes] = {}
 
     def read(self, s_m: float, speed_mps: float) -> Surroundings:
         """The surroundings with the ego's rear axle at arclength `s_m`, at `speed_mps`."""
@@ -66,23 +67,37 @@ class Perception:
         stops = self._light_stops(front_m, horizon_m)
         if mode is not None:
             stops += self._lane_change_hold(front_m, speed_mps, mode)
+        leader_id, leader = self._leader(speed_mps, mode)
         crossing = self._crossing_ahead(front_m, max(JUNCTION_LOOKAHEAD_M, 2.0 * brake_m))
         if crossing is not None:
-            inside = self._on_conflict_lanes(crossing)
+            inside = self._on_conflict_lanes(crossing, leader_id)
             if driver.give_way:
                 cruise = min(limit.speed_mps for limit in limits)
                 stops += self._junction_stops(crossing, inside, front_m, speed_mps, cruise)
-            everyone = [v for ids in inside.values() for v in ids]
-            ahead, crawls = self._in_the_way(everyone, crossing, front_m)
+            ahead, crawls, leaders = self._in_the_way(inside, crossing, front_m)
             stops += ahead
             limits += crawls
-        return Surroundings(self._leader(speed_mps, mode), tuple(stops), limits)
+            leader = self._binding(speed_mps, leader, leaders)
+        return Surroundings(leader, tuple(stops), limits)
 
-    def _leader(self, speed_mps: float, mode: int | None) -> Leader | None:
-        """SUMO's leader of the ego; while the path changes lanes, also the nearest vehicle
-        ahead on the lane it changes to (SUMO maps the ego onto that lane only half-way) if
-        it is nearer than the time gap the driver keeps, so the ego does not cut in (`mode`:
-        `_changing_to`'s)."""
+    def _binding(
+        self, speed_mps: float, leader: Leader | None, others: list[Leader]
+    ) -> Leader | None:
+        """Of SUMO's `leader` and the `others` going the ego's way through the junction, the
+        one the law brakes hardest for (it follows one leader)."""
+        if not others:
+            return leader
+        driver, accel_mps2 = self._sc.driver, self._sc.ego.max_accel_mps2
+        return min(
+            others if leader is None else [leader, *others],
+            key=lambda ahead: follow_accel(driver, accel_mps2, speed_mps, *ahead),
+        )
+
+    def _leader(self, speed_mps: float, mode: int | None) -> tuple[str, Leader | None]:
+        """(its ID, '' for none; the leader): SUMO's leader of the ego; while the path changes
+        lanes, also the nearest vehicle ahead on the lane it changes to (SUMO maps the ego onto
+        that lane only half-way) if it is nearer than the time gap the driver keeps, so the ego
+        does not cut in (`mode`: `_changing_to`'s)."""
         vehicle, driver = self._sim.vehicle, self._sc.driver
         found = vehicle.getLeader(self._ego, driver.leader_horizon_m)
         near = [found] if found and found[0] else []
@@ -90,9 +105,9 @@ class Perception:
             reach_m = driver.min_gap_m + max(speed_mps, 0.0) * driver.time_headway_s
             near += [n for n in vehicle.getNeighbors(self._ego, mode) if n[1] < reach_m]
         if not near:
-            return None
+            return "", None
         leader_id, gap_m = min(near, key=_gap)
-        return Leader(gap_m + self._min_gap_m, vehicle.getSpeed(leader_id))
+        return leader_id, Leader(gap_m + self._min_gap_m, vehicle.getSpeed(leader_id))
 
     def _lane_change_hold(self, front_m: float, speed_mps: float, mode: int) -> list[StopPoint]:
         """A hold at the start of the path's lane change (where the ego is, once past it)
@@ -192,7 +207,7 @@ class Perception:
         lanes = self._sim.lane
         foes = [
             foe
-            for lane in self._foe_lanes(crossing)[0]
+            for lane in self._foe_lanes(crossing).priority
             for foe in self._approaches(lane, lanes.getLastStepVehicleIDs(lane), crossing)
         ]
         impatience = self._sim.vehicle.getImpatience(self._ego)
@@ -214,8 +229,8 @@ class Perception:
         )
         return Window(arrival_s, leave_s)
 
-    def _foe_lanes(self, crossing: Crossing) -> tuple[tuple[str, ...], tuple[str, ...]]:
-        """(lanes with right of way over the crossing, internal lanes crossing it), from SUMO's
+    def _foe_lanes(self, crossing: Crossing) -> _Foes:
+        """The lanes whose vehicles bear on the ego's way through `crossing`, from SUMO's
         junction logic, asked once per crossing."""
         if crossing not in self._foes:
             lane = self._sim.lane
@@ -225,30 +240,54 @@ class Perception:
             )
             for own in crossing.lanes:
                 conflicts.pop(own, None)
-            self._foes[crossing] = (tuple(prio), tuple(conflicts))
+            ways = {f: self._internal_way(f) for f in conflicts}
+            leaving = {
+                v for link in lane.getLinks(crossing.from_lane) for v in self._internal_way(link[4])
+            }
+            shared = [f for f, way in ways.items() if way[-1] == crossing.to_lane or f in leaving]
+            self._foes[crossing] = _Foes(tuple(prio), tuple(conflicts), frozenset(shared))
         return self._foes[crossing]
 
-    def _on_conflict_lanes(self, crossing: Crossing) -> dict[str, tuple[str, ...]]:
+    def _internal_way(self, lane_id: str) -> tuple[str, ...]:
+        """The internal lanes from `lane_id` on (itself first, none unless it is one) and the
+        lane they lead to."""
+        way = []
+        while lane_id.startswith(":"):
+            way.append(lane_id)
+            links = self._sim.lane.getLinks(lane_id)
+            lane_id = links[0][0] if links else ""
+        return (*way, lane_id)
+
+    def _on_conflict_lanes(self, crossing: Crossing, leader_id: str) -> dict[str, tuple[str, ...]]:
         """The vehicles on each internal lane that crosses the ego's connection, read once a
-        step for both the right of way and the bodies in the way."""
-        lane = self._sim.lane
-        return {foe: lane.getLastStepVehicleIDs(foe) for foe in self._foe_lanes(crossing)[1]}
+        step for both the right of way and the bodies in the way: all but the ego's leader
+        `leader_id` on a lane that leaves the ego's lane or reaches the lane the ego goes to
+        (it goes the ego's way, and SUMO's driver follows it at its speed, as the ego does,
+        rather than wait for it or stop short of it as if it stood there)."""
+        lane, foes = self._sim.lane, self._foe_lanes(crossing)
+        inside = {foe: lane.getLastStepVehicleIDs(foe) for foe in foes.crossing}
+        for foe in foes.shared:
+            inside[foe] = tuple(v for v in inside[foe] if v != leader_id)
+        return inside
 
     def _in_the_way(
-        self, vehicles: list[str], crossing: Crossing, front_m: float
-    ) -> tuple[list[StopPoint], tuple[SpeedLimit, ...]]:
-        """(stops short of each of `vehicles` that the ego's body, driving on through
-        `crossing`, would come closer to than `IN_THE_WAY_MARGIN_M` (a standing one: than
-        `PASSING_CLEARANCE_M`) and closer than it is now; a crawl at `CREEP_MPS` past each
-        standing one it passes within the margin). The ego's body is placed along its path
+        self, inside: dict[str, tuple[str, ...]], crossing: Crossing, front_m: float
+    ) -> tuple[list[StopPoint], tuple[SpeedLimit, ...], list[Leader]]:
+        """(stops short of each vehicle `inside` the junction that the ego's body, driving on
+        through `crossing`, would come closer to than `IN_THE_WAY_MARGIN_M` (a standing one:
+        than `PASSING_CLEARANCE_M`) and closer than it is now; a crawl at `CREEP_MPS` past each
+        standing one it passes within the margin; a leader there for each moving one on a lane
+        it shares with the ego's way, at its speed along the path: it goes the ego's way, so
+        it is followed, not waited for). The ego's body is placed along its path
         (`footprint`): in a turn its rear axle runs inside the front's line. A car standing
         in the junction is something to stop behind, also once the ego is inside it, although
         SUMO's `getLeader` does not see it on another connection's lane; one beside the way (a
         left turn waiting at its internal junction, for the ego) is crept past, lest both wait
         for each other."""
-        if not vehicles:
-            return [], ()
-        ego = self._sc.ego
+        stops, crawls, leaders = [], [], []
+        if not any(inside.values()):
+            return stops, (), leaders
+        ego, shared = self._sc.ego, self._foe_lanes(crossing).shared
         rear_m = front_m - ego.bumper_ahead_m
         places_m, bodies = swept_bodies(
             self._ref.path,
@@ -258,20 +297,31 @@ class Perception:
             ego.length_m - ego.bumper_ahead_m,
             ego.width_m,
         )
-        stops, crawls = [], []
-        for v in vehicles:
+        for lane, v in ((lane, v) for lane, ids in inside.items() for v in ids):
             corners = np.asarray(self._corners(v))
             if not could_come_within(bodies, corners, IN_THE_WAY_MARGIN_M):
                 continue
             gaps_m = clearances_m(bodies, corners)
-            standing = self._sim.vehicle.getSpeed(v) < MOVING_MPS
+            speed_mps = self._sim.vehicle.getSpeed(v)
+            standing = speed_mps < MOVING_MPS
             limit_m = PASSING_CLEARANCE_M if standing else IN_THE_WAY_MARGIN_M
             closing = np.flatnonzero((gaps_m < limit_m) & (gaps_m < gaps_m[0]))
             if closing.size:
-                stops.append(StopPoint(places_m[closing[0] - 1] - rear_m, StopReason.CROSSING))
+                place_m = places_m[closing[0] - 1]
+                if standing or lane not in shared:
+                    stops.append(StopPoint(place_m - rear_m, StopReason.CROSSING))
+                else:
+                    leaders.append(Leader(place_m - rear_m, self._along_path_mps(v, place_m)))
             elif standing and (passing := np.flatnonzero(gaps_m < IN_THE_WAY_MARGIN_M)).size:
                 crawls.append(SpeedLimit(places_m[passing[0]] - rear_m, CREEP_MPS))
-        return stops, tuple(crawls)
+        return stops, tuple(crawls), leaders
+
+    def _along_path_mps(self, vehicle: str, s_m: float) -> float:
+        """`vehicle`'s speed along the reference path's heading at `s_m`, ≥ 0 [m/s]."""
+        sim = self._sim.vehicle
+        heading_rad = math.radians(90.0 - sim.getAngle(vehicle))
+        turn_rad = heading_rad - self._ref.path.heading_at(s_m)
+        return max(0.0, sim.getSpeed(vehicle) * math.cos(turn_rad))
 
     def _corners(self, vehicle: str) -> list[tuple[float, float]]:
         """The four corners of `vehicle`'s body, in order around it (SUMO gives its front
@@ -311,6 +361,14 @@ class Perception:
             return crossing.state
         lights = self._sim.trafficlight.getRedYellowGreenState(crossing.tls_id)
         return lights[crossing.tls_index] if 0 <= crossing.tls_index < len(lights) else "m"
+
+
+class _Foes(NamedTuple):
+    """The lanes that bear on the ego's way through one crossing."""
+
+    priority: tuple[str, ...]  # lanes with right of way over the ego's connection
+    crossing: tuple[str, ...]  # internal lanes that cross it
+    shared: frozenset[str]  # those of them leaving the ego's lane or reaching its next lane
 
 
 def _gap(found: tuple[str, float]) -> float:
