@@ -404,6 +404,57 @@ def test_a_car_entering_ahead_from_a_side_road_is_followed_not_stopped_for(
         assert r["max_decel_mps2"] <= sumo[r["depart_s"]]["max_decel_mps2"] + 0.5, (r, sumo)
 
 
+# A crossroads with a sidewalk along each road and a pedestrian crossing over each of its
+# four roads: the crossings and the walking areas between them lead round the junction.
+CROSSWALK_NODES = """<nodes>
+  <node id="w" x="0" y="0"/> <node id="m" x="200" y="0" type="priority"/>
+  <node id="e" x="400" y="0"/> <node id="n" x="200" y="200"/> <node id="s" x="200" y="-200"/>
+</nodes>"""
+CROSSWALK_EDGES = """<edges>
+  <edge id="a" from="w" to="m" speed="13.89" priority="2"/>
+  <edge id="b" from="m" to="e" speed="13.89" priority="2"/>
+  <edge id="up" from="m" to="n" speed="13.89" priority="1"/>
+  <edge id="down" from="s" to="m" speed="13.89" priority="1"/>
+</edges>"""
+CROSSWALK_CONNECTIONS = """<connections>
+  <crossing node="m" edges="a"/> <crossing node="m" edges="b"/>
+  <crossing node="m" edges="up"/> <crossing node="m" edges="down"/>
+</connections>"""
+# Runs in a fresh interpreter: the ego drives straight over the crossroads.
+OVER_CROSSWALKS = """
+import json, sys
+from pathlib import Path
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+entry = controllers().get("pure_pursuit")
+scenario = SumoScenario(net_file=Path(sys.argv[1]), route_edges=["a", "b"], time_limit_s=60)
+result = run_episode(SumoBackend(), scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+print(json.dumps({"status": result.status.value, "collisions": result.metrics["collisions"]}))
+"""
+
+
+def test_a_junction_with_pedestrian_crossings_is_driven_through(tmp_path: Path) -> None:
+    """The crossings' lanes are foes of the ego's way through the junction, and each leads
+    to a walking area that leads to the next crossing; the ego's look at the lanes through the
+    junction must not follow them round for ever. Before (a user's town with sidewalks, Bad
+    Hersfeld; 3,192 such lanes), the first step never ended: 9.8 GB after 4 min."""
+    for name, text in (("nod", CROSSWALK_NODES), ("edg", CROSSWALK_EDGES),
+                       ("con", CROSSWALK_CONNECTIONS)):
+        (tmp_path / f"x.{name}.xml").write_text(text)
+    net = tmp_path / "x.net.xml"
+    subprocess.run([str(BIN / "netconvert"), "-n", "x.nod.xml", "-e", "x.edg.xml", "-x",
+                    "x.con.xml", "-o", str(net), "--no-turnarounds", "true",
+                    "--sidewalks.guess", "true"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    assert net.read_text().count('function="crossing"') == 4
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(OVER_CROSSWALKS), str(net)],
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout.splitlines()[-1]) == {"status": "goal", "collisions": 0}
+
+
 # A two-lane random network of priority junctions (no lights) and dense traffic; on route 1 the
 # ego waits on a minor road at a junction of five major approaches. Before: it alternated
 # `yield` and `crossing` stops there for 115 s (every car on a crossing internal lane held it,

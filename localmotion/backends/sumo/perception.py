@@ -250,9 +250,10 @@ class Perception:
 
     def _internal_way(self, lane_id: str) -> tuple[str, ...]:
         """The internal lanes from `lane_id` on (itself first, none unless it is one) and the
-        lane they lead to."""
-        way = []
-        while lane_id.startswith(":"):
+        lane they lead to; a walking area's and its crossings' lanes, which lead to each other
+        round a junction, end at the first one met again."""
+        way: list[str] = []
+        while lane_id.startswith(":") and lane_id not in way:
             way.append(lane_id)
             links = self._sim.lane.getLinks(lane_id)
             lane_id = links[0][0] if links else ""
