@@ -39,12 +39,16 @@ from localmotion.sweep.store import RESULTS_FILE, iter_records
 from localmotion.sweep.summary import COLUMNS, GOAL, MAIN_METRICS, Running, episode_value
 from localmotion.sweep.tables import csv_text
 
+# Per episode counts of what goes wrong in traffic (where the backend has traffic; hard brakes
+# everywhere): a planner's change that brakes harder or runs a red shows here too.
+TRAFFIC_EVENTS = ("collisions", "hard_brakes", "red_passes")
 COMPARED: tuple[str, ...] = (
     "goal",
     *MAIN_METRICS,
     "rms_lateral_accel_mps2",
     "rms_lateral_jerk_mps3",
     "completion",
+    *TRAFFIC_EVENTS,
 )
 ALPHA = 0.05  # family-wise error rate of the whole comparison (Bonferroni)
 CONFIDENCE = 1 - ALPHA  # simultaneous coverage of all the intervals

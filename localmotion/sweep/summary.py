@@ -77,6 +77,8 @@ COLUMNS: tuple[Column, ...] = (
     Column("rms_lateral_accel_mps2", "lat. accel [m/s²]", True),
     Column("rms_lateral_jerk_mps3", "lat. jerk [m/s³]", True),
     Column("collisions", "collisions", True),
+    Column("hard_brakes", "hard brakes", True),
+    Column("red_passes", "red passes", True),
     Column("compute_us_per_tick", "compute [µs/tick]", True),
 )
 COLUMN_NAMES = tuple(column.name for column in COLUMNS)

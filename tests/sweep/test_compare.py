@@ -273,6 +273,24 @@ def test_an_episode_whose_status_changed_is_listed_whatever_its_cell_s_test_says
     assert "Status changed" not in _compare(str(a), str(a)).output
 
 
+def test_harder_braking_in_traffic_is_a_change_and_can_fail_the_gate(tmp_path: Path) -> None:
+    """The same tracking in B, but one or two hard brakes in each episode where A had none: a
+    planner's change that makes the ego brake harder in traffic is shown, and gated on."""
+    a = _write_records(
+        tmp_path / "a", [("pp", s, {"rms_cross_track_m": 0.1, "hard_brakes": 0}) for s in range(6)]
+    )
+    b = _write_records(
+        tmp_path / "b",
+        [("pp", s, {"rms_cross_track_m": 0.1, "hard_brakes": 1 + s % 2}) for s in range(6)],
+    )
+    (change,) = [c for c in compare_folders(a, b).changes if c.metric == "hard_brakes"]
+    assert change.change == pytest.approx(1.5) and change.significant and change.worse
+    result = _compare(str(a), str(b), "--fail-on", "hard_brakes")
+    assert result.exit_code == 1, result.output
+    assert "regression: hard_brakes of pp on road: " in result.stderr
+    assert "hard brakes" in result.stdout and "worse" in result.stdout
+
+
 def test_constant_samples_are_not_an_exact_change(tmp_path: Path) -> None:
     """Time to goal 20.00 s on every seed of A and 20.02 s on every seed of B: no spread, so
     no test and no p = 0; the change is still shown and a threshold applies."""
