@@ -455,6 +455,66 @@ def test_a_junction_with_pedestrian_crossings_is_driven_through(tmp_path: Path) 
     assert json.loads(done.stdout.splitlines()[-1]) == {"status": "goal", "collisions": 0}
 
 
+# A street of two bidirectional edges ("a" east, "b" west, `bidi`): each lane shares its
+# space with the other edge's lane on the same side of the centre line.
+BIDI_NODES = """<nodes>
+  <node id="w" x="0" y="0"/> <node id="m" x="150" y="0"/> <node id="e" x="400" y="0"/>
+</nodes>"""
+BIDI_EDGES = """<edges>
+  <edge id="in" from="w" to="m" speed="13.89"/>
+  <edge id="a" from="m" to="e" speed="13.89" numLanes="2" spreadType="center" bidi="b"/>
+  <edge id="b" from="e" to="m" speed="13.89" numLanes="2" spreadType="center"/>
+  <edge id="out" from="m" to="w" speed="13.89"/>
+</edges>"""
+# Runs in a fresh interpreter: the ego drives east on lane a_0; a car halted on b_1 (the same
+# space) faces it 100 m before the street's end.
+ONCOMING = """
+import json, sys
+from pathlib import Path
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+
+class Halted(SumoBackend):
+    def reset(self, scenario, seed):
+        obs = super().reset(scenario, seed)
+        vehicle = self.simulation.vehicle
+        self.simulation.route.add("back", ["b", "out"])
+        vehicle.add("halted", "back", depart="now", departLane="1", departPos="100",
+                    departSpeed="0")
+        vehicle.setSpeed("halted", 0.0)
+        vehicle.setLaneChangeMode("halted", 0)
+        return obs
+
+entry = controllers().get("pure_pursuit")
+scenario = SumoScenario(net_file=Path(sys.argv[1]), route_edges=["in", "a"], time_limit_s=40)
+result = run_episode(Halted(), scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+print(json.dumps({"status": result.status.value, "collisions": result.metrics["collisions"],
+                  "min_gap_m": result.metrics["min_gap_m"]}))
+"""
+
+
+def test_a_car_facing_the_ego_on_a_shared_lane_is_stopped_for_at_its_front(tmp_path: Path) -> None:
+    """SUMO's `getLeader` gives it with the gap to its back, which faces away. Before (a
+    user's street with a shared tram track, Dörpfeldstraße), the ego braked for a car 5 m
+    farther off than it was and hit it head-on."""
+    (tmp_path / "b.nod.xml").write_text(BIDI_NODES)
+    (tmp_path / "b.edg.xml").write_text(BIDI_EDGES)
+    net = tmp_path / "b.net.xml"
+    subprocess.run([str(BIN / "netconvert"), "-n", "b.nod.xml", "-e", "b.edg.xml", "-o",
+                    str(net), "--no-turnarounds", "true"],
+                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    assert 'bidi="a"' in net.read_text()
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(ONCOMING), str(net)],
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    result = json.loads(done.stdout.splitlines()[-1])
+    # It waits, the car standing in its way (measured: 2.50 m from its front; before, a
+    # collision with 7.5 m believed left).
+    assert (result["status"], result["collisions"]) == ("time_limit", 0), result
+    assert result["min_gap_m"] >= 2.0, result
+
+
 # A two-lane random network of priority junctions (no lights) and dense traffic; on route 1 the
 # ego waits on a minor road at a junction of five major approaches. Before: it alternated
 # `yield` and `crossing` stops there for 115 s (every car on a crossing internal lane held it,

@@ -52,6 +52,7 @@ class Perception:
         self._min_gap_m = min_gap_m
         self._next = 0  # the first crossing the ego's front has not left
         self._foes: dict[Crossing, _Foes] = {}
+        self._oncoming_lanes: dict[str, bool] = {}  # see `_oncoming`, asked once per lane
 
     def read(self, s_m: float, speed_mps: float) -> Surroundings:
         """The surroundings with the ego's rear axle at arclength `s_m`, at `speed_mps`."""
@@ -107,7 +108,22 @@ class Perception:
         if not near:
             return "", None
         leader_id, gap_m = min(near, key=_gap)
-        return leader_id, Leader(gap_m + self._min_gap_m, vehicle.getSpeed(leader_id))
+        speed_mps = vehicle.getSpeed(leader_id)
+        if self._oncoming(leader_id):  # SUMO's gap ends at its back, which faces away
+            gap_m -= vehicle.getLength(leader_id)
+            speed_mps = -speed_mps
+        return leader_id, Leader(gap_m + self._min_gap_m, speed_mps)
+
+    def _oncoming(self, vehicle: str) -> bool:
+        """Whether `vehicle` drives the other way on a lane that shares the space of a lane of
+        the ego's route (a bidirectional edge's: a street whose one tram track both ways use,
+        say), where SUMO's `getLeader` finds it."""
+        lane_id = self._sim.vehicle.getLaneID(vehicle)
+        if lane_id not in self._oncoming_lanes:
+            bidi = self._sim.lane.getBidiLane(lane_id) if lane_id else ""
+            route = self._sim.vehicle.getRoute(self._ego)
+            self._oncoming_lanes[lane_id] = bool(bidi) and bidi.rpartition("_")[0] in route
+        return self._oncoming_lanes[lane_id]
 
     def _lane_change_hold(self, front_m: float, speed_mps: float, mode: int) -> list[StopPoint]:
         """A hold at the start of the path's lane change (where the ego is, once past it)
