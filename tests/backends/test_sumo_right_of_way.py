@@ -227,13 +227,24 @@ for name in names:
 """
 
 
+def plain_network(folder: Path, nodes: str, edges: str, connections: str = "",
+                  *options: str) -> Path:
+    """The network netconvert builds in `folder` from plain XML (`--no-turnarounds` and
+    `options` given)."""
+    files = {"n": ("x.nod.xml", nodes), "e": ("x.edg.xml", edges), "x": ("x.con.xml", connections)}
+    args = []
+    for flag, (name, text) in files.items():
+        if text:
+            (folder / name).write_text(text)
+            args += [f"-{flag}", name]
+    net = folder / "x.net.xml"
+    subprocess.run([str(BIN / "netconvert"), *args, "-o", str(net), "--no-turnarounds", "true",
+                    *options], check=True, capture_output=True, timeout=TIMEOUT_S, cwd=folder)
+    return net
+
+
 def test_a_car_standing_inside_the_junction_is_never_hit(tmp_path: Path) -> None:
-    (tmp_path / "x.nod.xml").write_text(NODES)
-    (tmp_path / "x.edg.xml").write_text(EDGES)
-    net = tmp_path / "x.net.xml"
-    subprocess.run([str(BIN / "netconvert"), "-n", "x.nod.xml", "-e", "x.edg.xml", "-o",
-                    str(net), "--no-turnarounds", "true"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    net = plain_network(tmp_path, NODES, EDGES)
     done = subprocess.run(
         [sys.executable, "-c", textwrap.dedent(BLOCKED), str(net), ",".join(CONTROLLERS)],
         capture_output=True, text=True, timeout=TIMEOUT_S,
@@ -308,13 +319,7 @@ print(json.dumps({
 
 
 def test_a_lane_change_waits_for_a_car_coming_from_behind(tmp_path: Path) -> None:
-    (tmp_path / "m.nod.xml").write_text(MERGE_NODES)
-    (tmp_path / "m.edg.xml").write_text(MERGE_EDGES)
-    (tmp_path / "m.con.xml").write_text(MERGE_CONNECTIONS)
-    net = tmp_path / "m.net.xml"
-    subprocess.run([str(BIN / "netconvert"), "-n", "m.nod.xml", "-e", "m.edg.xml", "-x",
-                    "m.con.xml", "-o", str(net), "--no-turnarounds", "true"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    net = plain_network(tmp_path, MERGE_NODES, MERGE_EDGES, MERGE_CONNECTIONS)
     done = subprocess.run(
         [sys.executable, "-c", FOLLOWER_NEED + textwrap.dedent(FROM_BEHIND), str(net)],
         capture_output=True, text=True, timeout=TIMEOUT_S,
@@ -328,6 +333,14 @@ def test_a_lane_change_waits_for_a_car_coming_from_behind(tmp_path: Path) -> Non
     assert result["follower_need"] <= 1.0, result  # within the decel of the car behind
 
 
+# What the scripts below that run an episode in a fresh interpreter start with.
+EPISODE_SCRIPT = """
+import json, sys
+from pathlib import Path
+from localmotion.backends.sumo import SumoBackend, SumoScenario
+from localmotion.plugins import controllers
+from localmotion.run import run_episode
+"""
 # A side road joins the ego's road at 45° from the right, 300 m from the ego's start.
 CUT_IN_NODES = """<nodes>
   <node id="w" x="0" y="0"/> <node id="m" x="300" y="0" type="priority"/>
@@ -341,13 +354,8 @@ CUT_IN_EDGES = """<edges>
 # Runs in a fresh interpreter: the ego departs at 13.89 m/s; a car from the side road, at
 # 7 m/s, enters the ego's road ahead of it (it does not give way: speed mode 55), at departure
 # `t` [s] from 100 m along the side road; the ego, then SUMO's driver in its place, for each t.
-CUT_IN = """
-import json, sys
-from pathlib import Path
+CUT_IN = EPISODE_SCRIPT + """
 import numpy as np
-from localmotion.backends.sumo import SumoBackend, SumoScenario
-from localmotion.plugins import controllers
-from localmotion.run import run_episode
 
 class CutIn(SumoBackend):
     def __init__(self, depart_s):
@@ -384,12 +392,7 @@ def test_a_car_entering_ahead_from_a_side_road_is_followed_not_stopped_for(
 ) -> None:
     """It is SUMO's leader of the ego while still on its junction lane, which merges into the
     ego's next lane, so it is followed at its speed, as SUMO's driver follows it."""
-    (tmp_path / "c.nod.xml").write_text(CUT_IN_NODES)
-    (tmp_path / "c.edg.xml").write_text(CUT_IN_EDGES)
-    net = tmp_path / "c.net.xml"
-    subprocess.run([str(BIN / "netconvert"), "-n", "c.nod.xml", "-e", "c.edg.xml", "-o",
-                    str(net), "--no-turnarounds", "true"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    net = plain_network(tmp_path, CUT_IN_NODES, CUT_IN_EDGES)
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(CUT_IN), str(net)],
                           capture_output=True, text=True, timeout=TIMEOUT_S)
     assert done.returncode == 0, done.stderr
@@ -421,12 +424,7 @@ CROSSWALK_CONNECTIONS = """<connections>
   <crossing node="m" edges="up"/> <crossing node="m" edges="down"/>
 </connections>"""
 # Runs in a fresh interpreter: the ego drives straight over the crossroads.
-OVER_CROSSWALKS = """
-import json, sys
-from pathlib import Path
-from localmotion.backends.sumo import SumoBackend, SumoScenario
-from localmotion.plugins import controllers
-from localmotion.run import run_episode
+OVER_CROSSWALKS = EPISODE_SCRIPT + """
 
 entry = controllers().get("pure_pursuit")
 scenario = SumoScenario(net_file=Path(sys.argv[1]), route_edges=["a", "b"], time_limit_s=60)
@@ -440,14 +438,8 @@ def test_a_junction_with_pedestrian_crossings_is_driven_through(tmp_path: Path) 
     to a walking area that leads to the next crossing; the ego's look at the lanes through the
     junction must not follow them round for ever. Before (a user's town with sidewalks, Bad
     Hersfeld; 3,192 such lanes), the first step never ended: 9.8 GB after 4 min."""
-    for name, text in (("nod", CROSSWALK_NODES), ("edg", CROSSWALK_EDGES),
-                       ("con", CROSSWALK_CONNECTIONS)):
-        (tmp_path / f"x.{name}.xml").write_text(text)
-    net = tmp_path / "x.net.xml"
-    subprocess.run([str(BIN / "netconvert"), "-n", "x.nod.xml", "-e", "x.edg.xml", "-x",
-                    "x.con.xml", "-o", str(net), "--no-turnarounds", "true",
-                    "--sidewalks.guess", "true"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    net = plain_network(tmp_path, CROSSWALK_NODES, CROSSWALK_EDGES, CROSSWALK_CONNECTIONS,
+                        "--sidewalks.guess", "true")
     assert net.read_text().count('function="crossing"') == 4
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(OVER_CROSSWALKS), str(net)],
                           capture_output=True, text=True, timeout=60)
@@ -468,12 +460,7 @@ BIDI_EDGES = """<edges>
 </edges>"""
 # Runs in a fresh interpreter: the ego drives east on lane a_0; a car halted on b_1 (the same
 # space) faces it 100 m before the street's end.
-ONCOMING = """
-import json, sys
-from pathlib import Path
-from localmotion.backends.sumo import SumoBackend, SumoScenario
-from localmotion.plugins import controllers
-from localmotion.run import run_episode
+ONCOMING = EPISODE_SCRIPT + """
 
 class Halted(SumoBackend):
     def reset(self, scenario, seed):
@@ -498,12 +485,7 @@ def test_a_car_facing_the_ego_on_a_shared_lane_is_stopped_for_at_its_front(tmp_p
     """SUMO's `getLeader` gives it with the gap to its back, which faces away. Before (a
     user's street with a shared tram track, Dörpfeldstraße), the ego braked for a car 5 m
     farther off than it was and hit it head-on."""
-    (tmp_path / "b.nod.xml").write_text(BIDI_NODES)
-    (tmp_path / "b.edg.xml").write_text(BIDI_EDGES)
-    net = tmp_path / "b.net.xml"
-    subprocess.run([str(BIN / "netconvert"), "-n", "b.nod.xml", "-e", "b.edg.xml", "-o",
-                    str(net), "--no-turnarounds", "true"],
-                   check=True, capture_output=True, timeout=TIMEOUT_S, cwd=tmp_path)
+    net = plain_network(tmp_path, BIDI_NODES, BIDI_EDGES)
     assert 'bidi="a"' in net.read_text()
     done = subprocess.run([sys.executable, "-c", textwrap.dedent(ONCOMING), str(net)],
                           capture_output=True, text=True, timeout=TIMEOUT_S)
