@@ -447,6 +447,66 @@ def test_a_junction_with_pedestrian_crossings_is_driven_through(tmp_path: Path) 
     assert json.loads(done.stdout.splitlines()[-1]) == {"status": "goal", "collisions": 0}
 
 
+# The same crossroads with zebra crossings: walkers have priority over the cars.
+ZEBRA_CONNECTIONS = CROSSWALK_CONNECTIONS.replace('"/>', '" priority="true"/>')
+# Runs in a fresh interpreter: the ego drives straight over the crossroads while a walker
+# goes from the sidewalk of "up" to that of "down", over the zebra crossing "b" leaves by
+# (departing at 10.5 s, 5 m from the junction); the nearest the ego's body (its rectangle)
+# comes to the walker's position; the ego, then SUMO's driver in its place.
+ZEBRA = EPISODE_SCRIPT + """
+import math
+import numpy as np
+
+class Walker(SumoBackend):
+    def reset(self, scenario, seed):
+        obs = super().reset(scenario, seed)
+        self.simulation.person.add("walker", "up", 5.0, depart=10.5)
+        self.simulation.person.appendWalkingStage("walker", ["up", "down"], arrivalPos=20.0)
+        self.nearest_m = math.inf
+        return obs
+
+    def step(self, command):
+        obs = super().step(command)
+        sim, ego = self.simulation, self._sc.ego_vehicle_id
+        if "walker" in sim.person.getIDList() and ego in sim.vehicle.getIDList():
+            front = np.array(sim.vehicle.getPosition(ego))
+            yaw = math.radians(90.0 - sim.vehicle.getAngle(ego))
+            along = np.array([math.cos(yaw), math.sin(yaw)])
+            rel = np.array(sim.person.getPosition("walker")) - front
+            ahead = min(max(float(rel @ along), -sim.vehicle.getLength(ego)), 0.0)
+            off = float(np.linalg.norm(rel - ahead * along)) - 0.5 * sim.vehicle.getWidth(ego)
+            self.nearest_m = min(self.nearest_m, off)
+        return obs
+
+entry = controllers().get("pure_pursuit")
+for driver in ("controller", "sumo"):
+    scenario = SumoScenario(net_file=Path(sys.argv[1]), route_edges=["a", "b"], time_limit_s=60,
+                            ego_driver=driver)
+    backend = Walker()
+    result = run_episode(backend, scenario, entry.cls(entry.config(target_speed_mps=13.89)))
+    print(json.dumps({"driver": driver, "status": result.status.value,
+                      "collisions": result.metrics["collisions"],
+                      "nearest_m": backend.nearest_m}))
+"""
+
+
+def test_the_ego_gives_way_to_a_walker_on_a_zebra_crossing(tmp_path: Path) -> None:
+    """Before, the ego saw vehicles only, drove on over the crossing and hit the walker at
+    17.3 s (SUMO's `collision`), where SUMO's driver waited 1.88 m from them."""
+    net = plain_network(tmp_path, CROSSWALK_NODES, CROSSWALK_EDGES, ZEBRA_CONNECTIONS,
+                        "--sidewalks.guess", "true")
+    assert net.read_text().count('function="crossing"') == 4
+    done = subprocess.run([sys.executable, "-c", textwrap.dedent(ZEBRA), str(net)],
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert done.returncode == 0, done.stderr
+    ego, sumo = (json.loads(line) for line in done.stdout.splitlines() if line.startswith("{"))
+    assert (sumo["status"], sumo["collisions"]) == ("goal", 0), sumo
+    assert (ego["status"], ego["collisions"]) == ("goal", 0), ego
+    # It waited before the crossing while the walker was on it or stepping onto it (measured:
+    # 2.1 m from them at the nearest).
+    assert ego["nearest_m"] >= 1.0, ego
+
+
 # A street of two bidirectional edges ("a" east, "b" west, `bidi`): each lane shares its
 # space with the other edge's lane on the same side of the centre line.
 BIDI_NODES = """<nodes>

@@ -52,6 +52,7 @@ class Perception:
         self._min_gap_m = min_gap_m
         self._next = 0  # the first crossing the ego's front has not left
         self._foes: dict[Crossing, _Foes] = {}
+        self._lanes: tuple[str, ...] | None = None
         self._oncoming_lanes: dict[str, bool] = {}  # see `_oncoming`, asked once per lane
 
     def read(self, s_m: float, speed_mps: float) -> Surroundings:
@@ -261,7 +262,12 @@ class Perception:
                 v for link in lane.getLinks(crossing.from_lane) for v in self._internal_way(link[4])
             }
             shared = [f for f, way in ways.items() if way[-1] == crossing.to_lane or f in leaving]
-            self._foes[crossing] = _Foes(tuple(prio), tuple(conflicts), frozenset(shared))
+            walkways = {  # walkers only: a crossing (walking areas cross no vehicle's way)
+                f: self._walkway(crossing, f)
+                for f in conflicts
+                if lane.getAllowed(f) == ("pedestrian",)
+            }
+            self._foes[crossing] = _Foes(tuple(prio), tuple(conflicts), frozenset(shared), walkways)
         return self._foes[crossing]
 
     def _internal_way(self, lane_id: str) -> tuple[str, ...]:
@@ -274,6 +280,51 @@ class Perception:
             links = self._sim.lane.getLinks(lane_id)
             lane_id = links[0][0] if links else ""
         return (*way, lane_id)
+
+    def _walkway(self, crossing: Crossing, walkway: str) -> tuple[tuple[str, ...], bool]:
+        """(the walking areas at the ends of the pedestrian crossing `walkway`: the one it
+        leads to and those with a link onto it, among the junction's internal lanes; whether
+        such a link is major: walkers there have priority over vehicles)."""
+        lane = self._sim.lane
+        areas = [link[0] for link in lane.getLinks(walkway)]
+        major, prefix = False, f":{crossing.junction}_"
+        for area in (a for a in self._lane_ids() if a.startswith(prefix)):
+            onto = [link for link in lane.getLinks(area) if link[0] == walkway]
+            if onto:
+                areas.append(area)
+                major = major or onto[0][5] == "M"
+        return tuple(a.rpartition("_")[0] for a in areas), major
+
+    def _lane_ids(self) -> tuple[str, ...]:
+        """Every lane of the network, asked once."""
+        if self._lanes is None:
+            self._lanes = tuple(self._sim.lane.getIDList())
+        return self._lanes
+
+    def _walked(self, crossing: Crossing) -> list[tuple[str, np.ndarray]]:
+        """(lane, corners) of each pedestrian crossing over the ego's way through `crossing`
+        that a walker is on, or, where walkers have priority, is about to step onto (SUMO's
+        next edge of a walker on a walking area at its end)."""
+        edge, person = self._sim.edge, self._sim.person
+        walked = []
+        for walkway, (areas, major) in self._foe_lanes(crossing).walkways.items():
+            own = walkway.rpartition("_")[0]
+            coming = major and any(
+                person.getNextEdge(p) == own for a in areas for p in edge.getLastStepPersonIDs(a)
+            )
+            if coming or edge.getLastStepPersonIDs(own):
+                walked.append((walkway, self._lane_corners(walkway)))
+        return walked
+
+    def _lane_corners(self, lane_id: str) -> np.ndarray:
+        """The four corners of a straight lane (a pedestrian crossing's), in order around it."""
+        shape = self._sim.lane.getShape(lane_id)
+        (x0, y0), (x1, y1) = shape[0], shape[-1]
+        length_m = max(math.hypot(x1 - x0, y1 - y0), 1e-9)
+        half_m = 0.5 * self._sim.lane.getWidth(lane_id) / length_m
+        nx, ny = -(y1 - y0) * half_m, (x1 - x0) * half_m
+        ends = ((x0 + nx, y0 + ny), (x1 + nx, y1 + ny), (x1 - nx, y1 - ny), (x0 - nx, y0 - ny))
+        return np.array(ends)
 
     def _on_conflict_lanes(self, crossing: Crossing, leader_id: str) -> dict[str, tuple[str, ...]]:
         """The vehicles on each internal lane that crosses the ego's connection, read once a
@@ -302,7 +353,8 @@ class Perception:
         left turn waiting at its internal junction, for the ego) is crept past, lest both wait
         for each other."""
         stops, crawls, leaders = [], [], []
-        if not any(inside.values()):
+        walked = self._walked(crossing)
+        if not walked and not any(inside.values()):
             return stops, (), leaders
         ego, shared = self._sc.ego, self._foe_lanes(crossing).shared
         rear_m = front_m - ego.bumper_ahead_m
@@ -314,12 +366,16 @@ class Perception:
             ego.length_m - ego.bumper_ahead_m,
             ego.width_m,
         )
-        for lane, v in ((lane, v) for lane, ids in inside.items() for v in ids):
-            corners = np.asarray(self._corners(v))
+        vehicle = self._sim.vehicle
+        everyone = [
+            (lane, v, np.asarray(self._corners(v)), vehicle.getSpeed(v))
+            for lane, ids in inside.items()
+            for v in ids
+        ]
+        for lane, v, corners, speed_mps in everyone + [(w, "", c, 0.0) for w, c in walked]:
             if not could_come_within(bodies, corners, IN_THE_WAY_MARGIN_M):
                 continue
             gaps_m = clearances_m(bodies, corners)
-            speed_mps = self._sim.vehicle.getSpeed(v)
             standing = speed_mps < MOVING_MPS
             limit_m = PASSING_CLEARANCE_M if standing else IN_THE_WAY_MARGIN_M
             closing = np.flatnonzero((gaps_m < limit_m) & (gaps_m < gaps_m[0]))
@@ -386,6 +442,9 @@ class _Foes(NamedTuple):
     priority: tuple[str, ...]  # lanes with right of way over the ego's connection
     crossing: tuple[str, ...]  # internal lanes that cross it
     shared: frozenset[str]  # those of them leaving the ego's lane or reaching its next lane
+    # pedestrian crossings over the ego's way: lane -> (the walking areas at its ends, whether
+    # walkers there have priority over the ego)
+    walkways: dict[str, tuple[tuple[str, ...], bool]]
 
 
 def _gap(found: tuple[str, float]) -> float:
