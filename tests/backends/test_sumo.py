@@ -10,6 +10,7 @@ import csv
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -272,6 +273,19 @@ def test_the_ego_stays_on_sumo_s_lanes_where_a_junction_splits_its_straight_lane
     info, _ = run_cli(tmp_path / "run.yaml", "pure_pursuit", tmp_path / "out")
     assert info["metrics"]["status"] == "goal", info["error"]
     assert "off_lane" not in {name for _, name in info["events"]}
+
+
+def test_a_walker_may_share_a_vehicle_s_id(tmp_path: Path) -> None:
+    """SUMO keeps persons' ids apart from vehicles' (randomTrips.py numbers both from 0), so a
+    routes file with a person 'ring0' beside the vehicle 'ring0' runs. Before, the check of
+    repeated ids refused it ("defines vehicle 'ring0' twice")."""
+    for name in ("ring.net.xml", "ring.yaml"):
+        shutil.copy(SCENARIOS / "ring" / name, tmp_path)
+    walker = '    <person id="ring0" depart="0"><walk edges="e0 e1"/></person>\n</routes>'
+    routes = (SCENARIOS / "ring" / "ring.rou.xml").read_text().replace("</routes>", walker)
+    (tmp_path / "ring.rou.xml").write_text(routes)
+    metrics, _ = run_cli(tmp_path / "ring.yaml", "pure_pursuit", tmp_path / "out")
+    assert (metrics["metrics"]["status"], metrics["metrics"]["collisions"]) == ("goal", 0)
 
 
 def test_sumocfg_with_an_ego_vehicle_of_its_routes(

@@ -534,6 +534,15 @@ ROUTES_CASES: dict[str, tuple[Callable[[str], str], str]] = {
         "defines vehicle 'ring0' twice (SUMO would stop at the second); give each vehicle "
         "an id of its own",
     ),
+    "a_person_id_twice": (
+        lambda text: text.replace(
+            "</routes>",
+            '<person id="p" depart="0"><walk edges="e0"/></person>\n'
+            '<person id="p" depart="1"><walk edges="e1"/></person>\n</routes>',
+        ),
+        "defines person 'p' twice (SUMO would stop at the second); give each person an id of "
+        "its own",
+    ),
     "the_ego_route_name": (
         lambda text: text.replace('"from_e3"', '"ego@localmotion"'),
         "defines a route 'ego@localmotion', the name the ego's own takes; rename it, or "

@@ -23,7 +23,15 @@ READ_FILE_ELEMENTS = frozenset({"rerouter", "variableSpeedSign", "include"})
 OUTSIDE_HINT = "a run writes only into its output folder: remove it"
 # The root elements SUMO takes in routes and additional files (a network is neither).
 XML_ROOTS = {"routes_files": ("routes", "additional"), "additional_files": ("additional", "routes")}
-DEFINED = ("vType", "route", "vehicle", "trip", "flow", "person", "personFlow", "container")
+# What the routes files define, by the namespace SUMO keeps its ids in: a person may share a
+# vehicle's id (randomTrips.py numbers both from 0), two persons may not.
+DEFINED = {
+    "vType": "vType",
+    "route": "route",
+    **dict.fromkeys(("vehicle", "trip", "flow"), "vehicle"),
+    **dict.fromkeys(("person", "personFlow"), "person"),
+    "container": "container",
+}
 END_MARGIN_M = 0.5  # the reference path ends this far before the front bumper leaves the route
 
 
@@ -201,7 +209,7 @@ def _route_vehicles(inputs: Inputs) -> tuple[dict[str, float], dict[str, float]]
             ident = node.get("id")
             if ident is None or node.tag not in DEFINED:
                 continue
-            kind = "vType" if node.tag == "vType" else "route" if node.tag == "route" else "vehicle"
+            kind = DEFINED[node.tag]
             if (kind, ident) in defined:
                 raise SumoInputError(
                     "routes_files",
