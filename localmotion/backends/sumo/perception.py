@@ -247,33 +247,34 @@ class Perception:
         return Window(arrival_s, leave_s)
 
     def _foe_lanes(self, crossing: Crossing) -> _Foes:
-        """The lanes whose vehicles bear on the ego's way through `crossing`, from SUMO's
-        junction logic, asked once per crossing."""
+        """The lanes whose vehicles or walkers bear on the ego's way through `crossing`, from
+        SUMO's junction logic, asked once per crossing."""
         if crossing not in self._foes:
             lane = self._sim.lane
             prio = dict.fromkeys(lane.getFoes(crossing.from_lane, crossing.to_lane))
-            conflicts = dict.fromkeys(
-                f for via in crossing.lanes for f in lane.getInternalFoes(via)
-            )
+            foes = dict.fromkeys(f for via in crossing.lanes for f in lane.getInternalFoes(via))
             for own in crossing.lanes:
-                conflicts.pop(own, None)
-            ways = {f: self._internal_way(f) for f in conflicts}
+                foes.pop(own, None)
+            # walkers only: a pedestrian crossing (walking areas cross no vehicle's way)
+            walkers = [f for f in foes if lane.getAllowed(f) == ("pedestrian",)]
+            conflicts = [f for f in foes if f not in walkers]
             leaving = {
                 v for link in lane.getLinks(crossing.from_lane) for v in self._internal_way(link[4])
             }
-            shared = [f for f, way in ways.items() if way[-1] == crossing.to_lane or f in leaving]
-            walkways = {  # walkers only: a crossing (walking areas cross no vehicle's way)
-                f: self._walkway(crossing, f)
+            shared = [
+                f
                 for f in conflicts
-                if lane.getAllowed(f) == ("pedestrian",)
-            }
-            self._foes[crossing] = _Foes(tuple(prio), tuple(conflicts), frozenset(shared), walkways)
+                if self._internal_way(f)[-1] == crossing.to_lane or f in leaving
+            ]
+            self._foes[crossing] = _Foes(
+                tuple(prio), tuple(conflicts), frozenset(shared), self._walkways(crossing, walkers)
+            )
         return self._foes[crossing]
 
     def _internal_way(self, lane_id: str) -> tuple[str, ...]:
         """The internal lanes from `lane_id` on (itself first, none unless it is one) and the
-        lane they lead to; a walking area's and its crossings' lanes, which lead to each other
-        round a junction, end at the first one met again."""
+        lane they lead to; a walk that meets a lane again ends there (a crossing's and its
+        walking areas' lanes lead to each other round a junction)."""
         way: list[str] = []
         while lane_id.startswith(":") and lane_id not in way:
             way.append(lane_id)
@@ -281,19 +282,26 @@ class Perception:
             lane_id = links[0][0] if links else ""
         return (*way, lane_id)
 
-    def _walkway(self, crossing: Crossing, walkway: str) -> tuple[tuple[str, ...], bool]:
-        """(the walking areas at the ends of the pedestrian crossing `walkway`: the one it
-        leads to and those with a link onto it, among the junction's internal lanes; whether
-        such a link is major: walkers there have priority over vehicles)."""
-        lane = self._sim.lane
-        areas = [link[0] for link in lane.getLinks(walkway)]
-        major, prefix = False, f":{crossing.junction}_"
-        for area in (a for a in self._lane_ids() if a.startswith(prefix)):
-            onto = [link for link in lane.getLinks(area) if link[0] == walkway]
-            if onto:
-                areas.append(area)
-                major = major or onto[0][5] == "M"
-        return tuple(a.rpartition("_")[0] for a in areas), major
+    def _walkways(
+        self, crossing: Crossing, walkways: list[str]
+    ) -> dict[str, tuple[tuple[str, ...], bool]]:
+        """Per pedestrian crossing in `walkways`: (the walking areas at its ends: the one it
+        leads to and those of the junction's internal lanes with a link onto it; whether such
+        a link is major: walkers there have priority over vehicles)."""
+        if not walkways:
+            return {}
+        lane, prefix = self._sim.lane, f":{crossing.junction}_"
+        links = {a: lane.getLinks(a) for a in self._lane_ids() if a.startswith(prefix)}
+        found = {}
+        for walkway in walkways:
+            areas, major = [link[0] for link in links.get(walkway, ())], False
+            for area, out in links.items():
+                onto = [link for link in out if link[0] == walkway]
+                if onto:
+                    areas.append(area)
+                    major = major or onto[0][5] == "M"
+            found[walkway] = (tuple(a.rpartition("_")[0] for a in areas), major)
+        return found
 
     def _lane_ids(self) -> tuple[str, ...]:
         """Every lane of the network, asked once."""
@@ -440,7 +448,7 @@ class _Foes(NamedTuple):
     """The lanes that bear on the ego's way through one crossing."""
 
     priority: tuple[str, ...]  # lanes with right of way over the ego's connection
-    crossing: tuple[str, ...]  # internal lanes that cross it
+    crossing: tuple[str, ...]  # internal lanes that vehicles cross it on
     shared: frozenset[str]  # those of them leaving the ego's lane or reaching its next lane
     # pedestrian crossings over the ego's way: lane -> (the walking areas at its ends, whether
     # walkers there have priority over the ego)
